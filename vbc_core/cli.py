@@ -1,0 +1,535 @@
+"""The ``vbc`` command line. Every failure is one line on stderr and a non-zero exit.
+
+The CLI is an edge: it opens files, cameras and ports, asks the plugin manager for the
+modality / simulator / actuator named on the command line, and drives the pure grammar engine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import tomllib
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .grammar import (
+    EncodeError,
+    Grammar,
+    GrammarError,
+    MessageDecoded,
+    NotationError,
+    ParseError,
+    Parser,
+    SessionEnded,
+    encode_session,
+    lvus_of,
+    parse_lvus,
+    parse_session,
+    render,
+    session_text,
+)
+from .grammar_files import load_grammar, resolve_grammar
+from .plugins import PluginError, get_plugin_manager
+from .report import EventWriter
+
+log = logging.getLogger("vbc")
+
+EXIT_USAGE = 2
+EXIT_FAILED = 1
+
+#: The README's main job: the paper's M13 session.
+M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
+       "Nearest ; Manipulation -> Activate -> HeldS")
+
+
+class CLIError(Exception):
+    """A user-facing failure: printed as one line, exit code attached."""
+
+    def __init__(self, message: str, code: int = EXIT_FAILED):
+        super().__init__(message)
+        self.code = code
+
+
+# -- helpers ---------------------------------------------------------------------------------
+def _grammar(args: argparse.Namespace) -> Grammar:
+    return resolve_grammar(getattr(args, "grammar", None))
+
+
+def _session(g: Grammar, text: str) -> tuple[list, list[int]]:
+    messages = parse_session(g, text)
+    symbols = encode_session(g, messages)
+    return messages, lvus_of(symbols)
+
+
+def _parse_lvu_list(text: str) -> list[int]:
+    items = [t for t in text.replace(" ", ",").split(",") if t]
+    if not items:
+        raise CLIError("no LVU counts given (write them like 2,1,3)", EXIT_USAGE)
+    out = []
+    for t in items:
+        try:
+            k = int(t)
+        except ValueError:
+            raise CLIError(f"{t!r} is not an LVU count (whole number >= 1)", EXIT_USAGE) from None
+        if k < 1:
+            raise CLIError(f"{k} is not an LVU count (whole number >= 1)", EXIT_USAGE)
+        out.append(k)
+    return out
+
+
+def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
+    if not path:
+        return {}
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CLIError(f"cannot read config {path}: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CLIError(f"config {path} is not valid TOML: {exc}") from None
+    section = data.get("decoder", data)
+    if defaults:
+        unknown = sorted(set(section) - set(defaults))
+        if unknown:
+            raise CLIError(f"config {path}: unknown decoder parameter(s) {', '.join(unknown)} "
+                           f"(known: {', '.join(sorted(defaults))})")
+    return dict(section)
+
+
+def _progress(total: int | None, enabled: bool):
+    """A minimal stderr progress bar (only on a TTY)."""
+    from .progress import Progress
+
+    return Progress(total, enabled=enabled and sys.stderr.isatty())
+
+
+# -- commands --------------------------------------------------------------------------------
+def cmd_grammar(args: argparse.Namespace) -> int:
+    if args.grammar_cmd == "validate":
+        bad = 0
+        for f in args.files:
+            try:
+                g = load_grammar(f)
+            except GrammarError as exc:
+                bad += 1
+                for issue in exc.issues:
+                    print(str(issue), file=sys.stderr)
+                continue
+            print(f"{f}: ok ({g.name} {g.version}: {len(g.categories)} categories, "
+                  f"{len(g.actions)} action types, {len(g.entities)} entity types, "
+                  f"{len(g.value_types)} value types)")
+        return EXIT_FAILED if bad else 0
+    from .grammar_view import grammar_to_dot, grammar_to_text
+
+    g = resolve_grammar(args.file)
+    if args.dot:
+        Path(args.dot).write_text(grammar_to_dot(g), encoding="utf-8")
+        print(f"wrote {args.dot}", file=sys.stderr)
+    else:
+        print(grammar_to_text(g))
+    return 0
+
+
+def cmd_encode(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    messages, lvus = _session(g, args.message)
+    symbols = encode_session(g, messages)
+    out: dict[str, Any] = {"lvu": lvus, "symbols": [s.to_json() for s in symbols],
+                           "text": session_text(messages),
+                           "sentences": [render(g, m) for m in messages]}
+    written = None
+    if args.waypoints or args.led_schedule or args.modality:
+        modality = args.modality or ("lbc" if args.led_schedule else "mbc")
+        spec = get_plugin_manager().modality(modality)
+        if spec.encoder is None:
+            raise CLIError(f"the {modality} modality has no encoder")
+        encoded = spec.encoder(lvus)
+        target = args.waypoints or args.led_schedule
+        if target:
+            encoded.write_csv(target)
+            written = target
+        if hasattr(encoded, "summary"):
+            out["modality"] = {"name": modality, **encoded.summary()}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"session: {out['text']}")
+        for s in out["sentences"]:
+            print(f"  means: {s}")
+        print(f"LVU ({len(lvus)} symbols, {sum(lvus)} LVU): {','.join(map(str, lvus))}")
+        if "modality" in out:
+            summary = out["modality"]
+            dur = summary.get("duration")
+            if dur is not None:
+                print(f"{summary['name']}: {dur:.2f} s")
+        if written:
+            print(f"wrote {written}")
+    return 0
+
+
+def cmd_parse(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    lvus = _parse_lvu_list(args.lvus)
+    events = parse_lvus(g, lvus)
+    messages = [e for e in events if isinstance(e, MessageDecoded)]
+    errors = [e for e in events if isinstance(e, ParseError)]
+    if args.json:
+        from .report import event_to_json
+
+        print(json.dumps({
+            "messages": [{"text": m.text, "sentence": m.sentence, "lvu": list(m.lvus),
+                          "position": m.position} for m in messages],
+            "errors": [event_to_json(e) for e in errors],
+        }))
+    else:
+        for m in messages:
+            print(f"{m.text}\n    {m.sentence}")
+        for e in errors:
+            print(f"error at symbol {e.position} ({e.kind}): {e.reason}; expected {e.expected}",
+                  file=sys.stderr)
+    return EXIT_FAILED if errors else 0
+
+
+def cmd_plugins(args: argparse.Namespace) -> int:
+    pm = get_plugin_manager()
+    report = {
+        "plugins": [{"name": i.name, "origin": i.origin, "hooks": i.hooks} for i in pm.infos],
+        "modalities": {k: v.description for k, v in pm.modalities().items()},
+        "actuators": {k: v.description for k, v in pm.actuators().items()},
+        "simulators": {k: v.description for k, v in pm.simulators().items()},
+        "frame_sources": {k: v.description for k, v in pm.frame_sources().items()},
+        "grammars": {k: v.path for k, v in pm.grammars().items()},
+        "failures": [{"name": f.name, "stage": f.stage, "error": f.error} for f in pm.failures],
+    }
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print("plugins:")
+    for p in report["plugins"]:
+        print(f"  {p['name']:<22} {p['origin']:<14} {', '.join(p['hooks'])}")
+    for key in ("modalities", "actuators", "simulators", "frame_sources", "grammars"):
+        print(f"{key.replace('_', ' ')}:")
+        for name, text in report[key].items():
+            print(f"  {name:<10} {text}")
+    if report["failures"]:
+        print("failed to load:")
+        for f in report["failures"]:
+            print(f"  {f['name']} ({f['stage']}): {f['error']}")
+    return 0
+
+
+def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any]) -> Any:
+    pm = get_plugin_manager()
+    messages, lvus = _session(g, text)
+    spec = pm.modality(modality)
+    if spec.encoder is None:
+        raise CLIError(f"the {modality} modality has no encoder")
+    encoded = spec.encoder(lvus)
+    sim = pm.simulator_for(modality)
+    meta = {"text": session_text(messages), "lvu": lvus, "grammar": g.name,
+            "modality": modality, "sentences": [render(g, m) for m in messages]}
+    return sim.render(encoded, out, meta=meta, **options)
+
+
+def _sim_options(args: argparse.Namespace) -> dict[str, Any]:
+    opts = {"distance": args.distance, "lighting": args.lighting, "fps": args.fps,
+            "background": args.background, "distractors": args.distractors, "seed": args.seed}
+    return {k: v for k, v in opts.items() if v is not None}
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args))
+    summary = truth.to_json() if hasattr(truth, "to_json") else {}
+    frames = summary.get("frame_count", "?")
+    print(f"wrote {args.out} ({frames} frames) and its ground truth {args.out}.json")
+    return 0
+
+
+def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: dict[str, Any],
+                  writer: EventWriter | None, annotate: str | None = None,
+                  progress: bool = True) -> tuple[list[Any], Any]:
+    """Run a modality's decoder over a frame source and the parser over its events.
+
+    Returns (parse events, decoder). Errors from the source are raised *after* everything
+    decoded so far was written and the session was closed (so nothing is lost).
+    """
+    pm = get_plugin_manager()
+    spec = pm.modality(modality)
+    if spec.decoder is None:
+        raise CLIError(f"the {modality} modality has no decoder")
+    from vbc_video.sources import open_source  # the built-in frame-source helper
+
+    parser = Parser(g, channel=modality)
+    events: list[Any] = []
+    observe = pm.has_observers()
+
+    def emit(evs: Iterable[Any]) -> None:
+        for ev in evs:
+            events.append(ev)
+            if writer is not None:
+                writer.write(ev)
+            if observe:
+                _observe(pm, ev, modality)
+
+    failure: BaseException | None = None
+    last_t, last_frame = 0.0, None
+    annotator = None
+    with open_source(source_url) as src:
+        decoder = spec.decoder(fps=src.fps, width=src.width, height=src.height, **config)
+        bar = _progress(src.frame_count, progress)
+        try:
+            for index, t, frame in src:
+                last_t, last_frame = t, index
+                for lvu_event in decoder.process(frame, t, index):
+                    emit(parser.feed(lvu_event))
+                if annotate:
+                    if annotator is None:
+                        from vbc_video.writer import VideoWriter
+
+                        annotator = VideoWriter(annotate, src.fps, (src.width, src.height))
+                    annotator.write(decoder.annotate(frame) if hasattr(decoder, "annotate")
+                                    else frame)
+                bar.update(1)
+        except (OSError, RuntimeError, ValueError) as exc:
+            failure = exc
+        finally:
+            bar.close()
+            if annotator is not None:
+                annotator.close()
+        for lvu_event in decoder.finish():
+            emit(parser.feed(lvu_event))
+    emit(parser.close(last_t, last_frame))
+    if failure is not None:
+        raise CLIError(f"{failure} (decoded up to frame {last_frame})")
+    return events, decoder
+
+
+def _observe(pm: Any, ev: Any, channel: str) -> None:
+    from .grammar import SymbolRead
+
+    if isinstance(ev, SymbolRead):
+        pm.notify("vbc_on_symbol", symbol=ev, channel=channel)
+    elif isinstance(ev, MessageDecoded):
+        pm.notify("vbc_on_message", message=ev, channel=channel)
+    elif isinstance(ev, ParseError):
+        pm.notify("vbc_on_error", error=ev, channel=channel)
+
+
+def cmd_decode(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    pm = get_plugin_manager()
+    spec = pm.modality(args.modality)
+    config = _load_config(args.config, spec.decoder_defaults)
+    if args.camera is not None:
+        source: str | int = f"camera:{args.camera}"
+    elif args.input:
+        source = args.input
+    else:
+        raise CLIError("give a video file or --camera N", EXIT_USAGE)
+    writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
+    events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
+                                    annotate=args.annotate, progress=not args.no_progress)
+    if args.plot:
+        from .plotting import plot_trace
+
+        trace = decoder.trace() if hasattr(decoder, "trace") else []
+        plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    errors = [e for e in events if isinstance(e, ParseError)]
+    return EXIT_FAILED if errors else 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    spec = get_plugin_manager().modality(args.modality)
+    if spec.bench is None:
+        raise CLIError(f"the {args.modality} modality has no benchmark")
+    from .bench_messages import bench_messages
+
+    result = spec.bench(quick=args.quick, out=args.out, grammar=g,
+                        messages=bench_messages(g), progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+def cmd_send(args: argparse.Namespace) -> int:
+    g = _grammar(args)
+    pm = get_plugin_manager()
+    messages, lvus = _session(g, args.message)
+    actuator_spec = pm.actuator(args.actuator)
+    options = {k: v for k, v in vars(args).items()
+               if k in ("port", "host", "window_pose", "dry_run", "log", "out", "baudrate")
+               and v is not None}
+    actuator = actuator_spec.factory(**options)
+    spec = pm.modality(actuator_spec.modality)
+    encoded = spec.encoder(lvus) if spec.encoder else lvus
+    print(f"sending: {session_text(messages)} ({len(lvus)} symbols) via {args.actuator}",
+          file=sys.stderr)
+    result = actuator.send(encoded, meta={"text": session_text(messages), "lvu": lvus})
+    if result is not None and hasattr(result, "to_json"):
+        print(json.dumps(result.to_json()))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Simulate the M13 session at 3 m and decode it (the README's main job)."""
+    import tempfile
+
+    g = _grammar(args)
+    messages, lvus = _session(g, M13)
+    print(f"sending   : {session_text(messages)}")
+    print(f"LVU       : {','.join(map(str, lvus))}")
+    with tempfile.TemporaryDirectory(prefix="vbc-demo-") as tmp:
+        out = args.out or os.path.join(tmp, "m13_3m.mp4")
+        _simulate(g, M13, out, "mbc", {"distance": args.distance, "seed": args.seed})
+        print(f"simulated : {out} at {args.distance:g} m (C270-like camera, 640x480, 30 FPS)")
+        writer = EventWriter(sys.stdout, as_json=False) if args.verbose else None
+        events, decoder = decode_stream(g, "mbc", out, config={}, writer=writer,
+                                        progress=True)
+    decoded = [e for e in events if isinstance(e, MessageDecoded)]
+    for m in decoded:
+        print(f"decoded   : {m.text}\n            {m.sentence}")
+    errors = [e for e in events if isinstance(e, ParseError)]
+    for e in errors:
+        print(f"error     : {e.reason}")
+    ok = [m.message for m in decoded] == messages and not errors
+    ended = any(isinstance(e, SessionEnded) and e.clean for e in events)
+    print("result    : " + ("all messages decoded correctly" if ok and ended
+                            else "decoding did not reproduce the session"))
+    return 0 if ok else EXIT_FAILED
+
+
+# -- argument parsing ------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="vbc", description="Vision-based, network-free robot "
+                                "communication: encode, simulate, decode, send.")
+    p.add_argument("--version", action="version", version=f"vbc {__version__}")
+    p.add_argument("--log-level", default=os.environ.get("VBC_LOG_LEVEL", "WARNING"))
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+
+    def grammar_opt(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument("--grammar", metavar="FILE|NAME",
+                        help="grammar file or installed grammar name (default: default)")
+
+    sp = sub.add_parser("grammar", help="validate or show grammar files")
+    gsub = sp.add_subparsers(dest="grammar_cmd", required=True, metavar="ACTION")
+    v = gsub.add_parser("validate", help="check grammar files and report every problem")
+    v.add_argument("files", nargs="+", metavar="FILE")
+    s = gsub.add_parser("show", help="print a grammar's ATN readably (or as Graphviz DOT)")
+    s.add_argument("file", metavar="FILE|NAME")
+    s.add_argument("--dot", metavar="OUT.dot", help="write a Graphviz DOT drawing instead")
+    sp.set_defaults(func=cmd_grammar)
+
+    sp = sub.add_parser("encode", help="message text -> LVU list (and a modality's output)")
+    sp.add_argument("message")
+    grammar_opt(sp)
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--modality", help="also encode for this modality (mbc, lbc, ...)")
+    sp.add_argument("--waypoints", metavar="OUT.csv", help="MBC: write the TCP path (t,x,y)")
+    sp.add_argument("--led-schedule", metavar="OUT.csv", help="LBC: write the LED schedule (t,on)")
+    sp.set_defaults(func=cmd_encode)
+
+    sp = sub.add_parser("parse", help="LVU list -> messages")
+    sp.add_argument("lvus", metavar="2,1,3,...")
+    grammar_opt(sp)
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_parse)
+
+    sp = sub.add_parser("plugins", help="list installed plugins and what they provide")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_plugins)
+
+    sp = sub.add_parser("simulate", help="render what a webcam sees of a sender")
+    sp.add_argument("message")
+    sp.add_argument("--out", required=True, metavar="VIDEO")
+    sp.add_argument("--modality", default="mbc")
+    grammar_opt(sp)
+    sp.add_argument("--distance", type=float, help="metres, 1..5 (default 3)")
+    sp.add_argument("--lighting", choices=["nominal", "dim"])
+    sp.add_argument("--fps", type=float)
+    sp.add_argument("--background", metavar="FILE|texture")
+    sp.add_argument("--distractors", type=int)
+    sp.add_argument("--seed", type=int)
+    sp.set_defaults(func=cmd_simulate)
+
+    sp = sub.add_parser("decode", help="decode messages from a video file or a camera")
+    sp.add_argument("input", nargs="?", metavar="VIDEO")
+    sp.add_argument("--camera", type=int, metavar="N")
+    sp.add_argument("--modality", default="mbc")
+    grammar_opt(sp)
+    sp.add_argument("--config", metavar="FILE.toml", help="decoder parameters")
+    sp.add_argument("--json", action="store_true", help="JSON lines, one event per line")
+    sp.add_argument("--verbose", action="store_true", help="also print every symbol")
+    sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
+    sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_decode)
+
+    sp = sub.add_parser("bench", help="accuracy and speed benchmark on simulated data")
+    sp.add_argument("--modality", default="mbc")
+    grammar_opt(sp)
+    sp.add_argument("--quick", action="store_true")
+    sp.add_argument("--out", metavar="RESULT.json")
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_bench)
+
+    sp = sub.add_parser("send", help="send a session through an actuator")
+    sp.add_argument("message")
+    sp.add_argument("--actuator", required=True)
+    grammar_opt(sp)
+    sp.add_argument("--port", help="serial port or URL (LED)")
+    sp.add_argument("--baudrate", type=int)
+    sp.add_argument("--host", help="robot controller address (UR5e)")
+    sp.add_argument("--window-pose", metavar="x,y,z,rx,ry,rz")
+    sp.add_argument("--dry-run", action="store_true", default=None)
+    sp.add_argument("--log", metavar="OUT.csv")
+    sp.add_argument("--out", metavar="VIDEO", help="sim actuator: the rendered video")
+    sp.set_defaults(func=cmd_send)
+
+    sp = sub.add_parser("demo", help="simulate the M13 session at 3 m and decode it")
+    grammar_opt(sp)
+    sp.add_argument("--distance", type=float, default=3.0)
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--out", metavar="VIDEO", help="keep the simulated video here")
+    sp.add_argument("--verbose", action="store_true")
+    sp.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.WARNING),
+                        format="vbc: %(levelname)s: %(name)s: %(message)s")
+    try:
+        return int(args.func(args) or 0)
+    except CLIError as exc:
+        print(f"vbc: error: {exc}", file=sys.stderr)
+        return exc.code
+    except (GrammarError, NotationError, EncodeError, PluginError) as exc:
+        print(f"vbc: error: {exc}", file=sys.stderr)
+        if isinstance(exc, GrammarError) and len(exc.issues) > 1:
+            for issue in exc.issues[1:]:
+                print(f"vbc:        {issue}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("vbc: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # never a traceback for the user; VBC_DEBUG=1 shows it
+        if os.environ.get("VBC_DEBUG"):
+            raise
+        print(f"vbc: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,341 @@
+"""The incremental session parser: LVU events in, parse events out. No I/O (the h11 shape).
+
+Feed it :mod:`vbc_core.lvu` events one at a time (``feed``). It opens a session on a
+ToggleCommunications, reads symbols through the ATN (``vbc_core.grammar.atn``), emits each
+message the moment it is complete, chains messages within the session, and closes on the next
+ToggleCommunications. On an impossible symbol it emits a :class:`ParseError` (position, expected
+group, LVU received) and ignores symbols until the next ToggleCommunications; messages already
+emitted are never retracted.
+
+Soft information: when the grammar declares a check symbol, the parser also follows, for every
+symbol of the current message, the readings one LVU up or down (ranked by the decoder's raw
+value and confidence). If the reading as measured fails, the likeliest single correction that
+completes a message with a valid check is taken and reported in
+:attr:`MessageDecoded.correction`. Exact symbols (confidence 1.0) are never corrected.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+from ..lvu import LVUEvent, SignalLost, Symbol, Toggle
+from . import atn
+from .message import Message
+from .model import CHECK, EA, VA, VALUE, Grammar
+from .sentence import render
+
+
+class ParserState(Enum):
+    IDLE = "idle"  # waiting for a ToggleCommunications
+    SESSION = "session"  # reading messages
+    LOST = "lost"  # after an error: waiting for the closing ToggleCommunications
+
+
+@dataclass(frozen=True)
+class SessionStarted:
+    t: float
+    frame: int | None
+    channel: str
+    info: dict = field(default_factory=dict, compare=False)
+
+
+@dataclass(frozen=True)
+class SymbolRead:
+    """A symbol accepted by the likeliest reading so far."""
+
+    position: int  # index of the symbol in the session
+    group: str
+    meaning: str
+    lvu: int
+    symbol: Symbol
+
+
+@dataclass(frozen=True)
+class Correction:
+    position: int  # index in the session of the corrected symbol
+    measured: int
+    corrected: int
+    score: float
+
+
+@dataclass(frozen=True)
+class MessageDecoded:
+    message: Message
+    text: str
+    sentence: str
+    lvus: tuple[int, ...]  # as read (after correction), check symbol included
+    symbols: tuple[Symbol, ...]  # as measured
+    position: int  # session index of the first symbol
+    correction: Correction | None
+    channel: str
+
+    @property
+    def t_start(self) -> float:
+        return self.symbols[0].t_start
+
+    @property
+    def t_end(self) -> float:
+        return self.symbols[-1].t_end
+
+    @property
+    def frame_start(self) -> int | None:
+        return self.symbols[0].frame_start
+
+    @property
+    def frame_end(self) -> int | None:
+        return self.symbols[-1].frame_end
+
+    @property
+    def confidence(self) -> float:
+        return min(s.confidence for s in self.symbols)
+
+
+@dataclass(frozen=True)
+class ParseError:
+    """Something the grammar could not accept. ``kind`` is one of ``impossible_symbol``,
+    ``check_failed``, ``incomplete`` (session closed mid-message) or ``signal_lost``."""
+
+    kind: str
+    reason: str
+    position: int | None
+    expected: str
+    lvu: int | None
+    t: float
+    frame: int | None
+    channel: str
+
+
+@dataclass(frozen=True)
+class SessionEnded:
+    t: float
+    frame: int | None
+    channel: str
+    messages: int
+    clean: bool
+
+
+ParseEvent = SessionStarted | SymbolRead | MessageDecoded | ParseError | SessionEnded
+
+
+@dataclass(frozen=True)
+class _Hyp:
+    state: atn.State
+    corrections: tuple[Correction, ...]
+    score: float
+    end: int = -1  # buffer index after the last symbol, once complete
+
+
+def _meaning(exp: atn.Expect, lvu: int) -> str:
+    if exp.choice is not None and lvu in exp.choice.by_lvu:
+        name = exp.choice.by_lvu[lvu]
+        return f"{exp.group}={name}" if exp.group in (EA, VA) else name
+    if exp.group == CHECK:
+        return "check"
+    if exp.group == VALUE:
+        return exp.what.split(" ")[0] + " literal"
+    return str(lvu)
+
+
+class Parser:
+    """One receiver's parser for one channel. ``feed`` events in; get parse events out."""
+
+    def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
+                 min_score: float = 1e-6):
+        self.g = grammar
+        self.channel = channel
+        self.correct = correct and grammar.integrity is not None
+        self.min_score = min_score
+        self.state = ParserState.IDLE
+        self._position = 0
+        self._messages = 0
+        self._errors = 0
+        self._reset_message()
+
+    # -- public ---------------------------------------------------------------------------
+    @property
+    def expecting(self) -> atn.Expect | None:
+        """What the likeliest reading expects next (None when not in a session)."""
+        if self.state is not ParserState.SESSION:
+            return None
+        best = self._best_alive()
+        return atn.expect(self.g, best.state if best else atn.start())
+
+    def feed(self, event: LVUEvent) -> list[ParseEvent]:
+        if isinstance(event, Toggle):
+            return self._toggle(event)
+        if isinstance(event, SignalLost):
+            return self._lost(event)
+        if isinstance(event, Symbol):
+            if self.state is ParserState.SESSION:
+                return self._symbol(event)
+            return []
+        raise TypeError(f"not an LVU event: {event!r}")
+
+    def feed_all(self, events: list[LVUEvent]) -> list[ParseEvent]:
+        out: list[ParseEvent] = []
+        for ev in events:
+            out.extend(self.feed(ev))
+        return out
+
+    def close(self, t: float = 0.0, frame: int | None = None) -> list[ParseEvent]:
+        """End of the stream: an open session ends as incomplete."""
+        if self.state is ParserState.IDLE:
+            return []
+        return self._end_session(t, frame, "the stream ended before the closing "
+                                              "ToggleCommunications")
+
+    # -- internals ------------------------------------------------------------------------
+    def _reset_message(self) -> None:
+        self._buffer: list[Symbol] = []
+        self._start_position = self._position
+        self._hyps: list[_Hyp] = [_Hyp(atn.start(), (), 1.0)]
+        self._done: list[_Hyp] = []  # corrected readings that completed, kept in reserve
+
+    def _best_alive(self) -> _Hyp | None:
+        return max(self._hyps, key=lambda h: (h.score, -len(h.corrections)), default=None)
+
+    def _toggle(self, ev: Toggle) -> list[ParseEvent]:
+        if self.state is ParserState.IDLE:
+            self.state = ParserState.SESSION
+            self._position = 0
+            self._messages = 0
+            self._errors = 0
+            self._reset_message()
+            return [SessionStarted(ev.t, ev.frame, self.channel, dict(ev.info))]
+        return self._end_session(ev.t, ev.frame, "the session closed in the middle of a message")
+
+    def _lost(self, ev: SignalLost) -> list[ParseEvent]:
+        if self.state is ParserState.IDLE:
+            return []
+        out: list[ParseEvent] = [ParseError("signal_lost", ev.reason, self._position,
+                                            self._expect_text(), None, ev.t, ev.frame,
+                                            self.channel)]
+        self._errors += 1
+        self.state = ParserState.IDLE
+        out.append(SessionEnded(ev.t, ev.frame, self.channel, self._messages, False))
+        return out
+
+    def _end_session(self, t: float, frame: int | None, why: str) -> list[ParseEvent]:
+        out: list[ParseEvent] = []
+        if self.state is ParserState.SESSION and self._buffer:
+            out.extend(self._settle(final=True))
+            if self._buffer:
+                exp = self._expect_text()
+                out.append(ParseError("incomplete", why, self._position, exp, None, t, frame,
+                                      self.channel))
+                self._errors += 1
+        self.state = ParserState.IDLE
+        out.append(SessionEnded(t, frame, self.channel, self._messages, self._errors == 0))
+        return out
+
+    def _expect_text(self) -> str:
+        exp = self.expecting
+        return exp.describe() if exp else ""
+
+    def _symbol(self, s: Symbol) -> list[ParseEvent]:
+        out: list[ParseEvent] = []
+        pos = self._position
+        self._position += 1
+        before = self._best_alive()
+        self._buffer.append(s)
+        new: list[_Hyp] = []
+        for h in self._hyps:
+            nxt = atn.step(self.g, h.state, s.lvu)
+            if isinstance(nxt, atn.State):
+                new.append(_Hyp(nxt, h.corrections, h.score, len(self._buffer)))
+            if self.correct and not h.corrections:
+                for alt in s.alternatives():
+                    score = h.score * s.neighbour_likelihood(alt)
+                    if score < self.min_score:
+                        continue
+                    nxt = atn.step(self.g, h.state, alt)
+                    if isinstance(nxt, atn.State):
+                        corr = Correction(pos, s.lvu, alt, score)
+                        new.append(_Hyp(nxt, (corr,), score, len(self._buffer)))
+        if before is not None:
+            exp = atn.expect(self.g, before.state)
+            lvu = s.lvu
+            chosen = next((h for h in new if h.corrections == before.corrections), None)
+            if chosen is not None and chosen.corrections and chosen.corrections[-1].position == pos:
+                lvu = chosen.corrections[-1].corrected
+            out.append(SymbolRead(pos, exp.group, _meaning(exp, lvu), lvu, s))
+        self._done.extend(h for h in new if h.state.complete and h.corrections)
+        self._hyps = [h for h in new if not h.state.complete]
+        exact = next((h for h in new if h.state.complete and not h.corrections), None)
+        if exact is not None:
+            out.extend(self._emit(exact))
+            return out
+        primary_alive = any(not h.corrections for h in self._hyps)
+        if not primary_alive:
+            out.extend(self._settle(final=False))
+        return out
+
+    def _settle(self, final: bool) -> list[ParseEvent]:
+        """The measured reading is dead: take the best completed correction, keep waiting for
+        one, or report the error."""
+        out: list[ParseEvent] = []
+        if self._done:
+            best = max(self._done, key=lambda h: h.score)
+            # a longer correction still alive and likelier must not be cut short
+            rival = max((h.score for h in self._hyps), default=0.0)
+            if final or rival <= best.score or not self._hyps:
+                rest = self._buffer[best.end:]
+                out.extend(self._emit(best))
+                for sym in rest:  # symbols read past the corrected message start the next one
+                    out.extend(e for e in self._symbol(sym) if not isinstance(e, SymbolRead))
+                return out
+        if self._hyps and not final:
+            return out
+        if self._buffer:
+            last = self._buffer[-1]
+            st, consumed = self._replay_measured()
+            if isinstance(st, atn.Reject):
+                kind = "check_failed" if st.expected.group == CHECK else "impossible_symbol"
+                reason, exp = st.reason, st.expected.describe()
+                lvu = self._buffer[consumed].lvu if consumed < len(self._buffer) else last.lvu
+                position = self._start_position + consumed
+            else:
+                if final:
+                    return out
+                kind, reason = "impossible_symbol", "no reading of the symbols fits the grammar"
+                exp, lvu, position = "", last.lvu, self._position - 1
+            out.append(ParseError(kind, reason, position, exp, lvu, last.t_end, last.frame_end,
+                                  self.channel))
+            self._errors += 1
+            self.state = ParserState.LOST
+            self._reset_message()
+        return out
+
+    def _replay_measured(self) -> tuple[atn.State | atn.Reject, int]:
+        st: atn.State = atn.start()
+        for i, s in enumerate(self._buffer):
+            nxt = atn.step(self.g, st, s.lvu)
+            if isinstance(nxt, atn.Reject):
+                return nxt, i
+            st = nxt
+        return st, len(self._buffer)
+
+    def _emit(self, h: _Hyp) -> list[ParseEvent]:
+        symbols = tuple(self._buffer[: h.end])
+        lvus = [s.lvu for s in symbols]
+        correction = h.corrections[0] if h.corrections else None
+        if correction is not None:
+            lvus[correction.position - self._start_position] = correction.corrected
+        msg = h.state.message()
+        self._messages += 1
+        ev = MessageDecoded(msg, msg.text(), render(self.g, msg), tuple(lvus), symbols,
+                            self._start_position, correction, self.channel)
+        self._position = self._start_position + h.end
+        self._reset_message()
+        return [ev]
+
+
+def parse_lvus(grammar: Grammar, lvus: list[int], channel: str = "") -> list[ParseEvent]:
+    """Parse one whole session given as exact LVU counts (no ToggleCommunications needed)."""
+    p = Parser(grammar, channel=channel)
+    events: list[ParseEvent] = list(p.feed(Toggle(channel=channel)))
+    for i, k in enumerate(lvus):
+        events.extend(p.feed(Symbol(k, t_start=float(i), t_end=float(i), channel=channel)))
+    events.extend(p.feed(Toggle(t=float(len(lvus)), channel=channel)))
+    return events

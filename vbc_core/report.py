@@ -1,0 +1,111 @@
+"""Parse events as JSON lines (machine output) and as human-readable lines."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, TextIO
+
+from .grammar.parser import (
+    MessageDecoded,
+    ParseError,
+    ParseEvent,
+    SessionEnded,
+    SessionStarted,
+    SymbolRead,
+)
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item"):  # numpy scalars
+        return _clean(value.item())
+    return value
+
+
+def event_to_json(ev: ParseEvent) -> dict[str, Any]:
+    """One JSON object per event: always ``event``, ``frame``, ``t`` and ``channel``."""
+    if isinstance(ev, SessionStarted):
+        out = {"event": "session_start", "frame": ev.frame, "t": ev.t, "channel": ev.channel}
+        if ev.info:
+            out["info"] = ev.info
+    elif isinstance(ev, SymbolRead):
+        s = ev.symbol
+        out = {"event": "symbol", "frame": s.frame_end, "t": s.t_end, "channel": ev.channel
+               if hasattr(ev, "channel") else s.channel, "position": ev.position,
+               "group": ev.group, "meaning": ev.meaning, "lvu": ev.lvu, "raw": s.raw,
+               "confidence": s.confidence, "frame_start": s.frame_start, "t_start": s.t_start}
+        out["channel"] = s.channel
+    elif isinstance(ev, MessageDecoded):
+        out = {"event": "message", "frame": ev.frame_end, "t": ev.t_end, "channel": ev.channel,
+               "text": ev.text, "sentence": ev.sentence, "lvu": list(ev.lvus),
+               "position": ev.position, "frame_start": ev.frame_start, "t_start": ev.t_start,
+               "confidence": ev.confidence}
+        if ev.correction is not None:
+            c = ev.correction
+            out["correction"] = {"position": c.position, "measured": c.measured,
+                                 "corrected": c.corrected}
+    elif isinstance(ev, ParseError):
+        out = {"event": "error", "frame": ev.frame, "t": ev.t, "channel": ev.channel,
+               "kind": ev.kind, "reason": ev.reason, "position": ev.position,
+               "expected": ev.expected, "lvu": ev.lvu}
+    elif isinstance(ev, SessionEnded):
+        out = {"event": "session_end", "frame": ev.frame, "t": ev.t, "channel": ev.channel,
+               "messages": ev.messages, "clean": ev.clean}
+    else:  # pragma: no cover - all events handled above
+        raise TypeError(f"unknown event {ev!r}")
+    return _clean(out)
+
+
+def event_to_text(ev: ParseEvent) -> str | None:
+    """A line for people; symbols are left out (use --json or --verbose for them)."""
+    where = ""
+    if isinstance(ev, SessionStarted):
+        where = f"[{ev.channel or '-'} t={ev.t:.2f}s frame={ev.frame}]"
+        return f"{where} session started"
+    if isinstance(ev, MessageDecoded):
+        where = f"[{ev.channel or '-'} t={ev.t_end:.2f}s frame={ev.frame_end}]"
+        fix = ""
+        if ev.correction is not None:
+            c = ev.correction
+            fix = f"  (corrected symbol {c.position}: {c.measured} -> {c.corrected} LVU)"
+        return f"{where} message: {ev.text}\n    {ev.sentence}{fix}"
+    if isinstance(ev, ParseError):
+        where = f"[{ev.channel or '-'} t={ev.t:.2f}s frame={ev.frame}]"
+        got = f", received {ev.lvu} LVU" if ev.lvu is not None else ""
+        exp = f", expected {ev.expected}" if ev.expected else ""
+        pos = f" at symbol {ev.position}" if ev.position is not None else ""
+        return f"{where} error ({ev.kind}){pos}: {ev.reason}{exp}{got}"
+    if isinstance(ev, SessionEnded):
+        where = f"[{ev.channel or '-'} t={ev.t:.2f}s frame={ev.frame}]"
+        state = "cleanly" if ev.clean else "with errors"
+        return f"{where} session ended {state} ({ev.messages} message(s))"
+    if isinstance(ev, SymbolRead):
+        s = ev.symbol
+        return (f"    symbol {ev.position}: {ev.lvu} LVU ({s.raw:.2f} measured, "
+                f"confidence {s.confidence:.2f}) = {ev.group} {ev.meaning}")
+    return None
+
+
+class EventWriter:
+    """Writes parse events as JSON lines or text, flushing each line (for live use)."""
+
+    def __init__(self, stream: TextIO, as_json: bool, verbose: bool = False):
+        self.stream = stream
+        self.as_json = as_json
+        self.verbose = verbose
+
+    def write(self, ev: ParseEvent) -> None:
+        if self.as_json:
+            self.stream.write(json.dumps(event_to_json(ev)) + "\n")
+        else:
+            if isinstance(ev, SymbolRead) and not self.verbose:
+                return
+            line = event_to_text(ev)
+            if line:
+                self.stream.write(line + "\n")
+        self.stream.flush()
