@@ -48,7 +48,7 @@ def vbc_grammars() -> list[Any]:
 
 @hookspec
 def vbc_on_symbol(symbol: Any, channel: str) -> None:
-    """Called for every symbol the parser accepts (a :class:`~vbc_core.grammar.parser.SymbolRead`)."""
+    """Called for every symbol the parser accepts (a ``vbc_core.grammar.parser.SymbolRead``)."""
 
 
 @hookspec

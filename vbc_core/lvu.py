@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Union
 
 
 @dataclass(frozen=True)
@@ -86,7 +85,7 @@ class SignalLost:
     channel: str = ""
 
 
-LVUEvent = Union[Toggle, Symbol, SignalLost]
+LVUEvent = Toggle | Symbol | SignalLost
 
 
 def session(lvus: list[int], channel: str = "") -> list[LVUEvent]:

@@ -242,7 +242,8 @@ class Vector(Codec):
         if not isinstance(value, (list, tuple)):
             raise LiteralError(f"{self.name} takes a list like [90,0,0], got {value!r}")
         if self.length is not None and len(value) != self.length:
-            raise LiteralError(f"{self.name} takes exactly {self.length} elements, got {len(value)}")
+            raise LiteralError(
+                f"{self.name} takes exactly {self.length} elements, got {len(value)}")
         if self.length is None and len(value) > self.max_length:
             raise LiteralError(f"{self.name} takes at most {self.max_length} elements")
         return [self.element.check_value(v) for v in value]

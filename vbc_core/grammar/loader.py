@@ -176,9 +176,6 @@ def _is_prime(n: int) -> bool:
     return n >= 2 and all(n % d for d in range(2, int(n**0.5) + 1))
 
 
-_PLACEHOLDER = re.compile(r"^(e|a)([1-9][0-9]*)$")
-
-
 def _check_template(ck: _Checker, key: str, text: str, allowed: set[str]) -> None:
     try:
         fields = [f for _, f, _, _ in string.Formatter().parse(text) if f is not None]
@@ -186,9 +183,9 @@ def _check_template(ck: _Checker, key: str, text: str, allowed: set[str]) -> Non
         ck.err(key, f"bad template {text!r}: {exc}")
         return
     for f in fields:
-        if f not in allowed and not (_PLACEHOLDER.match(f) and "{e1}" in allowed):
-            ck.err(key, f"unknown placeholder {{{f}}} in {text!r} (allowed: "
-                        f"{', '.join(sorted(allowed))})")
+        if f not in allowed:
+            listed = ", ".join("{" + a + "}" for a in sorted(allowed)) or "none"
+            ck.err(key, f"unknown placeholder {{{f}}} in {text!r} (allowed: {listed})")
 
 
 def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
@@ -365,6 +362,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
         elif not intrinsic and "values" not in t:
             ck.err(key, "an entity that is not intrinsic needs `values` (or intrinsic = true)")
         phrase = ck.typed(t, key, "phrase", str, ename)
+        _check_template(ck, f"{key}.phrase", phrase, set())
         entities[ename] = Entity(ename, intrinsic,
                                  sym["value_types"].choice(f"{key}.values", values),
                                  phrase, ck.typed(t, key, "description", str, ""))
@@ -430,7 +428,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
             text = ck.typed(r, rkey, "text", str, "")
             if not text:
                 ck.err(f"{rkey}.text", "missing sentence text")
-            _check_template(ck, f"{rkey}.text", text, allowed or {"__none__"})
+            _check_template(ck, f"{rkey}.text", text, allowed)
             ent_m = r.get("entity", [])
             aux_m = r.get("aux", [])
             ent_m = [ent_m] if isinstance(ent_m, str) else ent_m
@@ -455,7 +453,9 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
     for nname, t in groups["atomic"].items():
         key = f"atomic.{nname}"
         ck.keys(t, key, {"lvu", "sentence", "description"})
-        atomic[nname] = AtomicNode(nname, ck.typed(t, key, "sentence", str, nname.lower()))
+        sentence = ck.typed(t, key, "sentence", str, nname.lower())
+        _check_template(ck, f"{key}.sentence", sentence, set())
+        atomic[nname] = AtomicNode(nname, sentence)
 
     # categories: every action / atomic node belongs to exactly one
     categories: dict[str, Category] = {}

@@ -154,6 +154,8 @@ def parse_message_tokens(g: Grammar, tokens: list[Token]) -> Message:
             ent = g.entities[name]
             block = None if ent.intrinsic else r.value_block(ent.values.by_name, f"{ctx} -> {name}")
             entities.append(EntityBlock(name, block))
+        if len(entities) < min(action.ea_counts):
+            r.take_name(action.entities.by_name, "EntityType", ctx)  # raises with the options
         if len(entities) not in action.ea_counts:
             tok = r.peek()
             found = f"{tok.text!r}" if tok else "the end"

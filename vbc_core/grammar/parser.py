@@ -244,7 +244,7 @@ class Parser:
             nxt = atn.step(self.g, h.state, s.lvu)
             if isinstance(nxt, atn.State):
                 new.append(_Hyp(nxt, h.corrections, h.score, len(self._buffer)))
-            if self.correct and not h.corrections:
+            if self.correct and not h.corrections and s.confidence < 1.0:
                 for alt in s.alternatives():
                     score = h.score * s.neighbour_likelihood(alt)
                     if score < self.min_score:

@@ -1,0 +1,191 @@
+"""The incremental parser, fed one LVU event at a time (the h11 way)."""
+
+from __future__ import annotations
+
+from vbc_core.grammar import (
+    MessageDecoded,
+    ParseError,
+    Parser,
+    SessionEnded,
+    SessionStarted,
+    SymbolRead,
+    encode_session,
+    lvus_of,
+    parse_session,
+)
+from vbc_core.lvu import SignalLost, Symbol, Toggle
+
+M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
+       "Nearest ; Manipulation -> Activate -> HeldS")
+
+
+def lvus(g, text):
+    return lvus_of(encode_session(g, parse_session(g, text)))
+
+
+def kinds(events):
+    return [type(e).__name__ for e in events if not isinstance(e, SymbolRead)]
+
+
+def test_messages_are_emitted_as_soon_as_complete(default_grammar):
+    g = default_grammar
+    p = Parser(g, channel="mbc")
+    assert p.expecting is None
+    assert kinds(p.feed(Toggle(t=0.0, frame=0))) == ["SessionStarted"]
+    assert p.expecting.group == "CategoryType"
+    seq = lvus(g, M13)
+    first_len = len(lvus(g, "Manipulation -> Handling -> Tool -> Nearest"))
+    emitted_at = []
+    for i, k in enumerate(seq):
+        out = p.feed(Symbol(k, t_start=i, t_end=i + 0.5, frame_start=i, frame_end=i,
+                            channel="mbc"))
+        if any(isinstance(e, MessageDecoded) for e in out):
+            emitted_at.append(i)
+    assert emitted_at[0] == first_len - 1
+    assert len(emitted_at) == 3
+    end = p.feed(Toggle(t=99.0, frame=99))
+    assert isinstance(end[-1], SessionEnded) and end[-1].clean and end[-1].messages == 3
+
+
+def test_parser_always_knows_what_comes_next(default_grammar):
+    g = default_grammar
+    p = Parser(g)
+    p.feed(Toggle())
+    groups = []
+    for k in lvus(g, "Movement -> Navigate -> Agent -> Register -> 2 -> Integer -> 50"):
+        groups.append(p.expecting.group)
+        p.feed(Symbol(k))
+    assert groups[:6] == ["CategoryType", "ActionType", "EA", "VA", "EntityType", "ValueType"]
+    assert groups[-1] == "Check"
+    assert p.expecting.group == "CategoryType"  # ready for the next message
+
+
+def test_symbol_events_say_what_they_mean(default_grammar):
+    g = default_grammar
+    p = Parser(g)
+    p.feed(Toggle())
+    reads = []
+    for k in lvus(g, "Manipulation -> Handling -> Tool -> Nearest"):
+        reads += [e for e in p.feed(Symbol(k, raw=k + 0.1, confidence=0.9)) if
+                  isinstance(e, SymbolRead)]
+    assert [r.meaning for r in reads] == ["Manipulation", "Handling", "EA=1", "VA=0", "Tool",
+                                          "Nearest", "check"]
+    assert reads[0].symbol.raw == 3.1 and reads[0].symbol.confidence == 0.9
+
+
+def test_impossible_symbol_reports_and_resynchronises(default_grammar):
+    g = default_grammar
+    p = Parser(g)
+    events = p.feed(Toggle())
+    good = lvus(g, "Atomic -> Halt")
+    for k in good:
+        events += p.feed(Symbol(k))
+    events += p.feed(Symbol(9, t_end=5.0, frame_end=150))  # no category has 9 LVU
+    err = [e for e in events if isinstance(e, ParseError)]
+    assert len(err) == 1
+    assert err[0].kind == "impossible_symbol" and err[0].lvu == 9
+    assert err[0].position == len(good) and "CategoryType" in err[0].expected
+    assert err[0].frame == 150
+    # symbols after the error are ignored until the closing toggle...
+    for k in good:
+        events += p.feed(Symbol(k))
+    events += p.feed(Toggle())
+    assert [e.text for e in events if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
+    assert isinstance(events[-1], SessionEnded) and not events[-1].clean
+    # ...and the next session decodes normally
+    out = p.feed(Toggle())
+    for k in good:
+        out += p.feed(Symbol(k))
+    assert [e.text for e in out if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
+
+
+def test_check_failure_is_an_error_without_soft_information(default_grammar):
+    g = default_grammar
+    seq = lvus(g, "Manipulation -> Handling -> Tool -> Nearest")
+    seq[-1] = seq[-1] % 5 + 1  # wrong check symbol, reported exactly (confidence 1)
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for k in seq:
+        events += p.feed(Symbol(k))
+    err = [e for e in events if isinstance(e, ParseError)]
+    assert err and err[0].kind == "check_failed"
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+
+
+def test_soft_information_picks_the_likeliest_single_correction(default_grammar):
+    g = default_grammar
+    text = "Movement -> TCPMovement -> Self -> Integer -> 20"
+    seq = lvus(g, text)
+    i = 8  # a bit symbol inside the integer
+    measured = list(seq)
+    measured[i] = seq[i] + 1
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for j, k in enumerate(measured):
+        raw = seq[i] + 0.55 if j == i else float(k)  # the decoder was unsure about this one
+        conf = 0.3 if j == i else 0.97
+        events += p.feed(Symbol(k, raw=raw, confidence=conf))
+    events += p.feed(Toggle())
+    msgs = [e for e in events if isinstance(e, MessageDecoded)]
+    assert [m.text for m in msgs] == [text]
+    assert msgs[0].correction.position == i
+    assert msgs[0].correction.measured == seq[i] + 1 and msgs[0].correction.corrected == seq[i]
+    assert list(msgs[0].lvus) == seq
+
+
+def test_exact_symbols_are_never_corrected(default_grammar):
+    g = default_grammar
+    seq = lvus(g, "Movement -> TCPMovement -> Self -> Integer -> 20")
+    seq[8] += 1
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for k in seq:
+        events += p.feed(Symbol(k))  # confidence 1.0
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+
+
+def test_session_closed_mid_message_keeps_earlier_messages(default_grammar):
+    g = default_grammar
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for k in lvus(g, "Atomic -> Yes") + [2, 1]:
+        events += p.feed(Symbol(k))
+    events += p.feed(Toggle(t=3.0))
+    assert [e.text for e in events if isinstance(e, MessageDecoded)] == ["Atomic -> Yes"]
+    err = [e for e in events if isinstance(e, ParseError)]
+    assert err[0].kind == "incomplete" and "EA" in err[0].expected
+    assert not events[-1].clean
+
+
+def test_sender_lost_ends_the_session_with_an_error(default_grammar):
+    g = default_grammar
+    p = Parser(g, channel="mbc")
+    events = p.feed(Toggle())
+    for k in lvus(g, "Atomic -> No")[:1]:
+        events += p.feed(Symbol(k))
+    events += p.feed(SignalLost("the sender left the view", t=4.0, frame=120))
+    err = [e for e in events if isinstance(e, ParseError)]
+    assert err[0].kind == "signal_lost" and err[0].frame == 120
+    assert isinstance(events[-1], SessionEnded) and not events[-1].clean
+    assert p.expecting is None
+
+
+def test_symbols_outside_a_session_are_ignored_and_close_flushes(default_grammar):
+    g = default_grammar
+    p = Parser(g)
+    assert p.feed(Symbol(3)) == []
+    p.feed(Toggle())
+    p.feed(Symbol(1))
+    out = p.close(t=9.0, frame=9)
+    assert kinds(out) == ["ParseError", "SessionEnded"]
+
+
+def test_phase1_has_no_correction(phase1_grammar):
+    p = Parser(phase1_grammar)
+    assert not p.correct
+    assert kinds(p.feed(Toggle())) == ["SessionStarted"]
+    out = []
+    for k in lvus(phase1_grammar, "Atomic -> Halt"):
+        out += p.feed(Symbol(k, confidence=0.2))
+    assert [e.text for e in out if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
+    assert isinstance(SessionStarted(0.0, None, ""), SessionStarted)
