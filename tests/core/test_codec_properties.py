@@ -136,3 +136,14 @@ def test_vector_round_trip(value):
 def test_string_round_trip(text):
     c = String("S")
     assert c.decode(c.encode(text)) == text
+
+
+def test_documented_codec_examples():
+    """The examples in docs/protocol.md section 4."""
+    assert BinaryInteger("I").encode(20) == [6, 1, 1, 2, 1, 1]
+    assert BinaryInteger("I").encode(-7) == [4, 2, 2, 2]
+    assert BinaryInteger("I").encode(0) == [1]
+    assert UnaryInteger("D", 0, 30).encode(5) == [6]
+    assert UnaryInteger("R", 1, 16).encode(3) == [3]
+    assert Vector("V", BinaryInteger("I"), 3).encode([90, 0, 0]) == [8, 1, 1, 2, 2, 1, 2, 1, 1, 1]
+    assert String("S").encode("hi") == [3, 2, 1, 2, 2]
