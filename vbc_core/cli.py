@@ -36,6 +36,7 @@ from .grammar import (
 from .grammar_files import load_grammar, resolve_grammar
 from .plugins import PluginError, get_plugin_manager
 from .report import EventWriter
+from .sources import open_frames
 
 log = logging.getLogger("vbc")
 
@@ -262,8 +263,6 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
     spec = pm.modality(modality)
     if spec.decoder is None:
         raise CLIError(f"the {modality} modality has no decoder")
-    from vbc_video.sources import open_source  # the built-in frame-source helper
-
     parser = Parser(g, channel=modality)
     events: list[Any] = []
     observe = pm.has_observers()
@@ -279,7 +278,7 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
     annotator = None
-    with open_source(source_url) as src:
+    with open_frames(source_url, pm) as src:
         decoder = spec.decoder(fps=src.fps, width=src.width, height=src.height, **config)
         bar = _progress(src.frame_count, progress)
         try:
@@ -289,9 +288,7 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
                     emit(parser.feed(lvu_event))
                 if annotate:
                     if annotator is None:
-                        from vbc_video.writer import VideoWriter
-
-                        annotator = VideoWriter(annotate, src.fps, (src.width, src.height))
+                        annotator = _video_writer(annotate, src.fps, (src.width, src.height))
                     annotator.write(decoder.annotate(frame) if hasattr(decoder, "annotate")
                                     else frame)
                 bar.update(1)
@@ -307,6 +304,12 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
     if failure is not None:
         raise CLIError(f"{failure} (decoded up to frame {last_frame})")
     return events, decoder
+
+
+def _video_writer(path: str, fps: float, size: tuple[int, int]) -> Any:
+    from vbc_video.writer import VideoWriter  # the built-in video writer (OpenCV)
+
+    return VideoWriter(path, fps, size)
 
 
 def _observe(pm: Any, ev: Any, channel: str) -> None:
@@ -524,6 +527,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except (OSError, RuntimeError, ValueError) as exc:  # bad files, ports, configs
+        if os.environ.get("VBC_DEBUG"):
+            raise
+        print(f"vbc: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     except Exception as exc:  # never a traceback for the user; VBC_DEBUG=1 shows it
         if os.environ.get("VBC_DEBUG"):
             raise
