@@ -1,0 +1,93 @@
+"""Static backgrounds: a procedural cluttered room texture or a user image.
+
+Made once per clip (the per-frame cost is a copy), deterministic for a seed. The texture has
+structure at several scales (blotches, furniture-like rectangles, shelf lines, fine grain) so
+that dense optical flow has real gradients to be fooled by, as in a lab.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import SimError
+
+log = logging.getLogger(__name__)
+
+
+def _noise_layer(rng: np.random.Generator, w: int, h: int, cells: int) -> np.ndarray:
+    """Smooth colour noise with about ``cells`` features across the width, in [0, 1]."""
+    gw = max(2, cells)
+    gh = max(2, int(round(cells * h / w)))
+    grid = rng.random((gh, gw, 3), dtype=np.float32)
+    return cv2.resize(grid, (w, h), interpolation=cv2.INTER_CUBIC)
+
+
+def _desaturate(rgb: np.ndarray, keep: float) -> np.ndarray:
+    """Pull colours towards their grey level, keeping ``keep`` of the chroma (rooms are muted)."""
+    grey = rgb.mean(axis=-1, keepdims=True)
+    return (grey + keep * (rgb - grey)).astype(np.float32)
+
+
+def texture_background(width: int, height: int, seed: int = 0) -> np.ndarray:
+    """A cluttered indoor scene texture (BGR uint8)."""
+    rng = np.random.default_rng([seed, 0xB6])
+    w, h = width, height
+    base = _desaturate(rng.uniform(0.35, 0.65, 3), 0.3)
+    img = np.empty((h, w, 3), np.float32)
+    img[:] = base
+    img += 0.25 * _desaturate(_noise_layer(rng, w, h, 6) - 0.5, 0.25)
+    img += 0.12 * _desaturate(_noise_layer(rng, w, h, 40) - 0.5, 0.25)
+    # Furniture, posters, boxes: random rectangles, some with a printed pattern.
+    for _ in range(int(rng.integers(10, 18))):
+        x0, y0 = int(rng.integers(-w // 8, w)), int(rng.integers(-h // 8, h))
+        rw, rh = int(rng.integers(w // 20, w // 3)), int(rng.integers(h // 20, h // 3))
+        colour = tuple(float(c) for c in _desaturate(rng.uniform(0.1, 0.9, 3), 0.45))
+        cv2.rectangle(img, (x0, y0), (x0 + rw, y0 + rh), colour, -1, cv2.LINE_AA)
+        if rng.random() < 0.4:
+            ink = tuple(float(c) * 0.5 for c in colour)
+            step = int(rng.integers(4, 12))
+            for yy in range(y0 + step, y0 + rh, step):
+                cv2.line(img, (x0 + 2, yy), (x0 + rw - 2, yy), ink, 1, cv2.LINE_AA)
+    # Shelf and wall edges.
+    for _ in range(int(rng.integers(3, 7))):
+        y = int(rng.integers(0, h))
+        shade = float(rng.uniform(0.05, 0.3))
+        cv2.line(img, (0, y), (w - 1, y + int(rng.integers(-8, 9))), (shade,) * 3, 2, cv2.LINE_AA)
+    for _ in range(int(rng.integers(2, 5))):
+        x = int(rng.integers(0, w))
+        cv2.line(img, (x, 0), (x, h - 1), (float(rng.uniform(0.1, 0.4)),) * 3, 3, cv2.LINE_AA)
+    # Fine grain (paint, fabric): mild and blurred so it is texture, not sensor noise.
+    grain = rng.standard_normal((h, w, 1), dtype=np.float32)
+    img += 0.04 * cv2.GaussianBlur(grain, (0, 0), 0.8)[..., None]
+    # Light falls off away from the lamp.
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    lx, ly = rng.uniform(0.2, 0.8) * w, rng.uniform(0.0, 0.4) * h
+    fall = 1.0 - 0.35 * (((xx - lx) / w) ** 2 + ((yy - ly) / h) ** 2)
+    img *= fall[..., None]
+    return np.clip(img * 255.0, 0, 255).astype(np.uint8)
+
+
+def image_background(path: str | Path, width: int, height: int) -> np.ndarray:
+    """A user image, resized (cropping to keep the aspect) to the camera size."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise SimError(f"cannot read background image {path}")
+    ih, iw = img.shape[:2]
+    scale = max(width / iw, height / ih)
+    nw, nh = max(width, int(round(iw * scale))), max(height, int(round(ih * scale)))
+    img = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
+    x0, y0 = (nw - width) // 2, (nh - height) // 2
+    return np.ascontiguousarray(img[y0 : y0 + height, x0 : x0 + width])
+
+
+def make_background(spec: str | Path, width: int, height: int, seed: int = 0) -> np.ndarray:
+    """``"texture"`` for the procedural scene, ``"plain"`` for a flat grey wall, else a path."""
+    if str(spec) == "texture":
+        return texture_background(width, height, seed)
+    if str(spec) == "plain":
+        return np.full((height, width, 3), 128, np.uint8)
+    return image_background(spec, width, height)

@@ -1,0 +1,7 @@
+"""The simulator's exception type, so callers (the CLI) can report bad options in one line."""
+
+from __future__ import annotations
+
+
+class SimError(ValueError):
+    """A simulator option or input is invalid (unknown lighting, unreadable background...)."""

@@ -1,0 +1,597 @@
+"""The camera simulator: frames of a sender following a TCP path, seen from ``distance``.
+
+``iter_frames`` yields ``(index, t, frame_bgr_uint8)`` in memory; ``render`` writes a video and
+its ground truth JSON. Per frame: copy the precomputed background, draw distractors and the
+arm on their small bounding regions at several sub-frame instants over the exposure (motion
+blur = the average of those drawings), optionally shake the camera, then apply the sensor
+(gain, shot + read noise) and an MJPEG round trip. Frame ``i`` is exposed around clip time
+``i / fps``; the trajectory starts ``lead_s`` seconds into the clip (the sender holds its
+first pose before and its last pose after).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from vbc_mbc.encoder import Trajectory
+
+from .arm import ArmModel, EffectorDrawer, SenderModel
+from .background import make_background
+from .camera import Camera
+from .distractors import Crossing, schedule
+from .errors import SimError
+from .robots import RobotDistractor, robot_schedule
+from .sensor import Lighting, Sensor, lighting_preset
+
+log = logging.getLogger(__name__)
+
+#: Frame indices are rounded from clip time; this is the rule everyone uses.
+def frame_of(t_clip: float, fps: float) -> int:
+    """Index of the frame exposed around clip time ``t_clip``."""
+    return int(round(t_clip * fps))
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Every realism knob of the simulator, with its default (see docs/simulator.md)."""
+
+    width: int = 640
+    height: int = 480
+    hfov_deg: float = 60.0
+    #: Still time before the trajectory starts and after it ends (s).
+    lead_s: float = 1.0
+    tail_s: float = 1.0
+    #: Clip length when there is no sender (trajectory None), s.
+    duration_s: float = 10.0
+    #: Window centre in px; None = chosen from the seed within ``window_jitter`` of the centre.
+    window_px: tuple[float, float] | None = None
+    window_jitter: float = 0.12
+    #: Arm base side: 1 lower right, -1 lower left.
+    arm_side: int = 1
+    elbow_follow: float = 0.35
+    #: A custom sender body (a :class:`~vbc_sim.arm.SenderModel`); None = the UR-like arm.
+    sender: SenderModel | None = None
+    #: Exposure time (s), None = the lighting preset's; capped at 1/fps.
+    exposure_s: float | None = None
+    #: Sub-frame drawings are spaced at most this many px of TCP travel apart (motion blur).
+    subsample_px: float = 0.5
+    max_subsamples: int = 16
+    #: Overrides of the lighting preset (None = preset value).
+    illumination: float | None = None
+    jpeg_quality: int | None = None
+    read_noise: float | None = None
+    #: Multiplies the sensor noise (0 disables it; for tests only).
+    noise_scale: float = 1.0
+    #: JPEG round trip of each frame (the C270 streams MJPEG).
+    compress: bool = True
+    #: Bayer (RGGB) colour filter + demosaicing: noise per photosite, as in a real webcam.
+    bayer: bool = True
+    #: Camera shake: RMS of a mean-reverting random walk of the whole image, px (0 = tripod).
+    jitter_px: float = 0.0
+    #: Fraction of distractors whose body crosses the sender's window row (right behind it).
+    distractor_window_fraction: float = 0.5
+    #: Fraction of distractors walking between the camera and the sender (they occlude it).
+    distractor_front_fraction: float = 0.0
+    #: Other robot arms doing pick-and-place behind the sender (straight strokes, stops).
+    robots: int = 0
+    #: Mains flicker of the room light: relative amplitude (0 = steady light) and frequency
+    #: (100 Hz under 50 Hz mains), integrated over each exposure; it aliases to a slow beat.
+    flicker: float = 0.0
+    flicker_hz: float = 100.0
+    #: Lens softness: Gaussian sigma (px) of the optics' blur (0 = pixel-sharp).
+    optics_blur_px: float = 0.8
+    #: Extra drawers called on the end effector at every sub-frame (e.g. an LED).
+    effector_drawers: tuple[EffectorDrawer, ...] = ()
+    #: Extra margin around the arm's bounding box for what the drawers draw (px).
+    effector_margin_px: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.lead_s < 0 or self.tail_s < 0 or self.duration_s <= 0:
+            raise SimError("lead_s/tail_s must be >= 0 and duration_s > 0")
+        if self.subsample_px <= 0 or self.max_subsamples < 1:
+            raise SimError("subsample_px must be > 0 and max_subsamples >= 1")
+        if not 0.0 <= self.flicker < 1.0 or self.flicker_hz <= 0:
+            raise SimError("flicker must be in [0, 1) and flicker_hz > 0")
+        if self.jitter_px < 0 or self.optics_blur_px < 0:
+            raise SimError("jitter_px and optics_blur_px must be >= 0")
+        for name in ("distractor_window_fraction", "distractor_front_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise SimError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.robots < 0:
+            raise SimError(f"robots must be >= 0, got {self.robots}")
+        if self.window_jitter < 0 or self.window_jitter > 0.4:
+            raise SimError(f"window_jitter must be in [0, 0.4], got {self.window_jitter}")
+        if self.exposure_s is not None and self.exposure_s < 0:
+            raise SimError(f"exposure_s must be >= 0, got {self.exposure_s}")
+        if self.sender is not None and not isinstance(self.sender, SenderModel):
+            raise SimError("sender must have bbox_px() and draw() (see vbc_sim.arm.SenderModel)")
+
+    @classmethod
+    def from_options(cls, options: dict[str, Any]) -> SimParams:
+        """Build from keyword options; unknown names are a :class:`SimError`."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(options) - names)
+        if unknown:
+            raise SimError(f"unknown simulator option(s): {', '.join(unknown)}")
+        opts = dict(options)
+        if opts.get("window_px") is not None:
+            opts["window_px"] = tuple(float(v) for v in opts["window_px"])
+        if "effector_drawers" in opts:
+            opts["effector_drawers"] = tuple(opts["effector_drawers"] or ())
+        return cls(**opts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly fields (drawers by name)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["effector_drawers"] = [getattr(d, "__name__", repr(d)) for d in self.effector_drawers]
+        out["sender"] = None if self.sender is None else type(self.sender).__name__
+        if out["window_px"] is not None:
+            out["window_px"] = list(out["window_px"])
+        return out
+
+
+@dataclass
+class GroundTruth:
+    """What a clip contains, for tests and benchmarks (written as ``<video stem>.json``)."""
+
+    fps: float
+    distance: float
+    lighting: str
+    seed: int
+    width: int
+    height: int
+    frame_count: int
+    lead_s: float
+    px_per_m: float
+    roi_centre_px: list[float]
+    meta: dict[str, Any] = field(default_factory=dict)
+    lvus: list[int] = field(default_factory=list)
+    r_c_px: float | None = None
+    d_px: float | None = None
+    lvu_px: float | None = None
+    #: One entry per symbol: symbol, lvu, direction, t_start, t_end, frame_start, frame_end.
+    shifts: list[dict[str, Any]] = field(default_factory=list)
+    #: The opening and closing cross: kind, t_start, t_end, frame_start, frame_end.
+    toggles: list[dict[str, Any]] = field(default_factory=list)
+    #: Every encoder segment with clip times and frames.
+    segments: list[dict[str, Any]] = field(default_factory=list)
+    distractors: list[dict[str, Any]] = field(default_factory=list)
+    #: Other robot arms in view: workspace centre px, depth, scale, base side.
+    robots: list[dict[str, Any]] = field(default_factory=list)
+    #: TCP position (px, mid-exposure) in every frame; empty without a sender.
+    tcp_px: list[list[float]] = field(default_factory=list)
+    options: dict[str, Any] = field(default_factory=dict)
+    video: str | None = None
+    codec: str | None = None
+
+    def to_json(self, indent: int | None = 2) -> str:
+        """The ground truth as JSON text."""
+        return json.dumps(dataclasses.asdict(self), indent=indent, default=_json_default)
+
+    def write(self, path: str | Path) -> Path:
+        """Write :meth:`to_json` to ``path``."""
+        path = Path(path)
+        path.write_text(self.to_json() + "\n")
+        return path
+
+    @classmethod
+    def from_json(cls, text: str) -> GroundTruth:
+        """Parse what :meth:`to_json` wrote."""
+        data = json.loads(text)
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+    @classmethod
+    def load(cls, path: str | Path) -> GroundTruth:
+        """Read a ground-truth JSON file."""
+        return cls.from_json(Path(path).read_text())
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if callable(obj):
+        return getattr(obj, "__name__", repr(obj))
+    raise TypeError(f"not JSON serialisable: {type(obj)}")
+
+
+def ground_truth_path(video_path: str | Path) -> Path:
+    """Where the ground truth of ``video_path`` lives: same folder and stem, ``.json``."""
+    return Path(video_path).with_suffix(".json")
+
+
+class Scene:
+    """Everything fixed for one clip, computed once: camera, background, arm, distractors."""
+
+    def __init__(
+        self, trajectory: Trajectory | Any | None, *, distance: float = 3.0,
+        lighting: str | Lighting | None = "nominal", fps: float = 30.0,
+        background: str | Path | None = "texture", distractors: int = 0, seed: int = 0,
+        params: SimParams | None = None,
+    ) -> None:
+        if not 0.2 <= distance <= 20.0:
+            raise SimError(f"distance must be in [0.2, 20] m, got {distance}")
+        if not 1.0 <= fps <= 240.0:
+            raise SimError(f"fps must be in [1, 240], got {fps}")
+        if int(distractors) < 0:
+            raise SimError(f"distractors must be >= 0, got {distractors}")
+        p = params or SimParams()
+        trajectory = _as_path(trajectory)
+        lighting = "nominal" if lighting is None else lighting
+        background = "texture" if background is None else background
+        self.params, self.trajectory = p, trajectory
+        self.distance, self.fps, self.seed = float(distance), float(fps), int(seed)
+        self.lighting = lighting_preset(
+            lighting, illumination=p.illumination, jpeg_quality=p.jpeg_quality,
+            read_noise=p.read_noise, exposure_s=p.exposure_s,
+        )
+        self.exposure = min(self.lighting.exposure_s, 1.0 / self.fps)
+        self.camera = Camera(p.width, p.height, p.hfov_deg)
+        self.px_per_m = self.camera.px_per_m(self.distance)
+        rng = np.random.default_rng([self.seed, 0x5CE])
+        if p.window_px is not None:
+            self.window_px = (float(p.window_px[0]), float(p.window_px[1]))
+        else:
+            jx, jy = rng.uniform(-p.window_jitter, p.window_jitter, 2)
+            self.window_px = (p.width / 2 + jx * p.width, p.height / 2 + jy * p.height)
+        self.arm: SenderModel = p.sender or ArmModel(side=p.arm_side, elbow_follow=p.elbow_follow)
+        self.background = make_background(background, p.width, p.height, self.seed)
+        self.background_name = str(background)
+        if trajectory is not None:
+            self.t0 = float(trajectory.t[0])
+            span = trajectory.duration
+        else:
+            self.t0, span = 0.0, p.duration_s
+        self.clip_duration = p.lead_s + span + (p.tail_s if trajectory is not None else 0.0)
+        self.frame_count = max(1, int(math.floor(self.clip_duration * self.fps + 1e-9)) + 1)
+        self.crossings: list[Crossing] = schedule(
+            int(distractors), self.clip_duration, seed=self.seed, fx=self.camera.fx,
+            width=p.width, height=p.height, sender_distance=self.distance,
+            roi_centre=self.window_px, window_fraction=p.distractor_window_fraction,
+            front_fraction=p.distractor_front_fraction,
+        )
+        self.robots: list[RobotDistractor] = robot_schedule(
+            int(p.robots), self.clip_duration, seed=self.seed, fx=self.camera.fx,
+            width=p.width, height=p.height, sender_distance=self.distance,
+            sender_window_px=self.window_px if trajectory is not None else None,
+        )
+        self._layers = {
+            front: (
+                [c for c in self.crossings if c.in_front == front],
+                np.array([c.t_start for c in self.crossings if c.in_front == front]),
+                np.array([c.t_end for c in self.crossings if c.in_front == front]),
+            )
+            for front in (False, True)
+        }
+        #: Lens blur kernel radius; a drawn box is re-blurred from 2 radii around it.
+        self._blur_r = int(math.ceil(3.0 * p.optics_blur_px))
+        self.background_soft = self._soften(self.background)
+
+    # -- geometry ----------------------------------------------------------------------
+
+    def to_px(self, xy: np.ndarray) -> np.ndarray:
+        """Window-plane metres -> frame pixels."""
+        xy = np.asarray(xy, np.float64)
+        u = self.window_px[0] + self.px_per_m * xy[..., 0]
+        v = self.window_px[1] - self.px_per_m * xy[..., 1]
+        return np.stack([u, v], axis=-1)
+
+    def clip_time(self, traj_time: float) -> float:
+        """Clip time of a trajectory time."""
+        return traj_time - self.t0 + self.params.lead_s
+
+    # -- rendering ---------------------------------------------------------------------
+
+    def _soften(self, img: np.ndarray) -> np.ndarray:
+        """The lens blur of a whole image (BORDER_REFLECT_101 at the frame edges)."""
+        if self.params.optics_blur_px <= 0:
+            return img.copy()
+        k = 2 * self._blur_r + 1
+        return cv2.GaussianBlur(img, (k, k), self.params.optics_blur_px)
+
+    def frames(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        """Yield ``(index, t, frame)`` for the whole clip (new arrays, safe to keep)."""
+        p = self.params
+        jitter_rng = np.random.default_rng([self.seed, 0x717])
+        sensor = Sensor(self.lighting, p.width, p.height, noise_scale=p.noise_scale,
+                        compress=p.compress, seed=self.seed, bayer=p.bayer)
+        sharp = np.empty_like(self.background)
+        soft = np.empty_like(self.background)
+        shake = np.zeros(2)
+        for i in range(self.frame_count):
+            t = i / self.fps
+            np.copyto(sharp, self.background)
+            rects = [self._draw_body(sharp, t, r.arm, r.path, 0.0, r.to_px, r.px_per_m)
+                     for r in self.robots]
+            rects += self._draw_distractors(sharp, t, front=False)
+            if self.trajectory is not None:
+                rects.append(self._draw_body(
+                    sharp, t, self.arm, self.trajectory, self.t0 - p.lead_s, self.to_px,
+                    self.px_per_m, p.effector_drawers, p.effector_margin_px))
+            rects += self._draw_distractors(sharp, t, front=True)
+            frame = self._soften_rects(sharp, soft, rects)
+            if p.jitter_px > 0:
+                frame = self._shake(frame, shake, jitter_rng)
+            yield i, t, sensor.apply(frame, i, self._light(t))
+
+    def _light(self, t: float) -> float:
+        """Relative scene light over the exposure around ``t`` (1.0 without flicker)."""
+        a, f = self.params.flicker, self.params.flicker_hz
+        if a <= 0:
+            return 1.0
+        w = 2.0 * math.pi * f
+        phase = self.seed % 97 * 0.1
+        if self.exposure <= 0:
+            return 1.0 + a * math.sin(w * t + phase)
+        # mean of 1 + a sin(w s + phase) over [t - e/2, t + e/2]
+        e = self.exposure
+        return 1.0 + a * math.sin(w * t + phase) * math.sin(w * e / 2) / (w * e / 2)
+
+    def _soften_rects(
+        self, sharp: np.ndarray, soft: np.ndarray, rects: list[tuple[int, int, int, int] | None]
+    ) -> np.ndarray:
+        """The lens blur of ``sharp``: the pre-blurred background plus re-blurred drawn boxes.
+
+        Exact (equal to blurring the whole frame): drawing changes pixels only inside a box,
+        so only the box grown by the kernel radius ``r`` changes, and those pixels are blurred
+        from a crop grown by ``2 r``, so the crop's own border never reaches them.
+        """
+        if self.params.optics_blur_px <= 0:
+            return sharp
+        np.copyto(soft, self.background_soft)
+        h, w = sharp.shape[:2]
+        r = self._blur_r
+        k = 2 * r + 1
+        sigma = self.params.optics_blur_px
+        for box in rects:
+            if box is None:
+                continue
+            x0, y0, x1, y1 = box
+            ex0, ey0 = max(0, x0 - 2 * r), max(0, y0 - 2 * r)
+            ex1, ey1 = min(w, x1 + 2 * r), min(h, y1 + 2 * r)
+            blurred = cv2.GaussianBlur(sharp[ey0:ey1, ex0:ex1], (k, k), sigma)
+            ix0, iy0, ix1, iy1 = max(0, x0 - r), max(0, y0 - r), min(w, x1 + r), min(h, y1 + r)
+            soft[iy0:iy1, ix0:ix1] = blurred[iy0 - ey0 : iy1 - ey0, ix0 - ex0 : ix1 - ex0]
+        return soft
+
+    def _exposure_times(self, t: float, n: int) -> np.ndarray:
+        if n <= 1 or self.exposure <= 0:
+            return np.array([t])
+        return t + self.exposure * (np.arange(n) / (n - 1) - 0.5)
+
+    def _draw_distractors(
+        self, frame: np.ndarray, t: float, front: bool
+    ) -> list[tuple[int, int, int, int] | None]:
+        crossings, starts, ends = self._layers[front]
+        if not crossings:
+            return []
+        half = self.exposure / 2
+        active = np.flatnonzero((starts <= t + half) & (ends >= t - half))
+        rects = []
+        for k in active:
+            c = crossings[int(k)]
+            blur_px = abs(c.speed_px) * self.exposure
+            n = self._n_sub(blur_px)
+            times = self._exposure_times(t, n)
+            rects.append(_blur_draw(frame, c.bbox_px(float(times[0]), float(times[-1])), times,
+                                    lambda canvas, ox, oy, ts, c=c: c.draw(canvas, ox, oy, ts)))
+        return rects
+
+    def _n_sub(self, travel_px: float) -> int:
+        return int(min(self.params.max_subsamples,
+                       max(1, math.ceil(travel_px / self.params.subsample_px) + 1)))
+
+    def _draw_body(
+        self, frame: np.ndarray, t: float, body: SenderModel, path: Trajectory, offset: float,
+        to_px: Callable[[np.ndarray], np.ndarray], px_per_m: float,
+        drawers: Sequence[EffectorDrawer] = (), margin_px: float = 0.0,
+    ) -> tuple[int, int, int, int] | None:
+        """Draw an arm whose TCP follows ``path`` (path time = clip time + ``offset``)."""
+        tau = t + offset
+        probe = path.position(tau + self.exposure * np.array([-0.5, -0.25, 0.0, 0.25, 0.5]))
+        travel = float(np.sum(np.linalg.norm(np.diff(probe, axis=0), axis=1))) * px_per_m
+        times = self._exposure_times(t, self._n_sub(travel))
+        tcp = path.position(times + offset)
+        box = body.bbox_px(tcp, to_px, px_per_m, 3.0 + margin_px)
+        tcp_at = {float(ts): tcp[j] for j, ts in enumerate(times)}
+        dt = self.exposure / len(times)
+
+        def draw(canvas: np.ndarray, ox: float, oy: float, ts: float) -> None:
+            off = np.array([ox, oy])
+            body.draw(canvas, tcp_at[float(ts)], lambda m: to_px(m) - off, px_per_m,
+                      ts + offset, drawers, dt)
+
+        return _blur_draw(frame, box, times, draw)
+
+    def _shake(self, frame: np.ndarray, off: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Mean-reverting random walk of the image position (a desk-mounted webcam).
+
+        ``off`` is the walk's state, updated in place.
+        """
+        a = 0.8
+        off *= a
+        off += math.sqrt(1 - a * a) * self.params.jitter_px * rng.standard_normal(2)
+        m = np.array([[1.0, 0.0, off[0]], [0.0, 1.0, off[1]]], np.float32)
+        return cv2.warpAffine(frame, m, (frame.shape[1], frame.shape[0]),
+                              flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT101)
+
+    # -- ground truth ------------------------------------------------------------------
+
+    def ground_truth(self, meta: dict[str, Any] | None = None) -> GroundTruth:
+        """The facts of this clip (independent of the frames, so it is exact)."""
+        p = self.params
+        gt = GroundTruth(
+            fps=self.fps, distance=self.distance, lighting=self.lighting.name, seed=self.seed,
+            width=p.width, height=p.height, frame_count=self.frame_count, lead_s=p.lead_s,
+            px_per_m=self.px_per_m, roi_centre_px=[self.window_px[0], self.window_px[1]],
+            meta=dict(meta or {}), options=p.to_dict(),
+        )
+        gt.options.update(background=self.background_name, exposure_s=self.exposure,
+                          lighting=dataclasses.asdict(self.lighting))
+        gt.distractors = [
+            {"kind": c.kind, "t_start": c.t_start, "t_end": c.t_end, "height_px": c.height_px,
+             "crosses_window": c.crosses_window, "in_front": c.in_front} for c in self.crossings
+        ]
+        gt.robots = [
+            {"window_px": list(r.window_px), "depth_m": r.depth, "px_per_m": r.px_per_m,
+             "side": r.arm.side} for r in self.robots
+        ]
+        traj = self.trajectory
+        if traj is None:
+            return gt
+        gt.lvus = list(traj.lvus)
+        clip_t = np.arange(self.frame_count) / self.fps
+        track = self.to_px(traj.position(clip_t - p.lead_s + self.t0))
+        gt.tcp_px = np.round(track, 2).tolist()
+        if traj.params is not None:
+            mp = traj.params
+            gt.r_c_px = mp.r_c * self.px_per_m
+            gt.d_px = mp.d * self.px_per_m
+            gt.lvu_px = mp.lvu_length * self.px_per_m
+        for seg in traj.segments:
+            a, b = self.clip_time(seg.t0), self.clip_time(seg.t1)
+            rec = seg.to_dict()
+            rec.update(t_start=a, t_end=b, frame_start=frame_of(a, self.fps),
+                       frame_end=frame_of(b, self.fps))
+            gt.segments.append(rec)
+            if seg.kind == "symbol":
+                gt.shifts.append({k: rec[k] for k in ("symbol", "lvu", "direction", "t_start",
+                                                      "t_end", "frame_start", "frame_end")})
+        for kind, name in (("tc_open", "open"), ("tc_close", "close")):
+            parts = [s for s in gt.segments if s["kind"] == kind]
+            if parts:
+                gt.toggles.append({
+                    "kind": name, "t_start": parts[0]["t_start"], "t_end": parts[-1]["t_end"],
+                    "frame_start": parts[0]["frame_start"], "frame_end": parts[-1]["frame_end"],
+                })
+        return gt
+
+
+def _as_path(path: Any) -> Trajectory | None:
+    """A Trajectory from anything with ``t`` (N,) and ``xy`` (N, 2) (e.g. an executed path)."""
+    if path is None or isinstance(path, Trajectory):
+        return path
+    if hasattr(path, "t") and hasattr(path, "xy"):
+        try:
+            return Trajectory(t=np.asarray(path.t), xy=np.asarray(path.xy))
+        except ValueError as exc:
+            raise SimError(f"invalid path to render: {exc}") from exc
+    raise SimError(f"cannot render a {type(path).__name__}: it needs t and xy arrays")
+
+
+def _blur_draw(
+    frame: np.ndarray, box: tuple[float, float, float, float], times: np.ndarray,
+    draw: Callable[[np.ndarray, float, float, float], None],
+) -> tuple[int, int, int, int] | None:
+    """Draw at each of ``times`` over the same background crop and average (motion blur).
+
+    Returns the pixel box drawn in (x0, y0, x1, y1), None when it is outside the frame.
+    """
+    h, w = frame.shape[:2]
+    x0, y0 = max(0, int(math.floor(box[0]))), max(0, int(math.floor(box[1])))
+    x1, y1 = min(w, int(math.ceil(box[2]))), min(h, int(math.ceil(box[3])))
+    if x1 <= x0 or y1 <= y0:
+        return None
+    crop = frame[y0:y1, x0:x1]
+    n = len(times)
+    if n == 1:
+        canvas = np.ascontiguousarray(crop)
+        draw(canvas, float(x0), float(y0), float(times[0]))
+        crop[...] = canvas
+        return (x0, y0, x1, y1)
+    base = crop.copy()
+    canvas = np.empty_like(base)
+    acc = np.zeros(base.shape, np.uint16)
+    for ts in times:
+        np.copyto(canvas, base)
+        draw(canvas, float(x0), float(y0), float(ts))
+        acc += canvas
+    acc += n // 2
+    acc //= n
+    crop[...] = acc
+    return (x0, y0, x1, y1)
+
+
+def iter_frames(
+    trajectory: Trajectory | None, *, distance: float = 3.0, lighting: str = "nominal",
+    fps: float = 30.0, background: str | Path = "texture", distractors: int = 0, seed: int = 0,
+    **params: Any,
+) -> Iterator[tuple[int, float, np.ndarray]]:
+    """Frames ``(index, t, bgr_uint8)`` of a sender following ``trajectory`` (None: no sender).
+
+    ``params`` are :class:`SimParams` fields. Deterministic for a given seed.
+    """
+    scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
+                  background=background, distractors=distractors, seed=seed,
+                  params=SimParams.from_options(params))
+    return scene.frames()
+
+
+def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, Path, str]:
+    """mp4v for .mp4/.m4v/.mov, MJPG otherwise; falls back to MJPG .avi if mp4v is missing."""
+    attempts: list[tuple[Path, str]] = []
+    if out.suffix.lower() in (".mp4", ".m4v", ".mov"):
+        attempts.append((out, "mp4v"))
+        attempts.append((out.with_suffix(".avi"), "MJPG"))
+    else:
+        attempts.append((out, "MJPG"))
+    for path, codec in attempts:
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), fps, size)
+        if writer.isOpened():
+            if path != out:
+                log.warning("mp4v unavailable; writing MJPG to %s", path)
+            return writer, path, codec
+        writer.release()
+    raise SimError(f"cannot open a video writer for {out}")
+
+
+def render(
+    trajectory: Trajectory | None, out_path: str | Path, *, meta: dict[str, Any] | None = None,
+    distance: float = 3.0, lighting: str = "nominal", fps: float = 30.0,
+    background: str | Path = "texture", distractors: int = 0, seed: int = 0, **params: Any,
+) -> GroundTruth:
+    """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``."""
+    out = Path(out_path)
+    if not out.parent.exists():
+        raise SimError(f"output folder {out.parent} does not exist")
+    if out.suffix.lower() == ".json" or not out.suffix:
+        raise SimError(f"video path needs a video extension (.mp4, .avi), got {out.name!r}")
+    scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
+                  background=background, distractors=distractors, seed=seed,
+                  params=SimParams.from_options(params))
+    gt = scene.ground_truth(meta)
+    writer, path, codec = _open_writer(out, scene.fps, (scene.params.width, scene.params.height))
+    try:
+        for _, _, frame in scene.frames():
+            writer.write(frame)
+    finally:
+        writer.release()
+    gt.video, gt.codec = str(path), codec
+    gt.write(ground_truth_path(out))
+    log.info("rendered %d frames to %s (%s)", gt.frame_count, path, codec)
+    return gt
+
+
+def as_trajectory(session: Any, motion: dict[str, Any] | None = None) -> Trajectory | None:
+    """Accept a Trajectory, a waypoint CSV path, None, or LVUs (ints / Symbols) to encode."""
+    from vbc_mbc.encoder import encode, read_waypoints_csv
+    from vbc_mbc.params import MotionParams
+
+    if session is None or isinstance(session, Trajectory):
+        return session
+    if isinstance(session, (str, Path)):
+        return read_waypoints_csv(session)
+    if isinstance(session, Sequence):
+        return encode(list(session), MotionParams.from_mapping(motion))
+    raise SimError(f"cannot simulate a {type(session).__name__}; give LVUs or a Trajectory")
