@@ -95,3 +95,12 @@ def test_console_script_runs_without_traceback():
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
     assert "error at symbol" in proc.stderr
+
+
+def test_frame_source_urls():
+    from vbc_core.sources import split_source
+
+    assert split_source("clip.mp4") == ("file", "clip.mp4")
+    assert split_source("camera:2") == ("camera", 2)
+    assert split_source(0) == ("camera", 0)
+    assert split_source("rtsp://host/stream") == ("rtsp", "host/stream")
