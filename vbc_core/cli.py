@@ -164,7 +164,7 @@ def cmd_encode(args: argparse.Namespace) -> int:
         print(f"LVU ({len(lvus)} symbols, {sum(lvus)} LVU): {','.join(map(str, lvus))}")
         if "modality" in out:
             summary = out["modality"]
-            dur = summary.get("duration")
+            dur = summary.get("duration_s", summary.get("duration"))
             if dur is not None:
                 print(f"{summary['name']}: {dur:.2f} s")
         if written:

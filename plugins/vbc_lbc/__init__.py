@@ -1,0 +1,1 @@
+"""Light-based communication (LBC): LVU <-> LED pulse bursts. See docs/protocol-lbc.md."""

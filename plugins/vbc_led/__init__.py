@@ -1,0 +1,1 @@
+"""The serial LED actuator, its line protocol and firmware. See docs/led-firmware.md."""

@@ -1,0 +1,553 @@
+"""Frames -> LVU events for light-based communication (LBC).
+
+Pipeline per frame: an HSV in-range mask for the LED's colour and a saturation-blind mask for
+its blown-out core; every core blob with the LED's colour around it is a light (white lamps
+have no coloured fringe, coloured surfaces no saturated core). Lights are tracked, and each
+track gets an on/off sample per frame. A track's samples become runs whose edges are placed
+halfway between the frames either side (so timing comes from the video's timestamps, not an
+assumed frame rate), runs become bursts split at dark runs surely longer than the IPI
+threshold, and bursts become ToggleCommunications (TC: long pulses) or symbols (LVU = pulses
+per burst). Until a TC is seen every light in the whole frame is tracked; once one has
+signalled TC the decoder locks on it and looks only at a window around it until the closing
+TC, a loss of signal, or the end of the stream.
+
+Soft information: ``Symbol.raw`` is the LVU count the burst's total duration implies and
+``Symbol.confidence`` the worst fit of any pulse, gap, the whole burst and the IPI after it to
+the nominal timing, allowing for the frame-quantisation uncertainty of each edge.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+
+from .params import LedParams
+
+log = logging.getLogger(__name__)
+
+#: Decoder options a ``--config`` TOML may set (LED timing/colour come from LedParams).
+DECODER_DEFAULTS: dict[str, Any] = {
+    "v_min": 100,
+    "s_min": 60,
+    "core_v": 230,
+    "min_area": 3,
+    "min_color_px": 3,
+    "min_core_px": 2,
+    "track_radius": 10.0,
+    "window": 32,
+    "max_tracks": 32,
+    "lost_after": 0.0,
+}
+
+
+class LbcDecodeError(ValueError):
+    """Input the LBC decoder cannot use (not a BGR image, time going backwards...)."""
+
+
+@dataclass
+class _Run:
+    """A stretch of constant LED state; ``unc`` is the summed half-widths of its two edges."""
+
+    on: bool
+    start: float
+    end: float
+    unc: float
+    frame_start: int
+    frame_end: int
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+
+@dataclass
+class _Burst:
+    pulses: list[_Run]
+    gaps: list[_Run]
+    #: Seconds of darkness after the last pulse (>= the IPI threshold unless truncated) and
+    #: its uncertainty; a tail shorter than the IPI lowers the confidence.
+    tail: float
+    frame: int
+    tail_unc: float = 0.0  # 0: the dark had not ended (timeout, end of stream)
+    #: The dark before the first pulse ``(seconds, uncertainty)``, if it was measured.
+    head: tuple[float, float] | None = None
+
+
+class _Channel:
+    """One light's on/off samples -> runs -> bursts. Pure bookkeeping, O(1) per frame."""
+
+    def __init__(self, params: LedParams, max_on: float) -> None:
+        self.p = params
+        self.max_on = max_on
+        self.state: bool | None = None
+        self.prev_t = 0.0
+        self.prev_frame = 0
+        self.run_start: float | None = None
+        self.start_unc = 0.0
+        self.run_frame = 0
+        self.pulses: list[_Run] = []
+        self.gaps: list[_Run] = []
+        self.steady = False
+        self.head: tuple[float, float] | None = None
+        #: A burst is closed at the latest once the dark has lasted this long for sure.
+        self.timeout = params.ipi + params.pulse + params.gap
+
+    def begin(self, on: bool, t: float, index: int, known_start: float | None) -> None:
+        """First sample; ``known_start`` is the time the state began if known (else unknown)."""
+        self.state, self.prev_t, self.prev_frame = on, t, index
+        self.run_start, self.run_frame = known_start, index
+        self.start_unc = 0.0 if known_start is None else t - known_start
+
+    def dark_for(self, t: float) -> float:
+        """Seconds the light has surely been off at ``t`` (0 if it is on)."""
+        if self.state or self.run_start is None:
+            return 0.0
+        return t - self.run_start - self.start_unc
+
+    def sample(self, on: bool, t: float, index: int) -> _Burst | None:
+        """Feed one frame's state; returns a burst once the dark after it is known.
+
+        The burst is closed when the light returns after a dark longer than the IPI threshold
+        (a shorter dark is a gap), or once the dark has surely lasted an IPI plus a pulse
+        period (the sender paused or the session ended). The dark's length, compared with the
+        IPI, goes into the confidence: too short and the IPI may have been a long gap, too long
+        and a pulse may have been lost next to it.
+        """
+        if self.state is None:
+            self.begin(on, t, index, None)
+            return None
+        burst = None
+        if on != self.state:
+            edge = 0.5 * (self.prev_t + t)
+            half = 0.5 * (t - self.prev_t)
+            if self.run_start is not None:
+                run = _Run(self.state, self.run_start, edge, self.start_unc + half,
+                           self.run_frame, self.prev_frame)
+                if not run.on and self.pulses and run.duration >= self.p.off_threshold:
+                    burst = self._close(index, run.duration, run.unc)
+                else:
+                    self._completed(run)
+                if not run.on and not self.pulses:
+                    self.head = (run.duration, run.unc)  # the dark before the next burst
+            else:
+                self._reset()
+                self.head = None
+            self.state, self.run_start, self.start_unc, self.run_frame = on, edge, half, index
+        self.prev_t, self.prev_frame = t, index
+        if self.state and self.run_start is not None and t - self.run_start > self.max_on:
+            if not self.steady:
+                self.steady = True
+                self._reset()
+        if not self.state and self.pulses and self.dark_for(t) >= self.timeout:
+            return self._close(index, self.dark_for(t), 0.0)
+        return burst
+
+    def flush(self, t: float, index: int) -> _Burst | None:
+        """End of stream: the pending burst, if any, with whatever dark followed it."""
+        if not self.state and self.pulses:
+            return self._close(index, self.dark_for(t), 0.0)
+        return None
+
+    def _close(self, index: int, tail: float, tail_unc: float) -> _Burst:
+        burst = _Burst(self.pulses, self.gaps, tail, index, tail_unc, self.head)
+        self._reset()
+        self.head = None
+        return burst
+
+    def _reset(self) -> None:
+        self.pulses, self.gaps = [], []
+
+    def _completed(self, run: _Run) -> None:
+        if run.on:
+            self.steady = False
+            if run.duration > self.max_on:
+                self._reset()
+            else:
+                self.pulses.append(run)
+        elif self.pulses and run.duration < self.p.off_threshold:
+            self.gaps.append(run)
+
+
+def _fit(error: float, allowance: float, margin: float) -> float:
+    """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
+    return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
+
+
+def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
+    """``(kind, lvu, raw, confidence)`` with kind ``"tc"`` or ``"symbol"``."""
+    durations = [r.duration for r in burst.pulses]
+    longs = sum(d >= p.on_threshold for d in durations)
+    tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
+    if longs >= p.tc_pulses and longs == len(durations):
+        return "tc", 0, float(longs), 1.0
+    if len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse:
+        return "tc", 0, 1.0, 0.5  # a TC whose inner gap was lost
+    period = p.pulse + p.gap
+    scores: list[float] = []
+    lvu = 0
+    for run in burst.pulses:
+        n = max(1, int(round((run.duration + p.gap) / period - 0.25)))
+        nominal = n * p.pulse + (n - 1) * p.gap
+        scores.append(_fit(run.duration - nominal, run.unc, p.on_threshold - p.pulse))
+        if n > 1:  # pulses that ran together: the count is a guess
+            scores.append(0.3)
+        lvu += n
+    for run in burst.gaps:
+        scores.append(_fit(run.duration - p.gap, run.unc, p.off_threshold - p.gap))
+    span = burst.pulses[-1].end - burst.pulses[0].start
+    raw = (span + p.gap) / period
+    span_unc = (burst.pulses[0].unc + burst.pulses[-1].unc) / (2.0 * period)
+    scores.append(_fit(raw - lvu, span_unc, 0.5))
+    by_span = max(1, int(round(raw)))
+    if by_span != lvu and abs(raw - lvu) > 0.5 + span_unc:
+        # the count and the duration disagree: a pulse lost to dropped frames inside the
+        # burst still leaves the burst its length, so the duration is the better witness
+        lvu = by_span
+        scores.append(0.3)
+    if burst.tail < p.off_threshold:  # the stream ended before the IPI completed
+        scores.append(max(0.0, burst.tail / p.off_threshold))
+    elif burst.tail < p.ipi:  # an IPI, but a short one: was it a long gap?
+        scores.append(_fit(burst.tail - p.ipi, burst.tail_unc, p.ipi - p.off_threshold))
+        if burst.tail_unc > 0:  # within the frames' uncertainty of the threshold: a toss-up
+            scores.append(min(1.0, (burst.tail - p.off_threshold) / burst.tail_unc))
+    elif burst.tail_unc > 0:  # a measured IPI longer than nominal: a last pulse lost in it?
+        scores.append(_fit(burst.tail - p.ipi, burst.tail_unc, period))
+    if burst.head is not None and burst.head[0] > p.ipi:  # ...or a first pulse lost?
+        scores.append(_fit(burst.head[0] - p.ipi, burst.head[1], period))
+    return "symbol", lvu, raw, min(scores)
+
+
+@dataclass
+class _Track:
+    x: float
+    y: float
+    r: float
+    channel: _Channel
+    last_on: float
+    info: dict = field(default_factory=dict)
+    area: float = 0.0  # smoothed core area (px)
+
+
+class LbcDecoder:
+    """Decodes an LED's TC / burst pattern from BGR frames (``vbc_core.interfaces.Decoder``).
+
+    Options are :class:`LedParams` fields (pulse, gap, ipi, tc_pulse, color, hues...) and the
+    keys of :data:`DECODER_DEFAULTS`: HSV thresholds (``v_min``/``s_min`` for coloured pixels,
+    ``core_v`` for the saturated core; a blob needs ``min_color_px`` coloured and
+    ``min_core_px`` core pixels), blob size limits, the tracking radius (px), the locked
+    window's half-size (px) and ``lost_after`` (s of darkness inside a session that mean the
+    sender is gone; 0 means 2.5 IPI, at least 1 s).
+    """
+
+    channel = "lbc"
+
+    def __init__(self, params: LedParams | None = None, **options: Any) -> None:
+        opts = dict(DECODER_DEFAULTS)
+        led_opts = {k: v for k, v in options.items() if k not in DECODER_DEFAULTS}
+        opts.update({k: v for k, v in options.items() if k in DECODER_DEFAULTS})
+        if params is None:
+            params = LedParams.from_options(**led_opts)
+        elif led_opts:
+            raise LbcDecodeError(f"unknown LBC decoder option(s): {', '.join(sorted(led_opts))}")
+        self.params = params
+        self.v_min = int(opts["v_min"])
+        self.s_min = int(opts["s_min"])
+        self.core_v = int(opts["core_v"])
+        self.min_area = int(opts["min_area"])
+        self.min_color_px = int(opts["min_color_px"])
+        self.min_core_px = int(opts["min_core_px"])
+        self.track_radius = float(opts["track_radius"])
+        self.window = int(opts["window"])
+        self.max_tracks = int(opts["max_tracks"])
+        lost = opts["lost_after"]
+        self.lost_after = float(lost) if lost else max(2.5 * params.ipi, 1.0)
+        if self.lost_after <= params.ipi + params.pulse + params.gap:
+            raise LbcDecodeError(
+                f"lost_after ({self.lost_after} s) must exceed an IPI plus a pulse period"
+            )
+        self.max_on = (
+            params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
+            + params.tc_pulse
+        )
+        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.core_v)):
+            raise LbcDecodeError("HSV thresholds must be within 0..255")
+        self._ranges = [
+            (np.array([lo, self.s_min, self.v_min], np.uint8), np.array([hi, 255, 255], np.uint8))
+            for lo, hi in params.hue_ranges
+        ]
+        self._tracks: list[_Track] = []
+        self._locked: _Track | None = None
+        self._symbols: list[Symbol] = []
+        self._prev_t: float | None = None
+        self._index = -1
+        self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+
+    # -- detection -------------------------------------------------------------------------
+
+    def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
+
+        The position is the centroid of the saturated core, not of the whole blob: noise and
+        bloom make the coloured fringe ragged, the core is stable.
+        """
+        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        color = cv2.inRange(hsv, self._ranges[0][0], self._ranges[0][1])
+        for lo, hi in self._ranges[1:]:
+            color |= cv2.inRange(hsv, lo, hi)
+        _, core = cv2.threshold(cv2.extractChannel(hsv, 2), self.core_v - 1, 255, cv2.THRESH_BINARY)
+        mask = cv2.dilate(color | core, self._kernel)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        nc, core_labels, core_stats, core_cents = cv2.connectedComponentsWithStats(
+            core, connectivity=8
+        )
+        if n <= 1 or nc <= 1:
+            return np.empty((0, 4)), core
+        # each core blob is one light (two lights whose blooms touch stay two); its colour is
+        # that of the bloom around it, i.e. of the mask component holding it
+        cy, cx = np.nonzero(core)
+        _, first = np.unique(core_labels[cy, cx], return_index=True)
+        parent = labels[cy[first], cx[first]]  # for core labels 1..nc-1, in order
+        color_px = np.bincount(labels[color > 0], minlength=n)[parent]
+        core_px = core_stats[1:, cv2.CC_STAT_AREA]
+        keep = (
+            (core_px >= self.min_core_px)
+            & (color_px >= self.min_color_px)
+            & (stats[parent, cv2.CC_STAT_AREA] >= self.min_area)
+        )
+        if not keep.any():
+            return np.empty((0, 4)), core
+        cents = core_cents[1:][keep]
+        dets = np.column_stack(
+            (cents[:, 0] + ox, cents[:, 1] + oy, core_px[keep], color_px[keep])
+        ).astype(np.float64)
+        return dets, core
+
+    def _match(
+        self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
+    ) -> tuple[list[bool], set[int]]:
+        """Which tracks are lit this frame, and which detections belong to a track.
+
+        A track is lit if the core mask is set within 2 px of it (robust when its bloom merges
+        with a neighbour's), or if a light's core lies within ``track_radius`` and nearer to it
+        than to any other track (it moved). Its position follows that light unless the light is
+        much bigger than the track's own core (two lights merged into one blob).
+        """
+        lit = [False] * len(tracks)
+        claimed: set[int] = set()
+        if not tracks:
+            return lit, claimed
+        h, w = core.shape[:2]
+        pos = np.array([(tr.x, tr.y) for tr in tracks])
+        for ti, tr in enumerate(tracks):
+            x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
+            if 0 <= x < w and 0 <= y < h:
+                lit[ti] = bool(core[max(y - 2, 0) : y + 3, max(x - 2, 0) : x + 3].any())
+        if len(dets):
+            dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
+            owner = np.argmin(dist, axis=1)
+            near = dist[np.arange(len(dets)), owner] <= self.track_radius
+            claimed = {int(di) for di in np.flatnonzero(near)}
+            for ti, tr in enumerate(tracks):
+                mine = np.flatnonzero(near & (owner == ti))
+                if not mine.size:
+                    continue
+                di = int(mine[np.argmin(dist[mine, ti])])
+                area = float(dets[di, 2])
+                merged = tr.area > 0 and area > 2.5 * tr.area
+                # the size estimate may only grow boundedly (a first, half-exposed frame shows
+                # a small core; a merged blob is transient)
+                grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
+                tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
+                tr.r = math.sqrt(tr.area / math.pi)
+                if merged:
+                    continue  # neither its centre nor its size is this light's
+                lit[ti] = True
+                tr.x = 0.5 * (tr.x + float(dets[di, 0]))
+                tr.y = 0.5 * (tr.y + float(dets[di, 1]))
+        return lit, claimed
+
+    # -- the Decoder protocol -------------------------------------------------------------
+
+    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
+        """Consume one frame (BGR uint8) taken at ``t`` seconds; return completed events."""
+        if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[2] != 3:
+            raise LbcDecodeError("the LBC decoder needs BGR frames (H x W x 3 arrays)")
+        if frame.dtype != np.uint8:
+            raise LbcDecodeError(f"the LBC decoder needs uint8 frames, got {frame.dtype}")
+        t = float(t)
+        if not math.isfinite(t) or (self._prev_t is not None and t <= self._prev_t):
+            raise LbcDecodeError(f"frame times must increase: {t} after {self._prev_t}")
+        events: list[LVUEvent] = []
+        prev_t = self._prev_t
+        self._prev_t, self._index = t, index
+        if prev_t is not None and t - prev_t > self.lost_after:
+            # timing across a hole in the video means nothing: start over
+            if self._locked is not None:
+                events.append(self._lose(f"no frames for {t - prev_t:.2f} s", t, index))
+            self._tracks = []
+        if self._locked is not None:
+            events.extend(self._process_locked(frame, t, index))
+        else:
+            events.extend(self._process_search(frame, t, index, prev_t))
+        return events
+
+    def finish(self) -> list[LVUEvent]:
+        """Flush at the end of the stream (a pending burst; an unterminated session)."""
+        events: list[LVUEvent] = []
+        if self._locked is not None and self._prev_t is not None:
+            burst = self._locked.channel.flush(self._prev_t, self._index)
+            if burst is not None:
+                events.extend(self._locked_burst(burst))
+            if self._locked is not None:
+                events.append(
+                    self._lose("stream ended inside a session", self._prev_t, self._index)
+                )
+        self._tracks = []
+        return events
+
+    # -- inspection (``vbc decode --plot`` / ``--annotate``) --------------------------------
+
+    def trace(self) -> list[dict[str, Any]]:
+        """One row per symbol decoded: ``measured`` (raw LVU), ``lvu``, ``confidence``, ``t``."""
+        return [
+            {"measured": s.raw, "lvu": s.lvu, "confidence": s.confidence, "t": s.t_start}
+            for s in self._symbols
+        ]
+
+    def annotate(self, frame: np.ndarray) -> np.ndarray:
+        """A copy of ``frame`` showing the tracked lights, or the locked window and LED state."""
+        out = frame.copy()
+        if self._locked is not None:
+            tr = self._locked
+            half = int(tr.info.get("window", self.window))
+            on = bool(tr.channel.state)
+            colour = (0, 255, 0) if on else (0, 160, 255)
+            x, y = int(tr.x), int(tr.y)
+            cv2.rectangle(out, (x - half, y - half), (x + half, y + half), colour, 1)
+            label = f"LBC {'ON' if on else 'off'} {len(tr.channel.pulses)}"
+            cv2.putText(out, label, (max(x - half, 0), max(y - half - 4, 10)),
+                        cv2.FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv2.LINE_AA)
+        else:
+            for tr in self._tracks:
+                cv2.circle(out, (int(tr.x), int(tr.y)), int(tr.r) + 4, (255, 200, 0), 1)
+        return out
+
+    # -- search mode: whole frame, every bright coloured blob ------------------------------
+
+    def _process_search(
+        self, frame: np.ndarray, t: float, index: int, prev_t: float | None
+    ) -> list[LVUEvent]:
+        dets, core = self._detect(frame, 0, 0)
+        tracks = self._tracks
+        lit, claimed = self._match(tracks, dets, core, 0, 0)
+        events: list[LVUEvent] = []
+        lock: tuple[_Track, _Burst] | None = None
+        for tr, on in zip(tracks, lit, strict=True):
+            if on:
+                tr.last_on = t
+            burst = tr.channel.sample(on, t, index)
+            if burst is not None and lock is None:
+                kind, *_ = _interpret_burst(burst, self.params)
+                if kind == "tc":
+                    lock = (tr, burst)
+        for di in range(len(dets)):
+            if di in claimed:
+                continue
+            if len(tracks) >= self.max_tracks:  # full: forget the light dark the longest
+                tracks.remove(min(tracks, key=lambda tr: tr.last_on))
+            ch = _Channel(self.params, self.max_on)
+            # the whole frame was searched last time, so a new blob lit up since then; one
+            # lit in the very first frame has an unknown start
+            ch.begin(True, t, index, None if prev_t is None else 0.5 * (prev_t + t))
+            x, y, area = float(dets[di, 0]), float(dets[di, 1]), float(dets[di, 2])
+            tracks.append(_Track(x, y, math.sqrt(area / math.pi), ch, t, area=area))
+        self._tracks = [tr for tr in tracks if t - tr.last_on <= self.lost_after]
+        if lock is not None:
+            tr, burst = lock
+            self._locked = tr
+            self._tracks = []
+            half = int(max(self.window, 4 * tr.r + self.track_radius))
+            tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
+                       "window": half}
+            log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
+            events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
+                                 info=dict(tr.info)))
+        return events
+
+    # -- locked mode: a window around the LED only -----------------------------------------
+
+    def _process_locked(self, frame: np.ndarray, t: float, index: int) -> list[LVUEvent]:
+        tr = self._locked
+        assert tr is not None
+        h, w = frame.shape[:2]
+        half = tr.info.get("window", self.window)
+        x0, y0 = max(int(tr.x) - half, 0), max(int(tr.y) - half, 0)
+        x1, y1 = min(int(tr.x) + half + 1, w), min(int(tr.y) + half + 1, h)
+        on = False
+        if x1 > x0 and y1 > y0:
+            dets, core = self._detect(frame[y0:y1, x0:x1], x0, y0)
+            on = self._match([tr], dets, core, x0, y0)[0][0]
+        if on:
+            tr.last_on = t
+        events: list[LVUEvent] = []
+        burst = tr.channel.sample(on, t, index)
+        if burst is not None:
+            events.extend(self._locked_burst(burst))
+        if self._locked is not None:
+            if tr.channel.steady:
+                events.append(self._lose("LED lit steadily (not the LBC rhythm)", t, index))
+            elif t - tr.last_on > self.lost_after:
+                events.append(self._lose(f"LED dark for {t - tr.last_on:.2f} s", t, index))
+        return events
+
+    def _locked_burst(self, burst: _Burst) -> list[LVUEvent]:
+        kind, lvu, raw, conf = _interpret_burst(burst, self.params)
+        first, last = burst.pulses[0], burst.pulses[-1]
+        if kind == "tc":
+            info: dict = {}
+            if self._locked is not None:  # where the LED is now (it may have moved)
+                info = {**self._locked.info,
+                        "center": (round(self._locked.x, 1), round(self._locked.y, 1))}
+            self._locked = None
+            log.debug("LBC: session closed at %.3f s", last.end)
+            return [Toggle(t=last.end, frame=burst.frame, channel=self.channel, info=info)]
+        symbol = Symbol(
+            lvu=lvu,
+            raw=round(raw, 4),
+            confidence=round(conf, 4),
+            t_start=first.start,
+            t_end=last.end,
+            frame_start=first.frame_start,
+            frame_end=last.frame_end,
+            channel=self.channel,
+        )
+        self._symbols.append(symbol)
+        return [symbol]
+
+    def _lose(self, reason: str, t: float, index: int) -> SignalLost:
+        log.info("LBC: signal lost: %s", reason)
+        self._locked = None
+        self._tracks = []
+        return SignalLost(reason=reason, t=t, frame=index, channel=self.channel)
+
+
+def make_decoder(
+    fps: float | None = None,
+    width: int | None = None,
+    height: int | None = None,
+    **options: Any,
+) -> LbcDecoder:
+    """Factory for ``ModalitySpec.decoder``: LedParams fields and DECODER_DEFAULTS keys.
+
+    ``fps``, ``width`` and ``height`` (what the CLI knows of the source) are accepted and not
+    needed: timing comes from each frame's timestamp and the search covers any frame size.
+    """
+    del fps, width, height
+    return LbcDecoder(**options)

@@ -1,0 +1,34 @@
+"""Registers the light modality (LBC): LVU -> LED schedule, frames -> LVU events, benchmark."""
+
+from __future__ import annotations
+
+from vbc_core.hookspecs import hookimpl
+from vbc_core.interfaces import ModalitySpec
+
+from .bench import bench
+from .decoder import DECODER_DEFAULTS, make_decoder
+from .encoder import encode
+from .params import LedParams
+
+
+def decoder_defaults() -> dict:
+    """Everything a ``--config`` TOML may set for LBC decoding: LED timing/colour + detection."""
+    out = LedParams().to_dict()
+    out.pop("lead_in")
+    out.pop("tail")
+    out.update(DECODER_DEFAULTS)
+    return out
+
+
+@hookimpl
+def vbc_modalities() -> list[ModalitySpec]:
+    return [
+        ModalitySpec(
+            name="lbc",
+            description="light: bursts of LED pulses (LVU = pulses), IPI between symbols",
+            encoder=encode,
+            decoder=make_decoder,
+            decoder_defaults=decoder_defaults(),
+            bench=bench,
+        )
+    ]
