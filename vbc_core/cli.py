@@ -263,7 +263,13 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
     spec = pm.modality(modality)
     if spec.decoder is None:
         raise CLIError(f"the {modality} modality has no decoder")
-    parser = Parser(g, channel=modality)
+    parsers: dict[str, Parser] = {}  # one per channel: hybrid decoders speak on two
+
+    def parser_for(channel: str) -> Parser:
+        if channel not in parsers:
+            parsers[channel] = Parser(g, channel=channel)
+        return parsers[channel]
+
     events: list[Any] = []
     observe = pm.has_observers()
 
@@ -285,7 +291,7 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             for index, t, frame in src:
                 last_t, last_frame = t, index
                 for lvu_event in decoder.process(frame, t, index):
-                    emit(parser.feed(lvu_event))
+                    emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
                 if annotate:
                     if annotator is None:
                         annotator = _video_writer(annotate, src.fps, (src.width, src.height))
@@ -299,8 +305,9 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             if annotator is not None:
                 annotator.close()
         for lvu_event in decoder.finish():
-            emit(parser.feed(lvu_event))
-    emit(parser.close(last_t, last_frame))
+            emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+    for p in parsers.values():
+        emit(p.close(last_t, last_frame))
     if failure is not None:
         raise CLIError(f"{failure} (decoded up to frame {last_frame})")
     return events, decoder
