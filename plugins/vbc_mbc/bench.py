@@ -1,0 +1,307 @@
+"""The MBC benchmark: the paper's Table 1 protocol on simulated clips.
+
+13 messages x distances 1-5 m x nominal / dim light x without / with distractors, each clip
+rendered by ``vbc_sim`` and decoded by :class:`~vbc_mbc.decoder.MBCDecoder`. Per message:
+shifts, shift accuracy at 1-3 m and 1-5 m, message accuracy (opened, every symbol right,
+closed). Overall figures, decoder speed (full-frame search vs ROI, DIS and Farneback side by
+side on the same clip, one OpenCV thread) and a distractor-only run that must open no
+session. ``quick`` runs a small subset. Truth comes from the simulator's ground truth: a
+decoded symbol is matched to the true shift it overlaps most in time.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.lvu import SignalLost, Symbol, Toggle
+
+from .config import MBCDecoderConfig
+from .decoder import MBCDecoder
+from .encoder import encode
+from .params import MotionParams
+
+log = logging.getLogger(__name__)
+
+#: Shift counts of the paper's 13 messages (Table 1).
+TABLE1_SHIFTS = (25, 36, 4, 22, 6, 18, 4, 10, 17, 5, 4, 2, 14)
+DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
+QUICK_DISTANCES = (1.0, 3.0, 5.0)
+LIGHTINGS = ("nominal", "dim")
+
+
+class BenchError(ValueError):
+    """Bad benchmark input (an empty message list, a symbol that is not an LVU count)."""
+
+
+def default_messages(seed: int = 7) -> list[tuple[str, list[int], str]]:
+    """Stand-in messages with Table 1's shift counts and LVU values 1-5 (seeded).
+
+    The lead replaces these with the grammar's 13 messages; any LVU lists work.
+    """
+    rng = np.random.default_rng(seed)
+    return [(f"M{i + 1:02d}", [int(k) for k in rng.integers(1, 6, n)], "")
+            for i, n in enumerate(TABLE1_SHIFTS)]
+
+
+def _match(truth: list[dict], symbols: list[Symbol]) -> list[int | None]:
+    """For each true shift, the decoded LVU that overlaps it most in frames (or None)."""
+    pairs = []
+    for i, s in enumerate(truth):
+        for j, d in enumerate(symbols):
+            if d.frame_start is None or d.frame_end is None:
+                continue
+            ov = min(s["frame_end"], d.frame_end) - max(s["frame_start"], d.frame_start)
+            if ov > 0:
+                pairs.append((ov, i, j))
+    pairs.sort(reverse=True)
+    got: list[int | None] = [None] * len(truth)
+    used: set[int] = set()
+    for _, i, j in pairs:
+        if got[i] is None and j not in used:
+            got[i] = symbols[j].lvu
+            used.add(j)
+    return got
+
+
+def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
+    """Decode frames; events plus time spent per mode (search / ROI)."""
+    dec = MBCDecoder(config)
+    events: list[Any] = []
+    t_search = t_roi = 0.0
+    n_search = n_roi = 0
+    for index, t, frame in frames:
+        locked = dec.locked
+        t0 = time.perf_counter()
+        events.extend(dec.process(frame, t, index))
+        dt = time.perf_counter() - t0
+        if locked:
+            t_roi += dt
+            n_roi += 1
+        else:
+            t_search += dt
+            n_search += 1
+    events.extend(dec.finish())
+    return {"events": events, "trace": dec.trace(), "t_search": t_search, "n_search": n_search,
+            "t_roi": t_roi, "n_roi": n_roi}
+
+
+def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
+    """Shift and message correctness of one decoded clip."""
+    symbols = [e for e in events if isinstance(e, Symbol)]
+    opens = [e for e in events if isinstance(e, Toggle) and e.info.get("opens")]
+    closes = [e for e in events if isinstance(e, Toggle) and not e.info.get("opens")]
+    lost = [e for e in events if isinstance(e, SignalLost)]
+    want = [s["lvu"] for s in truth]
+    got = _match(truth, symbols)
+    correct = sum(1 for a, b in zip(want, got, strict=True) if a == b)
+    message_ok = (len(opens) == 1 and len(closes) == 1 and not lost
+                  and [s.lvu for s in symbols] == want)
+    return {"shifts": len(want), "correct": correct, "message_ok": message_ok,
+            "decoded": [s.lvu for s in symbols], "expected": want,
+            "raw": [round(float(s.raw or 0.0), 3) for s in symbols],
+            "opened": len(opens), "closed": len(closes),
+            "lost": [e.reason for e in lost]}
+
+
+def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
+          seed: int, fps: float, motion: MotionParams, duration: float | None = None
+          ) -> tuple[Any, list[dict]]:
+    from vbc_sim.render import Scene, SimParams
+
+    traj = encode(lvus, motion) if lvus is not None else None
+    params = SimParams(duration_s=duration) if duration else SimParams()
+    scene = Scene(traj, distance=distance, lighting=lighting, fps=fps, distractors=distractors,
+                  seed=seed, params=params)
+    truth = scene.ground_truth().shifts if traj is not None else []
+    return scene.frames(), truth
+
+
+def _fps(n: int, t: float) -> float | None:
+    return round(n / t, 1) if t > 0 and n > 0 else None
+
+
+def _pct(num: int, den: int) -> float | None:
+    return round(100.0 * num / den, 2) if den else None
+
+
+def run_bench(quick: bool = False, out: str | None = None,
+              messages: Sequence[tuple[str, Sequence[int], str]] | None = None,
+              progress: bool = False, config: MBCDecoderConfig | dict | None = None,
+              distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
+              distractor_seconds: float | None = None, **_: Any) -> dict:
+    """Run the benchmark; returns (and writes to ``out`` as JSON) the results."""
+    cfg = (config if isinstance(config, MBCDecoderConfig)
+           else MBCDecoderConfig.from_mapping(config))
+    msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
+            for n, lv, tx in (messages if messages is not None else default_messages())]
+    if not msgs:
+        raise BenchError("the benchmark needs at least one message")
+    if quick:
+        msgs = sorted(msgs, key=lambda m: len(m[1]))[:3]
+    dists = tuple(distances) if distances else (QUICK_DISTANCES if quick else DISTANCES)
+    distractor_levels = (0, 2)
+    motion = MotionParams()
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    started = time.perf_counter()
+    try:
+        clips = []
+        speed = {"search": [0.0, 0], "roi": [0.0, 0]}
+        total = len(msgs) * len(dists) * len(LIGHTINGS) * len(distractor_levels)
+        k = 0
+        for mi, (name, lvus, _text) in enumerate(msgs):
+            for dist in dists:
+                for light in LIGHTINGS:
+                    for nd in distractor_levels:
+                        k += 1
+                        frames, truth = _clip(lvus, dist, light, nd, seed + 1000 * mi + k,
+                                              fps, motion)
+                        res = decode_clip(frames, cfg)
+                        sc = score_clip(truth, res["events"])
+                        speed["search"][0] += res["t_search"]
+                        speed["search"][1] += res["n_search"]
+                        speed["roi"][0] += res["t_roi"]
+                        speed["roi"][1] += res["n_roi"]
+                        clips.append({"message": name, "distance": dist, "lighting": light,
+                                      "distractors": nd, **sc})
+                        if progress:
+                            sys.stderr.write(
+                                f"[{k}/{total}] {name} {dist:g} m {light} distractors={nd}: "
+                                f"{sc['correct']}/{sc['shifts']} shifts, message "
+                                f"{'ok' if sc['message_ok'] else 'WRONG'}\n")
+        result = _summarise(msgs, clips, dists)
+        result["speed"] = {
+            "dis": {"full_frame_fps": _fps(speed["search"][1], speed["search"][0]),
+                    "roi_fps": _fps(speed["roi"][1], speed["roi"][0]),
+                    "source": "every benchmark clip"},
+        }
+        result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, seed)
+        secs = distractor_seconds or (60.0 if quick else 600.0)
+        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, seed, progress)
+        result["config"] = cfg.to_dict()
+        result["protocol"] = {"distances_m": list(dists), "lightings": list(LIGHTINGS),
+                              "distractors": list(distractor_levels), "fps": fps,
+                              "quick": quick, "opencv_threads": 1,
+                              "messages": {n: lv for n, lv, _ in msgs}}
+        result["clips"] = clips
+        result["wall_seconds"] = round(time.perf_counter() - started, 1)
+    finally:
+        cv2.setNumThreads(threads)
+    if out:
+        Path(out).write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
+               dists: Sequence[float]) -> dict:
+    def acc(rows: list[dict]) -> float | None:
+        return _pct(sum(r["correct"] for r in rows), sum(r["shifts"] for r in rows))
+
+    def macc(rows: list[dict]) -> float | None:
+        return _pct(sum(1 for r in rows if r["message_ok"]), len(rows))
+
+    near = [d for d in dists if d <= 3.0]
+    per_message = []
+    for name, lvus, text in msgs:
+        rows = [c for c in clips if c["message"] == name]
+        nom = [c for c in rows if c["lighting"] == "nominal"]
+        per_message.append({
+            "message": name, "text": text, "shifts": len(lvus),
+            "shift_accuracy_1_3m": acc([c for c in nom if c["distance"] in near]),
+            "shift_accuracy_1_5m": acc(nom),
+            "shift_accuracy_dim_1_5m": acc([c for c in rows if c["lighting"] == "dim"]),
+            "message_accuracy": macc(rows),
+        })
+    nominal = [c for c in clips if c["lighting"] == "nominal"]
+    dim = [c for c in clips if c["lighting"] == "dim"]
+    overall = {
+        "shift_accuracy_nominal_1_3m": acc([c for c in nominal if c["distance"] in near]),
+        "shift_accuracy_nominal_1_5m": acc(nominal),
+        "shift_accuracy_dim_1_5m": acc(dim),
+        "shift_accuracy_all": acc(clips),
+        "message_accuracy": macc(clips),
+        "message_accuracy_nominal": macc(nominal),
+        "message_accuracy_dim": macc(dim),
+        "by_distance": {f"{d:g}": {"nominal": acc([c for c in nominal if c["distance"] == d]),
+                                   "dim": acc([c for c in dim if c["distance"] == d])}
+                        for d in dists},
+        "with_distractors": acc([c for c in clips if c["distractors"] > 0]),
+        "without_distractors": acc([c for c in clips if c["distractors"] == 0]),
+        "clips": len(clips),
+    }
+    return {"overall": overall, "messages": per_message}
+
+
+def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
+                        fps: float, motion: MotionParams, seed: int) -> dict:
+    """DIS vs Farneback on the same clip (the longest message at 3 m, nominal)."""
+    name, lvus, _ = max(msgs, key=lambda m: len(m[1]))
+    out: dict[str, Any] = {"clip": f"{name} 3 m nominal"}
+    frames = None
+    for method in ("dis", "farneback"):
+        f, truth = _clip(lvus, 3.0, "nominal", 0, seed + 77, fps, motion)
+        frames = frames or list(f)
+        res = decode_clip(iter(frames), replace(cfg, flow=method))
+        sc = score_clip(truth, res["events"])
+        out[method] = {"full_frame_fps": _fps(res["n_search"], res["t_search"]),
+                       "roi_fps": _fps(res["n_roi"], res["t_roi"]),
+                       "correct": sc["correct"], "shifts": sc["shifts"],
+                       "message_ok": sc["message_ok"]}
+    return out
+
+
+def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
+                     seed: int, progress: bool) -> dict:
+    """People and machines crossing an empty view: no session may open."""
+    n_dis = max(1, int(math.ceil(seconds / 10.0)) * 2)
+    frames, _ = _clip(None, 3.0, "nominal", n_dis, seed + 999, fps, motion, duration=seconds)
+    res = decode_clip(frames, cfg)
+    ev = res["events"]
+    opened = sum(1 for e in ev if isinstance(e, Toggle) and e.info.get("opens"))
+    symbols = sum(1 for e in ev if isinstance(e, Symbol))
+    if progress:
+        sys.stderr.write(f"distractor-only {seconds:g} s: {opened} sessions opened, "
+                         f"{symbols} symbols\n")
+    return {"seconds": seconds, "distractors": n_dis, "sessions_opened": opened,
+            "symbols": symbols, "full_frame_fps": _fps(res["n_search"], res["t_search"]),
+            "passed": opened == 0 and symbols == 0}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m vbc_mbc.bench [--quick] [--out F] [--config F.toml] [--distances 1,3]``."""
+    import argparse
+    import tomllib
+
+    ap = argparse.ArgumentParser(prog="python -m vbc_mbc.bench", description=__doc__)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out")
+    ap.add_argument("--config", help="TOML file of decoder parameters")
+    ap.add_argument("--distances", help="comma-separated metres, e.g. 1,3,5")
+    ap.add_argument("--messages", type=int, help="only the first N messages")
+    ap.add_argument("--distractor-seconds", type=float)
+    args = ap.parse_args(argv)
+    config = None
+    if args.config:
+        with open(args.config, "rb") as fh:
+            config = tomllib.load(fh)
+    msgs = default_messages()[: args.messages] if args.messages else None
+    dists = [float(x) for x in args.distances.split(",")] if args.distances else None
+    res = run_bench(quick=args.quick, out=args.out, messages=msgs, progress=True, config=config,
+                    distances=dists, distractor_seconds=args.distractor_seconds)
+    print(json.dumps({k: res[k] for k in ("overall", "speed", "distractor_only")}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

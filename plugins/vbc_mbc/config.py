@@ -1,0 +1,160 @@
+"""The MBC decoder's parameters: one frozen dataclass with documented defaults.
+
+Pixel quantities are in pixels (per frame) of the *full-resolution* input, whatever the
+search downscale; the decoder converts. ``from_mapping`` builds it from a ``--config`` TOML
+table and rejects unknown keys, so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .params import MotionParams
+
+_MOTION = MotionParams()
+
+
+class DecoderConfigError(ValueError):
+    """A decoder parameter is unknown or out of range."""
+
+
+@dataclass(frozen=True)
+class MBCDecoderConfig:
+    """Tuning of the MBC decoder (defaults fit a 640x480 camera at 1-5 m)."""
+
+    # -- optical flow
+    #: "dis" (fast default) or "farneback" (the seeds' method).
+    flow: str = "dis"
+    #: Downscale of the full-frame search for a sender (1/2: 4x fewer pixels).
+    search_scale: float = 0.5
+    #: DIS preset and finest pyramid level for the search and inside the ROI.
+    search_preset: str = "ultrafast"
+    search_finest_scale: int = 1
+    roi_preset: str = "ultrafast"
+    roi_finest_scale: int = 0
+    #: Gaussian blur of the grey frames before the flow (sigma, px of the flow image; 0: off).
+    pre_blur: float = 1.0
+    # -- change gate (drops DIS's invented flow on flat, noisy background)
+    #: Frames between the two images differenced, and the threshold in noise sigmas.
+    gate_lag: int = 3
+    gate_k: float = 2.0
+    # -- segmentation (flow -> blobs)
+    #: Flow magnitude (px/frame) above which a pixel moves.
+    threshold: float = 0.2
+    #: Gaussian blur of the magnitude before thresholding (sigma, px).
+    blur_sigma: float = 1.0
+    open_size: int = 3
+    close_size: int = 5
+    #: Smallest blob (px^2).
+    min_area: int = 12
+    #: Inside the ROI: "peak" measures the fastest part of the blob (the tool, not the
+    #: whole arm); "mean" is the seeds' mean over the blob.
+    measure: str = "peak"
+    peak_fraction: float = 0.8
+    # -- tracking and shifts
+    #: Tracking threshold T_t (px) between a track's centre and a new blob.
+    t_t: float = 22.5
+    #: A track survives this long without a blob (s).
+    track_gap: float = 1.0
+    #: Below this speed (px/frame) the sender is still; this many still frames end a stroke.
+    v_stop: float = 0.12
+    stop_frames: int = 2
+    #: Angle-shift threshold T_theta (rad) on the sum of the last 3 angle differences.
+    t_theta: float = math.pi / 2
+    #: In a session, strokes shorter than this fraction of the cross stroke d are jitter
+    #: around a dwell, not strokes (the shortest real stroke is d).
+    min_stroke: float = 0.6
+    # -- ToggleCommunications
+    cross_angle_tolerance_deg: float = 30.0
+    cross_length_tolerance: float = 0.45
+    cross_min_straightness: float = 0.75
+    cross_max_residual: float = 0.3
+    #: Plausible cross stroke length d (px).
+    cross_min_d: float = 2.5
+    cross_max_d: float = 160.0
+    # -- protocol geometry (must match the sender's MotionParams)
+    alpha: float = _MOTION.alpha
+    lvu_per_d: float = _MOTION.lvu_per_d
+    r_c: float = _MOTION.r_c
+    #: Inside the window, flow faster than this (m/s at the sender's plane, scaled by the
+    #: measured cross) is not the sender: the protocol caps the TCP at 0.25 m/s, people
+    #: walking behind it move faster. 0 disables the cap.
+    max_sender_speed: float = 0.32
+    # -- the communication window
+    #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent
+    #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever
+    #: it is on the circle, or the clipped blob under-measures the arcs.
+    roi_margin: float = 0.45
+    roi_pad: float = 2.0
+    #: An arc's points stay within this fraction of R from the circle.
+    arc_tolerance: float = 0.4
+    #: A stroke ending closer than this fraction of R to the centre is the lead-out.
+    lead_out_radius: float = 0.62
+    #: Refine one LVU with the lead-in (a straight stroke of R = d / alpha) besides the cross.
+    calibrate_with_lead_in: bool = True
+    #: Weight per unit length of the cross's path against the lead-in's in that refinement.
+    cross_weight: float = 0.25
+    #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at
+    #: the lock are noise (a dwelling sender must read as still).
+    min_blob_fraction: float = 0.2
+    #: Strokes that fit nothing before the lock is released.
+    max_junk: int = 2
+    #: No motion for this long (s) in a session: the sender is lost.
+    lost_timeout: float = 2.0
+    #: Seconds of frames kept to re-measure the cross at full resolution.
+    buffer_seconds: float = 6.0
+
+    def __post_init__(self) -> None:
+        if self.flow not in ("dis", "farneback"):
+            raise DecoderConfigError(f"flow must be 'dis' or 'farneback', got {self.flow!r}")
+        if self.measure not in ("mean", "peak"):
+            raise DecoderConfigError(f"measure must be 'mean' or 'peak', got {self.measure!r}")
+        if not 0.05 <= self.search_scale <= 1.0:
+            raise DecoderConfigError(f"search_scale must be in [0.05, 1], got {self.search_scale}")
+        for name in ("threshold", "t_t", "v_stop", "lost_timeout", "lvu_per_d", "buffer_seconds"):
+            if not getattr(self, name) > 0:
+                raise DecoderConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.alpha < 1.0:
+            raise DecoderConfigError(f"alpha must be in (0, 1), got {self.alpha}")
+        if self.gate_lag < 1 or self.gate_k < 0 or self.pre_blur < 0:
+            raise DecoderConfigError("gate_lag must be >= 1, gate_k and pre_blur >= 0")
+        if self.stop_frames < 1 or self.max_junk < 0:
+            raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any] | None) -> MBCDecoderConfig:
+        """Build from a mapping (TOML table); unknown keys or wrong types are an error."""
+        if mapping is None:
+            return cls()
+        if not isinstance(mapping, Mapping):
+            raise DecoderConfigError(
+                f"decoder config must be a table, got {type(mapping).__name__}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(mapping) - set(fields))
+        if unknown:
+            raise DecoderConfigError(f"unknown mbc decoder parameter(s): {', '.join(unknown)}")
+        values: dict[str, Any] = {}
+        for key, value in mapping.items():
+            default = getattr(cls, key)
+            if isinstance(default, bool) or isinstance(value, bool):
+                ok = isinstance(value, type(default))
+            elif isinstance(default, int):
+                ok = isinstance(value, int)
+            elif isinstance(default, float):
+                ok = isinstance(value, (int, float))
+                value = float(value) if ok else value
+            else:
+                ok = isinstance(value, type(default))
+            if not ok:
+                raise DecoderConfigError(f"mbc decoder parameter {key} must be a "
+                                         f"{type(default).__name__}, got {value!r}")
+            values[key] = value
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of every parameter (the modality's ``decoder_defaults``)."""
+        return dataclasses.asdict(self)

@@ -1,0 +1,499 @@
+"""The MBC decoder: video frames -> ToggleCommunications / Symbol / SignalLost events.
+
+Two modes. *Search*: DIS flow on a downscaled full frame, blobs tracked as OFCs, each
+track's motion cut into strokes; a track whose last seven strokes form a geometrically valid
+cross becomes the sender. *Locked*: only a window around the communication circle is
+processed, at full resolution; the cross is first re-measured from buffered frames with the
+very same window and measure as the arcs (so one LVU and the arcs agree), then each stroke is
+classified by where it runs relative to the circle: the lead-in (centre -> circle), arcs
+(symbols: rho / LVU rounded), the lead-out (circle -> cross top) and the closing cross,
+which ends the session. A sender that stops moving or makes strokes that fit nothing
+releases the lock with a :class:`~vbc_core.lvu.SignalLost` instead of garbage.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+
+from .config import MBCDecoderConfig
+from .flow import FlowEngine
+from .gate import ChangeGate, estimate_noise
+from .ofc import BlobExtractor, BlobParams, OFCTracker, Track
+from .shifts import ShiftDetector, ShiftParams, Stroke
+from .toggle import CrossFit, CrossParams, lvu_magnitude, match_cross, roi_radius
+
+log = logging.getLogger(__name__)
+
+CHANNEL = "mbc"
+
+
+class DecoderInputError(ValueError):
+    """A frame the decoder cannot use (not an image, wrong size, time going backwards)."""
+
+
+@dataclass
+class _Lock:
+    """The state of an open session with one sender."""
+
+    track_id: int
+    #: Window in full-resolution pixels: x0, y0, x1, y1, and the circle centre in it.
+    box: tuple[int, int, int, int]
+    centre: np.ndarray
+    d: float
+    radius: float
+    unit: float
+    detector: ShiftDetector
+    #: Integrated sender position relative to the circle centre (px, image axes).
+    pos: np.ndarray
+    gate: ChangeGate
+    #: Smallest blob (measured pixels) that can be the sender: smaller ones are noise.
+    min_n: int = 0
+    #: Fastest plausible sender flow (px/frame), from the protocol's speed cap and the cross.
+    max_v: float | None = None
+    prev: np.ndarray | None = None
+    phase: str = "lead_in"
+    last_motion_t: float = 0.0
+    junk: int = 0
+    closing: list[Stroke] = field(default_factory=list)
+    marks: deque = field(default_factory=lambda: deque(maxlen=8))
+
+
+class MBCDecoder:
+    """Implements :class:`vbc_core.interfaces.Decoder` for the motion modality."""
+
+    channel = CHANNEL
+
+    def __init__(self, config: MBCDecoderConfig | None = None, **options: Any) -> None:
+        if config is not None and options:
+            raise TypeError("pass either a config object or keyword options, not both")
+        self.cfg = config or MBCDecoderConfig.from_mapping(options)
+        c = self.cfg
+        s = c.search_scale
+        self._search_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale)
+        self._roi_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale)
+        blob = dict(blur_sigma=c.blur_sigma, open_size=c.open_size, close_size=c.close_size)
+        self._search_blobs = BlobExtractor(BlobParams(
+            threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
+            floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
+            **blob))
+        self._roi_blobs = BlobExtractor(BlobParams(
+            threshold=c.threshold, min_area=c.min_area, floor=0.25 * c.threshold,
+            measure=c.measure, peak_fraction=c.peak_fraction, **blob))
+        self._shift_params = ShiftParams(v_stop=c.v_stop, stop_frames=c.stop_frames,
+                                         t_theta=c.t_theta)
+        self._cross_params = CrossParams(
+            angle_tolerance_deg=c.cross_angle_tolerance_deg,
+            length_tolerance=c.cross_length_tolerance,
+            min_straightness=c.cross_min_straightness, max_residual=c.cross_max_residual,
+            min_d=c.cross_min_d, max_d=c.cross_max_d)
+        self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
+        self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
+        self._shape: tuple[int, int] | None = None
+        self._prev_small: np.ndarray | None = None
+        self._last_t = -math.inf
+        self._buffer: deque[tuple[int, float, np.ndarray]] = deque()
+        self._lock: _Lock | None = None
+        self._trace: list[dict] = []
+        self._flow_vis: np.ndarray | None = None
+        self.frames_search = 0
+        self.frames_roi = 0
+
+    # -- public API ---------------------------------------------------------------------
+
+    @property
+    def locked(self) -> bool:
+        """Whether a session with a sender is open."""
+        return self._lock is not None
+
+    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
+        """Consume one frame; returns the events it completed."""
+        grey = self._grey(frame, t)
+        events: list[LVUEvent] = []
+        if self._lock is None:
+            self._search(grey, t, index, events)
+        else:
+            self._locked_step(grey, t, index, events)
+        return events
+
+    def finish(self) -> list[LVUEvent]:
+        """End of stream: an open session is reported lost (it never closed)."""
+        events: list[LVUEvent] = []
+        if self._lock is not None:
+            stroke = self._lock.detector.flush()
+            if stroke is not None:
+                self._on_stroke(stroke, events)
+        if self._lock is not None:
+            events.append(SignalLost("stream ended during a session", t=self._last_t,
+                                     channel=CHANNEL))
+            self._release()
+        return events
+
+    def trace(self) -> list[dict]:
+        """One record per stroke seen in a session (for plots like the paper's figure 3).
+
+        kind (cross / lead_in / arc / lead_out / junk), frames, times, measured rho (px),
+        raw LVU, the LVU it was rounded to, the unit and the rho that LVU stands for.
+        """
+        return list(self._trace)
+
+    # -- input --------------------------------------------------------------------------
+
+    def _grey(self, frame: Any, t: float) -> np.ndarray:
+        if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
+            raise DecoderInputError("mbc decoder: frame is not an image array")
+        if frame.dtype != np.uint8:
+            raise DecoderInputError(f"mbc decoder: expected 8-bit frames, got {frame.dtype}")
+        if not math.isfinite(t) or t < self._last_t:
+            raise DecoderInputError(f"mbc decoder: timestamp {t!r} goes backwards")
+        self._last_t = t
+        if frame.ndim == 3:
+            if frame.shape[2] == 1:
+                grey = frame[..., 0].copy()
+            elif frame.shape[2] in (3, 4):
+                code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+                grey = cv2.cvtColor(frame, code)
+            else:
+                raise DecoderInputError(f"mbc decoder: {frame.shape[2]} channels unsupported")
+        else:
+            grey = frame.copy()
+        if self._shape is None:
+            self._shape = grey.shape[:2]
+        elif grey.shape[:2] != self._shape:
+            raise DecoderInputError(f"mbc decoder: frame size {grey.shape[:2]} changed "
+                                    f"from {self._shape}")
+        return grey
+
+    # -- search mode --------------------------------------------------------------------
+
+    def _search(self, grey: np.ndarray, t: float, index: int, events: list[LVUEvent]) -> None:
+        c = self.cfg
+        s = c.search_scale
+        small = grey if s == 1.0 else cv2.resize(grey, None, fx=s, fy=s,
+                                                 interpolation=cv2.INTER_AREA)
+        if c.pre_blur > 0:
+            small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
+        self._buffer.append((index, t, grey))
+        while self._buffer and t - self._buffer[0][1] > c.buffer_seconds:
+            self._buffer.popleft()
+        prev, self._prev_small = self._prev_small, small
+        gate = self._search_gate.update(small)
+        if prev is None:
+            return
+        self.frames_search += 1
+        flow = self._search_flow.compute(prev, small)
+        self._flow_vis = flow
+        blobs = self._search_blobs.extract(flow, gate) if gate is not None else []
+        updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index)}
+        inv = 1.0 / s
+        for tr in list(self._tracker.tracks.values()):
+            st = tr.state
+            b = updated.get(tr.id)
+            if not st:
+                st["det"] = ShiftDetector(self._shift_params)
+                st["pos"] = np.array([b.cx * inv, b.cy * inv]) if b else np.zeros(2)
+                st["off"] = np.zeros(2)
+                st["strokes"] = deque(maxlen=7)
+            if b is not None:
+                vx, vy = b.vx * inv, b.vy * inv
+                st["pos"] += (vx, vy)
+                st["off"] = 0.9 * st["off"] + 0.1 * (np.array([b.cx, b.cy]) * inv - st["pos"])
+            else:
+                vx = vy = 0.0
+            stroke = st["det"].update(vx, vy, st["pos"][0], st["pos"][1], t, index)
+            if stroke is None:
+                continue
+            st["strokes"].append(stroke)
+            fit = match_cross(st["strokes"], self._cross_params)
+            if fit is not None:
+                self._open(tr, fit, grey, t, index, events)
+                return
+
+    # -- locking ------------------------------------------------------------------------
+
+    def _open(self, tr: Track, fit: CrossFit, grey: np.ndarray, t: float, index: int,
+              events: list[LVUEvent]) -> None:
+        c = self.cfg
+        centre_img = np.array(fit.centre) + tr.state["off"]
+        size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
+        frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
+        noise = self._full_res_noise()
+        # Re-measure the cross at full resolution in the window, like the arcs will be.
+        lock = self._make_lock(tr.id, centre_img, fit.d, size, noise)
+        lock.pos = np.array([0.0, -fit.d])
+        fit2 = self._replay(lock, frames)
+        if fit2 is not None:
+            shift = np.array(fit2.centre)
+            here = lock.pos - shift
+            lock = self._make_lock(tr.id, lock.centre + shift, fit2.d, size, noise)
+            lock.pos = here
+            d_src = "roi"
+        else:
+            log.info("cross not re-measured in the ROI; using the search measurement")
+            lock = self._make_lock(tr.id, centre_img, fit.d, size, noise)
+            d_src = "search"
+        for _, _, g in frames[-(c.gate_lag + 1):]:
+            self._roi_motion(lock, g, measure=False)
+        lock.min_n = int(c.min_blob_fraction * tr.blob.n / (c.search_scale ** 2))
+        lock.last_motion_t = t
+        self._lock = lock
+        self._buffer.clear()
+        self._tracker.reset()
+        for s in fit2.strokes if fit2 is not None else fit.strokes:
+            self._record("cross", s)
+        events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
+            "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
+            "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
+            "d_px": float(lock.d), "d_source": d_src, "ofc": tr.id,
+            "cross_residual": float((fit2 or fit).residual), "opens": True}))
+
+    def _full_res_noise(self) -> float:
+        """Noise sigma of a full-resolution frame difference, from the buffered frames."""
+        c = self.cfg
+        if len(self._buffer) <= c.gate_lag:
+            return 1.0
+        a, b = self._buffer[-1][2], self._buffer[-1 - c.gate_lag][2]
+        if c.pre_blur > 0:
+            a = cv2.GaussianBlur(a, (0, 0), c.pre_blur)
+            b = cv2.GaussianBlur(b, (0, 0), c.pre_blur)
+        return estimate_noise(a, b)
+
+    def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float,
+                   noise: float) -> _Lock:
+        c = self.cfg
+        h, w = self._shape or (0, 0)
+        radius = roi_radius(d, c.alpha)
+        half = radius * (1.0 + c.roi_margin) + max(4.0, c.roi_pad * size)
+        x0 = int(max(0, math.floor(centre[0] - half)))
+        y0 = int(max(0, math.floor(centre[1] - half)))
+        x1 = int(min(w, math.ceil(centre[0] + half)))
+        y1 = int(min(h, math.ceil(centre[1] + half)))
+        max_v = None
+        if c.max_sender_speed > 0:
+            px_per_m = d / (c.alpha * c.r_c)
+            max_v = c.max_sender_speed * px_per_m * self._frame_interval()
+        return _Lock(track_id=track_id, box=(x0, y0, x1, y1), centre=np.asarray(centre, float),
+                     max_v=max_v,
+                     d=d, radius=radius, unit=lvu_magnitude(d, c.lvu_per_d),
+                     detector=ShiftDetector(replace(self._shift_params,
+                                                    min_rho=max(self._shift_params.min_rho,
+                                                                c.min_stroke * d))),
+                     pos=np.zeros(2),
+                     gate=ChangeGate(lag=c.gate_lag, k=c.gate_k, noise=noise))
+
+    def _frame_interval(self) -> float:
+        """Median time between buffered frames (s); 1/30 if unknown."""
+        ts = [f[1] for f in self._buffer]
+        if len(ts) < 3:
+            return 1.0 / 30.0
+        dt = float(np.median(np.diff(ts)))
+        return dt if dt > 0 else 1.0 / 30.0
+
+    def _replay(self, lock: _Lock, frames: list[tuple[int, float, np.ndarray]]
+                ) -> CrossFit | None:
+        """Run the ROI measurement over buffered frames; the cross it finds, if any."""
+        strokes: list[Stroke] = []
+        for index, t, g in frames:
+            v = self._roi_motion(lock, g)
+            lock.pos += v
+            s = lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+            if s is not None:
+                strokes.append(s)
+        s = lock.detector.flush()
+        if s is not None:
+            strokes.append(s)
+        # The search already validated this cross: here only its full-resolution lengths are
+        # wanted, so the shape tolerances are relaxed (not the directions).
+        relaxed = replace(self._cross_params, length_tolerance=0.7, max_residual=0.5,
+                          min_straightness=0.6)
+        for k in range(len(strokes), 6, -1):
+            fit = match_cross(strokes[:k], relaxed)
+            if fit is not None:
+                return fit
+        return None
+
+    def _roi_motion(self, lock: _Lock, grey: np.ndarray, measure: bool = True) -> np.ndarray:
+        """Mean flow (px/frame) of the sender's blob inside the window, or zero."""
+        x0, y0, x1, y1 = lock.box
+        crop = grey[y0:y1, x0:x1]
+        if self.cfg.pre_blur > 0:
+            crop = cv2.GaussianBlur(crop, (0, 0), self.cfg.pre_blur)
+        gate = lock.gate.update(crop)
+        prev, lock.prev = lock.prev, crop
+        if not measure or prev is None or gate is None:
+            return np.zeros(2)
+        flow = self._roi_flow.compute(prev, crop)
+        self._flow_vis = flow
+        blobs = [b for b in self._roi_blobs.extract(flow, gate, lock.max_v)
+                 if b.n >= lock.min_n]
+        if not blobs:
+            return np.zeros(2)
+        ex = lock.centre[0] - x0 + lock.pos[0]
+        ey = lock.centre[1] - y0 + lock.pos[1]
+        best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
+        return np.array([best.vx, best.vy])
+
+    # -- locked mode --------------------------------------------------------------------
+
+    def _locked_step(self, grey: np.ndarray, t: float, index: int,
+                     events: list[LVUEvent]) -> None:
+        lock = self._lock
+        assert lock is not None
+        self.frames_roi += 1
+        v = self._roi_motion(lock, grey)
+        if v[0] or v[1]:
+            lock.last_motion_t = t
+        lock.pos += v
+        stroke = lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+        if stroke is not None:
+            lock.last_motion_t = t
+            self._on_stroke(stroke, events)
+        if self._lock is not None and t - self._lock.last_motion_t > self.cfg.lost_timeout:
+            events.append(SignalLost("sender stopped moving or left the view", t=t,
+                                     frame=index, channel=CHANNEL))
+            self._release()
+
+    def _on_stroke(self, s: Stroke, events: list[LVUEvent]) -> None:
+        lock = self._lock
+        assert lock is not None
+        c = self.cfg
+        r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
+        r0, r1 = float(r[0]), float(r[-1])
+        tol = c.arc_tolerance
+        if lock.phase == "lead_in":
+            lock.phase = "symbols"
+            if abs(r1 - 1.0) <= tol:
+                if c.calibrate_with_lead_in:
+                    self._calibrate(lock, s)
+                self._snap(lock)
+                self._record("lead_in", s)
+            else:
+                self._junk(s, events, "lead-in does not reach the circle")
+            return
+        if lock.phase == "symbols":
+            if r1 < c.lead_out_radius and r0 >= c.lead_out_radius:
+                lock.phase = "closing"
+                self._record("lead_out", s)
+                return
+            if float(np.max(np.abs(r - 1.0))) <= tol:
+                raw = s.rho / lock.unit
+                lvu = max(1, int(round(raw)))
+                conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
+                self._snap(lock)
+                self._record("arc", s, raw=raw, lvu=lvu)
+                lock.marks.append((s.stop.copy(), s.rho))
+                events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
+                                     t_end=s.t_end, frame_start=s.frame_start,
+                                     frame_end=s.frame_end, channel=CHANNEL))
+                return
+            self._junk(s, events, "stroke is neither an arc nor the lead-out")
+            return
+        lock.closing.append(s)
+        self._record("cross", s)
+        relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
+                          min_straightness=0.6)
+        fit = match_cross(lock.closing, relaxed)
+        if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
+            fit = None
+        if fit is not None:
+            events.append(Toggle(t=s.t_end, frame=s.frame_end, channel=CHANNEL, info={
+                "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
+                "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
+                "d_px": float(fit.d), "cross_residual": fit.residual, "opens": False}))
+            self._release()
+        elif len(lock.closing) >= 7 + c.max_junk:
+            events.append(SignalLost("closing ToggleCommunications not recognised",
+                                     t=s.t_end, frame=s.frame_end, channel=CHANNEL))
+            self._release()
+
+    def _calibrate(self, lock: _Lock, lead_in: Stroke) -> None:
+        """One LVU from the cross's seven strokes and the lead-in together.
+
+        Seven short strokes of d plus one long one of d / alpha. The long stroke is driven at
+        cruise speed like the arcs and measured like them, while the short strokes spend most
+        of their time accelerating (where flow over-reads slightly), so the cross's path
+        counts with weight ``cross_weight`` per unit length against the lead-in's.
+        """
+        c = self.cfg
+        w = c.cross_weight
+        d = (w * 7.0 * lock.d + lead_in.rho) / (w * 7.0 + 1.0 / c.alpha)
+        if abs(d / lock.d - 1.0) > 0.35:
+            log.info("lead-in disagrees with the cross (d %.2f vs %.2f px); kept the cross",
+                     d, lock.d)
+            return
+        lock.d, lock.radius = d, roi_radius(d, c.alpha)
+        lock.unit = lvu_magnitude(d, c.lvu_per_d)
+
+    def _snap(self, lock: _Lock) -> None:
+        """Put the integrated position back on the circle: no radial drift accumulates."""
+        n = float(np.hypot(*lock.pos))
+        if n > 0:
+            lock.pos *= lock.radius / n
+
+    def _junk(self, s: Stroke, events: list[LVUEvent], why: str) -> None:
+        lock = self._lock
+        assert lock is not None
+        lock.junk += 1
+        self._record("junk", s)
+        log.debug("junk stroke at frame %d: %s", s.frame_end, why)
+        if lock.junk > self.cfg.max_junk:
+            events.append(SignalLost(f"lock released: {why}", t=s.t_end, frame=s.frame_end,
+                                     channel=CHANNEL))
+            self._release()
+
+    def _release(self) -> None:
+        self._lock = None
+        self._tracker.reset()
+        self._prev_small = None
+        self._search_gate.reset()
+        self._buffer.clear()
+
+    def _record(self, kind: str, s: Stroke, raw: float | None = None,
+                lvu: int | None = None) -> None:
+        unit = self._lock.unit if self._lock else None
+        self._trace.append({"kind": kind, "frame_start": s.frame_start,
+                            "frame_end": s.frame_end, "t_start": s.t_start, "t_end": s.t_end,
+                            "rho_px": s.rho, "raw": raw, "lvu": lvu, "unit_px": unit,
+                            # What rho should have been for the LVU it was read as.
+                            "expected_rho_px": lvu * unit if lvu and unit else None})
+
+    # -- overlay ------------------------------------------------------------------------
+
+    def annotate(self, frame: np.ndarray) -> np.ndarray:
+        """A copy of ``frame`` with the paper's figure-2 overlay of the current state."""
+        out = frame.copy() if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        lock = self._lock
+        if lock is None:
+            inv = 1.0 / self.cfg.search_scale
+            for tr in self._tracker.tracks.values():
+                x, y = tr.centre
+                p = (int(x * inv), int(y * inv))
+                det = tr.state.get("det")
+                rho = det.current_rho if det else 0.0
+                cv2.circle(out, p, 4, (0, 255, 255), 1)
+                cv2.putText(out, f"OFC {tr.id} rho={rho:.1f}", (p[0] + 6, p[1] - 6),
+                            cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 255, 255), 1)
+            return out
+        x0, y0, x1, y1 = lock.box
+        cv2.rectangle(out, (x0, y0), (x1 - 1, y1 - 1), (255, 0, 255), 1)
+        cc = (int(round(lock.centre[0])), int(round(lock.centre[1])))
+        cv2.circle(out, cc, int(round(lock.radius)), (255, 0, 255), 1)
+        sp = lock.centre + lock.pos
+        cv2.circle(out, (int(sp[0]), int(sp[1])), 3, (0, 255, 0), -1)
+        for p, _ in lock.marks:
+            q = lock.centre + p
+            a, b = (int(q[0]) - 4, int(q[1]) - 4), (int(q[0]) + 4, int(q[1]) + 4)
+            cv2.line(out, a, b, (0, 0, 255), 1)
+            cv2.line(out, (a[0], b[1]), (b[0], a[1]), (0, 0, 255), 1)
+        cv2.putText(out, f"OFC {lock.track_id} {lock.phase} rho={lock.detector.current_rho:.1f}"
+                    f" lvu={lock.unit:.1f}px", (x0, max(12, y0 - 4)),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 0, 255), 1)
+        return out

@@ -1,0 +1,193 @@
+"""Shift detection: cutting one sender's per-frame motion into strokes.
+
+The input is pure numbers per frame: the sender's mean flow vector (px/frame) and its
+integrated position. A stroke ends at a *stop* (the protocol makes the arm dwell at every
+corner and reversal, so a few still frames are the strongest cue) or at a *direction shift*
+(the seeds' angle history: the sum of the last three angle differences exceeds
+``T_theta``), whichever comes first. Each stroke carries its shift magnitude rho (the path
+length, the sum of the per-frame flow magnitudes) and its geometry, so that the cross and
+the arcs are measured the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ShiftParams:
+    """Segmentation parameters (pixels per frame of the measured image)."""
+
+    #: Below this speed the sender counts as still.
+    v_stop: float = 0.08
+    #: Still frames that end a stroke.
+    stop_frames: int = 2
+    #: The seeds' T_theta on the sum of the last ``angle_history`` angle differences (rad).
+    t_theta: float = math.pi / 2
+    angle_history: int = 3
+    #: Angles are only trusted at speeds >= this multiple of ``v_stop`` and >= this
+    #: fraction of the stroke's top speed so far (a sender accelerating out of a dwell
+    #: moves slowly, with noisy directions, which would cut one arc into two).
+    angle_speed_factor: float = 2.0
+    angle_peak_fraction: float = 0.35
+    #: Strokes shorter than this path length (px) are noise and dropped.
+    min_rho: float = 0.8
+    #: rho is the length of the integrated path sampled every ``rho_step`` frames: summing
+    #: per-frame speeds would add the flow noise's magnitude (|v + n| > |v| on average),
+    #: inflating slow, short strokes (the cross) against long cruising ones (the arcs).
+    rho_step: int = 3
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """One motion segment between two shifts."""
+
+    frame_start: int
+    frame_end: int
+    t_start: float
+    t_end: float
+    #: Shift magnitude: path length in px (of the integrated path, see ``rho_step``).
+    rho: float
+    #: Net displacement (px, image axes).
+    dx: float
+    dy: float
+    #: Integrated positions: the start point then one point per frame.
+    points: np.ndarray
+    #: How the stroke ended: "stop", "shift" or "flush".
+    end: str = "stop"
+
+    @property
+    def chord(self) -> float:
+        return math.hypot(self.dx, self.dy)
+
+    @property
+    def straightness(self) -> float:
+        """chord / path length: 1 for a straight stroke, less for curved or jittery ones."""
+        return self.chord / self.rho if self.rho > 0 else 0.0
+
+    @property
+    def angle(self) -> float:
+        """Direction of the net displacement (rad, image axes: y down)."""
+        return math.atan2(self.dy, self.dx)
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.points[0]
+
+    @property
+    def stop(self) -> np.ndarray:
+        return self.points[-1]
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class ShiftDetector:
+    """Stateful stroke segmentation for one sender; feed it one frame at a time."""
+
+    def __init__(self, params: ShiftParams | None = None) -> None:
+        self.p = params or ShiftParams()
+        if self.p.stop_frames < 1 or self.p.angle_history < 1:
+            raise ValueError("stop_frames and angle_history must be >= 1")
+        self._hist: deque[float] = deque(maxlen=self.p.angle_history)
+        self._reset_stroke()
+        self._still = 0
+        self._pending: tuple[float, float, float, float, float, int, float] | None = None
+        self._last_angle: float | None = None
+
+    def _reset_stroke(self) -> None:
+        self._pts: list[tuple[float, float]] = []
+        self._rho = 0.0
+        self._peak = 0.0
+        self._f0 = self._f1 = 0
+        self._t0 = self._t1 = 0.0
+
+    @property
+    def moving(self) -> bool:
+        """Whether a stroke is in progress."""
+        return bool(self._pts)
+
+    @property
+    def current_rho(self) -> float:
+        """Path length of the stroke in progress (for overlays)."""
+        return self._rho
+
+    def update(self, vx: float, vy: float, x: float, y: float, t: float,
+               index: int) -> Stroke | None:
+        """One frame: mean flow ``(vx, vy)`` and integrated position ``(x, y)`` after it.
+
+        Returns the stroke this frame completed, if any.
+        """
+        p = self.p
+        speed = math.hypot(vx, vy)
+        if speed < p.v_stop:
+            self._pending = None
+            self._still += 1
+            # Keep the stroke's last direction: a reversal after a single still frame must
+            # still be seen as a shift.
+            if not self._pts:
+                self._last_angle = None
+            self._hist.clear()
+            if self._pts and self._still >= p.stop_frames:
+                return self._close("stop")
+            return None
+        sample = (vx, vy, x, y, t, index, speed)
+        if self._still > 0 and self._pending is None:
+            # One moving frame inside a dwell is usually noise: wait for a second one.
+            self._pending = sample
+            return None
+        done: Stroke | None = None
+        if self._pending is not None:
+            done = self._advance(*self._pending)
+            self._pending = None
+        return self._advance(*sample) or done
+
+    def _advance(self, vx: float, vy: float, x: float, y: float, t: float, index: int,
+                 speed: float) -> Stroke | None:
+        """Add one moving frame to the stroke (after an angle-shift check)."""
+        p = self.p
+        self._still = 0
+        done: Stroke | None = None
+        self._peak = max(self._peak, speed) if self._pts else speed
+        trusted = speed >= p.v_stop * p.angle_speed_factor
+        if trusted and speed >= p.angle_peak_fraction * self._peak:
+            ang = math.atan2(vy, vx)
+            if self._last_angle is not None:
+                self._hist.append(_wrap(ang - self._last_angle))
+                if abs(sum(self._hist)) > p.t_theta and self._pts:
+                    done = self._close("shift")
+                    self._hist.clear()
+            self._last_angle = ang
+        if not self._pts:
+            self._pts.append((x - vx, y - vy))
+            self._f0, self._t0 = index, t
+        self._pts.append((x, y))
+        self._rho += speed
+        self._f1, self._t1 = index, t
+        return done
+
+    def flush(self) -> Stroke | None:
+        """End of stream: the stroke in progress, if long enough."""
+        return self._close("flush") if self._pts else None
+
+    def _close(self, why: str) -> Stroke | None:
+        pts = np.asarray(self._pts, np.float64)
+        if why != "shift":
+            self._last_angle = None
+        step = max(1, self.p.rho_step)
+        knots = pts[::step]
+        if (len(pts) - 1) % step:
+            knots = np.vstack([knots, pts[-1:]])
+        rho = float(np.sum(np.hypot(*np.diff(knots, axis=0).T))) if len(knots) > 1 else 0.0
+        f0, f1, t0, t1 = self._f0, self._f1, self._t0, self._t1
+        self._reset_stroke()
+        if rho < self.p.min_rho:
+            return None
+        d = pts[-1] - pts[0]
+        return Stroke(frame_start=f0, frame_end=f1, t_start=t0, t_end=t1, rho=rho,
+                      dx=float(d[0]), dy=float(d[1]), points=pts, end=why)

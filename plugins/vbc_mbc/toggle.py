@@ -1,0 +1,146 @@
+"""ToggleCommunications: recognising the cross, and the ROI and LVU it calibrates.
+
+The cross is {down, left, right, down, up, right, left} from the top tip, seven strokes of
+length d. The seeds accept any seven shifts whose directions match; random background
+motion produces such sequences by chance, so a candidate must also have the cross's
+*geometry*: straight strokes of equal length, ends that fit the cross template (which also
+gives an unbiased centre, eq. 5 done right: the mean of the seven shift points lies d/7
+below the centre), a plausible size and no long pause inside. The ROI radius is d / alpha
+(eq. 6 with the radius ratio) and one LVU is d * lvu_length / d_m.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .shifts import Stroke
+
+#: Unit directions of the seven strokes in image axes (x right, y down).
+CROSS_DIRECTIONS = np.array([(0, 1), (-1, 0), (1, 0), (0, 1), (0, -1), (1, 0), (-1, 0)], float)
+#: The start (top tip) and the seven stroke ends, relative to the centre, in units of d.
+CROSS_POINTS = np.array([(0, -1), (0, 0), (-1, 0), (0, 0), (0, 1), (0, 0), (1, 0), (0, 0)], float)
+
+
+@dataclass(frozen=True)
+class CrossParams:
+    """Acceptance tolerances for a cross."""
+
+    #: Largest angle between a stroke and its expected direction (deg).
+    angle_tolerance_deg: float = 30.0
+    #: Every stroke's length within this fraction of the median...
+    length_tolerance: float = 0.45
+    #: ...except the first, which may measure this much shorter still (x this factor).
+    first_stroke_shortfall: float = 0.6
+    #: Each stroke at least this straight (chord / path).
+    min_straightness: float = 0.75
+    #: RMS distance of the eight points from the template, in units of d.
+    max_residual: float = 0.3
+    #: Plausible d in px of the measured image.
+    min_d: float = 2.0
+    max_d: float = 160.0
+    #: Longest pause between two strokes (s) and longest whole cross (s).
+    max_gap: float = 1.0
+    max_duration: float = 8.0
+    #: Accept the last six strokes when the first (down) one was missed: a track often
+    #: starts only once the sender is moving. The geometry checks still apply.
+    allow_missing_first: bool = True
+
+
+@dataclass(frozen=True)
+class CrossFit:
+    """A recognised cross: its centre, stroke length and quality."""
+
+    centre: tuple[float, float]
+    d: float
+    residual: float
+    strokes: tuple[Stroke, ...]
+
+    @property
+    def frame_start(self) -> int:
+        return self.strokes[0].frame_start
+
+    @property
+    def frame_end(self) -> int:
+        return self.strokes[-1].frame_end
+
+    @property
+    def t_start(self) -> float:
+        return self.strokes[0].t_start
+
+    @property
+    def t_end(self) -> float:
+        return self.strokes[-1].t_end
+
+
+def match_cross(strokes: Sequence[Stroke], params: CrossParams | None = None,
+                scale: float = 1.0, why: list[str] | None = None,
+                timed: bool = True) -> CrossFit | None:
+    """The cross formed by the last seven ``strokes`` (or six, see ``allow_missing_first``).
+
+    ``scale`` converts the strokes' pixels to the size limits' pixels (a search on a frame
+    downscaled by 1/2 passes 2.0). ``why``, if given, receives the reason of a rejection.
+    ``timed=False`` skips the pause / duration checks (strokes without real timestamps).
+    """
+    p = params or CrossParams()
+    reasons: list[str] = []
+    fit = _match(tuple(strokes)[-7:], 0, p, scale, reasons, timed)
+    if fit is None and p.allow_missing_first:
+        fit = _match(tuple(strokes)[-6:], 1, p, scale, reasons, timed)
+    if fit is None and why is not None:
+        why.extend(reasons)
+    return fit
+
+
+def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
+           why: list[str], timed: bool) -> CrossFit | None:
+    """Match ``last`` against the cross pattern without its first ``skip`` strokes."""
+    dirs = CROSS_DIRECTIONS[skip:]
+    template = CROSS_POINTS[skip:]
+
+    def no(reason: str) -> None:
+        why.append(reason)
+
+    if len(last) < len(dirs):
+        return no(f"fewer than {len(dirs)} strokes")
+    cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
+    for k, (s, (ex, ey)) in enumerate(zip(last, dirs, strict=True)):
+        if s.chord <= 0 or (s.dx * ex + s.dy * ey) / s.chord < cos_tol:
+            return no(f"stroke {k + 1 + skip} points the wrong way")
+        if s.straightness < p.min_straightness:
+            return no(f"stroke {k + 1 + skip} is not straight")
+    lengths = np.array([s.rho for s in last])
+    d = float(np.median(lengths))
+    if not (p.min_d <= d * scale <= p.max_d):
+        return no(f"implausible stroke length {d * scale:.1f} px")
+    ratio = lengths / d
+    # The first stroke starts from rest and a fresh track: its first frames are often missed.
+    ratio[0] = max(ratio[0], min(1.0, ratio[0] / p.first_stroke_shortfall))
+    if np.any(np.abs(ratio - 1.0) > p.length_tolerance):
+        return no("unequal stroke lengths")
+    if timed:
+        for a, b in zip(last[:-1], last[1:], strict=True):
+            if b.t_start - a.t_end > p.max_gap:
+                return no("pause between strokes")
+        if last[-1].t_end - last[0].t_start > p.max_duration:
+            return no("too slow")
+    pts = np.vstack([last[0].start] + [s.stop for s in last])
+    centre = (pts - d * template).mean(axis=0)
+    residual = float(np.sqrt(np.mean(np.sum((pts - centre - d * template) ** 2, axis=1))))
+    if residual / d > p.max_residual:
+        return no(f"ends do not fit a cross (residual {residual / d:.2f} d)")
+    return CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual / d,
+                    strokes=last)
+
+
+def roi_radius(d: float, alpha: float) -> float:
+    """The communication window's radius from the cross stroke (eq. 6 times 1/alpha)."""
+    return d / alpha
+
+
+def lvu_magnitude(d: float, lvu_per_d: float) -> float:
+    """Pixels of path per LVU, from the cross stroke length and the protocol's ratio."""
+    return d * lvu_per_d

@@ -1,0 +1,35 @@
+"""Registers the built-in frame sources (``file``, ``camera``, ``frames``) with vbc."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from vbc_core.hookspecs import hookimpl
+from vbc_core.interfaces import FrameSourceSpec
+
+from .sources import CameraSource, FileSource, FramesSource
+
+
+def _open_file(path: str, **options: Any) -> FileSource:
+    return FileSource(path, **options)
+
+
+def _open_camera(device: int | str = 0, **options: Any) -> CameraSource:
+    return CameraSource(int(device), **options)
+
+
+def _open_frames(frames: Any, **options: Any) -> FramesSource:
+    return FramesSource(frames, **options)
+
+
+@hookimpl
+def vbc_frame_sources() -> list[FrameSourceSpec]:
+    """The file, camera and in-memory frame sources."""
+    return [
+        FrameSourceSpec(scheme="file", description="a video file OpenCV can read",
+                        open=_open_file),
+        FrameSourceSpec(scheme="camera", description="a live camera by device number",
+                        open=_open_camera),
+        FrameSourceSpec(scheme="frames", description="frames in memory (tests, simulators)",
+                        open=_open_frames),
+    ]

@@ -1,0 +1,251 @@
+"""Frame sources: a video file, a live camera, or frames already in memory.
+
+Every source is a context manager yielding ``(index, t, frame)`` with ``t`` in seconds, and
+releases its OpenCV handle in ``finally`` whatever happens. Failures are raised as
+:class:`VideoSourceError` subclasses *after* everything readable was yielded, so a decoder
+never loses frames it could have used (a truncated recording still decodes up to the cut).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+import cv2
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+#: Frame rate assumed when a file or camera does not report a usable one.
+DEFAULT_FPS = 30.0
+
+
+class VideoSourceError(RuntimeError):
+    """A frame source could not be opened or failed while streaming."""
+
+
+class VideoOpenError(VideoSourceError):
+    """The file / camera could not be opened (missing, unreadable, not a video)."""
+
+
+class VideoTruncatedError(VideoSourceError):
+    """A file ended before the frame count its container announced."""
+
+
+class CameraLostError(VideoSourceError):
+    """A camera stopped delivering frames mid-stream (unplugged, driver failure)."""
+
+
+def _sane_fps(value: float) -> float:
+    """The reported fps if plausible, else :data:`DEFAULT_FPS` (some containers report 0)."""
+    if math.isfinite(value) and 1.0 <= value <= 500.0:
+        return float(value)
+    return DEFAULT_FPS
+
+
+class FileSource:
+    """Frames of a video file OpenCV can read.
+
+    Timestamps come from ``CAP_PROP_POS_MSEC`` while it is sane (finite and strictly
+    increasing); from the first insane value on, ``index / fps`` continued from the last good
+    timestamp is used, so a broken container clock never makes time run backwards.
+    ``truncation_tolerance`` frames may be missing at the end without an error (frame counts
+    of some containers are estimates).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1) -> None:
+        self.path = os.fspath(path)
+        self.truncation_tolerance = int(truncation_tolerance)
+        self._cap: Any = None
+        if not os.path.isfile(self.path):
+            raise VideoOpenError(f"no such video file: {self.path}")
+        cap = cv2.VideoCapture(self.path)
+        if not cap.isOpened():
+            cap.release()
+            raise VideoOpenError(f"cannot read video file (corrupt or unsupported): {self.path}")
+        self._cap = cap
+        self.fps = _sane_fps(cap.get(cv2.CAP_PROP_FPS))
+        self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        count = cap.get(cv2.CAP_PROP_FRAME_COUNT)
+        self.frame_count: int | None = int(count) if math.isfinite(count) and count > 0 else None
+
+    def __enter__(self) -> FileSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the capture handle (idempotent)."""
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        if self._cap is None:
+            raise VideoSourceError(f"video source already closed: {self.path}")
+        cap = self._cap
+        index = 0
+        last_t = -math.inf
+        clock_ok = True
+        try:
+            while True:
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    break
+                t = cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
+                if clock_ok and not (math.isfinite(t) and t > last_t and (index == 0 or t > 0)):
+                    clock_ok = False
+                    log.warning("%s: container timestamps unusable from frame %d; using index/fps",
+                                self.path, index)
+                if not clock_ok:
+                    t = max(index / self.fps, last_t + 1.0 / self.fps)
+                last_t = t
+                yield index, t, frame
+                index += 1
+        finally:
+            self.close()
+        if index == 0:
+            raise VideoTruncatedError(f"no decodable frame in video file: {self.path}")
+        if self.frame_count is not None and index < self.frame_count - self.truncation_tolerance:
+            raise VideoTruncatedError(
+                f"video file truncated: {self.path} ended after {index} of "
+                f"{self.frame_count} frames"
+            )
+
+
+class CameraSource:
+    """A live camera (``cv2.VideoCapture(N)``); timestamps from the monotonic clock.
+
+    A camera that stops delivering frames raises :class:`CameraLostError`; ``max_frames``
+    bounds the stream (None: until the camera stops or the consumer breaks out).
+    """
+
+    def __init__(self, device: int = 0, width: int | None = None, height: int | None = None,
+                 max_frames: int | None = None) -> None:
+        self.device = int(device)
+        self.max_frames = max_frames
+        cap = cv2.VideoCapture(self.device)
+        if not cap.isOpened():
+            cap.release()
+            raise VideoOpenError(f"cannot open camera {self.device}")
+        if width:
+            cap.set(cv2.CAP_PROP_FRAME_WIDTH, width)
+        if height:
+            cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
+        self._cap: Any = cap
+        self.fps = _sane_fps(cap.get(cv2.CAP_PROP_FPS))
+        self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+        self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        self.frame_count: int | None = None
+
+    def __enter__(self) -> CameraSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the camera (idempotent)."""
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        if self._cap is None:
+            raise VideoSourceError(f"camera {self.device} already closed")
+        cap = self._cap
+        t0 = time.monotonic()
+        index = 0
+        try:
+            while self.max_frames is None or index < self.max_frames:
+                ok, frame = cap.read()
+                if not ok or frame is None:
+                    raise CameraLostError(f"camera {self.device} stopped delivering frames "
+                                          f"after {index} frames")
+                yield index, time.monotonic() - t0, frame
+                index += 1
+        finally:
+            self.close()
+
+
+class FramesSource:
+    """Frames already in memory (tests, simulators): arrays, or ``(index, t, frame)`` tuples.
+
+    Bare arrays get ``t = index / fps``. The first frame fixes ``width``/``height``; a frame
+    of another shape or a non-image raises :class:`VideoSourceError`.
+    """
+
+    def __init__(self, frames: Iterable[Any], fps: float = DEFAULT_FPS,
+                 frame_count: int | None = None) -> None:
+        if not (math.isfinite(fps) and fps > 0):
+            raise VideoSourceError(f"fps must be a positive number, got {fps!r}")
+        self.fps = float(fps)
+        self._frames = frames
+        try:
+            n = len(frames)  # type: ignore[arg-type]
+        except TypeError:
+            n = None
+        self.frame_count = frame_count if frame_count is not None else n
+        first = self._peek_shape(frames)
+        self.height, self.width = first if first else (0, 0)
+
+    @staticmethod
+    def _peek_shape(frames: Iterable[Any]) -> tuple[int, int] | None:
+        """Shape of the first frame when it can be seen without consuming an iterator."""
+        if isinstance(frames, (list, tuple)) and frames:
+            f = frames[0]
+            f = f[2] if isinstance(f, tuple) else f
+            if isinstance(f, np.ndarray) and f.ndim >= 2:
+                return int(f.shape[0]), int(f.shape[1])
+        return None
+
+    def __enter__(self) -> FramesSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        shape: tuple[int, ...] | None = None
+        for i, item in enumerate(self._frames):
+            if isinstance(item, tuple):
+                if len(item) != 3:
+                    raise VideoSourceError(f"frame {i}: expected (index, t, frame), got "
+                                           f"a {len(item)}-tuple")
+                index, t, frame = int(item[0]), float(item[1]), item[2]
+            else:
+                index, t, frame = i, i / self.fps, item
+            if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3):
+                raise VideoSourceError(f"frame {index}: not an image array")
+            if shape is None:
+                shape = frame.shape
+                self.height, self.width = int(frame.shape[0]), int(frame.shape[1])
+            elif frame.shape != shape:
+                raise VideoSourceError(f"frame {index}: shape {frame.shape} differs from {shape}")
+            yield index, t, frame
+
+
+def open_source(url_or_path: str | int | os.PathLike[str], **options: Any) -> Any:
+    """Open ``camera:N`` / ``camera://N`` / a bare integer, ``file:PATH`` / ``file://PATH``
+    or a plain path. Raises :class:`VideoOpenError` when it cannot be opened."""
+    if isinstance(url_or_path, int):
+        return CameraSource(url_or_path, **options)
+    text = os.fspath(url_or_path)
+    scheme, sep, rest = text.partition(":")
+    if sep and scheme == "camera":
+        rest = rest.removeprefix("//")
+        try:
+            return CameraSource(int(rest), **options)
+        except ValueError:
+            raise VideoOpenError(f"camera URL needs a device number, got {text!r}") from None
+    if sep and scheme == "file":
+        return FileSource(rest.removeprefix("//"), **options)
+    if text.isdigit():
+        return CameraSource(int(text), **options)
+    return FileSource(text, **options)

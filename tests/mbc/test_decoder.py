@@ -1,0 +1,113 @@
+"""The MBC decoder end to end: encode -> simulate -> decode, plus its failure modes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
+from vbc_mbc.decoder import DecoderInputError, MBCDecoder
+from vbc_mbc.encoder import encode
+from vbc_mbc.plugin import make_decoder, vbc_modalities
+from vbc_sim import iter_frames
+from vbc_sim.render import Scene, SimParams
+
+from vbc_core.interfaces import Decoder
+from vbc_core.lvu import SignalLost, Symbol, Toggle
+
+SHORT = {"lead_s": 0.4, "tail_s": 0.4}
+
+
+def _decode(frames, decoder: MBCDecoder | None = None, overlays: list | None = None) -> list:
+    dec = decoder or MBCDecoder()
+    events = []
+    for i, t, f in frames:
+        events.extend(dec.process(f, t, i))
+        if overlays is not None and dec.locked and len(overlays) < 1:
+            overlays.append((f, dec.annotate(f)))
+    return events + dec.finish()
+
+
+@pytest.mark.parametrize(("lvus", "distance", "seed"), [([3, 1], 2.0, 5), ([2, 4], 3.0, 3)])
+def test_closed_loop_session(lvus: list[int], distance: float, seed: int) -> None:
+    scene = Scene(encode(lvus), distance=distance, seed=seed, params=SimParams(**SHORT))
+    truth = scene.ground_truth()
+    overlays: list = []
+    dec = MBCDecoder()
+    events = _decode(scene.frames(), dec, overlays=overlays)
+    decoder_trace = dec.trace()
+    frame, drawn = overlays[0]
+    assert drawn.shape == frame.shape and np.any(drawn != frame)
+    kinds = [type(e).__name__ for e in events]
+    assert kinds == ["Toggle"] + ["Symbol"] * len(lvus) + ["Toggle"], events
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+    opening = events[0]
+    assert isinstance(opening, Toggle) and opening.info["opens"]
+    # The ROI and one LVU agree with the simulator's ground truth within a tolerance.
+    assert opening.info["roi_radius_px"] == pytest.approx(truth.r_c_px, rel=0.35)
+    assert opening.info["lvu_px"] == pytest.approx(truth.lvu_px, rel=0.3)
+    for e in events[1:-1]:
+        assert e.channel == "mbc" and 0.0 <= e.confidence <= 1.0
+        assert abs(e.raw - e.lvu) < 0.5
+    trace = [r for r in decoder_trace if r["kind"] != "cross"]
+    assert [r["kind"] for r in trace] == ["lead_in"] + ["arc"] * len(lvus) + ["lead_out"]
+    assert all(r["expected_rho_px"] > 0 for r in trace if r["kind"] == "arc")
+
+
+def test_sender_leaving_mid_session_is_a_signal_lost() -> None:
+    lvus = [2, 1]
+    traj = encode(lvus)
+    scene = Scene(traj, distance=2.0, seed=5, params=SimParams(**SHORT))
+    gt = scene.ground_truth()
+    cut = gt.shifts[1]["frame_start"]
+    frames = [x for x in scene.frames() if x[0] < cut]
+    empty = Scene(None, distance=2.0, seed=5, params=SimParams(duration_s=2.5, **SHORT))
+    t0 = frames[-1][1]
+    frames += [(cut + i, t0 + (i + 1) / 30.0, f) for i, (_, _, f) in enumerate(empty.frames())]
+    dec = MBCDecoder()
+    events = _decode(frames, dec)
+    assert isinstance(events[0], Toggle) and events[0].info["opens"]
+    assert isinstance(events[-1], SignalLost)
+    assert not dec.locked
+    # The session never closes: no second Toggle, whatever the vanishing arm looked like.
+    assert sum(isinstance(e, Toggle) for e in events) == 1
+
+
+def test_distractors_alone_open_no_session() -> None:
+    frames = iter_frames(None, distance=3.0, distractors=3, seed=11, duration_s=4.0)
+    assert not any(isinstance(e, (Toggle, Symbol)) for e in _decode(frames))
+
+
+def test_bad_frames_are_clear_errors() -> None:
+    dec = MBCDecoder()
+    with pytest.raises(DecoderInputError, match="not an image"):
+        dec.process("frame", 0.0, 0)
+    with pytest.raises(DecoderInputError, match="8-bit"):
+        dec.process(np.zeros((48, 64), np.float32), 0.0, 0)
+    dec.process(np.zeros((48, 64), np.uint8), 1.0, 0)
+    with pytest.raises(DecoderInputError, match="backwards"):
+        dec.process(np.zeros((48, 64), np.uint8), 0.5, 1)
+    with pytest.raises(DecoderInputError, match="changed"):
+        dec.process(np.zeros((50, 64), np.uint8), 2.0, 2)
+
+
+def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
+    assert MBCDecoderConfig.from_mapping({"flow": "farneback", "threshold": 1}).threshold == 1.0
+    with pytest.raises(DecoderConfigError, match="unknown mbc decoder parameter"):
+        MBCDecoderConfig.from_mapping({"treshold": 0.3})
+    with pytest.raises(DecoderConfigError, match="must be a"):
+        MBCDecoderConfig.from_mapping({"stop_frames": "two"})
+    with pytest.raises(DecoderConfigError, match="flow"):
+        MBCDecoderConfig(flow="lucas-kanade")
+    with pytest.raises(DecoderConfigError):
+        make_decoder(nonsense=1)
+
+
+def test_plugin_spec_and_protocol() -> None:
+    (spec,) = vbc_modalities()
+    assert spec.name == "mbc"
+    assert spec.decoder_defaults == MBCDecoderConfig().to_dict()
+    dec = spec.decoder(flow="farneback")
+    assert isinstance(dec, Decoder) and dec.channel == "mbc"
+    traj = spec.encoder([2, 1], speed=0.2)
+    assert list(traj.lvus) == [2, 1]
+    assert dec.finish() == []

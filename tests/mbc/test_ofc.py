@@ -1,0 +1,96 @@
+"""Blob extraction from flow fields, the change gate and OFC tracking."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from vbc_mbc.gate import ChangeGate, estimate_noise
+from vbc_mbc.ofc import BlobExtractor, BlobParams, OFCTracker
+
+
+def _field(h: int = 120, w: int = 160) -> np.ndarray:
+    return np.zeros((h, w, 2), np.float32)
+
+
+def test_a_moving_square_becomes_one_blob_with_its_velocity() -> None:
+    f = _field()
+    f[40:60, 50:80] = (1.5, -0.5)
+    blobs = BlobExtractor().extract(f)
+    assert len(blobs) == 1
+    b = blobs[0]
+    assert (b.vx, b.vy) == pytest.approx((1.5, -0.5), abs=0.05)
+    assert b.magnitude == pytest.approx(math.hypot(1.5, 0.5), abs=0.05)
+    assert b.angle == pytest.approx(math.atan2(-0.5, 1.5), abs=0.02)
+    assert b.cx == pytest.approx(64.5, abs=1.0) and b.cy == pytest.approx(49.5, abs=1.0)
+
+
+def test_two_movers_and_noise() -> None:
+    rng = np.random.default_rng(0)
+    f = rng.normal(0, 0.02, (120, 160, 2)).astype(np.float32)
+    f[10:30, 10:30] = (0.0, 2.0)
+    f[70:100, 100:140] = (-1.0, 0.0)
+    blobs = BlobExtractor().extract(f)
+    assert len(blobs) == 2
+    assert blobs[0].vx == pytest.approx(-1.0, abs=0.05)
+    assert blobs[1].vy == pytest.approx(2.0, abs=0.05)
+
+
+def test_peak_measure_reads_the_fastest_part_of_an_arm() -> None:
+    f = _field()
+    f[50:60, 20:100, 1] = np.linspace(0.2, 1.0, 80, dtype=np.float32)  # a swinging link
+    f[45:65, 100:120] = (0.0, 1.0)
+    mean = BlobExtractor(BlobParams(measure="mean")).extract(f)[0]
+    peak = BlobExtractor(BlobParams(measure="peak", peak_fraction=0.8)).extract(f)[0]
+    assert peak.vy > mean.vy
+    assert peak.vy == pytest.approx(1.0, abs=0.1)
+
+
+def test_gate_masks_flow_where_nothing_changed() -> None:
+    f = _field()
+    f[40:60, 50:80] = (1.0, 0.0)
+    gate = np.zeros((120, 160), np.uint8)
+    assert BlobExtractor().extract(f, gate) == []
+    gate[30:70, 40:90] = 1
+    assert len(BlobExtractor().extract(f, gate)) == 1
+
+
+def test_change_gate_finds_a_mover_in_noise() -> None:
+    rng = np.random.default_rng(3)
+    g = ChangeGate(lag=2, k=3.0)
+    out = None
+    for i in range(4):
+        img = np.clip(100 + rng.normal(0, 3, (80, 100)), 0, 255).astype(np.uint8)
+        img[30:50, 10 + 5 * i:30 + 5 * i] = 220
+        out = g.update(img)
+    assert out is not None
+    assert out[40, 35] == 1
+    assert out[10:20, 60:90].mean() < 0.02
+    assert g.noise == pytest.approx(3 * math.sqrt(2), rel=0.2)
+
+
+def test_noise_estimate_ignores_movers() -> None:
+    rng = np.random.default_rng(4)
+    a = np.clip(100 + rng.normal(0, 2, (90, 90)), 0, 255).astype(np.uint8)
+    b = np.clip(100 + rng.normal(0, 2, (90, 90)), 0, 255).astype(np.uint8)
+    b[:30, :30] = 250
+    assert estimate_noise(a, b) == pytest.approx(2 * math.sqrt(2), rel=0.15)
+
+
+def test_tracker_keeps_identity_through_a_dwell_and_forgets_after_the_gap() -> None:
+    f = _field()
+    f[40:60, 50:70] = (1.0, 0.0)
+    ex, tr = BlobExtractor(), OFCTracker(t_t=22.5, max_gap=0.5)
+    first = tr.update(ex.extract(f), 0.0, 0)[0][0].id
+    f2 = _field()
+    f2[40:60, 56:76] = (1.0, 0.0)
+    assert tr.update([], 0.2, 6) == []
+    assert tr.update(ex.extract(f2), 0.3, 9)[0][0].id == first
+    tr.update([], 1.0, 30)
+    assert tr.tracks == {}
+
+
+def test_bad_measure_name() -> None:
+    with pytest.raises(ValueError):
+        BlobExtractor(BlobParams(measure="median"))

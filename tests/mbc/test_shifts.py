@@ -1,0 +1,90 @@
+"""Shift detection on synthetic per-frame motion (pure numbers, no video)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from vbc_mbc.shifts import ShiftDetector, ShiftParams
+
+
+def _feed(det: ShiftDetector, velocities: list[tuple[float, float]]) -> list:
+    pos = np.zeros(2)
+    out = []
+    for i, (vx, vy) in enumerate(velocities):
+        pos += (vx, vy)
+        s = det.update(vx, vy, pos[0], pos[1], i / 30.0, i)
+        if s is not None:
+            out.append(s)
+    s = det.flush()
+    if s is not None:
+        out.append(s)
+    return out
+
+
+def _move(direction_deg: float, speed: float, frames: int) -> list[tuple[float, float]]:
+    a = math.radians(direction_deg)
+    return [(speed * math.cos(a), speed * math.sin(a))] * frames
+
+
+def test_stops_cut_strokes_and_rho_is_the_path_length() -> None:
+    still = [(0.0, 0.0)] * 4
+    v = _move(90, 1.0, 10) + still + _move(180, 1.0, 6) + still
+    strokes = _feed(ShiftDetector(), v)
+    assert len(strokes) == 2
+    assert strokes[0].rho == pytest.approx(10.0)
+    assert strokes[0].angle == pytest.approx(math.pi / 2)
+    assert strokes[1].rho == pytest.approx(6.0)
+    assert strokes[1].end == "stop"
+    assert strokes[0].straightness == pytest.approx(1.0)
+
+
+def test_reversal_without_a_dwell_is_a_shift() -> None:
+    strokes = _feed(ShiftDetector(), _move(0, 1.0, 8) + _move(180, 1.0, 8))
+    assert [s.end for s in strokes] == ["shift", "flush"]
+    assert strokes[0].rho == pytest.approx(8.0)
+
+
+def test_an_arc_is_one_stroke_and_its_rho_is_the_arc_length() -> None:
+    r, n = 40.0, 60
+    th = np.linspace(0.0, 2.0, n + 1)
+    pts = np.stack([r * np.cos(th), r * np.sin(th)], 1)
+    v = [tuple(d) for d in np.diff(pts, axis=0)]
+    strokes = _feed(ShiftDetector(), v + [(0.0, 0.0)] * 3)
+    assert len(strokes) == 1
+    assert strokes[0].rho == pytest.approx(2.0 * r, rel=0.01)
+    assert strokes[0].straightness < 0.9
+
+
+def test_noise_speed_bias_does_not_inflate_rho() -> None:
+    rng = np.random.default_rng(1)
+    v = [(0.5 + rng.normal(0, 0.15), rng.normal(0, 0.15)) for _ in range(40)]
+    s = _feed(ShiftDetector(), v)
+    naive = sum(math.hypot(*x) for x in v)
+    true = 40 * 0.5
+    assert len(s) == 1
+    assert abs(s[0].rho - true) < abs(naive - true)
+
+
+def test_single_noisy_frame_in_a_dwell_does_not_prevent_the_stop() -> None:
+    v = _move(0, 1.0, 10) + [(0.0, 0.0), (0.0, 0.5), (0.0, 0.0), (0.0, 0.0)] + _move(90, 1.0, 10)
+    strokes = _feed(ShiftDetector(), v)
+    assert len(strokes) == 2
+    assert strokes[0].rho == pytest.approx(10.0)
+
+
+def test_tiny_strokes_are_dropped() -> None:
+    assert _feed(ShiftDetector(ShiftParams(min_rho=2.0)), _move(0, 0.5, 3)) == []
+
+
+def test_bad_parameters() -> None:
+    with pytest.raises(ValueError):
+        ShiftDetector(ShiftParams(stop_frames=0))
+
+
+def test_reversal_through_one_still_frame_is_still_a_shift() -> None:
+    v = _move(180, 1.0, 8) + [(0.0, 0.0)] + _move(0, 1.0, 8)
+    strokes = _feed(ShiftDetector(), v)
+    assert len(strokes) == 2
+    assert strokes[0].rho == pytest.approx(8.0) and strokes[1].rho == pytest.approx(8.0)

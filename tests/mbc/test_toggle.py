@@ -1,0 +1,92 @@
+"""ToggleCommunications recognition: directions, geometry, size; ROI and LVU arithmetic."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vbc_mbc.shifts import Stroke
+from vbc_mbc.toggle import (
+    CROSS_DIRECTIONS,
+    CrossParams,
+    lvu_magnitude,
+    match_cross,
+    roi_radius,
+)
+
+
+def _strokes(dirs: np.ndarray, d: float, start: tuple[float, float],
+             lengths: list[float] | None = None, t0: float = 0.0) -> list[Stroke]:
+    out = []
+    p = np.array(start, float)
+    t = t0
+    for k, u in enumerate(dirs):
+        L = d if lengths is None else lengths[k]
+        q = p + L * np.asarray(u, float)
+        pts = np.linspace(p, q, 8)
+        out.append(Stroke(frame_start=k * 12, frame_end=k * 12 + 8, t_start=t, t_end=t + 0.3,
+                          rho=L, dx=float(q[0] - p[0]), dy=float(q[1] - p[1]), points=pts))
+        p, t = q, t + 0.45
+    return out
+
+
+def test_a_clean_cross_gives_centre_and_d() -> None:
+    centre, d = (200.0, 150.0), 12.0
+    fit = match_cross(_strokes(CROSS_DIRECTIONS, d, (centre[0], centre[1] - d)))
+    assert fit is not None
+    assert fit.centre == pytest.approx(centre, abs=1e-6)
+    assert fit.d == pytest.approx(d)
+    assert fit.residual == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_cross_is_found_at_the_end_of_a_longer_history() -> None:
+    noise = _strokes(np.array([(1, 0), (0, 1)]), 30.0, (0.0, 0.0), t0=-2.0)
+    fit = match_cross(noise + _strokes(CROSS_DIRECTIONS, 8.0, (50.0, 42.0)))
+    assert fit is not None and fit.centre == pytest.approx((50.0, 50.0))
+
+
+def test_a_missing_first_stroke_is_tolerated_but_geometry_still_counts() -> None:
+    s = _strokes(CROSS_DIRECTIONS, 10.0, (0.0, -10.0))[1:]
+    assert match_cross(s) is not None
+    assert match_cross(s, CrossParams(allow_missing_first=False)) is None
+
+
+@pytest.mark.parametrize("case", ["direction", "lengths", "size", "pause", "rotated"])
+def test_lookalikes_are_rejected(case: str) -> None:
+    d = 10.0
+    dirs = CROSS_DIRECTIONS.copy()
+    lengths = None
+    start = (0.0, -d)
+    t0 = 0.0
+    strokes = None
+    if case == "direction":
+        dirs[3] = (1, 0)
+    elif case == "lengths":
+        lengths = [d, d, 3 * d, d, d, d, d]
+    elif case == "size":
+        d = 0.5
+    elif case == "rotated":
+        c, s = np.cos(0.9), np.sin(0.9)
+        dirs = dirs @ np.array([[c, s], [-s, c]])
+    if case == "pause":
+        strokes = _strokes(dirs, d, start)
+        strokes[4:] = _strokes(dirs[4:], d, tuple(strokes[3].stop), t0=strokes[3].t_end + 3.0)
+    strokes = strokes or _strokes(dirs, d, start, lengths, t0)
+    why: list[str] = []
+    assert match_cross(strokes, CrossParams(allow_missing_first=False), why=why) is None
+    assert why
+
+
+def test_ends_that_do_not_close_are_rejected() -> None:
+    s = _strokes(CROSS_DIRECTIONS, 10.0, (0.0, -10.0))
+    bent = [Stroke(frame_start=x.frame_start, frame_end=x.frame_end, t_start=x.t_start,
+                   t_end=x.t_end, rho=x.rho, dx=x.dx, dy=x.dy,
+                   points=x.points + (0 if k < 4 else 9.0) * np.array([1.0, 1.0]))
+            for k, x in enumerate(s)]
+    why: list[str] = []
+    assert match_cross(bent, CrossParams(allow_missing_first=False), why=why) is None
+    assert "fit a cross" in why[-1]
+
+
+def test_roi_and_lvu_arithmetic() -> None:
+    assert roi_radius(10.0, 1 / 3) == pytest.approx(30.0)
+    assert lvu_magnitude(10.0, 1.5) == pytest.approx(15.0)
