@@ -246,7 +246,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     g = _grammar(args)
     truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args))
     summary = truth.to_json() if hasattr(truth, "to_json") else {}
-    frames = summary.get("frame_count", "?")
+    if isinstance(summary, str):
+        summary = json.loads(summary)
+    frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
     print(f"wrote {args.out} ({frames} frames) and its ground truth {args.out}.json")
     return 0
 
