@@ -14,7 +14,8 @@ from vbc_core.grammar import MessageDecoded, Parser, encode_session, lvus_of, pa
 from vbc_core.grammar_files import load_grammar
 
 UNDERWATER = Path(__file__).resolve().parents[2] / "examples" / "grammars" / "underwater.toml"
-SESSION = "Move -> Descend -> Self -> Depth -> 12 ; Inspect -> Mark -> Crack -> Nearest -> MarkerId -> 4"
+SESSION = ("Move -> Descend -> Self -> Depth -> 12 ; "
+           "Inspect -> Mark -> Crack -> Nearest -> MarkerId -> 4")
 
 
 def test_underwater_grammar_validates_and_encodes(capsys):
