@@ -81,6 +81,13 @@ def grammar_to_dot(g: Grammar) -> str:
             label = (f"EA {_choice(a.ea)}\\nVA {_choice(a.va)}" if g.explicit else "")
             for ent, elvu in a.entities.by_name.items():
                 out.append(f"  {node} -> {_q('e:' + ent)} [label={_q(f'{elvu}')}];")
+            aux = dict(a.aux.by_name)
+            for slots in a.aux_by_entity.values():
+                for slot in slots:
+                    aux.update(slot.by_name)
+            for vt, vlvu in aux.items():
+                out.append(f"  {node} -> {_q('v:' + vt)} [label={_q(f'aux {vlvu}')}, "
+                           "style=dashed];")
             if label:
                 out.append(f"  {node} [xlabel={_q(label)}];")
     for e in g.entities.values():
