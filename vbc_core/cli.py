@@ -385,7 +385,8 @@ def cmd_send(args: argparse.Namespace) -> int:
           file=sys.stderr)
     result = actuator.send(encoded, meta={"text": session_text(messages), "lvu": lvus})
     if result is not None and hasattr(result, "to_json"):
-        print(json.dumps(result.to_json()))
+        data = result.to_json()
+        print(data if isinstance(data, str) else json.dumps(data))
     return 0
 
 

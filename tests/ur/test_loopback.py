@@ -1,0 +1,230 @@
+"""Protocol-contract tests: the REAL ur_rtde client against the loopback controller.
+
+These check the conversation (what arrives, in which order, what happens on faults), not
+motion quality: the loopback controller's kinematics are a simple model. Fixed ports
+(30004, 29999, 30002, 30003): run one at a time.
+"""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rtde_control = pytest.importorskip("rtde_control")
+
+from vbc_ur.actuator import SafetyGateError, UR5eActuator, blended_path  # noqa: E402
+from vbc_ur.loopback import LoopbackProcess  # noqa: E402
+from vbc_ur.session_log import SessionStopped, read_log_csv  # noqa: E402
+from vbc_ur.window import DEFAULT_WINDOW_POSE, Window  # noqa: E402
+
+pytestmark = pytest.mark.loopback
+
+CMD_MOVEL, CMD_SERVOL, CMD_SERVO_STOP, CMD_WATCHDOG, CMD_STOP_SCRIPT = 3, 24, 16, 35, 255
+CMD_GET_TCP_OFFSET = 40
+
+
+@pytest.fixture
+def controller():
+    with LoopbackProcess() as ctl:
+        yield ctl
+
+
+def circle(duration=1.0, speed=0.1, r=0.02):
+    t = np.arange(0.0, duration, 0.002)
+    om = speed / r
+    return t, np.stack([r * np.cos(om * t) - r, r * np.sin(om * t)], axis=1)
+
+
+def window_offset(dx=0.02):
+    """A window 2 cm beside the controller's start pose, so the session needs an approach."""
+    pose = list(DEFAULT_WINDOW_POSE)
+    pose[0] += dx
+    return pose
+
+
+def run_in_thread(actuator, t, xy, **kw):
+    box = {}
+
+    def target():
+        try:
+            box["result"] = actuator.execute(t, xy, **kw)
+        except Exception as exc:  # noqa: BLE001
+            box["error"] = exc
+
+    th = threading.Thread(target=target, daemon=True)
+    th.start()
+    return th, box
+
+
+def test_whole_session_arrives_in_order(controller, tmp_path):
+    t, xy = circle()
+    log = tmp_path / "session.csv"
+    with UR5eActuator(host="127.0.0.1", window_pose=window_offset(), stale_timeout=0.5) as act:
+        res = act.execute(t, xy, log_path=log)
+    assert res.completed, res.stop_reason
+    rep = controller.report()
+    cmds = [c for _, c in rep["commands"]]
+    # TCP offset query (pre-flight), approach moveL, the watchdog, the servo stream,
+    # servoStop, stopScript - in this order.
+    assert cmds == [
+        CMD_GET_TCP_OFFSET,
+        CMD_MOVEL,
+        CMD_WATCHDOG,
+        CMD_SERVOL,
+        CMD_SERVO_STOP,
+        CMD_STOP_SCRIPT,
+    ]
+    assert rep["scripts"] == 1 and rep["dashboard"]
+    sent = np.array([p for _, p in rep["servo_targets"]])
+    win = Window.from_pose(res.info["window_pose"])
+    planned = win.poses(res.commanded_xy)
+    # Every servoL package carried a planned pose, in time order, from the first sample to the
+    # last; a late period skips samples (a busy host) rather than stretching the timing.
+    idx = [int(np.argmin(np.abs(planned[:, :3] - p[:3]).sum(axis=1))) for p in sent]
+    assert np.allclose(planned[idx], sent, atol=1e-9)
+    assert idx[0] == 0 and idx[-1] == len(planned) - 1 and np.all(np.diff(idx) > 0)
+    assert len(sent) + res.info["skipped_periods"] == len(planned)
+    # The log has commanded and actual poses; the actual ones follow the command.
+    rows = read_log_csv(log)
+    assert len(rows) == len(sent)
+    assert np.all(np.diff(rows[:, 1]) >= 0)  # controller timestamps never go back
+    assert np.all(np.isfinite(rows[:, 8:14]))
+    # The controller stopped within a few control periods of the last commanded pose (how
+    # closely the logged actual poses track depends on the machine's load, not the protocol).
+    assert np.allclose(rep["tcp"][:3], sent[-1, :3], atol=3e-3)
+    res.raise_for_stop()  # completed: no exception
+
+
+def test_receive_and_dashboard_contract(controller):
+    import dashboard_client
+    import rtde_receive
+
+    r = rtde_receive.RTDEReceiveInterface("127.0.0.1", 500.0)
+    try:
+        t0 = r.getTimestamp()
+        time.sleep(0.1)
+        assert r.getTimestamp() > t0
+        assert np.allclose(r.getActualTCPPose(), DEFAULT_WINDOW_POSE, atol=1e-9)
+        assert r.getSafetyMode() == 1 and r.getRobotMode() == 7
+    finally:
+        r.disconnect()
+    db = dashboard_client.DashboardClient("127.0.0.1")
+    db.connect()
+    try:
+        assert db.isConnected()
+        assert "RUNNING" in db.robotmode()
+        assert db.isInRemoteControl()
+    finally:
+        db.disconnect()
+
+
+def test_protective_stop_mid_session_stops_cleanly(controller):
+    t, xy = circle(duration=2.5)
+    act = UR5eActuator(host="127.0.0.1", stale_timeout=0.5)
+    th, box = run_in_thread(act, t, xy)
+    time.sleep(0.7)
+    controller.protective_stop()
+    th.join(10.0)
+    assert not th.is_alive()
+    res = box["result"]
+    assert not res.completed
+    assert "PROTECTIVE_STOP" in res.stop_reason
+    assert 0.1 < res.stopped_at < 2.0
+    with pytest.raises(SessionStopped, match="stopped at t="):
+        res.raise_for_stop()
+    act.close()
+    # Nothing was commanded after the stop; the session did not try to move on.
+    rep = controller.report()
+    assert len(rep["servo_targets"]) < len(t)
+
+
+def test_no_motion_while_protectively_stopped(controller):
+    controller.protective_stop()
+    t, xy = circle()
+    with (
+        UR5eActuator(host="127.0.0.1", connect_timeout=5.0) as act,
+        pytest.raises(SafetyGateError, match="PROTECTIVE_STOP"),
+    ):
+        act.execute(t, xy)
+    rep = controller.report()
+    assert not rep["servo_targets"] and rep["scripts"] == 0  # no script, no motion
+
+
+def test_controller_dies_mid_session_clear_error_bounded(controller):
+    t, xy = circle(duration=2.5)
+    act = UR5eActuator(host="127.0.0.1", call_timeout=1.0, connect_timeout=3.0, stale_timeout=0.5)
+    th, box = run_in_thread(act, t, xy)
+    time.sleep(0.7)
+    t_die = time.monotonic()
+    controller.die()
+    th.join(15.0)
+    assert not th.is_alive(), "the session hung after the controller died"
+    assert time.monotonic() - t_die < 15.0
+    res = box["result"]
+    assert not res.completed and res.stopped_at < 2.0
+    assert any(w in res.stop_reason for w in ("connection", "client error", "answer"))
+    act.close()
+
+
+def test_controller_hangs_mid_session_detected_quickly(controller):
+    t, xy = circle(duration=2.5)
+    act = UR5eActuator(host="127.0.0.1", call_timeout=1.0, stale_timeout=0.2)
+    th, box = run_in_thread(act, t, xy)
+    time.sleep(0.7)
+    t_freeze = time.monotonic()
+    controller.freeze()
+    th.join(10.0)
+    assert not th.is_alive()
+    assert time.monotonic() - t_freeze < 5.0
+    res = box["result"]
+    assert not res.completed and "no fresh data" in res.stop_reason
+    act.close()
+
+
+def test_interrupt_stops_then_ends_script(controller):
+    t, xy = circle(duration=2.5)
+    act = UR5eActuator(host="127.0.0.1", stale_timeout=0.5)
+    th, box = run_in_thread(act, t, xy)
+    time.sleep(0.7)
+    act.interrupt()  # what Ctrl-C does from the CLI's signal handler
+    th.join(10.0)
+    res = box["result"]
+    assert not res.completed and res.stop_reason == "interrupted"
+    cmds = [c for _, c in controller.report()["commands"]]
+    assert cmds[-2:] == [CMD_SERVO_STOP, CMD_STOP_SCRIPT]
+    act.close()
+
+
+def test_path_mode_sends_one_blended_movel(controller):
+    t, xy = circle(duration=1.0, speed=0.05)
+    with UR5eActuator(host="127.0.0.1", mode="path", stale_timeout=0.5) as act:
+        res = act.execute(t, xy)
+    win = Window.from_pose(res.info["window_pose"])
+    assert res.completed, res.stop_reason
+    rep = controller.report()
+    cmds = [c for _, c in rep["commands"]]
+    # ur_rtde re-uploads its script with the path injected, then runs it once (command 45).
+    assert cmds.count(45) == 1 and CMD_SERVOL not in cmds and cmds[-1] == CMD_STOP_SCRIPT
+    planned = blended_path(res.commanded_t, win.poses(res.commanded_xy), 2.5)
+    got = np.array([p for p, _ in rep["move_path"]])
+    assert got.shape == (len(planned), 6)
+    # The client writes poses with 6 significant digits into the script.
+    assert np.allclose(got, np.array(planned)[:, :6], atol=5e-6)
+
+
+def test_protective_stop_during_approach(controller):
+    t, xy = circle(duration=1.0)
+    # 8 cm away at 0.05 m/s: the approach takes well over a second.
+    act = UR5eActuator(
+        host="127.0.0.1", window_pose=window_offset(0.08), approach_speed=0.05, stale_timeout=0.5
+    )
+    th, box = run_in_thread(act, t, xy)
+    time.sleep(0.8)
+    controller.protective_stop()
+    th.join(10.0)
+    res = box["result"]
+    assert not res.completed and "approach stopped" in res.stop_reason
+    assert "PROTECTIVE_STOP" in res.stop_reason and res.stopped_at == 0.0
+    assert not controller.report()["servo_targets"]  # the servo stream never started
+    act.close()
