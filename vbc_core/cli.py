@@ -223,9 +223,13 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any]) -> Any:
+def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any],
+              lbc_text: str | None = None) -> Any:
     pm = get_plugin_manager()
     messages, lvus = _session(g, text)
+    if lbc_text:  # hybrid with two independent sessions: another one on the LED
+        lbc_messages, lbc_lvus = _session(g, lbc_text)
+        options = {**options, "lbc_lvus": lbc_lvus}
     spec = pm.modality(modality)
     if spec.encoder is None:
         raise CLIError(f"the {modality} modality has no encoder")
@@ -233,6 +237,9 @@ def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str,
     sim = pm.simulator_for(modality)
     meta = {"text": session_text(messages), "lvu": lvus, "grammar": g.name,
             "modality": modality, "sentences": [render(g, m) for m in messages]}
+    if lbc_text:
+        meta["lbc_text"] = session_text(lbc_messages)
+        meta["lbc_lvu"] = options["lbc_lvus"]
     return sim.render(encoded, out, meta=meta, **options)
 
 
@@ -244,7 +251,10 @@ def _sim_options(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     g = _grammar(args)
-    truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args))
+    if args.lbc_message and args.modality != "hybrid":
+        raise CLIError("--lbc-message needs --modality hybrid", EXIT_USAGE)
+    truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args),
+                      lbc_text=args.lbc_message)
     summary = truth.to_json() if hasattr(truth, "to_json") else {}
     if isinstance(summary, str):
         summary = json.loads(summary)
@@ -469,6 +479,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--background", metavar="FILE|texture")
     sp.add_argument("--distractors", type=int)
     sp.add_argument("--seed", type=int)
+    sp.add_argument("--lbc-message", metavar="MESSAGE",
+                    help="hybrid: send this other session on the LED (default: the same one)")
     sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("decode", help="decode messages from a video file or a camera")

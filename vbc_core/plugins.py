@@ -36,6 +36,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "vbc_lbc.plugin",
     "vbc_led.plugin",
     "vbc_ur.plugin",
+    "vbc_hybrid.plugin",
 )
 
 

@@ -1,0 +1,1 @@
+"""vbc_hybrid: motion and light from the same frames (an arm with a blinking LED on it)."""

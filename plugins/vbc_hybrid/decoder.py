@@ -1,0 +1,191 @@
+"""Motion and light from the same frames: the hybrid decoder.
+
+Each frame goes first, untouched, to the light decoder (``lbc``: it needs the LED), then the
+LED is suppressed (:mod:`vbc_hybrid.mask`: ``"blob"`` or ``"fft"``) in a copy handed to the
+motion decoder (``mbc``), whose optical flow would otherwise see the LED's on/off steps as
+bright, close motion on the very end effector it measures. Both decoders are obtained through
+their modalities' public factories. Events keep their channel (``"mbc"`` / ``"lbc"``); in the
+redundant mode a :class:`~vbc_hybrid.fuse.Fuser` adds the cross-checked session on
+``"hybrid"``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from vbc_lbc.decoder import make_decoder as make_lbc_decoder
+from vbc_lbc.params import LedParams
+
+from vbc_core.lvu import LVUEvent
+
+from .fuse import Fuser
+from .mask import MASK_METHODS, BlobMasker, FlickerMasker, MaskError, fill_masked
+
+log = logging.getLogger(__name__)
+
+#: How masked pixels are painted: "blur" (their surroundings, this frame) or "hold" (the
+#: previous cleaned frame's pixels there).
+FILL_METHODS = ("blur", "hold")
+
+#: What ``--config`` may set for ``--modality hybrid`` (the ``mbc`` / ``lbc`` tables go to the
+#: channel decoders as their own options).
+DECODER_DEFAULTS: dict[str, Any] = {
+    "mask": "none",
+    "mode": "auto",
+    "fuse_wait_s": 10.0,
+    "prefer": "lbc",
+    "mask_margin_px": 3,
+    "fill": "blur",
+    "fft_frames": 8,
+    "fft_min_hz": 5.0,
+    "fft_min_amplitude": 60.0,
+    "fft_scale": 2,
+    "mbc": {},
+    "lbc": {},
+}
+
+
+#: Light-decoder settings for an LED on a moving arm (merged under the ``lbc`` table): at
+#: 1 m the LED travels up to 0.15 m/s * 0.5 s * 554 px/m = 42 px between two pulses (an IPI
+#: and an edge), beyond the static-LED default of 10 px, and the locked window must hold it.
+LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
+
+
+def _mbc_factory() -> Any:
+    """The motion modality's decoder factory, from its plugin's ModalitySpec."""
+    from vbc_mbc.plugin import vbc_modalities
+
+    for spec in vbc_modalities():
+        if spec.name == "mbc" and spec.decoder is not None:
+            return spec.decoder
+    raise MaskError("the mbc modality provides no decoder")
+
+
+class HybridDecoder:
+    """Implements :class:`vbc_core.interfaces.Decoder` for ``--modality hybrid``."""
+
+    channel = "hybrid"
+
+    def __init__(self, fps: float | None = None, width: int | None = None,
+                 height: int | None = None, **options: Any) -> None:
+        unknown = sorted(set(options) - set(DECODER_DEFAULTS))
+        if unknown:
+            raise MaskError(f"unknown hybrid decoder option(s): {', '.join(unknown)}")
+        o = {**DECODER_DEFAULTS, **options}
+        if o["mask"] not in MASK_METHODS:
+            raise MaskError(f"unknown mask {o['mask']!r} (known: {', '.join(MASK_METHODS)})")
+        if o["fill"] not in FILL_METHODS:
+            raise MaskError(f"unknown fill {o['fill']!r} (known: {', '.join(FILL_METHODS)})")
+        self.fill = o["fill"]
+        self._prev: np.ndarray | None = None
+        lbc_opts = {**LBC_ON_ARM, **dict(o["lbc"])}
+        mbc_opts = dict(o["mbc"])
+        self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
+        self.mbc = _mbc_factory()(**mbc_opts)
+        led = LedParams.from_options(**{k: v for k, v in lbc_opts.items()
+                                        if k in LedParams.__dataclass_fields__})
+        self.mask_method = o["mask"]
+        self._masker: BlobMasker | FlickerMasker | None = None
+        if self.mask_method == "blob":
+            self._masker = BlobMasker(
+                hue_ranges=led.hue_ranges, core_v=int(lbc_opts.get("core_v", 230)),
+                s_min=int(lbc_opts.get("s_min", 60)), v_min=int(lbc_opts.get("v_min", 100)),
+                margin_px=int(o["mask_margin_px"]))
+        elif self.mask_method == "fft":
+            self._masker = FlickerMasker(
+                fps=float(fps or 30.0), frames=int(o["fft_frames"]), min_hz=float(o["fft_min_hz"]),
+                min_amplitude=float(o["fft_min_amplitude"]), scale=int(o["fft_scale"]),
+                margin_px=int(o["mask_margin_px"]))
+        self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), o["prefer"])
+        self._t = 0.0
+        #: Seconds spent per stage (light, mask, motion) and frames seen, for benchmarks.
+        self.timing = {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0}
+        self.masked_frames = 0
+
+    @property
+    def locked(self) -> bool:
+        """Whether the motion channel has a session open (it decides full-frame vs ROI cost)."""
+        return bool(getattr(self.mbc, "locked", False))
+
+    def suppress(self, frame: np.ndarray) -> np.ndarray:
+        """``frame`` with the LED painted over: a new array when anything was masked (the
+        motion decoder may keep frames, so a reused buffer would change its history)."""
+        if self._masker is None:
+            return frame
+        mask, boxes = self._masker.find(frame)
+        if not boxes:
+            if self.fill == "hold":  # the caller may reuse its frame buffer
+                self._prev = frame.copy()
+            return frame
+        out = frame.copy()
+        if self.fill == "hold" and self._prev is not None and self._prev.shape == frame.shape:
+            # what the previous (already cleaned) frame showed there: no step at all
+            for x0, y0, x1, y1 in boxes:
+                sel = mask[y0:y1, x0:x1] > 0
+                out[y0:y1, x0:x1][sel] = self._prev[y0:y1, x0:x1][sel]
+        else:
+            fill_masked(out, mask, boxes, radius=max(2, self._masker.margin + 2))
+        self.masked_frames += 1
+        if self.fill == "hold":
+            self._prev = out
+        return out
+
+    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
+        """Light first (raw frame), then motion (LED suppressed); fused events last."""
+        self._t = t
+        c0 = time.perf_counter()
+        light = [_tag(e, "lbc") for e in self.lbc.process(frame, t, index)]
+        c1 = time.perf_counter()
+        clean = self.suppress(frame) if isinstance(frame, np.ndarray) and frame.ndim == 3 \
+            else frame
+        c2 = time.perf_counter()
+        motion = [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)]
+        c3 = time.perf_counter()
+        tm = self.timing
+        tm["lbc"] += c1 - c0
+        tm["mask"] += c2 - c1
+        tm["mbc"] += c3 - c2
+        tm["frames"] += 1
+        events = motion + light
+        fused: list[LVUEvent] = []
+        for e in events:
+            fused += self.fuser.feed(e, t)
+        if not events:
+            fused += self.fuser.poll(t)
+        return events + fused
+
+    def finish(self) -> list[LVUEvent]:
+        """Flush both decoders, then the fuser."""
+        events = [_tag(e, "mbc") for e in self.mbc.finish()]
+        events += [_tag(e, "lbc") for e in self.lbc.finish()]
+        fused: list[LVUEvent] = []
+        for e in events:
+            fused += self.fuser.feed(e, self._t)
+        return events + fused + self.fuser.finish(self._t)
+
+    def trace(self) -> list[dict[str, Any]]:
+        """Both channels' traces, each row tagged with its channel."""
+        rows: list[dict[str, Any]] = []
+        for ch, dec in (("mbc", self.mbc), ("lbc", self.lbc)):
+            if hasattr(dec, "trace"):
+                rows += [{**r, "channel": ch} for r in dec.trace()]
+        return rows
+
+    def annotate(self, frame: np.ndarray) -> np.ndarray:
+        """The light decoder's drawing over the motion decoder's (when they have one)."""
+        out = self.mbc.annotate(frame) if hasattr(self.mbc, "annotate") else frame
+        return self.lbc.annotate(out) if hasattr(self.lbc, "annotate") else out
+
+
+def _tag(ev: LVUEvent, channel: str) -> LVUEvent:
+    return ev if ev.channel == channel else replace(ev, channel=channel)
+
+
+def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
+                 **options: Any) -> HybridDecoder:
+    """Factory for ``ModalitySpec.decoder`` (options: :data:`DECODER_DEFAULTS`)."""
+    return HybridDecoder(fps=fps, width=width, height=height, **options)

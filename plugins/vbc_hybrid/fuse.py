@@ -1,0 +1,217 @@
+"""Cross-checking two channels that carry the same session (the redundant hybrid mode).
+
+Each channel's session (opening Toggle, symbols, closing Toggle or SignalLost) is collected;
+when both have ended and overlap in time they are compared symbol by symbol. The fused session
+is emitted on channel ``"hybrid"``: every symbol is the reading with the higher joint
+likelihood under both channels' soft information (``confidence``, ``neighbour_likelihood``),
+and the closing Toggle's ``info["cross_check"]`` reports every disagreement.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+
+log = logging.getLogger(__name__)
+
+CHANNELS = ("mbc", "lbc")
+FUSED = "hybrid"
+FUSE_MODES = ("auto", "redundant", "independent")
+
+
+class FuseError(ValueError):
+    """Bad fusion parameters (unknown mode, negative wait)."""
+
+
+@dataclass
+class _Session:
+    channel: str
+    t_open: float
+    frame_open: int | None
+    symbols: list[Symbol] = field(default_factory=list)
+    t_end: float | None = None
+    frame_end: int | None = None
+    lost: str | None = None
+
+
+def _likelihood(s: Symbol, k: int) -> float:
+    """How well reading ``k`` fits what a channel measured (floored so nothing is impossible)."""
+    if k == s.lvu:
+        return max(s.confidence, 0.05)
+    return max(s.neighbour_likelihood(k), 1e-3)
+
+
+def fuse_symbols(a: Symbol, b: Symbol, prefer: str = "lbc") -> tuple[Symbol, dict | None]:
+    """The likelier reading of one symbol seen on two channels, and the disagreement (if any)."""
+    if a.lvu == b.lvu:
+        conf = 1.0 - (1.0 - a.confidence) * (1.0 - b.confidence)
+        best = a if a.confidence >= b.confidence else b
+        return _on_fused(best, a.lvu, conf, a, b), None
+    scores = {k: _likelihood(a, k) * _likelihood(b, k) for k in (a.lvu, b.lvu)}
+    tie = abs(scores[a.lvu] - scores[b.lvu]) <= 1e-9
+    if tie:
+        pick = a.lvu if a.channel == prefer else b.lvu
+    else:
+        pick = max(scores, key=scores.__getitem__)
+    conf = scores[pick] / (scores[a.lvu] + scores[b.lvu])
+    src = a if pick == a.lvu else b
+    report = {a.channel: a.lvu, b.channel: b.lvu, "chosen": pick,
+              "confidence": {a.channel: a.confidence, b.channel: b.confidence}}
+    return _on_fused(src, pick, conf, a, b), report
+
+
+def _on_fused(src: Symbol, lvu: int, conf: float, a: Symbol, b: Symbol) -> Symbol:
+    return Symbol(lvu=lvu, raw=src.raw, confidence=round(min(max(conf, 0.0), 1.0), 4),
+                  t_start=min(a.t_start, b.t_start), t_end=max(a.t_end, b.t_end),
+                  frame_start=src.frame_start, frame_end=src.frame_end, channel=FUSED)
+
+
+class Fuser:
+    """Watches both channels' events; emits the fused session on channel ``"hybrid"``.
+
+    ``mode``: ``"redundant"`` always fuses (a channel that saw nothing within ``wait_s`` of
+    the other's end is reported missing and the other is taken alone); ``"auto"`` fuses only
+    sessions that overlap, have the same length and disagree on at most a quarter of their
+    symbols (two different messages do not); ``"independent"`` never fuses.
+    """
+
+    def __init__(self, mode: str = "auto", wait_s: float = 10.0, prefer: str = "lbc") -> None:
+        if mode not in FUSE_MODES:
+            raise FuseError(f"unknown hybrid mode {mode!r} (known: {', '.join(FUSE_MODES)})")
+        if wait_s < 0:
+            raise FuseError(f"wait_s must be >= 0, got {wait_s}")
+        if prefer not in CHANNELS:
+            raise FuseError(f"prefer must be one of {', '.join(CHANNELS)}, got {prefer!r}")
+        self.mode, self.wait_s, self.prefer = mode, float(wait_s), prefer
+        self._open: dict[str, _Session | None] = dict.fromkeys(CHANNELS)
+        self._done: dict[str, list[_Session]] = {c: [] for c in CHANNELS}
+        #: Every cross-check made (for reports and benchmarks).
+        self.checks: list[dict[str, Any]] = []
+
+    def feed(self, ev: LVUEvent, t: float) -> list[LVUEvent]:
+        """Consume one channel event (at stream time ``t``); returns fused events."""
+        ch = ev.channel
+        if self.mode == "independent" or ch not in CHANNELS:
+            return []
+        cur = self._open[ch]
+        if isinstance(ev, Toggle):
+            if cur is None:
+                self._open[ch] = _Session(ch, ev.t, ev.frame)
+            else:
+                cur.t_end, cur.frame_end = ev.t, ev.frame
+                self._done[ch].append(cur)
+                self._open[ch] = None
+        elif isinstance(ev, Symbol) and cur is not None:
+            cur.symbols.append(ev)
+        elif isinstance(ev, SignalLost) and cur is not None:
+            cur.t_end, cur.frame_end, cur.lost = ev.t, ev.frame, ev.reason
+            self._done[ch].append(cur)
+            self._open[ch] = None
+        return self.poll(t)
+
+    def poll(self, t: float, final: bool = False) -> list[LVUEvent]:
+        """Fuse what can be fused by stream time ``t`` (``final``: the stream ended)."""
+        out: list[LVUEvent] = []
+        if self.mode == "independent":
+            return out
+        m, li = self._done["mbc"], self._done["lbc"]
+        while m and li:
+            a, b = m[0], li[0]
+            if a.t_end is not None and a.t_end < b.t_open:  # no overlap: a is alone
+                out += self._alone(m.pop(0), "lbc")
+            elif b.t_end is not None and b.t_end < a.t_open:
+                out += self._alone(li.pop(0), "mbc")
+            else:
+                out += self._pair(m.pop(0), li.pop(0))
+        for ch, other in (("mbc", "lbc"), ("lbc", "mbc")):
+            pending = self._done[ch]
+            while pending and self._open[other] is None and (
+                    final or t - float(pending[0].t_end or t) > self.wait_s):
+                out += self._alone(pending.pop(0), other)
+        return out
+
+    def finish(self, t: float) -> list[LVUEvent]:
+        """End of stream: sessions still open were already reported lost by their decoders."""
+        return self.poll(t, final=True)
+
+    # -- emitting --------------------------------------------------------------------------
+
+    def _alone(self, s: _Session, missing: str) -> list[LVUEvent]:
+        check = {"agree": False, "missing": missing, s.channel: [x.lvu for x in s.symbols],
+                 "disagreements": [], "chosen": s.channel}
+        if self.mode != "redundant":
+            return []
+        self.checks.append(check)
+        if s.lost:
+            # nothing confirms it and it did not even close: its own channel already reported
+            # the loss, so the fused channel stays quiet rather than repeat a broken session
+            log.info("hybrid: dropped a lost %s session with no %s session beside it",
+                     s.channel, missing)
+            return []
+        log.warning("hybrid: the %s channel saw no session next to the %s one", missing,
+                    s.channel)
+        symbols = [Symbol(lvu=x.lvu, raw=x.raw, confidence=x.confidence, t_start=x.t_start,
+                          t_end=x.t_end, frame_start=x.frame_start, frame_end=x.frame_end,
+                          channel=FUSED) for x in s.symbols]
+        return self._emit(s.t_open, s.frame_open, s.t_end, s.frame_end, symbols, check, s.lost)
+
+    def _pair(self, a: _Session, b: _Session) -> list[LVUEvent]:
+        t_open = min(a.t_open, b.t_open)
+        f_open = a.frame_open if a.t_open <= b.t_open else b.frame_open
+        t_end = max(float(a.t_end or 0.0), float(b.t_end or 0.0))
+        f_end = a.frame_end if (a.t_end or 0.0) >= (b.t_end or 0.0) else b.frame_end
+        check: dict[str, Any] = {"mbc": [x.lvu for x in a.symbols],
+                                 "lbc": [x.lvu for x in b.symbols], "disagreements": []}
+        if len(a.symbols) == len(b.symbols):
+            symbols = []
+            for i, (x, y) in enumerate(zip(a.symbols, b.symbols, strict=True)):
+                fused, diff = fuse_symbols(x, y, self.prefer)
+                symbols.append(fused)
+                if diff is not None:
+                    check["disagreements"].append({"position": i, **diff})
+            check["agree"] = not check["disagreements"]
+            check["chosen"] = "per symbol"
+            if self.mode == "auto" and len(check["disagreements"]) > max(1, len(symbols) // 4):
+                log.info("hybrid: the channels carry different sessions; not fused")
+                return []
+            lost = a.lost if (a.lost and b.lost) else None
+        else:
+            # different lengths: a symbol was lost or split on one channel; take the channel
+            # that closed cleanly with the better mean confidence
+            check["agree"] = False
+            check["length_mismatch"] = True
+            if self.mode == "auto":
+                log.info("hybrid: sessions of different lengths; not fused")
+                return []
+
+            def quality(s: _Session) -> tuple[int, float]:
+                conf = [x.confidence for x in s.symbols] or [0.0]
+                return (0 if s.lost else 1, sum(conf) / len(conf))
+
+            best = a if quality(a) >= quality(b) else b
+            check["chosen"] = best.channel
+            symbols = [Symbol(lvu=x.lvu, raw=x.raw, confidence=x.confidence * 0.5,
+                              t_start=x.t_start, t_end=x.t_end, frame_start=x.frame_start,
+                              frame_end=x.frame_end, channel=FUSED) for x in best.symbols]
+            lost = best.lost
+        if not check["agree"]:
+            log.warning("hybrid: channels disagree: mbc %s, lbc %s", check["mbc"], check["lbc"])
+        self.checks.append(check)
+        return self._emit(t_open, f_open, t_end, f_end, symbols, check, lost)
+
+    def _emit(self, t_open: float, f_open: int | None, t_end: float | None,
+              f_end: int | None, symbols: list[Symbol], check: dict, lost: str | None
+              ) -> list[LVUEvent]:
+        events: list[LVUEvent] = [Toggle(t=t_open, frame=f_open, channel=FUSED,
+                                         info={"opens": True})]
+        events.extend(symbols)
+        if lost:
+            events.append(SignalLost(reason=f"both channels lost: {lost}", t=float(t_end or 0.0),
+                                     frame=f_end, channel=FUSED))
+        else:
+            events.append(Toggle(t=float(t_end or 0.0), frame=f_end, channel=FUSED,
+                                 info={"opens": False, "cross_check": check}))
+        return events

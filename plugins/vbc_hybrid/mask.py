@@ -1,0 +1,201 @@
+"""Suppress the LED's flicker in a frame before optical flow sees it.
+
+The LED rides on the end effector, so its on/off steps are the brightest, closest "motion" in
+the flow's view. Two ways to find it, both returning a uint8 mask (255 = LED) that
+:func:`fill_masked` paints over with the surrounding image:
+
+* :class:`BlobMasker`: the LED's blob as the light decoder sees it -- a blown-out core
+  (brightest channel >= ``core_v``) with LED-coloured bloom around it -- dilated by a margin.
+* :class:`FlickerMasker`: a temporal FFT over the last ``frames`` grey frames at reduced
+  resolution; pixels whose amplitude in the high-frequency bins (>= ``min_hz``) exceeds
+  ``min_amplitude`` grey levels flicker, as an LED does and a moving surface rarely does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+
+class MaskError(ValueError):
+    """Bad masking parameters (unknown method, non-positive sizes)."""
+
+
+MASK_METHODS = ("blob", "fft", "none")
+
+
+def fill_masked(frame: np.ndarray, mask: np.ndarray, boxes: list[tuple[int, int, int, int]],
+                radius: int) -> None:
+    """Paint masked pixels of ``frame`` in place with a normalised blur of their surroundings.
+
+    Only the ``boxes`` (x0, y0, x1, y1) are touched, so the cost follows the LED's size. The
+    blur window spans the masked part, so even its middle sees unmasked pixels.
+    """
+    h, w = frame.shape[:2]
+    for x0, y0, x1, y1 in boxes:
+        x0, y0 = max(x0 - radius, 0), max(y0 - radius, 0)
+        x1, y1 = min(x1 + radius, w), min(y1 + radius, h)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        roi = frame[y0:y1, x0:x1]
+        m = mask[y0:y1, x0:x1]
+        sel = m > 0
+        keep = (~sel).astype(np.float32)
+        if not keep.any():
+            continue
+        _, _, mw, mh = cv2.boundingRect(m)  # the window just reaches past the masked part
+        k = 2 * (max(mw, mh) // 2) + 3
+        wsum = cv2.boxFilter(keep, -1, (k, k), normalize=False,
+                             borderType=cv2.BORDER_CONSTANT)
+        src = roi.astype(np.float32) * keep[..., None]
+        acc = cv2.boxFilter(src, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        fill = acc / np.maximum(wsum, 1e-3)[..., None]
+        roi[sel] = np.clip(fill[sel], 0, 255).astype(np.uint8)
+
+
+class BlobMasker:
+    """The LED's saturated core plus coloured bloom, found anew in every frame."""
+
+    def __init__(self, hue_ranges: tuple[tuple[int, int], ...] = ((0, 12), (168, 179)),
+                 core_v: int = 230, s_min: int = 60, v_min: int = 100,
+                 max_core_area: int = 600, min_color_px: int = 3, margin_px: int = 3,
+                 max_candidates: int = 6, max_core_side: int = 24) -> None:
+        if margin_px < 0 or max_core_area < 1:
+            raise MaskError("margin_px must be >= 0 and max_core_area >= 1")
+        self.hue_ranges, self.core_v, self.s_min, self.v_min = hue_ranges, core_v, s_min, v_min
+        self.max_core_area, self.min_color_px = max_core_area, min_color_px
+        self.margin = int(margin_px)
+        self._kernel = cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * self.margin + 1, 2 * self.margin + 1))
+        self.max_candidates, self.max_core_side = int(max_candidates), int(max_core_side)
+        self._mask: np.ndarray | None = None
+        self._grey = self._core = np.empty((0, 0), np.uint8)
+        self._dirty = False
+
+    def find(self, frame: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
+        """The LED mask of ``frame`` (BGR uint8) and the boxes it covers."""
+        h, w = frame.shape[:2]
+        if self._mask is None or self._mask.shape != (h, w):
+            self._mask = np.zeros((h, w), np.uint8)
+            self._grey = np.empty((h, w), np.uint8)
+            self._core = np.empty((h, w), np.uint8)
+        mask = self._mask
+        if self._dirty:
+            mask[...] = 0
+            self._dirty = False
+        # the core is the brightest channel at its peak (HSV's V): a small, far LED blurred by
+        # the lens stays saturated in its own colour's channel while its grey level does not
+        b, g, r = cv2.split(frame)
+        cv2.max(b, g, dst=self._grey)
+        cv2.max(self._grey, r, dst=self._grey)
+        cv2.compare(self._grey, self.core_v, cv2.CMP_GE, dst=self._core)
+        if not cv2.countNonZero(self._core):
+            return mask, []
+        contours, _ = cv2.findContours(self._core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        rects = []
+        for c in contours:
+            x, y, bw, bh = cv2.boundingRect(c)
+            # an LED's core is a compact disc: not a lamp, a white wall or a long bright edge
+            if (bw * bh > self.max_core_area or max(bw, bh) > self.max_core_side
+                    or max(bw, bh) > 3 * min(bw, bh) + 2):
+                continue
+            rects.append((x, y, bw, bh))
+        # biggest cores first: specks of white texture are many and tiny, the LED's is not
+        rects.sort(key=lambda r: -r[2] * r[3])
+        boxes = []
+        grow = 2 * self.margin + 4  # the bloom reaches a few core radii out
+        for x, y, bw, bh in rects[: self.max_candidates]:
+            r = max(bw, bh)
+            x0, y0 = max(x - r - grow, 0), max(y - r - grow, 0)
+            x1, y1 = min(x + bw + r + grow, w), min(y + bh + r + grow, h)
+            hsv = cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2HSV)
+            colour = np.zeros(hsv.shape[:2], np.uint8)
+            for lo, hi in self.hue_ranges:
+                colour |= cv2.inRange(hsv, (lo, self.s_min, self.v_min), (hi, 255, 255))
+            if cv2.countNonZero(colour) < self.min_color_px:
+                continue  # white, not the LED's colour
+            region = colour | self._core[y0:y1, x0:x1]
+            mask[y0:y1, x0:x1] |= cv2.dilate(region, self._kernel)
+            boxes.append((x0, y0, x1, y1))
+        self._dirty = bool(boxes)
+        return mask, boxes
+
+
+class FlickerMasker:
+    """Pixels whose brightness flickers fast: high temporal-frequency FFT amplitude."""
+
+    def __init__(self, fps: float = 30.0, frames: int = 8, min_hz: float = 5.0,
+                 min_amplitude: float = 60.0, scale: int = 2, margin_px: int = 3) -> None:
+        if frames < 4 or scale < 1 or fps <= 0:
+            raise MaskError("the FFT mask needs frames >= 4, scale >= 1 and fps > 0")
+        self.n, self.scale, self.min_amplitude = int(frames), int(scale), float(min_amplitude)
+        k_min = max(1, int(math.ceil(min_hz * self.n / fps)))
+        ks = np.arange(k_min, self.n // 2 + 1)
+        if ks.size == 0:
+            raise MaskError(f"min_hz {min_hz} is above the Nyquist rate of {fps / 2:g} Hz")
+        # only the wanted DFT bins, as one real matrix product: |X_k| is invariant to the
+        # ring buffer's rotation, so the buffer never needs reordering
+        n = np.arange(self.n)
+        ang = 2.0 * np.pi * np.outer(ks, n) / self.n
+        scale_k = np.where(ks == self.n / 2, 1.0, 2.0) / self.n  # one-sided amplitude
+        self._w = np.concatenate([np.cos(ang) * scale_k[:, None],
+                                  np.sin(ang) * scale_k[:, None]]).astype(np.float32)
+        self._nk = ks.size
+        self.margin = int(margin_px)
+        self._kernel = cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * self.margin + 1, 2 * self.margin + 1))
+        self._buf: np.ndarray | None = None
+        self._proj = np.empty((0, 0), np.float32)
+        self._mask: np.ndarray | None = None
+        self._last: list[tuple[int, int, int, int]] = []
+        self._i = 0
+        self._count = 0
+
+    def find(self, frame: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
+        """Push ``frame`` into the buffer; the flicker mask (full size) and its boxes."""
+        h, w = frame.shape[:2]
+        grey = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+        small = cv2.resize(grey, (max(w // self.scale, 1), max(h // self.scale, 1)),
+                           interpolation=cv2.INTER_AREA)
+        if self._buf is None or self._buf.shape[1] != small.size:
+            self._buf = np.zeros((self.n, small.size), np.float32)
+            self._proj = np.empty((2 * self._nk, small.size), np.float32)
+            self._count = 0
+        self._buf[self._i] = small.reshape(-1)
+        self._i = (self._i + 1) % self.n
+        self._count += 1
+        if self._count < self.n:
+            return np.zeros((h, w), np.uint8), []  # not enough history yet
+        # (2 nk, pixels): real and imaginary parts; an explicit sum over the few frames is
+        # far cheaper than a BLAS call for this shape on a busy machine
+        proj = self._proj
+        np.multiply(self._w[:, :1], self._buf[0], out=proj)
+        for n in range(1, self.n):
+            proj += self._w[:, n : n + 1] * self._buf[n]
+        re, im = proj[: self._nk], proj[self._nk:]
+        amp = cv2.magnitude(re, im).sum(axis=0) if self._nk > 1 else cv2.magnitude(re, im)[0]
+        hot = cv2.compare(amp.reshape(small.shape), self.min_amplitude, cv2.CMP_GE)
+        if self._mask is None or self._mask.shape != (h, w):
+            self._mask = np.zeros((h, w), np.uint8)
+        mask = self._mask
+        for x0, y0, x1, y1 in self._last:  # clear only what was set last time
+            mask[y0:y1, x0:x1] = 0
+        self._last = []
+        if not cv2.countNonZero(hot):
+            return mask, []
+        contours, _ = cv2.findContours(hot, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        sc, m = self.scale, self.margin
+        for c in sorted(contours, key=cv2.contourArea, reverse=True)[:8]:
+            x, y, bw, bh = cv2.boundingRect(c)
+            x0, y0 = max(x * sc - m, 0), max(y * sc - m, 0)
+            x1, y1 = min((x + bw) * sc + m, w), min((y + bh) * sc + m, h)
+            cell = cv2.resize(hot[y:y + bh, x:x + bw], (bw * sc, bh * sc),
+                              interpolation=cv2.INTER_NEAREST)
+            tile = np.zeros((y1 - y0, x1 - x0), np.uint8)
+            ox, oy = x * sc - x0, y * sc - y0
+            tile[oy:oy + bh * sc, ox:ox + bw * sc] = cell[: y1 - y0 - oy, : x1 - x0 - ox]
+            mask[y0:y1, x0:x1] |= cv2.dilate(tile, self._kernel)
+            self._last.append((x0, y0, x1, y1))
+        return mask, list(self._last)

@@ -1,0 +1,163 @@
+"""Hybrid encoder output and the redundant-mode cross-check (pure event logic, fast)."""
+
+from __future__ import annotations
+
+import pytest
+from vbc_hybrid.encoder import HybridEncodeError, encode, led_schedule_path, static_trajectory
+from vbc_hybrid.fuse import FuseError, Fuser, fuse_symbols
+
+from vbc_core.lvu import SignalLost, Symbol, Toggle
+
+
+def test_redundant_and_independent_sessions(tmp_path):
+    same = encode([3, 1, 2])
+    assert same.redundant and same.lvus == same.lbc_lvus == (3, 1, 2)
+    other = encode([3, 1, 2], lbc_lvus=[1, 1])
+    assert not other.redundant and other.lbc_lvus == (1, 1)
+    assert other.duration == max(other.trajectory.duration, other.schedule.duration)
+    out = same.write_csv(tmp_path / "s.csv")
+    assert out.read_text().splitlines()[0] == "t,x,y"
+    assert led_schedule_path(out).read_text().splitlines()[0] == "t,on"
+    summary = same.summary()
+    assert summary["mbc"]["symbols"] == 3 and summary["lbc"]["symbols"] == 3
+
+
+@pytest.mark.parametrize("bad", [[], [0], [1, -2], [True]])
+def test_bad_lvus(bad):
+    with pytest.raises(HybridEncodeError):
+        encode(bad)
+
+
+def test_static_trajectory_holds_still():
+    tr = static_trajectory(2.5, (0.01, -0.02))
+    assert tr.duration == pytest.approx(2.5)
+    assert (tr.position([0.0, 1.0, 9.0]) == [0.01, -0.02]).all()
+
+
+def _session(ch, lvus, t0, conf=None, close=True, lost=False):
+    evs = [Toggle(t=t0, frame=int(t0 * 30), channel=ch)]
+    for i, k in enumerate(lvus):
+        c = 1.0 if conf is None else conf[i]
+        evs.append(Symbol(k, raw=float(k), confidence=c, t_start=t0 + i + 1, t_end=t0 + i + 1.5,
+                          channel=ch))
+    if lost:
+        evs.append(SignalLost("gone", t=t0 + len(lvus) + 2, channel=ch))
+    elif close:
+        evs.append(Toggle(t=t0 + len(lvus) + 2, channel=ch))
+    return evs
+
+
+def _time(e):
+    return e.t_end if isinstance(e, Symbol) else e.t
+
+
+def _run(fuser, *streams):
+    """Feed events in time order; returns the fused events."""
+    evs = sorted((e for s in streams for e in s), key=_time)
+    out = []
+    for e in evs:
+        out += fuser.feed(e, _time(e))
+    return out + fuser.finish(1e9)
+
+
+def _lvus(evs):
+    return [e.lvu for e in evs if isinstance(e, Symbol)]
+
+
+def test_agreeing_channels_fuse_to_one_session():
+    out = _run(Fuser("redundant"), _session("mbc", [2, 1, 3], 0.0), _session("lbc", [2, 1, 3], 0.3))
+    assert [type(e) for e in out] == [Toggle, Symbol, Symbol, Symbol, Toggle]
+    assert all(e.channel == "hybrid" for e in out) and _lvus(out) == [2, 1, 3]
+    check = out[-1].info["cross_check"]
+    assert check["agree"] and check["disagreements"] == []
+
+
+def test_disagreement_is_reported_and_soft_information_decides():
+    mbc = _session("mbc", [2, 4, 3], 0.0, conf=[0.9, 0.2, 0.9])  # unsure of its 4
+    lbc = _session("lbc", [2, 1, 3], 0.1, conf=[0.9, 0.95, 0.9])
+    out = _run(Fuser("redundant"), mbc, lbc)
+    assert _lvus(out) == [2, 1, 3]
+    check = out[-1].info["cross_check"]
+    assert not check["agree"]
+    assert check["disagreements"] == [{"position": 1, "mbc": 4, "lbc": 1, "chosen": 1,
+                                       "confidence": {"mbc": 0.2, "lbc": 0.95}}]
+    # the other way round: the motion channel is the sure one
+    out = _run(Fuser("redundant"), _session("mbc", [2, 4, 3], 0.0, conf=[1, 0.95, 1]),
+               _session("lbc", [2, 1, 3], 0.1, conf=[1, 0.1, 1]))
+    assert _lvus(out) == [2, 4, 3]
+
+
+def test_tie_goes_to_the_preferred_channel():
+    a = Symbol(2, raw=2.0, confidence=0.5, channel="mbc")
+    b = Symbol(3, raw=3.0, confidence=0.5, channel="lbc")
+    assert fuse_symbols(a, b, prefer="lbc")[0].lvu == 3
+    assert fuse_symbols(a, b, prefer="mbc")[0].lvu == 2
+
+
+def test_auto_mode_does_not_fuse_two_different_messages():
+    out = _run(Fuser("auto"), _session("mbc", [2, 1, 3, 4], 0.0),
+               _session("lbc", [5, 5, 1, 1], 0.0))
+    assert out == []
+    out = _run(Fuser("auto"), _session("mbc", [2, 1, 3, 4], 0.0), _session("lbc", [2, 1], 0.0))
+    assert out == []  # different lengths: independent sessions
+    out = _run(Fuser("auto"), _session("mbc", [2, 1, 3, 4], 0.0), _session("lbc", [2, 1, 3, 4], 0))
+    assert _lvus(out) == [2, 1, 3, 4]
+
+
+def test_independent_mode_never_fuses():
+    assert _run(Fuser("independent"), _session("mbc", [1], 0), _session("lbc", [1], 0)) == []
+
+
+def test_length_mismatch_takes_the_clean_channel():
+    out = _run(Fuser("redundant"), _session("mbc", [2, 1], 0.0, lost=True),
+               _session("lbc", [2, 1, 3], 0.0))
+    assert _lvus(out) == [2, 1, 3]
+    assert out[-1].info["cross_check"]["chosen"] == "lbc"
+    assert out[-1].info["cross_check"]["length_mismatch"]
+
+
+def test_missing_channel_waits_then_reports():
+    f = Fuser("redundant", wait_s=5.0)
+    out = []
+    for e in _session("lbc", [1, 2], 0.0):  # closes at t=4
+        out += f.feed(e, _time(e))
+    assert out == []
+    assert f.poll(8.0) == []  # 4 s after the close: still waiting for the motion channel
+    late = f.poll(9.5)
+    assert _lvus(late) == [1, 2] and late[-1].info["cross_check"]["missing"] == "mbc"
+
+
+def test_open_other_channel_is_waited_for_beyond_the_timeout():
+    f = Fuser("redundant", wait_s=1.0)
+    out = []
+    for e in _session("lbc", [1], 0.0):  # closes at t=3
+        out += f.feed(e, _time(e))
+    out += f.feed(Toggle(t=2.0, channel="mbc"), 2.0)  # motion opened, still running
+    assert f.poll(20.0) == []
+    out += f.feed(Symbol(1, channel="mbc", t_start=5, t_end=6), 6.0)
+    out += f.feed(Toggle(t=25.0, channel="mbc"), 25.0)
+    assert _lvus(out) == [1] and out[-1].info["cross_check"]["agree"]
+
+
+def test_sessions_that_do_not_overlap_are_not_paired():
+    out = _run(Fuser("redundant", wait_s=0.0), _session("mbc", [1], 0.0),
+               _session("lbc", [2], 100.0))
+    assert [e.info["cross_check"].get("missing") for e in out
+            if isinstance(e, Toggle) and "cross_check" in e.info] == ["lbc", "mbc"]
+
+
+def test_a_lone_lost_session_is_not_repeated_on_the_fused_channel():
+    # a spurious motion session that never closed, long before the real (light) one
+    out = _run(Fuser("redundant", wait_s=1.0), _session("mbc", [4], 0.0, lost=True),
+               _session("lbc", [2, 1], 50.0))
+    assert _lvus(out) == [2, 1]
+    assert [e.channel for e in out] == ["hybrid"] * 4
+
+
+def test_bad_fuser_options():
+    with pytest.raises(FuseError):
+        Fuser("both")
+    with pytest.raises(FuseError):
+        Fuser(wait_s=-1)
+    with pytest.raises(FuseError):
+        Fuser(prefer="led")

@@ -1,0 +1,98 @@
+"""LED suppression before the flow: what each mask finds and what the fill leaves."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from vbc_hybrid.mask import BlobMasker, FlickerMasker, MaskError, fill_masked
+from vbc_lbc.render import draw_led
+
+
+def _scene(seed: int = 0) -> np.ndarray:
+    """A grey, blotchy wall (like the simulator's: muted, little colour)."""
+    rng = np.random.default_rng(seed)
+    grey = rng.uniform(80, 130, (4, 5)).astype(np.float32)
+    img = cv2.resize(grey, (160, 120), interpolation=cv2.INTER_CUBIC)
+    return np.repeat(np.clip(img, 0, 255).astype(np.uint8)[..., None], 3, axis=2)
+
+
+def test_blob_mask_covers_a_red_led_and_not_a_white_lamp():
+    frame = _scene()
+    frame[20:26, 20:26] = 255  # a small white lamp: no red bloom
+    draw_led(frame, (100.0, 60.0), 1.0, radius=2.0)
+    mask, boxes = BlobMasker(margin_px=2).find(frame)
+    assert len(boxes) == 1
+    assert mask[60, 100] == 255 and mask[23, 23] == 0
+    assert mask.sum() / 255 < 400  # the LED's neighbourhood only
+
+
+def test_blob_mask_is_empty_without_an_led():
+    mask, boxes = BlobMasker().find(_scene(1))
+    assert boxes == [] and not mask.any()
+
+
+def test_fill_replaces_the_led_with_its_surroundings():
+    base = _scene(2)
+    lit = base.copy()
+    draw_led(lit, (80.0, 60.0), 1.0, radius=2.0)
+    mask, boxes = BlobMasker(margin_px=3).find(lit)
+    out = lit.copy()
+    fill_masked(out, mask, boxes, radius=5)
+    sel = mask > 0
+    glow = np.abs(lit.astype(int) - base).max(axis=2) > 40  # where the LED shows
+    assert glow.any() and sel[glow].all()
+    before = np.abs(lit[glow].astype(int) - base[glow]).mean()
+    after = np.abs(out[glow].astype(int) - base[glow]).mean()
+    assert after < 0.2 * before
+    assert (out[~sel] == lit[~sel]).all()  # nothing else touched
+
+
+def test_fft_mask_finds_a_blinking_spot_and_not_a_moving_edge():
+    fm = FlickerMasker(fps=30.0, frames=8, scale=2, min_amplitude=60.0)
+    found = []
+    for i in range(24):
+        frame = _scene(3)
+        x = 40 + i // 2  # a dark bar moving right at half a pixel a frame
+        frame[:, x:x + 10] = 30
+        if (i // 3) % 2 == 0:  # an LED blinking 3 frames on, 3 off (5 Hz)
+            draw_led(frame, (120.0, 60.0), 1.0, radius=2.0)
+        mask, boxes = fm.find(frame)
+        found.append(bool(boxes))
+        if i >= 8:
+            assert mask[60, 120] == 255
+            assert not mask[:, 30:70].any()
+    assert not any(found[:7])  # needs a full buffer first
+    assert all(found[8:])  # and keeps masking through the LED's dark frames
+
+
+def test_fft_mask_ignores_a_still_scene():
+    fm = FlickerMasker()
+    rng = np.random.default_rng(4)
+    base = _scene(4).astype(np.int16)
+    for _ in range(12):
+        noisy = np.clip(base + rng.normal(0, 3, base.shape), 0, 255).astype(np.uint8)
+        _, boxes = fm.find(noisy)
+        assert boxes == []
+
+
+@pytest.mark.parametrize("kwargs", [{"frames": 2}, {"scale": 0}, {"min_hz": 40.0}])
+def test_bad_fft_options(kwargs):
+    with pytest.raises(MaskError):
+        FlickerMasker(**kwargs)
+
+
+def test_hold_fill_repeats_the_previous_clean_frame_under_the_mask():
+    from vbc_hybrid.decoder import HybridDecoder
+
+    dec = HybridDecoder(mask="blob", fill="hold")
+    dark = _scene(5)
+    assert dec.suppress(dark) is dark  # nothing to mask: the frame itself
+    lit = dark.copy()
+    draw_led(lit, (80.0, 60.0), 1.0, radius=2.0)
+    out = dec.suppress(lit)
+    assert out is not lit and (lit == dark).sum() < lit.size  # the input is left alone
+    # wherever the LED showed, the pixels came back from the unlit frame
+    assert (np.abs(out.astype(int) - dark).max(axis=2) <= 40).all()
+    with pytest.raises(MaskError):
+        HybridDecoder(fill="smear")
