@@ -189,3 +189,18 @@ def test_phase1_has_no_correction(phase1_grammar):
         out += p.feed(Symbol(k, confidence=0.2))
     assert [e.text for e in out if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
     assert isinstance(SessionStarted(0.0, None, ""), SessionStarted)
+
+
+def test_a_doubtful_message_is_not_mended(default_grammar):
+    """One doubtful symbol may be corrected; when the other symbols are doubtful too the
+    message is refused (an error), never guessed."""
+    g = default_grammar
+    seq = lvus(g, "Atomic -> Halt")
+    measured = [seq[0], seq[1] + 1, seq[2]]
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for k in measured:
+        events += p.feed(Symbol(k, raw=k - 0.4, confidence=0.1))
+    events += p.feed(Toggle())
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e for e in events if isinstance(e, ParseError)]

@@ -141,11 +141,14 @@ class Parser:
     """One receiver's parser for one channel. ``feed`` events in; get parse events out."""
 
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
-                 min_score: float = 1e-6):
+                 min_score: float = 1e-6, trust: float = 0.5):
         self.g = grammar
         self.channel = channel
         self.correct = correct and grammar.integrity is not None
         self.min_score = min_score
+        #: a correction is only taken when every *other* symbol of the message was read with
+        #: at least this confidence: one doubtful symbol can be mended, a doubtful message not
+        self.trust = trust
         self.state = ParserState.IDLE
         self._position = 0
         self._messages = 0
@@ -275,6 +278,7 @@ class Parser:
         """The measured reading is dead: take the best completed correction, keep waiting for
         one, or report the error."""
         out: list[ParseEvent] = []
+        self._done = [h for h in self._done if self._trusted(h)]
         if self._done:
             best = max(self._done, key=lambda h: h.score)
             # a longer correction still alive and likelier must not be cut short
@@ -306,6 +310,11 @@ class Parser:
             self.state = ParserState.LOST
             self._reset_message()
         return out
+
+    def _trusted(self, h: _Hyp) -> bool:
+        fixed = {c.position - self._start_position for c in h.corrections}
+        others = [s.confidence for i, s in enumerate(self._buffer[: h.end]) if i not in fixed]
+        return min(others, default=1.0) >= self.trust
 
     def _replay_measured(self) -> tuple[atn.State | atn.Reject, int]:
         st: atn.State = atn.start()
