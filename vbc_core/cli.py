@@ -377,7 +377,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
                         messages=bench_messages(g), progress=not args.no_progress)
     if args.json:
         print(json.dumps(result))
+    else:
+        print(_bench_summary(result))
+        if args.out:
+            print(f"full results: {args.out}")
     return 0
+
+
+def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
+    """The benchmark's figures as aligned ``name: value`` lines (nested tables indented)."""
+    lines = []
+    for key, value in result.items():
+        if isinstance(value, dict):
+            lines.append(f"{indent}{key}:")
+            lines.append(_bench_summary(value, indent + "  "))
+        elif isinstance(value, list):
+            if value and not isinstance(value[0], (dict, list)):
+                lines.append(f"{indent}{key}: {', '.join(map(str, value))}")
+            else:
+                lines.append(f"{indent}{key}: {len(value)} rows (see --json / --out)")
+        else:
+            if isinstance(value, float):
+                value = f"{value:.4g}"
+            lines.append(f"{indent}{key}: {value}")
+    return "\n".join(line for line in lines if line)
 
 
 def cmd_send(args: argparse.Namespace) -> int:
