@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 
 import pytest
-
 from vbc_lbc.encoder import encode
 from vbc_led.actuator import LedActuator
 
