@@ -41,7 +41,12 @@ class MBCDecoderConfig:
     # -- change gate (drops DIS's invented flow on flat, noisy background)
     #: Frames between the two images differenced, and the threshold in noise sigmas.
     gate_lag: int = 3
-    gate_k: float = 2.0
+    #: Search gate: at 2 sigmas about 5 % of the noise pixels pass and the tracker drowns
+    #: in noise tracks; 4 keeps 3-6 tracks on a still scene and every sender out to 5 m.
+    gate_k: float = 4.0
+    #: Window gate (locked), tunable on its own; at 2 a dim 1 m clip broke one arc into
+    #: noise strokes, at 4 the arcs read 2-3 % short (M13, 2 m), as with the search gate.
+    roi_gate_k: float = 4.0
     # -- segmentation (flow -> blobs)
     #: Flow magnitude (px/frame) above which a pixel moves.
     threshold: float = 0.2
@@ -120,8 +125,10 @@ class MBCDecoderConfig:
                 raise DecoderConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 < self.alpha < 1.0:
             raise DecoderConfigError(f"alpha must be in (0, 1), got {self.alpha}")
-        if self.gate_lag < 1 or self.gate_k < 0 or self.pre_blur < 0:
-            raise DecoderConfigError("gate_lag must be >= 1, gate_k and pre_blur >= 0")
+        if (self.gate_lag < 1 or self.gate_k < 0 or self.roi_gate_k < 0
+                or self.pre_blur < 0):
+            raise DecoderConfigError("gate_lag must be >= 1, gate_k, roi_gate_k and pre_blur "
+                                     ">= 0")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
 

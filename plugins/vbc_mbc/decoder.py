@@ -28,7 +28,7 @@ from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
 from .ofc import BlobExtractor, BlobParams, OFCTracker, Track
-from .shifts import ShiftDetector, ShiftParams, Stroke
+from .shifts import ShiftDetector, ShiftParams, Stroke, join_collinear
 from .toggle import CrossFit, CrossParams, lvu_magnitude, match_cross, roi_radius
 
 log = logging.getLogger(__name__)
@@ -211,7 +211,12 @@ class MBCDecoder:
             stroke = st["det"].update(vx, vy, st["pos"][0], st["pos"][1], t, index)
             if stroke is None:
                 continue
-            st["strokes"].append(stroke)
+            prev_stroke = st["strokes"][-1] if st["strokes"] else None
+            joined = join_collinear(prev_stroke, stroke) if prev_stroke is not None else None
+            if joined is not None:
+                st["strokes"][-1] = joined
+            else:
+                st["strokes"].append(stroke)
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
                 self._open(tr, fit, grey, t, index, events)
@@ -287,7 +292,7 @@ class MBCDecoder:
                                                     min_rho=max(self._shift_params.min_rho,
                                                                 c.min_stroke * d))),
                      pos=np.zeros(2),
-                     gate=ChangeGate(lag=c.gate_lag, k=c.gate_k, noise=noise))
+                     gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k, noise=noise))
 
     def _frame_interval(self) -> float:
         """Median time between buffered frames (s); 1/30 if unknown."""

@@ -162,6 +162,9 @@ class Track:
     last_t: float
     blob: Blob
     hits: int = 1
+    #: Half-diagonal of the track's blobs (px), slowly forgetting: the last blob of a
+    #: stroke is often a small remnant, which must not shrink the association reach.
+    extent: float = 0.0
     #: Free slot for the decoder's per-track state (its shift detector, history...).
     state: dict = field(default_factory=dict)
 
@@ -169,6 +172,10 @@ class Track:
     def centre(self) -> tuple[float, float]:
         s = self.kf.statePost
         return float(s[0, 0]), float(s[1, 0])
+
+
+def _half_diagonal(b: Blob) -> float:
+    return 0.5 * math.hypot(b.bbox[2], b.bbox[3])
 
 
 def _kalman(x: float, y: float) -> cv2.KalmanFilter:
@@ -185,7 +192,11 @@ def _kalman(x: float, y: float) -> cv2.KalmanFilter:
 
 
 class OFCTracker:
-    """Greedy nearest-centre association of blobs to tracks within ``T_t`` pixels.
+    """Greedy association of blobs to tracks: each takes the biggest blob within its reach.
+
+    The reach is ``T_t`` pixels plus the track's extent (see :meth:`_reach`); a blob in
+    reach of a track that already got one is a fragment of that mover, and of two tracks
+    closer than ``T_t`` only the older survives.
 
     A blob whose bounding box contains a track's centre also matches it: the centroid of a
     whole arm jumps when a different part of it moves (down strokes vs sideways strokes).
@@ -208,18 +219,22 @@ class OFCTracker:
         tracks = list(self.tracks.values())
         for ti, tr in enumerate(tracks):
             tx, ty = tr.centre
+            reach = self._reach(tr)
             for bi, b in enumerate(blobs):
                 dist = math.hypot(b.cx - tx, b.cy - ty)
                 x, y, w, h = b.bbox
                 inside = x <= tx < x + w and y <= ty < y + h
-                if dist <= self.t_t or inside:
-                    # Big blobs win over small noise specks that happen to sit closer.
-                    pairs.append((dist / math.sqrt(max(b.n, 1)), ti, bi))
+                if dist <= reach or inside:
+                    # The biggest blob in reach wins: a noise speck sitting right on the
+                    # track's centre must not steal the arm, whose centroid jumps. Of two
+                    # tracks reaching it, the older wins: a second track on another part
+                    # of the same arm must not take the sender's history over.
+                    pairs.append((-b.n, -tr.hits, dist, ti, bi))
         pairs.sort()
         used_t: set[int] = set()
         used_b: set[int] = set()
         out: list[tuple[Track, Blob]] = []
-        for _, ti, bi in pairs:
+        for _, _, _, ti, bi in pairs:
             if ti in used_t or bi in used_b:
                 continue
             used_t.add(ti)
@@ -228,10 +243,12 @@ class OFCTracker:
             tr.kf.predict()
             tr.kf.correct(np.array([[b.cx], [b.cy]], np.float32))
             tr.last_frame, tr.last_t, tr.blob = index, t, b
+            tr.extent = max(_half_diagonal(b), 0.97 * tr.extent)
             tr.hits += 1
             out.append((tr, b))
+        matched = [tr for tr, _ in out]
         for bi, b in enumerate(blobs):
-            if bi in used_b:
+            if bi in used_b or self._fragment(b, matched):
                 continue
             if len(self.tracks) >= self.max_tracks:
                 # Full: the least confirmed, stalest track makes room (noise blobs must
@@ -241,12 +258,59 @@ class OFCTracker:
                     continue
                 del self.tracks[stale.id]
             tr = Track(id=next(self._ids), kf=_kalman(b.cx, b.cy), last_frame=index,
-                       last_t=t, blob=b)
+                       last_t=t, blob=b, extent=_half_diagonal(b))
             self.tracks[tr.id] = tr
             out.append((tr, b))
         for tid in [k for k, tr in self.tracks.items() if t - tr.last_t > self.max_gap]:
             del self.tracks[tid]
-        return out
+        self._prune_duplicates()
+        return [(tr, b) for tr, b in out if tr.id in self.tracks]
+
+    def _prune_duplicates(self) -> None:
+        """Of two tracks closer than ``T_t``, keep the one with more hits.
+
+        Two tracks on one mover take turns at its blob, and each collects only part of its
+        strokes; the older one holds the longer history.
+        """
+        if len(self.tracks) < 2:
+            return
+        trs = sorted(self.tracks.values(), key=lambda tr: -tr.hits)
+        c = np.array([tr.centre for tr in trs])
+        d2 = np.sum((c[:, None, :] - c[None, :, :]) ** 2, axis=2)
+        close = np.triu(d2 <= self.t_t * self.t_t, k=1)
+        if not close.any():
+            return
+        dead: set[int] = set()
+        for i, j in zip(*np.nonzero(close), strict=True):
+            if i not in dead:
+                dead.add(int(j))
+        for j in dead:
+            del self.tracks[trs[j].id]
+
+    def _reach(self, tr: Track) -> float:
+        """Association radius: ``T_t`` plus the track's blob extent (half-diagonal).
+
+        A big mover's flow centroid moves with whichever part of it is fastest (the wrist
+        on a sideways stroke, the forearm on a down stroke), by up to its own size.
+        """
+        return self.t_t + tr.extent
+
+    def _fragment(self, b: Blob, matched: list[Track]) -> bool:
+        """Whether ``b`` is a piece of a mover already matched this frame.
+
+        An arm's flow often splits into two blobs (tool and forearm); a second blob right
+        next to a track that just got its blob must not start a rival track, or the two
+        tracks take turns at the sender's blob and neither collects the whole cross.
+        """
+        for tr in matched:
+            x, y, w, h = tr.blob.bbox
+            tx, ty = tr.centre
+            if math.hypot(b.cx - tx, b.cy - ty) <= self._reach(tr):
+                return True
+            bx, by, bw, bh = b.bbox
+            if bx < x + w and x < bx + bw and by < y + h and y < by + bh:
+                return True
+        return False
 
     def reset(self) -> None:
         """Forget every track (after a session, the receiver starts afresh)."""

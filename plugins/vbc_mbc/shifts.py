@@ -191,3 +191,23 @@ class ShiftDetector:
         d = pts[-1] - pts[0]
         return Stroke(frame_start=f0, frame_end=f1, t_start=t0, t_end=t1, rho=rho,
                       dx=float(d[0]), dy=float(d[1]), points=pts, end=why)
+
+
+def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,
+                   cos_tolerance: float = math.cos(math.radians(30.0))) -> Stroke | None:
+    """``a`` and ``b`` as one stroke if ``b`` continues ``a`` in the same direction.
+
+    A sender whose blob drops out for a few frames mid-stroke (dim light, a passer-by)
+    shows a false stop that cuts one stroke in two. No two consecutive cross strokes
+    point the same way, so in a search for the cross such a pair is one stroke.
+    """
+    if a.chord <= 0 or b.chord <= 0 or b.t_start - a.t_end > max_gap:
+        return None
+    if (a.dx * b.dx + a.dy * b.dy) / (a.chord * b.chord) < cos_tolerance:
+        return None
+    bridge = float(np.hypot(*(b.start - a.stop)))
+    pts = np.vstack([a.points, b.points])
+    d = pts[-1] - pts[0]
+    return Stroke(frame_start=a.frame_start, frame_end=b.frame_end, t_start=a.t_start,
+                  t_end=b.t_end, rho=a.rho + bridge + b.rho, dx=float(d[0]), dy=float(d[1]),
+                  points=pts, end=b.end)

@@ -98,6 +98,9 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
         MBCDecoderConfig.from_mapping({"stop_frames": "two"})
     with pytest.raises(DecoderConfigError, match="flow"):
         MBCDecoderConfig(flow="lucas-kanade")
+    with pytest.raises(DecoderConfigError, match="roi_gate_k"):
+        MBCDecoderConfig(roi_gate_k=-1.0)
+    assert MBCDecoderConfig.from_mapping({"roi_gate_k": 3.0}).roi_gate_k == 3.0
     with pytest.raises(DecoderConfigError):
         make_decoder(nonsense=1)
 

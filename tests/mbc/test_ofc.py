@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from vbc_mbc.gate import ChangeGate, estimate_noise
-from vbc_mbc.ofc import BlobExtractor, BlobParams, OFCTracker
+from vbc_mbc.ofc import Blob, BlobExtractor, BlobParams, OFCTracker
 
 
 def _field(h: int = 120, w: int = 160) -> np.ndarray:
@@ -89,6 +89,54 @@ def test_tracker_keeps_identity_through_a_dwell_and_forgets_after_the_gap() -> N
     assert tr.update(ex.extract(f2), 0.3, 9)[0][0].id == first
     tr.update([], 1.0, 30)
     assert tr.tracks == {}
+
+
+def _blob(cx: float, cy: float, half: int, vx: float = 1.0) -> Blob:
+    """A square blob of side 2 * half centred on (cx, cy)."""
+    side = 2 * half
+    return Blob(cx=cx, cy=cy, area=side * side, magnitude=abs(vx), angle=0.0, vx=vx, vy=0.0,
+                bbox=(int(cx) - half, int(cy) - half, side, side), n=side * side)
+
+
+def test_a_noise_speck_on_the_centre_does_not_steal_the_arm() -> None:
+    # The arm's centroid jumped 18 px (another part of it moves fastest now) while a speck
+    # sits right on the old centre: the arm keeps its track, the speck starts none.
+    tr = OFCTracker(t_t=11.0)
+    arm = tr.update([_blob(100, 100, 10)], 0.0, 0)[0][0]
+    pairs = tr.update([_blob(101, 100, 2), _blob(118, 100, 6)], 0.1, 3)
+    assert [(t.id, b.cx) for t, b in pairs] == [(arm.id, 118)]
+    assert list(tr.tracks) == [arm.id]
+
+
+def test_a_small_remnant_does_not_shrink_the_reach() -> None:
+    # The last blob of a stroke is tiny; the next stroke starts 25 px away, still the arm.
+    tr = OFCTracker(t_t=11.0)
+    arm = tr.update([_blob(100, 100, 20)], 0.0, 0)[0][0]
+    tr.update([_blob(96, 100, 1)], 0.1, 1)
+    pairs = tr.update([_blob(121, 100, 3)], 0.3, 5)
+    assert [t.id for t, _ in pairs] == [arm.id]
+
+
+def test_two_tracks_on_one_mover_become_one() -> None:
+    # A rival track born next to an idle one (the arm dwelt, then its centroid jumped) is
+    # dropped once the two meet: the older track keeps the history.
+    tr = OFCTracker(t_t=11.0)
+    old = tr.update([_blob(100, 100, 2)], 0.0, 0)[0][0]
+    for k in range(1, 4):
+        tr.update([_blob(100, 100, 2)], 0.1 * k, k)
+    tr.update([_blob(140, 100, 2)], 0.5, 5)
+    tr.update([_blob(105, 100, 2), _blob(133, 100, 2)], 0.6, 6)
+    assert old.id in tr.tracks and len(tr.tracks) == 2
+    for k in range(7, 12):
+        tr.update([_blob(100, 100, 2), _blob(max(107, 133 - 8 * (k - 6)), 100, 2)], 0.1 * k, k)
+    assert list(tr.tracks) == [old.id]
+
+
+def test_far_movers_still_get_their_own_tracks() -> None:
+    tr = OFCTracker(t_t=11.0)
+    tr.update([_blob(100, 100, 5)], 0.0, 0)
+    tr.update([_blob(100, 100, 5), _blob(200, 100, 5)], 0.1, 1)
+    assert len(tr.tracks) == 2
 
 
 def test_bad_measure_name() -> None:

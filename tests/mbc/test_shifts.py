@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from vbc_mbc.shifts import ShiftDetector, ShiftParams
+from vbc_mbc.shifts import ShiftDetector, ShiftParams, join_collinear
 
 
 def _feed(det: ShiftDetector, velocities: list[tuple[float, float]]) -> list:
@@ -88,3 +88,19 @@ def test_reversal_through_one_still_frame_is_still_a_shift() -> None:
     strokes = _feed(ShiftDetector(), v)
     assert len(strokes) == 2
     assert strokes[0].rho == pytest.approx(8.0) and strokes[1].rho == pytest.approx(8.0)
+
+
+def test_a_false_stop_mid_stroke_is_joined_but_a_turn_is_not() -> None:
+    # The blob dropped out for 3 frames in the middle of one 12 px stroke to the left.
+    still = [(0.0, 0.0)] * 3
+    a, b = _feed(ShiftDetector(), _move(180, 1.0, 5) + still + _move(180, 1.0, 7))
+    joined = join_collinear(a, b)
+    assert joined is not None
+    assert joined.rho == pytest.approx(12.0)
+    assert (joined.dx, joined.dy) == pytest.approx((-12.0, 0.0))
+    assert (joined.frame_start, joined.frame_end) == (a.frame_start, b.frame_end)
+    # Left then right (a cross's centre reversal), or left then down: two strokes.
+    left, right = _feed(ShiftDetector(), _move(180, 1.0, 5) + still + _move(0, 1.0, 5))
+    assert join_collinear(left, right) is None
+    left, down = _feed(ShiftDetector(), _move(180, 1.0, 5) + still + _move(90, 1.0, 5))
+    assert join_collinear(left, down) is None
