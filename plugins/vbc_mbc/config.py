@@ -101,6 +101,9 @@ class MBCDecoderConfig:
     lead_out_radius: float = 0.62
     #: Refine one LVU with the lead-in (a straight stroke of R = d / alpha) besides the cross.
     calibrate_with_lead_in: bool = True
+    #: A lead-in stroke that runs on along the circle for at least this many LVU past the
+    #: point where its radial ray meets the circle is split there: the rest is the first arc.
+    lead_in_min_arc: float = 0.5
     #: Weight per unit length of the cross's path against the lead-in's in that refinement.
     cross_weight: float = 0.25
     #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at
@@ -120,7 +123,8 @@ class MBCDecoderConfig:
             raise DecoderConfigError(f"measure must be 'mean' or 'peak', got {self.measure!r}")
         if not 0.05 <= self.search_scale <= 1.0:
             raise DecoderConfigError(f"search_scale must be in [0.05, 1], got {self.search_scale}")
-        for name in ("threshold", "t_t", "v_stop", "lost_timeout", "lvu_per_d", "buffer_seconds"):
+        for name in ("threshold", "t_t", "v_stop", "lost_timeout", "lvu_per_d", "buffer_seconds",
+                     "lead_in_min_arc"):
             if not getattr(self, name) > 0:
                 raise DecoderConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 < self.alpha < 1.0:

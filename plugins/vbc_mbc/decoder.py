@@ -28,7 +28,7 @@ from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
 from .ofc import BlobExtractor, BlobParams, OFCTracker, Track
-from .shifts import ShiftDetector, ShiftParams, Stroke, join_collinear
+from .shifts import ShiftDetector, ShiftParams, Stroke, join_collinear, path_length, split_stroke
 from .toggle import CrossFit, CrossParams, lvu_magnitude, match_cross, roi_radius
 
 log = logging.getLogger(__name__)
@@ -38,6 +38,39 @@ CHANNEL = "mbc"
 
 class DecoderInputError(ValueError):
     """A frame the decoder cannot use (not an image, wrong size, time going backwards)."""
+
+
+def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
+    """Index of ``points`` where a lead-in reaches the circle, if an arc follows it.
+
+    The protocol fixes the lead-in's geometry: straight and radial from the circle centre
+    (the origin of ``points``) out to the circle. When the arm's stop at the circle is
+    too short to show, the detector hands over the lead-in and the first arc as one
+    stroke. The corner is where the lead-in's ray meets the circle the stroke ends on
+    (the arc keeps that radius); the stroke is split there if more than ``min_arc`` px of
+    path (measured like rho, every ``step`` points) follows it. None: a lead-in alone.
+    """
+    n = len(points)
+    if n < 4:
+        return None
+    r = np.hypot(points[:, 0], points[:, 1])
+    r_end = float(r[-1])
+    if r_end <= 0:
+        return None
+    near = np.flatnonzero(r >= 0.8 * r_end)
+    first = int(near[0])
+    radial = points[:first + 1][r[:first + 1] >= 0.3 * r_end]
+    if len(radial) == 0:
+        return None
+    u = np.sum(radial / np.hypot(radial[:, 0], radial[:, 1])[:, None], axis=0)
+    norm = float(np.hypot(*u))
+    if norm == 0:
+        return None
+    corner = u * (r_end / norm)
+    k = first + int(np.argmin(np.hypot(*(points[first:] - corner).T)))
+    if not 1 <= k <= n - 2 or path_length(points[k:], step) < min_arc:
+        return None
+    return k
 
 
 @dataclass
@@ -375,13 +408,25 @@ class MBCDecoder:
         tol = c.arc_tolerance
         if lock.phase == "lead_in":
             lock.phase = "symbols"
-            if abs(r1 - 1.0) <= tol:
+            if abs(r1 - 1.0) > tol:
+                self._junk(s, events, "lead-in does not reach the circle")
+                return
+            k = lead_in_corner(s.points, c.lead_in_min_arc * lock.unit,
+                               self._shift_params.rho_step)
+            if k is None:
                 if c.calibrate_with_lead_in:
                     self._calibrate(lock, s)
                 self._snap(lock)
                 self._record("lead_in", s)
-            else:
-                self._junk(s, events, "lead-in does not reach the circle")
+                return
+            # No stop showed at the circle: the radial part is the lead-in, the rest the
+            # first arc. A merged stroke is not r_c long, so it never calibrates.
+            lead_in, arc = split_stroke(s, k, self._shift_params.rho_step)
+            log.info("lead-in ran into the first arc (no stop at the circle): split at "
+                     "frame %d, %.1f px radial + %.1f px arc", lead_in.frame_end,
+                     lead_in.rho, arc.rho)
+            self._record("lead_in", lead_in)
+            self._on_stroke(arc, events)
             return
         if lock.phase == "symbols":
             if r1 < c.lead_out_radius and r0 >= c.lead_out_radius:

@@ -179,11 +179,7 @@ class ShiftDetector:
         pts = np.asarray(self._pts, np.float64)
         if why != "shift":
             self._last_angle = None
-        step = max(1, self.p.rho_step)
-        knots = pts[::step]
-        if (len(pts) - 1) % step:
-            knots = np.vstack([knots, pts[-1:]])
-        rho = float(np.sum(np.hypot(*np.diff(knots, axis=0).T))) if len(knots) > 1 else 0.0
+        rho = path_length(pts, self.p.rho_step)
         f0, f1, t0, t1 = self._f0, self._f1, self._t0, self._t1
         self._reset_stroke()
         if rho < self.p.min_rho:
@@ -191,6 +187,46 @@ class ShiftDetector:
         d = pts[-1] - pts[0]
         return Stroke(frame_start=f0, frame_end=f1, t_start=t0, t_end=t1, rho=rho,
                       dx=float(d[0]), dy=float(d[1]), points=pts, end=why)
+
+
+def path_length(pts: np.ndarray, step: int) -> float:
+    """Length of the polyline ``pts`` sampled every ``step`` points (and its last point).
+
+    The one measure of rho for every stroke (see ``ShiftParams.rho_step``), so that pieces
+    cut out of a stroke are measured exactly like whole strokes.
+    """
+    step = max(1, step)
+    knots = pts[::step]
+    if (len(pts) - 1) % step:
+        knots = np.vstack([knots, pts[-1:]])
+    return float(np.sum(np.hypot(*np.diff(knots, axis=0).T))) if len(knots) > 1 else 0.0
+
+
+def split_stroke(s: Stroke, k: int, step: int) -> tuple[Stroke, Stroke]:
+    """``s`` cut at its point ``k`` (shared by both halves), each re-measured like a stroke.
+
+    For two motions the detector saw as one because no stop showed between them (the
+    lead-in running straight into the first arc). ``points[0]`` is the start point and
+    ``points[i]`` (i >= 1) the position after the i-th moving frame; the cut's frame and
+    time are interpolated linearly between the stroke's ends (single still frames inside a
+    stroke add no point).
+    """
+    n = len(s.points)
+    if not 1 <= k <= n - 2:
+        raise ValueError(f"split point {k} outside the stroke's inner points (1..{n - 2})")
+    frac = (k - 1) / (n - 2)
+    f_cut = min(s.frame_start + int(round(frac * (s.frame_end - s.frame_start))),
+                s.frame_end - 1)
+    t_cut = s.t_start + frac * (s.t_end - s.t_start)
+    a_pts, b_pts = s.points[:k + 1], s.points[k:]
+    da, db = a_pts[-1] - a_pts[0], b_pts[-1] - b_pts[0]
+    a = Stroke(frame_start=s.frame_start, frame_end=f_cut, t_start=s.t_start, t_end=t_cut,
+               rho=path_length(a_pts, step), dx=float(da[0]), dy=float(da[1]), points=a_pts,
+               end="shift")
+    b = Stroke(frame_start=f_cut + 1, frame_end=s.frame_end, t_start=t_cut, t_end=s.t_end,
+               rho=path_length(b_pts, step), dx=float(db[0]), dy=float(db[1]), points=b_pts,
+               end=s.end)
+    return a, b
 
 
 def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,

@@ -1,0 +1,106 @@
+"""A lead-in that runs into the first arc without a visible stop is split, not calibrated on."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from vbc_mbc.decoder import MBCDecoder, lead_in_corner
+from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke, path_length, split_stroke
+from vbc_mbc.toggle import roi_radius
+
+from vbc_core.lvu import Symbol
+
+D = 12.0  # cross stroke d (px); the circle radius is d / alpha = 36 px, one LVU 18 px
+
+
+def _path(radius: float, arc_lvu: float, lvu_px: float, step: float = 1.2) -> np.ndarray:
+    """Positions (px, image axes, origin at the circle centre): out along +x, then CCW.
+
+    CCW in the window plane (y up) is towards -y in the image. The per-frame motion is
+    smoothed over 5 frames, as the measured flow is: the turn onto the circle is spread
+    over several frames, so the angle-shift test does not fire and no stop shows — the
+    situation in which the detector hands over lead-in and first arc as one stroke.
+    """
+    radial = [(x, 0.0) for x in np.arange(0.0, radius, step)] + [(radius, 0.0)]
+    sweep = arc_lvu * lvu_px / radius
+    n = max(1, int(math.ceil(arc_lvu * lvu_px / step)))
+    arc = [(radius * math.cos(a), -radius * math.sin(a))
+           for a in np.linspace(0.0, sweep, n + 1)[1:]] if arc_lvu > 0 else []
+    sharp = np.asarray(radial + arc, np.float64)
+    v = np.diff(sharp, axis=0)
+    k = np.ones(5) / 5.0
+    v = np.stack([np.convolve(np.pad(v[:, j], 2, mode="edge"), k, "valid") for j in (0, 1)], 1)
+    return np.vstack([sharp[:1], sharp[:1] + np.cumsum(v, axis=0)])
+
+
+def _stroke(path: np.ndarray) -> Stroke:
+    """The one stroke a ShiftDetector makes of ``path`` driven without a stop, then still."""
+    det = ShiftDetector(ShiftParams(v_stop=0.12, stop_frames=2))
+    out = []
+    for i in range(1, len(path)):
+        v = path[i] - path[i - 1]
+        s = det.update(v[0], v[1], path[i, 0], path[i, 1], i / 30.0, i)
+        out += [s] if s is not None else []
+    for j in range(len(path), len(path) + 3):
+        s = det.update(0.0, 0.0, path[-1, 0], path[-1, 1], j / 30.0, j)
+        out += [s] if s is not None else []
+    assert len(out) == 1, "the detector was expected to merge lead-in and arc"
+    return out[0]
+
+
+def test_corner_found_only_when_an_arc_follows() -> None:
+    r = roi_radius(D, 1 / 3)
+    merged = _path(r, 2.0, 18.0)
+    k = lead_in_corner(merged, 0.5 * 18.0, 3)
+    assert k is not None
+    assert np.hypot(*(merged[k] - (r, 0.0))) < 1.5
+    assert lead_in_corner(_path(r, 0.0, 18.0), 0.5 * 18.0, 3) is None
+    # A short wobble at the circle (under half an LVU) is still a lead-in alone.
+    assert lead_in_corner(_path(r, 0.3, 18.0), 0.5 * 18.0, 3) is None
+
+
+def test_split_halves_measure_like_strokes() -> None:
+    s = _stroke(_path(36.0, 3.0, 18.0))
+    k = lead_in_corner(s.points, 9.0, 3)
+    assert k is not None
+    a, b = split_stroke(s, k, 3)
+    assert a.rho == pytest.approx(36.0, rel=0.05)
+    assert b.rho == pytest.approx(54.0, rel=0.05)
+    assert a.frame_start == s.frame_start and b.frame_end == s.frame_end
+    assert a.frame_end < b.frame_start and a.t_end <= b.t_start
+    assert np.array_equal(a.stop, b.start)
+    assert b.rho == pytest.approx(path_length(s.points[k:], 3))
+    with pytest.raises(ValueError):
+        split_stroke(s, 0, 3)
+
+
+@pytest.mark.parametrize("lvu", [1, 2, 5])
+def test_decoder_reads_the_swallowed_first_arc(lvu: int) -> None:
+    dec = MBCDecoder()
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0, 1.0)
+    dec._lock = lock
+    unit = lock.unit
+    stroke = _stroke(_path(lock.radius, float(lvu), unit))
+    events: list = []
+    dec._on_stroke(stroke, events)
+    assert [type(e) for e in events] == [Symbol]
+    assert events[0].lvu == lvu and abs(events[0].raw - lvu) < 0.15
+    assert [r["kind"] for r in dec.trace()] == ["lead_in", "arc"]
+    # The merged stroke did not calibrate the unit.
+    assert lock.unit == unit and lock.phase == "symbols"
+
+
+def test_lead_in_alone_still_calibrates() -> None:
+    dec = MBCDecoder()
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0, 1.0)
+    dec._lock = lock
+    unit = lock.unit
+    events: list = []
+    dec._on_stroke(_stroke(_path(lock.radius * 1.05, 0.0, lock.unit)), events)
+    assert events == [] and [r["kind"] for r in dec.trace()] == ["lead_in"]
+    # A lead-in 5 % longer than the cross predicts refines one LVU upwards.
+    assert lock.unit > unit
