@@ -174,7 +174,9 @@ class Fuser:
                     check["disagreements"].append({"position": i, **diff})
             check["agree"] = not check["disagreements"]
             check["chosen"] = "per symbol"
-            if self.mode == "auto" and len(check["disagreements"]) > max(1, len(symbols) // 4):
+            # auto: at most a quarter may disagree (none in a session of under 4 symbols: two
+            # different short messages, e.g. Halt and Yes, must never be fused into one)
+            if self.mode == "auto" and len(check["disagreements"]) > len(symbols) // 4:
                 log.info("hybrid: the channels carry different sessions; not fused")
                 return []
             lost = a.lost if (a.lost and b.lost) else None
