@@ -94,7 +94,11 @@ class MBCDecoderConfig:
     #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever
     #: it is on the circle, or the clipped blob under-measures the arcs.
     roi_margin: float = 0.45
-    roi_pad: float = 2.0
+    roi_pad: float = 1.0
+    #: The window is measured downscaled so that the circle's radius is at most this many
+    #: working pixels (0: always full resolution). Flow precision relative to the circle
+    #: stays that of a sender at ~4 m while the cost no longer grows as the sender nears.
+    roi_work_radius: float = 10.0
     #: An arc's points stay within this fraction of R from the circle.
     arc_tolerance: float = 0.4
     #: A stroke ending closer than this fraction of R to the centre is the lead-out.
@@ -135,6 +139,8 @@ class MBCDecoderConfig:
                                      ">= 0")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
+        if self.roi_work_radius != 0 and self.roi_work_radius < 4:
+            raise DecoderConfigError("roi_work_radius must be 0 (off) or >= 4 px")
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any] | None) -> MBCDecoderConfig:

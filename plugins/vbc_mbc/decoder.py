@@ -80,6 +80,12 @@ class _Lock:
     track_id: int
     #: Window in full-resolution pixels: x0, y0, x1, y1, and the circle centre in it.
     box: tuple[int, int, int, int]
+    #: The window is measured at a working resolution: (width, height) and the scale from
+    #: full-resolution pixels to working pixels along x and y (1.0: full resolution).
+    work_size: tuple[int, int]
+    sx: float
+    sy: float
+    blobs: BlobExtractor
     centre: np.ndarray
     d: float
     radius: float
@@ -118,9 +124,7 @@ class MBCDecoder:
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
             **blob))
-        self._roi_blobs = BlobExtractor(BlobParams(
-            threshold=c.threshold, min_area=c.min_area, floor=0.25 * c.threshold,
-            measure=c.measure, peak_fraction=c.peak_fraction, **blob))
+        self._blob_opts = blob
         self._shift_params = ShiftParams(v_stop=c.v_stop, stop_frames=c.stop_frames,
                                          t_theta=c.t_theta)
         self._cross_params = CrossParams(
@@ -148,13 +152,19 @@ class MBCDecoder:
         return self._lock is not None
 
     def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
-        """Consume one frame; returns the events it completed."""
-        grey = self._grey(frame, t)
+        """Consume one frame; returns the events it completed.
+
+        In a session only the window is converted to grey and measured: the rest of the
+        frame is never touched.
+        """
+        self._check(frame, t)
         events: list[LVUEvent] = []
         if self._lock is None:
-            self._search(grey, t, index, events)
+            self._search(self._to_grey(frame, copy=True), t, index, events)
         else:
-            self._locked_step(grey, t, index, events)
+            x0, y0, x1, y1 = self._lock.box
+            self._locked_step(self._to_grey(frame[y0:y1, x0:x1], copy=False), t, index,
+                              events)
         return events
 
     def finish(self) -> list[LVUEvent]:
@@ -180,30 +190,32 @@ class MBCDecoder:
 
     # -- input --------------------------------------------------------------------------
 
-    def _grey(self, frame: Any, t: float) -> np.ndarray:
+    def _check(self, frame: Any, t: float) -> None:
         if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
             raise DecoderInputError("mbc decoder: frame is not an image array")
         if frame.dtype != np.uint8:
             raise DecoderInputError(f"mbc decoder: expected 8-bit frames, got {frame.dtype}")
+        if frame.ndim == 3 and frame.shape[2] not in (1, 3, 4):
+            raise DecoderInputError(f"mbc decoder: {frame.shape[2]} channels unsupported")
         if not math.isfinite(t) or t < self._last_t:
             raise DecoderInputError(f"mbc decoder: timestamp {t!r} goes backwards")
+        if self._shape is None:
+            self._shape = frame.shape[:2]
+        elif frame.shape[:2] != self._shape:
+            raise DecoderInputError(f"mbc decoder: frame size {frame.shape[:2]} changed "
+                                    f"from {self._shape}")
         self._last_t = t
+
+    @staticmethod
+    def _to_grey(frame: np.ndarray, copy: bool) -> np.ndarray:
+        """Grey version of a (checked) frame or window; a copy if ``copy`` (kept frames)."""
         if frame.ndim == 3:
             if frame.shape[2] == 1:
-                grey = frame[..., 0].copy()
-            elif frame.shape[2] in (3, 4):
-                code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-                grey = cv2.cvtColor(frame, code)
+                frame = frame[..., 0]
             else:
-                raise DecoderInputError(f"mbc decoder: {frame.shape[2]} channels unsupported")
-        else:
-            grey = frame.copy()
-        if self._shape is None:
-            self._shape = grey.shape[:2]
-        elif grey.shape[:2] != self._shape:
-            raise DecoderInputError(f"mbc decoder: frame size {grey.shape[:2]} changed "
-                                    f"from {self._shape}")
-        return grey
+                code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+                return cv2.cvtColor(frame, code)
+        return frame.copy() if copy else frame
 
     # -- search mode --------------------------------------------------------------------
 
@@ -263,24 +275,25 @@ class MBCDecoder:
         centre_img = np.array(fit.centre) + tr.state["off"]
         size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
         frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
-        noise = self._full_res_noise()
         # Re-measure the cross at full resolution in the window, like the arcs will be.
-        lock = self._make_lock(tr.id, centre_img, fit.d, size, noise)
+        lock = self._make_lock(tr.id, centre_img, fit.d, size)
         lock.pos = np.array([0.0, -fit.d])
         fit2 = self._replay(lock, frames)
         if fit2 is not None:
             shift = np.array(fit2.centre)
             here = lock.pos - shift
-            lock = self._make_lock(tr.id, lock.centre + shift, fit2.d, size, noise)
+            lock = self._make_lock(tr.id, lock.centre + shift, fit2.d, size)
             lock.pos = here
             d_src = "roi"
         else:
             log.info("cross not re-measured in the ROI; using the search measurement")
-            lock = self._make_lock(tr.id, centre_img, fit.d, size, noise)
+            lock = self._make_lock(tr.id, centre_img, fit.d, size)
             d_src = "search"
+        x0, y0, x1, y1 = lock.box
         for _, _, g in frames[-(c.gate_lag + 1):]:
-            self._roi_motion(lock, g, measure=False)
-        lock.min_n = int(c.min_blob_fraction * tr.blob.n / (c.search_scale ** 2))
+            self._roi_motion(lock, g[y0:y1, x0:x1], measure=False)
+        lock.min_n = int(c.min_blob_fraction * tr.blob.n * lock.sx * lock.sy
+                         / (c.search_scale ** 2))
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
@@ -293,19 +306,25 @@ class MBCDecoder:
             "d_px": float(lock.d), "d_source": d_src, "ofc": tr.id,
             "cross_residual": float((fit2 or fit).residual), "opens": True}))
 
-    def _full_res_noise(self) -> float:
-        """Noise sigma of a full-resolution frame difference, from the buffered frames."""
+    def _window_noise(self, scale: float) -> float:
+        """Noise sigma of a frame difference at the window's working scale (buffered frames).
+
+        Downscaling averages pixels, so the noise the window's change gate must clear
+        shrinks with the working scale: it is measured on frames prepared the same way.
+        """
         c = self.cfg
         if len(self._buffer) <= c.gate_lag:
             return 1.0
         a, b = self._buffer[-1][2], self._buffer[-1 - c.gate_lag][2]
+        if scale < 1.0:
+            a = cv2.resize(a, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            b = cv2.resize(b, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
         if c.pre_blur > 0:
             a = cv2.GaussianBlur(a, (0, 0), c.pre_blur)
             b = cv2.GaussianBlur(b, (0, 0), c.pre_blur)
         return estimate_noise(a, b)
 
-    def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float,
-                   noise: float) -> _Lock:
+    def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float) -> _Lock:
         c = self.cfg
         h, w = self._shape or (0, 0)
         radius = roi_radius(d, c.alpha)
@@ -314,18 +333,32 @@ class MBCDecoder:
         y0 = int(max(0, math.floor(centre[1] - half)))
         x1 = int(min(w, math.ceil(centre[0] + half)))
         y1 = int(min(h, math.ceil(centre[1] + half)))
+        # Working resolution: a circle of more than roi_work_radius px is measured on a
+        # downscaled window (flow precision is relative to the circle, the cost is not).
+        scale = 1.0
+        if c.roi_work_radius > 0 and radius > c.roi_work_radius:
+            scale = c.roi_work_radius / radius
+        bw, bh = max(1, x1 - x0), max(1, y1 - y0)
+        ww, wh = max(8, int(round(bw * scale))), max(8, int(round(bh * scale)))
+        sx, sy = ww / bw, wh / bh
+        s = math.sqrt(sx * sy)
+        blobs = BlobExtractor(BlobParams(
+            threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
+            floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
+            **self._blob_opts))
         max_v = None
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)
-            max_v = c.max_sender_speed * px_per_m * self._frame_interval()
+            max_v = c.max_sender_speed * px_per_m * self._frame_interval() * s
         return _Lock(track_id=track_id, box=(x0, y0, x1, y1), centre=np.asarray(centre, float),
-                     max_v=max_v,
+                     work_size=(ww, wh), sx=sx, sy=sy, blobs=blobs, max_v=max_v,
                      d=d, radius=radius, unit=lvu_magnitude(d, c.lvu_per_d),
                      detector=ShiftDetector(replace(self._shift_params,
                                                     min_rho=max(self._shift_params.min_rho,
                                                                 c.min_stroke * d))),
                      pos=np.zeros(2),
-                     gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k, noise=noise))
+                     gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
+                                     noise=self._window_noise(s)))
 
     def _frame_interval(self) -> float:
         """Median time between buffered frames (s); 1/30 if unknown."""
@@ -339,8 +372,9 @@ class MBCDecoder:
                 ) -> CrossFit | None:
         """Run the ROI measurement over buffered frames; the cross it finds, if any."""
         strokes: list[Stroke] = []
+        x0, y0, x1, y1 = lock.box
         for index, t, g in frames:
-            v = self._roi_motion(lock, g)
+            v = self._roi_motion(lock, g[y0:y1, x0:x1])
             lock.pos += v
             s = lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
             if s is not None:
@@ -358,35 +392,40 @@ class MBCDecoder:
                 return fit
         return None
 
-    def _roi_motion(self, lock: _Lock, grey: np.ndarray, measure: bool = True) -> np.ndarray:
-        """Mean flow (px/frame) of the sender's blob inside the window, or zero."""
-        x0, y0, x1, y1 = lock.box
-        crop = grey[y0:y1, x0:x1]
+    def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True) -> np.ndarray:
+        """Mean flow (full-resolution px/frame) of the sender's blob in the window, or zero.
+
+        ``crop`` is the window of a grey frame (``lock.box``), at full resolution.
+        """
+        x0, y0 = lock.box[0], lock.box[1]
+        if lock.sx != 1.0 or lock.sy != 1.0:
+            crop = cv2.resize(crop, lock.work_size, interpolation=cv2.INTER_AREA)
         if self.cfg.pre_blur > 0:
             crop = cv2.GaussianBlur(crop, (0, 0), self.cfg.pre_blur)
+        elif crop.base is not None:
+            crop = crop.copy()  # a view of the caller's frame must not be kept
         gate = lock.gate.update(crop)
         prev, lock.prev = lock.prev, crop
         if not measure or prev is None or gate is None:
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
-        blobs = [b for b in self._roi_blobs.extract(flow, gate, lock.max_v)
-                 if b.n >= lock.min_n]
+        blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
         if not blobs:
             return np.zeros(2)
-        ex = lock.centre[0] - x0 + lock.pos[0]
-        ey = lock.centre[1] - y0 + lock.pos[1]
+        ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
+        ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
         best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
-        return np.array([best.vx, best.vy])
+        return np.array([best.vx / lock.sx, best.vy / lock.sy])
 
     # -- locked mode --------------------------------------------------------------------
 
-    def _locked_step(self, grey: np.ndarray, t: float, index: int,
+    def _locked_step(self, crop: np.ndarray, t: float, index: int,
                      events: list[LVUEvent]) -> None:
         lock = self._lock
         assert lock is not None
         self.frames_roi += 1
-        v = self._roi_motion(lock, grey)
+        v = self._roi_motion(lock, crop)
         if v[0] or v[1]:
             lock.last_motion_t = t
         lock.pos += v

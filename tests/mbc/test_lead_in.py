@@ -80,7 +80,7 @@ def test_split_halves_measure_like_strokes() -> None:
 def test_decoder_reads_the_swallowed_first_arc(lvu: int) -> None:
     dec = MBCDecoder()
     dec._shape = (480, 640)
-    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0, 1.0)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
     dec._lock = lock
     unit = lock.unit
     stroke = _stroke(_path(lock.radius, float(lvu), unit))
@@ -96,7 +96,7 @@ def test_decoder_reads_the_swallowed_first_arc(lvu: int) -> None:
 def test_lead_in_alone_still_calibrates() -> None:
     dec = MBCDecoder()
     dec._shape = (480, 640)
-    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0, 1.0)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
     dec._lock = lock
     unit = lock.unit
     events: list = []
