@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 from vbc_core.grammar_files import resolve_grammar
+
+#: ur_rtde's native modules. A process that loaded them can hang or crash at exit (their
+#: threads outlive the Python objects), so tests run the real client in a child process
+#: (``vbc_ur.loopback.client``) and this one must never import them.
+UR_RTDE_MODULES = ("rtde_control", "rtde_receive", "rtde_io", "dashboard_client", "script_client")
 
 
 @pytest.fixture(scope="session")
@@ -17,22 +24,12 @@ def phase1_grammar():
     return resolve_grammar("phase1")
 
 
-_exit_status: int | None = None
-
-
 def pytest_sessionfinish(session, exitstatus):
-    global _exit_status
-    _exit_status = int(exitstatus)
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config):
-    """The ur_rtde client's native threads can hang or crash the interpreter at shutdown (seen
-    after the loopback tests passed): once pytest has reported, leave without running them."""
-    import os
-    import sys
-
-    if _exit_status is not None and any(m.startswith(("rtde_", "ur_rtde")) for m in sys.modules):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_exit_status)
+    """Fail the run if a test loaded ur_rtde into the test process (see UR_RTDE_MODULES)."""
+    loaded = sorted(m for m in UR_RTDE_MODULES if m in sys.modules)
+    if loaded:
+        sys.stderr.write(
+            f"\nERROR: ur_rtde was loaded into the pytest process ({', '.join(loaded)}); run the"
+            " real client through vbc_ur.loopback.client.ActuatorProcess / call_in_child\n"
+        )
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED

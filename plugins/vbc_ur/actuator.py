@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import importlib
 import logging
+import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -94,27 +95,48 @@ class _Bounded:
     """Runs blocking client calls on one worker thread and gives up after a timeout.
 
     A hung call cannot be killed, but the session can stop waiting, report, and never issue
-    another motion command on that connection.
+    another motion command on that connection. The worker is a daemon thread of its own, not a
+    ``ThreadPoolExecutor``: the executor's exit hook joins its workers, so one call hung in the
+    client (a frozen controller) kept the process from ever exiting after it had reported.
     """
 
     def __init__(self) -> None:
-        self._pool = cf.ThreadPoolExecutor(max_workers=1, thread_name_prefix="ur-rtde")
+        self._jobs: queue.SimpleQueue[tuple[cf.Future, Callable[..., Any], tuple] | None] = (
+            queue.SimpleQueue()
+        )
+        self._worker = threading.Thread(target=self._run, name="ur-rtde", daemon=True)
+        self._worker.start()
         self.hung = False
+
+    def _run(self) -> None:
+        while (job := self._jobs.get()) is not None:
+            fut, fn, args = job
+            if not fut.set_running_or_notify_cancel():
+                continue
+            try:
+                fut.set_result(fn(*args))
+            except BaseException as exc:  # noqa: BLE001 - handed to the waiting caller
+                fut.set_exception(exc)
 
     def call(self, what: str, timeout: float, fn: Callable[..., T], *args: Any) -> T:
         if self.hung:
             raise URConnectionError(f"{what}: an earlier call to the controller never returned")
-        fut = self._pool.submit(fn, *args)
+        fut: cf.Future[T] = cf.Future()
+        self._jobs.put((fut, fn, args))
         try:
             return fut.result(timeout=timeout)
         except cf.TimeoutError:
             self.hung = True
+            fut.cancel()
             raise URConnectionError(
                 f"{what}: no answer from the controller within {timeout:g} s"
             ) from None
 
     def close(self) -> None:
-        self._pool.shutdown(wait=not self.hung, cancel_futures=True)
+        """End the worker; after a hung call it is left behind (a daemon, never joined)."""
+        self._jobs.put(None)
+        if not self.hung:
+            self._worker.join()
 
 
 class UR5eActuator:

@@ -3,18 +3,29 @@
 These check the conversation (what arrives, in which order, what happens on faults), not
 motion quality: the loopback controller's kinematics are a simple model. Fixed ports
 (30004, 29999, 30002, 30003): run one at a time.
+
+The client runs in a spawned child process (:mod:`vbc_ur.loopback.client`), the controller in
+another: this process never loads ur_rtde's native modules, whose threads made its exit hang or
+crash. Leaving an ``ActuatorProcess`` block also checks that the client's process exited by
+itself with code 0.
 """
 
-import threading
+import importlib.util
 import time
 
 import numpy as np
 import pytest
 
-rtde_control = pytest.importorskip("rtde_control")
+if importlib.util.find_spec("rtde_control") is None:
+    pytest.skip("ur_rtde is not installed", allow_module_level=True)
 
-from vbc_ur.actuator import SafetyGateError, UR5eActuator, blended_path  # noqa: E402
+from vbc_ur.actuator import SafetyGateError, blended_path  # noqa: E402
 from vbc_ur.loopback import LoopbackProcess  # noqa: E402
+from vbc_ur.loopback.client import (  # noqa: E402
+    ActuatorProcess,
+    call_in_child,
+    probe_receive_and_dashboard,
+)
 from vbc_ur.session_log import SessionStopped, read_log_csv  # noqa: E402
 from vbc_ur.window import DEFAULT_WINDOW_POSE, Window  # noqa: E402
 
@@ -43,24 +54,10 @@ def window_offset(dx=0.02):
     return pose
 
 
-def run_in_thread(actuator, t, xy, **kw):
-    box = {}
-
-    def target():
-        try:
-            box["result"] = actuator.execute(t, xy, **kw)
-        except Exception as exc:  # noqa: BLE001
-            box["error"] = exc
-
-    th = threading.Thread(target=target, daemon=True)
-    th.start()
-    return th, box
-
-
 def test_whole_session_arrives_in_order(controller, tmp_path):
     t, xy = circle()
     log = tmp_path / "session.csv"
-    with UR5eActuator(host="127.0.0.1", window_pose=window_offset(), stale_timeout=0.5) as act:
+    with ActuatorProcess(host="127.0.0.1", window_pose=window_offset(), stale_timeout=0.5) as act:
         res = act.execute(t, xy, log_path=log)
     assert res.completed, res.stop_reason
     rep = controller.report()
@@ -97,43 +94,28 @@ def test_whole_session_arrives_in_order(controller, tmp_path):
 
 
 def test_receive_and_dashboard_contract(controller):
-    import dashboard_client
-    import rtde_receive
-
-    r = rtde_receive.RTDEReceiveInterface("127.0.0.1", 500.0)
-    try:
-        t0 = r.getTimestamp()
-        time.sleep(0.1)
-        assert r.getTimestamp() > t0
-        assert np.allclose(r.getActualTCPPose(), DEFAULT_WINDOW_POSE, atol=1e-9)
-        assert r.getSafetyMode() == 1 and r.getRobotMode() == 7
-    finally:
-        r.disconnect()
-    db = dashboard_client.DashboardClient("127.0.0.1")
-    db.connect()
-    try:
-        assert db.isConnected()
-        assert "RUNNING" in db.robotmode()
-        assert db.isInRemoteControl()
-    finally:
-        db.disconnect()
+    seen = call_in_child(probe_receive_and_dashboard, "127.0.0.1", 500.0)
+    assert seen["timestamp_1"] > seen["timestamp_0"]
+    assert np.allclose(seen["tcp_pose"], DEFAULT_WINDOW_POSE, atol=1e-9)
+    assert seen["safety_mode"] == 1 and seen["robot_mode"] == 7
+    assert seen["dashboard_connected"]
+    assert "RUNNING" in seen["dashboard_robotmode"]
+    assert seen["dashboard_remote_control"]
 
 
 def test_protective_stop_mid_session_stops_cleanly(controller):
     t, xy = circle(duration=2.5)
-    act = UR5eActuator(host="127.0.0.1", stale_timeout=0.5)
-    th, box = run_in_thread(act, t, xy)
-    time.sleep(0.7)
-    controller.protective_stop()
-    th.join(10.0)
-    assert not th.is_alive()
-    res = box["result"]
-    assert not res.completed
-    assert "PROTECTIVE_STOP" in res.stop_reason
-    assert 0.1 < res.stopped_at < 2.0
-    with pytest.raises(SessionStopped, match="stopped at t="):
-        res.raise_for_stop()
-    act.close()
+    with ActuatorProcess(host="127.0.0.1", stale_timeout=0.5) as act:
+        act.start(t, xy)
+        time.sleep(0.7)
+        controller.protective_stop()
+        assert act.wait(10.0)
+        res = act.result()
+        assert not res.completed
+        assert "PROTECTIVE_STOP" in res.stop_reason
+        assert 0.1 < res.stopped_at < 2.0
+        with pytest.raises(SessionStopped, match="stopped at t="):
+            res.raise_for_stop()
     # Nothing was commanded after the stop; the session did not try to move on.
     rep = controller.report()
     assert len(rep["servo_targets"]) < len(t)
@@ -143,7 +125,7 @@ def test_no_motion_while_protectively_stopped(controller):
     controller.protective_stop()
     t, xy = circle()
     with (
-        UR5eActuator(host="127.0.0.1", connect_timeout=5.0) as act,
+        ActuatorProcess(host="127.0.0.1", connect_timeout=5.0) as act,
         pytest.raises(SafetyGateError, match="PROTECTIVE_STOP"),
     ):
         act.execute(t, xy)
@@ -153,52 +135,49 @@ def test_no_motion_while_protectively_stopped(controller):
 
 def test_controller_dies_mid_session_clear_error_bounded(controller):
     t, xy = circle(duration=2.5)
-    act = UR5eActuator(host="127.0.0.1", call_timeout=1.0, connect_timeout=3.0, stale_timeout=0.5)
-    th, box = run_in_thread(act, t, xy)
-    time.sleep(0.7)
-    t_die = time.monotonic()
-    controller.die()
-    th.join(15.0)
-    assert not th.is_alive(), "the session hung after the controller died"
-    assert time.monotonic() - t_die < 15.0
-    res = box["result"]
-    assert not res.completed and res.stopped_at < 2.0
-    assert any(w in res.stop_reason for w in ("connection", "client error", "answer"))
-    act.close()
+    with ActuatorProcess(
+        host="127.0.0.1", call_timeout=1.0, connect_timeout=3.0, stale_timeout=0.5
+    ) as act:
+        act.start(t, xy)
+        time.sleep(0.7)
+        t_die = time.monotonic()
+        controller.die()
+        assert act.wait(15.0), "the session hung after the controller died"
+        assert time.monotonic() - t_die < 15.0
+        res = act.result()
+        assert not res.completed and res.stopped_at < 2.0
+        assert any(w in res.stop_reason for w in ("connection", "client error", "answer"))
 
 
 def test_controller_hangs_mid_session_detected_quickly(controller):
     t, xy = circle(duration=2.5)
-    act = UR5eActuator(host="127.0.0.1", call_timeout=1.0, stale_timeout=0.2)
-    th, box = run_in_thread(act, t, xy)
-    time.sleep(0.7)
-    t_freeze = time.monotonic()
-    controller.freeze()
-    th.join(10.0)
-    assert not th.is_alive()
-    assert time.monotonic() - t_freeze < 5.0
-    res = box["result"]
-    assert not res.completed and "no fresh data" in res.stop_reason
-    act.close()
+    with ActuatorProcess(host="127.0.0.1", call_timeout=1.0, stale_timeout=0.2) as act:
+        act.start(t, xy)
+        time.sleep(0.7)
+        t_freeze = time.monotonic()
+        controller.freeze()
+        assert act.wait(10.0)
+        assert time.monotonic() - t_freeze < 5.0
+        res = act.result()
+        assert not res.completed and "no fresh data" in res.stop_reason
 
 
 def test_interrupt_stops_then_ends_script(controller):
     t, xy = circle(duration=2.5)
-    act = UR5eActuator(host="127.0.0.1", stale_timeout=0.5)
-    th, box = run_in_thread(act, t, xy)
-    time.sleep(0.7)
-    act.interrupt()  # what Ctrl-C does from the CLI's signal handler
-    th.join(10.0)
-    res = box["result"]
-    assert not res.completed and res.stop_reason == "interrupted"
-    cmds = [c for _, c in controller.report()["commands"]]
-    assert cmds[-2:] == [CMD_SERVO_STOP, CMD_STOP_SCRIPT]
-    act.close()
+    with ActuatorProcess(host="127.0.0.1", stale_timeout=0.5) as act:
+        act.start(t, xy)
+        time.sleep(0.7)
+        act.interrupt()  # what Ctrl-C does from the CLI's signal handler
+        assert act.wait(10.0)
+        res = act.result()
+        assert not res.completed and res.stop_reason == "interrupted"
+        cmds = [c for _, c in controller.report()["commands"]]
+        assert cmds[-2:] == [CMD_SERVO_STOP, CMD_STOP_SCRIPT]
 
 
 def test_path_mode_sends_one_blended_movel(controller):
     t, xy = circle(duration=1.0, speed=0.05)
-    with UR5eActuator(host="127.0.0.1", mode="path", stale_timeout=0.5) as act:
+    with ActuatorProcess(host="127.0.0.1", mode="path", stale_timeout=0.5) as act:
         res = act.execute(t, xy)
     win = Window.from_pose(res.info["window_pose"])
     assert res.completed, res.stop_reason
@@ -216,15 +195,14 @@ def test_path_mode_sends_one_blended_movel(controller):
 def test_protective_stop_during_approach(controller):
     t, xy = circle(duration=1.0)
     # 8 cm away at 0.05 m/s: the approach takes well over a second.
-    act = UR5eActuator(
+    with ActuatorProcess(
         host="127.0.0.1", window_pose=window_offset(0.08), approach_speed=0.05, stale_timeout=0.5
-    )
-    th, box = run_in_thread(act, t, xy)
-    time.sleep(0.8)
-    controller.protective_stop()
-    th.join(10.0)
-    res = box["result"]
-    assert not res.completed and "approach stopped" in res.stop_reason
-    assert "PROTECTIVE_STOP" in res.stop_reason and res.stopped_at == 0.0
-    assert not controller.report()["servo_targets"]  # the servo stream never started
-    act.close()
+    ) as act:
+        act.start(t, xy)
+        time.sleep(0.8)
+        controller.protective_stop()
+        assert act.wait(10.0)
+        res = act.result()
+        assert not res.completed and "approach stopped" in res.stop_reason
+        assert "PROTECTIVE_STOP" in res.stop_reason and res.stopped_at == 0.0
+        assert not controller.report()["servo_targets"]  # the servo stream never started

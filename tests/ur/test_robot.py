@@ -4,17 +4,20 @@
     VBC_UR5E_HOST=192.168.1.10 pytest -m hardware tests/ur/test_robot.py   # the arm MOVES
 
 The hardware test moves the TCP on a 2 cm circle (0.05 m/s) in the plane of its current
-pose; clear the workspace and keep the emergency stop at hand.
+pose; clear the workspace and keep the emergency stop at hand. The client runs in a child
+process (:mod:`vbc_ur.loopback.client`), so this process never loads ur_rtde.
 """
 
+import importlib.util
 import os
 
 import numpy as np
 import pytest
 
-pytest.importorskip("rtde_control")
+if importlib.util.find_spec("rtde_control") is None:
+    pytest.skip("ur_rtde is not installed", allow_module_level=True)
 
-from vbc_ur.actuator import UR5eActuator  # noqa: E402
+from vbc_ur.loopback.client import ActuatorProcess  # noqa: E402
 from vbc_ur.preflight import Limits  # noqa: E402
 
 URSIM = os.environ.get("VBC_URSIM_HOST")
@@ -31,13 +34,14 @@ def _session(host, tmp_path):
     t, xy = small_circle()
     # A generous box: the window is the robot's current pose, wherever it was left.
     limits = Limits(box_min=(-1.0, -1.0, -0.2), box_max=(1.0, 1.0, 1.2))
-    with UR5eActuator(host=host, limits=limits, connect_timeout=15.0) as act:
+    with ActuatorProcess(host=host, limits=limits, connect_timeout=15.0) as act:
         report = act.plan(t, xy)
         assert report.ok, report.format()
         res = act.execute(t, xy, log_path=tmp_path / "log.csv")
     res.raise_for_stop()
     rows = res.log.rows
-    assert len(rows) == len(report.t)
+    # One row per period sent; a late period skips samples instead of stretching the timing.
+    assert len(rows) + res.info["skipped_periods"] == len(report.t)
     # On a real controller the actual path must follow the command within a few mm.
     lag = np.abs(rows[:, 8:11] - rows[:, 2:5]).max()
     assert lag < 0.01
