@@ -12,8 +12,9 @@ import logging
 import math
 import os
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator
-from typing import Any
+from typing import Any, Self
 
 import cv2
 import numpy as np
@@ -47,7 +48,53 @@ def _sane_fps(value: float) -> float:
     return DEFAULT_FPS
 
 
-class FileSource:
+def _read_frames(cap: Any, limit: int | None = None) -> Iterator[np.ndarray]:
+    """Frames from an OpenCV capture until a read fails (or ``limit`` frames were read)."""
+    n = 0
+    while limit is None or n < limit:
+        ok, frame = cap.read()
+        if not ok or frame is None:
+            return
+        yield frame
+        n += 1
+
+
+class _CaptureSource(ABC):
+    """What file and camera sources share: an OpenCV capture that is released when the stream
+    ends, fails, or its consumer stops, and an idempotent :meth:`close`."""
+
+    _cap: Any = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the capture handle (idempotent)."""
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+
+    @abstractmethod
+    def _closed_message(self) -> str:
+        """The error text for iterating a source that was already released."""
+
+    @abstractmethod
+    def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
+        """``(index, t, frame)`` from ``cap``; raise after the last frame if the end is an error."""
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        if self._cap is None:
+            raise VideoSourceError(self._closed_message())
+        try:
+            yield from self._stream(self._cap)
+        finally:
+            self.close()
+
+
+class FileSource(_CaptureSource):
     """Frames of a video file OpenCV can read.
 
     Timestamps come from ``CAP_PROP_POS_MSEC`` while it is sane (finite and strictly
@@ -74,42 +121,24 @@ class FileSource:
         count = cap.get(cv2.CAP_PROP_FRAME_COUNT)
         self.frame_count: int | None = int(count) if math.isfinite(count) and count > 0 else None
 
-    def __enter__(self) -> FileSource:
-        return self
+    def _closed_message(self) -> str:
+        return f"video source already closed: {self.path}"
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Release the capture handle (idempotent)."""
-        if self._cap is not None:
-            self._cap.release()
-            self._cap = None
-
-    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
-        if self._cap is None:
-            raise VideoSourceError(f"video source already closed: {self.path}")
-        cap = self._cap
+    def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
         index = 0
         last_t = -math.inf
         clock_ok = True
-        try:
-            while True:
-                ok, frame = cap.read()
-                if not ok or frame is None:
-                    break
-                t = cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
-                if clock_ok and not (math.isfinite(t) and t > last_t and (index == 0 or t > 0)):
-                    clock_ok = False
-                    log.warning("%s: container timestamps unusable from frame %d; using index/fps",
-                                self.path, index)
-                if not clock_ok:
-                    t = max(index / self.fps, last_t + 1.0 / self.fps)
-                last_t = t
-                yield index, t, frame
-                index += 1
-        finally:
-            self.close()
+        for frame in _read_frames(cap):
+            t = cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
+            if clock_ok and not (math.isfinite(t) and t > last_t and (index == 0 or t > 0)):
+                clock_ok = False
+                log.warning("%s: container timestamps unusable from frame %d; using index/fps",
+                            self.path, index)
+            if not clock_ok:
+                t = max(index / self.fps, last_t + 1.0 / self.fps)
+            last_t = t
+            yield index, t, frame
+            index += 1
         if index == 0:
             raise VideoTruncatedError(f"no decodable frame in video file: {self.path}")
         if self.frame_count is not None and index < self.frame_count - self.truncation_tolerance:
@@ -119,7 +148,7 @@ class FileSource:
             )
 
 
-class CameraSource:
+class CameraSource(_CaptureSource):
     """A live camera (``cv2.VideoCapture(N)``); timestamps from the monotonic clock.
 
     A camera that stops delivering frames raises :class:`CameraLostError`; ``max_frames``
@@ -144,34 +173,18 @@ class CameraSource:
         self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
         self.frame_count: int | None = None
 
-    def __enter__(self) -> CameraSource:
-        return self
+    def _closed_message(self) -> str:
+        return f"camera {self.device} already closed"
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Release the camera (idempotent)."""
-        if self._cap is not None:
-            self._cap.release()
-            self._cap = None
-
-    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
-        if self._cap is None:
-            raise VideoSourceError(f"camera {self.device} already closed")
-        cap = self._cap
+    def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
         t0 = time.monotonic()
         index = 0
-        try:
-            while self.max_frames is None or index < self.max_frames:
-                ok, frame = cap.read()
-                if not ok or frame is None:
-                    raise CameraLostError(f"camera {self.device} stopped delivering frames "
-                                          f"after {index} frames")
-                yield index, time.monotonic() - t0, frame
-                index += 1
-        finally:
-            self.close()
+        for frame in _read_frames(cap, self.max_frames):
+            yield index, time.monotonic() - t0, frame
+            index += 1
+        if self.max_frames is None or index < self.max_frames:
+            raise CameraLostError(f"camera {self.device} stopped delivering frames "
+                                  f"after {index} frames")
 
 
 class FramesSource:

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 from vbc_video import (
+    CameraLostError,
     FileSource,
     FramesSource,
     VideoOpenError,
@@ -107,3 +108,79 @@ def test_frames_source_rejects_bad_frames() -> None:
 def test_plugin_registers_three_schemes() -> None:
     schemes = {spec.scheme for spec in vbc_frame_sources()}
     assert schemes == {"file", "camera", "frames"}
+
+
+class _FakeCapture:
+    """Stands in for ``cv2.VideoCapture(N)``: ``frames`` reads succeed, then every read fails."""
+
+    def __init__(self, frames: int) -> None:
+        self.left = frames
+        self.reads = 0
+        self.released = False
+
+    def isOpened(self) -> bool:  # noqa: N802 - OpenCV's name
+        return True
+
+    def get(self, prop: int) -> float:
+        return {cv2.CAP_PROP_FPS: 30.0, cv2.CAP_PROP_FRAME_WIDTH: 8.0}.get(prop, 6.0)
+
+    def set(self, prop: int, value: float) -> bool:
+        return True
+
+    def read(self) -> tuple[bool, np.ndarray | None]:
+        self.reads += 1
+        if self.left <= 0:
+            return False, None
+        self.left -= 1
+        return True, np.zeros((6, 8, 3), np.uint8)
+
+    def release(self) -> None:
+        self.released = True
+
+
+@pytest.fixture
+def fake_camera(monkeypatch: pytest.MonkeyPatch):
+    made: list[_FakeCapture] = []
+
+    def make(frames: int):
+        def factory(device: int) -> _FakeCapture:
+            made.append(_FakeCapture(frames))
+            return made[-1]
+
+        monkeypatch.setattr(cv2, "VideoCapture", factory)
+        return made
+
+    return make
+
+
+def test_camera_stream_bounded_by_max_frames_then_released(fake_camera) -> None:
+    made = fake_camera(10)
+    with open_source("camera:0", max_frames=4) as src:
+        assert (src.width, src.height, src.fps) == (8, 6, 30.0)
+        items = list(src)
+    assert [i for i, _, _ in items] == [0, 1, 2, 3]
+    ts = [t for _, t, _ in items]
+    assert ts == sorted(ts) and ts[0] >= 0.0
+    assert made[0].reads == 4 and made[0].released
+    with pytest.raises(VideoSourceError, match="camera 0 already closed"):
+        list(src)
+    made = fake_camera(10)
+    assert list(open_source("camera:0", max_frames=0)) == [] and made[-1].reads == 0
+
+
+def test_camera_lost_mid_stream_yields_frames_then_raises(fake_camera) -> None:
+    made = fake_camera(3)
+    got = []
+    with pytest.raises(CameraLostError, match="after 3 frames"):
+        for item in open_source("camera://0"):
+            got.append(item[0])
+    assert got == [0, 1, 2] and made[0].released
+
+
+def test_camera_released_when_the_consumer_stops(fake_camera) -> None:
+    made = fake_camera(10)
+    src = open_source("camera:0")
+    for i, _, _ in src:
+        if i == 1:
+            break
+    assert made[0].released and made[0].reads == 2
