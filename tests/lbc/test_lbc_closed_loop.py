@@ -7,26 +7,12 @@ import pytest
 from vbc_lbc.decoder import LbcDecoder
 from vbc_lbc.encoder import LedSchedule, encode
 from vbc_lbc.params import LedParams
-from vbc_lbc.render import Distractor, draw_led, frame_times, make_background, render_clip
+from vbc_lbc.render import Distractor, draw_led, frame_times, make_background
 
 from vbc_core.interfaces import Decoder
 from vbc_core.lvu import Symbol
 
 RED = (30, 30, 255)
-SMALL = {"size": (160, 120), "led_center": (80.0, 60.0)}
-
-
-def decode(schedule: LedSchedule, params: LedParams | None = None, **render_opts) -> list:
-    decoder = LbcDecoder(params)
-    opts = {**SMALL, "noise": 3.0, **render_opts}
-    events = []
-    for index, t, frame in render_clip(schedule, **opts):
-        events.extend(decoder.process(frame, t, index))
-    return events + decoder.finish()
-
-
-def kinds(events: list) -> list:
-    return [e.lvu if isinstance(e, Symbol) else type(e).__name__ for e in events]
 
 
 def test_is_a_decoder() -> None:
@@ -34,7 +20,7 @@ def test_is_a_decoder() -> None:
     assert isinstance(decoder, Decoder) and decoder.channel == "lbc"
 
 
-def test_nominal_closed_loop() -> None:
+def test_nominal_closed_loop(decode, kinds) -> None:
     schedule = encode([2, 1, 3])
     events = decode(schedule)
     assert kinds(events) == ["Toggle", 2, 1, 3, "Toggle"]
@@ -61,11 +47,11 @@ def test_nominal_closed_loop() -> None:
     ],
     ids=["dim_scene", "dim_led", "jitter_drops", "variable_fps", "fps15", "fps60", "exposure"],
 )
-def test_closed_loop_conditions(scene: dict) -> None:
+def test_closed_loop_conditions(scene: dict, decode, kinds) -> None:
     assert kinds(decode(encode([3, 1, 2]), seed=7, **scene)) == ["Toggle", 3, 1, 2, "Toggle"]
 
 
-def test_other_lights_in_view_are_ignored() -> None:
+def test_other_lights_in_view_are_ignored(decode, kinds) -> None:
     distractors = [
         Distractor((20.0, 20.0), radius=5.0),  # steady white lamp
         Distractor((140.0, 20.0), color=RED),  # steady red lamp
@@ -76,21 +62,21 @@ def test_other_lights_in_view_are_ignored() -> None:
     assert kinds(events) == ["Toggle", 2, 2, 1, "Toggle"]
 
 
-def test_a_blinking_neighbour_whose_bloom_touches_the_led() -> None:
+def test_a_blinking_neighbour_whose_bloom_touches_the_led(decode, kinds) -> None:
     # 16 px away, same colour, bigger, blinking at another rhythm: blooms merge when both lit
     neighbour = Distractor((64.0, 56.0), color=RED, radius=4.0, period=0.35, duty=0.3)
     events = decode(encode([3, 1, 2]), distractors=[neighbour])
     assert kinds(events) == ["Toggle", 3, 1, 2, "Toggle"]
 
 
-def test_pulses_near_the_frame_period() -> None:
+def test_pulses_near_the_frame_period(decode, kinds) -> None:
     # pulses and gaps of 1.35 frame periods at 30 FPS, with a short (sharp) exposure
     fast = LedParams(pulse=0.045, gap=0.045, ipi=0.2, tc_pulse=0.25, lead_in=0.2, tail=0.2)
     events = decode(encode([3, 2, 4], fast), fast, exposure=0.004)
     assert kinds(events) == ["Toggle", 3, 2, 4, "Toggle"]
 
 
-def test_dropped_frames_inside_a_gap() -> None:
+def test_dropped_frames_inside_a_gap(decode, kinds) -> None:
     schedule = encode([2, 1])
     times = frame_times(schedule.duration + 1.0, 30.0)
     # the first symbol's gap (0.5 s render pad): its 3 frames at 30 FPS
@@ -106,7 +92,7 @@ def test_dropped_frames_inside_a_gap() -> None:
     assert three[1].confidence <= 0.3 and three[2].confidence == 1.0
 
 
-def test_pulse_lost_to_dropped_frames_inside_a_burst() -> None:
+def test_pulse_lost_to_dropped_frames_inside_a_burst(decode, kinds) -> None:
     schedule = encode([3])
     times = frame_times(schedule.duration + 1.0, 30.0)
     middle = schedule.t[schedule.on == 1][3] + 0.5  # the symbol's second pulse
@@ -118,7 +104,7 @@ def test_pulse_lost_to_dropped_frames_inside_a_burst() -> None:
     assert events[1].confidence < 0.7 and events[2].confidence == 1.0
 
 
-def test_pulse_lost_next_to_an_ipi_is_flagged() -> None:
+def test_pulse_lost_next_to_an_ipi_is_flagged(decode, kinds) -> None:
     schedule = encode([2, 2])
     times = frame_times(schedule.duration + 1.0, 30.0)
     first = schedule.t[schedule.on == 1][4] + 0.5  # the second symbol's first pulse
@@ -130,7 +116,7 @@ def test_pulse_lost_next_to_an_ipi_is_flagged() -> None:
     assert events[1].confidence < 0.5 and events[2].confidence < 0.5
 
 
-def test_irregular_frame_timing_from_timestamps() -> None:
+def test_irregular_frame_timing_from_timestamps(decode, kinds) -> None:
     rng = np.random.default_rng(3)
     times = np.cumsum(rng.uniform(1 / 45, 1 / 22, size=400))
     schedule = encode([1, 4, 2])
@@ -138,7 +124,7 @@ def test_irregular_frame_timing_from_timestamps() -> None:
     assert kinds(events) == ["Toggle", 1, 4, 2, "Toggle"]
 
 
-def test_two_sessions_in_one_stream() -> None:
+def test_two_sessions_in_one_stream(decode, kinds) -> None:
     a, b = encode([2]), encode([1, 3])
     t = np.concatenate((a.t, b.t + a.duration))
     on = np.concatenate((a.on, b.on))
@@ -148,7 +134,7 @@ def test_two_sessions_in_one_stream() -> None:
 
 
 
-def test_other_colours() -> None:
+def test_other_colours(decode, kinds) -> None:
     green = LedParams(color="green")
     events = decode(encode([1, 2], green), green, color=green.bgr)
     assert kinds(events) == ["Toggle", 1, 2, "Toggle"]
@@ -156,7 +142,7 @@ def test_other_colours() -> None:
     assert decode(encode([1, 2]), green) == []
 
 
-def test_led_moving_between_pulses() -> None:
+def test_led_moving_between_pulses(kinds) -> None:
     """An LED on a moving arm: drifting 40 px during the session is followed."""
     schedule = encode([2, 3])
     background = make_background((160, 120))

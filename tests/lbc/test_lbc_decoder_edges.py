@@ -9,26 +9,10 @@ from vbc_lbc.encoder import LedSchedule, encode
 from vbc_lbc.params import LedParams
 from vbc_lbc.render import frame_times, render_clip
 
-from vbc_core.lvu import SignalLost, Symbol, Toggle
-
-RED = (30, 30, 255)
-SMALL = {"size": (160, 120), "led_center": (80.0, 60.0)}
+from vbc_core.lvu import SignalLost, Toggle
 
 
-def decode(schedule: LedSchedule, params: LedParams | None = None, **render_opts) -> list:
-    decoder = LbcDecoder(params)
-    opts = {**SMALL, "noise": 3.0, **render_opts}
-    events = []
-    for index, t, frame in render_clip(schedule, **opts):
-        events.extend(decoder.process(frame, t, index))
-    return events + decoder.finish()
-
-
-def kinds(events: list) -> list:
-    return [e.lvu if isinstance(e, Symbol) else type(e).__name__ for e in events]
-
-
-def test_led_vanishing_mid_session_is_signal_lost() -> None:
+def test_led_vanishing_mid_session_is_signal_lost(decode, kinds) -> None:
     full = encode([2, 1, 3])
     cut = full.t[full.on == 1][4] + 0.15  # just after the second symbol's pulse
     keep = full.t < cut
@@ -38,7 +22,7 @@ def test_led_vanishing_mid_session_is_signal_lost() -> None:
     assert isinstance(events[-1], SignalLost) and "dark" in events[-1].reason
 
 
-def test_camera_dropout_is_signal_lost() -> None:
+def test_camera_dropout_is_signal_lost(decode, kinds) -> None:
     schedule = encode([2, 1, 3])
     times = frame_times(schedule.duration + 1.0, 30.0)
     hole = (times > 3.0) & (times < 4.5)  # the session opened at about 2.5 s
@@ -58,7 +42,7 @@ def _session_with(burst: list[tuple[int, float]]) -> LedSchedule:
     return _hand_schedule([(0, 0.4), *tc, *burst, (0, 0.4), *tc])
 
 
-def test_ambiguous_timing_gets_low_confidence() -> None:
+def test_ambiguous_timing_gets_low_confidence(decode, kinds) -> None:
     clean = decode(_session_with([(1, 0.1), (0, 0.1), (1, 0.1)]), exposure=0.004)
     gap = decode(_session_with([(1, 0.1), (0, 0.22), (1, 0.1)]), exposure=0.004)
     merged = decode(_session_with([(1, 0.28)]), exposure=0.004)
@@ -70,7 +54,7 @@ def test_ambiguous_timing_gets_low_confidence() -> None:
     assert merged[1].alternatives()[0] == 1
 
 
-def test_only_a_window_is_processed_once_locked() -> None:
+def test_only_a_window_is_processed_once_locked(kinds) -> None:
     decoder = LbcDecoder()
     shapes: list[tuple[int, int]] = []
     real = decoder._detect
@@ -107,7 +91,7 @@ def test_bad_input_raises() -> None:
         LbcDecoder(LedParams(), pulse=0.2)
 
 
-def test_end_of_stream_inside_a_session() -> None:
+def test_end_of_stream_inside_a_session(decode, kinds) -> None:
     full = encode([2, 1])
     cut = full.t[full.on == 1][3] + 0.3
     keep = full.t < cut
