@@ -275,41 +275,57 @@ class Parser:
         return out
 
     def _settle(self, final: bool) -> list[ParseEvent]:
-        """The measured reading is dead: take the best completed correction, keep waiting for
-        one, or report the error."""
-        out: list[ParseEvent] = []
-        self._done = [h for h in self._done if self._trusted(h)]
-        if self._done:
-            best = max(self._done, key=lambda h: h.score)
-            # a longer correction still alive and likelier must not be cut short
-            rival = max((h.score for h in self._hyps), default=0.0)
-            if final or rival <= best.score or not self._hyps:
-                rest = self._buffer[best.end:]
-                out.extend(self._emit(best))
-                for sym in rest:  # symbols read past the corrected message start the next one
-                    out.extend(e for e in self._symbol(sym) if not isinstance(e, SymbolRead))
-                return out
+        """The measured reading is dead (or the session ends): take the best completed
+        correction, keep waiting for one, or report the error."""
+        best = self._correction_to_take(final)
+        if best is not None:
+            return self._emit_and_continue(best)
         if self._hyps and not final:
-            return out
-        if self._buffer:
-            last = self._buffer[-1]
-            st, consumed = self._replay_measured()
-            if isinstance(st, atn.Reject):
-                kind = "check_failed" if st.expected.group == CHECK else "impossible_symbol"
-                reason, exp = st.reason, st.expected.describe()
-                lvu = self._buffer[consumed].lvu if consumed < len(self._buffer) else last.lvu
-                position = self._start_position + consumed
-            else:
-                if final:
-                    return out
-                kind, reason = "impossible_symbol", "no reading of the symbols fits the grammar"
-                exp, lvu, position = "", last.lvu, self._position - 1
-            out.append(ParseError(kind, reason, position, exp, lvu, last.t_end, last.frame_end,
-                                  self.channel))
-            self._errors += 1
-            self.state = ParserState.LOST
-            self._reset_message()
+            return []  # a correction may still complete the message
+        error = self._measured_error(final) if self._buffer else None
+        if error is None:
+            return []
+        self._errors += 1
+        self.state = ParserState.LOST
+        self._reset_message()
+        return [error]
+
+    def _correction_to_take(self, final: bool) -> _Hyp | None:
+        """The likeliest trusted completed correction, unless the session goes on and a
+        likelier reading is still alive (a longer correction must not be cut short)."""
+        self._done = [h for h in self._done if self._trusted(h)]
+        if not self._done:
+            return None
+        best = max(self._done, key=lambda h: h.score)
+        rival = max((h.score for h in self._hyps), default=0.0)
+        if final or not self._hyps or rival <= best.score:
+            return best
+        return None
+
+    def _emit_and_continue(self, best: _Hyp) -> list[ParseEvent]:
+        """Emit the corrected message; symbols read past its end start the next one."""
+        rest = self._buffer[best.end :]
+        out = self._emit(best)
+        for sym in rest:
+            out.extend(e for e in self._symbol(sym) if not isinstance(e, SymbolRead))
         return out
+
+    def _measured_error(self, final: bool) -> ParseError | None:
+        """Why the symbols as measured fail: the first one the grammar rejects. None when they
+        are merely incomplete at the end of the session (the caller reports that)."""
+        last = self._buffer[-1]
+        st, consumed = self._replay_measured()
+        if isinstance(st, atn.Reject):
+            kind = "check_failed" if st.expected.group == CHECK else "impossible_symbol"
+            lvu = self._buffer[consumed].lvu if consumed < len(self._buffer) else last.lvu
+            return ParseError(kind, st.reason, self._start_position + consumed,
+                              st.expected.describe(), lvu, last.t_end, last.frame_end,
+                              self.channel)
+        if final:
+            return None
+        return ParseError("impossible_symbol", "no reading of the symbols fits the grammar",
+                          self._position - 1, "", last.lvu, last.t_end, last.frame_end,
+                          self.channel)
 
     def _trusted(self, h: _Hyp) -> bool:
         fixed = {c.position - self._start_position for c in h.corrections}
