@@ -184,6 +184,9 @@ class ActuatorProcess:
         self.exit_timeout = exit_timeout
         self._child: _Child | None = None
         self._outcome: tuple[str, Any] | None = None
+        #: how the child ended (set by :meth:`close`): exit code, seconds waited for it
+        self.exitcode: int | None = None
+        self.exit_seconds: float | None = None
 
     @property
     def child(self) -> _Child:
@@ -251,14 +254,12 @@ class ActuatorProcess:
         except (ClientChildError, OSError):
             if check:
                 child.finish()
+                self.exitcode, self.exit_seconds = child.exitcode, child.exit_seconds
                 raise
         child.finish()
+        self.exitcode, self.exit_seconds = child.exitcode, child.exit_seconds
         if check:
             child.check_exit()
-
-    @property
-    def exitcode(self) -> int | None:
-        return None if self._child is None else self._child.exitcode
 
 
 def call_in_child(
