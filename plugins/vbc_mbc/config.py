@@ -34,6 +34,8 @@ class MBCDecoderConfig:
     #: DIS preset and finest pyramid level for the search and inside the ROI.
     search_preset: str = "ultrafast"
     search_finest_scale: int = 1
+    #: DIS patch stride in the search (0: the preset's, 4 for ultrafast).
+    search_patch_stride: int = 0
     roi_preset: str = "ultrafast"
     roi_finest_scale: int = 0
     #: Gaussian blur of the grey frames before the flow (sigma, px of the flow image; 0: off).

@@ -117,7 +117,8 @@ class MBCDecoder:
         self.cfg = config or MBCDecoderConfig.from_mapping(options)
         c = self.cfg
         s = c.search_scale
-        self._search_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale)
+        self._search_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
+                                       c.search_patch_stride)
         self._roi_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale)
         blob = dict(blur_sigma=c.blur_sigma, open_size=c.open_size, close_size=c.close_size)
         self._search_blobs = BlobExtractor(BlobParams(

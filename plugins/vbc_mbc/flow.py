@@ -30,11 +30,13 @@ class FlowEngine:
     """Computes dense flow ``prev -> curr`` with a reusable OpenCV object.
 
     ``dis_preset`` trades accuracy for speed (``ultrafast`` finds senders, ``fast`` or
-    ``medium`` measure them); Farneback is the seeds' method, kept for comparison.
+    ``medium`` measure them); ``patch_stride`` overrides the preset's (a larger stride
+    computes fewer patches: cheaper, coarser). Farneback is the seeds' method, kept for
+    comparison.
     """
 
     def __init__(self, method: str = "dis", dis_preset: str = "ultrafast",
-                 finest_scale: int | None = None) -> None:
+                 finest_scale: int | None = None, patch_stride: int | None = None) -> None:
         if method not in METHODS:
             raise FlowConfigError(f"unknown flow method {method!r} (expected one of {METHODS})")
         self.method = method
@@ -46,6 +48,8 @@ class FlowEngine:
             self._dis = cv2.DISOpticalFlow.create(_DIS_PRESETS[dis_preset])
             if finest_scale is not None:
                 self._dis.setFinestScale(int(finest_scale))
+            if patch_stride:
+                self._dis.setPatchStride(int(patch_stride))
         self._out: np.ndarray | None = None
 
     def compute(self, prev: np.ndarray, curr: np.ndarray) -> np.ndarray:

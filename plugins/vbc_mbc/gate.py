@@ -24,12 +24,17 @@ class ChangeGate:
     """
 
     def __init__(self, lag: int = 3, k: float = 2.0, dilate: int = 5,
-                 noise: float | None = None, min_noise: float = 0.3) -> None:
+                 noise: float | None = None, min_noise: float = 0.3,
+                 noise_every: int = 4) -> None:
         if lag < 1:
             raise ValueError(f"gate lag must be >= 1 frame, got {lag}")
         self.lag = int(lag)
         self.k = float(k)
         self.min_noise = float(min_noise)
+        #: The sensor's noise changes with the light, slowly: re-estimated every this
+        #: many frames (the estimate costs as much as the gate itself).
+        self.noise_every = max(1, int(noise_every))
+        self._since_noise = 0
         #: Fixed noise sigma (of a frame difference), or None to estimate every frame.
         self.fixed_noise = noise
         self.noise = noise if noise is not None else 0.0
@@ -40,6 +45,7 @@ class ChangeGate:
     def reset(self) -> None:
         """Forget the frame history (a new window or a new stream)."""
         self._frames.clear()
+        self._since_noise = 0
 
     def update(self, frame: np.ndarray) -> np.ndarray | None:
         """Add ``frame``; the gate against the frame ``lag`` steps back, once there is one."""
@@ -48,7 +54,9 @@ class ChangeGate:
             return None
         old = self._frames[0]
         if self.fixed_noise is None:
-            self.noise = estimate_noise(frame, old, self.min_noise)
+            if self._since_noise % self.noise_every == 0:
+                self.noise = estimate_noise(frame, old, self.min_noise)
+            self._since_noise += 1
         diff = cv2.absdiff(frame, old).astype(np.float32)
         smooth = cv2.GaussianBlur(diff, (0, 0), 1.0)
         gate = (smooth > self.k * self.noise).view(np.uint8)

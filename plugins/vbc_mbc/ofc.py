@@ -83,7 +83,7 @@ class BlobExtractor:
         possibly move, and people walking behind it move faster.
         """
         p = self.p
-        fx, fy = flow[..., 0], flow[..., 1]
+        fx, fy = cv2.split(flow)  # contiguous planes: magnitude and ravel() copy nothing
         mag = cv2.magnitude(fx, fy)
         smooth = cv2.GaussianBlur(mag, (0, 0), p.blur_sigma) if p.blur_sigma > 0 else mag
         mask = (smooth > p.threshold).view(np.uint8)
