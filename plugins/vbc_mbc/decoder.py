@@ -541,6 +541,7 @@ class MBCDecoder:
 
     def _release(self) -> None:
         self._lock = None
+        self._flow_vis = None
         self._tracker.reset()
         self._prev_small = None
         self._search_gate.reset()
@@ -558,9 +559,19 @@ class MBCDecoder:
     # -- overlay ------------------------------------------------------------------------
 
     def annotate(self, frame: np.ndarray) -> np.ndarray:
-        """A copy of ``frame`` with the paper's figure-2 overlay of the current state."""
+        """A copy of ``frame`` with the paper's figure-2 overlay of the current state.
+
+        The flow field (arrows, 8x their length per frame) and the moving regions' contours
+        of the last processed frame (the full frame while searching, the window in a
+        session), OFC ids and rho, the ROI and circle, and a cross at every shift.
+        """
         out = frame.copy() if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
         lock = self._lock
+        if lock is None:
+            s = self.cfg.search_scale
+            self._draw_flow(out, self._search_blobs.last_mask, (0, 0), s, s)
+        else:
+            self._draw_flow(out, lock.blobs.last_mask, lock.box[:2], lock.sx, lock.sy)
         if lock is None:
             inv = 1.0 / self.cfg.search_scale
             for tr in self._tracker.tracks.values():
@@ -587,3 +598,27 @@ class MBCDecoder:
                     f" lvu={lock.unit:.1f}px", (x0, max(12, y0 - 4)),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 0, 255), 1)
         return out
+
+    def _draw_flow(self, out: np.ndarray, mask: np.ndarray | None, origin: tuple[int, int],
+                   sx: float, sy: float, step: int = 10, gain: float = 8.0) -> None:
+        """Arrows of the last flow field on a grid and contours of its moving regions."""
+        flow = self._flow_vis
+        if flow is None or mask is None or mask.shape != flow.shape[:2]:
+            return
+        ox, oy = origin
+        h, w = flow.shape[:2]
+        gy = np.arange(0, h, max(1, int(round(step * sy))))
+        gx = np.arange(0, w, max(1, int(round(step * sx))))
+        yy, xx = np.meshgrid(gy, gx, indexing="ij")
+        v = flow[yy, xx]
+        moving = mask[yy, xx] > 0
+        for x, y, (vx, vy) in zip(xx[moving], yy[moving], v[moving], strict=True):
+            p = (int(ox + x / sx), int(oy + y / sy))
+            q = (int(p[0] + gain * vx / sx), int(p[1] + gain * vy / sy))
+            cv2.arrowedLine(out, p, q, (255, 200, 0), 1, tipLength=0.3)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if contours:
+            scale = np.array([1.0 / sx, 1.0 / sy])
+            drawn = [np.round(c.reshape(-1, 2) * scale + (ox, oy)).astype(np.int32)
+                     for c in contours]
+            cv2.polylines(out, drawn, True, (0, 255, 0), 1)

@@ -114,3 +114,21 @@ def test_plugin_spec_and_protocol() -> None:
     traj = spec.encoder([2, 1], speed=0.2)
     assert list(traj.lvus) == [2, 1]
     assert dec.finish() == []
+
+
+def test_overlay_draws_the_flow_and_contours_in_the_window() -> None:
+    scene = Scene(encode([3]), distance=2.0, seed=5, params=SimParams(**SHORT))
+    dec = MBCDecoder()
+    drawn = None
+    for i, t, f in scene.frames():
+        dec.process(f, t, i)
+        lock = dec._lock
+        if lock is not None and lock.phase == "symbols" and lock.detector.current_rho > 5:
+            drawn = dec.annotate(f)
+            break
+    assert drawn is not None, "the session never reached an arc"
+    x0, y0, x1, y1 = lock.box
+    window = drawn[y0:y1, x0:x1].reshape(-1, 3)
+    contour = np.all(window == (0, 255, 0), axis=1)
+    arrows = np.all(window == (255, 200, 0), axis=1)
+    assert contour.sum() > 10 and arrows.sum() > 3
