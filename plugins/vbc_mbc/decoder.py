@@ -236,6 +236,8 @@ class MBCDecoder:
                 st["off"] = np.zeros(2)
                 st["strokes"] = deque(maxlen=7)
             if b is not None:
+                # The sender's size while it moves (the last blob of a stroke is a remnant).
+                st["n_max"] = max(b.n, 0.97 * st.get("n_max", 0.0))
                 vx, vy = b.vx * inv, b.vy * inv
                 st["pos"] += (vx, vy)
                 st["off"] = 0.9 * st["off"] + 0.1 * (np.array([b.cx, b.cy]) * inv - st["pos"])
@@ -252,8 +254,42 @@ class MBCDecoder:
                 st["strokes"].append(stroke)
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
+                tr, fit = self._largest_cross(tr, fit)
                 self._open(tr, fit, grey, t, index, events)
                 return
+
+    def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
+        """Of the crosses traced at the same time by several tracks, the largest.
+
+        At 1 m the arm's elbow is a blob and a track of its own, far from the tool, and it
+        traces the cross too, scaled by how much the elbow follows the tool (about 1/3); it
+        stops slightly earlier than the tool (it is slower), so its cross can complete
+        first. The sender is the part that moves the most: every other track's cross,
+        counting its stroke still in progress, that overlaps ``fit`` in time and is
+        larger wins.
+        """
+        best_tr, best = tr, fit
+        for other in self._tracker.tracks.values():
+            st = other.state
+            if other is tr or not st or len(st["strokes"]) < 5:
+                continue
+            strokes = list(st["strokes"])
+            cur = st["det"].peek()
+            if cur is not None:
+                joined = join_collinear(strokes[-1], cur)
+                if joined is not None:
+                    strokes[-1] = joined
+                else:
+                    strokes.append(cur)
+            cand = match_cross(strokes, self._cross_params)
+            if (cand is not None and cand.t_start < fit.t_end and fit.t_start < cand.t_end
+                    and cand.d > best.d):
+                best_tr, best = other, cand
+        if best_tr is not tr:
+            log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
+                     "locking on the larger", tr.id, fit.d / self.cfg.search_scale, best_tr.id,
+                     best.d / self.cfg.search_scale)
+        return best_tr, best
 
     # -- locking ------------------------------------------------------------------------
 
@@ -264,9 +300,13 @@ class MBCDecoder:
         size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
         frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
         noise = self._full_res_noise()
-        # Re-measure the cross at full resolution in the window, like the arcs will be.
+        min_n = int(c.min_blob_fraction * tr.state.get("n_max", tr.blob.n) / c.search_scale ** 2)
+        # Re-measure the cross at full resolution in the window, like the arcs will be (and
+        # with the same noise floor on blob size: without it, a noise speck during a dwell
+        # hides the stop between two strokes and the replay merges them).
         lock = self._make_lock(tr.id, centre_img, fit.d, size, noise)
         lock.pos = np.array([0.0, -fit.d])
+        lock.min_n = min_n
         fit2 = self._replay(lock, frames)
         if fit2 is not None:
             shift = np.array(fit2.centre)
@@ -280,7 +320,7 @@ class MBCDecoder:
             d_src = "search"
         for _, _, g in frames[-(c.gate_lag + 1):]:
             self._roi_motion(lock, g, measure=False)
-        lock.min_n = int(c.min_blob_fraction * tr.blob.n / (c.search_scale ** 2))
+        lock.min_n = min_n
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
@@ -352,7 +392,8 @@ class MBCDecoder:
         # wanted, so the shape tolerances are relaxed (not the directions).
         relaxed = replace(self._cross_params, length_tolerance=0.7, max_residual=0.5,
                           min_straightness=0.6)
-        for k in range(len(strokes), 6, -1):
+        # Down to six strokes: match_cross accepts a cross whose first stroke was missed.
+        for k in range(len(strokes), 5, -1):
             fit = match_cross(strokes[:k], relaxed)
             if fit is not None:
                 return fit

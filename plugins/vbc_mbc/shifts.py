@@ -171,6 +171,22 @@ class ShiftDetector:
         self._f1, self._t1 = index, t
         return done
 
+    def peek(self) -> Stroke | None:
+        """The stroke in progress as it stands (if long enough), without ending it.
+
+        For comparing a track whose stroke is still braking with one that already stopped.
+        """
+        if not self._pts:
+            return None
+        pts = np.asarray(self._pts, np.float64)
+        rho = path_length(pts, self.p.rho_step)
+        if rho < self.p.min_rho:
+            return None
+        d = pts[-1] - pts[0]
+        return Stroke(frame_start=self._f0, frame_end=self._f1, t_start=self._t0,
+                      t_end=self._t1, rho=rho, dx=float(d[0]), dy=float(d[1]), points=pts,
+                      end="peek")
+
     def flush(self) -> Stroke | None:
         """End of stream: the stroke in progress, if long enough."""
         return self._close("flush") if self._pts else None

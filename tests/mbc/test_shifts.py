@@ -104,3 +104,18 @@ def test_a_false_stop_mid_stroke_is_joined_but_a_turn_is_not() -> None:
     assert join_collinear(left, right) is None
     left, down = _feed(ShiftDetector(), _move(180, 1.0, 5) + still + _move(90, 1.0, 5))
     assert join_collinear(left, down) is None
+
+
+def test_peek_shows_the_stroke_in_progress_without_ending_it() -> None:
+    det = ShiftDetector()
+    assert det.peek() is None
+    pos = np.zeros(2)
+    for i, (vx, vy) in enumerate(_move(0, 1.0, 6)):
+        pos += (vx, vy)
+        det.update(vx, vy, pos[0], pos[1], i / 30.0, i)
+    seen = det.peek()
+    assert seen is not None and seen.end == "peek"
+    assert seen.rho == pytest.approx(6.0) and (seen.frame_start, seen.frame_end) == (0, 5)
+    # Peeking changed nothing: the stroke goes on and ends as if never looked at.
+    rest = _feed(det, _move(0, 1.0, 4))
+    assert len(rest) == 1 and rest[0].rho == pytest.approx(10.0)

@@ -1,0 +1,80 @@
+"""Locking on the sender's cross, not on a part of the arm that follows it."""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.encoder import encode
+from vbc_mbc.ofc import Blob, OFCTracker
+from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke
+from vbc_mbc.toggle import CROSS_DIRECTIONS, match_cross
+from vbc_sim.render import GroundTruth, render
+
+from vbc_core.lvu import Toggle
+
+
+def _cross_strokes(d: float, x0: float, y0: float, f0: int) -> list[Stroke]:
+    """The seven strokes of a cross of size d from its top tip (x0, y0), 9 frames each."""
+    out, p, f = [], np.array([x0, y0]), f0
+    for ux, uy in CROSS_DIRECTIONS:
+        q = p + d * np.array([ux, uy])
+        pts = np.linspace(p, q, 10)
+        out.append(Stroke(frame_start=f, frame_end=f + 8, t_start=f / 30, t_end=(f + 8) / 30,
+                          rho=d, dx=float(q[0] - p[0]), dy=float(q[1] - p[1]), points=pts))
+        p, f = q, f + 14
+    return out
+
+
+def _track(tr: OFCTracker, x: float, strokes: list[Stroke]) -> None:
+    b = Blob(cx=x, cy=100, area=100, magnitude=1, angle=0, vx=0, vy=0,
+             bbox=(int(x) - 5, 95, 10, 10), n=100)
+    t = tr.update([b], 0.0, 0)[0][0]
+    t.state.update(det=ShiftDetector(ShiftParams()), strokes=deque(strokes, maxlen=7),
+                   pos=np.zeros(2), off=np.zeros(2))
+
+
+def test_of_two_crosses_at_the_same_time_the_larger_is_the_sender() -> None:
+    dec = MBCDecoder()
+    tool, elbow = _cross_strokes(9.0, 100, 100, 30), _cross_strokes(3.0, 190, 100, 29)
+    _track(dec._tracker, 100, tool)
+    _track(dec._tracker, 190, elbow)
+    t_tool, t_elbow = list(dec._tracker.tracks.values())
+    fit = match_cross(elbow, dec._cross_params)
+    assert fit is not None and fit.d == pytest.approx(3.0)
+    chosen, best = dec._largest_cross(t_elbow, fit)
+    assert chosen is t_tool and best.d == pytest.approx(9.0)
+    # A larger cross at another time is another session, not this one's sender.
+    dec2 = MBCDecoder()
+    _track(dec2._tracker, 100, _cross_strokes(9.0, 100, 100, 300))
+    _track(dec2._tracker, 190, elbow)
+    t2 = list(dec2._tracker.tracks.values())[1]
+    assert dec2._largest_cross(t2, fit)[0] is t2
+
+
+@pytest.mark.parametrize("seed", [1, 5])
+def test_lock_at_1m_measures_the_tool_cross_in_the_roi(tmp_path: Path, seed: int) -> None:
+    # Through an mp4 at 1 m these seeds used to lock on the elbow's cross (1/3 of the size,
+    # 200 px beside the tool), seed 5 even on the search's coarse measurement.
+    out = tmp_path / "clip.mp4"
+    render(encode([2]), out, distance=1.0, seed=seed, lead_s=0.4, tail_s=0.4)
+    truth = GroundTruth.load(out.with_suffix(".json"))
+    cap = cv2.VideoCapture(str(out))
+    dec, opening, i = MBCDecoder(), None, 0
+    try:
+        while opening is None:
+            ok, frame = cap.read()
+            assert ok, "no session opened"
+            opening = next((e for e in dec.process(frame, i / 30.0, i)
+                            if isinstance(e, Toggle) and e.info["opens"]), None)
+            i += 1
+    finally:
+        cap.release()
+    assert opening.info["d_source"] == "roi"
+    assert opening.info["d_px"] == pytest.approx(truth.d_px, rel=0.1)
+    centre = np.array(opening.info["roi_centre_px"])
+    assert np.hypot(*(centre - truth.roi_centre_px)) < truth.r_c_px
