@@ -81,6 +81,10 @@ class MBCDecoderConfig:
     #: Plausible cross stroke length d (px).
     cross_min_d: float = 2.5
     cross_max_d: float = 160.0
+    #: The search accepts a cross whose first strokes it missed, up to this many (the
+    #: remaining ones must still fit the template): a passer-by behind the sender often
+    #: spoils the first strokes. The closing cross (in a session) allows one.
+    cross_max_missing_first: int = 2
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
@@ -133,6 +137,9 @@ class MBCDecoderConfig:
                 or self.pre_blur < 0):
             raise DecoderConfigError("gate_lag must be >= 1, gate_k, roi_gate_k and pre_blur "
                                      ">= 0")
+        if not 0 <= self.cross_max_missing_first <= 3:
+            raise DecoderConfigError("cross_max_missing_first must be in [0, 3], got "
+                                     f"{self.cross_max_missing_first}")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
 

@@ -127,7 +127,9 @@ class MBCDecoder:
             angle_tolerance_deg=c.cross_angle_tolerance_deg,
             length_tolerance=c.cross_length_tolerance,
             min_straightness=c.cross_min_straightness, max_residual=c.cross_max_residual,
-            min_d=c.cross_min_d, max_d=c.cross_max_d)
+            min_d=c.cross_min_d, max_d=c.cross_max_d,
+            allow_missing_first=c.cross_max_missing_first > 0,
+            max_missing_first=max(1, c.cross_max_missing_first))
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
@@ -225,7 +227,8 @@ class MBCDecoder:
         flow = self._search_flow.compute(prev, small)
         self._flow_vis = flow
         blobs = self._search_blobs.extract(flow, gate) if gate is not None else []
-        updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index)}
+        updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index,
+                                                              self._search_blobs.split)}
         inv = 1.0 / s
         for tr in list(self._tracker.tracks.values()):
             st = tr.state
@@ -392,8 +395,9 @@ class MBCDecoder:
         # wanted, so the shape tolerances are relaxed (not the directions).
         relaxed = replace(self._cross_params, length_tolerance=0.7, max_residual=0.5,
                           min_straightness=0.6)
-        # Down to six strokes: match_cross accepts a cross whose first stroke was missed.
-        for k in range(len(strokes), 5, -1):
+        # Down to as few strokes as the search accepts (its first ones missed).
+        fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
+        for k in range(len(strokes), fewest - 1, -1):
             fit = match_cross(strokes[:k], relaxed)
             if fit is not None:
                 return fit
@@ -490,7 +494,7 @@ class MBCDecoder:
         lock.closing.append(s)
         self._record("cross", s)
         relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
-                          min_straightness=0.6)
+                          min_straightness=0.6, max_missing_first=1)
         fit = match_cross(lock.closing, relaxed)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None

@@ -11,11 +11,15 @@ Kalman filter per track smoothing the centre.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,8 @@ class Blob:
     bbox: tuple[int, int, int, int]
     #: Pixels the means were taken over (all moving pixels, or the fastest part for "peak").
     n: int = 0
+    #: Its label in the extractor's ``last_labels`` (0: not from a label image).
+    label: int = 0
 
 
 class BlobExtractor:
@@ -71,6 +77,7 @@ class BlobExtractor:
                        if self.p.close_size > 1 else None)
         self.last_mask: np.ndarray | None = None
         self.last_labels: np.ndarray | None = None
+        self.last_flow: np.ndarray | None = None
 
     def extract(self, flow: np.ndarray, gate: np.ndarray | None = None,
                 max_magnitude: float | None = None) -> list[Blob]:
@@ -96,6 +103,7 @@ class BlobExtractor:
         if self._close is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)
         self.last_mask = mask
+        self.last_flow = flow
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         self.last_labels = labels
         if n <= 1:
@@ -132,9 +140,70 @@ class BlobExtractor:
             blobs.append(Blob(
                 cx=float(s_x[k] / s_m[k]), cy=float(s_y[k] / s_m[k]), area=area,
                 magnitude=float(s_m[k] / c), angle=float(math.atan2(s_sin[k], s_cos[k])),
-                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x, y, bw, bh), n=int(c)))
+                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x, y, bw, bh), n=int(c),
+                label=int(k)))
         blobs.sort(key=lambda b: -b.area)
         return blobs
+
+    def split(self, blob: Blob, box: tuple[int, int, int, int], own_v: tuple[float, float],
+              min_pixels: int, max_speed: float = math.inf
+              ) -> tuple[Blob | None, tuple[float, float]]:
+        """The part of ``blob`` inside ``box`` that does not move like the rest of it.
+
+        For a small mover whose blob merged with a bigger one passing right behind it (a
+        person walking behind the arm): the pixels of the last extracted ``blob`` inside
+        ``box`` (x0, y0, x1, y1) are given to whichever of two velocities they are nearer,
+        the intruder's (the median flow of the blob outside the box) or the small mover's
+        (``own_v``, its last velocity, re-estimated from the pixels it got). Returns
+        the small mover's part measured like any blob (None if fewer than ``min_pixels``
+        pixels are left: it stands still behind the passer-by) and the intruder's velocity.
+        Pixels faster than ``max_speed`` are never the small mover's (two people crossing
+        behind it make a blob with two intruder velocities, and the flow of a passer-by
+        bleeds into the pixels around it).
+        """
+        labels, flow = self.last_labels, self.last_flow
+        if labels is None or flow is None or blob.label <= 0:
+            return None, (blob.vx, blob.vy)
+        bx, by, bw, bh = blob.bbox
+        sel = labels[by:by + bh, bx:bx + bw] == blob.label
+        f = flow[by:by + bh, bx:bx + bw]
+        yy, xx = np.nonzero(sel)
+        v = f[yy, xx].astype(np.float64)
+        xx, yy = xx + bx, yy + by
+        x0, y0, x1, y1 = box
+        inside = (xx >= x0) & (xx < x1) & (yy >= y0) & (yy < y1)
+        if inside.all():
+            return blob, (blob.vx, blob.vy)
+        if not inside.any():
+            return None, (blob.vx, blob.vy)
+        out_v = np.median(v[~inside], axis=0)
+        vi, xi, yi = v[inside], xx[inside], yy[inside]
+        own = np.asarray(own_v, np.float64)
+        slow = np.hypot(vi[:, 0], vi[:, 1]) <= max_speed
+        for _ in range(2):
+            mine = (np.sum((vi - own) ** 2, axis=1) < np.sum((vi - out_v) ** 2, axis=1)) & slow
+            if not mine.any():
+                break
+            own = vi[mine].mean(axis=0)
+        mag = np.hypot(vi[:, 0], vi[:, 1])
+        mine &= (mag > self.p.floor) & (mag <= max_speed)
+        if int(mine.sum()) < min_pixels:
+            return None, (float(out_v[0]), float(out_v[1]))
+        vi, xi, yi, m = vi[mine], xi[mine], yi[mine], mag[mine]
+        area = int(len(m))
+        if self.p.measure == "peak" and len(m) > 1:
+            q = float(np.sort(m)[int(math.floor(0.9 * (len(m) - 1)))])
+            keep = m >= self.p.peak_fraction * q
+            vi, xi, yi, m = vi[keep], xi[keep], yi[keep], m[keep]
+        sx, sy = float(np.sum(m * xi)), float(np.sum(m * yi))
+        tot = float(np.sum(m))
+        ang = math.atan2(float(np.sum(vi[:, 1] / m)), float(np.sum(vi[:, 0] / m)))
+        x_lo, y_lo = int(xi.min()), int(yi.min())
+        part = Blob(cx=sx / tot, cy=sy / tot, area=area, magnitude=tot / len(m), angle=ang,
+                    vx=float(vi[:, 0].mean()), vy=float(vi[:, 1].mean()),
+                    bbox=(x_lo, y_lo, int(xi.max()) - x_lo + 1, int(yi.max()) - y_lo + 1),
+                    n=int(len(m)))
+        return part, (float(out_v[0]), float(out_v[1]))
 
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
               vy: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
@@ -167,11 +236,35 @@ class Track:
     extent: float = 0.0
     #: Free slot for the decoder's per-track state (its shift detector, history...).
     state: dict = field(default_factory=dict)
+    #: Last time it was told apart from a bigger blob it had merged with.
+    merged_t: float = -math.inf
+    #: Top speed of its own (unmerged) blobs, px/frame, slowly forgetting.
+    v_peak: float = 0.0
 
     @property
     def centre(self) -> tuple[float, float]:
         s = self.kf.statePost
         return float(s[0, 0]), float(s[1, 0])
+
+
+#: ``split(blob, box, own_v, min_pixels, max_speed) -> (part or None, intruder velocity)``,
+#: see :meth:`BlobExtractor.split`.
+Splitter = Callable[[Blob, tuple[int, int, int, int], tuple[float, float], int, float],
+                    tuple[Blob | None, tuple[float, float]]]
+
+
+def _same_motion(part: tuple[float, float], rest: tuple[float, float]) -> bool:
+    """Whether a track's ``part`` of a blob moves with the ``rest`` of it (one mover).
+
+    On one arm the part a track follows (the tool end) moves at least about as fast as the
+    rest of the blob (the slower forearm) and the same way. A sender behind which a person
+    walks is the slower part: people walk at 0.8-1.6 m/s, a sender moves at <= 0.25 m/s.
+    """
+    sp, sr = math.hypot(*part), math.hypot(*rest)
+    if sp == 0 or sr == 0:
+        return False
+    cos = (part[0] * rest[0] + part[1] * rest[1]) / (sp * sr)
+    return cos >= 0.8 and 0.5 <= sp / sr <= 3.0
 
 
 def _half_diagonal(b: Blob) -> float:
@@ -206,15 +299,35 @@ class OFCTracker:
     meanwhile, because a dwelling sender does not move.
     """
 
-    def __init__(self, t_t: float = 22.5, max_gap: float = 1.0, max_tracks: int = 64) -> None:
+    def __init__(self, t_t: float = 22.5, max_gap: float = 1.0, max_tracks: int = 64,
+                 merge_ratio: float = 1.5, merge_min_hits: int = 3,
+                 merge_min_pixels: int = 3, merge_speed_factor: float = 3.0,
+                 merge_min_speed: float = 0.2) -> None:
         self.t_t = float(t_t)
         self.max_gap = float(max_gap)
         self.max_tracks = int(max_tracks)
+        #: A blob whose half-diagonal exceeds this multiple of an established track's
+        #: extent may be that track merged with another mover (see :meth:`_merged`).
+        self.merge_ratio = float(merge_ratio)
+        self.merge_min_hits = int(merge_min_hits)
+        self.merge_min_pixels = int(merge_min_pixels)
+        #: In a merged blob, a track's part moves at most this multiple of its own top
+        #: speed (and at least ``merge_min_speed`` px/frame is allowed).
+        self.merge_speed_factor = float(merge_speed_factor)
+        self.merge_min_speed = float(merge_min_speed)
         self.tracks: dict[int, Track] = {}
         self._ids = itertools.count(1)
+        self._now = -math.inf
 
-    def update(self, blobs: list[Blob], t: float, index: int) -> list[tuple[Track, Blob]]:
-        """Associate this frame's blobs; returns the (track, blob) pairs updated or created."""
+    def update(self, blobs: list[Blob], t: float, index: int,
+               split: Splitter | None = None) -> list[tuple[Track, Blob]]:
+        """Associate this frame's blobs; returns the (track, blob) pairs updated or created.
+
+        ``split`` (e.g. :meth:`BlobExtractor.split` of the extractor that made ``blobs``)
+        lets an established track take its own part of a much bigger blob it merged with
+        (see :meth:`_merged`) instead of the whole blob or nothing.
+        """
+        self._now = t
         pairs: list[tuple[float, int, int]] = []
         tracks = list(self.tracks.values())
         for ti, tr in enumerate(tracks):
@@ -235,15 +348,28 @@ class OFCTracker:
         used_b: set[int] = set()
         out: list[tuple[Track, Blob]] = []
         for _, _, _, ti, bi in pairs:
-            if ti in used_t or bi in used_b:
+            if ti in used_t:
+                continue
+            tr, b = tracks[ti], blobs[bi]
+            kind, part = self._merged(tr, b, index, split)
+            if kind == "skip" or (kind == "same" and bi in used_b):
                 continue
             used_t.add(ti)
-            used_b.add(bi)
-            tr, b = tracks[ti], blobs[bi]
+            if kind == "covered":
+                # Standing still behind (or in front of) a passer-by: alive, not moving.
+                tr.last_t, tr.merged_t = t, t
+                continue
+            if kind == "part":
+                b, tr.merged_t = part, t
+            else:
+                used_b.add(bi)
+                tr.v_peak = max(math.hypot(b.vx, b.vy), 0.99 * tr.v_peak)
             tr.kf.predict()
             tr.kf.correct(np.array([[b.cx], [b.cy]], np.float32))
             tr.last_frame, tr.last_t, tr.blob = index, t, b
-            tr.extent = max(_half_diagonal(b), 0.97 * tr.extent)
+            if kind == "same":
+                # A part keeps the footprint it was cut with (its pixels are scattered).
+                tr.extent = max(_half_diagonal(b), 0.97 * tr.extent)
             tr.hits += 1
             out.append((tr, b))
         matched = [tr for tr, _ in out]
@@ -258,19 +384,70 @@ class OFCTracker:
                     continue
                 del self.tracks[stale.id]
             tr = Track(id=next(self._ids), kf=_kalman(b.cx, b.cy), last_frame=index,
-                       last_t=t, blob=b, extent=_half_diagonal(b))
+                       last_t=t, blob=b, extent=_half_diagonal(b),
+                       v_peak=math.hypot(b.vx, b.vy))
             self.tracks[tr.id] = tr
             out.append((tr, b))
         for tid in [k for k, tr in self.tracks.items() if t - tr.last_t > self.max_gap]:
             del self.tracks[tid]
-        self._prune_duplicates()
+        self._prune_duplicates(t)
         return [(tr, b) for tr, b in out if tr.id in self.tracks]
 
-    def _prune_duplicates(self) -> None:
+    def _merged(self, tr: Track, b: Blob, index: int, split: Splitter | None
+                ) -> tuple[str, Blob | None]:
+        """How ``tr`` relates to blob ``b``: "same" mover, its "part" of it, "covered" or
+        "skip" (not its blob; it may take another).
+
+        A person or cart passing right behind a sender is much bigger and faster; their flow
+        regions touch and become one blob, whose (peak) motion is the passer-by's. An
+        established track that meets a blob far bigger than its own extent therefore asks
+        ``split`` for the pixels inside its own footprint that move unlike the rest of the
+        blob. If they move like it, the track simply grew ("same"); if none are left and the
+        track was not already moving with the intruder, it stands still behind the passer-by
+        ("covered").
+        """
+        if split is None or tr.hits < self.merge_min_hits:
+            return "same", None
+        cap = max(self.merge_speed_factor * tr.v_peak, self.merge_min_speed)
+        if _half_diagonal(b) <= self.merge_ratio * max(tr.extent, 1.0):
+            if math.hypot(b.vx, b.vy) <= cap:
+                return "same", None
+            # Its own size, but far faster than it ever moved: a passer-by's limb or a
+            # fragment of one in its reach, not this mover (which stays alive and may
+            # still take a smaller blob).
+            tr.last_t = max(tr.last_t, self._now)
+            return "skip", None
+        tx, ty = tr.centre
+        r = max(tr.extent, 0.5 * self.t_t)
+        box = (int(math.floor(tx - r)), int(math.floor(ty - r)),
+               int(math.ceil(tx + r)) + 1, int(math.ceil(ty + r)) + 1)
+        x, y, w, h = b.bbox
+        if x >= box[2] or x + w <= box[0] or y >= box[3] or y + h <= box[1]:
+            return "skip", None  # in reach, but off its footprint: not its blob
+        moving = tr.last_frame >= index - 1
+        own_v = (tr.blob.vx, tr.blob.vy) if moving else (0.0, 0.0)
+        part, out_v = split(b, box, own_v, self.merge_min_pixels, cap)
+        out_speed = math.hypot(*out_v)
+        log.debug("track %d in a blob %.1fx its extent: own v (%.2f, %.2f), intruder v "
+                  "(%.2f, %.2f), part %s", tr.id, _half_diagonal(b) / max(tr.extent, 1.0),
+                  own_v[0], own_v[1], out_v[0], out_v[1],
+                  None if part is None else f"n {part.n} v ({part.vx:.2f}, {part.vy:.2f})")
+        if part is None:
+            if moving and math.hypot(own_v[0] - out_v[0], own_v[1] - out_v[1]) \
+                    <= 0.5 * out_speed:
+                return "same", None
+            return "covered", None
+        if _same_motion((part.vx, part.vy), out_v):
+            return "same", None
+        return "part", part
+
+    def _prune_duplicates(self, t: float) -> None:
         """Of two tracks closer than ``T_t``, keep the one with more hits.
 
         Two tracks on one mover take turns at its blob, and each collects only part of its
-        strokes; the older one holds the longer history.
+        strokes; the older one holds the longer history. A track that was told apart from a
+        blob it merged with (within ``max_gap``) is another mover passing close by, not a
+        duplicate.
         """
         if len(self.tracks) < 2:
             return
@@ -282,6 +459,8 @@ class OFCTracker:
             return
         dead: set[int] = set()
         for i, j in zip(*np.nonzero(close), strict=True):
+            if t - max(trs[i].merged_t, trs[j].merged_t) <= self.max_gap:
+                continue
             if i not in dead:
                 dead.add(int(j))
         for j in dead:

@@ -48,6 +48,9 @@ class CrossParams:
     #: Accept the last six strokes when the first (down) one was missed: a track often
     #: starts only once the sender is moving. The geometry checks still apply.
     allow_missing_first: bool = True
+    #: With ``allow_missing_first``, how many leading strokes may be missing (a passer-by
+    #: can hide the first strokes of the cross from the search).
+    max_missing_first: int = 1
 
 
 @dataclass(frozen=True)
@@ -88,8 +91,11 @@ def match_cross(strokes: Sequence[Stroke], params: CrossParams | None = None,
     p = params or CrossParams()
     reasons: list[str] = []
     fit = _match(tuple(strokes)[-7:], 0, p, scale, reasons, timed)
-    if fit is None and p.allow_missing_first:
-        fit = _match(tuple(strokes)[-6:], 1, p, scale, reasons, timed)
+    if p.allow_missing_first:
+        for skip in range(1, max(1, p.max_missing_first) + 1):
+            if fit is not None:
+                break
+            fit = _match(tuple(strokes)[-(7 - skip):], skip, p, scale, reasons, timed)
     if fit is None and why is not None:
         why.extend(reasons)
     return fit

@@ -142,3 +142,36 @@ def test_far_movers_still_get_their_own_tracks() -> None:
 def test_bad_measure_name() -> None:
     with pytest.raises(ValueError):
         BlobExtractor(BlobParams(measure="median"))
+
+
+def _sender_and_passer_by(k: int) -> np.ndarray:
+    """Frame k: a small sender moving down at 0.4 px/frame; from frame 4 on a person (big,
+    3 px/frame to the left, behind the sender) walks across it, their flow regions touching."""
+    f = _field(120, 200)
+    if k >= 4:
+        x = 82 - 12 * (k - 4)
+        f[20:100, max(0, x - 30):max(0, x + 30)] = (-3.0, 0.0)
+    f[50:62, 94:106] = (0.0, 0.4)  # the sender is in front of the person
+    return f
+
+
+@pytest.mark.parametrize("split", [True, False])
+def test_a_sender_behind_which_a_person_passes_keeps_its_own_motion(split: bool) -> None:
+    ex, tr = BlobExtractor(), OFCTracker(t_t=11.0)
+    sender = None
+    reads = []
+    for k in range(12):
+        f = _sender_and_passer_by(k)
+        pairs = tr.update(ex.extract(f), 0.1 * k, k, ex.split if split else None)
+        if sender is None:
+            sender = pairs[0][0]
+        got = {t.id: b for t, b in pairs}
+        if k >= 4 and sender.id in got:
+            reads.append((got[sender.id].vx, got[sender.id].vy))
+    assert reads, "the sender's track got nothing while the person passed"
+    own = [abs(vx) < 0.2 and vy == pytest.approx(0.4, abs=0.1) for vx, vy in reads]
+    if split:
+        # Told apart from the person: its own motion, never the person's.
+        assert sender.id in tr.tracks and all(own)
+    else:
+        assert not all(own)

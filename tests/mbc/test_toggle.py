@@ -90,3 +90,16 @@ def test_ends_that_do_not_close_are_rejected() -> None:
 def test_roi_and_lvu_arithmetic() -> None:
     assert roi_radius(10.0, 1 / 3) == pytest.approx(30.0)
     assert lvu_magnitude(10.0, 1.5) == pytest.approx(15.0)
+
+
+def test_the_first_two_strokes_may_be_missing_when_allowed() -> None:
+    # A passer-by spoiled the first two strokes (a long walk-like stroke stands in for them).
+    spoiled = _strokes(np.array([(-1, 0)]), 80.0, (60.0, -10.0), t0=-0.6)
+    last5 = _strokes(CROSS_DIRECTIONS[2:], 10.0, (-10.0, 0.0))
+    assert match_cross(spoiled + last5) is None  # default: at most one missing
+    fit = match_cross(spoiled + last5, CrossParams(max_missing_first=2))
+    assert fit is not None
+    assert fit.centre == pytest.approx((0.0, 0.0), abs=1e-6) and fit.d == pytest.approx(10.0)
+    # Five strokes that do not fit the template still fail.
+    bent = _strokes(CROSS_DIRECTIONS[2:], 10.0, (-10.0, 0.0), lengths=[10, 10, 10, 4, 10])
+    assert match_cross(spoiled + bent, CrossParams(max_missing_first=2)) is None
