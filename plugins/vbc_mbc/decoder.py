@@ -132,7 +132,9 @@ class MBCDecoder:
             angle_tolerance_deg=c.cross_angle_tolerance_deg,
             length_tolerance=c.cross_length_tolerance,
             min_straightness=c.cross_min_straightness, max_residual=c.cross_max_residual,
-            min_d=c.cross_min_d, max_d=c.cross_max_d)
+            min_d=c.cross_min_d, max_d=c.cross_max_d,
+            allow_missing_first=c.cross_max_missing_first > 0,
+            max_missing_first=max(1, c.cross_max_missing_first))
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
@@ -238,7 +240,8 @@ class MBCDecoder:
         flow = self._search_flow.compute(prev, small)
         self._flow_vis = flow
         blobs = self._search_blobs.extract(flow, gate) if gate is not None else []
-        updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index)}
+        updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index,
+                                                              self._search_blobs.split)}
         inv = 1.0 / s
         for tr in list(self._tracker.tracks.values()):
             st = tr.state
@@ -249,6 +252,8 @@ class MBCDecoder:
                 st["off"] = np.zeros(2)
                 st["strokes"] = deque(maxlen=7)
             if b is not None:
+                # The sender's size while it moves (the last blob of a stroke is a remnant).
+                st["n_max"] = max(b.n, 0.97 * st.get("n_max", 0.0))
                 vx, vy = b.vx * inv, b.vy * inv
                 st["pos"] += (vx, vy)
                 st["off"] = 0.9 * st["off"] + 0.1 * (np.array([b.cx, b.cy]) * inv - st["pos"])
@@ -265,8 +270,42 @@ class MBCDecoder:
                 st["strokes"].append(stroke)
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
+                tr, fit = self._largest_cross(tr, fit)
                 self._open(tr, fit, grey, t, index, events)
                 return
+
+    def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
+        """Of the crosses traced at the same time by several tracks, the largest.
+
+        At 1 m the arm's elbow is a blob and a track of its own, far from the tool, and it
+        traces the cross too, scaled by how much the elbow follows the tool (about 1/3); it
+        stops slightly earlier than the tool (it is slower), so its cross can complete
+        first. The sender is the part that moves the most: every other track's cross,
+        counting its stroke still in progress, that overlaps ``fit`` in time and is
+        larger wins.
+        """
+        best_tr, best = tr, fit
+        for other in self._tracker.tracks.values():
+            st = other.state
+            if other is tr or not st or len(st["strokes"]) < 5:
+                continue
+            strokes = list(st["strokes"])
+            cur = st["det"].peek()
+            if cur is not None:
+                joined = join_collinear(strokes[-1], cur)
+                if joined is not None:
+                    strokes[-1] = joined
+                else:
+                    strokes.append(cur)
+            cand = match_cross(strokes, self._cross_params)
+            if (cand is not None and cand.t_start < fit.t_end and fit.t_start < cand.t_end
+                    and cand.d > best.d):
+                best_tr, best = other, cand
+        if best_tr is not tr:
+            log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
+                     "locking on the larger", tr.id, fit.d / self.cfg.search_scale, best_tr.id,
+                     best.d / self.cfg.search_scale)
+        return best_tr, best
 
     # -- locking ------------------------------------------------------------------------
 
@@ -276,9 +315,16 @@ class MBCDecoder:
         centre_img = np.array(fit.centre) + tr.state["off"]
         size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
         frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
-        # Re-measure the cross at full resolution in the window, like the arcs will be.
+        # Smallest sender blob, in full-resolution pixels: from the track's largest blob while
+        # it moved (its last one is a remnant).
+        min_n_full = (c.min_blob_fraction * tr.state.get("n_max", tr.blob.n)
+                      / c.search_scale ** 2)
+        # Re-measure the cross at full resolution in the window, like the arcs will be (and
+        # with the same noise floor on blob size: without it, a noise speck during a dwell
+        # hides the stop between two strokes and the replay merges them).
         lock = self._make_lock(tr.id, centre_img, fit.d, size)
         lock.pos = np.array([0.0, -fit.d])
+        lock.min_n = int(min_n_full * lock.sx * lock.sy)
         fit2 = self._replay(lock, frames)
         if fit2 is not None:
             shift = np.array(fit2.centre)
@@ -293,8 +339,7 @@ class MBCDecoder:
         x0, y0, x1, y1 = lock.box
         for _, _, g in frames[-(c.gate_lag + 1):]:
             self._roi_motion(lock, g[y0:y1, x0:x1], measure=False)
-        lock.min_n = int(c.min_blob_fraction * tr.blob.n * lock.sx * lock.sy
-                         / (c.search_scale ** 2))
+        lock.min_n = int(min_n_full * lock.sx * lock.sy)
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
@@ -387,7 +432,9 @@ class MBCDecoder:
         # wanted, so the shape tolerances are relaxed (not the directions).
         relaxed = replace(self._cross_params, length_tolerance=0.7, max_residual=0.5,
                           min_straightness=0.6)
-        for k in range(len(strokes), 6, -1):
+        # Down to as few strokes as the search accepts (its first ones missed).
+        fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
+        for k in range(len(strokes), fewest - 1, -1):
             fit = match_cross(strokes[:k], relaxed)
             if fit is not None:
                 return fit
@@ -489,7 +536,7 @@ class MBCDecoder:
         lock.closing.append(s)
         self._record("cross", s)
         relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
-                          min_straightness=0.6)
+                          min_straightness=0.6, max_missing_first=1)
         fit = match_cross(lock.closing, relaxed)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None
