@@ -373,8 +373,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise CLIError(f"the {args.modality} modality has no benchmark")
     from .bench_messages import bench_messages
 
+    if args.jobs < 1:
+        raise CLIError(f"--jobs must be >= 1, got {args.jobs}", EXIT_USAGE)
+    # Only passed when asked for: a third-party benchmark need not know the option.
+    extra = {"jobs": args.jobs} if args.jobs > 1 else {}
     result = spec.bench(quick=args.quick, out=args.out, grammar=g,
-                        messages=bench_messages(g), progress=not args.no_progress)
+                        messages=bench_messages(g), progress=not args.no_progress, **extra)
     if args.json:
         print(json.dumps(result))
     else:
@@ -525,6 +529,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quick", action="store_true")
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
+    sp.add_argument("--jobs", type=int, default=1, metavar="N",
+                    help="clips rendered and decoded at once (worker processes; mbc)")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
 

@@ -139,8 +139,13 @@ def run_bench(quick: bool = False, out: str | None = None,
               messages: Sequence[tuple[str, Sequence[int], str]] | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
-              distractor_seconds: float | None = None, **_: Any) -> dict:
-    """Run the benchmark; returns (and writes to ``out`` as JSON) the results."""
+              distractor_seconds: float | None = None, jobs: int = 1, **_: Any) -> dict:
+    """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
+
+    ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
+    decoder still single-threaded, so its frames per second stay comparable as long as
+    ``jobs`` does not exceed the machine's idle cores).
+    """
     cfg = (config if isinstance(config, MBCDecoderConfig)
            else MBCDecoderConfig.from_mapping(config))
     msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
@@ -156,30 +161,28 @@ def run_bench(quick: bool = False, out: str | None = None,
     cv2.setNumThreads(1)
     started = time.perf_counter()
     try:
-        clips = []
-        speed = {"search": [0.0, 0], "roi": [0.0, 0]}
-        total = len(msgs) * len(dists) * len(LIGHTINGS) * len(distractor_levels)
-        k = 0
+        specs = []
         for mi, (name, lvus, _text) in enumerate(msgs):
             for dist in dists:
                 for light in LIGHTINGS:
                     for nd in distractor_levels:
-                        k += 1
-                        frames, truth = _clip(lvus, dist, light, nd, seed + 1000 * mi + k,
-                                              fps, motion)
-                        res = decode_clip(frames, cfg)
-                        sc = score_clip(truth, res["events"])
-                        speed["search"][0] += res["t_search"]
-                        speed["search"][1] += res["n_search"]
-                        speed["roi"][0] += res["t_roi"]
-                        speed["roi"][1] += res["n_roi"]
-                        clips.append({"message": name, "distance": dist, "lighting": light,
-                                      "distractors": nd, **sc})
-                        if progress:
-                            sys.stderr.write(
-                                f"[{k}/{total}] {name} {dist:g} m {light} distractors={nd}: "
-                                f"{sc['correct']}/{sc['shifts']} shifts, message "
-                                f"{'ok' if sc['message_ok'] else 'WRONG'}\n")
+                        specs.append({"k": len(specs) + 1, "name": name, "lvus": lvus,
+                                      "distance": dist, "lighting": light, "distractors": nd,
+                                      "seed": seed + 1000 * mi + len(specs) + 1})
+        speed = {"search": [0.0, 0], "roi": [0.0, 0]}
+        done: dict[int, dict] = {}
+        for k, clip, timing in _map_clips(specs, cfg, fps, motion, jobs):
+            done[k] = clip
+            for mode in ("search", "roi"):
+                speed[mode][0] += timing[mode][0]
+                speed[mode][1] += timing[mode][1]
+            if progress:
+                sys.stderr.write(
+                    f"[{len(done)}/{len(specs)}] {clip['message']} {clip['distance']:g} m "
+                    f"{clip['lighting']} distractors={clip['distractors']}: "
+                    f"{clip['correct']}/{clip['shifts']} shifts, message "
+                    f"{'ok' if clip['message_ok'] else 'WRONG'}\n")
+        clips = [done[k] for k in sorted(done)]
         result = _summarise(msgs, clips, dists)
         result["speed"] = {
             "dis": {"full_frame_fps": _fps(speed["search"][1], speed["search"][0]),
@@ -192,7 +195,7 @@ def run_bench(quick: bool = False, out: str | None = None,
         result["config"] = cfg.to_dict()
         result["protocol"] = {"distances_m": list(dists), "lightings": list(LIGHTINGS),
                               "distractors": list(distractor_levels), "fps": fps,
-                              "quick": quick, "opencv_threads": 1,
+                              "quick": quick, "opencv_threads": 1, "jobs": jobs,
                               "messages": {n: lv for n, lv, _ in msgs}}
         result["clips"] = clips
         result["wall_seconds"] = round(time.perf_counter() - started, 1)
@@ -201,6 +204,40 @@ def run_bench(quick: bool = False, out: str | None = None,
     if out:
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams
+              ) -> tuple[int, dict, dict]:
+    """Render, decode and score one benchmark clip (in this process or a worker)."""
+    frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
+                          spec["distractors"], spec["seed"], fps, motion)
+    res = decode_clip(frames, cfg)
+    sc = score_clip(truth, res["events"])
+    clip = {"message": spec["name"], "distance": spec["distance"],
+            "lighting": spec["lighting"], "distractors": spec["distractors"], **sc}
+    timing = {"search": (res["t_search"], res["n_search"]), "roi": (res["t_roi"], res["n_roi"])}
+    return spec["k"], clip, timing
+
+
+def _worker_init() -> None:
+    cv2.setNumThreads(1)
+
+
+def _worker_clip(args: tuple) -> tuple[int, dict, dict]:
+    return _one_clip(*args)
+
+
+def _map_clips(specs: list[dict], cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
+               jobs: int) -> Any:
+    """Results of every clip as they finish: in order here, or from ``jobs`` workers."""
+    if jobs <= 1:
+        for spec in specs:
+            yield _one_clip(spec, cfg, fps, motion)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(jobs, initializer=_worker_init) as pool:
+        yield from pool.imap_unordered(_worker_clip, [(sp, cfg, fps, motion) for sp in specs])
 
 
 def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],

@@ -104,3 +104,9 @@ def test_frame_source_urls():
     assert split_source("camera:2") == ("camera", 2)
     assert split_source(0) == ("camera", 0)
     assert split_source("rtsp://host/stream") == ("rtsp", "host/stream")
+
+
+def test_bench_rejects_a_non_positive_job_count(capsys):
+    code, out, err = run(capsys, "bench", "--modality", "mbc", "--jobs", "0")
+    assert code != 0 and out == ""
+    assert "--jobs must be >= 1" in err and "Traceback" not in err
