@@ -366,6 +366,17 @@ def cmd_decode(args: argparse.Namespace) -> int:
     return EXIT_FAILED if errors else 0
 
 
+def _accepts(func: Any, name: str) -> bool:
+    """Whether ``func`` takes a keyword argument ``name`` (or any keyword)."""
+    import inspect
+
+    try:
+        params = inspect.signature(func).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return any(p.name == name or p.kind is p.VAR_KEYWORD for p in params)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     g = _grammar(args)
     spec = get_plugin_manager().modality(args.modality)
@@ -375,8 +386,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.jobs < 1:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}", EXIT_USAGE)
-    # Only passed when asked for: a third-party benchmark need not know the option.
-    extra = {"jobs": args.jobs} if args.jobs > 1 else {}
+    # Only passed when asked for and accepted: a third-party benchmark need not know it.
+    extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(spec.bench, "jobs") else {}
+    if args.jobs > 1 and not extra:
+        log.warning("the %s benchmark has no --jobs: it runs serially", args.modality)
     result = spec.bench(quick=args.quick, out=args.out, grammar=g,
                         messages=bench_messages(g), progress=not args.no_progress, **extra)
     if args.json:

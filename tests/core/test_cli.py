@@ -110,3 +110,19 @@ def test_bench_rejects_a_non_positive_job_count(capsys):
     code, out, err = run(capsys, "bench", "--modality", "mbc", "--jobs", "0")
     assert code != 0 and out == ""
     assert "--jobs must be >= 1" in err and "Traceback" not in err
+
+
+def test_jobs_only_reach_benchmarks_that_take_them():
+    from vbc_core.cli import _accepts
+
+    def serial(quick=False, out=None):
+        return {}
+
+    def parallel(quick=False, jobs=1):
+        return {}
+
+    def open_ended(**options):
+        return {}
+
+    assert not _accepts(serial, "jobs")
+    assert _accepts(parallel, "jobs") and _accepts(open_ended, "jobs")
