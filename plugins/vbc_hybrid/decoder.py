@@ -23,7 +23,14 @@ from vbc_lbc.params import LedParams
 from vbc_core.lvu import LVUEvent
 
 from .fuse import Fuser
-from .mask import MASK_METHODS, BlobMasker, FlickerMasker, MaskError, fill_masked
+from .mask import (
+    MASK_METHODS,
+    BlobMasker,
+    FlickerMasker,
+    LightMasker,
+    MaskError,
+    fill_masked,
+)
 
 log = logging.getLogger(__name__)
 
@@ -34,16 +41,22 @@ FILL_METHODS = ("blur", "hold")
 #: What ``--config`` may set for ``--modality hybrid`` (the ``mbc`` / ``lbc`` tables go to the
 #: channel decoders as their own options).
 DECODER_DEFAULTS: dict[str, Any] = {
-    "mask": "none",
+    "mask": "light",
     "mode": "auto",
     "fuse_wait_s": 10.0,
     "prefer": "lbc",
     "mask_margin_px": 3,
-    "fill": "blur",
+    "fill": "hold",
     "fft_frames": 8,
     "fft_min_hz": 5.0,
     "fft_min_amplitude": 60.0,
     "fft_scale": 2,
+    "light_radius_per_core": 2.5,
+    "light_radius_px": 8.0,
+    "light_after_frames": 2,
+    "light_min_excess": 12,
+    "light_margin_px": 2,
+    "light_core_fraction": 1.0,
     "mbc": {},
     "lbc": {},
 }
@@ -89,8 +102,16 @@ class HybridDecoder:
         led = LedParams.from_options(**{k: v for k, v in lbc_opts.items()
                                         if k in LedParams.__dataclass_fields__})
         self.mask_method = o["mask"]
-        self._masker: BlobMasker | FlickerMasker | None = None
-        if self.mask_method == "blob":
+        self._masker: BlobMasker | FlickerMasker | LightMasker | None = None
+        if self.mask_method == "light":
+            self._masker = LightMasker(bgr=led.bgr, core_v=int(lbc_opts.get("core_v", 230)),
+                                       radius_per_core=float(o["light_radius_per_core"]),
+                                       radius_px=float(o["light_radius_px"]),
+                                       after_frames=int(o["light_after_frames"]),
+                                       min_excess=int(o["light_min_excess"]),
+                                       core_fraction=float(o["light_core_fraction"]),
+                                       margin_px=int(o["light_margin_px"]))
+        elif self.mask_method == "blob":
             self._masker = BlobMasker(
                 hue_ranges=led.hue_ranges, core_v=int(lbc_opts.get("core_v", 230)),
                 s_min=int(lbc_opts.get("s_min", 60)), v_min=int(lbc_opts.get("v_min", 100)),
@@ -101,6 +122,9 @@ class HybridDecoder:
                 min_amplitude=float(o["fft_min_amplitude"]), scale=int(o["fft_scale"]),
                 margin_px=int(o["mask_margin_px"]))
         self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), o["prefer"])
+        #: With the ``light`` mask the motion channel runs one frame behind: the frame waiting
+        #: for the next one's lights (its own frame copy, time, index and lights).
+        self._pending: tuple[np.ndarray, float, int, np.ndarray] | None = None
         self._t = 0.0
         #: Seconds spent per stage (light, mask, motion) and frames seen, for benchmarks.
         self.timing = {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0}
@@ -111,12 +135,18 @@ class HybridDecoder:
         """Whether the motion channel has a session open (it decides full-frame vs ROI cost)."""
         return bool(getattr(self.mbc, "locked", False))
 
-    def suppress(self, frame: np.ndarray) -> np.ndarray:
+    def suppress(self, frame: np.ndarray, ahead: np.ndarray | None = None) -> np.ndarray:
         """``frame`` with the LED painted over: a new array when anything was masked (the
-        motion decoder may keep frames, so a reused buffer would change its history)."""
+        motion decoder may keep frames, so a reused buffer would change its history).
+
+        ``ahead``: the light decoder's lights in the next frame (``light`` mask only).
+        """
         if self._masker is None:
             return frame
-        mask, boxes = self._masker.find(frame)
+        if isinstance(self._masker, LightMasker):
+            mask, boxes = self._masker.find(frame, ahead)
+        else:
+            mask, boxes = self._masker.find(frame)
         if not boxes:
             if self.fill == "hold":  # the caller may reuse its frame buffer
                 self._prev = frame.copy()
@@ -140,17 +170,38 @@ class HybridDecoder:
         c0 = time.perf_counter()
         light = [_tag(e, "lbc") for e in self.lbc.process(frame, t, index)]
         c1 = time.perf_counter()
-        clean = self.suppress(frame) if isinstance(frame, np.ndarray) and frame.ndim == 3 \
-            else frame
-        c2 = time.perf_counter()
-        motion = [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)]
+        colour = isinstance(frame, np.ndarray) and frame.ndim == 3
+        motion: list[LVUEvent] = []
+        if isinstance(self._masker, LightMasker) and colour:
+            lights = np.array(getattr(self.lbc, "lights", np.empty((0, 3))), float)
+            pending, self._pending = self._pending, (frame.copy(), t, index, lights)
+            c2 = c1
+            if pending is not None:
+                motion, c2 = self._motion_behind(pending, lights)
+        else:
+            clean = self.suppress(frame) if colour else frame
+            c2 = time.perf_counter()
+            motion = [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)]
         c3 = time.perf_counter()
         tm = self.timing
         tm["lbc"] += c1 - c0
         tm["mask"] += c2 - c1
         tm["mbc"] += c3 - c2
         tm["frames"] += 1
-        events = motion + light
+        return self._fuse(motion + light, t)
+
+    def _motion_behind(self, pending: tuple[np.ndarray, float, int, np.ndarray],
+                       ahead: np.ndarray | None) -> tuple[list[LVUEvent], float]:
+        """The motion channel on the frame held back, masked with its lights and the next
+        frame's (``ahead``); also returns when the masking ended (for the stage timing)."""
+        frame, t, index, lights = pending
+        assert isinstance(self._masker, LightMasker)
+        self._masker.update(lights)
+        clean = self.suppress(frame, ahead)
+        c2 = time.perf_counter()
+        return [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)], c2
+
+    def _fuse(self, events: list[LVUEvent], t: float) -> list[LVUEvent]:
         fused: list[LVUEvent] = []
         for e in events:
             fused += self.fuser.feed(e, t)
@@ -159,8 +210,12 @@ class HybridDecoder:
         return events + fused
 
     def finish(self) -> list[LVUEvent]:
-        """Flush both decoders, then the fuser."""
-        events = [_tag(e, "mbc") for e in self.mbc.finish()]
+        """Flush both decoders (and the frame the motion channel still holds), then the fuser."""
+        events: list[LVUEvent] = []
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            events += self._motion_behind(pending, None)[0]
+        events += [_tag(e, "mbc") for e in self.mbc.finish()]
         events += [_tag(e, "lbc") for e in self.lbc.finish()]
         fused: list[LVUEvent] = []
         for e in events:

@@ -23,7 +23,7 @@ class MaskError(ValueError):
     """Bad masking parameters (unknown method, non-positive sizes)."""
 
 
-MASK_METHODS = ("blob", "fft", "none")
+MASK_METHODS = ("light", "blob", "fft", "none")
 
 
 def fill_masked(frame: np.ndarray, mask: np.ndarray, boxes: list[tuple[int, int, int, int]],
@@ -199,3 +199,93 @@ class FlickerMasker:
             mask[y0:y1, x0:x1] |= cv2.dilate(tile, self._kernel)
             self._last.append((x0, y0, x1, y1))
         return mask, list(self._last)
+
+
+class LightMasker:
+    """The LED's glow around the lights the light decoder saw, this frame and the next.
+
+    The light decoder has already found the LED (a saturated core with its colour around it)
+    in the raw frame, so it is not searched for a second time: :meth:`update` takes its lights,
+    rows ``(x, y, core_px)``, and :meth:`find` also gets the next frame's (the hybrid decoder
+    runs the motion channel one frame behind), so the half-lit frame before a pulse and the
+    ones after it, which the light decoder does not call lit but which still carry the LED's
+    glow, are masked too. Around each light, within a disc of ``radius_per_core`` core radii
+    plus ``radius_px`` (the glow spreads with the LED's bloom and, whatever the distance, over
+    a few pixels: lens, mosaic, JPEG), the pixels masked are the LED's own: its colour
+    channel at least ``min_excess`` above both others, or a near-saturated core (brightest
+    channel >= ``core_fraction * core_v``), dilated by ``margin_px``. Measured against the
+    same clip rendered with the LED dark, at 1-5 m nominal and dim this covers 98-100 % of the
+    pixels the LED changes by more than 8 grey levels.
+    """
+
+    def __init__(self, bgr: tuple[int, int, int] = (30, 30, 255), core_v: int = 230,
+                 radius_per_core: float = 2.5, radius_px: float = 8.0, after_frames: int = 2,
+                 min_excess: int = 12, core_fraction: float = 1.0, margin_px: int = 2,
+                 max_radius_px: float = 40.0) -> None:
+        if (radius_per_core < 0 or radius_px < 0 or after_frames < 0 or max_radius_px <= 0
+                or margin_px < 0 or not 0 < core_fraction <= 1):
+            raise MaskError("light mask radii, margin and after_frames must be >= 0 and "
+                            "core_fraction in (0, 1]")
+        self.radius_per_core, self.radius_px = float(radius_per_core), float(radius_px)
+        self.after_frames, self.max_radius = int(after_frames), float(max_radius_px)
+        #: The LED's own channel (0 B, 1 G, 2 R) and the two others.
+        self._dom = int(np.argmax(bgr))
+        self._others = [c for c in range(3) if c != self._dom]
+        self.min_excess = int(min_excess)
+        self.core_level = int(math.ceil(core_fraction * core_v))
+        self.margin = int(margin_px)
+        self._kernel = cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * self.margin + 1, 2 * self.margin + 1))
+        #: Recently seen lights: ``[x, y, radius, frames since seen]``.
+        self._recent: list[list[float]] = []
+        self._mask: np.ndarray | None = None
+        self._last: list[tuple[int, int, int, int]] = []
+
+    def _radius(self, core_px: float) -> float:
+        r = math.sqrt(max(float(core_px), 1.0) / math.pi)
+        return min(self.radius_per_core * r + self.radius_px, self.max_radius)
+
+    def update(self, lights: np.ndarray) -> None:
+        """Age the remembered lights by a frame and add ``lights`` (rows ``x, y, core_px``)."""
+        keep = []
+        for rec in self._recent:
+            rec[3] += 1
+            if rec[3] <= self.after_frames:
+                keep.append(rec)
+        for x, y, n in np.asarray(lights, float).reshape(-1, 3):
+            keep.append([float(x), float(y), self._radius(n), 0.0])
+        self._recent = keep
+
+    def find(self, frame: np.ndarray, ahead: np.ndarray | None = None
+             ) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
+        """Mask (uint8, 255 = LED) of the remembered lights' and the ``ahead`` ones' glow."""
+        h, w = frame.shape[:2]
+        if self._mask is None or self._mask.shape != (h, w):
+            self._mask = np.zeros((h, w), np.uint8)
+        mask = self._mask
+        for x0, y0, x1, y1 in self._last:
+            mask[y0:y1, x0:x1] = 0
+        discs = [(x, y, r) for x, y, r, _ in self._recent]
+        if ahead is not None:
+            discs += [(float(x), float(y), self._radius(n))
+                      for x, y, n in np.asarray(ahead, float).reshape(-1, 3)]
+        boxes: list[tuple[int, int, int, int]] = []
+        for x, y, r in discs:
+            x0, y0 = max(int(x - r), 0), max(int(y - r), 0)
+            x1, y1 = min(int(x + r) + 2, w), min(int(y + r) + 2, h)
+            if x1 <= x0 or y1 <= y0:
+                continue
+            patch = frame[y0:y1, x0:x1]
+            dom = patch[..., self._dom]
+            excess = cv2.subtract(dom, cv2.max(patch[..., self._others[0]],
+                                               patch[..., self._others[1]]))
+            led = cv2.compare(excess, self.min_excess, cv2.CMP_GE)
+            led |= cv2.compare(patch.max(axis=2), self.core_level, cv2.CMP_GE)
+            if self.margin:
+                led = cv2.dilate(led, self._kernel)
+            disc = np.zeros_like(led)
+            cv2.circle(disc, (int(round(x)) - x0, int(round(y)) - y0), int(round(r)), 255, -1)
+            mask[y0:y1, x0:x1] |= led & disc
+            boxes.append((x0, y0, x1, y1))
+        self._last = boxes
+        return mask, boxes

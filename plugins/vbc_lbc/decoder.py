@@ -288,6 +288,10 @@ class LbcDecoder:
         self._prev_t: float | None = None
         self._index = -1
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        #: The lights seen in the last frame, rows ``(x, y, core_px)`` in full-frame pixels
+        #: (the whole frame in search mode, the window once locked): the hybrid decoder masks
+        #: them out of the motion channel's frames without detecting them a second time.
+        self.lights: np.ndarray = np.empty((0, 3))
 
     # -- detection -------------------------------------------------------------------------
 
@@ -445,6 +449,7 @@ class LbcDecoder:
         self, frame: np.ndarray, t: float, index: int, prev_t: float | None
     ) -> list[LVUEvent]:
         dets, core = self._detect(frame, 0, 0)
+        self.lights = dets[:, :3]
         tracks = self._tracks
         lit, claimed = self._match(tracks, dets, core, 0, 0)
         events: list[LVUEvent] = []
@@ -491,8 +496,10 @@ class LbcDecoder:
         x0, y0 = max(int(tr.x) - half, 0), max(int(tr.y) - half, 0)
         x1, y1 = min(int(tr.x) + half + 1, w), min(int(tr.y) + half + 1, h)
         on = False
+        self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
             dets, core = self._detect(frame[y0:y1, x0:x1], x0, y0)
+            self.lights = dets[:, :3]
             on = self._match([tr], dets, core, x0, y0)[0][0]
         if on:
             tr.last_on = t
