@@ -36,6 +36,7 @@ log = logging.getLogger(__name__)
 DECODER_DEFAULTS: dict[str, Any] = {
     "v_min": 100,
     "s_min": 60,
+    "locked_s_min": 30,
     "core_v": 230,
     "min_area": 3,
     "min_color_px": 3,
@@ -259,6 +260,7 @@ class LbcDecoder:
         self.params = params
         self.v_min = int(opts["v_min"])
         self.s_min = int(opts["s_min"])
+        self.locked_s_min = int(opts["locked_s_min"])
         self.core_v = int(opts["core_v"])
         self.min_area = int(opts["min_area"])
         self.min_color_px = int(opts["min_color_px"])
@@ -276,12 +278,15 @@ class LbcDecoder:
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse
         )
-        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.core_v)):
+        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.locked_s_min,
+                                           self.core_v)):
             raise LbcDecodeError("HSV thresholds must be within 0..255")
-        self._ranges = [
-            (np.array([lo, self.s_min, self.v_min], np.uint8), np.array([hi, 255, 255], np.uint8))
-            for lo, hi in params.hue_ranges
-        ]
+        self._ranges = self._hsv_ranges(self.s_min)
+        # Once locked, the window holds the LED that signalled TC, and its colour only has to
+        # tell it from white highlights: a moving LED's bloom is smeared over the arm by the
+        # exposure and the codec's chroma, and its saturation sank below s_min (measured: S
+        # 50-59 around a saturated core at 2 m in an mp4, so two pulses of a 4 were lost).
+        self._locked_ranges = self._hsv_ranges(min(self.locked_s_min, self.s_min))
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
         self._symbols: list[Symbol] = []
@@ -295,6 +300,12 @@ class LbcDecoder:
 
     # -- detection -------------------------------------------------------------------------
 
+    def _hsv_ranges(self, s_min: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [
+            (np.array([lo, s_min, self.v_min], np.uint8), np.array([hi, 255, 255], np.uint8))
+            for lo, hi in self.params.hue_ranges
+        ]
+
     def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
 
@@ -302,8 +313,9 @@ class LbcDecoder:
         bloom make the coloured fringe ragged, the core is stable.
         """
         hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
-        color = cv2.inRange(hsv, self._ranges[0][0], self._ranges[0][1])
-        for lo, hi in self._ranges[1:]:
+        ranges = self._ranges if self._locked is None else self._locked_ranges
+        color = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
+        for lo, hi in ranges[1:]:
             color |= cv2.inRange(hsv, lo, hi)
         _, core = cv2.threshold(cv2.extractChannel(hsv, 2), self.core_v - 1, 255, cv2.THRESH_BINARY)
         mask = cv2.dilate(color | core, self._kernel)
