@@ -48,6 +48,10 @@ DECODER_DEFAULTS: dict[str, Any] = {
 }
 
 
+#: Above this many core blobs in an image the colour mask is made once for all of it.
+_MANY_CORES = 12
+
+
 class LbcDecodeError(ValueError):
     """Input the LBC decoder cannot use (not a BGR image, time going backwards...)."""
 
@@ -306,44 +310,72 @@ class LbcDecoder:
             for lo, hi in self.params.hue_ranges
         ]
 
+    @staticmethod
+    def _colour(img: np.ndarray, ranges: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Pixels of the LED's colour (uint8 0/255): its hue ranges, saturated, bright."""
+        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        color = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
+        for lo, hi in ranges[1:]:
+            color |= cv2.inRange(hsv, lo, hi)
+        return color
+
     def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
 
         The position is the centroid of the saturated core, not of the whole blob: noise and
-        bloom make the coloured fringe ragged, the core is stable.
+        bloom make the coloured fringe ragged, the core is stable. The core mask (brightest
+        channel, HSV's V, >= ``core_v``) is made for the whole image; the colour test only
+        in a box around each core blob big enough to hold its bloom (4 px plus 3 core
+        sizes), so a 640x480 search frame costs one range test and a contour search, not a
+        full HSV conversion and two labellings.
         """
-        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        # V >= core_v: some channel reaches core_v, i.e. not all of them stay below it
+        core = cv2.bitwise_not(cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3))
+        if not cv2.countNonZero(core):
+            return np.empty((0, 4)), core
+        # the core blobs by their outer contours (an order of magnitude cheaper than labelling
+        # the whole image), in raster order of their first pixel like a labelling's
+        contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        contours = sorted(contours, key=lambda c: (int(c[0, 0, 1]), int(c[0, 0, 0])))
         ranges = self._ranges if self._locked is None else self._locked_ranges
-        color = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
-        for lo, hi in ranges[1:]:
-            color |= cv2.inRange(hsv, lo, hi)
-        _, core = cv2.threshold(cv2.extractChannel(hsv, 2), self.core_v - 1, 255, cv2.THRESH_BINARY)
-        mask = cv2.dilate(color | core, self._kernel)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        nc, core_labels, core_stats, core_cents = cv2.connectedComponentsWithStats(
-            core, connectivity=8
-        )
-        if n <= 1 or nc <= 1:
+        h, w = core.shape
+        # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
+        # integral image of it to drop the boxes without min_color_px coloured pixels at once.
+        full = self._colour(img, ranges) if len(contours) > _MANY_CORES else None
+        ii = cv2.integral(full) if full is not None else None
+        rows = []
+        for c in contours:
+            x, y, bw, bh = cv2.boundingRect(c)
+            if bw * bh < self.min_core_px:
+                continue
+            m = 4 + 3 * max(bw, bh)  # the bloom reaches a few core sizes out
+            x0, y0, x1, y1 = max(x - m, 0), max(y - m, 0), min(x + bw + m, w), min(y + bh + m, h)
+            if ii is not None and (int(ii[y1, x1]) - int(ii[y0, x1]) - int(ii[y1, x0])
+                                   + int(ii[y0, x0])) < 255 * self.min_color_px:
+                continue
+            # the blob itself: its pixel count and centroid (another blob may share its box)
+            _, clab, cst, ccen = cv2.connectedComponentsWithStats(
+                core[y:y + bh, x:x + bw], connectivity=8)
+            k = clab[int(c[0, 0, 1]) - y, int(c[0, 0, 0]) - x]
+            area = int(cst[k, cv2.CC_STAT_AREA])
+            if area < self.min_core_px:
+                continue
+            color = (full[y0:y1, x0:x1] if full is not None
+                     else self._colour(img[y0:y1, x0:x1], ranges))
+            if cv2.countNonZero(color) < self.min_color_px:
+                continue
+            mask = cv2.dilate(color | core[y0:y1, x0:x1], self._kernel)
+            _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            # the core blob's own component of the dilated union: its bloom, and only its
+            # (two lights whose blooms touch stay two lights, each with the shared bloom)
+            parent = labels[int(c[0, 0, 1]) - y0, int(c[0, 0, 0]) - x0]
+            color_px = int(np.count_nonzero(labels[color > 0] == parent))
+            if color_px >= self.min_color_px and stats[parent, cv2.CC_STAT_AREA] >= self.min_area:
+                rows.append((ccen[k, 0] + x + ox, ccen[k, 1] + y + oy, float(area),
+                             float(color_px)))
+        if not rows:
             return np.empty((0, 4)), core
-        # each core blob is one light (two lights whose blooms touch stay two); its colour is
-        # that of the bloom around it, i.e. of the mask component holding it
-        cy, cx = np.nonzero(core)
-        _, first = np.unique(core_labels[cy, cx], return_index=True)
-        parent = labels[cy[first], cx[first]]  # for core labels 1..nc-1, in order
-        color_px = np.bincount(labels[color > 0], minlength=n)[parent]
-        core_px = core_stats[1:, cv2.CC_STAT_AREA]
-        keep = (
-            (core_px >= self.min_core_px)
-            & (color_px >= self.min_color_px)
-            & (stats[parent, cv2.CC_STAT_AREA] >= self.min_area)
-        )
-        if not keep.any():
-            return np.empty((0, 4)), core
-        cents = core_cents[1:][keep]
-        dets = np.column_stack(
-            (cents[:, 0] + ox, cents[:, 1] + oy, core_px[keep], color_px[keep])
-        ).astype(np.float64)
-        return dets, core
+        return np.array(rows, np.float64), core
 
     def _match(
         self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
