@@ -36,7 +36,7 @@ log = logging.getLogger(__name__)
 DECODER_DEFAULTS: dict[str, Any] = {
     "v_min": 100,
     "s_min": 60,
-    "locked_s_min": 30,
+    "locked_s_min": 50,
     "core_v": 230,
     "min_area": 3,
     "min_color_px": 3,
@@ -406,8 +406,20 @@ class LbcDecoder:
                 mine = np.flatnonzero(near & (owner == ti))
                 if not mine.size:
                     continue
-                di = int(mine[np.argmin(dist[mine, ti])])
+                # the nearest light of the track's own size: on a moving arm at 1 m the LED's
+                # bloom lights white bolt heads beside it into small "lights" (cores of 4-50
+                # px next to the LED's 126, measured), and following the nearest one made the
+                # track hop between them and lose the LED
+                cost = dist[mine, ti] / max(self.track_radius, 1.0)
+                if tr.area > 0:
+                    cost = cost + np.abs(np.log(np.maximum(dets[mine, 2], 1.0) / tr.area))
+                di = int(mine[np.argmin(cost)])
                 area = float(dets[di, 2])
+                if self._locked is not None and tr.area > 0 and area < tr.area / 2.5:
+                    # a lit bolt head beside the LED, or a half-exposed LED: the LED is lit,
+                    # but neither its centre nor its size is this blob's
+                    lit[ti] = True
+                    continue
                 merged = tr.area > 0 and area > 2.5 * tr.area
                 # the size estimate may only grow boundedly (a first, half-exposed frame shows
                 # a small core; a merged blob is transient)
@@ -417,8 +429,13 @@ class LbcDecoder:
                 if merged:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
-                tr.x = 0.5 * (tr.x + float(dets[di, 0]))
-                tr.y = 0.5 * (tr.y + float(dets[di, 1]))
+                if self._locked is not None:
+                    # locked on an LED that may ride on a moving arm: the window follows it
+                    # (halving the step lagged 45 px behind it at 1 m and lost it)
+                    tr.x, tr.y = float(dets[di, 0]), float(dets[di, 1])
+                else:
+                    tr.x = 0.5 * (tr.x + float(dets[di, 0]))
+                    tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed
 
     # -- the Decoder protocol -------------------------------------------------------------

@@ -96,3 +96,56 @@ def test_hold_fill_repeats_the_previous_clean_frame_under_the_mask():
     assert (np.abs(out.astype(int) - dark).max(axis=2) <= 40).all()
     with pytest.raises(MaskError):
         HybridDecoder(fill="smear")
+
+
+def test_light_mask_covers_the_glow_of_the_lights_it_is_given():
+    from vbc_hybrid.mask import LightMasker
+
+    base = _scene(6)
+    lit = base.copy()
+    draw_led(lit, (80.0, 60.0), 1.0, radius=2.0)
+    lm = LightMasker(after_frames=1)
+    lm.update(np.array([[80.0, 60.0, 12.0]]))
+    mask, boxes = lm.find(lit)
+    glow = np.abs(lit.astype(int) - base).max(axis=2) > 8  # where the LED shows
+    assert boxes and glow.any() and (mask[glow] > 0).mean() > 0.95
+    assert (mask > 0).sum() < 3 * glow.sum()  # the glow, not the whole disc
+    lm.update(np.empty((0, 3)))  # dark now: still masked for after_frames
+    assert lm.find(lit)[1]
+    lm.update(np.empty((0, 3)))
+    assert not lm.find(lit)[1]
+    # a light in the next frame is masked already (the motion channel runs a frame behind)
+    mask, boxes = lm.find(lit, ahead=np.array([[80.0, 60.0, 12.0]]))
+    assert boxes and mask[60, 80] == 255
+
+
+def test_light_mask_leaves_a_white_highlight_without_a_light():
+    from vbc_hybrid.mask import LightMasker
+
+    frame = _scene(7)
+    frame[20:26, 20:26] = 255
+    lm = LightMasker()
+    lm.update(np.empty((0, 3)))
+    mask, boxes = lm.find(frame)
+    assert boxes == [] and not mask.any()
+
+
+def test_light_mask_restores_the_motion_channel_on_a_clip_the_led_broke():
+    """[2, 5, 1] at 3 m, nominal light (the benchmark's scene): with the frames unmasked the
+    LED's steps during the opening cross's dwells made jitter strokes and the cross was never
+    found (only the closing one); masked with the light decoder's lights it reads."""
+    from vbc_hybrid.bench import channel_ok
+    from vbc_hybrid.decoder import make_decoder
+    from vbc_hybrid.encoder import encode
+    from vbc_hybrid.simulate import iter_hybrid_frames
+
+    dec = make_decoder(fps=30.0, mode="redundant")
+    assert dec.mask_method == "light"
+    events = []
+    for i, t, f in iter_hybrid_frames(encode([2, 5, 1]), distance=3.0, lighting="nominal",
+                                      seed=5):
+        events += dec.process(f, t, i)
+    events += dec.finish()
+    assert channel_ok(events, "mbc", [2, 5, 1])
+    assert channel_ok(events, "lbc", [2, 5, 1])
+    assert dec.masked_frames > 50
