@@ -48,6 +48,9 @@ DECODER_DEFAULTS: dict[str, Any] = {
 }
 
 
+#: A locked track whose last step was at most this (px) is a still LED.
+_STILL_PX = 1.5
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -238,6 +241,7 @@ class _Track:
     last_on: float
     info: dict = field(default_factory=dict)
     area: float = 0.0  # smoothed core area (px)
+    step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
 
 
 class LbcDecoder:
@@ -395,7 +399,11 @@ class LbcDecoder:
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
-            if 0 <= x < w and 0 <= y < h:
+            # (not for a locked LED that moves: it rides on an arm, whose white parts then
+            # pass under the track's last position in the dark gaps; measured: a false "on"
+            # in an IPI at 1 m merged a symbol into the closing TC)
+            still = self._locked is None or tr.step <= _STILL_PX
+            if still and 0 <= x < w and 0 <= y < h:
                 lit[ti] = bool(core[max(y - 2, 0) : y + 3, max(x - 2, 0) : x + 3].any())
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
@@ -432,7 +440,9 @@ class LbcDecoder:
                 if self._locked is not None:
                     # locked on an LED that may ride on a moving arm: the window follows it
                     # (halving the step lagged 45 px behind it at 1 m and lost it)
-                    tr.x, tr.y = float(dets[di, 0]), float(dets[di, 1])
+                    nx, ny = float(dets[di, 0]), float(dets[di, 1])
+                    tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                    tr.x, tr.y = nx, ny
                 else:
                     tr.x = 0.5 * (tr.x + float(dets[di, 0]))
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
