@@ -1,12 +1,14 @@
 """Motion and light from the same frames: the hybrid decoder.
 
 Each frame goes first, untouched, to the light decoder (``lbc``: it needs the LED), then the
-LED is suppressed (:mod:`vbc_hybrid.mask`: ``"blob"`` or ``"fft"``) in a copy handed to the
-motion decoder (``mbc``), whose optical flow would otherwise see the LED's on/off steps as
-bright, close motion on the very end effector it measures. Both decoders are obtained through
-their modalities' public factories. Events keep their channel (``"mbc"`` / ``"lbc"``); in the
-redundant mode a :class:`~vbc_hybrid.fuse.Fuser` adds the cross-checked session on
-``"hybrid"``.
+LED is suppressed (:mod:`vbc_hybrid.mask`: ``"light"``, the default, masks the glow around the
+lights the light decoder found in the frame and the next one, so the motion channel runs one
+frame behind; ``"blob"``, ``"fft"``) in a copy handed to the motion decoder (``mbc``), whose
+optical flow would otherwise see the LED's on/off steps as bright, close motion on the very end
+effector it measures: in the dwells of a cross they made jitter strokes that broke it. Both
+decoders are obtained through their modalities' public factories. Events keep their channel
+(``"mbc"`` / ``"lbc"``); in the redundant mode a :class:`~vbc_hybrid.fuse.Fuser` adds the
+cross-checked session on ``"hybrid"``.
 """
 
 from __future__ import annotations

@@ -1,8 +1,12 @@
 """Suppress the LED's flicker in a frame before optical flow sees it.
 
 The LED rides on the end effector, so its on/off steps are the brightest, closest "motion" in
-the flow's view. Two ways to find it, both returning a uint8 mask (255 = LED) that
-:func:`fill_masked` paints over with the surrounding image:
+the flow's view. Three ways to find it, each returning a uint8 mask (255 = LED) and its boxes,
+which the hybrid decoder fills (by default with the previous cleaned frame's pixels, else
+:func:`fill_masked`'s blur of the surroundings):
+
+* :class:`LightMasker` (the default): the LED's glow around the lights the light decoder
+  already found, in this frame and the next (the motion channel runs a frame behind).
 
 * :class:`BlobMasker`: the LED's blob as the light decoder sees it -- a blown-out core
   (brightest channel >= ``core_v``) with LED-coloured bloom around it -- dilated by a margin.
