@@ -36,6 +36,7 @@ log = logging.getLogger(__name__)
 DECODER_DEFAULTS: dict[str, Any] = {
     "v_min": 100,
     "s_min": 60,
+    "locked_s_min": 50,
     "core_v": 230,
     "min_area": 3,
     "min_color_px": 3,
@@ -45,6 +46,13 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "max_tracks": 32,
     "lost_after": 0.0,
 }
+
+
+#: A locked track whose last step was at most this (px) is a still LED.
+_STILL_PX = 1.5
+
+#: Above this many core blobs in an image the colour mask is made once for all of it.
+_MANY_CORES = 12
 
 
 class LbcDecodeError(ValueError):
@@ -233,6 +241,7 @@ class _Track:
     last_on: float
     info: dict = field(default_factory=dict)
     area: float = 0.0  # smoothed core area (px)
+    step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
 
 
 class LbcDecoder:
@@ -259,6 +268,7 @@ class LbcDecoder:
         self.params = params
         self.v_min = int(opts["v_min"])
         self.s_min = int(opts["s_min"])
+        self.locked_s_min = int(opts["locked_s_min"])
         self.core_v = int(opts["core_v"])
         self.min_area = int(opts["min_area"])
         self.min_color_px = int(opts["min_color_px"])
@@ -276,58 +286,100 @@ class LbcDecoder:
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse
         )
-        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.core_v)):
+        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.locked_s_min,
+                                           self.core_v)):
             raise LbcDecodeError("HSV thresholds must be within 0..255")
-        self._ranges = [
-            (np.array([lo, self.s_min, self.v_min], np.uint8), np.array([hi, 255, 255], np.uint8))
-            for lo, hi in params.hue_ranges
-        ]
+        self._ranges = self._hsv_ranges(self.s_min)
+        # Once locked, the window holds the LED that signalled TC, and its colour only has to
+        # tell it from white highlights: a moving LED's bloom is smeared over the arm by the
+        # exposure and the codec's chroma, and its saturation sank below s_min (measured: S
+        # 50-59 around a saturated core at 2 m in an mp4, so two pulses of a 4 were lost).
+        self._locked_ranges = self._hsv_ranges(min(self.locked_s_min, self.s_min))
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
         self._symbols: list[Symbol] = []
         self._prev_t: float | None = None
         self._index = -1
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        #: The lights seen in the last frame, rows ``(x, y, core_px)`` in full-frame pixels
+        #: (the whole frame in search mode, the window once locked): the hybrid decoder masks
+        #: them out of the motion channel's frames without detecting them a second time.
+        self.lights: np.ndarray = np.empty((0, 3))
 
     # -- detection -------------------------------------------------------------------------
+
+    def _hsv_ranges(self, s_min: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [
+            (np.array([lo, s_min, self.v_min], np.uint8), np.array([hi, 255, 255], np.uint8))
+            for lo, hi in self.params.hue_ranges
+        ]
+
+    @staticmethod
+    def _colour(img: np.ndarray, ranges: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Pixels of the LED's colour (uint8 0/255): its hue ranges, saturated, bright."""
+        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+        color = cv2.inRange(hsv, ranges[0][0], ranges[0][1])
+        for lo, hi in ranges[1:]:
+            color |= cv2.inRange(hsv, lo, hi)
+        return color
 
     def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
 
         The position is the centroid of the saturated core, not of the whole blob: noise and
-        bloom make the coloured fringe ragged, the core is stable.
+        bloom make the coloured fringe ragged, the core is stable. The core mask (brightest
+        channel, HSV's V, >= ``core_v``) is made for the whole image; the colour test only
+        in a box around each core blob big enough to hold its bloom (4 px plus 3 core
+        sizes), so a 640x480 search frame costs one range test and a contour search, not a
+        full HSV conversion and two labellings.
         """
-        hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
-        color = cv2.inRange(hsv, self._ranges[0][0], self._ranges[0][1])
-        for lo, hi in self._ranges[1:]:
-            color |= cv2.inRange(hsv, lo, hi)
-        _, core = cv2.threshold(cv2.extractChannel(hsv, 2), self.core_v - 1, 255, cv2.THRESH_BINARY)
-        mask = cv2.dilate(color | core, self._kernel)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        nc, core_labels, core_stats, core_cents = cv2.connectedComponentsWithStats(
-            core, connectivity=8
-        )
-        if n <= 1 or nc <= 1:
+        # V >= core_v: some channel reaches core_v, i.e. not all of them stay below it
+        core = cv2.bitwise_not(cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3))
+        if not cv2.countNonZero(core):
             return np.empty((0, 4)), core
-        # each core blob is one light (two lights whose blooms touch stay two); its colour is
-        # that of the bloom around it, i.e. of the mask component holding it
-        cy, cx = np.nonzero(core)
-        _, first = np.unique(core_labels[cy, cx], return_index=True)
-        parent = labels[cy[first], cx[first]]  # for core labels 1..nc-1, in order
-        color_px = np.bincount(labels[color > 0], minlength=n)[parent]
-        core_px = core_stats[1:, cv2.CC_STAT_AREA]
-        keep = (
-            (core_px >= self.min_core_px)
-            & (color_px >= self.min_color_px)
-            & (stats[parent, cv2.CC_STAT_AREA] >= self.min_area)
-        )
-        if not keep.any():
+        # the core blobs by their outer contours (an order of magnitude cheaper than labelling
+        # the whole image), in raster order of their first pixel like a labelling's
+        contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        contours = sorted(contours, key=lambda c: (int(c[0, 0, 1]), int(c[0, 0, 0])))
+        ranges = self._ranges if self._locked is None else self._locked_ranges
+        h, w = core.shape
+        # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
+        # integral image of it to drop the boxes without min_color_px coloured pixels at once.
+        full = self._colour(img, ranges) if len(contours) > _MANY_CORES else None
+        ii = cv2.integral(full) if full is not None else None
+        rows = []
+        for c in contours:
+            x, y, bw, bh = cv2.boundingRect(c)
+            if bw * bh < self.min_core_px:
+                continue
+            m = 4 + 3 * max(bw, bh)  # the bloom reaches a few core sizes out
+            x0, y0, x1, y1 = max(x - m, 0), max(y - m, 0), min(x + bw + m, w), min(y + bh + m, h)
+            if ii is not None and (int(ii[y1, x1]) - int(ii[y0, x1]) - int(ii[y1, x0])
+                                   + int(ii[y0, x0])) < 255 * self.min_color_px:
+                continue
+            # the blob itself: its pixel count and centroid (another blob may share its box)
+            _, clab, cst, ccen = cv2.connectedComponentsWithStats(
+                core[y:y + bh, x:x + bw], connectivity=8)
+            k = clab[int(c[0, 0, 1]) - y, int(c[0, 0, 0]) - x]
+            area = int(cst[k, cv2.CC_STAT_AREA])
+            if area < self.min_core_px:
+                continue
+            color = (full[y0:y1, x0:x1] if full is not None
+                     else self._colour(img[y0:y1, x0:x1], ranges))
+            if cv2.countNonZero(color) < self.min_color_px:
+                continue
+            mask = cv2.dilate(color | core[y0:y1, x0:x1], self._kernel)
+            _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            # the core blob's own component of the dilated union: its bloom, and only its
+            # (two lights whose blooms touch stay two lights, each with the shared bloom)
+            parent = labels[int(c[0, 0, 1]) - y0, int(c[0, 0, 0]) - x0]
+            color_px = int(np.count_nonzero(labels[color > 0] == parent))
+            if color_px >= self.min_color_px and stats[parent, cv2.CC_STAT_AREA] >= self.min_area:
+                rows.append((ccen[k, 0] + x + ox, ccen[k, 1] + y + oy, float(area),
+                             float(color_px)))
+        if not rows:
             return np.empty((0, 4)), core
-        cents = core_cents[1:][keep]
-        dets = np.column_stack(
-            (cents[:, 0] + ox, cents[:, 1] + oy, core_px[keep], color_px[keep])
-        ).astype(np.float64)
-        return dets, core
+        return np.array(rows, np.float64), core
 
     def _match(
         self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
@@ -347,7 +399,11 @@ class LbcDecoder:
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
-            if 0 <= x < w and 0 <= y < h:
+            # (not for a locked LED that moves: it rides on an arm, whose white parts then
+            # pass under the track's last position in the dark gaps; measured: a false "on"
+            # in an IPI at 1 m merged a symbol into the closing TC)
+            still = self._locked is None or tr.step <= _STILL_PX
+            if still and 0 <= x < w and 0 <= y < h:
                 lit[ti] = bool(core[max(y - 2, 0) : y + 3, max(x - 2, 0) : x + 3].any())
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
@@ -358,8 +414,20 @@ class LbcDecoder:
                 mine = np.flatnonzero(near & (owner == ti))
                 if not mine.size:
                     continue
-                di = int(mine[np.argmin(dist[mine, ti])])
+                # the nearest light of the track's own size: on a moving arm at 1 m the LED's
+                # bloom lights white bolt heads beside it into small "lights" (cores of 4-50
+                # px next to the LED's 126, measured), and following the nearest one made the
+                # track hop between them and lose the LED
+                cost = dist[mine, ti] / max(self.track_radius, 1.0)
+                if tr.area > 0:
+                    cost = cost + np.abs(np.log(np.maximum(dets[mine, 2], 1.0) / tr.area))
+                di = int(mine[np.argmin(cost)])
                 area = float(dets[di, 2])
+                if self._locked is not None and tr.area > 0 and area < tr.area / 2.5:
+                    # a lit bolt head beside the LED, or a half-exposed LED: the LED is lit,
+                    # but neither its centre nor its size is this blob's
+                    lit[ti] = True
+                    continue
                 merged = tr.area > 0 and area > 2.5 * tr.area
                 # the size estimate may only grow boundedly (a first, half-exposed frame shows
                 # a small core; a merged blob is transient)
@@ -369,8 +437,15 @@ class LbcDecoder:
                 if merged:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
-                tr.x = 0.5 * (tr.x + float(dets[di, 0]))
-                tr.y = 0.5 * (tr.y + float(dets[di, 1]))
+                if self._locked is not None:
+                    # locked on an LED that may ride on a moving arm: the window follows it
+                    # (halving the step lagged 45 px behind it at 1 m and lost it)
+                    nx, ny = float(dets[di, 0]), float(dets[di, 1])
+                    tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                    tr.x, tr.y = nx, ny
+                else:
+                    tr.x = 0.5 * (tr.x + float(dets[di, 0]))
+                    tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed
 
     # -- the Decoder protocol -------------------------------------------------------------
@@ -445,6 +520,7 @@ class LbcDecoder:
         self, frame: np.ndarray, t: float, index: int, prev_t: float | None
     ) -> list[LVUEvent]:
         dets, core = self._detect(frame, 0, 0)
+        self.lights = dets[:, :3]
         tracks = self._tracks
         lit, claimed = self._match(tracks, dets, core, 0, 0)
         events: list[LVUEvent] = []
@@ -491,8 +567,10 @@ class LbcDecoder:
         x0, y0 = max(int(tr.x) - half, 0), max(int(tr.y) - half, 0)
         x1, y1 = min(int(tr.x) + half + 1, w), min(int(tr.y) + half + 1, h)
         on = False
+        self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
             dets, core = self._detect(frame[y0:y1, x0:x1], x0, y0)
+            self.lights = dets[:, :3]
             on = self._match([tr], dets, core, x0, y0)[0][0]
         if on:
             tr.last_on = t
