@@ -50,8 +50,9 @@ class MBCDecoderConfig:
     #: noise strokes, at 4 the arcs read 2-3 % short (M13, 2 m), as with the search gate.
     roi_gate_k: float = 4.0
     # -- segmentation (flow -> blobs)
-    #: Flow magnitude (px/frame) above which a pixel moves.
-    threshold: float = 0.2
+    #: Flow magnitude (px/frame) above which a pixel moves. Low, because the change gate
+    #: already drops the noise: 0.2 lost the slow frames at both ends of every stroke.
+    threshold: float = 0.05
     #: Gaussian blur of the magnitude before thresholding (sigma, px).
     blur_sigma: float = 1.0
     open_size: int = 3
@@ -118,7 +119,7 @@ class MBCDecoderConfig:
     cross_weight: float = 0.25
     #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at
     #: the lock are noise (a dwelling sender must read as still).
-    min_blob_fraction: float = 0.2
+    min_blob_fraction: float = 0.1
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
     #: No motion for this long (s) in a session: the sender is lost.
