@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import sys
 import time
 from collections.abc import Sequence
@@ -38,6 +37,8 @@ TABLE1_SHIFTS = (25, 36, 4, 22, 6, 18, 4, 10, 17, 5, 4, 2, 14)
 DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
 QUICK_DISTANCES = (1.0, 3.0, 5.0)
 LIGHTINGS = ("nominal", "dim")
+#: Distractor lanes of the distractor-only clip (a crowded view: 12 crossing at a time).
+DISTRACTOR_ONLY_LANES = 12
 
 
 class BenchError(ValueError):
@@ -301,7 +302,9 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderC
 def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
                      seed: int, progress: bool) -> dict:
     """People and machines crossing an empty view: no session may open."""
-    n_dis = max(1, int(math.ceil(seconds / 10.0)) * 2)
+    # A fixed crowd (12 lanes: a dozen people and machines in view at once), however long
+    # the clip: the lane count is density, and a 10-minute clip must not draw 120 at once.
+    n_dis = DISTRACTOR_ONLY_LANES
     frames, _ = _clip(None, 3.0, "nominal", n_dis, seed + 999, fps, motion, duration=seconds)
     res = decode_clip(frames, cfg)
     ev = res["events"]

@@ -28,7 +28,15 @@ from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
 from .ofc import BlobExtractor, BlobParams, OFCTracker, Track
-from .shifts import ShiftDetector, ShiftParams, Stroke, join_collinear, path_length, split_stroke
+from .shifts import (
+    ShiftDetector,
+    ShiftParams,
+    Stroke,
+    concat_strokes,
+    join_collinear,
+    path_length,
+    split_stroke,
+)
 from .toggle import CrossFit, CrossParams, lvu_magnitude, match_cross, roi_radius
 
 log = logging.getLogger(__name__)
@@ -103,6 +111,9 @@ class _Lock:
     last_motion_t: float = 0.0
     junk: int = 0
     closing: list[Stroke] = field(default_factory=list)
+    #: The lead-in's pieces so far, when a false stop cut it short of the circle.
+    lead_in_part: Stroke | None = None
+    lead_in_pieces: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
 
 
@@ -135,6 +146,11 @@ class MBCDecoder:
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
             max_missing_first=max(1, c.cross_max_missing_first))
+        # A cross's tail alone (a candidate, see ``cross_tail_strokes``).
+        self._tail_params = (replace(self._cross_params, allow_missing_first=True,
+                                     max_missing_first=7 - c.cross_tail_strokes)
+                             if c.cross_tail_strokes else None)
+        self.candidates_checked = 0
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
@@ -269,10 +285,15 @@ class MBCDecoder:
             else:
                 st["strokes"].append(stroke)
             fit = match_cross(st["strokes"], self._cross_params)
+            verify = False
+            if fit is None and self._tail_params is not None:
+                fit = match_cross(st["strokes"], self._tail_params)
+                verify = fit is not None
             if fit is not None:
-                tr, fit = self._largest_cross(tr, fit)
-                self._open(tr, fit, grey, t, index, events)
-                return
+                sender, fit = self._largest_cross(tr, fit)
+                verify = verify and sender is tr
+                if self._open(sender, fit, grey, t, index, events, verify=verify):
+                    return
 
     def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
         """Of the crosses traced at the same time by several tracks, the largest.
@@ -310,11 +331,24 @@ class MBCDecoder:
     # -- locking ------------------------------------------------------------------------
 
     def _open(self, tr: Track, fit: CrossFit, grey: np.ndarray, t: float, index: int,
-              events: list[LVUEvent]) -> None:
+              events: list[LVUEvent], verify: bool = False) -> bool:
+        """Open a session on ``tr``'s cross; False (nothing changed) if ``verify`` fails.
+
+        ``verify``: ``fit`` is only the cross's tail (a candidate). The strokes before it
+        are looked for in the buffered frames, re-measured in the window at full
+        resolution, and the session opens only if they make a whole cross there with the
+        search's own tolerances, ending where the tail ends.
+        """
         c = self.cfg
         centre_img = np.array(fit.centre) + tr.state["off"]
         size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
-        frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
+        first = fit.frame_start
+        if verify:
+            # Reach back over the missing strokes, at the tail's own pace (with margin).
+            per_stroke = (fit.t_end - fit.t_start) / len(fit.strokes)
+            t_first = fit.t_start - 1.5 * (7 - len(fit.strokes)) * per_stroke - 0.3
+            first = next((f[0] for f in self._buffer if f[1] >= t_first), first)
+        frames = [f for f in self._buffer if f[0] >= first - 2 - c.gate_lag]
         # Smallest sender blob, in full-resolution pixels: from the track's largest blob while
         # it moved (its last one is a remnant).
         min_n_full = (c.min_blob_fraction * tr.state.get("n_max", tr.blob.n)
@@ -325,7 +359,20 @@ class MBCDecoder:
         lock = self._make_lock(tr.id, centre_img, fit.d, size)
         lock.pos = np.array([0.0, -fit.d])
         lock.min_n = int(min_n_full * lock.sx * lock.sy)
-        fit2 = self._replay(lock, frames)
+        if verify:
+            self.candidates_checked += 1
+            fit2 = self._replay(lock, frames, self._cross_params)
+            # The tail's own lengths are unreliable (its track began mid-stroke, beside a
+            # passer-by): only a gross disagreement rejects it.
+            if (fit2 is None or not 0.5 <= fit2.d / fit.d <= 2.0
+                    or abs(fit2.t_end - fit.t_end) > 0.5):
+                log.debug("candidate cross tail of track %d at frame %d not confirmed",
+                          tr.id, index)
+                return False
+            log.info("cross of track %d confirmed in the ROI from its tail of %d strokes",
+                     tr.id, len(fit.strokes))
+        else:
+            fit2 = self._replay(lock, frames)
         if fit2 is not None:
             shift = np.array(fit2.centre)
             here = lock.pos - shift
@@ -351,6 +398,7 @@ class MBCDecoder:
             "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
             "d_px": float(lock.d), "d_source": d_src, "ofc": tr.id,
             "cross_residual": float((fit2 or fit).residual), "opens": True}))
+        return True
 
     def _window_noise(self, scale: float) -> float:
         """Noise sigma of a frame difference at the window's working scale (buffered frames).
@@ -414,9 +462,13 @@ class MBCDecoder:
         dt = float(np.median(np.diff(ts)))
         return dt if dt > 0 else 1.0 / 30.0
 
-    def _replay(self, lock: _Lock, frames: list[tuple[int, float, np.ndarray]]
-                ) -> CrossFit | None:
-        """Run the ROI measurement over buffered frames; the cross it finds, if any."""
+    def _replay(self, lock: _Lock, frames: list[tuple[int, float, np.ndarray]],
+                params: CrossParams | None = None) -> CrossFit | None:
+        """Run the ROI measurement over buffered frames; the cross it finds, if any.
+
+        ``params``: the tolerances the re-measured cross must meet (default: relaxed
+        lengths, for a cross the search already validated).
+        """
         strokes: list[Stroke] = []
         x0, y0, x1, y1 = lock.box
         for index, t, g in frames:
@@ -430,8 +482,8 @@ class MBCDecoder:
             strokes.append(s)
         # The search already validated this cross: here only its full-resolution lengths are
         # wanted, so the shape tolerances are relaxed (not the directions).
-        relaxed = replace(self._cross_params, length_tolerance=0.7, max_residual=0.5,
-                          min_straightness=0.6)
+        relaxed = params or replace(self._cross_params, length_tolerance=0.7,
+                                    max_residual=0.5, min_straightness=0.6)
         # Down to as few strokes as the search accepts (its first ones missed).
         fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
         for k in range(len(strokes), fewest - 1, -1):
@@ -490,10 +542,22 @@ class MBCDecoder:
         lock = self._lock
         assert lock is not None
         c = self.cfg
+        if lock.phase == "lead_in" and lock.lead_in_part is not None:
+            s = concat_strokes(lock.lead_in_part, s, self._shift_params.rho_step)
+            lock.lead_in_part = None
         r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
         r0, r1 = float(r[0]), float(r[-1])
         tol = c.arc_tolerance
         if lock.phase == "lead_in":
+            if (r1 < 1.0 - tol and r1 > r0 + 0.1 and s.straightness > 0.8
+                    and lock.lead_in_pieces < 2):
+                # Straight out from the centre but short of the circle: a false stop cut
+                # the lead-in (the sender hidden for a moment); the next stroke goes on.
+                lock.lead_in_pieces += 1
+                lock.lead_in_part = s
+                log.info("lead-in stopped short of the circle (%.2f R): waiting for the rest",
+                         r1)
+                return
             lock.phase = "symbols"
             if abs(r1 - 1.0) > tol:
                 self._junk(s, events, "lead-in does not reach the circle")
@@ -501,7 +565,7 @@ class MBCDecoder:
             k = lead_in_corner(s.points, c.lead_in_min_arc * lock.unit,
                                self._shift_params.rho_step)
             if k is None:
-                if c.calibrate_with_lead_in:
+                if c.calibrate_with_lead_in and not lock.lead_in_pieces:
                     self._calibrate(lock, s)
                 self._snap(lock)
                 self._record("lead_in", s)
@@ -535,8 +599,11 @@ class MBCDecoder:
             return
         lock.closing.append(s)
         self._record("cross", s)
+        # After the lead-out nothing but the closing cross may come, so its last four
+        # strokes (down, up, right, left) are enough: a passer-by often spoils the first
+        # ones (the stroke length must still agree with the opening cross).
         relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
-                          min_straightness=0.6, max_missing_first=1)
+                          min_straightness=0.6, max_missing_first=3)
         fit = match_cross(lock.closing, relaxed)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None

@@ -263,3 +263,16 @@ def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,
     return Stroke(frame_start=a.frame_start, frame_end=b.frame_end, t_start=a.t_start,
                   t_end=b.t_end, rho=a.rho + bridge + b.rho, dx=float(d[0]), dy=float(d[1]),
                   points=pts, end=b.end)
+
+
+def concat_strokes(a: Stroke, b: Stroke, step: int) -> Stroke:
+    """``a`` then ``b`` as one stroke, re-measured like a stroke (whatever their directions).
+
+    For one motion that a false stop cut in two (a passer-by behind the sender hid it for
+    a few frames) when the protocol says what the whole must be: the lead-in.
+    """
+    pts = np.vstack([a.points, b.points])
+    d = pts[-1] - pts[0]
+    return Stroke(frame_start=a.frame_start, frame_end=b.frame_end, t_start=a.t_start,
+                  t_end=b.t_end, rho=path_length(pts, step), dx=float(d[0]), dy=float(d[1]),
+                  points=pts, end=b.end)
