@@ -88,13 +88,13 @@ class MBCDecoderConfig:
     #: remaining ones must still fit the template): a passer-by behind the sender often
     #: spoils the first strokes. The closing cross (in a session) allows one.
     cross_max_missing_first: int = 2
-    #: A track whose last strokes are only the cross's tail (this many of them, at least 3:
-    #: up, right, left) is a *candidate*: a passer-by behind the sender breaks its search
-    #: track in the middle of the cross. The candidate is confirmed only if the buffered
-    #: frames, re-measured at full resolution in its window (where flow faster than a sender
-    #: is left out), contain a whole cross (at most ``cross_max_missing_first`` missing)
-    #: with the search's tolerances. 0 disables candidates.
-    cross_tail_strokes: int = 3
+    #: Probes: where a search track's last ``probe_strokes`` strokes run like consecutive
+    #: strokes of the cross, the window is measured like a session (full resolution, flow
+    #: faster than a sender left out) over the buffered frames and then live, and a whole
+    #: cross seen there opens the session. A passer-by behind the sender breaks its search
+    #: track mid-cross. At most ``max_probes`` at once; 0 strokes disables them.
+    probe_strokes: int = 2
+    max_probes: int = 3
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
@@ -151,8 +151,10 @@ class MBCDecoderConfig:
                 or self.pre_blur < 0):
             raise DecoderConfigError("gate_lag must be >= 1, gate_k, roi_gate_k and pre_blur "
                                      ">= 0")
-        if self.cross_tail_strokes != 0 and not 3 <= self.cross_tail_strokes <= 6:
-            raise DecoderConfigError("cross_tail_strokes must be 0 (off) or 3-6")
+        if self.probe_strokes != 0 and not 2 <= self.probe_strokes <= 6:
+            raise DecoderConfigError("probe_strokes must be 0 (off) or 2-6")
+        if self.max_probes < 1:
+            raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:
             raise DecoderConfigError("cross_max_missing_first must be in [0, 3], got "
                                      f"{self.cross_max_missing_first}")

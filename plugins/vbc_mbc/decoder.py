@@ -37,7 +37,15 @@ from .shifts import (
     path_length,
     split_stroke,
 )
-from .toggle import CrossFit, CrossParams, lvu_magnitude, match_cross, roi_radius
+from .toggle import (
+    CROSS_DIRECTIONS,
+    CROSS_POINTS,
+    CrossFit,
+    CrossParams,
+    lvu_magnitude,
+    match_cross,
+    roi_radius,
+)
 
 log = logging.getLogger(__name__)
 
@@ -79,6 +87,18 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     if not 1 <= k <= n - 2 or path_length(points[k:], step) < min_arc:
         return None
     return k
+
+
+@dataclass
+class _Probe:
+    """A tentative window where part of a cross was seen (see ``MBCDecoder._maybe_probe``)."""
+
+    lock: _Lock
+    track_id: int
+    size: float
+    min_n_full: float
+    t_expire: float
+    strokes: list[Stroke] = field(default_factory=list)
 
 
 @dataclass
@@ -146,11 +166,9 @@ class MBCDecoder:
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
             max_missing_first=max(1, c.cross_max_missing_first))
-        # A cross's tail alone (a candidate, see ``cross_tail_strokes``).
-        self._tail_params = (replace(self._cross_params, allow_missing_first=True,
-                                     max_missing_first=7 - c.cross_tail_strokes)
-                             if c.cross_tail_strokes else None)
-        self.candidates_checked = 0
+        self._probes: list[_Probe] = []
+        #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
+        self.probes_opened = 0
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
@@ -248,6 +266,10 @@ class MBCDecoder:
         self._buffer.append((index, t, grey))
         while self._buffer and t - self._buffer[0][1] > c.buffer_seconds:
             self._buffer.popleft()
+        if self._probes:
+            self._step_probes(grey, t, index, events)
+            if self._lock is not None:
+                return
         prev, self._prev_small = self._prev_small, small
         gate = self._search_gate.update(small)
         if prev is None:
@@ -285,14 +307,13 @@ class MBCDecoder:
             else:
                 st["strokes"].append(stroke)
             fit = match_cross(st["strokes"], self._cross_params)
-            verify = False
-            if fit is None and self._tail_params is not None:
-                fit = match_cross(st["strokes"], self._tail_params)
-                verify = fit is not None
             if fit is not None:
-                sender, fit = self._largest_cross(tr, fit)
-                verify = verify and sender is tr
-                if self._open(sender, fit, grey, t, index, events, verify=verify):
+                tr, fit = self._largest_cross(tr, fit)
+                self._open(tr, fit, t, index, events)
+                return
+            if c.probe_strokes:
+                self._maybe_probe(tr, t, events)
+                if self._lock is not None:
                     return
 
     def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
@@ -306,9 +327,22 @@ class MBCDecoder:
         larger wins.
         """
         best_tr, best = tr, fit
+        other_tr, other = self._larger_cross(fit, tr)
+        if other_tr is not None and other is not None:
+            best_tr, best = other_tr, other
+        if best_tr is not tr:
+            log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
+                     "locking on the larger", tr.id, fit.d, best_tr.id, best.d)
+        return best_tr, best
+
+    def _larger_cross(self, fit: CrossFit, exclude: Track | None
+                      ) -> tuple[Track | None, CrossFit | None]:
+        """The largest search cross (its stroke in progress counted) overlapping ``fit``
+        in time and larger than it, of any track but ``exclude``; (None, None) if none."""
+        best_tr, best = None, fit
         for other in self._tracker.tracks.values():
             st = other.state
-            if other is tr or not st or len(st["strokes"]) < 5:
+            if other is exclude or not st or len(st["strokes"]) < 5:
                 continue
             strokes = list(st["strokes"])
             cur = st["det"].peek()
@@ -322,83 +356,160 @@ class MBCDecoder:
             if (cand is not None and cand.t_start < fit.t_end and fit.t_start < cand.t_end
                     and cand.d > best.d):
                 best_tr, best = other, cand
-        if best_tr is not tr:
-            log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
-                     "locking on the larger", tr.id, fit.d / self.cfg.search_scale, best_tr.id,
-                     best.d / self.cfg.search_scale)
-        return best_tr, best
+        return (best_tr, best) if best_tr is not None else (None, None)
 
     # -- locking ------------------------------------------------------------------------
 
-    def _open(self, tr: Track, fit: CrossFit, grey: np.ndarray, t: float, index: int,
-              events: list[LVUEvent], verify: bool = False) -> bool:
-        """Open a session on ``tr``'s cross; False (nothing changed) if ``verify`` fails.
-
-        ``verify``: ``fit`` is only the cross's tail (a candidate). The strokes before it
-        are looked for in the buffered frames, re-measured in the window at full
-        resolution, and the session opens only if they make a whole cross there with the
-        search's own tolerances, ending where the tail ends.
-        """
+    def _open(self, tr: Track, fit: CrossFit, t: float, index: int,
+              events: list[LVUEvent]) -> None:
+        """Open a session on the cross ``fit`` the search found on track ``tr``."""
         c = self.cfg
         centre_img = np.array(fit.centre) + tr.state["off"]
         size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
-        first = fit.frame_start
-        if verify:
-            # Reach back over the missing strokes, at the tail's own pace (with margin).
-            per_stroke = (fit.t_end - fit.t_start) / len(fit.strokes)
-            t_first = fit.t_start - 1.5 * (7 - len(fit.strokes)) * per_stroke - 0.3
-            first = next((f[0] for f in self._buffer if f[1] >= t_first), first)
-        frames = [f for f in self._buffer if f[0] >= first - 2 - c.gate_lag]
-        # Smallest sender blob, in full-resolution pixels: from the track's largest blob while
-        # it moved (its last one is a remnant).
-        min_n_full = (c.min_blob_fraction * tr.state.get("n_max", tr.blob.n)
-                      / c.search_scale ** 2)
+        frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
+        min_n_full = self._min_n_full(tr)
         # Re-measure the cross at full resolution in the window, like the arcs will be (and
         # with the same noise floor on blob size: without it, a noise speck during a dwell
         # hides the stop between two strokes and the replay merges them).
         lock = self._make_lock(tr.id, centre_img, fit.d, size)
         lock.pos = np.array([0.0, -fit.d])
         lock.min_n = int(min_n_full * lock.sx * lock.sy)
-        if verify:
-            self.candidates_checked += 1
-            fit2 = self._replay(lock, frames, self._cross_params)
-            # The tail's own lengths are unreliable (its track began mid-stroke, beside a
-            # passer-by): only a gross disagreement rejects it.
-            if (fit2 is None or not 0.5 <= fit2.d / fit.d <= 2.0
-                    or abs(fit2.t_end - fit.t_end) > 0.5):
-                log.debug("candidate cross tail of track %d at frame %d not confirmed",
-                          tr.id, index)
-                return False
-            log.info("cross of track %d confirmed in the ROI from its tail of %d strokes",
-                     tr.id, len(fit.strokes))
-        else:
-            fit2 = self._replay(lock, frames)
+        fit2 = self._replay(lock, frames)
         if fit2 is not None:
-            shift = np.array(fit2.centre)
-            here = lock.pos - shift
-            lock = self._make_lock(tr.id, lock.centre + shift, fit2.d, size)
-            lock.pos = here
-            d_src = "roi"
+            self._commit(lock, fit2, size, min_n_full, tr.id, "roi", t, index, events)
         else:
             log.info("cross not re-measured in the ROI; using the search measurement")
             lock = self._make_lock(tr.id, centre_img, fit.d, size)
-            d_src = "search"
+            self._commit(lock, fit, size, min_n_full, tr.id, "search", t, index, events,
+                         recentre=False)
+
+    def _min_n_full(self, tr: Track) -> float:
+        """Smallest sender blob in full-resolution pixels, from the track's largest blob
+        while it moved (its last one is a remnant)."""
+        return (self.cfg.min_blob_fraction * tr.state.get("n_max", tr.blob.n)
+                / self.cfg.search_scale ** 2)
+
+    def _commit(self, lock: _Lock, fit: CrossFit, size: float, min_n_full: float,
+                track_id: int, source: str, t: float, index: int, events: list[LVUEvent],
+                recentre: bool = True) -> None:
+        """Open the session: the window re-centred on ``fit`` (measured in ``lock``'s
+        window), its gate primed with the last frames, the cross recorded."""
+        c = self.cfg
+        if recentre:
+            shift = np.array(fit.centre)
+            here = lock.pos - shift
+            lock = self._make_lock(track_id, lock.centre + shift, fit.d, size)
+            lock.pos = here
         x0, y0, x1, y1 = lock.box
-        for _, _, g in frames[-(c.gate_lag + 1):]:
+        for _, _, g in list(self._buffer)[-(c.gate_lag + 1):]:
             self._roi_motion(lock, g[y0:y1, x0:x1], measure=False)
         lock.min_n = int(min_n_full * lock.sx * lock.sy)
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
         self._tracker.reset()
-        for s in fit2.strokes if fit2 is not None else fit.strokes:
+        self._probes.clear()
+        for s in fit.strokes:
             self._record("cross", s)
         events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
             "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
             "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
-            "d_px": float(lock.d), "d_source": d_src, "ofc": tr.id,
-            "cross_residual": float((fit2 or fit).residual), "opens": True}))
-        return True
+            "d_px": float(lock.d), "d_source": source, "ofc": track_id,
+            "cross_residual": float(fit.residual), "opens": True}))
+
+    # -- probes -------------------------------------------------------------------------
+
+    def _maybe_probe(self, tr: Track, t: float, events: list[LVUEvent]) -> None:
+        """Watch a window where a track's last strokes run like part of the cross.
+
+        A passer-by behind the sender breaks its search track in the middle of the cross,
+        so no one track sees all seven strokes. But two consecutive strokes of the cross
+        (no two pairs point alike) tell where its centre is; a *probe* measures that window
+        like a session would (full resolution, flow faster than a sender left out),
+        first over the buffered frames, then live, until it sees a whole cross there
+        (the search's tolerances) or the time the rest of the cross needs runs out.
+        """
+        c = self.cfg
+        k = c.probe_strokes
+        last = list(tr.state["strokes"])[-k:]
+        if len(last) < k or len(self._probes) >= c.max_probes:
+            return
+        cos_tol = math.cos(math.radians(c.cross_angle_tolerance_deg))
+        j = None
+        for off in range(0, 8 - k):
+            if all(st.chord > 0 and st.straightness >= c.cross_min_straightness
+                   and (st.dx * ex + st.dy * ey) / st.chord >= cos_tol
+                   for st, (ex, ey) in zip(last, CROSS_DIRECTIONS[off:off + k], strict=True)):
+                j = off
+                break
+        if j is None:
+            return
+        lengths = [st.rho for st in last]
+        d = float(np.median(lengths))
+        if not c.cross_min_d <= d <= c.cross_max_d or max(lengths) > 3.0 * min(lengths):
+            return
+        centre = last[-1].stop - d * CROSS_POINTS[j + k] + tr.state["off"]
+        if any(float(np.hypot(*(pr.lock.centre - centre))) < 2.0 * max(d, pr.lock.d)
+               for pr in self._probes):
+            return
+        per_stroke = (last[-1].t_end - last[0].t_start) / k
+        size = math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi) / c.search_scale
+        min_n_full = self._min_n_full(tr)
+        lock = self._make_lock(tr.id, centre, d, size)
+        lock.pos = np.array([0.0, -d])
+        lock.min_n = int(min_n_full * lock.sx * lock.sy)
+        probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
+                       t_expire=t + 1.5 * (7 - j - k) * per_stroke + 1.0)
+        self.probes_opened += 1
+        log.debug("probe on track %d at (%.0f, %.0f), strokes %d-%d of a cross", tr.id,
+                  centre[0], centre[1], j + 1, j + k)
+        t_first = last[0].t_start - 1.5 * j * per_stroke - 0.5
+        x0, y0, x1, y1 = lock.box
+        for fi, ft, g in self._buffer:
+            if ft >= t_first:
+                stroke = self._probe_frame(probe, g[y0:y1, x0:x1], ft, fi)
+                if stroke is not None:
+                    probe.strokes.append(stroke)
+        self._probes.append(probe)
+        self._check_probe(probe, t, self._buffer[-1][0], events)
+
+    def _step_probes(self, grey: np.ndarray, t: float, index: int,
+                     events: list[LVUEvent]) -> None:
+        """Advance every probe by one frame; open the session if one saw a cross."""
+        for probe in list(self._probes):
+            if t > probe.t_expire:
+                self._probes.remove(probe)
+                continue
+            x0, y0, x1, y1 = probe.lock.box
+            stroke = self._probe_frame(probe, grey[y0:y1, x0:x1], t, index)
+            if stroke is not None:
+                probe.strokes.append(stroke)
+                self._check_probe(probe, t, index, events)
+                if self._lock is not None:
+                    return
+
+    def _probe_frame(self, probe: _Probe, crop: np.ndarray, t: float,
+                     index: int) -> Stroke | None:
+        lock = probe.lock
+        v = self._roi_motion(lock, crop)
+        lock.pos += v
+        return lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+
+    def _check_probe(self, probe: _Probe, t: float, index: int,
+                     events: list[LVUEvent]) -> None:
+        fit = match_cross(probe.strokes, self._cross_params)
+        if fit is None:
+            return
+        log.info("probe on track %d saw the whole cross (d %.1f px)", probe.track_id, fit.d)
+        other_tr, other = self._larger_cross(fit, None)
+        if other_tr is not None and other is not None:
+            # At 1 m the elbow traces a smaller cross and its probe may finish first.
+            log.info("track %d's cross is larger (d %.1f px): locking on it", other_tr.id,
+                     other.d)
+            self._open(other_tr, other, t, index, events)
+            return
+        self._commit(probe.lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe",
+                     t, index, events)
 
     def _window_noise(self, scale: float) -> float:
         """Noise sigma of a frame difference at the window's working scale (buffered frames).
@@ -581,19 +692,13 @@ class MBCDecoder:
             return
         if lock.phase == "symbols":
             if r1 < c.lead_out_radius and r0 >= c.lead_out_radius:
-                lock.phase = "closing"
-                self._record("lead_out", s)
-                return
-            if float(np.max(np.abs(r - 1.0))) <= tol:
-                raw = s.rho / lock.unit
-                lvu = max(1, int(round(raw)))
-                conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
+                if self._is_lead_out(lock, s):
+                    lock.phase = "closing"
+                    self._record("lead_out", s)
+                    return
+            elif float(np.max(np.abs(r - 1.0))) <= tol:
                 self._snap(lock)
-                self._record("arc", s, raw=raw, lvu=lvu)
-                lock.marks.append((s.stop.copy(), s.rho))
-                events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
-                                     t_end=s.t_end, frame_start=s.frame_start,
-                                     frame_end=s.frame_end, channel=CHANNEL))
+                self._on_arc(s, events)
                 return
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
@@ -617,6 +722,27 @@ class MBCDecoder:
             events.append(SignalLost("closing ToggleCommunications not recognised",
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
             self._release()
+
+    def _is_lead_out(self, lock: _Lock, s: Stroke) -> bool:
+        """Whether ``s`` (ending inside ``lead_out_radius``) is the lead-out, straight from
+        the circle to the cross's top tip (0, -d): at least R - d long. A bit of an arc
+        that a passer-by bent inwards is not."""
+        top = np.array([0.0, -lock.d])
+        return (s.rho >= 0.5 * lock.radius
+                and float(np.hypot(*(s.stop - top))) <= 0.6 * lock.radius)
+
+    def _on_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
+        """An arc is a Symbol: rho / LVU rounded, with a soft confidence."""
+        lock = self._lock
+        assert lock is not None
+        raw = s.rho / lock.unit
+        lvu = max(1, int(round(raw)))
+        conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
+        self._record("arc", s, raw=raw, lvu=lvu)
+        lock.marks.append((s.stop.copy(), s.rho))
+        events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
+                             t_end=s.t_end, frame_start=s.frame_start,
+                             frame_end=s.frame_end, channel=CHANNEL))
 
     def _calibrate(self, lock: _Lock, lead_in: Stroke) -> None:
         """One LVU from the cross's seven strokes and the lead-in together.
@@ -660,6 +786,7 @@ class MBCDecoder:
         self._prev_small = None
         self._search_gate.reset()
         self._buffer.clear()
+        self._probes.clear()
 
     def _record(self, kind: str, s: Stroke, raw: float | None = None,
                 lvu: int | None = None) -> None:

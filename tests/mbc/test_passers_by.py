@@ -1,0 +1,129 @@
+"""A passer-by behind the sender: probes open the session, and a session survives a cut."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from vbc_mbc.config import MBCDecoderConfig
+from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.encoder import encode
+from vbc_mbc.shifts import Stroke
+from vbc_mbc.toggle import CROSS_DIRECTIONS
+from vbc_sim.render import Scene
+
+from vbc_core.lvu import Toggle
+
+D = 12.0  # cross stroke d (px): circle radius 36 px, one LVU 18 px
+
+
+def _line(p: np.ndarray, q: np.ndarray, f: int, frames: int = 9) -> Stroke:
+    pts = np.linspace(p, q, frames + 1)
+    d = q - p
+    return Stroke(frame_start=f, frame_end=f + frames - 1, t_start=f / 30,
+                  t_end=(f + frames - 1) / 30, rho=float(np.hypot(*d)), dx=float(d[0]),
+                  dy=float(d[1]), points=pts)
+
+
+def _locked(phase: str) -> tuple[MBCDecoder, object]:
+    dec = MBCDecoder()
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    lock.phase = phase
+    dec._lock = lock
+    return dec, lock
+
+
+def test_the_search_misses_the_cross_a_probe_opens_the_session() -> None:
+    # M05 at 3 m, 2 lanes, seed 11: a person walks right behind the sender from the
+    # cross's second stroke to its fifth (frames ~48-84) and breaks the search's track.
+    scene = Scene(encode([3, 2, 1, 1, 1, 1]), distance=3.0, lighting="nominal",
+                  distractors=2, seed=11)
+    truth = scene.ground_truth()
+    cross = truth.toggles[0]
+    wx = scene.window_px[0]
+    behind = [c for c in scene.crossings if not c.in_front and c.crosses_window and any(
+        abs(float(c.x_at(cross["t_start"] + 0.1 * k)) - wx) < c.half_width_px
+        for k in range(int(10 * (cross["t_end"] - cross["t_start"]))))]
+    assert behind, "the scene no longer has a person passing during the cross"
+    frames = []
+    for index, t, frame in scene.frames():
+        frames.append((index, t, cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)))
+        if index >= cross["frame_end"] + 20:
+            break
+    opened = {}
+    for probes in (0, 2):
+        dec = MBCDecoder(MBCDecoderConfig(probe_strokes=probes))
+        events = [e for index, t, g in frames for e in dec.process(g, t, index)]
+        opened[probes] = [e for e in events if isinstance(e, Toggle) and e.info["opens"]]
+    assert opened[0] == [], "the search alone now finds this cross: pick a harder scene"
+    (toggle,) = opened[2]
+    assert toggle.info["d_source"] == "probe"
+    assert toggle.frame <= cross["frame_end"] + 10
+    assert toggle.info["d_px"] == pytest.approx(truth.d_px, rel=0.2)
+    # The window sits where the search would have put it without the passer-by (the
+    # tool blob's circle, offset from the TCP's: compare like with like).
+    clean = Scene(encode([3, 2, 1, 1, 1, 1]), distance=3.0, lighting="nominal", seed=11)
+    dec = MBCDecoder()
+    for index, t, frame in clean.frames():
+        ev = [e for e in dec.process(frame, t, index) if isinstance(e, Toggle)]
+        if ev or index > cross["frame_end"] + 20:
+            break
+    assert ev, "the clean scene's cross was not found"
+    gap = np.hypot(*np.subtract(toggle.info["roi_centre_px"], ev[0].info["roi_centre_px"]))
+    # Within the arcs' own tolerance (arc_tolerance R): positions are relative to it.
+    assert gap < MBCDecoderConfig().arc_tolerance * ev[0].info["roi_radius_px"]
+
+
+def test_closing_cross_from_its_last_four_strokes() -> None:
+    dec, lock = _locked("closing")
+    events: list = []
+    # A passer-by merged the first three strokes into one long stroke, then down, up,
+    # right, left of d each end at the centre.
+    p = np.array([0.0, -D])
+    dec._on_stroke(_line(p, p + (3 * D, 0.0), 0, 30), events)
+    p = np.zeros(2)
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[3:]):
+        q = p + D * np.array([ux, uy])
+        dec._on_stroke(_line(p, q, 40 + 14 * k), events)
+        p = q
+    assert [type(e) for e in events] == [Toggle] and not events[0].info["opens"]
+    assert dec._lock is None
+
+
+def test_three_strokes_do_not_close() -> None:
+    dec, lock = _locked("closing")
+    events: list = []
+    p = np.zeros(2) + (0.0, D)
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[4:]):
+        q = p + D * np.array([ux, uy])
+        dec._on_stroke(_line(p, q, 14 * k), events)
+        p = q
+    assert events == [] and dec._lock is lock
+
+
+def test_a_lead_in_cut_short_is_joined_with_its_rest() -> None:
+    dec, lock = _locked("lead_in")
+    unit = lock.unit
+    events: list = []
+    r = lock.radius
+    dec._on_stroke(_line(np.zeros(2), np.array([0.4 * r, 0.0]), 0), events)
+    assert events == [] and lock.phase == "lead_in"
+    dec._on_stroke(_line(np.array([0.42 * r, 0.0]), np.array([r, 0.0]), 14), events)
+    assert events == [] and lock.phase == "symbols"
+    assert [x["kind"] for x in dec.trace()] == ["lead_in"]
+    assert dec.trace()[0]["rho_px"] == pytest.approx(r, rel=0.05)
+    # A pieced lead-in does not calibrate one LVU (a gap of unknown motion is inside it).
+    assert lock.unit == unit
+
+
+def test_a_short_inward_stroke_is_not_the_lead_out() -> None:
+    dec, lock = _locked("symbols")
+    events: list = []
+    r = lock.radius
+    # From the circle 0.45 R inwards: ends inside lead_out_radius but far from the top tip.
+    dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.55 * r, 0.0]), 0), events)
+    assert lock.phase == "symbols" and [x["kind"] for x in dec.trace()] == ["junk"]
+    # The real lead-out: from the circle to the cross's top tip (0, -d).
+    dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.0, -D]), 20), events)
+    assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"
