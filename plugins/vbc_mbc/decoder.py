@@ -700,6 +700,9 @@ class MBCDecoder:
                 self._snap(lock)
                 self._on_arc(s, events)
                 return
+            # The sender is still on the circle: one misread stroke must not throw every
+            # following one off it.
+            self._snap(lock)
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
         lock.closing.append(s)
