@@ -89,6 +89,34 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     return k
 
 
+def fit_circle(points: np.ndarray, radius: float, max_rms: float = 0.1) -> np.ndarray | None:
+    """Centre of the circle of ``radius`` that ``points`` lie on, near the origin.
+
+    Gauss-Newton on the centre alone (the radius is the protocol's), from the origin.
+    None if it does not converge or the points' RMS distance from that circle exceeds
+    ``max_rms`` x radius (they are not on such a circle).
+    """
+    c = np.zeros(2)
+    for _ in range(12):
+        d = points - c
+        dist = np.hypot(d[:, 0], d[:, 1])
+        if np.any(dist < 1e-9):
+            return None
+        res = dist - radius
+        jac = -d / dist[:, None]
+        jtj = jac.T @ jac
+        if abs(float(np.linalg.det(jtj))) < 1e-12:
+            return None
+        step = np.linalg.solve(jtj, -jac.T @ res)
+        c = c + step
+        if float(np.hypot(*step)) < 1e-3 * radius:
+            break
+    dist = np.hypot(*(points - c).T)
+    if float(np.sqrt(np.mean((dist - radius) ** 2))) > max_rms * radius:
+        return None
+    return c
+
+
 @dataclass
 class _Probe:
     """A tentative window where part of a cross was seen (see ``MBCDecoder._maybe_probe``)."""
@@ -700,6 +728,17 @@ class MBCDecoder:
                 self._snap(lock)
                 self._on_arc(s, events)
                 return
+            else:
+                centre = fit_circle(s.points, lock.radius)
+                if centre is not None and float(np.hypot(*centre)) <= 0.5 * lock.radius:
+                    # An arc, but the position it started from was off the circle (the
+                    # lead-in's direction misread in noise): re-anchor on its own circle.
+                    log.info("arc at frame %d re-anchored: the circle's centre was off by "
+                             "(%.1f, %.1f) px", s.frame_start, centre[0], centre[1])
+                    lock.pos -= centre
+                    self._snap(lock)
+                    self._on_arc(s, events)
+                    return
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
             self._snap(lock)

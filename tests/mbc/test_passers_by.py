@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 from vbc_mbc.config import MBCDecoderConfig
-from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.decoder import MBCDecoder, fit_circle
 from vbc_mbc.encoder import encode
 from vbc_mbc.shifts import Stroke
 from vbc_mbc.toggle import CROSS_DIRECTIONS
@@ -127,3 +127,39 @@ def test_a_short_inward_stroke_is_not_the_lead_out() -> None:
     # The real lead-out: from the circle to the cross's top tip (0, -d).
     dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.0, -D]), 20), events)
     assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"
+
+
+def _arc(centre: np.ndarray, radius: float, a0: float, sweep: float, f: int) -> Stroke:
+    a = np.linspace(a0, a0 + sweep, 30)
+    pts = centre + radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+    d = pts[-1] - pts[0]
+    rho = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    return Stroke(frame_start=f, frame_end=f + 29, t_start=f / 30, t_end=(f + 29) / 30,
+                  rho=rho, dx=float(d[0]), dy=float(d[1]), points=pts)
+
+
+def test_fit_circle_finds_the_centre_of_an_arc_and_rejects_a_line() -> None:
+    c = np.array([3.0, -2.0])
+    arc = _arc(c, 36.0, 0.3, 1.5, 0)
+    assert fit_circle(arc.points, 36.0) == pytest.approx(c, abs=0.05)
+    line = np.linspace((36.0, 0.0), (10.0, 0.0), 20)
+    centre = fit_circle(line, 36.0)
+    assert centre is None or np.hypot(*centre) > 18.0
+
+
+def test_an_arc_off_the_assumed_circle_is_re_anchored() -> None:
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    # The lead-in's direction was misread: the sender really circles a centre 0.45 R away.
+    true_centre = np.array([0.42 * r, 0.15 * r])
+    events: list = []
+    first = _arc(true_centre, r, 0.2, 3 * unit / r, 0)
+    lock.pos = first.stop.copy()  # the decoder integrates the position frame by frame
+    dec._on_stroke(first, events)
+    assert [e.lvu for e in events] == [3]
+    # Positions are now relative to the true circle's centre: the sender is on it.
+    assert lock.pos == pytest.approx(first.stop - true_centre, abs=0.05)
+    # The next arc, continuing on the true circle in the new frame, fits directly.
+    nxt = _arc(np.zeros(2), r, 0.2 + 3 * unit / r, -unit / r, 40)
+    dec._on_stroke(nxt, events)
+    assert [e.lvu for e in events] == [3, 1]
