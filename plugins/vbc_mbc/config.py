@@ -36,6 +36,14 @@ class MBCDecoderConfig:
     search_finest_scale: int = 1
     #: DIS patch stride in the search (0: the preset's, 4 for ultrafast).
     search_patch_stride: int = 0
+    #: The search measures the flow over this many frames, once every that many frames
+    #: (reported per frame): a slow sender moves that much farther between the two, and
+    #: the search costs that much less. Every frame is still buffered and a session's
+    #: window is measured on every frame. 1: every frame.
+    search_frame_step: int = 1
+    #: The search flow is computed only over the box of changed pixels, padded by this
+    #: many search pixels (-1: always the whole frame).
+    search_crop_pad: int = 16
     roi_preset: str = "ultrafast"
     roi_finest_scale: int = 0
     #: Gaussian blur of the grey frames before the flow (sigma, px of the flow image; 0: off).
@@ -153,6 +161,8 @@ class MBCDecoderConfig:
                                      ">= 0")
         if self.probe_strokes != 0 and not 2 <= self.probe_strokes <= 6:
             raise DecoderConfigError("probe_strokes must be 0 (off) or 2-6")
+        if not 1 <= self.search_frame_step <= 4:
+            raise DecoderConfigError("search_frame_step must be in [1, 4]")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

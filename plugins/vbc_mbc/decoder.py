@@ -179,6 +179,10 @@ class MBCDecoder:
         self._search_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
                                        c.search_patch_stride)
         self._roi_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale)
+        # The same search flow for crops of changing size (its buffers follow the crop).
+        self._search_crop_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
+                                            c.search_patch_stride)
+        self._search_out = np.zeros((1, 1, 2), np.float32)
         blob = dict(blur_sigma=c.blur_sigma, open_size=c.open_size, close_size=c.close_size)
         self._search_blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
@@ -194,6 +198,7 @@ class MBCDecoder:
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
             max_missing_first=max(1, c.cross_max_missing_first))
+        self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
         self.probes_opened = 0
@@ -287,10 +292,6 @@ class MBCDecoder:
     def _search(self, grey: np.ndarray, t: float, index: int, events: list[LVUEvent]) -> None:
         c = self.cfg
         s = c.search_scale
-        small = grey if s == 1.0 else cv2.resize(grey, None, fx=s, fy=s,
-                                                 interpolation=cv2.INTER_AREA)
-        if c.pre_blur > 0:
-            small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
         self._buffer.append((index, t, grey))
         while self._buffer and t - self._buffer[0][1] > c.buffer_seconds:
             self._buffer.popleft()
@@ -298,14 +299,28 @@ class MBCDecoder:
             self._step_probes(grey, t, index, events)
             if self._lock is not None:
                 return
+        # The search measures every search_frame_step-th frame (the flow over that many
+        # frames, reported per frame); every frame is buffered for the ROI's replay.
+        step = c.search_frame_step
+        self._search_tick += 1
+        if step > 1 and self._search_tick % step:
+            return
+        small = grey if s == 1.0 else cv2.resize(grey, None, fx=s, fy=s,
+                                                 interpolation=cv2.INTER_AREA)
+        if c.pre_blur > 0:
+            small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
         prev, self._prev_small = self._prev_small, small
         gate = self._search_gate.update(small)
         if prev is None:
             return
         self.frames_search += 1
-        flow = self._search_flow.compute(prev, small)
+        if gate is None:
+            return
+        flow = self._changed_flow(prev, small, gate)
+        if step > 1:
+            np.multiply(flow, 1.0 / step, out=flow)
         self._flow_vis = flow
-        blobs = self._search_blobs.extract(flow, gate) if gate is not None else []
+        blobs = self._search_blobs.extract(flow, gate)
         updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index,
                                                               self._search_blobs.split)}
         inv = 1.0 / s
@@ -321,7 +336,7 @@ class MBCDecoder:
                 # The sender's size while it moves (the last blob of a stroke is a remnant).
                 st["n_max"] = max(b.n, 0.97 * st.get("n_max", 0.0))
                 vx, vy = b.vx * inv, b.vy * inv
-                st["pos"] += (vx, vy)
+                st["pos"] += (vx * step, vy * step)
                 st["off"] = 0.9 * st["off"] + 0.1 * (np.array([b.cx, b.cy]) * inv - st["pos"])
             else:
                 vx = vy = 0.0
@@ -343,6 +358,34 @@ class MBCDecoder:
                 self._maybe_probe(tr, t, events)
                 if self._lock is not None:
                     return
+
+    def _changed_flow(self, prev: np.ndarray, small: np.ndarray, gate: np.ndarray
+                      ) -> np.ndarray:
+        """Search flow, computed only over the bounding box of the pixels that changed.
+
+        Blobs keep only gated pixels anyway, and while the view is still but for the
+        sender, that box is a small part of the frame. The box is padded so DIS's patches
+        and pyramid see context; outside it the flow is zero. A box covering most of the
+        frame is not worth cropping.
+        """
+        h, w = small.shape[:2]
+        x, y, bw, bh = cv2.boundingRect(gate)
+        if bw == 0 or bh == 0:
+            self._search_out.fill(0.0)
+            return self._search_out
+        pad = self.cfg.search_crop_pad
+        x0, y0 = max(0, x - pad), max(0, y - pad)
+        x1, y1 = min(w, x + bw + pad), min(h, y + bh + pad)
+        if (x1 - x0) * (y1 - y0) > 0.6 * w * h or pad < 0:
+            return self._search_flow.compute(prev, small)
+        if self._search_out.shape[:2] != (h, w):
+            self._search_out = np.zeros((h, w, 2), np.float32)
+        else:
+            self._search_out.fill(0.0)
+        self._search_out[y0:y1, x0:x1] = self._search_crop_flow.compute(
+            np.ascontiguousarray(prev[y0:y1, x0:x1]),
+            np.ascontiguousarray(small[y0:y1, x0:x1]))
+        return self._search_out
 
     def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
         """Of the crosses traced at the same time by several tracks, the largest.
@@ -829,6 +872,7 @@ class MBCDecoder:
         self._search_gate.reset()
         self._buffer.clear()
         self._probes.clear()
+        self._search_tick = 0
 
     def _record(self, kind: str, s: Stroke, raw: float | None = None,
                 lvu: int | None = None) -> None:

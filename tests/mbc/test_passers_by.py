@@ -71,8 +71,9 @@ def test_the_search_misses_the_cross_a_probe_opens_the_session() -> None:
             break
     assert ev, "the clean scene's cross was not found"
     gap = np.hypot(*np.subtract(toggle.info["roi_centre_px"], ev[0].info["roi_centre_px"]))
-    # Within the arcs' own tolerance (arc_tolerance R): positions are relative to it.
-    assert gap < MBCDecoderConfig().arc_tolerance * ev[0].info["roi_radius_px"]
+    # The window (margin 0.45 R plus the sender's size) still holds the whole circle, and
+    # an arc whose circle is off by up to R/2 is re-anchored on it.
+    assert gap < 0.5 * ev[0].info["roi_radius_px"]
 
 
 def test_closing_cross_from_its_last_four_strokes() -> None:
