@@ -103,6 +103,9 @@ class MBCDecoderConfig:
     #: track mid-cross. At most ``max_probes`` at once; 0 strokes disables them.
     probe_strokes: int = 2
     max_probes: int = 3
+    #: A probe that saw a cross waits this many frames for a larger one (the elbow's cross
+    #: at 1 m ends a frame or two before the tool's); less than the dwell before the lead-in.
+    probe_wait_frames: int = 3
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
@@ -163,6 +166,8 @@ class MBCDecoderConfig:
             raise DecoderConfigError("probe_strokes must be 0 (off) or 2-6")
         if not 1 <= self.search_frame_step <= 4:
             raise DecoderConfigError("search_frame_step must be in [1, 4]")
+        if self.probe_wait_frames < 0:
+            raise DecoderConfigError("probe_wait_frames must be >= 0")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

@@ -127,6 +127,9 @@ class _Probe:
     min_n_full: float
     t_expire: float
     strokes: list[Stroke] = field(default_factory=list)
+    #: The cross it saw, waiting for a larger one, and the frame it was seen.
+    ready: CrossFit | None = None
+    ready_index: int = 0
 
 
 @dataclass
@@ -352,7 +355,12 @@ class MBCDecoder:
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
                 tr, fit = self._largest_cross(tr, fit)
-                self._open(tr, fit, t, index, events)
+                probe = self._ready_probe_larger(fit)
+                if probe is not None and probe.ready is not None:
+                    self._commit(probe.lock, probe.ready, probe.size, probe.min_n_full,
+                                 probe.track_id, "probe", t, index, events)
+                else:
+                    self._open(tr, fit, t, index, events)
                 return
             if c.probe_strokes:
                 self._maybe_probe(tr, t, events)
@@ -542,22 +550,39 @@ class MBCDecoder:
                 if stroke is not None:
                     probe.strokes.append(stroke)
         self._probes.append(probe)
-        self._check_probe(probe, t, self._buffer[-1][0], events)
+        self._check_probe(probe, self._buffer[-1][0])
 
     def _step_probes(self, grey: np.ndarray, t: float, index: int,
                      events: list[LVUEvent]) -> None:
-        """Advance every probe by one frame; open the session if one saw a cross."""
+        """Advance every probe by one frame; open the session once a probe's cross has
+        waited ``probe_wait_frames`` for a larger one (see :meth:`_check_probe`)."""
         for probe in list(self._probes):
-            if t > probe.t_expire:
+            if probe.ready is None and t > probe.t_expire:
                 self._probes.remove(probe)
                 continue
             x0, y0, x1, y1 = probe.lock.box
             stroke = self._probe_frame(probe, grey[y0:y1, x0:x1], t, index)
-            if stroke is not None:
+            if stroke is not None and probe.ready is None:
                 probe.strokes.append(stroke)
-                self._check_probe(probe, t, index, events)
-                if self._lock is not None:
-                    return
+                self._check_probe(probe, index)
+        ready = [p for p in self._probes if p.ready is not None]
+        if ready and min(p.ready_index for p in ready) + self.cfg.probe_wait_frames <= index:
+            best = max(ready, key=lambda p: p.ready.d if p.ready else 0.0)
+            assert best.ready is not None
+            other_tr, other = self._larger_cross(best.ready, None)
+            if other_tr is not None and other is not None:
+                # At 1 m the elbow traces a smaller cross, and its probe may finish first.
+                log.info("track %d's cross is larger (d %.1f px) than the probe's: locking "
+                         "on it", other_tr.id, other.d)
+                self._open(other_tr, other, t, index, events)
+                return
+            self._commit(best.lock, best.ready, best.size, best.min_n_full, best.track_id,
+                         "probe", t, index, events)
+
+    def _ready_probe_larger(self, fit: CrossFit) -> _Probe | None:
+        """A probe that saw a larger cross than the search's ``fit``, if any."""
+        ready = [p for p in self._probes if p.ready is not None and p.ready.d > fit.d]
+        return max(ready, key=lambda p: p.ready.d if p.ready else 0.0) if ready else None
 
     def _probe_frame(self, probe: _Probe, crop: np.ndarray, t: float,
                      index: int) -> Stroke | None:
@@ -566,21 +591,18 @@ class MBCDecoder:
         lock.pos += v
         return lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
-    def _check_probe(self, probe: _Probe, t: float, index: int,
-                     events: list[LVUEvent]) -> None:
+    def _check_probe(self, probe: _Probe, index: int) -> None:
+        """Mark ``probe`` ready if its strokes end in a whole cross.
+
+        The session does not open at once: at 1 m the elbow traces a smaller cross that
+        ends a frame or two before the tool's, so a ready probe waits ``probe_wait_frames``
+        (shorter than the sender's dwell before the lead-in) for a larger cross.
+        """
         fit = match_cross(probe.strokes, self._cross_params)
         if fit is None:
             return
         log.info("probe on track %d saw the whole cross (d %.1f px)", probe.track_id, fit.d)
-        other_tr, other = self._larger_cross(fit, None)
-        if other_tr is not None and other is not None:
-            # At 1 m the elbow traces a smaller cross and its probe may finish first.
-            log.info("track %d's cross is larger (d %.1f px): locking on it", other_tr.id,
-                     other.d)
-            self._open(other_tr, other, t, index, events)
-            return
-        self._commit(probe.lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe",
-                     t, index, events)
+        probe.ready, probe.ready_index = fit, index
 
     def _window_noise(self, scale: float) -> float:
         """Noise sigma of a frame difference at the window's working scale (buffered frames).
@@ -789,11 +811,12 @@ class MBCDecoder:
             return
         lock.closing.append(s)
         self._record("cross", s)
-        # After the lead-out nothing but the closing cross may come, so its last four
-        # strokes (down, up, right, left) are enough: a passer-by often spoils the first
-        # ones (the stroke length must still agree with the opening cross).
+        # After the lead-out nothing but the closing cross may come, so its last three
+        # strokes (up, right, left: they end it, and occur nowhere else in it) are enough:
+        # a passer-by often spoils the first ones, and at 5 m a short stroke may not show
+        # (the stroke length must still agree with the opening cross).
         relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
-                          min_straightness=0.6, max_missing_first=3)
+                          min_straightness=0.6, max_missing_first=4)
         fit = match_cross(lock.closing, relaxed)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None

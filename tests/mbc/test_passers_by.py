@@ -76,7 +76,7 @@ def test_the_search_misses_the_cross_a_probe_opens_the_session() -> None:
     assert gap < 0.5 * ev[0].info["roi_radius_px"]
 
 
-def test_closing_cross_from_its_last_four_strokes() -> None:
+def test_closing_cross_from_its_last_strokes() -> None:
     dec, lock = _locked("closing")
     events: list = []
     # A passer-by merged the first three strokes into one long stroke, then down, up,
@@ -92,11 +92,22 @@ def test_closing_cross_from_its_last_four_strokes() -> None:
     assert dec._lock is None
 
 
-def test_three_strokes_do_not_close() -> None:
+def test_up_right_left_after_the_lead_out_close() -> None:
+    dec, lock = _locked("closing")
+    events: list = []
+    p = np.array([0.0, D])
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[4:]):
+        q = p + D * np.array([ux, uy])
+        dec._on_stroke(_line(p, q, 14 * k), events)
+        p = q
+    assert [type(e) for e in events] == [Toggle] and dec._lock is None
+
+
+def test_two_strokes_do_not_close() -> None:
     dec, lock = _locked("closing")
     events: list = []
     p = np.zeros(2) + (0.0, D)
-    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[4:]):
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[5:]):
         q = p + D * np.array([ux, uy])
         dec._on_stroke(_line(p, q, 14 * k), events)
         p = q
