@@ -183,6 +183,13 @@ class _Channel:
             self.gaps.append(run)
 
 
+#: How far a locked LED may be found from its last position: this many of its core radii
+#: (at 1 m, r ~6 px, the cap track_radius applies; 8 radii lost the LED at 2 m behind the
+#: moving arm's smeared bloom), never under _MIN_REACH_PX.
+_REACH_PER_R = 12.0
+_MIN_REACH_PX = 10.0
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -408,7 +415,16 @@ class LbcDecoder:
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
             owner = np.argmin(dist, axis=1)
-            near = dist[np.arange(len(dets)), owner] <= self.track_radius
+            reach = np.full(len(tracks), self.track_radius)
+            if self._locked is not None:
+                # How far a locked LED can have moved scales with its image size (with
+                # distance): track_radius fits 1 m (an LED core of r ~6 px moving 42 px
+                # between pulses); at 5 m (r ~2 px) a light 34 px away in an IPI was a
+                # bright speck, not the LED, and read as a pulse (measured).
+                reach = np.array([min(self.track_radius, max(_MIN_REACH_PX,
+                                                             _REACH_PER_R * tr.r))
+                                  if tr.r > 0 else self.track_radius for tr in tracks])
+            near = dist[np.arange(len(dets)), owner] <= reach[owner]
             claimed = {int(di) for di in np.flatnonzero(near)}
             for ti, tr in enumerate(tracks):
                 mine = np.flatnonzero(near & (owner == ti))
