@@ -1,9 +1,10 @@
 """Motion and light from the same frames: the hybrid decoder.
 
 Each frame goes first, untouched, to the light decoder (``lbc``: it needs the LED), then the
-LED is suppressed (:mod:`vbc_hybrid.mask`: ``"light"``, the default, masks the glow around the
-lights the light decoder found in the frame and the next one, so the motion channel runs one
-frame behind; ``"blob"``, ``"fft"``) in a copy handed to the motion decoder (``mbc``), whose
+LED is suppressed (:mod:`vbc_hybrid.mask`: ``"blob"``, the default, masks the LED found anew
+in each frame; ``"light"`` masks the glow around the lights the light decoder found in the
+frame and the next one, so the motion channel runs one frame behind; ``"fft"``) in a copy
+handed to the motion decoder (``mbc``), whose
 optical flow would otherwise see the LED's on/off steps as bright, close motion on the very end
 effector it measures: in the dwells of a cross they made jitter strokes that broke it. Both
 decoders are obtained through their modalities' public factories. Events keep their channel
@@ -43,7 +44,7 @@ FILL_METHODS = ("blur", "hold")
 #: What ``--config`` may set for ``--modality hybrid`` (the ``mbc`` / ``lbc`` tables go to the
 #: channel decoders as their own options).
 DECODER_DEFAULTS: dict[str, Any] = {
-    "mask": "light",
+    "mask": "blob",
     "mode": "auto",
     "fuse_wait_s": 10.0,
     "prefer": "lbc",

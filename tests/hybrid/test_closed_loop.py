@@ -25,7 +25,7 @@ def test_plugin_registers_modality_and_simulator():
                        autoload=False)
     pm.register(hybrid_plugin, name="vbc_hybrid.plugin")
     spec = pm.modality("hybrid")
-    assert spec.decoder_defaults["mask"] == "light"
+    assert spec.decoder_defaults["mask"] == "blob"
     assert pm.simulator_for("hybrid").name == "camera-led"
     assert pm.simulator_for("lbc").name == "camera-led"
     assert not pm.failures

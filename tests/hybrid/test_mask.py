@@ -130,17 +130,18 @@ def test_light_mask_leaves_a_white_highlight_without_a_light():
     assert boxes == [] and not mask.any()
 
 
-def test_light_mask_restores_the_motion_channel_on_a_clip_the_led_broke():
+@pytest.mark.parametrize("mask", ["light", "blob"])
+def test_masks_keep_the_motion_channel_on_a_clip_the_led_broke(mask):
     """[2, 5, 1] at 3 m, nominal light (the benchmark's scene): with the frames unmasked the
-    LED's steps during the opening cross's dwells made jitter strokes and the cross was never
-    found (only the closing one); masked with the light decoder's lights it reads."""
+    session-2 decoder saw the LED's steps during the opening cross's dwells as jitter strokes
+    and never found the cross (only the closing one); masked, both channels read."""
     from vbc_hybrid.bench import channel_ok
     from vbc_hybrid.decoder import make_decoder
     from vbc_hybrid.encoder import encode
     from vbc_hybrid.simulate import iter_hybrid_frames
 
-    dec = make_decoder(fps=30.0, mode="redundant")
-    assert dec.mask_method == "light"
+    dec = make_decoder(fps=30.0, mode="redundant", mask=mask)
+    assert dec.mask_method == mask
     events = []
     for i, t, f in iter_hybrid_frames(encode([2, 5, 1]), distance=3.0, lighting="nominal",
                                       seed=5):
