@@ -784,26 +784,21 @@ class MBCDecoder:
             self._on_stroke(arc, events)
             return
         if lock.phase == "symbols":
-            if r1 < c.lead_out_radius and r0 >= c.lead_out_radius:
+            inward = r1 < c.lead_out_radius and r0 >= c.lead_out_radius
+            # The lead-out is straight; an arc of 3 LVU or more is visibly curved (chord /
+            # path <= 0.91), so a curved stroke that drifted inwards is still an arc.
+            if inward and (s.straightness >= 0.93 or not self._reanchor(lock, s, 0.75)):
                 if self._is_lead_out(lock, s):
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
-            elif float(np.max(np.abs(r - 1.0))) <= tol:
+            elif not inward and float(np.max(np.abs(r - 1.0))) <= tol:
                 self._snap(lock)
                 self._on_arc(s, events)
                 return
-            else:
-                centre = fit_circle(s.points, lock.radius)
-                if centre is not None and float(np.hypot(*centre)) <= 0.5 * lock.radius:
-                    # An arc, but the position it started from was off the circle (the
-                    # lead-in's direction misread in noise): re-anchor on its own circle.
-                    log.info("arc at frame %d re-anchored: the circle's centre was off by "
-                             "(%.1f, %.1f) px", s.frame_start, centre[0], centre[1])
-                    lock.pos -= centre
-                    self._snap(lock)
-                    self._on_arc(s, events)
-                    return
+            elif inward or self._reanchor(lock, s):
+                self._on_arc(s, events)
+                return
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
             self._snap(lock)
@@ -830,6 +825,24 @@ class MBCDecoder:
             events.append(SignalLost("closing ToggleCommunications not recognised",
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
             self._release()
+
+    def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5) -> bool:
+        """Whether ``s`` lies on a circle of radius R within ``limit`` R of the assumed one;
+        if so the positions are re-anchored on it (the sender is on that circle).
+
+        The integrated position drifts (the lead-in's direction misread in noise, flow
+        lost for a few frames), and then an arc leaves the assumed circle. A visibly curved
+        stroke is an arc even further off (0.75 R; measured: a 3-LVU arc at 1 m whose
+        circle was 0.54 R off read as the lead-out).
+        """
+        centre = fit_circle(s.points, lock.radius)
+        if centre is None or float(np.hypot(*centre)) > limit * lock.radius:
+            return False
+        log.info("arc at frame %d re-anchored: the circle's centre was off by (%.1f, %.1f) px",
+                 s.frame_start, centre[0], centre[1])
+        lock.pos -= centre
+        self._snap(lock)
+        return True
 
     def _is_lead_out(self, lock: _Lock, s: Stroke) -> bool:
         """Whether ``s`` (ending inside ``lead_out_radius``) is the lead-out, straight from

@@ -175,3 +175,22 @@ def test_an_arc_off_the_assumed_circle_is_re_anchored() -> None:
     nxt = _arc(np.zeros(2), r, 0.2 + 3 * unit / r, -unit / r, 40)
     dec._on_stroke(nxt, events)
     assert [e.lvu for e in events] == [3, 1]
+
+
+def test_a_curved_stroke_drifting_inwards_is_an_arc_not_the_lead_out() -> None:
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    # A 3-LVU arc (chord / path 0.91) on a circle whose centre the integrated position has
+    # lost by 0.55 R: it ends inside lead_out_radius, near the cross's top tip.
+    true_centre = np.array([0.2 * r, -0.51 * r])
+    a0 = 0.45
+    arc = _arc(true_centre, r, a0, 3 * unit / r, 0)
+    assert np.hypot(*arc.stop) / r < MBCDecoderConfig().lead_out_radius
+    lock.pos = arc.stop.copy()
+    events: list = []
+    dec._on_stroke(arc, events)
+    assert [e.lvu for e in events] == [3] and lock.phase == "symbols"
+    # A straight stroke from the circle to the top tip is still the lead-out.
+    start = lock.pos.copy()
+    dec._on_stroke(_line(start, np.array([0.0, -D]), 40), events)
+    assert lock.phase == "closing"
