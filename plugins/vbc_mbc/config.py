@@ -94,7 +94,8 @@ class MBCDecoderConfig:
     cross_max_d: float = 160.0
     #: The search accepts a cross whose first strokes it missed, up to this many (the
     #: remaining ones must still fit the template): a passer-by behind the sender often
-    #: spoils the first strokes. The closing cross (in a session) allows one.
+    #: spoils the first strokes. The closing cross (in a session) needs only its last
+    #: three strokes.
     cross_max_missing_first: int = 2
     #: Probes: where a search track's last ``probe_strokes`` strokes run like consecutive
     #: strokes of the cross, the window is measured like a session (full resolution, flow

@@ -201,6 +201,18 @@ class MBCDecoder:
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
             max_missing_first=max(1, c.cross_max_missing_first))
+        # The search already validated a cross it locks on: the replay in the window only
+        # wants its full-resolution lengths, so the shape tolerances are relaxed (not the
+        # directions).
+        self._replay_params = replace(self._cross_params, length_tolerance=0.7,
+                                      max_residual=0.5, min_straightness=0.6)
+        # After the lead-out nothing but the closing cross may come, so its last three
+        # strokes (up, right, left: they end it, and occur nowhere else in it) are enough:
+        # a passer-by often spoils the first ones, and at 5 m a short stroke may not show
+        # (the stroke length must still agree with the opening cross).
+        self._closing_params = replace(self._cross_params, length_tolerance=0.6,
+                                       max_residual=0.5, min_straightness=0.6,
+                                       max_missing_first=4)
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -355,10 +367,9 @@ class MBCDecoder:
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
                 tr, fit = self._largest_cross(tr, fit)
-                probe = self._ready_probe_larger(fit)
-                if probe is not None and probe.ready is not None:
-                    self._commit(probe.lock, probe.ready, probe.size, probe.min_n_full,
-                                 probe.track_id, "probe", t, index, events)
+                probe = self._largest_ready_probe(fit.d)
+                if probe is not None:
+                    self._commit_probe(probe, t, index, events)
                 else:
                     self._open(tr, fit, t, index, events)
                 return
@@ -405,20 +416,19 @@ class MBCDecoder:
         counting its stroke still in progress, that overlaps ``fit`` in time and is
         larger wins.
         """
-        best_tr, best = tr, fit
-        other_tr, other = self._larger_cross(fit, tr)
-        if other_tr is not None and other is not None:
-            best_tr, best = other_tr, other
-        if best_tr is not tr:
-            log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
-                     "locking on the larger", tr.id, fit.d, best_tr.id, best.d)
-        return best_tr, best
+        larger = self._larger_cross(fit, tr)
+        if larger is None:
+            return tr, fit
+        log.info("cross of track %d (d %.1f px) is a follower of track %d's (d %.1f px): "
+                 "locking on the larger", tr.id, fit.d, larger[0].id, larger[1].d)
+        return larger
 
     def _larger_cross(self, fit: CrossFit, exclude: Track | None
-                      ) -> tuple[Track | None, CrossFit | None]:
+                      ) -> tuple[Track, CrossFit] | None:
         """The largest search cross (its stroke in progress counted) overlapping ``fit``
-        in time and larger than it, of any track but ``exclude``; (None, None) if none."""
-        best_tr, best = None, fit
+        in time and larger than it, of any track but ``exclude``; None if none."""
+        best_tr: Track | None = None
+        best = fit
         for other in self._tracker.tracks.values():
             st = other.state
             if other is exclude or not st or len(st["strokes"]) < 5:
@@ -435,7 +445,7 @@ class MBCDecoder:
             if (cand is not None and cand.t_start < fit.t_end and fit.t_start < cand.t_end
                     and cand.d > best.d):
                 best_tr, best = other, cand
-        return (best_tr, best) if best_tr is not None else (None, None)
+        return (best_tr, best) if best_tr is not None else None
 
     # -- locking ------------------------------------------------------------------------
 
@@ -546,7 +556,7 @@ class MBCDecoder:
         x0, y0, x1, y1 = lock.box
         for fi, ft, g in self._buffer:
             if ft >= t_first:
-                stroke = self._probe_frame(probe, g[y0:y1, x0:x1], ft, fi)
+                stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
                 if stroke is not None:
                     probe.strokes.append(stroke)
         self._probes.append(probe)
@@ -561,35 +571,35 @@ class MBCDecoder:
                 self._probes.remove(probe)
                 continue
             x0, y0, x1, y1 = probe.lock.box
-            stroke = self._probe_frame(probe, grey[y0:y1, x0:x1], t, index)
+            stroke = self._window_step(probe.lock, grey[y0:y1, x0:x1], t, index)[1]
             if stroke is not None and probe.ready is None:
                 probe.strokes.append(stroke)
                 self._check_probe(probe, index)
-        ready = [p for p in self._probes if p.ready is not None]
-        if ready and min(p.ready_index for p in ready) + self.cfg.probe_wait_frames <= index:
-            best = max(ready, key=lambda p: p.ready.d if p.ready else 0.0)
-            assert best.ready is not None
-            other_tr, other = self._larger_cross(best.ready, None)
-            if other_tr is not None and other is not None:
-                # At 1 m the elbow traces a smaller cross, and its probe may finish first.
-                log.info("track %d's cross is larger (d %.1f px) than the probe's: locking "
-                         "on it", other_tr.id, other.d)
-                self._open(other_tr, other, t, index, events)
-                return
-            self._commit(best.lock, best.ready, best.size, best.min_n_full, best.track_id,
-                         "probe", t, index, events)
+        first_ready = min((p.ready_index for p in self._probes if p.ready is not None),
+                          default=None)
+        if first_ready is None or first_ready + self.cfg.probe_wait_frames > index:
+            return
+        best = self._largest_ready_probe(0.0)
+        assert best is not None and best.ready is not None
+        larger = self._larger_cross(best.ready, None)
+        if larger is not None:
+            # At 1 m the elbow traces a smaller cross, and its probe may finish first.
+            log.info("track %d's cross is larger (d %.1f px) than the probe's: locking on it",
+                     larger[0].id, larger[1].d)
+            self._open(larger[0], larger[1], t, index, events)
+            return
+        self._commit_probe(best, t, index, events)
 
-    def _ready_probe_larger(self, fit: CrossFit) -> _Probe | None:
-        """A probe that saw a larger cross than the search's ``fit``, if any."""
-        ready = [p for p in self._probes if p.ready is not None and p.ready.d > fit.d]
+    def _largest_ready_probe(self, min_d: float) -> _Probe | None:
+        """Of the probes that saw a cross larger than ``min_d`` px, the largest one's."""
+        ready = [p for p in self._probes if p.ready is not None and p.ready.d > min_d]
         return max(ready, key=lambda p: p.ready.d if p.ready else 0.0) if ready else None
 
-    def _probe_frame(self, probe: _Probe, crop: np.ndarray, t: float,
-                     index: int) -> Stroke | None:
-        lock = probe.lock
-        v = self._roi_motion(lock, crop)
-        lock.pos += v
-        return lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+    def _commit_probe(self, probe: _Probe, t: float, index: int,
+                      events: list[LVUEvent]) -> None:
+        assert probe.ready is not None
+        self._commit(probe.lock, probe.ready, probe.size, probe.min_n_full, probe.track_id,
+                     "probe", t, index, events)
 
     def _check_probe(self, probe: _Probe, index: int) -> None:
         """Mark ``probe`` ready if its strokes end in a whole cross.
@@ -666,28 +676,19 @@ class MBCDecoder:
         dt = float(np.median(np.diff(ts)))
         return dt if dt > 0 else 1.0 / 30.0
 
-    def _replay(self, lock: _Lock, frames: list[tuple[int, float, np.ndarray]],
-                params: CrossParams | None = None) -> CrossFit | None:
-        """Run the ROI measurement over buffered frames; the cross it finds, if any.
-
-        ``params``: the tolerances the re-measured cross must meet (default: relaxed
-        lengths, for a cross the search already validated).
-        """
+    def _replay(self, lock: _Lock, frames: list[tuple[int, float, np.ndarray]]
+                ) -> CrossFit | None:
+        """Run the ROI measurement over buffered frames; the cross it finds, if any."""
         strokes: list[Stroke] = []
         x0, y0, x1, y1 = lock.box
         for index, t, g in frames:
-            v = self._roi_motion(lock, g[y0:y1, x0:x1])
-            lock.pos += v
-            s = lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+            s = self._window_step(lock, g[y0:y1, x0:x1], t, index)[1]
             if s is not None:
                 strokes.append(s)
         s = lock.detector.flush()
         if s is not None:
             strokes.append(s)
-        # The search already validated this cross: here only its full-resolution lengths are
-        # wanted, so the shape tolerances are relaxed (not the directions).
-        relaxed = params or replace(self._cross_params, length_tolerance=0.7,
-                                    max_residual=0.5, min_straightness=0.6)
+        relaxed = self._replay_params
         # Down to as few strokes as the search accepts (its first ones missed).
         fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
         for k in range(len(strokes), fewest - 1, -1):
@@ -695,6 +696,14 @@ class MBCDecoder:
             if fit is not None:
                 return fit
         return None
+
+    def _window_step(self, lock: _Lock, crop: np.ndarray, t: float, index: int
+                     ) -> tuple[np.ndarray, Stroke | None]:
+        """Measure one window frame into ``lock``: the sender's flow, and the stroke it
+        ended, if any (the same for a replay, a probe and a session)."""
+        v = self._roi_motion(lock, crop)
+        lock.pos += v
+        return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
     def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True) -> np.ndarray:
         """Mean flow (full-resolution px/frame) of the sender's blob in the window, or zero.
@@ -729,11 +738,9 @@ class MBCDecoder:
         lock = self._lock
         assert lock is not None
         self.frames_roi += 1
-        v = self._roi_motion(lock, crop)
+        v, stroke = self._window_step(lock, crop, t, index)
         if v[0] or v[1]:
             lock.last_motion_t = t
-        lock.pos += v
-        stroke = lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
         if stroke is not None:
             lock.last_motion_t = t
             self._on_stroke(stroke, events)
@@ -787,16 +794,19 @@ class MBCDecoder:
             inward = r1 < c.lead_out_radius and r0 >= c.lead_out_radius
             # The lead-out is straight; an arc of 3 LVU or more is visibly curved (chord /
             # path <= 0.91), so a curved stroke that drifted inwards is still an arc.
-            if inward and (s.straightness >= 0.93 or not self._reanchor(lock, s, 0.75)):
+            if inward and s.straightness < 0.93 and self._reanchor(lock, s, 0.75):
+                self._on_arc(s, events)
+                return
+            if inward:
                 if self._is_lead_out(lock, s):
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
-            elif not inward and float(np.max(np.abs(r - 1.0))) <= tol:
+            elif float(np.max(np.abs(r - 1.0))) <= tol:
                 self._snap(lock)
                 self._on_arc(s, events)
                 return
-            elif inward or self._reanchor(lock, s):
+            elif self._reanchor(lock, s):
                 self._on_arc(s, events)
                 return
             # The sender is still on the circle: one misread stroke must not throw every
@@ -806,13 +816,7 @@ class MBCDecoder:
             return
         lock.closing.append(s)
         self._record("cross", s)
-        # After the lead-out nothing but the closing cross may come, so its last three
-        # strokes (up, right, left: they end it, and occur nowhere else in it) are enough:
-        # a passer-by often spoils the first ones, and at 5 m a short stroke may not show
-        # (the stroke length must still agree with the opening cross).
-        relaxed = replace(self._cross_params, length_tolerance=0.6, max_residual=0.5,
-                          min_straightness=0.6, max_missing_first=4)
-        fit = match_cross(lock.closing, relaxed)
+        fit = match_cross(lock.closing, self._closing_params)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None
         if fit is not None:

@@ -182,10 +182,7 @@ class ShiftDetector:
         rho = path_length(pts, self.p.rho_step)
         if rho < self.p.min_rho:
             return None
-        d = pts[-1] - pts[0]
-        return Stroke(frame_start=self._f0, frame_end=self._f1, t_start=self._t0,
-                      t_end=self._t1, rho=rho, dx=float(d[0]), dy=float(d[1]), points=pts,
-                      end="peek")
+        return stroke_from_points(pts, self._f0, self._f1, self._t0, self._t1, rho, "peek")
 
     def flush(self) -> Stroke | None:
         """End of stream: the stroke in progress, if long enough."""
@@ -200,9 +197,15 @@ class ShiftDetector:
         self._reset_stroke()
         if rho < self.p.min_rho:
             return None
-        d = pts[-1] - pts[0]
-        return Stroke(frame_start=f0, frame_end=f1, t_start=t0, t_end=t1, rho=rho,
-                      dx=float(d[0]), dy=float(d[1]), points=pts, end=why)
+        return stroke_from_points(pts, f0, f1, t0, t1, rho, why)
+
+
+def stroke_from_points(pts: np.ndarray, frame_start: int, frame_end: int, t_start: float,
+                       t_end: float, rho: float, end: str) -> Stroke:
+    """A :class:`Stroke` over ``pts`` (its net displacement taken from them)."""
+    d = pts[-1] - pts[0]
+    return Stroke(frame_start=frame_start, frame_end=frame_end, t_start=t_start, t_end=t_end,
+                  rho=rho, dx=float(d[0]), dy=float(d[1]), points=pts, end=end)
 
 
 def path_length(pts: np.ndarray, step: int) -> float:
@@ -235,13 +238,10 @@ def split_stroke(s: Stroke, k: int, step: int) -> tuple[Stroke, Stroke]:
                 s.frame_end - 1)
     t_cut = s.t_start + frac * (s.t_end - s.t_start)
     a_pts, b_pts = s.points[:k + 1], s.points[k:]
-    da, db = a_pts[-1] - a_pts[0], b_pts[-1] - b_pts[0]
-    a = Stroke(frame_start=s.frame_start, frame_end=f_cut, t_start=s.t_start, t_end=t_cut,
-               rho=path_length(a_pts, step), dx=float(da[0]), dy=float(da[1]), points=a_pts,
-               end="shift")
-    b = Stroke(frame_start=f_cut + 1, frame_end=s.frame_end, t_start=t_cut, t_end=s.t_end,
-               rho=path_length(b_pts, step), dx=float(db[0]), dy=float(db[1]), points=b_pts,
-               end=s.end)
+    a = stroke_from_points(a_pts, s.frame_start, f_cut, s.t_start, t_cut,
+                           path_length(a_pts, step), "shift")
+    b = stroke_from_points(b_pts, f_cut + 1, s.frame_end, t_cut, s.t_end,
+                           path_length(b_pts, step), s.end)
     return a, b
 
 
@@ -258,11 +258,8 @@ def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,
     if (a.dx * b.dx + a.dy * b.dy) / (a.chord * b.chord) < cos_tolerance:
         return None
     bridge = float(np.hypot(*(b.start - a.stop)))
-    pts = np.vstack([a.points, b.points])
-    d = pts[-1] - pts[0]
-    return Stroke(frame_start=a.frame_start, frame_end=b.frame_end, t_start=a.t_start,
-                  t_end=b.t_end, rho=a.rho + bridge + b.rho, dx=float(d[0]), dy=float(d[1]),
-                  points=pts, end=b.end)
+    return stroke_from_points(np.vstack([a.points, b.points]), a.frame_start, b.frame_end,
+                              a.t_start, b.t_end, a.rho + bridge + b.rho, b.end)
 
 
 def concat_strokes(a: Stroke, b: Stroke, step: int) -> Stroke:
@@ -272,7 +269,5 @@ def concat_strokes(a: Stroke, b: Stroke, step: int) -> Stroke:
     a few frames) when the protocol says what the whole must be: the lead-in.
     """
     pts = np.vstack([a.points, b.points])
-    d = pts[-1] - pts[0]
-    return Stroke(frame_start=a.frame_start, frame_end=b.frame_end, t_start=a.t_start,
-                  t_end=b.t_end, rho=path_length(pts, step), dx=float(d[0]), dy=float(d[1]),
-                  points=pts, end=b.end)
+    return stroke_from_points(pts, a.frame_start, b.frame_end, a.t_start, b.t_end,
+                              path_length(pts, step), b.end)
