@@ -388,19 +388,20 @@ class MBCDecoder:
         frame is not worth cropping.
         """
         h, w = small.shape[:2]
-        x, y, bw, bh = cv2.boundingRect(gate)
-        if bw == 0 or bh == 0:
-            self._search_out.fill(0.0)
-            return self._search_out
         pad = self.cfg.search_crop_pad
+        if pad < 0:
+            return self._search_flow.compute(prev, small)
+        x, y, bw, bh = cv2.boundingRect(gate)
         x0, y0 = max(0, x - pad), max(0, y - pad)
         x1, y1 = min(w, x + bw + pad), min(h, y + bh + pad)
-        if (x1 - x0) * (y1 - y0) > 0.6 * w * h or pad < 0:
+        if (x1 - x0) * (y1 - y0) > 0.6 * w * h:
             return self._search_flow.compute(prev, small)
         if self._search_out.shape[:2] != (h, w):
             self._search_out = np.zeros((h, w, 2), np.float32)
         else:
             self._search_out.fill(0.0)
+        if bw == 0 or bh == 0:  # nothing changed: no flow anywhere
+            return self._search_out
         self._search_out[y0:y1, x0:x1] = self._search_crop_flow.compute(
             np.ascontiguousarray(prev[y0:y1, x0:x1]),
             np.ascontiguousarray(small[y0:y1, x0:x1]))

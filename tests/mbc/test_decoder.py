@@ -132,3 +132,16 @@ def test_overlay_draws_the_flow_and_contours_in_the_window() -> None:
     contour = np.all(window == (0, 255, 0), axis=1)
     arrows = np.all(window == (255, 200, 0), axis=1)
     assert contour.sum() > 10 and arrows.sum() > 3
+
+
+def test_a_still_view_gives_a_zero_flow_field_of_the_search_size() -> None:
+    # No pixel changes: the search's change-box crop has nothing to cover. Its flow field
+    # must still be the search image's size (the overlay draws it), and all zero.
+    dec = MBCDecoder()
+    frame = np.full((480, 640), 100, np.uint8)
+    for i in range(8):
+        assert dec.process(frame, i / 30.0, i) == []
+    flow = dec._flow_vis
+    assert flow is not None and flow.shape == (240, 320, 2) and not flow.any()
+    out = dec.annotate(frame)
+    assert out.shape == (480, 640, 3)
