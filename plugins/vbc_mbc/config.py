@@ -107,6 +107,9 @@ class MBCDecoderConfig:
     #: A probe that saw a cross waits this many frames for a larger one (the elbow's cross
     #: at 1 m ends a frame or two before the tool's); less than the dwell before the lead-in.
     probe_wait_frames: int = 3
+    #: A probe's window is this many stroke lengths larger on every side: its centre comes
+    #: from two search strokes, measured at half resolution (at 5 m, ~1 d off).
+    probe_slack: float = 1.0
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
@@ -115,6 +118,10 @@ class MBCDecoderConfig:
     #: measured cross) is not the sender: the protocol caps the TCP at 0.25 m/s, people
     #: walking behind it move faster. 0 disables the cap.
     max_sender_speed: float = 0.32
+    #: Inside the window, pixels within this many working pixels of flow faster than the
+    #: cap are left out too: DIS smears a passer-by's flow over its edges, where it reads
+    #: slower than the passer-by but is no sender's. 0 disables it.
+    intruder_margin: int = 2
     # -- the communication window
     #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent
     #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever
@@ -169,6 +176,8 @@ class MBCDecoderConfig:
             raise DecoderConfigError("search_frame_step must be in [1, 4]")
         if self.probe_wait_frames < 0:
             raise DecoderConfigError("probe_wait_frames must be >= 0")
+        if self.intruder_margin < 0 or self.probe_slack < 0:
+            raise DecoderConfigError("intruder_margin and probe_slack must be >= 0")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

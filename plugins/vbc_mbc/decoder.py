@@ -213,6 +213,10 @@ class MBCDecoder:
         self._closing_params = replace(self._cross_params, length_tolerance=0.6,
                                        max_residual=0.5, min_straightness=0.6,
                                        max_missing_first=4)
+        m = c.intruder_margin
+        self._intruder_kernel = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2)
+                                 if m > 0 else None)
+        self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -545,7 +549,7 @@ class MBCDecoder:
         per_stroke = (last[-1].t_end - last[0].t_start) / k
         size = math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi) / c.search_scale
         min_n_full = self._min_n_full(tr)
-        lock = self._make_lock(tr.id, centre, d, size)
+        lock = self._make_lock(tr.id, centre, d, size, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])
         lock.min_n = int(min_n_full * lock.sx * lock.sy)
         probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
@@ -633,11 +637,14 @@ class MBCDecoder:
             b = cv2.GaussianBlur(b, (0, 0), c.pre_blur)
         return estimate_noise(a, b)
 
-    def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float) -> _Lock:
+    def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float,
+                   slack: float = 0.0) -> _Lock:
+        """A window on the circle around ``centre``; ``slack`` px more on every side where
+        the centre is uncertain (a probe's, from two search strokes)."""
         c = self.cfg
         h, w = self._shape or (0, 0)
         radius = roi_radius(d, c.alpha)
-        half = radius * (1.0 + c.roi_margin) + max(4.0, c.roi_pad * size)
+        half = radius * (1.0 + c.roi_margin) + max(4.0, c.roi_pad * size) + slack
         x0 = int(max(0, math.floor(centre[0] - half)))
         y0 = int(max(0, math.floor(centre[1] - half)))
         x1 = int(min(w, math.ceil(centre[0] + half)))
@@ -706,6 +713,18 @@ class MBCDecoder:
         lock.pos += v
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
+    def _drop_intruders(self, flow: np.ndarray, gate: np.ndarray, max_v: float) -> np.ndarray:
+        """``gate`` without the pixels near flow faster than a sender (a passer-by and the
+        rim DIS smears around it, which reads slower than the passer-by)."""
+        mag = cv2.magnitude(flow[..., 0], flow[..., 1])
+        fast = cv2.bitwise_and((mag >= max_v).view(np.uint8), gate)
+        if not cv2.countNonZero(fast):
+            return gate
+        # A passer-by is a region; isolated fast specks are noise (dim light, at 5 m).
+        fast = cv2.morphologyEx(fast, cv2.MORPH_OPEN, self._speck_kernel)
+        near = cv2.dilate(fast, self._intruder_kernel)
+        return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
+
     def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True) -> np.ndarray:
         """Mean flow (full-resolution px/frame) of the sender's blob in the window, or zero.
 
@@ -724,6 +743,8 @@ class MBCDecoder:
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
+        if lock.max_v is not None and self._intruder_kernel is not None:
+            gate = self._drop_intruders(flow, gate, lock.max_v)
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
         if not blobs:
             return np.zeros(2)
@@ -794,11 +815,14 @@ class MBCDecoder:
         if lock.phase == "symbols":
             inward = r1 < c.lead_out_radius and r0 >= c.lead_out_radius
             # The lead-out is straight; an arc of 3 LVU or more is visibly curved (chord /
-            # path <= 0.91), so a curved stroke that drifted inwards is still an arc.
-            if inward and s.straightness < 0.93 and self._reanchor(lock, s, 0.75):
+            # path <= 0.91), so a curved stroke that drifted inwards is still an arc. And no
+            # session ends before its first symbol: then it is an arc however straight.
+            first = not lock.marks
+            if (inward and (s.straightness < 0.93 or first)
+                    and self._reanchor(lock, s, 0.75)):
                 self._on_arc(s, events)
                 return
-            if inward:
+            if inward and not first:
                 if self._is_lead_out(lock, s):
                     lock.phase = "closing"
                     self._record("lead_out", s)

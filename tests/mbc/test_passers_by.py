@@ -12,7 +12,7 @@ from vbc_mbc.shifts import Stroke
 from vbc_mbc.toggle import CROSS_DIRECTIONS
 from vbc_sim.render import Scene
 
-from vbc_core.lvu import Toggle
+from vbc_core.lvu import Symbol, Toggle
 
 D = 12.0  # cross stroke d (px): circle radius 36 px, one LVU 18 px
 
@@ -133,12 +133,33 @@ def test_a_short_inward_stroke_is_not_the_lead_out() -> None:
     dec, lock = _locked("symbols")
     events: list = []
     r = lock.radius
+    lock.marks.append((np.array([r, 0.0]), lock.unit))  # one symbol already read
     # From the circle 0.45 R inwards: ends inside lead_out_radius but far from the top tip.
     dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.55 * r, 0.0]), 0), events)
     assert lock.phase == "symbols" and [x["kind"] for x in dec.trace()] == ["junk"]
     # The real lead-out: from the circle to the cross's top tip (0, -d).
     dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.0, -D]), 20), events)
     assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"
+
+
+def test_no_lead_out_before_the_first_symbol() -> None:
+    # Measured at 5 m (M07): the first arc (3 LVU) after the lead-in, its vertical flow
+    # read at about half, ended inside lead_out_radius near the cross's top tip, straight
+    # enough (0.94) to pass for the lead-out. No session ends before its first symbol.
+    dec, lock = _locked("symbols")
+    r = lock.radius
+    measured = np.array([[11.1, 0.4], [10.7, -0.6], [10.2, -1.9], [9.3, -2.8], [8.1, -3.7],
+                         [6.9, -4.5], [5.4, -5.2], [3.7, -5.6], [2.1, -6.0], [0.4, -6.4],
+                         [-1.2, -6.6]])
+    pts = measured * (r / 11.2)
+    d = pts[-1] - pts[0]
+    s = Stroke(frame_start=0, frame_end=31, t_start=0.0, t_end=31 / 30,
+               rho=float(np.hypot(*d)) / 0.94, dx=float(d[0]), dy=float(d[1]), points=pts)
+    assert np.hypot(*pts[-1]) < 0.62 * r and dec._is_lead_out(lock, s)
+    events: list = []
+    dec._on_stroke(s, events)
+    assert lock.phase == "symbols" and [type(e) for e in events] == [Symbol]
+    assert dec.trace()[-1]["kind"] == "arc"
 
 
 def _arc(centre: np.ndarray, radius: float, a0: float, sweep: float, f: int) -> Stroke:
@@ -194,3 +215,23 @@ def test_a_curved_stroke_drifting_inwards_is_an_arc_not_the_lead_out() -> None:
     start = lock.pos.copy()
     dec._on_stroke(_line(start, np.array([0.0, -D]), 40), events)
     assert lock.phase == "closing"
+
+
+def test_the_rim_of_a_fast_passer_by_is_left_out_of_the_window() -> None:
+    """DIS smears a passer-by's flow over its edge, slower than the passer-by itself: below
+    the sender's speed cap. Pixels within intruder_margin of the fast region go; the sender
+    and isolated fast specks (noise) stay."""
+    dec = MBCDecoder(MBCDecoderConfig(intruder_margin=2))
+    flow = np.zeros((40, 40, 2), np.float32)
+    flow[5:35, 25:40, 0] = 3.0   # a person walking right, 3 px/frame
+    flow[5:35, 23:25, 0] = 0.6   # its smeared rim, under the 1 px/frame cap
+    flow[18:22, 8:12, 1] = 0.5   # the sender, moving down
+    flow[2, 2, 0] = 2.0          # a noise speck, fast
+    gate = (np.hypot(flow[..., 0], flow[..., 1]) > 0).astype(np.uint8)
+    kept = dec._drop_intruders(flow, gate, 1.0)
+    assert kept[18:22, 8:12].all()                  # the sender
+    assert not kept[5:35, 23:25].any()              # the rim
+    assert kept[2, 2] == 1                          # a speck is not a passer-by
+    # Off: the gate is untouched.
+    off = MBCDecoder(MBCDecoderConfig(intruder_margin=0))
+    assert off._intruder_kernel is None
