@@ -146,6 +146,10 @@ class MBCDecoderConfig:
     #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at
     #: the lock are noise (a dwelling sender must read as still).
     min_blob_fraction: float = 0.1
+    #: An arc shorter than this (LVU) is held back: if the next arc runs the same way round
+    #: the circle within ``piece_gap`` s, the two are one symbol a false stop cut. 0: off.
+    piece_lvu: float = 0.65
+    piece_gap: float = 0.35
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
     #: No motion for this long (s) in a session: the sender is lost.

@@ -35,6 +35,7 @@ from .shifts import (
     concat_strokes,
     join_collinear,
     path_length,
+    split_corner,
     split_stroke,
 )
 from .toggle import (
@@ -87,6 +88,13 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     if not 1 <= k <= n - 2 or path_length(points[k:], step) < min_arc:
         return None
     return k
+
+
+def _sense(s: Stroke) -> int:
+    """Which way ``s`` runs round the window's centre: +1, -1 (image axes), 0 radially."""
+    a, b = s.start, s.stop
+    z = float(a[0] * b[1] - a[1] * b[0])
+    return (z > 0) - (z < 0)
 
 
 def fit_circle(points: np.ndarray, radius: float, max_rms: float = 0.1) -> np.ndarray | None:
@@ -164,6 +172,8 @@ class _Lock:
     closing: list[Stroke] = field(default_factory=list)
     #: The lead-in's pieces so far, when a false stop cut it short of the circle.
     lead_in_part: Stroke | None = None
+    #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
+    piece: Stroke | None = None
     lead_in_pieces: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
 
@@ -264,6 +274,7 @@ class MBCDecoder:
             if stroke is not None:
                 self._on_stroke(stroke, events)
         if self._lock is not None:
+            self._flush_piece(events)
             events.append(SignalLost("stream ended during a session", t=self._last_t,
                                      channel=CHANNEL))
             self._release()
@@ -563,7 +574,7 @@ class MBCDecoder:
             if ft >= t_first:
                 stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
                 if stroke is not None:
-                    probe.strokes.append(stroke)
+                    probe.strokes += split_corner(stroke, self._shift_params.rho_step)
         self._probes.append(probe)
         self._check_probe(probe, self._buffer[-1][0])
 
@@ -578,7 +589,7 @@ class MBCDecoder:
             x0, y0, x1, y1 = probe.lock.box
             stroke = self._window_step(probe.lock, grey[y0:y1, x0:x1], t, index)[1]
             if stroke is not None and probe.ready is None:
-                probe.strokes.append(stroke)
+                probe.strokes += split_corner(stroke, self._shift_params.rho_step)
                 self._check_probe(probe, index)
         first_ready = min((p.ready_index for p in self._probes if p.ready is not None),
                           default=None)
@@ -689,13 +700,14 @@ class MBCDecoder:
         """Run the ROI measurement over buffered frames; the cross it finds, if any."""
         strokes: list[Stroke] = []
         x0, y0, x1, y1 = lock.box
+        step = self._shift_params.rho_step
         for index, t, g in frames:
             s = self._window_step(lock, g[y0:y1, x0:x1], t, index)[1]
             if s is not None:
-                strokes.append(s)
+                strokes += split_corner(s, step)
         s = lock.detector.flush()
         if s is not None:
-            strokes.append(s)
+            strokes += split_corner(s, step)
         relaxed = self._replay_params
         # Down to as few strokes as the search accepts (its first ones missed).
         fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
@@ -767,6 +779,7 @@ class MBCDecoder:
             lock.last_motion_t = t
             self._on_stroke(stroke, events)
         if self._lock is not None and t - self._lock.last_motion_t > self.cfg.lost_timeout:
+            self._flush_piece(events)
             events.append(SignalLost("sender stopped moving or left the view", t=t,
                                      frame=index, channel=CHANNEL))
             self._release()
@@ -824,6 +837,7 @@ class MBCDecoder:
                 return
             if inward and not first:
                 if self._is_lead_out(lock, s):
+                    self._flush_piece(events)
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
@@ -839,8 +853,9 @@ class MBCDecoder:
             self._snap(lock)
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
-        lock.closing.append(s)
-        self._record("cross", s)
+        for piece in split_corner(s, self._shift_params.rho_step):
+            lock.closing.append(piece)
+            self._record("cross", piece)
         fit = match_cross(lock.closing, self._closing_params)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None
@@ -875,14 +890,47 @@ class MBCDecoder:
 
     def _is_lead_out(self, lock: _Lock, s: Stroke) -> bool:
         """Whether ``s`` (ending inside ``lead_out_radius``) is the lead-out, straight from
-        the circle to the cross's top tip (0, -d): at least R - d long. A bit of an arc
-        that a passer-by bent inwards is not."""
+        the circle to the cross's top tip (0, -d): it ends near that tip and covers most of
+        the way there (measured: 0.72 of it at 4 m in dim light with the LED masked). A bit
+        of an arc that a passer-by bent inwards is not."""
         top = np.array([0.0, -lock.d])
-        return (s.rho >= 0.5 * lock.radius
+        way = float(np.hypot(*(s.start - top)))
+        return (s.rho >= 0.6 * way
                 and float(np.hypot(*(s.stop - top))) <= 0.6 * lock.radius)
 
     def _on_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
-        """An arc is a Symbol: rho / LVU rounded, with a soft confidence."""
+        """An arc is a Symbol: rho / LVU rounded, with a soft confidence.
+
+        The sender reverses at every symbol, so two arcs running the same way round the
+        circle, one after the other, are one symbol that a false stop cut (the LED's
+        flicker masked, a passer-by): an arc shorter than ``piece_lvu`` is held back and
+        joined with the next if that runs the same way within ``piece_gap`` seconds.
+        """
+        lock = self._lock
+        assert lock is not None
+        c = self.cfg
+        piece, lock.piece = lock.piece, None
+        if piece is not None:
+            if (_sense(piece) == _sense(s) != 0
+                    and s.t_start - piece.t_end <= c.piece_gap):
+                log.info("arc at frame %d joined with the piece before it (%.2f LVU): "
+                         "both run the same way round", s.frame_start, piece.rho / lock.unit)
+                s = concat_strokes(piece, s, self._shift_params.rho_step)
+            else:
+                self._emit_arc(piece, events)
+        if s.rho < c.piece_lvu * lock.unit:
+            lock.piece = s
+            return
+        self._emit_arc(s, events)
+
+    def _flush_piece(self, events: list[LVUEvent]) -> None:
+        """A held-back short arc that nothing joined is a symbol of its own."""
+        lock = self._lock
+        if lock is not None and lock.piece is not None:
+            piece, lock.piece = lock.piece, None
+            self._emit_arc(piece, events)
+
+    def _emit_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
         lock = self._lock
         assert lock is not None
         raw = s.rho / lock.unit
@@ -921,6 +969,7 @@ class MBCDecoder:
     def _junk(self, s: Stroke, events: list[LVUEvent], why: str) -> None:
         lock = self._lock
         assert lock is not None
+        self._flush_piece(events)
         lock.junk += 1
         self._record("junk", s)
         log.debug("junk stroke at frame %d: %s", s.frame_end, why)

@@ -245,6 +245,34 @@ def split_stroke(s: Stroke, k: int, step: int) -> tuple[Stroke, Stroke]:
     return a, b
 
 
+def split_corner(s: Stroke, step: int, max_straightness: float = 0.85,
+                 min_piece_straightness: float = 0.9) -> list[Stroke]:
+    """``s`` cut at its corner if it is two straight strokes at an angle, else ``[s]``.
+
+    The cross's corners are right angles at exactly the seeds' T_theta, and the arm slows
+    into them, so a corner may show neither a stop nor a shift (measured at 2 m with the
+    LED masked: up and right read as one 19 px stroke of straightness 0.73). The corner
+    is the point farthest from the chord; both pieces must be straight and turn by
+    60-120 degrees. Only for the cross, whose strokes are straight by protocol.
+    """
+    n = len(s.points)
+    if s.straightness > max_straightness or n < 5 or s.chord <= 0:
+        return [s]
+    a, b = s.points[0], s.points[-1]
+    u = (b - a) / s.chord
+    off = np.abs((s.points[:, 0] - a[0]) * u[1] - (s.points[:, 1] - a[1]) * u[0])
+    k = int(np.argmax(off[1:-1])) + 1
+    if not 2 <= k <= n - 3:
+        return [s]
+    first, second = split_stroke(s, k, step)
+    if min(first.straightness, second.straightness) < min_piece_straightness:
+        return [s]
+    cos = (first.dx * second.dx + first.dy * second.dy) / (first.chord * second.chord)
+    if abs(cos) > 0.5:
+        return [s]
+    return [first, second]
+
+
 def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,
                    cos_tolerance: float = math.cos(math.radians(30.0))) -> Stroke | None:
     """``a`` and ``b`` as one stroke if ``b`` continues ``a`` in the same direction.

@@ -235,3 +235,51 @@ def test_the_rim_of_a_fast_passer_by_is_left_out_of_the_window() -> None:
     # Off: the gate is untouched.
     off = MBCDecoder(MBCDecoderConfig(intruder_margin=0))
     assert off._intruder_kernel is None
+
+
+def test_a_symbol_cut_by_a_false_stop_is_joined_but_a_reversal_is_not() -> None:
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    events: list = []
+    # 2 LVU counter-clockwise (image axes), cut after 0.45 LVU by a false stop.
+    a0, a1, a2 = 0.2, 0.2 + 0.45 * unit / r, 0.2 + 2.0 * unit / r
+    dec._on_stroke(_arc(np.zeros(2), r, a0, a1 - a0, 0), events)
+    assert events == []  # held back: it may be a piece
+    dec._on_stroke(_arc(np.zeros(2), r, a1, a2 - a1, 32), events)
+    assert [e.lvu for e in events] == [2]
+    # The next symbol reverses: a short one is still a symbol of its own.
+    dec._on_stroke(_arc(np.zeros(2), r, a2, -0.5 * unit / r, 64), events)
+    assert [e.lvu for e in events] == [2]
+    dec._on_stroke(_arc(np.zeros(2), r, a2 - 0.5 * unit / r, 1.0 * unit / r, 96), events)
+    assert [e.lvu for e in events] == [2, 1, 1]
+
+
+def test_a_held_piece_is_not_lost_at_the_lead_out_or_the_end() -> None:
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    lock.marks.append((np.array([r, 0.0]), unit))
+    events: list = []
+    dec._on_stroke(_arc(np.zeros(2), r, -1.2, 0.5 * unit / r, 0), events)
+    assert events == []
+    dec._on_stroke(_line(lock.pos * 0 + r * np.array([np.cos(-1.2 + 0.5 * unit / r),
+                                                      np.sin(-1.2 + 0.5 * unit / r)]),
+                         np.array([0.0, -D]), 40), events)
+    assert [type(e) for e in events] == [Symbol] and lock.phase == "closing"
+    dec2, lock2 = _locked("symbols")
+    dec2._on_stroke(_arc(np.zeros(2), lock2.radius, 0.0, 0.5 * lock2.unit / lock2.radius, 0),
+                    [])
+    assert [type(e).__name__ for e in dec2.finish()] == ["Symbol", "SignalLost"]
+
+
+def test_a_lead_out_read_short_is_still_the_lead_out() -> None:
+    # Measured at 4 m, dim, LED masked: the lead-out from the circle's top read 0.72 of
+    # the way to the cross's top tip (6.8 px of 9.6, R 14.2).
+    dec, lock = _locked("symbols")
+    r = lock.radius
+    lock.marks.append((np.array([0.0, -r]), lock.unit))
+    k = r / 14.2
+    start, stop = np.array([2.6, -13.9]) * k, np.array([1.3, -7.3]) * k
+    s = _line(start, stop, 0)
+    events: list = []
+    dec._on_stroke(s, events)
+    assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"

@@ -6,7 +6,14 @@ import math
 
 import numpy as np
 import pytest
-from vbc_mbc.shifts import ShiftDetector, ShiftParams, join_collinear
+from vbc_mbc.shifts import (
+    ShiftDetector,
+    ShiftParams,
+    join_collinear,
+    path_length,
+    split_corner,
+    stroke_from_points,
+)
 
 
 def _feed(det: ShiftDetector, velocities: list[tuple[float, float]]) -> list:
@@ -119,3 +126,35 @@ def test_peek_shows_the_stroke_in_progress_without_ending_it() -> None:
     # Peeking changed nothing: the stroke goes on and ends as if never looked at.
     rest = _feed(det, _move(0, 1.0, 4))
     assert len(rest) == 1 and rest[0].rho == pytest.approx(10.0)
+
+
+def _polyline(*corners: tuple[float, float], per_leg: int = 8):
+    pts = [np.asarray(corners[0], float)]
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        pts += list(np.linspace(a, b, per_leg + 1)[1:])
+    pts = np.array(pts)
+    return stroke_from_points(pts, 0, len(pts) - 2, 0.0, (len(pts) - 2) / 30.0,
+                              path_length(pts, 1), "stop")
+
+
+def test_a_corner_without_a_stop_is_split_into_its_two_strokes() -> None:
+    # Up then right, no stop between (measured at 2 m with the LED masked: straightness 0.73).
+    s = _polyline((0.0, 0.0), (0.0, -9.0), (9.0, -9.0))
+    assert s.straightness < 0.75
+    up, right = split_corner(s, 1)
+    assert (up.dx, up.dy) == pytest.approx((0.0, -9.0), abs=0.6)
+    assert (right.dx, right.dy) == pytest.approx((9.0, 0.0), abs=0.6)
+    assert up.frame_end < right.frame_start
+    assert up.rho + right.rho == pytest.approx(s.rho, rel=0.01)
+
+
+def test_straight_strokes_arcs_and_reversals_are_not_split() -> None:
+    line = _polyline((0.0, 0.0), (12.0, 0.0))
+    assert split_corner(line, 1) == [line]
+    a = np.linspace(0.0, 2.0, 25)
+    arc = stroke_from_points(np.stack([20 * np.cos(a), 20 * np.sin(a)], 1), 0, 23, 0.0, 0.8,
+                             path_length(np.stack([20 * np.cos(a), 20 * np.sin(a)], 1), 1),
+                             "stop")
+    assert split_corner(arc, 1) == [arc]  # curved all along: no straight pieces
+    back = _polyline((0.0, 0.0), (10.0, 0.0), (2.0, 1.0))
+    assert split_corner(back, 1) == [back]  # a reversal is not a cross corner
