@@ -122,6 +122,11 @@ class MBCDecoderConfig:
     #: cap are left out too: DIS smears a passer-by's flow over its edges, where it reads
     #: slower than the passer-by but is no sender's. 0 disables it.
     intruder_margin: int = 2
+    #: While such a passer-by is in the window (at least ``intruder_min_px`` working pixels
+    #: faster than the cap, specks left out), the sender's blob is measured by the median
+    #: of its pixels' flow ("median") instead of ``measure`` ("peak": as without one).
+    intruder_measure: str = "median"
+    intruder_min_px: int = 40
     # -- the communication window
     #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent
     #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever
@@ -180,8 +185,12 @@ class MBCDecoderConfig:
             raise DecoderConfigError("search_frame_step must be in [1, 4]")
         if self.probe_wait_frames < 0:
             raise DecoderConfigError("probe_wait_frames must be >= 0")
-        if self.intruder_margin < 0 or self.probe_slack < 0:
-            raise DecoderConfigError("intruder_margin and probe_slack must be >= 0")
+        if self.intruder_measure not in ("median", "peak"):
+            raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
+                                     f"{self.intruder_measure!r}")
+        if self.intruder_margin < 0 or self.probe_slack < 0 or self.intruder_min_px < 1:
+            raise DecoderConfigError("intruder_margin and probe_slack must be >= 0, "
+                                     "intruder_min_px >= 1")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

@@ -227,6 +227,7 @@ class MBCDecoder:
         self._intruder_kernel = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2)
                                  if m > 0 else None)
         self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
+        self._intruded = False
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -624,8 +625,11 @@ class MBCDecoder:
         ends a frame or two before the tool's, so a ready probe waits ``probe_wait_frames``
         (shorter than the sender's dwell before the lead-in) for a larger cross.
         """
-        fit = match_cross(probe.strokes, self._cross_params)
+        why: list[str] = []
+        fit = match_cross(probe.strokes, self._cross_params, why=why)
         if fit is None:
+            if len(probe.strokes) >= 5:
+                log.debug("probe on track %d: no cross yet (%s)", probe.track_id, why[0])
             return
         log.info("probe on track %d saw the whole cross (d %.1f px)", probe.track_id, fit.d)
         probe.ready, probe.ready_index = fit, index
@@ -734,6 +738,10 @@ class MBCDecoder:
             return gate
         # A passer-by is a region; isolated fast specks are noise (dim light, at 5 m).
         fast = cv2.morphologyEx(fast, cv2.MORPH_OPEN, self._speck_kernel)
+        n_fast = cv2.countNonZero(fast)
+        if not n_fast:
+            return gate
+        self._intruded = n_fast >= self.cfg.intruder_min_px
         near = cv2.dilate(fast, self._intruder_kernel)
         return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
 
@@ -755,6 +763,7 @@ class MBCDecoder:
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
+        self._intruded = False
         if lock.max_v is not None and self._intruder_kernel is not None:
             gate = self._drop_intruders(flow, gate, lock.max_v)
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
@@ -763,6 +772,12 @@ class MBCDecoder:
         ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
         ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
         best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
+        if self._intruded and self.cfg.intruder_measure == "median":
+            # A passer-by's flow that survived the cap and the margin sits in the blob's
+            # fastest pixels, which "peak" would measure: the median of its pixels resists it.
+            v = flow[lock.blobs.last_labels == best.label]
+            med = np.median(v, axis=0)
+            return np.array([float(med[0]) / lock.sx, float(med[1]) / lock.sy])
         return np.array([best.vx / lock.sx, best.vy / lock.sy])
 
     # -- locked mode --------------------------------------------------------------------

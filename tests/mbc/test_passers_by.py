@@ -283,3 +283,21 @@ def test_a_lead_out_read_short_is_still_the_lead_out() -> None:
     events: list = []
     dec._on_stroke(s, events)
     assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"
+
+
+def test_a_session_with_passers_by_behind_the_window_decodes() -> None:
+    # M05 at 3 m, 2 lanes, seed 7058: one person passes right behind the sender during
+    # the cross (frames ~61-113), another during the symbols (~205-254). The probe's
+    # window sees the cross only once the passer-by's smeared rim is left out and the
+    # sender is measured by its median flow while the passer-by is there; "peak" alone
+    # read no cross (measured).
+    lvus = [3, 2, 1, 1, 1, 1]
+    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=7058)
+    assert any(c.crosses_window and not c.in_front for c in scene.crossings)
+    dec = MBCDecoder()
+    events: list = []
+    for index, t, frame in scene.frames():
+        events += dec.process(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY), t, index)
+    events += dec.finish()
+    assert [type(e).__name__ for e in events] == ["Toggle"] + ["Symbol"] * 6 + ["Toggle"]
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
