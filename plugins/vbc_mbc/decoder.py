@@ -90,6 +90,12 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     return k
 
 
+#: A window is not resampled by less than this: a 0.92 downscale saves nothing, and its
+#: interpolation blurs the sub-pixel motion of a sender at 5 m (measured: the cross's down
+#: and up strokes vanished in dim light).
+_MIN_RESAMPLE = 0.8
+
+
 def _sense(s: Stroke) -> int:
     """Which way ``s`` runs round the window's centre: +1, -1 (image axes), 0 radially."""
     a, b = s.start, s.stop
@@ -614,9 +620,16 @@ class MBCDecoder:
 
     def _commit_probe(self, probe: _Probe, t: float, index: int,
                       events: list[LVUEvent]) -> None:
-        assert probe.ready is not None
-        self._commit(probe.lock, probe.ready, probe.size, probe.min_n_full, probe.track_id,
-                     "probe", t, index, events)
+        """Open the session on ``probe``'s cross, measured in the probe's window.
+
+        (Replaying the cross in a narrower session window was tried: under a passer-by it
+        read the stroke length 28 % short where the probe's own reading was within 20 %.)
+        """
+        fit = probe.ready
+        assert fit is not None
+        lock = probe.lock
+        self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe", t,
+                     index, events)
 
     def _check_probe(self, probe: _Probe, index: int) -> None:
         """Mark ``probe`` ready if its strokes end in a whole cross.
@@ -667,7 +680,7 @@ class MBCDecoder:
         # Working resolution: a circle of more than roi_work_radius px is measured on a
         # downscaled window (flow precision is relative to the circle, the cost is not).
         scale = 1.0
-        if c.roi_work_radius > 0 and radius > c.roi_work_radius:
+        if c.roi_work_radius > 0 and radius > c.roi_work_radius / _MIN_RESAMPLE:
             scale = c.roi_work_radius / radius
         bw, bh = max(1, x1 - x0), max(1, y1 - y0)
         ww, wh = max(8, int(round(bw * scale))), max(8, int(round(bh * scale)))
@@ -719,6 +732,9 @@ class MBCDecoder:
             fit = match_cross(strokes[:k], relaxed)
             if fit is not None:
                 return fit
+        log.debug("replay found no cross in %d strokes: %s", len(strokes),
+                  ", ".join(f"{s.frame_start}-{s.frame_end} ({s.dx:.1f}, {s.dy:.1f})"
+                            for s in strokes))
         return None
 
     def _window_step(self, lock: _Lock, crop: np.ndarray, t: float, index: int

@@ -46,3 +46,19 @@ def test_window_flow_is_reported_in_full_resolution_pixels(work_radius: float) -
     assert abs(float(np.median(moving[:, 0])) - 2.0) < 0.25, moving
     assert np.all(np.abs(moving[:, 0] - 2.0) < 0.7), moving
     assert np.all(np.abs(moving[:, 1]) < 0.5), moving
+
+
+@pytest.mark.parametrize(("d", "resampled"), [(3.7, False), (4.0, False), (4.6, True),
+                                               (18.0, True)])
+def test_a_window_just_over_the_work_radius_is_not_resampled(d: float, resampled: bool
+                                                             ) -> None:
+    # At 5 m (d ~3.7 px, R ~11 px) a 0.9 downscale saved nothing and its interpolation
+    # blurred the sender's sub-pixel motion away (measured in dim light); at 4 m (R ~14 px)
+    # and nearer the window is measured at the working radius.
+    dec = MBCDecoder(MBCDecoderConfig(roi_work_radius=10.0))
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 200.0]), d, 4.0)
+    if resampled:
+        assert lock.sx == pytest.approx(10.0 / roi_radius(d, 1.0 / 3.0), rel=0.05)
+    else:
+        assert lock.sx == 1.0 and lock.sy == 1.0
