@@ -233,7 +233,6 @@ class MBCDecoder:
         self._intruder_kernel = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2)
                                  if m > 0 else None)
         self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
-        self._intruded = False
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -745,21 +744,23 @@ class MBCDecoder:
         lock.pos += v
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
-    def _drop_intruders(self, flow: np.ndarray, gate: np.ndarray, max_v: float) -> np.ndarray:
+    def _drop_intruders(self, flow: np.ndarray, gate: np.ndarray, max_v: float
+                        ) -> tuple[np.ndarray, bool]:
         """``gate`` without the pixels near flow faster than a sender (a passer-by and the
-        rim DIS smears around it, which reads slower than the passer-by)."""
+        rim DIS smears around it, which reads slower than the passer-by), and whether a
+        passer-by is there (at least ``intruder_min_px`` such pixels)."""
         mag = cv2.magnitude(flow[..., 0], flow[..., 1])
         fast = cv2.bitwise_and((mag >= max_v).view(np.uint8), gate)
         if not cv2.countNonZero(fast):
-            return gate
+            return gate, False
         # A passer-by is a region; isolated fast specks are noise (dim light, at 5 m).
         fast = cv2.morphologyEx(fast, cv2.MORPH_OPEN, self._speck_kernel)
         n_fast = cv2.countNonZero(fast)
         if not n_fast:
-            return gate
-        self._intruded = n_fast >= self.cfg.intruder_min_px
+            return gate, False
         near = cv2.dilate(fast, self._intruder_kernel)
-        return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
+        return (cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1)),
+                n_fast >= self.cfg.intruder_min_px)
 
     def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True) -> np.ndarray:
         """Mean flow (full-resolution px/frame) of the sender's blob in the window, or zero.
@@ -779,16 +780,16 @@ class MBCDecoder:
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
-        self._intruded = False
+        intruded = False
         if lock.max_v is not None and self._intruder_kernel is not None:
-            gate = self._drop_intruders(flow, gate, lock.max_v)
+            gate, intruded = self._drop_intruders(flow, gate, lock.max_v)
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
         if not blobs:
             return np.zeros(2)
         ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
         ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
         best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
-        if self._intruded and self.cfg.intruder_measure == "median":
+        if intruded and self.cfg.intruder_measure == "median":
             # A passer-by's flow that survived the cap and the margin sits in the blob's
             # fastest pixels, which "peak" would measure: the median of its pixels resists it.
             v = flow[lock.blobs.last_labels == best.label]
