@@ -155,6 +155,10 @@ class MBCDecoderConfig:
     #: the circle within ``piece_gap`` s, the two are one symbol a false stop cut. 0: off.
     piece_lvu: float = 0.65
     piece_gap: float = 0.35
+    #: Decision-directed calibration: measured LVU = gain * LVU + offset, fitted to the
+    #: session's confidently read arcs; the gain within 1 +- this, the offset within
+    #: 3x this in LVU (0: off).
+    arc_gain_limit: float = 0.1
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
     #: No motion for this long (s) in a session: the sender is lost.
@@ -185,6 +189,9 @@ class MBCDecoderConfig:
             raise DecoderConfigError("search_frame_step must be in [1, 4]")
         if self.probe_wait_frames < 0:
             raise DecoderConfigError("probe_wait_frames must be >= 0")
+        if not 0.0 <= self.arc_gain_limit < 0.5:
+            raise DecoderConfigError(f"arc_gain_limit must be in [0, 0.5), got "
+                                     f"{self.arc_gain_limit}")
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")

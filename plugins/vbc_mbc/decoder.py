@@ -180,6 +180,10 @@ class _Lock:
     lead_in_part: Stroke | None = None
     #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
     piece: Stroke | None = None
+    #: Measured / decoded LVU of recent confident arcs, and the unit's gain from them.
+    ratios: deque = field(default_factory=lambda: deque(maxlen=12))
+    gain: float = 1.0
+    offset: float = 0.0
     lead_in_pieces: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
 
@@ -955,6 +959,21 @@ class MBCDecoder:
             return
         self._emit_arc(s, events)
 
+    def _fit_gain(self, lock: _Lock) -> None:
+        """Refit ``lock.gain`` and ``lock.offset`` to its confidently read arcs."""
+        lim = self.cfg.arc_gain_limit
+        pairs = np.array(lock.ratios, float)
+        n, m = pairs[:, 0], pairs[:, 1]
+        if len(pairs) >= 3 and len(set(n.tolist())) >= 2:
+            gain, offset = np.polyfit(n, m, 1)
+        else:
+            big = n >= 2
+            if big.sum() < 2:
+                return
+            gain, offset = float(np.median(m[big] / n[big])), 0.0
+        lock.gain = float(np.clip(gain, 1.0 - lim, 1.0 + lim))
+        lock.offset = float(np.clip(offset, -3.0 * lim, 3.0 * lim))
+
     def _flush_piece(self, events: list[LVUEvent]) -> None:
         """A held-back short arc that nothing joined is a symbol of its own."""
         lock = self._lock
@@ -963,12 +982,29 @@ class MBCDecoder:
             self._emit_arc(piece, events)
 
     def _emit_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
+        """Emit the Symbol of arc ``s``, in LVU corrected by the session's arcs so far.
+
+        Every symbol is a whole number of LVU, so the arcs already read tell how the unit
+        from the cross is off (decision-directed calibration): the cross's short strokes
+        spend most of their time accelerating, where flow reads differently than at the
+        arcs' cruise speed, and every arc loses a little at its slow ends. Measured: at 3 m
+        dim 4, 2, 2 read 4.31, 2.06, 2.15 and the 11 then read 11.57; at 5 m dim the 1s read
+        0.77 and the 2s 1.80 while 3, 4, 5 read right. So measured LVU = gain * LVU +
+        offset, fitted to the confidently read arcs (once there are three, of two sizes;
+        the gain alone from those of >= 2 LVU before that), within ``arc_gain_limit``
+        (offset within 3x that, in LVU).
+        """
         lock = self._lock
         assert lock is not None
-        raw = s.rho / lock.unit
+        c = self.cfg
+        measured = s.rho / lock.unit
+        raw = (measured - lock.offset) / lock.gain
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
         self._record("arc", s, raw=raw, lvu=lvu)
+        if c.arc_gain_limit > 0 and abs(raw - lvu) <= 0.3:
+            lock.ratios.append((lvu, measured))
+            self._fit_gain(lock)
         lock.marks.append((s.stop.copy(), s.rho))
         events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
                              t_end=s.t_end, frame_start=s.frame_start,
@@ -1022,7 +1058,7 @@ class MBCDecoder:
 
     def _record(self, kind: str, s: Stroke, raw: float | None = None,
                 lvu: int | None = None) -> None:
-        unit = self._lock.unit if self._lock else None
+        unit = self._lock.unit * self._lock.gain if self._lock else None  # offset aside
         self._trace.append({"kind": kind, "frame_start": s.frame_start,
                             "frame_end": s.frame_end, "t_start": s.t_start, "t_end": s.t_end,
                             "rho_px": s.rho, "raw": raw, "lvu": lvu, "unit_px": unit,

@@ -302,3 +302,22 @@ def test_a_session_with_passers_by_behind_the_window_decodes() -> None:
     events += dec.finish()
     assert [type(e).__name__ for e in events] == ["Toggle"] + ["Symbol"] * 6 + ["Toggle"]
     assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+
+
+def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
+    # Measured at 5 m dim: 1s read 0.77, 2s 1.80 while 3, 4, 5 read right; at 3 m the unit
+    # was 7 % small and the 11 read 11.57. Here: measured = 1.07 * LVU - 0.25.
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    events: list = []
+    a, sign = 0.0, 1.0
+    for f, lvu in enumerate([3, 4, 2, 1, 1, 2, 2, 1, 11, 5]):
+        sweep = sign * (1.07 * lvu - 0.25) * unit / r
+        dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
+        a, sign = a + sweep, -sign
+    raws = [e.raw for e in events]
+    assert [e.lvu for e in events] == [3, 4, 2, 1, 1, 2, 2, 1, 11, 5]
+    assert all(abs(x - round(x)) < 0.1 for x in raws[4:])
+    assert lock.gain == pytest.approx(1.07, abs=0.02)
+    off = MBCDecoder(MBCDecoderConfig(arc_gain_limit=0.0))
+    assert off.cfg.arc_gain_limit == 0.0
