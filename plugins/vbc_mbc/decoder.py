@@ -180,8 +180,9 @@ class _Lock:
     lead_in_part: Stroke | None = None
     #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
     piece: Stroke | None = None
-    #: Measured / decoded LVU of recent confident arcs, and the unit's gain from them.
-    ratios: deque = field(default_factory=lambda: deque(maxlen=12))
+    #: (decoded LVU, measured LVU) of recent confidently read arcs, and the line
+    #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
+    readings: deque = field(default_factory=lambda: deque(maxlen=12))
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
@@ -486,15 +487,14 @@ class MBCDecoder:
         # Re-measure the cross at full resolution in the window, like the arcs will be (and
         # with the same noise floor on blob size: without it, a noise speck during a dwell
         # hides the stop between two strokes and the replay merges them).
-        lock = self._make_lock(tr.id, centre_img, fit.d, size)
+        lock = self._make_lock(tr.id, centre_img, fit.d, size, min_n_full)
         lock.pos = np.array([0.0, -fit.d])
-        lock.min_n = int(min_n_full * lock.sx * lock.sy)
         fit2 = self._replay(lock, frames)
         if fit2 is not None:
             self._commit(lock, fit2, size, min_n_full, tr.id, "roi", t, index, events)
         else:
             log.info("cross not re-measured in the ROI; using the search measurement")
-            lock = self._make_lock(tr.id, centre_img, fit.d, size)
+            lock = self._make_lock(tr.id, centre_img, fit.d, size, min_n_full)
             self._commit(lock, fit, size, min_n_full, tr.id, "search", t, index, events,
                          recentre=False)
 
@@ -513,12 +513,11 @@ class MBCDecoder:
         if recentre:
             shift = np.array(fit.centre)
             here = lock.pos - shift
-            lock = self._make_lock(track_id, lock.centre + shift, fit.d, size)
+            lock = self._make_lock(track_id, lock.centre + shift, fit.d, size, min_n_full)
             lock.pos = here
         x0, y0, x1, y1 = lock.box
         for _, _, g in list(self._buffer)[-(c.gate_lag + 1):]:
             self._roi_motion(lock, g[y0:y1, x0:x1], measure=False)
-        lock.min_n = int(min_n_full * lock.sx * lock.sy)
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
@@ -570,9 +569,8 @@ class MBCDecoder:
         per_stroke = (last[-1].t_end - last[0].t_start) / k
         size = math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi) / c.search_scale
         min_n_full = self._min_n_full(tr)
-        lock = self._make_lock(tr.id, centre, d, size, c.probe_slack * d)
+        lock = self._make_lock(tr.id, centre, d, size, min_n_full, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])
-        lock.min_n = int(min_n_full * lock.sx * lock.sy)
         probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
                        t_expire=t + 1.5 * (7 - j - k) * per_stroke + 1.0)
         self.probes_opened += 1
@@ -669,9 +667,10 @@ class MBCDecoder:
         return estimate_noise(a, b)
 
     def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float,
-                   slack: float = 0.0) -> _Lock:
+                   min_n_full: float = 0.0, slack: float = 0.0) -> _Lock:
         """A window on the circle around ``centre``; ``slack`` px more on every side where
-        the centre is uncertain (a probe's, from two search strokes)."""
+        the centre is uncertain (a probe's, from two search strokes). Blobs of fewer than
+        ``min_n_full`` full-resolution pixels are noise there."""
         c = self.cfg
         h, w = self._shape or (0, 0)
         radius = roi_radius(d, c.alpha)
@@ -703,7 +702,7 @@ class MBCDecoder:
                      detector=ShiftDetector(replace(self._shift_params,
                                                     min_rho=max(self._shift_params.min_rho,
                                                                 c.min_stroke * d))),
-                     pos=np.zeros(2),
+                     pos=np.zeros(2), min_n=int(min_n_full * sx * sy),
                      gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
                                      noise=self._window_noise(s)))
 
@@ -962,7 +961,7 @@ class MBCDecoder:
     def _fit_gain(self, lock: _Lock) -> None:
         """Refit ``lock.gain`` and ``lock.offset`` to its confidently read arcs."""
         lim = self.cfg.arc_gain_limit
-        pairs = np.array(lock.ratios, float)
+        pairs = np.array(lock.readings, float)
         n, m = pairs[:, 0], pairs[:, 1]
         if len(pairs) >= 3 and len(set(n.tolist())) >= 2:
             gain, offset = np.polyfit(n, m, 1)
@@ -1003,7 +1002,7 @@ class MBCDecoder:
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
         self._record("arc", s, raw=raw, lvu=lvu)
         if c.arc_gain_limit > 0 and abs(raw - lvu) <= 0.3:
-            lock.ratios.append((lvu, measured))
+            lock.readings.append((lvu, measured))
             self._fit_gain(lock)
         lock.marks.append((s.stop.copy(), s.rho))
         events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
@@ -1058,12 +1057,14 @@ class MBCDecoder:
 
     def _record(self, kind: str, s: Stroke, raw: float | None = None,
                 lvu: int | None = None) -> None:
-        unit = self._lock.unit * self._lock.gain if self._lock else None  # offset aside
+        lock = self._lock
+        unit = lock.unit * lock.gain if lock else None
+        # What rho should have been for the LVU it was read as (through the calibration).
+        expected = ((lock.gain * lvu + lock.offset) * lock.unit) if lock and lvu else None
         self._trace.append({"kind": kind, "frame_start": s.frame_start,
                             "frame_end": s.frame_end, "t_start": s.t_start, "t_end": s.t_end,
                             "rho_px": s.rho, "raw": raw, "lvu": lvu, "unit_px": unit,
-                            # What rho should have been for the LVU it was read as.
-                            "expected_rho_px": lvu * unit if lvu and unit else None})
+                            "expected_rho_px": expected})
 
     # -- overlay ------------------------------------------------------------------------
 

@@ -319,5 +319,13 @@ def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
     assert [e.lvu for e in events] == [3, 4, 2, 1, 1, 2, 2, 1, 11, 5]
     assert all(abs(x - round(x)) < 0.1 for x in raws[4:])
     assert lock.gain == pytest.approx(1.07, abs=0.02)
-    off = MBCDecoder(MBCDecoderConfig(arc_gain_limit=0.0))
-    assert off.cfg.arc_gain_limit == 0.0
+    # Without the calibration the same arcs misread the 11 (11.52 LVU).
+    dec, lock = _locked("symbols")
+    dec.cfg = MBCDecoderConfig(arc_gain_limit=0.0)
+    events = []
+    a, sign = 0.0, 1.0
+    for f, lvu in enumerate([3, 4, 2, 1, 1, 2, 2, 1, 11, 5]):
+        sweep = sign * (1.07 * lvu - 0.25) * unit / r
+        dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
+        a, sign = a + sweep, -sign
+    assert [e.lvu for e in events][8] == 12
