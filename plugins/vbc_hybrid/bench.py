@@ -82,6 +82,12 @@ class _Clock:
         slot[1] += time.process_time() - c0
         slot[2] += 1
 
+    def add(self, other: _Clock) -> None:
+        """Count another clock's frames and seconds in (a worker process's)."""
+        for mine, theirs in ((self.full, other.full), (self.roi, other.roi)):
+            for j in range(3):
+                mine[j] += theirs[j]
+
     def fps(self) -> dict[str, float | None]:
         def rate(n: float, s: float) -> float | None:
             return round(n / s, 1) if s > 0 and n else None
@@ -100,88 +106,60 @@ def bench(quick: bool = False, out: str | None = None,
           messages: Sequence[tuple[str, Sequence[Any], str]] | None = None,
           progress: bool = False, distances: Sequence[float] | None = None,
           lightings: Sequence[str] | None = None, masks: Sequence[str] = MASK_METHODS,
-          seed: int = 0, max_messages: int | None = None, **_: Any) -> dict:
+          seed: int = 0, max_messages: int | None = None, jobs: int = 1, **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
     ``quick`` keeps the 2 shortest messages at 1, 3 and 5 m. ``messages`` are
-    ``(name, lvus, text)``; ``max_messages`` keeps that many of the shortest.
+    ``(name, lvus, text)``; ``max_messages`` keeps that many of the shortest. ``jobs`` > 1
+    renders and decodes that many scenes at once in worker processes, each decoder still on
+    one OpenCV thread (the speed figures are per core as long as ``jobs`` does not exceed
+    the machine's idle cores); the scenes and their seeds do not depend on it.
     """
-    msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
-            for n, lv, tx in (messages or [("R1", [3, 1, 4, 2], ""), ("R2", [2, 5, 1], ""),
-                                           ("R3", [1, 2, 3, 1, 2], "")])]
+    if messages is None:
+        messages = [("R1", [3, 1, 4, 2], ""), ("R2", [2, 5, 1], ""), ("R3", [1, 2, 3, 1, 2], "")]
+    msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx)) for n, lv, tx in messages]
     if not msgs:
         raise HybridBenchError("the benchmark needs at least one message")
+    if int(jobs) < 1:
+        raise HybridBenchError(f"jobs must be >= 1, got {jobs}")
     if quick or max_messages:
         msgs = sorted(msgs, key=lambda m: sum(m[1]))[: (max_messages or 2)]
     dists = tuple(distances or (QUICK_DISTANCES if quick else DISTANCES))
     lights = tuple(lightings or LIGHTINGS)
+    masks = tuple(masks)
+    specs: list[dict[str, Any]] = []
+    for mi, (name, lvus, _text) in enumerate(msgs):
+        for dist in dists:
+            for light in lights:
+                specs.append({"message": name, "distance": dist, "lighting": light,
+                              "seed": seed + 100 * mi + len(specs) + 1, "expected": lvus})
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     started = time.perf_counter()
-    mbc_factory = _mbc_factory()
     clocks = {"mbc": _Clock(), "lbc": _Clock(), **{f"hybrid_{m}": _Clock() for m in masks}}
     stages = {m: {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0} for m in masks}
-    clips: list[dict[str, Any]] = []
+    done: dict[int, dict[str, Any]] = {}
     try:
-        total = len(msgs) * len(dists) * len(lights)
-        k = 0
-        for mi, (name, lvus, _text) in enumerate(msgs):
-            session = encode(lvus)
-            for dist in dists:
-                for light in lights:
-                    k += 1
-                    s = seed + 100 * mi + k
-                    lbc_opts = LBC_BY_LIGHTING.get(light, {})
-                    rec: dict[str, Any] = {"message": name, "distance": dist, "lighting": light,
-                                           "seed": s, "expected": lvus}
-                    # motion alone: the arm, no LED
-                    dec = mbc_factory()
-                    evs: list[Any] = []
-                    for i, t, f in iter_frames(session.trajectory, distance=dist,
-                                               lighting=light, seed=s):
-                        clocks["mbc"].run(dec, f, t, i, evs)
-                    evs += dec.finish()
-                    rec["mbc_alone"] = {"ok": channel_ok(evs, "mbc", lvus),
-                                        "decoded": _decoded(evs, "mbc")}
-                    # light alone: the LED on a still arm
-                    ldec = make_lbc_decoder(**lbc_opts)
-                    evs = []
-                    for i, t, f in iter_hybrid_frames(encode_led(lvus), distance=dist,
-                                                      lighting=light, seed=s):
-                        clocks["lbc"].run(ldec, f, t, i, evs)
-                    evs += ldec.finish()
-                    rec["lbc_alone"] = {"ok": channel_ok(evs, "lbc", lvus),
-                                        "decoded": _decoded(evs, "lbc")}
-                    # hybrid: one pass over the frames, one decoder per mask method
-                    decs = {m: HybridDecoder(fps=30.0, mask=m, mode="redundant", lbc=lbc_opts)
-                            for m in masks}
-                    hev: dict[str, list[Any]] = {m: [] for m in masks}
-                    for i, t, f in iter_hybrid_frames(session, distance=dist, lighting=light,
-                                                      seed=s):
-                        for m, d in decs.items():
-                            clocks[f"hybrid_{m}"].run(d, f, t, i, hev[m])
-                    for m, d in decs.items():
-                        hev[m] += d.finish()
-                        for key in ("lbc", "mask", "mbc", "frames"):
-                            stages[m][key] += d.timing[key]
-                        checks = d.fuser.checks
-                        rec[f"hybrid_{m}"] = {
-                            ch: {"ok": channel_ok(hev[m], ch, lvus),
-                                 "decoded": _decoded(hev[m], ch)}
-                            for ch in ("mbc", "lbc", "hybrid")}
-                        rec[f"hybrid_{m}"]["disagreed"] = any(not c.get("agree") for c in checks)
-                    clips.append(rec)
-                    if progress:
-                        flags = " ".join(
-                            f"{m}:{'M' if rec[f'hybrid_{m}']['mbc']['ok'] else 'm'}"
-                            f"{'L' if rec[f'hybrid_{m}']['lbc']['ok'] else 'l'}"
-                            f"{'F' if rec[f'hybrid_{m}']['hybrid']['ok'] else 'f'}"
-                            for m in masks)
-                        sys.stderr.write(
-                            f"[{k}/{total}] {name} {dist:g} m {light}: mbc alone "
-                            f"{'ok' if rec['mbc_alone']['ok'] else 'WRONG'}, lbc alone "
-                            f"{'ok' if rec['lbc_alone']['ok'] else 'WRONG'}, hybrid {flags}\n")
-                        sys.stderr.flush()
+        for k, rec, clk, stg in _map_scenes(specs, masks, int(jobs)):
+            done[k] = rec
+            for name, c in clk.items():
+                clocks[name].add(c)
+            for m, st in stg.items():
+                for key, v in st.items():
+                    stages[m][key] += v
+            if progress:
+                flags = " ".join(
+                    f"{m}:{'M' if rec[f'hybrid_{m}']['mbc']['ok'] else 'm'}"
+                    f"{'L' if rec[f'hybrid_{m}']['lbc']['ok'] else 'l'}"
+                    f"{'F' if rec[f'hybrid_{m}']['hybrid']['ok'] else 'f'}"
+                    for m in masks)
+                sys.stderr.write(
+                    f"[{len(done)}/{len(specs)}] {rec['message']} {rec['distance']:g} m "
+                    f"{rec['lighting']}: mbc alone "
+                    f"{'ok' if rec['mbc_alone']['ok'] else 'WRONG'}, lbc alone "
+                    f"{'ok' if rec['lbc_alone']['ok'] else 'WRONG'}, hybrid {flags}\n")
+                sys.stderr.flush()
+        clips = [done[k] for k in sorted(done)]
         result = summarise(clips, masks, dists, lights)
         result["speed"] = {name: c.fps() for name, c in clocks.items()}
         result["speed"]["hybrid_stage_ms_per_frame"] = {
@@ -189,7 +167,7 @@ def bench(quick: bool = False, out: str | None = None,
                 for key, v in st.items() if key != "frames"} for m, st in stages.items()}
         result["protocol"] = {"distances_m": list(dists), "lightings": list(lights),
                               "messages": {n: lv for n, lv, _ in msgs}, "fps": 30.0,
-                              "size": [640, 480], "opencv_threads": 1,
+                              "size": [640, 480], "opencv_threads": 1, "jobs": int(jobs),
                               "lbc_by_lighting": LBC_BY_LIGHTING, "quick": quick}
         result["clips"] = clips
         result["wall_seconds"] = round(time.perf_counter() - started, 1)
@@ -198,6 +176,66 @@ def bench(quick: bool = False, out: str | None = None,
     if out:
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
+               ) -> tuple[int, dict[str, Any], dict[str, _Clock], dict[str, dict[str, float]]]:
+    """One message at one distance and lighting: motion alone, light alone, hybrid per mask."""
+    lvus, dist, light, s = spec["expected"], spec["distance"], spec["lighting"], spec["seed"]
+    session = encode(lvus)
+    lbc_opts = LBC_BY_LIGHTING.get(light, {})
+    clocks = {"mbc": _Clock(), "lbc": _Clock(), **{f"hybrid_{m}": _Clock() for m in masks}}
+    stages: dict[str, dict[str, float]] = {}
+    rec: dict[str, Any] = dict(spec)
+    # motion alone: the arm, no LED
+    dec = _mbc_factory()()
+    evs: list[Any] = []
+    for i, t, f in iter_frames(session.trajectory, distance=dist, lighting=light, seed=s):
+        clocks["mbc"].run(dec, f, t, i, evs)
+    evs += dec.finish()
+    rec["mbc_alone"] = {"ok": channel_ok(evs, "mbc", lvus), "decoded": _decoded(evs, "mbc")}
+    # light alone: the LED on a still arm
+    ldec = make_lbc_decoder(**lbc_opts)
+    evs = []
+    for i, t, f in iter_hybrid_frames(encode_led(lvus), distance=dist, lighting=light, seed=s):
+        clocks["lbc"].run(ldec, f, t, i, evs)
+    evs += ldec.finish()
+    rec["lbc_alone"] = {"ok": channel_ok(evs, "lbc", lvus), "decoded": _decoded(evs, "lbc")}
+    # hybrid: one pass over the frames, one decoder per mask method
+    decs = {m: HybridDecoder(fps=30.0, mask=m, mode="redundant", lbc=lbc_opts) for m in masks}
+    hev: dict[str, list[Any]] = {m: [] for m in masks}
+    for i, t, f in iter_hybrid_frames(session, distance=dist, lighting=light, seed=s):
+        for m, d in decs.items():
+            clocks[f"hybrid_{m}"].run(d, f, t, i, hev[m])
+    for m, d in decs.items():
+        hev[m] += d.finish()
+        stages[m] = {key: d.timing[key] for key in ("lbc", "mask", "mbc", "frames")}
+        rec[f"hybrid_{m}"] = {ch: {"ok": channel_ok(hev[m], ch, lvus),
+                                   "decoded": _decoded(hev[m], ch)}
+                              for ch in ("mbc", "lbc", "hybrid")}
+        rec[f"hybrid_{m}"]["disagreed"] = any(not c.get("agree") for c in d.fuser.checks)
+    return k, rec, clocks, stages
+
+
+def _worker_init() -> None:
+    cv2.setNumThreads(1)
+
+
+def _worker_scene(args: tuple) -> tuple:
+    return _one_scene(*args)
+
+
+def _map_scenes(specs: list[dict[str, Any]], masks: Sequence[str], jobs: int) -> Any:
+    """Every scene's results as they finish: in order here, or from ``jobs`` workers."""
+    if jobs <= 1:
+        for k, spec in enumerate(specs):
+            yield _one_scene(k, spec, masks)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(jobs, initializer=_worker_init) as pool:
+        yield from pool.imap_unordered(_worker_scene,
+                                       [(k, sp, tuple(masks)) for k, sp in enumerate(specs)])
 
 
 def summarise(clips: list[dict[str, Any]], masks: Sequence[str], dists: Sequence[float],

@@ -41,6 +41,7 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "min_area": 3,
     "min_color_px": 3,
     "min_core_px": 2,
+    "bloom_px": 2,
     "track_radius": 10.0,
     "window": 32,
     "max_tracks": 32,
@@ -283,6 +284,9 @@ class LbcDecoder:
         self.track_radius = float(opts["track_radius"])
         self.window = int(opts["window"])
         self.max_tracks = int(opts["max_tracks"])
+        self.bloom_px = int(opts["bloom_px"])
+        if self.bloom_px < 1:
+            raise LbcDecodeError(f"bloom_px must be >= 1, got {self.bloom_px}")
         lost = opts["lost_after"]
         self.lost_after = float(lost) if lost else max(2.5 * params.ipi, 1.0)
         if self.lost_after <= params.ipi + params.pulse + params.gap:
@@ -308,6 +312,8 @@ class LbcDecoder:
         self._prev_t: float | None = None
         self._index = -1
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        b = 2 * self.bloom_px + 1
+        self._bloom_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (b, b))
         #: The lights seen in the last frame, rows ``(x, y, core_px)`` in full-frame pixels
         #: (the whole frame in search mode, the window once locked): the hybrid decoder masks
         #: them out of the motion channel's frames without detecting them a second time.
@@ -374,6 +380,15 @@ class LbcDecoder:
             color = (full[y0:y1, x0:x1] if full is not None
                      else self._colour(img[y0:y1, x0:x1], ranges))
             if cv2.countNonZero(color) < self.min_color_px:
+                continue
+            # the LED's bloom touches its core: colour within bloom_px of the blob, not only
+            # further out (a white highlight on a surface of the LED's colour has a pale rim
+            # between them; measured on a red background at 2 m: bolt heads 20 px from the
+            # LED, their colour 3-4 px out, read as the LED lit in its gaps and IPIs)
+            blob = np.zeros_like(color)
+            blob[y - y0:y - y0 + bh, x - x0:x - x0 + bw][clab == k] = 255
+            rim = cv2.dilate(blob, self._bloom_kernel)
+            if cv2.countNonZero(color & rim) < self.min_color_px:
                 continue
             mask = cv2.dilate(color | core[y0:y1, x0:x1], self._kernel)
             _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
