@@ -50,6 +50,7 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "prefer": "lbc",
     "mask_margin_px": 3,
     "fill": "hold",
+    "mark_invalid": True,
     "fft_frames": 8,
     "fft_min_hz": 5.0,
     "fft_min_amplitude": 60.0,
@@ -118,7 +119,7 @@ class HybridDecoder:
             self._masker = BlobMasker(
                 hue_ranges=led.hue_ranges, core_v=int(lbc_opts.get("core_v", 230)),
                 s_min=int(lbc_opts.get("s_min", 60)), v_min=int(lbc_opts.get("v_min", 100)),
-                margin_px=int(o["mask_margin_px"]))
+                margin_px=int(o["mask_margin_px"]), bloom_px=int(lbc_opts.get("bloom_px", 2)))
         elif self.mask_method == "fft":
             self._masker = FlickerMasker(
                 fps=float(fps or 30.0), frames=int(o["fft_frames"]), min_hz=float(o["fft_min_hz"]),
@@ -132,6 +133,12 @@ class HybridDecoder:
         #: Seconds spent per stage (light, mask, motion) and frames seen, for benchmarks.
         self.timing = {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0}
         self.masked_frames = 0
+        #: The pixels painted over in the last frame (None: none), and whether the motion
+        #: decoder is told them (``mark_invalid`` and a decoder whose ``process`` takes
+        #: ``invalid=``): the painted pixels hold an older view of the arm, so the flow
+        #: there and around is no motion of the sender's.
+        self.last_mask: np.ndarray | None = None
+        self._invalid_ok = bool(o["mark_invalid"]) and _takes_invalid(self.mbc)
 
     @property
     def locked(self) -> bool:
@@ -150,6 +157,7 @@ class HybridDecoder:
             mask, boxes = self._masker.find(frame, ahead)
         else:
             mask, boxes = self._masker.find(frame)
+        self.last_mask = mask if boxes else None
         if not boxes:
             if self.fill == "hold":  # the caller may reuse its frame buffer
                 self._prev = frame.copy()
@@ -182,9 +190,10 @@ class HybridDecoder:
             if pending is not None:
                 motion, c2 = self._motion_behind(pending, lights)
         else:
+            self.last_mask = None
             clean = self.suppress(frame) if colour else frame
             c2 = time.perf_counter()
-            motion = [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)]
+            motion = self._motion(clean, t, index)
         c3 = time.perf_counter()
         tm = self.timing
         tm["lbc"] += c1 - c0
@@ -200,9 +209,18 @@ class HybridDecoder:
         frame, t, index, lights = pending
         assert isinstance(self._masker, LightMasker)
         self._masker.update(lights)
+        self.last_mask = None
         clean = self.suppress(frame, ahead)
         c2 = time.perf_counter()
-        return [_tag(e, "mbc") for e in self.mbc.process(clean, t, index)], c2
+        return self._motion(clean, t, index), c2
+
+    def _motion(self, clean: Any, t: float, index: int) -> list[LVUEvent]:
+        """The motion channel on a cleaned frame, told which pixels were painted over."""
+        if self._invalid_ok and self.last_mask is not None:
+            events = self.mbc.process(clean, t, index, invalid=self.last_mask)
+        else:
+            events = self.mbc.process(clean, t, index)
+        return [_tag(e, "mbc") for e in events]
 
     def _fuse(self, events: list[LVUEvent], t: float) -> list[LVUEvent]:
         fused: list[LVUEvent] = []
@@ -237,6 +255,15 @@ class HybridDecoder:
         """The light decoder's drawing over the motion decoder's (when they have one)."""
         out = self.mbc.annotate(frame) if hasattr(self.mbc, "annotate") else frame
         return self.lbc.annotate(out) if hasattr(self.lbc, "annotate") else out
+
+
+def _takes_invalid(decoder: Any) -> bool:
+    import inspect
+
+    try:
+        return "invalid" in inspect.signature(decoder.process).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
 
 
 def _tag(ev: LVUEvent, channel: str) -> LVUEvent:

@@ -65,7 +65,7 @@ class BlobMasker:
     def __init__(self, hue_ranges: tuple[tuple[int, int], ...] = ((0, 12), (168, 179)),
                  core_v: int = 230, s_min: int = 60, v_min: int = 100,
                  max_core_area: int = 600, min_color_px: int = 3, margin_px: int = 3,
-                 max_candidates: int = 6, max_core_side: int = 24) -> None:
+                 max_candidates: int = 6, max_core_side: int = 24, bloom_px: int = 2) -> None:
         if margin_px < 0 or max_core_area < 1:
             raise MaskError("margin_px must be >= 0 and max_core_area >= 1")
         self.hue_ranges, self.core_v, self.s_min, self.v_min = hue_ranges, core_v, s_min, v_min
@@ -74,6 +74,10 @@ class BlobMasker:
         self._kernel = cv2.getStructuringElement(
             cv2.MORPH_ELLIPSE, (2 * self.margin + 1, 2 * self.margin + 1))
         self.max_candidates, self.max_core_side = int(max_candidates), int(max_core_side)
+        if bloom_px < 1:
+            raise MaskError("bloom_px must be >= 1")
+        self._bloom_kernel = cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * int(bloom_px) + 1, 2 * int(bloom_px) + 1))
         self._mask: np.ndarray | None = None
         self._grey = self._core = np.empty((0, 0), np.uint8)
         self._dirty = False
@@ -120,7 +124,17 @@ class BlobMasker:
                 colour |= cv2.inRange(hsv, (lo, self.s_min, self.v_min), (hi, 255, 255))
             if cv2.countNonZero(colour) < self.min_color_px:
                 continue  # white, not the LED's colour
-            region = colour | self._core[y0:y1, x0:x1]
+            # ...and the colour must touch the core: an LED's bloom does, while a white
+            # highlight (a bolt head) on a wall of the LED's colour has a pale rim between
+            # (the light decoder's rule; measured: every frame of a 1 m scene on a red wall
+            # had the arm's bolt heads masked, and the motion channel lost the session)
+            core = self._core[y0:y1, x0:x1]
+            blob = np.zeros_like(core)
+            blob[y - y0:y - y0 + bh, x - x0:x - x0 + bw] = core[y - y0:y - y0 + bh,
+                                                                x - x0:x - x0 + bw]
+            if cv2.countNonZero(colour & cv2.dilate(blob, self._bloom_kernel)) < self.min_color_px:
+                continue
+            region = colour | core
             mask[y0:y1, x0:x1] |= cv2.dilate(region, self._kernel)
             boxes.append((x0, y0, x1, y1))
         self._dirty = bool(boxes)

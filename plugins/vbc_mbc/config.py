@@ -127,6 +127,10 @@ class MBCDecoderConfig:
     #: of its pixels' flow ("median") instead of ``measure`` ("peak": as without one).
     intruder_measure: str = "median"
     intruder_min_px: int = 40
+    #: Pixels a caller marks invalid (``process(..., invalid=mask)``: the hybrid decoder's
+    #: masked LED) are left out of the sender's blob, in the frame and the next one, and so
+    #: are this many working pixels around them (the flow smears over its patch).
+    invalid_margin: int = 1
     # -- the communication window
     #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent
     #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever
@@ -195,9 +199,10 @@ class MBCDecoderConfig:
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")
-        if self.intruder_margin < 0 or self.probe_slack < 0 or self.intruder_min_px < 1:
-            raise DecoderConfigError("intruder_margin and probe_slack must be >= 0, "
-                                     "intruder_min_px >= 1")
+        if (self.intruder_margin < 0 or self.probe_slack < 0 or self.intruder_min_px < 1
+                or self.invalid_margin < 0):
+            raise DecoderConfigError("intruder_margin, invalid_margin and probe_slack must "
+                                     "be >= 0, intruder_min_px >= 1")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

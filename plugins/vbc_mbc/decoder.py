@@ -172,6 +172,8 @@ class _Lock:
     #: Fastest plausible sender flow (px/frame), from the protocol's speed cap and the cross.
     max_v: float | None = None
     prev: np.ndarray | None = None
+    #: The frame ``prev`` came from (its invalid pixels spoil the flow from it as well).
+    prev_index: int | None = None
     phase: str = "lead_in"
     last_motion_t: float = 0.0
     junk: int = 0
@@ -246,8 +248,14 @@ class MBCDecoder:
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
         self._prev_small: np.ndarray | None = None
+        self._prev_search_index: int | None = None
         self._last_t = -math.inf
         self._buffer: deque[tuple[int, float, np.ndarray]] = deque()
+        #: Frame index -> (x0, y0, mask patch): pixels the caller painted over (a masked
+        #: LED), kept while the frame may still be measured (buffered or the last one).
+        self._invalid: dict[int, tuple[int, int, np.ndarray]] = {}
+        self._invalid_kernel = (cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * c.invalid_margin + 1,) * 2) if c.invalid_margin > 0 else None)
         self._lock: _Lock | None = None
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
@@ -261,13 +269,18 @@ class MBCDecoder:
         """Whether a session with a sender is open."""
         return self._lock is not None
 
-    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
+    def process(self, frame: Any, t: float, index: int,
+                invalid: np.ndarray | None = None) -> list[LVUEvent]:
         """Consume one frame; returns the events it completed.
 
         In a session only the window is converted to grey and measured: the rest of the
-        frame is never touched.
+        frame is never touched. ``invalid`` (optional, 8-bit, the frame's size, non-zero
+        where the caller painted the frame over, as the hybrid decoder does a blinking
+        LED) marks pixels whose content is not the scene's: the flow into and out of this
+        frame there, and ``invalid_margin`` px around, is no sender's motion.
         """
         self._check(frame, t)
+        self._note_invalid(invalid, index)
         events: list[LVUEvent] = []
         if self._lock is None:
             self._search(self._to_grey(frame, copy=True), t, index, events)
@@ -328,6 +341,53 @@ class MBCDecoder:
                 return cv2.cvtColor(frame, code)
         return frame.copy() if copy else frame
 
+    def _note_invalid(self, invalid: np.ndarray | None, index: int) -> None:
+        """Keep this frame's invalid pixels (their bounding box) while it may be measured."""
+        if self._invalid:
+            oldest = self._buffer[0][0] if self._buffer else index
+            for k in [k for k in self._invalid if k < oldest - 1]:
+                del self._invalid[k]
+        if invalid is None:
+            return
+        if (not isinstance(invalid, np.ndarray) or invalid.shape[:2] != self._shape
+                or invalid.ndim != 2):
+            raise DecoderInputError("mbc decoder: the invalid mask must be a 2-D array of "
+                                    "the frame's size")
+        inv = invalid if invalid.dtype == np.uint8 else (invalid != 0).astype(np.uint8)
+        x, y, w, h = cv2.boundingRect(inv)
+        if w and h:
+            self._invalid[index] = (x, y, np.where(inv[y:y + h, x:x + w] > 0, 255, 0
+                                                   ).astype(np.uint8))
+
+    def _invalid_in(self, box: tuple[int, int, int, int], size: tuple[int, int],
+                    indices: tuple[int | None, ...]) -> np.ndarray | None:
+        """The invalid pixels of frames ``indices`` in ``box`` (full-resolution x0, y0, x1,
+        y1), at ``size`` (w, h) working pixels and grown by ``invalid_margin``: a 0/1 mask,
+        or None if there are none."""
+        x0, y0, x1, y1 = box
+        out = None
+        for k in indices:
+            got = self._invalid.get(k) if k is not None else None
+            if got is None:
+                continue
+            px, py, patch = got
+            ax0, ay0 = max(x0, px), max(y0, py)
+            ax1, ay1 = min(x1, px + patch.shape[1]), min(y1, py + patch.shape[0])
+            if ax1 <= ax0 or ay1 <= ay0:
+                continue
+            if out is None:
+                out = np.zeros((y1 - y0, x1 - x0), np.uint8)
+            out[ay0 - y0:ay1 - y0, ax0 - x0:ax1 - x0] |= patch[ay0 - py:ay1 - py,
+                                                              ax0 - px:ax1 - px]
+        if out is None:
+            return None
+        if (x1 - x0, y1 - y0) != size:  # a working pixel any invalid pixel overlaps is
+            out = cv2.resize(out, size, interpolation=cv2.INTER_AREA)
+        out = np.minimum(out, 1)
+        if self._invalid_kernel is not None:
+            out = cv2.dilate(out, self._invalid_kernel)
+        return out
+
     # -- search mode --------------------------------------------------------------------
 
     def _search(self, grey: np.ndarray, t: float, index: int, events: list[LVUEvent]) -> None:
@@ -351,12 +411,19 @@ class MBCDecoder:
         if c.pre_blur > 0:
             small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
         prev, self._prev_small = self._prev_small, small
+        prev_index, self._prev_search_index = self._prev_search_index, index
         gate = self._search_gate.update(small)
         if prev is None:
             return
         self.frames_search += 1
         if gate is None:
             return
+        if self._invalid and (index in self._invalid or prev_index in self._invalid):
+            h, w = grey.shape[:2]
+            invalid = self._invalid_in((0, 0, w, h), (small.shape[1], small.shape[0]),
+                                       (index, prev_index))
+            if invalid is not None:
+                gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         flow = self._changed_flow(prev, small, gate)
         if step > 1:
             np.multiply(flow, 1.0 / step, out=flow)
@@ -743,7 +810,10 @@ class MBCDecoder:
                      ) -> tuple[np.ndarray, Stroke | None]:
         """Measure one window frame into ``lock``: the sender's flow, and the stroke it
         ended, if any (the same for a replay, a probe and a session)."""
-        v = self._roi_motion(lock, crop)
+        invalid = (self._invalid_in(lock.box, lock.work_size, (index, lock.prev_index))
+                   if self._invalid else None)
+        lock.prev_index = index
+        v = self._roi_motion(lock, crop, invalid=invalid)
         lock.pos += v
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
@@ -765,10 +835,12 @@ class MBCDecoder:
         return (cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1)),
                 n_fast >= self.cfg.intruder_min_px)
 
-    def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True) -> np.ndarray:
+    def _roi_motion(self, lock: _Lock, crop: np.ndarray, measure: bool = True,
+                    invalid: np.ndarray | None = None) -> np.ndarray:
         """Mean flow (full-resolution px/frame) of the sender's blob in the window, or zero.
 
-        ``crop`` is the window of a grey frame (``lock.box``), at full resolution.
+        ``crop`` is the window of a grey frame (``lock.box``), at full resolution;
+        ``invalid`` (working resolution, 0/1) the pixels whose flow is no one's motion.
         """
         x0, y0 = lock.box[0], lock.box[1]
         if lock.sx != 1.0 or lock.sy != 1.0:
@@ -784,6 +856,8 @@ class MBCDecoder:
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
         intruded = False
+        if invalid is not None:
+            gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         if lock.max_v is not None and self._intruder_kernel is not None:
             gate, intruded = self._drop_intruders(flow, gate, lock.max_v)
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
