@@ -128,8 +128,9 @@ class MBCDecoderConfig:
     intruder_measure: str = "median"
     intruder_min_px: int = 40
     #: Pixels a caller marks invalid (``process(..., invalid=mask)``: the hybrid decoder's
-    #: masked LED) are left out of the sender's blob, in the frame and the next one, and so
-    #: are this many working pixels around them (the flow smears over its patch).
+    #: masked LED) are left out of the sender's blob where the painting begins or ends
+    #: between two frames, and so are this many working pixels around them (the flow
+    #: smears over its patch).
     invalid_margin: int = 1
     # -- the communication window
     #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent

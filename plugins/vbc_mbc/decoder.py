@@ -276,8 +276,8 @@ class MBCDecoder:
         In a session only the window is converted to grey and measured: the rest of the
         frame is never touched. ``invalid`` (optional, 8-bit, the frame's size, non-zero
         where the caller painted the frame over, as the hybrid decoder does a blinking
-        LED) marks pixels whose content is not the scene's: the flow into and out of this
-        frame there, and ``invalid_margin`` px around, is no sender's motion.
+        LED) marks pixels whose content is not the scene's: where the painting begins or
+        ends, the flow there and ``invalid_margin`` px around is no sender's motion.
         """
         self._check(frame, t)
         self._note_invalid(invalid, index)
@@ -359,6 +359,22 @@ class MBCDecoder:
             self._invalid[index] = (x, y, np.where(inv[y:y + h, x:x + w] > 0, 255, 0
                                                    ).astype(np.uint8))
 
+    def _invalid_between(self, box: tuple[int, int, int, int], size: tuple[int, int],
+                         index: int, prev: int | None) -> np.ndarray | None:
+        """Where the flow from frame ``prev`` to ``index`` is no one's motion (see
+        :meth:`_invalid_in`), or None.
+
+        Only where the painting began or ended between the two: the hybrid decoder holds
+        a masked LED's pixels at what they showed before, so a patch held in both frames
+        does not move, while the step when it appears or is let go (the held view catching
+        up with the arm) reads as a jump. Measured on 65 hybrid scenes (motion channel):
+        every painted frame left out 56, only these 58, nothing 55; the search's blob at
+        half resolution lost most of a 3 m tool to the mask when it was always left out.
+        """
+        if (index in self._invalid) == (prev in self._invalid):
+            return None
+        return self._invalid_in(box, size, (index, prev))
+
     def _invalid_in(self, box: tuple[int, int, int, int], size: tuple[int, int],
                     indices: tuple[int | None, ...]) -> np.ndarray | None:
         """The invalid pixels of frames ``indices`` in ``box`` (full-resolution x0, y0, x1,
@@ -418,10 +434,10 @@ class MBCDecoder:
         self.frames_search += 1
         if gate is None:
             return
-        if self._invalid and (index in self._invalid or prev_index in self._invalid):
+        if self._invalid:
             h, w = grey.shape[:2]
-            invalid = self._invalid_in((0, 0, w, h), (small.shape[1], small.shape[0]),
-                                       (index, prev_index))
+            invalid = self._invalid_between((0, 0, w, h), (small.shape[1], small.shape[0]),
+                                            index, prev_index)
             if invalid is not None:
                 gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         flow = self._changed_flow(prev, small, gate)
@@ -810,8 +826,7 @@ class MBCDecoder:
                      ) -> tuple[np.ndarray, Stroke | None]:
         """Measure one window frame into ``lock``: the sender's flow, and the stroke it
         ended, if any (the same for a replay, a probe and a session)."""
-        invalid = (self._invalid_in(lock.box, lock.work_size, (index, lock.prev_index))
-                   if self._invalid else None)
+        invalid = self._invalid_between(lock.box, lock.work_size, index, lock.prev_index)
         lock.prev_index = index
         v = self._roi_motion(lock, crop, invalid=invalid)
         lock.pos += v
