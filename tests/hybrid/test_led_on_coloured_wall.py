@@ -56,3 +56,38 @@ def test_led_on_a_moving_arm_in_front_of_a_red_wall(tmp_path) -> None:
     assert [type(e).__name__ if not isinstance(e, Symbol) else e.lvu for e in events] == [
         "Toggle", 2, 1, 3, "Toggle"]
     assert all(isinstance(e, Symbol | Toggle) for e in events)
+
+
+def test_the_blob_mask_leaves_a_highlight_on_a_red_wall_alone() -> None:
+    from vbc_hybrid.mask import BlobMasker
+
+    img = _red_wall((120, 160))
+    cv2.circle(img, (40, 60), 6, (200, 200, 205), -1)
+    cv2.circle(img, (40, 60), 3, (250, 250, 250), -1)
+    mask, boxes = BlobMasker().find(img)
+    assert boxes == [] and not mask.any()
+    cv2.circle(img, (120, 60), 5, (40, 40, 255), -1)
+    cv2.circle(img, (120, 60), 3, (255, 255, 255), -1)
+    mask, boxes = BlobMasker().find(img)
+    assert len(boxes) == 1 and mask[60, 120] and not mask[60, 40]
+
+
+def test_the_motion_decoder_is_told_the_painted_pixels() -> None:
+    from vbc_hybrid.decoder import HybridDecoder
+
+    img = _red_wall((120, 160))
+    cv2.circle(img, (120, 60), 5, (40, 40, 255), -1)
+    cv2.circle(img, (120, 60), 3, (255, 255, 255), -1)
+    for mark in (True, False):
+        dec = HybridDecoder(fps=30.0, mark_invalid=mark)
+        seen = []
+        real = dec.mbc.process
+
+        def spy(frame, t, index, invalid=None, real=real, seen=seen):
+            seen.append(invalid)
+            return real(frame, t, index, invalid=invalid)
+
+        dec.mbc.process = spy
+        dec.process(img, 0.0, 0)
+        assert dec.last_mask is not None and dec.last_mask[60, 120]
+        assert (seen[0] is dec.last_mask) if mark else seen[0] is None
