@@ -543,7 +543,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
-                    help="clips rendered and decoded at once (worker processes; mbc)")
+                    help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
 
