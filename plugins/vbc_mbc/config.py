@@ -132,6 +132,11 @@ class MBCDecoderConfig:
     #: between two frames, and so are this many working pixels around them (the flow
     #: smears over its patch).
     invalid_margin: int = 1
+    #: A stroke in the symbols that fits neither the circle nor the lead-out is still an arc
+    #: if it is curved (straightness below ``arc_max_straightness``) and lies on a circle
+    #: of R within ``arc_fit_rms`` R (RMS). 0 disables it.
+    arc_fit_rms: float = 0.25
+    arc_max_straightness: float = 0.93
     # -- the communication window
     #: ROI half-size = R * (1 + roi_margin) + roi_pad * the sender's size (the equivalent
     #: radius of its fastest-moving part): the whole moving tool must stay inside, wherever

@@ -972,6 +972,10 @@ class MBCDecoder:
             elif self._reanchor(lock, s):
                 self._on_arc(s, events)
                 return
+            if (not inward and c.arc_fit_rms > 0 and s.straightness < c.arc_max_straightness
+                    and self._curved_arc(lock, s)):
+                self._on_arc(s, events)
+                return
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
             self._snap(lock)
@@ -1008,6 +1012,21 @@ class MBCDecoder:
             return False
         log.info("arc at frame %d re-anchored: the circle's centre was off by (%.1f, %.1f) px",
                  s.frame_start, centre[0], centre[1])
+        lock.pos -= centre
+        self._snap(lock)
+        return True
+
+    def _curved_arc(self, lock: _Lock, s: Stroke) -> bool:
+        """Whether a visibly curved stroke that left the circle is an arc misread long or
+        short: it lies on a circle of R within ``arc_fit_rms`` R (RMS), centred within
+        0.75 R of the assumed one. Measured: M02's 8-LVU arc at 5 m in dim light (hybrid)
+        read 11-23 % long, its path off the circle by more than the 0.1 R of a re-anchor,
+        and was dropped as junk (the message lost a symbol)."""
+        centre = fit_circle(s.points, lock.radius, self.cfg.arc_fit_rms)
+        if centre is None or float(np.hypot(*centre)) > 0.75 * lock.radius:
+            return False
+        log.info("arc at frame %d is off the circle (centre %.1f, %.1f px off) but curved "
+                 "like one: read as an arc", s.frame_start, centre[0], centre[1])
         lock.pos -= centre
         self._snap(lock)
         return True
