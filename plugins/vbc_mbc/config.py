@@ -209,6 +209,9 @@ class MBCDecoderConfig:
                 or self.invalid_margin < 0):
             raise DecoderConfigError("intruder_margin, invalid_margin and probe_slack must "
                                      "be >= 0, intruder_min_px >= 1")
+        if self.arc_fit_rms < 0 or not 0 < self.arc_max_straightness <= 1:
+            raise DecoderConfigError("arc_fit_rms must be >= 0 and arc_max_straightness "
+                                     "within (0, 1]")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

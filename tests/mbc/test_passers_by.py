@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -329,3 +331,28 @@ def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
         dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
         a, sign = a + sweep, -sign
     assert [e.lvu for e in events][8] == 12
+
+
+@pytest.mark.parametrize("rule", [True, False])
+def test_a_long_arc_misread_long_is_a_symbol_not_junk(rule: bool) -> None:
+    dec, lock = _locked("symbols")
+    if not rule:
+        dec.cfg = replace(dec.cfg, arc_fit_rms=0.0)
+    r, unit = lock.radius, lock.unit
+    # An 8-LVU arc whose flow read 25 % long (dim light at 5 m): the integrated path
+    # leaves the circle, too far for a re-anchor (RMS 0.1 R), but it is curved like an arc.
+    true = _arc(np.zeros(2), r, 0.3, 8 * unit / r, 0)
+    start = true.points[0]
+    pts = start + 1.25 * (true.points - start)
+    d = pts[-1] - pts[0]
+    long = Stroke(frame_start=0, frame_end=29, t_start=0.0, t_end=29 / 30,
+                  rho=1.25 * true.rho, dx=float(d[0]), dy=float(d[1]), points=pts)
+    assert fit_circle(pts, r) is None  # no re-anchor
+    lock.pos = pts[-1].copy()
+    events: list = []
+    dec._on_stroke(long, events)
+    if rule:
+        assert [type(e) for e in events] == [Symbol] and events[0].lvu == 10
+        assert np.hypot(*lock.pos) == pytest.approx(r)  # back on the circle
+    else:
+        assert events == [] and dec.trace()[-1]["kind"] == "junk"
