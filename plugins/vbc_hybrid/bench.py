@@ -120,7 +120,8 @@ def bench(quick: bool = False, out: str | None = None,
     msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx)) for n, lv, tx in messages]
     if not msgs:
         raise HybridBenchError("the benchmark needs at least one message")
-    if int(jobs) < 1:
+    jobs = int(jobs)
+    if jobs < 1:
         raise HybridBenchError(f"jobs must be >= 1, got {jobs}")
     if quick or max_messages:
         msgs = sorted(msgs, key=lambda m: sum(m[1]))[: (max_messages or 2)]
@@ -140,7 +141,7 @@ def bench(quick: bool = False, out: str | None = None,
     stages = {m: {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0} for m in masks}
     done: dict[int, dict[str, Any]] = {}
     try:
-        for k, rec, clk, stg in _map_scenes(specs, masks, int(jobs)):
+        for k, rec, clk, stg in _map_scenes(specs, masks, jobs):
             done[k] = rec
             for name, c in clk.items():
                 clocks[name].add(c)
@@ -167,7 +168,7 @@ def bench(quick: bool = False, out: str | None = None,
                 for key, v in st.items() if key != "frames"} for m, st in stages.items()}
         result["protocol"] = {"distances_m": list(dists), "lightings": list(lights),
                               "messages": {n: lv for n, lv, _ in msgs}, "fps": 30.0,
-                              "size": [640, 480], "opencv_threads": 1, "jobs": int(jobs),
+                              "size": [640, 480], "opencv_threads": 1, "jobs": jobs,
                               "lbc_by_lighting": LBC_BY_LIGHTING, "quick": quick}
         result["clips"] = clips
         result["wall_seconds"] = round(time.perf_counter() - started, 1)
@@ -235,7 +236,7 @@ def _map_scenes(specs: list[dict[str, Any]], masks: Sequence[str], jobs: int) ->
 
     with mp.get_context("spawn").Pool(jobs, initializer=_worker_init) as pool:
         yield from pool.imap_unordered(_worker_scene,
-                                       [(k, sp, tuple(masks)) for k, sp in enumerate(specs)])
+                                       [(k, sp, masks) for k, sp in enumerate(specs)])
 
 
 def summarise(clips: list[dict[str, Any]], masks: Sequence[str], dists: Sequence[float],

@@ -151,17 +151,18 @@ class HybridDecoder:
 
         ``ahead``: the light decoder's lights in the next frame (``light`` mask only).
         """
+        self.last_mask = None
         if self._masker is None:
             return frame
         if isinstance(self._masker, LightMasker):
             mask, boxes = self._masker.find(frame, ahead)
         else:
             mask, boxes = self._masker.find(frame)
-        self.last_mask = mask if boxes else None
         if not boxes:
             if self.fill == "hold":  # the caller may reuse its frame buffer
                 self._prev = frame.copy()
             return frame
+        self.last_mask = mask
         out = frame.copy()
         if self.fill == "hold" and self._prev is not None and self._prev.shape == frame.shape:
             # what the previous (already cleaned) frame showed there: no step at all
@@ -209,7 +210,6 @@ class HybridDecoder:
         frame, t, index, lights = pending
         assert isinstance(self._masker, LightMasker)
         self._masker.update(lights)
-        self.last_mask = None
         clean = self.suppress(frame, ahead)
         c2 = time.perf_counter()
         return self._motion(clean, t, index), c2

@@ -21,6 +21,7 @@ import math
 
 import cv2
 import numpy as np
+from vbc_lbc.decoder import bloom_kernel, bloom_touches
 
 
 class MaskError(ValueError):
@@ -76,8 +77,7 @@ class BlobMasker:
         self.max_candidates, self.max_core_side = int(max_candidates), int(max_core_side)
         if bloom_px < 1:
             raise MaskError("bloom_px must be >= 1")
-        self._bloom_kernel = cv2.getStructuringElement(
-            cv2.MORPH_ELLIPSE, (2 * int(bloom_px) + 1, 2 * int(bloom_px) + 1))
+        self._bloom_kernel = bloom_kernel(int(bloom_px))
         self._mask: np.ndarray | None = None
         self._grey = self._core = np.empty((0, 0), np.uint8)
         self._dirty = False
@@ -124,15 +124,12 @@ class BlobMasker:
                 colour |= cv2.inRange(hsv, (lo, self.s_min, self.v_min), (hi, 255, 255))
             if cv2.countNonZero(colour) < self.min_color_px:
                 continue  # white, not the LED's colour
-            # ...and the colour must touch the core: an LED's bloom does, while a white
-            # highlight (a bolt head) on a wall of the LED's colour has a pale rim between
-            # (the light decoder's rule; measured: every frame of a 1 m scene on a red wall
-            # had the arm's bolt heads masked, and the motion channel lost the session)
+            # ...touching the core, as the light decoder requires
             core = self._core[y0:y1, x0:x1]
             blob = np.zeros_like(core)
             blob[y - y0:y - y0 + bh, x - x0:x - x0 + bw] = core[y - y0:y - y0 + bh,
                                                                 x - x0:x - x0 + bw]
-            if cv2.countNonZero(colour & cv2.dilate(blob, self._bloom_kernel)) < self.min_color_px:
+            if not bloom_touches(colour, blob, self._bloom_kernel, self.min_color_px):
                 continue
             region = colour | core
             mask[y0:y1, x0:x1] |= cv2.dilate(region, self._kernel)

@@ -184,6 +184,24 @@ class _Channel:
             self.gaps.append(run)
 
 
+def bloom_kernel(bloom_px: int) -> np.ndarray:
+    """The structuring element reaching ``bloom_px`` around a core (see :func:`bloom_touches`)."""
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * bloom_px + 1, 2 * bloom_px + 1))
+
+
+def bloom_touches(colour: np.ndarray, core: np.ndarray, kernel: np.ndarray,
+                  min_px: int) -> bool:
+    """Whether ``min_px`` pixels of the LED's ``colour`` lie within ``kernel`` of the core
+    blob ``core`` (0/255 masks of one box).
+
+    An LED's bloom touches its core; a white highlight on a wall of the LED's colour has a
+    pale, unsaturated rim between them (measured on a red wall at 2 m: the arm's bolt heads
+    20 px from the LED, the wall's colour 3-4 px out, read as the LED lit in its gaps and
+    IPIs; the hybrid decoder's blob mask had them masked in 737 of 746 frames at 1 m).
+    """
+    return cv2.countNonZero(colour & cv2.dilate(core, kernel)) >= min_px
+
+
 #: How far a locked LED may be found from its last position: this many of its core radii
 #: (at 1 m, r ~6 px, the cap track_radius applies; 8 radii lost the LED at 2 m behind the
 #: moving arm's smeared bloom), never under _MIN_REACH_PX.
@@ -312,8 +330,7 @@ class LbcDecoder:
         self._prev_t: float | None = None
         self._index = -1
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-        b = 2 * self.bloom_px + 1
-        self._bloom_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (b, b))
+        self._bloom_kernel = bloom_kernel(self.bloom_px)
         #: The lights seen in the last frame, rows ``(x, y, core_px)`` in full-frame pixels
         #: (the whole frame in search mode, the window once locked): the hybrid decoder masks
         #: them out of the motion channel's frames without detecting them a second time.
@@ -381,14 +398,9 @@ class LbcDecoder:
                      else self._colour(img[y0:y1, x0:x1], ranges))
             if cv2.countNonZero(color) < self.min_color_px:
                 continue
-            # the LED's bloom touches its core: colour within bloom_px of the blob, not only
-            # further out (a white highlight on a surface of the LED's colour has a pale rim
-            # between them; measured on a red background at 2 m: bolt heads 20 px from the
-            # LED, their colour 3-4 px out, read as the LED lit in its gaps and IPIs)
             blob = np.zeros_like(color)
             blob[y - y0:y - y0 + bh, x - x0:x - x0 + bw][clab == k] = 255
-            rim = cv2.dilate(blob, self._bloom_kernel)
-            if cv2.countNonZero(color & rim) < self.min_color_px:
+            if not bloom_touches(color, blob, self._bloom_kernel, self.min_color_px):
                 continue
             mask = cv2.dilate(color | core[y0:y1, x0:x1], self._kernel)
             _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)

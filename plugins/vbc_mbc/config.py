@@ -132,9 +132,10 @@ class MBCDecoderConfig:
     #: between two frames, and so are this many working pixels around them (the flow
     #: smears over its patch).
     invalid_margin: int = 1
-    #: A stroke in the symbols that fits neither the circle nor the lead-out is still an arc
-    #: if it is curved (straightness below ``arc_max_straightness``) and lies on a circle
-    #: of R within ``arc_fit_rms`` R (RMS). 0 disables it.
+    #: A stroke is curved like an arc (3 LVU or more) below ``arc_max_straightness``
+    #: (chord / path): then it is no lead-out, and if it fits neither the circle nor the
+    #: lead-out it is still an arc when it lies on a circle of R within ``arc_fit_rms`` R
+    #: (RMS), centred within 0.75 R. 0 disables the latter.
     arc_fit_rms: float = 0.25
     arc_max_straightness: float = 0.93
     # -- the communication window

@@ -356,8 +356,7 @@ class MBCDecoder:
         inv = invalid if invalid.dtype == np.uint8 else (invalid != 0).astype(np.uint8)
         x, y, w, h = cv2.boundingRect(inv)
         if w and h:
-            self._invalid[index] = (x, y, np.where(inv[y:y + h, x:x + w] > 0, 255, 0
-                                                   ).astype(np.uint8))
+            self._invalid[index] = (x, y, cv2.compare(inv[y:y + h, x:x + w], 0, cv2.CMP_GT))
 
     def _invalid_between(self, box: tuple[int, int, int, int], size: tuple[int, int],
                          index: int, prev: int | None) -> np.ndarray | None:
@@ -955,7 +954,8 @@ class MBCDecoder:
             # path <= 0.91), so a curved stroke that drifted inwards is still an arc. And no
             # session ends before its first symbol: then it is an arc however straight.
             first = not lock.marks
-            if (inward and (s.straightness < 0.93 or first)
+            curved = s.straightness < c.arc_max_straightness
+            if (inward and (curved or first)
                     and self._reanchor(lock, s, 0.75)):
                 self._on_arc(s, events)
                 return
@@ -972,8 +972,11 @@ class MBCDecoder:
             elif self._reanchor(lock, s):
                 self._on_arc(s, events)
                 return
-            if (not inward and c.arc_fit_rms > 0 and s.straightness < c.arc_max_straightness
-                    and self._curved_arc(lock, s)):
+            if (not inward and curved and c.arc_fit_rms > 0
+                    and self._reanchor(lock, s, 0.75, c.arc_fit_rms)):
+                # M02's 8-LVU arc at 5 m in dim light (hybrid) read 11-23 % long, its path
+                # off the circle by more than 0.1 R, and was dropped as junk: a curved
+                # stroke is an arc misread, a symbol the parser may still correct.
                 self._on_arc(s, events)
                 return
             # The sender is still on the circle: one misread stroke must not throw every
@@ -998,35 +1001,22 @@ class MBCDecoder:
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
             self._release()
 
-    def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5) -> bool:
-        """Whether ``s`` lies on a circle of radius R within ``limit`` R of the assumed one;
-        if so the positions are re-anchored on it (the sender is on that circle).
+    def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5,
+                  max_rms: float = 0.1) -> bool:
+        """Whether ``s`` lies on a circle of radius R (RMS within ``max_rms`` R) within
+        ``limit`` R of the assumed one; if so the positions are re-anchored on it (the
+        sender is on that circle).
 
         The integrated position drifts (the lead-in's direction misread in noise, flow
         lost for a few frames), and then an arc leaves the assumed circle. A visibly curved
         stroke is an arc even further off (0.75 R; measured: a 3-LVU arc at 1 m whose
         circle was 0.54 R off read as the lead-out).
         """
-        centre = fit_circle(s.points, lock.radius)
+        centre = fit_circle(s.points, lock.radius, max_rms)
         if centre is None or float(np.hypot(*centre)) > limit * lock.radius:
             return False
         log.info("arc at frame %d re-anchored: the circle's centre was off by (%.1f, %.1f) px",
                  s.frame_start, centre[0], centre[1])
-        lock.pos -= centre
-        self._snap(lock)
-        return True
-
-    def _curved_arc(self, lock: _Lock, s: Stroke) -> bool:
-        """Whether a visibly curved stroke that left the circle is an arc misread long or
-        short: it lies on a circle of R within ``arc_fit_rms`` R (RMS), centred within
-        0.75 R of the assumed one. Measured: M02's 8-LVU arc at 5 m in dim light (hybrid)
-        read 11-23 % long, its path off the circle by more than the 0.1 R of a re-anchor,
-        and was dropped as junk (the message lost a symbol)."""
-        centre = fit_circle(s.points, lock.radius, self.cfg.arc_fit_rms)
-        if centre is None or float(np.hypot(*centre)) > 0.75 * lock.radius:
-            return False
-        log.info("arc at frame %d is off the circle (centre %.1f, %.1f px off) but curved "
-                 "like one: read as an arc", s.frame_start, centre[0], centre[1])
         lock.pos -= centre
         self._snap(lock)
         return True

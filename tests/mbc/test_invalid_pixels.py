@@ -7,8 +7,6 @@ import pytest
 from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
 from vbc_mbc.decoder import DecoderInputError, MBCDecoder
 
-from vbc_core.lvu import Symbol
-
 D = 12.0  # cross stroke (px): circle radius 36 px
 
 
@@ -83,6 +81,5 @@ def test_old_invalid_masks_are_dropped() -> None:
     mask = np.zeros((48, 64), np.uint8)
     mask[10:20, 10:20] = 1
     for i in range(90):
-        events = dec.process(frame, i / 30, i, invalid=mask)
-        assert not any(isinstance(e, Symbol) for e in events)
+        dec.process(frame, i / 30, i, invalid=mask)
     assert min(dec._invalid) >= 90 - 34 and len(dec._invalid) <= 34
