@@ -25,6 +25,7 @@ from vbc_lbc.params import LedParams
 
 from vbc_core.lvu import LVUEvent
 
+from .follow import FollowFill
 from .fuse import Fuser
 from .mask import (
     MASK_METHODS,
@@ -37,9 +38,10 @@ from .mask import (
 
 log = logging.getLogger(__name__)
 
-#: How masked pixels are painted: "blur" (their surroundings, this frame) or "hold" (the
-#: previous cleaned frame's pixels there).
-FILL_METHODS = ("blur", "hold")
+#: How masked pixels are painted: "follow" (the view just before the LED lit, moved with the
+#: LED: :class:`~vbc_hybrid.follow.FollowFill`), "hold" (the previous cleaned frame's pixels
+#: there, standing still) or "blur" (their surroundings, this frame).
+FILL_METHODS = ("follow", "hold", "blur")
 
 #: What ``--config`` may set for ``--modality hybrid`` (the ``mbc`` / ``lbc`` tables go to the
 #: channel decoders as their own options).
@@ -49,7 +51,8 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "fuse_wait_s": 10.0,
     "prefer": "lbc",
     "mask_margin_px": 3,
-    "fill": "hold",
+    "fill": "follow",
+    "follow_max_gap": 12,
     "mark_invalid": True,
     "fft_frames": 8,
     "fft_min_hz": 5.0,
@@ -100,6 +103,11 @@ class HybridDecoder:
         self.fill = o["fill"]
         self._prev: np.ndarray | None = None
         lbc_opts = {**LBC_ON_ARM, **dict(o["lbc"])}
+        self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
+                                   max_gap=int(o["follow_max_gap"]))
+                        if self.fill == "follow" else None)
+        #: The index of the frame being suppressed (the follow fill's time base).
+        self._index = 0
         mbc_opts = dict(o["mbc"])
         self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
         self.mbc = _mbc_factory()(**mbc_opts)
@@ -158,13 +166,20 @@ class HybridDecoder:
             mask, boxes = self._masker.find(frame, ahead)
         else:
             mask, boxes = self._masker.find(frame)
+        keeps = self.fill in ("hold", "follow")
         if not boxes:
-            if self.fill == "hold":  # the caller may reuse its frame buffer
+            if keeps:  # the caller may reuse its frame buffer
                 self._prev = frame.copy()
+            if self._follow is not None:
+                self._follow.unlit()
             return frame
         self.last_mask = mask
         out = frame.copy()
-        if self.fill == "hold" and self._prev is not None and self._prev.shape == frame.shape:
+        have_prev = self._prev is not None and self._prev.shape == frame.shape
+        if self._follow is not None and have_prev:
+            assert self._prev is not None
+            self._follow.paint(out, frame, mask, boxes, self._prev, self._index)
+        elif self.fill == "hold" and have_prev:
             # what the previous (already cleaned) frame showed there: no step at all
             for x0, y0, x1, y1 in boxes:
                 sel = mask[y0:y1, x0:x1] > 0
@@ -172,7 +187,7 @@ class HybridDecoder:
         else:
             fill_masked(out, mask, boxes, radius=max(2, self._masker.margin + 2))
         self.masked_frames += 1
-        if self.fill == "hold":
+        if keeps:
             self._prev = out
         return out
 
@@ -192,6 +207,7 @@ class HybridDecoder:
                 motion, c2 = self._motion_behind(pending, lights)
         else:
             self.last_mask = None
+            self._index = index
             clean = self.suppress(frame) if colour else frame
             c2 = time.perf_counter()
             motion = self._motion(clean, t, index)
@@ -210,6 +226,7 @@ class HybridDecoder:
         frame, t, index, lights = pending
         assert isinstance(self._masker, LightMasker)
         self._masker.update(lights)
+        self._index = index
         clean = self.suppress(frame, ahead)
         c2 = time.perf_counter()
         return self._motion(clean, t, index), c2
