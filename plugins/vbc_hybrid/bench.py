@@ -4,7 +4,7 @@ For every message, distance (1-5 m) and lighting (nominal, dim) three clips are 
 arm without an LED (the motion-only figures), the LED on a still arm (light alone) and the arm
 with the LED blinking the same session (hybrid, the redundant mode). The hybrid clip's frames
 go to one hybrid decoder per LED-suppression method (``light``, ``blob``, ``fft``, ``none``,
-each with the default ``hold`` fill) in the same pass, so the methods are compared on identical
+each with the default fill) in the same pass, so the methods are compared on identical
 frames. A message counts as right on a channel only if that channel emitted exactly ``Toggle,
 Symbol(k1..kn), Toggle`` (raw, before any grammar correction). Speed: seconds inside
 ``process`` with one OpenCV thread, split by whether the motion decoder was searching the whole

@@ -2,8 +2,9 @@
 
 The LED rides on the end effector, so its on/off steps are the brightest, closest "motion" in
 the flow's view. Three ways to find it, each returning a uint8 mask (255 = LED) and its boxes,
-which the hybrid decoder fills (by default with the previous cleaned frame's pixels, else
-:func:`fill_masked`'s blur of the surroundings):
+which the hybrid decoder paints over (by default with the view from before the LED lit,
+moved with the LED: :mod:`vbc_hybrid.follow`; else held still, or :func:`fill_masked`'s
+blur of the surroundings):
 
 * :class:`LightMasker` (the default): the LED's glow around the lights the light decoder
   already found, in this frame and the next (the motion channel runs a frame behind).
