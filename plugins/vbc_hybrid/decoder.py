@@ -106,8 +106,8 @@ class HybridDecoder:
         self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
                                    max_gap=int(o["follow_max_gap"]))
                         if self.fill == "follow" else None)
-        #: The index of the frame being suppressed (the follow fill's time base).
-        self._index = 0
+        #: Whether the previous cleaned frame is kept (the hold and follow fills paint from it).
+        self._keeps_prev = self.fill in ("hold", "follow")
         mbc_opts = dict(o["mbc"])
         self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
         self.mbc = _mbc_factory()(**mbc_opts)
@@ -153,11 +153,13 @@ class HybridDecoder:
         """Whether the motion channel has a session open (it decides full-frame vs ROI cost)."""
         return bool(getattr(self.mbc, "locked", False))
 
-    def suppress(self, frame: np.ndarray, ahead: np.ndarray | None = None) -> np.ndarray:
+    def suppress(self, frame: np.ndarray, ahead: np.ndarray | None = None,
+                 index: int = 0) -> np.ndarray:
         """``frame`` with the LED painted over: a new array when anything was masked (the
         motion decoder may keep frames, so a reused buffer would change its history).
 
-        ``ahead``: the light decoder's lights in the next frame (``light`` mask only).
+        ``ahead``: the light decoder's lights in the next frame (``light`` mask only);
+        ``index``: the frame's index (the follow fill's time base).
         """
         self.last_mask = None
         if self._masker is None:
@@ -166,9 +168,8 @@ class HybridDecoder:
             mask, boxes = self._masker.find(frame, ahead)
         else:
             mask, boxes = self._masker.find(frame)
-        keeps = self.fill in ("hold", "follow")
         if not boxes:
-            if keeps:  # the caller may reuse its frame buffer
+            if self._keeps_prev:  # the caller may reuse its frame buffer
                 self._prev = frame.copy()
             if self._follow is not None:
                 self._follow.unlit()
@@ -178,7 +179,7 @@ class HybridDecoder:
         have_prev = self._prev is not None and self._prev.shape == frame.shape
         if self._follow is not None and have_prev:
             assert self._prev is not None
-            self._follow.paint(out, frame, mask, boxes, self._prev, self._index)
+            self._follow.paint(out, frame, mask, boxes, self._prev, index)
         elif self.fill == "hold" and have_prev:
             # what the previous (already cleaned) frame showed there: no step at all
             for x0, y0, x1, y1 in boxes:
@@ -187,7 +188,7 @@ class HybridDecoder:
         else:
             fill_masked(out, mask, boxes, radius=max(2, self._masker.margin + 2))
         self.masked_frames += 1
-        if keeps:
+        if self._keeps_prev:
             self._prev = out
         return out
 
@@ -207,8 +208,7 @@ class HybridDecoder:
                 motion, c2 = self._motion_behind(pending, lights)
         else:
             self.last_mask = None
-            self._index = index
-            clean = self.suppress(frame) if colour else frame
+            clean = self.suppress(frame, index=index) if colour else frame
             c2 = time.perf_counter()
             motion = self._motion(clean, t, index)
         c3 = time.perf_counter()
@@ -226,8 +226,7 @@ class HybridDecoder:
         frame, t, index, lights = pending
         assert isinstance(self._masker, LightMasker)
         self._masker.update(lights)
-        self._index = index
-        clean = self.suppress(frame, ahead)
+        clean = self.suppress(frame, ahead, index)
         c2 = time.perf_counter()
         return self._motion(clean, t, index), c2
 

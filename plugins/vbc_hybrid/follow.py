@@ -14,9 +14,10 @@ last seen lit (at most ``max_gap`` frames ago, within ``track_radius`` px); else
 lit frame holds still. Every frame of a lit run is painted from the same reference, so
 interpolation never blurs it frame after frame.
 
-Measured on the 130 scenes of the hybrid benchmark (cached frames; motion channel, blob
-mask): ``hold`` 114 read right, a chain of one-frame moves 116 (bilinear blur builds up),
-``follow`` 120; without the first frame's velocity 117; a bloom-weighted centroid 110.
+Measured on the 130 scenes of the hybrid benchmark, motion channel, blob mask: replayed on
+cached grey frames, ``hold`` 114 read right, a chain of one-frame moves 116 (bilinear blur
+builds up), ``follow`` 120, without the first frame's velocity 117, a bloom-weighted
+centroid 110; the benchmark itself, ``hold`` 114 (session 5), ``follow`` 116.
 """
 
 from __future__ import annotations

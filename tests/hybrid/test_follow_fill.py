@@ -48,8 +48,7 @@ def _painted_error(fill: str, lit: set[int], scored: range, frames: int = 14) ->
         frame = view.copy()
         if k in lit:
             draw_led(frame, _led_at(k), 1.0, radius=2.5)
-        dec._index = k
-        out = dec.suppress(frame)
+        out = dec.suppress(frame, index=k)
         if k in lit and k in scored:
             assert dec.last_mask is not None, "the LED was not masked"
             sel = dec.last_mask > 0
