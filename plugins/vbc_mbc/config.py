@@ -81,6 +81,11 @@ class MBCDecoderConfig:
     stop_frames: int = 2
     #: Angle-shift threshold T_theta (rad) on the sum of the last 3 angle differences.
     t_theta: float = math.pi / 2
+    #: Frames over which a stroke's direction is measured for the angle shifts, in the
+    #: search (``angle_window``) and in a session's window (``session_angle_window``);
+    #: 1 is the seeds' per-frame flow angle (see ``ShiftParams.angle_window``).
+    angle_window: int = 1
+    session_angle_window: int = 3
     #: In a session, strokes shorter than this fraction of the cross stroke d are jitter
     #: around a dwell, not strokes (the shortest real stroke is d).
     min_stroke: float = 0.6
@@ -218,6 +223,8 @@ class MBCDecoderConfig:
         if not 0 <= self.cross_max_missing_first <= 3:
             raise DecoderConfigError("cross_max_missing_first must be in [0, 3], got "
                                      f"{self.cross_max_missing_first}")
+        if not (1 <= self.angle_window <= 8 and 1 <= self.session_angle_window <= 8):
+            raise DecoderConfigError("angle_window and session_angle_window must be in [1, 8]")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
         if self.roi_work_radius != 0 and self.roi_work_radius < 4:

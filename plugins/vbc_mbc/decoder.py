@@ -216,7 +216,7 @@ class MBCDecoder:
             **blob))
         self._blob_opts = blob
         self._shift_params = ShiftParams(v_stop=c.v_stop, stop_frames=c.stop_frames,
-                                         t_theta=c.t_theta)
+                                         t_theta=c.t_theta, angle_window=c.angle_window)
         self._cross_params = CrossParams(
             angle_tolerance_deg=c.cross_angle_tolerance_deg,
             length_tolerance=c.cross_length_tolerance,
@@ -782,6 +782,7 @@ class MBCDecoder:
                      work_size=(ww, wh), sx=sx, sy=sy, blobs=blobs, max_v=max_v,
                      d=d, radius=radius, unit=lvu_magnitude(d, c.lvu_per_d),
                      detector=ShiftDetector(replace(self._shift_params,
+                                                    angle_window=c.session_angle_window,
                                                     min_rho=max(self._shift_params.min_rho,
                                                                 c.min_stroke * d))),
                      pos=np.zeros(2), min_n=int(min_n_full * sx * sy),

@@ -29,6 +29,14 @@ class ShiftParams:
     #: The seeds' T_theta on the sum of the last ``angle_history`` angle differences (rad).
     t_theta: float = math.pi / 2
     angle_history: int = 3
+    #: Direction of motion measured over this many frames (the integrated position's
+    #: displacement) instead of one frame's flow. At 5 m the sender's per-frame flow
+    #: direction jitters by ~30 degrees, so three frames' angle sum crosses T_theta by
+    #: chance inside a long arc; over w frames the jitter shrinks by ~sqrt(w) while a
+    #: reversal still turns the direction by 180 degrees. The stroke is then cut at the
+    #: turning point (the last w positions' farthest along the old direction), not at the
+    #: frame that saw the turn. 1 is the seeds' per-frame angle.
+    angle_window: int = 1
     #: Angles are only trusted at speeds >= this multiple of ``v_stop`` and >= this
     #: fraction of the stroke's top speed so far (a sender accelerating out of a dwell
     #: moves slowly, with noisy directions, which would cut one arc into two).
@@ -92,9 +100,11 @@ class ShiftDetector:
 
     def __init__(self, params: ShiftParams | None = None) -> None:
         self.p = params or ShiftParams()
-        if self.p.stop_frames < 1 or self.p.angle_history < 1:
-            raise ValueError("stop_frames and angle_history must be >= 1")
+        if self.p.stop_frames < 1 or self.p.angle_history < 1 or self.p.angle_window < 1:
+            raise ValueError("stop_frames, angle_history and angle_window must be >= 1")
         self._hist: deque[float] = deque(maxlen=self.p.angle_history)
+        # The trusted angles behind ``_hist`` (its oldest is the direction before a turn).
+        self._angles: deque[float] = deque(maxlen=self.p.angle_history + 1)
         self._reset_stroke()
         self._still = 0
         self._pending: tuple[float, float, float, float, float, int, float] | None = None
@@ -102,6 +112,8 @@ class ShiftDetector:
 
     def _reset_stroke(self) -> None:
         self._pts: list[tuple[float, float]] = []
+        # Per point: the frame index and time it was measured at, and the speed then.
+        self._at: list[tuple[int, float, float]] = []
         self._rho = 0.0
         self._peak = 0.0
         self._f0 = self._f1 = 0
@@ -133,6 +145,7 @@ class ShiftDetector:
             if not self._pts:
                 self._last_angle = None
             self._hist.clear()
+            self._angles.clear()
             if self._pts and self._still >= p.stop_frames:
                 return self._close("stop")
             return None
@@ -156,20 +169,46 @@ class ShiftDetector:
         self._peak = max(self._peak, speed) if self._pts else speed
         trusted = speed >= p.v_stop * p.angle_speed_factor
         if trusted and speed >= p.angle_peak_fraction * self._peak:
-            ang = math.atan2(vy, vx)
+            if p.angle_window > 1 and self._pts:
+                # The displacement over the last w frames (fewer at a stroke's start).
+                bx, by = self._pts[max(0, len(self._pts) - p.angle_window)]
+                ang = math.atan2(y - by, x - bx)
+            else:
+                ang = math.atan2(vy, vx)
             if self._last_angle is not None:
                 self._hist.append(_wrap(ang - self._last_angle))
                 if abs(sum(self._hist)) > p.t_theta and self._pts:
-                    done = self._close("shift")
+                    done = self._close("shift", self._turning_point())
                     self._hist.clear()
+                    self._angles.clear()
             self._last_angle = ang
+            self._angles.append(ang)
         if not self._pts:
             self._pts.append((x - vx, y - vy))
+            self._at.append((index, t, speed))
             self._f0, self._t0 = index, t
         self._pts.append((x, y))
+        self._at.append((index, t, speed))
         self._rho += speed
         self._f1, self._t1 = index, t
         return done
+
+    def _turning_point(self) -> int:
+        """Index of the stroke's point where an angle shift just seen turned.
+
+        With per-frame angles that is the last point. Over a window of w frames the turn
+        shows up to w frames late: the point of the last w farthest along the direction
+        before the turn.
+        """
+        n = len(self._pts)
+        w = self.p.angle_window
+        if w <= 1 or n < 3 or not self._angles:
+            return n - 1
+        a = self._angles[0]
+        u = np.array([math.cos(a), math.sin(a)])
+        lo = max(1, n - w)
+        proj = np.asarray(self._pts[lo:], np.float64) @ u
+        return lo + int(np.argmax(proj))
 
     def peek(self) -> Stroke | None:
         """The stroke in progress as it stands (if long enough), without ending it.
@@ -188,13 +227,31 @@ class ShiftDetector:
         """End of stream: the stroke in progress, if long enough."""
         return self._close("flush") if self._pts else None
 
-    def _close(self, why: str) -> Stroke | None:
+    def _close(self, why: str, upto: int | None = None) -> Stroke | None:
+        """End the stroke (at its point ``upto`` for a shift; the points after it, from
+        ``upto`` on, start the next stroke)."""
         pts = np.asarray(self._pts, np.float64)
+        at = self._at
+        carry: tuple[list[tuple[float, float]], list[tuple[int, float, float]]] | None = None
+        if upto is not None and upto < len(pts) - 1:
+            carry = (self._pts[upto:], at[upto + 1:])
+            pts = pts[:upto + 1]
+            f1, t1 = at[upto][0], at[upto][1]
+        else:
+            f1, t1 = self._f1, self._t1
         if why != "shift":
             self._last_angle = None
         rho = path_length(pts, self.p.rho_step)
-        f0, f1, t0, t1 = self._f0, self._f1, self._t0, self._t1
+        f0, t0 = self._f0, self._t0
         self._reset_stroke()
+        if carry is not None:
+            pts_c, at_c = carry
+            self._pts = list(pts_c)
+            self._at = [at_c[0]] + list(at_c)
+            self._f0, self._t0 = at_c[0][0], at_c[0][1]
+            self._f1, self._t1 = at_c[-1][0], at_c[-1][1]
+            self._peak = max(a[2] for a in at_c)
+            self._rho = sum(a[2] for a in at_c)
         if rho < self.p.min_rho:
             return None
         return stroke_from_points(pts, f0, f1, t0, t1, rho, why)

@@ -101,6 +101,8 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
     with pytest.raises(DecoderConfigError, match="roi_gate_k"):
         MBCDecoderConfig(roi_gate_k=-1.0)
     assert MBCDecoderConfig.from_mapping({"roi_gate_k": 3.0}).roi_gate_k == 3.0
+    with pytest.raises(DecoderConfigError, match="session_angle_window"):
+        MBCDecoderConfig(session_angle_window=0)
     with pytest.raises(DecoderConfigError):
         make_decoder(nonsense=1)
 

@@ -158,3 +158,58 @@ def test_straight_strokes_arcs_and_reversals_are_not_split() -> None:
     assert split_corner(arc, 1) == [arc]  # curved all along: no straight pieces
     back = _polyline((0.0, 0.0), (10.0, 0.0), (2.0, 1.0))
     assert split_corner(back, 1) == [back]  # a reversal is not a cross corner
+
+
+def _jittered_arc(seed: int, sd: float, frames: int = 150) -> list[tuple[float, float]]:
+    """A long arc as a 5 m sender shows it: 0.66 px/frame on an 11 px circle, its per-frame
+    flow direction jittered by ``sd`` rad and its speed by 20 %."""
+    rng = np.random.default_rng(seed)
+    th = np.linspace(0.0, 0.06 * frames, frames + 1)
+    v = np.diff(np.stack([11.0 * np.cos(th), 11.0 * np.sin(th)], 1), axis=0)
+    a = np.arctan2(v[:, 1], v[:, 0]) + rng.normal(0.0, sd, frames)
+    sp = np.hypot(v[:, 0], v[:, 1]) * (1.0 + rng.normal(0.0, 0.2, frames))
+    return list(zip(sp * np.cos(a), sp * np.sin(a), strict=True)) + [(0.0, 0.0)] * 3
+
+
+def test_a_windowed_angle_does_not_split_a_jittery_arc() -> None:
+    # Measured in the hybrid benchmark's frames at 5 m: the sender's flow direction jitters
+    # ~30 degrees a frame, and three frames' angle sum crosses T_theta inside long arcs.
+    seeds = range(40)
+    per_frame = [len(_feed(ShiftDetector(ShiftParams(v_stop=0.12)), _jittered_arc(s, 0.4)))
+                 for s in seeds]
+    windowed = [len(_feed(ShiftDetector(ShiftParams(v_stop=0.12, angle_window=3)),
+                          _jittered_arc(s, 0.4))) for s in seeds]
+    assert sum(n > 1 for n in per_frame) >= 20
+    assert sum(n > 1 for n in windowed) <= 1
+    assert min(windowed) == 1
+
+
+def test_a_windowed_angle_cuts_a_reversal_at_its_turning_point() -> None:
+    # No dwell at the reversal: the arm brakes to 0.3 px/frame and comes straight back. Its
+    # slowest frames are too slow for their angle to be trusted, so the turn is seen a frame
+    # or more late; the cut is still where the motion turned.
+    fwd = [1.0, 1.0, 1.0, 1.0, 0.8, 0.6, 0.4, 0.3]
+    v = [(s, 0.0) for s in fwd] + [(-s, 0.0) for s in reversed(fwd)]
+    for w in (3, 4):
+        strokes = _feed(ShiftDetector(ShiftParams(angle_window=w)), v)
+        assert [s.end for s in strokes] == ["shift", "flush"], w
+        first, second = strokes
+        assert first.frame_end == len(fwd) - 1, w
+        assert second.frame_start == len(fwd), w
+        assert first.rho == pytest.approx(sum(fwd)), w
+        assert second.rho == pytest.approx(sum(fwd)), w
+        assert first.dx == pytest.approx(sum(fwd)) and second.dx == pytest.approx(-sum(fwd))
+
+
+def test_a_windowed_angle_still_sees_a_sharp_turn() -> None:
+    strokes = _feed(ShiftDetector(ShiftParams(angle_window=3)),
+                    _move(0, 1.0, 10) + _move(135, 1.0, 10))
+    assert [s.end for s in strokes] == ["shift", "flush"]
+    assert strokes[0].chord == pytest.approx(10.0, abs=0.5)
+    assert strokes[1].chord == pytest.approx(10.0, abs=0.5)
+    assert strokes[1].frame_start == 10
+
+
+def test_angle_window_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="angle_window"):
+        ShiftDetector(ShiftParams(angle_window=0))
