@@ -116,8 +116,6 @@ class ShiftDetector:
         self._at: list[tuple[int, float, float]] = []
         self._rho = 0.0
         self._peak = 0.0
-        self._f0 = self._f1 = 0
-        self._t0 = self._t1 = 0.0
 
     @property
     def moving(self) -> bool:
@@ -186,11 +184,9 @@ class ShiftDetector:
         if not self._pts:
             self._pts.append((x - vx, y - vy))
             self._at.append((index, t, speed))
-            self._f0, self._t0 = index, t
         self._pts.append((x, y))
         self._at.append((index, t, speed))
         self._rho += speed
-        self._f1, self._t1 = index, t
         return done
 
     def _turning_point(self) -> int:
@@ -221,37 +217,29 @@ class ShiftDetector:
         rho = path_length(pts, self.p.rho_step)
         if rho < self.p.min_rho:
             return None
-        return stroke_from_points(pts, self._f0, self._f1, self._t0, self._t1, rho, "peek")
+        (f0, t0, _), (f1, t1, _) = self._at[0], self._at[-1]
+        return stroke_from_points(pts, f0, f1, t0, t1, rho, "peek")
 
     def flush(self) -> Stroke | None:
         """End of stream: the stroke in progress, if long enough."""
         return self._close("flush") if self._pts else None
 
     def _close(self, why: str, upto: int | None = None) -> Stroke | None:
-        """End the stroke (at its point ``upto`` for a shift; the points after it, from
-        ``upto`` on, start the next stroke)."""
-        pts = np.asarray(self._pts, np.float64)
-        at = self._at
-        carry: tuple[list[tuple[float, float]], list[tuple[int, float, float]]] | None = None
-        if upto is not None and upto < len(pts) - 1:
-            carry = (self._pts[upto:], at[upto + 1:])
-            pts = pts[:upto + 1]
-            f1, t1 = at[upto][0], at[upto][1]
-        else:
-            f1, t1 = self._f1, self._t1
+        """End the stroke (at its point ``upto`` for a shift; the points from ``upto`` on
+        start the next stroke)."""
+        last = len(self._pts) - 1 if upto is None else upto
+        pts = np.asarray(self._pts[:last + 1], np.float64)
+        (f0, t0, _), (f1, t1, _) = self._at[0], self._at[last]
+        carry_pts, carry_at = self._pts[last:], self._at[last + 1:]
         if why != "shift":
             self._last_angle = None
         rho = path_length(pts, self.p.rho_step)
-        f0, t0 = self._f0, self._t0
         self._reset_stroke()
-        if carry is not None:
-            pts_c, at_c = carry
-            self._pts = list(pts_c)
-            self._at = [at_c[0]] + list(at_c)
-            self._f0, self._t0 = at_c[0][0], at_c[0][1]
-            self._f1, self._t1 = at_c[-1][0], at_c[-1][1]
-            self._peak = max(a[2] for a in at_c)
-            self._rho = sum(a[2] for a in at_c)
+        if carry_at:
+            # The start point shares the first carried frame, as in ``_advance``.
+            self._pts, self._at = carry_pts, [carry_at[0], *carry_at]
+            self._peak = max(a[2] for a in carry_at)
+            self._rho = sum(a[2] for a in carry_at)
         if rho < self.p.min_rho:
             return None
         return stroke_from_points(pts, f0, f1, t0, t1, rho, why)
