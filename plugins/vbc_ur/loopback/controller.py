@@ -346,6 +346,10 @@ class LoopbackController:
                 # Every servoL package as it arrives: the commanded path, one row per period.
                 od = 24 if o == 24 else 0
                 self.servo_targets.append((self.now(), np.asarray(self.in_double[od : od + 6])))
+                if self.runtime_state == RUNTIME_PLAYING:
+                    # A real controller's servo thread takes every package; a starved simulation
+                    # tick must not drop the last ones when servoStop follows quickly.
+                    self._process(CMD_SERVOL)
 
     def _output_value(self, name: str, typ: str):  # noqa: ANN202
         if name.startswith("output_int_register_"):
@@ -545,9 +549,11 @@ class LoopbackController:
                 continue
             dt, last = now - last, now
             with self._lock:
+                # Motion first: over the elapsed interval the arm followed the target it had; a
+                # command read now (servoStop, say) takes effect from now on.
+                self._motion_step(dt)
                 if self.runtime_state == RUNTIME_PLAYING:
                     self._script_step(now)
-                self._motion_step(dt)
             self._publish(now)
 
     def _script_step(self, now: float) -> None:
