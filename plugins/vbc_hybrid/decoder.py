@@ -75,6 +75,14 @@ DECODER_DEFAULTS: dict[str, Any] = {
 LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
 
 
+#: Motion-decoder settings under a masked LED (merged under the ``mbc`` table). The peak
+#: direction cone that mends the motion decoder's 4-5 m clips (see ``peak_cone_deg``) made
+#: the hybrid motion channel worse: replayed on the 130 cached hybrid scenes, 30 degrees read
+#: 122 messages against 124 without it, and twice the arcs off by more than 0.35 LVU (31
+#: against 15); 45 degrees 124, with 23 such arcs. Why is not understood (see docs/hybrid.md).
+MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0}
+
+
 def _mbc_factory() -> Any:
     """The motion modality's decoder factory, from its plugin's ModalitySpec."""
     from vbc_mbc.plugin import vbc_modalities
@@ -108,7 +116,7 @@ class HybridDecoder:
                         if self.fill == "follow" else None)
         #: Whether the previous cleaned frame is kept (the hold and follow fills paint from it).
         self._keeps_prev = self.fill in ("hold", "follow")
-        mbc_opts = dict(o["mbc"])
+        mbc_opts = {**MBC_UNDER_LED, **dict(o["mbc"])}
         self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
         self.mbc = _mbc_factory()(**mbc_opts)
         led = LedParams.from_options(**{k: v for k, v in lbc_opts.items()

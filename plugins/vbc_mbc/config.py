@@ -71,6 +71,13 @@ class MBCDecoderConfig:
     #: whole arm); "mean" is the seeds' mean over the blob.
     measure: str = "peak"
     peak_fraction: float = 0.8
+    #: In the window, "peak" counts only pixels whose flow is within this many degrees of
+    #: the blob's mean flow (0: any direction). At 5 m the tool sliding over a dark
+    #: background line made DIS smear the wrist's pixels into fast sideways flow, 37 degrees
+    #: off the blob's mean and the fastest part of it: the arcs read as chords (M10 lost).
+    #: MBC bench clips at 4-5 m without passers-by: 0 -> 578/600 shifts, 46/52 messages;
+    #: 30 -> 597, 49; 45 -> 595, 48; 60 -> 595, 47.
+    peak_cone_deg: float = 30.0
     # -- tracking and shifts
     #: Tracking threshold T_t (px) between a track's centre and a new blob.
     t_t: float = 22.5
@@ -225,6 +232,9 @@ class MBCDecoderConfig:
                                      f"{self.cross_max_missing_first}")
         if not (1 <= self.angle_window <= 8 and 1 <= self.session_angle_window <= 8):
             raise DecoderConfigError("angle_window and session_angle_window must be in [1, 8]")
+        if not 0.0 <= self.peak_cone_deg < 180.0:
+            raise DecoderConfigError(f"peak_cone_deg must be in [0, 180), got "
+                                     f"{self.peak_cone_deg}")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
         if self.roi_work_radius != 0 and self.roi_work_radius < 4:

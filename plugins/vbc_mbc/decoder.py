@@ -773,7 +773,7 @@ class MBCDecoder:
         blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
-            **self._blob_opts))
+            peak_cone_deg=c.peak_cone_deg, **self._blob_opts))
         max_v = None
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)

@@ -41,6 +41,9 @@ class BlobParams:
     #: percentile magnitude (the fastest part, e.g. the tool rather than the whole arm).
     measure: str = "mean"
     peak_fraction: float = 0.5
+    #: For "peak": only pixels whose flow points within this many degrees of the blob's
+    #: mean flow count toward the fastest part (0: any direction).
+    peak_cone_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -208,6 +211,15 @@ class BlobExtractor:
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
               vy: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
         """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile."""
+        if self.p.peak_cone_deg > 0:
+            # Flow that strays from the blob's own direction is not the tool's: DIS smears
+            # motion along a background line the arm slides over, fast and sideways.
+            cnt = np.maximum(np.bincount(lab, minlength=n), 1)
+            mx, my = np.bincount(lab, vx, n) / cnt, np.bincount(lab, vy, n) / cnt
+            norm = np.hypot(mx, my)
+            ok = (vx * mx[lab] + vy * my[lab]) >= (
+                math.cos(math.radians(self.p.peak_cone_deg)) * m * norm[lab])
+            idx, lab, m, vx, vy = idx[ok], lab[ok], m[ok], vx[ok], vy[ok]
         order = np.lexsort((m, lab))
         lab_s, m_s = lab[order], m[order]
         starts = np.searchsorted(lab_s, np.arange(n))

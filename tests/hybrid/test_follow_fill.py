@@ -105,3 +105,9 @@ def test_centre_is_the_led_core_not_the_mask():
 def test_unknown_fill_is_refused():
     with pytest.raises(MaskError, match="unknown fill"):
         HybridDecoder(fill="smear")
+
+
+def test_the_motion_decoder_under_a_masked_led_measures_peaks_in_any_direction():
+    # MBC_UNDER_LED: the peak direction cone is off under the LED unless the mbc table sets it.
+    assert HybridDecoder(fps=30.0).mbc.cfg.peak_cone_deg == 0.0
+    assert HybridDecoder(fps=30.0, mbc={"peak_cone_deg": 30}).mbc.cfg.peak_cone_deg == 30.0

@@ -47,6 +47,31 @@ def test_peak_measure_reads_the_fastest_part_of_an_arm() -> None:
     assert peak.vy == pytest.approx(1.0, abs=0.1)
 
 
+def test_peak_cone_ignores_flow_smeared_along_a_background_line() -> None:
+    # Measured on M10 at 5 m (frame 170): the tool moved up-left at (-0.32, -0.45) px/frame
+    # over a dark horizontal background line, and DIS smeared the wrist's pixels on it into
+    # a fast sideways (-0.95, -0.08), 37 degrees off the blob's mean flow: the fastest part
+    # of the blob, so "peak" read it.
+    f = _field()
+    f[40:50, 40:50] = (-0.30, -0.42)  # the tool
+    f[40:60, 50:70] = (-0.15, -0.21)  # the links, slower towards the elbow
+    f[34:40, 40:50] = (-0.95, -0.08)  # the smear along the line
+    true = math.atan2(-0.42, -0.30)
+
+    def peak(cone: float) -> Blob:
+        return BlobExtractor(BlobParams(measure="peak", peak_fraction=0.8,
+                                        peak_cone_deg=cone)).extract(f)[0]
+
+    plain, coned = peak(0), peak(30)
+    assert abs(math.atan2(plain.vy, plain.vx) - true) > math.radians(30)
+    assert math.atan2(coned.vy, coned.vx) == pytest.approx(true, abs=math.radians(3))
+    assert math.hypot(coned.vx, coned.vy) == pytest.approx(math.hypot(0.30, 0.42), rel=0.05)
+    # Without a stray part the cone changes nothing.
+    f[34:40, 40:50] = (-0.30, -0.42)
+    a, b = peak(0), peak(30)
+    assert (a.vx, a.vy) == pytest.approx((b.vx, b.vy), abs=1e-9)
+
+
 def test_gate_masks_flow_where_nothing_changed() -> None:
     f = _field()
     f[40:60, 50:80] = (1.0, 0.0)
