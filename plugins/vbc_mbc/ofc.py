@@ -78,6 +78,9 @@ class BlobExtractor:
                       if self.p.open_size > 1 else None)
         self._close = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (self.p.close_size,) * 2)
                        if self.p.close_size > 1 else None)
+        #: cos of ``peak_cone_deg`` (once, not per frame); None: no cone.
+        self._cone_cos = (math.cos(math.radians(self.p.peak_cone_deg))
+                          if self.p.peak_cone_deg > 0 else None)
         self.last_mask: np.ndarray | None = None
         self.last_labels: np.ndarray | None = None
         self.last_flow: np.ndarray | None = None
@@ -211,14 +214,13 @@ class BlobExtractor:
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
               vy: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
         """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile."""
-        if self.p.peak_cone_deg > 0:
+        if self._cone_cos is not None:
             # Flow that strays from the blob's own direction is not the tool's: DIS smears
             # motion along a background line the arm slides over, fast and sideways.
             cnt = np.maximum(np.bincount(lab, minlength=n), 1)
             mx, my = np.bincount(lab, vx, n) / cnt, np.bincount(lab, vy, n) / cnt
             norm = np.hypot(mx, my)
-            ok = (vx * mx[lab] + vy * my[lab]) >= (
-                math.cos(math.radians(self.p.peak_cone_deg)) * m * norm[lab])
+            ok = (vx * mx[lab] + vy * my[lab]) >= self._cone_cos * m * norm[lab]
             idx, lab, m, vx, vy = idx[ok], lab[ok], m[ok], vx[ok], vy[ok]
         order = np.lexsort((m, lab))
         lab_s, m_s = lab[order], m[order]
