@@ -122,6 +122,14 @@ class MBCDecoderConfig:
     #: A probe's window is this many stroke lengths larger on every side: its centre comes
     #: from two search strokes, measured at half resolution (at 5 m, ~1 d off).
     probe_slack: float = 1.0
+    #: A probe that sees at least this many of the cross's seven strokes in order, ending
+    #: at its centre, with at most ``partial_cross_extras`` spoiled pieces between them
+    #: (a passer-by right behind the sender), opens a *tentative* session: its events are
+    #: held until ``partial_confirm_symbols`` symbols were read on the circle without a
+    #: junk stroke (or the closing cross came), and dropped unseen otherwise. 0 disables.
+    partial_cross_min_strokes: int = 5
+    partial_cross_extras: int = 2
+    partial_confirm_symbols: int = 2
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
@@ -225,6 +233,12 @@ class MBCDecoderConfig:
         if self.arc_fit_rms < 0 or not 0 < self.arc_max_straightness <= 1:
             raise DecoderConfigError("arc_fit_rms must be >= 0 and arc_max_straightness "
                                      "within (0, 1]")
+        if self.partial_cross_min_strokes != 0 and not 4 <= self.partial_cross_min_strokes <= 7:
+            raise DecoderConfigError("partial_cross_min_strokes must be 0 (off) or 4-7, got "
+                                     f"{self.partial_cross_min_strokes}")
+        if not 0 <= self.partial_cross_extras <= 3 or self.partial_confirm_symbols < 1:
+            raise DecoderConfigError("partial_cross_extras must be in [0, 3] and "
+                                     "partial_confirm_symbols >= 1")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

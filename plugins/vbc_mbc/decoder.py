@@ -45,6 +45,7 @@ from .toggle import (
     CrossParams,
     lvu_magnitude,
     match_cross,
+    match_partial_cross,
     roi_radius,
 )
 
@@ -144,6 +145,9 @@ class _Probe:
     #: The cross it saw, waiting for a larger one, and the frame it was seen.
     ready: CrossFit | None = None
     ready_index: int = 0
+    #: Whether it saw the cross in the buffered frames (opened after the cross ended): the
+    #: session then catches up on the frames after ``ready_index``.
+    in_buffer: bool = False
 
 
 @dataclass
@@ -189,6 +193,12 @@ class _Lock:
     offset: float = 0.0
     lead_in_pieces: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
+    #: A session opened on a partial cross: its events are held (``held``) until the
+    #: symbols after it confirm it (see ``MBCDecoder._settle``); ``trace_mark`` is where
+    #: its trace records begin, dropped with it.
+    tentative: bool = False
+    held: list = field(default_factory=list)
+    trace_mark: int = 0
 
 
 class MBCDecoder:
@@ -244,6 +254,9 @@ class MBCDecoder:
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
         self.probes_opened = 0
+        #: Tentative sessions (partial crosses) confirmed and dropped so far.
+        self.tentative_confirmed = 0
+        self.tentative_dropped = 0
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
@@ -285,18 +298,26 @@ class MBCDecoder:
         if self._lock is None:
             self._search(self._to_grey(frame, copy=True), t, index, events)
         else:
-            x0, y0, x1, y1 = self._lock.box
-            self._locked_step(self._to_grey(frame[y0:y1, x0:x1], copy=False), t, index,
-                              events)
+            lock = self._lock
+            x0, y0, x1, y1 = lock.box
+            out: list[LVUEvent] = [] if lock.tentative else events
+            self._locked_step(self._to_grey(frame[y0:y1, x0:x1], copy=False), t, index, out)
+            if lock.tentative:
+                self._settle(lock, out, events)
         return events
 
     def finish(self) -> list[LVUEvent]:
         """End of stream: an open session is reported lost (it never closed)."""
         events: list[LVUEvent] = []
-        if self._lock is not None:
-            stroke = self._lock.detector.flush()
+        lock = self._lock
+        if lock is not None:
+            out: list[LVUEvent] = [] if lock.tentative else events
+            stroke = lock.detector.flush()
             if stroke is not None:
-                self._on_stroke(stroke, events)
+                self._on_stroke(stroke, out)
+            if lock.tentative:
+                self._flush_piece(out)
+                self._settle(lock, out, events, final=True)
         if self._lock is not None:
             self._flush_piece(events)
             events.append(SignalLost("stream ended during a session", t=self._last_t,
@@ -475,7 +496,7 @@ class MBCDecoder:
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
                 tr, fit = self._largest_cross(tr, fit)
-                probe = self._largest_ready_probe(fit.d)
+                probe = self._largest_ready_probe(fit.d, whole_only=True)
                 if probe is not None:
                     self._commit_probe(probe, t, index, events)
                 else:
@@ -588,9 +609,11 @@ class MBCDecoder:
 
     def _commit(self, lock: _Lock, fit: CrossFit, size: float, min_n_full: float,
                 track_id: int, source: str, t: float, index: int, events: list[LVUEvent],
-                recentre: bool = True) -> None:
+                recentre: bool = True,
+                prime: list[tuple[int, float, np.ndarray]] | None = None) -> None:
         """Open the session: the window re-centred on ``fit`` (measured in ``lock``'s
-        window), its gate primed with the last frames, the cross recorded."""
+        window), its gate primed with the last frames (of ``prime`` if given: the frames
+        up to the cross's end when it was found in the buffer), the cross recorded."""
         c = self.cfg
         if recentre:
             shift = np.array(fit.centre)
@@ -598,20 +621,70 @@ class MBCDecoder:
             lock = self._make_lock(track_id, lock.centre + shift, fit.d, size, min_n_full)
             lock.pos = here
         x0, y0, x1, y1 = lock.box
-        for _, _, g in list(self._buffer)[-(c.gate_lag + 1):]:
+        frames = list(self._buffer) if prime is None else prime
+        for fi, _, g in frames[-(c.gate_lag + 1):]:
             self._roi_motion(lock, g[y0:y1, x0:x1], measure=False)
+            if prime is not None:
+                lock.prev_index = fi
         lock.last_motion_t = t
         self._lock = lock
         self._buffer.clear()
         self._tracker.reset()
         self._probes.clear()
+        lock.tentative = fit.partial
+        lock.trace_mark = len(self._trace)
         for s in fit.strokes:
             self._record("cross", s)
-        events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
+        info = {
             "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
             "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
             "d_px": float(lock.d), "d_source": source, "ofc": track_id,
-            "cross_residual": float(fit.residual), "opens": True}))
+            "cross_residual": float(fit.residual), "opens": True}
+        if fit.partial:
+            info["cross_strokes"] = list(fit.numbers)
+            info["cross_extras"] = fit.extras
+        toggle = Toggle(t=t, frame=index, channel=CHANNEL, info=info)
+        if lock.tentative:
+            lock.held.append(toggle)
+            log.info("tentative session on a partial cross (strokes %s, %d extra): "
+                     "waiting for %d symbols", fit.numbers, fit.extras,
+                     c.partial_confirm_symbols)
+        else:
+            events.append(toggle)
+
+    def _settle(self, lock: _Lock, new: list[LVUEvent], events: list[LVUEvent],
+                final: bool = False) -> None:
+        """Confirm or drop the tentative session ``lock`` after a step that produced
+        ``new`` events.
+
+        Confirmed (its held events released, in order) once it has read
+        ``partial_confirm_symbols`` symbols without a junk stroke, or its closing cross;
+        dropped, with every held event, at its first junk stroke, when its lock is
+        released, or at the end of the stream: a partial cross is weak evidence, and only
+        a sender tracing the circle after it is a sender.
+        """
+        lock.held.extend(new)
+        closed = any(isinstance(e, Toggle) and e.info.get("opens") is False
+                     for e in lock.held)
+        symbols = sum(isinstance(e, Symbol) for e in lock.held)
+        if closed or (symbols >= self.cfg.partial_confirm_symbols and not lock.junk
+                      and self._lock is lock):
+            log.info("tentative session confirmed by %d symbols", symbols)
+            self.tentative_confirmed += 1
+            lock.tentative = False
+            events.extend(lock.held)
+            lock.held.clear()
+            return
+        if self._lock is lock and not lock.junk and not final:
+            return
+        log.info("tentative session dropped after %d symbols (%s)", symbols,
+                 "junk stroke" if lock.junk else "lock released" if self._lock is not lock
+                 else "end of stream")
+        self.tentative_dropped += 1
+        lock.held.clear()
+        del self._trace[lock.trace_mark:]
+        if self._lock is lock:
+            self._release()
 
     # -- probes -------------------------------------------------------------------------
 
@@ -660,13 +733,20 @@ class MBCDecoder:
                   centre[0], centre[1], j + 1, j + k)
         t_first = last[0].t_start - 1.5 * j * per_stroke - 0.5
         x0, y0, x1, y1 = lock.box
+        # A track often looks like the cross's last strokes only on the sender's first
+        # arcs (1-LVU arcs back and forth run right, left), after the cross: so the cross
+        # is looked for after every replayed stroke, and a session opened on it catches
+        # up on the frames after it (see _commit_probe).
         for fi, ft, g in self._buffer:
             if ft >= t_first:
                 stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
                 if stroke is not None:
                     probe.strokes += split_corner(stroke, self._shift_params.rho_step)
+                    self._check_probe(probe, fi)
+                    if probe.ready is not None:
+                        probe.in_buffer = fi < self._buffer[-1][0]
+                        break
         self._probes.append(probe)
-        self._check_probe(probe, self._buffer[-1][0])
 
     def _step_probes(self, grey: np.ndarray, t: float, index: int,
                      events: list[LVUEvent]) -> None:
@@ -676,6 +756,8 @@ class MBCDecoder:
             if probe.ready is None and t > probe.t_expire:
                 self._probes.remove(probe)
                 continue
+            if probe.in_buffer:
+                continue  # its window stays at the frame it saw the cross (catch-up)
             x0, y0, x1, y1 = probe.lock.box
             stroke = self._window_step(probe.lock, grey[y0:y1, x0:x1], t, index)[1]
             if stroke is not None and probe.ready is None:
@@ -696,10 +778,14 @@ class MBCDecoder:
             return
         self._commit_probe(best, t, index, events)
 
-    def _largest_ready_probe(self, min_d: float) -> _Probe | None:
-        """Of the probes that saw a cross larger than ``min_d`` px, the largest one's."""
-        ready = [p for p in self._probes if p.ready is not None and p.ready.d > min_d]
-        return max(ready, key=lambda p: p.ready.d if p.ready else 0.0) if ready else None
+    def _largest_ready_probe(self, min_d: float, whole_only: bool = False
+                             ) -> _Probe | None:
+        """Of the probes that saw a cross larger than ``min_d`` px, the largest one's; a
+        whole cross before a partial one (``whole_only``: only whole ones)."""
+        ready = [p for p in self._probes if p.ready is not None and p.ready.d > min_d
+                 and not (whole_only and p.ready.partial)]
+        return max(ready, key=lambda p: (not p.ready.partial, p.ready.d) if p.ready
+                   else (False, 0.0)) if ready else None
 
     def _commit_probe(self, probe: _Probe, t: float, index: int,
                       events: list[LVUEvent]) -> None:
@@ -707,12 +793,31 @@ class MBCDecoder:
 
         (Replaying the cross in a narrower session window was tried: under a passer-by it
         read the stroke length 28 % short where the probe's own reading was within 20 %.)
+        A probe that saw the cross in the buffered frames opens the session at the cross's
+        end and measures the buffered frames after it as the session's.
         """
         fit = probe.ready
         assert fit is not None
         lock = probe.lock
-        self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe", t,
-                     index, events)
+        if not probe.in_buffer:
+            self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe", t,
+                         index, events)
+            return
+        after = [f for f in self._buffer if f[0] > probe.ready_index]
+        before = [f for f in self._buffer if f[0] <= probe.ready_index]
+        self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe",
+                     fit.t_end, fit.frame_end, events, prime=before)
+        log.info("session opened on a cross in the buffer: catching up on %d frames",
+                 len(after))
+        session = self._lock
+        for fi, ft, g in after:
+            if self._lock is not session or session is None:
+                break
+            x0, y0, x1, y1 = session.box
+            out: list[LVUEvent] = [] if session.tentative else events
+            self._locked_step(g[y0:y1, x0:x1], ft, fi, out)
+            if session.tentative:
+                self._settle(session, out, events)
 
     def _check_probe(self, probe: _Probe, index: int) -> None:
         """Mark ``probe`` ready if its strokes end in a whole cross.
@@ -723,11 +828,16 @@ class MBCDecoder:
         """
         why: list[str] = []
         fit = match_cross(probe.strokes, self._cross_params, why=why)
+        c = self.cfg
+        if fit is None and c.partial_cross_min_strokes:
+            fit = match_partial_cross(probe.strokes, self._cross_params,
+                                      c.partial_cross_min_strokes, c.partial_cross_extras)
         if fit is None:
             if len(probe.strokes) >= 5:
                 log.debug("probe on track %d: no cross yet (%s)", probe.track_id, why[0])
             return
-        log.info("probe on track %d saw the whole cross (d %.1f px)", probe.track_id, fit.d)
+        log.info("probe on track %d saw %s cross (d %.1f px)", probe.track_id,
+                 f"a partial ({fit.numbers})" if fit.partial else "the whole", fit.d)
         probe.ready, probe.ready_index = fit, index
 
     def _window_noise(self, scale: float) -> float:

@@ -61,6 +61,16 @@ class CrossFit:
     d: float
     residual: float
     strokes: tuple[Stroke, ...]
+    #: Cross strokes (1-7) that ``strokes`` are, in order: all seven (or the last six)
+    #: for a whole cross; fewer for a partial one (see :func:`match_partial_cross`).
+    numbers: tuple[int, ...] = ()
+    #: Strokes between the matched ones that belong to none (a passer-by's pieces).
+    extras: int = 0
+
+    @property
+    def partial(self) -> bool:
+        """Whether this is a partial cross (a tentative opening, :func:`match_partial_cross`)."""
+        return bool(self.numbers)
 
     @property
     def frame_start(self) -> int:
@@ -140,6 +150,109 @@ def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
         return no(f"ends do not fit a cross (residual {residual / d:.2f} d)")
     return CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual / d,
                     strokes=last)
+
+
+def match_partial_cross(strokes: Sequence[Stroke], params: CrossParams | None = None,
+                        min_matched: int = 5, max_extras: int = 2,
+                        why: list[str] | None = None) -> CrossFit | None:
+    """The cross that the last ``strokes`` end, with some of its strokes missing or spoiled.
+
+    A passer-by right behind the sender hides or bends one or two strokes of its cross
+    (measured on the MBC bench: a left stroke read 55 % long, a right stroke merged into
+    the down one), so no seven strokes in a row fit. Here the last stroke must be the
+    cross's seventh (it ends at the centre, where the session goes on), at least
+    ``min_matched`` of the seven must be there in order, each pointing its way, straight
+    and of the common length, with at most ``max_extras`` short strokes between them that
+    are none of the cross's, and the time the missing ones need. The centre comes from
+    the matched strokes after the last gap (the integrated path is intact there).
+
+    This is weaker evidence than a whole cross: the decoder opens such a session
+    tentatively and confirms it by the symbols that follow (see ``MBCDecoder``).
+    """
+    p = params or CrossParams()
+    tail = tuple(strokes)[-(7 + max_extras):]
+
+    def no(reason: str) -> None:
+        if why is not None:
+            why.append(reason)
+
+    if len(tail) < min_matched:
+        return no(f"fewer than {min_matched} strokes")
+    cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
+
+    def fits(s: Stroke, j: int) -> bool:
+        ex, ey = CROSS_DIRECTIONS[j]
+        return (s.chord > 0 and (s.dx * ex + s.dy * ey) / s.chord >= cos_tol
+                and s.straightness >= p.min_straightness)
+
+    n = len(tail)
+    if not fits(tail[-1], 6):
+        return no("the last stroke is not the cross's seventh")
+    # Every way to read the strokes backwards from the last one: each is the next earlier
+    # cross stroke that it fits (skipping missing ones), an extra, or the start of the run.
+    readings: list[tuple[int, int, list[int | None]]] = []
+
+    def walk(i: int, j_next: int, got: list[int | None], extras: int) -> None:
+        matched = len(got) - extras
+        if matched >= min_matched and got[-1] is not None:
+            readings.append((matched, extras, got[::-1]))
+        if i < 0 or j_next == 0:
+            return
+        for j in range(j_next - 1, -1, -1):
+            if fits(tail[i], j):
+                walk(i - 1, j, got + [j], extras)
+        if extras < max_extras:
+            walk(i - 1, j_next, got + [None], extras + 1)
+
+    walk(n - 2, 6, [6], 0)
+    if not readings:
+        return no(f"fewer than {min_matched} strokes of the cross in order")
+    # The reading with the most cross strokes, then the fewest extras, that passes.
+    readings.sort(key=lambda r: (-r[0], r[1]))
+    failures = []
+    for _, _, got in readings:
+        fit = _check_partial(tail[n - len(got):], got, p)
+        if isinstance(fit, CrossFit):
+            return fit
+        failures.append(fit)
+    return no(failures[0])
+
+
+def _check_partial(run: tuple[Stroke, ...], got: list[int | None], p: CrossParams
+                   ) -> CrossFit | str:
+    """One reading of ``run`` as cross strokes ``got`` (None: an extra): the fit, or why not."""
+    pairs = [(s, j) for s, j in zip(run, got, strict=True) if j is not None]
+    extras = [s for s, j in zip(run, got, strict=True) if j is None]
+    lengths = np.array([s.rho for s, _ in pairs])
+    d = float(np.median(lengths))
+    if not p.min_d <= d <= p.max_d:
+        return f"implausible stroke length {d:.1f} px"
+    ratio = lengths / d
+    if pairs[0][1] == 0:
+        ratio[0] = max(ratio[0], min(1.0, ratio[0] / p.first_stroke_shortfall))
+    if np.any(np.abs(ratio - 1.0) > p.length_tolerance):
+        return "unequal stroke lengths"
+    if any(s.rho > 2.0 * d for s in extras):
+        return "a long stroke inside the cross"
+    for (a, ja), (b, jb) in zip(pairs[:-1], pairs[1:], strict=True):
+        if b.t_start - a.t_end > p.max_gap * (jb - ja):
+            return "pause between strokes"
+    if pairs[-1][0].t_end - pairs[0][0].t_start > p.max_duration:
+        return "too slow"
+    # The intact run at the end: matched strokes with nothing missing or extra between.
+    k = len(got) - 1
+    while k > 0 and got[k - 1] is not None and got[k - 1] == got[k] - 1:
+        k -= 1
+    last = run[k:]
+    template = CROSS_POINTS[got[k]:]
+    pts = np.vstack([last[0].start] + [s.stop for s in last])
+    centre = (pts - d * template).mean(axis=0)
+    residual = float(np.sqrt(np.mean(np.sum((pts - centre - d * template) ** 2, axis=1))))
+    if residual / d > p.max_residual:
+        return f"ends do not fit a cross (residual {residual / d:.2f} d)"
+    return CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual / d,
+                    strokes=tuple(s for s, _ in pairs),
+                    numbers=tuple(j + 1 for _, j in pairs), extras=len(extras))
 
 
 def roi_radius(d: float, alpha: float) -> float:

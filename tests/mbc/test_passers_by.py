@@ -14,7 +14,7 @@ from vbc_mbc.shifts import Stroke
 from vbc_mbc.toggle import CROSS_DIRECTIONS
 from vbc_sim.render import Scene
 
-from vbc_core.lvu import Symbol, Toggle
+from vbc_core.lvu import SignalLost, Symbol, Toggle
 
 D = 12.0  # cross stroke d (px): circle radius 36 px, one LVU 18 px
 
@@ -356,3 +356,114 @@ def test_a_long_arc_misread_long_is_a_symbol_not_junk(rule: bool) -> None:
         assert np.hypot(*lock.pos) == pytest.approx(r)  # back on the circle
     else:
         assert events == [] and dec.trace()[-1]["kind"] == "junk"
+
+
+def _tentative() -> tuple[MBCDecoder, object, list]:
+    """A decoder in a session opened tentatively on a partial cross (its Toggle held)."""
+    dec, lock = _locked("lead_in")
+    lock.tentative = True
+    lock.trace_mark = len(dec._trace)
+    lock.held.append(Toggle(t=0.0, frame=0, channel="mbc", info={"opens": True}))
+    return dec, lock, []
+
+
+def _step(dec: MBCDecoder, lock: object, stroke: Stroke, events: list) -> None:
+    """What ``process`` does with a stroke of a tentative session."""
+    if not lock.tentative:
+        dec._on_stroke(stroke, events)
+        return
+    out: list = []
+    dec._on_stroke(stroke, out)
+    dec._settle(lock, out, events)
+
+
+def _tentative_with_one_symbol() -> tuple[MBCDecoder, object, list]:
+    """A tentative session after its lead-in and a first arc of 2 LVU."""
+    dec, lock, events = _tentative()
+    r, unit = lock.radius, lock.unit
+    _step(dec, lock, _line(np.zeros(2), np.array([r, 0.0]), 0, 20), events)
+    lock.pos = np.array([r, 0.0])
+    _step(dec, lock, _arc(np.zeros(2), r, 0.0, -2 * unit / r, 30), events)
+    return dec, lock, events
+
+
+def test_a_tentative_session_is_confirmed_by_its_symbols() -> None:
+    dec, lock, events = _tentative_with_one_symbol()
+    r, unit = lock.radius, lock.unit
+    assert events == [] and lock.tentative  # one symbol: not yet
+    _step(dec, lock, _arc(np.zeros(2), r, -2 * unit / r, unit / r, 70), events)
+    # Confirmed: the held Toggle first, then both symbols, in order.
+    assert [type(e) for e in events] == [Toggle, Symbol, Symbol]
+    assert [e.lvu for e in events[1:]] == [2, 1]
+    assert not lock.tentative and dec._lock is lock
+    _step(dec, lock, _arc(np.zeros(2), r, -unit / r, -3 * unit / r, 110), events)
+    assert [e.lvu for e in events[1:]] == [2, 1, 3]  # a confirmed session goes on as usual
+
+
+def test_a_tentative_session_that_reads_junk_is_dropped_unseen() -> None:
+    dec, lock, events = _tentative_with_one_symbol()
+    r = lock.radius
+    # A straight stroke across the window: neither an arc nor the lead-out.
+    _step(dec, lock, _line(np.array([r, 0.0]), np.array([-r, 0.3 * r]), 70), events)
+    assert events == [] and dec._lock is None and dec.tentative_dropped == 1
+    assert dec.trace() == []  # its strokes went with it
+
+
+def test_a_tentative_session_at_the_end_of_the_stream_leaves_no_error() -> None:
+    dec, lock, events = _tentative()
+    dec._last_t = 1.0
+    assert dec.finish() == [] and dec._lock is None
+    # A session opened on a whole cross is still reported lost.
+    dec, lock = _locked("lead_in")
+    dec._last_t = 1.0
+    assert [type(e) for e in dec.finish()] == [SignalLost]
+
+
+def _decode_until(scene: Scene, last: int, **options: object) -> list:
+    """(frame at which the decoder returned it, event) pairs."""
+    dec = MBCDecoder(MBCDecoderConfig(**options))
+    events: list = []
+    for index, t, frame in scene.frames():
+        events += [(index, e) for e in dec.process(frame, t, index)]
+        if index >= last:
+            break
+    return events
+
+
+def test_a_cross_a_passer_by_spoiled_opens_a_tentative_session_that_the_arcs_confirm() -> None:
+    # The MBC bench's M01 at 3 m, 2 lanes: a person behind the sender makes the cross's
+    # left stroke read 55 % long, so no seven strokes fit; the other six do.
+    lvus = [2, 1, 1, 2, 1, 2, 6, 1, 1, 2, 1, 1, 2]
+    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=10)
+    truth = scene.ground_truth()
+    last = truth.shifts[3]["frame_end"] + 5
+    assert not [e for e in _decode_until(scene, last, partial_cross_min_strokes=0)
+                if isinstance(e, Toggle)], "a whole cross is seen now: pick a harder scene"
+    returned = _decode_until(scene, last)
+    events = [e for _, e in returned]
+    toggle = events[0]
+    assert isinstance(toggle, Toggle) and toggle.info["opens"]
+    assert len(toggle.info["cross_strokes"]) >= 5
+    # Held until the second symbol, then returned together with it.
+    assert returned[0][0] == returned[2][0] >= events[2].frame_end
+    assert toggle.info["d_px"] == pytest.approx(truth.d_px, rel=0.2)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus[:4]
+
+
+def test_a_cross_seen_only_in_the_buffer_opens_the_session_at_its_end() -> None:
+    # The MBC bench's M13 at 5 m, 2 lanes: the search's tracks break on the cross; one
+    # looks like its last strokes only on the first arcs, and the probe it opens finds the
+    # whole cross in the buffered frames. The session catches up on the frames after it.
+    lvus = [3, 1, 1, 1, 1, 1, 2, 2, 1, 1, 1, 2, 1, 2, 3, 2, 1, 1, 1, 1]
+    scene = Scene(encode(lvus), distance=5.0, lighting="nominal", distractors=2, seed=12258)
+    truth = scene.ground_truth()
+    cross = truth.toggles[0]
+    returned = _decode_until(scene, truth.shifts[4]["frame_end"] + 5)
+    events = [e for _, e in returned]
+    toggle = events[0]
+    assert isinstance(toggle, Toggle) and toggle.info["opens"]
+    assert abs(toggle.frame - cross["frame_end"]) <= 3  # stamped at the cross, not later
+    # Returned a second after the cross ended: found in the buffered frames. The session
+    # measured those after it (the lead-in), or its first symbol would not be read right.
+    assert returned[0][0] > cross["frame_end"] + 15
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus[:5]

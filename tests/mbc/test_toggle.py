@@ -10,6 +10,7 @@ from vbc_mbc.toggle import (
     CrossParams,
     lvu_magnitude,
     match_cross,
+    match_partial_cross,
     roi_radius,
 )
 
@@ -103,3 +104,63 @@ def test_the_first_two_strokes_may_be_missing_when_allowed() -> None:
     # Five strokes that do not fit the template still fail.
     bent = _strokes(CROSS_DIRECTIONS[2:], 10.0, (-10.0, 0.0), lengths=[10, 10, 10, 4, 10])
     assert match_cross(spoiled + bent, CrossParams(max_missing_first=2)) is None
+
+
+def _path(vectors: list[tuple[float, float]], start: tuple[float, float]) -> list[Stroke]:
+    """Straight strokes along ``vectors`` (px), one after another from ``start``."""
+    out = []
+    p = np.array(start, float)
+    for k, v in enumerate(vectors):
+        q = p + np.asarray(v, float)
+        out.append(Stroke(frame_start=k * 14, frame_end=k * 14 + 8, t_start=k * 0.47,
+                          t_end=k * 0.47 + 0.3, rho=float(np.hypot(*v)), dx=float(v[0]),
+                          dy=float(v[1]), points=np.linspace(p, q, 9)))
+        p = q
+    return out
+
+
+D = 10.0
+CROSS = [tuple(D * u) for u in CROSS_DIRECTIONS]
+
+
+def test_a_cross_with_a_stroke_read_long_is_a_partial_cross() -> None:
+    # Measured under a passer-by (M01 at 3 m): the left stroke read 55 % long.
+    vectors = list(CROSS)
+    vectors[1] = (-15.5, 0.0)
+    strokes = _path(vectors, (0.0, -D))
+    assert match_cross(strokes) is None
+    fit = match_partial_cross(strokes)
+    assert fit is not None and fit.partial
+    assert 2 not in fit.numbers and fit.numbers[-1] == 7 and len(fit.numbers) >= 5
+    assert fit.d == pytest.approx(D)
+    # The intact run after the spoiled stroke ends at the centre of the integrated path.
+    assert np.allclose(fit.centre, strokes[-1].stop, atol=1e-6)
+    assert not match_cross(_path(CROSS, (0.0, -D))).partial
+
+
+def test_a_missing_stroke_and_a_passers_pieces_are_tolerated() -> None:
+    missing = _path(CROSS[:2] + CROSS[3:], (0.0, -D))  # the right stroke did not show
+    fit = match_partial_cross(missing)
+    assert fit is not None and fit.numbers == (1, 2, 4, 5, 6, 7) and fit.extras == 0
+    # The down stroke bent into two pieces by a passer-by's flow: the integrated path is
+    # off by their sum afterwards, and the centre follows it.
+    pieces = _path(CROSS[:3] + [(-5.0, 4.0), (-7.0, -1.0)] + CROSS[4:], (0.0, -D))
+    fit = match_partial_cross(pieces)
+    assert fit is not None and fit.numbers == (1, 2, 3, 5, 6, 7) and fit.extras == 2
+    assert np.allclose(fit.centre, pieces[-1].stop, atol=1e-6)
+
+
+@pytest.mark.parametrize("case", ["four", "not_ending_left", "long_extra", "unequal",
+                                  "too_many_extras"])
+def test_what_is_not_a_partial_cross(case: str) -> None:
+    vectors = {
+        "four": CROSS[3:],
+        "not_ending_left": CROSS[:6] + [(0.0, D)],
+        "long_extra": CROSS[:3] + [(-25.0, 0.0)] + CROSS[4:],
+        "unequal": [tuple(u * (D if k % 2 == 0 else 3 * D)) for k, u in
+                    enumerate(CROSS_DIRECTIONS)],
+        "too_many_extras": CROSS[:2] + [(3.0, 4.0), (-4.0, 3.0), (2.0, -5.0)] + CROSS[3:],
+    }[case]
+    why: list[str] = []
+    assert match_partial_cross(_path(vectors, (0.0, -D)), why=why) is None
+    assert why
