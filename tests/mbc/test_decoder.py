@@ -107,6 +107,11 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
         MBCDecoderConfig(peak_cone_deg=-1)
     with pytest.raises(DecoderConfigError, match="peak_cone_deg"):
         MBCDecoderConfig(peak_cone_deg=180)
+    for bad in ({"partial_cross_min_strokes": 3}, {"partial_cross_min_strokes": 8},
+                {"partial_cross_extras": 4}, {"partial_confirm_symbols": 0}):
+        with pytest.raises(DecoderConfigError, match="partial_c"):
+            MBCDecoderConfig(**bad)
+    assert MBCDecoderConfig(partial_cross_min_strokes=0).partial_cross_min_strokes == 0
     with pytest.raises(DecoderConfigError):
         make_decoder(nonsense=1)
 
