@@ -1099,6 +1099,12 @@ class MBCDecoder:
             lock.closing.append(piece)
             self._record("cross", piece)
         fit = match_cross(lock.closing, self._closing_params)
+        if fit is None and c.partial_cross_min_strokes:
+            # After the lead-out nothing but the closing cross may come: one whose up or
+            # right stroke a passer-by hid (M12 at 4 m, 2 lanes: the up stroke) still ends
+            # the session if enough of it is there.
+            fit = match_partial_cross(lock.closing, self._closing_params,
+                                      c.partial_cross_min_strokes, c.partial_cross_extras)
         if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
             fit = None
         if fit is not None:

@@ -105,6 +105,29 @@ def test_up_right_left_after_the_lead_out_close() -> None:
     assert [type(e) for e in events] == [Toggle] and dec._lock is None
 
 
+@pytest.mark.parametrize("partial", [5, 0])
+def test_a_closing_cross_without_its_up_stroke_closes(partial: int) -> None:
+    # M12 at 4 m, 2 lanes: a passer-by hid the closing cross's up stroke, so its last three
+    # strokes (up, right, left) are not all there; the other six are.
+    dec = MBCDecoder(MBCDecoderConfig(partial_cross_min_strokes=partial))
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    lock.phase = "closing"
+    dec._lock = lock
+    events: list = []
+    p = np.array([0.0, -D])
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS):
+        q = p + D * np.array([ux, uy])
+        if k != 4:
+            dec._on_stroke(_line(p, q, 14 * k), events)
+        p = q
+    if partial:
+        assert [type(e) for e in events] == [Toggle] and not events[0].info["opens"]
+        assert dec._lock is None
+    else:
+        assert events == [] and dec._lock is lock
+
+
 def test_two_strokes_do_not_close() -> None:
     dec, lock = _locked("closing")
     events: list = []
