@@ -46,6 +46,9 @@ class MBCDecoderConfig:
     search_crop_pad: int = 16
     roi_preset: str = "ultrafast"
     roi_finest_scale: int = 0
+    #: DIS patch stride inside the window (0: the preset's, 4 for ultrafast). DIS is half
+    #: of a window frame's time; see decoder.md for what a larger stride costs.
+    roi_patch_stride: int = 0
     #: Gaussian blur of the grey frames before the flow (sigma, px of the flow image; 0: off).
     pre_blur: float = 1.0
     # -- change gate (drops DIS's invented flow on flat, noisy background)
@@ -218,6 +221,9 @@ class MBCDecoderConfig:
             raise DecoderConfigError("probe_strokes must be 0 (off) or 2-6")
         if not 1 <= self.search_frame_step <= 4:
             raise DecoderConfigError("search_frame_step must be in [1, 4]")
+        if not (0 <= self.search_patch_stride <= 8 and 0 <= self.roi_patch_stride <= 8):
+            raise DecoderConfigError("search_patch_stride and roi_patch_stride must be in "
+                                     "[0, 8] (0: the preset's; at most the patch size)")
         if self.probe_wait_frames < 0:
             raise DecoderConfigError("probe_wait_frames must be >= 0")
         if not 0.0 <= self.arc_gain_limit < 0.5:

@@ -214,7 +214,8 @@ class MBCDecoder:
         s = c.search_scale
         self._search_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
                                        c.search_patch_stride)
-        self._roi_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale)
+        self._roi_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale,
+                                    c.roi_patch_stride)
         # The same search flow for crops of changing size (its buffers follow the crop).
         self._search_crop_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
                                             c.search_patch_stride)

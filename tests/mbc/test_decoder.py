@@ -112,6 +112,10 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
         with pytest.raises(DecoderConfigError, match="partial_c"):
             MBCDecoderConfig(**bad)
     assert MBCDecoderConfig(partial_cross_min_strokes=0).partial_cross_min_strokes == 0
+    for bad in ({"roi_patch_stride": 9}, {"search_patch_stride": -1}):
+        with pytest.raises(DecoderConfigError, match="patch_stride"):
+            MBCDecoderConfig(**bad)
+    assert MBCDecoder(MBCDecoderConfig(roi_patch_stride=6))._roi_flow._dis.getPatchStride() == 6
     with pytest.raises(DecoderConfigError):
         make_decoder(nonsense=1)
 
