@@ -46,8 +46,8 @@ class MBCDecoderConfig:
     search_crop_pad: int = 16
     roi_preset: str = "ultrafast"
     roi_finest_scale: int = 0
-    #: DIS patch stride inside the window (0: the preset's, 4 for ultrafast). DIS is half
-    #: of a window frame's time; see decoder.md for what a larger stride costs.
+    #: DIS patch stride inside the window (0: the preset's, 4 for ultrafast). DIS is over
+    #: 40 % of a window frame's time; see decoder.md for what a larger stride costs.
     roi_patch_stride: int = 0
     #: Gaussian blur of the grey frames before the flow (sigma, px of the flow image; 0: off).
     pre_blur: float = 1.0

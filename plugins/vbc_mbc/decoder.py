@@ -299,12 +299,9 @@ class MBCDecoder:
         if self._lock is None:
             self._search(self._to_grey(frame, copy=True), t, index, events)
         else:
-            lock = self._lock
-            x0, y0, x1, y1 = lock.box
-            out: list[LVUEvent] = [] if lock.tentative else events
-            self._locked_step(self._to_grey(frame[y0:y1, x0:x1], copy=False), t, index, out)
-            if lock.tentative:
-                self._settle(lock, out, events)
+            x0, y0, x1, y1 = self._lock.box
+            self._session_step(self._to_grey(frame[y0:y1, x0:x1], copy=False), t, index,
+                               events)
         return events
 
     def finish(self) -> list[LVUEvent]:
@@ -815,10 +812,7 @@ class MBCDecoder:
             if self._lock is not session or session is None:
                 break
             x0, y0, x1, y1 = session.box
-            out: list[LVUEvent] = [] if session.tentative else events
-            self._locked_step(g[y0:y1, x0:x1], ft, fi, out)
-            if session.tentative:
-                self._settle(session, out, events)
+            self._session_step(g[y0:y1, x0:x1], ft, fi, events)
 
     def _check_probe(self, probe: _Probe, index: int) -> None:
         """Mark ``probe`` ready if its strokes end in a whole cross.
@@ -1001,6 +995,18 @@ class MBCDecoder:
         return np.array([best.vx / lock.sx, best.vy / lock.sy])
 
     # -- locked mode --------------------------------------------------------------------
+
+    def _session_step(self, crop: np.ndarray, t: float, index: int,
+                      events: list[LVUEvent]) -> None:
+        """One frame of the open session; a tentative one's events go through ``_settle``."""
+        lock = self._lock
+        assert lock is not None
+        if not lock.tentative:
+            self._locked_step(crop, t, index, events)
+            return
+        out: list[LVUEvent] = []
+        self._locked_step(crop, t, index, out)
+        self._settle(lock, out, events)
 
     def _locked_step(self, crop: np.ndarray, t: float, index: int,
                      events: list[LVUEvent]) -> None:

@@ -123,19 +123,15 @@ def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
     if len(last) < len(dirs):
         return no(f"fewer than {len(dirs)} strokes")
     cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
-    for k, (s, (ex, ey)) in enumerate(zip(last, dirs, strict=True)):
-        if s.chord <= 0 or (s.dx * ex + s.dy * ey) / s.chord < cos_tol:
+    for k, (s, e) in enumerate(zip(last, dirs, strict=True)):
+        if not _points_along(s, e, cos_tol):
             return no(f"stroke {k + 1 + skip} points the wrong way")
         if s.straightness < p.min_straightness:
             return no(f"stroke {k + 1 + skip} is not straight")
-    lengths = np.array([s.rho for s in last])
-    d = float(np.median(lengths))
+    d = float(np.median([s.rho for s in last]))
     if not (p.min_d <= d * scale <= p.max_d):
         return no(f"implausible stroke length {d * scale:.1f} px")
-    ratio = lengths / d
-    # The first stroke starts from rest and a fresh track: its first frames are often missed.
-    ratio[0] = max(ratio[0], min(1.0, ratio[0] / p.first_stroke_shortfall))
-    if np.any(np.abs(ratio - 1.0) > p.length_tolerance):
+    if not _equal_lengths(last, d, p, short_first=True):
         return no("unequal stroke lengths")
     if timed:
         for a, b in zip(last[:-1], last[1:], strict=True):
@@ -143,13 +139,36 @@ def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
                 return no("pause between strokes")
         if last[-1].t_end - last[0].t_start > p.max_duration:
             return no("too slow")
-    pts = np.vstack([last[0].start] + [s.stop for s in last])
+    centre, residual = _fit_template(last, template, d)
+    if residual > p.max_residual:
+        return no(f"ends do not fit a cross (residual {residual:.2f} d)")
+    return CrossFit(centre=centre, d=d, residual=residual, strokes=last)
+
+
+def _points_along(s: Stroke, e: np.ndarray, cos_tol: float) -> bool:
+    """Whether stroke ``s`` points within the angle tolerance of unit direction ``e``."""
+    return s.chord > 0 and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
+
+
+def _equal_lengths(strokes: Sequence[Stroke], d: float, p: CrossParams,
+                   short_first: bool) -> bool:
+    """Whether every stroke is ``d`` long within the tolerance; ``short_first``: the first
+    one may be shorter still (it starts from rest, and a fresh track misses its first
+    frames)."""
+    ratio = np.array([s.rho for s in strokes]) / d
+    if short_first:
+        ratio[0] = max(ratio[0], min(1.0, ratio[0] / p.first_stroke_shortfall))
+    return not np.any(np.abs(ratio - 1.0) > p.length_tolerance)
+
+
+def _fit_template(strokes: Sequence[Stroke], template: np.ndarray, d: float
+                  ) -> tuple[tuple[float, float], float]:
+    """The centre that fits the strokes' start and ends to ``template`` (units of d), and
+    the RMS distance left, in units of d."""
+    pts = np.vstack([strokes[0].start] + [s.stop for s in strokes])
     centre = (pts - d * template).mean(axis=0)
     residual = float(np.sqrt(np.mean(np.sum((pts - centre - d * template) ** 2, axis=1))))
-    if residual / d > p.max_residual:
-        return no(f"ends do not fit a cross (residual {residual / d:.2f} d)")
-    return CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual / d,
-                    strokes=last)
+    return (float(centre[0]), float(centre[1])), residual / d
 
 
 def match_partial_cross(strokes: Sequence[Stroke], params: CrossParams | None = None,
@@ -181,8 +200,7 @@ def match_partial_cross(strokes: Sequence[Stroke], params: CrossParams | None = 
     cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
 
     def fits(s: Stroke, j: int) -> bool:
-        ex, ey = CROSS_DIRECTIONS[j]
-        return (s.chord > 0 and (s.dx * ex + s.dy * ey) / s.chord >= cos_tol
+        return (_points_along(s, CROSS_DIRECTIONS[j], cos_tol)
                 and s.straightness >= p.min_straightness)
 
     n = len(tail)
@@ -223,14 +241,11 @@ def _check_partial(run: tuple[Stroke, ...], got: list[int | None], p: CrossParam
     """One reading of ``run`` as cross strokes ``got`` (None: an extra): the fit, or why not."""
     pairs = [(s, j) for s, j in zip(run, got, strict=True) if j is not None]
     extras = [s for s, j in zip(run, got, strict=True) if j is None]
-    lengths = np.array([s.rho for s, _ in pairs])
-    d = float(np.median(lengths))
+    matched = [s for s, _ in pairs]
+    d = float(np.median([s.rho for s in matched]))
     if not p.min_d <= d <= p.max_d:
         return f"implausible stroke length {d:.1f} px"
-    ratio = lengths / d
-    if pairs[0][1] == 0:
-        ratio[0] = max(ratio[0], min(1.0, ratio[0] / p.first_stroke_shortfall))
-    if np.any(np.abs(ratio - 1.0) > p.length_tolerance):
+    if not _equal_lengths(matched, d, p, short_first=pairs[0][1] == 0):
         return "unequal stroke lengths"
     if any(s.rho > 2.0 * d for s in extras):
         return "a long stroke inside the cross"
@@ -243,15 +258,10 @@ def _check_partial(run: tuple[Stroke, ...], got: list[int | None], p: CrossParam
     k = len(got) - 1
     while k > 0 and got[k - 1] is not None and got[k - 1] == got[k] - 1:
         k -= 1
-    last = run[k:]
-    template = CROSS_POINTS[got[k]:]
-    pts = np.vstack([last[0].start] + [s.stop for s in last])
-    centre = (pts - d * template).mean(axis=0)
-    residual = float(np.sqrt(np.mean(np.sum((pts - centre - d * template) ** 2, axis=1))))
-    if residual / d > p.max_residual:
-        return f"ends do not fit a cross (residual {residual / d:.2f} d)"
-    return CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual / d,
-                    strokes=tuple(s for s, _ in pairs),
+    centre, residual = _fit_template(run[k:], CROSS_POINTS[got[k]:], d)
+    if residual > p.max_residual:
+        return f"ends do not fit a cross (residual {residual:.2f} d)"
+    return CrossFit(centre=centre, d=d, residual=residual, strokes=tuple(matched),
                     numbers=tuple(j + 1 for _, j in pairs), extras=len(extras))
 
 
