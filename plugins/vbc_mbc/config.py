@@ -81,6 +81,9 @@ class MBCDecoderConfig:
     #: MBC bench clips at 4-5 m without passers-by: 0 -> 578/600 shifts, 46/52 messages;
     #: 30 -> 597, 49; 45 -> 595, 48; 60 -> 595, 47.
     peak_cone_deg: float = 30.0
+    #: In the window, "peak" ranks pixels by their blurred magnitude (``blur_sigma``), not
+    #: their own (see :class:`vbc_mbc.ofc.BlobParams`).
+    peak_smooth: bool = False
     # -- tracking and shifts
     #: Tracking threshold T_t (px) between a track's centre and a new blob.
     t_t: float = 22.5
@@ -193,6 +196,12 @@ class MBCDecoderConfig:
     #: session's confidently read arcs; the gain within 1 +- this, the offset within
     #: 3x this in LVU (0: off).
     arc_gain_limit: float = 0.1
+    #: That fit is a weighted ridge regression from the first arc on: each arc weighs
+    #: 1 / its LVU (a long arc's error grows with it, and one long arc must not set the
+    #: gain alone), and the prior gain 1 and offset 0 count as observations of these
+    #: weights, so that a few short arcs do not extrapolate their noise to a long one.
+    arc_gain_prior: float = 0.5
+    arc_offset_prior: float = 0.1
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
     #: No motion for this long (s) in a session: the sender is lost.
@@ -229,6 +238,9 @@ class MBCDecoderConfig:
         if not 0.0 <= self.arc_gain_limit < 0.5:
             raise DecoderConfigError(f"arc_gain_limit must be in [0, 0.5), got "
                                      f"{self.arc_gain_limit}")
+        if not (self.arc_gain_prior > 0.0 and self.arc_offset_prior > 0.0):
+            raise DecoderConfigError("arc_gain_prior and arc_offset_prior must be > 0, got "
+                                     f"{self.arc_gain_prior} and {self.arc_offset_prior}")
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")

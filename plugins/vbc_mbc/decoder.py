@@ -104,6 +104,11 @@ def _sense(s: Stroke) -> int:
     return (z > 0) - (z < 0)
 
 
+#: An inward stroke that is not the lead-out may still be an arc whose position drifted, up
+#: to this straightness (the lead-out, straight, is about 1; a 3-LVU arc about 0.92).
+_INWARD_ARC_STRAIGHTNESS = 0.97
+
+
 def fit_circle(points: np.ndarray, radius: float, max_rms: float = 0.1) -> np.ndarray | None:
     """Centre of the circle of ``radius`` that ``points`` lie on, near the origin.
 
@@ -878,7 +883,7 @@ class MBCDecoder:
         blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
-            peak_cone_deg=c.peak_cone_deg, **self._blob_opts))
+            peak_cone_deg=c.peak_cone_deg, peak_smooth=c.peak_smooth, **self._blob_opts))
         max_v = None
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)
@@ -1083,6 +1088,12 @@ class MBCDecoder:
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
+                if s.straightness < _INWARD_ARC_STRAIGHTNESS and self._reanchor(lock, s):
+                    # Not the lead-out, yet on a circle of R: an arc the integrated position
+                    # drifted off inwards (M02's last 3 LVU at 4 m dim under the masked LED
+                    # ran from 1.0 to 0.53 R, straightness 0.94, and was dropped as junk).
+                    self._on_arc(s, events)
+                    return
             elif float(np.max(np.abs(r - 1.0))) <= tol:
                 self._snap(lock)
                 self._on_arc(s, events)
@@ -1182,16 +1193,15 @@ class MBCDecoder:
 
     def _fit_gain(self, lock: _Lock) -> None:
         """Refit ``lock.gain`` and ``lock.offset`` to its confidently read arcs."""
-        lim = self.cfg.arc_gain_limit
+        c = self.cfg
+        lim = c.arc_gain_limit
         pairs = np.array(lock.readings, float)
         n, m = pairs[:, 0], pairs[:, 1]
-        if len(pairs) >= 3 and len(set(n.tolist())) >= 2:
-            gain, offset = np.polyfit(n, m, 1)
-        else:
-            big = n >= 2
-            if big.sum() < 2:
-                return
-            gain, offset = float(np.median(m[big] / n[big])), 0.0
+        w = 1.0 / n  # so w * n is 1
+        lhs = np.array([[float(n.sum()) + c.arc_gain_prior, float(len(n))],
+                        [float(len(n)), float(w.sum()) + c.arc_offset_prior]])
+        rhs = np.array([float(m.sum()) + c.arc_gain_prior, float(w @ m)])
+        gain, offset = np.linalg.solve(lhs, rhs)
         lock.gain = float(np.clip(gain, 1.0 - lim, 1.0 + lim))
         lock.offset = float(np.clip(offset, -3.0 * lim, 3.0 * lim))
 
@@ -1211,9 +1221,9 @@ class MBCDecoder:
         arcs' cruise speed, and every arc loses a little at its slow ends. Measured: at 3 m
         dim 4, 2, 2 read 4.31, 2.06, 2.15 and the 11 then read 11.57; at 5 m dim the 1s read
         0.77 and the 2s 1.80 while 3, 4, 5 read right. So measured LVU = gain * LVU +
-        offset, fitted to the confidently read arcs (once there are three, of two sizes;
-        the gain alone from those of >= 2 LVU before that), within ``arc_gain_limit``
-        (offset within 3x that, in LVU).
+        offset, fitted to the confidently read arcs by a weighted ridge regression toward
+        gain 1 and offset 0 (``arc_gain_prior``, ``arc_offset_prior``), within
+        ``arc_gain_limit`` (offset within 3x that, in LVU).
         """
         lock = self._lock
         assert lock is not None
@@ -1286,6 +1296,7 @@ class MBCDecoder:
         self._trace.append({"kind": kind, "frame_start": s.frame_start,
                             "frame_end": s.frame_end, "t_start": s.t_start, "t_end": s.t_end,
                             "rho_px": s.rho, "raw": raw, "lvu": lvu, "unit_px": unit,
+                            "measured_lvu": s.rho / lock.unit if lock else None,
                             "expected_rho_px": expected})
 
     # -- overlay ------------------------------------------------------------------------

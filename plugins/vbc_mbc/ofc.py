@@ -44,6 +44,10 @@ class BlobParams:
     #: For "peak": only pixels whose flow points within this many degrees of the blob's
     #: mean flow count toward the fastest part (0: any direction).
     peak_cone_deg: float = 0.0
+    #: For "peak": rank pixels by the blurred magnitude (``blur_sigma``) instead of their
+    #: own. Picking the fastest pixels of a noisy field picks those whose noise points the
+    #: way they move, so the raw ranking over-reads in noise; the blurred one less.
+    peak_smooth: bool = False
 
 
 @dataclass(frozen=True)
@@ -117,37 +121,38 @@ class BlobExtractor:
         keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= p.min_area) + 1
         if keep.size == 0:
             return []
-        idx = np.flatnonzero(labels.ravel())
-        lab = labels.ravel()[idx]
-        m = mag.ravel()[idx]
-        use = m > p.floor
-        idx, lab, m = idx[use], lab[use], m[use]
+        lab_all = labels.ravel()
+        mag_all = mag.ravel()
+        idx = np.flatnonzero((lab_all > 0) & (mag_all > p.floor))
+        lab = lab_all[idx]
+        m = mag_all[idx]
         vx = fx.ravel()[idx]
         vy = fy.ravel()[idx]
         if p.measure == "peak":
-            idx, lab, m, vx, vy = self._peak(idx, lab, m, vx, vy, n)
-        w = flow.shape[1]
-        px = (idx % w).astype(np.float64)
-        py = (idx // w).astype(np.float64)
+            rank = smooth.ravel()[idx] if p.peak_smooth and p.blur_sigma > 0 else m
+            idx, lab, m, vx, vy = self._peak(idx, lab, m, vx, vy, n, rank)
+        py, px = np.divmod(idx, flow.shape[1])
         cnt = np.bincount(lab, minlength=n)
         s_m = np.bincount(lab, m, n)
         s_vx = np.bincount(lab, vx, n)
         s_vy = np.bincount(lab, vy, n)
         s_x = np.bincount(lab, m * px, n)
         s_y = np.bincount(lab, m * py, n)
-        s_cos = np.bincount(lab, vx / m, n)
-        s_sin = np.bincount(lab, vy / m, n)
+        inv = 1.0 / m
+        s_cos = np.bincount(lab, vx * inv, n)
+        s_sin = np.bincount(lab, vy * inv, n)
         blobs = []
-        for k in keep:
-            c = cnt[k]
+        for k in keep.tolist():
+            c = int(cnt[k])
             if c == 0:
                 continue
-            x, y, bw, bh, area = (int(v) for v in stats[k])
+            x, y, bw, bh, area = stats[k].tolist()
+            sm = s_m[k]
             blobs.append(Blob(
-                cx=float(s_x[k] / s_m[k]), cy=float(s_y[k] / s_m[k]), area=area,
-                magnitude=float(s_m[k] / c), angle=float(math.atan2(s_sin[k], s_cos[k])),
-                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x, y, bw, bh), n=int(c),
-                label=int(k)))
+                cx=float(s_x[k] / sm), cy=float(s_y[k] / sm), area=area,
+                magnitude=float(sm / c), angle=math.atan2(s_sin[k], s_cos[k]),
+                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x, y, bw, bh), n=c,
+                label=k))
         blobs.sort(key=lambda b: -b.area)
         return blobs
 
@@ -212,26 +217,32 @@ class BlobExtractor:
         return part, (float(out_v[0]), float(out_v[1]))
 
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
-              vy: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
-        """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile."""
+              vy: np.ndarray, n: int, rank: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile
+        (of ``rank``: their magnitude ``m``, or its blurred field)."""
         if self._cone_cos is not None:
             # Flow that strays from the blob's own direction is not the tool's: DIS smears
-            # motion along a background line the arm slides over, fast and sideways.
-            cnt = np.maximum(np.bincount(lab, minlength=n), 1)
-            mx, my = np.bincount(lab, vx, n) / cnt, np.bincount(lab, vy, n) / cnt
+            # motion along a background line the arm slides over, fast and sideways. (The
+            # sums, not the means: only their direction counts.)
+            mx, my = np.bincount(lab, vx, n), np.bincount(lab, vy, n)
             norm = np.hypot(mx, my)
             ok = (vx * mx[lab] + vy * my[lab]) >= self._cone_cos * m * norm[lab]
-            idx, lab, m, vx, vy = idx[ok], lab[ok], m[ok], vx[ok], vy[ok]
-        order = np.lexsort((m, lab))
-        lab_s, m_s = lab[order], m[order]
-        starts = np.searchsorted(lab_s, np.arange(n))
-        ends = np.searchsorted(lab_s, np.arange(n), side="right")
-        counts = ends - starts
-        q = np.zeros(n)
-        has = counts > 0
-        pos = starts[has] + np.floor(0.9 * (counts[has] - 1)).astype(np.int64)
-        q[has] = m_s[pos]
-        sel = m >= self.p.peak_fraction * q[lab]
+            if not ok.all():
+                idx, lab, m, vx, vy, rank = idx[ok], lab[ok], m[ok], vx[ok], vy[ok], rank[ok]
+        # Per label, the 90th percentile by selection, not a sort: a window holds one or
+        # two blobs, the search a few more.
+        present = np.flatnonzero(np.bincount(lab, minlength=n))
+        frac = self.p.peak_fraction
+        if present.size == 1:
+            k = int(math.floor(0.9 * (rank.size - 1)))
+            sel = rank >= frac * float(np.partition(rank, k)[k])
+        else:
+            thr = np.zeros(n)
+            for label in present.tolist():
+                r = rank[lab == label]
+                k = int(math.floor(0.9 * (r.size - 1)))
+                thr[label] = frac * float(np.partition(r, k)[k])
+            sel = rank >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
 

@@ -7,6 +7,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from vbc_mbc import decoder as decoder_module
 from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, fit_circle
 from vbc_mbc.encoder import encode
@@ -342,7 +343,9 @@ def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
         a, sign = a + sweep, -sign
     raws = [e.raw for e in events]
     assert [e.lvu for e in events] == [3, 4, 2, 1, 1, 2, 2, 1, 11, 5]
-    assert all(abs(x - round(x)) < 0.1 for x in raws[4:])
+    # The fit leans on the prior (gain 1, offset 0) until the arcs outweigh it: the 11
+    # reads 11.16, not 11.52.
+    assert all(abs(x - round(x)) < 0.2 for x in raws[4:])
     assert lock.gain == pytest.approx(1.07, abs=0.02)
     # Without the calibration the same arcs misread the 11 (11.52 LVU).
     dec, lock = _locked("symbols")
@@ -354,6 +357,54 @@ def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
         dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
         a, sign = a + sweep, -sign
     assert [e.lvu for e in events][8] == 12
+
+
+@pytest.mark.parametrize(("measured", "want"), [
+    # M02 at 5 m dim (hybrid bench, motion alone), as measured in LVU of the cross's unit:
+    # plain least squares over its 1s and 2s gave gain 0.93, and the 8 read 8.7 -> 9.
+    ([1.91, 1.91, 0.93, 1.84, 0.91, 1.81, 8.08], [2, 2, 1, 2, 1, 2, 8]),
+    # M08 at 5 m dim: one arc read before the 5; the old fit waited for two arcs of >= 2
+    # LVU or three arcs, and the 5 read 5.62 -> 6.
+    ([3.27, 5.62], [3, 5]),
+])
+def test_the_calibration_leans_on_its_prior_and_starts_from_the_first_arc(
+        measured: list[float], want: list[int]) -> None:
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    events: list = []
+    a, sign = 0.0, 1.0
+    for f, m in enumerate(measured):
+        sweep = sign * m * unit / r
+        dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
+        a, sign = a + sweep, -sign
+    assert [e.lvu for e in events] == want
+
+
+@pytest.mark.parametrize("drift_rule", [True, False])
+def test_an_arc_that_drifted_inwards_is_a_symbol_not_junk(
+        drift_rule: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    # M02's last 3 LVU at 4 m dim under the masked LED ran from 1.0 R to 0.53 R: it ends
+    # inside the lead-out radius but nowhere near the cross's top tip, so it is not the
+    # lead-out, and it was barely curved (0.94); it lies on a circle of R whose centre is
+    # 0.48 R off the assumed one. Here a 2-LVU arc (0.96) on such a circle, from 1.0 R
+    # to 0.57 R.
+    if not drift_rule:
+        monkeypatch.setattr(decoder_module, "_INWARD_ARC_STRAIGHTNESS", 0.0)
+    dec, lock = _locked("symbols")
+    r, unit = lock.radius, lock.unit
+    events: list = []
+    dec._on_stroke(_arc(np.zeros(2), r, 0.0, 3 * unit / r, 0), events)  # one symbol first
+    centre = 0.48 * r * np.array([np.cos(5.236), np.sin(5.236)])
+    drifted = _arc(centre, r, 0.7505, 2 * unit / r, 40)
+    assert np.hypot(*drifted.stop) / r < dec.cfg.lead_out_radius
+    assert dec.cfg.arc_max_straightness < drifted.straightness < 0.97
+    lock.pos = drifted.points[0].copy()
+    dec._on_stroke(drifted, events)
+    symbols = [e.lvu for e in events if isinstance(e, Symbol)]
+    if drift_rule:
+        assert symbols == [3, 2] and lock.junk == 0
+    else:
+        assert symbols == [3] and lock.junk == 1
 
 
 @pytest.mark.parametrize("rule", [True, False])
