@@ -81,9 +81,6 @@ class MBCDecoderConfig:
     #: MBC bench clips at 4-5 m without passers-by: 0 -> 578/600 shifts, 46/52 messages;
     #: 30 -> 597, 49; 45 -> 595, 48; 60 -> 595, 47.
     peak_cone_deg: float = 30.0
-    #: In the window, "peak" ranks pixels by their blurred magnitude (``blur_sigma``), not
-    #: their own (see :class:`vbc_mbc.ofc.BlobParams`).
-    peak_smooth: bool = False
     # -- tracking and shifts
     #: Tracking threshold T_t (px) between a track's centre and a new blob.
     t_t: float = 22.5

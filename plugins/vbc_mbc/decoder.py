@@ -27,7 +27,7 @@ from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
-from .ofc import BlobExtractor, BlobParams, OFCTracker, Track
+from .ofc import BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
 from .shifts import (
     ShiftDetector,
     ShiftParams,
@@ -883,7 +883,7 @@ class MBCDecoder:
         blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
-            peak_cone_deg=c.peak_cone_deg, peak_smooth=c.peak_smooth, **self._blob_opts))
+            peak_cone_deg=c.peak_cone_deg, **self._blob_opts))
         max_v = None
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)
@@ -942,12 +942,12 @@ class MBCDecoder:
         lock.pos += v
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 
-    def _drop_intruders(self, flow: np.ndarray, gate: np.ndarray, max_v: float
+    def _drop_intruders(self, mag: np.ndarray, gate: np.ndarray, max_v: float
                         ) -> tuple[np.ndarray, bool]:
         """``gate`` without the pixels near flow faster than a sender (a passer-by and the
         rim DIS smears around it, which reads slower than the passer-by), and whether a
-        passer-by is there (at least ``intruder_min_px`` such pixels)."""
-        mag = cv2.magnitude(flow[..., 0], flow[..., 1])
+        passer-by is there (at least ``intruder_min_px`` such pixels); ``mag`` is the flow's
+        magnitude."""
         fast = cv2.bitwise_and((mag >= max_v).view(np.uint8), gate)
         if not cv2.countNonZero(fast):
             return gate, False
@@ -980,12 +980,14 @@ class MBCDecoder:
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
+        planes = flow_planes(flow)
         intruded = False
         if invalid is not None:
             gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         if lock.max_v is not None and self._intruder_kernel is not None:
-            gate, intruded = self._drop_intruders(flow, gate, lock.max_v)
-        blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v) if b.n >= lock.min_n]
+            gate, intruded = self._drop_intruders(planes[2], gate, lock.max_v)
+        blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v, planes)
+                 if b.n >= lock.min_n]
         if not blobs:
             return np.zeros(2)
         ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx

@@ -63,11 +63,13 @@ def estimate_noise(a: np.ndarray, b: np.ndarray, floor: float = 0.3) -> float:
     The standard deviation of a pixel subsample, twice clipped at 3 sigma: unlike a median
     it is not quantised to whole grey levels, and the clipping drops whatever moved.
     """
-    d = a[::3, ::3].astype(np.float32) - b[::3, ::3].astype(np.float32)
-    sigma = float(d.std())
+    d = cv2.subtract(a[::3, ::3], b[::3, ::3], dtype=cv2.CV_32F)
+    sigma = float(cv2.meanStdDev(d)[1][0, 0])
     for _ in range(2):
-        keep = d[np.abs(d) <= 3.0 * sigma + 0.5]
-        if keep.size < 16:
+        # (OpenCV's masked standard deviation: a third of numpy's time on a window's
+        # subsample, where the per-call overhead is the cost)
+        keep = (np.abs(d) <= 3.0 * sigma + 0.5).view(np.uint8)
+        if cv2.countNonZero(keep) < 16:
             break
-        sigma = float(keep.std())
+        sigma = float(cv2.meanStdDev(d, mask=keep)[1][0, 0])
     return max(floor, sigma)

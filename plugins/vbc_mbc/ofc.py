@@ -44,10 +44,6 @@ class BlobParams:
     #: For "peak": only pixels whose flow points within this many degrees of the blob's
     #: mean flow count toward the fastest part (0: any direction).
     peak_cone_deg: float = 0.0
-    #: For "peak": rank pixels by the blurred magnitude (``blur_sigma``) instead of their
-    #: own. Picking the fastest pixels of a noisy field picks those whose noise points the
-    #: way they move, so the raw ranking over-reads in noise; the blurred one less.
-    peak_smooth: bool = False
 
 
 @dataclass(frozen=True)
@@ -71,6 +67,12 @@ class Blob:
     label: int = 0
 
 
+def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y and magnitude planes of a flow field, each contiguous."""
+    fx, fy = cv2.split(flow)
+    return fx, fy, cv2.magnitude(fx, fy)
+
+
 class BlobExtractor:
     """Reusable segmentation of flow fields into :class:`Blob` objects."""
 
@@ -90,18 +92,21 @@ class BlobExtractor:
         self.last_flow: np.ndarray | None = None
 
     def extract(self, flow: np.ndarray, gate: np.ndarray | None = None,
-                max_magnitude: float | None = None) -> list[Blob]:
+                max_magnitude: float | None = None,
+                planes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> list[Blob]:
         """Blobs of ``flow`` (float32 ``(H, W, 2)``), largest first.
 
         ``gate`` (uint8, same size, non-zero = allowed) restricts where motion may be: the
         decoder passes the pixels whose brightness really changed, because DIS invents
         sub-pixel flow on flat, noisy background. Pixels faster than ``max_magnitude``
         (px/frame) are left out: inside the window the decoder knows how fast a sender can
-        possibly move, and people walking behind it move faster.
+        possibly move, and people walking behind it move faster. ``planes`` are the
+        flow's x, y and magnitude planes when the caller has them already.
         """
         p = self.p
-        fx, fy = cv2.split(flow)  # contiguous planes: magnitude and ravel() copy nothing
-        mag = cv2.magnitude(fx, fy)
+        # contiguous planes: magnitude and ravel() copy nothing
+        fx, fy, mag = planes if planes is not None else flow_planes(flow)
         smooth = cv2.GaussianBlur(mag, (0, 0), p.blur_sigma) if p.blur_sigma > 0 else mag
         mask = (smooth > p.threshold).view(np.uint8)
         if gate is not None:
@@ -129,8 +134,7 @@ class BlobExtractor:
         vx = fx.ravel()[idx]
         vy = fy.ravel()[idx]
         if p.measure == "peak":
-            rank = smooth.ravel()[idx] if p.peak_smooth and p.blur_sigma > 0 else m
-            idx, lab, m, vx, vy = self._peak(idx, lab, m, vx, vy, n, rank)
+            idx, lab, m, vx, vy = self._peak(idx, lab, m, vx, vy, n)
         py, px = np.divmod(idx, flow.shape[1])
         cnt = np.bincount(lab, minlength=n)
         s_m = np.bincount(lab, m, n)
@@ -217,9 +221,8 @@ class BlobExtractor:
         return part, (float(out_v[0]), float(out_v[1]))
 
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
-              vy: np.ndarray, n: int, rank: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile
-        (of ``rank``: their magnitude ``m``, or its blurred field)."""
+              vy: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+        """Keep, per blob, the pixels moving at least ``peak_fraction`` of its 90th percentile."""
         if self._cone_cos is not None:
             # Flow that strays from the blob's own direction is not the tool's: DIS smears
             # motion along a background line the arm slides over, fast and sideways. (The
@@ -228,21 +231,21 @@ class BlobExtractor:
             norm = np.hypot(mx, my)
             ok = (vx * mx[lab] + vy * my[lab]) >= self._cone_cos * m * norm[lab]
             if not ok.all():
-                idx, lab, m, vx, vy, rank = idx[ok], lab[ok], m[ok], vx[ok], vy[ok], rank[ok]
+                idx, lab, m, vx, vy = idx[ok], lab[ok], m[ok], vx[ok], vy[ok]
         # Per label, the 90th percentile by selection, not a sort: a window holds one or
         # two blobs, the search a few more.
         present = np.flatnonzero(np.bincount(lab, minlength=n))
         frac = self.p.peak_fraction
         if present.size == 1:
-            k = int(math.floor(0.9 * (rank.size - 1)))
-            sel = rank >= frac * float(np.partition(rank, k)[k])
+            k = int(math.floor(0.9 * (m.size - 1)))
+            sel = m >= frac * float(np.partition(m, k)[k])
         else:
             thr = np.zeros(n)
             for label in present.tolist():
-                r = rank[lab == label]
+                r = m[lab == label]
                 k = int(math.floor(0.9 * (r.size - 1)))
                 thr[label] = frac * float(np.partition(r, k)[k])
-            sel = rank >= thr[lab]
+            sel = m >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
 

@@ -254,7 +254,7 @@ def test_the_rim_of_a_fast_passer_by_is_left_out_of_the_window() -> None:
     flow[18:22, 8:12, 1] = 0.5   # the sender, moving down
     flow[2, 2, 0] = 2.0          # a noise speck, fast
     gate = (np.hypot(flow[..., 0], flow[..., 1]) > 0).astype(np.uint8)
-    kept, intruded = dec._drop_intruders(flow, gate, 1.0)
+    kept, intruded = dec._drop_intruders(cv2.magnitude(flow[..., 0], flow[..., 1]), gate, 1.0)
     assert intruded  # 450 px faster than the cap: a passer-by
     assert kept[18:22, 8:12].all()                  # the sender
     assert not kept[5:35, 23:25].any()              # the rim
