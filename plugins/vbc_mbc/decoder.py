@@ -332,7 +332,9 @@ class MBCDecoder:
         """One record per stroke seen in a session (for plots like the paper's figure 3).
 
         kind (cross / lead_in / arc / lead_out / junk), frames, times, measured rho (px),
-        raw LVU, the LVU it was rounded to, the unit and the rho that LVU stands for.
+        raw LVU, the LVU it was rounded to, the unit and the rho that LVU stands for, and
+        ``measured_lvu``: rho in the cross's unit before the arc calibration (to replay
+        calibration rules offline).
         """
         return list(self._trace)
 

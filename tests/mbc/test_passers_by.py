@@ -378,6 +378,9 @@ def test_the_calibration_leans_on_its_prior_and_starts_from_the_first_arc(
         dec._on_stroke(_arc(np.zeros(2), r, a, sweep, 40 * f), events)
         a, sign = a + sweep, -sign
     assert [e.lvu for e in events] == want
+    # The trace keeps each arc as measured, before the calibration (for offline replays).
+    arcs = [rec["measured_lvu"] for rec in dec.trace() if rec["kind"] == "arc"]
+    assert arcs == pytest.approx(measured, abs=0.01)
 
 
 @pytest.mark.parametrize("drift_rule", [True, False])
