@@ -364,7 +364,8 @@ class LbcDecoder:
         full HSV conversion and two labellings.
         """
         # V >= core_v: some channel reaches core_v, i.e. not all of them stay below it
-        core = cv2.bitwise_not(cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3))
+        core = cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3)
+        cv2.bitwise_not(core, dst=core)
         if not cv2.countNonZero(core):
             return np.empty((0, 4)), core
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling

@@ -205,6 +205,10 @@ class MBCDecoderConfig:
     lost_timeout: float = 2.0
     #: Seconds of frames kept to re-measure the cross at full resolution.
     buffer_seconds: float = 6.0
+    #: Seconds of frames before a cross read back in its window when a session opens, to
+    #: find the session it may close (its opening cross spoiled; see ``_look_back``). The
+    #: frames are kept while searching: 640x480 grey is 9.2 MB a second (0: off).
+    lookback_seconds: float = 30.0
 
     def __post_init__(self) -> None:
         if self.flow not in ("dis", "farneback"):
@@ -254,6 +258,9 @@ class MBCDecoderConfig:
         if not 0 <= self.partial_cross_extras <= 3 or self.partial_confirm_symbols < 1:
             raise DecoderConfigError("partial_cross_extras must be in [0, 3] and "
                                      "partial_confirm_symbols >= 1")
+        if not self.lookback_seconds >= 0:
+            raise DecoderConfigError(
+                f"lookback_seconds must be >= 0, got {self.lookback_seconds}")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

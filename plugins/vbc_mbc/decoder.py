@@ -435,7 +435,8 @@ class MBCDecoder:
         c = self.cfg
         s = c.search_scale
         self._buffer.append((index, t, grey))
-        while self._buffer and t - self._buffer[0][1] > c.buffer_seconds:
+        keep = max(c.buffer_seconds, c.lookback_seconds)
+        while self._buffer and t - self._buffer[0][1] > keep:
             self._buffer.popleft()
         if self._probes:
             self._step_probes(grey, t, index, events)
@@ -589,7 +590,7 @@ class MBCDecoder:
         """Open a session on the cross ``fit`` the search found on track ``tr``."""
         c = self.cfg
         centre_img = np.array(fit.centre) + tr.state["off"]
-        size = math.sqrt(max(tr.blob.n, 1) / math.pi) / c.search_scale
+        size = self._sender_size(tr)
         frames = [f for f in self._buffer if f[0] >= fit.frame_start - 2 - c.gate_lag]
         min_n_full = self._min_n_full(tr)
         # Re-measure the cross at full resolution in the window, like the arcs will be (and
@@ -606,6 +607,20 @@ class MBCDecoder:
             self._commit(lock, fit, size, min_n_full, tr.id, "search", t, index, events,
                          recentre=False)
 
+    def _sender_size(self, tr: Track) -> float:
+        """The sender's size (full-resolution px, the equivalent radius of its track's last
+        blob's fastest part), which pads the window (``roi_pad``).
+
+        One measure for every way a session opens. Probes used the track's largest blob
+        while it moved, which takes in the forearm while the TCP translates through the
+        cross: their windows had 2.6 times the area of search-opened ones for the same
+        sender (at 3 m, 100 against 62 px), the DIS and blob cost with them. Measured on
+        the bench's 260 clips, decoded both ways in one run: the same 128/130 clean
+        messages and 45 against 44 with passers-by, the ROI 1.30x (clean) and 1.45x (two
+        lanes) faster, the search 1.04-1.20x (its live probes).
+        """
+        return math.sqrt(max(tr.blob.n, 1) / math.pi) / self.cfg.search_scale
+
     def _min_n_full(self, tr: Track) -> float:
         """Smallest sender blob in full-resolution pixels, from the track's largest blob
         while it moved (its last one is a remnant)."""
@@ -615,16 +630,24 @@ class MBCDecoder:
     def _commit(self, lock: _Lock, fit: CrossFit, size: float, min_n_full: float,
                 track_id: int, source: str, t: float, index: int, events: list[LVUEvent],
                 recentre: bool = True,
-                prime: list[tuple[int, float, np.ndarray]] | None = None) -> None:
+                prime: list[tuple[int, float, np.ndarray]] | None = None,
+                look_back: bool = True) -> None:
         """Open the session: the window re-centred on ``fit`` (measured in ``lock``'s
         window), its gate primed with the last frames (of ``prime`` if given: the frames
-        up to the cross's end when it was found in the buffer), the cross recorded."""
+        up to the cross's end when it was found in the buffer), the cross recorded.
+
+        Unless ``look_back`` is off, the frames before the cross are first read in that
+        window (:meth:`_look_back`): if this cross closes a session the search missed,
+        that session is decoded from them and no new one opens."""
         c = self.cfg
         if recentre:
             shift = np.array(fit.centre)
             here = lock.pos - shift
             lock = self._make_lock(track_id, lock.centre + shift, fit.d, size, min_n_full)
             lock.pos = here
+        if (look_back and c.lookback_seconds > 0
+                and self._look_back(lock, fit, size, min_n_full, track_id, events)):
+            return
         x0, y0, x1, y1 = lock.box
         frames = list(self._buffer) if prime is None else prime
         for fi, _, g in frames[-(c.gate_lag + 1):]:
@@ -644,7 +667,8 @@ class MBCDecoder:
             "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
             "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
             "d_px": float(lock.d), "d_source": source, "ofc": track_id,
-            "cross_residual": float(fit.residual), "opens": True}
+            "cross_residual": float(fit.residual), "opens": True,
+            "window_px": tuple(int(v) for v in lock.box), "sender_size_px": float(size)}
         if fit.partial:
             info["cross_strokes"] = list(fit.numbers)
             info["cross_extras"] = fit.extras
@@ -656,6 +680,108 @@ class MBCDecoder:
                      c.partial_confirm_symbols)
         else:
             events.append(toggle)
+
+    def _look_back(self, lock: _Lock, fit: CrossFit, size: float, min_n_full: float,
+                   track_id: int, events: list[LVUEvent]) -> bool:
+        """Whether the cross ``fit`` closed a session the search missed, now decoded.
+
+        Opening and closing crosses look alike, and a passer-by that spoils the opening
+        one leaves the search nothing to lock on until the closing one (bench, two lanes:
+        20 of 130 clips opened only there and decoded nothing). The sender draws both on
+        the same circle, so the frames before this cross (``lookback_seconds`` of them) are
+        measured in its window like a probe's: the crosses found there (whole ones first,
+        then partial ones, each the latest first; three at most) are tried as the opening
+        of a session decoded from the frames after it.
+        One that ends on this cross (its closing cross) is the session the search missed:
+        its events are returned, stamped with their own frames, and this cross opens
+        nothing. One that closes earlier is a whole message missed before this cross,
+        returned too, and this cross then opens a session as usual. Anything else (lost,
+        or still open after this cross) leaves no trace. Costs: one window measurement
+        per buffered frame, once per session opened (the window holds no change, and
+        costs next to nothing, while the sender and the view are still).
+        """
+        c = self.cfg
+        start = fit.t_start - c.lookback_seconds
+        before = [f for f in self._buffer if start <= f[1] and f[0] < fit.frame_start - 1]
+        # a cross, a lead-in, a symbol and a lead-out take 3 s at least
+        if not before or before[-1][1] - before[0][1] < 3.0:
+            return False
+        scan = self._make_lock(track_id, lock.centre, lock.d, size, min_n_full)
+        x0, y0, x1, y1 = scan.box
+        strokes: list[Stroke] = []
+        found: list[tuple[CrossFit, np.ndarray]] = []
+        for fi, ft, g in before:
+            stroke = self._window_step(scan, g[y0:y1, x0:x1], ft, fi)[1]
+            if stroke is None:
+                continue
+            strokes += split_corner(stroke, self._shift_params.rho_step)
+            cand = match_cross(strokes, self._cross_params)
+            if cand is None and c.partial_cross_min_strokes:
+                cand = match_partial_cross(strokes, self._cross_params,
+                                           c.partial_cross_min_strokes,
+                                           c.partial_cross_extras)
+            if cand is not None and abs(cand.d / fit.d - 1.0) <= 0.5:
+                found.append((cand, scan.pos.copy()))
+                strokes = []
+        log.debug("look-back over frames %d-%d before the cross at frame %d: %d strokes "
+                  "left, whole crosses at frames %s", before[0][0], before[-1][0],
+                  fit.frame_end, len(strokes), [cand.frame_end for cand, _ in found])
+        if not found:
+            log.debug("look-back strokes: %s", ", ".join(
+                f"{st.frame_start}-{st.frame_end} ({st.dx:.1f}, {st.dy:.1f})"
+                for st in strokes))
+            return False
+        saved = deque(self._buffer)
+        mark, frames_roi = len(self._trace), self.frames_roi
+        # whole crosses before partial ones, the latest first (a partial "cross" may be
+        # 1-LVU arcs back and forth, which run like its last strokes)
+        order = sorted(range(len(found)), key=lambda i: (found[i][0].partial, -i))
+        for cand, pos in [found[i] for i in order[:3]]:
+            got: list[LVUEvent] = []
+            opening = self._make_lock(track_id, lock.centre, cand.d, size, min_n_full)
+            opening.pos = pos - np.array(cand.centre)  # at the cross's centre
+            prime = [f for f in saved if f[0] <= cand.frame_end]
+            self._commit(opening, cand, size, min_n_full, track_id, "lookback",
+                         cand.t_end, cand.frame_end, got, recentre=False, prime=prime,
+                         look_back=False)
+            for fi, ft, g in saved:
+                if fi <= cand.frame_end:
+                    continue
+                if self._lock is not opening:
+                    break
+                bx0, by0, bx1, by1 = opening.box
+                self._session_step(g[by0:by1, bx0:bx1], ft, fi, got)
+            if self._lock is opening and opening.phase == "closing":
+                # The search saw this cross end (it stopped) a frame or two before the
+                # window's detector would: its last stroke ends here.
+                stroke = opening.detector.flush()
+                if stroke is not None:
+                    self._on_stroke(stroke, got)
+            closes = [e for e in got if isinstance(e, Toggle) and not e.info.get("opens")]
+            whole = (self._lock is None and len(closes) == 1
+                     and not any(isinstance(e, SignalLost) for e in got)
+                     and any(isinstance(e, Symbol) for e in got))
+            self._lock = None
+            self._buffer = deque(saved)
+            if whole and closes[0].frame is not None and closes[0].frame >= fit.frame_start - 2:
+                log.info("the cross at frame %d closed a session the search missed (opened "
+                         "at frame %d, found in the buffered frames)", fit.frame_end,
+                         cand.frame_end)
+                events.extend(got)
+                self._buffer.clear()
+                return True
+            if whole:
+                log.info("a whole session missed before the cross at frame %d recovered "
+                         "from the buffered frames (frames %d-%d)", fit.frame_end,
+                         cand.frame_start, closes[0].frame)
+                events.extend(got)
+                return False
+            log.debug("look-back session from frame %d: %s", cand.frame_end,
+                      ", ".join(f"{type(e).__name__}@{getattr(e, 'frame', None)}"
+                                for e in got) or "nothing")
+            del self._trace[mark:]
+            self.frames_roi = frames_roi
+        return False
 
     def _settle(self, lock: _Lock, new: list[LVUEvent], events: list[LVUEvent],
                 final: bool = False) -> None:
@@ -727,7 +853,7 @@ class MBCDecoder:
                for pr in self._probes):
             return
         per_stroke = (last[-1].t_end - last[0].t_start) / k
-        size = math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi) / c.search_scale
+        size = self._sender_size(tr)
         min_n_full = self._min_n_full(tr)
         lock = self._make_lock(tr.id, centre, d, size, min_n_full, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])

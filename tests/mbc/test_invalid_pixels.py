@@ -75,11 +75,15 @@ def test_invalid_must_match_the_frame() -> None:
 
 
 def test_old_invalid_masks_are_dropped() -> None:
-    """Masks are kept only while their frame may still be measured (the replay buffer)."""
-    dec = MBCDecoder(MBCDecoderConfig(buffer_seconds=1.0))
+    """Masks are kept only while their frame may still be measured (the replay buffer,
+    or the look-back's if longer)."""
     frame = np.zeros((48, 64), np.uint8)
     mask = np.zeros((48, 64), np.uint8)
     mask[10:20, 10:20] = 1
-    for i in range(90):
-        dec.process(frame, i / 30, i, invalid=mask)
-    assert min(dec._invalid) >= 90 - 34 and len(dec._invalid) <= 34
+    for buffer_s, lookback_s, n in ((1.0, 0.0, 90), (1.0, 2.0, 150), (2.0, 1.0, 150)):
+        dec = MBCDecoder(MBCDecoderConfig(buffer_seconds=buffer_s, lookback_seconds=lookback_s))
+        for i in range(n):
+            dec.process(frame, i / 30, i, invalid=mask)
+        kept = 30 * max(buffer_s, lookback_s) + 4
+        assert min(dec._invalid) >= n - kept and len(dec._invalid) <= kept
+        assert len(dec._invalid) >= kept - 8

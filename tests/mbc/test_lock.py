@@ -80,3 +80,25 @@ def test_lock_at_1m_measures_the_tool_cross_in_the_roi(tmp_path: Path, seed: int
     # The tool, not the elbow (about 200 px away): the tool blob's centroid sits 27-61 px
     # from the TCP at 1 m (measured, seeds 1-5), so the circle it traces is offset as much.
     assert np.hypot(*(centre - truth.roi_centre_px)) < 1.5 * truth.r_c_px
+
+
+def test_a_probe_opens_the_same_window_as_the_search() -> None:
+    """One sender, one window size, whichever way its session opens (a probe's used to be
+    2.6x the area: the largest blob while the TCP translated, forearm and all)."""
+    from vbc_mbc.config import MBCDecoderConfig
+    from vbc_sim.render import iter_frames
+
+    frames = list(iter_frames(encode([2, 1, 3]), distance=3.0, seed=5))
+    opened = {}
+    for probes in (2, 0):
+        dec = MBCDecoder(MBCDecoderConfig(probe_strokes=probes))
+        events = [e for i, t, f in frames for e in dec.process(f, t, i)] + dec.finish()
+        toggles = [e for e in events if isinstance(e, Toggle)]
+        assert [e.info["opens"] for e in toggles] == [True, False]
+        opened[probes] = toggles[0].info
+    assert opened[2]["d_source"] == "probe" and opened[0]["d_source"] != "probe"
+    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = opened[2]["window_px"], opened[0]["window_px"]
+    assert abs((ax1 - ax0) - (bx1 - bx0)) <= 4 and abs((ay1 - ay0) - (by1 - by0)) <= 4
+    # the padding is the sender's size, well under the circle's radius at 3 m
+    for info in opened.values():
+        assert 0 < info["sender_size_px"] < info["roi_radius_px"]

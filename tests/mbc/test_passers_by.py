@@ -508,10 +508,12 @@ def _decode_until(scene: Scene, last: int, **options: object) -> list:
 
 
 def test_a_cross_a_passer_by_spoiled_opens_a_tentative_session_that_the_arcs_confirm() -> None:
-    # The MBC bench's M01 at 3 m, 2 lanes: a person behind the sender makes the cross's
-    # left stroke read 55 % long, so no seven strokes fit; the other six do.
-    lvus = [2, 1, 1, 2, 1, 2, 6, 1, 1, 2, 1, 1, 2]
-    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=10)
+    # The MBC bench's M11 at 3 m, 2 lanes: a person behind the sender spoils the cross's
+    # third stroke (the right one), so no seven strokes fit; the other six do. (Session 10
+    # used M01 at 3 m, whose probe window, sized like the search's since session 11, now
+    # leaves the passer-by out and sees the whole cross.)
+    lvus = [4, 2, 1, 2, 1, 1, 1, 11, 3]
+    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=10210)
     truth = scene.ground_truth()
     last = truth.shifts[3]["frame_end"] + 5
     assert not [e for e in _decode_until(scene, last, partial_cross_min_strokes=0)
@@ -544,3 +546,37 @@ def test_a_cross_seen_only_in_the_buffer_opens_the_session_at_its_end() -> None:
     # measured those after it (the lead-in), or its first symbol would not be read right.
     assert returned[0][0] > cross["frame_end"] + 15
     assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus[:5]
+
+
+def _decode_all(scene: Scene, **options: object) -> list:
+    dec = MBCDecoder(MBCDecoderConfig(**options))
+    events: list = []
+    for index, t, frame in scene.frames():
+        events += [(index, e) for e in dec.process(frame, t, index)]
+    return events + [(None, e) for e in dec.finish()]
+
+
+def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_one() -> None:
+    # The MBC bench's M05 at 3 m, 2 lanes: passers-by spoil the opening cross for the
+    # search and its probes; the first cross it sees is the closing one.
+    lvus = [3, 2, 1, 1, 1, 1]
+    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=4090)
+    truth = scene.ground_truth()
+    opening, closing = truth.toggles[0], truth.toggles[-1]
+    blind = [e for _, e in _decode_all(scene, lookback_seconds=0)]
+    toggles = [e for e in blind if isinstance(e, Toggle)]
+    assert len(toggles) == 1 and toggles[0].frame >= truth.shifts[-1]["frame_end"]
+    assert not [e for e in blind if isinstance(e, Symbol)], "pick a scene the search misses"
+    returned = _decode_all(scene)
+    events = [e for _, e in returned]
+    assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
+    first, last = events[0], events[-1]
+    assert first.info["opens"] and first.info["d_source"] == "lookback"
+    assert not last.info["opens"]
+    # stamped with their own frames: the session as it was sent...
+    assert abs(first.frame - opening["frame_end"]) <= 3
+    assert abs(last.frame - closing["frame_end"]) <= 3
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+    # ...and returned all at once, when the closing cross was seen
+    assert len({index for index, _ in returned}) == 1
+    assert returned[0][0] >= closing["frame_end"]
