@@ -167,6 +167,11 @@ class MBCDecoderConfig:
     #: it is on the circle, or the clipped blob under-measures the arcs.
     roi_margin: float = 0.45
     roi_pad: float = 1.0
+    #: In a window, flow that would carry the sender's integrated position further than
+    #: this many R from the centre, outwards, is not the sender's (0: off). Measured on
+    #: the two-lane bench clips, 1.45 against off: the same messages, 12 fewer shifts
+    #: (the strokes a passer-by spoiled stay spoiled), so it is off.
+    roi_position_limit: float = 0.0
     #: The window is measured downscaled so that the circle's radius is at most this many
     #: working pixels (0: always full resolution). Flow precision relative to the circle
     #: stays that of a sender at ~4 m while the cost no longer grows as the sender nears.
@@ -258,6 +263,9 @@ class MBCDecoderConfig:
         if not 0 <= self.partial_cross_extras <= 3 or self.partial_confirm_symbols < 1:
             raise DecoderConfigError("partial_cross_extras must be in [0, 3] and "
                                      "partial_confirm_symbols >= 1")
+        if not self.roi_position_limit >= 0:
+            raise DecoderConfigError(
+                f"roi_position_limit must be >= 0, got {self.roi_position_limit}")
         if not self.lookback_seconds >= 0:
             raise DecoderConfigError(
                 f"lookback_seconds must be >= 0, got {self.lookback_seconds}")

@@ -1067,6 +1067,14 @@ class MBCDecoder:
         invalid = self._invalid_between(lock.box, lock.work_size, index, lock.prev_index)
         lock.prev_index = index
         v = self._roi_motion(lock, crop, invalid=invalid)
+        lim = self.cfg.roi_position_limit * lock.radius
+        if lim > 0:
+            nx, ny = lock.pos[0] + v[0], lock.pos[1] + v[1]
+            if nx * nx + ny * ny > lim * lim and (v[0] * lock.pos[0] + v[1] * lock.pos[1]) > 0:
+                # The sender never leaves its circle: flow that would carry it out of the
+                # window is a passer-by's (the window took its blob while the sender
+                # dwelt: bench M08 at 2 m, 2 lanes, integrated 210 px away in 150 frames).
+                v = np.zeros(2)
         lock.pos += v
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
 

@@ -580,3 +580,26 @@ def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_
     # ...and returned all at once, when the closing cross was seen
     assert len({index for index, _ in returned}) == 1
     assert returned[0][0] >= closing["frame_end"]
+
+
+@pytest.mark.parametrize("limit", [1.45, 0.0])
+def test_flow_that_would_carry_the_sender_out_of_its_window_is_refused(
+        limit: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A passer-by's blob taken while the sender dwelt integrated the window's position
+    # 210 px away (bench M08 at 2 m, 2 lanes): the sender never leaves its circle.
+    dec = MBCDecoder(MBCDecoderConfig(roi_position_limit=limit))
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    r = lock.radius
+    push = np.array([0.3 * r, 0.0])
+    monkeypatch.setattr(dec, "_roi_motion", lambda *a, **k: push.copy())
+    crop = np.zeros((lock.box[3] - lock.box[1], lock.box[2] - lock.box[0]), np.uint8)
+    for k in range(12):
+        dec._window_step(lock, crop, k / 30, k)
+    if limit:
+        assert 1.2 * r <= lock.pos[0] <= limit * r  # stopped at the limit, not beyond
+        push[0] = -0.3 * r  # back towards the centre: allowed
+        dec._window_step(lock, crop, 0.5, 12)
+        assert lock.pos[0] <= (limit - 0.25) * r
+    else:
+        assert lock.pos[0] == pytest.approx(12 * 0.3 * r)
