@@ -80,7 +80,11 @@ LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
 #: the hybrid motion channel worse: replayed on the 130 cached hybrid scenes, 30 degrees read
 #: 122 messages against 124 without it, and twice the arcs off by more than 0.35 LVU (31
 #: against 15); 45 degrees 124, with 23 such arcs. Why is not understood (see docs/hybrid.md).
-MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0}
+#: Probes keep the sender's largest blob for their windows here (``probe_size``): with the
+#: last blob, as the motion decoder alone now has it, the motion channel of M01 at 1 m
+#: (hybrid bench scene, seed 1) opened no session, and 13 of the first 105 scenes of the
+#: hybrid bench read wrong against 5 of 130 in session 10 (session 11).
+MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0, "probe_size": "largest"}
 
 
 def _mbc_factory() -> Any:

@@ -125,6 +125,12 @@ class MBCDecoderConfig:
     #: A probe's window is this many stroke lengths larger on every side: its centre comes
     #: from two search strokes, measured at half resolution (at 5 m, ~1 d off).
     probe_slack: float = 1.0
+    #: The sender size that pads a probe's window and the session it opens: "last" (the
+    #: track's last blob, as a session the search opens) or "largest" (its largest blob
+    #: while it moved, forearm and all: the windows are up to 2.6x the area). The hybrid
+    #: decoder uses "largest" under its masked LED: with "last" the motion channel of
+    #: M01 at 1 m opened no session (docs/hybrid.md, session 11).
+    probe_size: str = "last"
     #: A probe that sees at least this many of the cross's seven strokes in order, ending
     #: at its centre, with at most ``partial_cross_extras`` spoiled pieces between them
     #: (a passer-by right behind the sender), opens a *tentative* session: its events are
@@ -263,6 +269,9 @@ class MBCDecoderConfig:
         if not 0 <= self.partial_cross_extras <= 3 or self.partial_confirm_symbols < 1:
             raise DecoderConfigError("partial_cross_extras must be in [0, 3] and "
                                      "partial_confirm_symbols >= 1")
+        if self.probe_size not in ("last", "largest"):
+            raise DecoderConfigError(
+                f"probe_size must be 'last' or 'largest', got {self.probe_size!r}")
         if not self.roi_position_limit >= 0:
             raise DecoderConfigError(
                 f"roi_position_limit must be >= 0, got {self.roi_position_limit}")

@@ -853,7 +853,9 @@ class MBCDecoder:
                for pr in self._probes):
             return
         per_stroke = (last[-1].t_end - last[0].t_start) / k
-        size = self._sender_size(tr)
+        size = (self._sender_size(tr) if c.probe_size == "last"
+                else math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi)
+                / c.search_scale)
         min_n_full = self._min_n_full(tr)
         lock = self._make_lock(tr.id, centre, d, size, min_n_full, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])

@@ -103,6 +103,8 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
     assert MBCDecoderConfig.from_mapping({"roi_gate_k": 3.0}).roi_gate_k == 3.0
     with pytest.raises(DecoderConfigError, match="session_angle_window"):
         MBCDecoderConfig(session_angle_window=0)
+    with pytest.raises(DecoderConfigError, match="probe_size"):
+        MBCDecoderConfig(probe_size="median")
     with pytest.raises(DecoderConfigError, match="roi_position_limit"):
         MBCDecoderConfig(roi_position_limit=-0.5)
     with pytest.raises(DecoderConfigError, match="lookback_seconds"):
