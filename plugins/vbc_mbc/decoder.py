@@ -607,19 +607,23 @@ class MBCDecoder:
             self._commit(lock, fit, size, min_n_full, tr.id, "search", t, index, events,
                          recentre=False)
 
-    def _sender_size(self, tr: Track) -> float:
+    def _sender_size(self, tr: Track, largest: bool = False) -> float:
         """The sender's size (full-resolution px, the equivalent radius of its track's last
-        blob's fastest part), which pads the window (``roi_pad``).
+        blob's fastest part, or of its largest while it moved), which pads the window
+        (``roi_pad``).
 
-        One measure for every way a session opens. Probes used the track's largest blob
-        while it moved, which takes in the forearm while the TCP translates through the
-        cross: their windows had 2.6 times the area of search-opened ones for the same
-        sender (at 3 m, 100 against 62 px), the DIS and blob cost with them. Measured on
+        The last blob, however a session opens (``probe_size`` "last"). Probes used the
+        track's largest blob while it moved, which takes in the forearm while the TCP
+        translates through the cross: their windows had 2.6 times the area of
+        search-opened ones for the same sender (at 3 m, 100 against 62 px), the DIS and
+        blob cost with them. Measured on
         the bench's 260 clips, decoded both ways in one run: the same 128/130 clean
         messages and 45 against 44 with passers-by, the ROI 1.30x (clean) and 1.45x (two
-        lanes) faster, the search 1.04-1.20x (its live probes).
+        lanes) faster, the search 1.04-1.20x (its live probes). The hybrid decoder keeps the
+        largest blob for probes under its masked LED (docs/hybrid.md).
         """
-        return math.sqrt(max(tr.blob.n, 1) / math.pi) / self.cfg.search_scale
+        n = tr.state.get("n_max", tr.blob.n) if largest else tr.blob.n
+        return math.sqrt(max(n, 1) / math.pi) / self.cfg.search_scale
 
     def _min_n_full(self, tr: Track) -> float:
         """Smallest sender blob in full-resolution pixels, from the track's largest blob
@@ -715,16 +719,12 @@ class MBCDecoder:
             if stroke is None:
                 continue
             strokes += split_corner(stroke, self._shift_params.rho_step)
-            cand = match_cross(strokes, self._cross_params)
-            if cand is None and c.partial_cross_min_strokes:
-                cand = match_partial_cross(strokes, self._cross_params,
-                                           c.partial_cross_min_strokes,
-                                           c.partial_cross_extras)
+            cand = self._window_cross(strokes)
             if cand is not None and abs(cand.d / fit.d - 1.0) <= 0.5:
                 found.append((cand, scan.pos.copy()))
                 strokes = []
         log.debug("look-back over frames %d-%d before the cross at frame %d: %d strokes "
-                  "left, whole crosses at frames %s", before[0][0], before[-1][0],
+                  "left, crosses ending at frames %s", before[0][0], before[-1][0],
                   fit.frame_end, len(strokes), [cand.frame_end for cand, _ in found])
         if not found:
             log.debug("look-back strokes: %s", ", ".join(
@@ -744,13 +744,7 @@ class MBCDecoder:
             self._commit(opening, cand, size, min_n_full, track_id, "lookback",
                          cand.t_end, cand.frame_end, got, recentre=False, prime=prime,
                          look_back=False)
-            for fi, ft, g in saved:
-                if fi <= cand.frame_end:
-                    continue
-                if self._lock is not opening:
-                    break
-                bx0, by0, bx1, by1 = opening.box
-                self._session_step(g[by0:by1, bx0:bx1], ft, fi, got)
+            self._catch_up([f for f in saved if f[0] > cand.frame_end], got)
             if self._lock is opening and opening.phase == "closing":
                 # The search saw this cross end (it stopped) a frame or two before the
                 # window's detector would: its last stroke ends here.
@@ -853,9 +847,7 @@ class MBCDecoder:
                for pr in self._probes):
             return
         per_stroke = (last[-1].t_end - last[0].t_start) / k
-        size = (self._sender_size(tr) if c.probe_size == "last"
-                else math.sqrt(max(tr.state.get("n_max", tr.blob.n), 1) / math.pi)
-                / c.search_scale)
+        size = self._sender_size(tr, largest=c.probe_size == "largest")
         min_n_full = self._min_n_full(tr)
         lock = self._make_lock(tr.id, centre, d, size, min_n_full, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])
@@ -942,12 +934,30 @@ class MBCDecoder:
                      fit.t_end, fit.frame_end, events, prime=before)
         log.info("session opened on a cross in the buffer: catching up on %d frames",
                  len(after))
+        self._catch_up(after, events)
+
+    def _catch_up(self, frames: list[tuple[int, float, np.ndarray]],
+                  events: list[LVUEvent]) -> None:
+        """Run the session just opened over buffered ``frames`` until it ends."""
         session = self._lock
-        for fi, ft, g in after:
-            if self._lock is not session or session is None:
+        if session is None:
+            return
+        x0, y0, x1, y1 = session.box
+        for fi, ft, g in frames:
+            if self._lock is not session:
                 break
-            x0, y0, x1, y1 = session.box
             self._session_step(g[y0:y1, x0:x1], ft, fi, events)
+
+    def _window_cross(self, strokes: list[Stroke], why: list[str] | None = None
+                      ) -> CrossFit | None:
+        """The cross (whole, else partial) that window ``strokes`` end in, with the
+        search's tolerances: a probe's test, and the look-back's."""
+        fit = match_cross(strokes, self._cross_params, why=why)
+        c = self.cfg
+        if fit is None and c.partial_cross_min_strokes:
+            fit = match_partial_cross(strokes, self._cross_params,
+                                      c.partial_cross_min_strokes, c.partial_cross_extras)
+        return fit
 
     def _check_probe(self, probe: _Probe, index: int) -> None:
         """Mark ``probe`` ready if its strokes end in a whole cross.
@@ -957,11 +967,7 @@ class MBCDecoder:
         (shorter than the sender's dwell before the lead-in) for a larger cross.
         """
         why: list[str] = []
-        fit = match_cross(probe.strokes, self._cross_params, why=why)
-        c = self.cfg
-        if fit is None and c.partial_cross_min_strokes:
-            fit = match_partial_cross(probe.strokes, self._cross_params,
-                                      c.partial_cross_min_strokes, c.partial_cross_extras)
+        fit = self._window_cross(probe.strokes, why)
         if fit is None:
             if len(probe.strokes) >= 5:
                 log.debug("probe on track %d: no cross yet (%s)", probe.track_id, why[0])
