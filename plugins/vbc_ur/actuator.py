@@ -197,6 +197,7 @@ class UR5eActuator:
         self._calls: _Bounded | None = None
         self._interrupt = threading.Event()
         self._skipped: dict[str, Any] = {}
+        self._stops: dict[str, bool] = {}
         self._approaching = False
 
     # -- connection ----------------------------------------------------------------------------
@@ -350,6 +351,7 @@ class UR5eActuator:
             raise ValueError("dry run: use plan() and print its report; nothing is executed")
         self._interrupt.clear()
         self._skipped = {}
+        self._stops = {}
         tt, poses = report.t, report.poses
         plog = PoseLog(len(tt) + 16)
         stopped_at: float | None = None
@@ -395,6 +397,8 @@ class UR5eActuator:
                 "branch": report.branch,
                 "window_pose": window.pose,
                 "skipped_periods": int(self._skipped.get("skipped", 0)),
+                # Each stop command sent and whether the controller accepted it.
+                "stop_commands": dict(self._stops),
             },
         )
         if reason is not None:
@@ -532,6 +536,12 @@ class UR5eActuator:
                         nxt = n - 1  # always finish on the last sample
                     holder["skipped"] += min(nxt, n) - i - 1
                     i = nxt
+                # Stop here, in the period after the last sample: from the main thread the
+                # gap could outlast the watchdog on a busy host, and then the controller has
+                # stopped the program itself and refuses both stop commands.
+                holder["beat"] = time.monotonic()
+                self._send_stop("servoStop", rc.servoStop, 10.0)
+                self._send_stop("stopScript", rc.stopScript)
             except Exception as exc:  # noqa: BLE001 - reported as the stop reason
                 holder["reason"] = f"client error: {exc}"
 
@@ -609,14 +619,33 @@ class UR5eActuator:
             if not calls.call("check connection", self.call_timeout, rc.isConnected):
                 log.warning("not sending stop commands: the connection is down")
                 return
-            if self.mode == "servo" and not self._approaching:
-                calls.call("servoStop", self.call_timeout, rc.servoStop, 10.0)
-            else:
-                calls.call("stopL", self.call_timeout, rc.stopL, 10.0)
+            stop = "servoStop" if self.mode == "servo" and not self._approaching else "stopL"
+            if stop not in self._stops:
+                calls.call(stop, self.call_timeout, self._send_stop, stop, getattr(rc, stop), 10.0)
             self._approaching = False
-            calls.call("stopScript", self.call_timeout, rc.stopScript)
+            if "stopScript" not in self._stops:
+                calls.call(
+                    "stopScript", self.call_timeout, self._send_stop, "stopScript", rc.stopScript
+                )
         except Exception as exc:  # noqa: BLE001 - stopping is best effort, reported in the log
             log.warning("stopping the arm: %s", exc)
+
+    def _send_stop(self, name: str, fn: Callable[..., bool | None], *args: Any) -> bool:
+        """One stop command; ``_stops`` records whether the controller accepted it.
+
+        ur_rtde's servoStop returns False (it does not raise) when the control script is no
+        longer running: the controller already stopped it (its watchdog, a protective stop).
+        stopL and stopScript return nothing: sent counts as accepted.
+        """
+        ok = fn(*args) is not False
+        self._stops[name] = ok
+        if not ok:
+            log.warning(
+                "the controller refused %s: its program was no longer running"
+                " (stopped by the controller itself, e.g. its watchdog)",
+                name,
+            )
+        return ok
 
 
 def _quiet_disconnect(obj: Any) -> None:

@@ -61,8 +61,10 @@ def test_whole_session_arrives_in_order(controller, tmp_path):
     with ActuatorProcess(host="127.0.0.1", window_pose=window_offset(), stale_timeout=0.5) as act:
         res = act.execute(t, xy, log_path=log)
     assert res.completed, res.stop_reason
+    assert res.info["stop_commands"] == {"servoStop": True, "stopScript": True}
     rep = controller.report()
     cmds = [c for _, c in rep["commands"]]
+    assert not any("watchdog" in e for e in rep["events"]), rep["events"]
     # TCP offset query (pre-flight), approach moveL, the watchdog, the servo stream,
     # servoStop, stopScript - in this order.
     assert cmds == [
