@@ -122,6 +122,12 @@ class MBCDecoderConfig:
     #: A probe that saw a cross waits this many frames for a larger one (the elbow's cross
     #: at 1 m ends a frame or two before the tool's); less than the dwell before the lead-in.
     probe_wait_frames: int = 3
+    #: A partial cross at least this many times larger than a whole one, its strokes in
+    #: step with the whole one's (``follower_sync`` s at both ends), is the tool's and the
+    #: whole one its elbow's: at 1 m a passer-by spoils the tool's cross more often than
+    #: the elbow's, which is smaller and nearer the base (0: a whole cross always wins).
+    follower_ratio: float = 1.6
+    follower_sync: float = 0.2
     #: A probe's window is this many stroke lengths larger on every side: its centre comes
     #: from two search strokes, measured at half resolution (at 5 m, ~1 d off).
     probe_slack: float = 1.0
@@ -178,6 +184,11 @@ class MBCDecoderConfig:
     #: the two-lane bench clips, 1.45 against off: the same messages, 12 fewer shifts
     #: (the strokes a passer-by spoiled stay spoiled), so it is off.
     roi_position_limit: float = 0.0
+    #: When the look-back finds no cross before the one just seen, a straight stroke
+    #: like the lead-in (from the centre to the circle's right, R long) is tried as a
+    #: session's start, sized by the cross just seen; it must close there, every stroke
+    #: an arc, a lead-in or the lead-out.
+    lookback_lead_in: bool = True
     #: The window is measured downscaled so that the circle's radius is at most this many
     #: working pixels (0: always full resolution). Flow precision relative to the circle
     #: stays that of a sender at ~4 m while the cost no longer grows as the sender nears.
@@ -245,6 +256,11 @@ class MBCDecoderConfig:
         if not (0 <= self.search_patch_stride <= 8 and 0 <= self.roi_patch_stride <= 8):
             raise DecoderConfigError("search_patch_stride and roi_patch_stride must be in "
                                      "[0, 8] (0: the preset's; at most the patch size)")
+        if self.follower_ratio != 0 and not self.follower_ratio >= 1:
+            raise DecoderConfigError(
+                f"follower_ratio must be 0 (off) or >= 1, got {self.follower_ratio}")
+        if not self.follower_sync > 0:
+            raise DecoderConfigError(f"follower_sync must be > 0, got {self.follower_sync}")
         if self.probe_wait_frames < 0:
             raise DecoderConfigError("probe_wait_frames must be >= 0")
         if not 0.0 <= self.arc_gain_limit < 0.5:

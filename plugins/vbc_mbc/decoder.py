@@ -502,7 +502,8 @@ class MBCDecoder:
             fit = match_cross(st["strokes"], self._cross_params)
             if fit is not None:
                 tr, fit = self._largest_cross(tr, fit)
-                probe = self._largest_ready_probe(fit.d, whole_only=True)
+                probe = (self._largest_ready_probe(fit.d, whole_only=True)
+                         or self._tool_probe(fit))
                 if probe is not None:
                     self._commit_probe(probe, t, index, events)
                 else:
@@ -713,12 +714,15 @@ class MBCDecoder:
         scan = self._make_lock(track_id, lock.centre, lock.d, size, min_n_full)
         x0, y0, x1, y1 = scan.box
         strokes: list[Stroke] = []
+        every: list[Stroke] = []
         found: list[tuple[CrossFit, np.ndarray]] = []
         for fi, ft, g in before:
             stroke = self._window_step(scan, g[y0:y1, x0:x1], ft, fi)[1]
             if stroke is None:
                 continue
-            strokes += split_corner(stroke, self._shift_params.rho_step)
+            pieces = split_corner(stroke, self._shift_params.rho_step)
+            strokes += pieces
+            every += pieces
             cand = self._window_cross(strokes)
             if cand is not None and abs(cand.d / fit.d - 1.0) <= 0.5:
                 found.append((cand, scan.pos.copy()))
@@ -726,56 +730,90 @@ class MBCDecoder:
         log.debug("look-back over frames %d-%d before the cross at frame %d: %d strokes "
                   "left, crosses ending at frames %s", before[0][0], before[-1][0],
                   fit.frame_end, len(strokes), [cand.frame_end for cand, _ in found])
-        if not found:
-            log.debug("look-back strokes: %s", ", ".join(
-                f"{st.frame_start}-{st.frame_end} ({st.dx:.1f}, {st.dy:.1f})"
-                for st in strokes))
-            return False
         saved = deque(self._buffer)
-        mark, frames_roi = len(self._trace), self.frames_roi
         # whole crosses before partial ones, the latest first (a partial "cross" may be
         # 1-LVU arcs back and forth, which run like its last strokes)
         order = sorted(range(len(found)), key=lambda i: (found[i][0].partial, -i))
-        for cand, pos in [found[i] for i in order[:3]]:
-            got: list[LVUEvent] = []
-            opening = self._make_lock(track_id, lock.centre, cand.d, size, min_n_full)
-            opening.pos = pos - np.array(cand.centre)  # at the cross's centre
-            prime = [f for f in saved if f[0] <= cand.frame_end]
-            self._commit(opening, cand, size, min_n_full, track_id, "lookback",
-                         cand.t_end, cand.frame_end, got, recentre=False, prime=prime,
-                         look_back=False)
-            self._catch_up([f for f in saved if f[0] > cand.frame_end], got)
-            if self._lock is opening and opening.phase == "closing":
-                # The search saw this cross end (it stopped) a frame or two before the
-                # window's detector would: its last stroke ends here.
-                stroke = opening.detector.flush()
-                if stroke is not None:
-                    self._on_stroke(stroke, got)
-            closes = [e for e in got if isinstance(e, Toggle) and not e.info.get("opens")]
-            whole = (self._lock is None and len(closes) == 1
-                     and not any(isinstance(e, SignalLost) for e in got)
-                     and any(isinstance(e, Symbol) for e in got))
-            self._lock = None
-            self._buffer = deque(saved)
-            if whole and closes[0].frame is not None and closes[0].frame >= fit.frame_start - 2:
-                log.info("the cross at frame %d closed a session the search missed (opened "
-                         "at frame %d, found in the buffered frames)", fit.frame_end,
-                         cand.frame_end)
-                events.extend(got)
-                self._buffer.clear()
-                return True
-            if whole:
-                log.info("a whole session missed before the cross at frame %d recovered "
-                         "from the buffered frames (frames %d-%d)", fit.frame_end,
-                         cand.frame_start, closes[0].frame)
-                events.extend(got)
-                return False
-            log.debug("look-back session from frame %d: %s", cand.frame_end,
-                      ", ".join(f"{type(e).__name__}@{getattr(e, 'frame', None)}"
-                                for e in got) or "nothing")
-            del self._trace[mark:]
-            self.frames_roi = frames_roi
+        trials: list[tuple[str, CrossFit, np.ndarray, int]] = [
+            ("lookback", cand, pos - np.array(cand.centre), cand.frame_end)
+            for cand, pos in [found[i] for i in order[:3]]]
+        if not found and c.lookback_lead_in:
+            log.debug("look-back strokes: %s", ", ".join(
+                f"{st.frame_start}-{st.frame_end} ({st.dx:.1f}, {st.dy:.1f})"
+                for st in every))
+            # No cross: the lead-in (straight from the centre to the circle's right) marks
+            # where a session began as well, and this cross tells its size.
+            opening_fit = replace(fit, centre=(0.0, 0.0), strokes=(), numbers=(), extras=0)
+            trials += [("lookback_lead_in", opening_fit, np.zeros(2), st.frame_start - 3)
+                       for st in self._lead_ins(every, fit.d)[:4]]
+        for source, cand, pos, frame in trials:
+            outcome = self._read_back(lock, cand, pos, frame, source, fit, size, min_n_full,
+                                      track_id, saved, events)
+            if outcome is not None:
+                return outcome
         return False
+
+    def _lead_ins(self, strokes: list[Stroke], d: float) -> list[Stroke]:
+        """Of window ``strokes``, those that could be the lead-in of a session whose cross
+        measured ``d``: straight like a cross stroke, rightwards within the cross's angle
+        tolerance, R long within 35 %; the earliest first."""
+        c = self.cfg
+        r = roi_radius(d, c.alpha)
+        cos_tol = math.cos(math.radians(c.cross_angle_tolerance_deg))
+        return [st for st in strokes
+                if st.straightness >= c.cross_min_straightness and st.chord > 0
+                and st.dx / st.chord >= cos_tol and 0.65 * r <= st.chord <= 1.35 * r]
+
+    def _read_back(self, lock: _Lock, cand: CrossFit, pos: np.ndarray, frame: int,
+                   source: str, fit: CrossFit, size: float, min_n_full: float,
+                   track_id: int, saved: deque, events: list[LVUEvent]) -> bool | None:
+        """Decode a session opened at ``frame`` of the buffered frames ``saved`` (the
+        sender at ``pos`` from the circle's centre, its cross ``cand``): True if it
+        closed on the cross ``fit`` just seen, False if it was a whole message before it
+        (its events are added to ``events`` either way), None if neither (no trace left:
+        the buffer, the trace and the frame count are restored)."""
+        mark, frames_roi = len(self._trace), self.frames_roi
+        got: list[LVUEvent] = []
+        opening = self._make_lock(track_id, lock.centre, cand.d, size, min_n_full)
+        opening.pos = pos.copy()
+        prime = [f for f in saved if f[0] <= frame]
+        t_open = prime[-1][1] if prime else cand.t_end
+        self._commit(opening, cand, size, min_n_full, track_id, source, t_open, frame, got,
+                     recentre=False, prime=prime, look_back=False)
+        self._catch_up([f for f in saved if f[0] > frame], got)
+        if self._lock is opening and opening.phase == "closing":
+            # The search saw this cross end (it stopped) a frame or two before the
+            # window's detector would: its last stroke ends here.
+            stroke = opening.detector.flush()
+            if stroke is not None:
+                self._on_stroke(stroke, got)
+        closes = [e for e in got if isinstance(e, Toggle) and not e.info.get("opens")]
+        whole = (self._lock is None and len(closes) == 1
+                 and not any(isinstance(e, SignalLost) for e in got)
+                 and any(isinstance(e, Symbol) for e in got)
+                 # an opening inferred from a lead-in: every stroke made sense
+                 and (source != "lookback_lead_in" or opening.junk == 0))
+        self._lock = None
+        self._buffer = deque(saved)
+        if whole and closes[0].frame is not None and closes[0].frame >= fit.frame_start - 2:
+            log.info("the cross at frame %d closed a session the search missed (opened "
+                     "at frame %d, found in the buffered frames: %s)", fit.frame_end,
+                     frame, source)
+            events.extend(got)
+            self._buffer.clear()
+            return True
+        if whole:
+            log.info("a whole session missed before the cross at frame %d recovered "
+                     "from the buffered frames (frames %d-%d)", fit.frame_end,
+                     frame, closes[0].frame)
+            events.extend(got)
+            return False
+        log.debug("look-back session from frame %d (%s): %s", frame, source,
+                  ", ".join(f"{type(e).__name__}@{getattr(e, 'frame', None)}"
+                            for e in got) or "nothing")
+        del self._trace[mark:]
+        self.frames_roi = frames_roi
+        return None
 
     def _settle(self, lock: _Lock, new: list[LVUEvent], events: list[LVUEvent],
                 final: bool = False) -> None:
@@ -894,6 +932,8 @@ class MBCDecoder:
             return
         best = self._largest_ready_probe(0.0)
         assert best is not None and best.ready is not None
+        best = self._tool_probe(best.ready) or best
+        assert best.ready is not None
         larger = self._larger_cross(best.ready, None)
         if larger is not None:
             # At 1 m the elbow traces a smaller cross, and its probe may finish first.
@@ -911,6 +951,47 @@ class MBCDecoder:
                  and not (whole_only and p.ready.partial)]
         return max(ready, key=lambda p: (not p.ready.partial, p.ready.d) if p.ready
                    else (False, 0.0)) if ready else None
+
+    def _tool_probe(self, whole: CrossFit) -> _Probe | None:
+        """The ready probe whose partial cross is the tool's when ``whole`` is its
+        elbow's (``follower_ratio``), else None.
+
+        The elbow's cross is the tool's scaled down (about 1/3 at 1 m) and in step with
+        it. A passer-by spoils the tool's cross (the largest target) and leaves the
+        elbow's whole, and a whole cross would win over the partial one: the session
+        then reads the elbow (bench, two lanes: 10 of 26 sessions at 1 m opened on a
+        cross 0.28-0.68 of the true size, and 2 of 26 messages were read). A partial
+        cross far larger whose strokes start and end with the whole one's is the tool's.
+        """
+        c = self.cfg
+        if whole.partial or c.follower_ratio <= 0:
+            return None
+        best: _Probe | None = None
+        for p in self._probes:
+            fit = p.ready
+            if (fit is None or not fit.partial or fit.d < c.follower_ratio * whole.d
+                    or (best is not None and best.ready is not None
+                        and fit.d <= best.ready.d)):
+                continue
+            if self._in_step(fit, whole):
+                best = p
+        if best is not None and best.ready is not None:
+            log.info("probe on track %d's partial cross (d %.1f px) is the tool's: the whole"
+                     " cross (d %.1f px) follows it", best.track_id, best.ready.d, whole.d)
+        return best
+
+    def _in_step(self, partial: CrossFit, whole: CrossFit) -> bool:
+        """Whether most of ``partial``'s strokes start and end with the same strokes of
+        ``whole`` (within ``follower_sync`` s)."""
+        tol = self.cfg.follower_sync
+        n = len(whole.strokes)
+        hits = 0
+        for num, s in zip(partial.numbers, partial.strokes, strict=False):
+            i = n - (8 - num)
+            if 0 <= i < n:
+                w = whole.strokes[i]
+                hits += abs(s.t_start - w.t_start) <= tol and abs(s.t_end - w.t_end) <= tol
+        return hits >= max(3, len(partial.numbers) - 2)
 
     def _commit_probe(self, probe: _Probe, t: float, index: int,
                       events: list[LVUEvent]) -> None:

@@ -110,6 +110,13 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
     with pytest.raises(DecoderConfigError, match="lookback_seconds"):
         MBCDecoderConfig(lookback_seconds=-1.0)
     assert MBCDecoderConfig.from_mapping({"lookback_seconds": 0}).lookback_seconds == 0.0
+    with pytest.raises(DecoderConfigError, match="follower_ratio"):
+        MBCDecoderConfig(follower_ratio=0.5)
+    with pytest.raises(DecoderConfigError, match="follower_sync"):
+        MBCDecoderConfig(follower_sync=0.0)
+    assert MBCDecoderConfig.from_mapping({"follower_ratio": 0}).follower_ratio == 0.0
+    with pytest.raises(DecoderConfigError, match="must be a"):
+        MBCDecoderConfig.from_mapping({"lookback_lead_in": 1})
     with pytest.raises(DecoderConfigError, match="peak_cone_deg"):
         MBCDecoderConfig(peak_cone_deg=-1)
     with pytest.raises(DecoderConfigError, match="peak_cone_deg"):

@@ -12,7 +12,7 @@ from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, fit_circle
 from vbc_mbc.encoder import encode
 from vbc_mbc.shifts import Stroke
-from vbc_mbc.toggle import CROSS_DIRECTIONS
+from vbc_mbc.toggle import CROSS_DIRECTIONS, CrossFit
 from vbc_sim.render import Scene
 
 from vbc_core.lvu import SignalLost, Symbol, Toggle
@@ -548,10 +548,10 @@ def test_a_cross_seen_only_in_the_buffer_opens_the_session_at_its_end() -> None:
     assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus[:5]
 
 
-def _decode_all(scene: Scene, **options: object) -> list:
+def _decode_all(scene: Scene | list, **options: object) -> list:
     dec = MBCDecoder(MBCDecoderConfig(**options))
     events: list = []
-    for index, t, frame in scene.frames():
+    for index, t, frame in scene.frames() if isinstance(scene, Scene) else scene:
         events += [(index, e) for e in dec.process(frame, t, index)]
     return events + [(None, e) for e in dec.finish()]
 
@@ -603,3 +603,59 @@ def test_flow_that_would_carry_the_sender_out_of_its_window_is_refused(
         assert lock.pos[0] <= (limit - 0.25) * r
     else:
         assert lock.pos[0] == pytest.approx(12 * 0.3 * r)
+
+
+def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_read_back() -> None:
+    # The MBC bench's M05 at 1 m, 2 lanes: passers-by spoil both of the tool's crosses.
+    # The elbow's closing cross (a third of the size, in step with the tool's) is whole,
+    # and the look-back in the tool's window finds no opening cross, only the lead-in.
+    lvus = [3, 2, 1, 1, 1, 1]
+    scene = Scene(encode(lvus), distance=1.0, lighting="nominal", distractors=2, seed=4082)
+    truth = scene.ground_truth()
+    d_true = scene.px_per_m * 0.1 / 3.0
+    opening, closing = truth.toggles[0], truth.toggles[-1]
+    frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
+    blind = [e for _, e in _decode_all(frames, follower_ratio=0.0, lookback_lead_in=False)]
+    opens = [e for e in blind if isinstance(e, Toggle) and e.info.get("opens")]
+    assert opens and opens[0].info["d_px"] < 0.4 * d_true, "pick a scene read on the elbow"
+    assert not [e for e in blind if isinstance(e, Symbol)]
+    events = [e for _, e in _decode_all(frames)]
+    assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
+    first, last = events[0], events[-1]
+    assert first.info["opens"] and first.info["d_source"] == "lookback_lead_in"
+    assert first.info["d_px"] > 0.7 * d_true  # the tool's cross, not the elbow's
+    # opened where the lead-in starts: after the (unseen) opening cross, before the arcs
+    assert opening["frame_end"] - 3 <= first.frame < truth.shifts[0]["frame_start"]
+    assert abs(last.frame - closing["frame_end"]) <= 3
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+
+
+def test_a_larger_partial_cross_in_step_with_a_whole_one_is_the_tools() -> None:
+    dec = MBCDecoder()
+    dec._shape = (480, 640)
+    small, big = D / 3.0, D
+    whole_strokes = [_line(np.zeros(2), small * np.array(e, float), 10 * k)
+                     for k, e in enumerate(CROSS_DIRECTIONS)]
+    whole = CrossFit(centre=(0.0, 0.0), d=small, residual=0.05,
+                     strokes=tuple(whole_strokes))
+    numbers = (1, 2, 3, 5, 7)
+
+    def partial(shift_frames: int, d: float) -> CrossFit:
+        strokes = [_line(np.zeros(2), d * np.array(CROSS_DIRECTIONS[n - 1], float),
+                         10 * (n - 1) + shift_frames) for n in numbers]
+        return CrossFit(centre=(0.0, 0.0), d=d, residual=0.1, strokes=tuple(strokes),
+                        numbers=numbers)
+
+    def probe(fit: CrossFit) -> object:
+        lock = dec._make_lock(2, np.array([320.0, 240.0]), fit.d, 4.0)
+        return decoder_module._Probe(lock=lock, track_id=2, size=4.0, min_n_full=0.0,
+                                     t_expire=10.0, ready=fit)
+
+    dec._probes = [probe(partial(1, big))]
+    assert dec._tool_probe(whole) is dec._probes[0]  # in step, three times larger
+    dec._probes = [probe(partial(12, big))]  # its strokes a stroke late: someone else's
+    assert dec._tool_probe(whole) is None
+    dec._probes = [probe(partial(1, 1.2 * small))]  # not larger enough to be the tool
+    assert dec._tool_probe(whole) is None
+    dec._probes = [probe(partial(1, big))]
+    assert MBCDecoder(MBCDecoderConfig(follower_ratio=0.0))._tool_probe(whole) is None
