@@ -744,6 +744,7 @@ class MBCDecoder:
             # No cross: the lead-in (straight from the centre to the circle's right) marks
             # where a session began as well, and this cross tells its size.
             opening_fit = replace(fit, centre=(0.0, 0.0), strokes=(), numbers=(), extras=0)
+            # opened 3 frames early, in the dwell before the lead-in (0.12 s)
             trials += [("lookback_lead_in", opening_fit, np.zeros(2), st.frame_start - 3)
                        for st in self._lead_ins(every, fit.d)[:4]]
         for source, cand, pos, frame in trials:
@@ -959,22 +960,17 @@ class MBCDecoder:
         The elbow's cross is the tool's scaled down (about 1/3 at 1 m) and in step with
         it. A passer-by spoils the tool's cross (the largest target) and leaves the
         elbow's whole, and a whole cross would win over the partial one: the session
-        then reads the elbow (bench, two lanes: 10 of 26 sessions at 1 m opened on a
+        then reads the elbow (bench, two lanes: 10 of the 21 sessions opened at 1 m had a
         cross 0.28-0.68 of the true size, and 2 of 26 messages were read). A partial
         cross far larger whose strokes start and end with the whole one's is the tool's.
         """
         c = self.cfg
         if whole.partial or c.follower_ratio <= 0:
             return None
-        best: _Probe | None = None
-        for p in self._probes:
-            fit = p.ready
-            if (fit is None or not fit.partial or fit.d < c.follower_ratio * whole.d
-                    or (best is not None and best.ready is not None
-                        and fit.d <= best.ready.d)):
-                continue
-            if self._in_step(fit, whole):
-                best = p
+        tools = [p for p in self._probes
+                 if p.ready is not None and p.ready.partial
+                 and p.ready.d >= c.follower_ratio * whole.d and self._in_step(p.ready, whole)]
+        best = max(tools, key=lambda p: p.ready.d if p.ready else 0.0, default=None)
         if best is not None and best.ready is not None:
             log.info("probe on track %d's partial cross (d %.1f px) is the tool's: the whole"
                      " cross (d %.1f px) follows it", best.track_id, best.ready.d, whole.d)
