@@ -90,6 +90,10 @@ class BlobExtractor:
         self.last_mask: np.ndarray | None = None
         self.last_labels: np.ndarray | None = None
         self.last_flow: np.ndarray | None = None
+        #: Label -> (x, y, flow) of its pixels (row-major) in the last extraction,
+        #: gathered once for :meth:`split`: every established track near a passer-by asks
+        #: about the same blob.
+        self._pixels: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def extract(self, flow: np.ndarray, gate: np.ndarray | None = None,
                 max_magnitude: float | None = None,
@@ -119,6 +123,7 @@ class BlobExtractor:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)
         self.last_mask = mask
         self.last_flow = flow
+        self._pixels.clear()
         n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         self.last_labels = labels
         if n <= 1:
@@ -179,28 +184,36 @@ class BlobExtractor:
         labels, flow = self.last_labels, self.last_flow
         if labels is None or flow is None or blob.label <= 0:
             return None, (blob.vx, blob.vy)
-        bx, by, bw, bh = blob.bbox
-        sel = labels[by:by + bh, bx:bx + bw] == blob.label
-        f = flow[by:by + bh, bx:bx + bw]
-        yy, xx = np.nonzero(sel)
-        v = f[yy, xx].astype(np.float64)
-        xx, yy = xx + bx, yy + by
+        px = self._pixels.get(blob.label)
+        if px is None:
+            bx, by, bw, bh = blob.bbox
+            yy, xx = np.nonzero(labels[by:by + bh, bx:bx + bw] == blob.label)
+            v = flow[by:by + bh, bx:bx + bw][yy, xx].astype(np.float64)
+            px = self._pixels[blob.label] = (xx + bx, yy + by, v)
+        xx, yy, v = px
         x0, y0, x1, y1 = box
-        inside = (xx >= x0) & (xx < x1) & (yy >= y0) & (yy < y1)
-        if inside.all():
+        # Row-major pixels: the box's rows are one slice, only their columns are tested.
+        lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
+        sel = np.flatnonzero((xx[lo:hi] >= x0) & (xx[lo:hi] < x1)) + lo
+        if sel.size == len(xx):
             return blob, (blob.vx, blob.vy)
-        if not inside.any():
+        if sel.size == 0:
             return None, (blob.vx, blob.vy)
-        out_v = np.median(v[~inside], axis=0)
-        vi, xi, yi = v[inside], xx[inside], yy[inside]
+        outside = np.ones(len(xx), bool)
+        outside[sel] = False
+        out_v = np.median(v[outside], axis=0)
+        vi, xi, yi = v[sel], xx[sel], yy[sel]
         own = np.asarray(own_v, np.float64)
-        slow = np.hypot(vi[:, 0], vi[:, 1]) <= max_speed
+        vx, vy = vi[:, 0].copy(), vi[:, 1].copy()
+        mag = np.hypot(vx, vy)
+        slow = mag <= max_speed
+        # The intruder's distance is the same in both passes.
+        d_out = (vx - out_v[0]) ** 2 + (vy - out_v[1]) ** 2
         for _ in range(2):
-            mine = (np.sum((vi - own) ** 2, axis=1) < np.sum((vi - out_v) ** 2, axis=1)) & slow
+            mine = (((vx - own[0]) ** 2 + (vy - own[1]) ** 2) < d_out) & slow
             if not mine.any():
                 break
             own = vi[mine].mean(axis=0)
-        mag = np.hypot(vi[:, 0], vi[:, 1])
         mine &= (mag > self.p.floor) & (mag <= max_speed)
         if int(mine.sum()) < min_pixels:
             return None, (float(out_v[0]), float(out_v[1]))
