@@ -98,9 +98,14 @@ _MIN_RESAMPLE = 0.8
 
 
 def _sense(s: Stroke) -> int:
-    """Which way ``s`` runs round the window's centre: +1, -1 (image axes), 0 radially."""
-    a, b = s.start, s.stop
-    z = float(a[0] * b[1] - a[1] * b[0])
+    """Which way ``s`` runs round the window's centre: +1, -1 (image axes), 0 radially.
+
+    The sign of the area its path sweeps about the centre, not of its end points' cross
+    product: an arc of more than half the circle (an 8 LVU symbol) ends on the far side
+    of where it began, and the end points alone read it backwards.
+    """
+    p = s.points
+    z = float(np.sum(p[:-1, 0] * p[1:, 1] - p[:-1, 1] * p[1:, 0]))
     return (z > 0) - (z < 0)
 
 

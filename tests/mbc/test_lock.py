@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from pathlib import Path
 
@@ -102,3 +103,20 @@ def test_a_probe_opens_the_same_window_as_the_search() -> None:
     # the padding is the sender's size, well under the circle's radius at 3 m
     for info in opened.values():
         assert 0 < info["sender_size_px"] < info["roi_radius_px"]
+
+
+@pytest.mark.parametrize("lvus", [1, 3, 6, 8, 11])
+def test_an_arcs_sense_round_the_circle_holds_past_half_a_turn(lvus: int) -> None:
+    # One LVU is 5 cm of a 10 cm circle: from 7 LVU on an arc ends on the far side of
+    # where it began, and its end points alone would read it running the other way (a
+    # 2 then an 8 were joined into one 10 when short arcs were held for joining).
+    from vbc_mbc.decoder import _sense
+    from vbc_mbc.shifts import path_length, stroke_from_points
+
+    r = 30.0
+    span = lvus * 0.05 / 0.10  # radians
+    for sign in (1, -1):
+        a = np.linspace(-math.pi / 2, -math.pi / 2 + sign * span, 8 * lvus + 2)
+        pts = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+        s = stroke_from_points(pts, 0, len(a) - 1, 0.0, 1.0, path_length(pts, 1), "stop")
+        assert _sense(s) == sign
