@@ -214,7 +214,7 @@ class BlobExtractor:
             if not mine.any():
                 break
             own = vi[mine].mean(axis=0)
-        mine &= (mag > self.p.floor) & (mag <= max_speed)
+        mine &= mag > self.p.floor  # (slow already holds)
         if int(mine.sum()) < min_pixels:
             return None, (float(out_v[0]), float(out_v[1]))
         vi, xi, yi, m = vi[mine], xi[mine], yi[mine], mag[mine]

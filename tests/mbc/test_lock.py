@@ -9,10 +9,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.decoder import MBCDecoder, _sense
 from vbc_mbc.encoder import encode
 from vbc_mbc.ofc import Blob, OFCTracker
-from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke
+from vbc_mbc.params import MotionParams
+from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke, path_length, stroke_from_points
 from vbc_mbc.toggle import CROSS_DIRECTIONS, match_cross
 from vbc_sim.render import GroundTruth, render
 
@@ -110,11 +111,9 @@ def test_an_arcs_sense_round_the_circle_holds_past_half_a_turn(lvus: int) -> Non
     # One LVU is 5 cm of a 10 cm circle: from 7 LVU on an arc ends on the far side of
     # where it began, and its end points alone would read it running the other way (a
     # 2 then an 8 were joined into one 10 when short arcs were held for joining).
-    from vbc_mbc.decoder import _sense
-    from vbc_mbc.shifts import path_length, stroke_from_points
-
+    m = MotionParams()
     r = 30.0
-    span = lvus * 0.05 / 0.10  # radians
+    span = lvus * m.lvu_length / m.r_c  # radians
     for sign in (1, -1):
         a = np.linspace(-math.pi / 2, -math.pi / 2 + sign * span, 8 * lvus + 2)
         pts = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
