@@ -45,10 +45,11 @@ def event_to_json(ev: ParseEvent) -> dict[str, Any]:
                "text": ev.text, "sentence": ev.sentence, "lvu": list(ev.lvus),
                "position": ev.position, "frame_start": ev.frame_start, "t_start": ev.t_start,
                "confidence": ev.confidence}
-        if ev.correction is not None:
-            c = ev.correction
-            out["correction"] = {"position": c.position, "measured": c.measured,
-                                 "corrected": c.corrected}
+        if ev.corrections:
+            fixes = [{"position": c.position, "measured": c.measured, "corrected": c.corrected}
+                     for c in ev.corrections]
+            out["corrections"] = fixes
+            out["correction"] = fixes[0]  # the first, as before several were allowed
     elif isinstance(ev, ParseError):
         out = {"event": "error", "frame": ev.frame, "t": ev.t, "channel": ev.channel,
                "kind": ev.kind, "reason": ev.reason, "position": ev.position,
@@ -70,9 +71,11 @@ def event_to_text(ev: ParseEvent) -> str | None:
     if isinstance(ev, MessageDecoded):
         where = f"[{ev.channel or '-'} t={ev.t_end:.2f}s frame={ev.frame_end}]"
         fix = ""
-        if ev.correction is not None:
-            c = ev.correction
-            fix = f"  (corrected symbol {c.position}: {c.measured} -> {c.corrected} LVU)"
+        if ev.corrections:
+            what = ", ".join(f"{c.position}: {c.measured} -> {c.corrected}"
+                             for c in ev.corrections)
+            noun = "symbol" if len(ev.corrections) == 1 else "symbols"
+            fix = f"  (corrected {noun} {what} LVU)"
         return f"{where} message: {ev.text}\n    {ev.sentence}{fix}"
     if isinstance(ev, ParseError):
         where = f"[{ev.channel or '-'} t={ev.t:.2f}s frame={ev.frame}]"

@@ -3,10 +3,13 @@
 13 messages x distances 1-5 m x nominal / dim light x without / with distractors, each clip
 rendered by ``vbc_sim`` and decoded by :class:`~vbc_mbc.decoder.MBCDecoder`. Per message:
 shifts, shift accuracy at 1-3 m and 1-5 m, message accuracy (opened, every symbol right,
-closed). Overall figures, decoder speed (full-frame search vs ROI, DIS and Farneback side by
-side on the same clip, one OpenCV thread) and a distractor-only run that must open no
-session. ``quick`` runs a small subset. Truth comes from the simulator's ground truth: a
-decoded symbol is matched to the true shift it overlaps most in time.
+closed) and, given the grammar, parsed message accuracy (the messages the receiver's parser
+reads, its corrections included, are exactly those sent) with a count of wrong messages (read
+but not sent: what a robot would have acted on wrongly). Overall figures, decoder speed
+(full-frame search vs ROI, DIS and Farneback side by side on the same clip, one OpenCV
+thread) and a distractor-only run that must open no session. ``quick`` runs a small subset.
+Truth comes from the simulator's ground truth: a decoded symbol is matched to the true shift
+it overlaps most in time.
 """
 
 from __future__ import annotations
@@ -140,8 +143,12 @@ def run_bench(quick: bool = False, out: str | None = None,
               messages: Sequence[tuple[str, Sequence[int], str]] | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
-              distractor_seconds: float | None = None, jobs: int = 1, **_: Any) -> dict:
+              distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
+              **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
+
+    With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
+    through the grammar parser, as ``vbc decode`` does, and are scored as messages.
 
     ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
     decoder still single-threaded, so its frames per second stay comparable as long as
@@ -172,7 +179,10 @@ def run_bench(quick: bool = False, out: str | None = None,
                                       "seed": seed + 1000 * mi + len(specs) + 1})
         speed = {"search": [0.0, 0], "roi": [0.0, 0]}
         done: dict[int, dict] = {}
-        for k, clip, timing in _map_clips(specs, cfg, fps, motion, jobs):
+        sent = _sent_texts(grammar, msgs)
+        for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs):
+            if sent is not None:
+                clip.update(score_parsed(grammar, sent[clip["message"]], events))
             done[k] = clip
             for mode in ("search", "roi"):
                 speed[mode][0] += timing[mode][0]
@@ -207,8 +217,38 @@ def run_bench(quick: bool = False, out: str | None = None,
     return result
 
 
+def _sent_texts(grammar: Any, msgs: list[tuple[str, list[int], str]]
+                ) -> dict[str, list[str]] | None:
+    """Each message name's texts as the parser writes them (None: no grammar, or stand-in
+    messages that are not sentences of it)."""
+    if grammar is None or not all(tx.strip() for _n, _lv, tx in msgs):
+        return None
+    from vbc_core.grammar import parse_session
+    from vbc_core.grammar.notation import NotationError
+
+    try:
+        return {n: [m.text() for m in parse_session(grammar, tx)] for n, _lv, tx in msgs}
+    except NotationError:
+        log.info("benchmark messages are not sentences of grammar %s: no parsed scores",
+                 getattr(grammar, "name", "?"))
+        return None
+
+
+def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, Any]:
+    """What the receiver's grammar parser reads from a clip's events, against ``sent``."""
+    from vbc_core.grammar.parser import MessageDecoded, Parser
+
+    parser = Parser(grammar, channel="mbc")
+    out = parser.feed_all(events) + parser.close()
+    read = [e for e in out if isinstance(e, MessageDecoded)]
+    texts = [m.text for m in read]
+    return {"parsed_ok": texts == sent, "parsed": texts,
+            "corrections": sum(len(m.corrections) for m in read),
+            "wrong_messages": [t for t in texts if t not in sent]}
+
+
 def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams
-              ) -> tuple[int, dict, dict]:
+              ) -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
     frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
                           spec["distractors"], spec["seed"], fps, motion)
@@ -217,14 +257,14 @@ def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParam
     clip = {"message": spec["name"], "distance": spec["distance"],
             "lighting": spec["lighting"], "distractors": spec["distractors"], **sc}
     timing = {"search": (res["t_search"], res["n_search"]), "roi": (res["t_roi"], res["n_roi"])}
-    return spec["k"], clip, timing
+    return spec["k"], clip, timing, res["events"]
 
 
 def _worker_init() -> None:
     cv2.setNumThreads(1)
 
 
-def _worker_clip(args: tuple) -> tuple[int, dict, dict]:
+def _worker_clip(args: tuple) -> tuple[int, dict, dict, list]:
     return _one_clip(*args)
 
 
@@ -249,6 +289,11 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
     def macc(rows: list[dict]) -> float | None:
         return _pct(sum(1 for r in rows if r["message_ok"]), len(rows))
 
+    def pacc(rows: list[dict]) -> float | None:
+        return _pct(sum(1 for r in rows if r["parsed_ok"]), len(rows))
+
+    parsed = bool(clips) and all("parsed_ok" in c for c in clips)
+
     near = [d for d in dists if d <= 3.0]
     per_message = []
     for name, lvus, text in msgs:
@@ -260,6 +305,9 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
             "shift_accuracy_1_5m": acc(nom),
             "shift_accuracy_dim_1_5m": acc([c for c in rows if c["lighting"] == "dim"]),
             "message_accuracy": macc(rows),
+            **({"message_accuracy_parsed": pacc(rows),
+                "wrong_messages": sum(len(c["wrong_messages"]) for c in rows)}
+               if parsed else {}),
         })
     nominal = [c for c in clips if c["lighting"] == "nominal"]
     dim = [c for c in clips if c["lighting"] == "dim"]
@@ -271,6 +319,15 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
         "message_accuracy": macc(clips),
         "message_accuracy_nominal": macc(nominal),
         "message_accuracy_dim": macc(dim),
+        **({"message_accuracy_parsed": pacc(clips),
+            "message_accuracy_parsed_without_distractors":
+                pacc([c for c in clips if c["distractors"] == 0]),
+            "message_accuracy_parsed_with_distractors":
+                pacc([c for c in clips if c["distractors"] > 0]),
+            "corrections": sum(c["corrections"] for c in clips),
+            "wrong_messages": sum(len(c["wrong_messages"]) for c in clips),
+            "clips_with_wrong_messages": sum(1 for c in clips if c["wrong_messages"])}
+           if parsed else {}),
         "by_distance": {f"{d:g}": {"nominal": acc([c for c in nominal if c["distance"] == d]),
                                    "dim": acc([c for c in dim if c["distance"] == d])}
                         for d in dists},

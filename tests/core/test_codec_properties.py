@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from vbc_core.grammar import (
     MessageDecoded,
     ParseError,
+    Parser,
     encode_message,
     encode_session,
     lvus_of,
@@ -19,6 +20,7 @@ from vbc_core.grammar import (
 )
 from vbc_core.grammar.codecs import BinaryInteger, String, UnaryInteger, Vector
 from vbc_core.grammar.sampling import random_session
+from vbc_core.lvu import Symbol, Toggle
 
 SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -114,6 +116,49 @@ def test_undetected_structure_changing_errors_are_rare(default_grammar):
                 undetected += 1
     assert total > 1200
     assert undetected / total < 0.002
+
+
+def _soft_read(g, messages, errors: int, rng: random.Random) -> list[str]:
+    """The messages a parser reads from ``messages`` sent once with ``errors`` symbols read
+    one LVU off. Each wrong symbol was measured on the wrong side of the rounding midpoint
+    (0.5-0.74 LVU from the truth: doubtful), the others within 0.2 LVU (sure)."""
+    lvus = lvus_of(encode_session(g, messages))
+    wrong = set(rng.sample(range(len(lvus)), min(errors, len(lvus))))
+    p = Parser(g)
+    out = p.feed(Toggle())
+    for i, k in enumerate(lvus):
+        if i in wrong:
+            d = 1 if k == 1 else rng.choice((-1, 1))
+            raw = k + d * rng.uniform(0.51, 0.74)
+            out += p.feed(Symbol(k + d, raw=raw, confidence=1 - 2 * abs(raw - k - d)))
+        else:
+            raw = k + rng.uniform(-0.2, 0.2)
+            out += p.feed(Symbol(k, raw=raw, confidence=1 - 2 * abs(raw - k)))
+    out += p.feed(Toggle())
+    return [e.text for e in out if isinstance(e, MessageDecoded) and e.corrections] + [
+        "|".join(e.text for e in out if isinstance(e, MessageDecoded))]
+
+
+def test_soft_decoding_mends_doubtful_symbols_and_rarely_guesses(default_grammar):
+    """Seeded random sessions of one or two messages, read with one or two doubtful
+    off-by-one symbols. Measured on 3,000 sessions each: one error, 98.4 % read as sent
+    (the rest are structure-changing errors whose check matched by chance; no wrong
+    correction); two errors, 87.9 % as sent, 0.9 % with a wrong correction and 5.7 % with
+    any wrong message. The single-correction parser it replaced read 21.4 % of the two-error
+    sessions as sent and gave a wrong message in 9.4 %."""
+    g = default_grammar
+    rng = random.Random(7)
+    for errors, want_ok, max_wrong_fix in ((1, 0.96, 0.0), (2, 0.84, 0.025)):
+        ok = wrong_fix = 0
+        n = 400
+        for _ in range(n):
+            messages = random_session(g, rng, 2)
+            texts = [m.text() for m in messages]
+            *fixed, read = _soft_read(g, messages, errors, rng)
+            ok += read == "|".join(texts)
+            wrong_fix += any(t not in texts for t in fixed)
+        assert ok / n >= want_ok, (errors, ok)
+        assert wrong_fix / n <= max_wrong_fix, (errors, wrong_fix)
 
 
 @settings(max_examples=300, deadline=None)

@@ -204,3 +204,78 @@ def test_a_doubtful_message_is_not_mended(default_grammar):
     events += p.feed(Toggle())
     assert not [e for e in events if isinstance(e, MessageDecoded)]
     assert [e for e in events if isinstance(e, ParseError)]
+
+
+def _feed(p: Parser, readings: list[tuple[int, float, float]]) -> list:
+    """Feed one session of (lvu, raw, confidence) readings; return every parse event."""
+    events = p.feed(Toggle())
+    for k, raw, conf in readings:
+        events += p.feed(Symbol(k, raw=raw, confidence=conf))
+    return events + p.feed(Toggle())
+
+
+def test_a_confident_symbol_is_never_corrected(default_grammar):
+    """"Atomic -> Yes" is 1, 4, 2. A 2 measured as 2.02 is not turned into a 1 because that
+    happens to complete a message: the session is refused instead."""
+    events = _feed(Parser(default_grammar), [(2, 2.02, 0.96), (4, 4.0, 1.0), (2, 2.0, 1.0)])
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e for e in events if isinstance(e, ParseError)]
+
+
+def test_two_doubtful_symbols_in_one_message_are_mended(default_grammar):
+    """Two symbols read one LVU off, each leaning toward the truth: both are corrected."""
+    g = default_grammar
+    text = "Movement -> TCPMovement -> Self -> Integer -> 20"
+    seq = lvus(g, text)
+    measured = [(k, float(k), 0.97) for k in seq]
+    for i in (8, 10):  # two bit symbols of 20, read 1 -> 2 and 1 -> 2: the check fails
+        measured[i] = (seq[i] + 1, seq[i] + 0.6, 0.2)
+    msgs = [e for e in _feed(Parser(g), measured) if isinstance(e, MessageDecoded)]
+    assert [m.text for m in msgs] == [text]
+    assert [(c.position, c.measured, c.corrected) for c in msgs[0].corrections] == [
+        (8, seq[8] + 1, seq[8]), (10, seq[10] + 1, seq[10])]
+    assert list(msgs[0].lvus) == seq
+    one = [e for e in _feed(Parser(g, max_corrections=1), measured)
+           if isinstance(e, MessageDecoded)]
+    assert not one  # one correction allowed: two doubtful symbols are too many
+
+
+def test_one_of_two_doubtful_symbols_mended_as_on_the_bench(default_grammar):
+    """M11 at 4 m dim with passers-by: the 4 read 4.47 (right), the 11 read 10.49."""
+    g = default_grammar
+    text = "Perception -> Track -> Agent -> Nearest -> IntegerD -> 10"
+    raws = [4.469, 2.166, 0.883, 2.129, 1.0, 1.036, 0.902, 10.488, 3.002]
+    readings = [(round(r), r, max(0.0, 1 - 2 * abs(r - round(r)))) for r in raws]
+    msgs = [e for e in _feed(Parser(g), readings) if isinstance(e, MessageDecoded)]
+    assert [m.text for m in msgs] == [text]
+    assert [(c.position, c.corrected) for c in msgs[0].corrections] == [(7, 11)]
+
+
+def test_two_about_as_likely_corrections_are_refused(default_grammar):
+    """Two doubtful symbols whose corrections give two different valid messages: neither
+    is taken (with ``margin`` 0 the parser would pick one, here the wrong one)."""
+    g = default_grammar
+    sent = lvus(g, "Perception -> Analyze -> Container -> IntegerD -> 4")
+    measured = [(k, float(k), 0.97) for k in sent]
+    measured[1] = (sent[1] + 1, sent[1] + 0.55, 0.1)
+    measured[5] = (sent[5], sent[5] - 0.45, 0.1)
+    events = _feed(Parser(g), measured)
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e for e in events if isinstance(e, ParseError)]
+    guessed = [e.text for e in _feed(Parser(g, margin=0.0), measured)
+               if isinstance(e, MessageDecoded)]
+    assert guessed and guessed != ["Perception -> Analyze -> Container -> IntegerD -> 4"]
+
+
+def test_a_correction_must_leave_a_rest_that_reads(default_grammar):
+    """M01 at 3 m with passers-by (13 symbols measured). Turning the first symbol, a 2 read
+    1.73, into a 1 completes "Atomic -> Halt" (1, 1, 1) after three symbols, but the ten
+    symbols after it make no message: the reading as measured ran on past it, so the
+    correction is not taken and no message comes out."""
+    g = default_grammar
+    raws = [1.729, 1.235, 1.119, 2.113, 0.959, 2.101, 6.745, 0.971, 0.892, 2.197, 1.007,
+            1.028, 2.549]
+    readings = [(round(r), r, max(0.0, 1 - 2 * abs(r - round(r)))) for r in raws]
+    events = _feed(Parser(g), readings)
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e for e in events if isinstance(e, ParseError)]

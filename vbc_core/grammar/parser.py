@@ -8,10 +8,18 @@ group, LVU received) and ignores symbols until the next ToggleCommunications; me
 emitted are never retracted.
 
 Soft information: when the grammar declares a check symbol, the parser also follows, for every
-symbol of the current message, the readings one LVU up or down (ranked by the decoder's raw
-value and confidence). If the reading as measured fails, the likeliest single correction that
-completes a message with a valid check is taken and reported in
-:attr:`MessageDecoded.correction`. Exact symbols (confidence 1.0) are never corrected.
+*doubtful* symbol of the current message (decoder confidence below ``trust``), the readings one
+LVU up or down (ranked by the decoder's raw value and confidence). If the reading as measured
+fails, the likeliest correction that completes a message with a valid check is taken and
+reported in :attr:`MessageDecoded.corrections`, but only when it is safe to:
+
+- a symbol the decoder was sure of is never changed (a 2 measured as 2.02 does not become a 1
+  because that happens to complete a message);
+- a message with more than ``max_corrections`` doubtful symbols is refused, not guessed;
+- the chosen reading must be ``margin`` times likelier than any other complete reading that
+  gives a different message: when two mended messages are about as likely, neither is taken.
+
+Exact symbols (confidence 1.0) are never corrected.
 """
 
 from __future__ import annotations
@@ -67,8 +75,13 @@ class MessageDecoded:
     lvus: tuple[int, ...]  # as read (after correction), check symbol included
     symbols: tuple[Symbol, ...]  # as measured
     position: int  # session index of the first symbol
-    correction: Correction | None
+    corrections: tuple[Correction, ...]
     channel: str
+
+    @property
+    def correction(self) -> Correction | None:
+        """The first correction (None when the message was read as measured)."""
+        return self.corrections[0] if self.corrections else None
 
     @property
     def t_start(self) -> float:
@@ -141,14 +154,21 @@ class Parser:
     """One receiver's parser for one channel. ``feed`` events in; get parse events out."""
 
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
-                 min_score: float = 1e-6, trust: float = 0.5):
+                 min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 2,
+                 margin: float = 4.0):
         self.g = grammar
         self.channel = channel
         self.correct = correct and grammar.integrity is not None
         self.min_score = min_score
-        #: a correction is only taken when every *other* symbol of the message was read with
-        #: at least this confidence: one doubtful symbol can be mended, a doubtful message not
+        #: a symbol read with a confidence below this is doubtful: only doubtful symbols are
+        #: ever corrected
         self.trust = trust
+        #: a message with more doubtful symbols than this is refused when its reading as
+        #: measured fails: a few doubtful symbols can be mended, a doubtful message not
+        self.max_corrections = max_corrections
+        #: the correction taken must be this many times likelier than any other complete
+        #: reading that gives a different message
+        self.margin = margin
         self.state = ParserState.IDLE
         self._position = 0
         self._messages = 0
@@ -247,7 +267,8 @@ class Parser:
             nxt = atn.step(self.g, h.state, s.lvu)
             if isinstance(nxt, atn.State):
                 new.append(_Hyp(nxt, h.corrections, h.score, len(self._buffer)))
-            if self.correct and not h.corrections and s.confidence < 1.0:
+            if (self.correct and len(h.corrections) < self.max_corrections
+                    and s.confidence < self.trust):
                 for alt in s.alternatives():
                     score = h.score * s.neighbour_likelihood(alt)
                     if score < self.min_score:
@@ -255,7 +276,8 @@ class Parser:
                     nxt = atn.step(self.g, h.state, alt)
                     if isinstance(nxt, atn.State):
                         corr = Correction(pos, s.lvu, alt, score)
-                        new.append(_Hyp(nxt, (corr,), score, len(self._buffer)))
+                        new.append(_Hyp(nxt, (*h.corrections, corr), score,
+                                        len(self._buffer)))
         if before is not None:
             exp = atn.expect(self.g, before.state)
             lvu = s.lvu
@@ -292,15 +314,21 @@ class Parser:
 
     def _correction_to_take(self, final: bool) -> _Hyp | None:
         """The likeliest trusted completed correction, unless the session goes on and a
-        likelier reading is still alive (a longer correction must not be cut short)."""
-        self._done = [h for h in self._done if self._trusted(h)]
+        likelier reading is still alive (a longer correction must not be cut short), or
+        another complete reading of a different message is nearly as likely (ambiguous)."""
+        self._done = [h for h in self._done if self._trusted(h) and self._rest_fits(h, final)]
         if not self._done:
             return None
         best = max(self._done, key=lambda h: h.score)
         rival = max((h.score for h in self._hyps), default=0.0)
-        if final or not self._hyps or rival <= best.score:
-            return best
-        return None
+        if not (final or not self._hyps or rival <= best.score):
+            return None
+        text = best.state.message().text()
+        other = max((h.score for h in self._done if h.state.message().text() != text),
+                    default=0.0)
+        if other * self.margin > best.score:
+            return None
+        return best
 
     def _emit_and_continue(self, best: _Hyp) -> list[ParseEvent]:
         """Emit the corrected message; symbols read past its end start the next one."""
@@ -327,10 +355,30 @@ class Parser:
                           self._position - 1, "", last.lvu, last.t_end, last.frame_end,
                           self.channel)
 
+    def _rest_fits(self, h: _Hyp, final: bool) -> bool:
+        """The symbols read after the end of ``h`` must read as the next message(s).
+
+        A correction that ends a message early leaves the rest of the buffer to the next
+        message. If the rest fails the grammar, the reading as measured, which ran on past it,
+        was the better explanation: a 2 measured as 1.73 that a correction turns into a 1 to
+        end a three-symbol message must not be taken while ten symbols after it make no sense.
+        """
+        rest = self._buffer[h.end :]
+        if not rest:
+            return True
+        sub = Parser(self.g, self.channel, self.correct, self.min_score, self.trust,
+                     self.max_corrections, self.margin)
+        out = sub.feed(Toggle(channel=self.channel))
+        for sym in rest:
+            out.extend(sub.feed(sym))
+        if final:
+            out.extend(sub.close())
+        return not any(isinstance(e, ParseError) for e in out)
+
     def _trusted(self, h: _Hyp) -> bool:
-        fixed = {c.position - self._start_position for c in h.corrections}
-        others = [s.confidence for i, s in enumerate(self._buffer[: h.end]) if i not in fixed]
-        return min(others, default=1.0) >= self.trust
+        """At most ``max_corrections`` doubtful symbols in the message ``h`` reads."""
+        doubtful = sum(1 for s in self._buffer[: h.end] if s.confidence < self.trust)
+        return doubtful <= self.max_corrections
 
     def _replay_measured(self) -> tuple[atn.State | atn.Reject, int]:
         st: atn.State = atn.start()
@@ -344,13 +392,12 @@ class Parser:
     def _emit(self, h: _Hyp) -> list[ParseEvent]:
         symbols = tuple(self._buffer[: h.end])
         lvus = [s.lvu for s in symbols]
-        correction = h.corrections[0] if h.corrections else None
-        if correction is not None:
-            lvus[correction.position - self._start_position] = correction.corrected
+        for c in h.corrections:
+            lvus[c.position - self._start_position] = c.corrected
         msg = h.state.message()
         self._messages += 1
         ev = MessageDecoded(msg, msg.text(), render(self.g, msg), tuple(lvus), symbols,
-                            self._start_position, correction, self.channel)
+                            self._start_position, h.corrections, self.channel)
         self._position = self._start_position + h.end
         self._reset_message()
         return [ev]
