@@ -118,13 +118,14 @@ def test_undetected_structure_changing_errors_are_rare(default_grammar):
     assert undetected / total < 0.002
 
 
-def _soft_read(g, messages, errors: int, rng: random.Random) -> list[str]:
-    """The messages a parser reads from ``messages`` sent once with ``errors`` symbols read
-    one LVU off. Each wrong symbol was measured on the wrong side of the rounding midpoint
-    (0.5-0.74 LVU from the truth: doubtful), the others within 0.2 LVU (sure)."""
+def _soft_read(g, messages, errors: int, rng: random.Random, **options) -> list[str]:
+    """What a parser reads from ``messages`` sent once with ``errors`` symbols read one LVU
+    off: the texts of its corrected messages, then all its texts joined by "|". Each wrong
+    symbol was measured on the wrong side of the rounding midpoint (0.5-0.74 LVU from the
+    truth: doubtful), the others within 0.2 LVU (sure)."""
     lvus = lvus_of(encode_session(g, messages))
     wrong = set(rng.sample(range(len(lvus)), min(errors, len(lvus))))
-    p = Parser(g)
+    p = Parser(g, **options)
     out = p.feed(Toggle())
     for i, k in enumerate(lvus):
         if i in wrong:
@@ -139,26 +140,27 @@ def _soft_read(g, messages, errors: int, rng: random.Random) -> list[str]:
         "|".join(e.text for e in out if isinstance(e, MessageDecoded))]
 
 
-def test_soft_decoding_mends_doubtful_symbols_and_rarely_guesses(default_grammar):
-    """Seeded random sessions of one or two messages, read with one or two doubtful
-    off-by-one symbols. Measured on 3,000 sessions each: one error, 98.4 % read as sent
-    (the rest are structure-changing errors whose check matched by chance; no wrong
-    correction); two errors, 87.9 % as sent, 0.9 % with a wrong correction and 5.7 % with
-    any wrong message. The single-correction parser it replaced read 21.4 % of the two-error
-    sessions as sent and gave a wrong message in 9.4 %."""
+def test_soft_decoding_mends_one_doubtful_symbol_and_rarely_guesses(default_grammar):
+    """Seeded random sessions of one or two messages read with doubtful off-by-one symbols
+    (docs/protocol.md, section 6, has the figures over 3,000 sessions each). One error:
+    about 98 % read as sent, the rest structure-changing errors whose check matched by
+    chance, never a wrong correction. Two errors: refused far more often than mended, and a
+    wrong correction stays rare (0.07 % measured); allowing two corrections reads most of
+    them but guesses wrong in about 1 %."""
     g = default_grammar
     rng = random.Random(7)
-    for errors, want_ok, max_wrong_fix in ((1, 0.96, 0.0), (2, 0.84, 0.025)):
+    cases = ((1, {}, 0.96, 0.0), (2, {}, 0.0, 0.01), (2, {"max_corrections": 2}, 0.84, 0.025))
+    for errors, options, want_ok, max_wrong_fix in cases:
         ok = wrong_fix = 0
         n = 400
         for _ in range(n):
             messages = random_session(g, rng, 2)
             texts = [m.text() for m in messages]
-            *fixed, read = _soft_read(g, messages, errors, rng)
+            *fixed, read = _soft_read(g, messages, errors, rng, **options)
             ok += read == "|".join(texts)
             wrong_fix += any(t not in texts for t in fixed)
-        assert ok / n >= want_ok, (errors, ok)
-        assert wrong_fix / n <= max_wrong_fix, (errors, wrong_fix)
+        assert ok / n >= want_ok, (errors, options, ok)
+        assert wrong_fix / n <= max_wrong_fix, (errors, options, wrong_fix)
 
 
 @settings(max_examples=300, deadline=None)

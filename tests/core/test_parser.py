@@ -222,33 +222,37 @@ def test_a_confident_symbol_is_never_corrected(default_grammar):
     assert [e for e in events if isinstance(e, ParseError)]
 
 
-def test_two_doubtful_symbols_in_one_message_are_mended(default_grammar):
-    """Two symbols read one LVU off, each leaning toward the truth: both are corrected."""
+def test_two_doubtful_symbols_are_mended_only_when_allowed(default_grammar):
+    """Two symbols read one LVU off, each leaning toward the truth: refused by default (one
+    doubtful symbol per message), both corrected with ``max_corrections`` 2."""
     g = default_grammar
     text = "Movement -> TCPMovement -> Self -> Integer -> 20"
     seq = lvus(g, text)
     measured = [(k, float(k), 0.97) for k in seq]
     for i in (8, 10):  # two bit symbols of 20, read 1 -> 2 and 1 -> 2: the check fails
         measured[i] = (seq[i] + 1, seq[i] + 0.6, 0.2)
-    msgs = [e for e in _feed(Parser(g), measured) if isinstance(e, MessageDecoded)]
+    assert not [e for e in _feed(Parser(g), measured) if isinstance(e, MessageDecoded)]
+    msgs = [e for e in _feed(Parser(g, max_corrections=2), measured)
+            if isinstance(e, MessageDecoded)]
     assert [m.text for m in msgs] == [text]
     assert [(c.position, c.measured, c.corrected) for c in msgs[0].corrections] == [
         (8, seq[8] + 1, seq[8]), (10, seq[10] + 1, seq[10])]
     assert list(msgs[0].lvus) == seq
-    one = [e for e in _feed(Parser(g, max_corrections=1), measured)
-           if isinstance(e, MessageDecoded)]
-    assert not one  # one correction allowed: two doubtful symbols are too many
 
 
-def test_one_of_two_doubtful_symbols_mended_as_on_the_bench(default_grammar):
-    """M11 at 4 m dim with passers-by: the 4 read 4.47 (right), the 11 read 10.49."""
+def test_two_corrections_guess_wrong_on_real_decoder_output(default_grammar):
+    """Why one doubtful symbol per message is the default: M11 at 5 m dim, no passer-by
+    (the MBC bench), read its 11 as 11.94 (a confident 12), its first symbol 4 as 4.36 and
+    its check 3 as 3.28 (both doubtful). Allowed two doubtful symbols, the parser mends the
+    check to 2, which makes a valid message, the wrong one (IntegerD 11, not 10); by
+    default it refuses the message."""
     g = default_grammar
-    text = "Perception -> Track -> Agent -> Nearest -> IntegerD -> 10"
-    raws = [4.469, 2.166, 0.883, 2.129, 1.0, 1.036, 0.902, 10.488, 3.002]
+    raws = [4.362, 2.131, 0.886, 2.046, 1.001, 1.048, 1.025, 11.935, 3.28]
     readings = [(round(r), r, max(0.0, 1 - 2 * abs(r - round(r)))) for r in raws]
-    msgs = [e for e in _feed(Parser(g), readings) if isinstance(e, MessageDecoded)]
-    assert [m.text for m in msgs] == [text]
-    assert [(c.position, c.corrected) for c in msgs[0].corrections] == [(7, 11)]
+    assert not [e for e in _feed(Parser(g), readings) if isinstance(e, MessageDecoded)]
+    two = [e.text for e in _feed(Parser(g, max_corrections=2), readings)
+           if isinstance(e, MessageDecoded)]
+    assert two == ["Perception -> Track -> Agent -> Nearest -> IntegerD -> 11"]
 
 
 def test_two_about_as_likely_corrections_are_refused(default_grammar):
@@ -259,10 +263,10 @@ def test_two_about_as_likely_corrections_are_refused(default_grammar):
     measured = [(k, float(k), 0.97) for k in sent]
     measured[1] = (sent[1] + 1, sent[1] + 0.55, 0.1)
     measured[5] = (sent[5], sent[5] - 0.45, 0.1)
-    events = _feed(Parser(g), measured)
+    events = _feed(Parser(g, max_corrections=2), measured)
     assert not [e for e in events if isinstance(e, MessageDecoded)]
     assert [e for e in events if isinstance(e, ParseError)]
-    guessed = [e.text for e in _feed(Parser(g, margin=0.0), measured)
+    guessed = [e.text for e in _feed(Parser(g, max_corrections=2, margin=0.0), measured)
                if isinstance(e, MessageDecoded)]
     assert guessed and guessed != ["Perception -> Analyze -> Container -> IntegerD -> 4"]
 

@@ -154,7 +154,7 @@ class Parser:
     """One receiver's parser for one channel. ``feed`` events in; get parse events out."""
 
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
-                 min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 2,
+                 min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 1,
                  margin: float = 4.0):
         self.g = grammar
         self.channel = channel
