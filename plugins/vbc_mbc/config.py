@@ -149,6 +149,18 @@ class MBCDecoderConfig:
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
     r_c: float = _MOTION.r_c
+    #: The sender's cruise TCP speed and acceleration limit (m/s, m/s^2): an arc of k LVU
+    #: takes k * lvu_length / speed seconds plus the time its slow ends take.
+    speed: float = _MOTION.speed
+    accel: float = _MOTION.accel
+    #: An arc is read from its length in the flow and from how long it took, mixed with
+    #: this weight on the duration (0: the flow alone, 1: the duration alone). The time
+    #: per LVU and the time the slow ends add are fitted to the session's confidently read
+    #: arcs (ridge regression toward speed and accel: ``duration_rate_prior`` and
+    #: ``duration_offset_prior`` count as that many readings).
+    duration_weight: float = 0.7
+    duration_rate_prior: float = 20.0
+    duration_offset_prior: float = 1.0
     #: Inside the window, flow faster than this (m/s at the sender's plane, scaled by the
     #: measured cross) is not the sender: the protocol caps the TCP at 0.25 m/s, people
     #: walking behind it move faster. 0 disables the cap.
@@ -227,6 +239,11 @@ class MBCDecoderConfig:
     lost_timeout: float = 2.0
     #: Seconds of frames kept to re-measure the cross at full resolution.
     buffer_seconds: float = 6.0
+    #: A session read back from the frames before a cross (``lookback_seconds``) that
+    #: ends drawing its closing cross, at least this many of its strokes done in order,
+    #: goes on live (the search sees a cross before the window has its last stroke).
+    #: 0: such a session is dropped.
+    lookback_live_strokes: int = 4
     #: Seconds of frames before a cross read back in its window when a session opens, to
     #: find the session it may close (its opening cross spoiled; see ``_look_back``). The
     #: frames are kept while searching: 640x480 grey is 9.2 MB a second (0: off).
@@ -269,6 +286,12 @@ class MBCDecoderConfig:
         if not (self.arc_gain_prior > 0.0 and self.arc_offset_prior > 0.0):
             raise DecoderConfigError("arc_gain_prior and arc_offset_prior must be > 0, got "
                                      f"{self.arc_gain_prior} and {self.arc_offset_prior}")
+        if not 0.0 <= self.duration_weight <= 1.0:
+            raise DecoderConfigError("duration_weight must be in [0, 1], got "
+                                     f"{self.duration_weight}")
+        if self.speed <= 0 or self.accel <= 0 or self.duration_rate_prior <= 0 \
+                or self.duration_offset_prior <= 0:
+            raise DecoderConfigError("speed, accel and the duration priors must be > 0")
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")

@@ -43,6 +43,7 @@ from .toggle import (
     CROSS_POINTS,
     CrossFit,
     CrossParams,
+    cross_under_way,
     lvu_magnitude,
     match_cross,
     match_partial_cross,
@@ -199,6 +200,11 @@ class _Lock:
     #: (decoded LVU, measured LVU) of recent confidently read arcs, and the line
     #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
     readings: deque = field(default_factory=lambda: deque(maxlen=12))
+    #: (decoded LVU, seconds) of the same arcs, and the line seconds = rate * LVU +
+    #: slow_ends fitted to them (see ``_emit_arc``); None until the first arc.
+    timings: deque = field(default_factory=lambda: deque(maxlen=12))
+    rate: float | None = None
+    slow_ends: float = 0.0
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
@@ -787,6 +793,22 @@ class MBCDecoder:
         self._commit(opening, cand, size, min_n_full, track_id, source, t_open, frame, got,
                      recentre=False, prime=prime, look_back=False)
         self._catch_up([f for f in saved if f[0] > frame], got)
+        if (self._lock is opening and opening.phase == "closing"
+                and not any(isinstance(e, SignalLost) for e in got)
+                and any(isinstance(e, Symbol) for e in got)
+                and (source != "lookback_lead_in" or opening.junk == 0)
+                and (len(opening.closing) >= self.cfg.lookback_live_strokes > 0)
+                and cross_under_way(opening.closing, opening.d, self._closing_params)
+                == len(opening.closing)):
+            # The search saw this cross before its last stroke ended (it counts the
+            # stroke under way), the window not yet: the session read back is drawing
+            # its closing cross. It goes on live and closes when the cross is done.
+            log.info("the cross at frame %d is closing a session the search missed (opened "
+                     "at frame %d, found in the buffered frames: %s): it goes on live",
+                     fit.frame_end, frame, source)
+            events.extend(got)
+            self._buffer.clear()
+            return True
         if self._lock is opening and opening.phase == "closing":
             # The search saw this cross end (it stopped) a frame or two before the
             # window's detector would: its last stroke ends here.
@@ -1441,7 +1463,8 @@ class MBCDecoder:
             self._emit_arc(piece, events)
 
     def _emit_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
-        """Emit the Symbol of arc ``s``, in LVU corrected by the session's arcs so far.
+        """Emit the Symbol of arc ``s``: its LVU read from its length in the flow and from
+        its duration, each corrected by the session's arcs so far.
 
         Every symbol is a whole number of LVU, so the arcs already read tell how the unit
         from the cross is off (decision-directed calibration): the cross's short strokes
@@ -1452,22 +1475,65 @@ class MBCDecoder:
         offset, fitted to the confidently read arcs by a weighted ridge regression toward
         gain 1 and offset 0 (``arc_gain_prior``, ``arc_offset_prior``), within
         ``arc_gain_limit`` (offset within 3x that, in LVU).
+
+        The sender also moves at a known cruise speed, so an arc's duration tells its
+        length too, and a passer-by behind the sender, or a unit spoiled at the cross,
+        leaves it alone: the flow is mixed into the blob's, the clock is not. Measured on
+        the bench's 260 clips (clean: 1,500 arcs, two lanes: 1,181 read), the stroke's
+        duration was 10.0 frames per LVU at every distance, within 0.7-1.1 frames (SD)
+        of a line whose offset went from 2.4 frames at 1 m to -0.4 at 5 m (the slow ends
+        the detector loses); read from it, two-lane arcs were right 1,134 times against
+        1,086 from the flow. So seconds = rate * LVU + slow_ends, fitted like the gain
+        (``duration_rate_prior``, ``duration_offset_prior``) from speed and accel, and the
+        two readings are mixed with ``duration_weight`` on the duration.
         """
         lock = self._lock
         assert lock is not None
         c = self.cfg
         measured = s.rho / lock.unit
         raw = (measured - lock.offset) / lock.gain
+        seconds = s.t_end - s.t_start
+        w = c.duration_weight
+        if w > 0:
+            if lock.rate is None:
+                lock.rate, lock.slow_ends = self._duration_prior()
+            raw = (1.0 - w) * raw + w * (seconds - lock.slow_ends) / lock.rate
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
         self._record("arc", s, raw=raw, lvu=lvu)
-        if c.arc_gain_limit > 0 and abs(raw - lvu) <= 0.3:
-            lock.readings.append((lvu, measured))
-            self._fit_gain(lock)
+        if abs(raw - lvu) <= 0.3:
+            if c.arc_gain_limit > 0:
+                lock.readings.append((lvu, measured))
+                self._fit_gain(lock)
+            if w > 0:
+                lock.timings.append((lvu, seconds))
+                self._fit_duration(lock)
         lock.marks.append((s.stop.copy(), s.rho))
         events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
                              t_end=s.t_end, frame_start=s.frame_start,
                              frame_end=s.frame_end, channel=CHANNEL))
+
+    def _duration_prior(self) -> tuple[float, float]:
+        """Seconds per LVU at the protocol's cruise speed, and the seconds an arc's slow
+        ends add as the detector sees them (half of what speed / accel adds to the
+        arc's motion: it loses the slowest frames at both ends)."""
+        c = self.cfg
+        lvu_length = c.lvu_per_d * c.alpha * c.r_c  # one LVU is lvu_per_d strokes d
+        return lvu_length / c.speed, 0.5 * c.speed / c.accel
+
+    def _fit_duration(self, lock: _Lock) -> None:
+        """Refit ``lock.rate`` and ``lock.slow_ends`` to its confidently read arcs."""
+        c = self.cfg
+        rate0, ends0 = self._duration_prior()
+        pairs = np.array(lock.timings, float)
+        k, sec = pairs[:, 0], pairs[:, 1]
+        pa, pb = c.duration_rate_prior, c.duration_offset_prior
+        lhs = np.array([[float(k @ k) + pa, float(k.sum())],
+                        [float(k.sum()), float(len(k)) + pb]])
+        rhs = np.array([float(k @ sec) + pa * rate0, float(sec.sum()) + pb * ends0])
+        rate, ends = np.linalg.solve(lhs, rhs)
+        lock.rate = float(np.clip(rate, 0.5 * rate0, 2.0 * rate0))
+        lock.slow_ends = float(np.clip(ends, -2.0 * abs(ends0) - 0.1, 4.0 * abs(ends0) + 0.1))
 
     def _calibrate(self, lock: _Lock, lead_in: Stroke) -> None:
         """One LVU from the cross's seven strokes and the lead-in together.

@@ -145,6 +145,23 @@ def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
     return CrossFit(centre=centre, d=d, residual=residual, strokes=last)
 
 
+def cross_under_way(strokes: Sequence[Stroke], d: float, params: CrossParams | None = None
+                    ) -> int:
+    """How many of ``strokes`` trace, from the first, the opening strokes of a cross of
+    stroke length ``d`` (each pointing its way, straight, ``d`` long within the tolerance):
+    0 if the first does not. A cross is drawn stroke by stroke; this tells one that is
+    being drawn from strokes that are no cross."""
+    p = params or CrossParams()
+    cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
+    n = 0
+    for s, e in zip(strokes, CROSS_DIRECTIONS[:-1], strict=False):
+        if not (_points_along(s, e, cos_tol) and s.straightness >= p.min_straightness
+                and abs(s.rho / d - 1.0) <= p.length_tolerance):
+            break
+        n += 1
+    return n
+
+
 def _points_along(s: Stroke, e: np.ndarray, cos_tol: float) -> bool:
     """Whether stroke ``s`` points within the angle tolerance of unit direction ``e``."""
     return s.chord > 0 and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, lead_in_corner
 from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke, path_length, split_stroke
 from vbc_mbc.toggle import roi_radius
@@ -13,6 +14,10 @@ from vbc_mbc.toggle import roi_radius
 from vbc_core.lvu import Symbol
 
 D = 12.0  # cross stroke d (px); the circle radius is d / alpha = 36 px, one LVU 18 px
+
+#: Synthetic strokes take whatever time a test gives them, not the protocol's: read their
+#: arcs from the flow alone (the duration reading has its own tests in test_lock.py).
+FLOW_ONLY = MBCDecoderConfig(duration_weight=0.0)
 
 
 def _path(radius: float, arc_lvu: float, lvu_px: float, step: float = 1.2) -> np.ndarray:
@@ -78,7 +83,7 @@ def test_split_halves_measure_like_strokes() -> None:
 
 @pytest.mark.parametrize("lvu", [1, 2, 5])
 def test_decoder_reads_the_swallowed_first_arc(lvu: int) -> None:
-    dec = MBCDecoder()
+    dec = MBCDecoder(FLOW_ONLY)
     dec._shape = (480, 640)
     lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
     dec._lock = lock
@@ -94,7 +99,7 @@ def test_decoder_reads_the_swallowed_first_arc(lvu: int) -> None:
 
 
 def test_lead_in_alone_still_calibrates() -> None:
-    dec = MBCDecoder()
+    dec = MBCDecoder(FLOW_ONLY)
     dec._shape = (480, 640)
     lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
     dec._lock = lock

@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, _sense
 from vbc_mbc.encoder import encode
 from vbc_mbc.ofc import Blob, OFCTracker
@@ -17,7 +18,7 @@ from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke, path_length, stro
 from vbc_mbc.toggle import CROSS_DIRECTIONS, match_cross
 from vbc_sim.render import GroundTruth, render
 
-from vbc_core.lvu import Toggle
+from vbc_core.lvu import Symbol, Toggle
 
 
 def _cross_strokes(d: float, x0: float, y0: float, f0: int) -> list[Stroke]:
@@ -119,3 +120,45 @@ def test_an_arcs_sense_round_the_circle_holds_past_half_a_turn(lvus: int) -> Non
         pts = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
         s = stroke_from_points(pts, 0, len(a) - 1, 0.0, 1.0, path_length(pts, 1), "stop")
         assert _sense(s) == sign
+
+
+def _timed_arc(radius: float, a0: float, sweep: float, t0: float, seconds: float) -> Stroke:
+    """An arc of the circle swept in ``seconds`` (30 fps), from angle ``a0``."""
+    n = max(2, int(round(seconds * 30)) + 1)
+    a = np.linspace(a0, a0 + sweep, n)
+    pts = radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+    d = pts[-1] - pts[0]
+    f = int(round(t0 * 30))
+    return Stroke(frame_start=f, frame_end=f + n - 1, t_start=t0, t_end=t0 + (n - 1) / 30,
+                  rho=float(np.sum(np.hypot(*np.diff(pts, axis=0).T))), dx=float(d[0]),
+                  dy=float(d[1]), points=pts)
+
+
+@pytest.mark.parametrize("weight", [0.7, 0.0])
+def test_an_arc_is_read_from_its_duration_too(weight: float) -> None:
+    """A passer-by behind the sender adds its flow to the blob's: arcs read long in the
+    flow (here 1.4x), not in time. Each arc takes k * lvu_length / speed seconds plus the
+    slow ends the detector sees (0.03 s: 10 frames per LVU and 1 frame, as measured on
+    the bench's clean clips at 3 m); read from both, the arcs come out right."""
+    p = MotionParams()
+    dec = MBCDecoder(MBCDecoderConfig(duration_weight=weight))
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), 12.0, 4.0)
+    lock.phase = "symbols"
+    dec._lock = lock
+    r, unit = lock.radius, lock.unit
+    lvus = [1, 2, 1, 3, 2, 1, 2]
+    events: list = []
+    a, sign, t = 0.0, 1.0, 0.0
+    for k in lvus:
+        flow = 1.0 if len(events) < 3 else 1.4  # the passer-by arrives at the fourth arc
+        sweep = sign * flow * k * unit / r
+        seconds = k * p.lvu_length / p.speed + 0.033
+        dec._on_stroke(_timed_arc(r, a, sweep, t, seconds), events)
+        a, sign, t = a + sweep, -sign, t + seconds + 0.2
+    got = [e.lvu for e in events if isinstance(e, Symbol)]
+    if weight:
+        assert got == lvus
+        assert lock.rate == pytest.approx(p.lvu_length / p.speed, rel=0.05)
+    else:
+        assert got == [1, 2, 1, 4, 3, 1, 3]  # the flow alone: the 3 and both 2s read long

@@ -19,6 +19,10 @@ from vbc_core.lvu import SignalLost, Symbol, Toggle
 
 D = 12.0  # cross stroke d (px): circle radius 36 px, one LVU 18 px
 
+#: Synthetic strokes take whatever time a test gives them, not the protocol's: read their
+#: arcs from the flow alone (the duration reading has its own tests in test_lock.py).
+FLOW_ONLY = MBCDecoderConfig(duration_weight=0.0)
+
 
 def _line(p: np.ndarray, q: np.ndarray, f: int, frames: int = 9) -> Stroke:
     pts = np.linspace(p, q, frames + 1)
@@ -29,7 +33,7 @@ def _line(p: np.ndarray, q: np.ndarray, f: int, frames: int = 9) -> Stroke:
 
 
 def _locked(phase: str) -> tuple[MBCDecoder, object]:
-    dec = MBCDecoder()
+    dec = MBCDecoder(FLOW_ONLY)
     dec._shape = (480, 640)
     lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
     lock.phase = phase
@@ -67,7 +71,7 @@ def test_the_search_misses_the_cross_a_probe_opens_the_session() -> None:
     # The window sits where the search would have put it without the passer-by (the
     # tool blob's circle, offset from the TCP's: compare like with like).
     clean = Scene(encode([3, 2, 1, 1, 1, 1]), distance=3.0, lighting="nominal", seed=11)
-    dec = MBCDecoder()
+    dec = MBCDecoder(FLOW_ONLY)
     for index, t, frame in clean.frames():
         ev = [e for e in dec.process(frame, t, index) if isinstance(e, Toggle)]
         if ev or index > cross["frame_end"] + 20:
@@ -349,7 +353,7 @@ def test_the_unit_is_corrected_by_the_arcs_already_read() -> None:
     assert lock.gain == pytest.approx(1.07, abs=0.02)
     # Without the calibration the same arcs misread the 11 (11.52 LVU).
     dec, lock = _locked("symbols")
-    dec.cfg = MBCDecoderConfig(arc_gain_limit=0.0)
+    dec.cfg = MBCDecoderConfig(arc_gain_limit=0.0, duration_weight=0.0)
     events = []
     a, sign = 0.0, 1.0
     for f, lvu in enumerate([3, 4, 2, 1, 1, 2, 2, 1, 11, 5]):
@@ -631,7 +635,7 @@ def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_rea
 
 
 def test_a_larger_partial_cross_in_step_with_a_whole_one_is_the_tools() -> None:
-    dec = MBCDecoder()
+    dec = MBCDecoder(FLOW_ONLY)
     dec._shape = (480, 640)
     small, big = D / 3.0, D
     whole_strokes = [_line(np.zeros(2), small * np.array(e, float), 10 * k)
@@ -659,3 +663,24 @@ def test_a_larger_partial_cross_in_step_with_a_whole_one_is_the_tools() -> None:
     assert dec._tool_probe(whole) is None
     dec._probes = [probe(partial(1, big))]
     assert MBCDecoder(MBCDecoderConfig(follower_ratio=0.0))._tool_probe(whole) is None
+
+
+def test_a_read_back_session_drawing_its_closing_cross_goes_on_live() -> None:
+    # The MBC bench's M01 at 4 m, 2 lanes: a cart spoils the opening cross; the search
+    # sees the closing cross while its last stroke is still under way. The session read
+    # back from the frames before it has every symbol and six strokes of its closing
+    # cross: it goes on live and closes when the seventh ends.
+    lvus = [2, 1, 1, 2, 1, 2, 6, 1, 1, 2, 1, 1, 2]
+    scene = Scene(encode(lvus), distance=4.0, lighting="nominal", distractors=2, seed=14)
+    truth = scene.ground_truth()
+    opening, closing = truth.toggles[0], truth.toggles[-1]
+    frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
+    dropped = [e for _, e in _decode_all(frames, lookback_live_strokes=0)]
+    assert not [e for e in dropped if isinstance(e, Symbol)]
+    events = [e for _, e in _decode_all(frames)]
+    assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+    first, last = events[0], events[-1]
+    assert first.info["opens"] and first.frame <= truth.shifts[0]["frame_start"]
+    assert first.frame >= opening["frame_start"]
+    assert not last.info["opens"] and abs(last.frame - closing["frame_end"]) <= 3
