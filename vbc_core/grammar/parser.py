@@ -17,7 +17,9 @@ reported in :attr:`MessageDecoded.corrections`, but only when it is safe to:
   because that happens to complete a message);
 - a message with more than ``max_corrections`` doubtful symbols is refused, not guessed;
 - the chosen reading must be ``margin`` times likelier than any other complete reading that
-  gives a different message: when two mended messages are about as likely, neither is taken.
+  gives a different message: when two mended messages are about as likely, neither is taken;
+- a reading that ends the message before the measured one did is only taken if the symbols
+  after it read as the next message(s).
 
 Exact symbols (confidence 1.0) are never corrected.
 """
