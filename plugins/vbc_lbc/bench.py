@@ -94,11 +94,9 @@ def session_correct(events: list, lvus: list[int]) -> bool:
 
 def _parsed_text(grammar: Any, events: list) -> tuple[str, int]:
     """The session's messages as read by the grammar parser (joined by " ; "), corrections."""
-    from vbc_core.grammar.parser import MessageDecoded, Parser
+    from vbc_core.grammar.parser import read_messages
 
-    parser = Parser(grammar, channel="lbc")
-    out = parser.feed_all(events) + parser.close()
-    decoded = [e for e in out if isinstance(e, MessageDecoded)]
+    decoded = read_messages(grammar, events, channel="lbc")
     return " ; ".join(m.text for m in decoded), sum(m.correction is not None for m in decoded)
 
 

@@ -236,11 +236,9 @@ def _sent_texts(grammar: Any, msgs: list[tuple[str, list[int], str]]
 
 def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, Any]:
     """What the receiver's grammar parser reads from a clip's events, against ``sent``."""
-    from vbc_core.grammar.parser import MessageDecoded, Parser
+    from vbc_core.grammar.parser import read_messages
 
-    parser = Parser(grammar, channel="mbc")
-    out = parser.feed_all(events) + parser.close()
-    read = [e for e in out if isinstance(e, MessageDecoded)]
+    read = read_messages(grammar, events, channel="mbc")
     texts = [m.text for m in read]
     return {"parsed_ok": texts == sent, "parsed": texts,
             "corrections": sum(len(m.corrections) for m in read),

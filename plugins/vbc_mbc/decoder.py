@@ -98,6 +98,20 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
 _MIN_RESAMPLE = 0.8
 
 
+def _ridge_line(x: np.ndarray, y: np.ndarray, w: np.ndarray, prior: tuple[float, float],
+                strength: tuple[float, float]) -> tuple[float, float]:
+    """Slope and intercept of y = slope * x + intercept by least squares weighted by
+    ``w``, pulled toward ``prior`` (slope, intercept) as if each were observed with weight
+    ``strength``: a session's few arcs must not extrapolate their noise."""
+    wx = w * x
+    lhs = np.array([[float(wx @ x) + strength[0], float(wx.sum())],
+                    [float(wx.sum()), float(w.sum()) + strength[1]]])
+    rhs = np.array([float(wx @ y) + strength[0] * prior[0],
+                    float(w @ y) + strength[1] * prior[1]])
+    slope, intercept = np.linalg.solve(lhs, rhs)
+    return float(slope), float(intercept)
+
+
 def _sense(s: Stroke) -> int:
     """Which way ``s`` runs round the window's centre: +1, -1 (image axes), 0 radially.
 
@@ -201,9 +215,9 @@ class _Lock:
     #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
     readings: deque = field(default_factory=lambda: deque(maxlen=12))
     #: (decoded LVU, seconds) of the same arcs, and the line seconds = rate * LVU +
-    #: slow_ends fitted to them (see ``_emit_arc``); None until the first arc.
+    #: slow_ends fitted to them (see ``_emit_arc``), from the protocol's at the lock.
     timings: deque = field(default_factory=lambda: deque(maxlen=12))
-    rate: float | None = None
+    rate: float = 0.0
     slow_ends: float = 0.0
     gain: float = 1.0
     offset: float = 0.0
@@ -260,6 +274,11 @@ class MBCDecoder:
         # strokes (up, right, left: they end it, and occur nowhere else in it) are enough:
         # a passer-by often spoils the first ones, and at 5 m a short stroke may not show
         # (the stroke length must still agree with the opening cross).
+        # An arc's duration at the protocol's speed: seconds per LVU, and what its slow
+        # ends add as the detector sees them (half of speed / accel: it loses the
+        # slowest frames at both ends). The prior of every session's fit (``_emit_arc``).
+        lvu_length = c.lvu_per_d * c.alpha * c.r_c  # one LVU is lvu_per_d strokes d
+        self._duration_prior = (lvu_length / c.speed, 0.5 * c.speed / c.accel)
         self._closing_params = replace(self._cross_params, length_tolerance=0.6,
                                        max_residual=0.5, min_straightness=0.6,
                                        max_missing_first=4)
@@ -793,10 +812,15 @@ class MBCDecoder:
         self._commit(opening, cand, size, min_n_full, track_id, source, t_open, frame, got,
                      recentre=False, prime=prime, look_back=False)
         self._catch_up([f for f in saved if f[0] > frame], got)
-        if (self._lock is opening and opening.phase == "closing"
-                and not any(isinstance(e, SignalLost) for e in got)
-                and any(isinstance(e, Symbol) for e in got)
-                and (source != "lookback_lead_in" or opening.junk == 0)
+
+        def sound() -> bool:
+            """Symbols read, the sender never lost, and for an opening inferred from a
+            lead-in every stroke made sense."""
+            return (not any(isinstance(e, SignalLost) for e in got)
+                    and any(isinstance(e, Symbol) for e in got)
+                    and (source != "lookback_lead_in" or opening.junk == 0))
+
+        if (self._lock is opening and opening.phase == "closing" and sound()
                 and (len(opening.closing) >= self.cfg.lookback_live_strokes > 0)
                 and cross_under_way(opening.closing, opening.d, self._closing_params)
                 == len(opening.closing)):
@@ -816,11 +840,7 @@ class MBCDecoder:
             if stroke is not None:
                 self._on_stroke(stroke, got)
         closes = [e for e in got if isinstance(e, Toggle) and not e.info.get("opens")]
-        whole = (self._lock is None and len(closes) == 1
-                 and not any(isinstance(e, SignalLost) for e in got)
-                 and any(isinstance(e, Symbol) for e in got)
-                 # an opening inferred from a lead-in: every stroke made sense
-                 and (source != "lookback_lead_in" or opening.junk == 0))
+        whole = self._lock is None and len(closes) == 1 and sound()
         self._lock = None
         self._buffer = deque(saved)
         if whole and closes[0].frame is not None and closes[0].frame >= fit.frame_start - 2:
@@ -1137,7 +1157,8 @@ class MBCDecoder:
                                                                 c.min_stroke * d))),
                      pos=np.zeros(2), min_n=int(min_n_full * sx * sy),
                      gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
-                                     noise=self._window_noise(s)))
+                                     noise=self._window_noise(s)),
+                     rate=self._duration_prior[0], slow_ends=self._duration_prior[1])
 
     def _frame_interval(self) -> float:
         """Median time between buffered frames (s); 1/30 if unknown."""
@@ -1446,12 +1467,9 @@ class MBCDecoder:
         c = self.cfg
         lim = c.arc_gain_limit
         pairs = np.array(lock.readings, float)
-        n, m = pairs[:, 0], pairs[:, 1]
-        w = 1.0 / n  # so w * n is 1
-        lhs = np.array([[float(n.sum()) + c.arc_gain_prior, float(len(n))],
-                        [float(len(n)), float(w.sum()) + c.arc_offset_prior]])
-        rhs = np.array([float(m.sum()) + c.arc_gain_prior, float(w @ m)])
-        gain, offset = np.linalg.solve(lhs, rhs)
+        n = pairs[:, 0]
+        gain, offset = _ridge_line(n, pairs[:, 1], 1.0 / n, (1.0, 0.0),
+                                   (c.arc_gain_prior, c.arc_offset_prior))
         lock.gain = float(np.clip(gain, 1.0 - lim, 1.0 + lim))
         lock.offset = float(np.clip(offset, -3.0 * lim, 3.0 * lim))
 
@@ -1495,8 +1513,6 @@ class MBCDecoder:
         seconds = s.t_end - s.t_start
         w = c.duration_weight
         if w > 0:
-            if lock.rate is None:
-                lock.rate, lock.slow_ends = self._duration_prior()
             raw = (1.0 - w) * raw + w * (seconds - lock.slow_ends) / lock.rate
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
@@ -1513,25 +1529,14 @@ class MBCDecoder:
                              t_end=s.t_end, frame_start=s.frame_start,
                              frame_end=s.frame_end, channel=CHANNEL))
 
-    def _duration_prior(self) -> tuple[float, float]:
-        """Seconds per LVU at the protocol's cruise speed, and the seconds an arc's slow
-        ends add as the detector sees them (half of what speed / accel adds to the
-        arc's motion: it loses the slowest frames at both ends)."""
-        c = self.cfg
-        lvu_length = c.lvu_per_d * c.alpha * c.r_c  # one LVU is lvu_per_d strokes d
-        return lvu_length / c.speed, 0.5 * c.speed / c.accel
-
     def _fit_duration(self, lock: _Lock) -> None:
         """Refit ``lock.rate`` and ``lock.slow_ends`` to its confidently read arcs."""
         c = self.cfg
-        rate0, ends0 = self._duration_prior()
+        rate0, ends0 = self._duration_prior
         pairs = np.array(lock.timings, float)
-        k, sec = pairs[:, 0], pairs[:, 1]
-        pa, pb = c.duration_rate_prior, c.duration_offset_prior
-        lhs = np.array([[float(k @ k) + pa, float(k.sum())],
-                        [float(k.sum()), float(len(k)) + pb]])
-        rhs = np.array([float(k @ sec) + pa * rate0, float(sec.sum()) + pb * ends0])
-        rate, ends = np.linalg.solve(lhs, rhs)
+        k = pairs[:, 0]
+        rate, ends = _ridge_line(k, pairs[:, 1], np.ones_like(k), (rate0, ends0),
+                                 (c.duration_rate_prior, c.duration_offset_prior))
         lock.rate = float(np.clip(rate, 0.5 * rate0, 2.0 * rate0))
         lock.slow_ends = float(np.clip(ends, -2.0 * abs(ends0) - 0.1, 4.0 * abs(ends0) + 0.1))
 

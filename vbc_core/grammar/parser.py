@@ -368,8 +368,9 @@ class Parser:
         rest = self._buffer[h.end :]
         if not rest:
             return True
-        sub = Parser(self.g, self.channel, self.correct, self.min_score, self.trust,
-                     self.max_corrections, self.margin)
+        sub = Parser(self.g, channel=self.channel, correct=self.correct,
+                     min_score=self.min_score, trust=self.trust,
+                     max_corrections=self.max_corrections, margin=self.margin)
         out = sub.feed(Toggle(channel=self.channel))
         for sym in rest:
             out.extend(sub.feed(sym))
@@ -403,6 +404,14 @@ class Parser:
         self._position = self._start_position + h.end
         self._reset_message()
         return [ev]
+
+
+def read_messages(grammar: Grammar, events: list[LVUEvent], channel: str = ""
+                  ) -> list[MessageDecoded]:
+    """The messages a receiver reads from one channel's whole event stream (a decoded
+    clip), as ``vbc decode`` would: a session still open at the end is closed."""
+    p = Parser(grammar, channel=channel)
+    return [e for e in p.feed_all(events) + p.close() if isinstance(e, MessageDecoded)]
 
 
 def parse_lvus(grammar: Grammar, lvus: list[int], channel: str = "") -> list[ParseEvent]:
