@@ -149,7 +149,7 @@ def test_soft_decoding_mends_one_doubtful_symbol_and_rarely_guesses(default_gram
     them but guesses wrong in about 1 %."""
     g = default_grammar
     rng = random.Random(7)
-    cases = ((1, {}, 0.96, 0.0), (2, {}, 0.0, 0.01), (2, {"max_corrections": 2}, 0.84, 0.025))
+    cases = ((1, {}, 0.96, 0.0), (2, {}, 0.12, 0.01), (2, {"max_corrections": 2}, 0.84, 0.025))
     for errors, options, want_ok, max_wrong_fix in cases:
         ok = wrong_fix = 0
         n = 400
