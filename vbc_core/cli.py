@@ -259,7 +259,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if isinstance(summary, str):
         summary = json.loads(summary)
     frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
-    print(f"wrote {args.out} ({frames} frames) and its ground truth {args.out}.json")
+    print(f"wrote {args.out} ({frames} frames) and its ground truth "
+          f"{Path(args.out).with_suffix('.json')}")
     return 0
 
 
@@ -342,6 +343,28 @@ def _observe(pm: Any, ev: Any, channel: str) -> None:
         pm.notify("vbc_on_error", error=ev, channel=channel)
 
 
+def _with_truth(trace: list[dict[str, Any]], truth_file: Path) -> list[dict[str, Any]]:
+    """``trace`` with each row's true LVU (``expected``) where a ground truth lies next
+    to the video (``vbc simulate`` writes one): the true shift its frames overlap most."""
+    try:
+        shifts = json.loads(truth_file.read_text()).get("shifts") or []
+    except (OSError, ValueError, AttributeError):
+        return trace
+    out = []
+    for row in trace:
+        f0, f1 = row.get("frame_start"), row.get("frame_end")
+        if f0 is None or f1 is None or row.get("expected") is not None:
+            out.append(row)
+            continue
+        best, overlap = None, 0
+        for sh in shifts:
+            ov = min(f1, sh.get("frame_end", -1)) - max(f0, sh.get("frame_start", 0))
+            if ov > overlap:
+                best, overlap = sh.get("lvu"), ov
+        out.append({**row, "expected": best} if best is not None else row)
+    return out
+
+
 def cmd_decode(args: argparse.Namespace) -> int:
     g = _grammar(args)
     pm = get_plugin_manager()
@@ -360,6 +383,8 @@ def cmd_decode(args: argparse.Namespace) -> int:
         from .plotting import plot_trace
 
         trace = decoder.trace() if hasattr(decoder, "trace") else []
+        if isinstance(source, str):
+            trace = _with_truth(trace, Path(source).with_suffix(".json"))
         plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
     errors = [e for e in events if isinstance(e, ParseError)]
