@@ -235,6 +235,14 @@ class MBCDecoderConfig:
     arc_offset_prior: float = 0.1
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
+    #: A stroke in a session that fits neither the circle nor the lead-out but runs the
+    #: other way round from the arc before it (the sender reverses at every symbol) is an
+    #: arc whose path a passer-by spoiled: it is read from its duration alone, with a
+    #: confidence of at most ``rescue_confidence`` (below the parser's trust, so that the
+    #: parser may still correct it), and is not junk; at most ``max_rescued_arcs`` per
+    #: session (a session whose strokes keep needing it is not being read; 0: off).
+    max_rescued_arcs: int = 2
+    rescue_confidence: float = 0.4
     #: No motion for this long (s) in a session: the sender is lost.
     lost_timeout: float = 2.0
     #: Seconds of frames kept to re-measure the cross at full resolution.
@@ -327,6 +335,12 @@ class MBCDecoderConfig:
         if not 0.0 <= self.peak_cone_deg < 180.0:
             raise DecoderConfigError(f"peak_cone_deg must be in [0, 180), got "
                                      f"{self.peak_cone_deg}")
+        if self.max_rescued_arcs < 0:
+            raise DecoderConfigError(
+                f"max_rescued_arcs must be >= 0, got {self.max_rescued_arcs}")
+        if not 0.0 <= self.rescue_confidence <= 1.0:
+            raise DecoderConfigError(
+                f"rescue_confidence must be in [0, 1], got {self.rescue_confidence}")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
         if self.roi_work_radius != 0 and self.roi_work_radius < 4:

@@ -206,6 +206,8 @@ class _Lock:
     phase: str = "lead_in"
     last_motion_t: float = 0.0
     junk: int = 0
+    #: Arcs read from their duration alone (see ``MBCDecoder._rescue``).
+    rescued: int = 0
     closing: list[Stroke] = field(default_factory=list)
     #: The lead-in's pieces so far, when a false stop cut it short of the circle.
     lead_in_part: Stroke | None = None
@@ -222,6 +224,8 @@ class _Lock:
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
+    #: Which way round the last arc read ran (``_sense``; 0: none yet, or junk since).
+    sense: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
     #: A session opened on a partial cross: its events are held (``held``) until the
     #: symbols after it confirm it (see ``MBCDecoder._settle``); ``trace_mark`` is where
@@ -361,7 +365,8 @@ class MBCDecoder:
     def trace(self) -> list[dict]:
         """One record per stroke seen in a session (for plots like the paper's figure 3).
 
-        kind (cross / lead_in / arc / lead_out / junk), frames, times, measured rho (px),
+        kind (cross / lead_in / arc / rescued: an arc read from its duration alone, see
+        ``_rescue`` / lead_out / junk), frames, times, measured rho (px),
         raw LVU, the LVU it was rounded to, the unit and the rho that LVU stands for, and
         ``measured_lvu``: rho in the cross's unit before the arc calibration (to replay
         calibration rules offline).
@@ -815,10 +820,12 @@ class MBCDecoder:
 
         def sound() -> bool:
             """Symbols read, the sender never lost, and for an opening inferred from a
-            lead-in every stroke made sense."""
+            lead-in every stroke made sense (an arc read from its duration alone, too,
+            is a stroke that fitted nothing)."""
             return (not any(isinstance(e, SignalLost) for e in got)
                     and any(isinstance(e, Symbol) for e in got)
-                    and (source != "lookback_lead_in" or opening.junk == 0))
+                    and (source != "lookback_lead_in"
+                         or opening.junk == 0 == opening.rescued))
 
         if (self._lock is opening and opening.phase == "closing" and sound()
                 and (len(opening.closing) >= self.cfg.lookback_live_strokes > 0)
@@ -1382,6 +1389,9 @@ class MBCDecoder:
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
             self._snap(lock)
+            if (lock.rescued < c.max_rescued_arcs and not lock.tentative
+                    and self._rescue(lock, s, events)):
+                return
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
         for piece in split_corner(s, self._shift_params.rho_step):
@@ -1462,6 +1472,41 @@ class MBCDecoder:
             return
         self._emit_arc(s, events)
 
+    def _rescue(self, lock: _Lock, s: Stroke, events: list[LVUEvent]) -> bool:
+        """Read ``s``, which fits neither the circle nor the lead-out, as an arc if it runs
+        the other way round from the arc before it; whether it was.
+
+        A passer-by behind the sender mixes its flow into the sender's, and the integrated
+        path leaves the circle, but the sender still reverses at every symbol and the
+        clock still runs (measured on the bench's two-lane clips: of 35 strokes dropped as
+        junk, 27 were the sender's arcs). Such an arc is read from its duration alone
+        (the flow is what the passer-by spoiled), at a confidence the parser does not
+        trust, and fits neither the gain nor the duration line. A tentative session
+        (see ``_settle``) rescues nothing: its junk is the evidence that drops it.
+        """
+        c = self.cfg
+        piece = lock.piece
+        sense = _sense(s)
+        if (piece is not None and _sense(piece) == sense != 0
+                and s.t_start - piece.t_end <= c.piece_gap):
+            lock.piece = None
+            s = concat_strokes(piece, s, self._shift_params.rho_step)
+        else:
+            self._flush_piece(events)
+        if sense == 0 or sense == lock.sense or s.rho < 0.5 * lock.unit:
+            return False
+        if c.duration_weight > 0:
+            raw = (s.t_end - s.t_start - lock.slow_ends) / lock.rate
+        else:
+            raw = (s.rho / lock.unit - lock.offset) / lock.gain
+        if raw < 0.5:
+            return False
+        log.info("stroke at frame %d fits no arc but runs the way the next arc must: read "
+                 "from its duration (%.2f LVU)", s.frame_start, raw)
+        lock.rescued += 1
+        self._emit_arc(s, events, raw=raw, max_confidence=c.rescue_confidence)
+        return True
+
     def _fit_gain(self, lock: _Lock) -> None:
         """Refit ``lock.gain`` and ``lock.offset`` to its confidently read arcs."""
         c = self.cfg
@@ -1480,7 +1525,8 @@ class MBCDecoder:
             piece, lock.piece = lock.piece, None
             self._emit_arc(piece, events)
 
-    def _emit_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
+    def _emit_arc(self, s: Stroke, events: list[LVUEvent], raw: float | None = None,
+                  max_confidence: float = 1.0) -> None:
         """Emit the Symbol of arc ``s``: its LVU read from its length in the flow and from
         its duration, each corrected by the session's arcs so far.
 
@@ -1504,20 +1550,26 @@ class MBCDecoder:
         1,086 from the flow. So seconds = rate * LVU + slow_ends, fitted like the gain
         (``duration_rate_prior``, ``duration_offset_prior``) from speed and accel, and the
         two readings are mixed with ``duration_weight`` on the duration.
+
+        ``raw`` given (a rescued arc, see ``_rescue``) is the reading, its confidence at
+        most ``max_confidence``, and it fits nothing.
         """
         lock = self._lock
         assert lock is not None
         c = self.cfg
         measured = s.rho / lock.unit
-        raw = (measured - lock.offset) / lock.gain
         seconds = s.t_end - s.t_start
         w = c.duration_weight
-        if w > 0:
-            raw = (1.0 - w) * raw + w * (seconds - lock.slow_ends) / lock.rate
+        rescued = raw is not None
+        if raw is None:
+            raw = (measured - lock.offset) / lock.gain
+            if w > 0:
+                raw = (1.0 - w) * raw + w * (seconds - lock.slow_ends) / lock.rate
         lvu = max(1, int(round(raw)))
-        conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, 1.0))
-        self._record("arc", s, raw=raw, lvu=lvu)
-        if abs(raw - lvu) <= 0.3:
+        conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
+        lock.sense = _sense(s)
+        self._record("rescued" if rescued else "arc", s, raw=raw, lvu=lvu)
+        if abs(raw - lvu) <= 0.3 and not rescued:
             if c.arc_gain_limit > 0:
                 lock.readings.append((lvu, measured))
                 self._fit_gain(lock)
@@ -1569,6 +1621,7 @@ class MBCDecoder:
         assert lock is not None
         self._flush_piece(events)
         lock.junk += 1
+        lock.sense = 0
         self._record("junk", s)
         log.debug("junk stroke at frame %d: %s", s.frame_end, why)
         if lock.junk > self.cfg.max_junk:

@@ -418,7 +418,7 @@ def test_an_arc_that_drifted_inwards_is_a_symbol_not_junk(
 def test_a_long_arc_misread_long_is_a_symbol_not_junk(rule: bool) -> None:
     dec, lock = _locked("symbols")
     if not rule:
-        dec.cfg = replace(dec.cfg, arc_fit_rms=0.0)
+        dec.cfg = replace(dec.cfg, arc_fit_rms=0.0, max_rescued_arcs=0)
     r, unit = lock.radius, lock.unit
     # An 8-LVU arc whose flow read 25 % long (dim light at 5 m): the integrated path
     # leaves the circle, too far for a re-anchor (RMS 0.1 R), but it is curved like an arc.
@@ -437,6 +437,55 @@ def test_a_long_arc_misread_long_is_a_symbol_not_junk(rule: bool) -> None:
         assert np.hypot(*lock.pos) == pytest.approx(r)  # back on the circle
     else:
         assert events == [] and dec.trace()[-1]["kind"] == "junk"
+
+
+def _spoilt(lock: object, a0: float, sweep: float, lvu: int, f: int) -> Stroke:
+    """An arc of ``sweep`` rad from angle ``a0`` whose path a passer-by bent off the
+    circle (wobbling radially by up to 0.6 R), taking as long as ``lvu`` LVU take."""
+    r = lock.radius
+    a = np.linspace(a0, a0 + sweep, 30)
+    wobble = 1.0 + 0.6 * np.sin(np.linspace(0.0, 3.0 * np.pi, 30))
+    pts = r * wobble[:, None] * np.stack([np.cos(a), np.sin(a)], axis=1)
+    frames = int(round(30 * (lock.rate * lvu + lock.slow_ends)))
+    d = pts[-1] - pts[0]
+    rho = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+    return Stroke(frame_start=f, frame_end=f + frames, t_start=f / 30,
+                  t_end=(f + frames) / 30, rho=rho, dx=float(d[0]), dy=float(d[1]),
+                  points=pts)
+
+
+@pytest.mark.parametrize("reverses", [True, False])
+def test_a_spoilt_arc_that_reverses_is_read_from_its_duration(reverses: bool) -> None:
+    dec = MBCDecoder()  # arcs read from their duration too (the default)
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    lock.phase = "symbols"
+    dec._lock = lock
+    r, unit = lock.radius, lock.unit
+    events: list = []
+    # a clean 2-LVU arc, then a 3-LVU one whose path wobbles off the circle: it fits
+    # neither the circle nor the lead-out
+    first = _arc(np.zeros(2), r, 0.3, 2 * unit / r, 0)
+    first = replace(first, t_end=first.t_start + lock.rate * 2 + lock.slow_ends)
+    lock.pos = first.points[-1].copy()
+    dec._on_stroke(first, events)
+    assert [e.lvu for e in events] == [2]
+    a1 = 0.3 + 2 * unit / r
+    sweep = -3 * unit / r if reverses else 3 * unit / r
+    spoilt = _spoilt(lock, a1, sweep, 3, 40)
+    assert fit_circle(spoilt.points, r, 0.25) is None
+    lock.pos = spoilt.points[-1].copy()
+    dec._on_stroke(spoilt, events)
+    if reverses:
+        # the sender reversed, as it does at every symbol: the clock reads the arc
+        assert [e.lvu for e in events] == [2, 3] and lock.junk == 0
+        assert events[1].confidence <= dec.cfg.rescue_confidence < 0.5
+        assert dec.trace()[-1]["kind"] == "rescued"
+        assert len(lock.timings) == 1  # the rescued arc fits nothing
+    else:
+        # the same way round as the arc before: not a symbol of its own
+        assert [e.lvu for e in events] == [2] and lock.junk == 1
+        assert dec.trace()[-1]["kind"] == "junk"
 
 
 def _tentative() -> tuple[MBCDecoder, object, list]:
