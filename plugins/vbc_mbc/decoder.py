@@ -1389,8 +1389,7 @@ class MBCDecoder:
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
             self._snap(lock)
-            if (lock.rescued < c.max_rescued_arcs and not lock.tentative
-                    and self._rescue(lock, s, events)):
+            if self._rescue(lock, s, events):
                 return
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
@@ -1457,20 +1456,27 @@ class MBCDecoder:
         """
         lock = self._lock
         assert lock is not None
-        c = self.cfg
-        piece, lock.piece = lock.piece, None
-        if piece is not None:
-            if (_sense(piece) == _sense(s) != 0
-                    and s.t_start - piece.t_end <= c.piece_gap):
-                log.info("arc at frame %d joined with the piece before it (%.2f LVU): "
-                         "both run the same way round", s.frame_start, piece.rho / lock.unit)
-                s = concat_strokes(piece, s, self._shift_params.rho_step)
-            else:
-                self._emit_arc(piece, events)
-        if s.rho < c.piece_lvu * lock.unit:
+        joined = self._joined(lock, s)
+        if joined is not None:
+            log.info("arc at frame %d joined with the piece before it (%.2f LVU): "
+                     "both run the same way round", s.frame_start,
+                     (joined.rho - s.rho) / lock.unit)
+            lock.piece, s = None, joined
+        else:
+            self._flush_piece(events)  # a symbol of its own
+        if s.rho < self.cfg.piece_lvu * lock.unit:
             lock.piece = s
             return
         self._emit_arc(s, events)
+
+    def _joined(self, lock: _Lock, s: Stroke) -> Stroke | None:
+        """The held piece and ``s`` as one stroke if they run the same way round within
+        ``piece_gap`` (one symbol a false stop cut), else None; the piece stays held."""
+        piece = lock.piece
+        if (piece is None or not _sense(piece) == _sense(s) != 0
+                or s.t_start - piece.t_end > self.cfg.piece_gap):
+            return None
+        return concat_strokes(piece, s, self._shift_params.rho_step)
 
     def _rescue(self, lock: _Lock, s: Stroke, events: list[LVUEvent]) -> bool:
         """Read ``s``, which fits neither the circle nor the lead-out, as an arc if it runs
@@ -1481,31 +1487,44 @@ class MBCDecoder:
         clock still runs (measured on the bench's two-lane clips: of 35 strokes dropped as
         junk, 27 were the sender's arcs). Such an arc is read from its duration alone
         (the flow is what the passer-by spoiled), at a confidence the parser does not
-        trust, and fits neither the gain nor the duration line. A tentative session
-        (see ``_settle``) rescues nothing: its junk is the evidence that drops it.
+        trust, and fits neither the gain nor the duration line; at most
+        ``max_rescued_arcs`` per session. A tentative session (see ``_settle``) rescues
+        nothing: its junk is the evidence that drops it. A held piece running the same way
+        is part of it; one that is not, or a stroke not rescued, leaves the piece to be
+        read as a symbol of its own.
         """
         c = self.cfg
-        piece = lock.piece
-        sense = _sense(s)
-        if (piece is not None and _sense(piece) == sense != 0
-                and s.t_start - piece.t_end <= c.piece_gap):
-            lock.piece = None
-            s = concat_strokes(piece, s, self._shift_params.rho_step)
-        else:
-            self._flush_piece(events)
-        if sense == 0 or sense == lock.sense or s.rho < 0.5 * lock.unit:
+        if lock.rescued >= c.max_rescued_arcs or lock.tentative:
             return False
-        if c.duration_weight > 0:
-            raw = (s.t_end - s.t_start - lock.slow_ends) / lock.rate
-        else:
-            raw = (s.rho / lock.unit - lock.offset) / lock.gain
+        joined = self._joined(lock, s)
+        whole = joined if joined is not None else s
+        sense = _sense(whole)
+        before = _sense(lock.piece) if joined is None and lock.piece is not None else lock.sense
+        if sense == 0 or sense == before or whole.rho < 0.5 * lock.unit:
+            return False
+        raw = self._clock_reading(lock, whole) if c.duration_weight > 0 else \
+            self._flow_reading(lock, whole)
         if raw < 0.5:
             return False
+        if joined is not None:
+            lock.piece = None
+        else:
+            self._flush_piece(events)
         log.info("stroke at frame %d fits no arc but runs the way the next arc must: read "
-                 "from its duration (%.2f LVU)", s.frame_start, raw)
+                 "from its duration (%.2f LVU)", whole.frame_start, raw)
         lock.rescued += 1
-        self._emit_arc(s, events, raw=raw, max_confidence=c.rescue_confidence)
+        self._emit_arc(whole, events, raw=raw, max_confidence=c.rescue_confidence)
         return True
+
+    @staticmethod
+    def _flow_reading(lock: _Lock, s: Stroke) -> float:
+        """``s``'s LVU from its length in the flow, through the session's gain fit."""
+        return (s.rho / lock.unit - lock.offset) / lock.gain
+
+    @staticmethod
+    def _clock_reading(lock: _Lock, s: Stroke) -> float:
+        """``s``'s LVU from its duration, through the session's duration fit."""
+        return (s.t_end - s.t_start - lock.slow_ends) / lock.rate
 
     def _fit_gain(self, lock: _Lock) -> None:
         """Refit ``lock.gain`` and ``lock.offset`` to its confidently read arcs."""
@@ -1562,9 +1581,9 @@ class MBCDecoder:
         w = c.duration_weight
         rescued = raw is not None
         if raw is None:
-            raw = (measured - lock.offset) / lock.gain
+            raw = self._flow_reading(lock, s)
             if w > 0:
-                raw = (1.0 - w) * raw + w * (seconds - lock.slow_ends) / lock.rate
+                raw = (1.0 - w) * raw + w * self._clock_reading(lock, s)
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
         lock.sense = _sense(s)
