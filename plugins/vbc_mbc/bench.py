@@ -79,25 +79,33 @@ def _match(truth: list[dict], symbols: list[Symbol]) -> list[int | None]:
 
 
 def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
-    """Decode frames; events plus time spent per mode (search / ROI)."""
+    """Decode frames; events plus time spent per mode (search / ROI).
+
+    Wall seconds (``t_*``) and this process's CPU seconds (``c_*``): CPU seconds are what
+    one core spends decoding; on a shared machine the wall clock also counts the time other
+    jobs hold the core (measured: three busy processes on this 2-core machine halved the
+    wall-clock rate of a decode and cut its CPU-time rate by 16 %).
+    """
     dec = MBCDecoder(config)
     events: list[Any] = []
-    t_search = t_roi = 0.0
+    t_search = t_roi = c_search = c_roi = 0.0
     n_search = n_roi = 0
     for index, t, frame in frames:
         locked = dec.locked
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         events.extend(dec.process(frame, t, index))
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         if locked:
             t_roi += dt
+            c_roi += dc
             n_roi += 1
         else:
             t_search += dt
+            c_search += dc
             n_search += 1
     events.extend(dec.finish())
     return {"events": events, "trace": dec.trace(), "t_search": t_search, "n_search": n_search,
-            "t_roi": t_roi, "n_roi": n_roi}
+            "t_roi": t_roi, "n_roi": n_roi, "c_search": c_search, "c_roi": c_roi}
 
 
 def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
@@ -177,7 +185,7 @@ def run_bench(quick: bool = False, out: str | None = None,
                         specs.append({"k": len(specs) + 1, "name": name, "lvus": lvus,
                                       "distance": dist, "lighting": light, "distractors": nd,
                                       "seed": seed + 1000 * mi + len(specs) + 1})
-        speed = {"search": [0.0, 0], "roi": [0.0, 0]}
+        speed = {"search": [0.0, 0, 0.0], "roi": [0.0, 0, 0.0]}
         done: dict[int, dict] = {}
         sent = _sent_texts(grammar, msgs)
         for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs):
@@ -185,8 +193,8 @@ def run_bench(quick: bool = False, out: str | None = None,
                 clip.update(score_parsed(grammar, sent[clip["message"]], events))
             done[k] = clip
             for mode in ("search", "roi"):
-                speed[mode][0] += timing[mode][0]
-                speed[mode][1] += timing[mode][1]
+                for j in range(3):
+                    speed[mode][j] += timing[mode][j]
             if progress:
                 sys.stderr.write(
                     f"[{len(done)}/{len(specs)}] {clip['message']} {clip['distance']:g} m "
@@ -198,6 +206,8 @@ def run_bench(quick: bool = False, out: str | None = None,
         result["speed"] = {
             "dis": {"full_frame_fps": _fps(speed["search"][1], speed["search"][0]),
                     "roi_fps": _fps(speed["roi"][1], speed["roi"][0]),
+                    "full_frame_fps_cpu": _fps(speed["search"][1], speed["search"][2]),
+                    "roi_fps_cpu": _fps(speed["roi"][1], speed["roi"][2]),
                     "source": "every benchmark clip"},
         }
         result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, seed)
@@ -254,7 +264,8 @@ def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParam
     sc = score_clip(truth, res["events"])
     clip = {"message": spec["name"], "distance": spec["distance"],
             "lighting": spec["lighting"], "distractors": spec["distractors"], **sc}
-    timing = {"search": (res["t_search"], res["n_search"]), "roi": (res["t_roi"], res["n_roi"])}
+    timing = {"search": (res["t_search"], res["n_search"], res["c_search"]),
+              "roi": (res["t_roi"], res["n_roi"], res["c_roi"])}
     return spec["k"], clip, timing, res["events"]
 
 
@@ -349,6 +360,8 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderC
         sc = score_clip(truth, res["events"])
         out[method] = {"full_frame_fps": _fps(res["n_search"], res["t_search"]),
                        "roi_fps": _fps(res["n_roi"], res["t_roi"]),
+                       "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),
+                       "roi_fps_cpu": _fps(res["n_roi"], res["c_roi"]),
                        "correct": sc["correct"], "shifts": sc["shifts"],
                        "message_ok": sc["message_ok"]}
     return out
@@ -370,6 +383,7 @@ def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: 
                          f"{symbols} symbols\n")
     return {"seconds": seconds, "distractors": n_dis, "sessions_opened": opened,
             "symbols": symbols, "full_frame_fps": _fps(res["n_search"], res["t_search"]),
+            "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),
             "passed": opened == 0 and symbols == 0}
 
 

@@ -46,3 +46,20 @@ def test_summary_carries_parsed_accuracy_and_wrong_messages():
     assert s["wrong_messages"] == 1 and s["clips_with_wrong_messages"] == 1
     plain = _summarise(msgs, [dict(base, distractors=0)], (1.0,))["overall"]
     assert "message_accuracy_parsed" not in plain
+
+
+def test_decode_clip_times_both_modes_in_wall_and_cpu_seconds():
+    """The benchmark's speed figures come from these sums: frames per mode, with the wall
+    clock and the CPU time the decoder itself spent (the figure a shared machine cannot
+    distort by holding the core)."""
+    import numpy as np
+    from vbc_mbc.bench import decode_clip
+    from vbc_mbc.config import MBCDecoderConfig
+
+    rng = np.random.default_rng(3)
+    base = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
+    frames = [(i, i / 30.0, base) for i in range(20)]
+    res = decode_clip(iter(frames), MBCDecoderConfig())
+    assert res["n_search"] == 20 and res["n_roi"] == 0
+    assert res["t_search"] > 0 and res["c_search"] > 0 and res["c_roi"] == 0.0
+    assert res["events"] == []
