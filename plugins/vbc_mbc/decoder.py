@@ -254,6 +254,13 @@ class MBCDecoder:
         self._search_crop_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
                                             c.search_patch_stride)
         self._search_out = np.zeros((1, 1, 2), np.float32)
+        self._no_flow = np.zeros((0, 0, 2), np.float32)
+        self._search_even = np.zeros((0, 0, 2), np.float32)
+        # How far outside the changed pixels' box the blob extraction can reach (the
+        # magnitude blur's kernel, the opening's and closing's): a search crop padded by
+        # at least this much yields the same blobs as the whole frame.
+        self._blob_reach = (int(math.ceil(4 * c.blur_sigma)) + c.open_size // 2
+                            + c.close_size // 2 + 1)
         blob = dict(blur_sigma=c.blur_sigma, open_size=c.open_size, close_size=c.close_size)
         self._search_blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
@@ -312,6 +319,7 @@ class MBCDecoder:
         self._lock: _Lock | None = None
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
+        self._flow_vis_origin = (0, 0)
         self.frames_search = 0
         self.frames_roi = 0
 
@@ -501,11 +509,14 @@ class MBCDecoder:
                                             index, prev_index)
             if invalid is not None:
                 gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
-        flow = self._changed_flow(prev, small, gate)
+        flow, origin = self._changed_flow(prev, small, gate)
         if step > 1:
             np.multiply(flow, 1.0 / step, out=flow)
-        self._flow_vis = flow
-        blobs = self._search_blobs.extract(flow, gate)
+        self._flow_vis, self._flow_vis_origin = flow, origin
+        if flow.shape[:2] != gate.shape[:2]:
+            ox, oy = origin
+            gate = gate[oy:oy + flow.shape[0], ox:ox + flow.shape[1]]
+        blobs = self._search_blobs.extract(flow, gate, origin=origin)
         updated = {tr.id: b for tr, b in self._tracker.update(blobs, t, index,
                                                               self._search_blobs.split)}
         inv = 1.0 / s
@@ -550,33 +561,50 @@ class MBCDecoder:
                     return
 
     def _changed_flow(self, prev: np.ndarray, small: np.ndarray, gate: np.ndarray
-                      ) -> np.ndarray:
-        """Search flow, computed only over the bounding box of the pixels that changed.
+                      ) -> tuple[np.ndarray, tuple[int, int]]:
+        """Search flow, computed only over the bounding box of the pixels that changed;
+        the flow and where its top-left pixel is in the frame.
 
         Blobs keep only gated pixels anyway, and while the view is still but for the
         sender, that box is a small part of the frame. The box is padded so DIS's patches
-        and pyramid see context; outside it the flow is zero. A box covering most of the
-        frame is not worth cropping.
+        and pyramid see context; outside it the flow is zero, so the blobs are extracted
+        from the box alone (the pad exceeds what the blur and the closing reach: the same
+        blobs as from the whole frame). A box covering most of the frame is not worth
+        cropping.
         """
         h, w = small.shape[:2]
         pad = self.cfg.search_crop_pad
         if pad < 0:
-            return self._search_flow.compute(prev, small)
+            return self._search_flow.compute(prev, small), (0, 0)
         x, y, bw, bh = cv2.boundingRect(gate)
         x0, y0 = max(0, x - pad), max(0, y - pad)
         x1, y1 = min(w, x + bw + pad), min(h, y + bh + pad)
         if (x1 - x0) * (y1 - y0) > 0.6 * w * h:
-            return self._search_flow.compute(prev, small)
+            return self._search_flow.compute(prev, small), (0, 0)
+        if bw == 0 or bh == 0:  # nothing changed: no flow anywhere
+            return self._no_flow, (0, 0)
+        crop = self._search_crop_flow.compute(np.ascontiguousarray(prev[y0:y1, x0:x1]),
+                                              np.ascontiguousarray(small[y0:y1, x0:x1]))
+        if pad >= self._blob_reach:
+            if not (x0 | y0) & 1:
+                return crop, (x0, y0)
+            # The labelling scans 2x2 blocks from the image's corner: an even origin keeps
+            # its blocks, hence the blobs' order, those of the whole frame.
+            ex, ey = x0 & 1, y0 & 1
+            out = self._search_even
+            if out.shape[:2] != (y1 - y0 + ey, x1 - x0 + ex):
+                out = self._search_even = np.zeros((y1 - y0 + ey, x1 - x0 + ex, 2), np.float32)
+            else:
+                out[:ey].fill(0.0)
+                out[:, :ex].fill(0.0)
+            out[ey:, ex:] = crop
+            return out, (x0 - ex, y0 - ey)
         if self._search_out.shape[:2] != (h, w):
             self._search_out = np.zeros((h, w, 2), np.float32)
         else:
             self._search_out.fill(0.0)
-        if bw == 0 or bh == 0:  # nothing changed: no flow anywhere
-            return self._search_out
-        self._search_out[y0:y1, x0:x1] = self._search_crop_flow.compute(
-            np.ascontiguousarray(prev[y0:y1, x0:x1]),
-            np.ascontiguousarray(small[y0:y1, x0:x1]))
-        return self._search_out
+        self._search_out[y0:y1, x0:x1] = crop
+        return self._search_out, (0, 0)
 
     def _largest_cross(self, tr: Track, fit: CrossFit) -> tuple[Track, CrossFit]:
         """Of the crosses traced at the same time by several tracks, the largest.
@@ -1683,7 +1711,8 @@ class MBCDecoder:
         lock = self._lock
         if lock is None:
             s = self.cfg.search_scale
-            self._draw_flow(out, self._search_blobs.last_mask, (0, 0), s, s)
+            ox, oy = self._flow_vis_origin
+            self._draw_flow(out, self._search_blobs.last_mask, (ox / s, oy / s), s, s)
         else:
             self._draw_flow(out, lock.blobs.last_mask, lock.box[:2], lock.sx, lock.sy)
         if lock is None:
@@ -1713,7 +1742,7 @@ class MBCDecoder:
                     cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 0, 255), 1)
         return out
 
-    def _draw_flow(self, out: np.ndarray, mask: np.ndarray | None, origin: tuple[int, int],
+    def _draw_flow(self, out: np.ndarray, mask: np.ndarray | None, origin: tuple[float, float],
                    sx: float, sy: float, step: int = 10, gain: float = 8.0) -> None:
         """Arrows of the last flow field on a grid and contours of its moving regions."""
         flow = self._flow_vis

@@ -90,6 +90,8 @@ class BlobExtractor:
         self.last_mask: np.ndarray | None = None
         self.last_labels: np.ndarray | None = None
         self.last_flow: np.ndarray | None = None
+        #: Where the last flow field's top-left pixel is in the caller's frame.
+        self.last_origin: tuple[int, int] = (0, 0)
         #: Label -> (x, y, flow) of its pixels (row-major) in the last extraction,
         #: gathered once for :meth:`split`: every established track near a passer-by asks
         #: about the same blob.
@@ -97,8 +99,8 @@ class BlobExtractor:
 
     def extract(self, flow: np.ndarray, gate: np.ndarray | None = None,
                 max_magnitude: float | None = None,
-                planes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-                ) -> list[Blob]:
+                planes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                origin: tuple[int, int] = (0, 0)) -> list[Blob]:
         """Blobs of ``flow`` (float32 ``(H, W, 2)``), largest first.
 
         ``gate`` (uint8, same size, non-zero = allowed) restricts where motion may be: the
@@ -106,9 +108,17 @@ class BlobExtractor:
         sub-pixel flow on flat, noisy background. Pixels faster than ``max_magnitude``
         (px/frame) are left out: inside the window the decoder knows how fast a sender can
         possibly move, and people walking behind it move faster. ``planes`` are the
-        flow's x, y and magnitude planes when the caller has them already.
+        flow's x, y and magnitude planes when the caller has them already. ``origin`` is
+        where ``flow``'s top-left pixel lies in the caller's frame, when ``flow`` (and
+        ``gate``) are a crop of it holding every pixel that may move: blobs come in frame
+        coordinates, the same as from the whole frame.
         """
         p = self.p
+        self.last_origin = origin
+        if flow.size == 0:
+            self.last_mask = self.last_labels = self.last_flow = None
+            self._pixels.clear()
+            return []
         # contiguous planes: magnitude and ravel() copy nothing
         fx, fy, mag = planes if planes is not None else flow_planes(flow)
         smooth = cv2.GaussianBlur(mag, (0, 0), p.blur_sigma) if p.blur_sigma > 0 else mag
@@ -144,6 +154,10 @@ class BlobExtractor:
         if p.measure == "peak":
             idx, lab, m, vx, vy = self._peak(idx, lab, m, vx, vy, n)
         py, px = np.divmod(idx, flow.shape[1])
+        ox, oy = origin
+        if ox or oy:
+            px += ox
+            py += oy
         cnt = np.bincount(lab, minlength=n)
         s_m = np.bincount(lab, m, n)
         s_vx = np.bincount(lab, vx, n)
@@ -163,7 +177,8 @@ class BlobExtractor:
             blobs.append(Blob(
                 cx=float(s_x[k] / sm), cy=float(s_y[k] / sm), area=area,
                 magnitude=float(sm / c), angle=math.atan2(s_sin[k], s_cos[k]),
-                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x, y, bw, bh), n=c,
+                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x + ox, y + oy, bw, bh),
+                n=c,
                 label=k))
         blobs.sort(key=lambda b: -b.area)
         return blobs
@@ -190,8 +205,10 @@ class BlobExtractor:
         px = self._pixels.get(blob.label)
         if px is None:
             bx, by, bw, bh = blob.bbox
-            yy, xx = np.nonzero(labels[by:by + bh, bx:bx + bw] == blob.label)
-            v = flow[by:by + bh, bx:bx + bw][yy, xx].astype(np.float64)
+            ox, oy = self.last_origin
+            lx, ly = bx - ox, by - oy  # in the label image
+            yy, xx = np.nonzero(labels[ly:ly + bh, lx:lx + bw] == blob.label)
+            v = flow[ly:ly + bh, lx:lx + bw][yy, xx].astype(np.float64)
             px = self._pixels[blob.label] = (xx + bx, yy + by, v)
         xx, yy, v = px
         x0, y0, x1, y1 = box

@@ -163,14 +163,15 @@ def test_overlay_draws_the_flow_and_contours_in_the_window() -> None:
     assert contour.sum() > 10 and arrows.sum() > 3
 
 
-def test_a_still_view_gives_a_zero_flow_field_of_the_search_size() -> None:
-    # No pixel changes: the search's change-box crop has nothing to cover. Its flow field
-    # must still be the search image's size (the overlay draws it), and all zero.
+def test_a_still_view_gives_no_flow_and_an_overlay() -> None:
+    # No pixel changes: the search's change-box crop has nothing to cover, so no flow is
+    # computed and no blob extracted; the overlay must still draw the frame.
     dec = MBCDecoder()
     frame = np.full((480, 640), 100, np.uint8)
     for i in range(8):
         assert dec.process(frame, i / 30.0, i) == []
     flow = dec._flow_vis
-    assert flow is not None and flow.shape == (240, 320, 2) and not flow.any()
+    assert flow is not None and flow.size == 0
+    assert dec._search_blobs.last_mask is None and dec._tracker.tracks == {}
     out = dec.annotate(frame)
     assert out.shape == (480, 640, 3)

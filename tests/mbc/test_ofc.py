@@ -200,3 +200,34 @@ def test_a_sender_behind_which_a_person_passes_keeps_its_own_motion(split: bool)
         assert sender.id in tr.tracks and all(own)
     else:
         assert not all(own)
+
+
+@pytest.mark.parametrize("origin", [(40, 30), (41, 31)])
+def test_blobs_of_a_crop_are_those_of_the_whole_field(origin: tuple[int, int]) -> None:
+    """The search extracts blobs from the padded box of changed pixels only: in frame
+    coordinates, the same blobs (and the same split of a merged one) as from the whole
+    field, whose flow is zero outside the box."""
+    rng = np.random.default_rng(5)
+    full = _field(120, 200)
+    full[50:62, 94:106] = (0.0, 0.4)  # the sender...
+    full[40:90, 60:94] = (-3.0, 0.0)  # ...and a person right behind it, touching
+    full[45:60, 140:150] = rng.normal(0.0, 1.5, (15, 10, 2))
+    ox, oy = origin
+    crop = full[oy:oy + 80, ox:ox + 140].copy()
+    assert not full[:oy].any() and not full[:, :ox].any()  # nothing outside the crop
+    whole, part = BlobExtractor(), BlobExtractor()
+    a, b = whole.extract(full), part.extract(crop, origin=origin)
+    assert len(a) == len(b) >= 2
+    for x, y in zip(a, b, strict=True):
+        assert (x.bbox, x.area, x.n, x.label) == (y.bbox, y.area, y.n, y.label)
+        assert (x.cx, x.cy, x.vx, x.vy) == pytest.approx((y.cx, y.cy, y.vx, y.vy))
+    box = (92, 48, 108, 64)
+    (pa, va), (pb, vb) = whole.split(a[0], box, (0.0, 0.4), 3), part.split(b[0], box, (0.0, 0.4), 3)
+    assert pa is not None and pb is not None and va == pytest.approx(vb)
+    assert (pa.bbox, pa.n) == (pb.bbox, pb.n) and (pa.cx, pa.cy) == pytest.approx((pb.cx, pb.cy))
+
+
+def test_an_empty_crop_has_no_blobs() -> None:
+    ex = BlobExtractor()
+    assert ex.extract(np.zeros((0, 0, 2), np.float32), origin=(3, 4)) == []
+    assert ex.last_mask is None and ex.last_labels is None
