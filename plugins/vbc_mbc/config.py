@@ -174,6 +174,18 @@ class MBCDecoderConfig:
     #: of its pixels' flow ("median") instead of ``measure`` ("peak": as without one).
     intruder_measure: str = "median"
     intruder_min_px: int = 40
+    #: Inside the window, corners on the sender's tool tracked by their texture
+    #: (``vbc_mbc.tooltrack``) read its motion while enough of them agree: "passers_by"
+    #: while a passer-by is in the window (the blob's flow otherwise), "always", or "off".
+    #: A passer-by behind the arm changes the blob's flow, not the tool's texture.
+    tool_track: str = "passers_by"
+    #: The corners are seeded only while the sender's blob moves at least this many circle
+    #: radii a frame (at cruise speed it moves 0.05 R a frame): slower, a corner on the
+    #: still background beside the tool cannot be told from one on it.
+    tool_seed_speed: float = 0.02
+    #: With "passers_by", on clear frames the corners are moved by the blob's reading
+    #: instead of tracked, and seeded afresh every this many frames the blob moves.
+    tool_reseed_frames: int = 8
     #: Pixels a caller marks invalid (``process(..., invalid=mask)``: the hybrid decoder's
     #: masked LED) are left out of the sender's blob where the painting begins or ends
     #: between two frames, and so are this many working pixels around them (the flow
@@ -319,6 +331,15 @@ class MBCDecoderConfig:
         if self.probe_size not in ("last", "largest"):
             raise DecoderConfigError(
                 f"probe_size must be 'last' or 'largest', got {self.probe_size!r}")
+        if self.tool_track not in ("off", "passers_by", "always"):
+            raise DecoderConfigError("tool_track must be 'off', 'passers_by' or 'always', "
+                                     f"got {self.tool_track!r}")
+        if self.tool_reseed_frames < 1:
+            raise DecoderConfigError(f"tool_reseed_frames must be >= 1, got "
+                                     f"{self.tool_reseed_frames}")
+        if not 0.0 <= self.tool_seed_speed < 1.0:
+            raise DecoderConfigError("tool_seed_speed must be in [0, 1) circle radii a frame,"
+                                     f" got {self.tool_seed_speed}")
         if not self.roi_position_limit >= 0:
             raise DecoderConfigError(
                 f"roi_position_limit must be >= 0, got {self.roi_position_limit}")

@@ -27,7 +27,7 @@ from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
-from .ofc import BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
+from .ofc import Blob, BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
 from .shifts import (
     ShiftDetector,
     ShiftParams,
@@ -49,6 +49,7 @@ from .toggle import (
     match_partial_cross,
     roi_radius,
 )
+from .tooltrack import ToolTracker
 
 log = logging.getLogger(__name__)
 
@@ -233,6 +234,11 @@ class _Lock:
     tentative: bool = False
     held: list = field(default_factory=list)
     trace_mark: int = 0
+    #: Corners on the sender's tool (``tool_track``), or None.
+    tool: ToolTracker | None = None
+    #: The window's last two frames at full resolution (the tool's corners' images).
+    prev_full: np.ndarray | None = None
+    full: np.ndarray | None = None
 
 
 class MBCDecoder:
@@ -297,6 +303,7 @@ class MBCDecoder:
         self._intruder_kernel = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2)
                                  if m > 0 else None)
         self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
+        self._seed_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -590,13 +597,13 @@ class MBCDecoder:
                 return crop, (x0, y0)
             # The labelling scans 2x2 blocks from the image's corner: an even origin keeps
             # its blocks, hence the blobs' order, those of the whole frame.
+            # One frame-sized buffer, viewed at the crop's size: no allocation per frame.
             ex, ey = x0 & 1, y0 & 1
-            out = self._search_even
-            if out.shape[:2] != (y1 - y0 + ey, x1 - x0 + ex):
-                out = self._search_even = np.zeros((y1 - y0 + ey, x1 - x0 + ex, 2), np.float32)
-            else:
-                out[:ey].fill(0.0)
-                out[:, :ex].fill(0.0)
+            if self._search_even.shape[:2] != (h + 1, w + 1):
+                self._search_even = np.zeros((h + 1, w + 1, 2), np.float32)
+            out = self._search_even[:y1 - y0 + ey, :x1 - x0 + ex]
+            out[:ey].fill(0.0)
+            out[:, :ex].fill(0.0)
             out[ey:, ex:] = crop
             return out, (x0 - ex, y0 - ey)
         if self._search_out.shape[:2] != (h, w):
@@ -1193,6 +1200,7 @@ class MBCDecoder:
                      pos=np.zeros(2), min_n=int(min_n_full * sx * sy),
                      gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
                                      noise=self._window_noise(s)),
+                     tool=ToolTracker() if c.tool_track != "off" else None,
                      rate=self._duration_prior[0], slow_ends=self._duration_prior[1])
 
     def _frame_interval(self) -> float:
@@ -1272,6 +1280,15 @@ class MBCDecoder:
         ``invalid`` (working resolution, 0/1) the pixels whose flow is no one's motion.
         """
         x0, y0 = lock.box[0], lock.box[1]
+        full_prev = None
+        if lock.tool is not None:  # the tool's corners are tracked at full resolution
+            full_prev = lock.prev_full
+            if full_prev is None or full_prev.shape != crop.shape:
+                lock.prev_full, lock.full = np.empty_like(crop), np.empty_like(crop)
+            else:
+                lock.prev_full, lock.full = lock.full, full_prev
+            np.copyto(lock.prev_full, crop)
+            full_prev, full_cur = lock.full if full_prev is not None else None, lock.prev_full
         if lock.sx != 1.0 or lock.sy != 1.0:
             crop = cv2.resize(crop, lock.work_size, interpolation=cv2.INTER_AREA)
         if self.cfg.pre_blur > 0:
@@ -1281,6 +1298,8 @@ class MBCDecoder:
         gate = lock.gate.update(crop)
         prev, lock.prev = lock.prev, crop
         if not measure or prev is None or gate is None:
+            if lock.tool is not None:
+                lock.tool.points = None  # not followed over this frame
             return np.zeros(2)
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
@@ -1292,18 +1311,79 @@ class MBCDecoder:
             gate, intruded = self._drop_intruders(planes[2], gate, lock.max_v)
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v, planes)
                  if b.n >= lock.min_n]
-        if not blobs:
-            return np.zeros(2)
-        ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
-        ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
-        best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
-        if intruded and self.cfg.intruder_measure == "median":
+        best = None
+        if blobs:
+            ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
+            ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
+            best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
+        if best is None:
+            v = np.zeros(2)
+        elif intruded and self.cfg.intruder_measure == "median":
             # A passer-by's flow that survived the cap and the margin sits in the blob's
             # fastest pixels, which "peak" would measure: the median of its pixels resists it.
-            v = flow[lock.blobs.last_labels == best.label]
-            med = np.median(v, axis=0)
-            return np.array([float(med[0]) / lock.sx, float(med[1]) / lock.sy])
-        return np.array([best.vx / lock.sx, best.vy / lock.sy])
+            med = np.median(flow[lock.blobs.last_labels == best.label], axis=0)
+            v = np.array([float(med[0]) / lock.sx, float(med[1]) / lock.sy])
+        else:
+            v = np.array([best.vx / lock.sx, best.vy / lock.sy])
+        if full_prev is not None:
+            tv = self._tool_motion(lock, full_prev, full_cur, best, planes[2], intruded,
+                                   invalid, v)
+            if tv is not None:
+                return tv
+        return v
+
+    def _tool_motion(self, lock: _Lock, prev: np.ndarray, cur: np.ndarray,
+                     best: Blob | None, mag: np.ndarray, intruded: bool,
+                     invalid: np.ndarray | None, v_blob: np.ndarray) -> np.ndarray | None:
+        """The sender's motion (full-resolution px/frame) from the corners on its tool, or
+        None (the blob's reading ``v_blob`` stands).
+
+        ``prev`` and ``cur`` are the window at full resolution, where the tool is largest.
+        Corners are seeded on the fastest pixels of the sender's blob (the tool and
+        wrist, which move rigidly with the TCP) while it moves and no passer-by is in the
+        window, and only those that move as the blob does on that frame are kept. With
+        ``tool_track`` "passers_by" they are tracked (Lucas-Kanade) only while a passer-by
+        is in the window: on a clear frame the blob's reading is right, so they are moved
+        by it, and seeded afresh every ``tool_reseed_frames`` frames the blob moves (the
+        tracking would cost 40 % of the window's time).
+        """
+        tool = lock.tool
+        assert tool is not None
+        c = self.cfg
+        if invalid is not None and tool.points is not None and tool.on_mask(
+                invalid, lock.sx, lock.sy):
+            # Painted pixels (the hybrid decoder's LED) changed under the tool: its texture
+            # is no longer its own there.
+            tool.points = None
+            return None
+        track = intruded or c.tool_track == "always"
+        v = tool.track(prev, cur) if track else None
+        if not track and tool.points is not None:
+            tool.shift(v_blob)
+        if best is not None and not intruded and (
+                tool.points is None if track else tool.age >= c.tool_reseed_frames
+                or tool.points is None):
+            bv = (float(v_blob[0]), float(v_blob[1]))
+            labels = lock.blobs.last_labels
+            if labels is not None and math.hypot(*bv) >= c.tool_seed_speed * lock.radius:
+                own = labels == best.label
+                top = float(np.percentile(mag[own], 90))
+                seed = (own & (mag >= c.peak_fraction * top)).view(np.uint8)
+                if seed.shape != prev.shape:  # the blob is at the working resolution
+                    seed = cv2.resize(seed, prev.shape[::-1], interpolation=cv2.INTER_NEAREST)
+                old = tool.points
+                if tool.seed(prev, seed):
+                    got = tool.track(prev, cur, expect=bv)
+                    if track:
+                        v = got
+                    elif got is None:
+                        tool.points = old  # keep the moved ones
+        if not track or v is None:
+            return None
+        if lock.max_v is not None and math.hypot(v[0] * lock.sx, v[1] * lock.sy) > lock.max_v:
+            tool.points = None
+            return None
+        return v
 
     # -- locked mode --------------------------------------------------------------------
 

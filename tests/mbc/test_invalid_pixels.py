@@ -57,8 +57,9 @@ def test_flow_is_left_out_where_the_painting_begins_or_ends() -> None:
     assert step.sum() >= 5
     # the tool under a mask that appeared or vanished: nothing of it is measured there...
     assert np.all(told[step] == 0.0)
-    # ...while a mask held over both frames steps nowhere, and is measured through
-    np.testing.assert_array_equal(told[~step], blind[~step])
+    # ...while a mask held over both frames steps nowhere, and is measured through (the
+    # tool's corners are seeded again after each step, so not to the last bit)
+    np.testing.assert_allclose(told[~step], blind[~step], atol=0.1)
     # invalid pixels away from the tool change nothing
     np.testing.assert_array_equal(_measure((-70, -60))[0], blind)
 

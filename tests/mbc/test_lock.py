@@ -77,7 +77,8 @@ def test_lock_at_1m_measures_the_tool_cross_in_the_roi(tmp_path: Path, seed: int
             i += 1
     finally:
         cap.release()
-    assert opening.info["d_source"] == "roi"
+    # measured in a window (the search's own cross, or a probe's that saw it first)
+    assert opening.info["d_source"] in ("roi", "probe")
     assert opening.info["d_px"] == pytest.approx(truth.d_px, rel=0.1)
     centre = np.array(opening.info["roi_centre_px"])
     # The tool, not the elbow (about 200 px away): the tool blob's centroid sits 27-61 px

@@ -569,9 +569,11 @@ def test_a_cross_a_passer_by_spoiled_opens_a_tentative_session_that_the_arcs_con
     scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=10210)
     truth = scene.ground_truth()
     last = truth.shifts[3]["frame_end"] + 5
-    assert not [e for e in _decode_until(scene, last, partial_cross_min_strokes=0)
+    # Measured by the blob's flow alone (the tool's corners see this cross whole).
+    assert not [e for e in _decode_until(scene, last, partial_cross_min_strokes=0,
+                                         tool_track="off")
                 if isinstance(e, Toggle)], "a whole cross is seen now: pick a harder scene"
-    returned = _decode_until(scene, last)
+    returned = _decode_until(scene, last, tool_track="off")
     events = [e for _, e in returned]
     toggle = events[0]
     assert isinstance(toggle, Toggle) and toggle.info["opens"]
@@ -668,11 +670,13 @@ def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_rea
     d_true = scene.px_per_m * 0.1 / 3.0
     opening, closing = truth.toggles[0], truth.toggles[-1]
     frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
-    blind = [e for _, e in _decode_all(frames, follower_ratio=0.0, lookback_lead_in=False)]
+    # Measured by the blob's flow alone (the tool's corners see the opening cross whole).
+    blind = [e for _, e in _decode_all(frames, follower_ratio=0.0, lookback_lead_in=False,
+                                       tool_track="off")]
     opens = [e for e in blind if isinstance(e, Toggle) and e.info.get("opens")]
     assert opens and opens[0].info["d_px"] < 0.4 * d_true, "pick a scene read on the elbow"
     assert not [e for e in blind if isinstance(e, Symbol)]
-    events = [e for _, e in _decode_all(frames)]
+    events = [e for _, e in _decode_all(frames, tool_track="off")]
     assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
     first, last = events[0], events[-1]
     assert first.info["opens"] and first.info["d_source"] == "lookback_lead_in"
