@@ -237,8 +237,8 @@ class _Lock:
     #: Corners on the sender's tool (``tool_track``), or None.
     tool: ToolTracker | None = None
     #: The window's last two frames at full resolution (the tool's corners' images).
-    prev_full: np.ndarray | None = None
-    full: np.ndarray | None = None
+    full_prev: np.ndarray | None = None
+    full_cur: np.ndarray | None = None
 
 
 class MBCDecoder:
@@ -303,7 +303,6 @@ class MBCDecoder:
         self._intruder_kernel = (cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2)
                                  if m > 0 else None)
         self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
-        self._seed_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
         self._search_tick = 0
         self._probes: list[_Probe] = []
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
@@ -1280,15 +1279,14 @@ class MBCDecoder:
         ``invalid`` (working resolution, 0/1) the pixels whose flow is no one's motion.
         """
         x0, y0 = lock.box[0], lock.box[1]
-        full_prev = None
         if lock.tool is not None:  # the tool's corners are tracked at full resolution
-            full_prev = lock.prev_full
-            if full_prev is None or full_prev.shape != crop.shape:
-                lock.prev_full, lock.full = np.empty_like(crop), np.empty_like(crop)
-            else:
-                lock.prev_full, lock.full = lock.full, full_prev
-            np.copyto(lock.prev_full, crop)
-            full_prev, full_cur = lock.full if full_prev is not None else None, lock.prev_full
+            if lock.full_cur is None:
+                lock.full_cur = np.empty_like(crop)
+            else:  # two buffers, swapped: no allocation per frame
+                if lock.full_prev is None:
+                    lock.full_prev = np.empty_like(crop)
+                lock.full_prev, lock.full_cur = lock.full_cur, lock.full_prev
+            np.copyto(lock.full_cur, crop)
         if lock.sx != 1.0 or lock.sy != 1.0:
             crop = cv2.resize(crop, lock.work_size, interpolation=cv2.INTER_AREA)
         if self.cfg.pre_blur > 0:
@@ -1325,9 +1323,10 @@ class MBCDecoder:
             v = np.array([float(med[0]) / lock.sx, float(med[1]) / lock.sy])
         else:
             v = np.array([best.vx / lock.sx, best.vy / lock.sy])
-        if full_prev is not None:
-            tv = self._tool_motion(lock, full_prev, full_cur, best, planes[2], intruded,
-                                   invalid, v)
+        if lock.tool is not None and lock.full_prev is not None:
+            assert lock.full_cur is not None
+            tv = self._tool_motion(lock, lock.full_prev, lock.full_cur, best, planes[2],
+                                   intruded, invalid, v)
             if tv is not None:
                 return tv
         return v
@@ -1360,9 +1359,8 @@ class MBCDecoder:
         v = tool.track(prev, cur) if track else None
         if not track and tool.points is not None:
             tool.shift(v_blob)
-        if best is not None and not intruded and (
-                tool.points is None if track else tool.age >= c.tool_reseed_frames
-                or tool.points is None):
+        due = tool.points is None or (not track and tool.age >= c.tool_reseed_frames)
+        if best is not None and not intruded and due:
             bv = (float(v_blob[0]), float(v_blob[1]))
             labels = lock.blobs.last_labels
             if labels is not None and math.hypot(*bv) >= c.tool_seed_speed * lock.radius:

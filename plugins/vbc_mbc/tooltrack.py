@@ -57,9 +57,6 @@ class ToolTracker:
     def count(self) -> int:
         return 0 if self.points is None else len(self.points)
 
-    def needs_seed(self) -> bool:
-        return self.count < self.p.min_points
-
     def on_mask(self, mask: np.ndarray, sx: float = 1.0, sy: float = 1.0) -> bool:
         """Whether any corner lies on a non-zero pixel of ``mask``, whose pixels are
         ``sx`` x ``sy`` of the corners' (a downscaled mask)."""
@@ -102,9 +99,9 @@ class ToolTracker:
         # reach only the change of motion, so few pyramid levels (coarse levels blur the
         # tool into whatever walks behind it).
         guess = pts + self._last_v if expect is None else pts + np.float32(expect)
-        nxt, st, _ = cv2.calcOpticalFlowPyrLK(prev, cur, pts, guess.copy(),
+        nxt, st, _ = cv2.calcOpticalFlowPyrLK(prev, cur, pts, guess,
                                               flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **self._lk)
-        back, st2, _ = cv2.calcOpticalFlowPyrLK(cur, prev, nxt, pts.copy(),
+        back, st2, _ = cv2.calcOpticalFlowPyrLK(cur, prev, nxt, pts.copy(),  # written to
                                                 flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **self._lk)
         fb = np.abs(back - pts).reshape(-1, 2).max(axis=1)
         ok = (st.ravel() == 1) & (st2.ravel() == 1) & (fb <= self.p.max_fb_error)

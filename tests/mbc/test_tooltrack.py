@@ -69,7 +69,7 @@ def test_corners_seeded_on_the_still_background_are_refused() -> None:
     far[5:25, 110:150] = 1  # background only: it does not move as the blob says
     assert tracker.seed(prev, far) >= tracker.p.min_points
     assert tracker.track(prev, cur, expect=(0.6, 0.0)) is None
-    assert tracker.points is None and tracker.needs_seed()
+    assert tracker.points is None and tracker.count == 0
 
 
 def test_corners_that_disagree_are_dropped_and_too_few_give_no_reading() -> None:
@@ -81,9 +81,11 @@ def test_corners_that_disagree_are_dropped_and_too_few_give_no_reading() -> None
     tracker.points = np.concatenate([tracker.points[: n // 2],
                                      tracker.points[: n // 2] + np.float32([60.0, -40.0])])
     cur = _frame(background, band, tool, (51.0, 55.0), None)
-    v = tracker.track(prev, cur)
-    assert v is None or np.hypot(*(v - (1.0, 0.0))) < 0.1
-    assert tracker.track(prev, prev) is None or tracker.count >= tracker.p.min_points
+    assert tracker.track(prev, cur) is None
+    assert tracker.points is None  # dropped: the next frame seeds again
+    # seeded again on the tool, its corners agree and read its 1 px
+    tracker.seed(prev, _mask((50.0, 55.0)))
+    np.testing.assert_allclose(tracker.track(prev, cur), (1.0, 0.0), atol=0.1)
 
 
 def test_on_mask_scales_the_corners_to_a_downscaled_mask() -> None:
@@ -101,8 +103,8 @@ CART_FROM = 16
 def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5
                      ) -> np.ndarray:
     """Per-frame sender motion a session window reads: a textured tool moving 1 px a frame
-    right, from frame ``CART_FROM`` on in front of a textured band (a cart) sliding left right behind
-    it (``cart_speed`` px a frame; 2.5 is below the speed cap, so its flow merges with
+    right and, from frame ``CART_FROM`` on, a textured band (a cart) coming in from the left
+    right behind it (``cart_speed`` px a frame; 2.5 is below the speed cap, so its flow merges with
     the tool's and no passer-by is flagged: "passers_by" reads the blob's flow there,
     "always" the corners)."""
     from vbc_mbc.config import MBCDecoderConfig
