@@ -175,10 +175,12 @@ class MBCDecoderConfig:
     intruder_measure: str = "median"
     intruder_min_px: int = 40
     #: Inside the window, corners on the sender's tool tracked by their texture
-    #: (``vbc_mbc.tooltrack``) read its motion while enough of them agree: "passers_by"
-    #: while a passer-by is in the window (the blob's flow otherwise), "always", or "off".
-    #: A passer-by behind the arm changes the blob's flow, not the tool's texture.
-    tool_track: str = "passers_by"
+    #: (``vbc_mbc.tooltrack``) read its motion while enough of them agree: "always" (on
+    #: every frame; the blob's flow while there are none), "passers_by" (only while a
+    #: passer-by is in the window), or "off". A passer-by behind the arm changes the blob's
+    #: flow, not the tool's texture, and at the window's working resolution the tool is no
+    #: bigger than one flow patch.
+    tool_track: str = "always"
     #: The corners are seeded only while the sender's blob moves at least this many circle
     #: radii a frame (at cruise speed it moves 0.05 R a frame): slower, a corner on the
     #: still background beside the tool cannot be told from one on it.

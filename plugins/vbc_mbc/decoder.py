@@ -1299,6 +1299,15 @@ class MBCDecoder:
             if lock.tool is not None:
                 lock.tool.points = None  # not followed over this frame
             return np.zeros(2)
+        may_seed = True
+        if (self.cfg.tool_track == "always" and lock.tool is not None
+                and lock.tool.points is not None and lock.full_prev is not None):
+            # The corners' reading replaces the blob's whenever they agree: the dense flow
+            # (most of the window's time) is computed only when they do not.
+            assert lock.full_cur is not None
+            tv, may_seed = self._tool_reading(lock, lock.full_prev, lock.full_cur, invalid)
+            if tv is not None:
+                return tv
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
         planes = flow_planes(flow)
@@ -1326,10 +1335,31 @@ class MBCDecoder:
         if lock.tool is not None and lock.full_prev is not None:
             assert lock.full_cur is not None
             tv = self._tool_motion(lock, lock.full_prev, lock.full_cur, best, planes[2],
-                                   intruded, invalid, v)
+                                   intruded, invalid, v) if may_seed else None
             if tv is not None:
                 return tv
         return v
+
+    def _tool_reading(self, lock: _Lock, prev: np.ndarray, cur: np.ndarray,
+                      invalid: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
+        """The tool's corners' motion (full-resolution px/frame) from ``prev`` to ``cur``,
+        or None with the corners dropped; and whether they may be seeded again on this
+        frame (not when they sat on painted pixels or read faster than a sender: what
+        spoilt them is still there)."""
+        tool = lock.tool
+        assert tool is not None
+        if invalid is not None and tool.on_mask(invalid, lock.sx, lock.sy):
+            # Painted pixels (the hybrid decoder's LED) changed under the tool: its texture
+            # is no longer its own there.
+            tool.points = None
+            return None, False
+        v = tool.track(prev, cur)
+        if v is None:
+            return None, True
+        if lock.max_v is not None and math.hypot(v[0] * lock.sx, v[1] * lock.sy) > lock.max_v:
+            tool.points = None
+            return None, False
+        return v, True
 
     def _tool_motion(self, lock: _Lock, prev: np.ndarray, cur: np.ndarray,
                      best: Blob | None, mag: np.ndarray, intruded: bool,
@@ -1340,11 +1370,11 @@ class MBCDecoder:
         ``prev`` and ``cur`` are the window at full resolution, where the tool is largest.
         Corners are seeded on the fastest pixels of the sender's blob (the tool and
         wrist, which move rigidly with the TCP) while it moves and no passer-by is in the
-        window, and only those that move as the blob does on that frame are kept. With
-        ``tool_track`` "passers_by" they are tracked (Lucas-Kanade) only while a passer-by
-        is in the window: on a clear frame the blob's reading is right, so they are moved
-        by it, and seeded afresh every ``tool_reseed_frames`` frames the blob moves (the
-        tracking would cost 40 % of the window's time).
+        window, and only those that move as the blob does on that frame are kept. They
+        are tracked (Lucas-Kanade) on every frame with ``tool_track`` "always"; with
+        "passers_by" only while a passer-by is in the window: on a clear frame they are
+        then moved by the blob's reading, and seeded afresh every ``tool_reseed_frames``
+        frames the blob moves.
         """
         tool = lock.tool
         assert tool is not None

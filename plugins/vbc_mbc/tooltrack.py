@@ -26,9 +26,10 @@ class ToolTrackParams:
     #: Corners kept on the tool (at most), and fewer than which it is seeded again.
     max_points: int = 16
     min_points: int = 4
-    #: Lucas-Kanade window (px) and pyramid levels above the window's full-resolution image.
+    #: Lucas-Kanade window (px) and pyramid levels above the window's full-resolution image
+    #: (0: none; the search starts from the last motion, so it need reach only its change).
     win: int = 7
-    levels: int = 1
+    levels: int = 0
     #: A corner whose backward track misses its start by more than this (px) is lost.
     max_fb_error: float = 0.3
     #: Corners whose displacement differs from the median by more than this many px plus
@@ -78,9 +79,8 @@ class ToolTracker:
     def seed(self, image: np.ndarray, mask: np.ndarray) -> int:
         """Corners of ``image`` (uint8) inside ``mask`` (uint8, non-zero: the sender's
         moving pixels) replace the current ones; how many were found."""
-        pts = cv2.goodFeaturesToTrack(image, self.p.max_points, self.p.quality,
-                                      self.p.min_distance, mask=mask, blockSize=3)
-        self.points = None if pts is None else pts.astype(np.float32)
+        self.points = _corners(image, mask, self.p.max_points, self.p.quality,
+                               self.p.min_distance)
         return self.count
 
     def track(self, prev: np.ndarray, cur: np.ndarray,
@@ -145,7 +145,29 @@ class ToolTracker:
         mask[y0:y1, x0:x1] = 1
         for x, y in np.rint(xy).astype(int).tolist():  # not on top of a surviving corner
             cv2.circle(mask, (x, y), int(self.p.min_distance), 0, -1)
-        new = cv2.goodFeaturesToTrack(image, len(pts), self.p.quality, self.p.min_distance,
-                                      mask=mask, blockSize=3)
+        new = _corners(image, mask, len(pts), self.p.quality, self.p.min_distance)
         if new is not None:
-            self.points = np.concatenate([pts, new.astype(np.float32)])
+            self.points = np.concatenate([pts, new])
+
+
+def _corners(image: np.ndarray, mask: np.ndarray, n: int, quality: float,
+             min_distance: float) -> np.ndarray | None:
+    """Shi-Tomasi corners of ``image`` inside ``mask`` ((N, 1, 2) float32, or None),
+    computed on the mask's bounding box only (padded by the corner measure's reach, so the
+    corners are those of the whole image): the tool is a small part of the window, and
+    the measure over the whole window cost several times the tracking."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
+        return None
+    pad = 4
+    H, W = image.shape[:2]
+    x0, y0 = max(0, x - pad), max(0, y - pad)
+    x1, y1 = min(W, x + w + pad), min(H, y + h + pad)
+    pts = cv2.goodFeaturesToTrack(image[y0:y1, x0:x1], n, quality, min_distance,
+                                  mask=mask[y0:y1, x0:x1], blockSize=3)
+    if pts is None:
+        return None
+    pts = pts.astype(np.float32)
+    pts[..., 0] += x0
+    pts[..., 1] += y0
+    return pts

@@ -103,6 +103,21 @@ def test_noise_estimate_ignores_movers() -> None:
     assert estimate_noise(a, b) == pytest.approx(2 * math.sqrt(2), rel=0.15)
 
 
+def test_noise_estimate_ignores_a_mover_filling_much_of_the_frame() -> None:
+    """A person walking past a sender at 1 m fills a third of the frame: its textured
+    pixels' differences must not pass for noise (a clipped standard deviation of the whole
+    frame started from their spread and stayed several times too high)."""
+    rng = np.random.default_rng(5)
+    for size in ((480, 640), (96, 128)):  # a full frame, and a window at working scale
+        h, w = size
+        a = np.clip(100 + rng.normal(0, 1.5, size), 0, 255).astype(np.uint8)
+        b = np.clip(100 + rng.normal(0, 1.5, size), 0, 255).astype(np.uint8)
+        texture = rng.integers(40, 220, (h, w // 2 + 8)).astype(np.uint8)
+        a[:, :w * 2 // 5] = texture[:, :w * 2 // 5]
+        b[:, :w * 2 // 5] = texture[:, 6:6 + w * 2 // 5]  # moved 6 px
+        assert estimate_noise(a, b) == pytest.approx(1.5 * math.sqrt(2), rel=0.15), size
+
+
 def test_tracker_keeps_identity_through_a_dwell_and_forgets_after_the_gap() -> None:
     f = _field()
     f[40:60, 50:70] = (1.0, 0.0)

@@ -100,13 +100,14 @@ def test_on_mask_scales_the_corners_to_a_downscaled_mask() -> None:
 CART_FROM = 16
 
 
-def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5
-                     ) -> np.ndarray:
+def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5,
+                     flows: list | None = None) -> np.ndarray:
     """Per-frame sender motion a session window reads: a textured tool moving 1 px a frame
     right and, from frame ``CART_FROM`` on, a textured band (a cart) coming in from the left
     right behind it (``cart_speed`` px a frame; 2.5 is below the speed cap, so its flow merges with
     the tool's and no passer-by is flagged: "passers_by" reads the blob's flow there,
-    "always" the corners)."""
+    "always" the corners). ``flows``: gets, per frame, whether the window's dense flow
+    was computed."""
     from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.decoder import MBCDecoder
 
@@ -128,7 +129,12 @@ def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5
             frame[225:285, :front] = cart[:, 700 - shift:700 - shift + front]
         x = 300 + i
         frame[238:262, x:x + 24] = tool
+        before = dec._flow_vis
+        dec._flow_vis = None
         v, _ = dec._window_step(lock, frame[y0:y1, x0:x1], i / 30.0, i)
+        if flows is not None:
+            flows.append(dec._flow_vis is not None)
+        dec._flow_vis = dec._flow_vis if dec._flow_vis is not None else before
         out.append(v)
     return np.array(out[CART_FROM + 12:])  # the cart has reached the tool
 
@@ -151,6 +157,20 @@ def test_with_a_passer_by_flagged_the_window_reads_the_tools_corners() -> None:
     np.testing.assert_allclose(np.median(corners, axis=0), (1.0, 0.0), atol=0.1)
     assert np.abs(corners[:, 0] - 1.0).max() < 0.3
     assert np.abs(flow_only[:, 0] - 1.0).max() > 0.5
+
+
+def test_the_dense_flow_is_computed_only_while_the_corners_fail() -> None:
+    """With "always" the corners' reading replaces the blob's, so the window's DIS flow
+    (most of its time) is computed only to seed them: on the first frames, not after."""
+    flows: list = []
+    corners = _window_readings("always", flows=flows)
+    np.testing.assert_allclose(np.median(corners, axis=0), (1.0, 0.0), atol=0.1)
+    first = flows.index(True)  # the first measured frame: no corners yet, the flow seeds
+    assert first < CART_FROM
+    assert not any(flows[first + 1:])  # then the corners alone, cart or not
+    off: list = []
+    _window_readings("off", flows=off)
+    assert all(off[first:])
 
 
 def test_shift_moves_the_corners_and_ages_them() -> None:
