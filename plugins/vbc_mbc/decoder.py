@@ -326,6 +326,12 @@ class MBCDecoder:
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
         self._flow_vis_origin = (0, 0)
+        #: Set by the first ``annotate`` call: the window's flow is then computed for the
+        #: overlay on frames the tool's corners read alone, by an engine of its own (DIS
+        #: starts from its last flow, so sharing one would change what is decoded).
+        self._annotating = False
+        self._vis_flow = FlowEngine(c.flow, c.roi_preset, c.roi_finest_scale,
+                                    c.roi_patch_stride)
         self.frames_search = 0
         self.frames_roi = 0
 
@@ -1307,6 +1313,11 @@ class MBCDecoder:
             assert lock.full_cur is not None
             tv, may_seed = self._tool_reading(lock, lock.full_prev, lock.full_cur, invalid)
             if tv is not None:
+                self._flow_vis = None
+                if self._annotating:  # drawn only: its own flow engine, the reading's untouched
+                    flow = self._vis_flow.compute(prev, crop)
+                    self._flow_vis = flow
+                    lock.blobs.extract(flow, gate, lock.max_v, flow_planes(flow))
                 return tv
         flow = self._roi_flow.compute(prev, crop)
         self._flow_vis = flow
@@ -1813,8 +1824,11 @@ class MBCDecoder:
 
         The flow field (arrows, 8x their length per frame) and the moving regions' contours
         of the last processed frame (the full frame while searching, the window in a
-        session), OFC ids and rho, the ROI and circle, and a cross at every shift.
+        session), OFC ids and rho, the ROI and circle, and a cross at every shift. Call it
+        on every frame: from the first call on, the window's flow is computed for it even
+        where the tool's corners alone read the sender.
         """
+        self._annotating = True
         out = frame.copy() if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
         lock = self._lock
         if lock is None:

@@ -149,11 +149,12 @@ def test_overlay_draws_the_flow_and_contours_in_the_window() -> None:
     scene = Scene(encode([3]), distance=2.0, seed=5, params=SimParams(**SHORT))
     dec = MBCDecoder()
     drawn = None
-    for i, t, f in scene.frames():
+    for i, t, f in scene.frames():  # annotated on every frame, as `vbc decode --annotate`
         dec.process(f, t, i)
+        out = dec.annotate(f)
         lock = dec._lock
         if lock is not None and lock.phase == "symbols" and lock.detector.current_rho > 5:
-            drawn = dec.annotate(f)
+            drawn = out
             break
     assert drawn is not None, "the session never reached an arc"
     x0, y0, x1, y1 = lock.box
