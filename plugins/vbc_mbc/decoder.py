@@ -1359,18 +1359,35 @@ class MBCDecoder:
         spoilt them is still there)."""
         tool = lock.tool
         assert tool is not None
-        if invalid is not None and tool.on_mask(invalid, lock.sx, lock.sy):
-            # Painted pixels (the hybrid decoder's LED) changed under the tool: its texture
-            # is no longer its own there.
-            tool.points = None
+        if self._tool_painted(lock, invalid):
             return None, False
         v = tool.track(prev, cur)
         if v is None:
             return None, True
-        if lock.max_v is not None and math.hypot(v[0] * lock.sx, v[1] * lock.sy) > lock.max_v:
-            tool.points = None
+        if self._tool_too_fast(lock, v):
             return None, False
         return v, True
+
+    @staticmethod
+    def _tool_painted(lock: _Lock, invalid: np.ndarray | None) -> bool:
+        """Whether the corners sit on pixels the caller painted (the hybrid decoder's LED):
+        the tool's texture is no longer its own there, so they are dropped."""
+        tool = lock.tool
+        assert tool is not None
+        if invalid is None or tool.points is None or not tool.on_mask(invalid, lock.sx, lock.sy):
+            return False
+        tool.points = None
+        return True
+
+    @staticmethod
+    def _tool_too_fast(lock: _Lock, v: np.ndarray) -> bool:
+        """Whether the corners' reading ``v`` is faster than a sender (they followed a
+        passer-by): then they are dropped."""
+        if lock.max_v is None or math.hypot(v[0] * lock.sx, v[1] * lock.sy) <= lock.max_v:
+            return False
+        assert lock.tool is not None
+        lock.tool.points = None
+        return True
 
     def _tool_motion(self, lock: _Lock, prev: np.ndarray, cur: np.ndarray,
                      best: Blob | None, mag: np.ndarray, intruded: bool,
@@ -1390,11 +1407,7 @@ class MBCDecoder:
         tool = lock.tool
         assert tool is not None
         c = self.cfg
-        if invalid is not None and tool.points is not None and tool.on_mask(
-                invalid, lock.sx, lock.sy):
-            # Painted pixels (the hybrid decoder's LED) changed under the tool: its texture
-            # is no longer its own there.
-            tool.points = None
+        if self._tool_painted(lock, invalid):
             return None
         track = intruded or c.tool_track == "always"
         v = tool.track(prev, cur) if track else None
@@ -1417,10 +1430,7 @@ class MBCDecoder:
                         v = got
                     elif got is None:
                         tool.points = old  # keep the moved ones
-        if not track or v is None:
-            return None
-        if lock.max_v is not None and math.hypot(v[0] * lock.sx, v[1] * lock.sy) > lock.max_v:
-            tool.points = None
+        if not track or v is None or self._tool_too_fast(lock, v):
             return None
         return v
 

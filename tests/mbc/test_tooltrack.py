@@ -129,12 +129,10 @@ def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5,
             frame[225:285, :front] = cart[:, 700 - shift:700 - shift + front]
         x = 300 + i
         frame[238:262, x:x + 24] = tool
-        before = dec._flow_vis
         dec._flow_vis = None
         v, _ = dec._window_step(lock, frame[y0:y1, x0:x1], i / 30.0, i)
         if flows is not None:
             flows.append(dec._flow_vis is not None)
-        dec._flow_vis = dec._flow_vis if dec._flow_vis is not None else before
         out.append(v)
     return np.array(out[CART_FROM + 12:])  # the cart has reached the tool
 
