@@ -119,6 +119,23 @@ class MBCDecoderConfig:
     #: track mid-cross. At most ``max_probes`` at once; 0 strokes disables them.
     probe_strokes: int = 2
     max_probes: int = 3
+    #: No probe on strokes whose mean speed exceeds this many times ``max_sender_speed``
+    #: scaled by their own length (taken as the cross's d = alpha * r_c): a person walking
+    #: jitters in short fast strokes, and 88 % of the probes on the bench's two-lane clips
+    #: were such passers-by's, each one a window measured for a second or more. 0: no limit.
+    probe_speed_margin: float = 1.5
+    #: After a junk stroke among the symbols, match the strokes that follow against the
+    #: closing cross too, holding their symbols meanwhile (a misread lead-out; see
+    #: ``MBCDecoder._on_stroke``).
+    closing_watch: bool = True
+    #: Before a session opens on a probe's cross, look in the buffered frames for a part of
+    #: the view that traced it in step, ``leader_ratio`` times larger or more (the tool,
+    #: when the probe's cross was the elbow's; see ``vbc_mbc.leader``), and open on that
+    #: part's cross if its window sees one.
+    leader_check: bool = True
+    #: How much larger than the found cross its leader must read, both measured the same
+    #: way (the simulated elbow traces 0.35-0.57 of the tool's cross).
+    leader_ratio: float = 1.4
     #: A probe that saw a cross waits this many frames for a larger one (the elbow's cross
     #: at 1 m ends a frame or two before the tool's); less than the dwell before the lead-in.
     probe_wait_frames: int = 3
@@ -318,9 +335,9 @@ class MBCDecoderConfig:
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")
         if (self.intruder_margin < 0 or self.probe_slack < 0 or self.intruder_min_px < 1
-                or self.invalid_margin < 0):
-            raise DecoderConfigError("intruder_margin, invalid_margin and probe_slack must "
-                                     "be >= 0, intruder_min_px >= 1")
+                or self.invalid_margin < 0 or self.probe_speed_margin < 0):
+            raise DecoderConfigError("intruder_margin, invalid_margin, probe_slack and "
+                                     "probe_speed_margin must be >= 0, intruder_min_px >= 1")
         if self.arc_fit_rms < 0 or not 0 < self.arc_max_straightness <= 1:
             raise DecoderConfigError("arc_fit_rms must be >= 0 and arc_max_straightness "
                                      "within (0, 1]")
@@ -348,6 +365,8 @@ class MBCDecoderConfig:
         if not self.lookback_seconds >= 0:
             raise DecoderConfigError(
                 f"lookback_seconds must be >= 0, got {self.lookback_seconds}")
+        if self.leader_ratio <= 1.0:
+            raise DecoderConfigError(f"leader_ratio must be > 1, got {self.leader_ratio}")
         if self.max_probes < 1:
             raise DecoderConfigError("max_probes must be >= 1")
         if not 0 <= self.cross_max_missing_first <= 3:

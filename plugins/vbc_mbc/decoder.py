@@ -27,6 +27,7 @@ from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
+from .leader import leader_of
 from .ofc import Blob, BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
 from .shifts import (
     ShiftDetector,
@@ -210,6 +211,12 @@ class _Lock:
     #: Arcs read from their duration alone (see ``MBCDecoder._rescue``).
     rescued: int = 0
     closing: list[Stroke] = field(default_factory=list)
+    #: After a junk stroke among the symbols, the strokes since, in case the junk was a
+    #: misread lead-out and they are the closing cross; their events held meanwhile (see
+    #: ``MBCDecoder._on_stroke``).
+    watch: list[Stroke] | None = None
+    watch_events: list[LVUEvent] = field(default_factory=list)
+    watch_mark: int = 0
     #: The lead-in's pieces so far, when a false stop cut it short of the circle.
     lead_in_part: Stroke | None = None
     #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
@@ -259,6 +266,9 @@ class MBCDecoder:
         # The same search flow for crops of changing size (its buffers follow the crop).
         self._search_crop_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
                                             c.search_patch_stride)
+        # Stroke-long flows over whole frames, to find a found cross's leader.
+        self._leader_flow = FlowEngine(c.flow, c.search_preset, c.search_finest_scale,
+                                       c.search_patch_stride)
         self._search_out = np.zeros((1, 1, 2), np.float32)
         self._no_flow = np.zeros((0, 0, 2), np.float32)
         self._search_even = np.zeros((0, 0, 2), np.float32)
@@ -373,9 +383,11 @@ class MBCDecoder:
             if stroke is not None:
                 self._on_stroke(stroke, out)
             if lock.tentative:
+                self._flush_watch(out)
                 self._flush_piece(out)
                 self._settle(lock, out, events, final=True)
         if self._lock is not None:
+            self._flush_watch(events)
             self._flush_piece(events)
             events.append(SignalLost("stream ended during a session", t=self._last_t,
                                      channel=CHANNEL))
@@ -975,6 +987,13 @@ class MBCDecoder:
         d = float(np.median(lengths))
         if not c.cross_min_d <= d <= c.cross_max_d or max(lengths) > 3.0 * min(lengths):
             return
+        if c.probe_speed_margin > 0 and c.max_sender_speed > 0:
+            # Strokes d long, run faster than a sender can move a d = alpha * r_c stroke,
+            # are a passer-by's jitter: most probes were theirs (see the config field).
+            cap = (c.probe_speed_margin * c.max_sender_speed * d / (c.alpha * c.r_c)
+                   * self._frame_interval())
+            if any(st.rho > cap * max(1, st.frame_end - st.frame_start) for st in last):
+                return
         centre = last[-1].stop - d * CROSS_POINTS[j + k] + tr.state["off"]
         if any(float(np.hypot(*(pr.lock.centre - centre))) < 2.0 * max(d, pr.lock.d)
                for pr in self._probes):
@@ -1092,6 +1111,7 @@ class MBCDecoder:
         A probe that saw the cross in the buffered frames opens the session at the cross's
         end and measures the buffered frames after it as the session's.
         """
+        probe = self._leader_probe(probe) or probe
         fit = probe.ready
         assert fit is not None
         lock = probe.lock
@@ -1106,6 +1126,71 @@ class MBCDecoder:
         log.info("session opened on a cross in the buffer: catching up on %d frames",
                  len(after))
         self._catch_up(after, events)
+
+    def _leader_probe(self, probe: _Probe) -> _Probe | None:
+        """A probe on the part of the view that traced ``probe``'s cross in step with it and
+        ``leader_ratio`` times larger (see :mod:`vbc_mbc.leader`), whose own window saw
+        that larger cross in the buffered frames; None if there is no such part.
+
+        At 1-2 m a passer-by can break the tool's search track while the elbow's cross
+        completes: the session must read the tool.
+        """
+        c = self.cfg
+        fit = probe.ready
+        if not c.leader_check or fit is None:
+            return None
+        s = c.search_scale
+        by_index = {fi: g for fi, _, g in self._buffer}
+        prepared: dict[int, np.ndarray] = {}
+
+        def frame(i: int) -> np.ndarray | None:
+            if i not in prepared:
+                g = by_index.get(i)
+                if g is None:
+                    return None
+                small = g if s == 1.0 else cv2.resize(g, None, fx=s, fy=s,
+                                                      interpolation=cv2.INTER_AREA)
+                if c.pre_blur > 0:
+                    small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
+                prepared[i] = small
+            return prepared[i]
+
+        own_centre = probe.lock.centre + np.array(fit.centre)
+        leader = leader_of(fit, (float(own_centre[0]), float(own_centre[1])), frame,
+                           self._leader_flow.compute, s, c.leader_ratio)
+        if leader is None:
+            return None
+        centre = np.array(leader.centre)
+        size = probe.size  # (the map's fastest region is smeared over the strokes)
+        lock = self._make_lock(probe.track_id, centre, leader.d, size, probe.min_n_full,
+                               c.probe_slack * leader.d)
+        lock.pos = np.array([0.0, -leader.d])
+        new = _Probe(lock=lock, track_id=probe.track_id, size=size,
+                     min_n_full=probe.min_n_full, t_expire=probe.t_expire)
+        x0, y0, x1, y1 = lock.box
+        t_first = fit.t_start - 0.5
+        last = self._buffer[-1][0]
+        for fi, ft, g in self._buffer:
+            if ft < t_first:
+                continue
+            stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
+            if stroke is None:
+                continue
+            new.strokes += split_corner(stroke, self._shift_params.rho_step)
+            self._check_probe(new, fi)
+            if new.ready is not None:
+                # Its window's cross, larger than the found one (the map reads both short).
+                if new.ready.d >= max(1.25 * fit.d, 0.7 * leader.d):
+                    new.in_buffer = fi < last
+                    log.info("probe on track %d's cross (d %.1f px) follows a larger one at "
+                             "(%.0f, %.0f) (d %.1f px): opening there", probe.track_id, fit.d,
+                             centre[0], centre[1], new.ready.d)
+                    return new
+                new.ready = None
+        log.info("probe on track %d's cross (d %.1f px) may follow a larger one at (%.0f, %.0f)"
+                 " (d %.1f px), whose window saw no cross", probe.track_id, fit.d,
+                 centre[0], centre[1], leader.d)
+        return None
 
     def _catch_up(self, frames: list[tuple[int, float, np.ndarray]],
                   events: list[LVUEvent]) -> None:
@@ -1460,12 +1545,108 @@ class MBCDecoder:
             lock.last_motion_t = t
             self._on_stroke(stroke, events)
         if self._lock is not None and t - self._lock.last_motion_t > self.cfg.lost_timeout:
+            self._flush_watch(events)
             self._flush_piece(events)
             events.append(SignalLost("sender stopped moving or left the view", t=t,
                                      frame=index, channel=CHANNEL))
             self._release()
 
     def _on_stroke(self, s: Stroke, events: list[LVUEvent]) -> None:
+        """Read one window stroke; among the symbols, watch for a closing cross after junk.
+
+        A lead-out misread (at 5 m the integrated position drifts by a good part of R) is
+        junk, the phase stays "symbols", and the closing cross's seven short straight
+        strokes are read as 1-LVU arcs: the message gets seven symbols too many and the
+        session never ends (bench, two lanes: 3 of 130 messages). So after a junk stroke
+        the following strokes are also matched against the closing cross, their events
+        held while they still run like its first strokes; a whole (or partial) cross of the
+        session's size closes the session and drops the symbols they were read as.
+        """
+        lock = self._lock
+        assert lock is not None
+        if not self.cfg.closing_watch or lock.phase != "symbols":
+            self._read_stroke(s, events)
+            return
+        if lock.watch is None:
+            junk = lock.junk
+            self._read_stroke(s, events)
+            if self._lock is lock and lock.phase == "symbols" and lock.junk > junk:
+                lock.watch, lock.watch_events = [], []
+                lock.watch_mark = len(self._trace)
+            return
+        pieces = lock.watch + split_corner(s, self._shift_params.rho_step)
+        fit = self._closing_fit(lock, pieces)
+        if fit is not None:
+            dropped = sum(isinstance(e, Symbol) for e in lock.watch_events)
+            log.info("the junk stroke before frame %d was the lead-out: %d strokes read as "
+                     "%d symbols since are the closing cross", pieces[0].frame_start,
+                     len(pieces), dropped)
+            kept = [e for e in lock.watch_events if not isinstance(e, Symbol)]
+            lock.watch, lock.watch_events = None, []
+            events.extend(kept)
+            del self._trace[lock.watch_mark:]  # what the strokes were first read as
+            for piece in pieces:
+                self._record("cross", piece)
+            self._close(lock, fit, s, events)
+            return
+        if not self._cross_prefix(lock, pieces):
+            events.extend(lock.watch_events)
+            lock.watch, lock.watch_events = None, []
+            if lock.junk > self.cfg.max_junk:  # junk read while watching (see _junk)
+                events.append(SignalLost("lock released: stroke is neither an arc nor the "
+                                         "lead-out", t=s.t_end, frame=s.frame_end,
+                                         channel=CHANNEL))
+                self._release()
+                return
+            self._read_stroke(s, events)
+            return
+        lock.watch = pieces
+        self._read_stroke(s, lock.watch_events)
+        if self._lock is not lock or lock.phase != "symbols":
+            # The session ended (too much junk) or left the symbols (a lead-out after all).
+            events.extend(lock.watch_events)
+            lock.watch, lock.watch_events = None, []
+
+    def _cross_prefix(self, lock: _Lock, pieces: list[Stroke]) -> bool:
+        """Whether ``pieces`` run like the closing cross's first strokes (its first
+        ``max_missing_first`` may be missing): straight, each along its stroke's
+        direction, about the session's d long."""
+        p = self._closing_params
+        if len(pieces) > 7:
+            return False
+        cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
+        lo, hi = (1.0 - p.length_tolerance) * lock.d, (1.0 + p.length_tolerance) * lock.d
+        for off in range(0, min(p.max_missing_first, 7 - len(pieces)) + 1):
+            if all(st.chord > 0 and st.straightness >= p.min_straightness
+                   and lo <= st.chord <= hi
+                   and (st.dx * ex + st.dy * ey) / st.chord >= cos_tol
+                   for st, (ex, ey) in zip(pieces, CROSS_DIRECTIONS[off:], strict=False)):
+                return True
+        return False
+
+    def _closing_fit(self, lock: _Lock, strokes: list[Stroke]) -> CrossFit | None:
+        """The closing cross ``strokes`` end in (whole, else partial), of the session's size."""
+        c = self.cfg
+        fit = match_cross(strokes, self._closing_params)
+        if fit is None and c.partial_cross_min_strokes:
+            # After the lead-out nothing but the closing cross may come: one whose up or
+            # right stroke a passer-by hid (M12 at 4 m, 2 lanes: the up stroke) still ends
+            # the session if enough of it is there.
+            fit = match_partial_cross(strokes, self._closing_params,
+                                      c.partial_cross_min_strokes, c.partial_cross_extras)
+        if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
+            fit = None
+        return fit
+
+    def _close(self, lock: _Lock, fit: CrossFit, s: Stroke, events: list[LVUEvent]) -> None:
+        """End the session on its closing cross ``fit`` (whose last stroke is ``s``)."""
+        events.append(Toggle(t=s.t_end, frame=s.frame_end, channel=CHANNEL, info={
+            "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
+            "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
+            "d_px": float(fit.d), "cross_residual": fit.residual, "opens": False}))
+        self._release()
+
+    def _read_stroke(self, s: Stroke, events: list[LVUEvent]) -> None:
         lock = self._lock
         assert lock is not None
         c = self.cfg
@@ -1553,21 +1734,9 @@ class MBCDecoder:
         for piece in split_corner(s, self._shift_params.rho_step):
             lock.closing.append(piece)
             self._record("cross", piece)
-        fit = match_cross(lock.closing, self._closing_params)
-        if fit is None and c.partial_cross_min_strokes:
-            # After the lead-out nothing but the closing cross may come: one whose up or
-            # right stroke a passer-by hid (M12 at 4 m, 2 lanes: the up stroke) still ends
-            # the session if enough of it is there.
-            fit = match_partial_cross(lock.closing, self._closing_params,
-                                      c.partial_cross_min_strokes, c.partial_cross_extras)
-        if fit is not None and abs(fit.d / lock.d - 1.0) > 0.5:
-            fit = None
+        fit = self._closing_fit(lock, lock.closing)
         if fit is not None:
-            events.append(Toggle(t=s.t_end, frame=s.frame_end, channel=CHANNEL, info={
-                "roi_centre_px": (float(lock.centre[0]), float(lock.centre[1])),
-                "roi_radius_px": float(lock.radius), "lvu_px": float(lock.unit),
-                "d_px": float(fit.d), "cross_residual": fit.residual, "opens": False}))
-            self._release()
+            self._close(lock, fit, s, events)
         elif len(lock.closing) >= 7 + c.max_junk:
             events.append(SignalLost("closing ToggleCommunications not recognised",
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
@@ -1694,6 +1863,13 @@ class MBCDecoder:
         lock.gain = float(np.clip(gain, 1.0 - lim, 1.0 + lim))
         lock.offset = float(np.clip(offset, -3.0 * lim, 3.0 * lim))
 
+    def _flush_watch(self, events: list[LVUEvent]) -> None:
+        """Give out the events held while watching for a closing cross (``_on_stroke``)."""
+        lock = self._lock
+        if lock is not None and lock.watch is not None:
+            events.extend(lock.watch_events)
+            lock.watch, lock.watch_events = None, []
+
     def _flush_piece(self, events: list[LVUEvent]) -> None:
         """A held-back short arc that nothing joined is a symbol of its own."""
         lock = self._lock
@@ -1800,7 +1976,9 @@ class MBCDecoder:
         lock.sense = 0
         self._record("junk", s)
         log.debug("junk stroke at frame %d: %s", s.frame_end, why)
-        if lock.junk > self.cfg.max_junk:
+        # While the strokes after a junk one may be the closing cross, more junk among them
+        # waits for the verdict (``_on_stroke``).
+        if lock.junk > self.cfg.max_junk and lock.watch is None:
             events.append(SignalLost(f"lock released: {why}", t=s.t_end, frame=s.frame_end,
                                      channel=CHANNEL))
             self._release()

@@ -73,6 +73,17 @@ def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return fx, fy, cv2.magnitude(fx, fy)
 
 
+def _median(a: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D array, bit for bit, by partition (no copy of a
+    strided column, no generic axis handling: a third of its time on a passer-by's pixels)."""
+    n = a.size
+    k = n // 2
+    if n & 1:
+        return float(np.partition(a, k)[k])
+    part = np.partition(a, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2)
+
+
 class BlobExtractor:
     """Reusable segmentation of flow fields into :class:`Blob` objects."""
 
@@ -95,7 +106,7 @@ class BlobExtractor:
         #: Label -> (x, y, flow) of its pixels (row-major) in the last extraction,
         #: gathered once for :meth:`split`: every established track near a passer-by asks
         #: about the same blob.
-        self._pixels: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._pixels: dict[int, tuple[np.ndarray, ...]] = {}
 
     def extract(self, flow: np.ndarray, gate: np.ndarray | None = None,
                 max_magnitude: float | None = None,
@@ -209,8 +220,9 @@ class BlobExtractor:
             lx, ly = bx - ox, by - oy  # in the label image
             yy, xx = np.nonzero(labels[ly:ly + bh, lx:lx + bw] == blob.label)
             v = flow[ly:ly + bh, lx:lx + bw][yy, xx].astype(np.float64)
-            px = self._pixels[blob.label] = (xx + bx, yy + by, v)
-        xx, yy, v = px
+            px = self._pixels[blob.label] = (xx + bx, yy + by, v, np.ascontiguousarray(v[:, 0]),
+                                             np.ascontiguousarray(v[:, 1]))
+        xx, yy, v, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
         lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
@@ -221,10 +233,10 @@ class BlobExtractor:
             return None, (blob.vx, blob.vy)
         outside = np.ones(len(xx), bool)
         outside[sel] = False
-        out_v = np.median(v[outside], axis=0)
+        out_v = (_median(v_x[outside]), _median(v_y[outside]))
         vi, xi, yi = v[sel], xx[sel], yy[sel]
         own = np.asarray(own_v, np.float64)
-        vx, vy = vi[:, 0].copy(), vi[:, 1].copy()
+        vx, vy = v_x[sel], v_y[sel]
         mag = np.hypot(vx, vy)
         slow = mag <= max_speed
         # The intruder's distance is the same in both passes.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import replace
 
 import cv2
@@ -11,6 +12,7 @@ from vbc_mbc import decoder as decoder_module
 from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, fit_circle
 from vbc_mbc.encoder import encode
+from vbc_mbc.ofc import Blob, Track
 from vbc_mbc.shifts import Stroke
 from vbc_mbc.toggle import CROSS_DIRECTIONS, CrossFit
 from vbc_sim.render import Scene
@@ -81,6 +83,34 @@ def test_the_search_misses_the_cross_a_probe_opens_the_session() -> None:
     # The window (margin 0.45 R plus the sender's size) still holds the whole circle, and
     # an arc whose circle is off by up to R/2 is re-anchored on it.
     assert gap < 0.5 * ev[0].info["roi_radius_px"]
+
+
+def _probes_on_two_cross_strokes(frames: int, cfg: MBCDecoderConfig) -> int:
+    """Probes opened on a search track whose last two strokes are the cross's first two
+    (down, left; d = 12 px), each ``frames`` frames long at 30 fps."""
+    dec = MBCDecoder(cfg)
+    dec._shape = (480, 640)
+    p = np.array([320.0, 240.0 - D])
+    strokes = deque(maxlen=7)
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS[:2]):
+        q = p + D * np.array([ux, uy])
+        strokes.append(_line(p, q, 10 + (frames + 2) * k, frames))
+        p = q
+    blob = Blob(cx=p[0] / 2, cy=p[1] / 2, area=60, magnitude=0.5, angle=0.0, vx=0.0, vy=0.0,
+                bbox=(155, 115, 10, 10), n=60)
+    tr = Track(id=1, kf=cv2.KalmanFilter(4, 2), last_frame=0, last_t=0.0, blob=blob)
+    tr.state.update(strokes=strokes, off=np.zeros(2), n_max=60)
+    dec._maybe_probe(tr, strokes[-1].t_end, [])
+    return dec.probes_opened
+
+
+def test_no_probe_on_strokes_faster_than_a_sender() -> None:
+    # A d = alpha * r_c stroke at 0.32 m/s takes 1 / 9.6 s: at 30 fps and the 1.5 margin a
+    # stroke of 12 px may run 5.8 px per frame (12 px over 9 frames is a sender's pace, over
+    # 2 frames a passer-by's jitter).
+    assert _probes_on_two_cross_strokes(9, MBCDecoderConfig()) == 1
+    assert _probes_on_two_cross_strokes(2, MBCDecoderConfig()) == 0
+    assert _probes_on_two_cross_strokes(2, MBCDecoderConfig(probe_speed_margin=0.0)) == 1
 
 
 def test_closing_cross_from_its_last_strokes() -> None:
@@ -170,6 +200,47 @@ def test_a_short_inward_stroke_is_not_the_lead_out() -> None:
     # The real lead-out: from the circle to the cross's top tip (0, -d).
     dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.0, -D]), 20), events)
     assert lock.phase == "closing" and dec.trace()[-1]["kind"] == "lead_out"
+
+
+def _junk_then(dec: MBCDecoder, lock: object) -> list:
+    """One symbol read, then a junk stroke (from the circle 0.45 R inwards)."""
+    r = lock.radius
+    lock.marks.append((np.array([r, 0.0]), lock.unit))
+    events: list = []
+    dec._on_stroke(_line(np.array([r, 0.0]), np.array([0.55 * r, 0.0]), 0), events)
+    assert lock.phase == "symbols" and [x["kind"] for x in dec.trace()] == ["junk"]
+    return events
+
+
+@pytest.mark.parametrize("watch", [True, False])
+def test_a_closing_cross_after_a_misread_lead_out_closes(watch: bool) -> None:
+    # At 5 m the lead-out read as junk and the closing cross's strokes as seven 1-LVU
+    # symbols (M06, 2 lanes): the session never closed.
+    dec, lock = _locked("symbols")
+    dec.cfg = replace(dec.cfg, closing_watch=watch)
+    events = _junk_then(dec, lock)
+    p = np.array([0.0, -D])
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS):
+        q = p + D * np.array([ux, uy])
+        dec._on_stroke(_line(p, q, 20 + 14 * k), events)
+        p = q
+        if dec._lock is None:
+            break
+    if watch:
+        assert [type(e) for e in events] == [Toggle] and not events[0].info["opens"]
+        assert dec._lock is None
+        assert [x["kind"] for x in dec.trace()] == ["junk"] + ["cross"] * 7
+    else:  # read one by one, the cross's strokes are junk: the session is dropped
+        assert Toggle not in [type(e) for e in events] and dec._lock is None
+
+
+def test_an_arc_after_junk_is_read_at_once() -> None:
+    dec, lock = _locked("symbols")
+    events = _junk_then(dec, lock)
+    r, unit = lock.radius, lock.unit
+    dec._on_stroke(_arc(np.zeros(2), r, 0.0, 2 * unit / r, 20), events)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == [2]
+    assert lock.watch is None and dec._lock is lock
 
 
 def test_no_lead_out_before_the_first_symbol() -> None:
@@ -671,8 +742,11 @@ def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_rea
     opening, closing = truth.toggles[0], truth.toggles[-1]
     frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
     # Measured by the blob's flow alone (the tool's corners see the opening cross whole).
+    # (And without the later checks that find the tool here too: the leader, the probes'
+    # speed limit.)
     blind = [e for _, e in _decode_all(frames, follower_ratio=0.0, lookback_lead_in=False,
-                                       tool_track="off")]
+                                       tool_track="off", leader_check=False,
+                                       probe_speed_margin=0.0)]
     opens = [e for e in blind if isinstance(e, Toggle) and e.info.get("opens")]
     assert opens and opens[0].info["d_px"] < 0.4 * d_true, "pick a scene read on the elbow"
     assert not [e for e in blind if isinstance(e, Symbol)]

@@ -1,0 +1,168 @@
+"""The cross's leader: the part of the view that traced a cross in step with a found one, larger.
+
+At 1-2 m the arm's elbow follows the tool and traces the same cross, in step, about a
+third to a half of its size. When a passer-by breaks the tool's search track, the elbow's
+cross may be the only one found, and a session on it reads the elbow (bench, two lanes:
+6-8 of the 26 sessions at 1 m opened on a cross 0.25-0.57 of the true size, most of them
+lost). The strokes of the found cross tell *when* each stroke ran; the displacement over
+each stroke, measured everywhere in the frame, tells *what* traced it and how far:
+
+- each stroke's flow is computed between its first and last frame, forwards for the
+  strokes that start at the cross's centre (2, 4, 6) and backwards for those that end there
+  (1, 3, 5, 7), so every map is sampled where the sender is at the centre;
+- projected on the stroke's direction, it reads the stroke's length at every pixel: about
+  d on the tool, d times the follower ratio on the elbow, near zero on the still background;
+- the per-pixel median over the strokes keeps what moved along *all* of them: a passer-by
+  walking one way reads +v on the strokes that point its way, -v on the opposite ones
+  and nothing on the others.
+
+Pure numpy/OpenCV on frames the caller hands in (the decoder's buffer): no I/O.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .toggle import CROSS_DIRECTIONS, CrossFit
+
+#: Flow between two prepared frames: ``(a, b) -> float32 (H, W, 2)`` flow ``a -> b``.
+FlowFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: A prepared frame (working scale) by its index, None if it is not at hand.
+#: The part of a leader's region that is the sender: pixels reading this fraction of its
+#: stroke length or more (the blobs' ``peak_fraction``).
+PEAK_FRACTION = 0.8
+
+FrameFn = Callable[[int], "np.ndarray | None"]
+
+
+@dataclass(frozen=True)
+class Leader:
+    """Where the leader was at the cross's centre (full-resolution px) and its stroke length."""
+
+    centre: tuple[float, float]
+    d: float
+    #: The found cross's reading in the same map (its stroke length measured the same way).
+    own: float
+    #: Its pixels (at the working scale) reading ``PEAK_FRACTION`` of its stroke length.
+    pixels: int
+
+
+def stroke_numbers(fit: CrossFit) -> tuple[int, ...]:
+    """The cross stroke (1-7) each of ``fit``'s strokes is."""
+    if fit.numbers:
+        return tuple(fit.numbers)
+    n = len(fit.strokes)
+    return tuple(range(8 - n, 8))
+
+
+def stroke_spans(fit: CrossFit, pad: int = 2) -> list[tuple[int, int, int]]:
+    """(number, first frame, last frame) of each of ``fit``'s strokes, widened to the middle
+    of the gap to its neighbours (``pad`` frames where it has none): the shift detector ends
+    a stroke where the sender slows down, before the corner it stops at."""
+    numbers = stroke_numbers(fit)
+    strokes = fit.strokes
+    out = []
+    for i, (number, st) in enumerate(zip(numbers, strokes, strict=True)):
+        a, b = st.frame_start - pad, st.frame_end + pad
+        if i > 0 and numbers[i - 1] == number - 1:
+            a = st.frame_start - max(0, st.frame_start - strokes[i - 1].frame_end) // 2
+        if i + 1 < len(strokes) and numbers[i + 1] == number + 1:
+            b = st.frame_end + max(0, strokes[i + 1].frame_start - st.frame_end) // 2
+        out.append((number, a, b))
+    return out
+
+
+def stroke_lengths(fit: CrossFit, frame: FrameFn, flow: FlowFn, scale: float
+                   ) -> np.ndarray | None:
+    """Per pixel of the prepared frames (working scale), the median over ``fit``'s strokes
+    of the displacement along each stroke's direction, in full-resolution px; None when
+    fewer than four strokes have both their frames or they do not include a left and a
+    right stroke (without both, a passer-by's steady walk would pass)."""
+    maps = []
+    dirs = set()
+    for number, a_i, b_i in stroke_spans(fit):
+        a, b = frame(a_i), frame(b_i)
+        if a is None or b is None:
+            continue
+        ux, uy = CROSS_DIRECTIONS[number - 1]
+        if number % 2:  # ends at the centre: measured backwards, from the centre
+            f = flow(b, a)
+            ux, uy = -ux, -uy
+        else:
+            f = flow(a, b)
+        maps.append(f[..., 0] * float(ux) + f[..., 1] * float(uy))
+        dirs.add((float(ux), float(uy)))
+    if len(maps) < 4 or not {(-1.0, 0.0), (1.0, 0.0)} <= dirs:
+        return None
+    return np.median(np.stack(maps), axis=0) / scale
+
+
+def reading_at(lengths: np.ndarray, centre: tuple[float, float], radius: float,
+               scale: float) -> float:
+    """The 90th percentile of ``lengths`` within ``radius`` full-resolution px of ``centre``."""
+    h, w = lengths.shape
+    cx, cy = (centre[0] + 0.5) * scale - 0.5, (centre[1] + 0.5) * scale - 0.5
+    r = max(1.5, radius * scale)
+    x0, x1 = max(0, int(cx - r)), min(w, int(cx + r) + 2)
+    y0, y1 = max(0, int(cy - r)), min(h, int(cy + r) + 2)
+    if x0 >= x1 or y0 >= y1:
+        return 0.0
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    disc = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
+    v = lengths[y0:y1, x0:x1][disc]
+    return float(np.percentile(v, 90)) if v.size else 0.0
+
+
+def find_leader(lengths: np.ndarray, own: float, ratio: float, scale: float,
+                min_pixels: int = 4) -> Leader | None:
+    """The region of ``lengths`` (see :func:`stroke_lengths`) that traced the cross at least
+    ``ratio`` times larger than ``own`` (the found cross's reading in the same map,
+    full-resolution px), the largest such; None if there is none.
+
+    A region is the pixels reading at least half of ``ratio * own``; its stroke length is
+    its pixels' 90th percentile (the tool's fastest part, as the blobs measure it); its
+    centre and size are those of its pixels reading ``PEAK_FRACTION`` of that or more.
+    """
+    floor = 0.5 * ratio * own
+    mask = (lengths >= floor).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    best: Leader | None = None
+    for k in range(1, n):
+        if stats[k, cv2.CC_STAT_AREA] < min_pixels:
+            continue
+        x, y, bw, bh = stats[k, :4].tolist()
+        yy, xx = np.nonzero(labels[y:y + bh, x:x + bw] == k)
+        v = lengths[y:y + bh, x:x + bw][yy, xx]
+        length = float(np.percentile(v, 90))
+        if length < ratio * own or (best is not None and length <= best.d):
+            continue
+        # Its fastest part is the tool (the region takes in the forearm that follows it).
+        top = v >= PEAK_FRACTION * length
+        v, xx, yy = v[top], xx[top] + x, yy[top] + y
+        wt = v / float(v.sum())
+        best = Leader(centre=(float((xx * wt).sum() + 0.5) / scale - 0.5,
+                              float((yy * wt).sum() + 0.5) / scale - 0.5),
+                      d=length, own=own, pixels=int(len(v)))
+    return best
+
+
+def leader_of(fit: CrossFit, centre: tuple[float, float], frame: FrameFn, flow: FlowFn,
+              scale: float, ratio: float, min_pixels: int = 4) -> Leader | None:
+    """The part of the view that traced ``fit``'s cross (centred at ``centre``, full-resolution
+    px) in step with it, ``ratio`` times larger or more (see the module's docstring); None
+    when nothing did or it cannot be told."""
+    if not math.isfinite(fit.d) or fit.d <= 0:
+        return None
+    lengths = stroke_lengths(fit, frame, flow, scale)
+    if lengths is None:
+        return None
+    own = reading_at(lengths, centre, 0.5 * fit.d, scale)
+    # A cross read less than a pixel in the map (a distant one): nothing to compare.
+    if own * scale < 1.0:
+        return None
+    return find_leader(lengths, own, ratio, scale, min_pixels)
