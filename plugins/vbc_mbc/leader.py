@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .gate import clipped_noise
 from .toggle import CROSS_DIRECTIONS, CrossFit
 
 #: Flow between two prepared frames: ``(a, b) -> float32 (H, W, 2)`` flow ``a -> b``.
@@ -77,29 +78,59 @@ def stroke_spans(fit: CrossFit, pad: int = 2) -> list[tuple[int, int, int]]:
     return out
 
 
+def changed_box(pairs: list[tuple[np.ndarray, np.ndarray]], pad: int = 16, k: float = 4.0
+                ) -> tuple[int, int, int, int] | None:
+    """The padded bounding box (x0, y0, x1, y1) of the pixels that changed by more than ``k``
+    noise sigmas (of a frame difference, smoothed) between the frames of any pair; None if
+    none did. Outside it nothing moved: the flow is not worth computing there."""
+    box = None
+    for a, b in pairs:
+        sigma = clipped_noise(a, b)
+        diff = cv2.GaussianBlur(cv2.absdiff(a, b).astype(np.float32), (0, 0), 1.0)
+        x, y, w, h = cv2.boundingRect((diff > k * sigma).view(np.uint8))
+        if w == 0 or h == 0:
+            continue
+        box = (x, y, x + w, y + h) if box is None else (
+            min(box[0], x), min(box[1], y), max(box[2], x + w), max(box[3], y + h))
+    if box is None:
+        return None
+    hh, ww = pairs[0][0].shape[:2]
+    return (max(0, box[0] - pad), max(0, box[1] - pad), min(ww, box[2] + pad),
+            min(hh, box[3] + pad))
+
+
 def stroke_lengths(fit: CrossFit, frame: FrameFn, flow: FlowFn, scale: float
                    ) -> np.ndarray | None:
     """Per pixel of the prepared frames (working scale), the median over ``fit``'s strokes
-    of the displacement along each stroke's direction, in full-resolution px; None when
-    fewer than four strokes have both their frames or they do not include a left and a
-    right stroke (without both, a passer-by's steady walk would pass)."""
-    maps = []
-    dirs = set()
+    of the displacement along each stroke's direction, in full-resolution px (0 where
+    nothing changed over any stroke); None when fewer than four strokes have both their
+    frames or they do not include a left and a right stroke (without both, a passer-by's
+    steady walk would pass)."""
+    pairs, units = [], []
     for number, a_i, b_i in stroke_spans(fit):
         a, b = frame(a_i), frame(b_i)
         if a is None or b is None:
             continue
         ux, uy = CROSS_DIRECTIONS[number - 1]
         if number % 2:  # ends at the centre: measured backwards, from the centre
-            f = flow(b, a)
-            ux, uy = -ux, -uy
+            pairs.append((b, a))
+            units.append((-float(ux), -float(uy)))
         else:
-            f = flow(a, b)
-        maps.append(f[..., 0] * float(ux) + f[..., 1] * float(uy))
-        dirs.add((float(ux), float(uy)))
-    if len(maps) < 4 or not {(-1.0, 0.0), (1.0, 0.0)} <= dirs:
+            pairs.append((a, b))
+            units.append((float(ux), float(uy)))
+    if len(pairs) < 4 or not {(-1.0, 0.0), (1.0, 0.0)} <= set(units):
         return None
-    return np.median(np.stack(maps), axis=0) / scale
+    out = np.zeros(pairs[0][0].shape[:2], np.float32)
+    box = changed_box(pairs)
+    if box is None:
+        return out
+    x0, y0, x1, y1 = box
+    maps = []
+    for (a, b), (ux, uy) in zip(pairs, units, strict=True):
+        f = flow(np.ascontiguousarray(a[y0:y1, x0:x1]), np.ascontiguousarray(b[y0:y1, x0:x1]))
+        maps.append(f[..., 0] * ux + f[..., 1] * uy)
+    out[y0:y1, x0:x1] = np.median(np.stack(maps), axis=0) / scale
+    return out
 
 
 def reading_at(lengths: np.ndarray, centre: tuple[float, float], radius: float,
