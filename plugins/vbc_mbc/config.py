@@ -136,6 +136,13 @@ class MBCDecoderConfig:
     #: How much larger than the found cross its leader must read, both measured the same
     #: way (the simulated elbow traces 0.35-0.57 of the tool's cross).
     leader_ratio: float = 1.4
+    #: When the leader's own window sees no cross (the passer-by spoils it there too), open
+    #: a tentative session on the leader map's reading (``d_source: "leader"``). Off: on
+    #: the two-lane bench clips it read the same messages (3 more exactly, 1 fewer) and lost
+    #: a session at 3 m whose probe was right to a "leader" 1.3x larger (session 19).
+    leader_from_map: bool = False
+    #: ...only if every stroke but one moved the leader at least this fraction of its d.
+    leader_map_steady: float = 0.5
     #: A probe that saw a cross waits this many frames for a larger one (the elbow's cross
     #: at 1 m ends a frame or two before the tool's); less than the dwell before the lead-in.
     probe_wait_frames: int = 3

@@ -27,7 +27,7 @@ from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
-from .leader import leader_of
+from .leader import leader_of, stroke_numbers
 from .ofc import Blob, BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
 from .shifts import (
     ShiftDetector,
@@ -175,6 +175,8 @@ class _Probe:
     #: Whether it saw the cross in the buffered frames (opened after the cross ended): the
     #: session then catches up on the frames after ``ready_index``.
     in_buffer: bool = False
+    #: The Toggle's ``d_source``: "probe", or "leader" for a cross read off the leader map.
+    source: str = "probe"
 
 
 @dataclass
@@ -1116,12 +1118,12 @@ class MBCDecoder:
         assert fit is not None
         lock = probe.lock
         if not probe.in_buffer:
-            self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe", t,
-                         index, events)
+            self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, probe.source,
+                         t, index, events)
             return
         after = [f for f in self._buffer if f[0] > probe.ready_index]
         before = [f for f in self._buffer if f[0] <= probe.ready_index]
-        self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, "probe",
+        self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, probe.source,
                      fit.t_end, fit.frame_end, events, prime=before)
         log.info("session opened on a cross in the buffer: catching up on %d frames",
                  len(after))
@@ -1187,10 +1189,26 @@ class MBCDecoder:
                              centre[0], centre[1], new.ready.d)
                     return new
                 new.ready = None
-        log.info("probe on track %d's cross (d %.1f px) may follow a larger one at (%.0f, %.0f)"
-                 " (d %.1f px), whose window saw no cross", probe.track_id, fit.d,
-                 centre[0], centre[1], leader.d)
-        return None
+        if not c.leader_from_map or leader.steady < c.leader_map_steady:
+            log.info("probe on track %d's cross (d %.1f px) may follow a larger one at "
+                     "(%.0f, %.0f) (d %.1f px, steady %.2f), whose window saw no cross",
+                     probe.track_id, fit.d, centre[0], centre[1], leader.d, leader.steady)
+            return None
+        # The passer-by that broke the tool's search track spoils its window's cross too;
+        # the map read the tool's d in step with the found cross: open on that, tentatively
+        # (as a partial cross: held until two symbols on its circle confirm it).
+        log.info("probe on track %d's cross (d %.1f px) follows a larger one at (%.0f, %.0f) "
+                 "(d %.1f px), whose window saw no cross: a tentative session on the map's "
+                 "reading", probe.track_id, fit.d, centre[0], centre[1], leader.d)
+        lock = self._make_lock(probe.track_id, centre, leader.d, size, probe.min_n_full)
+        lock.pos = np.zeros(2)  # at the cross's centre when it ends
+        on_map = _Probe(lock=lock, track_id=probe.track_id, size=size,
+                        min_n_full=probe.min_n_full, t_expire=probe.t_expire, source="leader")
+        on_map.ready = replace(fit, centre=(0.0, 0.0), d=leader.d,
+                               numbers=stroke_numbers(fit))
+        on_map.ready_index = fit.frame_end
+        on_map.in_buffer = fit.frame_end < last
+        return on_map
 
     def _catch_up(self, frames: list[tuple[int, float, np.ndarray]],
                   events: list[LVUEvent]) -> None:

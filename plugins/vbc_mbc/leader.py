@@ -51,6 +51,9 @@ class Leader:
     own: float
     #: Its pixels (at the working scale) reading ``PEAK_FRACTION`` of its stroke length.
     pixels: int
+    #: What all its strokes but one moved it, over ``d``: near 1 for a sender drawing the
+    #: cross, low for noise or a passer-by whose median happened to pass.
+    steady: float = 1.0
 
 
 def stroke_numbers(fit: CrossFit) -> tuple[int, ...]:
@@ -100,10 +103,11 @@ def changed_box(pairs: list[tuple[np.ndarray, np.ndarray]], pad: int = 16, k: fl
 
 
 def stroke_lengths(fit: CrossFit, frame: FrameFn, flow: FlowFn, scale: float
-                   ) -> np.ndarray | None:
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
     """Per pixel of the prepared frames (working scale), the median over ``fit``'s strokes
     of the displacement along each stroke's direction, in full-resolution px (0 where
-    nothing changed over any stroke); None when fewer than four strokes have both their
+    nothing changed over any stroke), and the second smallest of them (what every stroke
+    but one moved it at least); None when fewer than four strokes have both their
     frames or they do not include a left and a right stroke (without both, a passer-by's
     steady walk would pass)."""
     pairs, units = [], []
@@ -121,16 +125,19 @@ def stroke_lengths(fit: CrossFit, frame: FrameFn, flow: FlowFn, scale: float
     if len(pairs) < 4 or not {(-1.0, 0.0), (1.0, 0.0)} <= set(units):
         return None
     out = np.zeros(pairs[0][0].shape[:2], np.float32)
+    low = np.zeros_like(out)
     box = changed_box(pairs)
     if box is None:
-        return out
+        return out, low
     x0, y0, x1, y1 = box
     maps = []
     for (a, b), (ux, uy) in zip(pairs, units, strict=True):
         f = flow(np.ascontiguousarray(a[y0:y1, x0:x1]), np.ascontiguousarray(b[y0:y1, x0:x1]))
         maps.append(f[..., 0] * ux + f[..., 1] * uy)
-    out[y0:y1, x0:x1] = np.median(np.stack(maps), axis=0) / scale
-    return out
+    stack = np.stack(maps)
+    out[y0:y1, x0:x1] = np.median(stack, axis=0) / scale
+    low[y0:y1, x0:x1] = np.partition(stack, 1, axis=0)[1] / scale
+    return out, low
 
 
 def reading_at(lengths: np.ndarray, centre: tuple[float, float], radius: float,
@@ -150,14 +157,16 @@ def reading_at(lengths: np.ndarray, centre: tuple[float, float], radius: float,
 
 
 def find_leader(lengths: np.ndarray, own: float, ratio: float, scale: float,
-                min_pixels: int = 4) -> Leader | None:
+                min_pixels: int = 4, low: np.ndarray | None = None) -> Leader | None:
     """The region of ``lengths`` (see :func:`stroke_lengths`) that traced the cross at least
     ``ratio`` times larger than ``own`` (the found cross's reading in the same map,
     full-resolution px), the largest such; None if there is none.
 
     A region is the pixels reading at least half of ``ratio * own``; its stroke length is
     its pixels' 90th percentile (the tool's fastest part, as the blobs measure it); its
-    centre and size are those of its pixels reading ``PEAK_FRACTION`` of that or more.
+    centre and size are those of its pixels reading ``PEAK_FRACTION`` of that or more, its
+    ``steady`` the median over them of ``low`` (:func:`stroke_lengths`' second smallest)
+    over its length.
     """
     floor = 0.5 * ratio * own
     mask = (lengths >= floor).astype(np.uint8)
@@ -176,9 +185,10 @@ def find_leader(lengths: np.ndarray, own: float, ratio: float, scale: float,
         top = v >= PEAK_FRACTION * length
         v, xx, yy = v[top], xx[top] + x, yy[top] + y
         wt = v / float(v.sum())
+        steady = float(np.median(low[yy, xx])) / length if low is not None else 1.0
         best = Leader(centre=(float((xx * wt).sum() + 0.5) / scale - 0.5,
                               float((yy * wt).sum() + 0.5) / scale - 0.5),
-                      d=length, own=own, pixels=int(len(v)))
+                      d=length, own=own, pixels=int(len(v)), steady=steady)
     return best
 
 
@@ -189,11 +199,12 @@ def leader_of(fit: CrossFit, centre: tuple[float, float], frame: FrameFn, flow: 
     when nothing did or it cannot be told."""
     if not math.isfinite(fit.d) or fit.d <= 0:
         return None
-    lengths = stroke_lengths(fit, frame, flow, scale)
-    if lengths is None:
+    maps = stroke_lengths(fit, frame, flow, scale)
+    if maps is None:
         return None
+    lengths, low = maps
     own = reading_at(lengths, centre, 0.5 * fit.d, scale)
     # A cross read less than a pixel in the map (a distant one): nothing to compare.
     if own * scale < 1.0:
         return None
-    return find_leader(lengths, own, ratio, scale, min_pixels)
+    return find_leader(lengths, own, ratio, scale, min_pixels, low)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
+from vbc_mbc.config import MBCDecoderConfig
+from vbc_mbc.decoder import MBCDecoder, _Probe
 from vbc_mbc.flow import FlowEngine
 from vbc_mbc.leader import leader_of, stroke_spans
 from vbc_mbc.shifts import Stroke
@@ -64,6 +67,7 @@ def test_the_elbow_cross_leads_to_the_tool(passer: bool) -> None:
     assert leader.centre == pytest.approx((200.0, 120.0), abs=3.0)
     assert leader.d == pytest.approx(12.0, rel=0.25)
     assert leader.own == pytest.approx(5.0, rel=0.3)
+    assert leader.steady > 0.7  # every stroke moved it about d
 
 
 def test_the_tool_cross_has_no_leader() -> None:
@@ -92,3 +96,30 @@ def test_spans_reach_the_middle_of_the_gaps() -> None:
     gap = shrunk[1][0] - shrunk[0][1]
     assert out[0][2] == shrunk[0][1] + gap // 2 and out[1][1] == shrunk[1][0] - gap // 2
     assert out[0][1] == shrunk[0][0] - 2 and out[-1][2] == shrunk[-1][1] + 2
+
+
+@pytest.mark.parametrize("from_map", [True, False])
+def test_a_leader_whose_window_sees_no_cross_opens_tentatively_on_the_map(
+        monkeypatch: pytest.MonkeyPatch, from_map: bool) -> None:
+    # The decoder's side: full-resolution frames (the scene at 2x), the elbow's probe ready.
+    frames, spans = _scene(passer=True)
+    big = [cv2.resize(f, None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR) for f in frames]
+    dec = MBCDecoder(MBCDecoderConfig(leader_from_map=from_map))
+    dec._shape = (480, 640)
+    dec._buffer.extend((i, i / 30, g) for i, g in enumerate(big))
+    lock = dec._make_lock(1, np.array([180.0, 300.0]), 10.0, 6.0)
+    probe = _Probe(lock=lock, track_id=1, size=6.0, min_n_full=0.0, t_expire=99.0)
+    probe.ready = _fit(spans, 10.0)
+    probe.ready_index = len(big) - 1
+    # A passer-by spoils the tool's cross in its own window too: it sees no stroke.
+    monkeypatch.setattr(dec, "_window_step", lambda *a, **k: (np.zeros(2), None))
+    got = dec._leader_probe(probe)
+    if not from_map:
+        assert got is None
+        return
+    assert got is not None and got.source == "leader"
+    assert got.lock.centre == pytest.approx((400.0, 240.0), abs=8.0)  # R is 36 px
+    assert got.ready is not None and got.ready.partial  # a tentative session
+    assert got.ready.d == pytest.approx(24.0, rel=0.25)
+    # It opens where the cross ended and catches up on the buffered frames after it.
+    assert got.in_buffer and got.ready_index == spans[-1][1] < len(big) - 1
