@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -517,10 +518,7 @@ class MBCDecoder:
         self._search_tick += 1
         if step > 1 and self._search_tick % step:
             return
-        small = grey if s == 1.0 else cv2.resize(grey, None, fx=s, fy=s,
-                                                 interpolation=cv2.INTER_AREA)
-        if c.pre_blur > 0:
-            small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
+        small = self._prepared(grey, s)
         prev, self._prev_small = self._prev_small, small
         prev_index, self._prev_search_index = self._prev_search_index, index
         gate = self._search_gate.update(small)
@@ -1010,22 +1008,34 @@ class MBCDecoder:
         self.probes_opened += 1
         log.debug("probe on track %d at (%.0f, %.0f), strokes %d-%d of a cross", tr.id,
                   centre[0], centre[1], j + 1, j + k)
-        t_first = last[0].t_start - 1.5 * j * per_stroke - 0.5
-        x0, y0, x1, y1 = lock.box
         # A track often looks like the cross's last strokes only on the sender's first
         # arcs (1-LVU arcs back and forth run right, left), after the cross: so the cross
         # is looked for after every replayed stroke, and a session opened on it catches
         # up on the frames after it (see _commit_probe).
-        for fi, ft, g in self._buffer:
-            if ft >= t_first:
-                stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
-                if stroke is not None:
-                    probe.strokes += split_corner(stroke, self._shift_params.rho_step)
-                    self._check_probe(probe, fi)
-                    if probe.ready is not None:
-                        probe.in_buffer = fi < self._buffer[-1][0]
-                        break
+        self._replay_probe(probe, last[0].t_start - 1.5 * j * per_stroke - 0.5)
         self._probes.append(probe)
+
+    def _replay_probe(self, probe: _Probe, t_first: float,
+                      accept: Callable[[CrossFit], bool] | None = None) -> bool:
+        """Measure ``probe``'s window over the buffered frames from ``t_first`` on, until it
+        sees a cross (one ``accept`` takes, if given); whether it did. It then stays at the
+        frame it saw it (``in_buffer`` if later frames are buffered)."""
+        lock = probe.lock
+        x0, y0, x1, y1 = lock.box
+        for fi, ft, g in self._buffer:
+            if ft < t_first:
+                continue
+            stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
+            if stroke is None:
+                continue
+            probe.strokes += split_corner(stroke, self._shift_params.rho_step)
+            self._check_probe(probe, fi)
+            if probe.ready is not None:
+                if accept is None or accept(probe.ready):
+                    probe.in_buffer = fi < self._buffer[-1][0]
+                    return True
+                probe.ready = None
+        return False
 
     def _step_probes(self, grey: np.ndarray, t: float, index: int,
                      events: list[LVUEvent]) -> None:
@@ -1150,11 +1160,7 @@ class MBCDecoder:
                 g = by_index.get(i)
                 if g is None:
                     return None
-                small = g if s == 1.0 else cv2.resize(g, None, fx=s, fy=s,
-                                                      interpolation=cv2.INTER_AREA)
-                if c.pre_blur > 0:
-                    small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
-                prepared[i] = small
+                prepared[i] = self._prepared(g, s)
             return prepared[i]
 
         own_centre = probe.lock.centre + np.array(fit.centre)
@@ -1169,26 +1175,14 @@ class MBCDecoder:
         lock.pos = np.array([0.0, -leader.d])
         new = _Probe(lock=lock, track_id=probe.track_id, size=size,
                      min_n_full=probe.min_n_full, t_expire=probe.t_expire)
-        x0, y0, x1, y1 = lock.box
-        t_first = fit.t_start - 0.5
-        last = self._buffer[-1][0]
-        for fi, ft, g in self._buffer:
-            if ft < t_first:
-                continue
-            stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
-            if stroke is None:
-                continue
-            new.strokes += split_corner(stroke, self._shift_params.rho_step)
-            self._check_probe(new, fi)
-            if new.ready is not None:
-                # Its window's cross, larger than the found one (the map reads both short).
-                if new.ready.d >= max(1.25 * fit.d, 0.7 * leader.d):
-                    new.in_buffer = fi < last
-                    log.info("probe on track %d's cross (d %.1f px) follows a larger one at "
-                             "(%.0f, %.0f) (d %.1f px): opening there", probe.track_id, fit.d,
-                             centre[0], centre[1], new.ready.d)
-                    return new
-                new.ready = None
+        # Its window's cross, larger than the found one (the map reads both short).
+        floor = max(1.25 * fit.d, 0.7 * leader.d)
+        if self._replay_probe(new, fit.t_start - 0.5, lambda f: f.d >= floor):
+            assert new.ready is not None
+            log.info("probe on track %d's cross (d %.1f px) follows a larger one at "
+                     "(%.0f, %.0f) (d %.1f px): opening there", probe.track_id, fit.d,
+                     centre[0], centre[1], new.ready.d)
+            return new
         if not c.leader_from_map or leader.steady < c.leader_map_steady:
             log.info("probe on track %d's cross (d %.1f px) may follow a larger one at "
                      "(%.0f, %.0f) (d %.1f px, steady %.2f), whose window saw no cross",
@@ -1207,7 +1201,7 @@ class MBCDecoder:
         on_map.ready = replace(fit, centre=(0.0, 0.0), d=leader.d,
                                numbers=stroke_numbers(fit))
         on_map.ready_index = fit.frame_end
-        on_map.in_buffer = fit.frame_end < last
+        on_map.in_buffer = fit.frame_end < self._buffer[-1][0]
         return on_map
 
     def _catch_up(self, frames: list[tuple[int, float, np.ndarray]],
@@ -1260,13 +1254,16 @@ class MBCDecoder:
         if len(self._buffer) <= c.gate_lag:
             return 1.0
         a, b = self._buffer[-1][2], self._buffer[-1 - c.gate_lag][2]
-        if scale < 1.0:
-            a = cv2.resize(a, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-            b = cv2.resize(b, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-        if c.pre_blur > 0:
-            a = cv2.GaussianBlur(a, (0, 0), c.pre_blur)
-            b = cv2.GaussianBlur(b, (0, 0), c.pre_blur)
-        return estimate_noise(a, b)
+        return estimate_noise(self._prepared(a, scale), self._prepared(b, scale))
+
+    def _prepared(self, grey: np.ndarray, scale: float) -> np.ndarray:
+        """``grey`` as the flow sees it: downscaled by ``scale`` (INTER_AREA, below 1) and
+        blurred by ``pre_blur``."""
+        out = grey if scale >= 1.0 else cv2.resize(grey, None, fx=scale, fy=scale,
+                                                   interpolation=cv2.INTER_AREA)
+        if self.cfg.pre_blur > 0:
+            out = cv2.GaussianBlur(out, (0, 0), self.cfg.pre_blur)
+        return out
 
     def _make_lock(self, track_id: int, centre: np.ndarray, d: float, size: float,
                    min_n_full: float = 0.0, slack: float = 0.0) -> _Lock:
@@ -1608,8 +1605,7 @@ class MBCDecoder:
             self._close(lock, fit, s, events)
             return
         if not self._cross_prefix(lock, pieces):
-            events.extend(lock.watch_events)
-            lock.watch, lock.watch_events = None, []
+            self._flush_watch(events)
             if lock.junk > self.cfg.max_junk:  # junk read while watching (see _junk)
                 events.append(SignalLost("lock released: stroke is neither an arc nor the "
                                          "lead-out", t=s.t_end, frame=s.frame_end,

@@ -49,11 +49,9 @@ class Leader:
     d: float
     #: The found cross's reading in the same map (its stroke length measured the same way).
     own: float
-    #: Its pixels (at the working scale) reading ``PEAK_FRACTION`` of its stroke length.
-    pixels: int
     #: What all its strokes but one moved it, over ``d``: near 1 for a sender drawing the
     #: cross, low for noise or a passer-by whose median happened to pass.
-    steady: float = 1.0
+    steady: float
 
 
 def stroke_numbers(fit: CrossFit) -> tuple[int, ...]:
@@ -156,15 +154,15 @@ def reading_at(lengths: np.ndarray, centre: tuple[float, float], radius: float,
     return float(np.percentile(v, 90)) if v.size else 0.0
 
 
-def find_leader(lengths: np.ndarray, own: float, ratio: float, scale: float,
-                min_pixels: int = 4, low: np.ndarray | None = None) -> Leader | None:
-    """The region of ``lengths`` (see :func:`stroke_lengths`) that traced the cross at least
-    ``ratio`` times larger than ``own`` (the found cross's reading in the same map,
-    full-resolution px), the largest such; None if there is none.
+def find_leader(lengths: np.ndarray, low: np.ndarray, own: float, ratio: float, scale: float,
+                min_pixels: int = 4) -> Leader | None:
+    """The region of ``lengths`` (with ``low``: see :func:`stroke_lengths`) that traced the
+    cross at least ``ratio`` times larger than ``own`` (the found cross's reading in the
+    same map, full-resolution px), the largest such; None if there is none.
 
     A region is the pixels reading at least half of ``ratio * own``; its stroke length is
     its pixels' 90th percentile (the tool's fastest part, as the blobs measure it); its
-    centre and size are those of its pixels reading ``PEAK_FRACTION`` of that or more, its
+    centre is that of its pixels reading ``PEAK_FRACTION`` of that or more, its
     ``steady`` the median over them of ``low`` (:func:`stroke_lengths`' second smallest)
     over its length.
     """
@@ -185,10 +183,10 @@ def find_leader(lengths: np.ndarray, own: float, ratio: float, scale: float,
         top = v >= PEAK_FRACTION * length
         v, xx, yy = v[top], xx[top] + x, yy[top] + y
         wt = v / float(v.sum())
-        steady = float(np.median(low[yy, xx])) / length if low is not None else 1.0
+        steady = float(np.median(low[yy, xx])) / length
         best = Leader(centre=(float((xx * wt).sum() + 0.5) / scale - 0.5,
                               float((yy * wt).sum() + 0.5) / scale - 0.5),
-                      d=length, own=own, pixels=int(len(v)), steady=steady)
+                      d=length, own=own, steady=steady)
     return best
 
 
@@ -207,4 +205,4 @@ def leader_of(fit: CrossFit, centre: tuple[float, float], frame: FrameFn, flow: 
     # A cross read less than a pixel in the map (a distant one): nothing to compare.
     if own * scale < 1.0:
         return None
-    return find_leader(lengths, own, ratio, scale, min_pixels, low)
+    return find_leader(lengths, low, own, ratio, scale, min_pixels)
