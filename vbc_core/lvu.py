@@ -85,7 +85,34 @@ class SignalLost:
     channel: str = ""
 
 
-LVUEvent = Toggle | Symbol | SignalLost
+@dataclass(frozen=True)
+class Gap:
+    """Inside an open session, a stretch in which the sender moved but no symbol could be
+    read from it (a passer-by hid or spoiled its motion): symbols may be missing there.
+
+    The session goes on (the decoder still watches for the closing ToggleCommunications),
+    but the symbols after a gap can no longer be aligned with the message they belong to,
+    so a receiver must not read them as the start or the rest of a message: a run of
+    1-LVU symbols after a lost one reads as a valid ``Atomic -> Halt``.
+    """
+
+    reason: str
+    t_start: float = 0.0
+    t_end: float = 0.0
+    frame_start: int | None = None
+    frame_end: int | None = None
+    channel: str = ""
+
+    @property
+    def t(self) -> float:
+        return self.t_end
+
+    @property
+    def frame(self) -> int | None:
+        return self.frame_end
+
+
+LVUEvent = Toggle | Symbol | SignalLost | Gap
 
 
 def session(lvus: list[int], channel: str = "") -> list[LVUEvent]:

@@ -1,19 +1,23 @@
 """Cross-checking two channels that carry the same session (the redundant hybrid mode).
 
-Each channel's session (opening Toggle, symbols, closing Toggle or SignalLost) is collected;
+Each channel's session (opening Toggle, symbols and gaps, closing Toggle or SignalLost) is
+collected;
 when both have ended and overlap in time they are compared symbol by symbol. The fused session
 is emitted on channel ``"hybrid"``: every symbol is the reading with the higher joint
 likelihood under both channels' soft information (``confidence``, ``neighbour_likelihood``),
-and the closing Toggle's ``info["cross_check"]`` reports every disagreement.
+and the closing Toggle's ``info["cross_check"]`` reports every disagreement. A channel's
+:class:`~vbc_core.lvu.Gap` (symbols it may have missed) stays in the fused session unless the
+other channel read the same number of symbols without one.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +39,13 @@ class _Session:
     t_end: float | None = None
     frame_end: int | None = None
     lost: str | None = None
+    #: Where this channel may have missed symbols (``Gap`` events, in time order).
+    gaps: list[Gap] = field(default_factory=list)
+
+
+def _on_channel(g: Gap) -> Gap:
+    return Gap(g.reason, t_start=g.t_start, t_end=g.t_end, frame_start=g.frame_start,
+               frame_end=g.frame_end, channel=FUSED)
 
 
 def _likelihood(s: Symbol, k: int) -> float:
@@ -106,6 +117,8 @@ class Fuser:
                 self._open[ch] = None
         elif isinstance(ev, Symbol) and cur is not None:
             cur.symbols.append(ev)
+        elif isinstance(ev, Gap) and cur is not None:
+            cur.gaps.append(ev)
         elif isinstance(ev, SignalLost) and cur is not None:
             cur.t_end, cur.frame_end, cur.lost = ev.t, ev.frame, ev.reason
             self._done[ch].append(cur)
@@ -156,7 +169,8 @@ class Fuser:
         symbols = [Symbol(lvu=x.lvu, raw=x.raw, confidence=x.confidence, t_start=x.t_start,
                           t_end=x.t_end, frame_start=x.frame_start, frame_end=x.frame_end,
                           channel=FUSED) for x in s.symbols]
-        return self._emit(s.t_open, s.frame_open, s.t_end, s.frame_end, symbols, check, s.lost)
+        return self._emit(s.t_open, s.frame_open, s.t_end, s.frame_end, symbols, check, s.lost,
+                          s.gaps)
 
     def _pair(self, a: _Session, b: _Session) -> list[LVUEvent]:
         t_open = min(a.t_open, b.t_open)
@@ -180,6 +194,8 @@ class Fuser:
                 log.info("hybrid: the channels carry different sessions; not fused")
                 return []
             lost = a.lost if (a.lost and b.lost) else None
+            # the same count on both: a channel's gap hid nothing the other did not read
+            gaps = a.gaps + b.gaps if (a.gaps and b.gaps) else []
         else:
             # different lengths: a symbol was lost or split on one channel; take the channel
             # that closed cleanly with the better mean confidence
@@ -189,9 +205,9 @@ class Fuser:
                 log.info("hybrid: sessions of different lengths; not fused")
                 return []
 
-            def quality(s: _Session) -> tuple[int, float]:
+            def quality(s: _Session) -> tuple[int, int, float]:
                 conf = [x.confidence for x in s.symbols] or [0.0]
-                return (0 if s.lost else 1, sum(conf) / len(conf))
+                return (0 if s.lost else 1, 0 if s.gaps else 1, sum(conf) / len(conf))
 
             best = a if quality(a) >= quality(b) else b
             check["chosen"] = best.channel
@@ -199,17 +215,23 @@ class Fuser:
                               t_start=x.t_start, t_end=x.t_end, frame_start=x.frame_start,
                               frame_end=x.frame_end, channel=FUSED) for x in best.symbols]
             lost = best.lost
+            gaps = best.gaps
         if not check["agree"]:
             log.warning("hybrid: channels disagree: mbc %s, lbc %s", check["mbc"], check["lbc"])
         self.checks.append(check)
-        return self._emit(t_open, f_open, t_end, f_end, symbols, check, lost)
+        return self._emit(t_open, f_open, t_end, f_end, symbols, check, lost, gaps)
 
     def _emit(self, t_open: float, f_open: int | None, t_end: float | None,
-              f_end: int | None, symbols: list[Symbol], check: dict, lost: str | None
-              ) -> list[LVUEvent]:
+              f_end: int | None, symbols: list[Symbol], check: dict, lost: str | None,
+              gaps: Sequence[Gap] = ()) -> list[LVUEvent]:
         events: list[LVUEvent] = [Toggle(t=t_open, frame=f_open, channel=FUSED,
                                          info={"opens": True})]
-        events.extend(symbols)
+        pending = sorted(gaps, key=lambda g: g.t_start)
+        for sym in symbols:
+            while pending and pending[0].t_start < sym.t_start:
+                events.append(_on_channel(pending.pop(0)))
+            events.append(sym)
+        events.extend(_on_channel(g) for g in pending)
         if lost:
             events.append(SignalLost(reason=f"both channels lost: {lost}", t=float(t_end or 0.0),
                                      frame=f_end, channel=FUSED))

@@ -128,6 +128,10 @@ class MBCDecoderConfig:
     #: closing cross too, holding their symbols meanwhile (a misread lead-out; see
     #: ``MBCDecoder._on_stroke``).
     closing_watch: bool = True
+    #: A stroke read as an arc that ended inside this fraction of R, having started 0.15 R
+    #: or more further out, may be a misread lead-out: the closing watch starts on it too,
+    #: its symbol held and dropped if the closing cross follows. 0: never.
+    lead_out_watch_radius: float = 0.85
     #: Before a session opens on a probe's cross, look in the buffered frames for a part of
     #: the view that traced it in step, ``leader_ratio`` times larger or more (the tool,
     #: when the probe's cross was the elbow's; see ``vbc_mbc.leader``), and open on that
@@ -273,6 +277,12 @@ class MBCDecoderConfig:
     arc_offset_prior: float = 0.1
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = 2
+    #: A junk stroke among the symbols that lasted as long as an arc of this many LVU (by
+    #: the session's clock; the lead-in's own travel added to one that should have been
+    #: the lead-in) may have carried a symbol: a ``Gap`` is emitted, and the parser reads
+    #: nothing more of the session (a 1-LVU run after a lost symbol reads as a valid
+    #: ``Atomic -> Halt``). 0: never.
+    gap_lvu: float = 1.0
     #: A stroke in a session that fits neither the circle nor the lead-out but runs the
     #: other way round from the arc before it (the sender reverses at every symbol) is an
     #: arc whose path a passer-by spoiled: it is read from its duration alone, with a
@@ -390,6 +400,8 @@ class MBCDecoderConfig:
         if not 0.0 <= self.rescue_confidence <= 1.0:
             raise DecoderConfigError(
                 f"rescue_confidence must be in [0, 1], got {self.rescue_confidence}")
+        if self.gap_lvu < 0:
+            raise DecoderConfigError(f"gap_lvu must be >= 0, got {self.gap_lvu}")
         if self.stop_frames < 1 or self.max_junk < 0:
             raise DecoderConfigError("stop_frames must be >= 1 and max_junk >= 0")
         if self.roi_work_radius != 0 and self.roi_work_radius < 4:

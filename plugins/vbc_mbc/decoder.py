@@ -23,7 +23,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
@@ -220,6 +220,9 @@ class _Lock:
     watch: list[Stroke] | None = None
     watch_events: list[LVUEvent] = field(default_factory=list)
     watch_mark: int = 0
+    #: The stroke read as an arc that started the watch, when it ran inwards like the
+    #: lead-out: if the closing cross follows, it was the lead-out and its symbol goes too.
+    watch_lead_out: Stroke | None = None
     #: The lead-in's pieces so far, when a false stop cut it short of the circle.
     lead_in_part: Stroke | None = None
     #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
@@ -1584,10 +1587,30 @@ class MBCDecoder:
             return
         if lock.watch is None:
             junk = lock.junk
-            self._read_stroke(s, events)
-            if self._lock is lock and lock.phase == "symbols" and lock.junk > junk:
-                lock.watch, lock.watch_events = [], []
+            r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
+            had_marks = bool(lock.marks)
+            read: list[LVUEvent] = []
+            self._read_stroke(s, read)
+            if self._lock is not lock or lock.phase != "symbols":
+                events.extend(read)
+            elif lock.junk > junk:
+                # The junk's gap, if any, waits for the verdict too: a lead-out hides no
+                # symbol.
+                events.extend(e for e in read if not isinstance(e, Gap))
+                lock.watch = []
+                lock.watch_events = [e for e in read if isinstance(e, Gap)]
                 lock.watch_mark = len(self._trace)
+            elif self._like_lead_out(s, r, read, had_marks):
+                # Read as an arc, but it ran inwards like the lead-out (one whose path
+                # drifted, curved by a passer-by's flow): its symbol waits for the verdict.
+                own = [e for e in read if isinstance(e, Symbol)
+                       and e.t_start >= s.t_start - 1e-6]
+                events.extend(e for e in read if e not in own)
+                lock.watch, lock.watch_events = [], own
+                lock.watch_mark = len(self._trace) - 1
+                lock.watch_lead_out = s
+            else:
+                events.extend(read)
             return
         pieces = lock.watch + split_corner(s, self._shift_params.rho_step)
         fit = self._closing_fit(lock, pieces)
@@ -1596,10 +1619,13 @@ class MBCDecoder:
             log.info("the junk stroke before frame %d was the lead-out: %d strokes read as "
                      "%d symbols since are the closing cross", pieces[0].frame_start,
                      len(pieces), dropped)
-            kept = [e for e in lock.watch_events if not isinstance(e, Symbol)]
+            kept = [e for e in lock.watch_events if not isinstance(e, (Symbol, Gap))]
+            lead_out, lock.watch_lead_out = lock.watch_lead_out, None
             lock.watch, lock.watch_events = None, []
             events.extend(kept)
             del self._trace[lock.watch_mark:]  # what the strokes were first read as
+            if lead_out is not None:
+                self._record("lead_out", lead_out)
             for piece in pieces:
                 self._record("cross", piece)
             self._close(lock, fit, s, events)
@@ -1619,7 +1645,20 @@ class MBCDecoder:
         if self._lock is not lock or lock.phase != "symbols":
             # The session ended (too much junk) or left the symbols (a lead-out after all).
             events.extend(lock.watch_events)
-            lock.watch, lock.watch_events = None, []
+            lock.watch, lock.watch_events, lock.watch_lead_out = None, [], None
+
+    def _like_lead_out(self, s: Stroke, r: np.ndarray, read: list[LVUEvent],
+                       had_marks: bool) -> bool:
+        """Whether ``s``, just read as an arc (its radii ``r`` in R before reading; not the
+        session's first, ``had_marks``), ran from the circle inwards like the lead-out: the
+        closing cross may follow."""
+        c = self.cfg
+        if c.lead_out_watch_radius <= 0 or not had_marks:
+            return False
+        if not self._trace or self._trace[-1]["kind"] != "arc":
+            return False
+        return bool(r[-1] < c.lead_out_watch_radius and r[0] - r[-1] >= 0.15
+                    and sum(isinstance(e, Symbol) for e in read) >= 1)
 
     def _cross_prefix(self, lock: _Lock, pieces: list[Stroke]) -> bool:
         """Whether ``pieces`` run like the closing cross's first strokes (its first
@@ -1682,7 +1721,8 @@ class MBCDecoder:
                 return
             lock.phase = "symbols"
             if abs(r1 - 1.0) > tol:
-                self._junk(s, events, "lead-in does not reach the circle")
+                self._junk(s, events, "lead-in does not reach the circle",
+                           travel=lock.radius / lock.unit)
                 return
             k = lead_in_corner(s.points, c.lead_in_min_arc * lock.unit,
                                self._shift_params.rho_step)
@@ -1882,7 +1922,7 @@ class MBCDecoder:
         lock = self._lock
         if lock is not None and lock.watch is not None:
             events.extend(lock.watch_events)
-            lock.watch, lock.watch_events = None, []
+            lock.watch, lock.watch_events, lock.watch_lead_out = None, [], None
 
     def _flush_piece(self, events: list[LVUEvent]) -> None:
         """A held-back short arc that nothing joined is a symbol of its own."""
@@ -1982,14 +2022,26 @@ class MBCDecoder:
         if n > 0:
             lock.pos *= lock.radius / n
 
-    def _junk(self, s: Stroke, events: list[LVUEvent], why: str) -> None:
+    def _junk(self, s: Stroke, events: list[LVUEvent], why: str, travel: float = 0.0
+              ) -> None:
+        """Drop ``s``; if it lasted long enough to have carried a symbol (beyond ``travel``
+        LVU of motion it was expected to be), say so with a :class:`Gap`."""
         lock = self._lock
         assert lock is not None
+        c = self.cfg
         self._flush_piece(events)
         lock.junk += 1
         lock.sense = 0
         self._record("junk", s)
         log.debug("junk stroke at frame %d: %s", s.frame_end, why)
+        seconds = s.t_end - s.t_start
+        if c.gap_lvu > 0 and seconds >= lock.slow_ends + lock.rate * (travel + c.gap_lvu):
+            log.info("junk stroke of %.2f s at frames %d-%d may have carried a symbol: gap",
+                     seconds, s.frame_start, s.frame_end)
+            events.append(Gap(f"{seconds:.1f} s of the sender's motion unread ({why}): "
+                              "symbols may be missing", t_start=s.t_start, t_end=s.t_end,
+                              frame_start=s.frame_start, frame_end=s.frame_end,
+                              channel=CHANNEL))
         # While the strokes after a junk one may be the closing cross, more junk among them
         # waits for the verdict (``_on_stroke``).
         if lock.junk > self.cfg.max_junk and lock.watch is None:

@@ -13,7 +13,7 @@ from vbc_core.grammar import (
     lvus_of,
     parse_session,
 )
-from vbc_core.lvu import SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, SignalLost, Symbol, Toggle
 
 M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
        "Nearest ; Manipulation -> Activate -> HeldS")
@@ -168,6 +168,42 @@ def test_sender_lost_ends_the_session_with_an_error(default_grammar):
     assert err[0].kind == "signal_lost" and err[0].frame == 120
     assert isinstance(events[-1], SessionEnded) and not events[-1].clean
     assert p.expecting is None
+
+
+def test_a_gap_refuses_what_follows_but_keeps_what_was_read(default_grammar):
+    """M08 at 2 m behind a passer-by: its first two symbols hidden, the next three 1-LVU
+    ones read as a valid Atomic -> Halt. After a gap nothing is read until the close."""
+    g = default_grammar
+    m08 = lvus(g, "Manipulation -> Open -> Portal -> Nearest")
+    assert m08[2:5] == lvus(g, "Atomic -> Halt")
+    # Without the gap the rest reads as a message that was never sent.
+    p = Parser(g, channel="mbc")
+    blind = p.feed(Toggle()) + [e for k in m08[2:] for e in p.feed(Symbol(k))]
+    assert [e.text for e in blind if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
+    # With it, a message read before the gap stands; the one it cut and the rest do not.
+    p = Parser(g, channel="mbc")
+    events = p.feed(Toggle(t=0.0, frame=0))
+    for k in lvus(g, "Atomic -> Yes") + m08[:1]:
+        events += p.feed(Symbol(k))
+    events += p.feed(Gap("a passer-by hid the sender", t_start=4.2, t_end=8.2,
+                         frame_start=125, frame_end=246, channel="mbc"))
+    assert p.state.value == "lost" and p.expecting is None
+    for k in m08[2:]:
+        events += p.feed(Symbol(k))
+    events += p.feed(Toggle(t=16.4, frame=492))
+    assert [e.text for e in events if isinstance(e, MessageDecoded)] == ["Atomic -> Yes"]
+    (err,) = [e for e in events if isinstance(e, ParseError)]
+    at = len(lvus(g, "Atomic -> Yes")) + 1
+    assert err.kind == "symbols_missing" and err.frame == 246 and err.position == at
+    assert "hid the sender" in err.reason and err.expected
+    assert isinstance(events[-1], SessionEnded) and not events[-1].clean
+    assert events[-1].messages == 1
+    # The session is over: the next cross opens a new one, read as usual.
+    assert kinds(p.feed(Toggle(t=20.0))) == ["SessionStarted"]
+    out = [e for k in lvus(g, "Atomic -> No") for e in p.feed(Symbol(k))]
+    assert [e.text for e in out if isinstance(e, MessageDecoded)] == ["Atomic -> No"]
+    # Outside a session a gap means nothing.
+    assert Parser(g).feed(Gap("stray")) == []
 
 
 def test_symbols_outside_a_session_are_ignored_and_close_flushes(default_grammar):

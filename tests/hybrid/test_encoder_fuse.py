@@ -6,7 +6,7 @@ import pytest
 from vbc_hybrid.encoder import HybridEncodeError, encode, led_schedule_path, static_trajectory
 from vbc_hybrid.fuse import FuseError, Fuser, fuse_symbols
 
-from vbc_core.lvu import SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, SignalLost, Symbol, Toggle
 
 
 def test_redundant_and_independent_sessions(tmp_path):
@@ -48,7 +48,15 @@ def _session(ch, lvus, t0, conf=None, close=True, lost=False):
 
 
 def _time(e):
-    return e.t_end if isinstance(e, Symbol) else e.t
+    return e.t_end if isinstance(e, Symbol | Gap) else e.t
+
+
+def _with_gap(evs, after):
+    """``evs`` with a Gap right after its symbol ``after``."""
+    sym = [e for e in evs if isinstance(e, Symbol)][after]
+    gap = Gap("hidden", t_start=sym.t_end + 0.1, t_end=sym.t_end + 0.4, channel=sym.channel)
+    i = evs.index(sym) + 1
+    return evs[:i] + [gap] + evs[i:]
 
 
 def _run(fuser, *streams):
@@ -114,6 +122,25 @@ def test_length_mismatch_takes_the_clean_channel():
     assert _lvus(out) == [2, 1, 3]
     assert out[-1].info["cross_check"]["chosen"] == "lbc"
     assert out[-1].info["cross_check"]["length_mismatch"]
+
+
+def test_a_gap_stays_unless_the_other_channel_read_every_symbol():
+    # the motion channel missed a symbol behind a passer-by; the light read all three
+    mbc = _with_gap(_session("mbc", [2, 3], 0.0), 0)
+    out = _run(Fuser("redundant"), mbc, _session("lbc", [2, 1, 3], 0.0))
+    assert _lvus(out) == [2, 1, 3] and not any(isinstance(e, Gap) for e in out)
+    assert out[-1].info["cross_check"]["chosen"] == "lbc"
+    # the same count on both (the gap hid nothing the light did not see): fused, no gap
+    out = _run(Fuser("redundant"), _with_gap(_session("mbc", [2, 1, 3], 0.0), 0),
+               _session("lbc", [2, 1, 3], 0.0))
+    assert _lvus(out) == [2, 1, 3] and not any(isinstance(e, Gap) for e in out)
+    # alone, or with a gap on both channels, the gap goes out where it was
+    out = _run(Fuser("redundant", wait_s=1.0), _with_gap(_session("mbc", [2, 3], 0.0), 0))
+    assert [type(e).__name__ for e in out] == ["Toggle", "Symbol", "Gap", "Symbol", "Toggle"]
+    assert all(e.channel == "hybrid" for e in out)
+    out = _run(Fuser("redundant"), _with_gap(_session("mbc", [2, 3], 0.0), 0),
+               _with_gap(_session("lbc", [2, 1], 0.0), 1))
+    assert sum(isinstance(e, Gap) for e in out) == 2
 
 
 def test_missing_channel_waits_then_reports():

@@ -480,7 +480,16 @@ def test_an_arc_that_drifted_inwards_is_a_symbol_not_junk(
     dec._on_stroke(drifted, events)
     symbols = [e.lvu for e in events if isinstance(e, Symbol)]
     if drift_rule:
-        assert symbols == [3, 2] and lock.junk == 0
+        # It ran inwards like the lead-out: its symbol waits in case the closing cross
+        # follows. The sender goes on round the (re-anchored) circle: a 1-LVU arc, straight
+        # and about d long along one of the cross's directions, may still be its start,
+        # a 2-LVU arc is not, and all three symbols come out in order.
+        assert symbols == [3] and lock.junk == 0 and lock.watch == []
+        a = 0.7505 + 2 * unit / r
+        dec._on_stroke(_arc(np.zeros(2), r, a, -unit / r, 80), events)
+        dec._on_stroke(_arc(np.zeros(2), r, a - unit / r, 2 * unit / r, 120), events)
+        assert [e.lvu for e in events if isinstance(e, Symbol)] == [3, 2, 1, 2]
+        assert lock.watch is None
     else:
         assert symbols == [3] and lock.junk == 1
 

@@ -5,7 +5,9 @@ ToggleCommunications, reads symbols through the ATN (``vbc_core.grammar.atn``), 
 message the moment it is complete, chains messages within the session, and closes on the next
 ToggleCommunications. On an impossible symbol it emits a :class:`ParseError` (position, expected
 group, LVU received) and ignores symbols until the next ToggleCommunications; messages already
-emitted are never retracted.
+emitted are never retracted. A :class:`~vbc_core.lvu.Gap` (symbols the decoder could not read)
+does the same: the message it interrupts is reported as ``symbols_missing`` and nothing after it
+in the session is read, since no one knows where the next message would start.
 
 Soft information: when the grammar declares a check symbol, the parser also follows, for every
 *doubtful* symbol of the current message (decoder confidence below ``trust``), the readings one
@@ -29,7 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
-from ..lvu import LVUEvent, SignalLost, Symbol, Toggle
+from ..lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 from . import atn
 from .message import Message
 from .model import CHECK, EA, VA, VALUE, Grammar
@@ -109,7 +111,8 @@ class MessageDecoded:
 @dataclass(frozen=True)
 class ParseError:
     """Something the grammar could not accept. ``kind`` is one of ``impossible_symbol``,
-    ``check_failed``, ``incomplete`` (session closed mid-message) or ``signal_lost``."""
+    ``check_failed``, ``incomplete`` (session closed mid-message), ``symbols_missing`` (the
+    decoder reported a gap) or ``signal_lost``."""
 
     kind: str
     reason: str
@@ -191,6 +194,8 @@ class Parser:
             return self._toggle(event)
         if isinstance(event, SignalLost):
             return self._lost(event)
+        if isinstance(event, Gap):
+            return self._gap(event) if self.state is ParserState.SESSION else []
         if isinstance(event, Symbol):
             if self.state is ParserState.SESSION:
                 return self._symbol(event)
@@ -239,6 +244,17 @@ class Parser:
         self._errors += 1
         self.state = ParserState.IDLE
         out.append(SessionEnded(ev.t, ev.frame, self.channel, self._messages, False))
+        return out
+
+    def _gap(self, ev: Gap) -> list[ParseEvent]:
+        """Symbols may be missing: the message in progress (if any) and every symbol up to
+        the closing ToggleCommunications are refused. Messages already read stand."""
+        out: list[ParseEvent] = [ParseError("symbols_missing", ev.reason, self._position,
+                                            self._expect_text(), None, ev.t_end,
+                                            ev.frame_end, self.channel)]
+        self._errors += 1
+        self.state = ParserState.LOST
+        self._reset_message()
         return out
 
     def _end_session(self, t: float, frame: int | None, why: str) -> list[ParseEvent]:
