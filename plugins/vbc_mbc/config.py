@@ -256,6 +256,13 @@ class MBCDecoderConfig:
     #: A lead-in stroke that runs on along the circle for at least this many LVU past the
     #: point where its radial ray meets the circle is split there: the rest is the first arc.
     lead_in_min_arc: float = 0.5
+    #: A lead-out that ran further than the way to the cross's top tip by
+    #: ``lead_in_min_arc`` LVU starts with the last arc (no stop showed between them): that
+    #: part is split off and read as a symbol.
+    lead_out_split: bool = True
+    #: Each piece of a stroke cut at a corner as two of the cross's strokes is at least this
+    #: straight (chord / path).
+    corner_piece_straightness: float = 0.9
     #: Weight per unit length of the cross's path against the lead-in's in that refinement.
     cross_weight: float = 0.25
     #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at
@@ -400,6 +407,9 @@ class MBCDecoderConfig:
         if not 0.0 <= self.rescue_confidence <= 1.0:
             raise DecoderConfigError(
                 f"rescue_confidence must be in [0, 1], got {self.rescue_confidence}")
+        if not 0 < self.corner_piece_straightness <= 1:
+            raise DecoderConfigError("corner_piece_straightness must be in (0, 1], got "
+                                     f"{self.corner_piece_straightness}")
         if self.gap_lvu < 0:
             raise DecoderConfigError(f"gap_lvu must be >= 0, got {self.gap_lvu}")
         if self.stop_frames < 1 or self.max_junk < 0:

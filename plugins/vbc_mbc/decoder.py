@@ -95,6 +95,48 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     return k
 
 
+def lead_out_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
+    """Index of ``points`` where a lead-out leaves the circle, if an arc precedes it.
+
+    The lead-in's mirror image: the lead-out runs straight from the circle to the cross's
+    top tip, and when the arm's stop at the end of the last arc is too short to
+    show, the detector hands over that arc and the lead-out as one stroke. The corner is
+    where the ray from the stroke's end back along its straight part meets the circle the
+    stroke started on; the stroke is split there if more than ``min_arc`` px of path
+    (measured like rho) precede it. None: a lead-out alone.
+    """
+    n = len(points)
+    if n < 4:
+        return None
+    r = np.hypot(points[:, 0], points[:, 1])
+    r0 = float(r[0])
+    if r0 <= 0:
+        return None
+    near = np.flatnonzero(r >= 0.8 * r0)
+    last = int(near[-1])
+    end = points[-1]
+    straight = points[last:] - end
+    dist = np.hypot(straight[:, 0], straight[:, 1])
+    keep = dist > 0.1 * r0
+    if not np.any(keep):
+        return None
+    u = np.sum(straight[keep] / dist[keep, None], axis=0)
+    norm = float(np.hypot(*u))
+    if norm == 0:
+        return None
+    u /= norm
+    # end + t u on the circle |p| = r0, the root beyond the end (t > 0)
+    b = float(end @ u)
+    disc = b * b - (float(end @ end) - r0 * r0)
+    if disc < 0:
+        return None
+    corner = end + (-b + math.sqrt(disc)) * u
+    k = int(np.argmin(np.hypot(*(points[:last + 1] - corner).T)))
+    if not 1 <= k <= n - 2 or path_length(points[:k + 1], step) < min_arc:
+        return None
+    return k
+
+
 #: A window is not resampled by less than this: a 0.92 downscale saves nothing, and its
 #: interpolation blurs the sub-pixel motion of a sender at 5 m (measured: the cross's down
 #: and up strokes vanished in dim light).
@@ -810,7 +852,7 @@ class MBCDecoder:
             stroke = self._window_step(scan, g[y0:y1, x0:x1], ft, fi)[1]
             if stroke is None:
                 continue
-            pieces = split_corner(stroke, self._shift_params.rho_step)
+            pieces = self._split_corner(stroke)
             strokes += pieces
             every += pieces
             cand = self._window_cross(strokes)
@@ -1031,7 +1073,7 @@ class MBCDecoder:
             stroke = self._window_step(lock, g[y0:y1, x0:x1], ft, fi)[1]
             if stroke is None:
                 continue
-            probe.strokes += split_corner(stroke, self._shift_params.rho_step)
+            probe.strokes += self._split_corner(stroke)
             self._check_probe(probe, fi)
             if probe.ready is not None:
                 if accept is None or accept(probe.ready):
@@ -1053,7 +1095,7 @@ class MBCDecoder:
             x0, y0, x1, y1 = probe.lock.box
             stroke = self._window_step(probe.lock, grey[y0:y1, x0:x1], t, index)[1]
             if stroke is not None and probe.ready is None:
-                probe.strokes += split_corner(stroke, self._shift_params.rho_step)
+                probe.strokes += self._split_corner(stroke)
                 self._check_probe(probe, index)
         first_ready = min((p.ready_index for p in self._probes if p.ready is not None),
                           default=None)
@@ -1324,14 +1366,13 @@ class MBCDecoder:
         """Run the ROI measurement over buffered frames; the cross it finds, if any."""
         strokes: list[Stroke] = []
         x0, y0, x1, y1 = lock.box
-        step = self._shift_params.rho_step
         for index, t, g in frames:
             s = self._window_step(lock, g[y0:y1, x0:x1], t, index)[1]
             if s is not None:
-                strokes += split_corner(s, step)
+                strokes += self._split_corner(s)
         s = lock.detector.flush()
         if s is not None:
-            strokes += split_corner(s, step)
+            strokes += self._split_corner(s)
         relaxed = self._replay_params
         # Down to as few strokes as the search accepts (its first ones missed).
         fewest = 7 - (relaxed.max_missing_first if relaxed.allow_missing_first else 0)
@@ -1612,7 +1653,7 @@ class MBCDecoder:
             else:
                 events.extend(read)
             return
-        pieces = lock.watch + split_corner(s, self._shift_params.rho_step)
+        pieces = lock.watch + self._split_corner(s)
         fit = self._closing_fit(lock, pieces)
         if fit is not None:
             dropped = sum(isinstance(e, Symbol) for e in lock.watch_events)
@@ -1659,6 +1700,12 @@ class MBCDecoder:
             return False
         return bool(r[-1] < c.lead_out_watch_radius and r[0] - r[-1] >= 0.15
                     and sum(isinstance(e, Symbol) for e in read) >= 1)
+
+    def _split_corner(self, s: Stroke) -> list[Stroke]:
+        """``s`` cut at its corner if it is two of the cross's strokes (see
+        :func:`~vbc_mbc.shifts.split_corner`)."""
+        return split_corner(s, self._shift_params.rho_step,
+                            min_piece_straightness=self.cfg.corner_piece_straightness)
 
     def _cross_prefix(self, lock: _Lock, pieces: list[Stroke]) -> bool:
         """Whether ``pieces`` run like the closing cross's first strokes (its first
@@ -1755,6 +1802,7 @@ class MBCDecoder:
             if inward and not first:
                 if self._is_lead_out(lock, s):
                     self._flush_piece(events)
+                    s = self._last_arc_of(lock, s, events)
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
@@ -1785,7 +1833,7 @@ class MBCDecoder:
                 return
             self._junk(s, events, "stroke is neither an arc nor the lead-out")
             return
-        for piece in split_corner(s, self._shift_params.rho_step):
+        for piece in self._split_corner(s):
             lock.closing.append(piece)
             self._record("cross", piece)
         fit = self._closing_fit(lock, lock.closing)
@@ -1825,6 +1873,32 @@ class MBCDecoder:
         way = float(np.hypot(*(s.start - top)))
         return (s.rho >= 0.6 * way
                 and float(np.hypot(*(s.stop - top))) <= 0.6 * lock.radius)
+
+    def _last_arc_of(self, lock: _Lock, s: Stroke, events: list[LVUEvent]) -> Stroke:
+        """The lead-out ``s`` without the last arc that ran into it (no stop showed
+        between them), that arc read as a symbol; ``s`` itself if it is a lead-out alone.
+
+        A lead-out runs about as far as the way from its start to the cross's top tip; one
+        that ran further by ``lead_in_min_arc`` LVU starts with an arc (M02's last 3 LVU at
+        5 m dim: the arc and the lead-out one 2.4 s stroke, and the message lost its last
+        symbol).
+        """
+        c = self.cfg
+        if not c.lead_out_split:
+            return s
+        tip = np.array([0.0, -lock.d])
+        min_arc = c.lead_in_min_arc * lock.unit
+        if s.rho < float(np.hypot(*(s.start - tip))) + min_arc:
+            return s
+        k = lead_out_corner(s.points, min_arc, self._shift_params.rho_step)
+        if k is None:
+            return s
+        arc, rest = split_stroke(s, k, self._shift_params.rho_step)
+        log.info("the last arc ran into the lead-out (no stop before it): split at frame %d, "
+                 "%.1f px arc + %.1f px lead-out", arc.frame_end, arc.rho, rest.rho)
+        self._on_arc(arc, events)
+        self._flush_piece(events)
+        return rest
 
     def _on_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
         """An arc is a Symbol: rho / LVU rounded, with a soft confidence.

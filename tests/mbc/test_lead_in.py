@@ -1,4 +1,5 @@
-"""A lead-in that runs into the first arc without a visible stop is split, not calibrated on."""
+"""A lead-in that runs into the first arc without a visible stop is split, not calibrated on;
+so is a last arc that runs into the lead-out."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 import numpy as np
 import pytest
 from vbc_mbc.config import MBCDecoderConfig
-from vbc_mbc.decoder import MBCDecoder, lead_in_corner
+from vbc_mbc.decoder import MBCDecoder, lead_in_corner, lead_out_corner
 from vbc_mbc.shifts import ShiftDetector, ShiftParams, Stroke, path_length, split_stroke
 from vbc_mbc.toggle import roi_radius
 
@@ -109,3 +110,66 @@ def test_lead_in_alone_still_calibrates() -> None:
     assert events == [] and [r["kind"] for r in dec.trace()] == ["lead_in"]
     # A lead-in 5 % longer than the cross predicts refines one LVU upwards.
     assert lock.unit > unit
+
+
+def _out_path(radius: float, arc_lvu: float, lvu_px: float, step: float = 1.2) -> np.ndarray:
+    """An arc (CW, ending at 45 degrees) then straight to the cross's top tip (0, -d), d =
+    radius / 3: the last symbol and the lead-out with no stop between them, smoothed."""
+    a_end, tip = math.pi / 4, np.array([0.0, -radius / 3])
+    sweep = arc_lvu * lvu_px / radius
+    n = max(1, int(math.ceil(arc_lvu * lvu_px / step)))
+    arc = [(radius * math.cos(a), -radius * math.sin(a))
+           for a in np.linspace(a_end + sweep, a_end, n + 1)] if arc_lvu > 0 else \
+        [(radius * math.cos(a_end), -radius * math.sin(a_end))]
+    corner = np.array(arc[-1])
+    m = int(math.ceil(np.hypot(*(tip - corner)) / step))
+    line = [tuple(corner + (tip - corner) * f) for f in np.linspace(0.0, 1.0, m + 1)[1:]]
+    sharp = np.asarray(arc + line, np.float64)
+    v = np.diff(sharp, axis=0)
+    k = np.ones(5) / 5.0
+    v = np.stack([np.convolve(np.pad(v[:, j], 2, mode="edge"), k, "valid") for j in (0, 1)], 1)
+    return np.vstack([sharp[:1], sharp[:1] + np.cumsum(v, axis=0)])
+
+
+def test_lead_out_corner_found_only_when_an_arc_precedes() -> None:
+    r = roi_radius(D, 1 / 3)
+    merged = _out_path(r, 2.0, 18.0)
+    k = lead_out_corner(merged, 0.5 * 18.0, 3)
+    assert k is not None
+    corner = r * np.array([math.cos(math.pi / 4), -math.sin(math.pi / 4)])
+    assert np.hypot(*(merged[k] - corner)) < 1.5
+    assert lead_out_corner(_out_path(r, 0.0, 18.0), 0.5 * 18.0, 3) is None
+    assert lead_out_corner(_out_path(r, 0.3, 18.0), 0.5 * 18.0, 3) is None
+
+
+def _locked_with_one_arc(cfg: MBCDecoderConfig) -> tuple[MBCDecoder, list]:
+    dec = MBCDecoder(cfg)
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    lock.phase = "symbols"
+    dec._lock = lock
+    events: list = []
+    # one 2-LVU arc first (CCW from 0 degrees to 57): no session ends before its first symbol
+    a = np.linspace(0.0, 2 * lock.unit / lock.radius, 31)
+    dec._on_stroke(_stroke(lock.radius * np.stack([np.cos(a), -np.sin(a)], 1)), events)
+    return dec, events
+
+
+@pytest.mark.parametrize("lvu", [1, 3])
+def test_decoder_reads_the_last_arc_the_lead_out_swallowed(lvu: int) -> None:
+    dec, events = _locked_with_one_arc(FLOW_ONLY)
+    lock = dec._lock
+    stroke = _stroke(_out_path(lock.radius, float(lvu), lock.unit))
+    dec._on_stroke(stroke, events)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == [2, lvu]
+    assert abs(events[-1].raw - lvu) < 0.2
+    assert [r["kind"] for r in dec.trace()] == ["arc", "arc", "lead_out"]
+    assert lock.phase == "closing"
+
+
+def test_the_lead_out_split_can_be_switched_off() -> None:
+    dec, events = _locked_with_one_arc(MBCDecoderConfig(duration_weight=0.0,
+                                                        lead_out_split=False))
+    dec._on_stroke(_stroke(_out_path(dec._lock.radius, 3.0, dec._lock.unit)), events)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == [2]
+    assert [r["kind"] for r in dec.trace()] == ["arc", "lead_out"]
