@@ -261,8 +261,10 @@ class MBCDecoderConfig:
     #: part is split off and read as a symbol.
     lead_out_split: bool = True
     #: Each piece of a stroke cut at a corner as two of the cross's strokes is at least this
-    #: straight (chord / path).
-    corner_piece_straightness: float = 0.9
+    #: straight (chord / path). The arm dwells at the corner, and at 5 m in dim light the
+    #: noise of those still frames alone took the second piece to 0.85 (M02's closing up
+    #: and right strokes read as one and the session never closed).
+    corner_piece_straightness: float = 0.8
     #: Weight per unit length of the cross's path against the lead-in's in that refinement.
     cross_weight: float = 0.25
     #: In the ROI, blobs with fewer measured pixels than this fraction of the sender's at

@@ -291,7 +291,7 @@ def split_stroke(s: Stroke, k: int, step: int) -> tuple[Stroke, Stroke]:
 
 
 def split_corner(s: Stroke, step: int, max_straightness: float = 0.85,
-                 min_piece_straightness: float = 0.9) -> list[Stroke]:
+                 min_piece_straightness: float = 0.8) -> list[Stroke]:
     """``s`` cut at its corner if it is two straight strokes at an angle, else ``[s]``.
 
     The cross's corners are right angles at exactly the seeds' T_theta, and the arm slows

@@ -148,6 +148,26 @@ def test_a_corner_without_a_stop_is_split_into_its_two_strokes() -> None:
     assert up.rho + right.rho == pytest.approx(s.rho, rel=0.01)
 
 
+#: M02's closing up and right strokes at 5 m in dim light, as the window measured them (px,
+#: from the stroke's start): up 3 px, six still frames of noise at the corner, right 3.5 px.
+_UP_DWELL_RIGHT = [
+    (0.0, 0.0), (0.04, -0.18), (0.26, -0.48), (0.17, -0.72), (0.26, -1.23), (0.3, -1.61),
+    (0.06, -2.31), (0.13, -2.82), (0.27, -3.0), (0.13, -3.19), (0.19, -2.89), (0.1, -3.09),
+    (0.23, -2.88), (0.29, -3.09), (0.58, -3.08), (1.0, -3.03), (1.48, -3.15), (2.25, -2.85),
+    (2.65, -2.92), (3.05, -2.85), (3.55, -2.77), (3.61, -3.32), (3.68, -3.07), (3.73, -2.92)]
+
+
+def test_a_noisy_dwell_at_the_corner_still_splits() -> None:
+    pts = np.array(_UP_DWELL_RIGHT)
+    s = stroke_from_points(pts, 703, 727, 23.43, 24.23, path_length(pts, 3), "stop")
+    up, right = split_corner(s, 3)
+    assert up.dy < -2.5 and abs(up.dx) < 0.5
+    assert right.dx > 3.0 and abs(right.dy) < 0.5
+    # The noise took the second piece below the 0.9 once required.
+    assert right.straightness < 0.9
+    assert split_corner(s, 3, min_piece_straightness=0.9) == [s]
+
+
 def test_straight_strokes_arcs_and_reversals_are_not_split() -> None:
     line = _polyline((0.0, 0.0), (12.0, 0.0))
     assert split_corner(line, 1) == [line]
