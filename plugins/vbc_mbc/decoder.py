@@ -1619,7 +1619,10 @@ class MBCDecoder:
         session never ends (bench, two lanes: 3 of 130 messages). So after a junk stroke
         the following strokes are also matched against the closing cross, their events
         held while they still run like its first strokes; a whole (or partial) cross of the
-        session's size closes the session and drops the symbols they were read as.
+        session's size closes the session and drops the symbols they were read as. A
+        lead-out a passer-by's flow bent may be read as an arc instead: an arc that ran
+        inwards like the lead-out (``_like_lead_out``) starts the watch too, its own symbol
+        held and dropped with the others.
         """
         lock = self._lock
         assert lock is not None
