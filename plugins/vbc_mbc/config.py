@@ -132,6 +132,11 @@ class MBCDecoderConfig:
     #: or more further out, may be a misread lead-out: the closing watch starts on it too,
     #: its symbol held and dropped if the closing cross follows. 0: never.
     lead_out_watch_radius: float = 0.85
+    #: The closing watch also starts on any arc that runs like one of the closing cross's
+    #: strokes (straight, about d long, along its direction): a lead-out read as an arc that
+    #: ended on the circle leaves no other trace. Such an arc's symbol comes out a stroke or
+    #: two late; none is changed unless the closing cross follows.
+    closing_watch_always: bool = True
     #: Before a session opens on a probe's cross, look in the buffered frames for a part of
     #: the view that traced it in step, ``leader_ratio`` times larger or more (the tool,
     #: when the probe's cross was the elbow's; see ``vbc_mbc.leader``), and open on that

@@ -1647,12 +1647,15 @@ class MBCDecoder:
             elif self._like_lead_out(s, r, read, had_marks):
                 # Read as an arc, but it ran inwards like the lead-out (one whose path
                 # drifted, curved by a passer-by's flow): its symbol waits for the verdict.
-                own = [e for e in read if isinstance(e, Symbol)
-                       and e.t_start >= s.t_start - 1e-6]
-                events.extend(e for e in read if e not in own)
-                lock.watch, lock.watch_events = [], own
-                lock.watch_mark = len(self._trace) - 1
+                self._hold(lock, s, read, events, [])
                 lock.watch_lead_out = s
+            elif (self.cfg.closing_watch_always and had_marks and self._trace
+                  and self._trace[-1]["kind"] == "arc"
+                  and self._cross_prefix(lock, first := self._split_corner(s))):
+                # Straight, d long, along one of the cross's directions: the closing cross
+                # may have begun unseen (its lead-out read as an arc that ended on the
+                # circle): this stroke's symbol waits for the verdict.
+                self._hold(lock, s, read, events, first)
             else:
                 events.extend(read)
             return
@@ -1690,6 +1693,15 @@ class MBCDecoder:
             # The session ended (too much junk) or left the symbols (a lead-out after all).
             events.extend(lock.watch_events)
             lock.watch, lock.watch_events, lock.watch_lead_out = None, [], None
+
+    def _hold(self, lock: _Lock, s: Stroke, read: list[LVUEvent], events: list[LVUEvent],
+              pieces: list[Stroke]) -> None:
+        """Start the closing watch on ``s``, just read as an arc: its own symbol is held
+        (dropped if the closing cross follows), the rest of ``read`` goes out."""
+        own = [e for e in read if isinstance(e, Symbol) and e.t_start >= s.t_start - 1e-6]
+        events.extend(e for e in read if e not in own)
+        lock.watch, lock.watch_events = pieces, own
+        lock.watch_mark = len(self._trace) - 1
 
     def _like_lead_out(self, s: Stroke, r: np.ndarray, read: list[LVUEvent],
                        had_marks: bool) -> bool:

@@ -44,9 +44,10 @@ def _inward(r: float, t0: float, seconds: float) -> Stroke:
     return _stroke(r * np.stack([np.cos(a), 0.74 + np.sin(a)], axis=1), t0)
 
 
-def _cross(d: float, t0: float) -> list[Stroke]:
-    """The closing cross's seven strokes, from its top tip to the centre, 9 frames each."""
-    out, p, t = [], np.array([0.0, -d]), t0
+def _cross(d: float, t0: float, tip: np.ndarray | None = None) -> list[Stroke]:
+    """The closing cross's seven strokes, from its top tip (by default (0, -d)) to its
+    centre, 9 frames each."""
+    out, p, t = [], np.array([0.0, -d]) if tip is None else tip, t0
     for ux, uy in CROSS_DIRECTIONS:
         q = p + d * np.array([ux, uy])
         out.append(_stroke(np.linspace(p, q, 10), t))
@@ -87,7 +88,10 @@ def _session(junk_seconds: float | None, then: str = "arcs", junk: str = "outwar
         arc(2)
         arc(3)
     else:
-        for s in _cross(lock.d, t):
+        # "drifted": the lead-out was read as an arc that ended on the circle, so the
+        # integrated position puts the cross there rather than at the centre.
+        tip = r * np.array([np.cos(a), np.sin(a)]) if then == "drifted" else None
+        for s in _cross(lock.d, t, tip):
             dec._on_stroke(s, events)
     return events
 
@@ -136,3 +140,14 @@ def test_the_inward_watch_can_be_switched_off() -> None:
     # Then the stroke the closing cross follows stays a symbol: the message gets one too many.
     kinds = _kinds(_session(0.6, then="cross", junk="inward", lead_out_watch_radius=0.0))
     assert kinds == ["Symbol2", "Symbol1", "Symbol2", "Toggle"]
+
+
+def test_a_closing_cross_on_the_circle_closes_the_session_when_always_watched() -> None:
+    events = _session(None, then="drifted", closing_watch_always=True)
+    assert _kinds(events) == ["Symbol2", "Symbol1", "Toggle"]
+    assert events[-1].info["opens"] is False
+
+
+def test_without_the_watch_a_cross_on_the_circle_reads_as_symbols() -> None:
+    kinds = _kinds(_session(None, then="drifted", closing_watch_always=False))
+    assert "Toggle" not in kinds and len(kinds) > 3

@@ -151,8 +151,8 @@ def test_an_arc_is_read_from_its_duration_too(weight: float) -> None:
     lvus = [1, 2, 1, 3, 2, 1, 2]
     events: list = []
     a, sign, t = 0.0, 1.0, 0.0
-    for k in lvus:
-        flow = 1.0 if len(events) < 3 else 1.4  # the passer-by arrives at the fourth arc
+    for i, k in enumerate(lvus):
+        flow = 1.0 if i < 3 else 1.4  # the passer-by arrives at the fourth arc
         sweep = sign * flow * k * unit / r
         seconds = k * p.lvu_length / p.speed + 0.033
         dec._on_stroke(_timed_arc(r, a, sweep, t, seconds), events)

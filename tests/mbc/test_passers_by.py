@@ -296,7 +296,9 @@ def test_an_arc_off_the_assumed_circle_is_re_anchored() -> None:
     # The next arc, continuing on the true circle in the new frame, fits directly.
     nxt = _arc(np.zeros(2), r, 0.2 + 3 * unit / r, -unit / r, 40)
     dec._on_stroke(nxt, events)
-    assert [e.lvu for e in events] == [3, 1]
+    # (A 1-LVU arc along an axis may be the closing cross's first stroke: its symbol is
+    # held until the next stroke shows it is not.)
+    assert [e.lvu for e in events + lock.watch_events] == [3, 1]
 
 
 def test_a_curved_stroke_drifting_inwards_is_an_arc_not_the_lead_out() -> None:
