@@ -319,3 +319,45 @@ def test_a_correction_must_leave_a_rest_that_reads(default_grammar):
     events = _feed(Parser(g), readings)
     assert not [e for e in events if isinstance(e, MessageDecoded)]
     assert [e for e in events if isinstance(e, ParseError)]
+
+
+def test_a_correction_waits_until_the_rest_completes_a_message(default_grammar):
+    """M13 at 4 m dim with passers-by, as decoded (lvu, raw, confidence). The second
+    message's fourth symbol, a 1 read 1.57, read as 2 and the check failed. Turning the
+    doubtful 2 at that message's start (2.35) into a 1 completes "Atomic -> Halt", and the
+    eleven symbols after it are a valid start of a message, but they never complete one:
+    the session closes first. That correction must not be taken on their promise."""
+    g = default_grammar
+    readings = [(3, 3.093, 0.814), (1, 1.440, 0.119), (1, 0.844, 0.688), (1, 1.066, 0.868),
+                (1, 1.047, 0.906), (1, 1.407, 0.186), (2, 1.903, 0.805),
+                (2, 2.351, 0.299), (1, 1.050, 0.900), (1, 0.974, 0.948), (2, 1.573, 0.145),
+                (2, 2.056, 0.888), (1, 1.034, 0.931), (2, 1.958, 0.916), (3, 3.057, 0.887),
+                (2, 1.934, 0.869), (1, 0.810, 0.620), (1, 0.882, 0.765), (1, 0.968, 0.936),
+                (3, 2.992, 0.983)]
+    events = _feed(Parser(g), readings)
+    texts = [e.text for e in events if isinstance(e, MessageDecoded)]
+    assert texts == ["Manipulation -> Handling -> Tool -> Nearest"]
+    assert [e.kind for e in events if isinstance(e, ParseError)] == ["check_failed"]
+
+
+def test_a_correction_that_ends_a_message_early_is_taken_once_the_next_completes(
+        default_grammar):
+    """The same correction is taken when the symbols after it do complete a message: a 1
+    of "Atomic -> Halt" read as a doubtful 2, then a message of ten symbols read exactly.
+    The reading as measured dies at that message's first symbol."""
+    g = default_grammar
+    nxt = "Manipulation -> Handling -> Tool -> Nearest"
+    halt, yes = lvus(g, "Atomic -> Halt"), lvus(g, nxt)
+    readings = [(2, 1.62, 0.24)] + [(k, float(k), 0.95) for k in halt[1:] + yes]
+    p = Parser(g)
+    events = p.feed(Toggle())
+    seen_halt_at = None
+    for i, (k, raw, conf) in enumerate(readings):
+        events += p.feed(Symbol(k, raw=raw, confidence=conf))
+        if seen_halt_at is None and any(isinstance(e, MessageDecoded) for e in events):
+            seen_halt_at = i
+    events += p.feed(Toggle())
+    texts = [e.text for e in events if isinstance(e, MessageDecoded)]
+    assert texts == ["Atomic -> Halt", nxt]
+    # Not before the symbols after it had completed that message.
+    assert seen_halt_at == len(readings) - 1

@@ -21,7 +21,7 @@ reported in :attr:`MessageDecoded.corrections`, but only when it is safe to:
 - the chosen reading must be ``margin`` times likelier than any other complete reading that
   gives a different message: when two mended messages are about as likely, neither is taken;
 - a reading that ends the message before the measured one did is only taken if the symbols
-  after it read as the next message(s).
+  after it read as the next message(s), once they complete one (until then it waits).
 
 Exact symbols (confidence 1.0) are never corrected.
 """
@@ -221,6 +221,8 @@ class Parser:
         self._start_position = self._position
         self._hyps: list[_Hyp] = [_Hyp(atn.start(), (), 1.0)]
         self._done: list[_Hyp] = []  # corrected readings that completed, kept in reserve
+        #: A completed correction waits for the symbols after it to complete a message.
+        self._pending = False
 
     def _best_alive(self) -> _Hyp | None:
         return max(self._hyps, key=lambda h: (h.score, -len(h.corrections)), default=None)
@@ -320,8 +322,8 @@ class Parser:
         best = self._correction_to_take(final)
         if best is not None:
             return self._emit_and_continue(best)
-        if self._hyps and not final:
-            return []  # a correction may still complete the message
+        if (self._hyps or self._pending) and not final:
+            return []  # a correction may still complete the message, or be confirmed
         error = self._measured_error(final) if self._buffer else None
         if error is None:
             return []
@@ -334,10 +336,16 @@ class Parser:
         """The likeliest trusted completed correction, unless the session goes on and a
         likelier reading is still alive (a longer correction must not be cut short), or
         another complete reading of a different message is nearly as likely (ambiguous)."""
-        self._done = [h for h in self._done if self._trusted(h) and self._rest_fits(h, final)]
-        if not self._done:
+        verdicts = [(h, self._rest_verdict(h, final)) for h in self._done if self._trusted(h)]
+        self._done = [h for h, v in verdicts if v != "fails"]
+        ready = [h for h, v in verdicts if v == "fits"]
+        waiting = max((h.score for h, v in verdicts if v == "pending"), default=0.0)
+        self._pending = waiting > 0.0
+        if not ready:
             return None
-        best = max(self._done, key=lambda h: h.score)
+        best = max(ready, key=lambda h: h.score)
+        if waiting > best.score:
+            return None  # a likelier correction still waits for its confirmation
         rival = max((h.score for h in self._hyps), default=0.0)
         if not (final or not self._hyps or rival <= best.score):
             return None
@@ -373,17 +381,24 @@ class Parser:
                           self._position - 1, "", last.lvu, last.t_end, last.frame_end,
                           self.channel)
 
-    def _rest_fits(self, h: _Hyp, final: bool) -> bool:
-        """The symbols read after the end of ``h`` must read as the next message(s).
+    def _rest_verdict(self, h: _Hyp, final: bool) -> str:
+        """Whether the symbols read after the end of ``h`` read as the next message(s):
+        ``fits``, ``fails``, or ``pending`` (no error yet, but no message completed either,
+        and the session goes on).
 
         A correction that ends a message early leaves the rest of the buffer to the next
         message. If the rest fails the grammar, the reading as measured, which ran on past it,
         was the better explanation: a 2 measured as 1.73 that a correction turns into a 1 to
         end a three-symbol message must not be taken while ten symbols after it make no sense.
+        Nor while they merely have not failed yet: bench M13 at 4 m dim (two lanes) had a
+        misread symbol kill its second message, and a doubtful 2 at that message's start
+        "corrected" to 1 read it as ``Atomic -> Halt``, the eleven symbols after it a prefix
+        of a message that never completed. Such a correction waits until the rest completes
+        a message (taken), fails, or the session closes.
         """
         rest = self._buffer[h.end :]
         if not rest:
-            return True
+            return "fits"
         sub = Parser(self.g, channel=self.channel, correct=self.correct,
                      min_score=self.min_score, trust=self.trust,
                      max_corrections=self.max_corrections, margin=self.margin)
@@ -392,7 +407,11 @@ class Parser:
             out.extend(sub.feed(sym))
         if final:
             out.extend(sub.close())
-        return not any(isinstance(e, ParseError) for e in out)
+        if any(isinstance(e, ParseError) for e in out):
+            return "fails"
+        if final or any(isinstance(e, MessageDecoded) for e in out):
+            return "fits"
+        return "pending"
 
     def _trusted(self, h: _Hyp) -> bool:
         """At most ``max_corrections`` doubtful symbols in the message ``h`` reads."""
