@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
@@ -44,8 +44,7 @@ class _Session:
 
 
 def _on_channel(g: Gap) -> Gap:
-    return Gap(g.reason, t_start=g.t_start, t_end=g.t_end, frame_start=g.frame_start,
-               frame_end=g.frame_end, channel=FUSED)
+    return replace(g, channel=FUSED)
 
 
 def _likelihood(s: Symbol, k: int) -> float:

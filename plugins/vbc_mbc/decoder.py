@@ -1644,13 +1644,14 @@ class MBCDecoder:
                 lock.watch = []
                 lock.watch_events = [e for e in read if isinstance(e, Gap)]
                 lock.watch_mark = len(self._trace)
-            elif self._like_lead_out(s, r, read, had_marks):
+            elif not (had_marks and self._trace and self._trace[-1]["kind"] == "arc"):
+                events.extend(read)
+            elif self._like_lead_out(r) and any(isinstance(e, Symbol) for e in read):
                 # Read as an arc, but it ran inwards like the lead-out (one whose path
                 # drifted, curved by a passer-by's flow): its symbol waits for the verdict.
                 self._hold(lock, s, read, events, [])
                 lock.watch_lead_out = s
-            elif (self.cfg.closing_watch_always and had_marks and self._trace
-                  and self._trace[-1]["kind"] == "arc"
+            elif (self.cfg.closing_watch_always
                   and self._cross_prefix(lock, first := self._split_corner(s))):
                 # Straight, d long, along one of the cross's directions: the closing cross
                 # may have begun unseen (its lead-out read as an arc that ended on the
@@ -1703,18 +1704,12 @@ class MBCDecoder:
         lock.watch, lock.watch_events = pieces, own
         lock.watch_mark = len(self._trace) - 1
 
-    def _like_lead_out(self, s: Stroke, r: np.ndarray, read: list[LVUEvent],
-                       had_marks: bool) -> bool:
-        """Whether ``s``, just read as an arc (its radii ``r`` in R before reading; not the
-        session's first, ``had_marks``), ran from the circle inwards like the lead-out: the
-        closing cross may follow."""
+    def _like_lead_out(self, r: np.ndarray) -> bool:
+        """Whether an arc whose radii were ``r`` (in R) ran from the circle inwards like the
+        lead-out: the closing cross may follow."""
         c = self.cfg
-        if c.lead_out_watch_radius <= 0 or not had_marks:
-            return False
-        if not self._trace or self._trace[-1]["kind"] != "arc":
-            return False
-        return bool(r[-1] < c.lead_out_watch_radius and r[0] - r[-1] >= 0.15
-                    and sum(isinstance(e, Symbol) for e in read) >= 1)
+        return bool(c.lead_out_watch_radius > 0 and r[-1] < c.lead_out_watch_radius
+                    and r[0] - r[-1] >= 0.15)
 
     def _split_corner(self, s: Stroke) -> list[Stroke]:
         """``s`` cut at its corner if it is two of the cross's strokes (see

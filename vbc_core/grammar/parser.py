@@ -221,8 +221,6 @@ class Parser:
         self._start_position = self._position
         self._hyps: list[_Hyp] = [_Hyp(atn.start(), (), 1.0)]
         self._done: list[_Hyp] = []  # corrected readings that completed, kept in reserve
-        #: A completed correction waits for the symbols after it to complete a message.
-        self._pending = False
 
     def _best_alive(self) -> _Hyp | None:
         return max(self._hyps, key=lambda h: (h.score, -len(h.corrections)), default=None)
@@ -319,10 +317,10 @@ class Parser:
     def _settle(self, final: bool) -> list[ParseEvent]:
         """The measured reading is dead (or the session ends): take the best completed
         correction, keep waiting for one, or report the error."""
-        best = self._correction_to_take(final)
+        best, waiting = self._correction_to_take(final)
         if best is not None:
             return self._emit_and_continue(best)
-        if (self._hyps or self._pending) and not final:
+        if (self._hyps or waiting) and not final:
             return []  # a correction may still complete the message, or be confirmed
         error = self._measured_error(final) if self._buffer else None
         if error is None:
@@ -332,29 +330,31 @@ class Parser:
         self._reset_message()
         return [error]
 
-    def _correction_to_take(self, final: bool) -> _Hyp | None:
+    def _correction_to_take(self, final: bool) -> tuple[_Hyp | None, bool]:
         """The likeliest trusted completed correction, unless the session goes on and a
         likelier reading is still alive (a longer correction must not be cut short), or
-        another complete reading of a different message is nearly as likely (ambiguous)."""
+        another complete reading of a different message is nearly as likely (ambiguous);
+        and whether a correction still waits for the symbols after it to complete a
+        message (see ``_rest_verdict``)."""
         verdicts = [(h, self._rest_verdict(h, final)) for h in self._done if self._trusted(h)]
         self._done = [h for h, v in verdicts if v != "fails"]
         ready = [h for h, v in verdicts if v == "fits"]
         waiting = max((h.score for h, v in verdicts if v == "pending"), default=0.0)
-        self._pending = waiting > 0.0
+        pending = waiting > 0.0
         if not ready:
-            return None
+            return None, pending
         best = max(ready, key=lambda h: h.score)
         if waiting > best.score:
-            return None  # a likelier correction still waits for its confirmation
+            return None, pending  # a likelier correction still waits for its confirmation
         rival = max((h.score for h in self._hyps), default=0.0)
         if not (final or not self._hyps or rival <= best.score):
-            return None
+            return None, pending
         text = best.state.message().text()
         other = max((h.score for h in self._done if h.state.message().text() != text),
                     default=0.0)
         if other * self.margin > best.score:
-            return None
-        return best
+            return None, pending
+        return best, pending
 
     def _emit_and_continue(self, best: _Hyp) -> list[ParseEvent]:
         """Emit the corrected message; symbols read past its end start the next one."""
