@@ -192,6 +192,10 @@ class MBCDecoderConfig:
     #: arcs (ridge regression toward speed and accel: ``duration_rate_prior`` and
     #: ``duration_offset_prior`` count as that many readings).
     duration_weight: float = 0.7
+    #: The weight on the duration when both readings round to the same count: the count
+    #: is then settled and only how sure it is remains, which the flow, finer on an arc
+    #: nothing spoiled, tells better (see "Session 23" in docs/decoder.md).
+    duration_weight_agreed: float = 0.3
     duration_rate_prior: float = 20.0
     duration_offset_prior: float = 1.0
     #: Inside the window, flow faster than this (m/s at the sender's plane, scaled by the
@@ -356,9 +360,10 @@ class MBCDecoderConfig:
         if not (self.arc_gain_prior > 0.0 and self.arc_offset_prior > 0.0):
             raise DecoderConfigError("arc_gain_prior and arc_offset_prior must be > 0, got "
                                      f"{self.arc_gain_prior} and {self.arc_offset_prior}")
-        if not 0.0 <= self.duration_weight <= 1.0:
-            raise DecoderConfigError("duration_weight must be in [0, 1], got "
-                                     f"{self.duration_weight}")
+        for name in ("duration_weight", "duration_weight_agreed"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise DecoderConfigError(f"{name} must be in [0, 1], got "
+                                         f"{getattr(self, name)}")
         if self.speed <= 0 or self.accel <= 0 or self.duration_rate_prior <= 0 \
                 or self.duration_offset_prior <= 0:
             raise DecoderConfigError("speed, accel and the duration priors must be > 0")

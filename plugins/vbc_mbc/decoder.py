@@ -2054,7 +2054,10 @@ class MBCDecoder:
         if raw is None:
             raw = self._flow_reading(lock, s)
             if w > 0:
-                raw = (1.0 - w) * raw + w * self._clock_reading(lock, s)
+                clock = self._clock_reading(lock, s)
+                if max(1, round(raw)) == max(1, round(clock)):
+                    w = c.duration_weight_agreed
+                raw = (1.0 - w) * raw + w * clock
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
         lock.sense = _sense(s)
@@ -2063,7 +2066,7 @@ class MBCDecoder:
             if c.arc_gain_limit > 0:
                 lock.readings.append((lvu, measured))
                 self._fit_gain(lock)
-            if w > 0:
+            if c.duration_weight > 0:
                 lock.timings.append((lvu, seconds))
                 self._fit_duration(lock)
         lock.marks.append((s.stop.copy(), s.rho))

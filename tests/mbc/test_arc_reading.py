@@ -1,0 +1,64 @@
+"""An arc's LVU from its length in the flow and from its duration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vbc_mbc.config import MBCDecoderConfig
+from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.shifts import Stroke
+
+from vbc_core.lvu import Symbol
+
+FPS = 30.0
+
+
+def _arc(r: float, sweep: float, seconds: float) -> Stroke:
+    a = np.linspace(0.0, sweep, max(2, int(round(seconds * FPS)) + 1))
+    pts = r * np.stack([np.cos(a), np.sin(a)], axis=1)
+    d = pts[-1] - pts[0]
+    n = len(pts)
+    return Stroke(frame_start=100, frame_end=100 + n - 1, t_start=100 / FPS,
+                  t_end=(100 + n - 1) / FPS,
+                  rho=float(np.sum(np.hypot(*np.diff(pts, axis=0).T))), dx=float(d[0]),
+                  dy=float(d[1]), points=pts)
+
+
+def _read(flow_lvu: float, clock_lvu: float, **cfg: float) -> tuple[Symbol, float, float]:
+    """A locked decoder's symbol for an arc of ``flow_lvu`` LVU of travel lasting as long
+    as ``clock_lvu`` LVU take; and the two readings of the stroke as drawn."""
+    dec = MBCDecoder(MBCDecoderConfig(**cfg))
+    dec._shape = (480, 640)
+    lock = dec._make_lock(1, np.array([320.0, 240.0]), 12.0, 4.0)
+    lock.phase = "symbols"
+    dec._lock = lock
+    seconds = clock_lvu * lock.rate + lock.slow_ends
+    s = _arc(lock.radius, flow_lvu * lock.unit / lock.radius, seconds)
+    flow, clock = dec._flow_reading(lock, s), dec._clock_reading(lock, s)
+    events: list = []
+    dec._on_stroke(s, events)
+    dec._flush_piece(events)
+    (sym,) = [e for e in events if isinstance(e, Symbol)]
+    return sym, flow, clock
+
+
+def test_readings_that_agree_on_the_count_are_mixed_toward_the_flow() -> None:
+    """Both round to 2: the count is settled, the flow (finer on a clean arc) says how
+    sure it is."""
+    sym, flow, clock = _read(2.0, 2.3)
+    assert round(flow) == round(clock) == 2
+    assert sym.lvu == 2
+    assert sym.raw == pytest.approx(0.7 * flow + 0.3 * clock)
+    # as surely read as the mix gives it, surer than with the disagreement weight
+    same, _, _ = _read(2.0, 2.3, duration_weight_agreed=0.7)
+    assert same.raw == pytest.approx(0.3 * flow + 0.7 * clock)
+    assert sym.confidence > same.confidence
+
+
+def test_readings_that_disagree_are_mixed_toward_the_clock() -> None:
+    """The flow says 1, the clock 2: a passer-by's flow spoils the first, not the second,
+    so ``duration_weight`` decides."""
+    sym, flow, clock = _read(1.1, 1.8)
+    assert round(flow) == 1 and round(clock) == 2
+    assert sym.raw == pytest.approx(0.3 * flow + 0.7 * clock)
+    assert sym.lvu == 2
