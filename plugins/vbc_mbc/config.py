@@ -196,6 +196,12 @@ class MBCDecoderConfig:
     #: is then settled and only how sure it is remains, which the flow, finer on an arc
     #: nothing spoiled, tells better (see "Session 23" in docs/decoder.md).
     duration_weight_agreed: float = 0.3
+    #: The clock ran on past a stop: when the flow reads within ``late_stop_fit`` of a
+    #: whole count and the duration reads longer than the flow by at most
+    #: ``late_stop_excess`` LVU, the readings count as agreed (the dwell's noise, read as
+    #: a slow creep, kept the stroke going; a creep adds time, hardly any travel).
+    late_stop_excess: float = 0.8
+    late_stop_fit: float = 0.2
     duration_rate_prior: float = 20.0
     duration_offset_prior: float = 1.0
     #: Inside the window, flow faster than this (m/s at the sender's plane, scaled by the
@@ -360,6 +366,10 @@ class MBCDecoderConfig:
         if not (self.arc_gain_prior > 0.0 and self.arc_offset_prior > 0.0):
             raise DecoderConfigError("arc_gain_prior and arc_offset_prior must be > 0, got "
                                      f"{self.arc_gain_prior} and {self.arc_offset_prior}")
+        if self.late_stop_excess < 0 or not 0.0 <= self.late_stop_fit <= 0.5:
+            raise DecoderConfigError("late_stop_excess must be >= 0 and late_stop_fit in "
+                                     f"[0, 0.5], got {self.late_stop_excess}, "
+                                     f"{self.late_stop_fit}")
         for name in ("duration_weight", "duration_weight_agreed"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise DecoderConfigError(f"{name} must be in [0, 1], got "

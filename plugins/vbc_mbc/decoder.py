@@ -2055,7 +2055,7 @@ class MBCDecoder:
             raw = self._flow_reading(lock, s)
             if w > 0:
                 clock = self._clock_reading(lock, s)
-                if max(1, round(raw)) == max(1, round(clock)):
+                if self._readings_agree(raw, clock):
                     w = c.duration_weight_agreed
                 raw = (1.0 - w) * raw + w * clock
         lvu = max(1, int(round(raw)))
@@ -2073,6 +2073,22 @@ class MBCDecoder:
         events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
                              t_end=s.t_end, frame_start=s.frame_start,
                              frame_end=s.frame_end, channel=CHANNEL))
+
+    def _readings_agree(self, flow: float, clock: float) -> bool:
+        """Whether an arc's flow and clock readings give the same count, or differ only
+        as a late stop makes them: the clock longer by at most ``late_stop_excess`` and the
+        flow within ``late_stop_fit`` of a whole count.
+
+        Measured on the bench's arcs: all 22 clean arcs whose two readings rounded apart
+        had the flow right and the clock 0.3-0.75 LVU long (1s read 1.5-1.68 by the clock,
+        1.0-1.1 by the flow): at 4-5 m in dim light the dwell's sensor noise kept the
+        stroke going. With passers-by, 5 of the 9 such arcs misread were that too.
+        """
+        c = self.cfg
+        kf = max(1, round(flow))
+        if kf == max(1, round(clock)):
+            return True
+        return 0.0 < clock - flow <= c.late_stop_excess and abs(flow - kf) <= c.late_stop_fit
 
     def _fit_duration(self, lock: _Lock) -> None:
         """Refit ``lock.rate`` and ``lock.slow_ends`` to its confidently read arcs."""

@@ -55,10 +55,26 @@ def test_readings_that_agree_on_the_count_are_mixed_toward_the_flow() -> None:
     assert sym.confidence > same.confidence
 
 
-def test_readings_that_disagree_are_mixed_toward_the_clock() -> None:
-    """The flow says 1, the clock 2: a passer-by's flow spoils the first, not the second,
-    so ``duration_weight`` decides."""
-    sym, flow, clock = _read(1.1, 1.8)
-    assert round(flow) == 1 and round(clock) == 2
+@pytest.mark.parametrize(("flow_lvu", "clock_lvu"), [
+    (1.3, 1.8),   # the flow not near a whole count
+    (1.05, 2.0),  # the clock longer by more than a late stop makes it
+    (1.95, 1.4),  # the clock shorter
+])
+def test_readings_that_disagree_are_mixed_toward_the_clock(flow_lvu, clock_lvu) -> None:
+    """A passer-by's flow spoils the flow's reading, not the clock's, so where they round
+    apart ``duration_weight`` decides."""
+    sym, flow, clock = _read(flow_lvu, clock_lvu)
+    assert round(flow) != round(clock)
     assert sym.raw == pytest.approx(0.3 * flow + 0.7 * clock)
-    assert sym.lvu == 2
+
+
+def test_a_late_stop_counts_as_agreed() -> None:
+    """A 1 whose flow reads 1.1 and whose clock 1.7, as 1s at 5 m in dim light did on
+    the bench (the dwell's noise kept the stroke going). Mixed toward the clock it reads
+    1.52, a 2; as a late stop it is mixed toward the flow and reads 1."""
+    sym, flow, clock = _read(1.1, 1.7)
+    assert round(flow) == 1 and round(clock) == 2
+    assert sym.raw == pytest.approx(0.7 * flow + 0.3 * clock)
+    assert sym.lvu == 1
+    late, _, _ = _read(1.1, 1.7, late_stop_excess=0.0)
+    assert late.lvu == 2
