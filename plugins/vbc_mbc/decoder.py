@@ -2051,17 +2051,18 @@ class MBCDecoder:
         seconds = s.t_end - s.t_start
         w = c.duration_weight
         rescued = raw is not None
+        flow, clock = self._flow_reading(lock, s), self._clock_reading(lock, s)
         if raw is None:
-            raw = self._flow_reading(lock, s)
+            raw = flow
             if w > 0:
-                clock = self._clock_reading(lock, s)
-                if self._readings_agree(raw, clock):
+                if self._readings_agree(flow, clock):
                     w = c.duration_weight_agreed
-                raw = (1.0 - w) * raw + w * clock
+                raw = (1.0 - w) * flow + w * clock
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
         lock.sense = _sense(s)
-        self._record("rescued" if rescued else "arc", s, raw=raw, lvu=lvu)
+        self._record("rescued" if rescued else "arc", s, raw=raw, lvu=lvu,
+                     readings=(flow, clock))
         if abs(raw - lvu) <= 0.3 and not rescued:
             if c.arc_gain_limit > 0:
                 lock.readings.append((lvu, measured))
@@ -2163,7 +2164,10 @@ class MBCDecoder:
         self._search_tick = 0
 
     def _record(self, kind: str, s: Stroke, raw: float | None = None,
-                lvu: int | None = None) -> None:
+                lvu: int | None = None,
+                readings: tuple[float, float] | None = None) -> None:
+        """One trace record; an arc's carries its flow and clock readings (LVU, through
+        the session's fits) besides the mixed ``raw``, so a misread can be told apart."""
         lock = self._lock
         unit = lock.unit * lock.gain if lock else None
         # What rho should have been for the LVU it was read as (through the calibration).
@@ -2172,7 +2176,9 @@ class MBCDecoder:
                             "frame_end": s.frame_end, "t_start": s.t_start, "t_end": s.t_end,
                             "rho_px": s.rho, "raw": raw, "lvu": lvu, "unit_px": unit,
                             "measured_lvu": s.rho / lock.unit if lock else None,
-                            "expected_rho_px": expected})
+                            "expected_rho_px": expected,
+                            "flow_lvu": readings[0] if readings else None,
+                            "clock_lvu": readings[1] if readings else None})
 
     # -- overlay ------------------------------------------------------------------------
 

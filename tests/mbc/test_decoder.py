@@ -51,6 +51,11 @@ def test_closed_loop_session(lvus: list[int], distance: float, seed: int) -> Non
     trace = [r for r in decoder_trace if r["kind"] != "cross"]
     assert [r["kind"] for r in trace] == ["lead_in"] + ["arc"] * len(lvus) + ["lead_out"]
     assert all(r["expected_rho_px"] > 0 for r in trace if r["kind"] == "arc")
+    for r in trace:
+        if r["kind"] == "arc":  # raw is a mix of the two readings the record carries
+            lo, hi = sorted((r["flow_lvu"], r["clock_lvu"]))
+            assert lo - 1e-9 <= r["raw"] <= hi + 1e-9
+            assert round(r["flow_lvu"]) == r["lvu"]
 
 
 def test_sender_leaving_mid_session_is_a_signal_lost() -> None:
