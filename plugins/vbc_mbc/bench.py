@@ -85,6 +85,11 @@ def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
     one core spends decoding; on a shared machine the wall clock also counts the time other
     jobs hold the core (measured: three busy processes on this 2-core machine halved the
     wall-clock rate of a decode and cut its CPU-time rate by 16 %).
+
+    A session that opens on a cross found in the buffered frames measures the buffered
+    frames after it in its window within that one call (its catch-up): those frames and
+    their seconds count as the window's, not the search's (before session 24 they were
+    billed to the one search frame).
     """
     dec = MBCDecoder(config)
     events: list[Any] = []
@@ -93,6 +98,7 @@ def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
     for index, t, frame in frames:
         locked = dec.locked
         t0, c0 = time.perf_counter(), time.process_time()
+        k0, kt0, kc0 = dec.catch_up_frames, dec.catch_up_seconds, dec.catch_up_cpu
         events.extend(dec.process(frame, t, index))
         dt, dc = time.perf_counter() - t0, time.process_time() - c0
         if locked:
@@ -100,12 +106,19 @@ def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
             c_roi += dc
             n_roi += 1
         else:
-            t_search += dt
-            c_search += dc
+            # A session opened on a cross in the buffer measures the buffered frames after
+            # it in its window within this call: window frames, counted as such.
+            kt, kc = dec.catch_up_seconds - kt0, dec.catch_up_cpu - kc0
+            t_roi += kt
+            c_roi += kc
+            n_roi += dec.catch_up_frames - k0
+            t_search += dt - kt
+            c_search += dc - kc
             n_search += 1
     events.extend(dec.finish())
     return {"events": events, "trace": dec.trace(), "t_search": t_search, "n_search": n_search,
-            "t_roi": t_roi, "n_roi": n_roi, "c_search": c_search, "c_roi": c_roi}
+            "t_roi": t_roi, "n_roi": n_roi, "c_search": c_search, "c_roi": c_roi,
+            "catch_up_frames": dec.catch_up_frames, "catch_up_cpu": dec.catch_up_cpu}
 
 
 def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:

@@ -170,6 +170,33 @@ class MBCDecoderConfig:
     #: decoder uses "largest" under its masked LED: with "last" the motion channel of
     #: M01 at 1 m opened no session (docs/hybrid.md, session 11).
     probe_size: str = "last"
+    #: In-place probes (``vbc_mbc.inplace``): a search track whose blobs over the last
+    #: ``in_place_seconds`` stayed within ``in_place_max_extent`` of its sizes of their
+    #: median, their speeds adding up to ``in_place_min_path``-``in_place_max_path`` sizes,
+    #: the first third's median centre within ``in_place_max_travel`` sizes of the last
+    #: third's, moves like a sender, not like a passer-by. When passers-by spoil both crosses for
+    #: the search and its probes, such a track is still where the sender is: its window is
+    #: measured over the buffered frames (and then live for ``in_place_live`` s), with the
+    #: cross's d guessed as ``in_place_d_per_size`` of the track's size and, failing that,
+    #: ``in_place_rung_ratio`` times less (``in_place_rungs`` guesses in all: a window
+    #: sized for a d too large takes in the passers-by). Its centre is a guess, so where
+    #: the tool was seen while it drew the cross places the cross, and a probe of the usual
+    #: size there must see the same cross before the session opens (``d_source``
+    #: "in_place"). The window is measured over the last ``in_place_replay`` s of
+    #: buffered frames. Checked every ``in_place_every`` search frames; a place probed is
+    #: not probed again for ``in_place_cooldown`` s. 0 seconds: off.
+    in_place_seconds: float = 3.0
+    in_place_max_extent: float = 4.0
+    in_place_max_travel: float = 1.5
+    in_place_min_path: float = 2.0
+    in_place_max_path: float = 8.0
+    in_place_d_per_size: float = 0.3
+    in_place_rungs: int = 3
+    in_place_rung_ratio: float = 0.75
+    in_place_live: float = 4.0
+    in_place_replay: float = 12.0
+    in_place_every: int = 10
+    in_place_cooldown: float = 10.0
     #: A probe that sees at least this many of the cross's seven strokes in order, ending
     #: at its centre, with at most ``partial_cross_extras`` spoiled pieces between them
     #: (a passer-by right behind the sender), opens a *tentative* session: its events are
@@ -393,6 +420,18 @@ class MBCDecoderConfig:
         if not 0 <= self.partial_cross_extras <= 3 or self.partial_confirm_symbols < 1:
             raise DecoderConfigError("partial_cross_extras must be in [0, 3] and "
                                      "partial_confirm_symbols >= 1")
+        if (min(self.in_place_seconds, self.in_place_live, self.in_place_replay,
+                self.in_place_cooldown) < 0 or self.in_place_every < 1
+                or self.in_place_rungs < 1):
+            raise DecoderConfigError(
+                "in_place_seconds, _live, _replay and _cooldown must be >= 0, "
+                "in_place_every and in_place_rungs >= 1")
+        if not (0 < self.in_place_rung_ratio < 1 and self.in_place_d_per_size > 0
+                and 0 <= self.in_place_min_path <= self.in_place_max_path
+                and self.in_place_max_extent > 0):
+            raise DecoderConfigError(
+                "in_place_rung_ratio must be in (0, 1), in_place_d_per_size and "
+                "in_place_max_extent > 0, and 0 <= in_place_min_path <= in_place_max_path")
         if self.probe_size not in ("last", "largest"):
             raise DecoderConfigError(
                 f"probe_size must be 'last' or 'largest', got {self.probe_size!r}")

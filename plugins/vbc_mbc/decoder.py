@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -28,6 +29,7 @@ from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 from .config import MBCDecoderConfig
 from .flow import FlowEngine
 from .gate import ChangeGate, estimate_noise
+from .inplace import InPlace, InPlaceParams, blob_radius, in_place
 from .leader import leader_of, stroke_numbers
 from .ofc import Blob, BlobExtractor, BlobParams, OFCTracker, Track, flow_planes
 from .shifts import (
@@ -218,8 +220,12 @@ class _Probe:
     #: Whether it saw the cross in the buffered frames (opened after the cross ended): the
     #: session then catches up on the frames after ``ready_index``.
     in_buffer: bool = False
-    #: The Toggle's ``d_source``: "probe", or "leader" for a cross read off the leader map.
+    #: The Toggle's ``d_source``: "probe", "leader" for a cross read off the leader map,
+    #: "in_place" for one found where a track moved in place.
     source: str = "probe"
+    #: Opened where a track moved in place: its centre a guess, its cross placed by where
+    #: the tool was seen (``MBCDecoder._in_place_probe``).
+    in_place: bool = False
 
 
 @dataclass
@@ -294,6 +300,12 @@ class _Lock:
     #: The window's last two frames at full resolution (the tool's corners' images).
     full_prev: np.ndarray | None = None
     full_cur: np.ndarray | None = None
+    #: Where the sender was seen in the frame, less where its integrated position puts it:
+    #: (frame, dx, dy, from the tool's corners) per measured frame, kept only by windows
+    #: whose centre is a guess (``MBCDecoder._anchor``); None: not kept.
+    anchors: deque | None = None
+    #: The sender's blob's centre (full-resolution frame px) on the last measured frame.
+    blob_xy: tuple[float, float] | None = None
 
 
 class MBCDecoder:
@@ -363,12 +375,22 @@ class MBCDecoder:
         self._speck_kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
         self._search_tick = 0
         self._probes: list[_Probe] = []
+        self._in_place_params = InPlaceParams(
+            seconds=c.in_place_seconds, max_extent=c.in_place_max_extent,
+            max_travel=c.in_place_max_travel,
+            min_path=c.in_place_min_path, max_path=c.in_place_max_path)
+        #: Places probed for a track moving in place: (centre, radius, until when).
+        self._in_place_tried: list[tuple[np.ndarray, float, float]] = []
+        #: In-place probes opened so far (a diagnostic, like ``probes_opened``).
+        self.in_place_probes = 0
         #: Probes opened so far (a diagnostic: each costs one replay of the buffer).
         self.probes_opened = 0
         #: Tentative sessions (partial crosses) confirmed and dropped so far.
         self.tentative_confirmed = 0
         self.tentative_dropped = 0
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
+        # Blobs kept per search track for the in-place test (at up to 60 search frames/s).
+        self._in_place_len = int(math.ceil(60 * c.in_place_seconds))
         self._search_gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._shape: tuple[int, int] | None = None
         self._prev_small: np.ndarray | None = None
@@ -392,6 +414,12 @@ class MBCDecoder:
                                     c.roi_patch_stride)
         self.frames_search = 0
         self.frames_roi = 0
+        #: Session frames measured from the buffer inside one call of ``process`` (a
+        #: session opened on a cross in the buffer, or read back), and the wall and CPU
+        #: seconds they took: window work, though the call began in the search.
+        self.catch_up_frames = 0
+        self.catch_up_seconds = 0.0
+        self.catch_up_cpu = 0.0
 
     # -- public API ---------------------------------------------------------------------
 
@@ -597,10 +625,14 @@ class MBCDecoder:
                 st["pos"] = np.array([b.cx * inv, b.cy * inv]) if b else np.zeros(2)
                 st["off"] = np.zeros(2)
                 st["strokes"] = deque(maxlen=7)
+                st["blobs"] = deque(maxlen=self._in_place_len)
             if b is not None:
                 # The sender's size while it moves (the last blob of a stroke is a remnant).
                 st["n_max"] = max(b.n, 0.97 * st.get("n_max", 0.0))
                 vx, vy = b.vx * inv, b.vy * inv
+                if self._in_place_len:
+                    st["blobs"].append((t, b.cx * inv, b.cy * inv, blob_radius(b.n, s),
+                                        math.hypot(vx, vy) * step))
                 st["pos"] += (vx * step, vy * step)
                 st["off"] = 0.9 * st["off"] + 0.1 * (np.array([b.cx, b.cy]) * inv - st["pos"])
             else:
@@ -628,6 +660,8 @@ class MBCDecoder:
                 self._maybe_probe(tr, t, events)
                 if self._lock is not None:
                     return
+        if self._in_place_len and self.frames_search % c.in_place_every == 0:
+            self._in_place_probes(t, events)
 
     def _changed_flow(self, prev: np.ndarray, small: np.ndarray, gate: np.ndarray
                       ) -> tuple[np.ndarray, tuple[int, int]]:
@@ -1016,7 +1050,7 @@ class MBCDecoder:
         c = self.cfg
         k = c.probe_strokes
         last = list(tr.state["strokes"])[-k:]
-        if len(last) < k or len(self._probes) >= c.max_probes:
+        if len(last) < k or sum(not p.in_place for p in self._probes) >= c.max_probes:
             return
         cos_tol = math.cos(math.radians(c.cross_angle_tolerance_deg))
         j = None
@@ -1060,6 +1094,91 @@ class MBCDecoder:
         self._replay_probe(probe, last[0].t_start - 1.5 * j * per_stroke - 0.5)
         self._probes.append(probe)
 
+    def _in_place_probes(self, t: float, events: list[LVUEvent]) -> None:
+        """Probe where a search track moves in place (see :mod:`vbc_mbc.inplace`), unless
+        a probe or a recent in-place probe is there already."""
+        self._in_place_tried = [e for e in self._in_place_tried if e[2] > t]
+        dt = self._frame_interval() * self.cfg.search_frame_step
+        for tr in list(self._tracker.tracks.values()):
+            hist = tr.state.get("blobs")
+            if not hist or hist[-1][0] < t - 1e-6:
+                continue
+            ip = in_place(hist, t, dt, self._in_place_params)
+            if ip is None:
+                continue
+            xy = np.array(ip.centre)
+            reach = max(ip.extent, 2.0 * ip.size)
+            if any(float(np.hypot(*(p.lock.centre - xy))) < reach + p.lock.radius
+                   for p in self._probes):
+                continue
+            if any(float(np.hypot(*(e[0] - xy))) < reach + e[1] for e in self._in_place_tried):
+                continue
+            self._in_place_tried.append((xy, reach, t + self.cfg.in_place_cooldown))
+            self._in_place_probe(tr, ip, t)
+            if any(p.ready is not None for p in self._probes):
+                return
+
+    def _in_place_probe(self, tr: Track, ip: InPlace, t: float) -> None:
+        """Measure a window where ``tr`` moves in place over the buffered frames, for each
+        guess of the cross's d in turn, until one sees a cross (placed, see
+        :meth:`_place_in_place`); else keep the middle guess's window live."""
+        c = self.cfg
+        size, min_n_full = self._sender_size(tr), self._min_n_full(tr)
+        centre = np.array(ip.centre)
+        self.in_place_probes += 1
+        log.debug("in-place probe on track %d at (%.0f, %.0f): extent %.1f px, size %.1f px",
+                  tr.id, centre[0], centre[1], ip.extent, ip.size)
+        keep: _Probe | None = None
+        t_first = t - c.in_place_replay
+        slack = min(ip.extent, 2.0 * ip.size)
+        for i in range(c.in_place_rungs):
+            d = max(c.cross_min_d, ip.size * c.in_place_d_per_size * c.in_place_rung_ratio ** i)
+            lock = self._make_lock(tr.id, centre, d, size, min_n_full, slack)
+            lock.pos = np.array([0.0, -d])
+            lock.anchors = deque(maxlen=len(self._buffer) + 64)
+            probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
+                           t_expire=t + c.in_place_live, source="in_place", in_place=True)
+            if self._replay_probe(probe, t_first):
+                placed = self._place_in_place(probe, t)
+                log.debug("in-place probe on track %d, d guess %.1f px: a cross (d %.1f px)"
+                          " from %.1f s ago%s", tr.id, d, probe.ready.d if probe.ready else 0,
+                          t - (probe.ready.t_start if probe.ready else t),
+                          ", placed" if placed is not None else ", not placed")
+                if placed is not None:
+                    self._probes.append(placed)
+                    return
+            elif i == c.in_place_rungs // 2:
+                keep = probe
+        if keep is not None:
+            keep.ready, keep.in_buffer = None, False
+            self._probes.append(keep)
+
+    def _place_in_place(self, probe: _Probe, t: float) -> _Probe | None:
+        """A probe of the usual size on the cross an in-place probe saw, placed by where
+        the tool was seen while it drew it; it must see that cross again (None if not)."""
+        fit = probe.ready
+        assert fit is not None
+        off = self._anchor(probe.lock, fit)
+        if off is None:
+            return None
+        c = self.cfg
+        centre = probe.lock.centre + np.asarray(fit.centre) + off
+        lock = self._make_lock(probe.track_id, centre, fit.d, probe.size, probe.min_n_full,
+                               c.probe_slack * fit.d)
+        lock.pos = np.array([0.0, -fit.d])
+        placed = _Probe(lock=lock, track_id=probe.track_id, size=probe.size,
+                        min_n_full=probe.min_n_full, t_expire=t + 1.0, source="in_place")
+        def same(f: CrossFit) -> bool:
+            return abs(f.t_end - fit.t_end) <= 0.5
+
+        if not self._replay_probe(placed, fit.t_start - 0.5, accept=same):
+            log.debug("in-place probe on track %d: no cross where its tool was (%.0f, %.0f)",
+                      probe.track_id, centre[0], centre[1])
+            return None
+        log.info("in-place probe on track %d: the cross at (%.0f, %.0f), d %.1f px",
+                 probe.track_id, centre[0], centre[1], placed.ready.d if placed.ready else 0)
+        return placed
+
     def _replay_probe(self, probe: _Probe, t_first: float,
                       accept: Callable[[CrossFit], bool] | None = None) -> bool:
         """Measure ``probe``'s window over the buffered frames from ``t_first`` on, until it
@@ -1097,6 +1216,11 @@ class MBCDecoder:
             if stroke is not None and probe.ready is None:
                 probe.strokes += self._split_corner(stroke)
                 self._check_probe(probe, index)
+                if probe.in_place and probe.ready is not None:
+                    self._probes.remove(probe)
+                    placed = self._place_in_place(probe, t)
+                    if placed is not None:
+                        self._probes.append(placed)
         first_ready = min((p.ready_index for p in self._probes if p.ready is not None),
                           default=None)
         if first_ready is None or first_ready + self.cfg.probe_wait_frames > index:
@@ -1118,10 +1242,17 @@ class MBCDecoder:
                              ) -> _Probe | None:
         """Of the probes that saw a cross larger than ``min_d`` px, the largest one's; a
         whole cross before a partial one (``whole_only``: only whole ones)."""
-        ready = [p for p in self._probes if p.ready is not None and p.ready.d > min_d
+        # An in-place probe's centre was a guess: its cross wins over another one (a
+        # probe's or the search's) only if clearly larger (the tool's, where the other saw
+        # the elbow's).
+        def weight(p: _Probe) -> float:
+            d = p.ready.d if p.ready is not None else 0.0
+            return d / self.cfg.follower_ratio if p.source == "in_place" else d
+
+        ready = [p for p in self._probes if p.ready is not None and weight(p) > min_d
                  and not (whole_only and p.ready.partial)]
-        return max(ready, key=lambda p: (not p.ready.partial, p.ready.d) if p.ready
-                   else (False, 0.0)) if ready else None
+        return max(ready, key=lambda p: (not p.ready.partial if p.ready else False,
+                                         weight(p))) if ready else None
 
     def _tool_probe(self, whole: CrossFit) -> _Probe | None:
         """The ready probe whose partial cross is the tool's when ``whole`` is its
@@ -1256,10 +1387,14 @@ class MBCDecoder:
         if session is None:
             return
         x0, y0, x1, y1 = session.box
+        t0, c0 = time.perf_counter(), time.process_time()
         for fi, ft, g in frames:
             if self._lock is not session:
                 break
             self._session_step(g[y0:y1, x0:x1], ft, fi, events)
+            self.catch_up_frames += 1
+        self.catch_up_seconds += time.perf_counter() - t0
+        self.catch_up_cpu += time.process_time() - c0
 
     def _window_cross(self, strokes: list[Stroke], why: list[str] | None = None
                       ) -> CrossFit | None:
@@ -1401,7 +1536,44 @@ class MBCDecoder:
                 # dwelt: bench M08 at 2 m, 2 lanes, integrated 210 px away in 150 frames).
                 v = np.zeros(2)
         lock.pos += v
+        if lock.anchors is not None:
+            self._note_anchor(lock, index)
         return v, lock.detector.update(v[0], v[1], lock.pos[0], lock.pos[1], t, index)
+
+    @staticmethod
+    def _note_anchor(lock: _Lock, index: int) -> None:
+        """Record where the sender was seen on this frame against its integrated position
+        (the tool's corners, else its blob's centre)."""
+        tool = lock.tool
+        if tool is not None and tool.points is not None and len(tool.points):
+            xy = np.median(tool.points.reshape(-1, 2), axis=0) + lock.box[:2]
+            from_tool = True
+        elif lock.blob_xy is not None:
+            xy, from_tool = np.asarray(lock.blob_xy), False
+        else:
+            return
+        dx, dy = xy - lock.centre - lock.pos
+        lock.anchors.append((index, float(dx), float(dy), from_tool))
+
+    @staticmethod
+    def _anchor(lock: _Lock, fit: CrossFit) -> np.ndarray | None:
+        """The offset (px) from ``lock``'s assumed frame to the frame's own, from where the
+        sender was seen while it drew the cross ``fit``: the median over the frames its
+        tool's corners read (at least three), else over those its blob did; None if
+        neither.
+
+        A window opened on a guess of where a sender is integrates the sender's motion
+        from an assumed start; the cross fitted in it is then where the guess put it,
+        not where it is."""
+        if not lock.anchors:
+            return None
+        rows = [a for a in lock.anchors if fit.frame_start <= a[0] <= fit.frame_end]
+        tool = [a for a in rows if a[3]]
+        use = tool if len(tool) >= 3 else [a for a in rows if not a[3]]
+        if len(use) < 3:
+            return None
+        return np.array([float(np.median([a[1] for a in use])),
+                         float(np.median([a[2] for a in use]))])
 
     def _drop_intruders(self, mag: np.ndarray, gate: np.ndarray, max_v: float
                         ) -> tuple[np.ndarray, bool]:
@@ -1429,6 +1601,7 @@ class MBCDecoder:
         ``invalid`` (working resolution, 0/1) the pixels whose flow is no one's motion.
         """
         x0, y0 = lock.box[0], lock.box[1]
+        lock.blob_xy = None
         if lock.tool is not None:  # the tool's corners are tracked at full resolution
             if lock.full_cur is None:
                 lock.full_cur = np.empty_like(crop)
@@ -1478,6 +1651,7 @@ class MBCDecoder:
             ex = (lock.centre[0] - x0 + lock.pos[0]) * lock.sx
             ey = (lock.centre[1] - y0 + lock.pos[1]) * lock.sy
             best = min(blobs, key=lambda b: (b.cx - ex) ** 2 + (b.cy - ey) ** 2)
+            lock.blob_xy = (x0 + best.cx / lock.sx, y0 + best.cy / lock.sy)
         if best is None:
             v = np.zeros(2)
         elif intruded and self.cfg.intruder_measure == "median":

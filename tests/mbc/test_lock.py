@@ -94,8 +94,8 @@ def test_a_probe_opens_the_same_window_as_the_search() -> None:
 
     frames = list(iter_frames(encode([2, 1, 3]), distance=3.0, seed=5))
     opened = {}
-    for probes in (2, 0):
-        dec = MBCDecoder(MBCDecoderConfig(probe_strokes=probes))
+    for probes in (2, 0):  # (in-place probes off: a search-opened session, without probes)
+        dec = MBCDecoder(MBCDecoderConfig(probe_strokes=probes, in_place_seconds=0.0))
         events = [e for i, t, f in frames for e in dec.process(f, t, i)] + dec.finish()
         toggles = [e for e in events if isinstance(e, Toggle)]
         assert [e.info["opens"] for e in toggles] == [True, False]
