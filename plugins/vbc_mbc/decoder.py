@@ -1123,7 +1123,8 @@ class MBCDecoder:
         guess of the cross's d in turn, until one sees a cross (placed, see
         :meth:`_place_in_place`); else keep the middle guess's window live."""
         c = self.cfg
-        size, min_n_full = self._sender_size(tr), self._min_n_full(tr)
+        size = self._sender_size(tr, largest=c.probe_size == "largest")
+        min_n_full = self._min_n_full(tr)
         centre = np.array(ip.centre)
         self.in_place_probes += 1
         log.debug("in-place probe on track %d at (%.0f, %.0f): extent %.1f px, size %.1f px",

@@ -695,16 +695,17 @@ def _decode_all(scene: Scene | list, **options: object) -> list:
 
 def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_one() -> None:
     # The MBC bench's M05 at 3 m, 2 lanes: passers-by spoil the opening cross for the
-    # search and its probes; the first cross it sees is the closing one.
+    # search and its probes; the first cross it sees is the closing one (in-place probes
+    # off: they find this sender before its closing cross, see the next test).
     lvus = [3, 2, 1, 1, 1, 1]
     scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=4090)
     truth = scene.ground_truth()
     opening, closing = truth.toggles[0], truth.toggles[-1]
-    blind = [e for _, e in _decode_all(scene, lookback_seconds=0)]
+    blind = [e for _, e in _decode_all(scene, lookback_seconds=0, in_place_seconds=0)]
     toggles = [e for e in blind if isinstance(e, Toggle)]
     assert len(toggles) == 1 and toggles[0].frame >= truth.shifts[-1]["frame_end"]
     assert not [e for e in blind if isinstance(e, Symbol)], "pick a scene the search misses"
-    returned = _decode_all(scene)
+    returned = _decode_all(scene, in_place_seconds=0)
     events = [e for _, e in returned]
     assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
     first, last = events[0], events[-1]
@@ -717,6 +718,25 @@ def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_
     # ...and returned all at once, when the closing cross was seen
     assert len({index for index, _ in returned}) == 1
     assert returned[0][0] >= closing["frame_end"]
+
+
+def test_an_in_place_probe_opens_the_session_whose_crosses_the_search_missed() -> None:
+    # The same scene: the sender's search track never ran like the cross, but it stayed
+    # where the sender is and moved like one. Its in-place probe found the opening cross
+    # in the buffered frames: the session opens there, long before the closing cross.
+    lvus = [3, 2, 1, 1, 1, 1]
+    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=4090)
+    truth = scene.ground_truth()
+    opening, closing = truth.toggles[0], truth.toggles[-1]
+    returned = _decode_all(scene)
+    events = [e for _, e in returned]
+    assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
+    first = events[0]
+    assert first.info["opens"] and first.info["d_source"] == "in_place"
+    assert abs(first.frame - opening["frame_end"]) <= 3
+    assert returned[0][0] < closing["frame_start"]  # returned live, not read back
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
+    assert first.info["d_px"] == pytest.approx(truth.d_px, rel=0.2)
 
 
 @pytest.mark.parametrize("limit", [1.45, 0.0])
@@ -813,9 +833,10 @@ def test_a_read_back_session_drawing_its_closing_cross_goes_on_live() -> None:
     truth = scene.ground_truth()
     opening, closing = truth.toggles[0], truth.toggles[-1]
     frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
-    dropped = [e for _, e in _decode_all(frames, lookback_live_strokes=0)]
+    # (in-place probes off: this test is about the read-back)
+    dropped = [e for _, e in _decode_all(frames, lookback_live_strokes=0, in_place_seconds=0)]
     assert not [e for e in dropped if isinstance(e, Symbol)]
-    events = [e for _, e in _decode_all(frames)]
+    events = [e for _, e in _decode_all(frames, in_place_seconds=0)]
     assert [type(e) for e in events] == [Toggle] + [Symbol] * len(lvus) + [Toggle]
     assert [e.lvu for e in events if isinstance(e, Symbol)] == lvus
     first, last = events[0], events[-1]
