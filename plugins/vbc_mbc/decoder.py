@@ -223,9 +223,12 @@ class _Probe:
     #: The Toggle's ``d_source``: "probe", "leader" for a cross read off the leader map,
     #: "in_place" for one found where a track moved in place.
     source: str = "probe"
-    #: Opened where a track moved in place: its centre a guess, its cross placed by where
-    #: the tool was seen (``MBCDecoder._in_place_probe``).
-    in_place: bool = False
+
+    @property
+    def in_place(self) -> bool:
+        """Opened where a track moved in place: its centre a guess, so its window records
+        where the tool was seen, to place its cross (``MBCDecoder._in_place_probe``)."""
+        return self.lock.anchors is not None
 
 
 @dataclass
@@ -661,7 +664,7 @@ class MBCDecoder:
                 if self._lock is not None:
                     return
         if self._in_place_len and self.frames_search % c.in_place_every == 0:
-            self._in_place_probes(t, events)
+            self._in_place_probes(t)
 
     def _changed_flow(self, prev: np.ndarray, small: np.ndarray, gate: np.ndarray
                       ) -> tuple[np.ndarray, tuple[int, int]]:
@@ -790,7 +793,7 @@ class MBCDecoder:
         largest blob for probes under its masked LED (docs/hybrid.md).
         """
         n = tr.state.get("n_max", tr.blob.n) if largest else tr.blob.n
-        return math.sqrt(max(n, 1) / math.pi) / self.cfg.search_scale
+        return blob_radius(n, self.cfg.search_scale)
 
     def _min_n_full(self, tr: Track) -> float:
         """Smallest sender blob in full-resolution pixels, from the track's largest blob
@@ -1094,7 +1097,7 @@ class MBCDecoder:
         self._replay_probe(probe, last[0].t_start - 1.5 * j * per_stroke - 0.5)
         self._probes.append(probe)
 
-    def _in_place_probes(self, t: float, events: list[LVUEvent]) -> None:
+    def _in_place_probes(self, t: float) -> None:
         """Probe where a search track moves in place (see :mod:`vbc_mbc.inplace`), unless
         a probe or a recent in-place probe is there already."""
         self._in_place_tried = [e for e in self._in_place_tried if e[2] > t]
@@ -1138,7 +1141,7 @@ class MBCDecoder:
             lock.pos = np.array([0.0, -d])
             lock.anchors = deque(maxlen=len(self._buffer) + 64)
             probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
-                           t_expire=t + c.in_place_live, source="in_place", in_place=True)
+                           t_expire=t + c.in_place_live, source="in_place")
             if self._replay_probe(probe, t_first):
                 placed = self._place_in_place(probe, t)
                 log.debug("in-place probe on track %d, d guess %.1f px: a cross (d %.1f px)"
@@ -1151,7 +1154,6 @@ class MBCDecoder:
             elif i == c.in_place_rungs // 2:
                 keep = probe
         if keep is not None:
-            keep.ready, keep.in_buffer = None, False
             self._probes.append(keep)
 
     def _place_in_place(self, probe: _Probe, t: float) -> _Probe | None:
@@ -1169,6 +1171,7 @@ class MBCDecoder:
         lock.pos = np.array([0.0, -fit.d])
         placed = _Probe(lock=lock, track_id=probe.track_id, size=probe.size,
                         min_n_full=probe.min_n_full, t_expire=t + 1.0, source="in_place")
+
         def same(f: CrossFit) -> bool:
             return abs(f.t_end - fit.t_end) <= 0.5
 
