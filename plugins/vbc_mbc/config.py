@@ -298,6 +298,11 @@ class MBCDecoderConfig:
     #: A lead-in stroke that runs on along the circle for at least this many LVU past the
     #: point where its radial ray meets the circle is split there: the rest is the first arc.
     lead_in_min_arc: float = 0.5
+    #: A lead-in that stopped short of the circle, when what follows does not finish it, is
+    #: still the whole lead-in if it lasted as long (its R in LVU on the session's clock,
+    #: within this fraction): a passer-by right behind the tool made the flow under-read
+    #: it. The sender is then put on the circle where it points (0: off).
+    lead_in_clock: float = 0.25
     #: A lead-out that ran further than the way to the cross's top tip by
     #: ``lead_in_min_arc`` LVU starts with the last arc (no stop showed between them): that
     #: part is split off and read as a symbol.
@@ -468,6 +473,8 @@ class MBCDecoderConfig:
         if not 0.0 <= self.rescue_confidence <= 1.0:
             raise DecoderConfigError(
                 f"rescue_confidence must be in [0, 1], got {self.rescue_confidence}")
+        if not 0 <= self.lead_in_clock < 1:
+            raise DecoderConfigError(f"lead_in_clock must be in [0, 1), got {self.lead_in_clock}")
         if not 0 < self.corner_piece_straightness <= 1:
             raise DecoderConfigError("corner_piece_straightness must be in (0, 1], got "
                                      f"{self.corner_piece_straightness}")

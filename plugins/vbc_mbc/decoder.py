@@ -289,6 +289,8 @@ class _Lock:
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
+    #: Strokes before the lead-in that stayed at the centre (ignored, at most two).
+    lead_in_jitter: int = 0
     #: Which way round the last arc read ran (``_sense``; 0: none yet, or junk since).
     sense: int = 0
     marks: deque = field(default_factory=lambda: deque(maxlen=8))
@@ -1938,14 +1940,25 @@ class MBCDecoder:
         lock = self._lock
         assert lock is not None
         c = self.cfg
+        tol = c.arc_tolerance
         if lock.phase == "lead_in" and lock.lead_in_part is not None:
-            s = concat_strokes(lock.lead_in_part, s, self._shift_params.rho_step)
-            lock.lead_in_part = None
+            part, lock.lead_in_part = lock.lead_in_part, None
+            runs_on = s.straightness > 0.8 and s.chord > 0 and s.dx >= 0.5 * s.chord
+            if not runs_on and self._lead_in_by_clock(lock, part):
+                # It took as long as the whole lead-in and what follows does not go on
+                # outwards: the flow under-read the lead-in (a passer-by right behind the
+                # tool), and the sender is on the circle where it points.
+                s = self._moved(s, self._to_circle(lock, part))
+                self._record("lead_in", part)
+                lock.phase = "symbols"
+            else:
+                s = concat_strokes(part, s, self._shift_params.rho_step)
         r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
         r0, r1 = float(r[0]), float(r[-1])
-        tol = c.arc_tolerance
         if lock.phase == "lead_in":
-            if (r1 < 1.0 - tol and r1 > r0 + 0.1 and s.straightness > 0.8
+            # The lead-in runs right, to (R, 0) (docs/protocol-mbc-encoder.md).
+            outward = s.chord > 0 and s.dx >= 0.5 * s.chord
+            if (r1 < 1.0 - tol and r1 > r0 + 0.1 and s.straightness > 0.8 and outward
                     and lock.lead_in_pieces < 2):
                 # Straight out from the centre but short of the circle: a false stop cut
                 # the lead-in (the sender hidden for a moment); the next stroke goes on.
@@ -1953,6 +1966,15 @@ class MBCDecoder:
                 lock.lead_in_part = s
                 log.info("lead-in stopped short of the circle (%.2f R): waiting for the rest",
                          r1)
+                return
+            if r1 < 0.5 and not outward and lock.lead_in_jitter < 2:
+                # Still at the cross's centre and not on the way out: a passer-by's blob
+                # taken for a frame or two before the lead-in (bench M11 at 2 m, 2 lanes:
+                # 3 px left, then the lead-in was read as the first symbol).
+                lock.lead_in_jitter += 1
+                self._record("junk", s)
+                log.info("stroke at frame %d before the lead-in stays at the centre: "
+                         "ignored", s.frame_end)
                 return
             lock.phase = "symbols"
             if abs(r1 - 1.0) > tol:
@@ -2031,6 +2053,37 @@ class MBCDecoder:
             events.append(SignalLost("closing ToggleCommunications not recognised",
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
             self._release()
+
+    def _lead_in_by_clock(self, lock: _Lock, part: Stroke) -> bool:
+        """Whether ``part``, a lead-in that stopped short of the circle, lasted as long as
+        the whole lead-in (``lead_in_clock`` of its R / LVU on the session's clock)."""
+        tol = self.cfg.lead_in_clock
+        if tol <= 0:
+            return False
+        want = lock.radius / lock.unit
+        got = self._clock_reading(lock, part)
+        if abs(got / want - 1.0) > tol:
+            return False
+        log.info("lead-in stopped at %.2f R after %.2f s, %.2f LVU on the clock: the whole "
+                 "lead-in", float(np.hypot(*part.stop)) / lock.radius, part.t_end - part.t_start,
+                 got)
+        return True
+
+    @staticmethod
+    def _to_circle(lock: _Lock, part: Stroke) -> np.ndarray:
+        """The shift that puts ``part``'s end on the circle where it points, applied to the
+        integrated position (returned)."""
+        end = np.asarray(part.stop, float)
+        n = float(np.hypot(*end))
+        u = end / n if n > 0 else np.array([1.0, 0.0])
+        off = lock.radius * u - end
+        lock.pos += off
+        return off
+
+    @staticmethod
+    def _moved(s: Stroke, off: np.ndarray) -> Stroke:
+        """``s`` with its integrated positions shifted by ``off``."""
+        return replace(s, points=s.points + off)
 
     def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5,
                   max_rms: float = 0.1) -> bool:

@@ -173,3 +173,85 @@ def test_the_lead_out_split_can_be_switched_off() -> None:
     dec._on_stroke(_stroke(_out_path(dec._lock.radius, 3.0, dec._lock.unit)), events)
     assert [e.lvu for e in events if isinstance(e, Symbol)] == [2]
     assert [r["kind"] for r in dec.trace()] == ["arc", "lead_out"]
+
+
+def _timed(points: np.ndarray, frame0: int) -> Stroke:
+    """The stroke a ShiftDetector makes of ``points`` (one a frame from ``frame0``, 30 fps)
+    driven without a stop, then still."""
+    det = ShiftDetector(ShiftParams(v_stop=0.12, stop_frames=2))
+    out = []
+    for i in range(1, len(points) + 3):
+        p = points[min(i, len(points) - 1)]
+        v = p - points[min(i - 1, len(points) - 1)]
+        f = frame0 + i
+        s = det.update(v[0], v[1], p[0], p[1], f / 30.0, f)
+        out += [s] if s is not None else []
+    assert len(out) == 1
+    return out[0]
+
+
+def _radial(x0: float, x1: float, frames: int) -> np.ndarray:
+    return np.stack([np.linspace(x0, x1, frames + 1), np.zeros(frames + 1)], 1)
+
+
+def _ccw_arc(radius: float, lvu: int, unit: float, frames: int, shift: float) -> np.ndarray:
+    """A CCW arc of ``lvu`` from (R, 0), every position moved by ``shift`` px along x."""
+    a = np.linspace(0.0, lvu * unit / radius, frames + 1)
+    return np.stack([radius * np.cos(a) + shift, -radius * np.sin(a)], 1)
+
+
+def _locked(cfg: MBCDecoderConfig) -> MBCDecoder:
+    dec = MBCDecoder(cfg)
+    dec._shape = (480, 640)
+    dec._lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0)
+    return dec
+
+
+@pytest.mark.parametrize("clock", [0.25, 0.0])
+def test_a_lead_in_the_flow_under_read_is_known_by_its_duration(clock: float) -> None:
+    # The lead-in took its 0.8 s but the flow read it 0.47 R long (a passer-by right behind
+    # the tool: bench M11 at 2 m, 2 lanes); the first arc then starts 0.53 R short of the
+    # circle in the integrated positions.
+    dec = _locked(MBCDecoderConfig(duration_weight=0.0, lead_in_clock=clock))
+    lock = dec._lock
+    r, u = lock.radius, lock.unit
+    events: list = []
+    dec._on_stroke(_timed(_radial(0.0, 0.47 * r, 24), 100), events)
+    assert events == [] and lock.phase == "lead_in"  # held: the rest may follow
+    dec._on_stroke(_timed(_ccw_arc(r, 3, u, 40, -0.53 * r), 130), events)
+    symbols = [e for e in events if isinstance(e, Symbol)]
+    if clock:
+        assert [s.lvu for s in symbols] == [3] and abs(symbols[0].raw - 3) < 0.15
+        assert [t["kind"] for t in dec.trace()] == ["lead_in", "arc"]
+        assert np.hypot(*lock.pos) == pytest.approx(r, rel=0.05)  # back on the circle
+    else:  # the pieces joined as one lead-in: the first arc is misread
+        assert 3 not in [s.lvu for s in symbols]
+        assert dec.trace()[0]["kind"] == "lead_in" and dec.trace()[0]["rho_px"] > 1.5 * r
+
+
+def test_a_short_piece_of_lead_in_is_not_taken_for_the_whole() -> None:
+    # Cut by a false stop after 0.3 s: not the whole lead-in, whatever follows.
+    dec = _locked(MBCDecoderConfig(duration_weight=0.0))
+    lock = dec._lock
+    r, u = lock.radius, lock.unit
+    events: list = []
+    dec._on_stroke(_timed(_radial(0.0, 0.47 * r, 9), 100), events)
+    dec._on_stroke(_timed(_ccw_arc(r, 3, u, 40, -0.53 * r), 115), events)
+    # The pieces are joined as before (here they happen to reach the circle as one).
+    assert 3 not in [e.lvu for e in events if isinstance(e, Symbol)]
+    assert dec.trace()[0]["kind"] == "lead_in" and dec.trace()[0]["rho_px"] > 1.5 * r
+
+
+def test_a_jitter_at_the_centre_before_the_lead_in_is_ignored() -> None:
+    dec = _locked(MBCDecoderConfig(duration_weight=0.0))
+    lock = dec._lock
+    r, u = lock.radius, lock.unit
+    events: list = []
+    # A passer-by's blob taken for a few frames: 8 px to the left and back a little.
+    jitter = np.array([[0.0, 0.0], [-4.0, 0.0], [-8.0, 0.0], [-7.0, 0.0]])
+    dec._on_stroke(_timed(jitter, 90), events)
+    assert events == [] and lock.phase == "lead_in"
+    dec._on_stroke(_timed(_radial(-7.0, r, 30), 100), events)
+    dec._on_stroke(_timed(_ccw_arc(r, 2, u, 30, 0.0), 135), events)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == [2]
+    assert [t["kind"] for t in dec.trace()] == ["junk", "lead_in", "arc"]
