@@ -146,12 +146,16 @@ def test_soft_decoding_mends_one_doubtful_symbol_and_rarely_guesses(default_gram
     about 98 % read as sent, the rest structure-changing errors whose check matched by
     chance, never a wrong correction. Two errors: refused far more often than mended, and a
     wrong correction stays rare (0.07 % measured); allowing two corrections reads most of
-    them but guesses wrong in about 1 %."""
+    them but guesses wrong in about 1 %. Any wrong message at all (mostly a reading as
+    measured whose check matched by chance) stays under the bounds the parser of session 26
+    brought: here 2, 9 and 13 of 400, where taking every message as measured at once gave
+    6, 16 and 23."""
     g = default_grammar
     rng = random.Random(7)
-    cases = ((1, {}, 0.96, 0.0), (2, {}, 0.12, 0.01), (2, {"max_corrections": 2}, 0.84, 0.025))
-    for errors, options, want_ok, max_wrong_fix in cases:
-        ok = wrong_fix = 0
+    cases = ((1, {}, 0.96, 0.0, 0.01), (2, {}, 0.12, 0.01, 0.03),
+             (2, {"max_corrections": 2}, 0.84, 0.025, 0.04))
+    for errors, options, want_ok, max_wrong_fix, max_wrong in cases:
+        ok = wrong_fix = wrong = 0
         n = 400
         for _ in range(n):
             messages = random_session(g, rng, 2)
@@ -159,8 +163,10 @@ def test_soft_decoding_mends_one_doubtful_symbol_and_rarely_guesses(default_gram
             *fixed, read = _soft_read(g, messages, errors, rng, **options)
             ok += read == "|".join(texts)
             wrong_fix += any(t not in texts for t in fixed)
+            wrong += any(t not in texts for t in read.split("|") if t)
         assert ok / n >= want_ok, (errors, options, ok)
         assert wrong_fix / n <= max_wrong_fix, (errors, options, wrong_fix)
+        assert wrong / n <= max_wrong, (errors, options, wrong)
 
 
 @settings(max_examples=300, deadline=None)

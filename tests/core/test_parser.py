@@ -326,7 +326,12 @@ def test_a_correction_waits_until_the_rest_completes_a_message(default_grammar):
     message's fourth symbol, a 1 read 1.57, read as 2 and the check failed. Turning the
     doubtful 2 at that message's start (2.35) into a 1 completes "Atomic -> Halt", and the
     eleven symbols after it are a valid start of a message, but they never complete one:
-    the session closes first. That correction must not be taken on their promise."""
+    the session closes first. That correction must not be taken on their promise.
+
+    Nor, since session 26, the first message as measured: its doubtful 1 read 1.44
+    (confidence 0.12) read as 2 makes ``Manipulation -> Activate -> HeldS``, a different
+    valid message 0.78 times as likely, and with the second message broken nothing after
+    either reading reads. It was the message sent, but the symbols cannot show it."""
     g = default_grammar
     readings = [(3, 3.093, 0.814), (1, 1.440, 0.119), (1, 0.844, 0.688), (1, 1.066, 0.868),
                 (1, 1.047, 0.906), (1, 1.407, 0.186), (2, 1.903, 0.805),
@@ -335,9 +340,42 @@ def test_a_correction_waits_until_the_rest_completes_a_message(default_grammar):
                 (2, 1.934, 0.869), (1, 0.810, 0.620), (1, 0.882, 0.765), (1, 0.968, 0.936),
                 (3, 2.992, 0.983)]
     events = _feed(Parser(g), readings)
-    texts = [e.text for e in events if isinstance(e, MessageDecoded)]
-    assert texts == ["Manipulation -> Handling -> Tool -> Nearest"]
-    assert [e.kind for e in events if isinstance(e, ParseError)] == ["check_failed"]
+    assert not [e for e in events if isinstance(e, MessageDecoded)]
+    errors = [e for e in events if isinstance(e, ParseError)]
+    assert [e.kind for e in errors] == ["ambiguous"]
+    assert "Manipulation -> Handling -> Tool -> Nearest" in errors[0].reason
+
+
+def test_a_doubtful_symbol_that_ends_a_message_early_waits_for_its_rival(default_grammar):
+    """M01's first symbol, a 2, measured 1.45 (confidence 0.1): as measured the first
+    three symbols read ``Atomic -> Halt`` (1, 1, 1) and its check matches by chance. The
+    reading with that 1 as 2 is still alive, so Halt waits; that reading completes M01 with
+    every later symbol sure, and Halt's rest (ten symbols) reads as no message: M01 is
+    taken, as a correction."""
+    g = default_grammar
+    m01 = [2, 1, 1, 2, 1, 2, 6, 1, 1, 2, 1, 1, 2]
+    readings = [(1, 1.45, 0.1)] + [(k, k + 0.03, 0.94) for k in m01[1:]]
+    events = _feed(Parser(g), readings)
+    read = [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e.text for e in read] == ["Movement -> TCPMovement -> Self -> Integer -> 20"]
+    assert [(c.position, c.measured, c.corrected) for c in read[0].corrections] == [(0, 1, 2)]
+    assert not [e for e in events if isinstance(e, ParseError)]
+    # Without corrections the parser reads as measured, at once, as before.
+    plain = [e.text for e in _feed(Parser(g, correct=False), readings)
+             if isinstance(e, MessageDecoded)]
+    assert plain == ["Atomic -> Halt"]
+
+
+def test_a_contested_reading_is_taken_once_its_rival_dies(default_grammar):
+    """M04 with its second symbol, a 1, measured 1.4: read as 2 it starts M05
+    (``Manipulation -> Activate -> HeldS``, six symbols), whose rest (M04's last symbol)
+    reads as nothing; the reading as measured is then taken, with its doubtful symbol."""
+    g = default_grammar
+    readings = [(3, 3.0, 1.0), (1, 1.4, 0.2)] + [(k, float(k), 1.0) for k in (1, 1, 1, 1, 2)]
+    events = _feed(Parser(g), readings)
+    read = [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e.text for e in read] == ["Manipulation -> Handling -> Tool -> Nearest"]
+    assert read[0].corrections == ()
 
 
 def test_a_correction_that_ends_a_message_early_is_taken_once_the_next_completes(

@@ -23,6 +23,14 @@ reported in :attr:`MessageDecoded.corrections`, but only when it is safe to:
 - a reading that ends the message before the measured one did is only taken if the symbols
   after it read as the next message(s), once they complete one (until then it waits).
 
+The reading as measured is not above suspicion either: the check cannot tell apart two
+readings that take different paths through the grammar. When it completes a message while a
+reading with one of its doubtful symbols changed is still alive and within ``margin`` of it
+(a 2 measured 1.45 completes ``Atomic -> Halt`` as 1, 1, 1, its check matching by chance,
+while the 2 starts a longer message), it waits in reserve like a correction: it is taken once
+that rival dies and the symbols after it read, the margin decides if both complete, and it is
+refused (``ambiguous``) if neither can be confirmed (``hold_contested``).
+
 Exact symbols (confidence 1.0) are never corrected.
 """
 
@@ -112,7 +120,9 @@ class MessageDecoded:
 class ParseError:
     """Something the grammar could not accept. ``kind`` is one of ``impossible_symbol``,
     ``check_failed``, ``incomplete`` (session closed mid-message), ``symbols_missing`` (the
-    decoder reported a gap) or ``signal_lost``."""
+    decoder reported a gap), ``signal_lost`` or ``ambiguous`` (a message read as measured
+    refused: a doubtful symbol read another way made a different message as likely, and
+    what followed it did not read)."""
 
     kind: str
     reason: str
@@ -160,7 +170,7 @@ class Parser:
 
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
                  min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 1,
-                 margin: float = 4.0):
+                 margin: float = 4.0, hold_contested: bool = True):
         self.g = grammar
         self.channel = channel
         self.correct = correct and grammar.integrity is not None
@@ -174,6 +184,10 @@ class Parser:
         #: the correction taken must be this many times likelier than any other complete
         #: reading that gives a different message
         self.margin = margin
+        #: a message read as measured waits while a reading with one of its doubtful
+        #: symbols changed is alive and within ``margin`` of it (``_contested``); off: it is
+        #: taken the moment it completes
+        self.hold_contested = hold_contested
         self.state = ParserState.IDLE
         self._position = 0
         self._messages = 0
@@ -260,7 +274,13 @@ class Parser:
     def _end_session(self, t: float, frame: int | None, why: str) -> list[ParseEvent]:
         out: list[ParseEvent] = []
         if self.state is ParserState.SESSION and self._buffer:
-            out.extend(self._settle(final=True))
+            while True:
+                got = self._settle(final=True)
+                out.extend(got)
+                # A message taken here may leave symbols after it: they are settled too.
+                if not (self._buffer and self.state is ParserState.SESSION
+                        and any(isinstance(e, MessageDecoded) for e in got)):
+                    break
             if self._buffer:
                 exp = self._expect_text()
                 out.append(ParseError("incomplete", why, self._position, exp, None, t, frame,
@@ -307,8 +327,12 @@ class Parser:
         self._hyps = [h for h in new if not h.state.complete]
         exact = next((h for h in new if h.state.complete and not h.corrections), None)
         if exact is not None:
-            out.extend(self._emit(exact))
-            return out
+            if not self._contested(exact):
+                out.extend(self._emit(exact))
+                return out
+            # A doubtful symbol read another way is still a likely start of a different
+            # message: the reading as measured waits in reserve like a correction.
+            self._done.append(exact)
         primary_alive = any(not h.corrections for h in self._hyps)
         if not primary_alive:
             out.extend(self._settle(final=False))
@@ -347,6 +371,8 @@ class Parser:
         if waiting > best.score:
             return None, pending  # a likelier correction still waits for its confirmation
         rival = max((h.score for h in self._hyps), default=0.0)
+        if not best.corrections:
+            rival *= self.margin  # the reading as measured, contested (``_contested``)
         if not (final or not self._hyps or rival <= best.score):
             return None, pending
         text = best.state.message().text()
@@ -368,6 +394,13 @@ class Parser:
         """Why the symbols as measured fail: the first one the grammar rejects. None when they
         are merely incomplete at the end of the session (the caller reports that)."""
         last = self._buffer[-1]
+        held = self._measured_message()
+        if held is not None:
+            return ParseError("ambiguous",
+                              f"{held.text()!r} as measured rests on a doubtful symbol that "
+                              "read another way starts a different message, and the symbols "
+                              "after it do not read as one: refused", self._start_position,
+                              "", None, last.t_end, last.frame_end, self.channel)
         st, consumed = self._replay_measured()
         if isinstance(st, atn.Reject):
             kind = "check_failed" if st.expected.group == CHECK else "impossible_symbol"
@@ -401,7 +434,8 @@ class Parser:
             return "fits"
         sub = Parser(self.g, channel=self.channel, correct=self.correct,
                      min_score=self.min_score, trust=self.trust,
-                     max_corrections=self.max_corrections, margin=self.margin)
+                     max_corrections=self.max_corrections, margin=self.margin,
+                     hold_contested=self.hold_contested)
         out = sub.feed(Toggle(channel=self.channel))
         for sym in rest:
             out.extend(sub.feed(sym))
@@ -413,10 +447,41 @@ class Parser:
             return "fits"
         return "pending"
 
+    def _contested(self, exact: _Hyp) -> bool:
+        """Whether the message read as measured must wait: a reading with a doubtful
+        symbol changed is still alive and within ``margin`` of it.
+
+        The check symbol cannot tell such readings apart when the changed symbol is one
+        that chooses the message's path: a 2 measured as 1.5 that ends ``Atomic -> Halt``
+        passes its check by chance (one in five) while the 2 was the start of a longer
+        message. The measured reading is then taken only once that rival dies or the
+        symbols after it read as the next message; when both complete, the margin
+        decides (``_correction_to_take``), and an ambiguous pair is refused."""
+        if not (self.correct and self.hold_contested):
+            return False
+        rival = max((h.score for h in self._hyps), default=0.0)
+        return rival * self.margin > exact.score
+
     def _trusted(self, h: _Hyp) -> bool:
-        """At most ``max_corrections`` doubtful symbols in the message ``h`` reads."""
+        """At most ``max_corrections`` doubtful symbols in the message ``h`` reads (the
+        reading as measured, held while contested, is not a correction)."""
+        if not h.corrections:
+            return True
         doubtful = sum(1 for s in self._buffer[: h.end] if s.confidence < self.trust)
         return doubtful <= self.max_corrections
+
+    def _measured_message(self) -> Message | None:
+        """The message the symbols as measured complete before the buffer ends (one held
+        while contested, then refused), or None."""
+        st: atn.State = atn.start()
+        for i, s in enumerate(self._buffer):
+            nxt = atn.step(self.g, st, s.lvu)
+            if isinstance(nxt, atn.Reject):
+                return None
+            st = nxt
+            if st.complete:
+                return st.message() if i + 1 < len(self._buffer) else None
+        return None
 
     def _replay_measured(self) -> tuple[atn.State | atn.Reject, int]:
         st: atn.State = atn.start()
