@@ -303,6 +303,11 @@ class MBCDecoderConfig:
     #: within this fraction): a passer-by right behind the tool made the flow under-read
     #: it. The sender is then put on the circle where it points (0: off).
     lead_in_clock: float = 0.25
+    #: A session opened on a probe's cross whose window saw the sender (its tool's corners,
+    #: else its blob) further than this many R, on either axis, from where its integrated
+    #: motion put it while it drew the cross gets a window that covers both places: the
+    #: probe's centre came from two half-resolution search strokes. 0: off.
+    probe_widen: float = 0.6
     #: A lead-out that ran further than the way to the cross's top tip by
     #: ``lead_in_min_arc`` LVU starts with the last arc (no stop showed between them): that
     #: part is split off and read as a symbol.
@@ -473,6 +478,8 @@ class MBCDecoderConfig:
         if not 0.0 <= self.rescue_confidence <= 1.0:
             raise DecoderConfigError(
                 f"rescue_confidence must be in [0, 1], got {self.rescue_confidence}")
+        if self.probe_widen < 0:
+            raise DecoderConfigError(f"probe_widen must be >= 0, got {self.probe_widen}")
         if not 0 <= self.lead_in_clock < 1:
             raise DecoderConfigError(f"lead_in_clock must be in [0, 1), got {self.lead_in_clock}")
         if not 0 < self.corner_piece_straightness <= 1:

@@ -223,12 +223,9 @@ class _Probe:
     #: The Toggle's ``d_source``: "probe", "leader" for a cross read off the leader map,
     #: "in_place" for one found where a track moved in place.
     source: str = "probe"
-
-    @property
-    def in_place(self) -> bool:
-        """Opened where a track moved in place: its centre a guess, so its window records
-        where the tool was seen, to place its cross (``MBCDecoder._in_place_probe``)."""
-        return self.lock.anchors is not None
+    #: Opened where a track moved in place (``MBCDecoder._in_place_probe``): its centre
+    #: and d a guess, its cross placed by where the tool was seen.
+    in_place: bool = False
 
 
 @dataclass
@@ -807,10 +804,12 @@ class MBCDecoder:
                 track_id: int, source: str, t: float, index: int, events: list[LVUEvent],
                 recentre: bool = True,
                 prime: list[tuple[int, float, np.ndarray]] | None = None,
-                look_back: bool = True) -> None:
+                look_back: bool = True, seen: np.ndarray | None = None) -> None:
         """Open the session: the window re-centred on ``fit`` (measured in ``lock``'s
-        window), its gate primed with the last frames (of ``prime`` if given: the frames
-        up to the cross's end when it was found in the buffer), the cross recorded.
+        window; widened to cover ``seen`` too, the offset from there to where that window
+        saw the sender: ``probe_widen``), its gate primed with the last frames (of
+        ``prime`` if given: the frames up to the cross's end when it was found in the
+        buffer), the cross recorded.
 
         Unless ``look_back`` is off, the frames before the cross are first read in that
         window (:meth:`_look_back`): if this cross closes a session the search missed,
@@ -819,7 +818,11 @@ class MBCDecoder:
         if recentre:
             shift = np.array(fit.centre)
             here = lock.pos - shift
-            lock = self._make_lock(track_id, lock.centre + shift, fit.d, size, min_n_full)
+            centre, slack = lock.centre + shift, 0.0
+            if seen is not None:  # a window over both where it was put and where it was seen
+                centre = centre + 0.5 * seen
+                slack = 0.5 * float(np.max(np.abs(seen)))
+            lock = self._make_lock(track_id, centre, fit.d, size, min_n_full, slack)
             lock.pos = here
         if (look_back and c.lookback_seconds > 0
                 and self._look_back(lock, fit, size, min_n_full, track_id, events)):
@@ -1087,6 +1090,8 @@ class MBCDecoder:
         min_n_full = self._min_n_full(tr)
         lock = self._make_lock(tr.id, centre, d, size, min_n_full, c.probe_slack * d)
         lock.pos = np.array([0.0, -d])
+        if c.probe_widen > 0:  # where the sender is seen, for the session (_commit_probe)
+            lock.anchors = deque(maxlen=len(self._buffer) + 64)
         probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
                        t_expire=t + 1.5 * (7 - j - k) * per_stroke + 1.0)
         self.probes_opened += 1
@@ -1143,7 +1148,7 @@ class MBCDecoder:
             lock.pos = np.array([0.0, -d])
             lock.anchors = deque(maxlen=len(self._buffer) + 64)
             probe = _Probe(lock=lock, track_id=tr.id, size=size, min_n_full=min_n_full,
-                           t_expire=t + c.in_place_live, source="in_place")
+                           t_expire=t + c.in_place_live, source="in_place", in_place=True)
             if self._replay_probe(probe, t_first):
                 placed = self._place_in_place(probe, t)
                 log.debug("in-place probe on track %d, d guess %.1f px: a cross (d %.1f px)"
@@ -1309,14 +1314,23 @@ class MBCDecoder:
         fit = probe.ready
         assert fit is not None
         lock = probe.lock
+        seen = self._anchor(lock, fit) if self.cfg.probe_widen > 0 else None
+        if seen is not None:
+            far = float(np.max(np.abs(seen))) / roi_radius(fit.d, self.cfg.alpha)
+            log.info("probe on track %d: the sender seen (%.1f, %.1f) px, %.2f R, from where "
+                     "its window put it%s", probe.track_id, seen[0], seen[1], far,
+                     ": the session's window covers both" if far > self.cfg.probe_widen
+                     else "")
+            if far <= self.cfg.probe_widen:
+                seen = None
         if not probe.in_buffer:
             self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, probe.source,
-                         t, index, events)
+                         t, index, events, seen=seen)
             return
         after = [f for f in self._buffer if f[0] > probe.ready_index]
         before = [f for f in self._buffer if f[0] <= probe.ready_index]
         self._commit(lock, fit, probe.size, probe.min_n_full, probe.track_id, probe.source,
-                     fit.t_end, fit.frame_end, events, prime=before)
+                     fit.t_end, fit.frame_end, events, prime=before, seen=seen)
         log.info("session opened on a cross in the buffer: catching up on %d frames",
                  len(after))
         self._catch_up(after, events)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from vbc_core.grammar import (
     MessageDecoded,
     ParseError,
@@ -399,3 +401,26 @@ def test_a_correction_that_ends_a_message_early_is_taken_once_the_next_completes
     assert texts == ["Atomic -> Halt", nxt]
     # Not before the symbols after it had completed that message.
     assert seen_halt_at == len(readings) - 1
+
+
+@pytest.mark.parametrize("end", ["signal_lost", "symbols_missing"])
+def test_a_held_message_is_given_out_when_the_sender_is_lost(default_grammar, end):
+    """M09 at 5 m dim with passers-by, as decoded: every symbol right, its sixth (a 3) read
+    3.363, so the reading with it as 4 stays alive and the complete message waits; the
+    closing cross was never seen. A lost sender (or a gap) ends the reading as a closing
+    cross would: the held message is given out, then the error."""
+    g = default_grammar
+    raws = [3.044, 5.847, 0.991, 0.996, 2.011, 3.363, 3.037, 2.035]
+    p = Parser(g)
+    events = p.feed(Toggle())
+    for i, r in enumerate(raws):
+        k = round(r)
+        events += p.feed(Symbol(k, raw=r, confidence=1 - 2 * abs(r - k), t_start=i, t_end=i))
+    assert not [e for e in events if isinstance(e, MessageDecoded)]  # held
+    if end == "signal_lost":
+        events += p.feed(SignalLost(reason="stream ended during a session", t=9.0))
+    else:
+        events += p.feed(Gap(reason="no symbol", t_start=8.5, t_end=9.0))
+    kinds = [e.text if isinstance(e, MessageDecoded) else e.kind for e in events
+             if isinstance(e, MessageDecoded | ParseError)]
+    assert kinds == ["Manipulation -> Close -> Container -> IntegerD -> 2", end]

@@ -774,10 +774,10 @@ def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_rea
     frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
     # Measured by the blob's flow alone (the tool's corners see the opening cross whole).
     # (And without the later checks that find the tool here too: the leader, the probes'
-    # speed limit.)
+    # speed limit, a session window widened over where the probe saw the sender.)
     blind = [e for _, e in _decode_all(frames, follower_ratio=0.0, lookback_lead_in=False,
                                        tool_track="off", leader_check=False,
-                                       probe_speed_margin=0.0)]
+                                       probe_speed_margin=0.0, probe_widen=0.0)]
     opens = [e for e in blind if isinstance(e, Toggle) and e.info.get("opens")]
     assert opens and opens[0].info["d_px"] < 0.4 * d_true, "pick a scene read on the elbow"
     assert not [e for e in blind if isinstance(e, Symbol)]

@@ -252,9 +252,9 @@ class Parser:
     def _lost(self, ev: SignalLost) -> list[ParseEvent]:
         if self.state is ParserState.IDLE:
             return []
-        out: list[ParseEvent] = [ParseError("signal_lost", ev.reason, self._position,
-                                            self._expect_text(), None, ev.t, ev.frame,
-                                            self.channel)]
+        out = self._take_held()
+        out.append(ParseError("signal_lost", ev.reason, self._position, self._expect_text(),
+                              None, ev.t, ev.frame, self.channel))
         self._errors += 1
         self.state = ParserState.IDLE
         out.append(SessionEnded(ev.t, ev.frame, self.channel, self._messages, False))
@@ -263,13 +263,24 @@ class Parser:
     def _gap(self, ev: Gap) -> list[ParseEvent]:
         """Symbols may be missing: the message in progress (if any) and every symbol up to
         the closing ToggleCommunications are refused. Messages already read stand."""
-        out: list[ParseEvent] = [ParseError("symbols_missing", ev.reason, self._position,
-                                            self._expect_text(), None, ev.t_end,
-                                            ev.frame_end, self.channel)]
+        out = self._take_held()
+        out.append(ParseError("symbols_missing", ev.reason, self._position,
+                              self._expect_text(), None, ev.t_end, ev.frame_end, self.channel))
         self._errors += 1
         self.state = ParserState.LOST
         self._reset_message()
         return out
+
+    def _take_held(self) -> list[ParseEvent]:
+        """Before a gap or a lost sender ends the reading: the message read as measured and
+        held while contested (``_contested``) is taken as at the session's end, since its
+        rival can no longer complete; nothing else held is."""
+        if self.state is not ParserState.SESSION or all(h.corrections for h in self._done):
+            return []
+        best, _ = self._correction_to_take(final=True)
+        if best is None or best.corrections:
+            return []
+        return self._emit(best)
 
     def _end_session(self, t: float, frame: int | None, why: str) -> list[ParseEvent]:
         out: list[ParseEvent] = []
