@@ -238,10 +238,27 @@ def test_a_doubtful_message_is_not_mended(default_grammar):
     p = Parser(g)
     events = p.feed(Toggle())
     for k in measured:
-        events += p.feed(Symbol(k, raw=k - 0.4, confidence=0.1))
+        # (Measured above: a 1 measured below 1 has no neighbour there and is not doubtful.)
+        events += p.feed(Symbol(k, raw=k + 0.4, confidence=0.2))
     events += p.feed(Toggle())
     assert not [e for e in events if isinstance(e, MessageDecoded)]
     assert [e for e in events if isinstance(e, ParseError)]
+
+
+def test_a_1_measured_below_1_is_not_doubtful(default_grammar):
+    """Bench M10 at 5 m with passers-by, as decoded: a 3 read 2.444 (confidence 0.11) and,
+    in the same message, a 1 read 0.731 (confidence 0.46). Only the 3 could have been
+    another count (there is no 0; a 2 is 1.27 LVU away), so the message has one doubtful
+    symbol and the check mends it."""
+    g = default_grammar
+    raws = [3.981, 0.822, 1.049, 2.069, 1.06, 1.066, 1.02, 5.92, 1.009, 3.07, 2.972, 3.897,
+            1.021, 1.024, 0.731, 2.444, 1.996, 3.968, 1.052]
+    readings = [(round(r), r, max(0.0, 1 - 2 * abs(r - round(r)))) for r in raws]
+    events = _feed(Parser(g), readings)
+    read = [e for e in events if isinstance(e, MessageDecoded)]
+    assert [e.text for e in read] == ['Perception -> Analyze -> Location -> Nearest -> '
+                                      'String -> "crack"']
+    assert [(c.position, c.measured, c.corrected) for c in read[0].corrections] == [(15, 2, 3)]
 
 
 def _feed(p: Parser, readings: list[tuple[int, float, float]]) -> list:

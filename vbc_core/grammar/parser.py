@@ -317,7 +317,7 @@ class Parser:
             if isinstance(nxt, atn.State):
                 new.append(_Hyp(nxt, h.corrections, h.score, len(self._buffer)))
             if (self.correct and len(h.corrections) < self.max_corrections
-                    and s.confidence < self.trust):
+                    and self._doubtful(s)):
                 for alt in s.alternatives():
                     score = h.score * s.neighbour_likelihood(alt)
                     if score < self.min_score:
@@ -473,12 +473,20 @@ class Parser:
         rival = max((h.score for h in self._hyps), default=0.0)
         return rival * self.margin > exact.score
 
+    def _doubtful(self, s: Symbol) -> bool:
+        """Whether ``s`` may have been another count: its confidence is below ``trust``,
+        unless it is a 1 measured below 1, which has no neighbour on that side (the
+        decoder's confidence is symmetric; a 2 is 1.5 LVU or more away)."""
+        if s.confidence >= self.trust:
+            return False
+        return not (s.lvu == 1 and s.raw is not None and s.raw < 1.0)
+
     def _trusted(self, h: _Hyp) -> bool:
         """At most ``max_corrections`` doubtful symbols in the message ``h`` reads (the
         reading as measured, held while contested, is not a correction)."""
         if not h.corrections:
             return True
-        doubtful = sum(1 for s in self._buffer[: h.end] if s.confidence < self.trust)
+        doubtful = sum(1 for s in self._buffer[: h.end] if self._doubtful(s))
         return doubtful <= self.max_corrections
 
     def _measured_message(self) -> Message | None:
