@@ -171,6 +171,12 @@ def _sense(s: Stroke) -> int:
     return (z > 0) - (z < 0)
 
 
+def _outward(s: Stroke) -> bool:
+    """Whether ``s`` runs right, the lead-in's way from the cross's centre to (R, 0)
+    (docs/protocol-mbc-encoder.md): most of its chord along +x."""
+    return s.chord > 0 and s.dx >= 0.5 * s.chord
+
+
 #: An inward stroke that is not the lead-out may still be an arc whose position drifted, up
 #: to this straightness (the lead-out, straight, is about 1; a 3-LVU arc about 0.92).
 _INWARD_ARC_STRAIGHTNESS = 0.97
@@ -1957,12 +1963,12 @@ class MBCDecoder:
         tol = c.arc_tolerance
         if lock.phase == "lead_in" and lock.lead_in_part is not None:
             part, lock.lead_in_part = lock.lead_in_part, None
-            runs_on = s.straightness > 0.8 and s.chord > 0 and s.dx >= 0.5 * s.chord
+            runs_on = s.straightness > 0.8 and _outward(s)
             if not runs_on and self._lead_in_by_clock(lock, part):
                 # It took as long as the whole lead-in and what follows does not go on
                 # outwards: the flow under-read the lead-in (a passer-by right behind the
                 # tool), and the sender is on the circle where it points.
-                s = self._moved(s, self._to_circle(lock, part))
+                s = replace(s, points=s.points + self._to_circle(lock, part))
                 self._record("lead_in", part)
                 lock.phase = "symbols"
             else:
@@ -1970,8 +1976,7 @@ class MBCDecoder:
         r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
         r0, r1 = float(r[0]), float(r[-1])
         if lock.phase == "lead_in":
-            # The lead-in runs right, to (R, 0) (docs/protocol-mbc-encoder.md).
-            outward = s.chord > 0 and s.dx >= 0.5 * s.chord
+            outward = _outward(s)
             if (r1 < 1.0 - tol and r1 > r0 + 0.1 and s.straightness > 0.8 and outward
                     and lock.lead_in_pieces < 2):
                 # Straight out from the centre but short of the circle: a false stop cut
@@ -2093,11 +2098,6 @@ class MBCDecoder:
         off = lock.radius * u - end
         lock.pos += off
         return off
-
-    @staticmethod
-    def _moved(s: Stroke, off: np.ndarray) -> Stroke:
-        """``s`` with its integrated positions shifted by ``off``."""
-        return replace(s, points=s.points + off)
 
     def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5,
                   max_rms: float = 0.1) -> bool:

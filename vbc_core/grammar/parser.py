@@ -405,14 +405,15 @@ class Parser:
         """Why the symbols as measured fail: the first one the grammar rejects. None when they
         are merely incomplete at the end of the session (the caller reports that)."""
         last = self._buffer[-1]
-        held = self._measured_message()
-        if held is not None:
+        st, consumed, before = self._replay_measured()
+        if isinstance(st, atn.Reject) and before.complete:
+            # A message read as measured, held while contested, that nothing confirmed.
             return ParseError("ambiguous",
-                              f"{held.text()!r} as measured rests on a doubtful symbol that "
-                              "read another way starts a different message, and the symbols "
-                              "after it do not read as one: refused", self._start_position,
-                              "", None, last.t_end, last.frame_end, self.channel)
-        st, consumed = self._replay_measured()
+                              f"{before.message().text()!r} as measured rests on a doubtful "
+                              "symbol that read another way starts a different message, and "
+                              "the symbols after it do not read as one: refused",
+                              self._start_position, "", None, last.t_end, last.frame_end,
+                              self.channel)
         if isinstance(st, atn.Reject):
             kind = "check_failed" if st.expected.group == CHECK else "impossible_symbol"
             lvu = self._buffer[consumed].lvu if consumed < len(self._buffer) else last.lvu
@@ -489,27 +490,16 @@ class Parser:
         doubtful = sum(1 for s in self._buffer[: h.end] if self._doubtful(s))
         return doubtful <= self.max_corrections
 
-    def _measured_message(self) -> Message | None:
-        """The message the symbols as measured complete before the buffer ends (one held
-        while contested, then refused), or None."""
+    def _replay_measured(self) -> tuple[atn.State | atn.Reject, int, atn.State]:
+        """The symbols as measured through the ATN: where they end (a state, or the first
+        rejection), how many were taken, and the last state reached before that."""
         st: atn.State = atn.start()
         for i, s in enumerate(self._buffer):
             nxt = atn.step(self.g, st, s.lvu)
             if isinstance(nxt, atn.Reject):
-                return None
+                return nxt, i, st
             st = nxt
-            if st.complete:
-                return st.message() if i + 1 < len(self._buffer) else None
-        return None
-
-    def _replay_measured(self) -> tuple[atn.State | atn.Reject, int]:
-        st: atn.State = atn.start()
-        for i, s in enumerate(self._buffer):
-            nxt = atn.step(self.g, st, s.lvu)
-            if isinstance(nxt, atn.Reject):
-                return nxt, i
-            st = nxt
-        return st, len(self._buffer)
+        return st, len(self._buffer), st
 
     def _emit(self, h: _Hyp) -> list[ParseEvent]:
         symbols = tuple(self._buffer[: h.end])
