@@ -34,14 +34,17 @@ from .grammar import (
     session_text,
 )
 from .grammar_files import load_grammar, resolve_grammar
-from .plugins import PluginError, get_plugin_manager
+from .interfaces import CliOption, Decoder, ModalitySpec
+from .plugins import PluginError, PluginManager, get_plugin_manager
 from .report import EventWriter
-from .sources import open_frames
+from .sources import open_event_sink, open_frame_sink, open_frames
 
 log = logging.getLogger("vbc")
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
+
+DEFAULT_MODALITY_HELP = "the modality (default: the installed default one, see vbc plugins)"
 
 #: The README's main job: the paper's M13 session.
 M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
@@ -143,13 +146,14 @@ def cmd_encode(args: argparse.Namespace) -> int:
                            "text": session_text(messages),
                            "sentences": [render(g, m) for m in messages]}
     written = None
-    if args.waypoints or args.led_schedule or args.modality:
-        modality = args.modality or ("lbc" if args.led_schedule else "mbc")
-        spec = get_plugin_manager().modality(modality)
+    pm = get_plugin_manager()
+    if args.modality or args.out or _any_modality_option(pm, args, "encode"):
+        spec, outputs = _modality_and_options(pm, args, "encode", args.modality, "output")
+        modality = spec.name
         if spec.encoder is None:
             raise CLIError(f"the {modality} modality has no encoder")
         encoded = spec.encoder(lvus)
-        target = args.waypoints or args.led_schedule
+        target = args.out or next((value for _, value in outputs), None)
         if target:
             encoded.write_csv(target)
             written = target
@@ -223,23 +227,30 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any],
-              lbc_text: str | None = None) -> Any:
+def _simulate(g: Grammar, text: str, out: str | None, modality: str | None,
+              options: dict[str, Any], extra: Sequence[tuple[CliOption, str]] = ()) -> Any:
+    """Encode ``text`` for ``modality`` (None: the default) and render it to ``out``.
+
+    ``extra``: the modality's own options given on the command line (``CliOption``, value).
+    """
     pm = get_plugin_manager()
     messages, lvus = _session(g, text)
-    if lbc_text:  # hybrid with two independent sessions: another one on the LED
-        lbc_messages, lbc_lvus = _session(g, lbc_text)
-        options = {**options, "lbc_lvus": lbc_lvus}
     spec = pm.modality(modality)
     if spec.encoder is None:
-        raise CLIError(f"the {modality} modality has no encoder")
+        raise CLIError(f"the {spec.name} modality has no encoder")
     encoded = spec.encoder(lvus)
-    sim = pm.simulator_for(modality)
-    meta = {"text": session_text(messages), "lvu": lvus, "grammar": g.name,
-            "modality": modality, "sentences": [render(g, m) for m in messages]}
-    if lbc_text:
-        meta["lbc_text"] = session_text(lbc_messages)
-        meta["lbc_lvu"] = options["lbc_lvus"]
+    sim = pm.simulator_for(spec.name)
+    meta: dict[str, Any] = {"text": session_text(messages), "lvu": lvus, "grammar": g.name,
+                            "modality": spec.name,
+                            "sentences": [render(g, m) for m in messages]}
+    options = dict(options)
+    for opt, value in extra:
+        if opt.kind == "session":  # another session, in message notation
+            more, more_lvus = _session(g, value)
+            options[opt.dest] = more_lvus
+            meta[opt.dest] = {"text": session_text(more), "lvu": more_lvus}
+        else:
+            options[opt.dest] = value
     return sim.render(encoded, out, meta=meta, **options)
 
 
@@ -251,32 +262,64 @@ def _sim_options(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     g = _grammar(args)
-    if args.lbc_message and args.modality != "hybrid":
-        raise CLIError("--lbc-message needs --modality hybrid", EXIT_USAGE)
-    truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args),
-                      lbc_text=args.lbc_message)
+    pm = get_plugin_manager()
+    if not args.out and not args.out_bag:
+        raise CLIError("give --out VIDEO and/or --out-bag BAG", EXIT_USAGE)
+    spec, extra = _modality_and_options(pm, args, "simulate", args.modality)
+    options = _sim_options(args)
+    # the ground truth goes next to the video, else next to the bag
+    truth_path = Path(args.out or args.out_bag).with_suffix(".json")
+    sink = None
+    if args.out_bag:
+        sink = open_frame_sink(args.out_bag, pm, default_scheme="bag",
+                               fps=float(args.fps or 30.0), time_origin=0.0)
+        options.update(sink=sink, truth_path=str(truth_path))
+    try:
+        truth = _simulate(g, args.message, args.out, spec.name, options, extra)
+    finally:
+        if sink is not None:
+            sink.close()
     summary = truth.to_json() if hasattr(truth, "to_json") else {}
     if isinstance(summary, str):
         summary = json.loads(summary)
     frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
-    print(f"wrote {args.out} ({frames} frames) and its ground truth "
-          f"{Path(args.out).with_suffix('.json')}")
+    written = " and ".join(w for w in (args.out, args.out_bag) if w)
+    print(f"wrote {written} ({frames} frames) and its ground truth {truth_path}")
     return 0
 
 
-def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: dict[str, Any],
-                  writer: EventWriter | None, annotate: str | None = None,
-                  progress: bool = True) -> tuple[list[Any], Any]:
-    """Run a modality's decoder over a frame source and the parser over its events.
+def _make_decoder(spec: ModalitySpec, **options: Any) -> Decoder:
+    """The modality's decoder, refused when it lacks a method of the ``Decoder`` protocol."""
+    if spec.decoder is None:
+        raise CLIError(f"the {spec.name} modality has no decoder")
+    decoder = spec.decoder(**options)
+    missing = [name for name in ("process", "finish", "annotate", "trace")
+               if not callable(getattr(decoder, name, None))]
+    if missing or not isinstance(decoder, Decoder):
+        raise CLIError(f"the {spec.name} modality's decoder does not implement "
+                       f"vbc_core.interfaces.Decoder (missing: {', '.join(missing) or 'channel'})")
+    return decoder
 
-    Returns (parse events, decoder). Errors from the source are raised *after* everything
-    decoded so far was written and the session was closed (so nothing is lost).
+
+def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
+                  config: dict[str, Any], writer: EventWriter | None,
+                  annotate: str | None = None, progress: bool = True,
+                  source_options: dict[str, Any] | None = None,
+                  out_bag: str | None = None) -> tuple[list[Any], Any]:
+    """Run a modality's decoder (None: the default one) over a frame source and the parser
+    over its events.
+
+    ``source_options`` go to the frame source (``topic=`` of a bag); ``out_bag`` also writes
+    every parse event to that bag (the ``bag`` event sink). Returns (parse events, decoder).
+    Errors from the source are raised *after* everything decoded so far was written and the
+    session was closed (so nothing is lost).
     """
     pm = get_plugin_manager()
     spec = pm.modality(modality)
+    modality = spec.name
     if spec.decoder is None:
         raise CLIError(f"the {modality} modality has no decoder")
-    parsers: dict[str, Parser] = {}  # one per channel: hybrid decoders speak on two
+    parsers: dict[str, Parser] = {}  # one per channel: a decoder may speak on several
 
     def parser_for(channel: str) -> Parser:
         if channel not in parsers:
@@ -285,20 +328,28 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
 
     events: list[Any] = []
     observe = pm.has_observers()
+    event_sink: Any = None
 
     def emit(evs: Iterable[Any]) -> None:
         for ev in evs:
             events.append(ev)
             if writer is not None:
                 writer.write(ev)
+            if event_sink is not None:
+                event_sink.write(ev)
             if observe:
                 _observe(pm, ev, modality)
 
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
     annotator = None
-    with open_frames(source_url, pm) as src:
-        decoder = spec.decoder(fps=src.fps, width=src.width, height=src.height, **config)
+    src_cm = _open_source(source_url, pm, source_options or {})
+    with src_cm as src:
+        decoder = _make_decoder(spec, fps=src.fps, width=src.width, height=src.height,
+                                **config)
+        origin = float(getattr(src, "time_origin", 0.0) or 0.0)
+        if out_bag:
+            event_sink = open_event_sink(out_bag, pm, default_scheme="bag", time_origin=origin)
         bar = _progress(src.frame_count, progress)
         try:
             for index, t, frame in src:
@@ -307,9 +358,10 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
                     emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
                 if annotate:
                     if annotator is None:
-                        annotator = _video_writer(annotate, src.fps, (src.width, src.height))
-                    annotator.write(decoder.annotate(frame) if hasattr(decoder, "annotate")
-                                    else frame)
+                        annotator = open_frame_sink(annotate, pm, fps=src.fps,
+                                                    size=(src.width, src.height),
+                                                    time_origin=origin)
+                    annotator.write(decoder.annotate(frame), t)
                 bar.update(1)
         except (OSError, RuntimeError, ValueError) as exc:
             failure = exc
@@ -317,19 +369,29 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             bar.close()
             if annotator is not None:
                 annotator.close()
-        for lvu_event in decoder.finish():
-            emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
-    for p in parsers.values():
-        emit(p.close(last_t, last_frame))
+        try:
+            for lvu_event in decoder.finish():
+                emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+            for p in parsers.values():
+                emit(p.close(last_t, last_frame))
+        finally:
+            if event_sink is not None:
+                event_sink.close()
     if failure is not None:
         raise CLIError(f"{failure} (decoded up to frame {last_frame})")
     return events, decoder
 
 
-def _video_writer(path: str, fps: float, size: tuple[int, int]) -> Any:
-    from vbc_video.writer import VideoWriter  # the built-in video writer (OpenCV)
-
-    return VideoWriter(path, fps, size)
+def _open_source(source_url: str | int, pm: PluginManager, options: dict[str, Any]) -> Any:
+    """The frame source, with a clear error when it takes none of the options given."""
+    try:
+        return open_frames(source_url, pm, **options)
+    except TypeError as exc:
+        if options and "argument" in str(exc):
+            flags = ", ".join("--" + k.replace("_", "-") for k in options)
+            raise CLIError(f"{source_url}: this frame source takes no {flags}",
+                           EXIT_USAGE) from None
+        raise
 
 
 def _observe(pm: Any, ev: Any, channel: str) -> None:
@@ -375,17 +437,21 @@ def cmd_decode(args: argparse.Namespace) -> int:
     elif args.input:
         source = args.input
     else:
-        raise CLIError("give a video file or --camera N", EXIT_USAGE)
+        raise CLIError("give a video file, a bag or --camera N", EXIT_USAGE)
+    source_options = {"topic": args.topic} if args.topic else {}
     writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
-    events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
-                                    annotate=args.annotate, progress=not args.no_progress)
+    events, decoder = decode_stream(g, spec.name, source, config=config, writer=writer,
+                                    annotate=args.annotate, progress=not args.no_progress,
+                                    source_options=source_options, out_bag=args.out_bag)
+    if args.out_bag:
+        print(f"wrote {args.out_bag}", file=sys.stderr)
     if args.plot:
         from .plotting import plot_trace
 
-        trace = decoder.trace() if hasattr(decoder, "trace") else []
+        trace = decoder.trace()
         if isinstance(source, str):
             trace = _with_truth(trace, Path(source).with_suffix(".json"))
-        plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
+        plot_trace(trace, args.plot, title=f"{spec.name}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
     errors = [e for e in events if isinstance(e, ParseError)]
     return EXIT_FAILED if errors else 0
@@ -404,19 +470,22 @@ def _accepts(func: Any, name: str) -> bool:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     g = _grammar(args)
-    spec = get_plugin_manager().modality(args.modality)
-    if spec.bench is None:
-        raise CLIError(f"the {args.modality} modality has no benchmark")
+    pm = get_plugin_manager()
+    name = pm.modality(args.modality).name
+    benchmarks = pm.benchmarks()
+    if name not in benchmarks:
+        raise CLIError(f"the {name} modality has no benchmark")
+    run = benchmarks[name].run
     from .bench_messages import bench_messages
 
     if args.jobs < 1:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}", EXIT_USAGE)
     # Only passed when asked for and accepted: a third-party benchmark need not know it.
-    extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(spec.bench, "jobs") else {}
+    extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(run, "jobs") else {}
     if args.jobs > 1 and not extra:
-        log.warning("the %s benchmark has no --jobs: it runs serially", args.modality)
-    result = spec.bench(quick=args.quick, out=args.out, grammar=g,
-                        messages=bench_messages(g), progress=not args.no_progress, **extra)
+        log.warning("the %s benchmark has no --jobs: it runs serially", name)
+    result = run(quick=args.quick, out=args.out, grammar=g, messages=bench_messages(g),
+                 progress=not args.no_progress, **extra)
     if args.json:
         print(json.dumps(result))
     else:
@@ -475,10 +544,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"LVU       : {','.join(map(str, lvus))}")
     with tempfile.TemporaryDirectory(prefix="vbc-demo-") as tmp:
         out = args.out or os.path.join(tmp, "m13_3m.mp4")
-        _simulate(g, M13, out, "mbc", {"distance": args.distance, "seed": args.seed})
+        # the default modality (the README's main job is the motion one)
+        _simulate(g, M13, out, None, {"distance": args.distance, "seed": args.seed})
         print(f"simulated : {out} at {args.distance:g} m (C270-like camera, 640x480, 30 FPS)")
         writer = EventWriter(sys.stdout, as_json=False) if args.verbose else None
-        events, decoder = decode_stream(g, "mbc", out, config={}, writer=writer,
+        events, decoder = decode_stream(g, None, out, config={}, writer=writer,
                                         progress=True)
     decoded = [e for e in events if isinstance(e, MessageDecoded)]
     for m in decoded:
@@ -493,8 +563,79 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if ok else EXIT_FAILED
 
 
+# -- modality-declared options -----------------------------------------------------------------
+def _option_dest(opt: CliOption) -> str:
+    return opt.flag.lstrip("-").replace("-", "_")
+
+
+def _declared_options(pm: PluginManager, command: str
+                      ) -> dict[str, list[tuple[str, CliOption]]]:
+    """Flag -> [(modality, option)] of every modality option of ``command``."""
+    out: dict[str, list[tuple[str, CliOption]]] = {}
+    for name, spec in pm.modalities().items():
+        for opt in spec.cli_options:
+            if command in opt.commands:
+                out.setdefault(opt.flag, []).append((name, opt))
+    return out
+
+
+def _any_modality_option(pm: PluginManager, args: argparse.Namespace, command: str) -> bool:
+    return any(getattr(args, _option_dest(owners[0][1]), None) is not None
+               for owners in _declared_options(pm, command).values())
+
+
+def _modality_and_options(pm: PluginManager, args: argparse.Namespace, command: str,
+                          modality: str | None, kind: str | None = None
+                          ) -> tuple[ModalitySpec, list[tuple[CliOption, str]]]:
+    """The modality ``command`` runs and its own options given on the command line, as
+    (that modality's option, value) pairs (``kind``: only options of that kind).
+
+    The modality is ``modality``, else the one every option given belongs to when they are
+    all outputs (``--waypoints`` says what is encoded), else the default. An option of
+    another modality is refused.
+    """
+    declared = _declared_options(pm, command)
+    given = {flag: value for flag, owners in declared.items()
+             if (value := getattr(args, _option_dest(owners[0][1]), None)) is not None
+             and (kind is None or owners[0][1].kind == kind)}
+    owners_of = {flag: {name: opt for name, opt in declared[flag]} for flag in given}
+    outputs_only = all(declared[flag][0][1].kind == "output" for flag in given)
+    if modality is None and given and outputs_only:
+        common = set.intersection(*(set(owners) for owners in owners_of.values()))
+        if len(common) != 1:
+            raise CLIError(f"{', '.join(given)}: give --modality (these options belong to "
+                           f"{', '.join(sorted(common)) or 'different modalities'})",
+                           EXIT_USAGE)
+        modality = common.pop()
+    spec = pm.modality(modality)
+    out = []
+    for flag, value in given.items():
+        if spec.name not in owners_of[flag]:
+            need = " or ".join(f"--modality {m}" for m in sorted(owners_of[flag]))
+            raise CLIError(f"{flag} needs {need}", EXIT_USAGE)
+        out.append((owners_of[flag][spec.name], value))
+    return spec, out
+
+
+def _add_modality_options(sp: argparse.ArgumentParser, pm: PluginManager | None,
+                          command: str) -> None:
+    """Add the options modalities declare for ``command`` (one flag once, whoever declares
+    it; a flag clashing with a built-in one is skipped with a warning)."""
+    if pm is None:
+        return
+    for flag, owners in _declared_options(pm, command).items():
+        opt = owners[0][1]
+        names = ", ".join(name for name, _ in owners)
+        try:
+            sp.add_argument(flag, dest=_option_dest(opt), metavar=opt.metavar,
+                            help=f"{opt.help} ({names})")
+        except argparse.ArgumentError as exc:
+            log.warning("modality option %s of %s not added: %s", flag, names, exc)
+
+
 # -- argument parsing ------------------------------------------------------------------------
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
+    """The argument parser; ``pm``'s modalities add their own options (``CliOption``)."""
     p = argparse.ArgumentParser(prog="vbc", description="Vision-based, network-free robot "
                                 "communication: encode, simulate, decode, send.")
     p.add_argument("--version", action="version", version=f"vbc {__version__}")
@@ -518,9 +659,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("message")
     grammar_opt(sp)
     sp.add_argument("--json", action="store_true")
-    sp.add_argument("--modality", help="also encode for this modality (mbc, lbc, ...)")
-    sp.add_argument("--waypoints", metavar="OUT.csv", help="MBC: write the TCP path (t,x,y)")
-    sp.add_argument("--led-schedule", metavar="OUT.csv", help="LBC: write the LED schedule (t,on)")
+    sp.add_argument("--modality", help="also encode for this modality (see vbc plugins)")
+    sp.add_argument("--out", metavar="OUT.csv", help="write the modality's output (its CSV)")
+    _add_modality_options(sp, pm, "encode")
     sp.set_defaults(func=cmd_encode)
 
     sp = sub.add_parser("parse", help="LVU list -> messages")
@@ -535,8 +676,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("simulate", help="render what a webcam sees of a sender")
     sp.add_argument("message")
-    sp.add_argument("--out", required=True, metavar="VIDEO")
-    sp.add_argument("--modality", default="mbc")
+    sp.add_argument("--out", metavar="VIDEO")
+    sp.add_argument("--out-bag", metavar="BAG",
+                    help="also (or instead) write the frames to a ROS 2 bag (see docs/ros.md)")
+    sp.add_argument("--modality", help=DEFAULT_MODALITY_HELP)
     grammar_opt(sp)
     sp.add_argument("--distance", type=float, help="metres, 1..5 (default 3)")
     sp.add_argument("--lighting", choices=["nominal", "dim"])
@@ -544,14 +687,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--background", metavar="FILE|texture")
     sp.add_argument("--distractors", type=int)
     sp.add_argument("--seed", type=int)
-    sp.add_argument("--lbc-message", metavar="MESSAGE",
-                    help="hybrid: send this other session on the LED (default: the same one)")
+    _add_modality_options(sp, pm, "simulate")
     sp.set_defaults(func=cmd_simulate)
 
-    sp = sub.add_parser("decode", help="decode messages from a video file or a camera")
-    sp.add_argument("input", nargs="?", metavar="VIDEO")
+    sp = sub.add_parser("decode", help="decode messages from a video file, a bag or a camera")
+    sp.add_argument("input", nargs="?", metavar="VIDEO|BAG")
     sp.add_argument("--camera", type=int, metavar="N")
-    sp.add_argument("--modality", default="mbc")
+    sp.add_argument("--topic", help="the image topic of a bag (default: its only image topic)")
+    sp.add_argument("--out-bag", metavar="BAG",
+                    help="also write the decoded events to a ROS 2 bag (see docs/ros.md)")
+    sp.add_argument("--modality", help=DEFAULT_MODALITY_HELP)
     grammar_opt(sp)
     sp.add_argument("--config", metavar="FILE.toml", help="decoder parameters")
     sp.add_argument("--json", action="store_true", help="JSON lines, one event per line")
@@ -559,16 +704,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
+    _add_modality_options(sp, pm, "decode")
     sp.set_defaults(func=cmd_decode)
 
     sp = sub.add_parser("bench", help="accuracy and speed benchmark on simulated data")
-    sp.add_argument("--modality", default="mbc")
+    sp.add_argument("--modality", help=DEFAULT_MODALITY_HELP)
     grammar_opt(sp)
     sp.add_argument("--quick", action="store_true")
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
-                    help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
+                    help="clips rendered and decoded at once (worker processes, where the "
+                    "benchmark supports it)")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
 
@@ -596,7 +743,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(get_plugin_manager())
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.WARNING),
                         format="vbc: %(levelname)s: %(name)s: %(message)s")

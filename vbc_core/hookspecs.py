@@ -34,6 +34,21 @@ def vbc_frame_sources() -> list[Any]:
 
 
 @hookspec
+def vbc_frame_sinks() -> list[Any]:
+    """Return :class:`~vbc_core.interfaces.FrameSinkSpec` objects, one per target scheme."""
+
+
+@hookspec
+def vbc_event_sinks() -> list[Any]:
+    """Return :class:`~vbc_core.interfaces.EventSinkSpec` objects, one per target scheme."""
+
+
+@hookspec
+def vbc_benchmarks() -> list[Any]:
+    """Return :class:`~vbc_core.interfaces.BenchmarkSpec` objects (a modality's benchmark)."""
+
+
+@hookspec
 def vbc_simulators() -> list[Any]:
     """Return :class:`~vbc_core.interfaces.SimulatorSpec` objects (camera renderers)."""
 

@@ -1,8 +1,9 @@
 """The contracts between the core and its plugins.
 
 A plugin contributes *specs* (small frozen dataclasses naming a factory) through the hooks in
-``vbc_core.hookspecs``. The core never imports a backend directly: it asks the plugin manager.
-Factories receive keyword arguments only, so plugins can grow options without breaking callers.
+``vbc_core.hookspecs``. The core never imports a backend directly: it asks the plugin manager
+(``tests/core/test_import_rules.py`` holds it to that). Factories receive keyword arguments
+only, so plugins can grow options without breaking callers.
 """
 
 from __future__ import annotations
@@ -18,15 +19,30 @@ from .lvu import LVUEvent
 class Decoder(Protocol):
     """Turns frames into LVU events. Stateful; one instance per stream.
 
-    ``process`` is called once per frame in time order and returns the events that frame
-    completed (usually none). ``finish`` flushes at the end of the stream.
+    Every method here is called by the CLI or by another modality's decoder, so a decoder
+    implements all of them (the CLI refuses a decoder that lacks one):
+
+    * ``process`` is called once per frame in time order and returns the events that frame
+      completed (usually none). ``invalid``, when given, is a mask (same height and width as
+      the frame, non-zero = painted over by the caller) of pixels that show no true view of
+      the scene; a decoder that cannot use it ignores it.
+    * ``finish`` flushes at the end of the stream.
+    * ``annotate(frame)`` returns the frame (a copy) with what the decoder sees drawn on it
+      (``vbc decode --annotate``); a decoder with nothing to draw returns the frame.
+    * ``trace()`` returns one JSON-ready row per symbol measured (``vbc decode --plot``);
+      rows may carry ``frame_start``/``frame_end``, ``measured``, ``expected``; may be empty.
     """
 
     channel: str
 
-    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]: ...
+    def process(self, frame: Any, t: float, index: int,
+                invalid: Any | None = None) -> list[LVUEvent]: ...
 
     def finish(self) -> list[LVUEvent]: ...
+
+    def annotate(self, frame: Any) -> Any: ...
+
+    def trace(self) -> list[dict[str, Any]]: ...
 
 
 @runtime_checkable
@@ -37,12 +53,69 @@ class FrameSource(Protocol):
     width: int
     height: int
     frame_count: int | None
+    #: Seconds since the Unix epoch of ``t == 0`` (a recording's first header stamp), 0.0
+    #: when the source has no wall-clock time (a video file). Sinks use it to write stamps.
+    time_origin: float
 
     def __iter__(self) -> Iterator[tuple[int, float, Any]]: ...
 
     def __enter__(self) -> FrameSource: ...
 
     def __exit__(self, *exc: object) -> None: ...
+
+
+@runtime_checkable
+class FrameSink(Protocol):
+    """Where frames go (a video file, a bag): ``write(frame, t)`` in time order, then
+    ``close()``. ``t`` is the frame's time in seconds on the sink's clock (see
+    :class:`FrameSinkSpec`). A context manager."""
+
+    def write(self, frame: Any, t: float) -> None: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> FrameSink: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+@runtime_checkable
+class EventSink(Protocol):
+    """Where decoded parse events go: ``write(event)`` per event in order, then ``close()``.
+    A context manager."""
+
+    def write(self, event: Any) -> None: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> EventSink: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+@dataclass(frozen=True)
+class CliOption:
+    """A command-line option a modality adds to some ``vbc`` commands.
+
+    The core adds ``flag`` to each command in ``commands`` once (several modalities may declare
+    the same flag) and hands the value to the modality that declared it; given with another
+    modality it is refused. ``kind`` says what the value is and where it goes:
+
+    * ``"session"`` (``simulate``): a session in message notation, encoded with ``--grammar``;
+      its LVUs go to the encoder and the simulator as the keyword ``dest``, and the ground
+      truth's ``meta`` records it under ``dest`` as ``{"text": ..., "lvu": [...]}``.
+    * ``"output"`` (``encode``): a file the encoder's output is written to
+      (``write_csv(path)``); giving it selects the declaring modality when ``--modality`` is
+      not given.
+    * ``"value"``: the text as given, passed to the encoder / simulator as ``dest``.
+    """
+
+    flag: str
+    help: str
+    commands: tuple[str, ...]
+    dest: str
+    kind: str = "value"
+    metavar: str | None = None
 
 
 @dataclass(frozen=True)
@@ -59,8 +132,14 @@ class ModalitySpec:
     decoder: Callable[..., Decoder] | None = None
     #: Decoder parameters a ``--config`` TOML may set, with their defaults.
     decoder_defaults: dict[str, Any] = field(default_factory=dict)
-    #: ``bench(quick=..., out=..., grammar=..., progress=...) -> dict``: the modality's benchmark.
+    #: ``bench(quick=..., out=..., grammar=..., progress=...) -> dict``: the modality's benchmark
+    #: when it ships its own (a benchmark living in another package uses ``vbc_benchmarks``).
     bench: Callable[..., dict] | None = None
+    #: Whether this is the modality ``vbc`` uses when no ``--modality`` is given (the first
+    #: registered one so flagged wins; with none flagged, a lone modality is the default).
+    default: bool = False
+    #: Extra command-line options of this modality (see :class:`CliOption`).
+    cli_options: tuple[CliOption, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -75,16 +154,65 @@ class ActuatorSpec:
 
 @dataclass(frozen=True)
 class FrameSourceSpec:
-    """Opens frame sources for URLs with this scheme (``file``, ``camera``, ...)."""
+    """Opens frame sources for URLs with this scheme (``file``, ``camera``, ...).
+
+    ``open(target, **options)`` returns a :class:`FrameSource`. ``claims(path) -> bool``, when
+    given, says whether a plain path (no ``scheme://``) is this source's (a bag directory, an
+    ``.mcap`` file): such a path goes to the first source claiming it, else to ``file``.
+    """
 
     scheme: str
     description: str
     open: Callable[..., FrameSource]
+    claims: Callable[[str], bool] | None = None
+
+
+@dataclass(frozen=True)
+class FrameSinkSpec:
+    """Opens frame sinks for targets with this scheme (``file`` = a video file, ``bag``...).
+
+    ``open(target, fps=..., size=(width, height), time_origin=..., **options)`` returns a
+    :class:`FrameSink`; ``time_origin`` is the epoch seconds of ``t == 0`` (0.0: none).
+    """
+
+    scheme: str
+    description: str
+    open: Callable[..., FrameSink]
+
+
+@dataclass(frozen=True)
+class EventSinkSpec:
+    """Opens event sinks for targets with this scheme (``bag``: decoded events on a topic).
+
+    ``open(target, time_origin=..., **options)`` returns an :class:`EventSink`; events carry
+    ``t`` in seconds since ``time_origin`` (the frame source's, 0.0 for a video file).
+    """
+
+    scheme: str
+    description: str
+    open: Callable[..., EventSink]
+
+
+@dataclass(frozen=True)
+class BenchmarkSpec:
+    """A modality's benchmark contributed by another package (e.g. next to the simulator, so
+    the modality's own package need not import the simulator that imports it).
+
+    ``run(quick=..., out=..., grammar=..., messages=..., progress=..., **options) -> dict``.
+    """
+
+    modality: str
+    description: str
+    run: Callable[..., dict]
 
 
 @dataclass(frozen=True)
 class SimulatorSpec:
-    """Renders what a camera sees of a sender: ``render(session, out, **options)``."""
+    """Renders what a camera sees of a sender: ``render(session, out, **options)``.
+
+    ``options`` may hold ``sink``: a :class:`FrameSink` that receives every frame (with its
+    time) as well as, or, with ``out=None``, instead of the video file.
+    """
 
     name: str
     description: str

@@ -20,7 +20,16 @@ from typing import Any
 import pluggy
 
 from . import hookspecs
-from .interfaces import ActuatorSpec, FrameSourceSpec, GrammarSpec, ModalitySpec, SimulatorSpec
+from .interfaces import (
+    ActuatorSpec,
+    BenchmarkSpec,
+    EventSinkSpec,
+    FrameSinkSpec,
+    FrameSourceSpec,
+    GrammarSpec,
+    ModalitySpec,
+    SimulatorSpec,
+)
 
 log = logging.getLogger(__name__)
 
@@ -37,6 +46,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "vbc_led.plugin",
     "vbc_ur.plugin",
     "vbc_hybrid.plugin",
+    "vbc_bench.plugin",
 )
 
 
@@ -150,7 +160,7 @@ class PluginManager:
                 self._fail(plugin, hook, TypeError(f"returned {type(spec).__name__}, "
                                                    f"expected {kind.__name__}"))
                 continue
-            key = getattr(spec, "scheme", None) or spec.name
+            key = getattr(spec, "scheme", None) or getattr(spec, "name", None) or spec.modality
             if key in found:
                 self._fail(plugin, hook, ValueError(f"{key!r} is already provided by "
                                                     f"{found[key][0]}"))
@@ -167,6 +177,27 @@ class PluginManager:
     def frame_sources(self) -> dict[str, FrameSourceSpec]:
         return {k: v for k, (_, v) in self._named("vbc_frame_sources", FrameSourceSpec).items()}
 
+    def frame_sinks(self) -> dict[str, FrameSinkSpec]:
+        return {k: v for k, (_, v) in self._named("vbc_frame_sinks", FrameSinkSpec).items()}
+
+    def event_sinks(self) -> dict[str, EventSinkSpec]:
+        return {k: v for k, (_, v) in self._named("vbc_event_sinks", EventSinkSpec).items()}
+
+    def benchmarks(self) -> dict[str, BenchmarkSpec]:
+        """Benchmarks by modality: those of ``vbc_benchmarks`` and a modality's own ``bench``
+        (a modality with both is reported as a clash; its own one is kept)."""
+        found: dict[str, BenchmarkSpec] = {}
+        for name, spec in self.modalities().items():
+            if spec.bench is not None:
+                found[name] = BenchmarkSpec(name, spec.description, spec.bench)
+        for plugin, spec in self._named("vbc_benchmarks", BenchmarkSpec).values():
+            if spec.modality in found:
+                self._fail(plugin, "vbc_benchmarks", ValueError(
+                    f"the {spec.modality!r} modality already has a benchmark"))
+                continue
+            found[spec.modality] = spec
+        return found
+
     def simulators(self) -> dict[str, SimulatorSpec]:
         return {k: v for k, (_, v) in self._named("vbc_simulators", SimulatorSpec).items()}
 
@@ -179,8 +210,27 @@ class PluginManager:
             raise PluginError(f"no {what} named {name!r} (available: {known})")
         return table[name]
 
-    def modality(self, name: str) -> ModalitySpec:
-        return self._lookup(self.modalities(), name, "modality")
+    def modality(self, name: str | None = None) -> ModalitySpec:
+        """The modality called ``name``; None: the default one (see ``ModalitySpec.default``)."""
+        table = self.modalities()
+        if name is None:
+            flagged = [spec for spec in table.values() if spec.default]
+            if flagged:
+                return flagged[0]
+            if len(table) == 1:
+                return next(iter(table.values()))
+            known = ", ".join(sorted(table)) or "none installed"
+            raise PluginError(f"no default modality: give --modality (available: {known})")
+        return self._lookup(table, name, "modality")
+
+    def benchmark(self, modality: str) -> BenchmarkSpec:
+        return self._lookup(self.benchmarks(), modality, "benchmark for the modality")
+
+    def frame_sink(self, scheme: str) -> FrameSinkSpec:
+        return self._lookup(self.frame_sinks(), scheme, "frame sink")
+
+    def event_sink(self, scheme: str) -> EventSinkSpec:
+        return self._lookup(self.event_sinks(), scheme, "event sink")
 
     def actuator(self, name: str) -> ActuatorSpec:
         return self._lookup(self.actuators(), name, "actuator")

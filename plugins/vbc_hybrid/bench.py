@@ -22,13 +22,12 @@ from pathlib import Path
 from typing import Any
 
 import cv2
-from vbc_lbc.decoder import make_decoder as make_lbc_decoder
 from vbc_lbc.encoder import encode as encode_led
 from vbc_sim import iter_frames
 
 from vbc_core.lvu import SignalLost, Symbol, Toggle
 
-from .decoder import HybridDecoder, _mbc_factory
+from .decoder import HybridDecoder, channel_factory
 from .encoder import encode
 from .mask import MASK_METHODS
 from .simulate import iter_hybrid_frames
@@ -189,14 +188,14 @@ def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
     stages: dict[str, dict[str, float]] = {}
     rec: dict[str, Any] = dict(spec)
     # motion alone: the arm, no LED
-    dec = _mbc_factory()()
+    dec = channel_factory("mbc")()
     evs: list[Any] = []
     for i, t, f in iter_frames(session.trajectory, distance=dist, lighting=light, seed=s):
         clocks["mbc"].run(dec, f, t, i, evs)
     evs += dec.finish()
     rec["mbc_alone"] = {"ok": channel_ok(evs, "mbc", lvus), "decoded": _decoded(evs, "mbc")}
     # light alone: the LED on a still arm
-    ldec = make_lbc_decoder(**lbc_opts)
+    ldec = channel_factory("lbc")(**lbc_opts)
     evs = []
     for i, t, f in iter_hybrid_frames(encode_led(lvus), distance=dist, lighting=light, seed=s):
         clocks["lbc"].run(ldec, f, t, i, evs)

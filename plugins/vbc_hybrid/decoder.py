@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
-from vbc_lbc.decoder import make_decoder as make_lbc_decoder
 from vbc_lbc.params import LedParams
 
+from vbc_core.interfaces import Decoder
 from vbc_core.lvu import LVUEvent
 
 from .follow import FollowFill
@@ -87,14 +88,18 @@ LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
 MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0, "probe_size": "largest"}
 
 
-def _mbc_factory() -> Any:
-    """The motion modality's decoder factory, from its plugin's ModalitySpec."""
-    from vbc_mbc.plugin import vbc_modalities
+def channel_factory(modality: str) -> Callable[..., Decoder]:
+    """A channel's decoder factory (``"mbc"``, ``"lbc"``), from its modality's public
+    ``ModalitySpec`` in the plugin manager (no import of the other plugin's internals)."""
+    from vbc_core.plugins import PluginError, get_plugin_manager
 
-    for spec in vbc_modalities():
-        if spec.name == "mbc" and spec.decoder is not None:
-            return spec.decoder
-    raise MaskError("the mbc modality provides no decoder")
+    try:
+        spec = get_plugin_manager().modality(modality)
+    except PluginError as exc:
+        raise MaskError(f"the hybrid decoder needs the {modality} modality: {exc}") from None
+    if spec.decoder is None:
+        raise MaskError(f"the {modality} modality provides no decoder")
+    return spec.decoder
 
 
 class HybridDecoder:
@@ -121,8 +126,8 @@ class HybridDecoder:
         #: Whether the previous cleaned frame is kept (the hold and follow fills paint from it).
         self._keeps_prev = self.fill in ("hold", "follow")
         mbc_opts = {**MBC_UNDER_LED, **dict(o["mbc"])}
-        self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
-        self.mbc = _mbc_factory()(**mbc_opts)
+        self.lbc = channel_factory("lbc")(fps=fps, width=width, height=height, **lbc_opts)
+        self.mbc = channel_factory("mbc")(**mbc_opts)
         led = LedParams.from_options(**{k: v for k, v in lbc_opts.items()
                                         if k in LedParams.__dataclass_fields__})
         self.mask_method = o["mask"]
@@ -148,17 +153,17 @@ class HybridDecoder:
         self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), o["prefer"])
         #: With the ``light`` mask the motion channel runs one frame behind: the frame waiting
         #: for the next one's lights (its own frame copy, time, index and lights).
-        self._pending: tuple[np.ndarray, float, int, np.ndarray] | None = None
+        self._pending: tuple[np.ndarray, float, int, np.ndarray, Any] | None = None
         self._t = 0.0
         #: Seconds spent per stage (light, mask, motion) and frames seen, for benchmarks.
         self.timing = {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0}
         self.masked_frames = 0
         #: The pixels painted over in the last frame (None: none), and whether the motion
-        #: decoder is told them (``mark_invalid`` and a decoder whose ``process`` takes
+        #: decoder is told them (``mark_invalid``; every ``Decoder.process`` takes
         #: ``invalid=``): the painted pixels hold an older view of the arm, so the flow
         #: there and around is no motion of the sender's.
         self.last_mask: np.ndarray | None = None
-        self._invalid_ok = bool(o["mark_invalid"]) and _takes_invalid(self.mbc)
+        self._invalid_ok = bool(o["mark_invalid"])
 
     @property
     def locked(self) -> bool:
@@ -204,17 +209,22 @@ class HybridDecoder:
             self._prev = out
         return out
 
-    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
-        """Light first (raw frame), then motion (LED suppressed); fused events last."""
+    def process(self, frame: Any, t: float, index: int,
+                invalid: Any | None = None) -> list[LVUEvent]:
+        """Light first (raw frame), then motion (LED suppressed); fused events last.
+
+        ``invalid`` (the caller's mask of pixels with no true view) goes to both channels;
+        the motion channel gets it joined to the pixels painted over here.
+        """
         self._t = t
         c0 = time.perf_counter()
-        light = [_tag(e, "lbc") for e in self.lbc.process(frame, t, index)]
+        light = [_tag(e, "lbc") for e in self.lbc.process(frame, t, index, invalid=invalid)]
         c1 = time.perf_counter()
         colour = isinstance(frame, np.ndarray) and frame.ndim == 3
         motion: list[LVUEvent] = []
         if isinstance(self._masker, LightMasker) and colour:
             lights = np.array(getattr(self.lbc, "lights", np.empty((0, 3))), float)
-            pending, self._pending = self._pending, (frame.copy(), t, index, lights)
+            pending, self._pending = self._pending, (frame.copy(), t, index, lights, invalid)
             c2 = c1
             if pending is not None:
                 motion, c2 = self._motion_behind(pending, lights)
@@ -222,7 +232,7 @@ class HybridDecoder:
             self.last_mask = None
             clean = self.suppress(frame, index=index) if colour else frame
             c2 = time.perf_counter()
-            motion = self._motion(clean, t, index)
+            motion = self._motion(clean, t, index, invalid)
         c3 = time.perf_counter()
         tm = self.timing
         tm["lbc"] += c1 - c0
@@ -231,21 +241,28 @@ class HybridDecoder:
         tm["frames"] += 1
         return self._fuse(motion + light, t)
 
-    def _motion_behind(self, pending: tuple[np.ndarray, float, int, np.ndarray],
+    def _motion_behind(self, pending: tuple[np.ndarray, float, int, np.ndarray, Any],
                        ahead: np.ndarray | None) -> tuple[list[LVUEvent], float]:
         """The motion channel on the frame held back, masked with its lights and the next
         frame's (``ahead``); also returns when the masking ended (for the stage timing)."""
-        frame, t, index, lights = pending
+        frame, t, index, lights, invalid = pending
         assert isinstance(self._masker, LightMasker)
         self._masker.update(lights)
         clean = self.suppress(frame, ahead, index)
         c2 = time.perf_counter()
-        return self._motion(clean, t, index), c2
+        return self._motion(clean, t, index, invalid), c2
 
-    def _motion(self, clean: Any, t: float, index: int) -> list[LVUEvent]:
-        """The motion channel on a cleaned frame, told which pixels were painted over."""
-        if self._invalid_ok and self.last_mask is not None:
-            events = self.mbc.process(clean, t, index, invalid=self.last_mask)
+    def _motion(self, clean: Any, t: float, index: int,
+                invalid: Any | None = None) -> list[LVUEvent]:
+        """The motion channel on a cleaned frame, told which pixels were painted over (and
+        those the caller marked ``invalid``)."""
+        mask = self.last_mask if self._invalid_ok else None
+        if invalid is not None:
+            theirs = np.asarray(invalid) > 0
+            mask = (np.where(theirs | (mask > 0), 255, 0).astype(np.uint8) if mask is not None
+                    else theirs.astype(np.uint8) * 255)
+        if mask is not None:
+            events = self.mbc.process(clean, t, index, invalid=mask)
         else:
             events = self.mbc.process(clean, t, index)
         return [_tag(e, "mbc") for e in events]
@@ -275,23 +292,12 @@ class HybridDecoder:
         """Both channels' traces, each row tagged with its channel."""
         rows: list[dict[str, Any]] = []
         for ch, dec in (("mbc", self.mbc), ("lbc", self.lbc)):
-            if hasattr(dec, "trace"):
-                rows += [{**r, "channel": ch} for r in dec.trace()]
+            rows += [{**r, "channel": ch} for r in dec.trace()]
         return rows
 
     def annotate(self, frame: np.ndarray) -> np.ndarray:
-        """The light decoder's drawing over the motion decoder's (when they have one)."""
-        out = self.mbc.annotate(frame) if hasattr(self.mbc, "annotate") else frame
-        return self.lbc.annotate(out) if hasattr(self.lbc, "annotate") else out
-
-
-def _takes_invalid(decoder: Any) -> bool:
-    import inspect
-
-    try:
-        return "invalid" in inspect.signature(decoder.process).parameters
-    except (TypeError, ValueError, AttributeError):
-        return False
+        """The light decoder's drawing over the motion decoder's."""
+        return self.lbc.annotate(self.mbc.annotate(frame))
 
 
 def _tag(ev: LVUEvent, channel: str) -> LVUEvent:

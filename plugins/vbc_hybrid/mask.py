@@ -22,7 +22,7 @@ import math
 
 import cv2
 import numpy as np
-from vbc_lbc.decoder import bloom_kernel, bloom_touches
+from vbc_lbc.bloom import bloom_kernel, bloom_touches
 
 
 class MaskError(ValueError):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import ModalitySpec, SimulatorSpec
+from vbc_core.interfaces import CliOption, ModalitySpec, SimulatorSpec
 
 from .decoder import DECODER_DEFAULTS, make_decoder
 from .encoder import encode
@@ -30,6 +30,9 @@ def vbc_modalities() -> list[ModalitySpec]:
             decoder=make_decoder,
             decoder_defaults=dict(DECODER_DEFAULTS),
             bench=run_benchmark,
+            cli_options=(CliOption("--lbc-message", "send this other session on the LED "
+                                   "(default: the same one)", ("simulate",), dest="lbc_lvus",
+                                   kind="session", metavar="MESSAGE"),),
         )
     ]
 

@@ -17,9 +17,7 @@ from typing import Any
 import numpy as np
 from vbc_lbc.encoder import LedSchedule
 from vbc_lbc.encoder import encode as encode_led
-from vbc_sim import GroundTruth, Scene, SimParams, led_drawer, render
-from vbc_sim.camera import Camera
-from vbc_sim.render import frame_of
+from vbc_sim import Camera, GroundTruth, Scene, SimParams, frame_of, led_drawer, render
 
 from .encoder import HybridSession, static_trajectory
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 
+from .bloom import bloom_kernel, bloom_touches
 from .params import LedParams
 
 log = logging.getLogger(__name__)
@@ -182,24 +183,6 @@ class _Channel:
                 self.pulses.append(run)
         elif self.pulses and run.duration < self.p.off_threshold:
             self.gaps.append(run)
-
-
-def bloom_kernel(bloom_px: int) -> np.ndarray:
-    """The structuring element reaching ``bloom_px`` around a core (see :func:`bloom_touches`)."""
-    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * bloom_px + 1, 2 * bloom_px + 1))
-
-
-def bloom_touches(colour: np.ndarray, core: np.ndarray, kernel: np.ndarray,
-                  min_px: int) -> bool:
-    """Whether ``min_px`` pixels of the LED's ``colour`` lie within ``kernel`` of the core
-    blob ``core`` (0/255 masks of one box).
-
-    An LED's bloom touches its core; a white highlight on a wall of the LED's colour has a
-    pale, unsaturated rim between them (measured on a red wall at 2 m: the arm's bolt heads
-    20 px from the LED, the wall's colour 3-4 px out, read as the LED lit in its gaps and
-    IPIs; the hybrid decoder's blob mask had them masked in 737 of 746 frames at 1 m).
-    """
-    return cv2.countNonZero(colour & cv2.dilate(core, kernel)) >= min_px
 
 
 #: How far a locked LED may be found from its last position: this many of its core radii
@@ -494,8 +477,13 @@ class LbcDecoder:
 
     # -- the Decoder protocol -------------------------------------------------------------
 
-    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
-        """Consume one frame (BGR uint8) taken at ``t`` seconds; return completed events."""
+    def process(self, frame: Any, t: float, index: int,
+                invalid: Any | None = None) -> list[LVUEvent]:
+        """Consume one frame (BGR uint8) taken at ``t`` seconds; return completed events.
+
+        ``invalid`` (pixels a caller painted over) is not used: an LED is found by its
+        brightness and colour in this frame, not by comparing frames.
+        """
         if not isinstance(frame, np.ndarray) or frame.ndim != 3 or frame.shape[2] != 3:
             raise LbcDecodeError("the LBC decoder needs BGR frames (H x W x 3 arrays)")
         if frame.dtype != np.uint8:

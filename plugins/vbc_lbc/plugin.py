@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import ModalitySpec
+from vbc_core.interfaces import CliOption, ModalitySpec
 
 from .bench import bench
 from .decoder import DECODER_DEFAULTS, make_decoder
@@ -30,5 +30,8 @@ def vbc_modalities() -> list[ModalitySpec]:
             decoder=make_decoder,
             decoder_defaults=decoder_defaults(),
             bench=bench,
+            cli_options=(CliOption("--led-schedule", "write the LED schedule (t,on)",
+                                   ("encode",), dest="led_schedule", kind="output",
+                                   metavar="OUT.csv"),),
         )
     ]

@@ -1,0 +1,9 @@
+"""Motion-based communication (MBC): LVU <-> arcs of a circle traced by a robot arm.
+
+See docs/protocol-mbc.md.
+"""
+
+#: Modules other plugin packages may import (``tests/core/test_import_rules.py``): the encoder
+#: and its parameters (the simulator draws the arm's path), the decoder and its configuration
+#: (the benchmark in ``vbc_bench``). Everything else is this package's own.
+PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params")

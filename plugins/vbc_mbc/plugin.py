@@ -1,4 +1,5 @@
-"""Registers the motion modality (MBC) with vbc: encoder, decoder, benchmark."""
+"""Registers the motion modality (MBC) with vbc: encoder and decoder (its benchmark renders
+clips with the simulator, so it lives in ``vbc_bench``)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import ModalitySpec
+from vbc_core.interfaces import CliOption, ModalitySpec
 
 from .config import MBCDecoderConfig
 from .decoder import MBCDecoder
@@ -29,13 +30,6 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
     return MBCDecoder(MBCDecoderConfig.from_mapping(options))
 
 
-def run_benchmark(**options: Any) -> dict:
-    """The Table-1 benchmark on simulated clips (see :func:`vbc_mbc.bench.run_bench`)."""
-    from .bench import run_bench
-
-    return run_bench(**options)
-
-
 @hookimpl
 def vbc_modalities() -> list[ModalitySpec]:
     return [
@@ -46,6 +40,8 @@ def vbc_modalities() -> list[ModalitySpec]:
             encoder=encode_session,
             decoder=make_decoder,
             decoder_defaults=MBCDecoderConfig().to_dict(),
-            bench=run_benchmark,
+            default=True,  # vbc's first modality, the paper's: what runs without --modality
+            cli_options=(CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
+                                   dest="waypoints", kind="output", metavar="OUT.csv"),),
         )
     ]

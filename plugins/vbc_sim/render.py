@@ -557,29 +557,51 @@ def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.Vide
 
 
 def render(
-    trajectory: Trajectory | None, out_path: str | Path, *, meta: dict[str, Any] | None = None,
-    distance: float = 3.0, lighting: str = "nominal", fps: float = 30.0,
-    background: str | Path = "texture", distractors: int = 0, seed: int = 0, **params: Any,
+    trajectory: Trajectory | None, out_path: str | Path | None, *,
+    meta: dict[str, Any] | None = None, distance: float = 3.0, lighting: str = "nominal",
+    fps: float = 30.0, background: str | Path = "texture", distractors: int = 0, seed: int = 0,
+    sink: Any = None, truth_path: str | Path | None = None, **params: Any,
 ) -> GroundTruth:
-    """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``."""
-    out = Path(out_path)
-    if not out.parent.exists():
-        raise SimError(f"output folder {out.parent} does not exist")
-    if out.suffix.lower() == ".json" or not out.suffix:
-        raise SimError(f"video path needs a video extension (.mp4, .avi), got {out.name!r}")
+    """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``.
+
+    ``sink`` (a ``vbc_core.interfaces.FrameSink``, e.g. a ROS 2 bag) also receives every
+    frame with its time in seconds; with ``out_path=None`` it is the only output.
+    ``truth_path`` overrides where the ground truth goes (needed without ``out_path``).
+    """
+    out = Path(out_path) if out_path is not None else None
+    if out is None and sink is None:
+        raise SimError("nothing to write: give a video path or a frame sink")
+    if out is not None:
+        if not out.parent.exists():
+            raise SimError(f"output folder {out.parent} does not exist")
+        if out.suffix.lower() == ".json" or not out.suffix:
+            raise SimError(f"video path needs a video extension (.mp4, .avi), got {out.name!r}")
+    truth = Path(truth_path) if truth_path is not None else (
+        ground_truth_path(out) if out is not None else None)
+    if truth is None:
+        raise SimError("rendering to a sink alone needs truth_path (where the ground truth goes)")
     scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
                   background=background, distractors=distractors, seed=seed,
                   params=SimParams.from_options(params))
     gt = scene.ground_truth(meta)
-    writer, path, codec = _open_writer(out, scene.fps, (scene.params.width, scene.params.height))
+    writer = None
+    if out is not None:
+        writer, path, codec = _open_writer(out, scene.fps,
+                                           (scene.params.width, scene.params.height))
     try:
-        for _, _, frame in scene.frames():
-            writer.write(frame)
+        for _, t, frame in scene.frames():
+            if writer is not None:
+                writer.write(frame)
+            if sink is not None:
+                sink.write(frame, t)
     finally:
-        writer.release()
-    gt.video, gt.codec = str(path), codec
-    gt.write(ground_truth_path(out))
-    log.info("rendered %d frames to %s (%s)", gt.frame_count, path, codec)
+        if writer is not None:
+            writer.release()
+    if writer is not None:
+        gt.video, gt.codec = str(path), codec
+    gt.write(truth)
+    log.info("rendered %d frames to %s", gt.frame_count,
+             " and ".join(str(x) for x in (out, sink) if x is not None))
     return gt
 
 

@@ -21,3 +21,7 @@ __all__ = [
     "VideoTruncatedError",
     "open_source",
 ]
+
+#: Modules other plugin packages may import (``tests/core/test_import_rules.py``): the frame
+#: sources and the video writer, besides the names in ``__all__``.
+PUBLIC_MODULES: tuple[str, ...] = ("sources", "writer")

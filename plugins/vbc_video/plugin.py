@@ -1,13 +1,15 @@
-"""Registers the built-in frame sources (``file``, ``camera``, ``frames``) with vbc."""
+"""Registers the built-in frame sources (``file``, ``camera``, ``frames``) and the video-file
+frame sink (``file``: ``vbc decode --annotate``) with vbc."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import FrameSourceSpec
+from vbc_core.interfaces import FrameSinkSpec, FrameSourceSpec
 
 from .sources import CameraSource, FileSource, FramesSource
+from .writer import VideoWriter
 
 
 def _open_file(path: str, **options: Any) -> FileSource:
@@ -33,3 +35,16 @@ def vbc_frame_sources() -> list[FrameSourceSpec]:
         FrameSourceSpec(scheme="frames", description="frames in memory (tests, simulators)",
                         open=_open_frames),
     ]
+
+
+def _open_video_writer(path: str, fps: float = 30.0, size: tuple[int, int] = (640, 480),
+                       time_origin: float = 0.0) -> VideoWriter:
+    """A video file at ``path`` (mp4v, else MJPG); ``time_origin`` has no place in a video."""
+    return VideoWriter(path, fps, size)
+
+
+@hookimpl
+def vbc_frame_sinks() -> list[FrameSinkSpec]:
+    """Video files (annotated decodes)."""
+    return [FrameSinkSpec(scheme="file", description="a video file (mp4v, else MJPG .avi)",
+                          open=_open_video_writer)]

@@ -64,6 +64,8 @@ class _CaptureSource(ABC):
     ends, fails, or its consumer stops, and an idempotent :meth:`close`."""
 
     _cap: Any = None
+    #: Epoch seconds of ``t == 0`` (``FrameSource.time_origin``): a file has no wall clock.
+    time_origin: float = 0.0
 
     def __enter__(self) -> Self:
         return self
@@ -178,6 +180,7 @@ class CameraSource(_CaptureSource):
 
     def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
         t0 = time.monotonic()
+        self.time_origin = time.time()  # the wall clock at t == 0
         index = 0
         for frame in _read_frames(cap, self.max_frames):
             yield index, time.monotonic() - t0, frame
@@ -193,6 +196,8 @@ class FramesSource:
     Bare arrays get ``t = index / fps``. The first frame fixes ``width``/``height``; a frame
     of another shape or a non-image raises :class:`VideoSourceError`.
     """
+
+    time_origin: float = 0.0
 
     def __init__(self, frames: Iterable[Any], fps: float = DEFAULT_FPS,
                  frame_count: int | None = None) -> None:

@@ -38,7 +38,9 @@ class VideoWriter:
             raise VideoWriteError(f"cannot open {path} for writing")
         self.frames = 0
 
-    def write(self, frame: np.ndarray) -> None:
+    def write(self, frame: np.ndarray, t: float | None = None) -> None:
+        """Append ``frame`` (resized to the video's size); ``t`` is not used: a video's frames
+        are ``1 / fps`` apart (``vbc_core.interfaces.FrameSink``)."""
         if frame.ndim == 2:
             frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
         if (frame.shape[1], frame.shape[0]) != self.size:

@@ -12,6 +12,9 @@ from vbc_core import hookspecs
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import (
     ActuatorSpec,
+    BenchmarkSpec,
+    EventSinkSpec,
+    FrameSinkSpec,
     FrameSourceSpec,
     GrammarSpec,
     ModalitySpec,
@@ -60,6 +63,71 @@ def test_vbc_frame_sources():
     spec = FrameSourceSpec("toy", "a toy", open=lambda target: target)
     pm = _pm(vbc_frame_sources=lambda: [spec])
     assert pm.frame_source("toy").open("x") == "x"
+
+
+def test_vbc_frame_sources_claims_plain_paths(tmp_path):
+    from vbc_core.sources import split_source
+
+    bag = tmp_path / "run1"
+    bag.mkdir()
+    spec = FrameSourceSpec("toy", "a toy", open=lambda target: target,
+                           claims=lambda path: path.endswith("run1"))
+    pm = _pm(vbc_frame_sources=lambda: [spec])
+    assert split_source(str(bag), pm) == ("toy", str(bag))
+    assert split_source(str(tmp_path / "clip.mp4"), pm) == ("file", str(tmp_path / "clip.mp4"))
+
+
+class _Collect:
+    """A sink keeping what it was given (frames with times, or events)."""
+
+    def __init__(self, target, **options):
+        self.target, self.options, self.items, self.closed = target, options, [], False
+
+    def write(self, item, t=None):
+        self.items.append(item if t is None else (item, t))
+
+    def close(self):
+        self.closed = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def test_vbc_frame_sinks():
+    spec = FrameSinkSpec("toy", "a toy", open=_Collect)
+    pm = _pm(vbc_frame_sinks=lambda: [spec])
+    from vbc_core.sources import open_frame_sink
+
+    with open_frame_sink("out.toy", pm, default_scheme="toy", fps=5.0) as sink:
+        sink.write("frame", 0.2)
+    assert (sink.target, sink.options, sink.items, sink.closed) == (
+        "out.toy", {"fps": 5.0}, [("frame", 0.2)], True)
+    assert open_frame_sink("toy://x", pm).target == "x"  # an explicit scheme wins
+
+
+def test_vbc_event_sinks():
+    spec = EventSinkSpec("toy", "a toy", open=_Collect)
+    pm = _pm(vbc_event_sinks=lambda: [spec])
+    from vbc_core.sources import open_event_sink
+
+    sink = open_event_sink("events", pm, default_scheme="toy", time_origin=12.5)
+    sink.write("event")
+    assert (sink.items, sink.options) == (["event"], {"time_origin": 12.5})
+
+
+def test_vbc_benchmarks():
+    spec = BenchmarkSpec("toy", "a toy benchmark", run=lambda **kw: {"ran": sorted(kw)})
+    own = ModalitySpec("own", "benchmarks itself", bench=lambda **kw: {"own": True})
+    pm = _pm(vbc_benchmarks=lambda: [spec], vbc_modalities=lambda: [own])
+    assert pm.benchmark("toy").run(quick=True) == {"ran": ["quick"]}
+    assert pm.benchmark("own").run() == {"own": True}
+    clash = _pm(vbc_benchmarks=lambda: [BenchmarkSpec("own", "again", run=dict)],
+                vbc_modalities=lambda: [own])
+    assert clash.benchmark("own").run() == {"own": True}
+    assert any("already has a benchmark" in f.error for f in clash.failures)
 
 
 def test_vbc_simulators():

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from vbc_mbc.bench import _sent_texts, _summarise, default_messages, score_parsed
+from vbc_bench.mbc import _sent_texts, _summarise, default_messages, score_parsed
 
 from vbc_core.bench_messages import bench_messages
 from vbc_core.lvu import Symbol, Toggle, session
@@ -53,7 +53,7 @@ def test_decode_clip_times_both_modes_in_wall_and_cpu_seconds():
     clock and the CPU time the decoder itself spent (the figure a shared machine cannot
     distort by holding the core)."""
     import numpy as np
-    from vbc_mbc.bench import decode_clip
+    from vbc_bench.mbc import decode_clip
     from vbc_mbc.config import MBCDecoderConfig
 
     rng = np.random.default_rng(3)

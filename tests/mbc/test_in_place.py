@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import vbc_mbc.decoder as decoder_module
-from vbc_mbc.bench import decode_clip
+from vbc_bench.mbc import decode_clip
 from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, _Lock
 from vbc_mbc.encoder import encode

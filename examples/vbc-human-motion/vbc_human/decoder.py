@@ -201,11 +201,17 @@ class HumanDecoder:
         self.cross: Cross | None = None
         #: Last frame of the latest accepted cross (a cross is never used twice).
         self._used_until: int | None = None
+        #: Every symbol measured, for :meth:`trace`.
+        self._symbols: list[Symbol] = []
         self._reset_session()
 
     # -- the Decoder protocol ------------------------------------------------------------
-    def process(self, frame: Any, t: float, index: int) -> list[LVUEvent]:
-        """Track the marker in one frame; returns the events it completed."""
+    def process(self, frame: Any, t: float, index: int,
+                invalid: Any | None = None) -> list[LVUEvent]:
+        """Track the marker in one frame; returns the events it completed.
+
+        ``invalid`` is not used: the marker is found by its colour in each frame.
+        """
         point = self.tracker.update(np.asarray(frame))
         events: list[LVUEvent] = []
         if point is None:
@@ -239,6 +245,25 @@ class HumanDecoder:
         t, f = (self._track[-1][1], self._track[-1][0]) if self._track else (0.0, None)
         self._close()
         return [SignalLost("the stream ended inside a session", t, f, CHANNEL)]
+
+    def trace(self) -> list[dict[str, Any]]:
+        """One row per symbol measured (``vbc decode --plot``)."""
+        return [{"measured": s.raw, "lvu": s.lvu, "confidence": s.confidence, "t": s.t_start,
+                 "frame_start": s.frame_start, "frame_end": s.frame_end}
+                for s in self._symbols]
+
+    def annotate(self, frame: Any) -> Any:
+        """A copy of ``frame`` with the session's circle (centre and radius) once a cross
+        opened it."""
+        out = np.array(frame, copy=True)
+        if self.cross is not None and out.ndim == 3:
+            import cv2
+
+            centre = tuple(int(round(c)) for c in self.cross.centre)
+            cv2.circle(out, centre, int(round(self.cross.d_px / self.cfg.alpha)),
+                       (0, 255, 0), 1)
+            cv2.drawMarker(out, centre, (0, 255, 0), cv2.MARKER_CROSS, 8)
+        return out
 
     # -- runs and crosses ----------------------------------------------------------------
     def _update_runs(self) -> bool:
@@ -392,8 +417,10 @@ class HumanDecoder:
             return None
         k = max(1, int(round(raw)))
         confidence = max(0.0, min(1.0, 1.0 - 2.0 * abs(raw - k)))
-        return Symbol(k, raw=raw, confidence=confidence, t_start=a[2], t_end=b[2],
-                      frame_start=a[1], frame_end=b[1], channel=CHANNEL)
+        symbol = Symbol(k, raw=raw, confidence=confidence, t_start=a[2], t_end=b[2],
+                        frame_start=a[1], frame_end=b[1], channel=CHANNEL)
+        self._symbols.append(symbol)
+        return symbol
 
 
 def make_decoder(*, fps: float = 30.0, width: int = 640, height: int = 480,

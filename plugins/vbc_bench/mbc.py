@@ -25,13 +25,12 @@ from typing import Any
 
 import cv2
 import numpy as np
+from vbc_mbc.config import MBCDecoderConfig
+from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.encoder import encode
+from vbc_mbc.params import MotionParams
 
 from vbc_core.lvu import SignalLost, Symbol, Toggle
-
-from .config import MBCDecoderConfig
-from .decoder import MBCDecoder
-from .encoder import encode
-from .params import MotionParams
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +141,7 @@ def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
 def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
           seed: int, fps: float, motion: MotionParams, duration: float | None = None
           ) -> tuple[Any, list[dict]]:
-    from vbc_sim.render import Scene, SimParams
+    from vbc_sim import Scene, SimParams
 
     traj = encode(lvus, motion) if lvus is not None else None
     params = SimParams(duration_s=duration) if duration else SimParams()
@@ -401,11 +400,11 @@ def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m vbc_mbc.bench [--quick] [--out F] [--config F.toml] [--distances 1,3]``."""
+    """``python -m vbc_bench.mbc [--quick] [--out F] [--config F.toml] [--distances 1,3]``."""
     import argparse
     import tomllib
 
-    ap = argparse.ArgumentParser(prog="python -m vbc_mbc.bench", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m vbc_bench.mbc", description=__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out")
     ap.add_argument("--config", help="TOML file of decoder parameters")
