@@ -207,6 +207,9 @@ def cmd_plugins(args: argparse.Namespace) -> int:
         "actuators": {k: v.description for k, v in pm.actuators().items()},
         "simulators": {k: v.description for k, v in pm.simulators().items()},
         "frame_sources": {k: v.description for k, v in pm.frame_sources().items()},
+        "frame_sinks": {k: v.description for k, v in pm.frame_sinks().items()},
+        "event_sinks": {k: v.description for k, v in pm.event_sinks().items()},
+        "benchmarks": {k: v.description for k, v in pm.benchmarks().items()},
         "grammars": {k: v.path for k, v in pm.grammars().items()},
         "failures": [{"name": f.name, "stage": f.stage, "error": f.error} for f in pm.failures],
     }
@@ -216,7 +219,8 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     print("plugins:")
     for p in report["plugins"]:
         print(f"  {p['name']:<22} {p['origin']:<14} {', '.join(p['hooks'])}")
-    for key in ("modalities", "actuators", "simulators", "frame_sources", "grammars"):
+    for key in ("modalities", "actuators", "simulators", "frame_sources", "frame_sinks",
+                "event_sinks", "benchmarks", "grammars"):
         print(f"{key.replace('_', ' ')}:")
         for name, text in report[key].items():
             print(f"  {name:<10} {text}")
@@ -267,12 +271,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise CLIError("give --out VIDEO and/or --out-bag BAG", EXIT_USAGE)
     spec, extra = _modality_and_options(pm, args, "simulate", args.modality)
     options = _sim_options(args)
-    # the ground truth goes next to the video, else next to the bag
-    truth_path = Path(args.out or args.out_bag).with_suffix(".json")
+    # the ground truth goes next to the video, else next to the bag (whose sink options,
+    # if any, ride after a "?")
+    bag_path = str(args.out_bag or "").partition("?")[0]
+    truth_path = Path(args.out or bag_path).with_suffix(".json")
     sink = None
     if args.out_bag:
+        # stamped as recorded now (the sink's clock starts when it opens)
         sink = open_frame_sink(args.out_bag, pm, default_scheme="bag",
-                               fps=float(args.fps or 30.0), time_origin=0.0)
+                               fps=float(args.fps or 30.0))
         options.update(sink=sink, truth_path=str(truth_path))
     try:
         truth = _simulate(g, args.message, args.out, spec.name, options, extra)
@@ -283,7 +290,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if isinstance(summary, str):
         summary = json.loads(summary)
     frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
-    written = " and ".join(w for w in (args.out, args.out_bag) if w)
+    written = " and ".join(w for w in (args.out, bag_path) if w)
     print(f"wrote {written} ({frames} frames) and its ground truth {truth_path}")
     return 0
 

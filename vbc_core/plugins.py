@@ -47,6 +47,7 @@ DEFAULT_PLUGINS: tuple[str, ...] = (
     "vbc_ur.plugin",
     "vbc_hybrid.plugin",
     "vbc_bench.plugin",
+    "vbc_ros.plugin",
 )
 
 
@@ -189,7 +190,8 @@ class PluginManager:
         found: dict[str, BenchmarkSpec] = {}
         for name, spec in self.modalities().items():
             if spec.bench is not None:
-                found[name] = BenchmarkSpec(name, spec.description, spec.bench)
+                found[name] = BenchmarkSpec(name, "its own benchmark (ModalitySpec.bench)",
+                                            spec.bench)
         for plugin, spec in self._named("vbc_benchmarks", BenchmarkSpec).values():
             if spec.modality in found:
                 self._fail(plugin, "vbc_benchmarks", ValueError(
