@@ -222,3 +222,17 @@ def test_a_simulated_session_in_a_compressed_bag_decodes(halt_bag, tmp_path, cap
     lines, in_bag = _decode_to_bag(jpeg, tmp_path, capsys)
     assert [e["text"] for e in lines if e["event"] == "message"] == ["Atomic -> Halt"]
     assert [e["text"] for _, e in in_bag if e["event"] == "message"] == ["Atomic -> Halt"]
+
+
+def test_an_existing_events_bag_is_refused_before_decoding(halt_bag, tmp_path, capsys):
+    taken = tmp_path / "events"
+    taken.mkdir()
+    code = main(["decode", str(halt_bag), "--json", "--no-progress", "--out-bag", str(taken)])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == "" and err.count("\n") == 1 and "exists already" in err
+    assert list(taken.iterdir()) == []  # nothing written into it
+
+
+def test_simulate_needs_a_video_or_a_bag(capsys):
+    assert main(["simulate", "Atomic -> Halt"]) == 2
+    assert capsys.readouterr().err.strip() == "vbc: error: give --out VIDEO and/or --out-bag BAG"
