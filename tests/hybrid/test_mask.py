@@ -150,3 +150,30 @@ def test_masks_keep_the_motion_channel_on_a_clip_the_led_broke(mask):
     assert channel_ok(events, "mbc", [2, 5, 1])
     assert channel_ok(events, "lbc", [2, 5, 1])
     assert dec.masked_frames > 50
+
+
+def test_a_callers_invalid_pixels_reach_the_motion_channel_with_the_painted_led():
+    """``HybridDecoder.process(..., invalid=)`` (the Decoder protocol): the motion decoder is
+    told the caller's pixels joined to the LED it painted over; the light decoder gets the
+    frame untouched."""
+    from vbc_hybrid.decoder import HybridDecoder
+
+    dec = HybridDecoder(mask="blob", fill="blur")
+    told = []
+    motion, light = dec.mbc.process, dec.lbc.process
+    dec.mbc.process = lambda f, t, i, invalid=None: told.append(invalid) or motion(f, t, i)
+    dec.lbc.process = lambda f, t, i, invalid=None: told.append(("lbc", invalid)) or light(
+        f, t, i)
+    lit = _scene(5)
+    draw_led(lit, (80.0, 60.0), 1.0, radius=2.0)
+    theirs = np.zeros(lit.shape[:2], np.uint8)
+    theirs[:10, :20] = 1
+    dec.process(lit, 0.0, 0, invalid=theirs)
+    assert told[0][0] == "lbc" and told[0][1] is theirs
+    got = told[1]
+    assert got is not None and got.shape == theirs.shape
+    assert (got[:10, :20] == 255).all()  # the caller's pixels
+    assert (got[55:66, 75:86] == 255).any()  # and the LED's
+    assert (got[80:, 100:] == 0).all()  # nothing else
+    dec.process(_scene(5), 1 / 30, 1)  # no caller mask, no LED: the motion channel is told
+    assert told[-1] is None  # nothing
