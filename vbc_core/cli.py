@@ -357,26 +357,26 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
         origin = float(getattr(src, "time_origin", 0.0) or 0.0)
         if out_bag:
             event_sink = open_event_sink(out_bag, pm, default_scheme="bag", time_origin=origin)
-        bar = _progress(src.frame_count, progress)
-        try:
-            for index, t, frame in src:
-                last_t, last_frame = t, index
-                for lvu_event in decoder.process(frame, t, index):
-                    emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
-                if annotate:
-                    if annotator is None:
-                        annotator = open_frame_sink(annotate, pm, fps=src.fps,
-                                                    size=(src.width, src.height),
-                                                    time_origin=origin)
-                    annotator.write(decoder.annotate(frame), t)
-                bar.update(1)
-        except (OSError, RuntimeError, ValueError) as exc:
-            failure = exc
-        finally:
-            bar.close()
-            if annotator is not None:
-                annotator.close()
-        try:
+        try:  # the event sink is closed (its bag finished) whatever happens below
+            bar = _progress(src.frame_count, progress)
+            try:
+                for index, t, frame in src:
+                    last_t, last_frame = t, index
+                    for lvu_event in decoder.process(frame, t, index):
+                        emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+                    if annotate:
+                        if annotator is None:
+                            annotator = open_frame_sink(annotate, pm, fps=src.fps,
+                                                        size=(src.width, src.height),
+                                                        time_origin=origin)
+                        annotator.write(decoder.annotate(frame), t)
+                    bar.update(1)
+            except (OSError, RuntimeError, ValueError) as exc:
+                failure = exc
+            finally:
+                bar.close()
+                if annotator is not None:
+                    annotator.close()
             for lvu_event in decoder.finish():
                 emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
             for p in parsers.values():

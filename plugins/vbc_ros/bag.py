@@ -155,7 +155,15 @@ class BagSource:
         """(message, its time in epoch nanoseconds: header stamp, else receive time)."""
         n = 0
         warned = False
-        for conn, received_ns, raw in self._reader.messages(connections=self._connections):
+        stream = self._reader.messages(connections=self._connections)
+        while True:
+            try:
+                conn, received_ns, raw = next(stream)
+            except StopIteration:
+                return
+            except Exception as exc:  # a bag damaged past this point: keep what was read
+                raise BagError(f"{self.path}: reading {self.topic} stopped after {n} "
+                               f"messages: {exc}") from None
             try:
                 msg = self._reader.deserialize(raw, conn.msgtype)
             except Exception as exc:
@@ -250,7 +258,11 @@ class _BagWriter:
     def _write(self, msg: Any, stamp_ns: int) -> None:
         if self._writer is None:
             raise BagError(f"{self.path} already closed")
-        self._writer.write(self._conn, stamp_ns, self._store.serialize_cdr(msg, self._msgtype))
+        try:
+            self._writer.write(self._conn, stamp_ns,
+                               self._store.serialize_cdr(msg, self._msgtype))
+        except Exception as exc:  # rosbags' WriterError, a full disk...
+            raise BagError(f"cannot write to the bag {self.path}: {exc}") from None
         self.count += 1
 
     def _header(self, stamp_ns: int, frame_id: str) -> Any:
@@ -262,7 +274,10 @@ class _BagWriter:
     def close(self) -> None:
         writer, self._writer = self._writer, None
         if writer is not None:
-            writer.close()
+            try:
+                writer.close()  # writes metadata.yaml: only then is the bag playable
+            except Exception as exc:
+                raise BagError(f"cannot finish the bag {self.path}: {exc}") from None
             log.info("wrote %d messages on %s to %s", self.count, self.topic, self.path)
 
     def __enter__(self) -> Self:

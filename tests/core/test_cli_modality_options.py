@@ -10,7 +10,13 @@ import pytest
 
 from vbc_core import cli
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import CliOption, FrameSourceSpec, ModalitySpec, SimulatorSpec
+from vbc_core.interfaces import (
+    CliOption,
+    EventSinkSpec,
+    FrameSourceSpec,
+    ModalitySpec,
+    SimulatorSpec,
+)
 from vbc_core.lvu import Symbol, Toggle
 from vbc_core.plugins import PluginManager
 
@@ -58,13 +64,18 @@ class NoAnnotate(FullDecoder):
 
 
 class Frames:
-    fps, width, height, frame_count, time_origin = 10.0, 4, 4, 5, 0.0
+    """``toy://0,1,1,1,0``: one int per frame; ``x`` stands for a source failing there."""
+
+    fps, width, height, frame_count, time_origin = 10.0, 4, 4, 5, 100.0
 
     def __init__(self, frames):
         self.frames = frames
 
     def __iter__(self):
-        return ((i, i / 10.0, f) for i, f in enumerate(self.frames))
+        for i, f in enumerate(self.frames):
+            if f == "x":
+                raise RuntimeError("the cable was pulled")
+            yield i, i / 10.0, int(f)
 
     def __enter__(self):
         return self
@@ -96,7 +107,21 @@ def toy(monkeypatch):
                                                          render)])
     mod.vbc_frame_sources = hookimpl(lambda: [FrameSourceSpec(
         "toy", "frames from the URL: toy://0,1,1,1,0", open=lambda arg: Frames(
-            [int(x) for x in arg.split(",")]))])
+            arg.split(",")))])
+    sinks = seen.setdefault("sinks", [])
+
+    class Sink:
+        def __init__(self, target, time_origin=0.0):
+            self.target, self.origin, self.events, self.closed = target, time_origin, [], False
+            sinks.append(self)
+
+        def write(self, event):
+            self.events.append(event)
+
+        def close(self):
+            self.closed = True
+
+    mod.vbc_event_sinks = hookimpl(lambda: [EventSinkSpec("bag", "a toy bag", open=Sink)])
     pm = PluginManager(builtins=("vbc_grammars.plugin",), autoload=False)
     pm.register(mod, name="toy_modalities")
     assert not pm.failures
@@ -120,7 +145,7 @@ def test_an_option_of_another_modality_is_refused(toy, tmp_path, capsys):
     code = cli.main(["simulate", "Atomic -> Halt", "--out", "x.mp4", "--other", "Atomic -> Yes"])
     err = capsys.readouterr().err
     assert code == 2 and "--other needs --modality second" in err
-    assert toy == {}  # nothing was rendered
+    assert toy == {"sinks": []}  # nothing was rendered
 
 
 def test_a_session_option_reaches_the_simulator_as_lvus(toy, capsys):
@@ -158,3 +183,13 @@ def test_a_source_taking_no_topic_says_so(toy, capsys):
     code = cli.main(["decode", "toy://0,1,1,1,0", "--topic", "/cam", "--no-progress"])
     err = capsys.readouterr().err
     assert code == 2 and err.strip().endswith("this frame source takes no --topic")
+
+
+def test_the_event_sink_is_finished_when_the_source_fails(toy, capsys):
+    code = cli.main(["decode", "toy://0,1,1,1,0,1,x", "--out-bag", "events", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "the cable was pulled" in err
+    (sink,) = toy["sinks"]
+    assert sink.closed and (sink.target, sink.origin) == ("events", 100.0)
+    kinds = [type(e).__name__ for e in sink.events]
+    assert "MessageDecoded" in kinds and kinds[-1] == "SessionEnded"  # closed, not lost
