@@ -354,13 +354,21 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     with src_cm as src:
         decoder = _make_decoder(spec, fps=src.fps, width=src.width, height=src.height,
                                 **config)
-        origin = float(getattr(src, "time_origin", 0.0) or 0.0)
-        if out_bag:
-            event_sink = open_event_sink(out_bag, pm, default_scheme="bag", time_origin=origin)
+
+        def open_events() -> Any:
+            # At the first frame: a live source knows its clock (time_origin) only then.
+            return open_event_sink(out_bag, pm, default_scheme="bag",
+                                   time_origin=_time_origin(src))
+
         try:  # the event sink is closed (its bag finished) whatever happens below
             bar = _progress(src.frame_count, progress)
             try:
                 for index, t, frame in src:
+                    if out_bag and event_sink is None:
+                        try:
+                            event_sink = open_events()
+                        except (OSError, RuntimeError, ValueError) as exc:
+                            raise CLIError(str(exc)) from None  # not the source: nothing lost
                     last_t, last_frame = t, index
                     for lvu_event in decoder.process(frame, t, index):
                         emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
@@ -368,7 +376,7 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
                         if annotator is None:
                             annotator = open_frame_sink(annotate, pm, fps=src.fps,
                                                         size=(src.width, src.height),
-                                                        time_origin=origin)
+                                                        time_origin=_time_origin(src))
                         annotator.write(decoder.annotate(frame), t)
                     bar.update(1)
             except (OSError, RuntimeError, ValueError) as exc:
@@ -377,6 +385,8 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
                 bar.close()
                 if annotator is not None:
                     annotator.close()
+            if out_bag and event_sink is None and failure is None:
+                event_sink = open_events()  # a source without frames: an empty bag
             for lvu_event in decoder.finish():
                 emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
             for p in parsers.values():
@@ -387,6 +397,11 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     if failure is not None:
         raise CLIError(f"{failure} (decoded up to frame {last_frame})")
     return events, decoder
+
+
+def _time_origin(src: Any) -> float:
+    """``FrameSource.time_origin``; 0.0 for a source written before it was in the protocol."""
+    return float(getattr(src, "time_origin", 0.0) or 0.0)
 
 
 def _open_source(source_url: str | int, pm: PluginManager, options: dict[str, Any]) -> Any:
