@@ -648,9 +648,11 @@ def _add_modality_options(sp: argparse.ArgumentParser, pm: PluginManager | None,
     for flag, owners in _declared_options(pm, command).items():
         opt = owners[0][1]
         names = ", ".join(name for name, _ in owners)
+        kwargs: dict[str, Any] = ({"action": opt.action, "default": None} if opt.action
+                                  else {"metavar": opt.metavar, "type": opt.type})
         try:
-            sp.add_argument(flag, dest=_option_dest(opt), metavar=opt.metavar,
-                            help=f"{opt.help} ({names})")
+            sp.add_argument(flag, dest=_option_dest(opt), help=f"{opt.help} ({names})",
+                            **kwargs)
         except argparse.ArgumentError as exc:
             log.warning("modality option %s of %s not added: %s", flag, names, exc)
 

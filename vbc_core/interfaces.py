@@ -102,12 +102,13 @@ class CliOption:
     modality it is refused. ``kind`` says what the value is and where it goes:
 
     * ``"session"`` (``simulate``): a session in message notation, encoded with ``--grammar``;
-      its LVUs go to the encoder and the simulator as the keyword ``dest``, and the ground
+      its LVUs go to the simulator as the keyword ``dest``, and the ground
       truth's ``meta`` records it under ``dest`` as ``{"text": ..., "lvu": [...]}``.
     * ``"output"`` (``encode``): a file the encoder's output is written to
       (``write_csv(path)``); giving it selects the declaring modality when ``--modality`` is
       not given.
-    * ``"value"``: the text as given, passed to the encoder / simulator as ``dest``.
+    * ``"value"``: the value (converted by ``type``; ``action="store_true"`` for a switch)
+      passed to the simulator as ``dest`` (``simulate``).
     """
 
     flag: str
@@ -116,6 +117,10 @@ class CliOption:
     dest: str
     kind: str = "value"
     metavar: str | None = None
+    #: argparse ``type`` of a value (``float``, ``int``; None: the text as given).
+    type: Callable[[str], Any] | None = None
+    #: argparse ``action``: ``"store_true"`` for a switch (None: the option takes a value).
+    action: str | None = None
 
 
 @dataclass(frozen=True)

@@ -100,6 +100,10 @@ def toy(monkeypatch):
         ModalitySpec("second", "another", encoder=Encoded, decoder=NoAnnotate,
                      cli_options=(CliOption("--other", "another session", ("simulate",),
                                             "other_lvus", kind="session"),
+                                  CliOption("--pace", "a number", ("simulate",), "pace",
+                                            type=float),
+                                  CliOption("--wobble", "a switch", ("simulate",), "wobble",
+                                            action="store_true"),
                                   CliOption("--second-out", "write it", ("encode",),
                                             "second_out", kind="output"))),
     ])
@@ -160,6 +164,10 @@ def test_a_session_option_reaches_the_simulator_as_lvus(toy, capsys):
     assert toy["options"]["other_lvus"] == yes
     assert toy["meta"]["other_lvus"] == {"text": "Atomic -> Yes", "lvu": yes}
     assert toy["meta"]["modality"] == "second"
+    assert "pace" not in toy["options"] and "wobble" not in toy["options"]  # not given
+    code = cli.main(["simulate", "Atomic -> Halt", "--out", "x.mp4", "--modality", "second",
+                     "--pace", "1.5", "--wobble"])
+    assert code == 0 and (toy["options"]["pace"], toy["options"]["wobble"]) == (1.5, True)
 
 
 def test_the_default_modality_runs_without_modality(toy, capsys):
