@@ -13,6 +13,7 @@ from .grammar.parser import (
     SessionStarted,
     SymbolRead,
 )
+from .link.receiver import Accepted, Answer, StateChanged
 
 
 def _clean(value: Any) -> Any:
@@ -57,6 +58,12 @@ def event_to_json(ev: ParseEvent) -> dict[str, Any]:
     elif isinstance(ev, SessionEnded):
         out = {"event": "session_end", "frame": ev.frame, "t": ev.t, "channel": ev.channel,
                "messages": ev.messages, "clean": ev.clean}
+    elif isinstance(ev, Accepted):
+        out = {"event": "authenticated", "frame": None, "t": ev.t, "channel": ev.channel,
+               "counter": ev.counter, "messages": ev.messages}
+    elif isinstance(ev, Answer):
+        out = {"event": "answer", "frame": None, "t": ev.t, "channel": ev.channel,
+               "kind": ev.kind, "counter": ev.counter, "lvu": list(ev.lvus)}
     else:  # pragma: no cover - all events handled above
         raise TypeError(f"unknown event {ev!r}")
     return _clean(out)
@@ -91,6 +98,12 @@ def event_to_text(ev: ParseEvent) -> str | None:
         s = ev.symbol
         return (f"    symbol {ev.position}: {ev.lvu} LVU ({s.raw:.2f} measured, "
                 f"confidence {s.confidence:.2f}) = {ev.group} {ev.meaning}")
+    if isinstance(ev, Accepted):
+        return (f"[{ev.channel or '-'} t={ev.t:.2f}s] authenticated: counter {ev.counter}, "
+                f"{ev.messages} message(s)")
+    if isinstance(ev, Answer):
+        return (f"[{ev.channel or '-'} t={ev.t:.2f}s] answer {ev.kind.upper()} for counter "
+                f"{ev.counter}: {','.join(map(str, ev.lvus))}")
     return None
 
 
@@ -103,6 +116,8 @@ class EventWriter:
         self.verbose = verbose
 
     def write(self, ev: ParseEvent) -> None:
+        if isinstance(ev, StateChanged):  # for the caller to persist, not to show
+            return
         if self.as_json:
             self.stream.write(json.dumps(event_to_json(ev)) + "\n")
         else:

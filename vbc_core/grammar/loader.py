@@ -24,13 +24,14 @@ from .model import (
     Entity,
     Grammar,
     Integrity,
+    LinkSpec,
     SentenceRule,
     ValueType,
 )
 
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-TOP_KEYS = {"grammar", "integrity", "codecs", "categories", "atomic", "actions", "entities",
-            "value_types"}
+TOP_KEYS = {"grammar", "integrity", "link", "codecs", "categories", "atomic", "actions",
+            "entities", "value_types"}
 
 
 @dataclass(frozen=True)
@@ -270,6 +271,26 @@ def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
     return codecs
 
 
+def _build_link(ck: _Checker, data: dict) -> LinkSpec | None:
+    """The ``[link]`` table (docs/link.md), or None when the grammar has none."""
+    if "link" not in data:
+        return None
+    table = ck.table(data.get("link"), "link")
+    defaults = LinkSpec()
+    fields = ("digit_base", "tag_digits", "counter_digits", "ack_tag_digits", "ack", "nack")
+    ck.keys(table, "link", set(fields))
+    values = {f: ck.typed(table, "link", f, int, getattr(defaults, f)) for f in fields}
+    lows = {"digit_base": 2, "tag_digits": 1, "counter_digits": 1, "ack_tag_digits": 1,
+            "ack": 1, "nack": 1}
+    for f, low in lows.items():
+        if values[f] < low:
+            ck.err(f"link.{f}", f"must be >= {low}, got {values[f]}")
+            values[f] = getattr(defaults, f)
+    if values["ack"] == values["nack"]:
+        ck.err("link.nack", f"ACK and NACK must differ (both {values['ack']} LVU)")
+    return LinkSpec(**values)
+
+
 def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
     """Build a :class:`Grammar` from decoded TOML data, or raise :class:`GrammarError`."""
     ck = _Checker(source)
@@ -297,6 +318,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
         else:
             integrity = Integrity(modulus)
 
+    link = _build_link(ck, data)
     codecs = _build_codecs(ck, ck.table(data.get("codecs"), "codecs"))
 
     groups: dict[str, dict[str, dict]] = {}
@@ -494,7 +516,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
                    toggle_name=ck.typed(head, "grammar", "toggle", str, "ToggleCommunications"),
                    categories=categories, atomic=atomic, actions=actions, entities=entities,
                    value_types=value_types, codecs=codecs, root=root, integrity=integrity,
-                   notes=tuple(str(n) for n in notes))
+                   notes=tuple(str(n) for n in notes), link=link)
 
 
 def parse_grammar_text(text: str, source: str = "<grammar>") -> Grammar:

@@ -133,6 +133,34 @@ class Integrity:
 
 
 @dataclass(frozen=True)
+class LinkSpec:
+    """The link layer's frame (``[link]`` in a grammar file, docs/link.md): what sender and
+    receiver must agree on to authenticate sessions and acknowledge them.
+
+    An authenticated session starts with a header of ``counter_digits`` then ``tag_digits``
+    digits, each digit ``d`` (0 <= d < ``digit_base``) sent as ``d + 1`` LVU; the grammar's
+    messages follow. An answer session is ``kind`` (``ack`` or ``nack`` LVU), the counter
+    digits and ``ack_tag_digits`` tag digits.
+    """
+
+    digit_base: int = 4
+    tag_digits: int = 10
+    counter_digits: int = 2
+    ack_tag_digits: int = 10
+    ack: int = 1
+    nack: int = 2
+
+    @property
+    def header_len(self) -> int:
+        return self.counter_digits + self.tag_digits
+
+    @property
+    def window(self) -> int:
+        """How many counter values the sent digits tell apart (``digit_base ** counter_digits``)."""
+        return self.digit_base ** self.counter_digits
+
+
+@dataclass(frozen=True)
 class Grammar:
     name: str
     version: str
@@ -149,6 +177,8 @@ class Grammar:
     root: Choice
     integrity: Integrity | None = None
     notes: tuple[str, ...] = ()
+    #: the link layer's frame; None when the grammar declares no ``[link]`` table
+    link: LinkSpec | None = None
 
     @property
     def explicit(self) -> bool:
