@@ -12,7 +12,7 @@ import logging
 import os
 import sys
 import tomllib
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -139,9 +139,15 @@ def cmd_encode(args: argparse.Namespace) -> int:
     g = _grammar(args)
     messages, lvus = _session(g, args.message)
     symbols = encode_session(g, messages)
+    link = _link_frame(args, g, lvus)
+    if link is not None:
+        lvus, info = link
+        symbols = _link_header_symbols(g, lvus) + symbols
     out: dict[str, Any] = {"lvu": lvus, "symbols": [s.to_json() for s in symbols],
                            "text": session_text(messages),
                            "sentences": [render(g, m) for m in messages]}
+    if link is not None:
+        out["link"] = info
     written = None
     if args.waypoints or args.led_schedule or args.modality:
         modality = args.modality or ("lbc" if args.led_schedule else "mbc")
@@ -162,6 +168,9 @@ def cmd_encode(args: argparse.Namespace) -> int:
         for s in out["sentences"]:
             print(f"  means: {s}")
         print(f"LVU ({len(lvus)} symbols, {sum(lvus)} LVU): {','.join(map(str, lvus))}")
+        if "link" in out:
+            print(f"link: sender {out['link']['sender']}, counter {out['link']['counter']}, "
+                  f"{out['link']['header_symbols']} header symbols first")
         if "modality" in out:
             summary = out["modality"]
             dur = summary.get("duration_s", summary.get("duration"))
@@ -175,23 +184,34 @@ def cmd_encode(args: argparse.Namespace) -> int:
 def cmd_parse(args: argparse.Namespace) -> int:
     g = _grammar(args)
     lvus = _parse_lvu_list(args.lvus)
-    events = parse_lvus(g, lvus)
+    receiver = _link_receiver(args, g)
+    if receiver is None:
+        events = parse_lvus(g, lvus)
+    else:
+        from .lvu import session
+
+        events = receiver.feed_all(session(lvus)) + receiver.close()
+        _link_save(args, events)
     messages = [e for e in events if isinstance(e, MessageDecoded)]
     errors = [e for e in events if isinstance(e, ParseError)]
     if args.json:
         from .report import event_to_json
 
-        print(json.dumps({
+        report: dict[str, Any] = {
             "messages": [{"text": m.text, "sentence": m.sentence, "lvu": list(m.lvus),
                           "position": m.position} for m in messages],
             "errors": [event_to_json(e) for e in errors],
-        }))
+        }
+        if receiver is not None:
+            report.update(_link_report(events))
+        print(json.dumps(report))
     else:
         for m in messages:
             print(f"{m.text}\n    {m.sentence}")
         for e in errors:
-            print(f"error at symbol {e.position} ({e.kind}): {e.reason}; expected {e.expected}",
-                  file=sys.stderr)
+            where = f" at symbol {e.position}" if e.position is not None else ""
+            expected = f"; expected {e.expected}" if e.expected else ""
+            print(f"error{where} ({e.kind}): {e.reason}{expected}", file=sys.stderr)
     return EXIT_FAILED if errors else 0
 
 
@@ -224,9 +244,13 @@ def cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any],
-              lbc_text: str | None = None) -> Any:
+              lbc_text: str | None = None,
+              frame: Callable[[list[int]], list[int]] | None = None) -> Any:
+    """``frame``: turns the session's symbols into what is sent (the link header first)."""
     pm = get_plugin_manager()
     messages, lvus = _session(g, text)
+    if frame is not None:
+        lvus = frame(lvus)
     if lbc_text:  # hybrid with two independent sessions: another one on the LED
         lbc_messages, lbc_lvus = _session(g, lbc_text)
         options = {**options, "lbc_lvus": lbc_lvus}
@@ -253,8 +277,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     g = _grammar(args)
     if args.lbc_message and args.modality != "hybrid":
         raise CLIError("--lbc-message needs --modality hybrid", EXIT_USAGE)
+    if args.key and args.lbc_message:
+        raise CLIError("--key authenticates one session: not with --lbc-message", EXIT_USAGE)
+    frame = None
+    if args.key:
+        def frame(lvus: list[int]) -> list[int]:
+            framed = _link_frame(args, g, lvus)
+            assert framed is not None
+            return framed[0]
     truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args),
-                      lbc_text=args.lbc_message)
+                      lbc_text=args.lbc_message, frame=frame)
     summary = truth.to_json() if hasattr(truth, "to_json") else {}
     if isinstance(summary, str):
         summary = json.loads(summary)
@@ -266,8 +298,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: dict[str, Any],
                   writer: EventWriter | None, annotate: str | None = None,
-                  progress: bool = True) -> tuple[list[Any], Any]:
+                  progress: bool = True,
+                  make_parser: Callable[[str], Any] | None = None) -> tuple[list[Any], Any]:
     """Run a modality's decoder over a frame source and the parser over its events.
+
+    ``make_parser(channel)`` replaces the grammar parser with anything that has its
+    ``feed``/``close`` (a link receiver: ``--key``).
 
     Returns (parse events, decoder). Errors from the source are raised *after* everything
     decoded so far was written and the session was closed (so nothing is lost).
@@ -280,7 +316,8 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
 
     def parser_for(channel: str) -> Parser:
         if channel not in parsers:
-            parsers[channel] = Parser(g, channel=channel)
+            parsers[channel] = (make_parser(channel) if make_parser is not None
+                                else Parser(g, channel=channel))
         return parsers[channel]
 
     events: list[Any] = []
@@ -377,8 +414,19 @@ def cmd_decode(args: argparse.Namespace) -> int:
     else:
         raise CLIError("give a video file or --camera N", EXIT_USAGE)
     writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
-    events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
-                                    annotate=args.annotate, progress=not args.no_progress)
+    make_parser = None
+    receivers: list[Any] = []
+    if args.key:
+        def make_parser(channel: str) -> Any:
+            receivers.append(_link_receiver(args, g, channel=channel))
+            return receivers[-1]
+    try:
+        events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
+                                        annotate=args.annotate, progress=not args.no_progress,
+                                        make_parser=make_parser)
+    finally:
+        for r in receivers:  # what was verified stays recorded, even if the source failed
+            _link_save_receiver(args, r)
     if args.plot:
         from .plotting import plot_trace
 
@@ -404,6 +452,8 @@ def _accepts(func: Any, name: str) -> bool:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     g = _grammar(args)
+    if args.link:
+        return _bench_link(args, g)
     spec = get_plugin_manager().modality(args.modality)
     if spec.bench is None:
         raise CLIError(f"the {args.modality} modality has no benchmark")
@@ -449,6 +499,9 @@ def cmd_send(args: argparse.Namespace) -> int:
     g = _grammar(args)
     pm = get_plugin_manager()
     messages, lvus = _session(g, args.message)
+    link = _link_frame(args, g, lvus)
+    if link is not None:
+        lvus = link[0]
     actuator_spec = pm.actuator(args.actuator)
     options = {k: v for k, v in vars(args).items()
                if k in ("port", "host", "window_pose", "dry_run", "log", "out", "baudrate")
@@ -493,6 +546,185 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if ok else EXIT_FAILED
 
 
+# -- link layer: keys, authenticated sessions, exchanges (docs/link.md) -----------------------
+def _link_args(sp: argparse.ArgumentParser, sender: bool = False) -> None:
+    sp.add_argument("--key", metavar="KEYFILE",
+                    help="authenticate sessions with this pair's key (vbc keygen)")
+    sp.add_argument("--link-state", metavar="FILE",
+                    help="counters kept across runs (written atomically)")
+    if sender:
+        sp.add_argument("--counter", type=int, metavar="N",
+                        help="the session's counter (default: the next one in --link-state, "
+                             "else 1)")
+
+
+def _link_key(args: argparse.Namespace) -> Any:
+    from .link_files import read_key
+
+    return read_key(args.key) if getattr(args, "key", None) else None
+
+
+def _link_frame(args: argparse.Namespace, g: Grammar,
+                lvus: list[int]) -> tuple[list[int], dict[str, Any]] | None:
+    """With ``--key``: the session's symbols behind the link header, under the next counter
+    (taken from ``--link-state`` and advanced there before anything is sent)."""
+    key = _link_key(args)
+    if key is None:
+        return None
+    from .link import session_frame
+    from .link_files import LinkState
+
+    state = LinkState(args.link_state)
+    counter = args.counter
+    if counter is None:
+        counter = state.next_counter(key.sender)
+        if args.link_state is None:
+            log.warning("no --link-state: counter 1, which a receiver accepts only once")
+    if counter < 1:
+        raise CLIError(f"--counter must be >= 1, got {counter}", EXIT_USAGE)
+    framed = session_frame(g, key, counter, lvus)
+    state.set_next_counter(key.sender, max(counter + 1, state.next_counter(key.sender)))
+    state.save()
+    header = len(framed) - len(lvus)
+    return framed, {"sender": key.sender, "counter": counter, "header_symbols": header}
+
+
+def _link_header_symbols(g: Grammar, framed: list[int]) -> list[Any]:
+    from .grammar import EncodedSymbol
+
+    spec = g.link
+    assert spec is not None
+    return ([EncodedSymbol("LinkCounter", "counter digit", k)
+             for k in framed[:spec.counter_digits]]
+            + [EncodedSymbol("LinkTag", "tag digit", k)
+               for k in framed[spec.counter_digits:spec.header_len]])
+
+
+def _link_receiver(args: argparse.Namespace, g: Grammar, channel: str = "") -> Any:
+    key = _link_key(args)
+    if key is None:
+        return None
+    from .link import LinkReceiver
+    from .link_files import LinkState
+
+    return LinkReceiver(g, key, LinkState(args.link_state).receiver(key.sender),
+                        channel=channel)
+
+
+def _link_save_receiver(args: argparse.Namespace, receiver: Any) -> None:
+    from .link_files import LinkState
+
+    if args.link_state:
+        state = LinkState(args.link_state)
+        state.set_receiver(_link_key(args).sender, receiver.state)
+        state.save()
+
+
+def _link_save(args: argparse.Namespace, events: list[Any]) -> None:
+    from .link import StateChanged
+    from .link_files import LinkState
+
+    changes = [e for e in events if isinstance(e, StateChanged)]
+    if args.link_state and changes:
+        state = LinkState(args.link_state)
+        for e in changes:
+            state.set_receiver(e.sender, e.state)
+        state.save()
+
+
+def _link_report(events: list[Any]) -> dict[str, Any]:
+    from .link import Accepted, Answer
+
+    acc = [e.counter for e in events if isinstance(e, Accepted)]
+    answers = [{"kind": e.kind, "counter": e.counter, "lvu": list(e.lvus)}
+               for e in events if isinstance(e, Answer)]
+    return {"authenticated": acc[0] if acc else None, "answers": answers}
+
+
+def cmd_keygen(args: argparse.Namespace) -> int:
+    from .link_files import keygen
+
+    key = keygen(args.keyfile, args.sender, force=args.force)
+    print(f"wrote {args.keyfile} (mode 0600) for sender {key.sender!r}: give the same file "
+          "to the receiver", file=sys.stderr)
+    return 0
+
+
+def cmd_exchange(args: argparse.Namespace) -> int:
+    import random
+    import secrets
+
+    from .link import ChannelModel, LinkKey
+    from .link_bench import default_timing, run_model, run_video
+
+    g = _grammar(args)
+    key = _link_key(args) or LinkKey(secrets.token_bytes(32), "sim")
+    for name in ("loss", "symbol_loss", "off_by_one", "answer_off_by_one", "forge", "replay"):
+        value = getattr(args, name)
+        if not 0.0 <= value <= 1.0:
+            raise CLIError(f"--{name.replace('_', '-')} must be in [0, 1], got {value}",
+                           EXIT_USAGE)
+    if args.runs < 1 or args.max_attempts < 1:
+        raise CLIError("--runs and --max-attempts must be >= 1", EXIT_USAGE)
+    for text in args.messages:
+        _session(g, text)  # every message must be valid before anything runs
+    timing = default_timing(args.turnaround)
+    if args.video:
+        result = run_video(g, key, args.messages, seed=args.seed, session_loss=args.loss,
+                           max_attempts=args.max_attempts, timing=timing,
+                           distance=args.distance)
+    else:
+        model = ChannelModel(args.loss, args.symbol_loss, args.off_by_one)
+        answers = ChannelModel(args.loss, args.symbol_loss, args.answer_off_by_one)
+        if args.runs == 1:
+            from .link import ModelChannel, exchange
+            from .link_bench import session_lvus
+
+            rng = random.Random(args.seed)
+            result = exchange(g, key, session_lvus(g, args.messages),
+                              ModelChannel(model, rng, answers),
+                              timing, rng=rng, max_attempts=args.max_attempts,
+                              forge=args.forge, replay=args.replay).to_json()
+        else:
+            result = run_model(g, key, args.messages, runs=args.runs, seed=args.seed,
+                               model=model, max_attempts=args.max_attempts, timing=timing,
+                               forge=args.forge, replay=args.replay, answers=answers)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(_bench_summary(result))
+    return 0
+
+
+def _bench_link(args: argparse.Namespace, g: Grammar) -> int:
+    """``vbc bench --link``: the link layer's figures (docs/link.md)."""
+    from .link_bench import link_bench
+
+    result = link_bench(g, quick=args.quick)
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=1), encoding="utf-8")
+    print(json.dumps(result) if args.json else _bench_summary(result))
+    return 0
+
+
+def _exchange_args(sp: argparse.ArgumentParser) -> None:
+    from .link_bench import LBC_SYMBOL_ERRORS, MBC_SYMBOL_ERRORS
+
+    sp.add_argument("--loss", type=float, default=0.3, metavar="P",
+                    help="probability a whole session (either way) is missed")
+    sp.add_argument("--symbol-loss", type=float, default=0.0, metavar="P",
+                    help="per symbol: missed without a trace")
+    sp.add_argument("--off-by-one", type=float, default=MBC_SYMBOL_ERRORS, metavar="P",
+                    help="per sent symbol: read one LVU off (default: the MBC bench's 54 of "
+                         "3000 shifts wrong)")
+    sp.add_argument("--answer-off-by-one", type=float, default=LBC_SYMBOL_ERRORS, metavar="P",
+                    help="per answer symbol (the LED): default the LBC bench's 0.08 %%")
+    sp.add_argument("--max-attempts", type=int, default=5, metavar="N",
+                    help="attempts per session before it is reported not delivered")
+    sp.add_argument("--turnaround", type=float, default=1.0, metavar="S",
+                    help="seconds from a session's end to the answer's start")
+
+
 # -- argument parsing ------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vbc", description="Vision-based, network-free robot "
@@ -521,12 +753,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--modality", help="also encode for this modality (mbc, lbc, ...)")
     sp.add_argument("--waypoints", metavar="OUT.csv", help="MBC: write the TCP path (t,x,y)")
     sp.add_argument("--led-schedule", metavar="OUT.csv", help="LBC: write the LED schedule (t,on)")
+    _link_args(sp, sender=True)
     sp.set_defaults(func=cmd_encode)
 
     sp = sub.add_parser("parse", help="LVU list -> messages")
     sp.add_argument("lvus", metavar="2,1,3,...")
     grammar_opt(sp)
     sp.add_argument("--json", action="store_true")
+    _link_args(sp)
     sp.set_defaults(func=cmd_parse)
 
     sp = sub.add_parser("plugins", help="list installed plugins and what they provide")
@@ -546,6 +780,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int)
     sp.add_argument("--lbc-message", metavar="MESSAGE",
                     help="hybrid: send this other session on the LED (default: the same one)")
+    _link_args(sp, sender=True)
     sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("decode", help="decode messages from a video file or a camera")
@@ -559,6 +794,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
+    _link_args(sp)
     sp.set_defaults(func=cmd_decode)
 
     sp = sub.add_parser("bench", help="accuracy and speed benchmark on simulated data")
@@ -570,6 +806,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
                     help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
     sp.add_argument("--no-progress", action="store_true")
+    sp.add_argument("--link", action="store_true",
+                    help="the link layer instead: costs, 1000 seeded exchanges, video exchanges")
     sp.set_defaults(func=cmd_bench)
 
     sp = sub.add_parser("send", help="send a session through an actuator")
@@ -583,7 +821,33 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--dry-run", action="store_true", default=None)
     sp.add_argument("--log", metavar="OUT.csv")
     sp.add_argument("--out", metavar="VIDEO", help="sim actuator: the rendered video")
+    _link_args(sp, sender=True)
     sp.set_defaults(func=cmd_send)
+
+    sp = sub.add_parser("keygen", help="make a key file (0600) for one sender-receiver pair")
+    sp.add_argument("keyfile", metavar="KEYFILE")
+    sp.add_argument("--sender", default="sender", help="the sender's id (default: sender)")
+    sp.add_argument("--force", action="store_true", help="replace an existing file")
+    sp.set_defaults(func=cmd_keygen)
+
+    sp = sub.add_parser("exchange", help="simulate sender and receiver: authenticated "
+                        "sessions, ACK/NACK, retransmission")
+    sp.add_argument("messages", nargs="+", metavar="MSG", help="one session each, in order")
+    grammar_opt(sp)
+    sp.add_argument("--key", metavar="KEYFILE", help="the pair's key (default: a fresh one)")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--runs", type=int, default=1, metavar="N",
+                    help="N seeded exchanges, summarised")
+    sp.add_argument("--forge", type=float, default=0.0, metavar="P",
+                    help="per attempt: an attacker shows a session with a guessed tag")
+    sp.add_argument("--replay", type=float, default=0.0, metavar="P",
+                    help="per attempt: an attacker replays a recorded session")
+    sp.add_argument("--video", action="store_true",
+                    help="through the camera simulator both ways (arm -> camera, LED -> camera)")
+    sp.add_argument("--distance", type=float, default=3.0, help="--video: metres")
+    sp.add_argument("--json", action="store_true")
+    _exchange_args(sp)
+    sp.set_defaults(func=cmd_exchange)
 
     sp = sub.add_parser("demo", help="simulate the M13 session at 3 m and decode it")
     grammar_opt(sp)

@@ -22,6 +22,11 @@ from .lvu import LVUEvent
 from .plugins import get_plugin_manager
 from .sources import open_frames
 
+#: Per-symbol error rates the benches measured (docs/link.md): MBC session 26, 54 of 3000
+#: shifts wrong over the 260 clips (clean and two lanes); LBC, 99.92 % symbol accuracy.
+MBC_SYMBOL_ERRORS = 0.018
+LBC_SYMBOL_ERRORS = 0.0008
+
 #: A session's duration (s) from its LVU symbols.
 Duration = Callable[[Sequence[int]], float]
 
@@ -61,7 +66,7 @@ def session_lvus(g: Grammar, texts: Sequence[str]) -> list[list[int]]:
 
 def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed: int,
               model: ChannelModel, max_attempts: int, timing: Timing, forge: float = 0.0,
-              replay: float = 0.0) -> dict[str, Any]:
+              replay: float = 0.0, answers: ChannelModel | None = None) -> dict[str, Any]:
     """``runs`` seeded exchanges of ``texts`` (one session each, in order), summarised."""
     sessions = session_lvus(g, texts)
     tot = {"exchanges": runs, "messages": 0, "delivered": 0, "not_delivered": 0,
@@ -71,7 +76,7 @@ def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed
     times, attempts = [], []
     for i in range(runs):
         rng = random.Random(seed * 1_000_003 + i)
-        res = exchange(g, key, sessions, ModelChannel(model, rng), timing, rng=rng,
+        res = exchange(g, key, sessions, ModelChannel(model, rng, answers), timing, rng=rng,
                        max_attempts=max_attempts, forge=forge, replay=replay)
         j = res.to_json()
         times.append(res.time_s)
@@ -92,8 +97,9 @@ def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed
     tot["time_s_mean"] = round(statistics.fmean(times), 2)
     tot["time_s_p95"] = round(sorted(times)[int(0.95 * (len(times) - 1))], 2)
     tot["attempts_per_message_mean"] = round(statistics.fmean(attempts), 3)
+    back = answers or model
     tot["channel"] = {"session_loss": model.session_loss, "symbol_loss": model.symbol_loss,
-                      "off_by_one": model.off_by_one}
+                      "off_by_one": model.off_by_one, "answer_off_by_one": back.off_by_one}
     tot["max_attempts"] = max_attempts
     return tot
 
@@ -175,3 +181,67 @@ def frame_costs(g: Grammar, texts: dict[str, str]) -> dict[str, Any]:
             "counter_digits": spec.counter_digits,
             "forgery_per_attempt": f"2^-{math.log2(spec.digit_base) * spec.tag_digits:g}",
             "rows": rows}
+
+
+def seconds_per_bit(modality: str, bases: Sequence[int] = range(2, 9)) -> dict[str, float]:
+    """Mean seconds per bit of uniform base-b digits (digit d sent as d + 1 LVU)."""
+    dur = encoder_duration(modality)
+    base = dur([1])
+    cost = {k: dur([1, k]) - base for k in range(1, max(bases) + 1)}
+    return {str(b): round(statistics.fmean(cost[k] for k in range(1, b + 1)) / math.log2(b), 4)
+            for b in bases}
+
+
+#: The exchange bench's sessions: a typical message, the cheapest, a long one (bench names).
+EXCHANGE_SET = ("M04", "M05", "M01")
+
+
+def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
+               video: int | None = None, seed: int = 0) -> dict[str, Any]:
+    """The link layer's figures (docs/link.md): seconds per bit by digit base, each bench
+    message's cost with the header, seeded model exchanges (honest channel, an attacker,
+    counter widths), and exchanges through the camera simulator both ways."""
+    import dataclasses
+    import secrets
+
+    from .bench_messages import DEFAULT_SET
+
+    spec = link_spec(g)
+    texts = dict(DEFAULT_SET) if g.name == "default" else {}
+    if not texts:
+        from .bench_messages import bench_messages
+
+        texts = {name: text for name, text in bench_messages(g)}
+    runs = runs or (200 if quick else 1000)
+    video = video if video is not None else (1 if quick else 3)
+    key = LinkKey(secrets.token_bytes(32), "bench")
+    timing = default_timing()
+    names = [n for n in EXCHANGE_SET if n in texts] or list(texts)[:3]
+    msgs = [texts[n] for n in names]
+    model = ChannelModel(0.3, 0.0, MBC_SYMBOL_ERRORS)
+    answers = ChannelModel(0.3, 0.0, LBC_SYMBOL_ERRORS)
+    out: dict[str, Any] = {"seconds_per_bit": {m: seconds_per_bit(m) for m in ("mbc", "lbc")},
+                           "costs": frame_costs(g, texts)}
+    common = {"runs": runs, "seed": seed, "max_attempts": 5, "timing": timing,
+              "answers": answers}
+    out["exchange"] = {"messages": names,
+                       **run_model(g, key, msgs, model=model, **common)}
+    out["exchange_attacked"] = {"messages": names, **run_model(
+        g, key, msgs, model=model, forge=0.05, replay=0.05, **common)}
+    widths = {}
+    for d in (1, 2, 3):
+        gd = dataclasses.replace(g, link=dataclasses.replace(spec, counter_digits=d))
+        r = run_model(gd, key, msgs, model=model, **common)
+        widths[str(d)] = {k: r[k] for k in ("delivered", "not_delivered", "executed_twice",
+                                            "accepted_wrong", "time_s_mean")}
+    out["counter_digits"] = widths
+    rows = []
+    for i in range(video):
+        name = names[i % len(names)]
+        r = run_video(g, key, [texts[name]], seed=seed + i, session_loss=0.3 if i else 0.0,
+                      max_attempts=5, timing=timing)
+        rows.append({"message": name, **{k: r[k] for k in ("delivered", "attempts", "time_s",
+                                                            "executed", "accepted_wrong",
+                                                            "clips_rendered")}})
+    out["video"] = rows
+    return out

@@ -47,12 +47,17 @@ class ChannelModel:
 
 
 class ModelChannel:
-    def __init__(self, model: ChannelModel, rng: random.Random):
+    """The sender's sessions read with ``model``'s faults, the answers with ``answers``'s
+    (default the same)."""
+
+    def __init__(self, model: ChannelModel, rng: random.Random,
+                 answers: ChannelModel | None = None):
         self.model = model
+        self.answers = answers or model
         self.rng = rng
 
-    def _read(self, lvus: Sequence[int]) -> list[LVUEvent]:
-        m, rng = self.model, self.rng
+    def _read(self, m: ChannelModel, lvus: Sequence[int]) -> list[LVUEvent]:
+        rng = self.rng
         if rng.random() < m.session_loss:
             return []
         out: list[LVUEvent] = [Toggle()]
@@ -67,8 +72,11 @@ class ModelChannel:
         out.append(Toggle())
         return out
 
-    forward = _read
-    backward = _read
+    def forward(self, lvus: Sequence[int]) -> list[LVUEvent]:
+        return self._read(self.model, lvus)
+
+    def backward(self, lvus: Sequence[int]) -> list[LVUEvent]:
+        return self._read(self.answers, lvus)
 
 
 @dataclass(frozen=True)
