@@ -20,6 +20,14 @@ def grammar_to_text(g: Grammar) -> str:
                      f"sent as 1..{g.integrity.modulus} LVU")
     else:
         lines.append("  check symbol: none")
+    if g.link:
+        k = g.link
+        lines.append(f"  link (docs/link.md): header of {k.counter_digits} counter + "
+                     f"{k.tag_digits} tag digits (base {k.digit_base}, digit d = d+1 LVU); "
+                     f"answers ACK={k.ack} / NACK={k.nack} LVU + {k.counter_digits} counter + "
+                     f"{k.ack_tag_digits} tag digits")
+    else:
+        lines.append("  link: none (no authenticated sessions)")
     lines.append("CategoryType (LVU):")
     for name, lvu in sorted(g.root.by_name.items(), key=lambda kv: kv[1]):
         cat = g.categories[name]

@@ -1,0 +1,115 @@
+"""The link layer through the `vbc` command: keygen, encode/parse with --key, exchange."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+
+import pytest
+
+from vbc_core.cli import main
+
+MSG = "Manipulation -> Handling -> Tool -> Nearest"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def keys(tmp_path, capsys):
+    k1, k2 = tmp_path / "k1.key", tmp_path / "k2.key"
+    for k in (k1, k2):
+        code, out, err = run(capsys, "keygen", str(k), "--sender", "arm1")
+        assert code == 0
+    return k1, k2
+
+
+def encoded(capsys, *argv) -> list[int]:
+    code, out, _ = run(capsys, "encode", MSG, "--json", *argv)
+    assert code == 0
+    return json.loads(out)["lvu"]
+
+
+def parsed(capsys, lvus, *argv):
+    code, out, err = run(capsys, "parse", ",".join(map(str, lvus)), "--json", *argv)
+    return code, json.loads(out)
+
+
+def test_keygen_writes_a_private_file_and_never_prints_the_key(keys, capsys, tmp_path):
+    k1, _ = keys
+    assert stat.S_IMODE(os.stat(k1).st_mode) == 0o600
+    secret = json.loads(k1.read_text())["key"]
+    code, out, err = run(capsys, "keygen", str(k1))
+    assert code != 0 and "exists" in err and secret not in out + err
+    assert json.loads(k1.read_text())["key"] == secret  # not replaced without --force
+
+
+def test_authenticated_round_trip_and_refusals(keys, capsys, tmp_path):
+    k1, k2 = keys
+    lvus = encoded(capsys, "--key", str(k1), "--counter", "7")
+    code, rep = parsed(capsys, lvus, "--key", str(k1))
+    assert code == 0 and [m["text"] for m in rep["messages"]] == [MSG]
+    assert rep["authenticated"] == 7 and rep["answers"][0]["kind"] == "ack"
+    # another key
+    code, rep = parsed(capsys, lvus, "--key", str(k2))
+    assert code == 1 and rep["messages"] == [] and rep["errors"][0]["kind"] == "unauthenticated"
+    # one symbol changed, anywhere: header or message
+    for pos in (0, 5, len(lvus) - 3):
+        flipped = list(lvus)
+        flipped[pos] = flipped[pos] + 1 if flipped[pos] < 4 else flipped[pos] - 1
+        code, rep = parsed(capsys, flipped, "--key", str(k1))
+        assert code == 1 and rep["messages"] == []
+        assert "unauthenticated" in [e["kind"] for e in rep["errors"]]
+    # a replayed counter, across runs, through the state file
+    state = tmp_path / "state.json"
+    code, rep = parsed(capsys, lvus, "--key", str(k1), "--link-state", str(state))
+    assert code == 0 and len(rep["messages"]) == 1
+    code, rep = parsed(capsys, lvus, "--key", str(k1), "--link-state", str(state))
+    assert code == 1 and rep["messages"] == [] and rep["errors"][0]["kind"] == "replayed"
+    assert json.loads(state.read_text())["receivers"]["arm1"]["last"] == 7
+    assert k1.read_text() not in state.read_text()
+
+
+def test_sender_counter_advances_in_the_state_file(keys, capsys, tmp_path):
+    k1, _ = keys
+    state = tmp_path / "send.json"
+    first = encoded(capsys, "--key", str(k1), "--link-state", str(state))
+    second = encoded(capsys, "--key", str(k1), "--link-state", str(state))
+    assert first != second
+    assert json.loads(state.read_text())["senders"]["arm1"]["next_counter"] == 3
+    rx = tmp_path / "rx.json"
+    for lvus in (first, second):
+        assert parsed(capsys, lvus, "--key", str(k1), "--link-state", str(rx))[0] == 0
+
+
+def test_bad_key_file_is_one_line(capsys, tmp_path):
+    bad = tmp_path / "bad.key"
+    bad.write_text("not a key")
+    code, out, err = run(capsys, "encode", MSG, "--key", str(bad))
+    assert code == 1 and err.count("\n") == 1 and "not a vbc key file" in err
+
+
+def test_exchange_json(capsys):
+    code, out, _ = run(capsys, "exchange", MSG, "Atomic -> Halt", "--loss", "0.3", "--seed",
+                       "3", "--json")
+    rep = json.loads(out)
+    assert code == 0 and rep["messages"] == 2 and rep["accepted_wrong"] == 0
+    assert rep["executed"] == sorted(set(rep["executed"]))
+    assert rep["time_s"] > 0 and rep["attempts"] >= 2
+    code, out, err = run(capsys, "exchange", MSG, "--loss", "1.5")
+    assert code == 2 and "--loss" in err
+
+
+def test_video_exchange_end_to_end(capsys):
+    """Arm -> receiver camera through the MBC simulator and decoder, LED -> sender camera
+    through the LBC ones: the shortest message, no extra loss."""
+    code, out, _ = run(capsys, "exchange", "Atomic -> Halt", "--video", "--loss", "0",
+                       "--seed", "0", "--max-attempts", "2", "--json")
+    rep = json.loads(out)
+    assert code == 0
+    assert rep["delivered"] == 1 and rep["executed"] == [0] and rep["accepted_wrong"] == 0
+    assert rep["clips_rendered"] >= 2  # at least one session each way
