@@ -509,7 +509,8 @@ def cmd_send(args: argparse.Namespace) -> int:
     actuator = actuator_spec.factory(**options)
     spec = pm.modality(actuator_spec.modality)
     encoded = spec.encoder(lvus) if spec.encoder else lvus
-    print(f"sending: {session_text(messages)} ({len(lvus)} symbols) via {args.actuator}",
+    auth = f", authenticated as counter {link[1]['counter']}" if link is not None else ""
+    print(f"sending: {session_text(messages)} ({len(lvus)} symbols{auth}) via {args.actuator}",
           file=sys.stderr)
     result = actuator.send(encoded, meta={"text": session_text(messages), "lvu": lvus})
     if result is not None and hasattr(result, "to_json"):

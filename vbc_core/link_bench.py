@@ -32,9 +32,10 @@ Duration = Callable[[Sequence[int]], float]
 
 
 def encoder_duration(modality: str) -> Duration:
-    """The modality encoder's session duration, calibrated once as ``overhead + sum of
-    per-symbol costs`` and checked against the encoder on a probe session (the MBC and LBC
-    encoders are exactly additive); a modality that is not additive is asked every time."""
+    """The modality encoder's session duration. Calibrated once as ``overhead + sum of
+    per-symbol costs`` when that matches the encoder on a probe session (LBC); otherwise the
+    encoder is asked every time (MBC: a symbol's cost depends on where the arcs before it
+    ended)."""
     enc = get_plugin_manager().modality(modality).encoder
     if enc is None:
         raise ValueError(f"the {modality} modality has no encoder")
@@ -183,13 +184,21 @@ def frame_costs(g: Grammar, texts: dict[str, str]) -> dict[str, Any]:
             "rows": rows}
 
 
-def seconds_per_bit(modality: str, bases: Sequence[int] = range(2, 9)) -> dict[str, float]:
-    """Mean seconds per bit of uniform base-b digits (digit d sent as d + 1 LVU)."""
+def seconds_per_bit(modality: str, bases: Sequence[int] = range(2, 9), n: int = 10,
+                    trials: int = 20) -> dict[str, float]:
+    """Mean seconds per bit of uniform base-b digits (digit d sent as d + 1 LVU): ``trials``
+    seeded strings of ``n`` random digits appended to a typical message (M04's symbols),
+    timed by the real encoder (a symbol's cost depends on its neighbours: arcs alternate)."""
     dur = encoder_duration(modality)
-    base = dur([1])
-    cost = {k: dur([1, k]) - base for k in range(1, max(bases) + 1)}
-    return {str(b): round(statistics.fmean(cost[k] for k in range(1, b + 1)) / math.log2(b), 4)
-            for b in bases}
+    head = [3, 1, 1, 1, 1, 1, 2]
+    plain = dur(head)
+    rng = random.Random(0)
+    out = {}
+    for b in bases:
+        extra = [dur(head + [rng.randrange(b) + 1 for _ in range(n)]) - plain
+                 for _ in range(trials)]
+        out[str(b)] = round(statistics.fmean(extra) / (n * math.log2(b)), 4)
+    return out
 
 
 #: The exchange bench's sessions: a typical message, the cheapest, a long one (bench names).

@@ -113,3 +113,13 @@ def test_video_exchange_end_to_end(capsys):
     assert code == 0
     assert rep["delivered"] == 1 and rep["executed"] == [0] and rep["accepted_wrong"] == 0
     assert rep["clips_rendered"] >= 2  # at least one session each way
+
+
+def test_send_dry_run_sends_the_authenticated_session(keys, capsys):
+    k1, _ = keys
+    code, plain, err = run(capsys, "send", "--actuator", "ur5e", "--dry-run", "Atomic -> Halt")
+    assert code == 0 and "(3 symbols)" in err
+    code, signed, err = run(capsys, "send", "--actuator", "ur5e", "--dry-run", "--key", str(k1),
+                            "--counter", "2", "Atomic -> Halt")
+    assert code == 0 and "15 symbols, authenticated as counter 2" in err
+    assert json.loads(signed)["duration_s"] > json.loads(plain)["duration_s"]

@@ -44,7 +44,19 @@ def test_lockout_after_repeated_failures_doubles_until_a_session_verifies(
     assert recv.state.locked_until == 15.0 + 20.0  # the second lockout is twice as long
     later = recv.feed_all(shown(good, 36.0))
     assert [e.counter for e in later if isinstance(e, Accepted)] == [1]
-    assert recv.state == ReceiverState(last=1)
+    assert recv.state == ReceiverState(last=1, lockouts=1)  # one doubling undone
+
+
+def test_replays_do_not_reset_the_run_of_failures(default_grammar, key, sessions):
+    g = default_grammar
+    recv = LinkReceiver(g, key, max_failures=3, lockout_s=10.0)
+    genuine = session_frame(g, key, 1, sessions[0])
+    recv.feed_all(shown(genuine, 0.0))
+    forged = [1] * 12 + sessions[0]
+    out = []
+    for t in range(6):  # a guess, a replay of the genuine session, a guess, ...
+        out += recv.feed_all(shown(forged if t % 2 == 0 else genuine, float(t)))
+    assert kinds(out).count("replayed") == 2 and "locked_out" in kinds(out)
 
 
 def test_state_survives_a_restart(default_grammar, key, sessions):

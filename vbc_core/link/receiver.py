@@ -9,11 +9,12 @@ after it to the parser, and holds every message the parser decodes. When the ses
   out, then :class:`Accepted` and an ACK :class:`Answer`;
 * the tag verifies but the counter is not above the last accepted one: a ``replayed`` error,
   no message, and an ACK again (a retransmission of a session that had arrived: its sender
-  missed the first ACK);
+  missed the first ACK); the run of failures is not reset;
 * the tag does not verify: an ``unauthenticated`` error, no message, a NACK; after
   ``max_failures`` such failures in a row the receiver is locked for ``lockout_s`` seconds,
   doubled at each further lockout until a session verifies (``locked_out``: sessions are
-  refused unread, so a forger gets ``max_failures`` guesses per lockout);
+  refused unread, so a forger gets ``max_failures`` guesses per lockout); a genuine session
+  undoes one doubling, a replayed one nothing;
 * the session did not read whole (a grammar error, a gap, a lost sender, an unreadable
   header): an ``unauthenticated`` error ("nothing verified"), no message, a NACK when the
   counter digits were read. Not counted as a forgery attempt: no tag was checked.
@@ -195,12 +196,14 @@ class LinkReceiver:
         if not good:
             return self._failed(t, frame, counter, withheld)
         if counter <= st.last:
-            self._set(replace(st, failures=0, lockouts=0))
-            return [StateChanged(self._key.sender, self.state),
-                    self._error("replayed", f"counter {counter} was already accepted (last "
+            # Failures are not reset: a replayed genuine session must not buy a forger more
+            # guesses.
+            return [self._error("replayed", f"counter {counter} was already accepted (last "
                                 f"{st.last}): not executed again; {withheld}", t, frame),
                     self._answer(ACK, counter, t)]
-        self._set(ReceiverState(last=counter))
+        # A genuine session undoes one doubling of the lockout (not all: interleaved with
+        # genuine traffic a forger still climbs) and ends the run of failures.
+        self._set(ReceiverState(last=counter, lockouts=max(0, st.lockouts - 1)))
         return [StateChanged(self._key.sender, self.state), *held,
                 Accepted(counter, n, t, self.channel), self._answer(ACK, counter, t)]
 
