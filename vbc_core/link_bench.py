@@ -7,6 +7,7 @@ modalities' encoders, simulators and decoders) and temporary video files.
 
 from __future__ import annotations
 
+import functools
 import math
 import random
 import statistics
@@ -40,8 +41,12 @@ def encoder_duration(modality: str) -> Duration:
     if enc is None:
         raise ValueError(f"the {modality} modality has no encoder")
 
-    def real(lvus: Sequence[int]) -> float:
+    @functools.lru_cache(maxsize=4096)  # a retransmission repeats its frame
+    def timed(lvus: tuple[int, ...]) -> float:
         return float(enc(list(lvus)).duration)
+
+    def real(lvus: Sequence[int]) -> float:
+        return timed(tuple(lvus))
 
     one = real([1])
     cost = {k: real([1, k]) - one for k in range(1, 33)}
