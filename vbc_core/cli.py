@@ -671,9 +671,11 @@ def cmd_exchange(args: argparse.Namespace) -> int:
         _session(g, text)  # every message must be valid before anything runs
     timing = default_timing(args.turnaround)
     if args.video:
+        if args.runs > 1:
+            raise CLIError("--video runs one exchange (several: vbc bench --link)", EXIT_USAGE)
         result = run_video(g, key, args.messages, seed=args.seed, session_loss=args.loss,
                            max_attempts=args.max_attempts, timing=timing,
-                           distance=args.distance)
+                           distance=args.distance, forge=args.forge, replay=args.replay)
     else:
         model = ChannelModel(args.loss, args.symbol_loss, args.off_by_one)
         answers = ChannelModel(args.loss, args.symbol_loss, args.answer_off_by_one)

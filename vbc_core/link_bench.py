@@ -153,12 +153,15 @@ class VideoChannel:
 
 def run_video(g: Grammar, key: LinkKey, texts: Sequence[str], *, seed: int,
               session_loss: float, max_attempts: int, timing: Timing,
-              distance: float = 3.0) -> dict[str, Any]:
+              distance: float = 3.0, forge: float = 0.0, replay: float = 0.0
+              ) -> dict[str, Any]:
+    """One exchange of ``texts`` through :class:`VideoChannel` (the attacker's sessions, if
+    any, are shown to the receiver as symbols, not rendered)."""
     rng = random.Random(seed)
     with tempfile.TemporaryDirectory(prefix="vbc-link-") as tmp:
         channel = VideoChannel(tmp, rng=rng, session_loss=session_loss, distance=distance)
         res = exchange(g, key, session_lvus(g, texts), channel, timing, rng=rng,
-                       max_attempts=max_attempts)
+                       max_attempts=max_attempts, forge=forge, replay=replay)
     out = res.to_json()
     out["clips_rendered"] = channel.clips
     return out
