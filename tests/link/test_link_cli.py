@@ -123,3 +123,24 @@ def test_send_dry_run_sends_the_authenticated_session(keys, capsys):
                             "--counter", "2", "Atomic -> Halt")
     assert code == 0 and "15 symbols, authenticated as counter 2" in err
     assert json.loads(signed)["duration_s"] > json.loads(plain)["duration_s"]
+
+
+def test_simulate_and_decode_with_key_then_replayed(keys, capsys, tmp_path):
+    """The light modality (the quicker clip): an authenticated session rendered, decoded and
+    verified; the same video shown again is refused as replayed."""
+    k1, _ = keys
+    video, tx, rx = tmp_path / "halt.mp4", tmp_path / "tx.json", tmp_path / "rx.json"
+    code, _, _ = run(capsys, "simulate", "--modality", "lbc", "--key", str(k1), "--link-state",
+                     str(tx), "Atomic -> Halt", "--out", str(video))
+    assert code == 0
+    argv = ("decode", "--modality", "lbc", "--key", str(k1), "--link-state", str(rx),
+            str(video), "--json", "--no-progress")
+    code, out, _ = run(capsys, *argv)
+    events = [json.loads(line) for line in out.splitlines()]
+    assert code == 0
+    assert [e["text"] for e in events if e["event"] == "message"] == ["Atomic -> Halt"]
+    assert [e["counter"] for e in events if e["event"] == "authenticated"] == [1]
+    code, out, _ = run(capsys, *argv)
+    events = [json.loads(line) for line in out.splitlines()]
+    assert code == 1 and not [e for e in events if e["event"] == "message"]
+    assert [e["kind"] for e in events if e["event"] == "error"] == ["replayed"]
