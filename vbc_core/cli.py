@@ -653,13 +653,13 @@ def cmd_keygen(args: argparse.Namespace) -> int:
 
 def cmd_exchange(args: argparse.Namespace) -> int:
     import random
-    import secrets
 
     from .link import ChannelModel, LinkKey
     from .link_bench import default_timing, run_model, run_video
 
     g = _grammar(args)
-    key = _link_key(args) or LinkKey(secrets.token_bytes(32), "sim")
+    # Without --key a key drawn from the seed: the same command gives the same figures.
+    key = _link_key(args) or LinkKey(random.Random(args.seed).randbytes(32), "sim")
     for name in ("loss", "symbol_loss", "off_by_one", "answer_off_by_one", "forge", "replay"):
         value = getattr(args, name)
         if not 0.0 <= value <= 1.0:
@@ -837,7 +837,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "sessions, ACK/NACK, retransmission")
     sp.add_argument("messages", nargs="+", metavar="MSG", help="one session each, in order")
     grammar_opt(sp)
-    sp.add_argument("--key", metavar="KEYFILE", help="the pair's key (default: a fresh one)")
+    sp.add_argument("--key", metavar="KEYFILE",
+                    help="the pair's key (default: one drawn from --seed)")
     sp.add_argument("--seed", type=int, default=0)
     sp.add_argument("--runs", type=int, default=1, metavar="N",
                     help="N seeded exchanges, summarised")

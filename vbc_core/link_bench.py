@@ -167,16 +167,15 @@ def run_video(g: Grammar, key: LinkKey, texts: Sequence[str], *, seed: int,
     return out
 
 
-def frame_costs(g: Grammar, texts: dict[str, str]) -> dict[str, Any]:
+def frame_costs(g: Grammar, texts: dict[str, str], seed: int = 0) -> dict[str, Any]:
     """Seconds each message's session takes without and with the link header, at the default
-    motion and light timings (counter 1 and a random key: the tag digits vary by key, so the
-    mean over 64 keys is reported)."""
-    import secrets
-
+    motion and light timings (counter 1; the tag digits vary by key, so the mean over 64
+    seeded keys is reported)."""
     spec = link_spec(g)
     rows = []
     durations = {m: encoder_duration(m) for m in ("mbc", "lbc")}
-    keys = [LinkKey(secrets.token_bytes(32), "cost") for _ in range(64)]
+    rng = random.Random(seed)
+    keys = [LinkKey(rng.randbytes(32), "cost") for _ in range(64)]
     for name, text in texts.items():
         lvus = session_lvus(g, [text])[0]
         row: dict[str, Any] = {"message": name, "symbols": len(lvus)}
@@ -219,7 +218,6 @@ def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
     message's cost with the header, seeded model exchanges (honest channel, an attacker,
     counter widths), and exchanges through the camera simulator both ways."""
     import dataclasses
-    import secrets
 
     from .bench_messages import DEFAULT_SET
 
@@ -231,14 +229,14 @@ def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
         texts = {name: text for name, text in bench_messages(g)}
     runs = runs or (200 if quick else 1000)
     video = video if video is not None else (1 if quick else 3)
-    key = LinkKey(secrets.token_bytes(32), "bench")
+    key = LinkKey(random.Random(seed).randbytes(32), "bench")
     timing = default_timing()
     names = [n for n in EXCHANGE_SET if n in texts] or list(texts)[:3]
     msgs = [texts[n] for n in names]
     model = ChannelModel(0.3, 0.0, MBC_SYMBOL_ERRORS)
     answers = ChannelModel(0.3, 0.0, LBC_SYMBOL_ERRORS)
     out: dict[str, Any] = {"seconds_per_bit": {m: seconds_per_bit(m) for m in ("mbc", "lbc")},
-                           "costs": frame_costs(g, texts)}
+                           "costs": frame_costs(g, texts, seed)}
     common = {"runs": runs, "seed": seed, "max_attempts": 5, "timing": timing,
               "answers": answers}
     out["exchange"] = {"messages": names,
