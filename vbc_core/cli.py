@@ -576,14 +576,12 @@ def _link_frame(args: argparse.Namespace, g: Grammar,
     from .link_files import LinkState
 
     state = LinkState(args.link_state)
-    counter = args.counter
-    if counter is None:
-        counter = state.next_counter(key.sender)
-        if args.link_state is None:
-            log.warning("no --link-state: counter 1, which a receiver accepts only once")
+    counter = args.counter if args.counter is not None else state.next_counter(key.sender)
     if counter < 1:
         raise CLIError(f"--counter must be >= 1, got {counter}", EXIT_USAGE)
     framed = session_frame(g, key, counter, lvus)
+    if args.counter is None and args.link_state is None:
+        log.warning("no --link-state: counter 1, which a receiver accepts only once")
     state.set_next_counter(key.sender, max(counter + 1, state.next_counter(key.sender)))
     state.save()
     header = len(framed) - len(lvus)
