@@ -145,6 +145,11 @@ class ModalitySpec:
     default: bool = False
     #: Extra command-line options of this modality (see :class:`CliOption`).
     cli_options: tuple[CliOption, ...] = ()
+    #: The per-symbol error rate (a symbol read one LVU off) its benchmark measured: the link
+    #: layer's default channel model (``vbc exchange``, ``vbc bench --link``). None: unknown.
+    symbol_error_rate: float | None = None
+    #: The modality a receiver answers on when this one sends (the link layer's way back).
+    answer_modality: str | None = None
 
 
 @dataclass(frozen=True)

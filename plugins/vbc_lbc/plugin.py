@@ -33,5 +33,6 @@ def vbc_modalities() -> list[ModalitySpec]:
             cli_options=(CliOption("--led-schedule", "write the LED schedule (t,on)",
                                    ("encode",), dest="led_schedule", kind="output",
                                    metavar="OUT.csv"),),
+            symbol_error_rate=0.0008,  # the bench's 99.92 % symbol accuracy (docs/link.md)
         )
     ]

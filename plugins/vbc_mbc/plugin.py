@@ -43,5 +43,9 @@ def vbc_modalities() -> list[ModalitySpec]:
             default=True,  # vbc's first modality, the paper's: what runs without --modality
             cli_options=(CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
                                    dest="waypoints", kind="output", metavar="OUT.csv"),),
+            # session 26's bench: 54 of 3000 shifts wrong over the 260 clips (clean and two
+            # lanes; docs/link.md)
+            symbol_error_rate=0.018,
+            answer_modality="lbc",  # the receiver answers on its LED
         )
     ]
