@@ -24,9 +24,10 @@ from vbc_lbc.decoder import make_decoder as make_lbc_decoder
 from vbc_lbc.params import LedParams
 
 from vbc_core.lvu import LVUEvent
+from vbc_core.params import Range, check_table, spec
 
 from .follow import FollowFill
-from .fuse import Fuser
+from .fuse import CHANNELS, FUSE_MODES, Fuser
 from .mask import (
     MASK_METHODS,
     BlobMasker,
@@ -43,30 +44,34 @@ log = logging.getLogger(__name__)
 #: there, standing still) or "blur" (their surroundings, this frame).
 FILL_METHODS = ("follow", "hold", "blur")
 
-#: What ``--config`` may set for ``--modality hybrid`` (the ``mbc`` / ``lbc`` tables go to the
-#: channel decoders as their own options).
-DECODER_DEFAULTS: dict[str, Any] = {
-    "mask": "blob",
-    "mode": "auto",
-    "fuse_wait_s": 10.0,
-    "prefer": "lbc",
-    "mask_margin_px": 3,
-    "fill": "follow",
-    "follow_max_gap": 12,
-    "mark_invalid": True,
-    "fft_frames": 8,
-    "fft_min_hz": 5.0,
-    "fft_min_amplitude": 60.0,
-    "fft_scale": 2,
-    "light_radius_per_core": 2.5,
-    "light_radius_px": 8.0,
-    "light_after_frames": 2,
-    "light_min_excess": 12,
-    "light_margin_px": 2,
-    "light_core_fraction": 1.0,
-    "mbc": {},
-    "lbc": {},
+#: What ``--config`` may set for ``--modality hybrid``, each with its type and range
+#: (``vbc_core.params``). The ``mbc`` / ``lbc`` tables go to the channel decoders as their own
+#: options and are checked there (``MBCDecoderConfig``, ``vbc_lbc.decoder.DECODER_FIELDS`` and
+#: ``LedParams``).
+DECODER_FIELDS: dict[str, Range] = {
+    "mask": spec("blob", choices=MASK_METHODS),
+    "mode": spec("auto", choices=FUSE_MODES),
+    "fuse_wait_s": spec(10.0, 0.0, 600.0, unit="s"),
+    "prefer": spec("lbc", choices=CHANNELS),
+    "mask_margin_px": spec(3, 0, 32, unit="px"),
+    "fill": spec("follow", choices=FILL_METHODS),
+    "follow_max_gap": spec(12, 0, 300, unit="frames"),
+    "mark_invalid": spec(True),
+    "fft_frames": spec(8, 4, 64, unit="frames"),
+    "fft_min_hz": spec(5.0, 0.0, 500.0, lo_open=True, unit="Hz"),
+    "fft_min_amplitude": spec(60.0, 0.0, 255.0),
+    "fft_scale": spec(2, 1, 16),
+    "light_radius_per_core": spec(2.5, 0.0, 20.0),
+    "light_radius_px": spec(8.0, 0.0, 200.0, unit="px"),
+    "light_after_frames": spec(2, 0, 30, unit="frames"),
+    "light_min_excess": spec(12, 0, 255),
+    "light_margin_px": spec(2, 0, 32, unit="px"),
+    "light_core_fraction": spec(1.0, 0.0, 1.0, lo_open=True),
 }
+#: The channel tables (checked by the channel decoders).
+CHANNEL_TABLES = ("mbc", "lbc")
+DECODER_DEFAULTS: dict[str, Any] = {**{k: r.default for k, r in DECODER_FIELDS.items()},
+                                    "mbc": {}, "lbc": {}}
 
 
 #: Light-decoder settings for an LED on a moving arm (merged under the ``lbc`` table): at
@@ -91,9 +96,9 @@ def _mbc_factory() -> Any:
     """The motion modality's decoder factory, from its plugin's ModalitySpec."""
     from vbc_mbc.plugin import vbc_modalities
 
-    for spec in vbc_modalities():
-        if spec.name == "mbc" and spec.decoder is not None:
-            return spec.decoder
+    for modality in vbc_modalities():
+        if modality.name == "mbc" and modality.decoder is not None:
+            return modality.decoder
     raise MaskError("the mbc modality provides no decoder")
 
 
@@ -104,14 +109,13 @@ class HybridDecoder:
 
     def __init__(self, fps: float | None = None, width: int | None = None,
                  height: int | None = None, **options: Any) -> None:
-        unknown = sorted(set(options) - set(DECODER_DEFAULTS))
-        if unknown:
-            raise MaskError(f"unknown hybrid decoder option(s): {', '.join(unknown)}")
-        o = {**DECODER_DEFAULTS, **options}
-        if o["mask"] not in MASK_METHODS:
-            raise MaskError(f"unknown mask {o['mask']!r} (known: {', '.join(MASK_METHODS)})")
-        if o["fill"] not in FILL_METHODS:
-            raise MaskError(f"unknown fill {o['fill']!r} (known: {', '.join(FILL_METHODS)})")
+        o = check_table(DECODER_FIELDS, options, MaskError, "hybrid decoder parameter",
+                        extra=frozenset(CHANNEL_TABLES))
+        for table in CHANNEL_TABLES:
+            o.setdefault(table, {})
+            if not isinstance(o[table], dict):
+                raise MaskError(f"hybrid decoder parameter {table} must be a table of {table} "
+                                f"decoder parameters, got {type(o[table]).__name__}", table)
         self.fill = o["fill"]
         self._prev: np.ndarray | None = None
         lbc_opts = {**LBC_ON_ARM, **dict(o["lbc"])}

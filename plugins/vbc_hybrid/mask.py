@@ -24,9 +24,11 @@ import cv2
 import numpy as np
 from vbc_lbc.decoder import bloom_kernel, bloom_touches
 
+from vbc_core.params import ParamError
 
-class MaskError(ValueError):
-    """Bad masking parameters (unknown method, non-positive sizes)."""
+
+class MaskError(ParamError):
+    """Bad masking or hybrid decoder parameters (unknown method, sizes out of range)."""
 
 
 MASK_METHODS = ("light", "blob", "fft", "none")
@@ -150,7 +152,8 @@ class FlickerMasker:
         k_min = max(1, int(math.ceil(min_hz * self.n / fps)))
         ks = np.arange(k_min, self.n // 2 + 1)
         if ks.size == 0:
-            raise MaskError(f"min_hz {min_hz} is above the Nyquist rate of {fps / 2:g} Hz")
+            raise MaskError(f"fft_min_hz {min_hz} is above the Nyquist rate of {fps / 2:g} Hz",
+                            "fft_min_hz")
         # only the wanted DFT bins, as one real matrix product: |X_k| is invariant to the
         # ring buffer's rotation, so the buffer never needs reordering
         n = np.arange(self.n)

@@ -27,26 +27,31 @@ import cv2
 import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.params import ParamError, Range, check_table, spec
 
 from .params import LedParams
 
 log = logging.getLogger(__name__)
 
-#: Decoder options a ``--config`` TOML may set (LED timing/colour come from LedParams).
-DECODER_DEFAULTS: dict[str, Any] = {
-    "v_min": 100,
-    "s_min": 60,
-    "locked_s_min": 50,
-    "core_v": 230,
-    "min_area": 3,
-    "min_color_px": 3,
-    "min_core_px": 2,
-    "bloom_px": 2,
-    "track_radius": 10.0,
-    "window": 32,
-    "max_tracks": 32,
-    "lost_after": 0.0,
+#: Decoder options a ``--config`` TOML may set (LED timing/colour come from LedParams), each
+#: with its type and range (``vbc_core.params``): HSV thresholds are OpenCV's 0..255, pixel
+#: counts and sizes are bounded so that no value makes a frame's work unbounded.
+DECODER_FIELDS: dict[str, Range] = {
+    "v_min": spec(100, 0, 255),
+    "s_min": spec(60, 0, 255),
+    "locked_s_min": spec(50, 0, 255),
+    "core_v": spec(230, 0, 255),
+    "min_area": spec(3, 1, 10000, unit="px"),
+    "min_color_px": spec(3, 0, 10000, unit="px"),
+    "min_core_px": spec(2, 0, 10000, unit="px"),
+    "bloom_px": spec(2, 1, 32, unit="px"),
+    "track_radius": spec(10.0, 0.0, 1000.0, lo_open=True, unit="px"),
+    "window": spec(32, 4, 1024, unit="px"),
+    "max_tracks": spec(32, 1, 1024),
+    #: 0: 2.5 IPI, at least 1 s.
+    "lost_after": spec(0.0, 0.0, 600.0, unit="s"),
 }
+DECODER_DEFAULTS: dict[str, Any] = {k: r.default for k, r in DECODER_FIELDS.items()}
 
 
 #: A locked track whose last step was at most this (px) is a still LED.
@@ -56,7 +61,7 @@ _STILL_PX = 1.5
 _MANY_CORES = 12
 
 
-class LbcDecodeError(ValueError):
+class LbcDecodeError(ParamError):
     """Input the LBC decoder cannot use (not a BGR image, time going backwards...)."""
 
 
@@ -284,9 +289,10 @@ class LbcDecoder:
     channel = "lbc"
 
     def __init__(self, params: LedParams | None = None, **options: Any) -> None:
-        opts = dict(DECODER_DEFAULTS)
-        led_opts = {k: v for k, v in options.items() if k not in DECODER_DEFAULTS}
-        opts.update({k: v for k, v in options.items() if k in DECODER_DEFAULTS})
+        led_opts = {k: v for k, v in options.items() if k not in DECODER_FIELDS}
+        opts = check_table(DECODER_FIELDS, {k: v for k, v in options.items()
+                                            if k in DECODER_FIELDS},
+                           LbcDecodeError, "lbc decoder parameter")
         if params is None:
             params = LedParams.from_options(**led_opts)
         elif led_opts:
@@ -303,8 +309,6 @@ class LbcDecoder:
         self.window = int(opts["window"])
         self.max_tracks = int(opts["max_tracks"])
         self.bloom_px = int(opts["bloom_px"])
-        if self.bloom_px < 1:
-            raise LbcDecodeError(f"bloom_px must be >= 1, got {self.bloom_px}")
         lost = opts["lost_after"]
         self.lost_after = float(lost) if lost else max(2.5 * params.ipi, 1.0)
         if self.lost_after <= params.ipi + params.pulse + params.gap:
@@ -315,9 +319,6 @@ class LbcDecoder:
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse
         )
-        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.locked_s_min,
-                                           self.core_v)):
-            raise LbcDecodeError("HSV thresholds must be within 0..255")
         self._ranges = self._hsv_ranges(self.s_min)
         # Once locked, the window holds the LED that signalled TC, and its colour only has to
         # tell it from white highlights: a moving LED's bloom is smeared over the arm by the

@@ -15,7 +15,10 @@ neither a count of short pulses nor a lost gap can be mistaken for it.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from vbc_core.params import ParamError, check_fields, param
 
 #: OpenCV hue (0..179) ranges for the named LED colours; red wraps around 0.
 NAMED_HUES: dict[str, tuple[tuple[int, int], ...]] = {
@@ -40,8 +43,12 @@ NAMED_BGR: dict[str, tuple[int, int, int]] = {
 }
 
 
-class LedParamsError(ValueError):
-    """LBC parameters that cannot work together (non-positive durations, unknown colour...)."""
+#: At most this many explicit hue ranges (``hues``).
+MAX_HUE_RANGES = 8
+
+
+class LedParamsError(ParamError):
+    """LBC parameters out of range or that cannot work together (names the key)."""
 
 
 @dataclass(frozen=True)
@@ -54,42 +61,30 @@ class LedParams:
     (each followed by IPI), TC, ``tail`` dark.
     """
 
-    pulse: float = 0.100
-    gap: float = 0.100
-    ipi: float = 0.400
-    tc_pulse: float = 0.600
-    tc_pulses: int = 2
-    lead_in: float = 0.400
-    tail: float = 0.400
-    color: str = "red"
+    pulse: float = param(0.100, 0.0, 10.0, lo_open=True, unit="s")
+    gap: float = param(0.100, 0.0, 10.0, lo_open=True, unit="s")
+    ipi: float = param(0.400, 0.0, 30.0, lo_open=True, unit="s")
+    tc_pulse: float = param(0.600, 0.0, 30.0, lo_open=True, unit="s")
+    tc_pulses: int = param(2, 1, 10)
+    lead_in: float = param(0.400, 0.0, 60.0, unit="s")
+    tail: float = param(0.400, 0.0, 60.0, unit="s")
+    color: str = param("red", choices=tuple(NAMED_HUES))
     #: Explicit hue ranges (OpenCV 0..179) overriding ``color``'s; empty means use ``color``.
-    hues: tuple[tuple[int, int], ...] = field(default_factory=tuple)
+    #: At most :data:`MAX_HUE_RANGES` ``(lo, hi)`` pairs, checked by ``__post_init__``.
+    hues: tuple[tuple[int, int], ...] = ()
     #: Frame rate the defaults were derived for (documentation and the rate check).
-    design_fps: float = 30.0
+    design_fps: float = param(30.0, 1.0, 1000.0, unit="Hz")
 
     def __post_init__(self) -> None:
-        for name in ("pulse", "gap", "ipi", "tc_pulse"):
-            value = getattr(self, name)
-            if not value > 0:
-                raise LedParamsError(f"LED {name} must be > 0 s, got {value!r}")
-        for name in ("lead_in", "tail"):
-            if getattr(self, name) < 0:
-                raise LedParamsError(f"LED {name} must be >= 0 s, got {getattr(self, name)!r}")
+        check_fields(self, LedParamsError, "LED parameter")
+        object.__setattr__(self, "hues", _check_hues(self.hues))
         if self.ipi <= self.gap:
-            raise LedParamsError(f"the IPI ({self.ipi} s) must exceed the gap ({self.gap} s)")
+            raise LedParamsError(f"the IPI ({self.ipi} s) must exceed the gap ({self.gap} s)",
+                                 "ipi")
         if self.tc_pulse <= self.pulse:
             raise LedParamsError(
-                f"the TC pulse ({self.tc_pulse} s) must be longer than a pulse ({self.pulse} s)"
-            )
-        if not isinstance(self.tc_pulses, int) or self.tc_pulses < 1:
-            raise LedParamsError(f"tc_pulses must be an integer >= 1, got {self.tc_pulses!r}")
-        if not self.hues and self.color not in NAMED_HUES:
-            raise LedParamsError(
-                f"unknown LED colour {self.color!r} (known: {', '.join(NAMED_HUES)}; or give hues)"
-            )
-        for lo, hi in self.hues:
-            if not (0 <= lo <= hi <= 179):
-                raise LedParamsError(f"hue range ({lo}, {hi}) is not within 0..179")
+                f"the TC pulse ({self.tc_pulse} s) must be longer than a pulse ({self.pulse} s)",
+                "tc_pulse")
 
     @property
     def hue_ranges(self) -> tuple[tuple[int, int], ...]:
@@ -150,11 +145,28 @@ class LedParams:
 
     @classmethod
     def from_options(cls, **options: object) -> LedParams:
-        """Build from keyword options, ignoring ``None`` values and converting ``hues`` lists."""
+        """Build from keyword options, ignoring ``None`` values (``hues`` may be lists)."""
         clean = {k: v for k, v in options.items() if v is not None}
-        if "hues" in clean:
-            clean["hues"] = tuple(tuple(int(x) for x in h) for h in clean["hues"])  # type: ignore[union-attr]
         unknown = set(clean) - set(cls.__dataclass_fields__)
         if unknown:
-            raise LedParamsError(f"unknown LED parameter(s): {', '.join(sorted(unknown))}")
+            raise LedParamsError(f"unknown LED parameter(s): {', '.join(sorted(unknown))}",
+                                 sorted(unknown)[0])
         return cls(**clean)  # type: ignore[arg-type]
+
+
+def _check_hues(hues: Any) -> tuple[tuple[int, int], ...]:
+    """``hues`` as a tuple of ``(lo, hi)`` integer pairs with 0 <= lo <= hi <= 179."""
+    what = (f"LED parameter hues must be a list of at most {MAX_HUE_RANGES} [lo, hi] "
+            "integer pairs within 0..179")
+    if not isinstance(hues, (list, tuple)) or len(hues) > MAX_HUE_RANGES:
+        raise LedParamsError(f"{what}, got {type(hues).__name__}", "hues")
+    out = []
+    for pair in hues:
+        if (not isinstance(pair, (list, tuple)) or len(pair) != 2
+                or not all(isinstance(x, int) and not isinstance(x, bool) for x in pair)):
+            raise LedParamsError(f"{what}, got an item {str(pair)[:30]}", "hues")
+        lo, hi = pair
+        if not 0 <= lo <= hi <= 179:
+            raise LedParamsError(f"hue range ({lo}, {hi}) is not within 0..179", "hues")
+        out.append((lo, hi))
+    return tuple(out)

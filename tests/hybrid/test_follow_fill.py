@@ -103,7 +103,7 @@ def test_centre_is_the_led_core_not_the_mask():
 
 
 def test_unknown_fill_is_refused():
-    with pytest.raises(MaskError, match="unknown fill"):
+    with pytest.raises(MaskError, match="fill must be one of"):
         HybridDecoder(fill="smear")
 
 
