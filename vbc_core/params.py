@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -126,10 +127,12 @@ class Range:
             if not isinstance(value, str) or value not in self.choices:
                 raise fail(_short(value))
             return value
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        # numbers.Real / Integral: numpy's scalars too (a benchmark's seeds, a mean)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise fail(f"{type(value).__name__} {_short(value)}")
-        if self.kind is int and not isinstance(value, int):
+        if self.kind is int and not isinstance(value, numbers.Integral):
             raise fail(f"{_short(value)} (not a whole number)")
+        value = int(value) if isinstance(value, numbers.Integral) else float(value)
         if isinstance(value, float) and not math.isfinite(value):
             raise fail(_short(value))
         # compared before any float(): an integer of 400 digits is simply out of range

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from vbc_core.params import ParamError
 
-class SimError(ValueError):
+
+class SimError(ParamError):
     """A simulator option or input is invalid (unknown lighting, unreadable background...)."""

@@ -24,6 +24,8 @@ import cv2
 import numpy as np
 from vbc_mbc.encoder import Trajectory
 
+from vbc_core.params import Range, check_table, spec
+
 from .arm import ArmModel, EffectorDrawer, SenderModel
 from .background import make_background
 from .camera import Camera
@@ -211,6 +213,21 @@ def ground_truth_path(video_path: str | Path) -> Path:
     return Path(video_path).with_suffix(".json")
 
 
+#: The scene options (``vbc simulate`` flags), each with its type and range (``vbc_core.params``).
+#: Distance: below 0.5 m the symbol circle (r_c = 0.1 m, 111 px at 0.5 m) and the arm's reach
+#: around it no longer fit the 480 rows of the frame; beyond 10 m a cross stroke (d = 3.3 cm) is
+#: under 2 px, below the decoder's smallest cross (``cross_min_d``, 2.5 px), so nothing there can
+#: be decoded. The decoder is benchmarked at 1-5 m (docs/decoder.md). Distractors: each one is
+#: drawn on every frame, so the rendering time grows with their number; 50 is far beyond the
+#: benchmark's crowds (2).
+SCENE_OPTIONS: dict[str, Range] = {
+    "distance": spec(3.0, 0.5, 10.0, unit="m"),
+    "fps": spec(30.0, 1.0, 240.0, unit="Hz"),
+    "distractors": spec(0, 0, 50),
+    "seed": spec(0, 0, 2**32 - 1),
+}
+
+
 class Scene:
     """Everything fixed for one clip, computed once: camera, background, arm, distractors."""
 
@@ -220,12 +237,9 @@ class Scene:
         background: str | Path | None = "texture", distractors: int = 0, seed: int = 0,
         params: SimParams | None = None,
     ) -> None:
-        if not 0.2 <= distance <= 20.0:
-            raise SimError(f"distance must be in [0.2, 20] m, got {distance}")
-        if not 1.0 <= fps <= 240.0:
-            raise SimError(f"fps must be in [1, 240], got {fps}")
-        if int(distractors) < 0:
-            raise SimError(f"distractors must be >= 0, got {distractors}")
+        given = {"distance": distance, "fps": fps, "distractors": distractors, "seed": seed}
+        opts = check_table(SCENE_OPTIONS, given, SimError, "simulator option")
+        distance, fps, distractors, seed = (opts[k] for k in given)
         p = params or SimParams()
         trajectory = _as_path(trajectory)
         lighting = "nominal" if lighting is None else lighting

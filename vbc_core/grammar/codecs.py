@@ -61,6 +61,10 @@ class Codec:
     def describe(self) -> str:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def max_symbols(self) -> int:  # pragma: no cover - interface
+        """The most symbols one literal's encoding takes (the loader bounds it)."""
+        raise NotImplementedError
+
     def sample_values(self) -> list[Any]:
         """A few representative values, for docs and tests."""
         return []
@@ -72,6 +76,12 @@ class Codec:
         if isinstance(st, Need):
             raise LiteralError(f"{self.name}: incomplete literal {lvus}, still needs {st.what}")
         raise LiteralError(f"{self.name}: {st.reason}")
+
+
+def _show(value: Any) -> str:
+    """A value for an error message, on one line and short (it may be a 4000-digit number)."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _is_int(value: Any) -> bool:
@@ -98,13 +108,13 @@ class BinaryInteger(Codec):
 
     def check_value(self, value: Any) -> int:
         if not _is_int(value):
-            raise LiteralError(f"{self.name} takes an integer, got {value!r}")
+            raise LiteralError(f"{self.name} takes an integer, got {_show(value)}")
         if value < 0 and not self.signed:
-            raise LiteralError(f"{self.name} takes a non-negative integer, got {value}")
+            raise LiteralError(f"{self.name} takes a non-negative integer, got {_show(value)}")
         if abs(value) > self._limit():
             raise LiteralError(
                 f"{self.name} holds at most {self.max_bits} bits (|v| <= {self._limit()}), "
-                f"got {value}"
+                f"got {_show(value)}"
             )
         return value
 
@@ -150,6 +160,9 @@ class BinaryInteger(Codec):
             magnitude = (magnitude << 1) | (b - 1)
         return Done(-magnitude if negative else magnitude)
 
+    def max_symbols(self) -> int:
+        return self.max_bits + (1 if self.signed else 0)
+
     def describe(self) -> str:
         sign = "signed" if self.signed else "unsigned"
         return f"{sign} binary integer, up to {self.max_bits} bits"
@@ -169,10 +182,10 @@ class UnaryInteger(Codec):
 
     def check_value(self, value: Any) -> int:
         if not _is_int(value):
-            raise LiteralError(f"{self.name} takes an integer, got {value!r}")
+            raise LiteralError(f"{self.name} takes an integer, got {_show(value)}")
         if not self.minimum <= value <= self.maximum:
             raise LiteralError(
-                f"{self.name} takes {self.minimum}..{self.maximum}, got {value}"
+                f"{self.name} takes {self.minimum}..{self.maximum}, got {_show(value)}"
             )
         return value
 
@@ -190,6 +203,9 @@ class UnaryInteger(Codec):
             return Invalid(f"value {value} above the maximum {self.maximum}")
         return Done(value)
 
+    def max_symbols(self) -> int:
+        return 1
+
     def describe(self) -> str:
         return f"one symbol of (value - {self.minimum} + 1) LVU, {self.minimum}..{self.maximum}"
 
@@ -206,7 +222,7 @@ class Boolean(Codec):
 
     def check_value(self, value: Any) -> bool:
         if not isinstance(value, bool):
-            raise LiteralError(f"{self.name} takes true or false, got {value!r}")
+            raise LiteralError(f"{self.name} takes true or false, got {_show(value)}")
         return value
 
     def encode(self, value: Any) -> list[int]:
@@ -220,6 +236,9 @@ class Boolean(Codec):
         if lvus[0] not in (1, 2):
             return Invalid(f"a boolean is 1 or 2 LVU, got {lvus[0]}")
         return Done(lvus[0] == 2)
+
+    def max_symbols(self) -> int:
+        return 1
 
     def describe(self) -> str:
         return "one symbol: 1 LVU false, 2 LVU true"
@@ -240,7 +259,7 @@ class Vector(Codec):
 
     def check_value(self, value: Any) -> list:
         if not isinstance(value, (list, tuple)):
-            raise LiteralError(f"{self.name} takes a list like [90,0,0], got {value!r}")
+            raise LiteralError(f"{self.name} takes a list like [90,0,0], got {_show(value)}")
         if self.length is not None and len(value) != self.length:
             raise LiteralError(
                 f"{self.name} takes exactly {self.length} elements, got {len(value)}")
@@ -284,6 +303,11 @@ class Vector(Codec):
             return Invalid("too many symbols")
         return Done(values)
 
+    def max_symbols(self) -> int:
+        if self.length is not None:
+            return self.length * self.element.max_symbols()
+        return 1 + self.max_length * self.element.max_symbols()
+
     def describe(self) -> str:
         size = f"{self.length}" if self.length is not None else "a count symbol then"
         return f"vector of {size} elements, each {self.element.describe()}"
@@ -316,7 +340,7 @@ class String(Codec):
 
     def check_value(self, value: Any) -> str:
         if not isinstance(value, str):
-            raise LiteralError(f"{self.name} takes a quoted string, got {value!r}")
+            raise LiteralError(f"{self.name} takes a quoted string, got {_show(value)}")
         if not any(c.isupper() for c in self.alphabet):
             value = value.lower()
         bad = sorted({c for c in value if c not in self.alphabet})
@@ -361,6 +385,9 @@ class String(Codec):
                 return Invalid(f"character index {index} outside the alphabet")
             chars.append(self.alphabet[index])
         return Done("".join(chars))
+
+    def max_symbols(self) -> int:
+        return 1 + self.max_length * self.digits
 
     def describe(self) -> str:
         return (f"string: a count symbol, then {self.digits} base-{self.base} digits per character "

@@ -8,6 +8,7 @@ problem at once, each with the file, the key path and what is wrong (see
 
 from __future__ import annotations
 
+import math
 import re
 import string
 import tomllib
@@ -29,6 +30,24 @@ from .model import (
 )
 
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+# -- bounds on every number a grammar file gives (docs/grammar-format.md, "Limits"). They keep
+# loading, encoding and parsing linear in the message: a symbol of k LVU takes k pulses or
+# k LVU of arc to send (and a modality's encoder builds its waveform sample by sample), and
+# the parser re-reads a literal's received prefix at every symbol (quadratic in its length).
+#: The most LVU one symbol may be: an explicit ``lvu``, a sibling's rank, the check symbol
+#: (1..modulus) and every codec symbol (a unary span, a count symbol) stay within it.
+MAX_SYMBOL_LVU = 256
+#: The most symbols one literal's encoding may take (vectors multiply their elements').
+MAX_LITERAL_SYMBOLS = 1024
+#: The most entity or auxiliary blocks an action may take (``ea`` / ``va`` counts, slots).
+MAX_BLOCKS = 16
+#: A unary codec's ``min`` and ``max`` lie within +-MAX_INT_BOUND.
+MAX_INT_BOUND = 2**31 - 1
+#: A symbol's ``priority`` lies within +-MAX_PRIORITY.
+MAX_PRIORITY = 1e9
+#: The most characters a string codec's alphabet may have.
+MAX_ALPHABET = 1024
 TOP_KEYS = {"grammar", "integrity", "codecs", "categories", "atomic", "actions", "entities",
             "value_types"}
 
@@ -89,6 +108,19 @@ class _Checker:
             return default
         return value
 
+    def bounded(self, data: dict, key: str, name: str, kind: type | tuple, default: Any,
+                lo: float, hi: float) -> Any:
+        """``data[name]`` if it is a ``kind`` within ``[lo, hi]``, else an issue and ``default``
+        (checked before any arithmetic: a 400-digit integer is simply out of range)."""
+        value = self.typed(data, key, name, kind, default)
+        if value is default:
+            return value
+        if not lo <= value <= hi:  # also false for nan
+            shown = repr(value) if len(repr(value)) <= 24 else f"a {len(str(value))}-digit number"
+            self.err(f"{key}.{name}", f"must be {lo:g}..{hi:g}, got {shown}")
+            return default
+        return value
+
     def name_list(self, data: dict, key: str, name: str) -> list[str]:
         value = data.get(name, [])
         if not isinstance(value, list):
@@ -114,8 +146,11 @@ class _Checker:
             return list(default)
         out: list[int] = []
         for i, item in enumerate(value):
-            if not isinstance(item, int) or isinstance(item, bool) or item < 0:
-                self.err(f"{key}.{name}[{i}]", f"must be a whole number >= 0, got {item!r}")
+            if (not isinstance(item, int) or isinstance(item, bool)
+                    or not 0 <= item <= MAX_BLOCKS):
+                shown = repr(item) if len(repr(item)) <= 24 else "a longer number"
+                self.err(f"{key}.{name}[{i}]", f"must be a whole number 0..{MAX_BLOCKS}, "
+                                               f"got {shown}")
             elif item in out:
                 self.err(f"{key}.{name}[{i}]", f"count {item} is listed twice")
             else:
@@ -133,14 +168,12 @@ class _Symbols:
         self.explicit: dict[str, int] = {}
         for index, (name, t) in enumerate(tables.items()):
             key = f"{group_key}.{name}"
-            prio = ck.typed(t, key, "priority", (int, float), index + 1)
+            prio = ck.bounded(t, key, "priority", (int, float), index + 1, -MAX_PRIORITY,
+                              MAX_PRIORITY)
             self.order[name] = (float(prio), index)
-            lvu = ck.typed(t, key, "lvu", int, None)
+            lvu = ck.bounded(t, key, "lvu", int, None, 1, MAX_SYMBOL_LVU)
             if lvu is not None:
-                if lvu < 1:
-                    ck.err(f"{key}.lvu", f"a symbol is >= 1 LVU, got {lvu}")
-                else:
-                    self.explicit[name] = lvu
+                self.explicit[name] = lvu
 
     def choice(self, parent_key: str, children: list[str], by_priority: bool = False) -> Choice:
         """Siblings differ: explicit LVUs first, the rest into the free slots in the order the
@@ -163,6 +196,10 @@ class _Symbols:
         for child in rest:
             while slot in used:
                 slot += 1
+            if slot > MAX_SYMBOL_LVU:
+                self.ck.err(parent_key, f"more than {MAX_SYMBOL_LVU} children: a symbol is at "
+                                        f"most {MAX_SYMBOL_LVU} LVU")
+                break
             assigned[child] = slot
             used[slot] = child
         return Choice.of(assigned)
@@ -173,7 +210,8 @@ def _counts_choice(counts: list[int]) -> Choice:
 
 
 def _is_prime(n: int) -> bool:
-    return n >= 2 and all(n % d for d in range(2, int(n**0.5) + 1))
+    """Trial division: callers bound ``n`` first (the modulus is at most MAX_SYMBOL_LVU)."""
+    return n >= 2 and all(n % d for d in range(2, math.isqrt(n) + 1))
 
 
 def _check_template(ck: _Checker, key: str, text: str, allowed: set[str]) -> None:
@@ -203,20 +241,19 @@ def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
         common = {"kind", "description"}
         if kind == "binary":
             ck.keys(t, key, common | {"max_bits", "signed"})
-            bits = ck.typed(t, key, "max_bits", int, 16)
-            if not 1 <= bits <= 64:
-                ck.err(f"{key}.max_bits", f"must be 1..64, got {bits}")
-                bits = 16
+            bits = ck.bounded(t, key, "max_bits", int, 16, 1, 64)
             codecs[name] = BinaryInteger(name, bits, ck.typed(t, key, "signed", bool, True))
         elif kind == "unary":
             ck.keys(t, key, common | {"min", "max"})
-            lo = ck.typed(t, key, "min", int, 0)
-            hi = ck.typed(t, key, "max", int, 30)
+            lo = ck.bounded(t, key, "min", int, 0, -MAX_INT_BOUND, MAX_INT_BOUND)
+            hi = ck.bounded(t, key, "max", int, 30, -MAX_INT_BOUND, MAX_INT_BOUND)
             if hi < lo:
                 ck.err(key, f"max ({hi}) is below min ({lo})")
                 hi = lo
-            if hi - lo > 255:
-                ck.err(key, "a unary codec spans at most 256 values (one symbol each LVU)")
+            if hi - lo >= MAX_SYMBOL_LVU:
+                ck.err(key, f"a unary codec spans at most {MAX_SYMBOL_LVU} values (one symbol "
+                            f"of up to {MAX_SYMBOL_LVU} LVU)")
+                hi = lo
             codecs[name] = UnaryInteger(name, lo, hi)
         elif kind == "boolean":
             ck.keys(t, key, common)
@@ -224,14 +261,13 @@ def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
         elif kind == "string":
             ck.keys(t, key, common | {"alphabet", "base", "max_length"})
             alphabet = ck.typed(t, key, "alphabet", str, String.alphabet)
-            if len(set(alphabet)) != len(alphabet) or not alphabet:
-                ck.err(f"{key}.alphabet", "must be non-empty with no repeated character")
+            if len(set(alphabet)) != len(alphabet) or not alphabet or len(alphabet) > MAX_ALPHABET:
+                ck.err(f"{key}.alphabet", f"must be 1..{MAX_ALPHABET} characters, none repeated")
                 alphabet = String.alphabet
-            base = ck.typed(t, key, "base", int, 7)
-            if not 2 <= base <= 32:
-                ck.err(f"{key}.base", f"must be 2..32, got {base}")
-                base = 7
-            codecs[name] = String(name, alphabet, base, ck.typed(t, key, "max_length", int, 16))
+            base = ck.bounded(t, key, "base", int, 7, 2, 32)
+            codecs[name] = String(name, alphabet, base,
+                                  ck.bounded(t, key, "max_length", int, 16, 0,
+                                             MAX_SYMBOL_LVU - 1))
         elif kind == "vector":
             ck.keys(t, key, common | {"element", "length", "max_length"})
             pending_vectors[name] = (key, t)
@@ -258,15 +294,23 @@ def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
         length = t.get("length", 3)
         if length == "prefixed":
             length = None
-        elif not isinstance(length, int) or isinstance(length, bool) or length < 1:
-            ck.err(f"{key}.length", f"must be a count >= 1 or \"prefixed\", got {length!r}")
+        elif (not isinstance(length, int) or isinstance(length, bool)
+              or not 1 <= length <= MAX_SYMBOL_LVU - 1):
+            shown = repr(length) if len(repr(length)) <= 24 else "a longer value"
+            ck.err(f"{key}.length", f"must be a count 1..{MAX_SYMBOL_LVU - 1} or \"prefixed\", "
+                                    f"got {shown}")
             length = 3
-        codec = Vector(name, element, length, ck.typed(t, key, "max_length", int, 8))
+        codec = Vector(name, element, length,
+                       ck.bounded(t, key, "max_length", int, 8, 0, MAX_SYMBOL_LVU - 1))
         codecs[name] = codec
         return codec
 
     for name in pending_vectors:
         resolve(name)
+    for name, codec in codecs.items():
+        if codec.max_symbols() > MAX_LITERAL_SYMBOLS:
+            ck.err(f"codecs.{name}", f"a literal may take up to {codec.max_symbols()} symbols, "
+                                     f"more than {MAX_LITERAL_SYMBOLS}")
     return codecs
 
 
@@ -290,11 +334,13 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
     itable = ck.table(data.get("integrity"), "integrity")
     ck.keys(itable, "integrity", {"enabled", "modulus"})
     if itable and ck.typed(itable, "integrity", "enabled", bool, True):
-        modulus = ck.typed(itable, "integrity", "modulus", int, 5)
-        if not _is_prime(modulus) or modulus < 3:
-            ck.err("integrity.modulus", f"must be a prime >= 3 (so every +-1 error shows), "
-                                        f"got {modulus}")
-        else:
+        modulus = ck.bounded(itable, "integrity", "modulus", int, None, 3, MAX_SYMBOL_LVU)
+        if modulus is None:
+            modulus = 5 if "modulus" not in itable else None
+        if modulus is not None and not _is_prime(modulus):
+            ck.err("integrity.modulus", f"must be a prime 3..{MAX_SYMBOL_LVU} (so every +-1 error "
+                                        f"shows), got {modulus}")
+        elif modulus is not None:
             integrity = Integrity(modulus)
 
     codecs = _build_codecs(ck, ck.table(data.get("codecs"), "codecs"))
@@ -403,6 +449,9 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
                 if not isinstance(slots, list) or not all(isinstance(s, list) for s in slots):
                     ck.err(skey, "must be a list of slots, each a list of value types")
                     continue
+                if len(slots) > MAX_BLOCKS:
+                    ck.err(skey, f"at most {MAX_BLOCKS} auxiliary slots, got {len(slots)}")
+                    continue
                 choices = []
                 for i, slot in enumerate(slots):
                     names = refs(f"{skey}[{i}]", [s for s in slot if isinstance(s, str)],
@@ -435,8 +484,8 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
             aux_m = [aux_m] if isinstance(aux_m, str) else aux_m
             refs(f"{rkey}.entity", ent_m, entities, "entity type")
             refs(f"{rkey}.aux", aux_m, value_types, "value type")
-            rules.append(SentenceRule(text, ck.typed(r, rkey, "ea", int, None),
-                                      ck.typed(r, rkey, "va", int, None),
+            rules.append(SentenceRule(text, ck.bounded(r, rkey, "ea", int, None, 0, MAX_BLOCKS),
+                                      ck.bounded(r, rkey, "va", int, None, 0, MAX_BLOCKS),
                                       tuple(ent_m), tuple(aux_m)))
         if not rules:
             rules.append(SentenceRule(aname.lower() + (" {e1}" if max_e else "")))
@@ -501,6 +550,13 @@ def parse_grammar_text(text: str, source: str = "<grammar>") -> Grammar:
     """Decode TOML text and build the grammar; every problem is a :class:`GrammarError`."""
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise GrammarError([GrammarIssue(source, "(toml)", "not valid TOML: nested too deeply")]
+                           ) from None
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: an int over 4300 digits
         raise GrammarError([GrammarIssue(source, "(toml)", f"not valid TOML: {exc}")]) from None
-    return parse_grammar(data, source)
+    try:
+        return parse_grammar(data, source)
+    except RecursionError:  # a chain of vectors each the element of the next, thousands long
+        raise GrammarError([GrammarIssue(source, "codecs", "vector codecs nested too deeply")]
+                           ) from None

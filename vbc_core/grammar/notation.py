@@ -34,20 +34,42 @@ _TOKEN = re.compile(
       | (?P<semi>;)
       | (?P<string>"(?:[^"\\]|\\.)*")
       | (?P<list>\[[^\]]*\])
-      | (?P<number>[-+]?\d+)
+      | (?P<number>[-+]?[0-9]+)
       | (?P<name>[A-Za-z][A-Za-z0-9_]*)
     )""",
     re.VERBOSE,
 )
 
 
+#: A number written with more digits than this is out of every codec's range (the widest,
+#: a 64-bit binary integer, has 20 digits); it is not converted (Python refuses over 4300).
+MAX_DIGITS = 40
+
+
+@dataclass(frozen=True)
+class LongNumber:
+    """A number literal of more than :data:`MAX_DIGITS` digits: out of range for any codec."""
+
+    digits: int
+
+
+def _cut(text: str) -> str:
+    """A token as an error message shows it: at most 24 characters."""
+    return text if len(text) <= 24 else text[:21] + "..."
+
+
 def _literal(text: str, kind: str, pos: int) -> Any:
     if kind == "number":
-        return int(text)
+        digits = len(text.lstrip("+-"))
+        return LongNumber(digits) if digits > MAX_DIGITS else int(text)
+    if len(text) > 4096:
+        raise NotationError(f"literal at column {pos + 1} is too long ({len(text)} characters)")
     try:
         value = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise NotationError(f"bad literal {text!r} at column {pos + 1}: {exc.msg}") from None
+        raise NotationError(f"bad literal {text[:20]!r} at column {pos + 1}: {exc.msg}") from None
+    except (ValueError, RecursionError):  # json's own limits (digits, nesting)
+        raise NotationError(f"bad literal {text[:20]!r} at column {pos + 1}") from None
     if kind == "list" and not all(isinstance(v, (int, bool, str)) for v in value):
         raise NotationError(f"bad list literal {text!r} at column {pos + 1}")
     return value
@@ -82,7 +104,7 @@ def tokenize(text: str) -> list[list[Token]]:
             expect_item = True
         else:
             if not expect_item:
-                raise NotationError(f"missing '->' before {raw!r} at column {start + 1}")
+                raise NotationError(f"missing '->' before {_cut(raw)!r} at column {start + 1}")
             if kind == "name" and raw in ("true", "false"):
                 messages[-1].append(Token("literal", raw == "true", raw, start))
             elif kind == "name":
@@ -110,7 +132,7 @@ class _Reader:
         if tok is None:
             raise NotationError(f"{context}: missing {group} (one of: {listed})")
         if tok.kind != "name" or tok.value not in options:
-            raise NotationError(f"{context}: {tok.text!r} at column {tok.pos + 1} is not a "
+            raise NotationError(f"{context}: {_cut(tok.text)!r} at column {tok.pos + 1} is not a "
                                 f"{group} here (expected one of: {listed})")
         self.i += 1
         return tok.value
@@ -122,10 +144,14 @@ class _Reader:
             return ValueBlock(vt)
         tok = self.peek()
         if tok is None or tok.kind != "literal":
-            where = f"{tok.text!r} at column {tok.pos + 1}" if tok else "the end"
+            where = f"{_cut(tok.text)!r} at column {tok.pos + 1}" if tok else "the end"
             raise NotationError(f"{context}: {vt} needs a literal value, found {where}")
         self.i += 1
         assert vtype.codec is not None
+        if isinstance(tok.value, LongNumber):
+            raise NotationError(f"{context}: the {vt} value at column {tok.pos + 1} has "
+                                f"{tok.value.digits} digits, out of range "
+                                f"({vtype.codec.describe()})")
         try:
             value = vtype.codec.check_value(tok.value)
         except ValueError as exc:
@@ -158,7 +184,7 @@ def parse_message_tokens(g: Grammar, tokens: list[Token]) -> Message:
             r.take_name(action.entities.by_name, "EntityType", ctx)  # raises with the options
         if len(entities) not in action.ea_counts:
             tok = r.peek()
-            found = f"{tok.text!r}" if tok else "the end"
+            found = f"{_cut(tok.text)!r}" if tok else "the end"
             raise NotationError(
                 f"{ctx}: takes {' or '.join(map(str, action.ea_counts))} entity block(s) "
                 f"({', '.join(action.entities.by_name)}), found {len(entities)} then {found}")
@@ -178,8 +204,9 @@ def parse_message_tokens(g: Grammar, tokens: list[Token]) -> Message:
         msg = Message(category, action=action_name, entities=tuple(entities), aux=tuple(aux))
     extra = r.peek()
     if extra is not None:
-        raise NotationError(f"{msg.text()}: the message is complete, but {extra.text!r} follows "
-                            f"at column {extra.pos + 1} (use ';' between messages)")
+        raise NotationError(f"{msg.text()}: the message is complete, but "
+                            f"{_cut(extra.text)!r} follows at column {extra.pos + 1} "
+                            "(use ';' between messages)")
     return msg
 
 
