@@ -9,9 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
+import re
 import sys
 import tomllib
+import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -34,6 +37,7 @@ from .grammar import (
     session_text,
 )
 from .grammar_files import load_grammar, resolve_grammar
+from .params import ParamError
 from .plugins import PluginError, get_plugin_manager
 from .report import EventWriter
 from .sources import open_frames
@@ -42,6 +46,8 @@ log = logging.getLogger("vbc")
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
+#: The most worker processes ``vbc bench --jobs`` starts (each holds a clip's frames).
+MAX_JOBS = 64
 
 #: The README's main job: the paper's M13 session.
 M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
@@ -67,20 +73,34 @@ def _session(g: Grammar, text: str) -> tuple[list, list[int]]:
     return messages, lvus_of(symbols)
 
 
+#: An LVU count as ``vbc parse`` reads it: ASCII digits only (``int()`` would also take
+#: ``1_0``, ``+3`` and other scripts' digits), at most 9 of them.
+_LVU_COUNT = re.compile(r"[0-9]{1,9}")
+
+
 def _parse_lvu_list(text: str) -> list[int]:
-    items = [t for t in text.replace(" ", ",").split(",") if t]
+    items = [t for t in re.split(r"[, ]+", text) if t]
     if not items:
         raise CLIError("no LVU counts given (write them like 2,1,3)", EXIT_USAGE)
     out = []
     for t in items:
-        try:
-            k = int(t)
-        except ValueError:
-            raise CLIError(f"{t!r} is not an LVU count (whole number >= 1)", EXIT_USAGE) from None
-        if k < 1:
-            raise CLIError(f"{k} is not an LVU count (whole number >= 1)", EXIT_USAGE)
-        out.append(k)
+        if not _LVU_COUNT.fullmatch(t) or int(t) < 1:
+            shown = t if len(t) <= 12 else t[:9] + "..."
+            raise CLIError(f"{shown!r} is not an LVU count (a whole number >= 1 in the digits "
+                           "0-9; counts are separated by commas or spaces)", EXIT_USAGE)
+        out.append(int(t))
     return out
+
+
+def _finite(text: str) -> float:
+    """argparse type of a number flag: a finite float (the command checks its range)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text[:20]!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text[:20]!r} is not a finite number")
+    return value
 
 
 def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
@@ -90,15 +110,31 @@ def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
         data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
         raise CLIError(f"cannot read config {path}: {exc.strerror or exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise CLIError(f"config {path} is not valid TOML: nested too deeply") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, ValueError) as exc:
         raise CLIError(f"config {path} is not valid TOML: {exc}") from None
     section = data.get("decoder", data)
+    if not isinstance(section, dict):
+        raise CLIError(f"config {path}: decoder must be a table of decoder parameters, got "
+                       f"{type(section).__name__}")
     if defaults:
         unknown = sorted(set(section) - set(defaults))
         if unknown:
             raise CLIError(f"config {path}: unknown decoder parameter(s) {', '.join(unknown)} "
                            f"(known: {', '.join(sorted(defaults))})")
     return dict(section)
+
+
+def _check_config(path: str | None, factory: Any, config: dict[str, Any]) -> None:
+    """Build the decoder once from ``config`` so that a bad value is reported, naming the key
+    and the file, before any video is opened (every decoder checks its own parameters)."""
+    if not path or factory is None:
+        return
+    try:
+        factory(**config)
+    except ParamError as exc:
+        raise CLIError(f"config {path}: {exc}", EXIT_USAGE) from None
 
 
 def _progress(total: int | None, enabled: bool):
@@ -370,6 +406,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
     pm = get_plugin_manager()
     spec = pm.modality(args.modality)
     config = _load_config(args.config, spec.decoder_defaults)
+    _check_config(args.config, spec.decoder, config)
     if args.camera is not None:
         source: str | int = f"camera:{args.camera}"
     elif args.input:
@@ -409,8 +446,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise CLIError(f"the {args.modality} modality has no benchmark")
     from .bench_messages import bench_messages
 
-    if args.jobs < 1:
-        raise CLIError(f"--jobs must be >= 1, got {args.jobs}", EXIT_USAGE)
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise CLIError(f"--jobs must be 1..{MAX_JOBS}, got {args.jobs}", EXIT_USAGE)
     # Only passed when asked for and accepted: a third-party benchmark need not know it.
     extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(spec.bench, "jobs") else {}
     if args.jobs > 1 and not extra:
@@ -494,8 +531,22 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # -- argument parsing ------------------------------------------------------------------------
+class _ArgumentParser(argparse.ArgumentParser):
+    """A bad flag is one line on stderr, like every other error (argparse adds the usage)."""
+
+    def error(self, message: str) -> Any:  # argparse's hook; it must not return
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _log_warning(message: Any, category: type[Warning], filename: str, lineno: int,
+                 file: Any = None, line: str | None = None) -> None:
+    """``warnings.showwarning`` for the command: one log line (shown at DEBUG), not the
+    source-line dump a numpy RuntimeWarning would otherwise print on stderr."""
+    log.debug("%s: %s (%s:%s)", category.__name__, message, filename, lineno)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="vbc", description="Vision-based, network-free robot "
+    p = _ArgumentParser(prog="vbc", description="Vision-based, network-free robot "
                                 "communication: encode, simulate, decode, send.")
     p.add_argument("--version", action="version", version=f"vbc {__version__}")
     p.add_argument("--log-level", default=os.environ.get("VBC_LOG_LEVEL", "WARNING"))
@@ -538,12 +589,13 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", required=True, metavar="VIDEO")
     sp.add_argument("--modality", default="mbc")
     grammar_opt(sp)
-    sp.add_argument("--distance", type=float, help="metres, 1..5 (default 3)")
+    sp.add_argument("--distance", type=_finite,
+                    help="metres, 0.5..10 (default 3; decoding is benchmarked at 1..5)")
     sp.add_argument("--lighting", choices=["nominal", "dim"])
-    sp.add_argument("--fps", type=float)
+    sp.add_argument("--fps", type=_finite, help="frames per second, 1..240 (default 30)")
     sp.add_argument("--background", metavar="FILE|texture")
-    sp.add_argument("--distractors", type=int)
-    sp.add_argument("--seed", type=int)
+    sp.add_argument("--distractors", type=int, help="people walking by, 0..50 (default 0)")
+    sp.add_argument("--seed", type=int, help="0..2^32-1 (default 0)")
     sp.add_argument("--lbc-message", metavar="MESSAGE",
                     help="hybrid: send this other session on the LED (default: the same one)")
     sp.set_defaults(func=cmd_simulate)
@@ -553,7 +605,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--camera", type=int, metavar="N")
     sp.add_argument("--modality", default="mbc")
     grammar_opt(sp)
-    sp.add_argument("--config", metavar="FILE.toml", help="decoder parameters")
+    sp.add_argument("--config", metavar="FILE.toml",
+                    help="decoder parameters, each checked against its documented range "
+                    "(docs/decoder.md, docs/protocol-lbc.md, docs/hybrid.md)")
     sp.add_argument("--json", action="store_true", help="JSON lines, one event per line")
     sp.add_argument("--verbose", action="store_true", help="also print every symbol")
     sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
@@ -568,7 +622,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
-                    help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
+                    help="clips rendered and decoded at once, 1..64 (worker processes; mbc, "
+                    "hybrid)")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
 
@@ -587,8 +642,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sp = sub.add_parser("demo", help="simulate the M13 session at 3 m and decode it")
     grammar_opt(sp)
-    sp.add_argument("--distance", type=float, default=3.0)
-    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--distance", type=_finite, default=3.0, help="metres, 0.5..10")
+    sp.add_argument("--seed", type=int, default=0, help="0..2^32-1")
     sp.add_argument("--out", metavar="VIDEO", help="keep the simulated video here")
     sp.add_argument("--verbose", action="store_true")
     sp.set_defaults(func=cmd_demo)
@@ -600,6 +655,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.WARNING),
                         format="vbc: %(levelname)s: %(name)s: %(message)s")
+    warnings.showwarning = _log_warning
     try:
         return int(args.func(args) or 0)
     except CLIError as exc:

@@ -109,7 +109,7 @@ def test_frame_source_urls():
 def test_bench_rejects_a_non_positive_job_count(capsys):
     code, out, err = run(capsys, "bench", "--modality", "mbc", "--jobs", "0")
     assert code != 0 and out == ""
-    assert "--jobs must be >= 1" in err and "Traceback" not in err
+    assert "--jobs must be 1..64" in err and "Traceback" not in err
 
 
 def test_jobs_only_reach_benchmarks_that_take_them():
