@@ -56,6 +56,11 @@ def _short(value: Any, limit: int = 40) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def _keys(keys: list[str]) -> str:
+    """Key names for a message: quoted when they are not plain names (``""``, spaces...)."""
+    return ", ".join(k if k.isidentifier() else repr(k) for k in keys)
+
+
 def _num(x: float) -> str:
     return f"{x:g}" if isinstance(x, float) else str(x)
 
@@ -189,7 +194,7 @@ def check_table(table: Mapping[str, Range], mapping: Mapping[str, Any] | None,
         raise error(f"{what or 'config'} must be a table, got {_short(mapping)}")
     unknown = sorted(str(k) for k in set(mapping) - set(table) - set(extra))
     if unknown:
-        raise error(f"unknown {what or 'parameter'}(s): {', '.join(unknown)} "
+        raise error(f"unknown {what or 'parameter'}(s): {_keys(unknown)} "
                     f"(known: {', '.join(sorted(set(table) | set(extra)))})", unknown[0])
     out = {k: r.default for k, r in table.items()}
     for key, value in mapping.items():
@@ -208,7 +213,7 @@ def check_mapping(cls: Any, mapping: Mapping[str, Any] | None,
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(str(k) for k in set(mapping) - names)
     if unknown:
-        raise error(f"unknown {what or 'parameter'}(s): {', '.join(unknown)}", unknown[0])
+        raise error(f"unknown {what or 'parameter'}(s): {_keys(unknown)}", unknown[0])
     return {k: (table[k].check(k, v, error, what) if k in table else v)
             for k, v in mapping.items()}
 

@@ -119,14 +119,15 @@ class HybridDecoder:
         self.fill = o["fill"]
         self._prev: np.ndarray | None = None
         lbc_opts = {**LBC_ON_ARM, **dict(o["lbc"])}
-        self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
-                                   max_gap=int(o["follow_max_gap"]))
-                        if self.fill == "follow" else None)
         #: Whether the previous cleaned frame is kept (the hold and follow fills paint from it).
         self._keeps_prev = self.fill in ("hold", "follow")
         mbc_opts = {**MBC_UNDER_LED, **dict(o["mbc"])}
+        # the channel decoders first: they check their own tables' values
         self.lbc = make_lbc_decoder(fps=fps, width=width, height=height, **lbc_opts)
         self.mbc = _mbc_factory()(**mbc_opts)
+        self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
+                                   max_gap=int(o["follow_max_gap"]))
+                        if self.fill == "follow" else None)
         led = LedParams.from_options(**{k: v for k, v in lbc_opts.items()
                                         if k in LedParams.__dataclass_fields__})
         self.mask_method = o["mask"]

@@ -296,7 +296,8 @@ class LbcDecoder:
         if params is None:
             params = LedParams.from_options(**led_opts)
         elif led_opts:
-            raise LbcDecodeError(f"unknown LBC decoder option(s): {', '.join(sorted(led_opts))}")
+            raise LbcDecodeError(f"unknown LBC decoder option(s): {', '.join(sorted(led_opts))}",
+                                 sorted(led_opts)[0])
         self.params = params
         self.v_min = int(opts["v_min"])
         self.s_min = int(opts["s_min"])
@@ -313,8 +314,8 @@ class LbcDecoder:
         self.lost_after = float(lost) if lost else max(2.5 * params.ipi, 1.0)
         if self.lost_after <= params.ipi + params.pulse + params.gap:
             raise LbcDecodeError(
-                f"lost_after ({self.lost_after} s) must exceed an IPI plus a pulse period"
-            )
+                f"lbc decoder parameter lost_after ({self.lost_after} s) must exceed an IPI "
+                "plus a pulse period", "lost_after")
         self.max_on = (
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse

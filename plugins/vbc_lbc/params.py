@@ -79,12 +79,12 @@ class LedParams:
         check_fields(self, LedParamsError, "LED parameter")
         object.__setattr__(self, "hues", _check_hues(self.hues))
         if self.ipi <= self.gap:
-            raise LedParamsError(f"the IPI ({self.ipi} s) must exceed the gap ({self.gap} s)",
-                                 "ipi")
+            raise LedParamsError(f"LED parameter ipi ({self.ipi} s) must exceed gap "
+                                 f"({self.gap} s)", "ipi")
         if self.tc_pulse <= self.pulse:
             raise LedParamsError(
-                f"the TC pulse ({self.tc_pulse} s) must be longer than a pulse ({self.pulse} s)",
-                "tc_pulse")
+                f"LED parameter tc_pulse ({self.tc_pulse} s) must be longer than pulse "
+                f"({self.pulse} s)", "tc_pulse")
 
     @property
     def hue_ranges(self) -> tuple[tuple[int, int], ...]:
