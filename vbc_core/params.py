@@ -86,6 +86,8 @@ class Range:
     unit: str = ""
     log: bool = False
     default: Any = None
+    #: ``None`` is accepted too (a value taken from elsewhere, e.g. a preset).
+    optional: bool = False
 
     def __post_init__(self) -> None:
         if self.kind in (int, float) and (self.lo is None or self.hi is None):
@@ -105,6 +107,8 @@ class Range:
         text = f"{_KIND_NAMES[self.kind]} in {left}{_num(self.lo)}, {_num(self.hi)}{right}{unit}"
         if self.off is not None:
             text += f", or {_num(self.off)} (off)"
+        if self.optional:
+            text += ", or none"
         return text
 
     def _in_range(self, x: float) -> bool:
@@ -120,6 +124,8 @@ class Range:
         ``what`` prefixes the key in the message (e.g. "mbc decoder parameter").
         """
         name = f"{what} {key}".strip()
+        if value is None and self.optional:
+            return None
 
         def fail(reason: str) -> ParamError:
             return error(f"{name} must be {self.describe()}, got {reason}", key)
@@ -149,10 +155,10 @@ class Range:
 def spec(default: Any, lo: float | None = None, hi: float | None = None, *,
          kind: type | None = None, choices: tuple[str, ...] = (), off: float | None = None,
          lo_open: bool = False, hi_open: bool = False, unit: str = "",
-         log: bool = False) -> Range:
+         log: bool = False, optional: bool = False) -> Range:
     """The :class:`Range` of a parameter whose default is ``default`` (its kind, unless given)."""
     rng = Range(kind or type(default), lo, hi, lo_open, hi_open, tuple(choices), off, unit, log,
-                default)
+                default, optional)
     rng.check("(default)", default, TypeError)  # a declaration must accept its own default
     return rng
 

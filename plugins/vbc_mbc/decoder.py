@@ -144,6 +144,10 @@ def lead_out_corner(points: np.ndarray, min_arc: float, step: int) -> int | None
 #: and up strokes vanished in dim light).
 _MIN_RESAMPLE = 0.8
 
+#: OpenCV's DIS refuses an image under 12 px both ways (``dis_flow.cpp``: "either width or
+#: height >= 12"): a working window is never smaller.
+_DIS_MIN_SIDE = 12
+
 
 def _ridge_line(x: np.ndarray, y: np.ndarray, w: np.ndarray, prior: tuple[float, float],
                 strength: tuple[float, float]) -> tuple[float, float]:
@@ -1491,6 +1495,8 @@ class MBCDecoder:
             scale = c.roi_work_radius / radius
         bw, bh = max(1, x1 - x0), max(1, y1 - y0)
         ww, wh = max(8, int(round(bw * scale))), max(8, int(round(bh * scale)))
+        if max(ww, wh) < _DIS_MIN_SIDE:  # a circle far larger than the frame (alpha ~ 0)
+            ww, wh = max(ww, _DIS_MIN_SIDE), max(wh, _DIS_MIN_SIDE)
         sx, sy = ww / bw, wh / bh
         s = math.sqrt(sx * sy)
         blobs = BlobExtractor(BlobParams(

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from vbc_mbc.encoder import Trajectory
 
-from vbc_core.params import Range, check_table, spec
+from vbc_core.params import Range, check_fields, check_table, param, spec
 
 from .arm import ArmModel, EffectorDrawer, SenderModel
 from .background import make_background
@@ -42,78 +42,77 @@ def frame_of(t_clip: float, fps: float) -> int:
     return int(round(t_clip * fps))
 
 
+def _window_px(value: Any) -> tuple[float, float]:
+    """``window_px`` as an ``(x, y)`` pair of finite pixel coordinates within +-1e5."""
+    ok = (isinstance(value, (list, tuple)) and len(value) == 2
+          and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                  and math.isfinite(v) and abs(v) <= 1e5 for v in value))
+    if not ok:
+        raise SimError("simulator parameter window_px must be an [x, y] pair of pixel "
+                       f"coordinates, got {str(value)[:30]}", "window_px")
+    return float(value[0]), float(value[1])
+
+
 @dataclass(frozen=True)
 class SimParams:
     """Every realism knob of the simulator, with its default (see docs/simulator.md)."""
 
-    width: int = 640
-    height: int = 480
-    hfov_deg: float = 60.0
+    width: int = param(640, 16, 4096, unit="px")
+    height: int = param(480, 16, 4096, unit="px")
+    hfov_deg: float = param(60.0, 10.0, 170.0, unit="deg")
     #: Still time before the trajectory starts and after it ends (s).
-    lead_s: float = 1.0
-    tail_s: float = 1.0
+    lead_s: float = param(1.0, 0.0, 60.0, unit="s")
+    tail_s: float = param(1.0, 0.0, 60.0, unit="s")
     #: Clip length when there is no sender (trajectory None), s.
-    duration_s: float = 10.0
+    duration_s: float = param(10.0, 0.0, 3600.0, lo_open=True, unit="s")
     #: Window centre in px; None = chosen from the seed within ``window_jitter`` of the centre.
     window_px: tuple[float, float] | None = None
-    window_jitter: float = 0.12
+    window_jitter: float = param(0.12, 0.0, 0.4)
     #: Arm base side: 1 lower right, -1 lower left.
     arm_side: int = 1
-    elbow_follow: float = 0.35
+    elbow_follow: float = param(0.35, 0.0, 1.0)
     #: A custom sender body (a :class:`~vbc_sim.arm.SenderModel`); None = the UR-like arm.
     sender: SenderModel | None = None
     #: Exposure time (s), None = the lighting preset's; capped at 1/fps.
-    exposure_s: float | None = None
+    exposure_s: float | None = param(None, 0.0, 1.0, kind=float, optional=True, unit="s")
     #: Sub-frame drawings are spaced at most this many px of TCP travel apart (motion blur).
-    subsample_px: float = 0.5
-    max_subsamples: int = 16
+    subsample_px: float = param(0.5, 0.0, 100.0, lo_open=True, unit="px")
+    max_subsamples: int = param(16, 1, 256)
     #: Overrides of the lighting preset (None = preset value).
-    illumination: float | None = None
-    jpeg_quality: int | None = None
-    read_noise: float | None = None
+    illumination: float | None = param(None, 0.0, 100.0, kind=float, lo_open=True,
+                                       optional=True)
+    jpeg_quality: int | None = param(None, 1, 100, kind=int, optional=True)
+    read_noise: float | None = param(None, 0.0, 1000.0, kind=float, optional=True)
     #: Multiplies the sensor noise (0 disables it; for tests only).
-    noise_scale: float = 1.0
+    noise_scale: float = param(1.0, 0.0, 100.0)
     #: JPEG round trip of each frame (the C270 streams MJPEG).
-    compress: bool = True
+    compress: bool = param(True)
     #: Bayer (RGGB) colour filter + demosaicing: noise per photosite, as in a real webcam.
-    bayer: bool = True
+    bayer: bool = param(True)
     #: Camera shake: RMS of a mean-reverting random walk of the whole image, px (0 = tripod).
-    jitter_px: float = 0.0
+    jitter_px: float = param(0.0, 0.0, 50.0, unit="px")
     #: Fraction of distractors whose body crosses the sender's window row (right behind it).
-    distractor_window_fraction: float = 0.5
+    distractor_window_fraction: float = param(0.5, 0.0, 1.0)
     #: Fraction of distractors walking between the camera and the sender (they occlude it).
-    distractor_front_fraction: float = 0.0
+    distractor_front_fraction: float = param(0.0, 0.0, 1.0)
     #: Other robot arms doing pick-and-place behind the sender (straight strokes, stops).
-    robots: int = 0
+    robots: int = param(0, 0, 20)
     #: Mains flicker of the room light: relative amplitude (0 = steady light) and frequency
     #: (100 Hz under 50 Hz mains), integrated over each exposure; it aliases to a slow beat.
-    flicker: float = 0.0
-    flicker_hz: float = 100.0
+    flicker: float = param(0.0, 0.0, 1.0, hi_open=True)
+    flicker_hz: float = param(100.0, 0.0, 1000.0, lo_open=True, unit="Hz")
     #: Lens softness: Gaussian sigma (px) of the optics' blur (0 = pixel-sharp).
-    optics_blur_px: float = 0.8
+    optics_blur_px: float = param(0.8, 0.0, 20.0, unit="px")
     #: Extra drawers called on the end effector at every sub-frame (e.g. an LED).
     effector_drawers: tuple[EffectorDrawer, ...] = ()
     #: Extra margin around the arm's bounding box for what the drawers draw (px).
-    effector_margin_px: float = 0.0
+    effector_margin_px: float = param(0.0, 0.0, 500.0, unit="px")
 
     def __post_init__(self) -> None:
-        if self.lead_s < 0 or self.tail_s < 0 or self.duration_s <= 0:
-            raise SimError("lead_s/tail_s must be >= 0 and duration_s > 0")
-        if self.subsample_px <= 0 or self.max_subsamples < 1:
-            raise SimError("subsample_px must be > 0 and max_subsamples >= 1")
-        if not 0.0 <= self.flicker < 1.0 or self.flicker_hz <= 0:
-            raise SimError("flicker must be in [0, 1) and flicker_hz > 0")
-        if self.jitter_px < 0 or self.optics_blur_px < 0:
-            raise SimError("jitter_px and optics_blur_px must be >= 0")
-        for name in ("distractor_window_fraction", "distractor_front_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise SimError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if self.robots < 0:
-            raise SimError(f"robots must be >= 0, got {self.robots}")
-        if self.window_jitter < 0 or self.window_jitter > 0.4:
-            raise SimError(f"window_jitter must be in [0, 0.4], got {self.window_jitter}")
-        if self.exposure_s is not None and self.exposure_s < 0:
-            raise SimError(f"exposure_s must be >= 0, got {self.exposure_s}")
+        check_fields(self, SimError, "simulator parameter")
+        if self.arm_side not in (1, -1):
+            raise SimError(f"simulator parameter arm_side must be 1 or -1, got {self.arm_side!r}",
+                           "arm_side")
         if self.sender is not None and not isinstance(self.sender, SenderModel):
             raise SimError("sender must have bbox_px() and draw() (see vbc_sim.arm.SenderModel)")
 
@@ -123,10 +122,10 @@ class SimParams:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(options) - names)
         if unknown:
-            raise SimError(f"unknown simulator option(s): {', '.join(unknown)}")
+            raise SimError(f"unknown simulator option(s): {', '.join(unknown)}", unknown[0])
         opts = dict(options)
         if opts.get("window_px") is not None:
-            opts["window_px"] = tuple(float(v) for v in opts["window_px"])
+            opts["window_px"] = _window_px(opts["window_px"])
         if "effector_drawers" in opts:
             opts["effector_drawers"] = tuple(opts["effector_drawers"] or ())
         return cls(**opts)
@@ -568,6 +567,16 @@ def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.Vide
             return writer, path, codec
         writer.release()
     raise SimError(f"cannot open a video writer for {out}")
+
+
+def check_options(**options: Any) -> tuple[dict[str, Any], SimParams]:
+    """The scene options (:data:`SCENE_OPTIONS`, checked, defaults filled) and the
+    :class:`SimParams` of ``options`` (what :func:`render` and :func:`iter_frames` take
+    besides ``lighting``, ``background`` and ``meta``), or a :class:`SimError` naming the key."""
+    scene = {k: v for k, v in options.items() if k in SCENE_OPTIONS}
+    params = {k: v for k, v in options.items() if k not in SCENE_OPTIONS}
+    return (check_table(SCENE_OPTIONS, scene, SimError, "simulator option"),
+            SimParams.from_options(params))
 
 
 def render(

@@ -167,3 +167,37 @@ def test_ranges_are_public_and_complete():
                 assert rng.check(key, rng.default) == rng.default
                 if rng.kind in (int, float):
                     assert math.isfinite(rng.lo) and math.isfinite(rng.hi)
+
+
+def _sim_fields() -> dict[str, Range | None]:
+    import dataclasses
+
+    from vbc_sim.render import SCENE_OPTIONS, SimParams
+
+    declared = {**ranges_of(SimParams), **SCENE_OPTIONS}
+    objects = {"sender", "effector_drawers"}  # Python objects, not settable from a file
+    names = {f.name for f in dataclasses.fields(SimParams)} - objects
+    return {k: declared.get(k) for k in sorted(names | set(SCENE_OPTIONS))}
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(
+    st.sampled_from(sorted(_sim_fields())).flatmap(
+        lambda k: st.tuples(st.just(k), st.one_of(
+            NASTY, _valid_values(_sim_fields()[k]) if _sim_fields()[k] else NASTY))),
+    st.tuples(st.sampled_from(["distanse", "fps_"]), NASTY)), max_size=6).map(dict))
+def test_random_simulator_options_are_checked_or_refused_naming_the_key(table):
+    """The simulator's options (``vbc simulate`` flags and ``SimParams``), checked before any
+    frame is drawn by :func:`vbc_sim.render.check_options`."""
+    from vbc_sim.render import check_options
+
+    try:
+        scene, params = check_options(**table)
+    except ParamError as exc:
+        message = str(exc)
+        assert "\n" not in message and exc.key in table and exc.key in message, message
+    else:
+        for key, value in table.items():
+            got = scene[key] if key in scene else getattr(params, key)
+            assert got == value or (value is not None and got == tuple(value)), key
