@@ -8,16 +8,17 @@ stroke into one LVU). Values are SI units (metres, seconds, Hz).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
+
+from vbc_core.params import ParamError, check_fields, param
 
 #: A UR5e's collaborative TCP speed limit used by the protocol (m/s).
 MAX_SPEED = 0.25
 
 
-class MotionParamsError(ValueError):
+class MotionParamsError(ParamError):
     """A motion parameter is missing, unknown or out of its valid range."""
 
 
@@ -26,42 +27,22 @@ class MotionParams:
     """Geometry and kinematics of an MBC session (defaults fixed by the protocol)."""
 
     #: Radius of the symbol circle (m).
-    r_c: float = 0.10
+    r_c: float = param(0.10, 0.0, 1.0, lo_open=True, unit="m")
     #: Cross stroke length as a fraction of ``r_c`` (d = alpha * r_c).
-    alpha: float = 1.0 / 3.0
+    alpha: float = param(1.0 / 3.0, 0.0, 1.0, lo_open=True, hi_open=True)
     #: Arc length of one LVU along the circle (m).
-    lvu_length: float = 0.05
+    lvu_length: float = param(0.05, 0.0, 1.0, lo_open=True, unit="m")
     #: Cruise TCP speed (m/s), at most :data:`MAX_SPEED`.
-    speed: float = 0.15
+    speed: float = param(0.15, 0.0, MAX_SPEED, lo_open=True, unit="m/s")
     #: Acceleration limit of the arm (m/s^2); the TCP stops at every corner and reversal.
-    accel: float = 1.2
+    accel: float = param(1.2, 0.0, 20.0, lo_open=True, unit="m/s^2")
     #: Rest time at every corner / reversal (s).
-    dwell: float = 0.12
-    #: Waypoint sampling rate (Hz).
-    sample_rate: float = 500.0
+    dwell: float = param(0.12, 0.0, 10.0, unit="s")
+    #: Waypoint sampling rate (Hz); bounded, since a session's path has a sample every 1/rate s.
+    sample_rate: float = param(500.0, 0.0, 10000.0, lo_open=True, unit="Hz")
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise MotionParamsError(f"{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise MotionParamsError(f"{f.name} must be finite, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-        if self.r_c <= 0:
-            raise MotionParamsError(f"r_c must be > 0 m, got {self.r_c}")
-        if not 0.0 < self.alpha < 1.0:
-            raise MotionParamsError(f"alpha must be in (0, 1), got {self.alpha}")
-        if self.lvu_length <= 0:
-            raise MotionParamsError(f"lvu_length must be > 0 m, got {self.lvu_length}")
-        if not 0.0 < self.speed <= MAX_SPEED:
-            raise MotionParamsError(f"speed must be in (0, {MAX_SPEED}] m/s, got {self.speed}")
-        if self.accel <= 0:
-            raise MotionParamsError(f"accel must be > 0 m/s^2, got {self.accel}")
-        if self.dwell < 0:
-            raise MotionParamsError(f"dwell must be >= 0 s, got {self.dwell}")
-        if self.sample_rate <= 0:
-            raise MotionParamsError(f"sample_rate must be > 0 Hz, got {self.sample_rate}")
+        check_fields(self, MotionParamsError, "motion parameter")
 
     @property
     def d(self) -> float:
@@ -82,7 +63,8 @@ class MotionParams:
         """A copy with some fields changed (validated like the constructor)."""
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
-            raise MotionParamsError(f"unknown motion parameter(s): {', '.join(sorted(unknown))}")
+            raise MotionParamsError(f"unknown motion parameter(s): {', '.join(sorted(unknown))}",
+                                    sorted(unknown)[0])
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, float]:
