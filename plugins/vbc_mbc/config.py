@@ -80,7 +80,7 @@ class MBCDecoderConfig:
     open_size: int = param(3, 0, 15)
     close_size: int = param(5, 0, 15)
     #: Smallest blob (px^2).
-    min_area: int = param(12, 1, 10000, unit="px^2")
+    min_area: int = param(12, 1, 10000, unit="px^2", log=True)
     #: Inside the ROI: "peak" measures the fastest part of the blob (the tool, not the
     #: whole arm); "mean" is the seeds' mean over the blob.
     measure: str = param("peak", choices=("mean", "peak"))
@@ -206,7 +206,7 @@ class MBCDecoderConfig:
     in_place_rung_ratio: float = param(0.75, 0.0, 1.0, lo_open=True, hi_open=True)
     in_place_live: float = param(4.0, 0.0, 60.0, unit="s")
     in_place_replay: float = param(12.0, 0.0, 60.0, unit="s")
-    in_place_every: int = param(10, 1, 1000)
+    in_place_every: int = param(10, 1, 1000, log=True)
     in_place_cooldown: float = param(10.0, 0.0, 600.0, unit="s")
     #: A probe that sees at least this many of the cross's seven strokes in order, ending
     #: at its centre, with at most ``partial_cross_extras`` spoiled pieces between them
@@ -240,8 +240,8 @@ class MBCDecoderConfig:
     #: a slow creep, kept the stroke going; a creep adds time, hardly any travel).
     late_stop_excess: float = param(0.8, 0.0, 5.0, unit="LVU")
     late_stop_fit: float = param(0.2, 0.0, 0.5)
-    duration_rate_prior: float = param(20.0, 0.0, 1000.0, lo_open=True)
-    duration_offset_prior: float = param(1.0, 0.0, 1000.0, lo_open=True)
+    duration_rate_prior: float = param(20.0, 0.0, 1000.0, lo_open=True, log=True)
+    duration_offset_prior: float = param(1.0, 0.0, 1000.0, lo_open=True, log=True)
     #: Inside the window, flow faster than this (m/s at the sender's plane, scaled by the
     #: measured cross) is not the sender: the protocol caps the TCP at 0.25 m/s, people
     #: walking behind it move faster. 0 disables the cap.
@@ -254,7 +254,7 @@ class MBCDecoderConfig:
     #: faster than the cap, specks left out), the sender's blob is measured by the median
     #: of its pixels' flow ("median") instead of ``measure`` ("peak": as without one).
     intruder_measure: str = param("median", choices=("median", "peak"))
-    intruder_min_px: int = param(40, 1, 100000, unit="px")
+    intruder_min_px: int = param(40, 1, 100000, unit="px", log=True)
     #: Inside the window, corners on the sender's tool tracked by their texture
     #: (``vbc_mbc.tooltrack``) read its motion while enough of them agree: "always" (on
     #: every frame; the blob's flow while there are none), "passers_by" (only while a
@@ -345,8 +345,8 @@ class MBCDecoderConfig:
     #: 1 / its LVU (a long arc's error grows with it, and one long arc must not set the
     #: gain alone), and the prior gain 1 and offset 0 count as observations of these
     #: weights, so that a few short arcs do not extrapolate their noise to a long one.
-    arc_gain_prior: float = param(0.5, 0.0, 1000.0, lo_open=True)
-    arc_offset_prior: float = param(0.1, 0.0, 1000.0, lo_open=True)
+    arc_gain_prior: float = param(0.5, 0.0, 1000.0, lo_open=True, log=True)
+    arc_offset_prior: float = param(0.1, 0.0, 1000.0, lo_open=True, log=True)
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = param(2, 0, 100)
     #: A junk stroke among the symbols that lasted as long as an arc of this many LVU (by
