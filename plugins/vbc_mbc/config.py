@@ -20,7 +20,7 @@ from typing import Any
 
 from vbc_core.params import ParamError, check_fields, check_mapping, param
 
-from .params import MotionParams
+from .params import MAX_SPEED, MotionParams
 
 _MOTION = MotionParams()
 
@@ -219,10 +219,10 @@ class MBCDecoderConfig:
     # -- protocol geometry (must match the sender's MotionParams)
     alpha: float = param(_MOTION.alpha, 0.0, 1.0, lo_open=True, hi_open=True)
     lvu_per_d: float = param(_MOTION.lvu_per_d, 0.0, 100.0, lo_open=True)
-    r_c: float = param(_MOTION.r_c, 0.0, 2.0, lo_open=True, unit="m")
+    r_c: float = param(_MOTION.r_c, 0.0, 1.0, lo_open=True, unit="m")
     #: The sender's cruise TCP speed and acceleration limit (m/s, m/s^2): an arc of k LVU
     #: takes k * lvu_length / speed seconds plus the time its slow ends take.
-    speed: float = param(_MOTION.speed, 0.0, 1.0, lo_open=True, unit="m/s")
+    speed: float = param(_MOTION.speed, 0.0, MAX_SPEED, lo_open=True, unit="m/s")
     accel: float = param(_MOTION.accel, 0.0, 20.0, lo_open=True, unit="m/s^2")
     #: An arc is read from its length in the flow and from how long it took, mixed with
     #: this weight on the duration (0: the flow alone, 1: the duration alone). The time
