@@ -138,3 +138,10 @@ def test_number_flags_must_be_finite_numbers(tmp_path, capsys, value):
 def test_bench_jobs_are_bounded(capsys):
     code, out, err = run(capsys, "bench", "--jobs", "100000")
     assert code == 2 and out == "" and "--jobs must be 1..64" in one_error_line(err)
+
+
+def test_exchange_counts_are_bounded(capsys):
+    code, out, err = run(capsys, "exchange", "Atomic -> Halt", "--runs", "100000000")
+    assert code == 2 and out == "" and "--runs must be 1..100000" in one_error_line(err)
+    code, out, err = run(capsys, "exchange", "Atomic -> Halt", "--turnaround", "1e9")
+    assert code == 2 and "--turnaround must be 0..600 s" in one_error_line(err)

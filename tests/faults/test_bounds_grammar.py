@@ -161,3 +161,16 @@ def test_validate_reports_every_file_and_does_not_hang(tmp_path):
                    "deep.toml: (toml): not valid TOML: nested too deeply",
                    "lvu.toml: categories.Atomic.lvu: must be 1..256, got 99999999999999999"]
     assert proc.stdout.startswith("good.toml: ok")
+
+
+@pytest.mark.parametrize("key, value, issue", [
+    ("counter_digits", "1000000000", "link.counter_digits: must be 1..16, got 1000000000"),
+    ("tag_digits", "65", "link.tag_digits: must be 1..64, got 65"),
+    ("digit_base", "1" + "0" * 30, "link.digit_base: must be 2..256, got a 31-digit number"),
+    ("ack", "257", "link.ack: must be 1..256, got 257"),
+])
+def test_link_header_sizes_are_bounded(key, value, issue):
+    """A ``[link]`` header of a billion digits would make every session that long."""
+    text = re.sub(rf"(?m)^{key} = .*$", f"{key} = {value}", DEFAULT, count=1)
+    assert text != DEFAULT
+    assert f"g.toml: {issue}" in _issues(text)

@@ -25,6 +25,7 @@ from .model import (
     Entity,
     Grammar,
     Integrity,
+    LinkSpec,
     SentenceRule,
     ValueType,
 )
@@ -48,8 +49,11 @@ MAX_INT_BOUND = 2**31 - 1
 MAX_PRIORITY = 1e9
 #: The most characters a string codec's alphabet may have.
 MAX_ALPHABET = 1024
-TOP_KEYS = {"grammar", "integrity", "codecs", "categories", "atomic", "actions", "entities",
-            "value_types"}
+#: The most digits of a ``[link]`` tag, and of its counter (a counter is below 2^64).
+LINK_MAX_DIGITS = 64
+LINK_MAX_COUNTER_DIGITS = 16
+TOP_KEYS = {"grammar", "integrity", "link", "codecs", "categories", "atomic", "actions",
+            "entities", "value_types"}
 
 
 @dataclass(frozen=True)
@@ -314,6 +318,28 @@ def _build_codecs(ck: _Checker, tables: dict) -> dict[str, Codec]:
     return codecs
 
 
+def _build_link(ck: _Checker, data: dict) -> LinkSpec | None:
+    """The ``[link]`` table (docs/link.md), or None when the grammar has none."""
+    if "link" not in data:
+        return None
+    table = ck.table(data.get("link"), "link")
+    defaults = LinkSpec()
+    fields = ("digit_base", "tag_digits", "counter_digits", "ack_tag_digits", "ack", "nack")
+    ck.keys(table, "link", set(fields))
+    # a digit is d + 1 LVU and an answer kind one symbol (at most MAX_SYMBOL_LVU); a header of
+    # more than LINK_MAX_DIGITS digits per part costs airtime without adding security (the tag
+    # is cut from a 256-bit HMAC)
+    bounds = {"digit_base": (2, MAX_SYMBOL_LVU), "tag_digits": (1, LINK_MAX_DIGITS),
+              "counter_digits": (1, LINK_MAX_COUNTER_DIGITS),
+              "ack_tag_digits": (1, LINK_MAX_DIGITS), "ack": (1, MAX_SYMBOL_LVU),
+              "nack": (1, MAX_SYMBOL_LVU)}
+    values = {f: ck.bounded(table, "link", f, int, getattr(defaults, f), *bounds[f])
+              for f in fields}
+    if values["ack"] == values["nack"]:
+        ck.err("link.nack", f"ACK and NACK must differ (both {values['ack']} LVU)")
+    return LinkSpec(**values)
+
+
 def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
     """Build a :class:`Grammar` from decoded TOML data, or raise :class:`GrammarError`."""
     ck = _Checker(source)
@@ -343,6 +369,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
         elif modulus is not None:
             integrity = Integrity(modulus)
 
+    link = _build_link(ck, data)
     codecs = _build_codecs(ck, ck.table(data.get("codecs"), "codecs"))
 
     groups: dict[str, dict[str, dict]] = {}
@@ -543,7 +570,7 @@ def parse_grammar(data: dict, source: str = "<grammar>") -> Grammar:
                    toggle_name=ck.typed(head, "grammar", "toggle", str, "ToggleCommunications"),
                    categories=categories, atomic=atomic, actions=actions, entities=entities,
                    value_types=value_types, codecs=codecs, root=root, integrity=integrity,
-                   notes=tuple(str(n) for n in notes))
+                   notes=tuple(str(n) for n in notes), link=link)
 
 
 def parse_grammar_text(text: str, source: str = "<grammar>") -> Grammar:
