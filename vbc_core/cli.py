@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .bench_messages import SPLITS, bench_messages
 from .grammar import (
     EncodeError,
     Grammar,
@@ -37,6 +38,7 @@ from .grammar_files import load_grammar, resolve_grammar
 from .plugins import PluginError, get_plugin_manager
 from .report import EventWriter
 from .sources import open_frames
+from .tune import DEFAULT_PENALTY
 
 log = logging.getLogger("vbc")
 
@@ -101,11 +103,11 @@ def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
     return dict(section)
 
 
-def _progress(total: int | None, enabled: bool):
-    """A minimal stderr progress bar (only on a TTY)."""
-    from .progress import Progress
+def _progress(total: int | None, enabled: bool, desc: str = "decode", unit: str = "frame"):
+    """A progress bar on stderr (tqdm; only on a terminal, see ``vbc_core.progress``)."""
+    from .progress import bar
 
-    return Progress(total, enabled=enabled and sys.stderr.isatty())
+    return bar(total, enabled, desc=desc, unit=unit)
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -124,10 +126,12 @@ def cmd_grammar(args: argparse.Namespace) -> int:
                   f"{len(g.actions)} action types, {len(g.entities)} entity types, "
                   f"{len(g.value_types)} value types)")
         return EXIT_FAILED if bad else 0
-    from .grammar_view import grammar_to_dot, grammar_to_text
+    from .grammar_view import grammar_to_dot, grammar_to_json, grammar_to_text
 
     g = resolve_grammar(args.file)
-    if args.dot:
+    if args.json:
+        print(json.dumps(grammar_to_json(g)))
+    elif args.dot:
         Path(args.dot).write_text(grammar_to_dot(g), encoding="utf-8")
         print(f"wrote {args.dot}", file=sys.stderr)
     else:
@@ -224,7 +228,7 @@ def cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str, Any],
-              lbc_text: str | None = None) -> Any:
+              lbc_text: str | None = None, progress: bool = False) -> Any:
     pm = get_plugin_manager()
     messages, lvus = _session(g, text)
     if lbc_text:  # hybrid with two independent sessions: another one on the LED
@@ -240,6 +244,8 @@ def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str,
     if lbc_text:
         meta["lbc_text"] = session_text(lbc_messages)
         meta["lbc_lvu"] = options["lbc_lvus"]
+    if progress and _accepts(sim.render, "progress", named=True):
+        options = {**options, "progress": True}
     return sim.render(encoded, out, meta=meta, **options)
 
 
@@ -254,13 +260,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.lbc_message and args.modality != "hybrid":
         raise CLIError("--lbc-message needs --modality hybrid", EXIT_USAGE)
     truth = _simulate(g, args.message, args.out, args.modality, _sim_options(args),
-                      lbc_text=args.lbc_message)
+                      lbc_text=args.lbc_message, progress=not args.no_progress)
     summary = truth.to_json() if hasattr(truth, "to_json") else {}
     if isinstance(summary, str):
         summary = json.loads(summary)
     frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
-    print(f"wrote {args.out} ({frames} frames) and its ground truth "
-          f"{Path(args.out).with_suffix('.json')}")
+    truth_file = str(Path(args.out).with_suffix(".json"))
+    if args.json:
+        print(json.dumps({"video": args.out, "ground_truth": truth_file, "frames": frames,
+                          **{k: summary[k] for k in ("fps", "distance", "lighting", "seed",
+                                                     "width", "height", "lvus", "codec")
+                             if k in summary},
+                          "text": (summary.get("meta") or {}).get("text")}))
+        return 0
+    print(f"wrote {args.out} ({frames} frames) and its ground truth {truth_file}")
     return 0
 
 
@@ -391,15 +404,15 @@ def cmd_decode(args: argparse.Namespace) -> int:
     return EXIT_FAILED if errors else 0
 
 
-def _accepts(func: Any, name: str) -> bool:
-    """Whether ``func`` takes a keyword argument ``name`` (or any keyword)."""
+def _accepts(func: Any, name: str, named: bool = False) -> bool:
+    """Whether ``func`` takes a keyword argument ``name`` (or, unless ``named``, any keyword)."""
     import inspect
 
     try:
         params = inspect.signature(func).parameters.values()
     except (TypeError, ValueError):
         return False
-    return any(p.name == name or p.kind is p.VAR_KEYWORD for p in params)
+    return any(p.name == name or (p.kind is p.VAR_KEYWORD and not named) for p in params)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -407,16 +420,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
     spec = get_plugin_manager().modality(args.modality)
     if spec.bench is None:
         raise CLIError(f"the {args.modality} modality has no benchmark")
-    from .bench_messages import bench_messages
-
     if args.jobs < 1:
         raise CLIError(f"--jobs must be >= 1, got {args.jobs}", EXIT_USAGE)
     # Only passed when asked for and accepted: a third-party benchmark need not know it.
-    extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(spec.bench, "jobs") else {}
+    extra: dict[str, Any] = (
+        {"jobs": args.jobs} if args.jobs > 1 and _accepts(spec.bench, "jobs") else {})
     if args.jobs > 1 and not extra:
         log.warning("the %s benchmark has no --jobs: it runs serially", args.modality)
+    if args.config:
+        # Named, not swallowed by **options: a benchmark that ignored it would report the
+        # defaults under the config's name.
+        if not _accepts(spec.bench, "config", named=True):
+            raise CLIError(f"the {args.modality} benchmark takes no --config", EXIT_USAGE)
+        extra["config"] = _load_config(args.config, spec.decoder_defaults)
+    if _accepts(spec.bench, "split", named=True):  # named: **options would ignore it
+        extra["split"] = args.split
+    elif args.split != "dev":
+        raise CLIError(f"the {args.modality} benchmark has no {args.split} split", EXIT_USAGE)
     result = spec.bench(quick=args.quick, out=args.out, grammar=g,
-                        messages=bench_messages(g), progress=not args.no_progress, **extra)
+                        messages=bench_messages(g, args.split), progress=not args.no_progress,
+                        **extra)
+    result.setdefault("split", args.split)
     if args.json:
         print(json.dumps(result))
     else:
@@ -443,6 +467,59 @@ def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
                 value = f"{value:.4g}"
             lines.append(f"{indent}{key}: {value}")
     return "\n".join(line for line in lines if line)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Search a modality's declared parameters on the dev split (``vbc_core.tune``)."""
+    from . import tune
+
+    tune.check_split(args.split)
+    study_name = args.study or f"vbc-{args.modality}-{args.split}"
+    if args.report:
+        optuna = tune.import_optuna()
+        try:
+            study = optuna.load_study(study_name=study_name,
+                                      storage=tune.open_storage(args.storage))
+        except KeyError:
+            raise CLIError(f"no study {study_name!r} in {args.storage or tune.DEFAULT_STORAGE}"
+                           ) from None
+        rep = tune.report(study)
+        if args.plot:
+            tune.plot_report(rep, args.plot)
+            print(f"wrote {args.plot}", file=sys.stderr)
+        print(json.dumps(rep) if args.json else tune.format_report(rep))
+        return 0
+    if args.trials < 1 or args.jobs < 1:
+        raise CLIError("--trials and --jobs must be >= 1", EXIT_USAGE)
+    pm = get_plugin_manager()
+    modality = pm.modality(args.modality)
+    spec = pm.tunable(args.modality)
+    defaults = tune.defaults_in_space(spec, modality.decoder_defaults)
+    job = tune.Job(modality=args.modality, storage=args.storage, study=study_name,
+                   trials=args.trials, split=args.split, clips=args.clips,
+                   grammar=args.grammar, cache=args.cache, penalty=args.penalty, seed=args.seed)
+    study, _new = tune.create_study(job, defaults)
+    for key, want in (("modality", job.modality), ("split", job.split), ("clips", job.clips),
+                      ("penalty", job.penalty)):
+        if key in study.user_attrs and study.user_attrs[key] != want:
+            raise CLIError(f"study {study_name} was made with {key} = "
+                           f"{study.user_attrs[key]!r}, not {want!r}: its scores would not "
+                           "compare (use the same, or another --study)", EXIT_USAGE)
+    if spec.prepare is not None:
+        spec.prepare(split=job.split, clips=job.clips, grammar=_grammar(args),
+                     cache=job.cache, jobs=args.jobs)
+    study = tune.run(job, jobs=args.jobs, spec=spec, progress=not args.no_progress)
+    rep = tune.report(study)
+    if args.out:
+        Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
+                                  encoding="utf-8")
+    if args.json:
+        print(json.dumps(rep))
+    else:
+        print(tune.format_report(rep))
+        if args.out:
+            print(f"best configuration: {args.out} (vbc decode/bench --config {args.out})")
+    return 0
 
 
 def cmd_send(args: argparse.Namespace) -> int:
@@ -512,6 +589,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = gsub.add_parser("show", help="print a grammar's ATN readably (or as Graphviz DOT)")
     s.add_argument("file", metavar="FILE|NAME")
     s.add_argument("--dot", metavar="OUT.dot", help="write a Graphviz DOT drawing instead")
+    s.add_argument("--json", action="store_true", help="the grammar's symbols as JSON")
     sp.set_defaults(func=cmd_grammar)
 
     sp = sub.add_parser("encode", help="message text -> LVU list (and a modality's output)")
@@ -546,6 +624,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int)
     sp.add_argument("--lbc-message", metavar="MESSAGE",
                     help="hybrid: send this other session on the LED (default: the same one)")
+    sp.add_argument("--json", action="store_true", help="a JSON summary of what was written")
+    sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("decode", help="decode messages from a video file or a camera")
@@ -565,12 +645,44 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--modality", default="mbc")
     grammar_opt(sp)
     sp.add_argument("--quick", action="store_true")
+    sp.add_argument("--split", choices=SPLITS, default="dev",
+                    help="dev (parameters are chosen on it) or validation (never used to "
+                    "choose them): disjoint messages and scenes")
+    sp.add_argument("--config", metavar="FILE.toml",
+                    help="decoder parameters (e.g. vbc tune --out); mbc")
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
                     help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
+
+    sp = sub.add_parser("tune", help="search a modality's decoder parameters on the dev split "
+                        "(Optuna; pip install 'vbc[tune]')")
+    sp.add_argument("--modality", default="mbc")
+    grammar_opt(sp)
+    sp.add_argument("--split", default="dev", help="dev (the only split tuning may use)")
+    sp.add_argument("--trials", type=int, default=20, metavar="N",
+                    help="trials this command adds to the study (default 20)")
+    sp.add_argument("--storage", metavar="URL|FILE",
+                    help="journal file (default vbc-tune.journal), *.db (SQLite) or an RDB URL "
+                    "(postgresql://...): processes sharing it share the study")
+    sp.add_argument("--study", metavar="NAME", help="study name (default vbc-MODALITY-SPLIT)")
+    sp.add_argument("--jobs", type=int, default=1, metavar="K",
+                    help="worker processes on this machine, each running trials")
+    sp.add_argument("--clips", type=int, metavar="N",
+                    help="dev clips per trial, drawn deterministically (default: the "
+                    "modality's; 0: all)")
+    sp.add_argument("--penalty", type=float, default=DEFAULT_PENALTY,
+                    help="score cost of one wrong message, in clips (default 5)")
+    sp.add_argument("--seed", type=int, help="sampler seed (worker i uses seed + i)")
+    sp.add_argument("--cache", metavar="DIR", help="rendered clips (default ~/.cache/vbc/clips)")
+    sp.add_argument("--out", metavar="BEST.toml", help="write the best configuration (--config)")
+    sp.add_argument("--report", action="store_true", help="print the study instead of tuning")
+    sp.add_argument("--plot", metavar="OUT.png", help="with --report: plot history, importances")
+    sp.add_argument("--json", action="store_true", help="the report as one JSON object")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_tune)
 
     sp = sub.add_parser("send", help="send a session through an actuator")
     sp.add_argument("message")

@@ -1,4 +1,4 @@
-"""Readable views of a grammar: an indented text listing and a Graphviz DOT drawing."""
+"""Views of a grammar: an indented text listing, a JSON mapping and a Graphviz DOT drawing."""
 
 from __future__ import annotations
 
@@ -51,6 +51,42 @@ def grammar_to_text(g: Grammar) -> str:
     for n in g.notes:
         lines.append(f"note: {n}")
     return "\n".join(lines)
+
+
+def grammar_to_json(g: Grammar) -> dict:
+    """The grammar's symbols and their LVU as a JSON-able mapping (what the text shows)."""
+    def lvus(c: Choice) -> dict[str, int]:
+        return dict(sorted(c.by_name.items(), key=lambda kv: kv[1]))
+
+    cats: dict[str, dict] = {}
+    for name in lvus(g.root):
+        cat = g.categories[name]
+        entry: dict = {"lvu": g.root.by_name[name], "atomic": cat.atomic,
+                       "children": lvus(cat.children)}
+        if not cat.atomic:
+            entry["actions"] = {}
+            for child in lvus(cat.children):
+                a = g.actions[child]
+                act: dict = {"entities": lvus(a.entities),
+                             "aux_by_entity": {e: [lvus(s) for s in slots]
+                                               for e, slots in a.aux_by_entity.items()}}
+                if g.explicit:
+                    act.update(ea=lvus(a.ea), va=lvus(a.va), aux=lvus(a.aux))
+                else:
+                    act["entity_blocks"] = a.ea_counts[0]
+                entry["actions"][child] = act
+        cats[name] = entry
+    return {
+        "name": g.name, "version": g.version, "structure": g.structure,
+        "description": g.description, "toggle": g.toggle_name,
+        "integrity_modulus": g.integrity.modulus if g.integrity else None,
+        "categories": cats,
+        "entities": {e.name: None if e.intrinsic else lvus(e.values)
+                     for e in g.entities.values()},
+        "value_types": {v.name: None if v.intrinsic or v.codec is None else v.codec.describe()
+                        for v in g.value_types.values()},
+        "notes": list(g.notes),
+    }
 
 
 def _q(s: str) -> str:

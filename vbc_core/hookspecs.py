@@ -43,6 +43,12 @@ def vbc_grammars() -> list[Any]:
     """Return :class:`~vbc_core.interfaces.GrammarSpec` objects (named grammar files)."""
 
 
+@hookspec
+def vbc_tunables() -> list[Any]:
+    """Return :class:`~vbc_core.interfaces.TuningSpec` objects: per modality, the decoder
+    parameters ``vbc tune`` may search, their ranges, and how a configuration is scored."""
+
+
 # -- observers -----------------------------------------------------------------------------
 
 

@@ -99,3 +99,74 @@ class GrammarSpec:
     name: str
     description: str
     path: str
+
+
+@dataclass(frozen=True)
+class TunableParameter:
+    """One decoder parameter a tuner may vary, and over what.
+
+    A range ``low``..``high`` (ints when both are ints and ``step`` is None or an int; sampled
+    on a log scale with ``log``), or ``choices`` (bools, strings, numbers). ``name`` is a key
+    of the modality's ``decoder_defaults``: the tuned value goes into a ``--config`` TOML.
+    """
+
+    name: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: tuple[Any, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.choices:
+            if self.low is not None or self.high is not None:
+                raise ValueError(f"tunable {self.name}: give a range or choices, not both")
+        elif self.low is None or self.high is None or not self.low < self.high:
+            raise ValueError(f"tunable {self.name}: needs low < high (or choices)")
+        elif self.log and self.low <= 0:
+            raise ValueError(f"tunable {self.name}: a log range needs low > 0")
+
+    @property
+    def is_int(self) -> bool:
+        return (not self.choices and isinstance(self.low, int) and isinstance(self.high, int)
+                and not isinstance(self.low, bool) and (self.step is None
+                                                        or float(self.step).is_integer()))
+
+    def contains(self, value: Any) -> bool:
+        """Whether ``value`` (e.g. the default) lies in this parameter's space."""
+        if self.choices:
+            return value in self.choices
+        return isinstance(value, (int, float)) and self.low <= value <= self.high
+
+
+@dataclass(frozen=True)
+class TuningSpec:
+    """What ``vbc tune`` may vary for a modality, and how one configuration is scored.
+
+    ``name`` is the modality's name. ``evaluate(config=..., split=..., clips=..., grammar=...,
+    cache=...)`` decodes ``clips`` clips of ``split`` (None: the modality's default number,
+    0: all; the same ones in the same order on every call) with the decoder parameters
+    ``config`` (a partial ``decoder_defaults`` mapping) and yields one :class:`ClipScore` per
+    clip as it goes, so the tuner can stop a hopeless trial after any clip (it closes the
+    generator).
+    ``prepare(split=..., clips=..., grammar=..., cache=..., jobs=...)``, if given, is called
+    once before the trials (e.g. to render the clips into ``cache`` with ``jobs`` processes).
+    """
+
+    name: str
+    parameters: Sequence[TunableParameter]
+    evaluate: Callable[..., Iterator[ClipScore]]
+    prepare: Callable[..., None] | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class ClipScore:
+    """One evaluated clip: were its messages read exactly (``ok``), and how many messages
+    were read that were never sent (``wrong``: what a receiving robot would act on wrongly)."""
+
+    label: str
+    ok: bool
+    wrong: int = 0
+    #: How many clips this evaluation yields in all (the tuner's exact pruning bound).
+    total: int = 0

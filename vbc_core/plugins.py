@@ -20,7 +20,14 @@ from typing import Any
 import pluggy
 
 from . import hookspecs
-from .interfaces import ActuatorSpec, FrameSourceSpec, GrammarSpec, ModalitySpec, SimulatorSpec
+from .interfaces import (
+    ActuatorSpec,
+    FrameSourceSpec,
+    GrammarSpec,
+    ModalitySpec,
+    SimulatorSpec,
+    TuningSpec,
+)
 
 log = logging.getLogger(__name__)
 
@@ -173,6 +180,9 @@ class PluginManager:
     def grammars(self) -> dict[str, GrammarSpec]:
         return {k: v for k, (_, v) in self._named("vbc_grammars", GrammarSpec).items()}
 
+    def tunables(self) -> dict[str, TuningSpec]:
+        return {k: v for k, (_, v) in self._named("vbc_tunables", TuningSpec).items()}
+
     def _lookup(self, table: dict[str, Any], name: str, what: str) -> Any:
         if name not in table:
             known = ", ".join(sorted(table)) or "none installed"
@@ -190,6 +200,9 @@ class PluginManager:
             if modality in spec.modalities:
                 return spec
         raise PluginError(f"no simulator renders the {modality!r} modality")
+
+    def tunable(self, modality: str) -> TuningSpec:
+        return self._lookup(self.tunables(), modality, "tunable modality")
 
     def frame_source(self, scheme: str) -> FrameSourceSpec:
         return self._lookup(self.frame_sources(), scheme, "frame source")

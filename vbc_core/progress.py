@@ -1,39 +1,40 @@
-"""A small progress bar on stderr, shown only on a terminal (no dependency)."""
+"""Progress bars for long commands (bench, tune, simulate, decode of files), on tqdm.
+
+A bar is drawn on stderr only when stderr is a terminal and the caller did not turn it off
+(``--no-progress``): in a pipe or a log file nothing is written, so machine output (``--json``)
+and logs stay clean. tqdm is used rather than a home-made bar because it already gets right
+what a small one did not: the rate and the time left, terminal width, redraw throttling,
+writing a log line above a live bar (:func:`write`), and nested bars from worker loops.
+"""
 
 from __future__ import annotations
 
 import sys
-import time
+from typing import Any
+
+from tqdm import tqdm
 
 
-class Progress:
-    def __init__(self, total: int | None, enabled: bool = True, label: str = ""):
-        self.total = total if total and total > 0 else None
-        self.enabled = enabled
-        self.label = label
-        self.count = 0
-        self._last = 0.0
-        self._start = time.monotonic()
+def enabled(requested: bool = True, stream: Any = None) -> bool:
+    """Whether a bar would be drawn: asked for, and ``stream`` (stderr) is a terminal."""
+    stream = sys.stderr if stream is None else stream
+    isatty = getattr(stream, "isatty", None)
+    return bool(requested and isatty is not None and isatty())
 
-    def update(self, n: int = 1) -> None:
-        self.count += n
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self._last < 0.2:
-            return
-        self._last = now
-        rate = self.count / max(now - self._start, 1e-9)
-        if self.total:
-            frac = min(1.0, self.count / self.total)
-            bar = "#" * int(frac * 30)
-            text = f"\r{self.label}[{bar:<30}] {self.count}/{self.total} ({rate:.0f}/s)"
-        else:
-            text = f"\r{self.label}{self.count} ({rate:.0f}/s)"
-        sys.stderr.write(text)
-        sys.stderr.flush()
 
-    def close(self) -> None:
-        if self.enabled and self.count:
-            sys.stderr.write("\r" + " " * 60 + "\r")
-            sys.stderr.flush()
+def bar(total: int | None, requested: bool = True, desc: str = "", unit: str = "it",
+        **options: Any) -> tqdm:
+    """A tqdm bar on stderr for ``total`` steps (None: unknown), disabled off a terminal.
+
+    A disabled bar accepts every call (``update``, ``set_postfix_str``, ``close``) and draws
+    nothing, so callers need no branches.
+    """
+    total = total if total and total > 0 else None
+    return tqdm(total=total, desc=desc or None, unit=unit, file=sys.stderr,
+                disable=not enabled(requested), leave=False, dynamic_ncols=True, **options)
+
+
+def write(line: str, requested: bool = True) -> None:
+    """A status line on stderr above any live bar; nothing off a terminal (use logging there)."""
+    if enabled(requested):
+        tqdm.write(line, file=sys.stderr)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,7 +25,9 @@ from vbc_lbc.decoder import make_decoder as make_lbc_decoder
 from vbc_lbc.encoder import encode as encode_led
 from vbc_sim import iter_frames
 
+from vbc_core.bench_messages import split_seed
 from vbc_core.lvu import SignalLost, Symbol, Toggle
+from vbc_core.progress import bar
 
 from .decoder import HybridDecoder, _mbc_factory
 from .encoder import encode
@@ -106,14 +107,17 @@ def bench(quick: bool = False, out: str | None = None,
           messages: Sequence[tuple[str, Sequence[Any], str]] | None = None,
           progress: bool = False, distances: Sequence[float] | None = None,
           lightings: Sequence[str] | None = None, masks: Sequence[str] = MASK_METHODS,
-          seed: int = 0, max_messages: int | None = None, jobs: int = 1, **_: Any) -> dict:
+          seed: int = 0, max_messages: int | None = None, jobs: int = 1, split: str = "dev",
+          **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
     ``quick`` keeps the 2 shortest messages at 1, 3 and 5 m. ``messages`` are
     ``(name, lvus, text)``; ``max_messages`` keeps that many of the shortest. ``jobs`` > 1
     renders and decodes that many scenes at once in worker processes, each decoder still on
     one OpenCV thread (the speed figures are per core as long as ``jobs`` does not exceed
-    the machine's idle cores); the scenes and their seeds do not depend on it.
+    the machine's idle cores); the scenes and their seeds do not depend on it. ``split``
+    ("dev" or "validation") picks the scene seeds (``vbc_core.bench_messages.split_seed``:
+    no scene layout is shared between the two); the caller passes the split's messages.
     """
     if messages is None:
         messages = [("R1", [3, 1, 4, 2], ""), ("R2", [2, 5, 1], ""), ("R3", [1, 2, 3, 1, 2], "")]
@@ -128,12 +132,13 @@ def bench(quick: bool = False, out: str | None = None,
     dists = tuple(distances or (QUICK_DISTANCES if quick else DISTANCES))
     lights = tuple(lightings or LIGHTINGS)
     masks = tuple(masks)
+    base = split_seed(split, seed)
     specs: list[dict[str, Any]] = []
     for mi, (name, lvus, _text) in enumerate(msgs):
         for dist in dists:
             for light in lights:
                 specs.append({"message": name, "distance": dist, "lighting": light,
-                              "seed": seed + 100 * mi + len(specs) + 1, "expected": lvus})
+                              "seed": base + 100 * mi + len(specs) + 1, "expected": lvus})
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     started = time.perf_counter()
@@ -141,6 +146,7 @@ def bench(quick: bool = False, out: str | None = None,
     stages = {m: {"lbc": 0.0, "mask": 0.0, "mbc": 0.0, "frames": 0} for m in masks}
     done: dict[int, dict[str, Any]] = {}
     try:
+        pbar = bar(len(specs), progress, desc=f"bench hybrid {split}", unit="scene")
         for k, rec, clk, stg in _map_scenes(specs, masks, jobs):
             done[k] = rec
             for name, c in clk.items():
@@ -148,25 +154,28 @@ def bench(quick: bool = False, out: str | None = None,
             for m, st in stg.items():
                 for key, v in st.items():
                     stages[m][key] += v
-            if progress:
-                flags = " ".join(
-                    f"{m}:{'M' if rec[f'hybrid_{m}']['mbc']['ok'] else 'm'}"
-                    f"{'L' if rec[f'hybrid_{m}']['lbc']['ok'] else 'l'}"
-                    f"{'F' if rec[f'hybrid_{m}']['hybrid']['ok'] else 'f'}"
-                    for m in masks)
-                sys.stderr.write(
-                    f"[{len(done)}/{len(specs)}] {rec['message']} {rec['distance']:g} m "
-                    f"{rec['lighting']}: mbc alone "
-                    f"{'ok' if rec['mbc_alone']['ok'] else 'WRONG'}, lbc alone "
-                    f"{'ok' if rec['lbc_alone']['ok'] else 'WRONG'}, hybrid {flags}\n")
-                sys.stderr.flush()
+            flags = " ".join(
+                f"{m}:{'M' if rec[f'hybrid_{m}']['mbc']['ok'] else 'm'}"
+                f"{'L' if rec[f'hybrid_{m}']['lbc']['ok'] else 'l'}"
+                f"{'F' if rec[f'hybrid_{m}']['hybrid']['ok'] else 'f'}"
+                for m in masks)
+            log.info("[%d/%d] %s %g m %s: mbc alone %s, lbc alone %s, hybrid %s", len(done),
+                     len(specs), rec["message"], rec["distance"], rec["lighting"],
+                     "ok" if rec["mbc_alone"]["ok"] else "WRONG",
+                     "ok" if rec["lbc_alone"]["ok"] else "WRONG", flags)
+            pbar.set_postfix_str(f"{rec['message']} {rec['distance']:g} m {rec['lighting']}",
+                                 refresh=False)
+            pbar.update(1)
+        pbar.close()
         clips = [done[k] for k in sorted(done)]
         result = summarise(clips, masks, dists, lights)
         result["speed"] = {name: c.fps() for name, c in clocks.items()}
         result["speed"]["hybrid_stage_ms_per_frame"] = {
             m: {key: round(1000.0 * v / max(st["frames"], 1), 3)
                 for key, v in st.items() if key != "frames"} for m, st in stages.items()}
-        result["protocol"] = {"distances_m": list(dists), "lightings": list(lights),
+        result["split"] = split
+        result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
+                              "lightings": list(lights),
                               "messages": {n: lv for n, lv, _ in msgs}, "fps": 30.0,
                               "size": [640, 480], "opencv_threads": 1, "jobs": jobs,
                               "lbc_by_lighting": LBC_BY_LIGHTING, "quick": quick}

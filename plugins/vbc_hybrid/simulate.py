@@ -115,7 +115,7 @@ def iter_hybrid_frames(session: Any, lbc_lvus: Any = None,
 
 
 def render_session(session: Any, out: str | Path, meta: dict[str, Any] | None = None,
-                   lbc_lvus: Any = None, **options: Any) -> GroundTruth:
+                   lbc_lvus: Any = None, progress: bool = False, **options: Any) -> GroundTruth:
     """Write the clip and its ground truth (``vbc_sim`` format plus ``meta["lbc"]``).
 
     ``session`` is the ``hybrid`` encoder's :class:`HybridSession` or the ``lbc`` encoder's
@@ -127,5 +127,5 @@ def render_session(session: Any, out: str | Path, meta: dict[str, Any] | None = 
     meta["lbc"] = prep.lbc_truth
     if isinstance(session, LedSchedule):
         meta["mbc"] = None  # the arm holds still: nothing on the motion channel
-    gt = render(prep.trajectory, out, meta=meta, **prep.options)
+    gt = render(prep.trajectory, out, meta=meta, progress=progress, **prep.options)
     return gt

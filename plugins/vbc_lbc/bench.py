@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from vbc_core.bench_messages import split_seed
 from vbc_core.lvu import SignalLost, Symbol, Toggle
+from vbc_core.progress import enabled, write
 
 from .decoder import LbcDecoder
 from .encoder import encode
@@ -108,6 +109,7 @@ def bench(
     progress: Callable[[str], None] | bool | None = None,
     sessions: int | None = None,
     seed: int = 2026,
+    split: str = "dev",
 ) -> dict:
     """Run the benchmark and return a report (written as JSON to ``out`` if given).
 
@@ -115,16 +117,20 @@ def bench(
     sent in every scene (quick: each message once, scenes in turn); without, ``sessions``
     random LVU sessions per scene (default 3 quick, 20 full). With ``grammar`` the decoded
     events also go through the grammar parser and the parsed-message accuracy is reported.
+    ``split`` ("dev" or "validation"; the caller passes the split's messages) draws the
+    scene seeds from another stream, and the validation split's from [2^30, 2^31), so no
+    scene is shared with dev's [0, 2^30).
     """
     say: Callable[[str], None]
     if callable(progress):
         say = progress
-    elif progress:
-        say = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731 - CLI progress
+    elif progress and enabled():
+        say = lambda s: write(s)  # noqa: E731 - a line above the CLI's bar, on a terminal
     else:
         say = log.info
     params = LedParams()
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(split_seed(split, seed))
+    seed_offset = 1 << 30 if split == "validation" else 0
     names = list(SCENES)
     plan: list[tuple[str, str, list[int], str | None]] = []  # scene, name, lvus, text
     if messages:
@@ -137,6 +143,7 @@ def bench(
             plan.extend((scene, f"random{i}", random_session(rng), None) for i in range(per_scene))
     report: dict[str, Any] = {
         "modality": "lbc",
+        "split": split,
         "params": params.to_dict(),
         "lvu_per_s_mean3": round(params.lvu_per_second(3.0), 3),
         "scenes": {},
@@ -147,7 +154,8 @@ def bench(
     conf_ok: list[float] = []
     conf_bad: list[float] = []
     for scene, name, lvus, text in plan:
-        events, spent, frames = decode_clip(lvus, SCENES[scene], params, int(rng.integers(1 << 30)))
+        events, spent, frames = decode_clip(lvus, SCENES[scene], params,
+                                             seed_offset + int(rng.integers(1 << 30)))
         good = session_correct(events, lvus)
         correct += good
         stats = per_scene[scene]

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -26,7 +25,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from vbc_core.bench_messages import split_seed
 from vbc_core.lvu import SignalLost, Symbol, Toggle
+from vbc_core.progress import bar, write
 
 from .config import MBCDecoderConfig
 from .decoder import MBCDecoder
@@ -40,6 +41,8 @@ TABLE1_SHIFTS = (25, 36, 4, 22, 6, 18, 4, 10, 17, 5, 4, 2, 14)
 DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
 QUICK_DISTANCES = (1.0, 3.0, 5.0)
 LIGHTINGS = ("nominal", "dim")
+#: Passers-by in a benchmark clip: none, or two lanes.
+DISTRACTOR_LEVELS = (0, 2)
 #: Distractor lanes of the distractor-only clip (a crowded view: 12 crossing at a time).
 DISTRACTOR_ONLY_LANES = 12
 
@@ -152,6 +155,30 @@ def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: i
     return scene.frames(), truth
 
 
+def clip_specs(msgs: Sequence[tuple[str, Sequence[int], str]], dists: Sequence[float],
+               base: int = 0) -> list[dict]:
+    """The benchmark's clips: every message x distance x lighting x distractor level.
+
+    ``k`` numbers them from 1; each clip's scene seed is ``base + 1000 * message index + k``
+    (``base``: the split's seed, :func:`vbc_core.bench_messages.split_seed`).
+    """
+    specs: list[dict] = []
+    for mi, (name, lvus, _text) in enumerate(msgs):
+        for dist in dists:
+            for light in LIGHTINGS:
+                for nd in DISTRACTOR_LEVELS:
+                    specs.append({"k": len(specs) + 1, "name": name, "lvus": list(lvus),
+                                  "distance": dist, "lighting": light, "distractors": nd,
+                                  "seed": base + 1000 * mi + len(specs) + 1})
+    return specs
+
+
+def clip_label(clip: dict) -> str:
+    """``M04 3 m dim distractors=2``: a clip (spec or result) for people."""
+    return (f"{clip.get('message', clip.get('name'))} {clip['distance']:g} m {clip['lighting']} "
+            f"distractors={clip['distractors']}")
+
+
 def _fps(n: int, t: float) -> float | None:
     return round(n / t, 1) if t > 0 and n > 0 else None
 
@@ -165,8 +192,13 @@ def run_bench(quick: bool = False, out: str | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
-              **_: Any) -> dict:
+              split: str = "dev", **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
+
+    ``split`` ("dev" or "validation", see ``vbc_core.bench_messages``) picks the scene seeds:
+    the validation split's lie above ``VALIDATION_SEED_BASE``, so no scene layout (window
+    position, background, passers-by) is shared with dev. The caller passes the split's
+    messages (``bench_messages(grammar, split)``); the result names the split.
 
     With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
     through the grammar parser, as ``vbc decode`` does, and are scored as messages.
@@ -184,36 +216,30 @@ def run_bench(quick: bool = False, out: str | None = None,
     if quick:
         msgs = sorted(msgs, key=lambda m: len(m[1]))[:3]
     dists = tuple(distances) if distances else (QUICK_DISTANCES if quick else DISTANCES)
-    distractor_levels = (0, 2)
+    distractor_levels = DISTRACTOR_LEVELS
     motion = MotionParams()
+    base = split_seed(split, seed)
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     started = time.perf_counter()
     try:
-        specs = []
-        for mi, (name, lvus, _text) in enumerate(msgs):
-            for dist in dists:
-                for light in LIGHTINGS:
-                    for nd in distractor_levels:
-                        specs.append({"k": len(specs) + 1, "name": name, "lvus": lvus,
-                                      "distance": dist, "lighting": light, "distractors": nd,
-                                      "seed": seed + 1000 * mi + len(specs) + 1})
+        specs = clip_specs(msgs, dists, base)
         speed = {"search": [0.0, 0, 0.0], "roi": [0.0, 0, 0.0]}
         done: dict[int, dict] = {}
         sent = _sent_texts(grammar, msgs)
-        for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs):
-            if sent is not None:
-                clip.update(score_parsed(grammar, sent[clip["message"]], events))
-            done[k] = clip
-            for mode in ("search", "roi"):
-                for j in range(3):
-                    speed[mode][j] += timing[mode][j]
-            if progress:
-                sys.stderr.write(
-                    f"[{len(done)}/{len(specs)}] {clip['message']} {clip['distance']:g} m "
-                    f"{clip['lighting']} distractors={clip['distractors']}: "
-                    f"{clip['correct']}/{clip['shifts']} shifts, message "
-                    f"{'ok' if clip['message_ok'] else 'WRONG'}\n")
+        with bar(len(specs), progress, desc=f"bench mbc {split}", unit="clip") as pbar:
+            for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs):
+                if sent is not None:
+                    clip.update(score_parsed(grammar, sent[clip["message"]], events))
+                done[k] = clip
+                for mode in ("search", "roi"):
+                    for j in range(3):
+                        speed[mode][j] += timing[mode][j]
+                log.info("[%d/%d] %s %s", len(done), len(specs), clip_label(clip),
+                         f"{clip['correct']}/{clip['shifts']} shifts, message "
+                         f"{'ok' if clip['message_ok'] else 'WRONG'}")
+                pbar.set_postfix_str(clip_label(clip), refresh=False)
+                pbar.update(1)
         clips = [done[k] for k in sorted(done)]
         result = _summarise(msgs, clips, dists)
         result["speed"] = {
@@ -223,11 +249,13 @@ def run_bench(quick: bool = False, out: str | None = None,
                     "roi_fps_cpu": _fps(speed["roi"][1], speed["roi"][2]),
                     "source": "every benchmark clip"},
         }
-        result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, seed)
+        result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base)
         secs = distractor_seconds or (60.0 if quick else 600.0)
-        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, seed, progress)
+        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress)
         result["config"] = cfg.to_dict()
-        result["protocol"] = {"distances_m": list(dists), "lightings": list(LIGHTINGS),
+        result["split"] = split
+        result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
+                              "lightings": list(LIGHTINGS),
                               "distractors": list(distractor_levels), "fps": fps,
                               "quick": quick, "opencv_threads": 1, "jobs": jobs,
                               "messages": {n: lv for n, lv, _ in msgs}}
@@ -391,9 +419,9 @@ def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: 
     ev = res["events"]
     opened = sum(1 for e in ev if isinstance(e, Toggle) and e.info.get("opens"))
     symbols = sum(1 for e in ev if isinstance(e, Symbol))
-    if progress:
-        sys.stderr.write(f"distractor-only {seconds:g} s: {opened} sessions opened, "
-                         f"{symbols} symbols\n")
+    log.info("distractor-only %g s: %d sessions opened, %d symbols", seconds, opened, symbols)
+    write(f"distractor-only {seconds:g} s: {opened} sessions opened, {symbols} symbols",
+          progress)
     return {"seconds": seconds, "distractors": n_dis, "sessions_opened": opened,
             "symbols": symbols, "full_frame_fps": _fps(res["n_search"], res["t_search"]),
             "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),

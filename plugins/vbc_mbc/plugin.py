@@ -29,11 +29,13 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
     return MBCDecoder(MBCDecoderConfig.from_mapping(options))
 
 
-def run_benchmark(**options: Any) -> dict:
-    """The Table-1 benchmark on simulated clips (see :func:`vbc_mbc.bench.run_bench`)."""
+def run_benchmark(config: dict[str, Any] | None = None, split: str = "dev",
+                  **options: Any) -> dict:
+    """The Table-1 benchmark on simulated clips (see :func:`vbc_mbc.bench.run_bench`):
+    ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split."""
     from .bench import run_bench
 
-    return run_bench(**options)
+    return run_bench(config=config, split=split, **options)
 
 
 @hookimpl
@@ -49,3 +51,11 @@ def vbc_modalities() -> list[ModalitySpec]:
             bench=run_benchmark,
         )
     ]
+
+
+@hookimpl
+def vbc_tunables() -> list:
+    """The decoder parameters ``vbc tune --modality mbc`` searches (see ``vbc_mbc.tuning``)."""
+    from .tuning import tuning_spec
+
+    return [tuning_spec()]

@@ -11,14 +11,15 @@ from vbc_core.interfaces import SimulatorSpec
 from .render import GroundTruth, as_trajectory, render
 
 
-def render_session(session: Any, out: str | Path, **options: Any) -> GroundTruth:
+def render_session(session: Any, out: str | Path, progress: bool = False,
+                   **options: Any) -> GroundTruth:
     """``render`` for the CLI: ``session`` is LVUs, a Trajectory or a waypoint CSV path.
 
     ``motion`` (a mapping of MotionParams fields) sets the encoder's parameters; every other
-    option is :func:`vbc_sim.render.render`'s.
+    option is :func:`vbc_sim.render.render`'s (``progress``: a bar on a terminal).
     """
     motion = options.pop("motion", None)
-    return render(as_trajectory(session, motion), out, **options)
+    return render(as_trajectory(session, motion), out, progress=progress, **options)
 
 
 @hookimpl

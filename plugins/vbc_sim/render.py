@@ -24,6 +24,8 @@ import cv2
 import numpy as np
 from vbc_mbc.encoder import Trajectory
 
+from vbc_core.progress import bar
+
 from .arm import ArmModel, EffectorDrawer, SenderModel
 from .background import make_background
 from .camera import Camera
@@ -559,9 +561,11 @@ def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.Vide
 def render(
     trajectory: Trajectory | None, out_path: str | Path, *, meta: dict[str, Any] | None = None,
     distance: float = 3.0, lighting: str = "nominal", fps: float = 30.0,
-    background: str | Path = "texture", distractors: int = 0, seed: int = 0, **params: Any,
+    background: str | Path = "texture", distractors: int = 0, seed: int = 0,
+    progress: bool = False, **params: Any,
 ) -> GroundTruth:
-    """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``."""
+    """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``
+    (``progress``: a bar on stderr while it renders, on a terminal only)."""
     out = Path(out_path)
     if not out.parent.exists():
         raise SimError(f"output folder {out.parent} does not exist")
@@ -573,8 +577,10 @@ def render(
     gt = scene.ground_truth(meta)
     writer, path, codec = _open_writer(out, scene.fps, (scene.params.width, scene.params.height))
     try:
-        for _, _, frame in scene.frames():
-            writer.write(frame)
+        with bar(gt.frame_count, progress, desc="simulate", unit="frame") as pbar:
+            for _, _, frame in scene.frames():
+                writer.write(frame)
+                pbar.update(1)
     finally:
         writer.release()
     gt.video, gt.codec = str(path), codec

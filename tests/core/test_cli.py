@@ -126,3 +126,38 @@ def test_jobs_only_reach_benchmarks_that_take_them():
 
     assert not _accepts(serial, "jobs")
     assert _accepts(parallel, "jobs") and _accepts(open_ended, "jobs")
+
+
+def test_grammar_show_json(capsys):
+    code, out, _ = run(capsys, "grammar", "show", "default", "--json")
+    g = json.loads(out)
+    assert code == 0 and g["name"] == "default"
+    assert g["categories"]["Atomic"]["children"]["Halt"] == 1
+    assert "Tool" in g["categories"]["Manipulation"]["actions"]["Handling"]["entities"]
+
+
+def test_simulate_json_names_what_it_wrote(capsys, tmp_path):
+    video = tmp_path / "halt.mp4"
+    code, out, err = run(capsys, "simulate", "Atomic -> Halt", "--out", str(video), "--json",
+                         "--distance", "2")
+    summary = json.loads(out)
+    assert code == 0 and err == ""  # no progress bar off a terminal
+    assert summary["video"] == str(video) and summary["frames"] > 0
+    assert summary["distance"] == 2.0 and summary["text"] == "Atomic -> Halt"
+    assert json.loads((tmp_path / "halt.json").read_text())["frame_count"] == summary["frames"]
+
+
+def test_a_benchmark_without_splits_refuses_validation(capsys, monkeypatch):
+    from vbc_core import cli
+    from vbc_core.interfaces import ModalitySpec
+    from vbc_core.plugins import PluginManager
+
+    pm = PluginManager(builtins=("vbc_grammars.plugin",), autoload=False)
+    pm.modalities = lambda: {"toy": ModalitySpec("toy", "a toy", bench=lambda **kw: {"ok": 1})}
+    monkeypatch.setattr(cli, "get_plugin_manager", lambda: pm)
+    code, out, err = run(capsys, "bench", "--modality", "toy", "--split", "validation")
+    assert code == 2 and "no validation split" in err and err.count("\n") == 1
+    code, out, err = run(capsys, "bench", "--modality", "toy", "--config", "x.toml")
+    assert code == 2 and "takes no --config" in err
+    code, out, _ = run(capsys, "bench", "--modality", "toy", "--json")
+    assert code == 0 and json.loads(out) == {"ok": 1, "split": "dev"}

@@ -12,12 +12,15 @@ from vbc_core import hookspecs
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import (
     ActuatorSpec,
+    ClipScore,
     FrameSourceSpec,
     GrammarSpec,
     ModalitySpec,
     SimulatorSpec,
+    TunableParameter,
+    TuningSpec,
 )
-from vbc_core.plugins import PluginManager
+from vbc_core.plugins import PluginError, PluginManager
 
 HOOKS = sorted(n for n in dir(hookspecs) if n.startswith("vbc_"))
 DOCS = (Path(__file__).resolve().parents[2] / "docs" / "plugins.md").read_text(encoding="utf-8")
@@ -66,6 +69,21 @@ def test_vbc_simulators():
     spec = SimulatorSpec("toy", "a toy", modalities=["toy"], render=lambda *a, **k: "rendered")
     pm = _pm(vbc_simulators=lambda: [spec])
     assert pm.simulator_for("toy").render(None, "out.mp4") == "rendered"
+
+
+def test_vbc_tunables():
+    def evaluate(config, split, **_):
+        yield ClipScore("clip", ok=config["x"] > 0.5, total=1)
+
+    spec = TuningSpec("toy", [TunableParameter("x", 0.0, 1.0)], evaluate=evaluate)
+    pm = _pm(vbc_tunables=lambda: [spec])
+    got = pm.tunable("toy")
+    assert [p.name for p in got.parameters] == ["x"]
+    assert [r.ok for r in got.evaluate({"x": 0.7}, "dev")] == [True]
+    with pytest.raises(PluginError, match="no tunable modality named 'mbc'"):
+        pm.tunable("mbc")
+    with pytest.raises(ValueError, match="needs low < high"):
+        TunableParameter("y", 1.0, 1.0)
 
 
 def test_vbc_grammars(tmp_path):

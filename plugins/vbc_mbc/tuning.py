@@ -1,0 +1,191 @@
+"""What ``vbc tune`` may vary in the MBC decoder, and how one configuration is scored.
+
+The search space is a dozen parameters that decide what a stroke, an arc and a session are
+(the change gates, the motion threshold, the stop speed, the arc and lead-out geometry, the
+duration/flow mix, the passer-by cap, the cross template's tolerance), each over a range
+around its hand-chosen default; parameters that only trade speed (DIS presets, strides,
+downscales) or switch a mechanism off are left out.
+
+A configuration is scored on clips of the benchmark's ``dev`` split (``vbc_mbc.bench``): the
+same scenes the benchmark renders, ``clips`` of them drawn deterministically (a fixed
+permutation of all of them, so every distance, lighting and distractor level is represented
+and the first clips of a trial are as mixed as the rest). Rendering a clip costs about four
+times its decoding (measured: 4.9 s rendering, 1.1 s decoding of CPU for a 15 s clip at 3 m),
+and every trial decodes the same clips, so each clip is rendered once into ``cache`` as grey
+frames (the decoder's first step turns a colour frame grey; the reading is the same) and
+read back memory-mapped by every trial and every worker process.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import multiprocessing as mp
+import os
+import tempfile
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.bench_messages import bench_messages, split_seed
+from vbc_core.interfaces import ClipScore, TunableParameter, TuningSpec
+
+from .bench import DISTANCES, _clip, _sent_texts, clip_label, clip_specs, decode_clip, score_clip
+from .bench import score_parsed as _score_parsed
+from .config import MBCDecoderConfig
+from .params import MotionParams
+
+log = logging.getLogger(__name__)
+
+#: Clips per trial when the caller gives no number (a representative, affordable subset).
+DEFAULT_CLIPS = 24
+#: The permutation that draws the subset (fixed: every call sees the same clips, in order).
+SUBSET_SEED = 0x7E5E
+FPS = 30.0
+
+PARAMETERS: tuple[TunableParameter, ...] = (
+    TunableParameter("gate_k", 2.5, 6.0),
+    TunableParameter("roi_gate_k", 2.5, 6.0),
+    TunableParameter("threshold", 0.02, 0.15, log=True),
+    TunableParameter("v_stop", 0.06, 0.25, log=True),
+    TunableParameter("min_stroke", 0.4, 0.8),
+    TunableParameter("arc_tolerance", 0.25, 0.6),
+    TunableParameter("lead_out_radius", 0.45, 0.8),
+    TunableParameter("duration_weight", 0.4, 0.95),
+    TunableParameter("duration_weight_agreed", 0.0, 0.6),
+    TunableParameter("max_sender_speed", 0.26, 0.45),
+    TunableParameter("peak_cone_deg", 15.0, 60.0),
+    TunableParameter("cross_length_tolerance", 0.3, 0.6),
+)
+
+
+def subset(split: str, clips: int | None, grammar: Any) -> tuple[list[dict], list[tuple]]:
+    """The clip specs a trial decodes (in order) and the split's messages."""
+    msgs = bench_messages(grammar, split)
+    specs = clip_specs(msgs, DISTANCES, split_seed(split))
+    order = np.random.default_rng(SUBSET_SEED).permutation(len(specs))
+    n = DEFAULT_CLIPS if clips is None else int(clips)
+    n = len(specs) if n <= 0 else min(n, len(specs))
+    return [specs[i] for i in order[:n]], msgs
+
+
+def _source_digest() -> str:
+    """A digest of the code a rendered clip depends on (the simulator and the encoder)."""
+    import vbc_sim
+
+    h = hashlib.sha256()
+    files = sorted(Path(vbc_sim.__file__).parent.glob("*.py"))
+    files += [Path(__file__).with_name("encoder.py"), Path(__file__).with_name("params.py")]
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _key(spec: dict, digest: str) -> str:
+    what = {k: spec[k] for k in ("lvus", "distance", "lighting", "distractors", "seed")}
+    what.update(fps=FPS, motion=MotionParams().to_dict(), code=digest)
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def default_cache() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "vbc" / "clips"
+
+
+def _render(spec: dict, folder: Path, key: str) -> None:
+    """Render one clip's grey frames and truth into ``folder`` (atomically: a worker that
+    renders the same clip at the same time leaves the same files)."""
+    cv2.setNumThreads(1)
+    frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
+                          spec["distractors"], spec["seed"], FPS, MotionParams())
+    grey, times = [], []
+    for _index, t, frame in frames:
+        grey.append(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+        times.append(t)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, write in ((f"{key}.npy", lambda fh: np.save(fh, np.stack(grey))),
+                        (f"{key}.json", lambda fh: fh.write(
+                            json.dumps({"t": times, "truth": truth}).encode()))):
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, folder / name)
+
+
+def _load(spec: dict, folder: Path, digest: str) -> tuple[Iterator, list[dict]]:
+    key = _key(spec, digest)
+    if not (folder / f"{key}.json").exists() or not (folder / f"{key}.npy").exists():
+        _render(spec, folder, key)
+    meta = json.loads((folder / f"{key}.json").read_text())
+    grey = np.load(folder / f"{key}.npy", mmap_mode="r")
+    frames = ((i, t, np.asarray(grey[i])) for i, t in enumerate(meta["t"]))
+    return frames, meta["truth"]
+
+
+def _render_args(args: tuple) -> None:
+    _render(*args)
+
+
+def prepare(split: str = "dev", clips: int | None = None, grammar: Any = None,
+            cache: str | Path | None = None, jobs: int = 1, **_: Any) -> None:
+    """Render every clip the trials will decode that is not in ``cache`` yet."""
+    folder = Path(cache) if cache else default_cache()
+    digest = _source_digest()
+    specs, _ = subset(split, clips, grammar)
+    todo = [(sp, folder, _key(sp, digest)) for sp in specs
+            if not (folder / f"{_key(sp, digest)}.json").exists()]
+    if not todo:
+        return
+    log.info("rendering %d clips into %s", len(todo), folder)
+    if jobs <= 1:
+        for args in todo:
+            _render(*args)
+        return
+    with mp.get_context("spawn").Pool(min(jobs, len(todo))) as pool:
+        for _ in pool.imap_unordered(_render_args, todo):
+            pass
+
+
+def evaluate(config: dict[str, Any] | None = None, split: str = "dev",
+             clips: int | None = None, grammar: Any = None, cache: str | Path | None = None,
+             **_: Any) -> Iterator[ClipScore]:
+    """Decode the split's clips with ``config``; one score per clip, in a fixed order.
+
+    A clip is ``ok`` when the grammar parser reads exactly the messages sent; ``wrong``
+    counts the messages it read that were not sent (without parseable message texts: the
+    session's symbols must all be right, and a whole session read wrong counts as one).
+    """
+    cfg = MBCDecoderConfig.from_mapping(config or {})
+    folder = Path(cache) if cache else default_cache()
+    digest = _source_digest()
+    specs, msgs = subset(split, clips, grammar)
+    sent = _sent_texts(grammar, msgs)
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        for spec in specs:
+            frames, truth = _load(spec, folder, digest)
+            events = decode_clip(frames, cfg)["events"]
+            label = clip_label(spec)
+            if sent is not None:
+                parsed = _score_parsed(grammar, sent[spec["name"]], events)
+                yield ClipScore(label, bool(parsed["parsed_ok"]), len(parsed["wrong_messages"]),
+                                len(specs))
+            else:
+                sc = score_clip(truth, events)
+                whole = sc["opened"] == 1 and sc["closed"] == 1
+                yield ClipScore(label, bool(sc["message_ok"]),
+                                int(whole and not sc["message_ok"]), len(specs))
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def tuning_spec(parameters: Sequence[TunableParameter] = PARAMETERS) -> TuningSpec:
+    return TuningSpec("mbc", tuple(parameters), evaluate=evaluate, prepare=prepare,
+                      description="a dozen stroke, arc and session parameters, scored on "
+                      f"{DEFAULT_CLIPS} dev clips by default (rendered once, cached)")

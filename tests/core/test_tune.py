@@ -1,0 +1,239 @@
+"""``vbc tune``: a third-party modality tuned through the ``vbc_tunables`` hook, studies shared
+by several processes (journal file, SQLite, PostgreSQL when ``VBC_TEST_PG_URL`` is set), the
+best configuration written as a ``--config`` TOML, the report, and the validation split refused.
+
+The toy modality's objective is instant (six "clips" scored from the parameters alone), so the
+tests measure the tuning machinery, not a decoder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import tomllib
+import uuid
+from pathlib import Path
+
+import pytest
+
+optuna = pytest.importorskip("optuna")
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TOY = '''
+"""A toy modality with a tunable decoder: clip i reads right when |x - 0.3| < 0.1 (i + 1),
+and a message is read wrongly on every clip when x > 0.8."""
+from vbc_core.hookspecs import hookimpl
+from vbc_core.interfaces import ClipScore, ModalitySpec, TunableParameter, TuningSpec
+
+DEFAULTS = {"x": 0.3, "n": 2, "mode": "a"}
+CLIPS = 6
+
+
+def evaluate(config, split, clips=None, **_):
+    c = {**DEFAULTS, **config}
+    total = CLIPS if not clips else min(clips, CLIPS)
+    for i in range(total):
+        yield ClipScore(f"clip{i}", abs(c["x"] - 0.3) < 0.1 * (i + 1), int(c["x"] > 0.8), total)
+
+
+def bench(quick=False, config=None, split="dev", **_):
+    return {"config": {**DEFAULTS, **(config or {})}, "split": split}
+
+
+@hookimpl
+def vbc_modalities():
+    return [ModalitySpec("toy", "a toy", decoder_defaults=dict(DEFAULTS), bench=bench)]
+
+
+@hookimpl
+def vbc_tunables():
+    return [TuningSpec("toy", (TunableParameter("x", 0.0, 1.0), TunableParameter("n", 1, 4),
+                               TunableParameter("mode", choices=("a", "b"))),
+                       evaluate=evaluate)]
+'''
+
+
+@pytest.fixture()
+def toy_env(tmp_path):
+    """An environment whose ``vbc`` finds the toy plugin through an entry point."""
+    site = tmp_path / "site"
+    (site / "vbc_toytune-0.1.dist-info").mkdir(parents=True)
+    (site / "vbc_toytune.py").write_text(textwrap.dedent(TOY))
+    (site / "vbc_toytune-0.1.dist-info" / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: vbc-toytune\nVersion: 0.1\n")
+    (site / "vbc_toytune-0.1.dist-info" / "entry_points.txt").write_text(
+        "[vbc]\ntoytune = vbc_toytune\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), str(ROOT), str(ROOT / "plugins")])
+    env.pop("VBC_DISABLE_PLUGIN_AUTOLOAD", None)
+    return env
+
+
+def vbc(env, *args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "vbc_core.cli", *args], env=env,
+                          capture_output=True, text=True, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def start(env, *args):
+    return subprocess.Popen([sys.executable, "-m", "vbc_core.cli", *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def trials_of(storage, study):
+    from vbc_core.tune import open_storage
+
+    return optuna.load_study(study_name=study, storage=open_storage(storage)).get_trials()
+
+
+def assert_whole(trials, n):
+    """``n`` trials numbered 0..n-1, each finished once, the defaults exactly once."""
+    assert sorted(t.number for t in trials) == list(range(n))
+    assert all(t.state.is_finished() for t in trials)
+    assert all(t.state.name in ("COMPLETE", "PRUNED") for t in trials)
+    assert sum(bool(t.user_attrs.get("defaults")) for t in trials) == 1
+
+
+def test_validation_split_is_refused(capsys):
+    from vbc_core.cli import main
+
+    code = main(["tune", "--modality", "mbc", "--split", "validation", "--trials", "1"])
+    err = capsys.readouterr().err
+    assert code != 0
+    assert err.count("\n") == 1 and "never uses the validation split" in err
+
+
+def test_two_worker_processes_finish_the_trials_together(toy_env, tmp_path):
+    journal = str(tmp_path / "tune.journal")
+    vbc(toy_env, "tune", "--modality", "toy", "--trials", "8", "--jobs", "2",
+        "--storage", journal, "--study", "s", "--seed", "3", "--no-progress")
+    assert_whole(trials_of(journal, "s"), 8)
+
+
+def test_two_commands_share_one_sqlite_study(toy_env, tmp_path):
+    db = str(tmp_path / "tune.db")
+    args = ("tune", "--modality", "toy", "--trials", "4", "--storage", db, "--study", "s",
+            "--no-progress")
+    procs = [start(toy_env, *args, "--seed", str(i)) for i in range(2)]
+    for p in procs:
+        _out, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    assert_whole(trials_of(db, "s"), 8)
+    # resumed: another command adds its trials to the same study
+    vbc(toy_env, *args)
+    assert_whole(trials_of(db, "s"), 12)
+
+
+def test_best_configuration_is_a_config_file(toy_env, tmp_path):
+    journal, best = str(tmp_path / "t.journal"), tmp_path / "best.toml"
+    out = vbc(toy_env, "tune", "--modality", "toy", "--trials", "10", "--storage", journal,
+              "--study", "s", "--seed", "1", "--out", str(best), "--no-progress", "--json")
+    rep = json.loads(out.stdout)
+    table = tomllib.loads(best.read_text())["decoder"]
+    assert set(table) == {"x", "n", "mode"}
+    assert table == rep["best"][0]["params"]
+    assert rep["defaults"]["value"] == 100.0 and rep["best"][0]["value"] == 100.0
+    # the CLI's --config takes the file: the toy benchmark reports the config it was given
+    got = json.loads(vbc(toy_env, "bench", "--modality", "toy", "--config", str(best),
+                         "--json").stdout)
+    assert got["config"] == table and got["split"] == "dev"
+
+
+def test_hopeless_trials_are_pruned_at_the_first_clip(toy_env, tmp_path):
+    journal = str(tmp_path / "t.journal")
+    vbc(toy_env, "tune", "--modality", "toy", "--trials", "12", "--storage", journal,
+        "--study", "s", "--seed", "5", "--no-progress")
+    trials = trials_of(journal, "s")
+    # After the defaults scored 100, a trial that misses clip 0 can no longer reach it.
+    hopeless = [t for t in trials[1:] if abs(t.params["x"] - 0.3) >= 0.1]
+    assert hopeless
+    for t in hopeless:
+        assert t.state.name == "PRUNED" and t.user_attrs["clips"] == 1
+        assert t.intermediate_values == {1: pytest.approx(-500.0 if t.params["x"] > 0.8
+                                                          else 0.0)}
+
+
+def test_report_prints_plots_and_speaks_json(toy_env, tmp_path):
+    journal, png = str(tmp_path / "t.journal"), tmp_path / "study.png"
+    vbc(toy_env, "tune", "--modality", "toy", "--trials", "6", "--storage", journal,
+        "--study", "s", "--seed", "2", "--no-progress")
+    rep = json.loads(vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s",
+                         "--json", "--plot", str(png)).stdout)
+    assert rep["trials"] == 6 and rep["modality"] == "toy" and rep["split"] == "dev"
+    assert rep["best"][0]["value"] == max(h["value"] for h in rep["history"]
+                                          if h["state"] == "complete")
+    assert set(rep["importances"]) <= {"x", "n", "mode"}
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s").stdout
+    assert "study s: 6 trials" in text and "defaults: score 100.00" in text
+    missing = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "nope",
+                  check=False)
+    assert missing.returncode != 0 and missing.stderr.count("\n") == 1
+    assert "no study 'nope'" in missing.stderr
+
+
+def test_a_study_keeps_its_scoring(toy_env, tmp_path):
+    journal = str(tmp_path / "t.journal")
+    vbc(toy_env, "tune", "--modality", "toy", "--trials", "1", "--storage", journal,
+        "--study", "s", "--no-progress")
+    bad = vbc(toy_env, "tune", "--modality", "toy", "--trials", "1", "--storage", journal,
+              "--study", "s", "--penalty", "1", check=False)
+    assert bad.returncode != 0 and "made with penalty = 5.0" in bad.stderr
+
+
+def test_mbc_declares_a_space_around_its_defaults():
+    from vbc_mbc.config import MBCDecoderConfig
+
+    from vbc_core.plugins import get_plugin_manager
+    from vbc_core.tune import defaults_in_space
+
+    pm = get_plugin_manager()
+    spec = pm.tunable("mbc")
+    defaults = defaults_in_space(spec, pm.modality("mbc").decoder_defaults)
+    assert 6 <= len(defaults) <= 12
+    for p in spec.parameters:  # both ends of every range are configurations the decoder takes
+        MBCDecoderConfig.from_mapping({p.name: p.low})
+        MBCDecoderConfig.from_mapping({p.name: p.high})
+
+
+def test_mbc_scores_its_clips_from_the_cache(tmp_path):
+    from vbc_core.grammar_files import resolve_grammar
+    from vbc_core.plugins import get_plugin_manager
+
+    # phase1's first dev clip is a short one (5 symbols at 2 m): the test takes seconds
+    default_grammar = resolve_grammar("phase1")
+    spec = get_plugin_manager().tunable("mbc")
+    spec.prepare(split="dev", clips=1, grammar=default_grammar, cache=tmp_path)
+    cached = sorted(p.name for p in tmp_path.iterdir())
+    assert len(cached) == 2  # one clip: its grey frames and its truth
+    first = list(spec.evaluate(config={}, split="dev", clips=1, grammar=default_grammar,
+                               cache=tmp_path))
+    again = list(spec.evaluate(config={}, split="dev", clips=1, grammar=default_grammar,
+                               cache=tmp_path))
+    assert sorted(p.name for p in tmp_path.iterdir()) == cached
+    assert first == again and len(first) == 1 and first[0].total == 1
+    assert first[0].ok and first[0].wrong == 0
+
+
+@pytest.mark.skipif(not os.environ.get("VBC_TEST_PG_URL"),
+                    reason="set VBC_TEST_PG_URL=postgresql://... to run against PostgreSQL")
+def test_two_commands_share_one_postgresql_study(toy_env):
+    url, study = os.environ["VBC_TEST_PG_URL"], f"vbc-test-{uuid.uuid4().hex[:8]}"
+    args = ("tune", "--modality", "toy", "--trials", "3", "--storage", url, "--study", study,
+            "--no-progress")
+    procs = [start(toy_env, *args, "--seed", str(i)) for i in range(2)]
+    try:
+        for p in procs:
+            _out, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err
+        assert_whole(trials_of(url, study), 6)
+    finally:
+        from vbc_core.tune import open_storage
+
+        optuna.delete_study(study_name=study, storage=open_storage(url))
