@@ -487,6 +487,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if args.plot:
             tune.plot_report(rep, args.plot)
             print(f"wrote {args.plot}", file=sys.stderr)
+        if args.out:
+            if not rep["best"]:
+                raise CLIError(f"study {study_name} has no completed trial yet")
+            modality = get_plugin_manager().modality(rep.get("modality", args.modality))
+            Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
+                                      encoding="utf-8")
+            print(f"wrote {args.out}", file=sys.stderr)
         print(json.dumps(rep) if args.json else tune.format_report(rep))
         return 0
     if args.trials < 1 or args.jobs < 1:

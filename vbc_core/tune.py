@@ -26,6 +26,7 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing as mp
+import signal
 import time
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
@@ -233,9 +234,23 @@ def run_trials(job: Job, spec: TuningSpec | None = None, on_trial: Any = None) -
                    callbacks=callbacks, catch=(ValueError,))
 
 
+def _interrupt(_signum: int, _frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _stop_on_sigterm() -> Any:
+    """SIGTERM raises KeyboardInterrupt here (Optuna then marks the running trial failed);
+    returns the previous handler (None off the main thread, where nothing changes)."""
+    try:
+        return signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:
+        return None
+
+
 def _worker(job: Job) -> None:
     import cv2
 
+    _stop_on_sigterm()
     cv2.setNumThreads(1)
     logging.basicConfig(level=logging.WARNING, format="vbc: %(levelname)s: %(name)s: %(message)s")
     run_trials(job)
@@ -273,6 +288,7 @@ def run(job: Job, jobs: int = 1, spec: TuningSpec | None = None, progress: bool 
         for p in procs:
             p.start()
         seen = 0
+        previous = _stop_on_sigterm()
         try:
             while any(p.is_alive() for p in procs):
                 time.sleep(1.0)
@@ -281,8 +297,15 @@ def run(job: Job, jobs: int = 1, spec: TuningSpec | None = None, progress: bool 
                     pbar.update(done - seen)
                     seen = done
         finally:
+            # Interrupted (Ctrl-C, SIGTERM): the workers stop too, each marking its running
+            # trial failed, instead of running on as orphans.
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
             for p in procs:
                 p.join()
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
         failed = [p.exitcode for p in procs if p.exitcode]
         if failed:
             raise TuneError(f"{len(failed)} tuning worker(s) failed (exit {failed[0]})")

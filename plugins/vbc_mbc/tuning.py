@@ -7,11 +7,10 @@ around its hand-chosen default; parameters that only trade speed (DIS presets, s
 downscales) or switch a mechanism off are left out.
 
 A configuration is scored on clips of the benchmark's ``dev`` split (``vbc_mbc.bench``): the
-same scenes the benchmark renders, ``clips`` of them drawn deterministically (a fixed
-permutation of all of them, so every distance, lighting and distractor level is represented
-and the first clips of a trial are as mixed as the rest). Rendering a clip costs about four
-times its decoding (measured: 4.9 s rendering, 1.1 s decoding of CPU for a 15 s clip at 3 m),
-and every trial decodes the same clips, so each clip is rendered once into ``cache`` as grey
+same scenes the benchmark renders, ``clips`` of them drawn deterministically (stratified by
+condition, see :func:`subset`; the first clips of a trial are as mixed as the rest).
+Rendering a clip costs several times its decoding (docs/tuning.md) and every trial decodes
+the same clips, so each clip is rendered once into ``cache`` as grey
 frames (the decoder's first step turns a colour frame grey; the reading is the same) and
 read back memory-mapped by every trial and every worker process.
 """
@@ -41,8 +40,9 @@ from .params import MotionParams
 
 log = logging.getLogger(__name__)
 
-#: Clips per trial when the caller gives no number (a representative, affordable subset).
-DEFAULT_CLIPS = 24
+#: Clips per trial when the caller gives no number: two per condition (see ``subset``), so
+#: that 20 trials finish on a shared two-core machine (docs/tuning.md, "Measured").
+DEFAULT_CLIPS = 8
 #: The permutation that draws the subset (fixed: every call sees the same clips, in order).
 SUBSET_SEED = 0x7E5E
 FPS = 30.0
@@ -64,13 +64,24 @@ PARAMETERS: tuple[TunableParameter, ...] = (
 
 
 def subset(split: str, clips: int | None, grammar: Any) -> tuple[list[dict], list[tuple]]:
-    """The clip specs a trial decodes (in order) and the split's messages."""
+    """The clip specs a trial decodes (in order) and the split's messages.
+
+    Stratified: the clips of each condition (lighting x distractor level, equally many in
+    the benchmark) in a fixed random order, the conditions taken in turn, so that any first
+    ``clips`` of them hold every condition equally (a plain draw of 8 held 2 clips with
+    passers-by, where the benchmark's failures are) over random messages and distances.
+    """
     msgs = bench_messages(grammar, split)
     specs = clip_specs(msgs, DISTANCES, split_seed(split))
-    order = np.random.default_rng(SUBSET_SEED).permutation(len(specs))
+    rng = np.random.default_rng(SUBSET_SEED)
+    cells: dict[tuple, list[dict]] = {}
+    for sp in specs:
+        cells.setdefault((sp["distractors"], sp["lighting"]), []).append(sp)
+    shuffled = [[cell[i] for i in rng.permutation(len(cell))] for _, cell in sorted(cells.items())]
+    order = [c[i] for i in range(max(map(len, shuffled))) for c in shuffled if i < len(c)]
     n = DEFAULT_CLIPS if clips is None else int(clips)
-    n = len(specs) if n <= 0 else min(n, len(specs))
-    return [specs[i] for i in order[:n]], msgs
+    n = len(order) if n <= 0 else min(n, len(order))
+    return order[:n], msgs
 
 
 def _source_digest() -> str:

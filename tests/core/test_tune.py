@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 import tomllib
 import uuid
 from pathlib import Path
@@ -26,6 +28,9 @@ ROOT = Path(__file__).resolve().parents[2]
 TOY = '''
 """A toy modality with a tunable decoder: clip i reads right when |x - 0.3| < 0.1 (i + 1),
 and a message is read wrongly on every clip when x > 0.8."""
+import os
+import time
+
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import ClipScore, ModalitySpec, TunableParameter, TuningSpec
 
@@ -37,6 +42,7 @@ def evaluate(config, split, clips=None, **_):
     c = {**DEFAULTS, **config}
     total = CLIPS if not clips else min(clips, CLIPS)
     for i in range(total):
+        time.sleep(float(os.environ.get("TOY_CLIP_SECONDS", "0")))
         yield ClipScore(f"clip{i}", abs(c["x"] - 0.3) < 0.1 * (i + 1), int(c["x"] > 0.8), total)
 
 
@@ -116,6 +122,29 @@ def test_two_worker_processes_finish_the_trials_together(toy_env, tmp_path):
     assert_whole(trials_of(journal, "s"), 8)
 
 
+def test_a_stopped_command_stops_its_workers(toy_env, tmp_path):
+    journal = str(tmp_path / "tune.journal")
+    env = {**toy_env, "TOY_CLIP_SECONDS": "0.5"}
+    proc = start(env, "tune", "--modality", "toy", "--trials", "200", "--jobs", "2",
+                 "--storage", journal, "--study", "s", "--no-progress")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        time.sleep(0.5)
+        try:
+            if sum(t.state.name == "RUNNING" for t in trials_of(journal, "s")) == 2:
+                break
+        except KeyError:  # the study is not created yet
+            continue
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    after = trials_of(journal, "s")
+    time.sleep(3)  # an orphaned worker would go on adding trials
+    again = trials_of(journal, "s")
+    assert len(again) == len(after) < 200
+    assert not [t.number for t in again if not t.state.is_finished()]
+    assert any(t.state.name == "FAIL" for t in again)  # the interrupted ones
+
+
 def test_two_commands_share_one_sqlite_study(toy_env, tmp_path):
     db = str(tmp_path / "tune.db")
     args = ("tune", "--modality", "toy", "--trials", "4", "--storage", db, "--study", "s",
@@ -170,8 +199,11 @@ def test_report_prints_plots_and_speaks_json(toy_env, tmp_path):
                                           if h["state"] == "complete")
     assert set(rep["importances"]) <= {"x", "n", "mode"}
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    text = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s").stdout
+    best = tmp_path / "best.toml"
+    text = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s",
+               "--out", str(best)).stdout
     assert "study s: 6 trials" in text and "defaults: score 100.00" in text
+    assert tomllib.loads(best.read_text())["decoder"] == rep["best"][0]["params"]
     missing = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "nope",
                   check=False)
     assert missing.returncode != 0 and missing.stderr.count("\n") == 1

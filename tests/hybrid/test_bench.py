@@ -29,3 +29,12 @@ def test_bench_rejects_bad_input() -> None:
         bench(messages=[])
     with pytest.raises(HybridBenchError):
         bench(jobs=0)
+
+
+def test_validation_scenes_are_not_dev_scenes() -> None:
+    opts = {"distances": (2.0,), "lightings": ("nominal",), "masks": ("blob",), "seed": 3}
+    val = bench(messages=[("V1", [1], "")], split="validation", **opts)
+    assert val["split"] == val["protocol"]["split"] == "validation"
+    assert [c["seed"] for c in val["clips"]] == [1_000_004]  # dev's first scene: seed 4
+    with pytest.raises(ValueError, match="unknown split"):
+        bench(messages=[("V1", [1], "")], split="test", **opts)
