@@ -208,6 +208,8 @@ def cmd_plugins(args: argparse.Namespace) -> int:
         "simulators": {k: v.description for k, v in pm.simulators().items()},
         "frame_sources": {k: v.description for k, v in pm.frame_sources().items()},
         "grammars": {k: v.path for k, v in pm.grammars().items()},
+        "tunables": {k: ", ".join(p.name for p in v.parameters)
+                     for k, v in pm.tunables().items()},
         "failures": [{"name": f.name, "stage": f.stage, "error": f.error} for f in pm.failures],
     }
     if args.json:
@@ -216,7 +218,8 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     print("plugins:")
     for p in report["plugins"]:
         print(f"  {p['name']:<22} {p['origin']:<14} {', '.join(p['hooks'])}")
-    for key in ("modalities", "actuators", "simulators", "frame_sources", "grammars"):
+    for key in ("modalities", "actuators", "simulators", "frame_sources", "grammars",
+                "tunables"):
         print(f"{key.replace('_', ' ')}:")
         for name, text in report[key].items():
             print(f"  {name:<10} {text}")

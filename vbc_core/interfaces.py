@@ -162,11 +162,15 @@ class TuningSpec:
 
 @dataclass(frozen=True)
 class ClipScore:
-    """One evaluated clip: were its messages read exactly (``ok``), and how many messages
-    were read that were never sent (``wrong``: what a receiving robot would act on wrongly)."""
+    """One evaluated clip: were its messages read exactly (``ok``), how many messages were
+    read that were never sent (``wrong``: what a receiving robot would act on wrongly), and
+    how precisely (``precision``)."""
 
     label: str
     ok: bool
     wrong: int = 0
     #: How many clips this evaluation yields in all (the tuner's exact pruning bound).
     total: int = 0
+    #: How precisely the clip was read, in [0, 1] (e.g. the readings' mean margin from the
+    #: next count): the tuner's tie-break between configurations that read as many messages.
+    precision: float = 0.0

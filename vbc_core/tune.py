@@ -6,7 +6,8 @@ scores a configuration clip by clip). This module turns that into an Optuna stud
 
 * score = 100 * (clips read exactly - ``penalty`` * messages read that were never sent) / clips,
   so one wrong message costs as much as ``penalty`` lost ones (a robot acting on a wrong
-  message is worse than one that asks again);
+  message is worse than one that asks again), plus the clips' mean reading precision (0-1,
+  less than one clip's worth: it only orders configurations that read as many messages);
 * after every clip the running score is reported, and the trial is pruned when Optuna's
   median pruner says so, or when even a perfect rest could no longer reach the best trial
   (a sure loss: the bound is exact);
@@ -61,18 +62,23 @@ def check_split(split: str) -> str:
 
 
 def score(results: Iterable[ClipScore], total: int, penalty: float = DEFAULT_PENALTY) -> float:
-    """The objective over ``total`` clips of which ``results`` are done (the rest count 0)."""
+    """The objective over ``total`` clips of which ``results`` are done (the rest count 0):
+    100 x (clips read exactly - ``penalty`` x wrong messages) / clips, plus the mean
+    ``precision`` (0 to 1: less than one clip's worth, so it only breaks ties)."""
     ok = wrong = 0
+    prec = 0.0
     for r in results:
         ok += bool(r.ok)
         wrong += int(r.wrong)
-    return 100.0 * (ok - penalty * wrong) / max(total, 1)
+        prec += min(max(float(r.precision), 0.0), 1.0)
+    return (100.0 * (ok - penalty * wrong) + prec) / max(total, 1)
 
 
 def best_possible(results: Sequence[ClipScore], total: int, penalty: float) -> float:
-    """The highest final score a trial can still reach: every remaining clip read exactly."""
+    """The highest final score a trial can still reach: every remaining clip read exactly
+    and perfectly precisely."""
     rest = max(total - len(results), 0)
-    return score(results, total, penalty) + 100.0 * rest / max(total, 1)
+    return score(results, total, penalty) + 101.0 * rest / max(total, 1)
 
 
 def import_optuna() -> Any:
@@ -203,6 +209,8 @@ def _objective(optuna: Any, spec: TuningSpec, job: Job, grammar: Any, study: Any
             trial.set_user_attr("ok", sum(r.ok for r in done))
             trial.set_user_attr("wrong", sum(r.wrong for r in done))
             trial.set_user_attr("clips", len(done))
+            trial.set_user_attr("precision", round(
+                sum(r.precision for r in done) / len(done), 4) if done else None)
         return score(done, len(done), job.penalty)
 
     return objective
@@ -342,6 +350,7 @@ def report(study: Any, top: int = 5) -> dict[str, Any]:
     def row(t: Any) -> dict[str, Any]:
         return {"number": t.number, "value": round(t.value, 3), "ok": t.user_attrs.get("ok"),
                 "wrong": t.user_attrs.get("wrong"), "clips": t.user_attrs.get("clips"),
+                "precision": t.user_attrs.get("precision"),
                 "defaults": bool(t.user_attrs.get(DEFAULTS_ATTR)), "params": t.params}
 
     defaults = next((row(t) for t in complete if t.user_attrs.get(DEFAULTS_ATTR)), None)
@@ -371,13 +380,14 @@ def format_report(rep: Mapping[str, Any]) -> str:
     if rep.get("defaults"):
         d = rep["defaults"]
         lines.append(f"defaults: score {d['value']:.2f} (trial {d['number']}, {d['ok']}/"
-                     f"{d['clips']} clips read exactly, {d['wrong']} wrong messages)")
+                     f"{d['clips']} clips read exactly, {d['wrong']} wrong messages, "
+                     f"precision {d['precision']})")
     lines.append("best trials:")
     for b in rep["best"]:
         params = ", ".join(f"{k}={_fmt(v)}" for k, v in b["params"].items())
         tag = " (defaults)" if b["defaults"] else ""
         lines.append(f"  #{b['number']}{tag}: score {b['value']:.2f}, {b['ok']}/{b['clips']} "
-                     f"exact, {b['wrong']} wrong: {params}")
+                     f"exact, {b['wrong']} wrong, precision {b['precision']}: {params}")
     if rep["importances"]:
         lines.append("parameter importances:")
         for k, v in rep["importances"].items():
@@ -394,7 +404,8 @@ def best_toml(study: Any, defaults: Mapping[str, Any]) -> str:
     best = study.best_trial
     head = [f"# vbc tune: study {study.study_name}, best trial #{best.number}, score "
             f"{best.value:.2f} ({best.user_attrs.get('ok')}/{best.user_attrs.get('clips')} "
-            f"clips exact, {best.user_attrs.get('wrong')} wrong messages)"]
+            f"clips exact, {best.user_attrs.get('wrong')} wrong messages, precision "
+            f"{best.user_attrs.get('precision')})"]
     base = next((t for t in study.get_trials(deepcopy=False)
                  if t.user_attrs.get(DEFAULTS_ATTR) and t.value is not None), None)
     if base is not None:

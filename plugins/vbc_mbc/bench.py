@@ -63,6 +63,12 @@ def default_messages(seed: int = 7) -> list[tuple[str, list[int], str]]:
 
 def _match(truth: list[dict], symbols: list[Symbol]) -> list[int | None]:
     """For each true shift, the decoded LVU that overlaps it most in frames (or None)."""
+    return [None if s is None else s.lvu for s in match_symbols(truth, symbols)]
+
+
+def match_symbols(truth: list[dict], symbols: list[Symbol]) -> list[Symbol | None]:
+    """For each true shift, the decoded symbol that overlaps it most in frames (or None);
+    each symbol is matched once, the largest overlaps first."""
     pairs = []
     for i, s in enumerate(truth):
         for j, d in enumerate(symbols):
@@ -72,11 +78,11 @@ def _match(truth: list[dict], symbols: list[Symbol]) -> list[int | None]:
             if ov > 0:
                 pairs.append((ov, i, j))
     pairs.sort(reverse=True)
-    got: list[int | None] = [None] * len(truth)
+    got: list[Symbol | None] = [None] * len(truth)
     used: set[int] = set()
     for _, i, j in pairs:
         if got[i] is None and j not in used:
-            got[i] = symbols[j].lvu
+            got[i] = symbols[j]
             used.add(j)
     return got
 

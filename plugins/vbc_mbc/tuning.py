@@ -32,8 +32,18 @@ import numpy as np
 
 from vbc_core.bench_messages import bench_messages, split_seed
 from vbc_core.interfaces import ClipScore, TunableParameter, TuningSpec
+from vbc_core.lvu import Symbol
 
-from .bench import DISTANCES, _clip, _sent_texts, clip_label, clip_specs, decode_clip, score_clip
+from .bench import (
+    DISTANCES,
+    _clip,
+    _sent_texts,
+    clip_label,
+    clip_specs,
+    decode_clip,
+    match_symbols,
+    score_clip,
+)
 from .bench import score_parsed as _score_parsed
 from .config import MBCDecoderConfig
 from .params import MotionParams
@@ -183,17 +193,29 @@ def evaluate(config: dict[str, Any] | None = None, split: str = "dev",
             frames, truth = _load(spec, folder, digest)
             events = decode_clip(frames, cfg)["events"]
             label = clip_label(spec)
+            prec = precision(truth, events)
             if sent is not None:
                 parsed = _score_parsed(grammar, sent[spec["name"]], events)
                 yield ClipScore(label, bool(parsed["parsed_ok"]), len(parsed["wrong_messages"]),
-                                len(specs))
+                                len(specs), prec)
             else:
                 sc = score_clip(truth, events)
                 whole = sc["opened"] == 1 and sc["closed"] == 1
                 yield ClipScore(label, bool(sc["message_ok"]),
-                                int(whole and not sc["message_ok"]), len(specs))
+                                int(whole and not sc["message_ok"]), len(specs), prec)
     finally:
         cv2.setNumThreads(threads)
+
+
+def precision(truth: list[dict], events: list[Any]) -> float:
+    """Mean margin of the readings of a clip's true shifts (see :func:`evaluate`), in [0, 1]."""
+    if not truth:
+        return 0.0
+    got = match_symbols(truth, [e for e in events if isinstance(e, Symbol)])
+    margins = [0.0 if s is None or s.raw is None
+               else max(0.0, 1.0 - 2.0 * abs(float(s.raw) - float(t["lvu"])))
+               for t, s in zip(truth, got, strict=True)]
+    return sum(margins) / len(margins)
 
 
 def tuning_spec(parameters: Sequence[TunableParameter] = PARAMETERS) -> TuningSpec:

@@ -74,6 +74,7 @@ def test_plugins_lists_builtins(capsys):
     names = {p["name"] for p in data["plugins"]}
     assert "vbc_grammars.plugin" in names
     assert set(data["grammars"]) >= {"default", "phase1"}
+    assert "gate_k" in data["tunables"]["mbc"]
 
 
 @pytest.mark.parametrize("argv,needle", [

@@ -23,6 +23,12 @@ import pytest
 
 optuna = pytest.importorskip("optuna")
 
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from vbc_core.interfaces import ClipScore  # noqa: E402
+from vbc_core.tune import best_possible, score  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
 
 TOY = '''
@@ -104,6 +110,32 @@ def assert_whole(trials, n):
     assert all(t.state.is_finished() for t in trials)
     assert all(t.state.name in ("COMPLETE", "PRUNED") for t in trials)
     assert sum(bool(t.user_attrs.get("defaults")) for t in trials) == 1
+
+
+clip_scores = st.lists(st.builds(
+    ClipScore, st.just("c"), st.booleans(), st.integers(0, 3), st.just(0),
+    st.floats(0.0, 1.0)), min_size=1, max_size=30)
+
+
+@given(clip_scores, st.data())
+def test_the_pruning_bound_is_never_below_a_final_score(results, data):
+    k = data.draw(st.integers(0, len(results)))
+    penalty = data.draw(st.floats(0.0, 10.0))
+    final = score(results, len(results), penalty)
+    assert best_possible(results[:k], len(results), penalty) >= final - 1e-9
+    perfect = results[:k] + [ClipScore("p", True, 0, 0, 1.0)] * (len(results) - k)
+    assert best_possible(results[:k], len(results), penalty) == pytest.approx(
+        score(perfect, len(results), penalty))
+
+
+@given(clip_scores)
+def test_precision_only_breaks_ties(results):
+    # one more clip read exactly outweighs any precision
+    n = len(results) + 1
+    worse = results + [ClipScore("x", False, 0, 0, 1.0)]
+    better = [ClipScore(r.label, r.ok, r.wrong, r.total, 0.0) for r in results] + [
+        ClipScore("x", True, 0, 0, 0.0)]
+    assert score(better, n) > score(worse, n)
 
 
 def test_validation_split_is_refused(capsys):
