@@ -376,7 +376,8 @@ def format_report(rep: Mapping[str, Any]) -> str:
              + ", ".join(f"{n} {s}" for s, n in sorted(rep["states"].items())) + ")"]
     for key in ("modality", "split", "clips", "penalty"):
         if key in rep:
-            lines.append(f"  {key}: {rep[key]}")
+            value = rep[key] if rep[key] is not None else "the modality's default"
+            lines.append(f"  {key}: {value}")
     if rep.get("defaults"):
         d = rep["defaults"]
         lines.append(f"defaults: score {d['value']:.2f} (trial {d['number']}, {d['ok']}/"
@@ -411,7 +412,8 @@ def best_toml(study: Any, defaults: Mapping[str, Any]) -> str:
     if base is not None:
         head.append(f"# the defaults scored {base.value:.2f} on the same clips")
     head.append(f"# split {study.user_attrs.get('split')}, clips "
-                f"{study.user_attrs.get('clips')}, penalty {study.user_attrs.get('penalty')}")
+                f"{study.user_attrs.get('clips') or best.user_attrs.get('clips')}, penalty "
+                f"{study.user_attrs.get('penalty')}")
     body = ["[decoder]"]
     for k, v in sorted(best.params.items()):
         if k not in defaults:
