@@ -456,6 +456,14 @@ def plot_report(rep: Mapping[str, Any], out: str) -> None:
     ys = [h["value"] for h in rep["history"] if h["value"] is not None
           and h["state"] == "complete"]
     ax1.plot(xs, ys, "o", label="completed trial")
+    pruned = [(h["number"], h["value"]) for h in rep["history"]
+              if h["state"] == "pruned" and h["value"] is not None]
+    if pruned and ys:
+        # a pruned trial's last running score, where it lies within the completed ones' span
+        lo = min(ys) - 0.5 * (max(ys) - min(ys) + 1e-9)
+        shown = [(n, v) for n, v in pruned if v >= lo]
+        if shown:
+            ax1.plot(*zip(*shown, strict=True), "x", color="grey", label="pruned (last report)")
     best, run_best = [], -math.inf
     for y in ys:
         run_best = max(run_best, y)
