@@ -31,7 +31,7 @@ import signal
 import time
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -165,7 +165,6 @@ class Job:
     cache: str | None = None
     penalty: float = DEFAULT_PENALTY
     seed: int | None = None
-    options: dict[str, Any] = field(default_factory=dict)
 
 
 def create_study(job: Job, defaults: Mapping[str, Any] | None) -> tuple[Any, bool]:
