@@ -1,4 +1,9 @@
-"""``ur5e``: drives a real UR5e (or URSim) through the ``ur_rtde`` client.
+"""The UR5e session on the ``ur_rtde`` client, in the calling process (:class:`RTDEActuator`).
+
+vbc runs this only in a child process (:class:`vbc_ur.ur5e.UR5eActuator`, what ``vbc send
+--actuator ur5e`` uses): a process that has loaded ur_rtde's native modules depends on their
+threads to exit, and their constructors hold the interpreter lock while they wait for the
+controller, so only another process can bound them.
 
 Default motion mode is ``servo``: the 500 Hz path is streamed with ``servoL`` at the
 controller's own rate (``initPeriod``/``waitPeriod``), so every sample's time is honoured and
@@ -13,7 +18,8 @@ protectively or emergency stopped. Any failure, Ctrl-C or exception stops the ar
 or ``stopL``, then ``stopScript``) and the result says where in the session it stopped. Blocking
 client calls run in a worker thread with a timeout, a dead connection is never commanded (it is
 checked and ``reconnect()``-ed explicitly before motion), and the servo loop arms the
-controller's RTDE watchdog so the arm stops by itself if this process stalls.
+controller's RTDE watchdog so the arm stops by itself if this process stalls. The pose log is
+returned in the result; writing ``--log`` is the caller's job.
 """
 
 from __future__ import annotations
@@ -25,7 +31,6 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -139,14 +144,15 @@ class _Bounded:
             self._worker.join()
 
 
-class UR5eActuator:
+class RTDEActuator:
     """Sends sessions to a UR5e: ``execute(t, xy)`` -> :class:`ExecutionResult`.
 
     ``window_pose`` (x, y, z, rx, ry, rz in the base frame) places the window; by default the
     current TCP pose does (for ``--dry-run`` without a robot: :data:`DEFAULT_WINDOW_POSE`).
+    Constructing one validates every option and loads nothing; ``on_stage(name)`` is called
+    before each client constructor (``"receive"``, ``"control"``: from then on a control
+    script may run on the controller).
     """
-
-    name = "ur5e"
 
     def __init__(
         self,
@@ -162,9 +168,8 @@ class UR5eActuator:
         connect_timeout: float = 10.0,
         call_timeout: float = 1.0,
         stale_timeout: float = 0.1,
-        log_path: str | Path | None = None,
         dry_run: bool = False,
-        log: str | Path | None = None,
+        on_stage: Callable[[str], None] | None = None,
         **_ignored: Any,
     ) -> None:
         if mode not in ("servo", "path"):
@@ -190,8 +195,8 @@ class UR5eActuator:
         self.stale_timeout = float(stale_timeout)
         self._last_ts = float("nan")
         self._last_ts_change = 0.0
-        self.log_path = log_path or log  # ``log`` is the CLI's --log
         self.dry_run = dry_run
+        self._on_stage = on_stage or (lambda _stage: None)
         self._rc: Any = None
         self._rr: Any = None
         self._calls: _Bounded | None = None
@@ -209,6 +214,7 @@ class UR5eActuator:
         rtde_control, rtde_receive = import_rtde()
         self._calls = _Bounded()
         try:
+            self._on_stage("receive")
             self._rr = self._calls.call(
                 "connect (receive)",
                 self.connect_timeout,
@@ -221,6 +227,7 @@ class UR5eActuator:
             why = self._calls.call("safety state", self.call_timeout, self._safety_reason)
             if why:
                 raise SafetyGateError(f"no motion: {why}")
+            self._on_stage("control")
             self._rc = self._calls.call(
                 "connect (control)",
                 self.connect_timeout,
@@ -257,7 +264,7 @@ class UR5eActuator:
             calls.close()
         self._rc = self._rr = self._calls = None
 
-    def __enter__(self) -> UR5eActuator:
+    def __enter__(self) -> RTDEActuator:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -340,9 +347,7 @@ class UR5eActuator:
 
     # -- execution -----------------------------------------------------------------------------
 
-    def execute(
-        self, t: np.ndarray, xy: np.ndarray, log_path: str | Path | None = None
-    ) -> ExecutionResult:
+    def execute(self, t: np.ndarray, xy: np.ndarray) -> ExecutionResult:
         """Pre-flight, approach the start, stream the path; always stops the arm at the end."""
         report = self.plan(t, xy)
         if not report.ok:
@@ -376,10 +381,6 @@ class UR5eActuator:
             self._stop_motion()
             if reason is not None:
                 reason = self._with_root_cause(reason)
-            path = log_path or self.log_path
-            if path:
-                plog.write_csv(path)
-                log.info("wrote pose log %s (%d rows)", path, len(plog))
         window = report.window
         rows = plog.rows
         act_xy = window.project(rows[:, 8:11]) if len(rows) else np.zeros((0, 2))
@@ -401,28 +402,8 @@ class UR5eActuator:
                 "stop_commands": dict(self._stops),
             },
         )
-        if reason is not None:
-            log.error("session stopped at t=%.3f s: %s", stopped_at or 0.0, reason)
-        return result
-
-    def send(self, trajectory: Any, meta: dict | None = None, **_: Any) -> Any:
-        """The CLI's entry point for an encoder ``Trajectory``.
-
-        ``--dry-run``: returns the :class:`PreflightReport` (``to_json()`` has the plan and
-        every check) or raises :class:`PreflightError`. Otherwise executes, writes ``--log``,
-        and returns the :class:`ExecutionResult`, raising ``SessionStopped`` if it was stopped.
-        """
-        if self.dry_run:
-            report = self.plan(trajectory.t, trajectory.xy)
-            log.info("%s", report.format())
-            if not report.ok:
-                raise PreflightError(report)
-            return report
-        try:
-            result = self.execute(trajectory.t, trajectory.xy)
-        finally:
-            self.close()
-        result.raise_for_stop()
+        if reason is not None:  # the result says it; raise_for_stop() makes it the error
+            log.info("session stopped at t=%.3f s: %s", stopped_at or 0.0, reason)
         return result
 
     def _approach(self, start: np.ndarray) -> None:

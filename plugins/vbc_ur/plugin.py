@@ -9,7 +9,7 @@ from vbc_core.interfaces import ActuatorSpec
 
 
 def _ur5e(**options: Any) -> Any:
-    from .actuator import UR5eActuator
+    from .ur5e import UR5eActuator
 
     return UR5eActuator(**options)
 

@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz")
 LOG_HEADER = (
@@ -64,11 +67,54 @@ class PoseLog:
     def write_csv(self, path: str | Path) -> Path:
         path = Path(path)
         with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(LOG_HEADER)
-            for row in self.rows:
-                w.writerow([f"{v:.6f}" if np.isfinite(v) else "" for v in row])
+            self.write_to(fh)
         return path
+
+    def write_to(self, fh: TextIO) -> None:
+        """The CSV (header, then one line per row; NaN as an empty field) into an open file."""
+        w = csv.writer(fh)
+        w.writerow(LOG_HEADER)
+        for row in self.rows:
+            w.writerow([f"{v:.6f}" if np.isfinite(v) else "" for v in row])
+
+
+class LogFile:
+    """A ``--log`` file opened before anything moves, so an unwritable path is refused first.
+
+    ``LogFile(path)`` opens it for appending (nothing is truncated yet) and raises
+    ``ValueError`` with one line if it cannot be written; :meth:`write` replaces its content
+    with a :class:`PoseLog`; :meth:`close` without a write removes the file if this object
+    created it (a refused session leaves no empty log behind).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        existed = self.path.exists()
+        try:
+            self._fh: TextIO | None = self.path.open("a", newline="")
+        except OSError as exc:
+            raise ValueError(f"--log {path}: cannot write it ({exc.strerror or exc})") from None
+        self._created = not existed
+        self.written = False
+
+    def write(self, plog: PoseLog) -> None:
+        fh = self._fh
+        if fh is None:
+            raise ValueError(f"--log {self.path}: already closed")
+        fh.seek(0)
+        fh.truncate()
+        plog.write_to(fh)
+        fh.flush()
+        self.written = True
+        log.info("wrote pose log %s (%d rows)", self.path, len(plog))
+
+    def close(self) -> None:
+        fh, self._fh = self._fh, None
+        if fh is None:
+            return
+        fh.close()
+        if self._created and not self.written:
+            self.path.unlink(missing_ok=True)
 
 
 def read_log_csv(path: str | Path) -> np.ndarray:

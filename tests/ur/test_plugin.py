@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 from vbc_ur import plugin
-from vbc_ur.actuator import UR5eActuator
 from vbc_ur.sim_actuator import SimArmActuator
+from vbc_ur.ur5e import UR5eActuator
 
 
 def test_actuator_specs():

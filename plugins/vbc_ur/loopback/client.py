@@ -1,11 +1,13 @@
-"""Run the real ur_rtde client in a child process.
+"""The real ur_rtde client in a child process, as protocol tests use it.
 
 A process that has loaded ur_rtde's native modules owns their threads until it exits, and its
 exit then depends on them (seen in pytest: the interpreter hung or crashed after the loopback
-tests had passed). Protocol tests therefore run the client in a spawned child: the test process
-never imports ``rtde_control``/``rtde_receive``, results and exceptions come back over a pipe,
-and how the child ended (its exit code, whether it had to be killed) is reported to the parent,
-so an exit problem fails the test that caused it instead of the whole test run.
+tests had passed). The actuator therefore always runs the client in a spawned child
+(:class:`vbc_ur.ur5e.UR5eActuator`); :class:`ActuatorProcess` is that actuator with the exit
+checked, and :func:`call_in_child` runs one function the same way. The test process never
+imports ``rtde_control``/``rtde_receive``; results and exceptions come back over a pipe, and
+how the child ended (its exit code, whether it had to be killed) is reported to the parent, so
+an exit problem fails the test that caused it instead of the whole test run.
 """
 
 from __future__ import annotations
@@ -13,32 +15,15 @@ from __future__ import annotations
 import faulthandler
 import logging
 import multiprocessing as mp
-import pickle
-import threading
 import time
-import traceback
 from collections.abc import Callable
 from typing import Any
 
+from ..ur5e import ClientChildError, UR5eActuator, portable
+
 log = logging.getLogger(__name__)
 
-
-class ClientChildError(RuntimeError):
-    """The ur_rtde child died, did not answer, or did not exit by itself."""
-
-
-def _portable(exc: BaseException) -> BaseException:
-    """The exception itself if it pickles, else a RuntimeError naming it; with the child's
-    traceback attached as a note (the parent re-raises it)."""
-    tb = "".join(traceback.format_exception(exc))
-    try:
-        pickle.loads(pickle.dumps(exc))
-        out: BaseException = exc
-    except Exception:  # noqa: BLE001 - any pickling failure falls back to a plain error
-        out = RuntimeError(f"{type(exc).__name__}: {exc}")
-    out.__traceback__ = None
-    out.add_note(f"in the ur_rtde child process:\n{tb}")
-    return out
+__all__ = ["ActuatorProcess", "ClientChildError", "call_in_child", "probe_receive_and_dashboard"]
 
 
 def _child_setup() -> None:
@@ -47,61 +32,13 @@ def _child_setup() -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
 
 
-def _actuator_main(conn: Any, kwargs: dict) -> None:
-    """Child: one ``UR5eActuator``, driven by the parent's commands until ``close``."""
-    _child_setup()
-    from vbc_ur.actuator import UR5eActuator, import_rtde
-
-    try:
-        import_rtde()  # loaded before "ready", as an in-process test would have it
-        act = UR5eActuator(**kwargs)
-    except Exception as exc:  # noqa: BLE001 - reported to the parent
-        conn.send(("error", _portable(exc)))
-        return
-    conn.send(("ready", None))
-    outcome: list[tuple[str, Any]] = []
-
-    def run(t: Any, xy: Any, kw: dict) -> None:
-        try:
-            outcome.append(("result", act.execute(t, xy, **kw)))
-        except Exception as exc:  # noqa: BLE001 - reported to the parent
-            outcome.append(("error", _portable(exc)))
-
-    worker: threading.Thread | None = None
-    try:
-        while True:
-            if worker is not None and not worker.is_alive():
-                worker = None
-                conn.send(outcome.pop())
-            if not conn.poll(0.01):
-                continue
-            cmd, args = conn.recv()
-            if cmd == "execute":
-                worker = threading.Thread(target=run, args=args, name="session", daemon=True)
-                worker.start()
-                conn.send(("started", None))
-            elif cmd == "interrupt":
-                act.interrupt()
-            elif cmd == "plan":
-                try:
-                    conn.send(("result", act.plan(*args)))
-                except Exception as exc:  # noqa: BLE001 - reported to the parent
-                    conn.send(("error", _portable(exc)))
-            elif cmd == "close":
-                act.close()
-                conn.send(("closed", None))
-                return
-    except (EOFError, OSError):
-        act.close()
-
-
 def _call_main(conn: Any, fn: Callable[..., Any], args: tuple) -> None:
     """Child: ``fn(*args)``, its result or exception sent to the parent."""
     _child_setup()
     try:
         conn.send(("result", fn(*args)))
     except Exception as exc:  # noqa: BLE001 - reported to the parent
-        conn.send(("error", _portable(exc)))
+        conn.send(("error", portable(exc)))
 
 
 class _Child:
@@ -167,99 +104,21 @@ def _unwrap(status: str, value: Any) -> Any:
     return value
 
 
-class ActuatorProcess:
-    """A :class:`~vbc_ur.actuator.UR5eActuator` in a spawned child process.
-
-    ``with ActuatorProcess(host=...) as act:`` then ``act.execute(t, xy)``, or ``act.start(t,
-    xy)`` / ``act.interrupt()`` / ``act.wait(timeout)`` / ``act.result()`` for a session that
-    runs while the caller does something else (what a thread would do in-process). Results and
-    exceptions are the child's, unpickled. Leaving the block closes the actuator and, unless an
-    exception is already on its way, raises :class:`ClientChildError` if the child did not exit
-    by itself with code 0 within ``exit_timeout``.
-    """
+class ActuatorProcess(UR5eActuator):
+    """:class:`~vbc_ur.ur5e.UR5eActuator` as the tests use it: crash stacks on the child's
+    stderr, a generous start-up, and leaving the block (unless an exception is already on its
+    way) raises :class:`ClientChildError` if the child did not exit by itself with code 0
+    within ``exit_timeout`` — an exit problem fails the test that caused it."""
 
     def __init__(self, start_timeout: float = 30.0, exit_timeout: float = 10.0, **kwargs: Any):
-        self.kwargs = kwargs
-        self.start_timeout = start_timeout
-        self.exit_timeout = exit_timeout
-        self._child: _Child | None = None
-        self._outcome: tuple[str, Any] | None = None
-        #: how the child ended (set by :meth:`close`): exit code, seconds waited for it
-        self.exitcode: int | None = None
-        self.exit_seconds: float | None = None
-
-    @property
-    def child(self) -> _Child:
-        if self._child is None:
-            raise RuntimeError("ActuatorProcess is not running (use it as a context manager)")
-        return self._child
-
-    def __enter__(self) -> ActuatorProcess:
-        self._child = _Child(_actuator_main, (self.kwargs,), self.exit_timeout)
-        try:
-            _unwrap(*self.child.recv(self.start_timeout, "start-up"))
-        except BaseException:
-            self.close(check=False)
-            raise
-        return self
+        super().__init__(
+            start_timeout=start_timeout, exit_timeout=exit_timeout, debug=True, **kwargs
+        )
 
     def __exit__(self, exc_type: object, *exc: object) -> None:
-        self.close(check=exc_type is None)
-
-    def plan(self, t: Any, xy: Any) -> Any:
-        """``UR5eActuator.plan`` in the child: the :class:`PreflightReport`."""
-        self.child.send("plan", t, xy)
-        return _unwrap(*self.child.recv(self.start_timeout, "plan"))
-
-    def start(self, t: Any, xy: Any, **kw: Any) -> None:
-        """Begin ``execute(t, xy, **kw)`` in the child; returns once it is running."""
-        self._outcome = None
-        self.child.send("execute", t, xy, kw)
-        status, _ = self.child.recv(self.start_timeout, "execute")
-        if status != "started":
-            raise ClientChildError(f"the ur_rtde child answered {status!r} to execute")
-
-    def interrupt(self) -> None:
-        """``UR5eActuator.interrupt()`` in the child (what Ctrl-C does)."""
-        self.child.send("interrupt")
-
-    def wait(self, timeout: float) -> bool:
-        """True once the session started by :meth:`start` has ended (like ``Thread.join``)."""
-        if self._outcome is None and self.child.poll(timeout):
-            self._outcome = self.child.recv(0.0, "the session's result")
-        return self._outcome is not None
-
-    def result(self) -> Any:
-        """The session's ``ExecutionResult``, or its exception raised here."""
-        if self._outcome is None:
-            raise RuntimeError("the session has not ended (call wait() first)")
-        return _unwrap(*self._outcome)
-
-    def execute(self, t: Any, xy: Any, timeout: float = 120.0, **kw: Any) -> Any:
-        """``UR5eActuator.execute`` in the child, waited for up to ``timeout``."""
-        self.start(t, xy, **kw)
-        if not self.wait(timeout):
-            raise ClientChildError(f"the session did not end within {timeout:g} s")
-        return self.result()
-
-    def close(self, check: bool = True) -> None:
-        """Close the actuator in the child and wait for the child to exit (see the class)."""
-        child, self._child = self._child, None
-        if child is None:
-            return
-        try:
-            child.send("close")
-            while child.recv(self.exit_timeout, "close")[0] != "closed":
-                pass  # a session's result that nobody waited for
-        except (ClientChildError, OSError):
-            if check:
-                child.finish()
-                self.exitcode, self.exit_seconds = child.exitcode, child.exit_seconds
-                raise
-        child.finish()
-        self.exitcode, self.exit_seconds = child.exitcode, child.exit_seconds
-        if check:
-            child.check_exit()
+        self.close()
+        if exc_type is None:
+            self.check_exit()
 
 
 def call_in_child(

@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import kinematics as kin
+from .. import rtde_protocol as rp
 from ..window import DEFAULT_WINDOW_POSE, matrix_to_pose, pose_to_matrix
-from . import rtde_protocol as rp
 
 log = logging.getLogger(__name__)
 

@@ -2,8 +2,8 @@
 
 Every packet is ``uint16 size`` (including the 3-byte header), ``uint8 type``, payload; all
 big-endian. Recipes map comma-separated variable names to a type string; data packages carry
-a recipe id and the values in recipe order. This module only encodes and decodes; the
-loopback controller owns the state.
+a recipe id and the values in recipe order. This module only encodes and decodes (sans I/O):
+the loopback controller owns the state, and :mod:`vbc_ur.probe` owns the sockets.
 """
 
 from __future__ import annotations
@@ -101,6 +101,34 @@ def recipe_struct(types: list[str]) -> struct.Struct:
 
 def pack(ptype: int, payload: bytes = b"") -> bytes:
     return HEADER.pack(HEADER.size + len(payload), ptype) + payload
+
+
+def split_packets(buf: bytes) -> tuple[list[tuple[int, bytes]], bytes]:
+    """The whole packets at the start of ``buf`` as ``(type, payload)``, and the rest.
+
+    Raises ``ValueError`` for a size field below the header's own size: no RTDE peer sends
+    that, and reading on would lose the packet framing.
+    """
+    out: list[tuple[int, bytes]] = []
+    while len(buf) >= HEADER.size:
+        size, ptype = HEADER.unpack_from(buf)
+        if size < HEADER.size:
+            raise ValueError(f"not an RTDE packet (size field {size})")
+        if len(buf) < size:
+            break
+        out.append((ptype, buf[HEADER.size : size]))
+        buf = buf[size:]
+    return out, buf
+
+
+def protocol_version_request(version: int = 2) -> bytes:
+    """``REQUEST_PROTOCOL_VERSION``: the first thing every RTDE client sends."""
+    return pack(REQUEST_PROTOCOL_VERSION, struct.pack(">H", version))
+
+
+def protocol_version_accepted(payload: bytes) -> bool:
+    """The controller's answer to :func:`protocol_version_request`: one byte, 1 = accepted."""
+    return len(payload) >= 1 and payload[0] == 1
 
 
 def text_message(message: str, source: str = "loopback", level: int = 1) -> bytes:
