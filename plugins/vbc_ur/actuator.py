@@ -151,7 +151,7 @@ class RTDEActuator:
     current TCP pose does (for ``--dry-run`` without a robot: :data:`DEFAULT_WINDOW_POSE`).
     Constructing one validates every option and loads nothing; ``on_stage(name)`` is called
     before each client constructor (``"receive"``, ``"control"``: from then on a control
-    script may run on the controller).
+    script may run on the controller) and once both are up (``"connected"``).
     """
 
     def __init__(
@@ -235,6 +235,7 @@ class RTDEActuator:
                 self.host,
                 1.0 / CONTROL_PERIOD,
             )
+            self._on_stage("connected")
         except (URConnectionError, SafetyGateError):
             raise
         except RuntimeError as exc:

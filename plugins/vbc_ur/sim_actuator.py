@@ -10,7 +10,6 @@ handed on to the camera simulator. It is a motion model, not a dynamics simulati
 
 from __future__ import annotations
 
-import logging
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,10 +18,8 @@ from typing import Any
 import numpy as np
 
 from .preflight import CONTROL_PERIOD, Limits, PreflightError, PreflightReport, run_preflight
-from .session_log import ExecutionResult, PoseLog
+from .session_log import ExecutionResult, LogFile, PoseLog
 from .window import DEFAULT_WINDOW_POSE, Window
-
-log = logging.getLogger(__name__)
 
 
 class SimArmActuator:
@@ -69,7 +66,18 @@ class SimArmActuator:
     def execute(
         self, t: np.ndarray, xy: np.ndarray, log_path: str | Path | None = None
     ) -> ExecutionResult:
-        """Refuse (``PreflightError``) or run the session on the model; returns what it did."""
+        """Refuse (``PreflightError``) or run the session on the model; returns what it did.
+
+        An unwritable ``--log`` is refused (``ValueError``) before anything runs."""
+        path = log_path or self.log_path
+        target = LogFile(path) if path else None
+        try:
+            return self._run(t, xy, target)
+        finally:
+            if target is not None:
+                target.close()
+
+    def _run(self, t: np.ndarray, xy: np.ndarray, target: LogFile | None) -> ExecutionResult:
         report = self.plan(t, xy)
         if not report.ok:
             raise PreflightError(report)
@@ -87,10 +95,8 @@ class SimArmActuator:
         plog = PoseLog.from_arrays(
             t_out - tt[0], t_out, self.window.poses(cmd_full), self.window.poses(act_xy)
         )
-        path = log_path or self.log_path
-        if path:
-            plog.write_csv(path)
-            log.info("wrote pose log %s (%d rows)", path, len(plog))
+        if target is not None:
+            target.write(plog)
         lag = float(np.abs(act_xy[: len(cmd_xy)] - cmd_xy).max())
         return ExecutionResult(
             t_out,

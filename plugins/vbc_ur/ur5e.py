@@ -46,6 +46,11 @@ log = logging.getLogger(__name__)
 
 #: Seconds between the child's heartbeats while it waits for a command.
 HEARTBEAT = 0.25
+#: What the client is doing after each stage the child reports (for error messages).
+_STAGES = {
+    "receive": "the connection of the receive interface",
+    "control": "the connection of the control interface (it uploads the control script)",
+}
 
 
 class ClientChildError(URConnectionError):
@@ -308,10 +313,11 @@ class UR5eActuator:
                 limit = deadline if deadline is not None else self._heard + self.silence_timeout
                 if now >= limit:
                     self._kill()
+                    doing = _STAGES.get(self._stage, what) if what != "start-up" else what
                     raise ClientChildError(
-                        f"the ur_rtde client did not answer during {what} for"
-                        f" {now - self._heard:.0f} s (the controller at {self.host} stopped"
-                        " answering?); its process was killed"
+                        f"the ur_rtde client stopped answering for {now - self._heard:.0f} s"
+                        f" during {doing} (the controller at {self.host} stopped answering?);"
+                        " its process was killed"
                     )
                 step = min(0.1, limit - now, (until - now) if until is not None else 0.1)
                 if not self._conn.poll(max(step, 0.0)):
@@ -351,7 +357,7 @@ class UR5eActuator:
         self.exitcode = proc.exitcode
         self._conn.close()
         self._busy = None
-        if (self.killed or self.exitcode != 0) and self._stage == "control":
+        if (self.killed or self.exitcode != 0) and self._stage in ("control", "connected"):
             self._fallback_stop()
 
     def _kill(self) -> None:
@@ -372,7 +378,9 @@ class UR5eActuator:
         end = time.monotonic() + self.interrupt_budget
         self._aborting = True
         try:
-            if self._ready and self._busy is not None:
+            # A connected session stops on request (and sends its stop commands); connecting
+            # is a client constructor, which only ending the process interrupts.
+            if self._ready and self._busy == "execute" and self._stage == "connected":
                 self._conn.send(("interrupt", ()))
                 # Leave part of the budget for the orderly disconnect.
                 self._pump(lambda: self._busy is None, "the interrupt", until=end - 0.4)
@@ -382,7 +390,9 @@ class UR5eActuator:
             pass  # a second Ctrl-C, or the child is gone: kill it below
         finally:
             self._aborting = False
-        self._finish(max(end - time.monotonic(), 0.0))
+        # An unfinished job: kill now (the dashboard stop follows if a script may run).
+        wait = 0.0 if self._busy is not None else max(end - time.monotonic(), 0.0)
+        self._finish(wait)
 
     def _close_child(self, until: float) -> None:
         """Ask the child to stop, disconnect and say ``closed``; wait for it until ``until``."""

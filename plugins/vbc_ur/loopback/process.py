@@ -15,8 +15,8 @@ from .controller import LoopbackController, Ports
 _COMMANDS = ("protective_stop", "die", "freeze", "report")
 
 
-def _serve(conn: Any, ports: Ports) -> None:
-    ctl = LoopbackController(ports=ports)
+def _serve(conn: Any, ports: Ports, host: str) -> None:
+    ctl = LoopbackController(host=host, ports=ports)
     try:
         ctl.start()
     except Exception as exc:  # noqa: BLE001 - reported to the parent
@@ -59,14 +59,21 @@ def _report(ctl: LoopbackController) -> dict:
 
 
 class LoopbackProcess:
-    """``with LoopbackProcess() as ctl:`` -> a controller on 127.0.0.1 in a child process."""
+    """``with LoopbackProcess() as ctl:`` -> a controller on 127.0.0.1 in a child process.
 
-    def __init__(self, ports: Ports | None = None, timeout: float = 5.0) -> None:
+    ``host`` may be any loopback address (127.x.y.z on Linux): the ports are fixed, so a
+    private address keeps tests apart from other controllers on the same machine.
+    """
+
+    def __init__(
+        self, ports: Ports | None = None, timeout: float = 5.0, host: str = "127.0.0.1"
+    ) -> None:
         self.ports = ports or Ports()
+        self.host = host
         self.timeout = timeout
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child, self.ports), daemon=True)
+        self._proc = ctx.Process(target=_serve, args=(child, self.ports, host), daemon=True)
 
     def __enter__(self) -> LoopbackProcess:
         self._proc.start()

@@ -1,0 +1,246 @@
+"""Fault injection: a UR controller that accepts and then says nothing, and Ctrl-C at each stage
+of ``vbc send --actuator ur5e`` (issue 30, item 1).
+
+``vbc`` runs as a subprocess in its own session, and Ctrl-C is SIGINT to that whole process
+group, as a terminal sends it (so the ur_rtde child gets it too). The fake controllers listen on
+a private loopback address (127.x.y.z): the UR ports are fixed, and this keeps them apart from
+any other controller on the machine. Elapsed times are measured from the event the bound is
+about (the server's first accept, the signal), not from vbc's own start-up.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import random
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from vbc_ur import rtde_protocol as rp
+from vbc_ur.actuator import URConnectionError
+from vbc_ur.loopback import LoopbackProcess
+from vbc_ur.ur5e import UR5eActuator
+
+RTDE, DASHBOARD = 30004, 29999
+CMD_SERVO_STOP, CMD_STOP_SCRIPT = 16, 255
+MESSAGE = "Atomic -> Halt"
+
+
+def private_host() -> str:
+    return f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}"
+
+
+class FakeController:
+    """RTDE and dashboard listeners that accept every connection and never close one.
+
+    ``answer_probe=False``: silent. ``True``: answers the protocol-version request and greets
+    on the dashboard (what vbc's probe asks), then is silent — a controller that hangs right
+    after the handshake, so the real client blocks inside its constructor.
+    """
+
+    def __init__(self, answer_probe: bool) -> None:
+        self.answer_probe = answer_probe
+        self.host = private_host()
+        self.first_accept: float | None = None
+        self.rtde_connections = 0
+        self.client_connected = threading.Event()  # a second RTDE connection: the client's
+        self.client_connected_at: float | None = None
+        self._stop = threading.Event()
+        self._socks: list[socket.socket] = []
+        for port, serve in ((RTDE, self._rtde), (DASHBOARD, self._dashboard)):
+            ls = socket.create_server((self.host, port))
+            self._socks.append(ls)
+            threading.Thread(target=self._accept, args=(ls, serve), daemon=True).start()
+
+    def _accept(self, ls: socket.socket, serve) -> None:  # noqa: ANN001
+        while not self._stop.is_set():
+            try:
+                conn, _ = ls.accept()
+            except OSError:
+                return
+            if self.first_accept is None:
+                self.first_accept = time.monotonic()
+            self._socks.append(conn)
+            threading.Thread(target=serve, args=(conn,), daemon=True).start()
+
+    def _rtde(self, conn: socket.socket) -> None:
+        self.rtde_connections += 1
+        if self.rtde_connections >= 2:
+            self.client_connected_at = time.monotonic()
+            self.client_connected.set()
+        buf = b""
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(4096)
+            except OSError:
+                return
+            if not chunk:
+                return
+            packets, buf = rp.split_packets(buf + chunk)
+            for ptype, _ in packets:
+                if self.answer_probe and ptype == rp.REQUEST_PROTOCOL_VERSION:
+                    conn.sendall(rp.pack(ptype, b"\x01"))
+
+    def _dashboard(self, conn: socket.socket) -> None:
+        if self.answer_probe:
+            conn.sendall(b"Connected: Universal Robots Dashboard Server\n")
+
+    def close(self) -> None:
+        self._stop.set()
+        for s in self._socks:
+            s.close()
+
+
+@pytest.fixture
+def silent():
+    ctl = FakeController(answer_probe=False)
+    yield ctl
+    ctl.close()
+
+
+@pytest.fixture
+def hangs_after_handshake():
+    ctl = FakeController(answer_probe=True)
+    yield ctl
+    ctl.close()
+
+
+def start_vbc(*args: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))  # this checkout's vbc
+    return subprocess.Popen(
+        [sys.executable, "-m", "vbc_core.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
+
+
+def ctrl_c(proc: subprocess.Popen) -> float:
+    """SIGINT to vbc's whole process group, as a terminal sends it; the time it was sent."""
+    os.killpg(proc.pid, signal.SIGINT)
+    return time.monotonic()
+
+
+def wait_for(cond, timeout: float, proc: subprocess.Popen) -> None:  # noqa: ANN001
+    end = time.monotonic() + timeout
+    while not cond():
+        assert proc.poll() is None, f"vbc ended early: {proc.communicate()}"
+        assert time.monotonic() < end, "the fault was never reached"
+        time.sleep(0.01)
+
+
+def finish(proc: subprocess.Popen) -> tuple[int, list[str], float]:
+    """Exit code, stderr lines, and when vbc exited."""
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("vbc did not exit within 60 s")
+    return proc.returncode, err.splitlines(), time.monotonic()
+
+
+def assert_one_error_line(lines: list[str], text: str) -> None:
+    """The ``sending:`` progress line, then exactly one ``vbc:`` line; no traceback."""
+    assert lines[0].startswith("sending: "), lines
+    assert len(lines) == 2, lines
+    assert lines[1].startswith("vbc: ") and text in lines[1], lines
+
+
+def test_a_silent_controller_is_one_error_line_within_5_s(silent):
+    proc = start_vbc("send", "--actuator", "ur5e", "--host", silent.host, MESSAGE)
+    code, lines, ended = finish(proc)
+    assert code == 1
+    assert_one_error_line(lines, f"{silent.host}:30004 (RTDE) accepted the connection but did not")
+    assert silent.first_accept is not None and ended - silent.first_accept < 5.0
+
+
+def test_ctrl_c_while_probing_a_silent_controller(silent):
+    proc = start_vbc("send", "--actuator", "ur5e", "--host", silent.host, MESSAGE)
+    wait_for(lambda: silent.first_accept is not None, 30.0, proc)
+    sent = ctrl_c(proc)
+    code, lines, ended = finish(proc)
+    assert code == 130
+    assert_one_error_line(lines, "vbc: interrupted")
+    assert ended - sent < 2.0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
+def test_ctrl_c_while_the_client_blocks_in_its_constructor(hangs_after_handshake):
+    """The probe passes; the real client then waits (holding its interpreter's lock) for an
+    answer that never comes. Its process is killed; vbc reports the interrupt."""
+    ctl = hangs_after_handshake
+    proc = start_vbc("send", "--actuator", "ur5e", "--host", ctl.host, MESSAGE)
+    wait_for(ctl.client_connected.is_set, 60.0, proc)
+    time.sleep(0.3)  # well inside the constructor
+    sent = ctrl_c(proc)
+    code, lines, ended = finish(proc)
+    assert code == 130
+    assert_one_error_line(lines, "vbc: interrupted")
+    assert ended - sent < 2.0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
+def test_ctrl_c_mid_session_stops_the_arm():
+    """On the loopback controller: Ctrl-C while servoL streams ends vbc quickly, after
+    servoStop and stopScript reached the controller."""
+    host = private_host()
+    with LoopbackProcess(host=host, timeout=30.0) as ctl:
+        proc = start_vbc("send", "--actuator", "ur5e", "--host", host, MESSAGE)
+        wait_for(lambda: len(ctl.report()["servo_targets"]) > 50, 60.0, proc)
+        sent = ctrl_c(proc)
+        code, lines, ended = finish(proc)
+        cmds = [c for _, c in ctl.report()["commands"]]
+    assert code == 130
+    assert_one_error_line(lines, "vbc: interrupted")
+    assert ended - sent < 2.0
+    assert cmds[-2:] == [CMD_SERVO_STOP, CMD_STOP_SCRIPT]
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
+def test_ctrl_c_while_the_control_script_starts_leaves_it_stopped():
+    """Ctrl-C the moment the control script reaches the loopback controller (inside the
+    control interface's constructor, or just after): however far the client got, vbc ends
+    quickly and the controller's program is stopped — by the client's stop commands, or by the
+    dashboard's stop after its process was killed."""
+    host = private_host()
+    with LoopbackProcess(host=host, timeout=30.0) as ctl:
+        proc = start_vbc("send", "--actuator", "ur5e", "--host", host, MESSAGE)
+        wait_for(lambda: ctl.report()["scripts"] > 0, 60.0, proc)
+        sent = ctrl_c(proc)
+        code, lines, ended = finish(proc)
+        rep = ctl.report()
+    assert code == 130
+    assert_one_error_line(lines, "vbc: interrupted")
+    assert ended - sent < 2.0
+    assert rep["runtime_state"] == 1  # STOPPED
+    stopped_by = [c for _, c in rep["commands"]][-1:] == [CMD_STOP_SCRIPT] or (
+        "stop" in rep["dashboard"]
+    )
+    assert stopped_by, rep
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
+def test_a_client_stuck_in_its_constructor_is_killed_with_one_error(hangs_after_handshake):
+    """Without Ctrl-C: the child's silence (no heartbeat while the client holds its lock)
+    ends the wait after ``silence_timeout`` with a one-line error, and nothing is left running."""
+    t = np.arange(0.0, 0.5, 0.002)
+    xy = np.stack([0.01 * np.sin(t), np.zeros_like(t)], axis=1)
+    ctl = hangs_after_handshake
+    act = UR5eActuator(host=ctl.host, connect_timeout=1.0, call_timeout=0.5)
+    with act, pytest.raises(URConnectionError, match="during the connection of the receive") as err:
+        act.execute(t, xy)
+    ended = time.monotonic()
+    assert "\n" not in str(err.value) and "was killed" in str(err.value)
+    assert act.killed and act.exitcode == -signal.SIGKILL
+    assert ctl.client_connected_at is not None
+    # The silence bound (4 s here) from the moment the client connected, with slack for load.
+    assert ended - ctl.client_connected_at < act.silence_timeout + 2.0
