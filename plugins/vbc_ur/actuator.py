@@ -593,13 +593,17 @@ class RTDEActuator:
         return f"{reason} ({cause})" if cause and cause not in reason else reason
 
     def _stop_motion(self) -> None:
-        """servoStop (or stopL), then stopScript — only on a live, answering connection."""
+        """servoStop (or stopL), then stopScript — only on a live, answering connection.
+
+        What could not be sent is logged at INFO and shows in ``info["stop_commands"]``: the
+        caller (:class:`vbc_ur.ur5e.UR5eActuator`) then tries the dashboard's stop and warns
+        only if that fails too."""
         rc, calls = self._rc, self._calls
         if rc is None or calls is None or calls.hung:
             return
         try:
             if not calls.call("check connection", self.call_timeout, rc.isConnected):
-                log.warning("not sending stop commands: the connection is down")
+                log.info("not sending stop commands: the connection is down")
                 return
             stop = "servoStop" if self.mode == "servo" and not self._approaching else "stopL"
             if stop not in self._stops:
@@ -610,7 +614,7 @@ class RTDEActuator:
                     "stopScript", self.call_timeout, self._send_stop, "stopScript", rc.stopScript
                 )
         except Exception as exc:  # noqa: BLE001 - stopping is best effort, reported in the log
-            log.warning("stopping the arm: %s", exc)
+            log.info("stopping the arm: %s", exc)
 
     def _send_stop(self, name: str, fn: Callable[..., bool | None], *args: Any) -> bool:
         """One stop command; ``_stops`` records whether the controller accepted it.

@@ -99,17 +99,35 @@ class _PipeHandler(logging.Handler):
 
 
 def child_setup(link: _Link, level: int, debug: bool) -> None:
-    """SIGINT ignored, stdout to /dev/null, log records to the parent, and with ``debug`` a
-    crash in native code prints every thread's stack to stderr."""
+    """SIGINT ignored; log records to the parent. The client writes its own diagnostics to
+    stdout and stderr (several lines per lost connection): they become DEBUG records of the
+    ``ur_rtde`` logger in the parent. With ``debug``, stderr is left as it is and a crash in
+    native code prints every thread's stack there; stdout goes to /dev/null."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    os.close(devnull)
-    if debug:
-        faulthandler.enable()
     root = logging.getLogger()
     root.handlers[:] = [_PipeHandler(link)]
     root.setLevel(level)
+    if debug:
+        faulthandler.enable()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+        return
+    r, w = os.pipe()
+    os.dup2(w, 1)
+    os.dup2(w, 2)
+    os.close(w)
+
+    def forward() -> None:
+        with os.fdopen(r, "rb") as fh:
+            for raw in fh:
+                line = raw.decode(errors="replace").rstrip()
+                try:
+                    link.send("log", (logging.DEBUG, "ur_rtde", line))
+                except OSError:
+                    return
+
+    threading.Thread(target=forward, name="client-output", daemon=True).start()
 
 
 def _child_main(conn: Any, options: dict, level: int, debug: bool) -> None:
@@ -216,7 +234,7 @@ class UR5eActuator:
         self.start_timeout = float(start_timeout)
         self.exit_timeout = float(exit_timeout)
         self.interrupt_budget = float(interrupt_budget)
-        self.debug = debug
+        self.debug = debug or bool(os.environ.get("VBC_DEBUG"))
         loc = self._local
         #: No message from the child for this long means it is stuck in a client call.
         self.silence_timeout = loc.connect_timeout + 2 * loc.call_timeout + 2.0
@@ -226,6 +244,7 @@ class UR5eActuator:
         self._heard = 0.0
         self._busy: str | None = None  # the job the child runs: "plan" or "execute"
         self._ready = False  # the child has loaded the client and reads commands
+        self._script_stopped = False  # the last session's stopScript was accepted
         self._aborting = False
         self._outcome: tuple[str, Any] | None = None
         self.exitcode: int | None = None
@@ -290,6 +309,11 @@ class UR5eActuator:
             pass
         elif kind == "outcome":
             self._outcome, self._busy = value, None
+            status, result = value
+            self._script_stopped = (
+                status == "result"
+                and result.info.get("stop_commands", {}).get("stopScript") is True
+            )
         else:
             return False
         return True
@@ -357,7 +381,11 @@ class UR5eActuator:
         self.exitcode = proc.exitcode
         self._conn.close()
         self._busy = None
-        if (self.killed or self.exitcode != 0) and self._stage in ("control", "connected"):
+        if (
+            (self.killed or self.exitcode != 0)
+            and self._stage in ("control", "connected")
+            and not self._script_stopped
+        ):
             self._fallback_stop()
 
     def _kill(self) -> None:
@@ -378,21 +406,18 @@ class UR5eActuator:
         end = time.monotonic() + self.interrupt_budget
         self._aborting = True
         try:
-            # A connected session stops on request (and sends its stop commands); connecting
-            # is a client constructor, which only ending the process interrupts.
+            # A connected session stops on request and sends its stop commands; connecting is
+            # a client constructor, which only ending the process interrupts.
             if self._ready and self._busy == "execute" and self._stage == "connected":
                 self._conn.send(("interrupt", ()))
-                # Leave part of the budget for the orderly disconnect.
-                self._pump(lambda: self._busy is None, "the interrupt", until=end - 0.4)
-            if self._ready and self._busy is None:
-                self._close_child(end)
+                self._pump(lambda: self._busy is None, "the interrupt", until=end - 0.2)
         except (KeyboardInterrupt, ClientChildError, OSError, EOFError, pickle.PickleError):
             pass  # a second Ctrl-C, or the child is gone: kill it below
         finally:
             self._aborting = False
-        # An unfinished job: kill now (the dashboard stop follows if a script may run).
-        wait = 0.0 if self._busy is not None else max(end - time.monotonic(), 0.0)
-        self._finish(wait)
+        # No orderly disconnect after Ctrl-C: it takes 0.5 s or more, and the arm is stopped
+        # (by the session's stop commands, else by the dashboard stop that follows the kill).
+        self._finish(0.0)
 
     def _close_child(self, until: float) -> None:
         """Ask the child to stop, disconnect and say ``closed``; wait for it until ``until``."""
@@ -407,7 +432,7 @@ class UR5eActuator:
 
     def _run_job(self, cmd: str, *args: Any) -> None:
         self._spawn()
-        self._outcome, self._busy = None, cmd
+        self._outcome, self._busy, self._script_stopped = None, cmd, False
         self._conn.send((cmd, args))
         got: list[str] = []
         self._pump(lambda: bool(got), cmd, on=lambda k, _v: got.append(k))
@@ -472,7 +497,10 @@ class UR5eActuator:
                     plog = self._outcome[1].log
                     if plog is not None:
                         target.write(plog)
-            return self.result()
+            result = self.result()
+            if not result.completed and not self._script_stopped and self._proc is not None:
+                self._fallback_stop()  # the session could not stop the script itself
+            return result
         finally:
             if target is not None:
                 target.close()

@@ -155,6 +155,15 @@ def assert_one_error_line(lines: list[str], text: str) -> None:
     assert lines[1].startswith("vbc: ") and text in lines[1], lines
 
 
+def ctrl_c_ends_it(proc: subprocess.Popen) -> None:
+    """Ctrl-C: vbc exits with 130 and one line, within 2 s of the signal."""
+    sent = ctrl_c(proc)
+    code, lines, ended = finish(proc)
+    assert code == 130
+    assert_one_error_line(lines, "vbc: interrupted")
+    assert ended - sent < 2.0
+
+
 def test_a_silent_controller_is_one_error_line_within_5_s(silent):
     proc = start_vbc("send", "--actuator", "ur5e", "--host", silent.host, MESSAGE)
     code, lines, ended = finish(proc)
@@ -166,11 +175,7 @@ def test_a_silent_controller_is_one_error_line_within_5_s(silent):
 def test_ctrl_c_while_probing_a_silent_controller(silent):
     proc = start_vbc("send", "--actuator", "ur5e", "--host", silent.host, MESSAGE)
     wait_for(lambda: silent.first_accept is not None, 30.0, proc)
-    sent = ctrl_c(proc)
-    code, lines, ended = finish(proc)
-    assert code == 130
-    assert_one_error_line(lines, "vbc: interrupted")
-    assert ended - sent < 2.0
+    ctrl_c_ends_it(proc)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
@@ -181,11 +186,7 @@ def test_ctrl_c_while_the_client_blocks_in_its_constructor(hangs_after_handshake
     proc = start_vbc("send", "--actuator", "ur5e", "--host", ctl.host, MESSAGE)
     wait_for(ctl.client_connected.is_set, 60.0, proc)
     time.sleep(0.3)  # well inside the constructor
-    sent = ctrl_c(proc)
-    code, lines, ended = finish(proc)
-    assert code == 130
-    assert_one_error_line(lines, "vbc: interrupted")
-    assert ended - sent < 2.0
+    ctrl_c_ends_it(proc)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
@@ -196,12 +197,8 @@ def test_ctrl_c_mid_session_stops_the_arm():
     with LoopbackProcess(host=host, timeout=30.0) as ctl:
         proc = start_vbc("send", "--actuator", "ur5e", "--host", host, MESSAGE)
         wait_for(lambda: len(ctl.report()["servo_targets"]) > 50, 60.0, proc)
-        sent = ctrl_c(proc)
-        code, lines, ended = finish(proc)
+        ctrl_c_ends_it(proc)
         cmds = [c for _, c in ctl.report()["commands"]]
-    assert code == 130
-    assert_one_error_line(lines, "vbc: interrupted")
-    assert ended - sent < 2.0
     assert cmds[-2:] == [CMD_SERVO_STOP, CMD_STOP_SCRIPT]
 
 
@@ -215,12 +212,8 @@ def test_ctrl_c_while_the_control_script_starts_leaves_it_stopped():
     with LoopbackProcess(host=host, timeout=30.0) as ctl:
         proc = start_vbc("send", "--actuator", "ur5e", "--host", host, MESSAGE)
         wait_for(lambda: ctl.report()["scripts"] > 0, 60.0, proc)
-        sent = ctrl_c(proc)
-        code, lines, ended = finish(proc)
+        ctrl_c_ends_it(proc)
         rep = ctl.report()
-    assert code == 130
-    assert_one_error_line(lines, "vbc: interrupted")
-    assert ended - sent < 2.0
     assert rep["runtime_state"] == 1  # STOPPED
     stopped_by = [c for _, c in rep["commands"]][-1:] == [CMD_STOP_SCRIPT] or (
         "stop" in rep["dashboard"]
@@ -244,3 +237,23 @@ def test_a_client_stuck_in_its_constructor_is_killed_with_one_error(hangs_after_
     assert ctl.client_connected_at is not None
     # The silence bound (4 s here) from the moment the client connected, with slack for load.
     assert ended - ctl.client_connected_at < act.silence_timeout + 2.0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rtde_control") is None, reason="needs ur_rtde")
+def test_a_controller_that_freezes_mid_session_is_one_error_and_a_warning():
+    """The loopback controller stops answering while servoL streams: vbc stops the session on
+    stale data, tries the dashboard stop (frozen too: one warning), exits 1 with the reason.
+    The client's own diagnostics (several lines on its stderr) do not reach vbc's."""
+    host = private_host()
+    with LoopbackProcess(host=host, timeout=30.0) as ctl:
+        proc = start_vbc("send", "--actuator", "ur5e", "--host", host, MESSAGE)
+        wait_for(lambda: len(ctl.report()["servo_targets"]) > 50, 60.0, proc)
+        ctl.freeze()
+        frozen = time.monotonic()
+        code, lines, ended = finish(proc)
+    assert code == 1
+    assert lines[0].startswith("sending: ") and len(lines) == 3, lines
+    assert lines[1].startswith("vbc: WARNING: ") and "dashboard stop" in lines[1]
+    assert lines[2].startswith("vbc: error: session stopped at t=") and "no fresh data" in lines[2]
+    # Stale data is seen in 0.1 s; the stop commands then wait call_timeout (1 s) each at most.
+    assert ended - frozen < 5.0
