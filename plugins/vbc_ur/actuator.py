@@ -272,8 +272,18 @@ class RTDEActuator:
         self.close()
 
     def interrupt(self) -> None:
-        """Ask a running session to stop (thread-safe; what Ctrl-C does)."""
+        """Ask a running session to stop (thread-safe; what Ctrl-C does). It stays asked until
+        :meth:`clear_interrupt`, so an interrupt that arrives while a session is being set up
+        (connecting, pre-flight) refuses its motion instead of being forgotten."""
         self._interrupt.set()
+
+    def clear_interrupt(self) -> None:
+        """Before a new session: forget an earlier :meth:`interrupt`."""
+        self._interrupt.clear()
+
+    def _refuse_if_interrupted(self) -> None:
+        if self._interrupt.is_set():
+            raise SafetyGateError("no motion: interrupted")
 
     # -- planning ------------------------------------------------------------------------------
 
@@ -355,14 +365,15 @@ class RTDEActuator:
             raise PreflightError(report)
         if self.dry_run:
             raise ValueError("dry run: use plan() and print its report; nothing is executed")
-        self._interrupt.clear()
         self._skipped = {}
         self._stops = {}
         tt, poses = report.t, report.poses
         plog = PoseLog(len(tt) + 16)
         stopped_at: float | None = None
         reason: str | None = None
+        self._refuse_if_interrupted()
         self._ensure_ready()  # raises before any motion
+        self._refuse_if_interrupted()
         try:
             self._approach(poses[0])
             if self.mode == "servo":
@@ -430,6 +441,7 @@ class RTDEActuator:
                     "no motion: the straight approach to the path start"
                     " leaves the reachable workspace"
                 )
+        self._refuse_if_interrupted()
         ok = self._call(
             "approach moveL",
             self._rc.moveL,

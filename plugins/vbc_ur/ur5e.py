@@ -10,13 +10,16 @@ depends on its native threads to exit. So :class:`UR5eActuator` keeps it out of 
 * Then the client runs in a spawned child; this process only waits on a pipe, so every wait is
   bounded (the child sends a heartbeat; silence for ``silence_timeout`` — longer than the
   client's own ``connect_timeout`` — gets it killed with a one-line error).
-* Ctrl-C is honoured at every stage within ``interrupt_budget`` (1 s): the child is asked to
-  stop (its session sends servoStop or stopL, then stopScript) and to disconnect; a child that
-  cannot answer in time (blocked in a client call) is killed, and if it had started the
-  control interface the dashboard's ``stop`` is sent. The same stop follows a child that died.
+* Ctrl-C is honoured at every stage within ``interrupt_budget`` (1 s): a connected session is
+  asked to stop (servoStop or stopL, then stopScript, sent by the child), then the child is
+  ended — no orderly disconnect, which takes 0.5 s or more. A child still connecting (inside a
+  client constructor) is killed at once. Whenever the child is killed or dies after it began
+  the control interface, and whenever a session could not send stopScript itself, the
+  dashboard's ``stop`` is sent (a warning if that fails too).
 * The child ignores SIGINT (a terminal's Ctrl-C reaches the whole process group): only this
-  process decides how a session ends. Its stdout goes to /dev/null (the client writes there,
-  and vbc's stdout carries JSON); its log records come to this process's logging.
+  process decides how a session ends. The client's own output on stdout/stderr becomes DEBUG
+  records of the ``ur_rtde`` logger (vbc's stdout carries JSON, its stderr one line per
+  error); the child's log records come to this process's logging.
 * ``--log`` is opened before anything moves and written here, from the session's result.
 """
 
@@ -165,6 +168,8 @@ def _child_main(conn: Any, options: dict, level: int, debug: bool) -> None:
                 if job is not None and job.is_alive():
                     link.send("outcome", ("error", RuntimeError("a session is already running")))
                     continue
+                if cmd == "execute":
+                    act.clear_interrupt()  # here, not in the job: an interrupt may follow at once
                 fn = act.plan if cmd == "plan" else act.execute
                 job = threading.Thread(target=run, args=(fn, args), name=cmd, daemon=True)
                 job.start()
@@ -410,7 +415,8 @@ class UR5eActuator:
             # a client constructor, which only ending the process interrupts.
             if self._ready and self._busy == "execute" and self._stage == "connected":
                 self._conn.send(("interrupt", ()))
-                self._pump(lambda: self._busy is None, "the interrupt", until=end - 0.2)
+                # What is left of the budget is for the kill and the dashboard stop (0.3 s).
+                self._pump(lambda: self._busy is None, "the interrupt", until=end - 0.35)
         except (KeyboardInterrupt, ClientChildError, OSError, EOFError, pickle.PickleError):
             pass  # a second Ctrl-C, or the child is gone: kill it below
         finally:
