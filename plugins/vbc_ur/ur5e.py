@@ -30,6 +30,7 @@ import logging
 import multiprocessing as mp
 import os
 import pickle
+import queue
 import signal
 import threading
 import time
@@ -161,7 +162,8 @@ def _child_main(conn: Any, options: dict, level: int, debug: bool) -> None:
     try:
         while True:
             if not conn.poll(HEARTBEAT):
-                link.send("alive")
+                if job is not None and job.is_alive():
+                    link.send("alive")  # only while the parent waits for a job
                 continue
             cmd, args = conn.recv()
             if cmd in ("plan", "execute"):
@@ -245,6 +247,8 @@ class UR5eActuator:
         self.silence_timeout = loc.connect_timeout + 2 * loc.call_timeout + 2.0
         self._proc: Any = None
         self._conn: Any = None
+        self._inbox: queue.SimpleQueue[tuple[str, Any] | None] = queue.SimpleQueue()
+        self._reader: threading.Thread | None = None
         self._stage: str | None = None
         self._heard = 0.0
         self._busy: str | None = None  # the job the child runs: "plan" or "execute"
@@ -284,12 +288,17 @@ class UR5eActuator:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             proc.start()
+            self._proc, self._stage, self._ready, self.killed = proc, None, False, False
+            self.exitcode = self.exit_seconds = None
+            self._heard = time.monotonic()
+            self._inbox = queue.SimpleQueue()
+            self._reader = threading.Thread(
+                target=self._read, args=(self._conn, self._inbox), name="ur-child", daemon=True
+            )
+            self._reader.start()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
             child_end.close()
-        self._proc, self._stage, self._ready, self.killed = proc, None, False, False
-        self.exitcode = self.exit_seconds = None
-        self._heard = time.monotonic()
         deadline = self._heard + self.start_timeout
         ready: list[Any] = []
 
@@ -303,12 +312,26 @@ class UR5eActuator:
             raise value if kind == "error" else ClientChildError(f"child said {kind!r}")
         self._ready = True
 
+    def _read(self, conn: Any, inbox: queue.SimpleQueue) -> None:
+        """Thread: every message from the child as it comes (so the child never blocks on a
+        full pipe, even while nobody waits for it); log records are emitted at once, the rest
+        queued for :meth:`_pump`; ``None`` when the child's end closed."""
+        while True:
+            try:
+                kind, value = conn.recv()
+            except (EOFError, OSError):
+                inbox.put(None)
+                return
+            self._heard = time.monotonic()
+            if kind == "log":
+                level, name, msg = value
+                logging.getLogger(name).log(level, "%s", msg)
+            else:
+                inbox.put((kind, value))
+
     def _handle(self, kind: str, value: Any) -> bool:
         """Book-keeping for one message; False if the caller should see it."""
-        if kind == "log":
-            level, name, msg = value
-            logging.getLogger(name).log(level, "%s", msg)
-        elif kind == "stage":
+        if kind == "stage":
             self._stage = value
         elif kind == "alive":
             pass
@@ -349,13 +372,13 @@ class UR5eActuator:
                         " its process was killed"
                     )
                 step = min(0.1, limit - now, (until - now) if until is not None else 0.1)
-                if not self._conn.poll(max(step, 0.0)):
-                    continue
                 try:
-                    kind, value = self._conn.recv()
-                except EOFError:
+                    msg = self._inbox.get(timeout=max(step, 0.0))
+                except queue.Empty:
+                    continue
+                if msg is None:
                     self._died(what)
-                self._heard = time.monotonic()
+                kind, value = msg
                 if not self._handle(kind, value) and on is not None:
                     on(kind, value)
         except KeyboardInterrupt:
@@ -384,6 +407,8 @@ class UR5eActuator:
             proc.join(5.0)
         self.exit_seconds = time.monotonic() - t0
         self.exitcode = proc.exitcode
+        if self._reader is not None:
+            self._reader.join(1.0)  # it has seen the end of the pipe: the child is gone
         self._conn.close()
         self._busy = None
         if (
