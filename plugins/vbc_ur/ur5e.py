@@ -450,11 +450,11 @@ class UR5eActuator:
         # (by the session's stop commands, else by the dashboard stop that follows the kill).
         self._finish(0.0)
 
-    def _close_child(self, until: float) -> None:
-        """Ask the child to stop, disconnect and say ``closed``; wait for it until ``until``."""
+    def _close_child(self, until: float) -> bool:
+        """Ask the child to stop, disconnect and say ``closed``; True if it did by ``until``."""
         self._conn.send(("close", ()))
         closed: list[str] = []
-        self._pump(
+        return self._pump(
             lambda: bool(closed),
             "close",
             until=until,
@@ -477,8 +477,12 @@ class UR5eActuator:
         """Pre-flight; with a robot (not ``dry_run``) on its actual joints and TCP offset."""
         if self.dry_run:
             return self._local.plan(t, xy)
-        self._run_job("plan", t, xy)
-        self.wait(None)
+        try:
+            self._run_job("plan", t, xy)
+            self.wait(None)
+        except KeyboardInterrupt:
+            self._abort()  # in case it came between two waits (done already if inside one)
+            raise
         return self.result()
 
     def start(self, t: np.ndarray, xy: np.ndarray) -> None:
@@ -532,6 +536,9 @@ class UR5eActuator:
             if not result.completed and not self._script_stopped and self._proc is not None:
                 self._fallback_stop()  # the session could not stop the script itself
             return result
+        except KeyboardInterrupt:
+            self._abort()  # in case it came between two waits (done already if inside one)
+            raise
         finally:
             if target is not None:
                 target.close()
@@ -569,12 +576,14 @@ class UR5eActuator:
         """Ask the child to disconnect and exit; kill it after ``exit_timeout``."""
         if self._proc is None:
             return
+        closed = False
         try:
             if self._ready:
-                self._close_child(time.monotonic() + self.exit_timeout)
+                closed = self._close_child(time.monotonic() + self.exit_timeout)
         except (ClientChildError, OSError):
             pass
-        self._finish(self.exit_timeout)
+        # A child that did not say ``closed`` is stuck (in a client call): kill it now.
+        self._finish(self.exit_timeout if closed else 0.0)
 
     def check_exit(self) -> None:
         """Raise :class:`ClientChildError` unless the child (if any) exited by itself with 0."""

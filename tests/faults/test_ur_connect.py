@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import random
 import signal
 import socket
 import subprocess
@@ -24,16 +23,12 @@ import numpy as np
 import pytest
 from vbc_ur import rtde_protocol as rp
 from vbc_ur.actuator import URConnectionError
-from vbc_ur.loopback import LoopbackProcess
+from vbc_ur.loopback import LoopbackProcess, private_host
 from vbc_ur.ur5e import UR5eActuator
 
 RTDE, DASHBOARD = 30004, 29999
 CMD_SERVO_STOP, CMD_STOP_SCRIPT = 16, 255
 MESSAGE = "Atomic -> Halt"
-
-
-def private_host() -> str:
-    return f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}"
 
 
 class FakeController:

@@ -8,11 +8,11 @@ path to it.
 from __future__ import annotations
 
 import json
-import random
 import socket
 
 import numpy as np
 import pytest
+from vbc_ur.loopback import private_host
 from vbc_ur.session_log import read_log_csv
 
 from vbc_core.cli import main
@@ -38,7 +38,7 @@ def test_dry_run_log_to_a_missing_folder_is_refused(actuator, tmp_path, capsys):
 def test_log_to_a_folder_is_refused_before_the_controller_is_contacted(tmp_path, capsys):
     """A listener on the RTDE port of a private loopback address stands in for the
     controller: nobody connects to it."""
-    host = f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}"
+    host = private_host()
     with socket.create_server((host, 30004)) as srv:
         srv.settimeout(0.0)
         code = main(["send", "--actuator", "ur5e", "--host", host, "--log", str(tmp_path),

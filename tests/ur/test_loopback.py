@@ -1,8 +1,8 @@
 """Protocol-contract tests: the REAL ur_rtde client against the loopback controller.
 
 These check the conversation (what arrives, in which order, what happens on faults), not
-motion quality: the loopback controller's kinematics are a simple model. Fixed ports
-(30004, 29999, 30002, 30003): run one at a time.
+motion quality: the loopback controller's kinematics are a simple model. The ports are fixed
+(30004, 29999, 30002, 30003), so each controller listens on a private loopback address.
 
 The client runs in a spawned child process (:mod:`vbc_ur.loopback.client`), the controller in
 another: this process never loads ur_rtde's native modules, whose threads made its exit hang or
@@ -20,7 +20,7 @@ if importlib.util.find_spec("rtde_control") is None:
     pytest.skip("ur_rtde is not installed", allow_module_level=True)
 
 from vbc_ur.actuator import SafetyGateError, blended_path  # noqa: E402
-from vbc_ur.loopback import LoopbackProcess  # noqa: E402
+from vbc_ur.loopback import LoopbackProcess, private_host  # noqa: E402
 from vbc_ur.loopback.client import (  # noqa: E402
     ActuatorProcess,
     ClientChildError,
@@ -38,7 +38,9 @@ CMD_GET_TCP_OFFSET = 40
 
 @pytest.fixture
 def controller():
-    with LoopbackProcess() as ctl:
+    """A loopback controller on a private address (127.x.y.z): the UR ports are fixed, and
+    another test run on the same machine (or a controller on 127.0.0.1) must not collide."""
+    with LoopbackProcess(host=private_host(), timeout=30.0) as ctl:
         yield ctl
 
 
@@ -58,7 +60,9 @@ def window_offset(dx=0.02):
 def test_whole_session_arrives_in_order(controller, tmp_path):
     t, xy = circle()
     log = tmp_path / "session.csv"
-    with ActuatorProcess(host="127.0.0.1", window_pose=window_offset(), stale_timeout=0.5) as act:
+    with ActuatorProcess(
+        host=controller.host, window_pose=window_offset(), stale_timeout=0.5
+    ) as act:
         res = act.execute(t, xy, log_path=log)
     assert res.completed, res.stop_reason
     assert res.info["stop_commands"] == {"servoStop": True, "stopScript": True}
@@ -102,7 +106,7 @@ def test_whole_session_arrives_in_order(controller, tmp_path):
 
 
 def test_receive_and_dashboard_contract(controller):
-    seen = call_in_child(probe_receive_and_dashboard, "127.0.0.1", 500.0)
+    seen = call_in_child(probe_receive_and_dashboard, controller.host, 500.0)
     assert seen["timestamp_1"] > seen["timestamp_0"]
     assert np.allclose(seen["tcp_pose"], DEFAULT_WINDOW_POSE, atol=1e-9)
     assert seen["safety_mode"] == 1 and seen["robot_mode"] == 7
@@ -113,7 +117,7 @@ def test_receive_and_dashboard_contract(controller):
 
 def test_protective_stop_mid_session_stops_cleanly(controller):
     t, xy = circle(duration=2.5)
-    with ActuatorProcess(host="127.0.0.1", stale_timeout=0.5) as act:
+    with ActuatorProcess(host=controller.host, stale_timeout=0.5) as act:
         act.start(t, xy)
         time.sleep(0.7)
         controller.protective_stop()
@@ -133,7 +137,7 @@ def test_no_motion_while_protectively_stopped(controller):
     controller.protective_stop()
     t, xy = circle()
     with (
-        ActuatorProcess(host="127.0.0.1", connect_timeout=5.0) as act,
+        ActuatorProcess(host=controller.host, connect_timeout=5.0) as act,
         pytest.raises(SafetyGateError, match="PROTECTIVE_STOP"),
     ):
         act.execute(t, xy)
@@ -144,7 +148,7 @@ def test_no_motion_while_protectively_stopped(controller):
 def test_controller_dies_mid_session_clear_error_bounded(controller):
     t, xy = circle(duration=2.5)
     with ActuatorProcess(
-        host="127.0.0.1", call_timeout=1.0, connect_timeout=3.0, stale_timeout=0.5
+        host=controller.host, call_timeout=1.0, connect_timeout=3.0, stale_timeout=0.5
     ) as act:
         act.start(t, xy)
         time.sleep(0.7)
@@ -168,7 +172,7 @@ def test_controller_dies_mid_session_clear_error_bounded(controller):
 
 def test_controller_hangs_mid_session_detected_quickly(controller):
     t, xy = circle(duration=2.5)
-    with ActuatorProcess(host="127.0.0.1", call_timeout=1.0, stale_timeout=0.2) as act:
+    with ActuatorProcess(host=controller.host, call_timeout=1.0, stale_timeout=0.2) as act:
         act.start(t, xy)
         time.sleep(0.7)
         t_freeze = time.monotonic()
@@ -181,7 +185,7 @@ def test_controller_hangs_mid_session_detected_quickly(controller):
 
 def test_interrupt_stops_then_ends_script(controller):
     t, xy = circle(duration=2.5)
-    with ActuatorProcess(host="127.0.0.1", stale_timeout=0.5) as act:
+    with ActuatorProcess(host=controller.host, stale_timeout=0.5) as act:
         act.start(t, xy)
         time.sleep(0.7)
         act.interrupt()  # what Ctrl-C does from the CLI's signal handler
@@ -194,7 +198,7 @@ def test_interrupt_stops_then_ends_script(controller):
 
 def test_path_mode_sends_one_blended_movel(controller):
     t, xy = circle(duration=1.0, speed=0.05)
-    with ActuatorProcess(host="127.0.0.1", mode="path", stale_timeout=0.5) as act:
+    with ActuatorProcess(host=controller.host, mode="path", stale_timeout=0.5) as act:
         res = act.execute(t, xy)
     win = Window.from_pose(res.info["window_pose"])
     assert res.completed, res.stop_reason
@@ -213,7 +217,10 @@ def test_protective_stop_during_approach(controller):
     t, xy = circle(duration=1.0)
     # 8 cm away at 0.05 m/s: the approach takes well over a second.
     with ActuatorProcess(
-        host="127.0.0.1", window_pose=window_offset(0.08), approach_speed=0.05, stale_timeout=0.5
+        host=controller.host,
+        window_pose=window_offset(0.08),
+        approach_speed=0.05,
+        stale_timeout=0.5,
     ) as act:
         act.start(t, xy)
         time.sleep(0.8)

@@ -8,9 +8,18 @@ its own interpreter; a pipe carries fault injection and observations.
 from __future__ import annotations
 
 import multiprocessing as mp
+import random
 from typing import Any
 
 from .controller import LoopbackController, Ports
+
+
+def private_host() -> str:
+    """A random loopback address 127.x.y.z (Linux routes all of 127/8 to lo): the UR ports are
+    fixed, so controllers and fake servers on private addresses never collide with each other
+    or with another test run on the machine."""
+    return f"127.{random.randint(100, 250)}.{random.randint(1, 250)}.{random.randint(1, 250)}"
+
 
 _COMMANDS = ("protective_stop", "die", "freeze", "report")
 
