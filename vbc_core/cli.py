@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from .bench_messages import SPLITS, bench_messages
 from .grammar import (
     EncodeError,
     Grammar,
@@ -42,6 +43,7 @@ from .params import ParamError
 from .plugins import PluginError, PluginManager, get_plugin_manager
 from .report import EventWriter
 from .sources import open_event_sink, open_frame_sink, open_frames
+from .tune import DEFAULT_PENALTY
 
 log = logging.getLogger("vbc")
 
@@ -145,11 +147,11 @@ def _check_config(path: str | None, factory: Any, config: dict[str, Any]) -> Non
         raise CLIError(f"config {path}: {exc}", EXIT_USAGE) from None
 
 
-def _progress(total: int | None, enabled: bool):
-    """A minimal stderr progress bar (only on a TTY)."""
-    from .progress import Progress
+def _progress(total: int | None, enabled: bool, desc: str = "decode", unit: str = "frame"):
+    """A progress bar on stderr (tqdm; only on a terminal, see ``vbc_core.progress``)."""
+    from .progress import bar
 
-    return Progress(total, enabled=enabled and sys.stderr.isatty())
+    return bar(total, enabled, desc=desc, unit=unit)
 
 
 # -- commands --------------------------------------------------------------------------------
@@ -168,10 +170,12 @@ def cmd_grammar(args: argparse.Namespace) -> int:
                   f"{len(g.actions)} action types, {len(g.entities)} entity types, "
                   f"{len(g.value_types)} value types)")
         return EXIT_FAILED if bad else 0
-    from .grammar_view import grammar_to_dot, grammar_to_text
+    from .grammar_view import grammar_to_dot, grammar_to_json, grammar_to_text
 
     g = resolve_grammar(args.file)
-    if args.dot:
+    if args.json:
+        print(json.dumps(grammar_to_json(g)))
+    elif args.dot:
         Path(args.dot).write_text(grammar_to_dot(g), encoding="utf-8")
         print(f"wrote {args.dot}", file=sys.stderr)
     else:
@@ -272,6 +276,8 @@ def cmd_plugins(args: argparse.Namespace) -> int:
         "event_sinks": {k: v.description for k, v in pm.event_sinks().items()},
         "benchmarks": {k: v.description for k, v in pm.benchmarks().items()},
         "grammars": {k: v.path for k, v in pm.grammars().items()},
+        "tunables": {k: ", ".join(p.name for p in v.parameters)
+                     for k, v in pm.tunables().items()},
         "failures": [{"name": f.name, "stage": f.stage, "error": f.error} for f in pm.failures],
     }
     if args.json:
@@ -281,7 +287,7 @@ def cmd_plugins(args: argparse.Namespace) -> int:
     for p in report["plugins"]:
         print(f"  {p['name']:<22} {p['origin']:<14} {', '.join(p['hooks'])}")
     for key in ("modalities", "actuators", "simulators", "frame_sources", "frame_sinks",
-                "event_sinks", "benchmarks", "grammars"):
+                "event_sinks", "benchmarks", "grammars", "tunables"):
         print(f"{key.replace('_', ' ')}:")
         for name, text in report[key].items():
             print(f"  {name:<10} {text}")
@@ -294,11 +300,13 @@ def cmd_plugins(args: argparse.Namespace) -> int:
 
 def _simulate(g: Grammar, text: str, out: str | None, modality: str | None,
               options: dict[str, Any], extra: Sequence[tuple[CliOption, str]] = (),
-              frame: Callable[[list[int]], list[int]] | None = None) -> Any:
+              frame: Callable[[list[int]], list[int]] | None = None,
+              progress: bool = False) -> Any:
     """Encode ``text`` for ``modality`` (None: the default) and render it to ``out``.
 
     ``extra``: the modality's own options given on the command line (``CliOption``, value);
-    ``frame``: turns the session's symbols into what is sent (the link header first).
+    ``frame``: turns the session's symbols into what is sent (the link header first);
+    ``progress``: a bar while the simulator renders, if it takes ``progress``.
     """
     pm = get_plugin_manager()
     messages, lvus = _session(g, text)
@@ -320,6 +328,8 @@ def _simulate(g: Grammar, text: str, out: str | None, modality: str | None,
             meta[opt.dest] = {"text": session_text(more), "lvu": more_lvus}
         else:
             options[opt.dest] = value
+    if progress and _accepts(sim.render, "progress", named=True):
+        options["progress"] = True
     return sim.render(encoded, out, meta=meta, **options)
 
 
@@ -356,7 +366,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                fps=float(args.fps or 30.0))
         options.update(sink=sink, truth_path=str(truth_path))
     try:
-        truth = _simulate(g, args.message, args.out, spec.name, options, extra, frame=frame)
+        truth = _simulate(g, args.message, args.out, spec.name, options, extra, frame=frame,
+                          progress=not args.no_progress)
     finally:
         if sink is not None:
             sink.close()
@@ -365,6 +376,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary = json.loads(summary)
     frames = summary.get("frame_count", getattr(truth, "frame_count", "?"))
     written = " and ".join(w for w in (args.out, bag_path) if w)
+    if args.json:
+        print(json.dumps({"video": args.out, "bag": bag_path or None,
+                          "ground_truth": str(truth_path), "frames": frames,
+                          **{k: summary[k] for k in ("fps", "distance", "lighting", "seed",
+                                                     "width", "height", "lvus", "codec")
+                             if k in summary},
+                          "text": (summary.get("meta") or {}).get("text")}))
+        return 0
     print(f"wrote {written} ({frames} frames) and its ground truth {truth_path}")
     return 0
 
@@ -568,15 +587,15 @@ def cmd_decode(args: argparse.Namespace) -> int:
     return EXIT_FAILED if errors else 0
 
 
-def _accepts(func: Any, name: str) -> bool:
-    """Whether ``func`` takes a keyword argument ``name`` (or any keyword)."""
+def _accepts(func: Any, name: str, named: bool = False) -> bool:
+    """Whether ``func`` takes a keyword argument ``name`` (or, unless ``named``, any keyword)."""
     import inspect
 
     try:
         params = inspect.signature(func).parameters.values()
     except (TypeError, ValueError):
         return False
-    return any(p.name == name or p.kind is p.VAR_KEYWORD for p in params)
+    return any(p.name == name or (p.kind is p.VAR_KEYWORD and not named) for p in params)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -584,21 +603,33 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.link:
         return _bench_link(args, g)
     pm = get_plugin_manager()
-    name = pm.modality(args.modality).name
+    spec = pm.modality(args.modality)
+    name = spec.name
     benchmarks = pm.benchmarks()
     if name not in benchmarks:
         raise CLIError(f"the {name} modality has no benchmark")
     run = benchmarks[name].run
-    from .bench_messages import bench_messages
-
     if not 1 <= args.jobs <= MAX_JOBS:
         raise CLIError(f"--jobs must be 1..{MAX_JOBS}, got {args.jobs}", EXIT_USAGE)
     # Only passed when asked for and accepted: a third-party benchmark need not know it.
-    extra = {"jobs": args.jobs} if args.jobs > 1 and _accepts(run, "jobs") else {}
+    extra: dict[str, Any] = (
+        {"jobs": args.jobs} if args.jobs > 1 and _accepts(run, "jobs") else {})
     if args.jobs > 1 and not extra:
         log.warning("the %s benchmark has no --jobs: it runs serially", name)
-    result = run(quick=args.quick, out=args.out, grammar=g, messages=bench_messages(g),
-                 progress=not args.no_progress, **extra)
+    if args.config:
+        # Named, not swallowed by **options: a benchmark that ignored it would report the
+        # defaults under the config's name.
+        if not _accepts(run, "config", named=True):
+            raise CLIError(f"the {name} benchmark takes no --config", EXIT_USAGE)
+        extra["config"] = _load_config(args.config, spec.decoder_defaults)
+    if _accepts(run, "split", named=True):  # named: **options would ignore it
+        extra["split"] = args.split
+    elif args.split != "dev":
+        raise CLIError(f"the {name} benchmark has no {args.split} split", EXIT_USAGE)
+    result = run(quick=args.quick, out=args.out, grammar=g,
+                 messages=bench_messages(g, args.split), progress=not args.no_progress,
+                 **extra)
+    result.setdefault("split", args.split)
     if args.json:
         print(json.dumps(result))
     else:
@@ -625,6 +656,68 @@ def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
                 value = f"{value:.4g}"
             lines.append(f"{indent}{key}: {value}")
     return "\n".join(line for line in lines if line)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Search a modality's declared parameters on the dev split (``vbc_core.tune``)."""
+    from . import tune
+
+    tune.check_split(args.split)
+    if args.modality is None:  # the default modality (ModalitySpec.default)
+        args.modality = get_plugin_manager().modality(None).name
+    study_name = args.study or f"vbc-{args.modality}-{args.split}"
+    if args.report:
+        optuna = tune.import_optuna()
+        try:
+            study = optuna.load_study(study_name=study_name,
+                                      storage=tune.open_storage(args.storage))
+        except KeyError:
+            raise CLIError(f"no study {study_name!r} in {args.storage or tune.DEFAULT_STORAGE}"
+                           ) from None
+        rep = tune.report(study)
+        if args.plot:
+            tune.plot_report(rep, args.plot)
+            print(f"wrote {args.plot}", file=sys.stderr)
+        if args.out:
+            if not rep["best"]:
+                raise CLIError(f"study {study_name} has no completed trial yet")
+            modality = get_plugin_manager().modality(rep.get("modality", args.modality))
+            Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
+                                      encoding="utf-8")
+            print(f"wrote {args.out}", file=sys.stderr)
+        print(json.dumps(rep) if args.json else tune.format_report(rep))
+        return 0
+    if args.trials < 1 or not 1 <= args.jobs <= MAX_JOBS:
+        raise CLIError(f"--trials must be >= 1 and --jobs 1..{MAX_JOBS}", EXIT_USAGE)
+    pm = get_plugin_manager()
+    modality = pm.modality(args.modality)
+    spec = pm.tunable(args.modality)
+    defaults = tune.defaults_in_space(spec, modality.decoder_defaults)
+    job = tune.Job(modality=args.modality, storage=args.storage, study=study_name,
+                   trials=args.trials, split=args.split, clips=args.clips,
+                   grammar=args.grammar, cache=args.cache, penalty=args.penalty, seed=args.seed)
+    study, _new = tune.create_study(job, defaults)
+    for key, want in (("modality", job.modality), ("split", job.split), ("clips", job.clips),
+                      ("penalty", job.penalty)):
+        if key in study.user_attrs and study.user_attrs[key] != want:
+            raise CLIError(f"study {study_name} was made with {key} = "
+                           f"{study.user_attrs[key]!r}, not {want!r}: its scores would not "
+                           "compare (use the same, or another --study)", EXIT_USAGE)
+    if spec.prepare is not None:
+        spec.prepare(split=job.split, clips=job.clips, grammar=_grammar(args),
+                     cache=job.cache, jobs=args.jobs)
+    study = tune.run(job, jobs=args.jobs, spec=spec, progress=not args.no_progress)
+    rep = tune.report(study)
+    if args.out:
+        Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
+                                  encoding="utf-8")
+    if args.json:
+        print(json.dumps(rep))
+    else:
+        print(tune.format_report(rep))
+        if args.out:
+            print(f"best configuration: {args.out} (vbc decode/bench --config {args.out})")
+    return 0
 
 
 def cmd_send(args: argparse.Namespace) -> int:
@@ -973,6 +1066,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     s = gsub.add_parser("show", help="print a grammar's ATN readably (or as Graphviz DOT)")
     s.add_argument("file", metavar="FILE|NAME")
     s.add_argument("--dot", metavar="OUT.dot", help="write a Graphviz DOT drawing instead")
+    s.add_argument("--json", action="store_true", help="the grammar's symbols as JSON")
     sp.set_defaults(func=cmd_grammar)
 
     sp = sub.add_parser("encode", help="message text -> LVU list (and a modality's output)")
@@ -1011,6 +1105,8 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--distractors", type=int, help="people walking by, 0..50 (default 0)")
     sp.add_argument("--seed", type=int, help="0..2^32-1 (default 0)")
     _add_modality_options(sp, pm, "simulate")
+    sp.add_argument("--json", action="store_true", help="a JSON summary of what was written")
+    sp.add_argument("--no-progress", action="store_true")
     _link_args(sp, sender=True)
     sp.set_defaults(func=cmd_simulate)
 
@@ -1038,6 +1134,12 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--modality", help=DEFAULT_MODALITY_HELP)
     grammar_opt(sp)
     sp.add_argument("--quick", action="store_true")
+    sp.add_argument("--split", choices=SPLITS, default="dev",
+                    help="dev (parameters are chosen on it) or validation (never used to "
+                    "choose them): disjoint messages and scenes")
+    sp.add_argument("--config", metavar="FILE.toml",
+                    help="decoder parameters (e.g. vbc tune --out), for a benchmark that "
+                    "takes them")
     sp.add_argument("--out", metavar="RESULT.json")
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
@@ -1047,6 +1149,33 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--link", action="store_true",
                     help="the link layer instead: costs, 1000 seeded exchanges, video exchanges")
     sp.set_defaults(func=cmd_bench)
+
+    sp = sub.add_parser("tune", help="search a modality's decoder parameters on the dev split "
+                        "(Optuna; pip install 'vbc[tune]')")
+    sp.add_argument("--modality", help=DEFAULT_MODALITY_HELP)
+    grammar_opt(sp)
+    sp.add_argument("--split", default="dev", help="dev (the only split tuning may use)")
+    sp.add_argument("--trials", type=int, default=20, metavar="N",
+                    help="trials this command adds to the study (default 20)")
+    sp.add_argument("--storage", metavar="URL|FILE",
+                    help="journal file (default vbc-tune.journal), *.db (SQLite) or an RDB URL "
+                    "(postgresql://...): processes sharing it share the study")
+    sp.add_argument("--study", metavar="NAME", help="study name (default vbc-MODALITY-SPLIT)")
+    sp.add_argument("--jobs", type=int, default=1, metavar="K",
+                    help="worker processes on this machine, each running trials")
+    sp.add_argument("--clips", type=int, metavar="N",
+                    help="dev clips per trial, drawn deterministically (default: the "
+                    "modality's; 0: all)")
+    sp.add_argument("--penalty", type=float, default=DEFAULT_PENALTY,
+                    help="score cost of one wrong message, in clips (default 5)")
+    sp.add_argument("--seed", type=int, help="sampler seed (worker i uses seed + i)")
+    sp.add_argument("--cache", metavar="DIR", help="rendered clips (default ~/.cache/vbc/clips)")
+    sp.add_argument("--out", metavar="BEST.toml", help="write the best configuration (--config)")
+    sp.add_argument("--report", action="store_true", help="print the study instead of tuning")
+    sp.add_argument("--plot", metavar="OUT.png", help="with --report: plot history, importances")
+    sp.add_argument("--json", action="store_true", help="the report as one JSON object")
+    sp.add_argument("--no-progress", action="store_true")
+    sp.set_defaults(func=cmd_tune)
 
     sp = sub.add_parser("send", help="send a session through an actuator")
     sp.add_argument("message")

@@ -29,6 +29,7 @@ from .interfaces import (
     GrammarSpec,
     ModalitySpec,
     SimulatorSpec,
+    TuningSpec,
 )
 
 log = logging.getLogger(__name__)
@@ -206,6 +207,9 @@ class PluginManager:
     def grammars(self) -> dict[str, GrammarSpec]:
         return {k: v for k, (_, v) in self._named("vbc_grammars", GrammarSpec).items()}
 
+    def tunables(self) -> dict[str, TuningSpec]:
+        return {k: v for k, (_, v) in self._named("vbc_tunables", TuningSpec).items()}
+
     def _lookup(self, table: dict[str, Any], name: str, what: str) -> Any:
         if name not in table:
             known = ", ".join(sorted(table)) or "none installed"
@@ -242,6 +246,9 @@ class PluginManager:
             if modality in spec.modalities:
                 return spec
         raise PluginError(f"no simulator renders the {modality!r} modality")
+
+    def tunable(self, modality: str) -> TuningSpec:
+        return self._lookup(self.tunables(), modality, "tunable modality")
 
     def frame_source(self, scheme: str) -> FrameSourceSpec:
         return self._lookup(self.frame_sources(), scheme, "frame source")

@@ -5,4 +5,4 @@ modality's encoder: a benchmark inside ``vbc_mbc`` importing ``vbc_sim`` made a 
 """
 
 #: Modules other plugin packages may import (``tests/core/test_import_rules.py``).
-PUBLIC_MODULES: tuple[str, ...] = ("mbc",)
+PUBLIC_MODULES: tuple[str, ...] = ("mbc", "tuning")

@@ -1,4 +1,6 @@
-"""Registers the benchmarks of this package (hook ``vbc_benchmarks``)."""
+"""Registers the benchmarks of this package (hook ``vbc_benchmarks``) and the motion
+modality's tuning space (``vbc_tunables``: ``vbc tune`` scores configurations on this
+benchmark's clips)."""
 
 from __future__ import annotations
 
@@ -8,11 +10,12 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import BenchmarkSpec
 
 
-def run_mbc(**options: Any) -> dict:
-    """The motion modality's Table-1 benchmark (see :func:`vbc_bench.mbc.run_bench`)."""
+def run_mbc(config: dict[str, Any] | None = None, split: str = "dev", **options: Any) -> dict:
+    """The motion modality's Table-1 benchmark (see :func:`vbc_bench.mbc.run_bench`):
+    ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split."""
     from .mbc import run_bench
 
-    return run_bench(**options)
+    return run_bench(config=config, split=split, **options)
 
 
 @hookimpl
@@ -20,3 +23,11 @@ def vbc_benchmarks() -> list[BenchmarkSpec]:
     return [BenchmarkSpec(modality="mbc", description="the paper's Table 1 protocol on "
                           "simulated clips (13 messages x 1-5 m x light x distractors)",
                           run=run_mbc)]
+
+
+@hookimpl
+def vbc_tunables() -> list:
+    """The decoder parameters ``vbc tune --modality mbc`` searches (see ``vbc_bench.tuning``)."""
+    from .tuning import tuning_spec
+
+    return [tuning_spec()]

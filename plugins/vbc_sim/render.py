@@ -25,6 +25,7 @@ import numpy as np
 from vbc_mbc.encoder import Trajectory
 
 from vbc_core.params import Range, check_fields, check_table, param, spec
+from vbc_core.progress import bar
 
 from .arm import ArmModel, EffectorDrawer, SenderModel
 from .background import make_background
@@ -583,13 +584,15 @@ def render(
     trajectory: Trajectory | None, out_path: str | Path | None, *,
     meta: dict[str, Any] | None = None, distance: float = 3.0, lighting: str = "nominal",
     fps: float = 30.0, background: str | Path = "texture", distractors: int = 0, seed: int = 0,
-    sink: Any = None, truth_path: str | Path | None = None, **params: Any,
+    sink: Any = None, truth_path: str | Path | None = None, progress: bool = False,
+    **params: Any,
 ) -> GroundTruth:
     """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``.
 
     ``sink`` (a ``vbc_core.interfaces.FrameSink``, e.g. a ROS 2 bag) also receives every
     frame with its time in seconds; with ``out_path=None`` it is the only output.
-    ``truth_path`` overrides where the ground truth goes (needed without ``out_path``).
+    ``truth_path`` overrides where the ground truth goes (needed without ``out_path``);
+    ``progress``: a bar on stderr while it renders, on a terminal only.
     """
     out = Path(out_path) if out_path is not None else None
     if out is None and sink is None:
@@ -612,11 +615,13 @@ def render(
         writer, path, codec = _open_writer(out, scene.fps,
                                            (scene.params.width, scene.params.height))
     try:
-        for _, t, frame in scene.frames():
-            if writer is not None:
-                writer.write(frame)
-            if sink is not None:
-                sink.write(frame, t)
+        with bar(gt.frame_count, progress, desc="simulate", unit="frame") as pbar:
+            for _, t, frame in scene.frames():
+                if writer is not None:
+                    writer.write(frame)
+                if sink is not None:
+                    sink.write(frame, t)
+                pbar.update(1)
     finally:
         if writer is not None:
             writer.release()
