@@ -49,7 +49,7 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "mask": "blob",
     "mode": "auto",
     "fuse_wait_s": 10.0,
-    "prefer": "lbc",
+    "fuse_trust": 0.5,
     "mask_margin_px": 3,
     "fill": "follow",
     "follow_max_gap": 12,
@@ -145,7 +145,7 @@ class HybridDecoder:
                 fps=float(fps or 30.0), frames=int(o["fft_frames"]), min_hz=float(o["fft_min_hz"]),
                 min_amplitude=float(o["fft_min_amplitude"]), scale=int(o["fft_scale"]),
                 margin_px=int(o["mask_margin_px"]))
-        self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), o["prefer"])
+        self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), float(o["fuse_trust"]))
         #: With the ``light`` mask the motion channel runs one frame behind: the frame waiting
         #: for the next one's lights (its own frame copy, time, index and lights).
         self._pending: tuple[np.ndarray, float, int, np.ndarray] | None = None

@@ -1,13 +1,16 @@
 """Cross-checking two channels that carry the same session (the redundant hybrid mode).
 
 Each channel's session (opening Toggle, symbols and gaps, closing Toggle or SignalLost) is
-collected;
-when both have ended and overlap in time they are compared symbol by symbol. The fused session
-is emitted on channel ``"hybrid"``: every symbol is the reading with the higher joint
-likelihood under both channels' soft information (``confidence``, ``neighbour_likelihood``),
-and the closing Toggle's ``info["cross_check"]`` reports every disagreement. A channel's
-:class:`~vbc_core.lvu.Gap` (symbols it may have missed) stays in the fused session unless the
-other channel read the same number of symbols without one.
+collected; when both have ended and overlap in time they are compared symbol by symbol. The
+fused session is emitted on channel ``"hybrid"``, and it only says what the channels agree
+on: a symbol both read alike is kept; where they differ, the reading of the channel that is
+sure of it (``confidence >= trust``) is kept only if the other channel was not (a doubtful
+reading does not vote against a sure one); where both were sure, or neither, the fused
+session reports the disagreement as a :class:`~vbc_core.lvu.Gap` there, so the parser refuses
+that message instead of guessing one. Every disagreement is in the fused session's Toggles'
+``info["cross_check"]`` (the opening one's reaches ``vbc decode --json`` as ``session_start``).
+A channel's :class:`~vbc_core.lvu.Gap` (symbols it may have missed) stays in the fused session
+unless the other channel read the same number of symbols without one.
 """
 
 from __future__ import annotations
@@ -47,30 +50,31 @@ def _on_channel(g: Gap) -> Gap:
     return replace(g, channel=FUSED)
 
 
-def _likelihood(s: Symbol, k: int) -> float:
-    """How well reading ``k`` fits what a channel measured (floored so nothing is impossible)."""
-    if k == s.lvu:
-        return max(s.confidence, 0.05)
-    return max(s.neighbour_likelihood(k), 1e-3)
+def fuse_symbols(a: Symbol, b: Symbol, trust: float = 0.5) -> tuple[Symbol | None, dict | None]:
+    """One symbol seen on two channels: the fused reading (None when the channels disagree
+    and it cannot be told which is right), and the disagreement (None when they agree).
 
-
-def fuse_symbols(a: Symbol, b: Symbol, prefer: str = "lbc") -> tuple[Symbol, dict | None]:
-    """The likelier reading of one symbol seen on two channels, and the disagreement (if any)."""
+    A disagreement is settled only when one channel is sure of its reading (``confidence >=
+    trust``) and the other is not: the doubtful reading abstains. Two sure readings that
+    differ, or two doubtful ones, leave the symbol unread: the fused channel must not turn a
+    conflict into a message (issue 29: the light channel's doubtful 1 against the motion
+    channel's 2).
+    """
     if a.lvu == b.lvu:
         conf = 1.0 - (1.0 - a.confidence) * (1.0 - b.confidence)
         best = a if a.confidence >= b.confidence else b
         return _on_fused(best, a.lvu, conf, a, b), None
-    scores = {k: _likelihood(a, k) * _likelihood(b, k) for k in (a.lvu, b.lvu)}
-    tie = abs(scores[a.lvu] - scores[b.lvu]) <= 1e-9
-    if tie:
-        pick = a.lvu if a.channel == prefer else b.lvu
-    else:
-        pick = max(scores, key=scores.__getitem__)
-    conf = scores[pick] / (scores[a.lvu] + scores[b.lvu])
-    src = a if pick == a.lvu else b
-    report = {a.channel: a.lvu, b.channel: b.lvu, "chosen": pick,
-              "confidence": {a.channel: a.confidence, b.channel: b.confidence}}
-    return _on_fused(src, pick, conf, a, b), report
+    sure = [s for s in (a, b) if s.confidence >= trust]
+    report: dict[str, Any] = {a.channel: a.lvu, b.channel: b.lvu, "chosen": None,
+                              "confidence": {a.channel: a.confidence, b.channel: b.confidence}}
+    if len(sure) != 1:
+        return None, report
+    src = sure[0]
+    other = b if src is a else a
+    report["chosen"] = src.lvu
+    # as sure as the sure channel, and no surer than the other channel's doubt
+    conf = min(src.confidence, 1.0 - other.confidence)
+    return _on_fused(src, src.lvu, conf, a, b), report
 
 
 def _on_fused(src: Symbol, lvu: int, conf: float, a: Symbol, b: Symbol) -> Symbol:
@@ -88,14 +92,15 @@ class Fuser:
     symbols (two different messages do not); ``"independent"`` never fuses.
     """
 
-    def __init__(self, mode: str = "auto", wait_s: float = 10.0, prefer: str = "lbc") -> None:
+    def __init__(self, mode: str = "auto", wait_s: float = 10.0, trust: float = 0.5) -> None:
         if mode not in FUSE_MODES:
             raise FuseError(f"unknown hybrid mode {mode!r} (known: {', '.join(FUSE_MODES)})")
         if wait_s < 0:
             raise FuseError(f"wait_s must be >= 0, got {wait_s}")
-        if prefer not in CHANNELS:
-            raise FuseError(f"prefer must be one of {', '.join(CHANNELS)}, got {prefer!r}")
-        self.mode, self.wait_s, self.prefer = mode, float(wait_s), prefer
+        if not 0.0 < trust <= 1.0:
+            raise FuseError(f"trust must be in (0, 1], got {trust}")
+        #: a channel's reading with at least this confidence is sure (see fuse_symbols)
+        self.mode, self.wait_s, self.trust = mode, float(wait_s), float(trust)
         self._open: dict[str, _Session | None] = dict.fromkeys(CHANNELS)
         self._done: dict[str, list[_Session]] = {c: [] for c in CHANNELS}
         #: Every cross-check made (for reports and benchmarks).
@@ -178,11 +183,20 @@ class Fuser:
         f_end = a.frame_end if (a.t_end or 0.0) >= (b.t_end or 0.0) else b.frame_end
         check: dict[str, Any] = {"mbc": [x.lvu for x in a.symbols],
                                  "lbc": [x.lvu for x in b.symbols], "disagreements": []}
+        conflicts: list[Gap] = []
         if len(a.symbols) == len(b.symbols):
             symbols = []
             for i, (x, y) in enumerate(zip(a.symbols, b.symbols, strict=True)):
-                fused, diff = fuse_symbols(x, y, self.prefer)
-                symbols.append(fused)
+                fused, diff = fuse_symbols(x, y, self.trust)
+                if fused is not None:
+                    symbols.append(fused)
+                else:  # not read: reported where it is, the parser refuses its message
+                    conflicts.append(Gap(
+                        reason=f"the channels disagree at symbol {i}: mbc read {x.lvu} "
+                               f"(confidence {x.confidence:.2f}), lbc {y.lvu} "
+                               f"({y.confidence:.2f})",
+                        t_start=min(x.t_start, y.t_start), t_end=max(x.t_end, y.t_end),
+                        frame_start=x.frame_start, frame_end=x.frame_end, channel=FUSED))
                 if diff is not None:
                     check["disagreements"].append({"position": i, **diff})
             check["agree"] = not check["disagreements"]
@@ -196,35 +210,45 @@ class Fuser:
             # the same count on both: a channel's gap hid nothing the other did not read
             gaps = a.gaps + b.gaps if (a.gaps and b.gaps) else []
         else:
-            # different lengths: a symbol was lost or split on one channel; take the channel
-            # that closed cleanly with the better mean confidence
+            # different lengths: a symbol was lost or split on one channel. Only a channel
+            # that closed cleanly, without a gap, beside one that did not (lost, or with a
+            # gap: it says itself it missed something) is taken; two clean sessions of
+            # different lengths contradict each other and nothing is read from them.
             check["agree"] = False
             check["length_mismatch"] = True
             if self.mode == "auto":
                 log.info("hybrid: sessions of different lengths; not fused")
                 return []
-
-            def quality(s: _Session) -> tuple[int, int, float]:
-                conf = [x.confidence for x in s.symbols] or [0.0]
-                return (0 if s.lost else 1, 0 if s.gaps else 1, sum(conf) / len(conf))
-
-            best = a if quality(a) >= quality(b) else b
-            check["chosen"] = best.channel
-            symbols = [Symbol(lvu=x.lvu, raw=x.raw, confidence=x.confidence * 0.5,
-                              t_start=x.t_start, t_end=x.t_end, frame_start=x.frame_start,
-                              frame_end=x.frame_end, channel=FUSED) for x in best.symbols]
-            lost = best.lost
-            gaps = best.gaps
+            clean = [s for s in (a, b) if not s.lost and not s.gaps]
+            if len(clean) == 1:
+                best = clean[0]
+                check["chosen"] = best.channel
+                symbols = [Symbol(lvu=x.lvu, raw=x.raw, confidence=x.confidence * 0.5,
+                                  t_start=x.t_start, t_end=x.t_end,
+                                  frame_start=x.frame_start, frame_end=x.frame_end,
+                                  channel=FUSED) for x in best.symbols]
+                lost, gaps = best.lost, best.gaps
+            else:
+                check["chosen"] = None
+                symbols, lost, gaps = [], (a.lost if (a.lost and b.lost) else None), []
+                conflicts.append(Gap(
+                    reason=f"the channels read sessions of different lengths (mbc "
+                           f"{len(a.symbols)} symbols, lbc {len(b.symbols)})",
+                    t_start=t_open, t_end=t_end, frame_start=f_open, frame_end=f_end,
+                    channel=FUSED))
         if not check["agree"]:
             log.warning("hybrid: channels disagree: mbc %s, lbc %s", check["mbc"], check["lbc"])
         self.checks.append(check)
-        return self._emit(t_open, f_open, t_end, f_end, symbols, check, lost, gaps)
+        return self._emit(t_open, f_open, t_end, f_end, symbols, check, lost,
+                          [*gaps, *conflicts])
 
     def _emit(self, t_open: float, f_open: int | None, t_end: float | None,
               f_end: int | None, symbols: list[Symbol], check: dict, lost: str | None,
               gaps: Sequence[Gap] = ()) -> list[LVUEvent]:
+        # the cross-check goes on the opening Toggle too: it is the one a receiver's parser
+        # reports (``session_start``), and the fused session is only emitted once both ended
         events: list[LVUEvent] = [Toggle(t=t_open, frame=f_open, channel=FUSED,
-                                         info={"opens": True})]
+                                         info={"opens": True, "cross_check": check})]
         pending = sorted(gaps, key=lambda g: g.t_start)
         for sym in symbols:
             while pending and pending[0].t_start < sym.t_start:

@@ -28,6 +28,7 @@ import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 
+from .levels import LedLevels, SceneLevel
 from .params import LedParams
 
 log = logging.getLogger(__name__)
@@ -38,6 +39,7 @@ DECODER_DEFAULTS: dict[str, Any] = {
     "s_min": 60,
     "locked_s_min": 50,
     "core_v": 230,
+    "core_margin": 8,
     "min_area": 3,
     "min_color_px": 3,
     "min_core_px": 2,
@@ -253,8 +255,17 @@ def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, floa
             scores.append(min(1.0, (burst.tail - p.off_threshold) / burst.tail_unc))
     elif burst.tail_unc > 0:  # a measured IPI longer than nominal: a last pulse lost in it?
         scores.append(_fit(burst.tail - p.ipi, burst.tail_unc, period))
+    lost = 0.0  # pulse periods of darkness next to the burst that an IPI does not explain
+    if burst.tail_unc > 0 and burst.tail > p.ipi:
+        lost += max(0.0, burst.tail - p.ipi - burst.tail_unc) / period
     if burst.head is not None and burst.head[0] > p.ipi:  # ...or a first pulse lost?
         scores.append(_fit(burst.head[0] - p.ipi, burst.head[1], period))
+        lost += max(0.0, burst.head[0] - p.ipi - burst.head[1]) / period
+    # A pulse lost to the camera leaves its time as darkness beside the burst, not as a
+    # shorter burst: ``raw`` counts up to one such pulse, so the soft information points at
+    # the count above (a 2 whose first pulse was lost reads 1 at raw ~1.7, not a "1 measured
+    # below 1" that the parser would trust; measured on a hybrid clip at 2 m, issue 29).
+    raw += min(1.0, lost)
     return "symbol", lvu, raw, min(scores)
 
 
@@ -268,6 +279,8 @@ class _Track:
     info: dict = field(default_factory=dict)
     area: float = 0.0  # smoothed core area (px)
     step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
+    #: its own on / off brightness, measured since it was first seen (its TC calibrates it)
+    levels: LedLevels | None = None
 
 
 class LbcDecoder:
@@ -296,6 +309,7 @@ class LbcDecoder:
         self.s_min = int(opts["s_min"])
         self.locked_s_min = int(opts["locked_s_min"])
         self.core_v = int(opts["core_v"])
+        self.core_margin = float(opts["core_margin"])
         self.min_area = int(opts["min_area"])
         self.min_color_px = int(opts["min_color_px"])
         self.min_core_px = int(opts["min_core_px"])
@@ -318,6 +332,12 @@ class LbcDecoder:
         if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.locked_s_min,
                                            self.core_v)):
             raise LbcDecodeError("HSV thresholds must be within 0..255")
+        if self.core_v < self.v_min or not 0 <= self.core_margin <= 255:
+            raise LbcDecodeError("core_v must be >= v_min, and core_margin within 0..255")
+        #: The core threshold while searching: the scene's bright level plus core_margin,
+        #: at most core_v (see vbc_lbc.levels); once locked, the LED's own on/off midpoint.
+        self._scene = SceneLevel(floor=float(self.v_min), ceiling=float(self.core_v),
+                                 margin=self.core_margin)
         self._ranges = self._hsv_ranges(self.s_min)
         # Once locked, the window holds the LED that signalled TC, and its colour only has to
         # tell it from white highlights: a moving LED's bloom is smeared over the arm by the
@@ -353,21 +373,25 @@ class LbcDecoder:
             color |= cv2.inRange(hsv, lo, hi)
         return color
 
-    def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
-        """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
+    def _detect(self, img: np.ndarray, ox: int, oy: int,
+                thr: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
+        core mask.
 
         The position is the centroid of the saturated core, not of the whole blob: noise and
         bloom make the coloured fringe ragged, the core is stable. The core mask (brightest
-        channel, HSV's V, >= ``core_v``) is made for the whole image; the colour test only
+        channel, HSV's V, >= ``thr``: the scene's or the LED's own threshold, see
+        :mod:`vbc_lbc.levels`) is made for the whole image; the colour test only
         in a box around each core blob big enough to hold its bloom (4 px plus 3 core
         sizes), so a 640x480 search frame costs one range test and a contour search, not a
         full HSV conversion and two labellings.
         """
-        # V >= core_v: some channel reaches core_v, i.e. not all of them stay below it
-        core = cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3)
+        # V >= thr: some channel reaches thr, i.e. not all of them stay below it
+        level = max(1, min(255, int(math.ceil(thr))))
+        core = cv2.inRange(img, (0, 0, 0), (level - 1,) * 3)
         cv2.bitwise_not(core, dst=core)
         if not cv2.countNonZero(core):
-            return np.empty((0, 4)), core
+            return np.empty((0, 5)), core
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling
         # the whole image), in raster order of their first pixel like a labelling's
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -410,16 +434,18 @@ class LbcDecoder:
             parent = labels[int(c[0, 0, 1]) - y0, int(c[0, 0, 0]) - x0]
             color_px = int(np.count_nonzero(labels[color > 0] == parent))
             if color_px >= self.min_color_px and stats[parent, cv2.CC_STAT_AREA] >= self.min_area:
+                peak = float(img[y:y + bh, x:x + bw][clab == k].max())
                 rows.append((ccen[k, 0] + x + ox, ccen[k, 1] + y + oy, float(area),
-                             float(color_px)))
+                             float(color_px), peak))
         if not rows:
-            return np.empty((0, 4)), core
+            return np.empty((0, 5)), core
         return np.array(rows, np.float64), core
 
     def _match(
         self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
-    ) -> tuple[list[bool], set[int]]:
-        """Which tracks are lit this frame, and which detections belong to a track.
+    ) -> tuple[list[bool], set[int], list[float | None]]:
+        """Which tracks are lit this frame, which detections belong to a track, and each
+        track's own light's peak brightness (None: not lit by a light of its own).
 
         A track is lit if the core mask is set within 2 px of it (robust when its bloom merges
         with a neighbour's), or if a light's core lies within ``track_radius`` and nearer to it
@@ -427,9 +453,10 @@ class LbcDecoder:
         much bigger than the track's own core (two lights merged into one blob).
         """
         lit = [False] * len(tracks)
+        peaks: list[float | None] = [None] * len(tracks)
         claimed: set[int] = set()
         if not tracks:
-            return lit, claimed
+            return lit, claimed, peaks
         h, w = core.shape[:2]
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for ti, tr in enumerate(tracks):
@@ -481,6 +508,7 @@ class LbcDecoder:
                 if merged:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
+                peaks[ti] = float(dets[di, 4])
                 if self._locked is not None:
                     # locked on an LED that may ride on a moving arm: the window follows it
                     # (halving the step lagged 45 px behind it at 1 m and lost it)
@@ -490,7 +518,24 @@ class LbcDecoder:
                 else:
                     tr.x = 0.5 * (tr.x + float(dets[di, 0]))
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
-        return lit, claimed
+        return lit, claimed, peaks
+
+    def _calibrate(self, tr: _Track, on: bool, peak: float | None, img: np.ndarray,
+                   ox: int, oy: int) -> None:
+        """Feed a track's on/off levels: its light's core peak when lit by it, the brightest
+        pixel where it sits when dark (what a threshold there must stay above)."""
+        if tr.levels is None:
+            tr.levels = LedLevels(floor=float(self.v_min), ceiling=float(self.core_v),
+                                  min_contrast=2.0 * self.core_margin)
+        if on:
+            if peak is not None:
+                tr.levels.seen(True, peak)
+            return
+        half = int(tr.r) + 3
+        x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
+        box = img[max(y - half, 0):max(y + half + 1, 0), max(x - half, 0):max(x + half + 1, 0)]
+        if box.size:
+            tr.levels.seen(False, float(box.max()))
 
     # -- the Decoder protocol -------------------------------------------------------------
 
@@ -563,13 +608,19 @@ class LbcDecoder:
     def _process_search(
         self, frame: np.ndarray, t: float, index: int, prev_t: float | None
     ) -> list[LVUEvent]:
-        dets, core = self._detect(frame, 0, 0)
+        # the scene's bright level: the 99.9th percentile of the brightest channel on a
+        # 1-in-16 grid (a 1 m LED's core is ~0.04 % of the frame, so not the LED's own level)
+        grid = frame[::4, ::4].max(axis=2).ravel()
+        k = int(0.999 * (grid.size - 1))
+        thr = self._scene.update(float(np.partition(grid, k)[k]) if grid.size else math.nan)
+        dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
         tracks = self._tracks
-        lit, claimed = self._match(tracks, dets, core, 0, 0)
+        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0)
         events: list[LVUEvent] = []
         lock: tuple[_Track, _Burst] | None = None
-        for tr, on in zip(tracks, lit, strict=True):
+        for tr, on, peak in zip(tracks, lit, peaks, strict=True):
+            self._calibrate(tr, on, peak, frame, 0, 0)
             if on:
                 tr.last_on = t
             burst = tr.channel.sample(on, t, index)
@@ -587,7 +638,9 @@ class LbcDecoder:
             # lit in the very first frame has an unknown start
             ch.begin(True, t, index, None if prev_t is None else 0.5 * (prev_t + t))
             x, y, area = float(dets[di, 0]), float(dets[di, 1]), float(dets[di, 2])
-            tracks.append(_Track(x, y, math.sqrt(area / math.pi), ch, t, area=area))
+            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area)
+            self._calibrate(new, True, float(dets[di, 4]), frame, 0, 0)
+            tracks.append(new)
         self._tracks = [tr for tr in tracks if t - tr.last_on <= self.lost_after]
         if lock is not None:
             tr, burst = lock
@@ -613,9 +666,16 @@ class LbcDecoder:
         on = False
         self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
-            dets, core = self._detect(frame[y0:y1, x0:x1], x0, y0)
+            # the LED's own threshold, halfway between its on and off levels (its TC and the
+            # IPI after it calibrated them; they follow it over the session)
+            thr = (tr.levels.threshold(self._scene.threshold) if tr.levels is not None
+                   else self._scene.threshold)
+            img = frame[y0:y1, x0:x1]
+            dets, core = self._detect(img, x0, y0, thr)
             self.lights = dets[:, :3]
-            on = self._match([tr], dets, core, x0, y0)[0][0]
+            lit, _, peaks = self._match([tr], dets, core, x0, y0)
+            on = lit[0]
+            self._calibrate(tr, on, peaks[0], img, x0, y0)
         if on:
             tr.last_on = t
         events: list[LVUEvent] = []

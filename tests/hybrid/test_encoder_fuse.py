@@ -95,11 +95,32 @@ def test_disagreement_is_reported_and_soft_information_decides():
     assert _lvus(out) == [2, 4, 3]
 
 
-def test_tie_goes_to_the_preferred_channel():
-    a = Symbol(2, raw=2.0, confidence=0.5, channel="mbc")
-    b = Symbol(3, raw=3.0, confidence=0.5, channel="lbc")
-    assert fuse_symbols(a, b, prefer="lbc")[0].lvu == 3
-    assert fuse_symbols(a, b, prefer="mbc")[0].lvu == 2
+def test_two_sure_or_two_doubtful_readings_that_differ_are_not_fused():
+    for conf in (0.5, 0.3):
+        a = Symbol(2, raw=2.0, confidence=conf, channel="mbc")
+        b = Symbol(3, raw=3.0, confidence=conf, channel="lbc")
+        fused, report = fuse_symbols(a, b)
+        assert fused is None and report is not None and report["chosen"] is None
+    # in a session: the conflict is reported as a gap there, the agreeing symbols stay
+    out = _run(Fuser("redundant"), _session("mbc", [2, 4, 3], 0.0, conf=[1, 0.9, 1]),
+               _session("lbc", [2, 1, 3], 0.1, conf=[1, 0.95, 1]))
+    assert _lvus(out) == [2, 3]
+    gap = next(e for e in out if isinstance(e, Gap))
+    assert gap.channel == "hybrid" and "disagree at symbol 1" in gap.reason
+    assert not out[0].info["cross_check"]["agree"]  # reported on the opening Toggle too
+
+
+def test_a_parser_refuses_the_message_a_conflict_breaks(default_grammar):
+    from vbc_core.grammar.parser import MessageDecoded, ParseError, Parser
+
+    g = default_grammar
+    halt = [1, 1, 1]  # Atomic -> Halt; the light channel sure of a 2 in the middle
+    out = _run(Fuser("redundant"), _session("mbc", halt, 0.0),
+               _session("lbc", [1, 2, 1], 0.0))
+    p = Parser(g, channel="hybrid")
+    parsed = p.feed_all(out) + p.close()
+    assert not any(isinstance(e, MessageDecoded) for e in parsed)
+    assert any(isinstance(e, ParseError) and e.kind == "symbols_missing" for e in parsed)
 
 
 def test_auto_mode_does_not_fuse_two_different_messages():
@@ -122,6 +143,11 @@ def test_length_mismatch_takes_the_clean_channel():
     assert _lvus(out) == [2, 1, 3]
     assert out[-1].info["cross_check"]["chosen"] == "lbc"
     assert out[-1].info["cross_check"]["length_mismatch"]
+    # both closed cleanly: they contradict each other, nothing is read, a gap says why
+    out = _run(Fuser("redundant"), _session("mbc", [2, 1], 0.0),
+               _session("lbc", [2, 1, 3], 0.0))
+    assert _lvus(out) == [] and out[-1].info["cross_check"]["chosen"] is None
+    assert [type(e).__name__ for e in out] == ["Toggle", "Gap", "Toggle"]
 
 
 def test_a_gap_stays_unless_the_other_channel_read_every_symbol():
@@ -140,7 +166,9 @@ def test_a_gap_stays_unless_the_other_channel_read_every_symbol():
     assert all(e.channel == "hybrid" for e in out)
     out = _run(Fuser("redundant"), _with_gap(_session("mbc", [2, 3], 0.0), 0),
                _with_gap(_session("lbc", [2, 1], 0.0), 1))
-    assert sum(isinstance(e, Gap) for e in out) == 2
+    # both channels' gaps, and their conflict on the second symbol (3 against 1)
+    gaps = [e.reason for e in out if isinstance(e, Gap)]
+    assert len(gaps) == 3 and sum("disagree at symbol 1" in r for r in gaps) == 1
 
 
 def test_missing_channel_waits_then_reports():
@@ -170,7 +198,7 @@ def test_sessions_that_do_not_overlap_are_not_paired():
     out = _run(Fuser("redundant", wait_s=0.0), _session("mbc", [1], 0.0),
                _session("lbc", [2], 100.0))
     assert [e.info["cross_check"].get("missing") for e in out
-            if isinstance(e, Toggle) and "cross_check" in e.info] == ["lbc", "mbc"]
+            if isinstance(e, Toggle) and e.info.get("opens") is False] == ["lbc", "mbc"]
 
 
 def test_a_lone_lost_session_is_not_repeated_on_the_fused_channel():
@@ -187,4 +215,4 @@ def test_bad_fuser_options():
     with pytest.raises(FuseError):
         Fuser(wait_s=-1)
     with pytest.raises(FuseError):
-        Fuser(prefer="led")
+        Fuser(trust=0.0)

@@ -39,7 +39,7 @@ def test_a_highlight_on_a_red_wall_is_not_a_light_but_the_led_is() -> None:
     cv2.circle(img, (120, 60), 3, (255, 255, 255), -1)
     hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
     assert hsv[60, 52, 1] >= 60 and hsv[60, 52, 2] >= 100  # the wall passes the colour test
-    lights, _ = LbcDecoder()._detect(img, 0, 0)
+    lights, _ = LbcDecoder()._detect(img, 0, 0, 230.0)
     assert len(lights) == 1
     assert abs(lights[0, 0] - 120) < 1.0 and abs(lights[0, 1] - 60) < 1.0
 

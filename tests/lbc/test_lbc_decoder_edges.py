@@ -59,9 +59,9 @@ def test_only_a_window_is_processed_once_locked(kinds) -> None:
     shapes: list[tuple[int, int]] = []
     real = decoder._detect
 
-    def spy(img, ox, oy):
+    def spy(img, *args):
         shapes.append(img.shape[:2])
-        return real(img, ox, oy)
+        return real(img, *args)
 
     decoder._detect = spy  # type: ignore[method-assign]
     events: list = []

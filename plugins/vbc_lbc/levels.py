@@ -1,0 +1,105 @@
+"""The light decoder's brightness thresholds, set from the video itself (no hand-set levels).
+
+Pure state, no image code: the decoder measures, these classes decide.
+
+* :class:`SceneLevel` — before any LED is known (search mode): a light's core is what stands
+  ``margin`` grey levels above the scene's own bright level (a high percentile of the frame's
+  brightest channel, smoothed over frames), never above ``ceiling`` (a blown-out core, the
+  classic ``core_v``) nor below ``floor``. In a bright room that is the ceiling, as before;
+  in a dim one (the simulator's dim preset scales the whole image, emitters included, so a
+  red LED's centre tops out near 155-180 where the ceiling is 230) it follows the room down.
+* :class:`LedLevels` — one light's own on and off levels: the peak brightness of its core in
+  the frames it is lit, and the brightest pixel where it sits in the frames it is dark. Once
+  both are known and ``min_contrast`` apart the light's threshold is halfway between them,
+  but never below the scene's (what things other than an LED reach there: a midpoint of
+  215-225 under the scene's 230 took a moving arm's white bolt heads, lit red by the LED's
+  bloom, for the LED in front of a red wall at 2 m, and the session was lost) nor above the
+  ceiling; until then the scene's. The levels follow the light over the session (exponential
+  averages), so a light that dims or brightens as it moves, or a room whose exposure changes,
+  keeps its threshold in the middle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+class LevelError(ValueError):
+    """Bad level settings (floor above ceiling, a smoothing factor outside (0, 1])."""
+
+
+def _check(floor: float, ceiling: float, alpha: float) -> None:
+    if not (0.0 <= floor <= ceiling <= 255.0):
+        raise LevelError(f"need 0 <= floor <= ceiling <= 255, got {floor}, {ceiling}")
+    if not (0.0 < alpha <= 1.0):
+        raise LevelError(f"the smoothing factor must be in (0, 1], got {alpha}")
+
+
+@dataclass
+class SceneLevel:
+    """The search-mode core threshold: the scene's bright level plus ``margin``."""
+
+    floor: float
+    ceiling: float
+    margin: float = 8.0
+    alpha: float = 0.2
+    level: float | None = None
+
+    def __post_init__(self) -> None:
+        _check(self.floor, self.ceiling, self.alpha)
+
+    def update(self, bright: float) -> float:
+        """Feed one frame's bright level (e.g. its 99.9th percentile of V); the threshold."""
+        if not math.isfinite(bright):
+            return self.threshold
+        self.level = bright if self.level is None else (
+            self.level + self.alpha * (bright - self.level))
+        return self.threshold
+
+    @property
+    def threshold(self) -> float:
+        if self.level is None:
+            return self.ceiling
+        return min(self.ceiling, max(self.floor, self.level + self.margin))
+
+
+@dataclass
+class LedLevels:
+    """One light's on / off brightness and the threshold halfway between them."""
+
+    floor: float
+    ceiling: float
+    min_contrast: float = 16.0
+    alpha: float = 0.2
+    on: float | None = None
+    off: float | None = None
+
+    def __post_init__(self) -> None:
+        _check(self.floor, self.ceiling, self.alpha)
+
+    def seen(self, lit: bool, peak: float) -> None:
+        """Feed the light's peak brightness in a frame it was ``lit`` (or dark) in."""
+        if not math.isfinite(peak):
+            return
+        old = self.on if lit else self.off
+        new = peak if old is None else old + self.alpha * (peak - old)
+        if lit:
+            self.on = new
+        else:
+            self.off = new
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether both levels are known and far enough apart to put a threshold between."""
+        return (self.on is not None and self.off is not None
+                and self.on - self.off >= self.min_contrast)
+
+    def threshold(self, scene: float) -> float:
+        """Halfway between the light's on and off levels, not below ``scene`` (the scene's
+        threshold), which is also the answer until the levels are calibrated."""
+        level = scene
+        if self.calibrated:
+            assert self.on is not None and self.off is not None
+            level = max(scene, 0.5 * (self.on + self.off))
+        return min(self.ceiling, max(self.floor, level))
