@@ -156,8 +156,16 @@ class _Channel:
             if not self.steady:
                 self.steady = True
                 self._reset()
-        if not self.state and self.pulses and self.dark_for(t) >= self.timeout:
-            return self._close(index, self.dark_for(t), 0.0)
+        if not self.state and self.pulses:
+            dark = self.dark_for(t)
+            # a TC is known once the dark after it is surely no gap: closing it then, not an
+            # IPI and a pulse later, locks the decoder before the first symbol begins, so that
+            # symbol is seen by the locked window (issue 29: a 2 whose first pulse fell in the
+            # search, on a moving arm, lost it)
+            if dark >= self.timeout or (
+                    dark >= self.p.off_threshold
+                    and _is_tc([r.duration for r in self.pulses], self.p)):
+                return self._close(index, dark, 0.0)
         return burst
 
     def flush(self, t: float, index: int) -> _Burst | None:
@@ -216,14 +224,23 @@ def _fit(error: float, allowance: float, margin: float) -> float:
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
 
 
+def _is_tc(durations: list[float], p: LedParams) -> bool:
+    """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
+    and nothing else, or one lit run as long as the whole TC (its inner gap lost)."""
+    longs = sum(d >= p.on_threshold for d in durations)
+    if longs >= p.tc_pulses and longs == len(durations):
+        return True
+    tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
+    return len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse
+
+
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
     """``(kind, lvu, raw, confidence)`` with kind ``"tc"`` or ``"symbol"``."""
     durations = [r.duration for r in burst.pulses]
-    longs = sum(d >= p.on_threshold for d in durations)
-    tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
-    if longs >= p.tc_pulses and longs == len(durations):
-        return "tc", 0, float(longs), 1.0
-    if len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse:
+    if _is_tc(durations, p):
+        longs = sum(d >= p.on_threshold for d in durations)
+        if longs == len(durations):
+            return "tc", 0, float(longs), 1.0
         return "tc", 0, 1.0, 0.5  # a TC whose inner gap was lost
     period = p.pulse + p.gap
     scores: list[float] = []
