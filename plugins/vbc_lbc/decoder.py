@@ -219,6 +219,16 @@ _REACH_PER_R = 12.0
 _MIN_REACH_PX = 10.0
 
 
+def _bright_level(frame: np.ndarray) -> float:
+    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``."""
+    grid = np.ascontiguousarray(frame[::4, ::4])
+    if not grid.size:
+        return math.nan
+    v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
+    cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
+    return float(np.searchsorted(cum, 0.999 * cum[-1]))
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -627,9 +637,10 @@ class LbcDecoder:
     ) -> list[LVUEvent]:
         # the scene's bright level: the 99.9th percentile of the brightest channel on a
         # 1-in-16 grid (a 1 m LED's core is ~0.04 % of the frame, so not the LED's own level)
-        grid = frame[::4, ::4].max(axis=2).ravel()
-        k = int(0.999 * (grid.size - 1))
-        thr = self._scene.update(float(np.partition(grid, k)[k]) if grid.size else math.nan)
+        # (every 4th frame: the room's level changes slowly, and this is most of the cost
+        # of a search frame that holds no light)
+        thr = (self._scene.update(_bright_level(frame))
+               if self._scene.level is None or index % 4 == 0 else self._scene.threshold)
         dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
         tracks = self._tracks

@@ -91,7 +91,8 @@ def test_scene_threshold_stays_between_floor_and_ceiling(brights, margin, alpha)
     for b in brights:
         thr = scene.update(b)
         assert 100.0 <= thr <= 230.0
-        assert scene.level is not None and min(brights) <= scene.level <= max(brights)
+        assert scene.level is not None
+        assert min(brights) - 1e-9 <= scene.level <= max(brights) + 1e-9  # an average
 
 
 @settings(max_examples=200, deadline=None)
