@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from vbc_hybrid.encoder import HybridEncodeError, encode, led_schedule_path, static_trajectory
 from vbc_hybrid.fuse import FuseError, Fuser, fuse_symbols
 
@@ -216,3 +218,30 @@ def test_bad_fuser_options():
         Fuser(wait_s=-1)
     with pytest.raises(FuseError):
         Fuser(trust=0.0)
+
+
+readings = st.lists(st.tuples(st.integers(1, 6), st.integers(1, 6), st.floats(0, 1),
+                              st.floats(0, 1)), min_size=1, max_size=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(readings)
+def test_the_fused_session_only_says_what_the_channels_agree_on(rows):
+    """Whatever the two channels read, each fused symbol is a reading both made, or the one
+    of the only channel sure of it; every other disagreement is a gap, in its place."""
+    mbc = _session("mbc", [a for a, _, _, _ in rows], 0.0, conf=[c for _, _, c, _ in rows])
+    lbc = _session("lbc", [b for _, b, _, _ in rows], 0.0, conf=[d for _, _, _, d in rows])
+    out = _run(Fuser("redundant"), mbc, lbc)
+    body = [e for e in out if isinstance(e, Symbol | Gap)]
+    assert len(body) == len(rows)  # one symbol or one gap per position, in order
+    for (a, b, ca, cb), ev in zip(rows, body, strict=True):
+        sure_a, sure_b = ca >= 0.5, cb >= 0.5
+        if a == b:
+            assert isinstance(ev, Symbol) and ev.lvu == a
+        elif sure_a != sure_b:
+            assert isinstance(ev, Symbol) and ev.lvu == (a if sure_a else b)
+            assert ev.confidence <= max(ca, cb) + 1e-4  # (rounded to 4 places)
+        else:
+            assert isinstance(ev, Gap) and "disagree" in ev.reason
+    check = out[0].info["cross_check"]
+    assert check["agree"] == all(a == b for a, b, _, _ in rows)
