@@ -218,6 +218,12 @@ def bloom_touches(colour: np.ndarray, core: np.ndarray, kernel: np.ndarray,
 _REACH_PER_R = 12.0
 _MIN_REACH_PX = 10.0
 
+#: A light under 1/2.5 of a locked LED's core size within this many core radii of it is a
+#: bolt head beside it lit by its bloom (measured at 1 m: 20 px from an LED of r ~5.7); one
+#: farther out is the LED itself, moved and smeared by the arm (dim light, 1 m: the LED's
+#: core shrank from 63-100 px to 25 as it moved 37 px in an IPI, and was left behind).
+_BESIDE_PER_R = 5.0
+
 
 def _bright_level(frame: np.ndarray) -> float:
     """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``."""
@@ -227,6 +233,17 @@ def _bright_level(frame: np.ndarray) -> float:
     v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
     cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
     return float(np.searchsorted(cum, 0.999 * cum[-1]))
+
+
+def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
+    """Where a locked track's last velocity puts it at ``t`` (at most ``cap`` px away)."""
+    if tr.t_seen is None:
+        return tr.x, tr.y
+    dx, dy = tr.vx * (t - tr.t_seen), tr.vy * (t - tr.t_seen)
+    d = math.hypot(dx, dy)
+    if d > cap:
+        dx, dy = dx * cap / d, dy * cap / d
+    return tr.x + dx, tr.y + dy
 
 
 def _fit(error: float, allowance: float, margin: float) -> float:
@@ -308,6 +325,11 @@ class _Track:
     step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
     #: its own on / off brightness, measured since it was first seen (its TC calibrates it)
     levels: LedLevels | None = None
+    #: locked mode: its image velocity (px/s, from the detections it followed) and when it
+    #: was last followed, to look for it where it has gone in the dark, not only where it was
+    vx: float = 0.0
+    vy: float = 0.0
+    t_seen: float | None = None
 
 
 class LbcDecoder:
@@ -469,7 +491,8 @@ class LbcDecoder:
         return np.array(rows, np.float64), core
 
     def _match(
-        self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
+        self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int,
+        t: float | None = None,
     ) -> tuple[list[bool], set[int], list[float | None]]:
         """Which tracks are lit this frame, which detections belong to a track, and each
         track's own light's peak brightness (None: not lit by a light of its own).
@@ -496,6 +519,15 @@ class LbcDecoder:
                 lit[ti] = bool(core[max(y - 2, 0) : y + 3, max(x - 2, 0) : x + 3].any())
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
+            from_last = dist
+            if self._locked is not None and t is not None:
+                # ...or from where its last velocity has taken it since (on an arm at 1 m in
+                # dim light the LED moved 37 px in an IPI, beyond the reach of its small,
+                # unsaturated core, and the session was lost; the arm's circle turns the
+                # path, so both the last and the predicted position are tried)
+                ahead = np.array([_predicted(tr, t, self.track_radius) for tr in tracks])
+                dist = np.minimum(dist, np.hypot(dets[:, None, 0] - ahead[None, :, 0],
+                                                 dets[:, None, 1] - ahead[None, :, 1]))
             owner = np.argmin(dist, axis=1)
             reach = np.full(len(tracks), self.track_radius)
             if self._locked is not None:
@@ -521,17 +553,19 @@ class LbcDecoder:
                     cost = cost + np.abs(np.log(np.maximum(dets[mine, 2], 1.0) / tr.area))
                 di = int(mine[np.argmin(cost)])
                 area = float(dets[di, 2])
-                if self._locked is not None and tr.area > 0 and area < tr.area / 2.5:
+                small = self._locked is not None and tr.area > 0 and area < tr.area / 2.5
+                if small and from_last[di, ti] <= _BESIDE_PER_R * tr.r:
                     # a lit bolt head beside the LED, or a half-exposed LED: the LED is lit,
                     # but neither its centre nor its size is this blob's
                     lit[ti] = True
                     continue
                 merged = tr.area > 0 and area > 2.5 * tr.area
-                # the size estimate may only grow boundedly (a first, half-exposed frame shows
-                # a small core; a merged blob is transient)
-                grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
-                tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
-                tr.r = math.sqrt(tr.area / math.pi)
+                if not small:  # (a small light farther out is the LED, moved and smeared)
+                    # the size estimate may only grow boundedly (a first, half-exposed frame
+                    # shows a small core; a merged blob is transient)
+                    grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
+                    tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
+                    tr.r = math.sqrt(tr.area / math.pi)
                 if merged:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
@@ -541,6 +575,12 @@ class LbcDecoder:
                     # (halving the step lagged 45 px behind it at 1 m and lost it)
                     nx, ny = float(dets[di, 0]), float(dets[di, 1])
                     tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                    if t is not None:
+                        if tr.t_seen is not None and t > tr.t_seen:
+                            dt = t - tr.t_seen
+                            tr.vx = 0.5 * tr.vx + 0.5 * (nx - tr.x) / dt
+                            tr.vy = 0.5 * tr.vy + 0.5 * (ny - tr.y) / dt
+                        tr.t_seen = t
                     tr.x, tr.y = nx, ny
                 else:
                     tr.x = 0.5 * (tr.x + float(dets[di, 0]))
@@ -701,7 +741,7 @@ class LbcDecoder:
             img = frame[y0:y1, x0:x1]
             dets, core = self._detect(img, x0, y0, thr)
             self.lights = dets[:, :3]
-            lit, _, peaks = self._match([tr], dets, core, x0, y0)
+            lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
             self._calibrate(tr, on, peaks[0], img, x0, y0)
         if on:

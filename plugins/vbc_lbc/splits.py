@@ -92,6 +92,8 @@ def run_scene(sc: dict[str, Any], cache: Path) -> dict[str, Any]:
         if r.returncode:
             return {**sc, "error": r.stderr.strip()}
     r = _vbc("decode", "--modality", sc["modality"], str(clip), "--json")
+    if r.returncode and not r.stdout:
+        return {**sc, "error": r.stderr.strip()}
     sent = [m.strip() for m in sc["message"].split(";")]
     got: dict[str, list[str]] = {}
     for line in r.stdout.splitlines():
