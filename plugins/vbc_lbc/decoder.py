@@ -27,28 +27,35 @@ import cv2
 import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.params import ParamError, Range, check_table, spec
 
 from .levels import LedLevels, SceneLevel
 from .params import LedParams
 
 log = logging.getLogger(__name__)
 
-#: Decoder options a ``--config`` TOML may set (LED timing/colour come from LedParams).
-DECODER_DEFAULTS: dict[str, Any] = {
-    "v_min": 100,
-    "s_min": 60,
-    "locked_s_min": 50,
-    "core_v": 230,
-    "core_margin": 8,
-    "min_area": 3,
-    "min_color_px": 3,
-    "min_core_px": 2,
-    "bloom_px": 2,
-    "track_radius": 10.0,
-    "window": 32,
-    "max_tracks": 32,
-    "lost_after": 0.0,
+#: Decoder options a ``--config`` TOML may set (LED timing/colour come from LedParams), each
+#: with its type and range (``vbc_core.params``): HSV thresholds are OpenCV's 0..255, pixel
+#: counts and sizes are bounded so that no value makes a frame's work unbounded.
+DECODER_FIELDS: dict[str, Range] = {
+    "v_min": spec(100, 0, 255),
+    "s_min": spec(60, 0, 255),
+    "locked_s_min": spec(50, 0, 255),
+    #: the ceiling of the automatic core threshold (a blown-out core; see vbc_lbc.levels)
+    "core_v": spec(230, 0, 255),
+    #: how far above the scene's bright level a light's core must be (grey levels)
+    "core_margin": spec(8, 0, 255),
+    "min_area": spec(3, 1, 10000, unit="px"),
+    "min_color_px": spec(3, 0, 10000, unit="px"),
+    "min_core_px": spec(2, 0, 10000, unit="px"),
+    "bloom_px": spec(2, 1, 32, unit="px"),
+    "track_radius": spec(10.0, 0.0, 1000.0, lo_open=True, unit="px"),
+    "window": spec(32, 4, 1024, unit="px"),
+    "max_tracks": spec(32, 1, 1024),
+    #: 0: 2.5 IPI, at least 1 s.
+    "lost_after": spec(0.0, 0.0, 600.0, unit="s"),
 }
+DECODER_DEFAULTS: dict[str, Any] = {k: r.default for k, r in DECODER_FIELDS.items()}
 
 
 #: A locked track whose last step was at most this (px) is a still LED.
@@ -58,7 +65,7 @@ _STILL_PX = 1.5
 _MANY_CORES = 12
 
 
-class LbcDecodeError(ValueError):
+class LbcDecodeError(ParamError):
     """Input the LBC decoder cannot use (not a BGR image, time going backwards...)."""
 
 
@@ -346,13 +353,15 @@ class LbcDecoder:
     channel = "lbc"
 
     def __init__(self, params: LedParams | None = None, **options: Any) -> None:
-        opts = dict(DECODER_DEFAULTS)
-        led_opts = {k: v for k, v in options.items() if k not in DECODER_DEFAULTS}
-        opts.update({k: v for k, v in options.items() if k in DECODER_DEFAULTS})
+        led_opts = {k: v for k, v in options.items() if k not in DECODER_FIELDS}
+        opts = check_table(DECODER_FIELDS, {k: v for k, v in options.items()
+                                            if k in DECODER_FIELDS},
+                           LbcDecodeError, "lbc decoder parameter")
         if params is None:
             params = LedParams.from_options(**led_opts)
         elif led_opts:
-            raise LbcDecodeError(f"unknown LBC decoder option(s): {', '.join(sorted(led_opts))}")
+            raise LbcDecodeError(f"unknown LBC decoder option(s): {', '.join(sorted(led_opts))}",
+                                 sorted(led_opts)[0])
         self.params = params
         self.v_min = int(opts["v_min"])
         self.s_min = int(opts["s_min"])
@@ -366,26 +375,21 @@ class LbcDecoder:
         self.window = int(opts["window"])
         self.max_tracks = int(opts["max_tracks"])
         self.bloom_px = int(opts["bloom_px"])
-        if self.bloom_px < 1:
-            raise LbcDecodeError(f"bloom_px must be >= 1, got {self.bloom_px}")
         lost = opts["lost_after"]
         self.lost_after = float(lost) if lost else max(2.5 * params.ipi, 1.0)
         if self.lost_after <= params.ipi + params.pulse + params.gap:
             raise LbcDecodeError(
-                f"lost_after ({self.lost_after} s) must exceed an IPI plus a pulse period"
-            )
+                f"lbc decoder parameter lost_after ({self.lost_after} s) must exceed an IPI "
+                "plus a pulse period", "lost_after")
         self.max_on = (
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse
         )
-        if not all(0 <= v <= 255 for v in (self.v_min, self.s_min, self.locked_s_min,
-                                           self.core_v)):
-            raise LbcDecodeError("HSV thresholds must be within 0..255")
-        if self.core_v < self.v_min or not 0 <= self.core_margin <= 255:
-            raise LbcDecodeError("core_v must be >= v_min, and core_margin within 0..255")
         #: The core threshold while searching: the scene's bright level plus core_margin,
-        #: at most core_v (see vbc_lbc.levels); once locked, the LED's own on/off midpoint.
-        self._scene = SceneLevel(floor=float(self.v_min), ceiling=float(self.core_v),
+        #: at most core_v and at least v_min (core_v, if lower: then it is the threshold;
+        #: see vbc_lbc.levels); once locked, the LED's own on/off midpoint.
+        self._floor = float(min(self.v_min, self.core_v))
+        self._scene = SceneLevel(floor=self._floor, ceiling=float(self.core_v),
                                  margin=self.core_margin)
         self._ranges = self._hsv_ranges(self.s_min)
         # Once locked, the window holds the LED that signalled TC, and its colour only has to
@@ -592,7 +596,7 @@ class LbcDecoder:
         """Feed a track's on/off levels: its light's core peak when lit by it, the brightest
         pixel where it sits when dark (what a threshold there must stay above)."""
         if tr.levels is None:
-            tr.levels = LedLevels(floor=float(self.v_min), ceiling=float(self.core_v),
+            tr.levels = LedLevels(floor=self._floor, ceiling=float(self.core_v),
                                   min_contrast=2.0 * self.core_margin)
         if on:
             if peak is not None:
