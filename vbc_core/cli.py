@@ -245,7 +245,9 @@ def _simulate(g: Grammar, text: str, out: str, modality: str, options: dict[str,
 
 def _sim_options(args: argparse.Namespace) -> dict[str, Any]:
     opts = {"distance": args.distance, "lighting": args.lighting, "fps": args.fps,
-            "background": args.background, "distractors": args.distractors, "seed": args.seed}
+            "background": args.background, "distractors": args.distractors, "seed": args.seed,
+            "speed_scale": args.speed_scale, "retime_seed": args.retime_seed,
+            "retime": args.retime or args.retime_seed is not None or None}
     return {k: v for k, v in opts.items() if v is not None}
 
 
@@ -544,6 +546,14 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--background", metavar="FILE|texture")
     sp.add_argument("--distractors", type=int)
     sp.add_argument("--seed", type=int)
+    sp.add_argument("--speed-scale", type=float, metavar="F",
+                    help="mbc: the sender moves at F x the protocol's speeds (moves take 1/F)")
+    sp.add_argument("--retime", action="store_true",
+                    help="mbc: the arm's controller re-times every move (its own speed and "
+                         "profile, longer rests at corners, servo lag), drawn from the seed")
+    sp.add_argument("--retime-seed", type=int, metavar="N",
+                    help="mbc: seed of the re-timing controller (implies --retime; "
+                         "default: --seed)")
     sp.add_argument("--lbc-message", metavar="MESSAGE",
                     help="hybrid: send this other session on the LED (default: the same one)")
     sp.set_defaults(func=cmd_simulate)

@@ -210,28 +210,54 @@ def read_waypoints_csv(path: str | Path, params: MotionParams | None = None) -> 
 # -- the encoder ---------------------------------------------------------------------------
 
 
-def _trapezoid(length: float, speed: float, accel: float) -> tuple[float, float, float, float]:
+#: Shape of a rest-to-rest speed profile: "trapezoid" (constant acceleration) or "scurve"
+#: (raised-cosine acceleration phases, jerk-limited). For a shape, the acceleration phase
+#: lasts ``shape * v_peak / accel`` and covers ``v_peak * t_acc / 2`` either way; peak
+#: acceleration stays ``accel``.
+PROFILES = {"trapezoid": 1.0, "scurve": math.pi / 2.0}
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """How one move is driven: cruise speed (m/s), acceleration limit (m/s^2), profile."""
+
+    speed: float
+    accel: float
+    profile: str = "trapezoid"
+
+
+def _trapezoid(length: float, speed: float, accel: float, profile: str = "trapezoid"
+               ) -> tuple[float, float, float, float]:
     """Rest-to-rest profile of ``length``: (t_acc, t_cruise, v_peak, total time)."""
-    t_acc = min(speed / accel, math.sqrt(length / accel))
-    v_peak = accel * t_acc
-    d_acc = 0.5 * accel * t_acc * t_acc
+    k = PROFILES[profile]
+    v_peak = min(speed, math.sqrt(accel * length / k))
+    t_acc = k * v_peak / accel
+    d_acc = 0.5 * v_peak * t_acc
     t_cruise = max(0.0, (length - 2.0 * d_acc) / v_peak) if v_peak > 0 else 0.0
     return t_acc, t_cruise, v_peak, 2.0 * t_acc + t_cruise
 
 
-def _arc_length_at(tau: np.ndarray, length: float, params: MotionParams) -> np.ndarray:
-    """Distance travelled along a segment at local times ``tau`` (vectorised trapezoid)."""
-    t_acc, t_cruise, v_peak, total = _trapezoid(length, params.speed, params.accel)
-    a = params.accel
+def _ramp(tau: np.ndarray, t_acc: float, v_peak: float, profile: str) -> np.ndarray:
+    """Distance covered ``tau`` s into an acceleration phase of ``t_acc`` s to ``v_peak``."""
+    if t_acc <= 0:
+        return np.zeros_like(tau)
+    if profile == "scurve":
+        return 0.5 * v_peak * (tau - t_acc / math.pi * np.sin(math.pi * tau / t_acc))
+    return 0.5 * (v_peak / t_acc) * tau * tau
+
+
+def _arc_length_at(tau: np.ndarray, length: float, kin: Kinematics) -> np.ndarray:
+    """Distance travelled along a segment at local times ``tau`` (vectorised profile)."""
+    t_acc, t_cruise, v_peak, total = _trapezoid(length, kin.speed, kin.accel, kin.profile)
     tau = np.clip(tau, 0.0, total)
-    d_acc = 0.5 * a * t_acc * t_acc
+    d_acc = 0.5 * v_peak * t_acc
     s = np.where(
         tau < t_acc,
-        0.5 * a * tau * tau,
+        _ramp(np.minimum(tau, t_acc), t_acc, v_peak, kin.profile),
         np.where(
             tau < t_acc + t_cruise,
             d_acc + v_peak * (tau - t_acc),
-            length - 0.5 * a * (total - tau) ** 2,
+            length - _ramp(np.clip(total - tau, 0.0, t_acc), t_acc, v_peak, kin.profile),
         ),
     )
     return np.clip(s, 0.0, length)
@@ -299,13 +325,21 @@ def encode(lvus: Sequence[int], params: MotionParams | None = None) -> Trajector
 
 
 def _sample_moves(
-    moves: list[_Move], params: MotionParams, dwells: Sequence[float] | None = None
+    moves: list[_Move], params: MotionParams, dwells: Sequence[float] | None = None,
+    kinematics: Sequence[Kinematics] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, list[Segment]]:
-    """Time every move rest to rest, add the dwell after it, and sample uniformly."""
+    """Time every move rest to rest, add the dwell after it, and sample uniformly.
+
+    ``kinematics`` gives each move's own speed, acceleration and profile (default: the
+    protocol's trapezoid at ``params.speed`` and ``params.accel``)."""
+    nominal = Kinematics(params.speed, params.accel)
+    kins = list(kinematics) if kinematics is not None else [nominal] * len(moves)
     segments: list[Segment] = []
     t = 0.0
     for j, mv in enumerate(moves):
-        total = _trapezoid(mv.length, params.speed, params.accel)[3] if mv.length > 0 else 0.0
+        kin = kins[j]
+        total = (_trapezoid(mv.length, kin.speed, kin.accel, kin.profile)[3]
+                 if mv.length > 0 else 0.0)
         direction = None if mv.theta0 is None else ("ccw" if mv.sign > 0 else "cw")
         segments.append(
             Segment(mv.kind, t, t + total, mv.start, mv.end, mv.length, mv.lvu, mv.symbol,
@@ -324,7 +358,7 @@ def _sample_moves(
     xy[:] = segments[-1].end  # samples past the end hold the final pose
     starts = np.array([s.t0 for s in segments])
     bounds = np.append(np.searchsorted(times, starts, side="left"), n)
-    move_iter = iter(moves)
+    move_iter = iter(zip(moves, kins, strict=True))
     for j, seg in enumerate(segments):
         lo, hi = int(bounds[j]), int(bounds[j + 1])
         if j == len(segments) - 1:
@@ -332,13 +366,13 @@ def _sample_moves(
         if seg.kind == "dwell":
             xy[lo:hi] = seg.end
             continue
-        mv = next(move_iter)
+        mv, kin = next(move_iter)
         if hi <= lo:
             continue
         if mv.length <= 0:
             xy[lo:hi] = mv.end
             continue
-        s = _arc_length_at(times[lo:hi] - seg.t0, mv.length, params)
+        s = _arc_length_at(times[lo:hi] - seg.t0, mv.length, kin)
         if mv.theta0 is not None:
             ang = mv.theta0 + mv.sign * s / mv.radius
             xy[lo:hi, 0] = mv.radius * np.cos(ang)

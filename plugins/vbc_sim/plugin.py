@@ -8,17 +8,40 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import SimulatorSpec
 
+from vbc_mbc.timing import SenderTiming, TimingError, execute
+
+from .errors import SimError
 from .render import GroundTruth, as_trajectory, render
 
 
 def render_session(session: Any, out: str | Path, **options: Any) -> GroundTruth:
     """``render`` for the CLI: ``session`` is LVUs, a Trajectory or a waypoint CSV path.
 
-    ``motion`` (a mapping of MotionParams fields) sets the encoder's parameters; every other
-    option is :func:`vbc_sim.render.render`'s.
+    ``motion`` (a mapping of MotionParams fields) sets the encoder's parameters;
+    ``speed_scale``, ``retime`` and ``retime_seed`` (default: ``seed``) how the sender times
+    the encoded path (:class:`vbc_mbc.timing.SenderTiming`; the controller drawn goes into
+    the ground truth's ``meta["sender_timing"]``); every other option is
+    :func:`vbc_sim.render.render`'s.
     """
     motion = options.pop("motion", None)
-    return render(as_trajectory(session, motion), out, **options)
+    traj = as_trajectory(session, motion)
+    scale, retime = options.pop("speed_scale", None), options.pop("retime", False)
+    retime_seed = options.pop("retime_seed", None)
+    if scale is None and not retime:
+        return render(traj, out, **options)
+    if traj is None or not traj.segments:
+        raise SimError("speed_scale and retime need an encoded session (LVUs), not a path")
+    try:
+        timing = SenderTiming(speed_scale=1.0 if scale is None else scale, retime=bool(retime),
+                              seed=options.get("seed", 0) if retime_seed is None
+                              else retime_seed)
+    except TimingError as exc:
+        raise SimError(str(exc)) from exc
+    traj, ctl = execute(traj, timing)
+    meta = dict(options.pop("meta", None) or {})
+    meta["sender_timing"] = {"speed_scale": timing.speed_scale, "retime": timing.retime,
+                             "seed": timing.seed, **ctl.to_dict()}
+    return render(traj, out, meta=meta, **options)
 
 
 @hookimpl
