@@ -71,13 +71,14 @@ def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None) -> dict
     import cv2
 
     cv2.setNumThreads(1)
-    from vbc_core.grammar import encode_session, lvus_of, parse_session
-    from vbc_core.grammar_files import resolve_grammar
     from vbc_mbc.bench import decode_clip, score_clip, score_parsed
     from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.encoder import encode
     from vbc_mbc.timing import SenderTiming, execute
     from vbc_sim.render import Scene
+
+    from vbc_core.grammar import encode_session, lvus_of, parse_session
+    from vbc_core.grammar_files import resolve_grammar
 
     g = resolve_grammar(None)
     msgs = parse_session(g, spec["text"])

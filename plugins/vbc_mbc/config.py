@@ -209,16 +209,29 @@ class MBCDecoderConfig:
     alpha: float = _MOTION.alpha
     lvu_per_d: float = _MOTION.lvu_per_d
     r_c: float = _MOTION.r_c
-    #: The sender's cruise TCP speed and acceleration limit (m/s, m/s^2): an arc of k LVU
-    #: takes k * lvu_length / speed seconds plus the time its slow ends take.
+    #: The protocol's cruise TCP speed and acceleration limit (m/s, m/s^2): the shape of
+    #: the clock (an arc of k LVU takes k * lvu_length / speed seconds plus its slow
+    #: ends), whose rate each session calibrates on its own strokes (``clock_*``).
     speed: float = _MOTION.speed
     accel: float = _MOTION.accel
     #: An arc is read from its length in the flow and from how long it took, mixed with
-    #: this weight on the duration (0: the flow alone, 1: the duration alone). The time
-    #: per LVU and the time the slow ends add are fitted to the session's confidently read
-    #: arcs (ridge regression toward speed and accel: ``duration_rate_prior`` and
+    #: this weight on the duration (0: the flow alone, 1: the duration alone). The
+    #: session's clock (seconds = rate * LVU + slow ends) is calibrated on its own cross
+    #: strokes and lead-in, whose lengths are known, then refitted to its confidently read
+    #: arcs (ridge regression toward that calibration: ``duration_rate_prior`` and
     #: ``duration_offset_prior`` count as that many readings).
     duration_weight: float = 0.7
+    #: The weight on the duration when the readings round apart by more than
+    #: ``clock_sigmas`` times the calibrated clock's uncertainty and no passer-by was in
+    #: the window during the arc: the geometry then reads the arc (the clock is soft
+    #: evidence: a sender's controller may re-time a move).
+    duration_weight_disagreed: float = 0.1
+    clock_sigmas: float = 3.0
+    #: A session's clock runs at a time scale (its strokes' durations over the protocol's)
+    #: within this range; a sender outside it is too slow or too fast to read: its cross
+    #: opens no session and a Gap says why.
+    clock_min_scale: float = 0.45
+    clock_max_scale: float = 3.0
     #: The weight on the duration when both readings round to the same count: the count
     #: is then settled and only how sure it is remains, which the flow, finer on an arc
     #: nothing spoiled, tells better (see "Session 23" in docs/decoder.md).
@@ -407,13 +420,16 @@ class MBCDecoderConfig:
             raise DecoderConfigError("late_stop_excess must be >= 0 and late_stop_fit in "
                                      f"[0, 0.5], got {self.late_stop_excess}, "
                                      f"{self.late_stop_fit}")
-        for name in ("duration_weight", "duration_weight_agreed"):
+        for name in ("duration_weight", "duration_weight_agreed", "duration_weight_disagreed"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise DecoderConfigError(f"{name} must be in [0, 1], got "
                                          f"{getattr(self, name)}")
         if self.speed <= 0 or self.accel <= 0 or self.duration_rate_prior <= 0 \
                 or self.duration_offset_prior <= 0:
             raise DecoderConfigError("speed, accel and the duration priors must be > 0")
+        if not (self.clock_sigmas > 0 and 0 < self.clock_min_scale < 1 < self.clock_max_scale):
+            raise DecoderConfigError("clock_sigmas must be > 0 and clock_min_scale < 1 < "
+                                     "clock_max_scale (both > 0)")
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")

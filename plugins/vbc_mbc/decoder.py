@@ -17,7 +17,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -284,11 +284,23 @@ class _Lock:
     #: (decoded LVU, measured LVU) of recent confidently read arcs, and the line
     #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
     readings: deque = field(default_factory=lambda: deque(maxlen=12))
-    #: (decoded LVU, seconds) of the same arcs, and the line seconds = rate * LVU +
-    #: slow_ends fitted to them (see ``_emit_arc``), from the protocol's at the lock.
+    #: (LVU, seconds) of the session's strokes of known length (the cross's, the
+    #: lead-in, then the confidently read arcs), and the line seconds = rate * LVU +
+    #: slow_ends fitted to them (see ``_emit_arc``) toward ``clock_prior``: the protocol's
+    #: line scaled by the session's time scale (``_calibrate_clock``).
     timings: deque = field(default_factory=lambda: deque(maxlen=12))
     rate: float = 0.0
     slow_ends: float = 0.0
+    clock_prior: tuple[float, float] = (0.0, 0.0)
+    #: (LVU, seconds) of the calibration strokes so far (the cross's and the lead-in).
+    calibration: list = field(default_factory=list)
+    #: Relative uncertainty of the calibrated rate (from how well the calibration strokes
+    #: agree on one time scale).
+    clock_sigma: float = 0.3
+    #: Time between frames (s), from the buffered frames at the lock.
+    frame_dt: float = 1.0 / 30.0
+    #: The last frame on which a passer-by's flow was left out of the window.
+    intruded_index: int = -1
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
@@ -821,6 +833,10 @@ class MBCDecoder:
         window (:meth:`_look_back`): if this cross closes a session the search missed,
         that session is decoded from them and no new one opens."""
         c = self.cfg
+        scale = self._time_scale(self._known_lengths(fit.strokes))
+        if scale is not None and not c.clock_min_scale <= scale <= c.clock_max_scale:
+            self._refuse_timing(fit, scale, events)
+            return
         if recentre:
             shift = np.array(fit.centre)
             here = lock.pos - shift
@@ -846,6 +862,7 @@ class MBCDecoder:
         self._probes.clear()
         lock.tentative = fit.partial
         lock.trace_mark = len(self._trace)
+        self._calibrate_clock(lock, list(fit.strokes))
         for s in fit.strokes:
             self._record("cross", s)
         info = {
@@ -1498,9 +1515,10 @@ class MBCDecoder:
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
             peak_cone_deg=c.peak_cone_deg, **self._blob_opts))
         max_v = None
+        frame_dt = self._frame_interval()
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)
-            max_v = c.max_sender_speed * px_per_m * self._frame_interval() * s
+            max_v = c.max_sender_speed * px_per_m * frame_dt * s
         return _Lock(track_id=track_id, box=(x0, y0, x1, y1), centre=np.asarray(centre, float),
                      work_size=(ww, wh), sx=sx, sy=sy, blobs=blobs, max_v=max_v,
                      d=d, radius=radius, unit=lvu_magnitude(d, c.lvu_per_d),
@@ -1512,7 +1530,8 @@ class MBCDecoder:
                      gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
                                      noise=self._window_noise(s)),
                      tool=ToolTracker() if c.tool_track != "off" else None,
-                     rate=self._duration_prior[0], slow_ends=self._duration_prior[1])
+                     rate=self._duration_prior[0], slow_ends=self._duration_prior[1],
+                     clock_prior=self._duration_prior, frame_dt=frame_dt)
 
     def _frame_interval(self) -> float:
         """Median time between buffered frames (s); 1/30 if unknown."""
@@ -1670,6 +1689,8 @@ class MBCDecoder:
             gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         if lock.max_v is not None and self._intruder_kernel is not None:
             gate, intruded = self._drop_intruders(planes[2], gate, lock.max_v)
+            if intruded and lock.prev_index is not None:
+                lock.intruded_index = lock.prev_index
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v, planes)
                  if b.n >= lock.min_n]
         best = None
@@ -2005,6 +2026,8 @@ class MBCDecoder:
             if k is None:
                 if c.calibrate_with_lead_in and not lock.lead_in_pieces:
                     self._calibrate(lock, s)
+                if not lock.lead_in_pieces:  # whole: a stroke of known length and time
+                    self._calibrate_clock(lock, [s], lead_in=True)
                 self._snap(lock)
                 self._record("lead_in", s)
                 return
@@ -2302,6 +2325,9 @@ class MBCDecoder:
             if w > 0:
                 if self._readings_agree(flow, clock):
                     w = c.duration_weight_agreed
+                elif (lock.intruded_index < s.frame_start
+                      and abs(clock - flow) > c.clock_sigmas * self._clock_error(lock, clock)):
+                    w = c.duration_weight_disagreed
                 raw = (1.0 - w) * flow + w * clock
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
@@ -2336,10 +2362,80 @@ class MBCDecoder:
             return True
         return 0.0 < clock - flow <= c.late_stop_excess and abs(flow - kf) <= c.late_stop_fit
 
+    @staticmethod
+    def _clock_error(lock: _Lock, lvu: float) -> float:
+        """The calibrated clock's uncertainty (LVU) on an arc it reads as ``lvu``: a frame
+        of timing, and the rate's relative uncertainty over the arc."""
+        return math.hypot(lock.frame_dt / lock.rate, lock.clock_sigma * max(lvu, 1.0))
+
+    def _known_lengths(self, strokes: Sequence[Stroke], lead_in: bool = False
+                       ) -> list[tuple[float, float]]:
+        """(LVU, seconds) of cross strokes (d long) or of the lead-in (r_c long)."""
+        c = self.cfg
+        k = 1.0 / (c.alpha * c.lvu_per_d) if lead_in else 1.0 / c.lvu_per_d
+        return [(k, st.t_end - st.t_start) for st in strokes]
+
+    def _time_scale(self, pairs: Sequence[tuple[float, float]]) -> float | None:
+        """How much longer than the protocol's the sender took over strokes of known
+        length, ``pairs`` of (LVU, seconds): the least-squares scale of the durations the
+        protocol's line predicts (None: fewer than three strokes)."""
+        if len(pairs) < 3:
+            return None
+        rate0, ends0 = self._duration_prior
+        pred = np.array([rate0 * k + ends0 for k, _ in pairs])
+        secs = np.array([t for _, t in pairs])
+        return float(pred @ secs / (pred @ pred))
+
+    def _calibrate_clock(self, lock: _Lock, strokes: Sequence[Stroke], lead_in: bool = False
+                         ) -> None:
+        """The session's clock from its strokes of known length.
+
+        The sender's controller sets its own speed (a speed slider, a reduced mode, its
+        own move planning), so the protocol's line (``speed``, ``accel``) only gives the
+        clock's shape: the cross's strokes (d each) and the lead-in (r_c) measure how much
+        slower or faster this sender is (``_time_scale``) and are the first points the
+        line is fitted to; confidently read arcs join them (``_emit_arc``). ``clock_sigma``
+        is how far the calibration strokes scatter about one scale (a stroke cut short by
+        a passer-by, a re-timed profile), at least a frame over their mean duration.
+        """
+        pairs = self._known_lengths(strokes, lead_in)
+        lock.calibration += pairs
+        lock.timings.extend(pairs)
+        scale = self._time_scale(lock.calibration)
+        if scale is None:
+            return
+        rate0, ends0 = self._duration_prior
+        lock.clock_prior = (scale * rate0, scale * ends0)
+        pred = np.array([scale * (rate0 * k + ends0) for k, _ in lock.calibration])
+        secs = np.array([t for _, t in lock.calibration])
+        spread = float(np.sqrt(np.mean((secs / pred - 1.0) ** 2)))
+        lock.clock_sigma = max(spread, lock.frame_dt * len(secs) / float(np.sum(secs)))
+        self._fit_duration(lock)
+        log.info("session clock: %.2fx the protocol's time per LVU (+-%.0f %%, %d strokes)",
+                 scale, 100.0 * lock.clock_sigma, len(secs))
+
+    def _refuse_timing(self, fit: CrossFit, scale: float, events: list[LVUEvent]) -> None:
+        """A cross whose strokes took ``scale`` times the protocol's time, outside the
+        readable range: no session opens on it (its arcs would be read at a clock and
+        with stops the decoder cannot hold), a Gap says why, and the search starts over
+        after it."""
+        c = self.cfg
+        why = "too slow" if scale > c.clock_max_scale else "too fast"
+        log.info("cross at frames %d-%d took %.2fx the protocol's time: sender %s",
+                 fit.frame_start, fit.frame_end, scale, why)
+        events.append(Gap(f"a sender's cross took {scale:.2f}x the protocol's time: {why} to "
+                          f"read (readable: {c.clock_min_scale:g}-{c.clock_max_scale:g}x); "
+                          "its session is not decoded", t_start=fit.t_start, t_end=fit.t_end,
+                          frame_start=fit.frame_start, frame_end=fit.frame_end,
+                          channel=CHANNEL))
+        self._buffer.clear()
+        self._tracker.reset()
+        self._probes.clear()
+
     def _fit_duration(self, lock: _Lock) -> None:
         """Refit ``lock.rate`` and ``lock.slow_ends`` to its confidently read arcs."""
         c = self.cfg
-        rate0, ends0 = self._duration_prior
+        rate0, ends0 = lock.clock_prior
         pairs = np.array(lock.timings, float)
         k = pairs[:, 0]
         rate, ends = _ridge_line(k, pairs[:, 1], np.ones_like(k), (rate0, ends0),

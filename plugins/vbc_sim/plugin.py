@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from vbc_mbc.timing import SenderTiming, TimingError, execute
+
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import SimulatorSpec
-
-from vbc_mbc.timing import SenderTiming, TimingError, execute
 
 from .errors import SimError
 from .render import GroundTruth, as_trajectory, render

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from vbc_mbc.encoder import encode
 from vbc_mbc.timing import SenderTiming, TimingError, execute
 

@@ -1,0 +1,55 @@
+"""Closed loop: senders that do not keep the protocol's timing, read with no configuration.
+
+encode -> execute (vbc_mbc.timing) -> simulate -> MBCDecoder.process/finish, on short
+sessions (a few seconds of decoding each).
+"""
+
+from __future__ import annotations
+
+import pytest
+from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.encoder import encode
+from vbc_mbc.timing import SenderTiming, execute
+from vbc_sim.render import Scene
+
+from vbc_core.lvu import Gap, Symbol, Toggle
+
+LVUS = [3, 1, 2]
+
+
+def _decode(lvus: list[int], timing: SenderTiming, distance: float = 2.0) -> list:
+    traj, _ = execute(encode(lvus), timing)
+    dec = MBCDecoder()
+    events: list = []
+    for index, t, frame in Scene(traj, distance=distance, seed=timing.seed).frames():
+        events.extend(dec.process(frame, t, index))
+    return events + list(dec.finish())
+
+
+def _read(events: list) -> list[int]:
+    return [e.lvu for e in events if isinstance(e, Symbol)]
+
+
+@pytest.mark.parametrize("timing", [
+    SenderTiming(speed_scale=0.6, seed=11),
+    SenderTiming(speed_scale=1.25, seed=12),
+    SenderTiming(retime=True, seed=13),
+    SenderTiming(speed_scale=0.74, retime=True, seed=14),
+], ids=["0.6x", "1.25x", "retimed", "0.74x-retimed"])
+def test_a_sender_off_the_protocols_speed_reads_right(timing: SenderTiming) -> None:
+    events = _decode(LVUS, timing)
+    opens = [e for e in events if isinstance(e, Toggle) and e.info.get("opens")]
+    closes = [e for e in events if isinstance(e, Toggle) and not e.info.get("opens")]
+    assert len(opens) == 1 and len(closes) == 1
+    assert _read(events) == LVUS
+
+
+@pytest.mark.parametrize("scale", [0.3, 2.5])
+def test_a_sender_too_slow_or_too_fast_is_not_misread(scale: float) -> None:
+    """No symbol is read from a sender whose timing is outside what the decoder reads:
+    a Gap says so where its cross was seen (or nothing opens at all)."""
+    events = _decode([1, 1], SenderTiming(speed_scale=scale, seed=15))
+    assert _read(events) in ([], [1, 1])
+    if not _read(events):
+        assert not [e for e in events if isinstance(e, Toggle)] or \
+            [e for e in events if isinstance(e, Gap)]
