@@ -112,6 +112,12 @@ class MBCDecoderConfig:
     #: spoils the first strokes. The closing cross (in a session) needs only its last
     #: three strokes.
     cross_max_missing_first: int = 2
+    #: The whole cross within this many seconds, no pause between its strokes longer than
+    #: ``cross_max_pause``: room for a sender at ``clock_max_scale`` times the protocol's
+    #: time (3.27 s a cross) resting up to 0.3 s more at each corner, so that one too slow
+    #: to read is still seen, and told so, rather than missed.
+    cross_max_seconds: float = 11.0
+    cross_max_pause: float = 1.0
     #: Probes: where a search track's last ``probe_strokes`` strokes run like consecutive
     #: strokes of the cross, the window is measured like a session (full resolution, flow
     #: faster than a sender left out) over the buffered frames and then live, and a whole
@@ -427,6 +433,8 @@ class MBCDecoderConfig:
         if self.speed <= 0 or self.accel <= 0 or self.duration_rate_prior <= 0 \
                 or self.duration_offset_prior <= 0:
             raise DecoderConfigError("speed, accel and the duration priors must be > 0")
+        if not (self.cross_max_seconds > 0 and self.cross_max_pause > 0):
+            raise DecoderConfigError("cross_max_seconds and cross_max_pause must be > 0")
         if not (self.clock_sigmas > 0 and 0 < self.clock_min_scale < 1 < self.clock_max_scale):
             raise DecoderConfigError("clock_sigmas must be > 0 and clock_min_scale < 1 < "
                                      "clock_max_scale (both > 0)")

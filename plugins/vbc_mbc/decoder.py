@@ -371,7 +371,8 @@ class MBCDecoder:
             min_straightness=c.cross_min_straightness, max_residual=c.cross_max_residual,
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
-            max_missing_first=max(1, c.cross_max_missing_first))
+            max_missing_first=max(1, c.cross_max_missing_first),
+            max_gap=c.cross_max_pause, max_duration=c.cross_max_seconds)
         # The search already validated a cross it locks on: the replay in the window only
         # wants its full-resolution lengths, so the shape tolerances are relaxed (not the
         # directions).
