@@ -228,15 +228,18 @@ class MBCDecoderConfig:
     #: ``duration_offset_prior`` count as that many readings).
     duration_weight: float = 0.7
     #: The weight on the duration when the readings round apart by more than
-    #: ``clock_sigmas`` times the calibrated clock's uncertainty and no passer-by was in
-    #: the window during the arc: the geometry then reads the arc (the clock is soft
-    #: evidence: a sender's controller may re-time a move).
+    #: ``clock_sigmas`` times their combined uncertainty (the calibrated clock's, and
+    #: ``flow_sigma`` of the flow's reading: the unit from the cross) and no passer-by was
+    #: in the window during the arc, or when the session's clock was never calibrated:
+    #: the geometry then reads the arc (the clock is soft evidence: a sender's controller
+    #: may re-time a move).
     duration_weight_disagreed: float = 0.1
     clock_sigmas: float = 3.0
+    flow_sigma: float = 0.1
     #: A session's clock runs at a time scale (its strokes' durations over the protocol's)
     #: within this range; a sender outside it is too slow or too fast to read: its cross
     #: opens no session and a Gap says why.
-    clock_min_scale: float = 0.45
+    clock_min_scale: float = 0.55
     clock_max_scale: float = 3.0
     #: The weight on the duration when both readings round to the same count: the count
     #: is then settled and only how sure it is remains, which the flow, finer on an arc
@@ -435,9 +438,10 @@ class MBCDecoderConfig:
             raise DecoderConfigError("speed, accel and the duration priors must be > 0")
         if not (self.cross_max_seconds > 0 and self.cross_max_pause > 0):
             raise DecoderConfigError("cross_max_seconds and cross_max_pause must be > 0")
-        if not (self.clock_sigmas > 0 and 0 < self.clock_min_scale < 1 < self.clock_max_scale):
-            raise DecoderConfigError("clock_sigmas must be > 0 and clock_min_scale < 1 < "
-                                     "clock_max_scale (both > 0)")
+        if not (self.clock_sigmas > 0 and self.flow_sigma > 0
+                and 0 < self.clock_min_scale < 1 < self.clock_max_scale):
+            raise DecoderConfigError("clock_sigmas and flow_sigma must be > 0 and "
+                                     "0 < clock_min_scale < 1 < clock_max_scale")
         if self.intruder_measure not in ("median", "peak"):
             raise DecoderConfigError("intruder_measure must be 'median' or 'peak', got "
                                      f"{self.intruder_measure!r}")

@@ -2028,7 +2028,12 @@ class MBCDecoder:
                 if c.calibrate_with_lead_in and not lock.lead_in_pieces:
                     self._calibrate(lock, s)
                 if not lock.lead_in_pieces:  # whole: a stroke of known length and time
-                    self._calibrate_clock(lock, [s], lead_in=True)
+                    scale = self._calibrate_clock(lock, [s], lead_in=True)
+                    if scale is not None and not (c.clock_min_scale <= scale
+                                                  <= c.clock_max_scale):
+                        self._record("lead_in", s)
+                        self._refuse_timing(s, scale, events, lock=lock)
+                        return
                 self._snap(lock)
                 self._record("lead_in", s)
                 return
@@ -2326,8 +2331,9 @@ class MBCDecoder:
             if w > 0:
                 if self._readings_agree(flow, clock):
                     w = c.duration_weight_agreed
-                elif (lock.intruded_index < s.frame_start
-                      and abs(clock - flow) > c.clock_sigmas * self._clock_error(lock, clock)):
+                elif lock.intruded_index < s.frame_start and (
+                        not lock.calibration or abs(clock - flow) > c.clock_sigmas
+                        * math.hypot(self._clock_error(lock, clock), c.flow_sigma * flow)):
                     w = c.duration_weight_disagreed
                 raw = (1.0 - w) * flow + w * clock
         lvu = max(1, int(round(raw)))
@@ -2376,11 +2382,12 @@ class MBCDecoder:
         k = 1.0 / (c.alpha * c.lvu_per_d) if lead_in else 1.0 / c.lvu_per_d
         return [(k, st.t_end - st.t_start) for st in strokes]
 
-    def _time_scale(self, pairs: Sequence[tuple[float, float]]) -> float | None:
+    def _time_scale(self, pairs: Sequence[tuple[float, float]], fewest: int = 3
+                    ) -> float | None:
         """How much longer than the protocol's the sender took over strokes of known
         length, ``pairs`` of (LVU, seconds): the least-squares scale of the durations the
-        protocol's line predicts (None: fewer than three strokes)."""
-        if len(pairs) < 3:
+        protocol's line predicts (None: fewer than ``fewest`` strokes)."""
+        if not pairs or len(pairs) < fewest:
             return None
         rate0, ends0 = self._duration_prior
         pred = np.array([rate0 * k + ends0 for k, _ in pairs])
@@ -2388,47 +2395,66 @@ class MBCDecoder:
         return float(pred @ secs / (pred @ pred))
 
     def _calibrate_clock(self, lock: _Lock, strokes: Sequence[Stroke], lead_in: bool = False
-                         ) -> None:
-        """The session's clock from its strokes of known length.
+                         ) -> float | None:
+        """Calibrate the session's clock on its strokes of known length; the session's
+        time scale (None: not measured yet).
 
         The sender's controller sets its own speed (a speed slider, a reduced mode, its
         own move planning), so the protocol's line (``speed``, ``accel``) only gives the
         clock's shape: the cross's strokes (d each) and the lead-in (r_c) measure how much
         slower or faster this sender is (``_time_scale``) and are the first points the
-        line is fitted to; confidently read arcs join them (``_emit_arc``). ``clock_sigma``
-        is how far the calibration strokes scatter about one scale (a stroke cut short by
-        a passer-by, a re-timed profile), at least a frame over their mean duration.
+        line is fitted to; confidently read arcs join them (``_emit_arc``).
+        ``clock_sigma``, the rate's relative uncertainty, is the largest of: how far the
+        calibration strokes scatter about one scale (a stroke cut short by a passer-by),
+        a frame over their mean duration, and how far the lead-in's own scale is from the
+        cross's (a controller whose profile is not the protocol's times its strokes of
+        other lengths differently).
         """
         pairs = self._known_lengths(strokes, lead_in)
         lock.calibration += pairs
         lock.timings.extend(pairs)
-        scale = self._time_scale(lock.calibration)
+        scale = self._time_scale(lock.calibration, fewest=1)
         if scale is None:
-            return
+            return None
         rate0, ends0 = self._duration_prior
         lock.clock_prior = (scale * rate0, scale * ends0)
         pred = np.array([scale * (rate0 * k + ends0) for k, _ in lock.calibration])
         secs = np.array([t for _, t in lock.calibration])
-        spread = float(np.sqrt(np.mean((secs / pred - 1.0) ** 2)))
-        lock.clock_sigma = max(spread, lock.frame_dt * len(secs) / float(np.sum(secs)))
+        sigma = max(float(np.sqrt(np.mean((secs / pred - 1.0) ** 2))),
+                    lock.frame_dt * len(secs) / float(np.sum(secs)))
+        cross = [pr for pr in lock.calibration if pr[0] < 1.0]
+        lead = [pr for pr in lock.calibration if pr[0] >= 1.0]
+        s_cross, s_lead = self._time_scale(cross), self._time_scale(lead, fewest=1)
+        if s_cross is not None and s_lead is not None:
+            sigma = max(sigma, abs(s_lead / s_cross - 1.0))
+        elif s_cross is None:  # the lead-in alone
+            sigma = max(sigma, self.cfg.flow_sigma)
+        lock.clock_sigma = sigma
         self._fit_duration(lock)
         log.info("session clock: %.2fx the protocol's time per LVU (+-%.0f %%, %d strokes)",
-                 scale, 100.0 * lock.clock_sigma, len(secs))
+                 scale, 100.0 * sigma, len(secs))
+        return scale
 
-    def _refuse_timing(self, fit: CrossFit, scale: float, events: list[LVUEvent]) -> None:
-        """A cross whose strokes took ``scale`` times the protocol's time, outside the
-        readable range: no session opens on it (its arcs would be read at a clock and
-        with stops the decoder cannot hold), a Gap says why, and the search starts over
-        after it."""
+    def _refuse_timing(self, what: CrossFit | Stroke, scale: float, events: list[LVUEvent],
+                       lock: _Lock | None = None) -> None:
+        """A sender whose cross (or, in session ``lock``, cross and lead-in) took ``scale``
+        times the protocol's time, outside the readable range: its session is not decoded
+        (its arcs would be read at a clock and with stops the decoder cannot hold), a Gap
+        says why, and the search starts over after it."""
         c = self.cfg
         why = "too slow" if scale > c.clock_max_scale else "too fast"
-        log.info("cross at frames %d-%d took %.2fx the protocol's time: sender %s",
-                 fit.frame_start, fit.frame_end, scale, why)
-        events.append(Gap(f"a sender's cross took {scale:.2f}x the protocol's time: {why} to "
-                          f"read (readable: {c.clock_min_scale:g}-{c.clock_max_scale:g}x); "
-                          "its session is not decoded", t_start=fit.t_start, t_end=fit.t_end,
-                          frame_start=fit.frame_start, frame_end=fit.frame_end,
+        log.info("strokes at frames %d-%d took %.2fx the protocol's time: sender %s",
+                 what.frame_start, what.frame_end, scale, why)
+        events.append(Gap(f"the sender took {scale:.2f}x the protocol's time: {why} to read "
+                          f"(readable: {c.clock_min_scale:g}-{c.clock_max_scale:g}x); its "
+                          "session is not decoded", t_start=what.t_start, t_end=what.t_end,
+                          frame_start=what.frame_start, frame_end=what.frame_end,
                           channel=CHANNEL))
+        if lock is not None:
+            events.append(SignalLost(f"lock released: sender {why} to read", t=what.t_end,
+                                     frame=what.frame_end, channel=CHANNEL))
+            self._release()
+            return
         self._buffer.clear()
         self._tracker.reset()
         self._probes.clear()
