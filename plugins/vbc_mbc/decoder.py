@@ -2439,20 +2439,25 @@ class MBCDecoder:
                        lock: _Lock | None = None) -> None:
         """A sender whose cross (or, in session ``lock``, cross and lead-in) took ``scale``
         times the protocol's time, outside the readable range: its session is not decoded
-        (its arcs would be read at a clock and with stops the decoder cannot hold), a Gap
-        says why, and the search starts over after it."""
+        (its arcs would be read at a clock and with stops the decoder cannot hold). The
+        receiver is told: a session seen (the Toggle of a cross, ``time_scale`` in its
+        info), a Gap that says why, the session lost; the search starts over after it."""
         c = self.cfg
         why = "too slow" if scale > c.clock_max_scale else "too fast"
         log.info("strokes at frames %d-%d took %.2fx the protocol's time: sender %s",
                  what.frame_start, what.frame_end, scale, why)
+        if lock is None:
+            events.append(Toggle(t=what.t_end, frame=what.frame_end, channel=CHANNEL,
+                                 info={"opens": True, "d_px": float(what.d),
+                                       "time_scale": scale, "refused": why}))
         events.append(Gap(f"the sender took {scale:.2f}x the protocol's time: {why} to read "
                           f"(readable: {c.clock_min_scale:g}-{c.clock_max_scale:g}x); its "
                           "session is not decoded", t_start=what.t_start, t_end=what.t_end,
                           frame_start=what.frame_start, frame_end=what.frame_end,
                           channel=CHANNEL))
+        events.append(SignalLost(f"lock released: sender {why} to read", t=what.t_end,
+                                 frame=what.frame_end, channel=CHANNEL))
         if lock is not None:
-            events.append(SignalLost(f"lock released: sender {why} to read", t=what.t_end,
-                                     frame=what.frame_end, channel=CHANNEL))
             self._release()
             return
         self._buffer.clear()

@@ -45,11 +45,10 @@ def test_a_sender_off_the_protocols_speed_reads_right(timing: SenderTiming) -> N
 
 
 @pytest.mark.parametrize("scale", [0.3, 2.5])
-def test_a_sender_too_slow_or_too_fast_is_not_misread(scale: float) -> None:
-    """No symbol is read from a sender whose timing is outside what the decoder reads:
-    a Gap says so where its cross was seen (or nothing opens at all)."""
+def test_a_sender_too_slow_or_too_fast_gets_a_gap_and_no_symbol(scale: float) -> None:
+    """Outside the time scales the decoder reads (0.55-3x the protocol's time), no
+    symbol is read: a Gap says the sender was too slow or too fast."""
     events = _decode([1, 1], SenderTiming(speed_scale=scale, seed=15))
-    assert _read(events) in ([], [1, 1])
-    if not _read(events):
-        assert not [e for e in events if isinstance(e, Toggle)] or \
-            [e for e in events if isinstance(e, Gap)]
+    assert _read(events) == []
+    gaps = [e for e in events if isinstance(e, Gap)]
+    assert gaps and ("too slow" if scale < 1 else "too fast") in gaps[0].reason
