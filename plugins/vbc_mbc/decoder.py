@@ -295,8 +295,8 @@ class _Lock:
     #: (LVU, seconds) of the calibration strokes so far (the cross's and the lead-in).
     calibration: list = field(default_factory=list)
     #: Relative uncertainty of the calibrated rate (from how well the calibration strokes
-    #: agree on one time scale).
-    clock_sigma: float = 0.3
+    #: agree on one time scale; the default until they are measured).
+    clock_sigma: float = 0.1
     #: Time between frames (s), from the buffered frames at the lock.
     frame_dt: float = 1.0 / 30.0
     #: The last frame on which a passer-by's flow was left out of the window.
@@ -2329,11 +2329,14 @@ class MBCDecoder:
         if raw is None:
             raw = flow
             if w > 0:
+                var_c = self._clock_error(lock, clock) ** 2
+                var_f = (c.flow_sigma * max(flow, 1.0)) ** 2
+                clean = lock.intruded_index < s.frame_start  # no passer-by's flow left out
+                if clean:  # no more weight on the clock than its uncertainty earns it
+                    w = min(w, var_f / (var_f + var_c))
                 if self._readings_agree(flow, clock):
                     w = c.duration_weight_agreed
-                elif lock.intruded_index < s.frame_start and (
-                        not lock.calibration or abs(clock - flow) > c.clock_sigmas
-                        * math.hypot(self._clock_error(lock, clock), c.flow_sigma * flow)):
+                elif clean and abs(clock - flow) > c.clock_sigmas * math.sqrt(var_c + var_f):
                     w = c.duration_weight_disagreed
                 raw = (1.0 - w) * flow + w * clock
         lvu = max(1, int(round(raw)))
@@ -2404,11 +2407,11 @@ class MBCDecoder:
         clock's shape: the cross's strokes (d each) and the lead-in (r_c) measure how much
         slower or faster this sender is (``_time_scale``) and are the first points the
         line is fitted to; confidently read arcs join them (``_emit_arc``).
-        ``clock_sigma``, the rate's relative uncertainty, is the largest of: how far the
-        calibration strokes scatter about one scale (a stroke cut short by a passer-by),
-        a frame over their mean duration, and how far the lead-in's own scale is from the
-        cross's (a controller whose profile is not the protocol's times its strokes of
-        other lengths differently).
+        ``clock_sigma``, the rate's relative uncertainty, is the larger of: the error of
+        the mean of the calibration strokes' scatter about one scale (at least a frame
+        each), and how far the lead-in's own scale is from the cross's (a controller whose
+        profile is not the protocol's times strokes of other lengths differently; a
+        lead-in the detector measured long).
         """
         pairs = self._known_lengths(strokes, lead_in)
         lock.calibration += pairs
@@ -2420,8 +2423,9 @@ class MBCDecoder:
         lock.clock_prior = (scale * rate0, scale * ends0)
         pred = np.array([scale * (rate0 * k + ends0) for k, _ in lock.calibration])
         secs = np.array([t for _, t in lock.calibration])
+        n = len(secs)
         sigma = max(float(np.sqrt(np.mean((secs / pred - 1.0) ** 2))),
-                    lock.frame_dt * len(secs) / float(np.sum(secs)))
+                    lock.frame_dt * n / float(np.sum(secs))) / math.sqrt(n)
         cross = [pr for pr in lock.calibration if pr[0] < 1.0]
         lead = [pr for pr in lock.calibration if pr[0] >= 1.0]
         s_cross, s_lead = self._time_scale(cross), self._time_scale(lead, fewest=1)

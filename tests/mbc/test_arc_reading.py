@@ -24,13 +24,17 @@ def _arc(r: float, sweep: float, seconds: float) -> Stroke:
                   dy=float(d[1]), points=pts)
 
 
-def _read(flow_lvu: float, clock_lvu: float, **cfg: float) -> tuple[Symbol, float, float]:
+def _read(flow_lvu: float, clock_lvu: float, passer_by: bool = True, **cfg: float
+          ) -> tuple[Symbol, float, float]:
     """A locked decoder's symbol for an arc of ``flow_lvu`` LVU of travel lasting as long
-    as ``clock_lvu`` LVU take; and the two readings of the stroke as drawn."""
+    as ``clock_lvu`` LVU take; and the two readings of the stroke as drawn. With
+    ``passer_by`` the window left a passer-by's flow out during the arc."""
     dec = MBCDecoder(MBCDecoderConfig(**cfg))
     dec._shape = (480, 640)
     lock = dec._make_lock(1, np.array([320.0, 240.0]), 12.0, 4.0)
     lock.phase = "symbols"
+    if passer_by:
+        lock.intruded_index = 10**6
     dec._lock = lock
     seconds = clock_lvu * lock.rate + lock.slow_ends
     s = _arc(lock.radius, flow_lvu * lock.unit / lock.radius, seconds)
@@ -66,6 +70,17 @@ def test_readings_that_disagree_are_mixed_toward_the_clock(flow_lvu, clock_lvu) 
     sym, flow, clock = _read(flow_lvu, clock_lvu)
     assert round(flow) != round(clock)
     assert sym.raw == pytest.approx(0.3 * flow + 0.7 * clock)
+
+
+def test_in_a_clean_window_the_geometry_reads_an_arc_the_clock_disagrees_with() -> None:
+    """No passer-by in the window: a clock that disagrees with the flow by more than
+    their uncertainties (a controller that re-timed the move) is soft evidence only."""
+    sym, flow, clock = _read(2.0, 3.3, passer_by=False)
+    assert sym.lvu == 2
+    assert sym.raw == pytest.approx(0.9 * flow + 0.1 * clock)
+    # closer, the clock weighs what its uncertainty against the flow's earns it (0.1-0.7)
+    near, flow, clock = _read(1.05, 1.7, passer_by=False, late_stop_excess=0.0)
+    assert 0.3 * flow + 0.7 * clock > near.raw > 0.9 * flow + 0.1 * clock
 
 
 def test_a_late_stop_counts_as_agreed() -> None:

@@ -153,6 +153,8 @@ def test_an_arc_is_read_from_its_duration_too(weight: float) -> None:
     a, sign, t = 0.0, 1.0, 0.0
     for i, k in enumerate(lvus):
         flow = 1.0 if i < 3 else 1.4  # the passer-by arrives at the fourth arc
+        if i == 3:  # and the window leaves its fastest flow out from then on
+            lock.intruded_index = 10**6
         sweep = sign * flow * k * unit / r
         seconds = k * p.lvu_length / p.speed + 0.033
         dec._on_stroke(_timed_arc(r, a, sweep, t, seconds), events)

@@ -6,12 +6,15 @@ sessions (a few seconds of decoding each).
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.encoder import encode
 from vbc_mbc.timing import SenderTiming, execute
 from vbc_sim.render import Scene
 
+from vbc_core.cli import main
 from vbc_core.lvu import Gap, Symbol, Toggle
 
 LVUS = [3, 1, 2]
@@ -52,3 +55,29 @@ def test_a_sender_too_slow_or_too_fast_gets_a_gap_and_no_symbol(scale: float) ->
     assert _read(events) == []
     gaps = [e for e in events if isinstance(e, Gap)]
     assert gaps and ("too slow" if scale < 1 else "too fast") in gaps[0].reason
+
+
+def test_vbc_simulate_retimes_the_sender_and_the_truth_follows(tmp_path, capsys) -> None:
+    """``vbc simulate --speed-scale --retime``: the clip decodes to the message, and its
+    ground truth has the executed (longer) arcs and the controller drawn."""
+    out = tmp_path / "slow.mp4"
+    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2",
+                 "--speed-scale", "0.8", "--retime", "--seed", "3"]) == 0
+    truth = json.loads(out.with_suffix(".json").read_text())
+    timing = truth["meta"]["sender_timing"]
+    assert timing["speed_scale"] == 0.8 and timing["retime"] and timing["seed"] == 3
+    nominal = [s for s in encode([1, 1, 1]).segments if s.kind == "symbol"]
+    assert all(s["t_end"] - s["t_start"] > n.duration / 0.8
+               for s, n in zip(truth["shifts"], nominal, strict=True))
+    capsys.readouterr()
+    assert main(["decode", "--modality", "mbc", str(out), "--json", "--no-progress"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [x["lvu"] for x in lines if x["event"] == "symbol"] == [1, 1, 1]
+    assert [x["text"] for x in lines if x["event"] == "message"] == ["Atomic -> Halt"]
+
+
+def test_vbc_simulate_refuses_a_bad_speed_scale(tmp_path, capsys) -> None:
+    assert main(["simulate", "Atomic -> Halt", "--out", str(tmp_path / "x.mp4"),
+                 "--speed-scale", "-1"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "speed scale" in err[0]
