@@ -123,6 +123,27 @@ def summarise(rows: list[dict]) -> list[dict]:
     return out
 
 
+def _printed(log: str) -> list[dict[str, Any]]:
+    """The clip records an earlier run printed (a clip line has a seed). Lines from before
+    ``correct`` was printed count a clip's symbols right in place when as many were read
+    as sent."""
+    rows = []
+    with open(log) as fh:
+        for line in fh:
+            if not line.startswith("{"):
+                continue
+            rec = json.loads(line)
+            if "seed" not in rec:
+                continue
+            rec.setdefault("shifts", len(rec["expected"]))
+            if "correct" not in rec:
+                same = len(rec["decoded"]) == len(rec["expected"])
+                rec["correct"] = sum(a == b for a, b in zip(rec["decoded"], rec["expected"],
+                                                            strict=False)) if same else 0
+            rows.append(rec)
+    return rows
+
+
 def _run(args: tuple) -> dict[str, Any]:
     return run_clip(*args)
 
@@ -134,21 +155,25 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--config", help="decoder TOML (default: the decoder's defaults)")
     ap.add_argument("--out")
+    ap.add_argument("--resume", metavar="LOG",
+                    help="reuse the clips an interrupted run printed to LOG (its JSON lines)")
     args = ap.parse_args()
     config = None
     if args.config:
         import tomllib
         with open(args.config, "rb") as fh:
             config = tomllib.load(fh)
-    todo = [(sp, config) for sp in specs(args.split, args.per_condition)]
-    rows = []
+    rows = _printed(args.resume) if args.resume else []
+    done = {(r["speed_scale"], r["retime"], r["seed"]) for r in rows}
+    todo = [(sp, config) for sp in specs(args.split, args.per_condition)
+            if (sp["speed_scale"], sp["retime"], sp["seed"]) not in done]
     with mp.get_context("spawn").Pool(max(1, args.jobs)) as pool:
         for rec in pool.imap_unordered(_run, todo):
             rows.append(rec)
             print(json.dumps({k: rec[k] for k in (
                 "speed_scale", "retime", "seed", "distance", "lighting", "message",
                 "message_ok", "parsed_ok", "wrong_messages", "expected", "decoded", "raw",
-                "gaps", "lost")}), flush=True)
+                "gaps", "lost", "correct", "shifts")}), flush=True)
     summary = summarise(rows)
     for line in summary:
         print(json.dumps(line))
