@@ -138,8 +138,10 @@ def test_an_inward_arc_that_more_arcs_follow_is_a_symbol() -> None:
 
 def test_the_inward_watch_can_be_switched_off() -> None:
     # Then the stroke the closing cross follows stays a symbol: the message gets one too many.
+    # (its count is the flow's and the clock's mix: the drifted stroke's length, not a symbol's)
     kinds = _kinds(_session(0.6, then="cross", junk="inward", lead_out_watch_radius=0.0))
-    assert kinds == ["Symbol2", "Symbol1", "Symbol2", "Toggle"]
+    assert kinds[:2] == ["Symbol2", "Symbol1"] and kinds[3:] == ["Toggle"]
+    assert kinds[2].startswith("Symbol")
 
 
 def test_a_closing_cross_on_the_circle_closes_the_session_when_always_watched() -> None:
