@@ -14,21 +14,22 @@ from .errors import SimError
 from .render import GroundTruth, as_trajectory, render
 
 
-def render_session(session: Any, out: str | Path, **options: Any) -> GroundTruth:
+def render_session(session: Any, out: str | Path, progress: bool = False,
+                   **options: Any) -> GroundTruth:
     """``render`` for the CLI: ``session`` is LVUs, a Trajectory or a waypoint CSV path.
 
     ``motion`` (a mapping of MotionParams fields) sets the encoder's parameters;
     ``speed_scale``, ``retime`` and ``retime_seed`` (default: ``seed``) how the sender times
     the encoded path (:class:`vbc_mbc.timing.SenderTiming`; the controller drawn goes into
     the ground truth's ``meta["sender_timing"]``); every other option is
-    :func:`vbc_sim.render.render`'s.
+    :func:`vbc_sim.render.render`'s (``progress``: a bar on a terminal).
     """
     motion = options.pop("motion", None)
     traj = as_trajectory(session, motion)
     scale, retime = options.pop("speed_scale", None), options.pop("retime", False)
     retime_seed = options.pop("retime_seed", None)
     if scale is None and not retime:
-        return render(traj, out, **options)
+        return render(traj, out, progress=progress, **options)
     if traj is None or not traj.segments:
         raise SimError("speed_scale and retime need an encoded session (LVUs), not a path")
     try:
@@ -41,7 +42,7 @@ def render_session(session: Any, out: str | Path, **options: Any) -> GroundTruth
     meta = dict(options.pop("meta", None) or {})
     meta["sender_timing"] = {"speed_scale": timing.speed_scale, "retime": timing.retime,
                              "seed": timing.seed, **ctl.to_dict()}
-    return render(traj, out, meta=meta, **options)
+    return render(traj, out, meta=meta, progress=progress, **options)
 
 
 @hookimpl
