@@ -26,8 +26,10 @@ def _opened(monkeypatch: pytest.MonkeyPatch, cfg: MBCDecoderConfig, seen: tuple[
     dec._shape = (480, 640)
     lock = dec._make_lock(1, np.array([320.0, 240.0]), D, 4.0, 0.0, D)
     lock.anchors = deque((f, seen[0], seen[1], True) for f in range(5, 45))
+    # each stroke lasting what a cross stroke takes at the protocol's speed (0.3 s: the
+    # session's clock is calibrated on them)
     strokes = tuple(SimpleNamespace(frame_start=f, frame_end=f + 4, t_start=f / 30,
-                                    t_end=(f + 4) / 30, rho=D) for f in range(10, 40, 5))
+                                    t_end=f / 30 + 0.3, rho=D) for f in range(10, 40, 5))
     probe = _Probe(lock=lock, track_id=1, size=4.0, min_n_full=0.0, t_expire=9.0)
     probe.ready = CrossFit(centre=(0.0, 0.0), d=D, residual=0.02, strokes=strokes)
     events: list = []
