@@ -27,7 +27,7 @@ from vbc_core.lvu import LVUEvent
 from vbc_core.params import Range, check_table, spec
 
 from .follow import FollowFill
-from .fuse import CHANNELS, FUSE_MODES, Fuser
+from .fuse import FUSE_MODES, Fuser
 from .mask import (
     MASK_METHODS,
     BlobMasker,
@@ -52,7 +52,8 @@ DECODER_FIELDS: dict[str, Range] = {
     "mask": spec("blob", choices=MASK_METHODS),
     "mode": spec("auto", choices=FUSE_MODES),
     "fuse_wait_s": spec(10.0, 0.0, 600.0, unit="s"),
-    "prefer": spec("lbc", choices=CHANNELS),
+    #: a channel's reading at least this confident is sure (the fuser, fuse_symbols)
+    "fuse_trust": spec(0.5, 0.0, 1.0, lo_open=True),
     "mask_margin_px": spec(3, 0, 32, unit="px"),
     "fill": spec("follow", choices=FILL_METHODS),
     "follow_max_gap": spec(12, 0, 300, unit="frames"),
@@ -150,7 +151,7 @@ class HybridDecoder:
                 fps=float(fps or 30.0), frames=int(o["fft_frames"]), min_hz=float(o["fft_min_hz"]),
                 min_amplitude=float(o["fft_min_amplitude"]), scale=int(o["fft_scale"]),
                 margin_px=int(o["mask_margin_px"]))
-        self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), o["prefer"])
+        self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), float(o["fuse_trust"]))
         #: With the ``light`` mask the motion channel runs one frame behind: the frame waiting
         #: for the next one's lights (its own frame copy, time, index and lights).
         self._pending: tuple[np.ndarray, float, int, np.ndarray] | None = None

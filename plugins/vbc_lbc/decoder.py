@@ -29,6 +29,7 @@ import numpy as np
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 from vbc_core.params import ParamError, Range, check_table, spec
 
+from .levels import LedLevels, SceneLevel
 from .params import LedParams
 
 log = logging.getLogger(__name__)
@@ -40,7 +41,10 @@ DECODER_FIELDS: dict[str, Range] = {
     "v_min": spec(100, 0, 255),
     "s_min": spec(60, 0, 255),
     "locked_s_min": spec(50, 0, 255),
+    #: the ceiling of the automatic core threshold (a blown-out core; see vbc_lbc.levels)
     "core_v": spec(230, 0, 255),
+    #: how far above the scene's bright level a light's core must be (grey levels)
+    "core_margin": spec(8, 0, 255),
     "min_area": spec(3, 1, 10000, unit="px"),
     "min_color_px": spec(3, 0, 10000, unit="px"),
     "min_core_px": spec(2, 0, 10000, unit="px"),
@@ -159,8 +163,16 @@ class _Channel:
             if not self.steady:
                 self.steady = True
                 self._reset()
-        if not self.state and self.pulses and self.dark_for(t) >= self.timeout:
-            return self._close(index, self.dark_for(t), 0.0)
+        if not self.state and self.pulses:
+            dark = self.dark_for(t)
+            # a TC is known once the dark after it is surely no gap: closing it then, not an
+            # IPI and a pulse later, locks the decoder before the first symbol begins, so that
+            # symbol is seen by the locked window (issue 29: a 2 whose first pulse fell in the
+            # search, on a moving arm, lost it)
+            if dark >= self.timeout or (
+                    dark >= self.p.off_threshold
+                    and _is_tc([r.duration for r in self.pulses], self.p)):
+                return self._close(index, dark, 0.0)
         return burst
 
     def flush(self, t: float, index: int) -> _Burst | None:
@@ -213,20 +225,56 @@ def bloom_touches(colour: np.ndarray, core: np.ndarray, kernel: np.ndarray,
 _REACH_PER_R = 12.0
 _MIN_REACH_PX = 10.0
 
+#: A light under 1/2.5 of a locked LED's core size within this many core radii of it is a
+#: bolt head beside it lit by its bloom (measured at 1 m: 20 px from an LED of r ~5.7); one
+#: farther out is the LED itself, moved and smeared by the arm (dim light, 1 m: the LED's
+#: core shrank from 63-100 px to 25 as it moved 37 px in an IPI, and was left behind).
+_BESIDE_PER_R = 5.0
+
+
+def _bright_level(frame: np.ndarray) -> float:
+    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``."""
+    grid = np.ascontiguousarray(frame[::4, ::4])
+    if not grid.size:
+        return math.nan
+    v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
+    cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
+    return float(np.searchsorted(cum, 0.999 * cum[-1]))
+
+
+def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
+    """Where a locked track's last velocity puts it at ``t`` (at most ``cap`` px away)."""
+    if tr.t_seen is None:
+        return tr.x, tr.y
+    dx, dy = tr.vx * (t - tr.t_seen), tr.vy * (t - tr.t_seen)
+    d = math.hypot(dx, dy)
+    if d > cap:
+        dx, dy = dx * cap / d, dy * cap / d
+    return tr.x + dx, tr.y + dy
+
 
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
 
 
+def _is_tc(durations: list[float], p: LedParams) -> bool:
+    """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
+    and nothing else, or one lit run as long as the whole TC (its inner gap lost)."""
+    longs = sum(d >= p.on_threshold for d in durations)
+    if longs >= p.tc_pulses and longs == len(durations):
+        return True
+    tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
+    return len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse
+
+
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
     """``(kind, lvu, raw, confidence)`` with kind ``"tc"`` or ``"symbol"``."""
     durations = [r.duration for r in burst.pulses]
-    longs = sum(d >= p.on_threshold for d in durations)
-    tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
-    if longs >= p.tc_pulses and longs == len(durations):
-        return "tc", 0, float(longs), 1.0
-    if len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse:
+    if _is_tc(durations, p):
+        longs = sum(d >= p.on_threshold for d in durations)
+        if longs == len(durations):
+            return "tc", 0, float(longs), 1.0
         return "tc", 0, 1.0, 0.5  # a TC whose inner gap was lost
     period = p.pulse + p.gap
     scores: list[float] = []
@@ -258,8 +306,17 @@ def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, floa
             scores.append(min(1.0, (burst.tail - p.off_threshold) / burst.tail_unc))
     elif burst.tail_unc > 0:  # a measured IPI longer than nominal: a last pulse lost in it?
         scores.append(_fit(burst.tail - p.ipi, burst.tail_unc, period))
+    lost = 0.0  # pulse periods of darkness next to the burst that an IPI does not explain
+    if burst.tail_unc > 0 and burst.tail > p.ipi:
+        lost += max(0.0, burst.tail - p.ipi - burst.tail_unc) / period
     if burst.head is not None and burst.head[0] > p.ipi:  # ...or a first pulse lost?
         scores.append(_fit(burst.head[0] - p.ipi, burst.head[1], period))
+        lost += max(0.0, burst.head[0] - p.ipi - burst.head[1]) / period
+    # A pulse lost to the camera leaves its time as darkness beside the burst, not as a
+    # shorter burst: ``raw`` counts up to one such pulse, so the soft information points at
+    # the count above (a 2 whose first pulse was lost reads 1 at raw ~1.7, not a "1 measured
+    # below 1" that the parser would trust; measured on a hybrid clip at 2 m, issue 29).
+    raw += min(1.0, lost)
     return "symbol", lvu, raw, min(scores)
 
 
@@ -273,6 +330,13 @@ class _Track:
     info: dict = field(default_factory=dict)
     area: float = 0.0  # smoothed core area (px)
     step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
+    #: its own on / off brightness, measured since it was first seen (its TC calibrates it)
+    levels: LedLevels | None = None
+    #: locked mode: its image velocity (px/s, from the detections it followed) and when it
+    #: was last followed, to look for it where it has gone in the dark, not only where it was
+    vx: float = 0.0
+    vy: float = 0.0
+    t_seen: float | None = None
 
 
 class LbcDecoder:
@@ -303,6 +367,7 @@ class LbcDecoder:
         self.s_min = int(opts["s_min"])
         self.locked_s_min = int(opts["locked_s_min"])
         self.core_v = int(opts["core_v"])
+        self.core_margin = float(opts["core_margin"])
         self.min_area = int(opts["min_area"])
         self.min_color_px = int(opts["min_color_px"])
         self.min_core_px = int(opts["min_core_px"])
@@ -320,6 +385,12 @@ class LbcDecoder:
             params.tc_pulses * params.tc_pulse + (params.tc_pulses - 1) * params.gap
             + params.tc_pulse
         )
+        #: The core threshold while searching: the scene's bright level plus core_margin,
+        #: at most core_v and at least v_min (core_v, if lower: then it is the threshold;
+        #: see vbc_lbc.levels); once locked, the LED's own on/off midpoint.
+        self._floor = float(min(self.v_min, self.core_v))
+        self._scene = SceneLevel(floor=self._floor, ceiling=float(self.core_v),
+                                 margin=self.core_margin)
         self._ranges = self._hsv_ranges(self.s_min)
         # Once locked, the window holds the LED that signalled TC, and its colour only has to
         # tell it from white highlights: a moving LED's bloom is smeared over the arm by the
@@ -355,21 +426,25 @@ class LbcDecoder:
             color |= cv2.inRange(hsv, lo, hi)
         return color
 
-    def _detect(self, img: np.ndarray, ox: int, oy: int) -> tuple[np.ndarray, np.ndarray]:
-        """Lights as rows ``(x, y, core_px, colour_px)`` in full-frame pixels, and the core mask.
+    def _detect(self, img: np.ndarray, ox: int, oy: int,
+                thr: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
+        core mask.
 
         The position is the centroid of the saturated core, not of the whole blob: noise and
         bloom make the coloured fringe ragged, the core is stable. The core mask (brightest
-        channel, HSV's V, >= ``core_v``) is made for the whole image; the colour test only
+        channel, HSV's V, >= ``thr``: the scene's or the LED's own threshold, see
+        :mod:`vbc_lbc.levels`) is made for the whole image; the colour test only
         in a box around each core blob big enough to hold its bloom (4 px plus 3 core
         sizes), so a 640x480 search frame costs one range test and a contour search, not a
         full HSV conversion and two labellings.
         """
-        # V >= core_v: some channel reaches core_v, i.e. not all of them stay below it
-        core = cv2.inRange(img, (0, 0, 0), (self.core_v - 1,) * 3)
+        # V >= thr: some channel reaches thr, i.e. not all of them stay below it
+        level = max(1, min(255, int(math.ceil(thr))))
+        core = cv2.inRange(img, (0, 0, 0), (level - 1,) * 3)
         cv2.bitwise_not(core, dst=core)
         if not cv2.countNonZero(core):
-            return np.empty((0, 4)), core
+            return np.empty((0, 5)), core
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling
         # the whole image), in raster order of their first pixel like a labelling's
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -412,16 +487,19 @@ class LbcDecoder:
             parent = labels[int(c[0, 0, 1]) - y0, int(c[0, 0, 0]) - x0]
             color_px = int(np.count_nonzero(labels[color > 0] == parent))
             if color_px >= self.min_color_px and stats[parent, cv2.CC_STAT_AREA] >= self.min_area:
+                peak = float(img[y:y + bh, x:x + bw][clab == k].max())
                 rows.append((ccen[k, 0] + x + ox, ccen[k, 1] + y + oy, float(area),
-                             float(color_px)))
+                             float(color_px), peak))
         if not rows:
-            return np.empty((0, 4)), core
+            return np.empty((0, 5)), core
         return np.array(rows, np.float64), core
 
     def _match(
-        self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int
-    ) -> tuple[list[bool], set[int]]:
-        """Which tracks are lit this frame, and which detections belong to a track.
+        self, tracks: list[_Track], dets: np.ndarray, core: np.ndarray, ox: int, oy: int,
+        t: float | None = None,
+    ) -> tuple[list[bool], set[int], list[float | None]]:
+        """Which tracks are lit this frame, which detections belong to a track, and each
+        track's own light's peak brightness (None: not lit by a light of its own).
 
         A track is lit if the core mask is set within 2 px of it (robust when its bloom merges
         with a neighbour's), or if a light's core lies within ``track_radius`` and nearer to it
@@ -429,9 +507,10 @@ class LbcDecoder:
         much bigger than the track's own core (two lights merged into one blob).
         """
         lit = [False] * len(tracks)
+        peaks: list[float | None] = [None] * len(tracks)
         claimed: set[int] = set()
         if not tracks:
-            return lit, claimed
+            return lit, claimed, peaks
         h, w = core.shape[:2]
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for ti, tr in enumerate(tracks):
@@ -444,6 +523,15 @@ class LbcDecoder:
                 lit[ti] = bool(core[max(y - 2, 0) : y + 3, max(x - 2, 0) : x + 3].any())
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
+            from_last = dist
+            if self._locked is not None and t is not None:
+                # ...or from where its last velocity has taken it since (on an arm at 1 m in
+                # dim light the LED moved 37 px in an IPI, beyond the reach of its small,
+                # unsaturated core, and the session was lost; the arm's circle turns the
+                # path, so both the last and the predicted position are tried)
+                ahead = np.array([_predicted(tr, t, self.track_radius) for tr in tracks])
+                dist = np.minimum(dist, np.hypot(dets[:, None, 0] - ahead[None, :, 0],
+                                                 dets[:, None, 1] - ahead[None, :, 1]))
             owner = np.argmin(dist, axis=1)
             reach = np.full(len(tracks), self.track_radius)
             if self._locked is not None:
@@ -469,30 +557,56 @@ class LbcDecoder:
                     cost = cost + np.abs(np.log(np.maximum(dets[mine, 2], 1.0) / tr.area))
                 di = int(mine[np.argmin(cost)])
                 area = float(dets[di, 2])
-                if self._locked is not None and tr.area > 0 and area < tr.area / 2.5:
+                small = self._locked is not None and tr.area > 0 and area < tr.area / 2.5
+                if small and from_last[di, ti] <= _BESIDE_PER_R * tr.r:
                     # a lit bolt head beside the LED, or a half-exposed LED: the LED is lit,
                     # but neither its centre nor its size is this blob's
                     lit[ti] = True
                     continue
                 merged = tr.area > 0 and area > 2.5 * tr.area
-                # the size estimate may only grow boundedly (a first, half-exposed frame shows
-                # a small core; a merged blob is transient)
-                grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
-                tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
-                tr.r = math.sqrt(tr.area / math.pi)
+                if not small:  # (a small light farther out is the LED, moved and smeared)
+                    # the size estimate may only grow boundedly (a first, half-exposed frame
+                    # shows a small core; a merged blob is transient)
+                    grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
+                    tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
+                    tr.r = math.sqrt(tr.area / math.pi)
                 if merged:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
+                peaks[ti] = float(dets[di, 4])
                 if self._locked is not None:
                     # locked on an LED that may ride on a moving arm: the window follows it
                     # (halving the step lagged 45 px behind it at 1 m and lost it)
                     nx, ny = float(dets[di, 0]), float(dets[di, 1])
                     tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                    if t is not None:
+                        if tr.t_seen is not None and t > tr.t_seen:
+                            dt = t - tr.t_seen
+                            tr.vx = 0.5 * tr.vx + 0.5 * (nx - tr.x) / dt
+                            tr.vy = 0.5 * tr.vy + 0.5 * (ny - tr.y) / dt
+                        tr.t_seen = t
                     tr.x, tr.y = nx, ny
                 else:
                     tr.x = 0.5 * (tr.x + float(dets[di, 0]))
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
-        return lit, claimed
+        return lit, claimed, peaks
+
+    def _calibrate(self, tr: _Track, on: bool, peak: float | None, img: np.ndarray,
+                   ox: int, oy: int) -> None:
+        """Feed a track's on/off levels: its light's core peak when lit by it, the brightest
+        pixel where it sits when dark (what a threshold there must stay above)."""
+        if tr.levels is None:
+            tr.levels = LedLevels(floor=self._floor, ceiling=float(self.core_v),
+                                  min_contrast=2.0 * self.core_margin)
+        if on:
+            if peak is not None:
+                tr.levels.seen(True, peak)
+            return
+        half = int(tr.r) + 3
+        x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
+        box = img[max(y - half, 0):max(y + half + 1, 0), max(x - half, 0):max(x + half + 1, 0)]
+        if box.size:
+            tr.levels.seen(False, float(box.max()))
 
     # -- the Decoder protocol -------------------------------------------------------------
 
@@ -565,13 +679,20 @@ class LbcDecoder:
     def _process_search(
         self, frame: np.ndarray, t: float, index: int, prev_t: float | None
     ) -> list[LVUEvent]:
-        dets, core = self._detect(frame, 0, 0)
+        # the scene's bright level: the 99.9th percentile of the brightest channel on a
+        # 1-in-16 grid (a 1 m LED's core is ~0.04 % of the frame, so not the LED's own level)
+        # (every 4th frame: the room's level changes slowly, and this is most of the cost
+        # of a search frame that holds no light)
+        thr = (self._scene.update(_bright_level(frame))
+               if self._scene.level is None or index % 4 == 0 else self._scene.threshold)
+        dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
         tracks = self._tracks
-        lit, claimed = self._match(tracks, dets, core, 0, 0)
+        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0)
         events: list[LVUEvent] = []
         lock: tuple[_Track, _Burst] | None = None
-        for tr, on in zip(tracks, lit, strict=True):
+        for tr, on, peak in zip(tracks, lit, peaks, strict=True):
+            self._calibrate(tr, on, peak, frame, 0, 0)
             if on:
                 tr.last_on = t
             burst = tr.channel.sample(on, t, index)
@@ -589,7 +710,9 @@ class LbcDecoder:
             # lit in the very first frame has an unknown start
             ch.begin(True, t, index, None if prev_t is None else 0.5 * (prev_t + t))
             x, y, area = float(dets[di, 0]), float(dets[di, 1]), float(dets[di, 2])
-            tracks.append(_Track(x, y, math.sqrt(area / math.pi), ch, t, area=area))
+            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area)
+            self._calibrate(new, True, float(dets[di, 4]), frame, 0, 0)
+            tracks.append(new)
         self._tracks = [tr for tr in tracks if t - tr.last_on <= self.lost_after]
         if lock is not None:
             tr, burst = lock
@@ -615,9 +738,16 @@ class LbcDecoder:
         on = False
         self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
-            dets, core = self._detect(frame[y0:y1, x0:x1], x0, y0)
+            # the LED's own threshold, halfway between its on and off levels (its TC and the
+            # IPI after it calibrated them; they follow it over the session)
+            thr = (tr.levels.threshold(self._scene.threshold) if tr.levels is not None
+                   else self._scene.threshold)
+            img = frame[y0:y1, x0:x1]
+            dets, core = self._detect(img, x0, y0, thr)
             self.lights = dets[:, :3]
-            on = self._match([tr], dets, core, x0, y0)[0][0]
+            lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
+            on = lit[0]
+            self._calibrate(tr, on, peaks[0], img, x0, y0)
         if on:
             tr.last_on = t
         events: list[LVUEvent] = []
