@@ -416,17 +416,28 @@ def cmd_decode(args: argparse.Namespace) -> int:
     writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
     make_parser = None
     receivers: list[Any] = []
+    pump = _answer_pump(args, writer, live=args.camera is not None)
+    if pump is not None:
+        from .link_loop import AnswerAfterWrite
+
+        writer = AnswerAfterWrite(writer, pump)  # type: ignore[assignment]
     if args.key:
         def make_parser(channel: str) -> Any:
-            receivers.append(_link_receiver(args, g, channel=channel))
+            receivers.append(_answering_receiver(args, g, channel, pump))
             return receivers[-1]
     try:
         events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
                                         annotate=args.annotate, progress=not args.no_progress,
                                         make_parser=make_parser)
+    except BaseException as exc:  # answers already decided are still shown, unless Ctrl-C
+        if pump is not None:
+            pump.close(wait=not isinstance(exc, KeyboardInterrupt))
+        raise
     finally:
         for r in receivers:  # what was verified stays recorded, even if the source failed
             _link_save_receiver(args, r)
+    if pump is not None:
+        pump.close()
     if args.plot:
         from .plotting import plot_trace
 
@@ -436,7 +447,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
         plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
     errors = [e for e in events if isinstance(e, ParseError)]
-    return EXIT_FAILED if errors else 0
+    return EXIT_FAILED if errors or (pump is not None and pump.failure) else 0
 
 
 def _accepts(func: Any, name: str) -> bool:
@@ -502,17 +513,15 @@ def cmd_send(args: argparse.Namespace) -> int:
     link = _link_frame(args, g, lvus)
     if link is not None:
         lvus = link[0]
-    actuator_spec = pm.actuator(args.actuator)
-    options = {k: v for k, v in vars(args).items()
-               if k in ("port", "host", "window_pose", "dry_run", "log", "out", "baudrate")
-               and v is not None}
-    actuator = actuator_spec.factory(**options)
-    spec = pm.modality(actuator_spec.modality)
-    encoded = spec.encoder(lvus) if spec.encoder else lvus
+    from .link_loop import Actuation
+
+    if getattr(args, "await_answer", None):
+        return _send_awaiting(args, g, messages, link)
+    actuation = Actuation(pm, args.actuator, _actuator_options(args))
     auth = f", authenticated as counter {link[1]['counter']}" if link is not None else ""
     print(f"sending: {session_text(messages)} ({len(lvus)} symbols{auth}) via {args.actuator}",
           file=sys.stderr)
-    result = actuator.send(encoded, meta={"text": session_text(messages), "lvu": lvus})
+    result = actuation.send(lvus, meta={"text": session_text(messages), "lvu": lvus})
     if result is not None and hasattr(result, "to_json"):
         data = result.to_json()
         print(data if isinstance(data, str) else json.dumps(data))
@@ -638,6 +647,202 @@ def _link_report(events: list[Any]) -> dict[str, Any]:
     answers = [{"kind": e.kind, "counter": e.counter, "lvu": list(e.lvus)}
                for e in events if isinstance(e, Answer)]
     return {"authenticated": acc[0] if acc else None, "answers": answers}
+
+
+# -- link layer on real actuators: the receiver's answers, the sender's wait ----------------
+
+
+def _actuator_options(args: argparse.Namespace, log_dest: str = "log",
+                      out_dest: str | None = "out") -> dict[str, Any]:
+    """The actuator factory's options from the command line (those given)."""
+    names = {"port": "port", "host": "host", "window_pose": "window_pose",
+             "dry_run": "dry_run", "baudrate": "baudrate", "log": log_dest}
+    if out_dest:
+        names["out"] = out_dest
+    opts = {k: getattr(args, dest, None) for k, dest in names.items()}
+    return {k: v for k, v in opts.items() if v is not None}
+
+
+def _answer_actuator_args(sp: argparse.ArgumentParser) -> None:
+    g = sp.add_argument_group("answering on an actuator (with --key; docs/link.md)")
+    g.add_argument("--answer-actuator", metavar="NAME",
+                   help="show each ACK/NACK on this actuator (led, ur5e, sim) as soon as "
+                        "the receiver decides; decoding goes on")
+    g.add_argument("--port", help="LED: serial port or URL")
+    g.add_argument("--baudrate", type=int)
+    g.add_argument("--host", help="UR5e: controller address")
+    g.add_argument("--window-pose", metavar="x,y,z,rx,ry,rz")
+    g.add_argument("--dry-run", action="store_true", default=None,
+                   help="UR5e: pre-flight each answer, move nothing")
+    g.add_argument("--answer-log", metavar="OUT.csv", help="the actuator's log of each answer")
+    g.add_argument("--answer-out", metavar="VIDEO",
+                   help="sim: each answer's video ({n}, {counter}, {kind} are filled in)")
+    g.add_argument("--answer-timing", action="append", default=[], metavar="KEY=VALUE",
+                   help="an encoder parameter of the answer's modality, e.g. pulse=0.05 for "
+                        "the LED (repeatable; the sender decodes with the same ones)")
+
+
+def _key_values(items: Sequence[str], flag: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        name, eq, text = item.partition("=")
+        if not eq or not name:
+            raise CLIError(f"{flag} wants KEY=VALUE, got {item!r}", EXIT_USAGE)
+        value: Any = text
+        for kind in (int, float):
+            try:
+                value = kind(text)
+                break
+            except ValueError:
+                continue
+        out[name.strip().replace("-", "_")] = value
+    return out
+
+
+def _answer_pump(args: argparse.Namespace, writer: EventWriter, live: bool) -> Any:
+    """``--answer-actuator``: the actuator opened before decoding starts (a missing port is
+    one line before anything is read), answers threaded for a live camera."""
+    if not args.answer_actuator:
+        given = [f for f in ("port", "host", "answer_out", "answer_log")
+                 if getattr(args, f, None)] + (["answer_timing"] if args.answer_timing else [])
+        if given:
+            raise CLIError(f"--{given[0].replace('_', '-')} needs --answer-actuator",
+                           EXIT_USAGE)
+        return None
+    if not args.key:
+        raise CLIError("--answer-actuator needs --key (answers are authenticated)", EXIT_USAGE)
+    from .link_loop import Actuation, AnswerPump
+
+    options = _actuator_options(args, log_dest="answer_log", out_dest=None)
+    timing = _key_values(args.answer_timing, "--answer-timing")
+    try:
+        actuation = Actuation(get_plugin_manager(), args.answer_actuator, options, timing)
+    except PluginError:
+        raise
+    except Exception as exc:  # a port that is not there, a robot that does not answer
+        raise CLIError(f"cannot open the answer actuator {args.answer_actuator}: {exc}"
+                       ) from None
+
+    def report(row: dict[str, Any]) -> None:
+        if writer.as_json:
+            writer.stream.write(json.dumps(row) + "\n")
+        elif row["event"] == "answer_sent":
+            writer.stream.write(f"answer {row['kind'].upper()} for counter {row['counter']} "
+                                f"shown on {row['actuator']}\n")
+        writer.stream.flush()
+
+    def failed(line: str) -> None:
+        print(f"vbc: error: {line}", file=sys.stderr, flush=True)
+
+    return AnswerPump(actuation, threaded=live, report=report, on_failure=failed,
+                      out_pattern=args.answer_out)
+
+
+def _answering_receiver(args: argparse.Namespace, g: Grammar, channel: str, pump: Any) -> Any:
+    from .link_loop import AnsweringReceiver
+
+    def persist(change: Any) -> None:
+        _link_save(args, [change])
+
+    return AnsweringReceiver(_link_receiver(args, g, channel=channel), persist, pump)
+
+
+def _await_answer_args(sp: argparse.ArgumentParser) -> None:
+    g = sp.add_argument_group("waiting for the receiver's answer (with --key; docs/link.md)")
+    g.add_argument("--await-answer", metavar="SOURCE",
+                   help="after sending, watch SOURCE (camera:N, a video file or URL) for the "
+                        "ACK/NACK; retransmit on NACK or timeout; exit 0 only when delivered")
+    g.add_argument("--answer-modality", default="lbc",
+                   help="how the receiver answers: lbc (its LED, default), mbc, hybrid")
+    g.add_argument("--answer-config", metavar="FILE.toml",
+                   help="decoder parameters for the answers")
+    g.add_argument("--timeout", type=float, metavar="SEC",
+                   help="wait per attempt (default: the longest answer at the answer "
+                        "modality's default timing, plus 4 s)")
+    g.add_argument("--attempts", type=int, default=5, metavar="N",
+                   help="attempts before the session is reported not delivered")
+    g.add_argument("--json", action="store_true", help="JSON lines, one event each")
+
+
+def _answer_timeout(g: Grammar, modality: str) -> float:
+    """The default wait: the longest answer frame's duration at the modality's default
+    timing, plus 2 s either side (the receiver's decision after our closing TC, loading
+    its actuator; the tail of the answer)."""
+    from .link import link_spec
+    from .link_bench import encoder_duration
+
+    spec = link_spec(g)
+    longest = [max(spec.ack, spec.nack)] + [spec.digit_base] * (spec.counter_digits
+                                                                + spec.ack_tag_digits)
+    return encoder_duration(modality)(longest) + 4.0
+
+
+def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
+                   link: tuple[list[int], dict[str, Any]] | None) -> int:
+    """``vbc send --await-answer SOURCE``: the sender's stop-and-wait on real I/O."""
+    from .link import Delivered, LinkSender
+    from .link_loop import Actuation, AnswerWatch, send_until_answered
+
+    if link is None:
+        raise CLIError("--await-answer needs --key (an answer is authenticated)", EXIT_USAGE)
+    if args.attempts < 1:
+        raise CLIError(f"--attempts must be >= 1, got {args.attempts}", EXIT_USAGE)
+    if args.timeout is not None and not args.timeout > 0:
+        raise CLIError(f"--timeout must be > 0 s, got {args.timeout}", EXIT_USAGE)
+    pm = get_plugin_manager()
+    spec = pm.modality(args.answer_modality)
+    config = _load_config(args.answer_config, spec.decoder_defaults)
+    timeout = args.timeout if args.timeout is not None else _answer_timeout(
+        g, args.answer_modality)
+    _, info = link
+    _, plain = _session(g, args.message)
+    sender = LinkSender(g, _link_key(args), next_counter=info["counter"],
+                        max_attempts=args.attempts)
+    # The answers' camera first: a source that cannot be opened moves nothing.
+    try:
+        watch = AnswerWatch(pm, args.await_answer, args.answer_modality, config)
+    except PluginError:
+        raise
+    except Exception as exc:
+        raise CLIError(f"cannot watch {args.await_answer} for the answer: {exc}") from None
+    actuation = Actuation(pm, args.actuator, _actuator_options(args))
+    text = session_text(messages)
+
+    def report(row: dict[str, Any]) -> None:
+        if args.json:
+            print(json.dumps(row), flush=True)
+        elif row["event"] == "transmit":
+            print(f"sending: {text} ({row['symbols']} symbols, authenticated as counter "
+                  f"{row['counter']}, attempt {row['attempt']}) via {args.actuator}",
+                  file=sys.stderr)
+        elif row["event"] in ("answer", "timeout", "ignored"):
+            what = (f"{row['kind'].upper()} read" if row["event"] == "answer"
+                    else f"no answer within {timeout:g} s" if row["event"] == "timeout"
+                    else f"ignored an answer: {row['reason']}")
+            print(f"  counter {row['counter']}: {what}", file=sys.stderr)
+
+    def send(tx: Any) -> Any:
+        return actuation.send(tx.lvus, meta={"text": text, "lvu": list(tx.lvus)})
+
+    try:
+        verdict = send_until_answered(sender, plain, send, watch, timeout, report)
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise CLIError(f"{exc} (while sending counter {info['counter']}; "
+                       "not delivered)") from None
+    finally:
+        watch.close()
+        actuation.close()
+    ok = isinstance(verdict, Delivered)
+    row = {"event": "delivered" if ok else "not_delivered", "counter": verdict.counter,
+           "attempts": verdict.attempts}
+    if not ok:
+        row["reason"] = verdict.reason
+    if args.json:
+        print(json.dumps(row))
+    else:
+        print(f"{'delivered' if ok else 'not delivered'}: counter {verdict.counter} after "
+              f"{verdict.attempts} attempt(s)" + ("" if ok else f" ({verdict.reason})"))
+    return 0 if ok else EXIT_FAILED
 
 
 def cmd_keygen(args: argparse.Namespace) -> int:
@@ -796,6 +1001,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
     _link_args(sp)
+    _answer_actuator_args(sp)
     sp.set_defaults(func=cmd_decode)
 
     sp = sub.add_parser("bench", help="accuracy and speed benchmark on simulated data")
@@ -823,6 +1029,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--log", metavar="OUT.csv")
     sp.add_argument("--out", metavar="VIDEO", help="sim actuator: the rendered video")
     _link_args(sp, sender=True)
+    _await_answer_args(sp)
     sp.set_defaults(func=cmd_send)
 
     sp = sub.add_parser("keygen", help="make a key file (0600) for one sender-receiver pair")

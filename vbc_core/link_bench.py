@@ -110,6 +110,18 @@ def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed
     return tot
 
 
+def render_frame(modality: str, lvus: Sequence[int], out: str | Path, *,
+                 distance: float = 3.0, seed: int = 0) -> Any:
+    """Render what a camera at ``distance`` m sees of ``modality``'s actuator showing the
+    link frame ``lvus`` (a session or an answer) to the video ``out``, with the modality's
+    registered simulator; returns its ground truth."""
+    pm = get_plugin_manager()
+    spec = pm.modality(modality)
+    meta = {"lvu": list(lvus), "modality": modality, "text": "link frame"}
+    return pm.simulator_for(modality).render(spec.encoder(list(lvus)), out, meta=meta,
+                                             distance=distance, seed=seed)
+
+
 class VideoChannel:
     """Both directions through the camera simulator and the decoders: the sender's arm
     (MBC) rendered and read by the receiver's camera, the receiver's LED (LBC) by the
@@ -132,10 +144,8 @@ class VideoChannel:
         spec = pm.modality(modality)
         self.clips += 1
         out = self.folder / f"link_{self.clips:03d}_{modality}.mp4"
-        meta = {"lvu": list(lvus), "modality": modality, "text": "link frame"}
-        pm.simulator_for(modality).render(spec.encoder(list(lvus)), out, meta=meta,
-                                          distance=self.distance,
-                                          seed=self.rng.randrange(2 ** 31))
+        render_frame(modality, lvus, out, distance=self.distance,
+                     seed=self.rng.randrange(2 ** 31))
         events: list[LVUEvent] = []
         with open_frames(str(out), pm) as src:
             dec = spec.decoder(fps=src.fps, width=src.width, height=src.height)
