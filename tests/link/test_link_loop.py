@@ -1,0 +1,102 @@
+"""`vbc send --key --await-answer SOURCE`: the sender's stop-and-wait on real I/O. SOURCE is a
+video of the receiver's LED answer rendered by the camera simulator (what `vbc exchange
+--video` renders), a NACK, a silent video, or another pair's ACK; the arm is the UR5e
+actuator in --dry-run (pre-flight, no robot)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from vbc_video.writer import VideoWriter
+
+from vbc_core.cli import main
+from vbc_core.grammar_files import resolve_grammar
+from vbc_core.link import ACK, NACK, answer_frame
+from vbc_core.link_bench import render_frame
+from vbc_core.link_files import keygen
+
+MSG = "Atomic -> Halt"
+
+
+@pytest.fixture(scope="module")
+def answers(tmp_path_factory):
+    """The pair's key, its ACK and NACK for counter 1 on video, another pair's key."""
+    folder = tmp_path_factory.mktemp("await")
+    g = resolve_grammar("default")
+    key = keygen(folder / "pair.key", "arm1")
+    keygen(folder / "other.key", "arm1")
+    videos = {}
+    for kind in (ACK, NACK):
+        videos[kind] = folder / f"{kind}.mp4"
+        render_frame("lbc", answer_frame(g, key, 1, kind), videos[kind], seed=1)
+    silent = folder / "silent.mp4"
+    with VideoWriter(silent, 30.0, (160, 120)) as w:
+        for _ in range(60):  # 2 s of a dark scene
+            w.write(np.full((120, 160, 3), 12, np.uint8))
+    videos["silent"] = silent
+    return folder / "pair.key", folder / "other.key", videos
+
+
+def await_answer(capsys, tmp_path, key, source, *extra):
+    state = tmp_path / "tx.json"
+    code = main(["send", "--actuator", "ur5e", "--dry-run", "--key", str(key), "--link-state",
+                 str(state), "--await-answer", str(source), "--json", MSG, *extra])
+    out, err = capsys.readouterr()
+    return code, [json.loads(line) for line in out.splitlines()], err, state
+
+
+def test_ack_on_video_is_delivered(answers, capsys, tmp_path):
+    key, _, videos = answers
+    code, events, err, state = await_answer(capsys, tmp_path, key, videos[ACK])
+    assert code == 0, err
+    assert [e["attempt"] for e in events if e["event"] == "transmit"] == [1]
+    assert [(e["kind"], e["counter"]) for e in events if e["event"] == "answer"] == [("ack", 1)]
+    assert events[-1] == {"event": "delivered", "counter": 1, "attempts": 1}
+    assert json.loads(state.read_text())["senders"]["arm1"]["next_counter"] == 2
+
+
+def test_nack_retransmits_then_not_delivered(answers, capsys, tmp_path):
+    """The NACK asks for attempt 2; the video then ends, so attempt 2 hears nothing."""
+    key, _, videos = answers
+    code, events, _, _ = await_answer(capsys, tmp_path, key, videos[NACK], "--attempts", "2")
+    assert code == 1
+    assert [e["attempt"] for e in events if e["event"] == "transmit"] == [1, 2]
+    assert [e["kind"] for e in events if e["event"] == "answer"] == ["nack"]
+    assert [e["attempt"] for e in events if e["event"] == "timeout"] == [2]
+    assert events[-1]["event"] == "not_delivered" and events[-1]["attempts"] == 2
+
+
+def test_silent_video_times_out_every_attempt(answers, capsys, tmp_path):
+    key, _, videos = answers
+    code, events, _, _ = await_answer(capsys, tmp_path, key, videos["silent"], "--attempts",
+                                      "3", "--timeout", "0.5")
+    assert code == 1
+    assert [e["attempt"] for e in events if e["event"] == "transmit"] == [1, 2, 3]
+    timeouts = [e for e in events if e["event"] == "timeout"]
+    assert [e["attempt"] for e in timeouts] == [1, 2, 3]
+    assert not timeouts[0]["source_ended"]  # the first wait ran out inside the 2 s video
+    assert events[-1]["event"] == "not_delivered" and "no answer" in events[-1]["reason"]
+
+
+def test_another_pairs_ack_is_ignored(answers, capsys, tmp_path):
+    _, other, videos = answers
+    code, events, _, _ = await_answer(capsys, tmp_path, other, videos[ACK], "--attempts", "1")
+    assert code == 1
+    assert [e["reason"] for e in events if e["event"] == "ignored"] == [
+        "the answer's tag does not verify"]
+    assert events[-1]["event"] == "not_delivered"
+
+
+def test_await_answer_refusals_are_one_line(answers, capsys, tmp_path):
+    key, _, _ = answers
+    code = main(["send", "--actuator", "ur5e", "--dry-run", "--await-answer", "x.mp4", MSG])
+    err = capsys.readouterr().err
+    assert code == 2 and "needs --key" in err and err.count("\n") == 1
+    state = tmp_path / "tx.json"
+    code = main(["send", "--actuator", "ur5e", "--dry-run", "--key", str(key), "--link-state",
+                 str(state), "--await-answer", str(tmp_path / "missing.mp4"), MSG])
+    out, err = capsys.readouterr()
+    assert code == 1 and err.count("\n") == 1 and "cannot watch" in err
+    assert out == ""  # nothing was sent
