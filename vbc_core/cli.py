@@ -805,7 +805,11 @@ def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
         raise
     except Exception as exc:
         raise CLIError(f"cannot watch {args.await_answer} for the answer: {exc}") from None
-    actuation = Actuation(pm, args.actuator, _actuator_options(args))
+    try:
+        actuation = Actuation(pm, args.actuator, _actuator_options(args))
+    except BaseException:
+        watch.close()
+        raise
     text = session_text(messages)
 
     def report(row: dict[str, Any]) -> None:

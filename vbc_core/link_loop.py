@@ -238,8 +238,12 @@ class AnswerWatch:
         self.source = source
         self._opened = open_frames(source, pm)
         self._src = self._opened.__enter__()
-        self._decoder = spec.decoder(fps=self._src.fps, width=self._src.width,
-                                     height=self._src.height, **config)
+        try:
+            self._decoder = spec.decoder(fps=self._src.fps, width=self._src.width,
+                                         height=self._src.height, **config)
+        except BaseException:
+            self.close()
+            raise
         self._frames: Iterator[tuple[int, float, Any]] = iter(self._src)
         self._collectors: dict[str, SessionCollector] = {}
         self._ready: list[list[int]] = []
