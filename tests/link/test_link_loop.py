@@ -100,3 +100,24 @@ def test_await_answer_refusals_are_one_line(answers, capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 1 and err.count("\n") == 1 and "cannot watch" in err
     assert out == ""  # nothing was sent
+
+
+def test_answer_actuator_refusals_are_one_line(answers, capsys, tmp_path):
+    """Checked before a frame is read: no key, an LED port that is not there, bad timings."""
+    key, _, _ = answers
+    video = str(tmp_path / "never-read.mp4")
+    code = main(["decode", video, "--answer-actuator", "led", "--port", "/dev/null-vbc"])
+    err = capsys.readouterr().err
+    assert code == 2 and "needs --key" in err and err.count("\n") == 1
+    code = main(["decode", video, "--key", str(key), "--answer-actuator", "led", "--port",
+                 "/dev/does-not-exist-vbc"])
+    out, err = capsys.readouterr()
+    assert code == 1 and err.count("\n") == 1 and "cannot open the answer actuator led" in err
+    assert out == ""
+    code = main(["decode", video, "--key", str(key), "--answer-actuator", "ur5e", "--dry-run",
+                 "--answer-timing", "no_such_timing=1"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "no_such_timing" in err
+    code = main(["decode", video, "--key", str(key), "--port", "/dev/ttyACM0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--port needs --answer-actuator" in err
