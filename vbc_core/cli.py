@@ -781,6 +781,7 @@ def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
                    link: tuple[list[int], dict[str, Any]] | None) -> int:
     """``vbc send --await-answer SOURCE``: the sender's stop-and-wait on real I/O."""
     from .link import Delivered, LinkSender
+    from .link_files import LinkState
     from .link_loop import Actuation, AnswerWatch, send_until_answered
 
     if link is None:
@@ -796,8 +797,14 @@ def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
         g, args.answer_modality)
     _, info = link
     _, plain = _session(g, args.message)
-    sender = LinkSender(g, _link_key(args), next_counter=info["counter"],
-                        max_attempts=args.attempts)
+    key = _link_key(args)
+    state = LinkState(args.link_state)
+    sender = LinkSender(g, key, next_counter=info["counter"], max_attempts=args.attempts,
+                        acked=min(state.acked(key.sender), info["counter"] - 1))
+    if sender.ahead > sender.spec.window // 2:
+        log.warning("counter %d runs %d sessions ahead of the last acknowledged one (%d): a "
+                    "receiver that missed them all places at most %d ahead (docs/link.md)",
+                    info["counter"], sender.ahead, sender.acked, sender.spec.window // 2)
     # The answers' camera first: a source that cannot be opened moves nothing.
     try:
         watch = AnswerWatch(pm, args.await_answer, args.answer_modality, config)
@@ -837,6 +844,10 @@ def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
         watch.close()
         actuation.close()
     ok = isinstance(verdict, Delivered)
+    if ok and args.link_state:
+        state = LinkState(args.link_state)
+        state.set_acked(key.sender, max(verdict.counter, state.acked(key.sender)))
+        state.save()
     row = {"event": "delivered" if ok else "not_delivered", "counter": verdict.counter,
            "attempts": verdict.attempts}
     if not ok:

@@ -78,6 +78,13 @@ class LinkState:
     def set_next_counter(self, sender: str, counter: int) -> None:
         self.data["senders"].setdefault(sender, {})["next_counter"] = counter
 
+    def acked(self, sender: str) -> int:
+        """The highest counter this sender read an ACK for (0: none yet)."""
+        return int(self.data["senders"].get(sender, {}).get("acked", 0))
+
+    def set_acked(self, sender: str, counter: int) -> None:
+        self.data["senders"].setdefault(sender, {})["acked"] = counter
+
     def save(self) -> None:
         if self.path is None:
             return

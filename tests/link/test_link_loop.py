@@ -54,18 +54,20 @@ def test_ack_on_video_is_delivered(answers, capsys, tmp_path):
     assert [e["attempt"] for e in events if e["event"] == "transmit"] == [1]
     assert [(e["kind"], e["counter"]) for e in events if e["event"] == "answer"] == [("ack", 1)]
     assert events[-1] == {"event": "delivered", "counter": 1, "attempts": 1}
-    assert json.loads(state.read_text())["senders"]["arm1"]["next_counter"] == 2
+    assert json.loads(state.read_text())["senders"]["arm1"] == {"next_counter": 2, "acked": 1}
 
 
 def test_nack_retransmits_then_not_delivered(answers, capsys, tmp_path):
     """The NACK asks for attempt 2; the video then ends, so attempt 2 hears nothing."""
     key, _, videos = answers
-    code, events, _, _ = await_answer(capsys, tmp_path, key, videos[NACK], "--attempts", "2")
+    code, events, _, state = await_answer(capsys, tmp_path, key, videos[NACK], "--attempts",
+                                          "2")
     assert code == 1
     assert [e["attempt"] for e in events if e["event"] == "transmit"] == [1, 2]
     assert [e["kind"] for e in events if e["event"] == "answer"] == ["nack"]
     assert [e["attempt"] for e in events if e["event"] == "timeout"] == [2]
     assert events[-1]["event"] == "not_delivered" and events[-1]["attempts"] == 2
+    assert "acked" not in json.loads(state.read_text())["senders"]["arm1"]
 
 
 def test_silent_video_times_out_every_attempt(answers, capsys, tmp_path):
