@@ -53,6 +53,8 @@ MAX_JOBS = 64
 MAX_RUNS = 100_000
 MAX_ATTEMPTS = 100
 MAX_TURNAROUND = 600.0
+#: ``vbc send --await-answer``: the longest wait per attempt (s); an answer takes tens of s.
+MAX_ANSWER_WAIT = 3600.0
 
 #: The README's main job: the paper's M13 session.
 M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
@@ -552,6 +554,8 @@ def cmd_send(args: argparse.Namespace) -> int:
     g = _grammar(args)
     pm = get_plugin_manager()
     messages, lvus = _session(g, args.message)
+    if getattr(args, "await_answer", None):
+        _check_await_args(args)
     link = _link_frame(args, g, lvus)
     if link is not None:
         lvus = link[0]
@@ -798,7 +802,7 @@ def _await_answer_args(sp: argparse.ArgumentParser) -> None:
                    help="how the receiver answers: lbc (its LED, default), mbc, hybrid")
     g.add_argument("--answer-config", metavar="FILE.toml",
                    help="decoder parameters for the answers")
-    g.add_argument("--timeout", type=float, metavar="SEC",
+    g.add_argument("--timeout", type=_finite, metavar="SEC",
                    help="wait per attempt (default: the longest answer at the answer "
                         "modality's default timing, plus 4 s)")
     g.add_argument("--attempts", type=int, default=5, metavar="N",
@@ -819,6 +823,17 @@ def _answer_timeout(g: Grammar, modality: str) -> float:
     return encoder_duration(modality)(longest) + 4.0
 
 
+def _check_await_args(args: argparse.Namespace) -> None:
+    """Refused before a counter is spent."""
+    if not args.key:
+        raise CLIError("--await-answer needs --key (an answer is authenticated)", EXIT_USAGE)
+    if not 1 <= args.attempts <= MAX_ATTEMPTS:
+        raise CLIError(f"--attempts must be 1..{MAX_ATTEMPTS}, got {args.attempts}", EXIT_USAGE)
+    if args.timeout is not None and not 0 < args.timeout <= MAX_ANSWER_WAIT:
+        raise CLIError(f"--timeout must be above 0 and at most {MAX_ANSWER_WAIT:g} s, got "
+                       f"{args.timeout}", EXIT_USAGE)
+
+
 def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
                    link: tuple[list[int], dict[str, Any]] | None) -> int:
     """``vbc send --await-answer SOURCE``: the sender's stop-and-wait on real I/O."""
@@ -826,12 +841,7 @@ def _send_awaiting(args: argparse.Namespace, g: Grammar, messages: list,
     from .link_files import LinkState
     from .link_loop import Actuation, AnswerWatch, send_until_answered
 
-    if link is None:
-        raise CLIError("--await-answer needs --key (an answer is authenticated)", EXIT_USAGE)
-    if args.attempts < 1:
-        raise CLIError(f"--attempts must be >= 1, got {args.attempts}", EXIT_USAGE)
-    if args.timeout is not None and not args.timeout > 0:
-        raise CLIError(f"--timeout must be > 0 s, got {args.timeout}", EXIT_USAGE)
+    assert link is not None  # _check_await_args
     pm = get_plugin_manager()
     spec = pm.modality(args.answer_modality)
     config = _load_config(args.answer_config, spec.decoder_defaults)

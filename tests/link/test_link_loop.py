@@ -5,6 +5,7 @@ actuator in --dry-run (pre-flight, no robot)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 
 import numpy as np
@@ -18,6 +19,7 @@ from vbc_core.link_bench import render_frame
 from vbc_core.link_files import keygen
 
 MSG = "Atomic -> Halt"
+_no_raise = contextlib.nullcontext
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +104,14 @@ def test_await_answer_refusals_are_one_line(answers, capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 1 and err.count("\n") == 1 and "cannot watch" in err
     assert out == ""  # nothing was sent
+    for flag, value in (("--attempts", "0"), ("--timeout", "nan"), ("--timeout", "-1")):
+        with pytest.raises(SystemExit) if value == "nan" else _no_raise():
+            code = main(["send", "--actuator", "ur5e", "--dry-run", "--key", str(key),
+                         "--link-state", str(state), "--await-answer", "x.mp4", flag, value,
+                         MSG])
+            assert code == 2
+        assert flag in capsys.readouterr().err
+    assert json.loads(state.read_text())["senders"]["arm1"]["next_counter"] == 2  # none spent
 
 
 def test_answer_actuator_refusals_are_one_line(answers, capsys, tmp_path):
