@@ -123,6 +123,12 @@ class MBCDecoderConfig:
     #: spoils the first strokes. The closing cross (in a session) needs only its last
     #: three strokes.
     cross_max_missing_first: int = param(2, 0, 3)
+    #: The whole cross within this many seconds, no pause between its strokes longer than
+    #: ``cross_max_pause``: room for a sender at ``clock_max_scale`` times the protocol's
+    #: time (3.27 s a cross) resting up to 0.3 s more at each corner, so that one too slow
+    #: to read is still seen, and told so, rather than missed.
+    cross_max_seconds: float = param(11.0, 0.0, 60.0, lo_open=True, unit="s")
+    cross_max_pause: float = param(1.0, 0.0, 10.0, lo_open=True, unit="s")
     #: Probes: where a search track's last ``probe_strokes`` strokes run like consecutive
     #: strokes of the cross, the window is measured like a session (full resolution, flow
     #: faster than a sender left out) over the buffered frames and then live, and a whole
@@ -220,16 +226,32 @@ class MBCDecoderConfig:
     alpha: float = param(_MOTION.alpha, 0.0, 1.0, lo_open=True, hi_open=True)
     lvu_per_d: float = param(_MOTION.lvu_per_d, 0.0, 100.0, lo_open=True)
     r_c: float = param(_MOTION.r_c, 0.0, 1.0, lo_open=True, unit="m")
-    #: The sender's cruise TCP speed and acceleration limit (m/s, m/s^2): an arc of k LVU
-    #: takes k * lvu_length / speed seconds plus the time its slow ends take.
+    #: The protocol's cruise TCP speed and acceleration limit (m/s, m/s^2): the shape of
+    #: the clock (an arc of k LVU takes k * lvu_length / speed seconds plus its slow
+    #: ends), whose rate each session calibrates on its own strokes (``clock_*``).
     speed: float = param(_MOTION.speed, 0.0, MAX_SPEED, lo_open=True, unit="m/s")
     accel: float = param(_MOTION.accel, 0.0, 20.0, lo_open=True, unit="m/s^2")
     #: An arc is read from its length in the flow and from how long it took, mixed with
-    #: this weight on the duration (0: the flow alone, 1: the duration alone). The time
-    #: per LVU and the time the slow ends add are fitted to the session's confidently read
-    #: arcs (ridge regression toward speed and accel: ``duration_rate_prior`` and
+    #: this weight on the duration (0: the flow alone, 1: the duration alone). The
+    #: session's clock (seconds = rate * LVU + slow ends) is calibrated on its own cross
+    #: strokes and lead-in, whose lengths are known, then refitted to its confidently read
+    #: arcs (ridge regression toward that calibration: ``duration_rate_prior`` and
     #: ``duration_offset_prior`` count as that many readings).
     duration_weight: float = param(0.7, 0.0, 1.0)
+    #: The weight on the duration when the readings round apart by more than
+    #: ``clock_sigmas`` times their combined uncertainty (the calibrated clock's, and
+    #: ``flow_sigma`` of the flow's reading: the unit from the cross) and no passer-by was
+    #: in the window during the arc: the geometry then reads the arc (the clock is soft
+    #: evidence: a sender's controller may re-time a move). Short of that, in such a
+    #: window the clock weighs no more than its uncertainty against the flow's earns it.
+    duration_weight_disagreed: float = param(0.1, 0.0, 1.0)
+    clock_sigmas: float = param(3.0, 0.0, 10.0, lo_open=True)
+    flow_sigma: float = param(0.1, 0.0, 1.0, lo_open=True)
+    #: A session's clock runs at a time scale (its strokes' durations over the protocol's)
+    #: within this range; a sender outside it is too slow or too fast to read: its session
+    #: is not decoded, and a Gap says why.
+    clock_min_scale: float = param(0.55, 0.0, 1.0, lo_open=True, hi_open=True)
+    clock_max_scale: float = param(3.0, 1.0, 20.0, lo_open=True)
     #: The weight on the duration when both readings round to the same count: the count
     #: is then settled and only how sure it is remains, which the flow, finer on an arc
     #: nothing spoiled, tells better (see "Session 23" in docs/decoder.md).

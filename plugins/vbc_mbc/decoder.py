@@ -17,7 +17,7 @@ import logging
 import math
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -288,11 +288,23 @@ class _Lock:
     #: (decoded LVU, measured LVU) of recent confidently read arcs, and the line
     #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
     readings: deque = field(default_factory=lambda: deque(maxlen=12))
-    #: (decoded LVU, seconds) of the same arcs, and the line seconds = rate * LVU +
-    #: slow_ends fitted to them (see ``_emit_arc``), from the protocol's at the lock.
+    #: (LVU, seconds) of the session's strokes of known length (the cross's, the
+    #: lead-in, then the confidently read arcs), and the line seconds = rate * LVU +
+    #: slow_ends fitted to them (see ``_emit_arc``) toward ``clock_prior``: the protocol's
+    #: line scaled by the session's time scale (``_calibrate_clock``).
     timings: deque = field(default_factory=lambda: deque(maxlen=12))
     rate: float = 0.0
     slow_ends: float = 0.0
+    clock_prior: tuple[float, float] = (0.0, 0.0)
+    #: (LVU, seconds) of the calibration strokes so far (the cross's and the lead-in).
+    calibration: list = field(default_factory=list)
+    #: Relative uncertainty of the calibrated rate (from how well the calibration strokes
+    #: agree on one time scale; the default until they are measured).
+    clock_sigma: float = 0.1
+    #: Time between frames (s), from the buffered frames at the lock.
+    frame_dt: float = 1.0 / 30.0
+    #: The last frame on which a passer-by's flow was left out of the window.
+    intruded_index: int = -1
     gain: float = 1.0
     offset: float = 0.0
     lead_in_pieces: int = 0
@@ -363,7 +375,8 @@ class MBCDecoder:
             min_straightness=c.cross_min_straightness, max_residual=c.cross_max_residual,
             min_d=c.cross_min_d, max_d=c.cross_max_d,
             allow_missing_first=c.cross_max_missing_first > 0,
-            max_missing_first=max(1, c.cross_max_missing_first))
+            max_missing_first=max(1, c.cross_max_missing_first),
+            max_gap=c.cross_max_pause, max_duration=c.cross_max_seconds)
         # The search already validated a cross it locks on: the replay in the window only
         # wants its full-resolution lengths, so the shape tolerances are relaxed (not the
         # directions).
@@ -825,6 +838,10 @@ class MBCDecoder:
         window (:meth:`_look_back`): if this cross closes a session the search missed,
         that session is decoded from them and no new one opens."""
         c = self.cfg
+        scale = self._time_scale(self._known_lengths(fit.strokes))
+        if scale is not None and not c.clock_min_scale <= scale <= c.clock_max_scale:
+            self._refuse_timing(fit, scale, events)
+            return
         if recentre:
             shift = np.array(fit.centre)
             here = lock.pos - shift
@@ -850,6 +867,7 @@ class MBCDecoder:
         self._probes.clear()
         lock.tentative = fit.partial
         lock.trace_mark = len(self._trace)
+        self._calibrate_clock(lock, list(fit.strokes))
         for s in fit.strokes:
             self._record("cross", s)
         info = {
@@ -1504,9 +1522,10 @@ class MBCDecoder:
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,
             peak_cone_deg=c.peak_cone_deg, **self._blob_opts))
         max_v = None
+        frame_dt = self._frame_interval()
         if c.max_sender_speed > 0:
             px_per_m = d / (c.alpha * c.r_c)
-            max_v = c.max_sender_speed * px_per_m * self._frame_interval() * s
+            max_v = c.max_sender_speed * px_per_m * frame_dt * s
         return _Lock(track_id=track_id, box=(x0, y0, x1, y1), centre=np.asarray(centre, float),
                      work_size=(ww, wh), sx=sx, sy=sy, blobs=blobs, max_v=max_v,
                      d=d, radius=radius, unit=lvu_magnitude(d, c.lvu_per_d),
@@ -1518,7 +1537,8 @@ class MBCDecoder:
                      gate=ChangeGate(lag=c.gate_lag, k=c.roi_gate_k,
                                      noise=self._window_noise(s)),
                      tool=ToolTracker() if c.tool_track != "off" else None,
-                     rate=self._duration_prior[0], slow_ends=self._duration_prior[1])
+                     rate=self._duration_prior[0], slow_ends=self._duration_prior[1],
+                     clock_prior=self._duration_prior, frame_dt=frame_dt)
 
     def _frame_interval(self) -> float:
         """Median time between buffered frames (s); 1/30 if unknown."""
@@ -1676,6 +1696,8 @@ class MBCDecoder:
             gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
         if lock.max_v is not None and self._intruder_kernel is not None:
             gate, intruded = self._drop_intruders(planes[2], gate, lock.max_v)
+            if intruded and lock.prev_index is not None:
+                lock.intruded_index = lock.prev_index
         blobs = [b for b in lock.blobs.extract(flow, gate, lock.max_v, planes)
                  if b.n >= lock.min_n]
         best = None
@@ -2011,6 +2033,13 @@ class MBCDecoder:
             if k is None:
                 if c.calibrate_with_lead_in and not lock.lead_in_pieces:
                     self._calibrate(lock, s)
+                if not lock.lead_in_pieces:  # whole: a stroke of known length and time
+                    scale = self._calibrate_clock(lock, [s], lead_in=True)
+                    if scale is not None and not (c.clock_min_scale <= scale
+                                                  <= c.clock_max_scale):
+                        self._record("lead_in", s)
+                        self._refuse_timing(s, scale, events, lock=lock)
+                        return
                 self._snap(lock)
                 self._record("lead_in", s)
                 return
@@ -2306,8 +2335,15 @@ class MBCDecoder:
         if raw is None:
             raw = flow
             if w > 0:
+                var_c = self._clock_error(lock, clock) ** 2
+                var_f = (c.flow_sigma * max(flow, 1.0)) ** 2
+                clean = lock.intruded_index < s.frame_start  # no passer-by's flow left out
+                if clean:  # no more weight on the clock than its uncertainty earns it
+                    w = min(w, var_f / (var_f + var_c))
                 if self._readings_agree(flow, clock):
                     w = c.duration_weight_agreed
+                elif clean and abs(clock - flow) > c.clock_sigmas * math.sqrt(var_c + var_f):
+                    w = c.duration_weight_disagreed
                 raw = (1.0 - w) * flow + w * clock
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
@@ -2342,10 +2378,106 @@ class MBCDecoder:
             return True
         return 0.0 < clock - flow <= c.late_stop_excess and abs(flow - kf) <= c.late_stop_fit
 
+    @staticmethod
+    def _clock_error(lock: _Lock, lvu: float) -> float:
+        """The calibrated clock's uncertainty (LVU) on an arc it reads as ``lvu``: a frame
+        of timing, and the rate's relative uncertainty over the arc."""
+        return math.hypot(lock.frame_dt / lock.rate, lock.clock_sigma * max(lvu, 1.0))
+
+    def _known_lengths(self, strokes: Sequence[Stroke], lead_in: bool = False
+                       ) -> list[tuple[float, float]]:
+        """(LVU, seconds) of cross strokes (d long) or of the lead-in (r_c long)."""
+        c = self.cfg
+        k = 1.0 / (c.alpha * c.lvu_per_d) if lead_in else 1.0 / c.lvu_per_d
+        return [(k, st.t_end - st.t_start) for st in strokes]
+
+    def _time_scale(self, pairs: Sequence[tuple[float, float]], fewest: int = 3
+                    ) -> float | None:
+        """How much longer than the protocol's the sender took over strokes of known
+        length, ``pairs`` of (LVU, seconds): the least-squares scale of the durations the
+        protocol's line predicts (None: fewer than ``fewest`` strokes)."""
+        if not pairs or len(pairs) < fewest:
+            return None
+        rate0, ends0 = self._duration_prior
+        pred = np.array([rate0 * k + ends0 for k, _ in pairs])
+        secs = np.array([t for _, t in pairs])
+        return float(pred @ secs / (pred @ pred))
+
+    def _calibrate_clock(self, lock: _Lock, strokes: Sequence[Stroke], lead_in: bool = False
+                         ) -> float | None:
+        """Calibrate the session's clock on its strokes of known length; the session's
+        time scale (None: not measured yet).
+
+        The sender's controller sets its own speed (a speed slider, a reduced mode, its
+        own move planning), so the protocol's line (``speed``, ``accel``) only gives the
+        clock's shape: the cross's strokes (d each) and the lead-in (r_c) measure how much
+        slower or faster this sender is (``_time_scale``) and are the first points the
+        line is fitted to; confidently read arcs join them (``_emit_arc``).
+        ``clock_sigma``, the rate's relative uncertainty, is the larger of: the error of
+        the mean of the calibration strokes' scatter about one scale (at least a frame
+        each), and how far the lead-in's own scale is from the cross's (a controller whose
+        profile is not the protocol's times strokes of other lengths differently; a
+        lead-in the detector measured long).
+        """
+        pairs = self._known_lengths(strokes, lead_in)
+        lock.calibration += pairs
+        lock.timings.extend(pairs)
+        scale = self._time_scale(lock.calibration, fewest=1)
+        if scale is None:
+            return None
+        rate0, ends0 = self._duration_prior
+        lock.clock_prior = (scale * rate0, scale * ends0)
+        pred = np.array([scale * (rate0 * k + ends0) for k, _ in lock.calibration])
+        secs = np.array([t for _, t in lock.calibration])
+        n = len(secs)
+        sigma = max(float(np.sqrt(np.mean((secs / pred - 1.0) ** 2))),
+                    lock.frame_dt * n / float(np.sum(secs))) / math.sqrt(n)
+        cross = [pr for pr in lock.calibration if pr[0] < 1.0]
+        lead = [pr for pr in lock.calibration if pr[0] >= 1.0]
+        s_cross, s_lead = self._time_scale(cross), self._time_scale(lead, fewest=1)
+        if s_cross is not None and s_lead is not None:
+            sigma = max(sigma, abs(s_lead / s_cross - 1.0))
+        elif s_cross is None:  # the lead-in alone
+            sigma = max(sigma, self.cfg.flow_sigma)
+        lock.clock_sigma = sigma
+        self._fit_duration(lock)
+        log.info("session clock: %.2fx the protocol's time per LVU (+-%.0f %%, %d strokes)",
+                 scale, 100.0 * sigma, len(secs))
+        return scale
+
+    def _refuse_timing(self, what: CrossFit | Stroke, scale: float, events: list[LVUEvent],
+                       lock: _Lock | None = None) -> None:
+        """A sender whose cross (or, in session ``lock``, cross and lead-in) took ``scale``
+        times the protocol's time, outside the readable range: its session is not decoded
+        (its arcs would be read at a clock and with stops the decoder cannot hold). The
+        receiver is told: a session seen (the Toggle of a cross, ``time_scale`` in its
+        info), a Gap that says why, the session lost; the search starts over after it."""
+        c = self.cfg
+        why = "too slow" if scale > c.clock_max_scale else "too fast"
+        log.info("strokes at frames %d-%d took %.2fx the protocol's time: sender %s",
+                 what.frame_start, what.frame_end, scale, why)
+        if lock is None:
+            events.append(Toggle(t=what.t_end, frame=what.frame_end, channel=CHANNEL,
+                                 info={"opens": True, "d_px": float(what.d),
+                                       "time_scale": scale, "refused": why}))
+        events.append(Gap(f"the sender took {scale:.2f}x the protocol's time: {why} to read "
+                          f"(readable: {c.clock_min_scale:g}-{c.clock_max_scale:g}x); its "
+                          "session is not decoded", t_start=what.t_start, t_end=what.t_end,
+                          frame_start=what.frame_start, frame_end=what.frame_end,
+                          channel=CHANNEL))
+        events.append(SignalLost(f"lock released: sender {why} to read", t=what.t_end,
+                                 frame=what.frame_end, channel=CHANNEL))
+        if lock is not None:
+            self._release()
+            return
+        self._buffer.clear()
+        self._tracker.reset()
+        self._probes.clear()
+
     def _fit_duration(self, lock: _Lock) -> None:
         """Refit ``lock.rate`` and ``lock.slow_ends`` to its confidently read arcs."""
         c = self.cfg
-        rate0, ends0 = self._duration_prior
+        rate0, ends0 = lock.clock_prior
         pairs = np.array(lock.timings, float)
         k = pairs[:, 0]
         rate, ends = _ridge_line(k, pairs[:, 1], np.ones_like(k), (rate0, ends0),

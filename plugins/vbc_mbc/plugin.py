@@ -41,8 +41,19 @@ def vbc_modalities() -> list[ModalitySpec]:
             decoder=make_decoder,
             decoder_defaults=MBCDecoderConfig().to_dict(),
             default=True,  # vbc's first modality, the paper's: what runs without --modality
-            cli_options=(CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
-                                   dest="waypoints", kind="output", metavar="OUT.csv"),),
+            cli_options=(
+                CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
+                          dest="waypoints", kind="output", metavar="OUT.csv"),
+                CliOption("--speed-scale", "the sender moves at F x the protocol's speeds "
+                          "(moves take 1/F)", ("simulate",), dest="speed_scale", type=float,
+                          metavar="F"),
+                CliOption("--retime", "the arm's controller re-times every move (its own "
+                          "speed and profile, longer rests at corners, servo lag), drawn from "
+                          "the seed", ("simulate",), dest="retime", action="store_true"),
+                CliOption("--retime-seed", "seed of the re-timing controller (implies "
+                          "--retime; default: --seed)", ("simulate",), dest="retime_seed",
+                          type=int, metavar="N"),
+            ),
             # session 26's bench: 54 of 3000 shifts wrong over the 260 clips (clean and two
             # lanes; docs/link.md)
             symbol_error_rate=0.018,
