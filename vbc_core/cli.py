@@ -7,6 +7,7 @@ modality / simulator / actuator named on the command line, and drives the pure g
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
@@ -26,6 +27,7 @@ from .grammar import (
     ParseError,
     Parser,
     SessionEnded,
+    SessionStarted,
     encode_session,
     lvus_of,
     parse_lvus,
@@ -34,14 +36,18 @@ from .grammar import (
     session_text,
 )
 from .grammar_files import load_grammar, resolve_grammar
+from .lvu import Gap, SignalLost, Toggle
 from .plugins import PluginError, get_plugin_manager
-from .report import EventWriter
+from .report import EventWriter, FramesLost
 from .sources import open_frames
 
 log = logging.getLogger("vbc")
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
+#: No sender was seen: the video or camera showed no session at all.
+EXIT_NO_SENDER = 3
+EXIT_INTERRUPTED = 130
 
 #: The README's main job: the paper's M13 session.
 M13 = ("Manipulation -> Handling -> Tool -> Nearest ; Movement -> TCPMovement -> Obstacle -> "
@@ -266,11 +272,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: dict[str, Any],
                   writer: EventWriter | None, annotate: str | None = None,
-                  progress: bool = True) -> tuple[list[Any], Any]:
+                  progress: bool = True, stats: dict[str, Any] | None = None
+                  ) -> tuple[list[Any], Any]:
     """Run a modality's decoder over a frame source and the parser over its events.
 
-    Returns (parse events, decoder). Errors from the source are raised *after* everything
-    decoded so far was written and the session was closed (so nothing is lost).
+    Returns (parse events, decoder); ``stats`` (if given) gets ``frames`` (read) and
+    ``frames_lost``. Frames the source skipped (its index jumps: damage in a file) are
+    reported as a :class:`~vbc_core.report.FramesLost` event and given to every parser as a
+    :class:`~vbc_core.lvu.Gap` (a session open across them cannot be trusted after them);
+    decoding goes on after them. On every exit path -- the end of the stream, a source or
+    decoder error, Ctrl-C -- the decoder is finished and every open session closed and
+    written *before* the error is raised, so nothing decoded is lost.
     """
     pm = get_plugin_manager()
     spec = pm.modality(modality)
@@ -285,6 +297,8 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
 
     events: list[Any] = []
     observe = pm.has_observers()
+    stats = stats if stats is not None else {}
+    stats.update(frames=0, frames_lost=0)
 
     def emit(evs: Iterable[Any]) -> None:
         for ev in evs:
@@ -294,6 +308,13 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             if observe:
                 _observe(pm, ev, modality)
 
+    def feed(lvu_events: Iterable[Any]) -> None:
+        for lvu_event in lvu_events:
+            if isinstance(lvu_event, (Toggle, SignalLost)) and lvu_event.frame is None:
+                # end-of-stream events: where the stream ended
+                lvu_event = dataclasses.replace(lvu_event, frame=last_frame)
+            emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
     annotator = None
@@ -302,28 +323,61 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
         bar = _progress(src.frame_count, progress)
         try:
             for index, t, frame in src:
+                if last_frame is not None and index > last_frame + 1:
+                    lost = _frames_lost(last_frame, last_t, index, t)
+                    stats["frames_lost"] += lost.count
+                    emit([lost])
+                    for p in parsers.values():
+                        emit(p.feed(Gap(f"{lost.count} unreadable frame(s) skipped",
+                                        lost.t_start, lost.t_end, lost.frame_start,
+                                        lost.frame_end, p.channel)))
+                    bar.update(lost.count)
                 last_t, last_frame = t, index
-                for lvu_event in decoder.process(frame, t, index):
-                    emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+                stats["frames"] += 1
+                feed(decoder.process(frame, t, index))
                 if annotate:
                     if annotator is None:
                         annotator = _video_writer(annotate, src.fps, (src.width, src.height))
                     annotator.write(decoder.annotate(frame) if hasattr(decoder, "annotate")
                                     else frame)
                 bar.update(1)
-        except (OSError, RuntimeError, ValueError) as exc:
+        except BaseException as exc:  # noqa: BLE001 - Ctrl-C too: flushed below, then raised
             failure = exc
         finally:
             bar.close()
             if annotator is not None:
                 annotator.close()
-        for lvu_event in decoder.finish():
-            emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+        try:
+            feed(decoder.finish())
+        except Exception as exc:  # the decoder's flush failed: still close the sessions
+            log.warning("the %s decoder could not finish: %s", modality, _one_line(exc))
+            failure = failure or exc
     for p in parsers.values():
         emit(p.close(last_t, last_frame))
     if failure is not None:
-        raise CLIError(f"{failure} (decoded up to frame {last_frame})")
+        where = f"decoded up to frame {last_frame}"
+        if isinstance(failure, KeyboardInterrupt):
+            raise CLIError(f"interrupted ({where})", EXIT_INTERRUPTED) from None
+        if not isinstance(failure, Exception):  # SystemExit and the like: closed, go on
+            raise failure
+        raise CLIError(f"{_one_line(failure)} ({where})") from None
     return events, decoder
+
+
+def _frames_lost(last_frame: int, last_t: float, index: int, t: float) -> FramesLost:
+    """The frames between ``last_frame`` (at ``last_t``) and ``index`` (at ``t``), with the
+    time span they covered (evenly spaced between the two frames read)."""
+    count = index - last_frame - 1
+    step = (t - last_t) / (count + 1)
+    return FramesLost(count, last_frame + 1, index - 1, last_t + step, t - step)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception as one line: OpenCV's errors span several (file, line, function)."""
+    err = getattr(exc, "err", None)  # cv2.error: the message itself, without the location
+    text = f"OpenCV: {err}" if isinstance(err, str) and err else str(exc)
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return " ".join(lines) or type(exc).__name__
 
 
 def _video_writer(path: str, fps: float, size: tuple[int, int]) -> Any:
@@ -370,15 +424,23 @@ def cmd_decode(args: argparse.Namespace) -> int:
     pm = get_plugin_manager()
     spec = pm.modality(args.modality)
     config = _load_config(args.config, spec.decoder_defaults)
+    if args.camera is not None and args.input:
+        raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
+                       f"--camera {args.camera})", EXIT_USAGE)
     if args.camera is not None:
+        if args.camera < 0:
+            raise CLIError(f"--camera takes a device number >= 0, got {args.camera}",
+                           EXIT_USAGE)
         source: str | int = f"camera:{args.camera}"
     elif args.input:
         source = args.input
     else:
         raise CLIError("give a video file or --camera N", EXIT_USAGE)
     writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
+    stats: dict[str, Any] = {}
     events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
-                                    annotate=args.annotate, progress=not args.no_progress)
+                                    annotate=args.annotate, progress=not args.no_progress,
+                                    stats=stats)
     if args.plot:
         from .plotting import plot_trace
 
@@ -387,6 +449,10 @@ def cmd_decode(args: argparse.Namespace) -> int:
             trace = _with_truth(trace, Path(source).with_suffix(".json"))
         plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
+    if not any(isinstance(e, SessionStarted) for e in events):
+        print(f"vbc: no sender seen: no session opened in {stats['frames']} frame(s) of "
+              f"{source}", file=sys.stderr)
+        return EXIT_NO_SENDER
     errors = [e for e in events if isinstance(e, ParseError)]
     return EXIT_FAILED if errors else 0
 
@@ -595,11 +661,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _quiet_native_logs(level: int) -> None:
+    """Keep stderr to vbc's own lines: OpenCV's and FFmpeg's loggers (a damaged frame logs
+    "header damaged" per frame) are silenced unless ``--log-level DEBUG``, and Python
+    warnings (numpy's RuntimeWarnings) go to the log at INFO. Set before OpenCV is loaded
+    (plugins load it on first use); an OPENCV_* variable the user set is kept."""
+    if level > logging.DEBUG:
+        os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+    import warnings
+
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: Any = None, line: str | None = None) -> None:
+        logging.getLogger("vbc.warnings").info("%s:%d: %s: %s", filename, lineno,
+                                               category.__name__, message)
+
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.WARNING),
-                        format="vbc: %(levelname)s: %(name)s: %(message)s")
+    level = getattr(logging, str(args.log_level).upper(), logging.WARNING)
+    logging.basicConfig(level=level, format="vbc: %(levelname)s: %(name)s: %(message)s")
+    _quiet_native_logs(level)
     try:
         return int(args.func(args) or 0)
     except CLIError as exc:

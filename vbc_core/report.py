@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from typing import Any, TextIO
 
 from .grammar.parser import (
@@ -13,6 +14,20 @@ from .grammar.parser import (
     SessionStarted,
     SymbolRead,
 )
+
+
+@dataclass(frozen=True)
+class FramesLost:
+    """Frames of the stream that could not be read (damage in a file) and were skipped:
+    ``count`` frames, ``frame_start``..``frame_end``, ``t_start``..``t_end`` seconds. The
+    decoding goes on after them; a session open across them is read as having a gap."""
+
+    count: int
+    frame_start: int
+    frame_end: int
+    t_start: float
+    t_end: float
+    reason: str = "unreadable frames skipped"
 
 
 def _clean(value: Any) -> Any:
@@ -27,9 +42,13 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def event_to_json(ev: ParseEvent) -> dict[str, Any]:
+def event_to_json(ev: ParseEvent | FramesLost) -> dict[str, Any]:
     """One JSON object per event: always ``event``, ``frame``, ``t`` and ``channel``."""
-    if isinstance(ev, SessionStarted):
+    if isinstance(ev, FramesLost):
+        out = {"event": "frames_lost", "frame": ev.frame_end, "t": ev.t_end, "channel": "",
+               "count": ev.count, "frame_start": ev.frame_start, "t_start": ev.t_start,
+               "reason": ev.reason}
+    elif isinstance(ev, SessionStarted):
         out = {"event": "session_start", "frame": ev.frame, "t": ev.t, "channel": ev.channel}
         if ev.info:
             out["info"] = ev.info
@@ -62,9 +81,12 @@ def event_to_json(ev: ParseEvent) -> dict[str, Any]:
     return _clean(out)
 
 
-def event_to_text(ev: ParseEvent) -> str | None:
+def event_to_text(ev: ParseEvent | FramesLost) -> str | None:
     """A line for people; symbols are left out (use --json or --verbose for them)."""
     where = ""
+    if isinstance(ev, FramesLost):
+        return (f"[- t={ev.t_start:.2f}-{ev.t_end:.2f}s frames={ev.frame_start}-{ev.frame_end}]"
+                f" {ev.count} frame(s) lost: {ev.reason}")
     if isinstance(ev, SessionStarted):
         where = f"[{ev.channel or '-'} t={ev.t:.2f}s frame={ev.frame}]"
         return f"{where} session started"
@@ -102,7 +124,7 @@ class EventWriter:
         self.as_json = as_json
         self.verbose = verbose
 
-    def write(self, ev: ParseEvent) -> None:
+    def write(self, ev: ParseEvent | FramesLost) -> None:
         if self.as_json:
             self.stream.write(json.dumps(event_to_json(ev)) + "\n")
         else:

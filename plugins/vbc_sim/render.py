@@ -23,6 +23,7 @@ from typing import Any
 import cv2
 import numpy as np
 from vbc_mbc.encoder import Trajectory
+from vbc_video.writer import VideoWriteError, open_cv_writer
 
 from .arm import ArmModel, EffectorDrawer, SenderModel
 from .background import make_background
@@ -538,24 +539,6 @@ def iter_frames(
     return scene.frames()
 
 
-def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, Path, str]:
-    """mp4v for .mp4/.m4v/.mov, MJPG otherwise; falls back to MJPG .avi if mp4v is missing."""
-    attempts: list[tuple[Path, str]] = []
-    if out.suffix.lower() in (".mp4", ".m4v", ".mov"):
-        attempts.append((out, "mp4v"))
-        attempts.append((out.with_suffix(".avi"), "MJPG"))
-    else:
-        attempts.append((out, "MJPG"))
-    for path, codec in attempts:
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), fps, size)
-        if writer.isOpened():
-            if path != out:
-                log.warning("mp4v unavailable; writing MJPG to %s", path)
-            return writer, path, codec
-        writer.release()
-    raise SimError(f"cannot open a video writer for {out}")
-
-
 def render(
     trajectory: Trajectory | None, out_path: str | Path, *, meta: dict[str, Any] | None = None,
     distance: float = 3.0, lighting: str = "nominal", fps: float = 30.0,
@@ -566,12 +549,17 @@ def render(
     if not out.parent.exists():
         raise SimError(f"output folder {out.parent} does not exist")
     if out.suffix.lower() == ".json" or not out.suffix:
-        raise SimError(f"video path needs a video extension (.mp4, .avi), got {out.name!r}")
+        raise SimError(f"video path needs a video extension (.mkv, .mp4, .avi), "
+                       f"got {out.name!r}")
     scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
                   background=background, distractors=distractors, seed=seed,
                   params=SimParams.from_options(params))
     gt = scene.ground_truth(meta)
-    writer, path, codec = _open_writer(out, scene.fps, (scene.params.width, scene.params.height))
+    try:
+        writer, path, codec = open_cv_writer(out, scene.fps,
+                                             (scene.params.width, scene.params.height))
+    except VideoWriteError as exc:
+        raise SimError(str(exc)) from None
     try:
         for _, _, frame in scene.frames():
             writer.write(frame)

@@ -97,55 +97,113 @@ class _CaptureSource(ABC):
 class FileSource(_CaptureSource):
     """Frames of a video file OpenCV can read.
 
+    ``index`` is the frame's place in the file, not a count of frames yielded: frames that
+    cannot be read (damage in the middle of a file) are skipped and the index jumps over
+    them, so a consumer sees a hole as a jump (``vbc decode`` reports it as lost frames).
+    A hole is known from read failures or, where the container drops damaged frames
+    silently (Matroska), from a timestamp step of more than 1.5 frame periods.
+
     Timestamps come from ``CAP_PROP_POS_MSEC`` while it is sane (finite and strictly
     increasing); from the first insane value on, ``index / fps`` continued from the last good
     timestamp is used, so a broken container clock never makes time run backwards.
-    ``truncation_tolerance`` frames may be missing at the end without an error (frame counts
-    of some containers are estimates).
+    Reading goes on after unreadable frames while frames may remain: up to the frame count
+    the container announces, or ``max_unreadable`` failed reads in a row when it announces
+    none. ``truncation_tolerance`` frames may be missing at the end without an error (frame
+    counts of some containers are estimates).
     """
 
-    def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1) -> None:
+    def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1,
+                 max_unreadable: int = 300) -> None:
         self.path = os.fspath(path)
         self.truncation_tolerance = int(truncation_tolerance)
+        self.max_unreadable = int(max_unreadable)
         self._cap: Any = None
-        if not os.path.isfile(self.path):
-            raise VideoOpenError(f"no such video file: {self.path}")
+        _check_video_path(self.path)
         cap = cv2.VideoCapture(self.path)
         if not cap.isOpened():
             cap.release()
-            raise VideoOpenError(f"cannot read video file (corrupt or unsupported): {self.path}")
+            raise VideoOpenError(f"cannot read video file (corrupt or unsupported"
+                                 f"{_mp4_hint(self.path)}): {self.path}")
         self._cap = cap
         self.fps = _sane_fps(cap.get(cv2.CAP_PROP_FPS))
         self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
         self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
         count = cap.get(cv2.CAP_PROP_FRAME_COUNT)
         self.frame_count: int | None = int(count) if math.isfinite(count) and count > 0 else None
+        #: Frames skipped as unreadable so far, and the holes they made: (first, last) index.
+        self.unreadable = 0
+        self.holes: list[tuple[int, int]] = []
 
     def _closed_message(self) -> str:
         return f"video source already closed: {self.path}"
 
+    def _more(self, next_index: int, failures: int) -> bool:
+        """Whether to read on after ``failures`` failed reads in a row at ``next_index``."""
+        if self.frame_count is not None:
+            return next_index + failures < self.frame_count
+        return failures <= self.max_unreadable
+
     def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
-        index = 0
+        index = 0  # the next frame's place in the file
         last_t = -math.inf
         clock_ok = True
-        for frame in _read_frames(cap):
+        failures = 0
+        while True:
+            ok, frame = cap.read()
+            if not ok or frame is None:
+                failures += 1
+                if not self._more(index, failures):
+                    break
+                continue
             t = cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
             if clock_ok and not (math.isfinite(t) and t > last_t and (index == 0 or t > 0)):
                 clock_ok = False
                 log.warning("%s: container timestamps unusable from frame %d; using index/fps",
-                            self.path, index)
+                         self.path, index)
+            skipped = failures
+            if clock_ok and index > 0:
+                # A damaged stretch the demuxer dropped without a failed read.
+                skipped = max(skipped, int(round((t - last_t) * self.fps)) - 1)
+            if skipped:
+                self.unreadable += skipped
+                self.holes.append((index, index + skipped - 1))
+                log.info("%s: frames %d-%d unreadable, skipped", self.path, index,
+                         index + skipped - 1)
+                index += skipped
+            failures = 0
             if not clock_ok:
                 t = max(index / self.fps, last_t + 1.0 / self.fps)
             last_t = t
             yield index, t, frame
             index += 1
-        if index == 0:
+        if last_t == -math.inf:
             raise VideoTruncatedError(f"no decodable frame in video file: {self.path}")
         if self.frame_count is not None and index < self.frame_count - self.truncation_tolerance:
             raise VideoTruncatedError(
                 f"video file truncated: {self.path} ended after {index} of "
                 f"{self.frame_count} frames"
             )
+
+
+def _check_video_path(path: str) -> None:
+    """Raise :class:`VideoOpenError` saying what ``path`` is when it cannot be a video."""
+    if not os.path.lexists(path):
+        raise VideoOpenError(f"no such video file: {path}")
+    if not os.path.exists(path):
+        raise VideoOpenError(f"broken symbolic link, no video behind it: {path}")
+    if os.path.isdir(path):
+        raise VideoOpenError(f"a directory, not a video file: {path}")
+    if not os.path.isfile(path):
+        raise VideoOpenError(f"not a regular file (a device or a pipe), not a video: {path}")
+    if os.path.getsize(path) == 0:
+        raise VideoOpenError(f"empty file, not a video: {path}")
+
+
+def _mp4_hint(path: str) -> str:
+    """For an MP4 that will not open: the likeliest cause when it was cut short."""
+    if os.path.splitext(path)[1].lower() not in (".mp4", ".m4v", ".mov"):
+        return ""
+    return "; an MP4 cut short has lost its index and cannot be read at all"
 
 
 class CameraSource(_CaptureSource):
