@@ -470,6 +470,8 @@ def _accepts(func: Any, name: str) -> bool:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     g = _grammar(args)
+    if args.soak is not None:
+        return _soak(g, args)
     spec = get_plugin_manager().modality(args.modality)
     if spec.bench is None:
         raise CLIError(f"the {args.modality} modality has no benchmark")
@@ -490,6 +492,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if args.out:
             print(f"full results: {args.out}")
     return 0
+
+
+def _soak(g: Grammar, args: argparse.Namespace) -> int:
+    """``vbc bench --soak MINUTES``: live decoding of a looping simulated stream (soak.py)."""
+    from .soak import run_soak
+
+    if not args.soak > 0:
+        raise CLIError(f"--soak takes minutes > 0, got {args.soak}", EXIT_USAGE)
+    result = run_soak(g, args.soak, modality=args.modality)
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(result) if args.json else _bench_summary(result))
+    ok = (result["sessions_found"] == result["sessions_clean"] == result["sessions_sent"]
+          and result["messages_decoded"] == result["messages_sent"]
+          and not result["messages_wrong"])
+    return 0 if ok else EXIT_FAILED
 
 
 def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
@@ -635,6 +653,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--json", action="store_true")
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
                     help="clips rendered and decoded at once (worker processes; mbc, hybrid)")
+    sp.add_argument("--soak", type=float, metavar="MINUTES",
+                    help="instead: decode a simulated session replayed live, looping, for "
+                    "MINUTES; reports sessions found and memory (RSS) at start and end")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_bench)
 

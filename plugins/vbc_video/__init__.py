@@ -1,10 +1,11 @@
-"""vbc_video: frame sources (video files, cameras, in-memory frames)."""
+"""vbc_video: frame sources (video files, cameras, in-memory frames, replayed videos)."""
 
 from .sources import (
     CameraLostError,
     CameraSource,
     FileSource,
     FramesSource,
+    ReplaySource,
     VideoOpenError,
     VideoSourceError,
     VideoTruncatedError,
@@ -16,6 +17,7 @@ __all__ = [
     "CameraSource",
     "FileSource",
     "FramesSource",
+    "ReplaySource",
     "VideoOpenError",
     "VideoSourceError",
     "VideoTruncatedError",

@@ -1,4 +1,4 @@
-"""Registers the built-in frame sources (``file``, ``camera``, ``frames``) with vbc."""
+"""Registers the built-in frame sources (``file``, ``camera``, ``frames``, ``replay``)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import FrameSourceSpec
 
-from .sources import CameraSource, FileSource, FramesSource
+from .sources import CameraSource, FileSource, FramesSource, open_replay
 
 
 def _open_file(path: str, **options: Any) -> FileSource:
@@ -24,7 +24,7 @@ def _open_frames(frames: Any, **options: Any) -> FramesSource:
 
 @hookimpl
 def vbc_frame_sources() -> list[FrameSourceSpec]:
-    """The file, camera and in-memory frame sources."""
+    """The file, camera, in-memory and replayed-video frame sources."""
     return [
         FrameSourceSpec(scheme="file", description="a video file OpenCV can read",
                         open=_open_file),
@@ -32,4 +32,6 @@ def vbc_frame_sources() -> list[FrameSourceSpec]:
                         open=_open_camera),
         FrameSourceSpec(scheme="frames", description="frames in memory (tests, simulators)",
                         open=_open_frames),
+        FrameSourceSpec(scheme="replay", description="a video file replayed live, looping "
+                        "(replay://PATH?loops=N&speed=X; soak runs)", open=open_replay),
     ]

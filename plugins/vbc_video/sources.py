@@ -302,6 +302,78 @@ class FramesSource:
             yield index, t, frame
 
 
+class ReplaySource:
+    """A video file replayed like a live camera: looped ``loops`` times (None: for ever),
+    paced in real time (``speed`` times faster; ``speed=0``: as fast as it can be read),
+    for soak runs of live decoding without a camera.
+
+    ``index`` and ``t`` run on across loops (a loop starts one frame period after the last
+    frame of the one before; holes in the file stay holes). ``frame_count`` is None, as for
+    a camera. When the consumer is slower than real time, no frame is dropped: the stream
+    falls behind, and :attr:`late_max` says by how many seconds at most.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], loops: int | None = None,
+                 speed: float = 1.0) -> None:
+        self.path = os.fspath(path)
+        if loops is not None and loops < 1:
+            raise VideoSourceError(f"replay: loops must be >= 1, got {loops}")
+        if not (math.isfinite(speed) and speed >= 0):
+            raise VideoSourceError(f"replay: speed must be a number >= 0, got {speed!r}")
+        self.loops, self.speed = loops, float(speed)
+        with FileSource(self.path) as probe:  # opens it once: a bad file fails here
+            self.fps, self.width, self.height = probe.fps, probe.width, probe.height
+        self.frame_count: int | None = None
+        #: Loops begun so far, and the most the stream fell behind real time (s).
+        self.loops_done = 0
+        self.late_max = 0.0
+
+    def __enter__(self) -> ReplaySource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        start = time.monotonic()
+        base_index, base_t = 0, 0.0
+        while self.loops is None or self.loops_done < self.loops:
+            self.loops_done += 1
+            last_index, last_t = -1, -1.0 / self.fps
+            with FileSource(self.path) as src:
+                for i, t, frame in src:
+                    index, now = base_index + i, base_t + t
+                    if self.speed > 0:
+                        wait = start + now / self.speed - time.monotonic()
+                        if wait > 0:
+                            time.sleep(wait)
+                        else:
+                            self.late_max = max(self.late_max, -wait)
+                    yield index, now, frame
+                    last_index, last_t = i, t
+            base_index += last_index + 1
+            base_t += last_t + 1.0 / self.fps
+
+
+def open_replay(target: str, **options: Any) -> ReplaySource:
+    """``PATH`` or ``PATH?loops=N&speed=X`` (the ``replay://`` URL's rest) -> a
+    :class:`ReplaySource`; keyword options override the query."""
+    path, _, query = target.partition("?")
+    args: dict[str, Any] = {}
+    for item in filter(None, query.split("&")):
+        key, _, value = item.partition("=")
+        try:
+            if key == "loops":
+                args["loops"] = int(value)
+            elif key == "speed":
+                args["speed"] = float(value)
+            else:
+                raise VideoSourceError(f"replay: unknown option {key!r} (loops, speed)")
+        except ValueError:
+            raise VideoSourceError(f"replay: {key}={value!r} is not a number") from None
+    return ReplaySource(path, **{**args, **options})
+
+
 def open_source(url_or_path: str | int | os.PathLike[str], **options: Any) -> Any:
     """Open ``camera:N`` / ``camera://N`` / a bare integer, ``file:PATH`` / ``file://PATH``
     or a plain path. Raises :class:`VideoOpenError` when it cannot be opened."""

@@ -105,9 +105,9 @@ def test_frames_source_rejects_bad_frames() -> None:
         FramesSource([], fps=0)
 
 
-def test_plugin_registers_three_schemes() -> None:
+def test_plugin_registers_four_schemes() -> None:
     schemes = {spec.scheme for spec in vbc_frame_sources()}
-    assert schemes == {"file", "camera", "frames"}
+    assert schemes == {"file", "camera", "frames", "replay"}
 
 
 class _FakeCapture:
