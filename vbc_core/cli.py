@@ -36,7 +36,8 @@ from .grammar import (
     session_text,
 )
 from .grammar_files import load_grammar, resolve_grammar
-from .lvu import Gap, SignalLost, Toggle
+from .lvu import Gap, SignalLost, Symbol, Toggle
+from .paths import OutputPathError, check_outputs
 from .plugins import PluginError, get_plugin_manager
 from .report import EventWriter, FramesLost
 from .sources import open_frames
@@ -278,11 +279,11 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
 
     Returns (parse events, decoder); ``stats`` (if given) gets ``frames`` (read) and
     ``frames_lost``. Frames the source skipped (its index jumps: damage in a file) are
-    reported as a :class:`~vbc_core.report.FramesLost` event and given to every parser as a
-    :class:`~vbc_core.lvu.Gap` (a session open across them cannot be trusted after them);
-    decoding goes on after them. On every exit path -- the end of the stream, a source or
-    decoder error, Ctrl-C -- the decoder is finished and every open session closed and
-    written *before* the error is raised, so nothing decoded is lost.
+    reported as a :class:`~vbc_core.report.FramesLost` event when read, and given to every
+    parser as a :class:`~vbc_core.lvu.Gap` in frame order (a session open across them cannot
+    be trusted after them); decoding goes on after them. On every exit path -- the end of
+    the stream, a source or decoder error, Ctrl-C -- the decoder is finished and every open
+    session closed and written *before* the error is raised, so nothing decoded is lost.
     """
     pm = get_plugin_manager()
     spec = pm.modality(modality)
@@ -308,12 +309,29 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             if observe:
                 _observe(pm, ev, modality)
 
+    # Holes in the stream (frames the source skipped), given to each channel's parser in
+    # frame order: a decoder may report a session or a symbol frames after reading it, so a
+    # hole goes in before the first event that ends after it began, not when it was read.
+    holes: list[Gap] = []
+    holes_given: dict[str, int] = {}
+
+    def give_holes(channel: str, until: int | None) -> None:
+        p = parser_for(channel)
+        i = holes_given.get(channel, 0)
+        while i < len(holes) and (until is None or holes[i].frame_start <= until):
+            emit(p.feed(dataclasses.replace(holes[i], channel=p.channel)))
+            i += 1
+        holes_given[channel] = i
+
     def feed(lvu_events: Iterable[Any]) -> None:
         for lvu_event in lvu_events:
             if isinstance(lvu_event, (Toggle, SignalLost)) and lvu_event.frame is None:
                 # end-of-stream events: where the stream ended
                 lvu_event = dataclasses.replace(lvu_event, frame=last_frame)
-            emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+            channel = lvu_event.channel or modality
+            give_holes(channel, lvu_event.frame_end if isinstance(lvu_event, (Symbol, Gap))
+                       else lvu_event.frame)
+            emit(parser_for(channel).feed(lvu_event))
 
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
@@ -327,10 +345,9 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
                     lost = _frames_lost(last_frame, last_t, index, t)
                     stats["frames_lost"] += lost.count
                     emit([lost])
-                    for p in parsers.values():
-                        emit(p.feed(Gap(f"{lost.count} unreadable frame(s) skipped",
-                                        lost.t_start, lost.t_end, lost.frame_start,
-                                        lost.frame_end, p.channel)))
+                    holes.append(Gap(f"{lost.count} unreadable frame(s) skipped",
+                                     lost.t_start, lost.t_end, lost.frame_start,
+                                     lost.frame_end))
                     bar.update(lost.count)
                 last_t, last_frame = t, index
                 stats["frames"] += 1
@@ -352,7 +369,8 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
         except Exception as exc:  # the decoder's flush failed: still close the sessions
             log.warning("the %s decoder could not finish: %s", modality, _one_line(exc))
             failure = failure or exc
-    for p in parsers.values():
+    for channel, p in list(parsers.items()):
+        give_holes(channel, None)
         emit(p.close(last_t, last_frame))
     if failure is not None:
         where = f"decoded up to frame {last_frame}"
@@ -707,10 +725,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=level, format="vbc: %(levelname)s: %(name)s: %(message)s")
     _quiet_native_logs(level)
     try:
+        check_outputs(args)
         return int(args.func(args) or 0)
     except CLIError as exc:
         print(f"vbc: error: {exc}", file=sys.stderr)
         return exc.code
+    except OutputPathError as exc:
+        print(f"vbc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except (GrammarError, NotationError, EncodeError, PluginError) as exc:
         print(f"vbc: error: {exc}", file=sys.stderr)
         if isinstance(exc, GrammarError) and len(exc.issues) > 1:
