@@ -512,12 +512,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The longest soak ``vbc bench --soak`` runs (minutes).
+SOAK_MAX_MINUTES = 24 * 60
+
+
 def _soak(g: Grammar, args: argparse.Namespace) -> int:
     """``vbc bench --soak MINUTES``: live decoding of a looping simulated stream (soak.py)."""
     from .soak import run_soak
 
-    if not args.soak > 0:
-        raise CLIError(f"--soak takes minutes > 0, got {args.soak}", EXIT_USAGE)
+    if not 0 < args.soak <= SOAK_MAX_MINUTES:
+        raise CLIError(f"--soak takes minutes > 0 and <= {SOAK_MAX_MINUTES} (a day), got "
+                       f"{args.soak}", EXIT_USAGE)
     result = run_soak(g, args.soak, modality=args.modality)
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")

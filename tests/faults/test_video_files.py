@@ -197,3 +197,22 @@ def test_what_cannot_be_a_video_is_named(tmp_path, clip, capsys) -> None:
         assert main(["decode", *args, "--no-progress"]) == code, args
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and text in err, (args, err)
+
+
+def test_a_short_soak_finds_every_session_it_replays(clip, default_grammar) -> None:
+    """The soak of ``vbc bench --soak`` in short: the clip replayed twice, paced at 4x real
+    time, decoded live; every session found and read, memory sampled."""
+    from vbc_core.soak import run_soak
+
+    r = run_soak(default_grammar, 0.3, text="Atomic -> Halt", clip=clip, speed=4.0,
+                 sample_period=0.5)
+    assert r["loops"] == 2 and r["stream_minutes"] >= 0.3
+    assert r["sessions_sent"] == r["sessions_found"] == r["sessions_clean"] == 2
+    assert r["messages_sent"] == r["messages_decoded"] == 2 and r["messages_wrong"] == 0
+    assert r["wall_seconds"] >= 0.9 * r["stream_minutes"] * 60 / 4.0  # paced, not flat out
+    assert 0 < r["rss_start_mb"] <= r["rss_max_mb"] and r["rss_samples"]
+
+
+def test_soak_minutes_must_be_positive(capsys) -> None:
+    assert main(["bench", "--soak", "0"]) == 2
+    assert "--soak takes minutes > 0" in capsys.readouterr().err

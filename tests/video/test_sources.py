@@ -184,3 +184,40 @@ def test_camera_released_when_the_consumer_stops(fake_camera) -> None:
         if i == 1:
             break
     assert made[0].released and made[0].reads == 2
+
+
+def test_replay_loops_a_file_with_index_and_time_running_on(tmp_path: Path) -> None:
+    from vbc_core.sources import open_frames
+
+    path = _write(tmp_path / "clip.avi", n=20, fps=25.0)
+    with open_frames(f"replay://{path}?loops=2&speed=0") as src:
+        got = [(i, t) for i, t, _ in src]
+        assert src.frame_count is None and src.loops_done == 2
+    assert [i for i, _ in got] == list(range(40))
+    ts = [t for _, t in got]
+    assert all(b > a for a, b in zip(ts, ts[1:], strict=False))
+    assert ts[20] == pytest.approx(20 / 25.0, abs=1e-3)  # one period after the last frame
+
+
+def test_replay_is_paced_like_a_camera(tmp_path: Path) -> None:
+    """At speed 1, 10 frames at 25 fps cannot be had in less than their 0.36 s."""
+    import time
+
+    from vbc_video.sources import ReplaySource
+
+    path = _write(tmp_path / "clip.avi", n=10, fps=25.0)
+    t0 = time.monotonic()
+    n = sum(1 for _ in ReplaySource(path, loops=1, speed=1.0))
+    assert n == 10 and time.monotonic() - t0 >= 9 / 25.0
+
+
+@pytest.mark.parametrize("url,text", [("?loops=0", "loops must be >= 1"),
+                                      ("?speed=-1", "speed must be"),
+                                      ("?loops=x", "not a number"),
+                                      ("?fps=3", "unknown option")])
+def test_replay_options_are_checked(tmp_path: Path, url: str, text: str) -> None:
+    from vbc_video.sources import open_replay
+
+    path = _write(tmp_path / "clip.avi", n=3)
+    with pytest.raises(VideoSourceError, match=text):
+        open_replay(f"{path}{url}")
