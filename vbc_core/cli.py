@@ -581,7 +581,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"sending   : {session_text(messages)}")
     print(f"LVU       : {','.join(map(str, lvus))}")
     with tempfile.TemporaryDirectory(prefix="vbc-demo-") as tmp:
-        out = args.out or os.path.join(tmp, "m13_3m.mp4")
+        from vbc_video.writer import DEFAULT_SUFFIX  # readable up to a cut (writer.py)
+
+        out = args.out or os.path.join(tmp, f"m13_3m{DEFAULT_SUFFIX}")
         _simulate(g, M13, out, "mbc", {"distance": args.distance, "seed": args.seed})
         print(f"simulated : {out} at {args.distance:g} m (C270-like camera, 640x480, 30 FPS)")
         writer = EventWriter(sys.stdout, as_json=False) if args.verbose else None
@@ -663,7 +665,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--config", metavar="FILE.toml", help="decoder parameters")
     sp.add_argument("--json", action="store_true", help="JSON lines, one event per line")
     sp.add_argument("--verbose", action="store_true", help="also print every symbol")
-    sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
+    sp.add_argument("--annotate", metavar="OUT.mkv", help="write an annotated video")
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
     sp.set_defaults(func=cmd_decode)

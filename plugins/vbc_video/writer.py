@@ -6,7 +6,7 @@ a cut MP4 cannot even be opened. Matroska (``.mkv``) needs no index: a cut ``.mk
 the cut. It is the default (:data:`DEFAULT_SUFFIX`); ``.mkv`` and ``.mp4`` both carry the same
 MPEG-4 Part 2 (``mp4v``) frames, so the pixels a decoder sees do not depend on the container.
 ``.mp4`` stays available when asked for by name. The measurements behind this choice are in
-docs/reliability.md.
+docs/video-io.md.
 """
 
 from __future__ import annotations
