@@ -358,6 +358,8 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
                     annotator.write(decoder.annotate(frame) if hasattr(decoder, "annotate")
                                     else frame)
                 bar.update(1)
+        except BrokenPipeError:  # the reader of stdout went away: nothing more can be said
+            raise
         except BaseException as exc:  # noqa: BLE001 - Ctrl-C too: flushed below, then raised
             failure = exc
         finally:
