@@ -380,6 +380,8 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
             raise CLIError(f"interrupted ({where})", EXIT_INTERRUPTED) from None
         if not isinstance(failure, Exception):  # SystemExit and the like: closed, go on
             raise failure
+        if isinstance(getattr(failure, "err", None), str):  # cv2.error: say on what
+            where = f"{src.width}x{src.height} frames; {where}"
         raise CLIError(f"{_one_line(failure)} ({where})") from None
     return events, decoder
 
