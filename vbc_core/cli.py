@@ -272,17 +272,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: dict[str, Any],
-                  writer: EventWriter | None, annotate: str | None = None,
-                  progress: bool = True, stats: dict[str, Any] | None = None
-                  ) -> tuple[list[Any], Any]:
+                  writer: Any, annotate: str | None = None,
+                  progress: bool = True, stats: dict[str, Any] | None = None,
+                  keep_events: bool = True) -> tuple[list[Any], Any]:
     """Run a modality's decoder over a frame source and the parser over its events.
 
-    Returns (parse events, decoder); ``stats`` (if given) gets ``frames`` (read) and
-    ``frames_lost``. Frames the source skipped (its index jumps: damage in a file) are
-    reported as a :class:`~vbc_core.report.FramesLost` event when read, and given to every
-    parser as a :class:`~vbc_core.lvu.Gap` in frame order (a session open across them cannot
-    be trusted after them); decoding goes on after them. On every exit path -- the end of
-    the stream, a source or decoder error, Ctrl-C -- the decoder is finished and every open
+    Returns (parse events, decoder); ``keep_events=False`` returns no events (a live stream
+    decoded for days must not keep them all: ``writer``, anything with ``write(event)``,
+    has them as they come). ``stats`` (if given) gets ``frames`` (read), ``frames_lost``,
+    and how many ``sessions``, ``messages`` and ``errors`` were emitted. Frames the source
+    skipped (its index jumps: damage in a file) are reported as a
+    :class:`~vbc_core.report.FramesLost` event when read, and given to every parser as a
+    :class:`~vbc_core.lvu.Gap` in frame order (a session open across them cannot be trusted
+    after them); decoding goes on after them. On every exit path -- the end of the stream, a
+    source or decoder error, Ctrl-C -- the decoder is finished and every open
     session closed and written *before* the error is raised, so nothing decoded is lost.
     """
     pm = get_plugin_manager()
@@ -299,11 +302,15 @@ def decode_stream(g: Grammar, modality: str, source_url: str | int, *, config: d
     events: list[Any] = []
     observe = pm.has_observers()
     stats = stats if stats is not None else {}
-    stats.update(frames=0, frames_lost=0)
+    stats.update(frames=0, frames_lost=0, sessions=0, messages=0, errors=0)
+    counted = {SessionStarted: "sessions", MessageDecoded: "messages", ParseError: "errors"}
 
     def emit(evs: Iterable[Any]) -> None:
         for ev in evs:
-            events.append(ev)
+            if type(ev) in counted:
+                stats[counted[type(ev)]] += 1
+            if keep_events:
+                events.append(ev)
             if writer is not None:
                 writer.write(ev)
             if observe:
@@ -460,9 +467,9 @@ def cmd_decode(args: argparse.Namespace) -> int:
         raise CLIError("give a video file or --camera N", EXIT_USAGE)
     writer = EventWriter(sys.stdout, as_json=args.json, verbose=args.verbose)
     stats: dict[str, Any] = {}
-    events, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
-                                    annotate=args.annotate, progress=not args.no_progress,
-                                    stats=stats)
+    _, decoder = decode_stream(g, args.modality, source, config=config, writer=writer,
+                               annotate=args.annotate, progress=not args.no_progress,
+                               stats=stats, keep_events=False)
     if args.plot:
         from .plotting import plot_trace
 
@@ -471,12 +478,11 @@ def cmd_decode(args: argparse.Namespace) -> int:
             trace = _with_truth(trace, Path(source).with_suffix(".json"))
         plot_trace(trace, args.plot, title=f"{args.modality}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
-    if not any(isinstance(e, SessionStarted) for e in events):
+    if not stats["sessions"]:
         print(f"vbc: no sender seen: no session opened in {stats['frames']} frame(s) of "
               f"{source}", file=sys.stderr)
         return EXIT_NO_SENDER
-    errors = [e for e in events if isinstance(e, ParseError)]
-    return EXIT_FAILED if errors else 0
+    return EXIT_FAILED if stats["errors"] else 0
 
 
 def _accepts(func: Any, name: str) -> bool:

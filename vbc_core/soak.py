@@ -55,6 +55,25 @@ class _Sampler(threading.Thread):
         self.join()
 
 
+class _Tally:
+    """Counts the events of the run as they come (the run keeps none: memory stays flat)."""
+
+    def __init__(self, expected: list[Any]) -> None:
+        self.expected = expected
+        self.started = self.clean = self.messages = self.wrong = self.errors = 0
+
+    def write(self, ev: Any) -> None:
+        if isinstance(ev, SessionStarted):
+            self.started += 1
+        elif isinstance(ev, SessionEnded):
+            self.clean += bool(ev.clean)
+        elif isinstance(ev, MessageDecoded):
+            self.messages += 1
+            self.wrong += ev.message not in self.expected
+        elif isinstance(ev, ParseError):
+            self.errors += 1
+
+
 def run_soak(g: Grammar, minutes: float, *, modality: str = "mbc", text: str | None = None,
              clip: str | Path | None = None, speed: float = 1.0,
              sample_period: float = 10.0) -> dict[str, Any]:
@@ -85,16 +104,14 @@ def run_soak(g: Grammar, minutes: float, *, modality: str = "mbc", text: str | N
         rss_start = rss_mb()
         sampler.start()
         t0 = time.monotonic()
+        tally = _Tally(expected)
         try:
-            events, _ = decode_stream(g, modality, url, config={}, writer=None, progress=False)
+            decode_stream(g, modality, url, config={}, writer=tally, progress=False,
+                          keep_events=False)
         finally:
             sampler.stop()
         wall = time.monotonic() - t0
     rss_end = rss_mb()
-    started = [e for e in events if isinstance(e, SessionStarted)]
-    ended = [e for e in events if isinstance(e, SessionEnded)]
-    decoded = [e for e in events if isinstance(e, MessageDecoded)]
-    wrong = sum(1 for m in decoded if m.message not in expected)
     samples = sampler.samples
     tenth = [r for t, r in samples if t <= wall / 10] or [rss_start]
     last_tenth = [r for t, r in samples if t >= wall * 0.9] or [rss_end]
@@ -102,10 +119,10 @@ def run_soak(g: Grammar, minutes: float, *, modality: str = "mbc", text: str | N
         "modality": modality, "session": text, "minutes_asked": minutes,
         "stream_minutes": round(loops * clip_seconds / 60.0, 2), "loops": loops,
         "speed": speed, "wall_seconds": round(wall, 1),
-        "sessions_sent": loops, "sessions_found": len(started),
-        "sessions_clean": sum(1 for e in ended if e.clean),
-        "messages_sent": loops * len(expected), "messages_decoded": len(decoded),
-        "messages_wrong": wrong, "errors": sum(1 for e in events if isinstance(e, ParseError)),
+        "sessions_sent": loops, "sessions_found": tally.started,
+        "sessions_clean": tally.clean,
+        "messages_sent": loops * len(expected), "messages_decoded": tally.messages,
+        "messages_wrong": tally.wrong, "errors": tally.errors,
         "rss_start_mb": round(rss_start, 1),
         "rss_end_mb": round(rss_end, 1),
         "rss_max_first_tenth_mb": round(max(tenth), 1),
