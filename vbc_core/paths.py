@@ -41,6 +41,15 @@ FILES: dict[str, tuple[list[tuple[str, str, bool]], list[tuple[str, str, bool]]]
 }
 
 
+def _file_of(target: str) -> str:
+    """The file a frame-source target reads: ``file://P``, ``file:P``, ``replay://P?...``."""
+    scheme, sep, rest = target.partition(":")
+    if sep and scheme in ("file", "replay"):
+        rest = rest.removeprefix("//")
+        return rest.partition("?")[0] if scheme == "replay" else rest
+    return target
+
+
 def _same(a: str, b: str) -> bool:
     """Whether paths ``a`` and ``b`` name one file (or would, once written)."""
     try:
@@ -58,6 +67,7 @@ def _named(args: argparse.Namespace, spec: list[tuple[str, str, bool]]
     for what, name, sidecar in spec:
         value = getattr(args, name, None)
         if isinstance(value, str) and value:
+            value = _file_of(value) if name == "input" else value
             out.append((what, value))
             if sidecar and Path(value).suffix.lower() != ".json":
                 out.append((f"{what}'s ground truth", _sidecar(value)))

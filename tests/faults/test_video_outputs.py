@@ -35,6 +35,8 @@ CASES = [
     ("decode {video} --annotate {link}", "--annotate"),           # a link to the input
     ("decode {link} --annotate {video}", "--annotate"),           # the input is the link
     ("decode {video} --annotate {sub}/../v.mkv", "--annotate"),   # .. in the path
+    ("decode replay://{video}?loops=2 --annotate {video}", "--annotate"),  # a source URL
+    ("decode file://{video} --annotate {video}", "--annotate"),
     ("decode {video} --plot {truth}", "ground truth"),            # read by --plot
     ("decode {video} --plot {config} --config {config}", "--config"),
     ("decode {video} --plot {sub}/o.png --annotate {sub}/o.png", "also --annotate"),
