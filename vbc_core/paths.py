@@ -50,6 +50,12 @@ def _file_of(target: str) -> str:
     return target
 
 
+#: The link layer's options, on every command that has them: the key is read, the state file
+#: is read and rewritten (so it is an output: it must not be the video, the key, ...).
+LINK_INPUTS = [("--key", "key", False)]
+LINK_OUTPUTS = [("--link-state", "link_state", False)]
+
+
 def _same(a: str, b: str) -> bool:
     """Whether paths ``a`` and ``b`` name one file (or would, once written)."""
     try:
@@ -78,8 +84,8 @@ def check_outputs(args: argparse.Namespace) -> None:
     """Raise :class:`OutputPathError` if an output of ``args.cmd`` would overwrite one of its
     existing inputs or another of its outputs."""
     inputs_spec, outputs_spec = FILES.get(getattr(args, "cmd", ""), ([], []))
-    inputs = [(w, p) for w, p in _named(args, inputs_spec) if os.path.exists(p)]
-    outputs = _named(args, outputs_spec)
+    inputs = [(w, p) for w, p in _named(args, inputs_spec + LINK_INPUTS) if os.path.exists(p)]
+    outputs = _named(args, outputs_spec + LINK_OUTPUTS)
     for i, (what, path) in enumerate(outputs):
         for in_what, in_path in inputs:
             if _same(path, in_path):

@@ -49,6 +49,8 @@ CASES = [
     ("bench --quick --out {grammar} --grammar {grammar}", "--out"),
     ("send 'Atomic -> Halt' --actuator led --log {grammar} --grammar {grammar}", "--log"),
     ("demo --out {grammar} --grammar {grammar}", "--out"),
+    ("decode {video} --key {config} --link-state {video}", "--link-state"),
+    ("decode {video} --key {config} --link-state {config}", "--link-state"),
 ]
 
 NAMES = {"video": "v.mkv", "truth": "v.json", "grammar": "g.toml", "config": "c.toml",
