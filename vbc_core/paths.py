@@ -38,6 +38,8 @@ FILES: dict[str, tuple[list[tuple[str, str, bool]], list[tuple[str, str, bool]]]
     "send": ([("--grammar", "grammar", False)],
              [("--log", "log", False), ("--out", "out", True)]),
     "demo": ([("--grammar", "grammar", False)], [("--out", "out", True)]),
+    "tune": ([("--grammar", "grammar", False), ("--storage", "storage", False)],
+             [("--out", "out", False), ("--plot", "plot", False)]),
 }
 
 

@@ -49,6 +49,7 @@ CASES = [
     ("bench --quick --out {grammar} --grammar {grammar}", "--out"),
     ("send 'Atomic -> Halt' --actuator led --log {grammar} --grammar {grammar}", "--log"),
     ("demo --out {grammar} --grammar {grammar}", "--out"),
+    ("tune --report --plot {config} --storage {config}", "--plot"),
     ("decode {video} --key {config} --link-state {video}", "--link-state"),
     ("decode {video} --key {config} --link-state {config}", "--link-state"),
 ]
