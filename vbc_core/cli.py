@@ -7,6 +7,7 @@ modality / simulator / actuator named on the command line, and drives the pure g
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -30,6 +31,7 @@ from .grammar import (
     ParseError,
     Parser,
     SessionEnded,
+    SessionStarted,
     encode_session,
     lvus_of,
     parse_lvus,
@@ -39,9 +41,11 @@ from .grammar import (
 )
 from .grammar_files import load_grammar, resolve_grammar
 from .interfaces import CliOption, Decoder, ModalitySpec
+from .lvu import Gap, SignalLost, Symbol, Toggle
 from .params import ParamError
+from .paths import OutputPathError, check_outputs
 from .plugins import PluginError, PluginManager, get_plugin_manager
-from .report import EventWriter
+from .report import EventWriter, FramesLost
 from .sources import open_event_sink, open_frame_sink, open_frames
 from .tune import DEFAULT_PENALTY
 
@@ -49,6 +53,9 @@ log = logging.getLogger("vbc")
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
+#: No sender was seen: the video or camera showed no session at all.
+EXIT_NO_SENDER = 3
+EXIT_INTERRUPTED = 130
 #: The most worker processes ``vbc bench --jobs`` starts (each holds a clip's frames).
 MAX_JOBS = 64
 #: ``vbc exchange``: the most seeded runs, attempts per session, and seconds of turnaround
@@ -409,10 +416,11 @@ def _make_decoder(spec: ModalitySpec, **options: Any) -> Decoder:
 
 
 def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
-                  config: dict[str, Any], writer: EventWriter | None,
+                  config: dict[str, Any], writer: Any,
                   annotate: str | None = None, progress: bool = True,
                   source_options: dict[str, Any] | None = None,
                   out_bag: str | None = None,
+                  stats: dict[str, Any] | None = None, keep_events: bool = True,
                   make_parser: Callable[[str], Any] | None = None) -> tuple[list[Any], Any]:
     """Run a modality's decoder (None: the default one) over a frame source and the parser
     over its events.
@@ -420,8 +428,18 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     ``source_options`` go to the frame source (``topic=`` of a bag); ``out_bag`` also writes
     every parse event to that bag (the ``bag`` event sink). ``make_parser(channel)`` replaces
     the grammar parser with anything that has its ``feed``/``close`` (a link receiver:
-    ``--key``). Returns (parse events, decoder). Errors from the source are raised *after*
-    everything decoded so far was written and the session was closed (so nothing is lost).
+    ``--key``).
+
+    Returns (parse events, decoder); ``keep_events=False`` returns no events (a live stream
+    decoded for days must not keep them all: ``writer``, anything with ``write(event)``,
+    has them as they come). ``stats`` (if given) gets ``frames`` (read), ``frames_lost``,
+    and how many ``sessions``, ``messages`` and ``errors`` were emitted. Frames the source
+    skipped (its index jumps: damage in a file) are reported as a
+    :class:`~vbc_core.report.FramesLost` event when read, and given to every parser as a
+    :class:`~vbc_core.lvu.Gap` in frame order (a session open across them cannot be trusted
+    after them); decoding goes on after them. On every exit path -- the end of the stream, a
+    source or decoder error, Ctrl-C -- the decoder is finished, every open session closed and
+    written and the event sink closed *before* the error is raised, so nothing decoded is lost.
     """
     pm = get_plugin_manager()
     spec = pm.modality(modality)
@@ -439,16 +457,46 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     events: list[Any] = []
     observe = pm.has_observers()
     event_sink: Any = None
+    stats = stats if stats is not None else {}
+    stats.update(frames=0, frames_lost=0, sessions=0, messages=0, errors=0)
+    counted = {SessionStarted: "sessions", MessageDecoded: "messages", ParseError: "errors"}
 
     def emit(evs: Iterable[Any]) -> None:
         for ev in evs:
-            events.append(ev)
+            if type(ev) in counted:
+                stats[counted[type(ev)]] += 1
+            if keep_events:
+                events.append(ev)
             if writer is not None:
                 writer.write(ev)
             if event_sink is not None:
                 event_sink.write(ev)
             if observe:
                 _observe(pm, ev, modality)
+
+    # Holes in the stream (frames the source skipped), given to each channel's parser in
+    # frame order: a decoder may report a session or a symbol frames after reading it, so a
+    # hole goes in before the first event that ends after it began, not when it was read.
+    holes: list[Gap] = []
+    holes_given: dict[str, int] = {}
+
+    def give_holes(channel: str, until: int | None) -> None:
+        p = parser_for(channel)
+        i = holes_given.get(channel, 0)
+        while i < len(holes) and (until is None or holes[i].frame_start <= until):
+            emit(p.feed(dataclasses.replace(holes[i], channel=p.channel)))
+            i += 1
+        holes_given[channel] = i
+
+    def feed(lvu_events: Iterable[Any]) -> None:
+        for lvu_event in lvu_events:
+            if isinstance(lvu_event, (Toggle, SignalLost)) and lvu_event.frame is None:
+                # end-of-stream events: where the stream ended
+                lvu_event = dataclasses.replace(lvu_event, frame=last_frame)
+            channel = lvu_event.channel or modality
+            give_holes(channel, lvu_event.frame_end if isinstance(lvu_event, (Symbol, Gap))
+                       else lvu_event.frame)
+            emit(parser_for(channel).feed(lvu_event))
 
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
@@ -472,9 +520,17 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
                             event_sink = open_events()
                         except (OSError, RuntimeError, ValueError) as exc:
                             raise CLIError(str(exc)) from None  # not the source: nothing lost
+                    if last_frame is not None and index > last_frame + 1:
+                        lost = _frames_lost(last_frame, last_t, index, t)
+                        stats["frames_lost"] += lost.count
+                        emit([lost])
+                        holes.append(Gap(f"{lost.count} unreadable frame(s) skipped",
+                                         lost.t_start, lost.t_end, lost.frame_start,
+                                         lost.frame_end))
+                        bar.update(lost.count)
                     last_t, last_frame = t, index
-                    for lvu_event in decoder.process(frame, t, index):
-                        emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
+                    stats["frames"] += 1
+                    feed(decoder.process(frame, t, index))
                     if annotate:
                         if annotator is None:
                             annotator = open_frame_sink(annotate, pm, fps=src.fps,
@@ -482,7 +538,9 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
                                                         time_origin=_time_origin(src))
                         annotator.write(decoder.annotate(frame), t)
                     bar.update(1)
-            except (OSError, RuntimeError, ValueError) as exc:
+            except BrokenPipeError:  # the reader of stdout went away: nothing more can be said
+                raise
+            except BaseException as exc:  # noqa: BLE001 - Ctrl-C too: flushed below, then raised
                 failure = exc
             finally:
                 bar.close()
@@ -490,21 +548,50 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
                     annotator.close()
             if out_bag and event_sink is None and failure is None:
                 event_sink = open_events()  # a source without frames: an empty bag
-            for lvu_event in decoder.finish():
-                emit(parser_for(lvu_event.channel or modality).feed(lvu_event))
-            for p in parsers.values():
+            try:
+                feed(decoder.finish())
+            except Exception as exc:  # the decoder's flush failed: still close the sessions
+                log.warning("the %s decoder could not finish: %s", modality, _one_line(exc))
+                failure = failure or exc
+            for channel, p in list(parsers.items()):
+                give_holes(channel, None)
                 emit(p.close(last_t, last_frame))
         finally:
             if event_sink is not None:
                 event_sink.close()
     if failure is not None:
-        raise CLIError(f"{failure} (decoded up to frame {last_frame})")
+        if isinstance(failure, CLIError):  # already one line (an event sink that failed)
+            raise failure
+        where = f"decoded up to frame {last_frame}"
+        if isinstance(failure, KeyboardInterrupt):
+            raise CLIError(f"interrupted ({where})", EXIT_INTERRUPTED) from None
+        if not isinstance(failure, Exception):  # SystemExit and the like: closed, go on
+            raise failure
+        if isinstance(getattr(failure, "err", None), str):  # cv2.error: say on what
+            where = f"{src.width}x{src.height} frames; {where}"
+        raise CLIError(f"{_one_line(failure)} ({where})") from None
     return events, decoder
 
 
 def _time_origin(src: Any) -> float:
     """``FrameSource.time_origin``; 0.0 for a source written before it was in the protocol."""
     return float(getattr(src, "time_origin", 0.0) or 0.0)
+
+
+def _frames_lost(last_frame: int, last_t: float, index: int, t: float) -> FramesLost:
+    """The frames between ``last_frame`` (at ``last_t``) and ``index`` (at ``t``), with the
+    time span they covered (evenly spaced between the two frames read)."""
+    count = index - last_frame - 1
+    step = (t - last_t) / (count + 1)
+    return FramesLost(count, last_frame + 1, index - 1, last_t + step, t - step)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception as one line: OpenCV's errors span several (file, line, function)."""
+    err = getattr(exc, "err", None)  # cv2.error: the message itself, without the location
+    text = f"OpenCV: {err}" if isinstance(err, str) and err else str(exc)
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return " ".join(lines) or type(exc).__name__
 
 
 def _open_source(source_url: str | int, pm: PluginManager, options: dict[str, Any]) -> Any:
@@ -557,8 +644,14 @@ def cmd_decode(args: argparse.Namespace) -> int:
     pm = get_plugin_manager()
     spec = pm.modality(args.modality)
     config = _load_config(args.config, spec.decoder_defaults)
+    if args.camera is not None and args.input:
+        raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
+                       f"--camera {args.camera})", EXIT_USAGE)
     _check_config(args.config, spec.decoder, config)
     if args.camera is not None:
+        if args.camera < 0:
+            raise CLIError(f"--camera takes a device number >= 0, got {args.camera}",
+                           EXIT_USAGE)
         source: str | int = f"camera:{args.camera}"
     elif args.input:
         source = args.input
@@ -577,11 +670,12 @@ def cmd_decode(args: argparse.Namespace) -> int:
         def make_parser(channel: str) -> Any:
             receivers.append(_answering_receiver(args, g, channel, pump))
             return receivers[-1]
+    stats: dict[str, Any] = {}
     try:
-        events, decoder = decode_stream(g, spec.name, source, config=config, writer=writer,
-                                        annotate=args.annotate, progress=not args.no_progress,
-                                        source_options=source_options, out_bag=args.out_bag,
-                                        make_parser=make_parser)
+        _, decoder = decode_stream(g, spec.name, source, config=config, writer=writer,
+                                   annotate=args.annotate, progress=not args.no_progress,
+                                   source_options=source_options, out_bag=args.out_bag,
+                                   stats=stats, keep_events=False, make_parser=make_parser)
     except BaseException as exc:  # answers already decided are still shown, unless Ctrl-C
         if pump is not None:
             pump.close(wait=not isinstance(exc, KeyboardInterrupt))
@@ -601,8 +695,11 @@ def cmd_decode(args: argparse.Namespace) -> int:
             trace = _with_truth(trace, Path(source).with_suffix(".json"))
         plot_trace(trace, args.plot, title=f"{spec.name}: {Path(str(source)).name}")
         print(f"wrote {args.plot}", file=sys.stderr)
-    errors = [e for e in events if isinstance(e, ParseError)]
-    return EXIT_FAILED if errors or (pump is not None and pump.failure) else 0
+    if not stats["sessions"]:
+        print(f"vbc: no sender seen: no session opened in {stats['frames']} frame(s) of "
+              f"{source}", file=sys.stderr)
+        return EXIT_NO_SENDER
+    return EXIT_FAILED if stats["errors"] or (pump is not None and pump.failure) else 0
 
 
 def _accepts(func: Any, name: str, named: bool = False) -> bool:
@@ -618,6 +715,8 @@ def _accepts(func: Any, name: str, named: bool = False) -> bool:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     g = _grammar(args)
+    if args.soak is not None:
+        return _soak(g, args)
     if args.link:
         return _bench_link(args, g)
     pm = get_plugin_manager()
@@ -655,6 +754,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if args.out:
             print(f"full results: {args.out}")
     return 0
+
+
+#: The longest soak ``vbc bench --soak`` runs (minutes).
+SOAK_MAX_MINUTES = 24 * 60
+
+
+def _soak(g: Grammar, args: argparse.Namespace) -> int:
+    """``vbc bench --soak MINUTES``: live decoding of a looping simulated stream (soak.py)."""
+    from .soak import run_soak
+
+    if not 0 < args.soak <= SOAK_MAX_MINUTES:
+        raise CLIError(f"--soak takes minutes > 0 and <= {SOAK_MAX_MINUTES} (a day), got "
+                       f"{args.soak}", EXIT_USAGE)
+    result = run_soak(g, args.soak, modality=args.modality)
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps(result) if args.json else _bench_summary(result))
+    ok = (result["sessions_found"] == result["sessions_clean"] == result["sessions_sent"]
+          and result["messages_decoded"] == result["messages_sent"]
+          and not result["messages_wrong"])
+    return 0 if ok else EXIT_FAILED
 
 
 def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
@@ -771,8 +891,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"sending   : {session_text(messages)}")
     print(f"LVU       : {','.join(map(str, lvus))}")
     with tempfile.TemporaryDirectory(prefix="vbc-demo-") as tmp:
-        out = args.out or os.path.join(tmp, "m13_3m.mp4")
-        # the default modality (the README's main job is the motion one)
+        # the default modality (the README's main job is the motion one); .mkv stays
+        # readable up to a cut (docs/video-io.md)
+        out = args.out or os.path.join(tmp, "m13_3m.mkv")
         _simulate(g, M13, out, None, {"distance": args.distance, "seed": args.seed})
         print(f"simulated : {out} at {args.distance:g} m (C270-like camera, 640x480, 30 FPS)")
         writer = EventWriter(sys.stdout, as_json=False) if args.verbose else None
@@ -1361,7 +1482,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
                     "(docs/config-ranges.md, and each modality's docs)")
     sp.add_argument("--json", action="store_true", help="JSON lines, one event per line")
     sp.add_argument("--verbose", action="store_true", help="also print every symbol")
-    sp.add_argument("--annotate", metavar="OUT.mp4", help="write an annotated video")
+    sp.add_argument("--annotate", metavar="OUT.mkv", help="write an annotated video")
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
     _add_modality_options(sp, pm, "decode")
@@ -1384,6 +1505,9 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--jobs", type=int, default=1, metavar="N",
                     help="clips rendered and decoded at once, 1..64 (worker processes, where "
                     "the benchmark supports it)")
+    sp.add_argument("--soak", type=float, metavar="MINUTES",
+                    help="instead: decode a simulated session replayed live, looping, for "
+                    "MINUTES; reports sessions found and memory (RSS) at start and end")
     sp.add_argument("--no-progress", action="store_true")
     sp.add_argument("--link", action="store_true",
                     help="the link layer instead: costs, 1000 seeded exchanges, video exchanges")
@@ -1467,17 +1591,44 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     return p
 
 
+#: OPENCV_* variables the user set before vbc started (kept as they are).
+_USER_ENV = frozenset(k for k in os.environ if k.startswith("OPENCV_"))
+
+
+def _quiet_native_logs(level: int) -> None:
+    """Keep stderr to vbc's own lines: OpenCV's and FFmpeg's loggers (a damaged frame logs
+    "header damaged" per frame) are silenced unless ``--log-level DEBUG``. Set before OpenCV
+    is loaded (plugins load it on first use); an OPENCV_* variable the user set is kept."""
+    if level > logging.DEBUG:
+        os.environ.setdefault("OPENCV_LOG_LEVEL", "OFF")
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+        cv2 = sys.modules.get("cv2")  # a plugin may have loaded it already
+        if cv2 is not None and "OPENCV_LOG_LEVEL" not in _USER_ENV:
+            cv_logging = getattr(getattr(cv2, "utils", None), "logging", None)
+            if cv_logging is not None:
+                cv_logging.setLogLevel(cv_logging.LOG_LEVEL_SILENT)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    words = list(sys.argv[1:] if argv is None else argv)
+    debug = any(w.upper() in ("DEBUG", "--LOG-LEVEL=DEBUG") for w in words) \
+        or os.environ.get("VBC_LOG_LEVEL", "").upper() == "DEBUG"
+    _quiet_native_logs(logging.DEBUG if debug else logging.WARNING)  # before plugins load cv2
     parser = build_parser(get_plugin_manager())
     args = parser.parse_args(argv)
-    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.WARNING),
-                        format="vbc: %(levelname)s: %(name)s: %(message)s")
+    level = getattr(logging, str(args.log_level).upper(), logging.WARNING)
+    logging.basicConfig(level=level, format="vbc: %(levelname)s: %(name)s: %(message)s")
+    _quiet_native_logs(level)
     warnings.showwarning = _log_warning
     try:
+        check_outputs(args)
         return int(args.func(args) or 0)
     except CLIError as exc:
         print(f"vbc: error: {exc}", file=sys.stderr)
         return exc.code
+    except OutputPathError as exc:
+        print(f"vbc: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except (GrammarError, NotationError, EncodeError, PluginError) as exc:
         print(f"vbc: error: {exc}", file=sys.stderr)
         if isinstance(exc, GrammarError) and len(exc.issues) > 1:

@@ -23,6 +23,7 @@ from typing import Any
 import cv2
 import numpy as np
 from vbc_mbc.encoder import Trajectory
+from vbc_video.writer import VideoWriteError, open_cv_writer
 
 from vbc_core.params import Range, check_fields, check_table, param, spec
 from vbc_core.progress import bar
@@ -552,24 +553,6 @@ def iter_frames(
     return scene.frames()
 
 
-def _open_writer(out: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, Path, str]:
-    """mp4v for .mp4/.m4v/.mov, MJPG otherwise; falls back to MJPG .avi if mp4v is missing."""
-    attempts: list[tuple[Path, str]] = []
-    if out.suffix.lower() in (".mp4", ".m4v", ".mov"):
-        attempts.append((out, "mp4v"))
-        attempts.append((out.with_suffix(".avi"), "MJPG"))
-    else:
-        attempts.append((out, "MJPG"))
-    for path, codec in attempts:
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), fps, size)
-        if writer.isOpened():
-            if path != out:
-                log.warning("mp4v unavailable; writing MJPG to %s", path)
-            return writer, path, codec
-        writer.release()
-    raise SimError(f"cannot open a video writer for {out}")
-
-
 def check_options(**options: Any) -> tuple[dict[str, Any], SimParams]:
     """The scene options (:data:`SCENE_OPTIONS`, checked, defaults filled) and the
     :class:`SimParams` of ``options`` (what :func:`render` and :func:`iter_frames` take
@@ -601,7 +584,7 @@ def render(
         if not out.parent.exists():
             raise SimError(f"output folder {out.parent} does not exist")
         if out.suffix.lower() == ".json" or not out.suffix:
-            raise SimError(f"video path needs a video extension (.mp4, .avi), got {out.name!r}")
+            raise SimError(f"video path needs a video extension (.mkv, .mp4, .avi), got {out.name!r}")
     truth = Path(truth_path) if truth_path is not None else (
         ground_truth_path(out) if out is not None else None)
     if truth is None:
@@ -612,8 +595,11 @@ def render(
     gt = scene.ground_truth(meta)
     writer = None
     if out is not None:
-        writer, path, codec = _open_writer(out, scene.fps,
-                                           (scene.params.width, scene.params.height))
+        try:
+            writer, path, codec = open_cv_writer(out, scene.fps,
+                                                 (scene.params.width, scene.params.height))
+        except VideoWriteError as exc:
+            raise SimError(str(exc)) from None
     try:
         with bar(gt.frame_count, progress, desc="simulate", unit="frame") as pbar:
             for _, t, frame in scene.frames():

@@ -1,5 +1,5 @@
-"""Registers the built-in frame sources (``file``, ``camera``, ``frames``) and the video-file
-frame sink (``file``: ``vbc decode --annotate``) with vbc."""
+"""Registers the built-in frame sources (``file``, ``camera``, ``frames``, ``replay``) and
+the video-file frame sink (``file``: ``vbc decode --annotate``) with vbc."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import FrameSinkSpec, FrameSourceSpec
 
-from .sources import CameraSource, FileSource, FramesSource
+from .sources import CameraSource, FileSource, FramesSource, open_replay
 from .writer import VideoWriter
 
 
@@ -26,7 +26,7 @@ def _open_frames(frames: Any, **options: Any) -> FramesSource:
 
 @hookimpl
 def vbc_frame_sources() -> list[FrameSourceSpec]:
-    """The file, camera and in-memory frame sources."""
+    """The file, camera, in-memory and replayed-video frame sources."""
     return [
         FrameSourceSpec(scheme="file", description="a video file OpenCV can read",
                         open=_open_file),
@@ -34,6 +34,8 @@ def vbc_frame_sources() -> list[FrameSourceSpec]:
                         open=_open_camera),
         FrameSourceSpec(scheme="frames", description="frames in memory (tests, simulators)",
                         open=_open_frames),
+        FrameSourceSpec(scheme="replay", description="a video file replayed live, looping "
+                        "(replay://PATH?loops=N&speed=X; soak runs)", open=open_replay),
     ]
 
 

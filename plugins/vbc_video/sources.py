@@ -99,55 +99,113 @@ class _CaptureSource(ABC):
 class FileSource(_CaptureSource):
     """Frames of a video file OpenCV can read.
 
+    ``index`` is the frame's place in the file, not a count of frames yielded: frames that
+    cannot be read (damage in the middle of a file) are skipped and the index jumps over
+    them, so a consumer sees a hole as a jump (``vbc decode`` reports it as lost frames).
+    A hole is known from read failures or, where the container drops damaged frames
+    silently (Matroska), from a timestamp step of more than 1.5 frame periods.
+
     Timestamps come from ``CAP_PROP_POS_MSEC`` while it is sane (finite and strictly
     increasing); from the first insane value on, ``index / fps`` continued from the last good
     timestamp is used, so a broken container clock never makes time run backwards.
-    ``truncation_tolerance`` frames may be missing at the end without an error (frame counts
-    of some containers are estimates).
+    Reading goes on after unreadable frames while frames may remain: up to the frame count
+    the container announces, or ``max_unreadable`` failed reads in a row when it announces
+    none. ``truncation_tolerance`` frames may be missing at the end without an error (frame
+    counts of some containers are estimates).
     """
 
-    def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1) -> None:
+    def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1,
+                 max_unreadable: int = 300) -> None:
         self.path = os.fspath(path)
         self.truncation_tolerance = int(truncation_tolerance)
+        self.max_unreadable = int(max_unreadable)
         self._cap: Any = None
-        if not os.path.isfile(self.path):
-            raise VideoOpenError(f"no such video file: {self.path}")
+        _check_video_path(self.path)
         cap = cv2.VideoCapture(self.path)
         if not cap.isOpened():
             cap.release()
-            raise VideoOpenError(f"cannot read video file (corrupt or unsupported): {self.path}")
+            raise VideoOpenError(f"cannot read video file (corrupt or unsupported"
+                                 f"{_mp4_hint(self.path)}): {self.path}")
         self._cap = cap
         self.fps = _sane_fps(cap.get(cv2.CAP_PROP_FPS))
         self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
         self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
         count = cap.get(cv2.CAP_PROP_FRAME_COUNT)
         self.frame_count: int | None = int(count) if math.isfinite(count) and count > 0 else None
+        #: Frames skipped as unreadable so far, and the holes they made: (first, last) index.
+        self.unreadable = 0
+        self.holes: list[tuple[int, int]] = []
 
     def _closed_message(self) -> str:
         return f"video source already closed: {self.path}"
 
+    def _more(self, next_index: int, failures: int) -> bool:
+        """Whether to read on after ``failures`` failed reads in a row at ``next_index``."""
+        if self.frame_count is not None:
+            return next_index + failures < self.frame_count
+        return failures <= self.max_unreadable
+
     def _stream(self, cap: Any) -> Iterator[tuple[int, float, np.ndarray]]:
-        index = 0
+        index = 0  # the next frame's place in the file
         last_t = -math.inf
         clock_ok = True
-        for frame in _read_frames(cap):
+        failures = 0
+        while True:
+            ok, frame = cap.read()
+            if not ok or frame is None:
+                failures += 1
+                if not self._more(index, failures):
+                    break
+                continue
             t = cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0
             if clock_ok and not (math.isfinite(t) and t > last_t and (index == 0 or t > 0)):
                 clock_ok = False
                 log.warning("%s: container timestamps unusable from frame %d; using index/fps",
-                            self.path, index)
+                         self.path, index)
+            skipped = failures
+            if clock_ok and index > 0:
+                # A damaged stretch the demuxer dropped without a failed read.
+                skipped = max(skipped, int(round((t - last_t) * self.fps)) - 1)
+            if skipped:
+                self.unreadable += skipped
+                self.holes.append((index, index + skipped - 1))
+                log.info("%s: frames %d-%d unreadable, skipped", self.path, index,
+                         index + skipped - 1)
+                index += skipped
+            failures = 0
             if not clock_ok:
                 t = max(index / self.fps, last_t + 1.0 / self.fps)
             last_t = t
             yield index, t, frame
             index += 1
-        if index == 0:
+        if last_t == -math.inf:
             raise VideoTruncatedError(f"no decodable frame in video file: {self.path}")
         if self.frame_count is not None and index < self.frame_count - self.truncation_tolerance:
             raise VideoTruncatedError(
                 f"video file truncated: {self.path} ended after {index} of "
                 f"{self.frame_count} frames"
             )
+
+
+def _check_video_path(path: str) -> None:
+    """Raise :class:`VideoOpenError` saying what ``path`` is when it cannot be a video."""
+    if not os.path.lexists(path):
+        raise VideoOpenError(f"no such video file: {path}")
+    if not os.path.exists(path):
+        raise VideoOpenError(f"broken symbolic link, no video behind it: {path}")
+    if os.path.isdir(path):
+        raise VideoOpenError(f"a directory, not a video file: {path}")
+    if not os.path.isfile(path):
+        raise VideoOpenError(f"not a regular file (a device or a pipe), not a video: {path}")
+    if os.path.getsize(path) == 0:
+        raise VideoOpenError(f"empty file, not a video: {path}")
+
+
+def _mp4_hint(path: str) -> str:
+    """For an MP4 that will not open: the likeliest cause when it was cut short."""
+    if os.path.splitext(path)[1].lower() not in (".mp4", ".m4v", ".mov"):
+        return ""
+    return "; an MP4 cut short has lost its index and cannot be read at all"
 
 
 class CameraSource(_CaptureSource):
@@ -247,6 +305,78 @@ class FramesSource:
             elif frame.shape != shape:
                 raise VideoSourceError(f"frame {index}: shape {frame.shape} differs from {shape}")
             yield index, t, frame
+
+
+class ReplaySource:
+    """A video file replayed like a live camera: looped ``loops`` times (None: for ever),
+    paced in real time (``speed`` times faster; ``speed=0``: as fast as it can be read),
+    for soak runs of live decoding without a camera.
+
+    ``index`` and ``t`` run on across loops (a loop starts one frame period after the last
+    frame of the one before; holes in the file stay holes). ``frame_count`` is None, as for
+    a camera. When the consumer is slower than real time, no frame is dropped: the stream
+    falls behind, and :attr:`late_max` says by how many seconds at most.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], loops: int | None = None,
+                 speed: float = 1.0) -> None:
+        self.path = os.fspath(path)
+        if loops is not None and loops < 1:
+            raise VideoSourceError(f"replay: loops must be >= 1, got {loops}")
+        if not (math.isfinite(speed) and speed >= 0):
+            raise VideoSourceError(f"replay: speed must be a number >= 0, got {speed!r}")
+        self.loops, self.speed = loops, float(speed)
+        with FileSource(self.path) as probe:  # opens it once: a bad file fails here
+            self.fps, self.width, self.height = probe.fps, probe.width, probe.height
+        self.frame_count: int | None = None
+        #: Loops begun so far, and the most the stream fell behind real time (s).
+        self.loops_done = 0
+        self.late_max = 0.0
+
+    def __enter__(self) -> ReplaySource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def __iter__(self) -> Iterator[tuple[int, float, np.ndarray]]:
+        start = time.monotonic()
+        base_index, base_t = 0, 0.0
+        while self.loops is None or self.loops_done < self.loops:
+            self.loops_done += 1
+            last_index, last_t = -1, -1.0 / self.fps
+            with FileSource(self.path) as src:
+                for i, t, frame in src:
+                    index, now = base_index + i, base_t + t
+                    if self.speed > 0:
+                        wait = start + now / self.speed - time.monotonic()
+                        if wait > 0:
+                            time.sleep(wait)
+                        else:
+                            self.late_max = max(self.late_max, -wait)
+                    yield index, now, frame
+                    last_index, last_t = i, t
+            base_index += last_index + 1
+            base_t += last_t + 1.0 / self.fps
+
+
+def open_replay(target: str, **options: Any) -> ReplaySource:
+    """``PATH`` or ``PATH?loops=N&speed=X`` (the ``replay://`` URL's rest) -> a
+    :class:`ReplaySource`; keyword options override the query."""
+    path, _, query = target.partition("?")
+    args: dict[str, Any] = {}
+    for item in filter(None, query.split("&")):
+        key, _, value = item.partition("=")
+        try:
+            if key == "loops":
+                args["loops"] = int(value)
+            elif key == "speed":
+                args["speed"] = float(value)
+            else:
+                raise VideoSourceError(f"replay: unknown option {key!r} (loops, speed)")
+        except ValueError:
+            raise VideoSourceError(f"replay: {key}={value!r} is not a number") from None
+    return ReplaySource(path, **{**args, **options})
 
 
 def open_source(url_or_path: str | int | os.PathLike[str], **options: Any) -> Any:
