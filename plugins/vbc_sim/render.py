@@ -584,7 +584,8 @@ def render(
         if not out.parent.exists():
             raise SimError(f"output folder {out.parent} does not exist")
         if out.suffix.lower() == ".json" or not out.suffix:
-            raise SimError(f"video path needs a video extension (.mkv, .mp4, .avi), got {out.name!r}")
+            raise SimError("video path needs a video extension (.mkv, .mp4, .avi), "
+                           f"got {out.name!r}")
     truth = Path(truth_path) if truth_path is not None else (
         ground_truth_path(out) if out is not None else None)
     if truth is None:
