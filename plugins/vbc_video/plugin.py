@@ -48,5 +48,6 @@ def _open_video_writer(path: str, fps: float = 30.0, size: tuple[int, int] = (64
 @hookimpl
 def vbc_frame_sinks() -> list[FrameSinkSpec]:
     """Video files (annotated decodes)."""
-    return [FrameSinkSpec(scheme="file", description="a video file (mp4v, else MJPG .avi)",
+    return [FrameSinkSpec(scheme="file",
+                          description="a video file (mp4v in .mkv/.mp4, MJPG in .avi)",
                           open=_open_video_writer)]
