@@ -66,12 +66,13 @@ def specs(split: str, per_condition: int) -> list[dict[str, Any]]:
     return out
 
 
-def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None,
+             decoder: str = "legacy") -> dict[str, Any]:
     """Render, decode and score one clip; a JSON-friendly record."""
     import cv2
 
     cv2.setNumThreads(1)
-    from vbc_mbc.bench import decode_clip, score_clip, score_parsed
+    from vbc_bench.mbc import decode_clip, score_clip, score_parsed
     from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.encoder import encode
     from vbc_mbc.timing import SenderTiming, execute
@@ -88,7 +89,7 @@ def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None) -> dict
     scene = Scene(traj, distance=spec["distance"], lighting=spec["lighting"],
                   seed=spec["seed"])
     truth = scene.ground_truth().shifts
-    res = decode_clip(scene.frames(), MBCDecoderConfig.from_mapping(config))
+    res = decode_clip(scene.frames(), MBCDecoderConfig.from_mapping(config), decoder)
     rec = dict(spec, **score_clip(truth, res["events"]),
                **score_parsed(g, [m.text() for m in msgs], res["events"]))
     rec["controller"] = {k: v for k, v in ctl.to_dict().items() if k != "corner_rest"}
@@ -154,6 +155,8 @@ def main() -> None:
     ap.add_argument("--per-condition", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--config", help="decoder TOML (default: the decoder's defaults)")
+    ap.add_argument("--decoder", choices=("legacy", "staged"), default="legacy",
+                    help="which MBC decoder (the staged one takes no --config yet)")
     ap.add_argument("--out")
     ap.add_argument("--resume", metavar="LOG",
                     help="reuse the clips an interrupted run printed to LOG (its JSON lines)")
@@ -165,7 +168,7 @@ def main() -> None:
             config = tomllib.load(fh)
     rows = _printed(args.resume) if args.resume else []
     done = {(r["speed_scale"], r["retime"], r["seed"]) for r in rows}
-    todo = [(sp, config) for sp in specs(args.split, args.per_condition)
+    todo = [(sp, config, args.decoder) for sp in specs(args.split, args.per_condition)
             if (sp["speed_scale"], sp["retime"], sp["seed"]) not in done]
     with mp.get_context("spawn").Pool(max(1, args.jobs)) as pool:
         for rec in pool.imap_unordered(_run, todo):
@@ -179,7 +182,8 @@ def main() -> None:
         print(json.dumps(line))
     if args.out:
         with open(args.out, "w") as fh:
-            json.dump({"split": args.split, "per_condition": args.per_condition,
+            json.dump({"split": args.split, "decoder": args.decoder,
+                       "per_condition": args.per_condition,
                        "summary": summary, "clips": rows}, fh, indent=1)
     wrong = sum(s["wrong"] for s in summary)
     sys.exit(1 if wrong else 0)

@@ -647,6 +647,8 @@ def cmd_decode(args: argparse.Namespace) -> int:
     if args.camera is not None and args.input:
         raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
                        f"--camera {args.camera})", EXIT_USAGE)
+    _, chosen = _modality_and_options(pm, args, "decode", spec.name, "decoder")
+    config = {**config, **{opt.dest: value for opt, value in chosen}}
     _check_config(args.config, spec.decoder, config)
     if args.camera is not None:
         if args.camera < 0:
@@ -739,6 +741,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if not _accepts(run, "config", named=True):
             raise CLIError(f"the {name} benchmark takes no --config", EXIT_USAGE)
         extra["config"] = _load_config(args.config, spec.decoder_defaults)
+    for opt, value in _modality_and_options(pm, args, "bench", name, "decoder")[1]:
+        if not _accepts(run, opt.dest, named=True):
+            raise CLIError(f"the {name} benchmark takes no {opt.flag}", EXIT_USAGE)
+        extra[opt.dest] = value
     if _accepts(run, "split", named=True):  # named: **options would ignore it
         extra["split"] = args.split
     elif args.split != "dev":
@@ -977,6 +983,8 @@ def _add_modality_options(sp: argparse.ArgumentParser, pm: PluginManager | None,
         names = ", ".join(name for name, _ in owners)
         kwargs: dict[str, Any] = ({"action": opt.action, "default": None} if opt.action
                                   else {"metavar": opt.metavar, "type": opt.type})
+        if opt.choices:
+            kwargs["choices"] = opt.choices
         try:
             sp.add_argument(flag, dest=_option_dest(opt), help=f"{opt.help} ({names})",
                             **kwargs)
@@ -1511,6 +1519,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--no-progress", action="store_true")
     sp.add_argument("--link", action="store_true",
                     help="the link layer instead: costs, 1000 seeded exchanges, video exchanges")
+    _add_modality_options(sp, pm, "bench")
     sp.set_defaults(func=cmd_bench)
 
     sp = sub.add_parser("tune", help="search a modality's decoder parameters on the dev split "

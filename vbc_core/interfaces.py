@@ -109,6 +109,9 @@ class CliOption:
       not given.
     * ``"value"``: the value (converted by ``type``; ``action="store_true"`` for a switch)
       passed to the simulator as ``dest`` (``simulate``).
+    * ``"decoder"`` (``decode``, ``bench``): the value passed to the modality's decoder
+      factory as the keyword ``dest`` (``decode``), or to its benchmark's ``run`` (``bench``;
+      a benchmark that does not take ``dest`` refuses it); ``choices`` limits the values.
     """
 
     flag: str
@@ -121,6 +124,8 @@ class CliOption:
     type: Callable[[str], Any] | None = None
     #: argparse ``action``: ``"store_true"`` for a switch (None: the option takes a value).
     action: str | None = None
+    #: The values the option accepts (argparse ``choices``; empty: any).
+    choices: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,20 @@ def match_symbols(truth: list[dict], symbols: list[Symbol]) -> list[Symbol | Non
     return got
 
 
-def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
+def new_decoder(config: MBCDecoderConfig, decoder: str = "legacy") -> Any:
+    """The benchmark's decoder: the legacy :class:`MBCDecoder` on ``config``, or the staged
+    one (``decoder="staged"``, its own defaults: ``config`` is the legacy decoder's)."""
+    if decoder == "staged":
+        from vbc_mbc.stages.pipeline import StagedDecoder
+
+        return StagedDecoder()
+    if decoder != "legacy":
+        raise BenchError(f"unknown mbc decoder {decoder!r} (legacy or staged)")
+    return MBCDecoder(config)
+
+
+def decode_clip(frames: Any, config: MBCDecoderConfig, decoder: str = "legacy"
+                ) -> dict[str, Any]:
     """Decode frames; events plus time spent per mode (search / ROI).
 
     Wall seconds (``t_*``) and this process's CPU seconds (``c_*``): CPU seconds are what
@@ -99,7 +112,7 @@ def decode_clip(frames: Any, config: MBCDecoderConfig) -> dict[str, Any]:
     their seconds count as the window's, not the search's (before session 24 they were
     billed to the one search frame).
     """
-    dec = MBCDecoder(config)
+    dec = new_decoder(config, decoder)
     events: list[Any] = []
     t_search = t_roi = c_search = c_roi = 0.0
     n_search = n_roi = 0
@@ -197,7 +210,7 @@ def run_bench(quick: bool = False, out: str | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
-              split: str = "dev", **_: Any) -> dict:
+              split: str = "dev", decoder: str = "legacy", **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
     ``split`` ("dev" or "validation", see ``vbc_core.bench_messages``) picks the scene seeds:
@@ -207,6 +220,10 @@ def run_bench(quick: bool = False, out: str | None = None,
 
     With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
     through the grammar parser, as ``vbc decode`` does, and are scored as messages.
+
+    ``decoder`` ("legacy" or "staged") picks the MBC decoder (``vbc bench --decoder``); the
+    Farneback side-by-side row always runs the legacy decoder (the staged one has no
+    Farneback flow).
 
     ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
     decoder still single-threaded, so its frames per second stay comparable as long as
@@ -233,7 +250,7 @@ def run_bench(quick: bool = False, out: str | None = None,
         done: dict[int, dict] = {}
         sent = _sent_texts(grammar, msgs)
         with bar(len(specs), progress, desc=f"bench mbc {split}", unit="clip") as pbar:
-            for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs):
+            for k, clip, timing, events in _map_clips(specs, cfg, fps, motion, jobs, decoder):
                 if sent is not None:
                     clip.update(score_parsed(grammar, sent[clip["message"]], events))
                 done[k] = clip
@@ -254,11 +271,14 @@ def run_bench(quick: bool = False, out: str | None = None,
                     "roi_fps_cpu": _fps(speed["roi"][1], speed["roi"][2]),
                     "source": "every benchmark clip"},
         }
-        result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base)
+        result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base,
+                                                              decoder)
         secs = distractor_seconds or (60.0 if quick else 600.0)
-        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress)
+        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress,
+                                                     decoder)
         result["config"] = cfg.to_dict()
         result["split"] = split
+        result["decoder"] = decoder
         result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
                               "lightings": list(LIGHTINGS),
                               "distractors": list(distractor_levels), "fps": fps,
@@ -301,12 +321,12 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
             "wrong_messages": [t for t in texts if t not in sent]}
 
 
-def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams
-              ) -> tuple[int, dict, dict, list]:
+def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
+              decoder: str = "legacy") -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
     frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
                           spec["distractors"], spec["seed"], fps, motion)
-    res = decode_clip(frames, cfg)
+    res = decode_clip(frames, cfg, decoder)
     sc = score_clip(truth, res["events"])
     clip = {"message": spec["name"], "distance": spec["distance"],
             "lighting": spec["lighting"], "distractors": spec["distractors"], **sc}
@@ -324,16 +344,17 @@ def _worker_clip(args: tuple) -> tuple[int, dict, dict, list]:
 
 
 def _map_clips(specs: list[dict], cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
-               jobs: int) -> Any:
+               jobs: int, decoder: str = "legacy") -> Any:
     """Results of every clip as they finish: in order here, or from ``jobs`` workers."""
     if jobs <= 1:
         for spec in specs:
-            yield _one_clip(spec, cfg, fps, motion)
+            yield _one_clip(spec, cfg, fps, motion, decoder)
         return
     import multiprocessing as mp
 
     with mp.get_context("spawn").Pool(jobs, initializer=_worker_init) as pool:
-        yield from pool.imap_unordered(_worker_clip, [(sp, cfg, fps, motion) for sp in specs])
+        yield from pool.imap_unordered(_worker_clip, [(sp, cfg, fps, motion, decoder)
+                                                        for sp in specs])
 
 
 def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
@@ -394,15 +415,18 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
 
 
 def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
-                        fps: float, motion: MotionParams, seed: int) -> dict:
-    """DIS vs Farneback on the same clip (the longest message at 3 m, nominal)."""
+                        fps: float, motion: MotionParams, seed: int, decoder: str = "legacy"
+                        ) -> dict:
+    """DIS (the benchmark's decoder) vs Farneback (the legacy decoder: the only one with
+    Farneback flow) on the same clip (the longest message at 3 m, nominal)."""
     name, lvus, _ = max(msgs, key=lambda m: len(m[1]))
     out: dict[str, Any] = {"clip": f"{name} 3 m nominal"}
     frames = None
     for method in ("dis", "farneback"):
         f, truth = _clip(lvus, 3.0, "nominal", 0, seed + 77, fps, motion)
         frames = frames or list(f)
-        res = decode_clip(iter(frames), replace(cfg, flow=method))
+        res = decode_clip(iter(frames), replace(cfg, flow=method),
+                          decoder if method == "dis" else "legacy")
         sc = score_clip(truth, res["events"])
         out[method] = {"full_frame_fps": _fps(res["n_search"], res["t_search"]),
                        "roi_fps": _fps(res["n_roi"], res["t_roi"]),
@@ -414,13 +438,13 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderC
 
 
 def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
-                     seed: int, progress: bool) -> dict:
+                     seed: int, progress: bool, decoder: str = "legacy") -> dict:
     """People and machines crossing an empty view: no session may open."""
     # A fixed crowd (12 lanes: a dozen people and machines in view at once), however long
     # the clip: the lane count is density, and a 10-minute clip must not draw 120 at once.
     n_dis = DISTRACTOR_ONLY_LANES
     frames, _ = _clip(None, 3.0, "nominal", n_dis, seed + 999, fps, motion, duration=seconds)
-    res = decode_clip(frames, cfg)
+    res = decode_clip(frames, cfg, decoder)
     ev = res["events"]
     opened = sum(1 for e in ev if isinstance(e, Toggle) and e.info.get("opens"))
     symbols = sum(1 for e in ev if isinstance(e, Symbol))

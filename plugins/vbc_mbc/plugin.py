@@ -9,7 +9,7 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import CliOption, ModalitySpec
 
-from .config import MBCDecoderConfig
+from .config import DecoderConfigError, MBCDecoderConfig
 from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
@@ -20,13 +20,27 @@ def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
     return encode(list(lvus), MotionParams.from_mapping(options))
 
 
+#: The decoders ``--decoder`` chooses between (legacy: :class:`MBCDecoder`, the default
+#: until the staged one beats it on the validation split).
+DECODERS = ("legacy", "staged")
+
+
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
-                 **options: Any) -> MBCDecoder:
-    """A decoder; ``options`` are :class:`MBCDecoderConfig` fields (unknown ones: error).
+                 decoder: str = "legacy", **options: Any) -> Any:
+    """A decoder; ``options`` are :class:`MBCDecoderConfig` fields (unknown ones: error) for
+    the legacy decoder, :class:`~vbc_mbc.stages.config.StagedConfig` tables for the staged one.
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
     takes its timing from each frame's timestamp and its geometry from the frames themselves.
     """
+    if decoder == "staged":
+        from .stages.config import StagedConfig
+        from .stages.pipeline import StagedDecoder
+
+        return StagedDecoder(StagedConfig.from_mapping(options))
+    if decoder != "legacy":
+        raise DecoderConfigError(f"unknown mbc decoder {decoder!r} (expected one of "
+                                 f"{', '.join(DECODERS)})", "decoder")
     return MBCDecoder(MBCDecoderConfig.from_mapping(options))
 
 
@@ -44,6 +58,9 @@ def vbc_modalities() -> list[ModalitySpec]:
             cli_options=(
                 CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
                           dest="waypoints", kind="output", metavar="OUT.csv"),
+                CliOption("--decoder", "which MBC decoder reads the video: legacy (the "
+                          "default) or staged (issue #28's staged pipeline)", ("decode", "bench"),
+                          dest="decoder", kind="decoder", metavar="NAME", choices=DECODERS),
                 CliOption("--speed-scale", "the sender moves at F x the protocol's speeds "
                           "(moves take 1/F)", ("simulate",), dest="speed_scale", type=float,
                           metavar="F"),

@@ -70,3 +70,34 @@ class ToolStroke:
     @property
     def measured_fraction(self) -> float:
         return float(np.mean(self.measured))
+
+
+@dataclass(frozen=True)
+class CrossCandidate:
+    """An opening cross the full-frame search saw: where, how big, and when.
+
+    ``centre`` and ``d`` (the stroke length) are in frame pixels, as the downscaled search
+    measured them (coarse: the look-back re-measures the cross at full resolution).
+    ``strokes`` holds each matched stroke's first and last frame, in order; ``first`` is the
+    number (1-7) of the first of them (2 or 3 when the search missed the leading strokes).
+    ``size`` is the sender's radius in px (its blob's), which pads the window.
+    """
+
+    centre: tuple[float, float]
+    d: float
+    strokes: tuple[tuple[int, int], ...]
+    size: float
+    track_id: int = 0
+    residual: float = 0.0
+    first: int = 1
+    #: The frame and time at which the search recognised it.
+    index: int = 0
+    t: float = 0.0
+
+    @property
+    def frame_start(self) -> int:
+        return self.strokes[0][0]
+
+    @property
+    def frame_end(self) -> int:
+        return self.strokes[-1][1]

@@ -1,0 +1,237 @@
+"""The staged decoder's configuration: one frozen dataclass per stage, nested in
+:class:`StagedConfig`.
+
+Every field is declared with its type and range (:func:`vbc_core.params.param`), like the
+legacy :class:`~vbc_mbc.config.MBCDecoderConfig`; pixel quantities are *full-resolution*
+pixels (per frame) unless the field says otherwise. Where a stage does what the legacy
+decoder did, its default is the legacy default (read from ``MBCDecoderConfig()``, not
+copied), so the two decoders start from the same measurements. ``StagedConfig.from_mapping``
+takes a nested mapping (``{"search": {...}, "window": {...}}``, a TOML file's tables): an
+unknown table or key, a wrong type or a value out of range is a
+:class:`~vbc_mbc.config.DecoderConfigError` naming it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from vbc_core.params import check_fields, check_mapping, param
+
+from ..config import DecoderConfigError, MBCDecoderConfig
+from ..toggle import CrossParams
+
+_L = MBCDecoderConfig()
+_PRESETS = ("ultrafast", "fast", "medium")
+
+
+@dataclass(frozen=True)
+class BufferConfig:
+    """The frame buffer the look-back reads (``stages.frames``)."""
+
+    #: Seconds of full frames kept while searching: the look-back re-measures the cross
+    #: from them, so they must cover the longest cross the search accepts plus the frames
+    #: before it (640x480 grey: 9.2 MB per second at 30 fps).
+    seconds: float = param(_L.cross_max_seconds + 1.0, 1.0, 60.0, unit="s")
+    #: The highest frame rate the buffer is sized for (it holds ``seconds * max_fps``
+    #: frames, allocated once; a faster camera keeps proportionally fewer seconds).
+    max_fps: float = param(30.0, 1.0, 240.0, unit="fps")
+
+    def __post_init__(self) -> None:
+        check_fields(self, DecoderConfigError, "staged buffer parameter")
+
+    @property
+    def capacity(self) -> int:
+        return max(2, int(round(self.seconds * self.max_fps)))
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """The full-frame search for a sender's opening cross (``stages.search``)."""
+
+    #: Downscale of the frame the search flow runs on (1/2: 4x fewer pixels).
+    scale: float = param(_L.search_scale, 0.05, 1.0)
+    #: DIS preset and finest pyramid level of the search flow (``vbc_mbc.flow``).
+    preset: str = param(_L.search_preset, choices=_PRESETS)
+    finest_scale: int = param(_L.search_finest_scale, 0, 4)
+    #: The flow is computed only over the box of changed pixels padded by this many search
+    #: pixels (DIS needs context; at least 12, OpenCV's DIS refuses smaller images).
+    crop_pad: int = param(_L.search_crop_pad, 12, 256, unit="px")
+    #: Gaussian blur before the flow (sigma in search pixels; 0: off).
+    pre_blur: float = param(_L.pre_blur, 0.0, 8.0, unit="px")
+    #: Change gate: frames between the differenced images and the threshold in noise
+    #: sigmas (DIS invents flow on flat noisy background; the gate keeps real movers).
+    gate_lag: int = param(_L.gate_lag, 1, 10)
+    gate_k: float = param(_L.gate_k, 0.0, 20.0)
+    #: Flow magnitude (px/frame) above which a gated pixel moves; low, the gate drops noise.
+    threshold: float = param(_L.threshold, 0.0, 10.0, lo_open=True, unit="px/frame")
+    #: Blob shaping: magnitude blur (sigma), opening and closing kernel sides (px of the
+    #: search image) and the smallest blob (full-resolution px^2).
+    blur_sigma: float = param(_L.blur_sigma, 0.0, 8.0, unit="px")
+    open_size: int = param(_L.open_size, 0, 15)
+    close_size: int = param(_L.close_size, 0, 15)
+    min_area: int = param(_L.min_area, 1, 10000, unit="px^2")
+    #: "peak": a blob's motion is that of its fastest part (the tool, not the whole arm).
+    measure: str = param(_L.measure, choices=("mean", "peak"))
+    peak_fraction: float = param(_L.peak_fraction, 0.0, 1.0)
+    #: Track association reach (full-resolution px) and how long a track survives unseen.
+    t_t: float = param(_L.t_t, 0.0, 500.0, unit="px")
+    track_gap: float = param(_L.track_gap, 0.0, 10.0, unit="s")
+    #: Stroke cutting of each track: still below ``v_stop`` px/frame for ``stop_frames``
+    #: frames, or a direction shift of ``t_theta`` rad over ``angle_window`` frames.
+    v_stop: float = param(_L.v_stop, 0.0, 10.0, unit="px/frame")
+    stop_frames: int = param(_L.stop_frames, 1, 30)
+    t_theta: float = param(_L.t_theta, 0.0, 3.141592653589793, unit="rad")
+    angle_window: int = param(_L.angle_window, 1, 8)
+    #: The cross's acceptance (``vbc_mbc.toggle.CrossParams``): angle to each expected
+    #: direction, the strokes' length spread, straightness, RMS template residual (units
+    #: of d), d's plausible range (full-resolution px), leading strokes that may be
+    #: missing, longest pause between strokes and longest cross (s).
+    #: Looser than the legacy decoder's: the search only proposes; the look-back
+    #: re-measures the cross at full resolution and the calibration accepts or refuses it.
+    #: At 5 m the cross's d is under 2 search px and the arm's blob bends its strokes.
+    cross_angle_tolerance_deg: float = param(40.0, 0.0, 90.0, unit="deg")
+    cross_length_tolerance: float = param(0.6, 0.0, 1.0)
+    cross_min_straightness: float = param(0.7, 0.0, 1.0)
+    cross_max_residual: float = param(0.4, 0.0, 5.0)
+    cross_min_d: float = param(_L.cross_min_d, 0.0, 1000.0, unit="px")
+    cross_max_d: float = param(_L.cross_max_d, 0.0, 4000.0, unit="px")
+    cross_max_missing_first: int = param(_L.cross_max_missing_first, 0, 3)
+    cross_max_pause: float = param(_L.cross_max_pause, 0.0, 10.0, unit="s")
+    cross_max_seconds: float = param(_L.cross_max_seconds, 0.0, 60.0, unit="s")
+
+    #: A cross of which only this many strokes (in order, the last one the seventh) showed
+    #: with at most ``partial_extras`` foreign pieces between them is proposed too (a
+    #: passer-by or the arm's own blob spoils strokes at the search's scale; the look-back
+    #: re-measures all seven at full resolution). 0: whole crosses only.
+    partial_min_strokes: int = param(5, 4, 7, off=0)
+    partial_extras: int = param(_L.partial_cross_extras, 0, 3)
+
+    def __post_init__(self) -> None:
+        check_fields(self, DecoderConfigError, "staged search parameter")
+        if self.cross_min_d > self.cross_max_d:
+            raise DecoderConfigError(f"search cross_min_d ({self.cross_min_d}) must not exceed "
+                                     f"cross_max_d ({self.cross_max_d})", "cross_min_d")
+
+    def cross_params(self) -> CrossParams:
+        """The cross acceptance in search pixels' terms (d limits scaled by ``scale``
+        would be wrong: the tracks integrate full-resolution positions)."""
+        return CrossParams(
+            angle_tolerance_deg=self.cross_angle_tolerance_deg,
+            length_tolerance=self.cross_length_tolerance,
+            min_straightness=self.cross_min_straightness, max_residual=self.cross_max_residual,
+            min_d=self.cross_min_d, max_d=self.cross_max_d,
+            allow_missing_first=self.cross_max_missing_first > 0,
+            max_missing_first=max(1, self.cross_max_missing_first),
+            max_gap=self.cross_max_pause, max_duration=self.cross_max_seconds)
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """The locked window: the sender's tool point per frame (``stages.window``)."""
+
+    #: The window's half side: the circle's radius (alpha-scaled from the cross's d) times
+    #: 1 + ``margin``, plus ``pad`` times the sender's size (its blob's radius), px.
+    margin: float = param(_L.roi_margin, 0.0, 3.0)
+    pad: float = param(_L.roi_pad, 0.0, 10.0)
+    #: DIS preset of the window's dense flow (the second measurement of the tool's motion).
+    preset: str = param(_L.roi_preset, choices=_PRESETS)
+    #: Gaussian blur of the window before the dense flow (sigma, px; 0: off). The corner
+    #: tracking reads the unblurred window (its sub-pixel precision needs the edges).
+    pre_blur: float = param(_L.pre_blur, 0.0, 8.0, unit="px")
+    #: Window change gate: lag (frames) and threshold (noise sigmas), as in the search.
+    gate_lag: int = param(_L.gate_lag, 1, 10)
+    gate_k: float = param(_L.roi_gate_k, 0.0, 20.0)
+    #: Flow magnitude (px/frame) above which a gated pixel moves, and the smallest moving
+    #: blob that can be the sender (px^2 at full resolution).
+    threshold: float = param(_L.threshold, 0.0, 10.0, lo_open=True, unit="px/frame")
+    min_area: int = param(_L.min_area, 1, 10000, unit="px^2")
+    #: The dense flow runs on the window downscaled so the circle's radius is at most this
+    #: many px (flow precision is relative to the circle, its cost is not). The corners
+    #: are tracked at full resolution.
+    work_radius: float = param(_L.roi_work_radius, 8.0, 200.0, unit="px")
+    #: Compute the dense flow on every frame (each stroke then carries ``flow_length``, an
+    #: independent second measurement); False: only where the corners fail (cheaper).
+    flow_always: bool = param(True)
+    #: Follow corners on the tool (pyramidal Lucas-Kanade, ``vbc_mbc.tooltrack``): they
+    #: move as the tool does whatever walks behind it. False: dense flow alone.
+    corners: bool = param(True)
+    #: Corners are seeded on the sender's blob only while it moves at least this many
+    #: circle radii per frame (a slow blob's fastest pixels are noise).
+    seed_speed: float = param(_L.tool_seed_speed, 0.0, 1.0)
+    #: A blob's centre farther than this many d from the predicted tool point is not the
+    #: sender (a passer-by elsewhere in the window).
+    max_blob_offset: float = param(4.0, 0.1, 20.0)
+    #: Rest detection: still below ``v_stop`` px/frame for ``stop_frames`` frames ends a
+    #: move; direction shifts are measured over ``angle_window`` frames.
+    v_stop: float = param(_L.v_stop, 0.0, 10.0, unit="px/frame")
+    stop_frames: int = param(_L.stop_frames, 1, 30)
+    t_theta: float = param(_L.t_theta, 0.0, 3.141592653589793, unit="rad")
+    angle_window: int = param(_L.session_angle_window, 1, 8)
+    #: Moves shorter than this fraction of d are jitter, not strokes.
+    min_stroke: float = param(_L.min_stroke, 0.0, 2.0)
+    #: Fastest plausible tool motion, in d per second (the protocol caps the TCP speed;
+    #: 0.32 m/s over d = 3.3 cm is ~10 d/s): a faster reading is a passer-by.
+    max_speed: float = param(12.0, 0.1, 100.0, unit="d/s")
+    #: No motion for this long (s) in a session: the sender is lost.
+    lost_timeout: float = param(_L.lost_timeout, 0.0, 60.0, lo_open=True, unit="s")
+
+    def __post_init__(self) -> None:
+        check_fields(self, DecoderConfigError, "staged window parameter")
+
+
+@dataclass(frozen=True)
+class LookBackConfig:
+    """The look-back: fresh window stages over the buffered frames (``stages.lookback``)."""
+
+    #: Seconds of buffered frames before the search's first cross stroke that the window
+    #: re-measures too (the search cuts strokes late, after their slow first frames).
+    before: float = param(0.5, 0.0, 5.0, unit="s")
+    #: The re-measured cross's acceptance (which seven moves are the cross; the calibration
+    #: then fits and checks its geometry): angle to each stroke's direction, length spread,
+    #: straightness and residual (units of d).
+    angle_tolerance_deg: float = param(30.0, 0.0, 90.0, unit="deg")
+    length_tolerance: float = param(0.7, 0.0, 1.0)
+    min_straightness: float = param(0.6, 0.0, 1.0)
+    max_residual: float = param(0.5, 0.0, 5.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self, DecoderConfigError, "staged look-back parameter")
+
+
+_STAGES = {"buffer": BufferConfig, "search": SearchConfig, "window": WindowConfig,
+           "lookback": LookBackConfig}
+
+
+@dataclass(frozen=True)
+class StagedConfig:
+    """The staged decoder's configuration, one table per stage."""
+
+    buffer: BufferConfig = field(default_factory=BufferConfig)
+    search: SearchConfig = field(default_factory=SearchConfig)
+    window: WindowConfig = field(default_factory=WindowConfig)
+    lookback: LookBackConfig = field(default_factory=LookBackConfig)
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any] | None) -> StagedConfig:
+        """Build from ``{stage: {key: value}}``; an unknown stage or key, a wrong type or a
+        value out of range is a :class:`DecoderConfigError` naming it."""
+        mapping = dict(mapping or {})
+        unknown = sorted(set(mapping) - set(_STAGES))
+        if unknown:
+            raise DecoderConfigError(f"unknown staged decoder table(s) {', '.join(unknown)} "
+                                     f"(known: {', '.join(_STAGES)})", unknown[0])
+        parts: dict[str, Any] = {}
+        for name, kind in _STAGES.items():
+            table = mapping.get(name) or {}
+            if not isinstance(table, Mapping):
+                raise DecoderConfigError(f"staged decoder table {name} must be a table of "
+                                         f"parameters, got {type(table).__name__}", name)
+            parts[name] = kind(**check_mapping(kind, table, DecoderConfigError,
+                                               f"staged {name} parameter"))
+        return cls(**parts)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)

@@ -1,0 +1,290 @@
+"""``StagedDecoder``: the staged MBC decoder's coordinator (``--decoder staged``).
+
+It owns one instance of each stage and moves between three modes:
+
+* **search**: every full frame goes to the frame buffer and the search stage; a cross
+  candidate starts the look-back (fresh window stages over the buffered frames);
+* **pending**: the look-back's window has not cut the cross's last stroke yet (the search
+  sees a rest sooner at its coarse scale): the window stage follows the sender live until
+  it does, or gives up;
+* **session**: ``calibrate_cross`` on the seven re-measured cross strokes, a
+  :class:`~vbc_mbc.stages.reader.StrokeReader` on the calibration, fed the moves after the
+  cross, then live: only the window is read, each move it ends goes to the reader. The
+  reader's closing cross, or a sender that stops moving (``window.lost_timeout``), ends
+  the session and the decoder searches again.
+
+The coordinator holds no measurement logic of its own; it implements
+:class:`vbc_core.interfaces.Decoder` like the legacy :class:`~vbc_mbc.decoder.MBCDecoder`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+
+from ..decoder import CHANNEL, DecoderInputError
+from ..params import MotionParams
+from .calibration import calibrate_cross
+from .config import StagedConfig
+from .frames import FrameBuffer
+from .lookback import LookBack, find_cross, look_back, replay_params
+from .reader import StrokeReader
+from .search import SearchStage
+from .types import CrossCandidate, ToolStroke
+from .window import WindowStage
+
+log = logging.getLogger(__name__)
+
+#: How long (s) the pending mode waits for the window to cut the cross's last stroke.
+_PENDING_SECONDS = 1.5
+
+
+def to_grey(frame: np.ndarray) -> np.ndarray:
+    """Grey version of a (checked) frame or window (a view for a grey one)."""
+    if frame.ndim == 2:
+        return frame
+    if frame.shape[2] == 1:
+        return frame[:, :, 0]
+    code = cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+    return cv2.cvtColor(frame, code)
+
+
+class StagedDecoder:
+    """Implements :class:`vbc_core.interfaces.Decoder` for the motion modality, staged."""
+
+    channel = CHANNEL
+
+    def __init__(self, config: StagedConfig | None = None,
+                 protocol: MotionParams | None = None) -> None:
+        self.cfg = config or StagedConfig()
+        self.protocol = protocol or MotionParams()
+        self._buffer = FrameBuffer(self.cfg.buffer.capacity)
+        self._search = SearchStage(self.cfg.search)
+        self._mode = "search"
+        self._window: WindowStage | None = None
+        self._reader: StrokeReader | None = None
+        self._pending: tuple[CrossCandidate, LookBack] | None = None
+        self._shape: tuple[int, int] | None = None
+        self._last_t = -math.inf
+        self._times: deque[float] = deque(maxlen=16)
+        self._trace: list[dict] = []
+        self._session_info: dict[str, Any] = {}
+        self.frames_search = 0
+        self.frames_roi = 0
+        #: Buffered frames the look-back measured inside one call of ``process`` (window
+        #: work, though the call began in the search), and their wall and CPU seconds.
+        self.catch_up_frames = 0
+        self.catch_up_seconds = 0.0
+        self.catch_up_cpu = 0.0
+        self.sessions_opened = 0
+        self.crosses_refused = 0
+
+    # -- the Decoder protocol -----------------------------------------------------------
+
+    @property
+    def locked(self) -> bool:
+        """Whether the window is being read (a session open, or its cross being finished)."""
+        return self._mode != "search"
+
+    def process(self, frame: Any, t: float, index: int,
+                invalid: np.ndarray | None = None) -> list[LVUEvent]:
+        """Consume one frame; the events it completed. ``invalid`` is not used (this
+        decoder does not yet leave painted pixels out)."""
+        self._check(frame, t)
+        self._times.append(t)
+        events: list[LVUEvent] = []
+        if self._mode == "search":
+            grey = to_grey(frame)
+            self._buffer.push(index, t, grey)
+            self.frames_search += 1
+            cand = self._search.update(grey, t, index)
+            if cand is not None:
+                self._on_candidate(cand, t, index, events)
+            return events
+        window = self._window
+        assert window is not None
+        self.frames_roi += 1
+        strokes = window.update(to_grey(window.crop(frame)), t, index)
+        if self._mode == "pending":
+            self._on_pending(strokes, t, index, events)
+        else:
+            self._on_strokes(strokes, events)
+            if self._mode == "session" and t - window.last_motion_t > window.cfg.lost_timeout:
+                self._end(events, window.flush("lost"),
+                          f"no motion for {window.cfg.lost_timeout:g} s in the window")
+        return events
+
+    def finish(self) -> list[LVUEvent]:
+        """End of stream: an open session is flushed, then reported lost unless it closed."""
+        events: list[LVUEvent] = []
+        if self._mode == "session":
+            assert self._window is not None
+            self._end(events, self._window.flush("flush"), "stream ended during a session")
+        self._release()
+        return events
+
+    def trace(self) -> list[dict]:
+        """One row per cross stroke and per symbol read (frames, measured chord, raw LVU)."""
+        return list(self._trace)
+
+    def annotate(self, frame: np.ndarray) -> np.ndarray:
+        """``frame`` with the window, the tool point and the search's tracks drawn."""
+        out = frame.copy() if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+        if self._window is not None:
+            x0, y0, x1, y1 = self._window.box
+            colour = (0, 200, 0) if self._mode == "session" else (0, 200, 255)
+            cv2.rectangle(out, (x0, y0), (x1 - 1, y1 - 1), colour, 1)
+            px, py = self._window.point
+            cv2.circle(out, (int(round(px)), int(round(py))), 3, (0, 0, 255), -1)
+            cv2.putText(out, self._mode, (x0, max(10, y0 - 4)), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                        colour, 1)
+        else:
+            inv = 1.0 / self.cfg.search.scale
+            for tr in self._search.tracks:
+                cx, cy = tr.centre
+                cv2.circle(out, (int(cx * inv), int(cy * inv)), 4, (255, 128, 0), 1)
+        return out
+
+    # -- modes --------------------------------------------------------------------------
+
+    def _on_candidate(self, cand: CrossCandidate, t: float, index: int,
+                      events: list[LVUEvent]) -> None:
+        """Look back over the buffer for the candidate's cross, at full resolution."""
+        assert self._shape is not None
+        w0, c0 = time.perf_counter(), time.process_time()
+        lb = look_back(cand, self._buffer.since(cand.frame_start - self._buffer.capacity),
+                       self._shape, self.cfg, self.protocol, self._frame_dt())
+        self.catch_up_frames += lb.window.frames
+        self.catch_up_seconds += time.perf_counter() - w0
+        self.catch_up_cpu += time.process_time() - c0
+        log.info("cross candidate at (%.0f, %.0f), d %.1f px (track %d): %d moves re-measured,"
+                 " cross %s", cand.centre[0], cand.centre[1], cand.d, cand.track_id,
+                 len(lb.strokes), "found" if lb.cross_at is not None else "not yet")
+        self._window = lb.window
+        if lb.cross_at is not None:
+            self._open(cand, lb, t, index, events)
+        else:
+            self._pending = (cand, lb)
+            self._mode = "pending"
+
+    def _on_pending(self, strokes: list[ToolStroke], t: float, index: int,
+                    events: list[LVUEvent]) -> None:
+        assert self._pending is not None
+        cand, lb = self._pending
+        if strokes:
+            lb.strokes, lb.cross_at = find_cross(lb.strokes + strokes, cand,
+                                                 replay_params(self.cfg))
+            if lb.cross_at is not None:
+                self._open(cand, lb, t, index, events)
+                return
+        if t - cand.t > _PENDING_SECONDS:
+            log.info("the window did not re-measure the candidate's cross: searching again")
+            self.crosses_refused += 1
+            self._release()
+
+    def _open(self, cand: CrossCandidate, lb: LookBack, t: float, index: int,
+              events: list[LVUEvent]) -> None:
+        """Calibrate on the re-measured cross; a session opens when it is one."""
+        cross = lb.cross
+        assert cross is not None
+        cal = calibrate_cross(cross, self.protocol)
+        if cal is None:
+            log.info("the re-measured strokes are not a cross: searching again")
+            self.crosses_refused += 1
+            self._release(keep_search=True)
+            return
+        self._reader = StrokeReader(cal, self.protocol, channel=CHANNEL)
+        self._mode = "session"
+        self._pending = None
+        self.sessions_opened += 1
+        self._buffer.reset()
+        self._search.reset()
+        assert self._window is not None
+        for k, s in enumerate(cross, start=1):
+            self._trace.append({"kind": "cross", "stroke": k, "frame_start": s.frame_start,
+                                "frame_end": s.frame_end, "t_start": s.t_start,
+                                "t_end": s.t_end, "measured": round(s.chord, 3)})
+        centre = tuple(float(v) for v in cal.centre)
+        self._session_info = {"roi_centre_px": centre, "d_px": float(cand.d)}
+        events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
+            "opens": True, "roi_centre_px": centre, "window_px": lb.window.box,
+            "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "lookback",
+            "cross_residual": float(cand.residual), "decoder": "staged"}))
+        self._on_strokes(lb.after, events)
+
+    def _on_strokes(self, strokes: list[ToolStroke], events: list[LVUEvent]) -> None:
+        """Moves of the session to the reader; its closing cross ends the session."""
+        reader = self._reader
+        if reader is None:
+            return
+        for s in strokes:
+            new = reader.update(s)
+            self._note(new)
+            events.extend(new)
+            if reader.closed:
+                self._release()
+                return
+
+    def _end(self, events: list[LVUEvent], last: list[ToolStroke], why: str) -> None:
+        """The session ends without (yet) its closing cross: the last moves, the reader's
+        flush, and a ``SignalLost`` unless the reader read the close meanwhile."""
+        self._on_strokes(last, events)
+        reader = self._reader
+        if reader is not None:
+            new = reader.finish()
+            self._note(new)
+            events.extend(new)
+            if not reader.closed:
+                events.append(SignalLost(why, t=self._last_t, channel=CHANNEL))
+        self._release()
+
+    def _note(self, events: list[LVUEvent]) -> None:
+        for e in events:
+            if isinstance(e, Symbol):
+                self._trace.append({"kind": "arc", "frame_start": e.frame_start,
+                                    "frame_end": e.frame_end, "t_start": e.t_start,
+                                    "t_end": e.t_end, "raw": e.raw, "lvu": e.lvu,
+                                    "confidence": e.confidence})
+
+    def _release(self, keep_search: bool = False) -> None:
+        """Back to the search (its tracks kept when ``keep_search``: the look-back did not
+        consume frames then)."""
+        if self._mode != "search" and not keep_search:
+            self._search.reset()
+            self._buffer.reset()
+        self._mode = "search"
+        self._window = None
+        self._reader = None
+        self._pending = None
+
+    # -- input --------------------------------------------------------------------------
+
+    def _frame_dt(self) -> float:
+        """Median time between recent frames (s); 1/30 if unknown."""
+        ts = np.diff(np.asarray(self._times, np.float64))
+        ts = ts[ts > 0]
+        return float(np.median(ts)) if len(ts) else 1.0 / 30.0
+
+    def _check(self, frame: Any, t: float) -> None:
+        if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
+            raise DecoderInputError("mbc decoder: frame is not an image array")
+        if frame.dtype != np.uint8:
+            raise DecoderInputError(f"mbc decoder: expected 8-bit frames, got {frame.dtype}")
+        if frame.ndim == 3 and frame.shape[2] not in (1, 3, 4):
+            raise DecoderInputError(f"mbc decoder: {frame.shape[2]} channels unsupported")
+        if not math.isfinite(t) or t < self._last_t:
+            raise DecoderInputError(f"mbc decoder: timestamp {t!r} goes backwards")
+        if self._shape is None:
+            self._shape = frame.shape[:2]
+        elif frame.shape[:2] != self._shape:
+            raise DecoderInputError(f"mbc decoder: frame size {frame.shape[:2]} changed "
+                                    f"from {self._shape}")
+        self._last_t = t
