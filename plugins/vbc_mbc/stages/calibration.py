@@ -1,0 +1,335 @@
+"""Per-session geometry and clock of an MBC sender, fitted on its own strokes (pure numpy).
+
+The sender draws in its *window plane* (metres, origin at the window centre, x to the
+receiver's right, y up). The camera sees that plane through an unknown rotation (azimuth,
+elevation, in-image roll) at an unknown distance. Over a window of 2 r_c (20 cm) seen from
+1-5 m, perspective is an affine map to within a fraction of a pixel, so a session's geometry
+is ``px = centre + axes @ m``: a 2x2 ``axes`` (metres -> px; its columns are where the plane's
+unit x and unit y land, foreshortened by cos(azimuth) and cos(elevation), sheared by both,
+rotated by the roll, y flipped) and the ``centre`` in frame px.
+
+* :func:`calibrate_cross` fits it on the opening cross: the start and end of each of its
+  seven strokes are known points of the plane (0, d), (0, 0), (-d, 0) ... so 14 point
+  equations fix the 6 unknowns, and the residual says whether the strokes are a cross at all.
+* :meth:`Calibration.refined` refits it jointly on those points, the lead-in's end (the
+  known point (r_c, 0)) and points of the arcs (a circle of r_c in the plane, an ellipse in
+  px), which are many more and span the whole window, so the axes' errors from a cross of a
+  few px shrink as the session goes on. The cross fixes what an ellipse cannot (its rotation).
+* The sender's clock: its *pace* (how many times faster than the protocol it moves, 1.0 at the
+  protocol's speed), the least-squares ratio of the protocol's rest-to-rest durations to the
+  measured ones on strokes of known length, with its uncertainty; :meth:`Calibration.with_clock`
+  refits it on more strokes (the lead-in, confidently read arcs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vbc_core.params import ParamError, check_fields, param
+
+from ..params import MotionParams
+from .types import ToolStroke
+
+#: The cross's eight tips in units of d (window plane, y up): top, centre, left, centre,
+#: bottom, centre, right, centre; stroke i runs from tip i to tip i + 1.
+CROSS_TIPS = np.array([(0, 1), (0, 0), (-1, 0), (0, 0), (0, -1), (0, 0), (1, 0), (0, 0)], float)
+
+
+class CalibrationConfigError(ParamError):
+    """A calibration parameter is out of range."""
+
+
+@dataclass(frozen=True)
+class CalibrationConfig:
+    """What makes seven strokes a cross, and how the later fits weigh their evidence."""
+
+    #: Largest RMS distance of the cross's 14 stroke ends from the fitted affine cross, in
+    #: units of d: the ends of a cross drawn rest to rest repeat to within tracking noise;
+    #: strokes of something else (a passer-by, a wave) do not fit a cross this well.
+    max_residual: float = param(0.25, 0.01, 2.0)
+    #: Largest angle (deg) between a stroke and its direction under the fitted affine: a
+    #: stroke that runs elsewhere is not this cross's, whatever the ends' average does.
+    max_stroke_angle_deg: float = param(30.0, 1.0, 90.0, unit="deg")
+    #: Ratio limits of the two axes' lengths in px (x over y): a plane at azimuth a and
+    #: elevation e shows cos(a) : cos(e), i.e. 0.77-1.06 for 40 / 20 deg; the range leaves
+    #: room for tracking noise on a cross of a few px.
+    min_axis_ratio: float = param(0.4, 0.05, 1.0)
+    max_axis_ratio: float = param(2.5, 1.0, 20.0)
+    #: Smallest |sin| of the angle between the two axes in px: shear from azimuth and
+    #: elevation together stays well inside this; two nearly parallel axes are no plane.
+    min_axis_sine: float = param(0.5, 0.05, 1.0)
+    #: Plausible one-metre size in px (a 640 px camera of 60 deg sees 1 m as 554 px at 1 m
+    #: and 111 px at 5 m; generous on both sides).
+    min_px_per_m: float = param(30.0, 1.0, 1e4, unit="px/m")
+    max_px_per_m: float = param(5000.0, 10.0, 1e5, unit="px/m")
+    #: The arcs' points together weigh at most as much as this many stroke ends in a refit:
+    #: a servo lag pulls the tool a little inside the circle, so the arcs must refine the
+    #: axes without outvoting the points the protocol fixes exactly.
+    arc_weight: float = param(20.0, 0.0, 1000.0)
+    #: How far (fraction of r_c) an arc point may lie off the circle to count in a refit.
+    arc_band: float = param(0.2, 0.01, 1.0)
+    #: The lead-in's end weighs this many stroke ends (it is r_c from the centre, three
+    #: times a cross stroke, so it fixes the x axis three times better per px of noise).
+    lead_in_weight: float = param(3.0, 0.0, 100.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self, CalibrationConfigError, "calibration parameter")
+
+
+@dataclass(frozen=True)
+class Clock:
+    """The sender's pace: how many times faster than the protocol it moves (1.0: as the
+    protocol times it; 0.6: a speed slider at 60 %), ``sigma`` its relative uncertainty, fitted
+    on ``pairs`` of (protocol seconds, measured seconds) of strokes of known length."""
+
+    pace: float
+    sigma: float
+    pairs: tuple[tuple[float, float], ...] = ()
+
+    @classmethod
+    def fit(cls, pairs: Sequence[tuple[float, float]], frame_dt: float) -> Clock:
+        """The least-squares pace of measured = protocol / pace, with the error of its mean
+        (each duration good to a frame at best)."""
+        ps = np.array([p for p, _ in pairs], float)
+        ms = np.array([m for _, m in pairs], float)
+        scale = float(ps @ ms / (ps @ ps))  # measured / protocol
+        n = len(ps)
+        scatter = float(np.sqrt(np.mean((ms / (scale * ps) - 1.0) ** 2)))
+        floor = frame_dt * n / float(np.sum(ms)) if np.sum(ms) > 0 else 1.0
+        sigma = max(scatter, floor) / math.sqrt(n)
+        return cls(pace=1.0 / scale if scale > 0 else math.inf, sigma=sigma,
+                   pairs=tuple((float(p), float(m)) for p, m in pairs))
+
+    def seconds(self, length: float, protocol: MotionParams) -> float:
+        """The time this sender takes for a rest-to-rest move of ``length`` metres."""
+        return move_time(length, protocol) / self.pace
+
+    def length(self, seconds: float, protocol: MotionParams) -> float:
+        """The rest-to-rest move length (m) this sender covers in ``seconds``."""
+        return move_length(seconds * self.pace, protocol)
+
+
+def move_time(length: float, protocol: MotionParams) -> float:
+    """The protocol's rest-to-rest time (s) of a move of ``length`` m: a trapezoid of
+    ``speed`` and ``accel`` (a triangle when too short to reach cruise speed)."""
+    if length <= 0:
+        return 0.0
+    v = min(protocol.speed, math.sqrt(protocol.accel * length))
+    return length / v + v / protocol.accel
+
+
+def move_length(seconds: float, protocol: MotionParams) -> float:
+    """The inverse of :func:`move_time`."""
+    v, a = protocol.speed, protocol.accel
+    t_tri = 2.0 * v / a  # the longest triangle
+    if seconds <= 0:
+        return 0.0
+    if seconds <= t_tri:
+        return a * seconds * seconds / 4.0
+    return v * (seconds - v / a)
+
+
+def _none(cols: int) -> np.ndarray:
+    return np.zeros((0, cols)) if cols else np.zeros(0)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """One session's geometry and clock (see the module docstring).
+
+    ``centre`` is the window centre in frame px, ``axes`` the 2x2 map from window-plane
+    metres to px, ``lvu_angle`` one LVU's angle about the centre (rad), ``clock`` the sender's
+    pace, ``strokes`` how many strokes (and ``arc_points`` how many arc points) the fit rests
+    on, ``residual`` the RMS misfit of the protocol's known points in units of d.
+    """
+
+    centre: tuple[float, float]
+    axes: np.ndarray
+    lvu_angle: float
+    clock: Clock
+    r_c: float
+    d: float
+    strokes: int
+    residual: float
+    frame_dt: float
+    #: The measured px of the protocol's known points and the plane points they are.
+    known_px: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(2))
+    known_m: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(2))
+    known_w: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(0))
+    arc_points: int = 0
+    #: Relative uncertainty of the axes (a fraction): from the fit's residual and its points.
+    axes_sigma: float = 0.0
+
+    @property
+    def px_per_m(self) -> float:
+        """The mean scale of the plane in px per metre (sqrt of the axes' area)."""
+        return math.sqrt(abs(float(np.linalg.det(self.axes))))
+
+    @property
+    def r_c_px(self) -> float:
+        """The circle's radius in px (mean over the ellipse)."""
+        return self.r_c * self.px_per_m
+
+    def to_plane(self, points_px: np.ndarray) -> np.ndarray:
+        """Frame px (N, 2) -> window-plane metres (N, 2)."""
+        inv = np.linalg.inv(self.axes)
+        return (np.asarray(points_px, float) - np.asarray(self.centre)) @ inv.T
+
+    def to_px(self, points_m: np.ndarray) -> np.ndarray:
+        """Window-plane metres (N, 2) -> frame px (N, 2)."""
+        return np.asarray(points_m, float) @ self.axes.T + np.asarray(self.centre)
+
+    def info(self) -> dict:
+        """Plain facts for a Toggle's info / a trace."""
+        return {"centre": [float(self.centre[0]), float(self.centre[1])],
+                "axes": self.axes.tolist(), "r_c_px": self.r_c_px,
+                "lvu_angle": self.lvu_angle, "pace": self.clock.pace,
+                "pace_sigma": self.clock.sigma, "strokes": self.strokes,
+                "arc_points": self.arc_points, "residual": self.residual}
+
+    def with_clock(self, pairs: Sequence[tuple[float, float]]) -> Calibration:
+        """This calibration with the clock refitted on its own pairs plus ``pairs``."""
+        return replace(self, clock=Clock.fit(list(self.clock.pairs) + list(pairs),
+                                             self.frame_dt))
+
+    def with_known(self, px: np.ndarray, m: np.ndarray, weight: float) -> Calibration:
+        """This calibration with one more known point (px where plane point ``m`` was seen),
+        refitted."""
+        cal = replace(self, known_px=np.vstack([self.known_px, np.asarray(px, float)[None]]),
+                      known_m=np.vstack([self.known_m, np.asarray(m, float)[None]]),
+                      known_w=np.append(self.known_w, weight), strokes=self.strokes + 1)
+        return cal.refined(np.zeros((0, 2)))
+
+    def refined(self, arc_px: np.ndarray, config: CalibrationConfig | None = None
+                ) -> Calibration:
+        """The geometry refitted on the known points and ``arc_px``, points of the symbol
+        circle (frame px; the ones farther than ``arc_band`` off the current circle are left
+        out). Gauss-Newton on the six affine parameters from the current ones."""
+        cfg = config or CalibrationConfig()
+        arc_px = np.asarray(arc_px, float).reshape(-1, 2)
+        if len(arc_px):
+            r = np.hypot(*self.to_plane(arc_px).T) / self.r_c
+            arc_px = arc_px[np.abs(r - 1.0) <= cfg.arc_band]
+        w_arc = min(1.0, cfg.arc_weight / len(arc_px)) if len(arc_px) else 0.0
+        theta = np.array([self.centre[0], self.centre[1], *self.axes.ravel()], float)
+        kw = np.sqrt(self.known_w)
+        scale = self.px_per_m
+
+        def residuals(th: np.ndarray) -> np.ndarray:
+            c, a = th[:2], th[2:].reshape(2, 2)
+            known = ((self.known_m @ a.T + c - self.known_px) * kw[:, None]).ravel()
+            if not len(arc_px):
+                return known
+            try:
+                inv = np.linalg.inv(a)
+            except np.linalg.LinAlgError:
+                return np.full(known.size + len(arc_px), 1e6)
+            rad = np.hypot(*((arc_px - c) @ inv.T).T) - self.r_c
+            return np.concatenate([known, rad * scale * math.sqrt(w_arc)])
+
+        for _ in range(8):
+            res = residuals(theta)
+            jac = np.empty((res.size, 6))
+            for j in range(6):
+                step = np.zeros(6)
+                step[j] = 1e-4 * max(1.0, abs(theta[j]))
+                jac[:, j] = (residuals(theta + step) - res) / step[j]
+            delta, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+            theta = theta + delta
+            if float(np.max(np.abs(delta[2:]))) < 1e-6 * scale and \
+                    float(np.max(np.abs(delta[:2]))) < 1e-4:
+                break
+        axes = theta[2:].reshape(2, 2)
+        if not _plausible_axes(axes, cfg):
+            return self  # a refit that breaks the plane is no refinement
+        cal = replace(self, centre=(float(theta[0]), float(theta[1])), axes=axes,
+                      arc_points=len(arc_px))
+        rms = _known_rms(cal)
+        return replace(cal, residual=rms / (self.d * cal.px_per_m),
+                       axes_sigma=_axes_sigma(cal, rms))
+
+
+def _known_rms(cal: Calibration) -> float:
+    """RMS distance (px) of the known points from where the calibration puts them."""
+    err = cal.to_px(cal.known_m) - cal.known_px
+    return float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
+
+
+def _axes_sigma(cal: Calibration, rms_px: float) -> float:
+    """Relative uncertainty of the axes: the point scatter over the points' spread (px),
+    divided by the square root of how many points fix them."""
+    spread = math.sqrt(float(np.mean(np.sum(cal.known_m ** 2, axis=1)))) * cal.px_per_m
+    n = len(cal.known_m) + cal.arc_points / 4.0
+    return rms_px / max(spread, 1e-9) / math.sqrt(max(n - 3.0, 1.0))
+
+
+def _plausible_axes(axes: np.ndarray, cfg: CalibrationConfig) -> bool:
+    """Whether ``axes`` can be a plane at the angles the calibration supports."""
+    if not np.all(np.isfinite(axes)):
+        return False
+    ax, ay = axes[:, 0], axes[:, 1]
+    nx, ny = float(np.hypot(*ax)), float(np.hypot(*ay))
+    if nx <= 0 or ny <= 0:
+        return False
+    ratio = nx / ny
+    sine = abs(float(np.linalg.det(axes))) / (nx * ny)
+    px_per_m = math.sqrt(nx * ny * sine)
+    return (cfg.min_axis_ratio <= ratio <= cfg.max_axis_ratio and sine >= cfg.min_axis_sine
+            and cfg.min_px_per_m <= px_per_m <= cfg.max_px_per_m
+            and float(np.linalg.det(axes)) < 0)  # y up in the plane, down in the image
+
+
+def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
+                    config: CalibrationConfig | None = None, why: list[str] | None = None
+                    ) -> Calibration | None:
+    """The session's geometry and clock from the opening cross's seven strokes (in order:
+    down, left, right, down, up, right, left, from the top tip), or None when they are not a
+    cross (``why``, if given, receives the reason)."""
+    cfg = config or CalibrationConfig()
+
+    def no(reason: str) -> None:
+        if why is not None:
+            why.append(reason)
+
+    strokes = list(strokes)
+    if len(strokes) != 7:
+        return no(f"a cross has 7 strokes, got {len(strokes)}")
+    d = protocol.d
+    px = np.array([p for s in strokes for p in (s.points[0], s.points[-1])], float)
+    m = np.array([p for i in range(7) for p in (CROSS_TIPS[i], CROSS_TIPS[i + 1])]) * d
+    # px = c + A m: linear least squares in (cx, cy, a11, a12, a21, a22).
+    n = len(m)
+    design = np.zeros((2 * n, 6))
+    design[0::2, 0] = 1.0
+    design[1::2, 1] = 1.0
+    design[0::2, 2:4] = m
+    design[1::2, 4:6] = m
+    sol, *_ = np.linalg.lstsq(design, px.ravel(), rcond=None)
+    centre = (float(sol[0]), float(sol[1]))
+    axes = sol[2:].reshape(2, 2)
+    if not _plausible_axes(axes, cfg):
+        return no("the strokes' ends do not span a plausible window plane")
+    scale = math.sqrt(abs(float(np.linalg.det(axes))))
+    err = m @ axes.T + np.asarray(centre) - px
+    residual = float(np.sqrt(np.mean(np.sum(err * err, axis=1)))) / (d * scale)
+    if residual > cfg.max_residual:
+        return no(f"the strokes' ends do not fit a cross (residual {residual:.2f} d)")
+    cos_tol = math.cos(math.radians(cfg.max_stroke_angle_deg))
+    for i, s in enumerate(strokes):
+        want = axes @ (CROSS_TIPS[i + 1] - CROSS_TIPS[i])
+        got = s.points[-1] - s.points[0]
+        norm = float(np.hypot(*want) * np.hypot(*got))
+        if norm <= 0 or float(want @ got) / norm < cos_tol:
+            return no(f"stroke {i + 1} does not run the cross's way")
+    dts = np.concatenate([np.diff(s.times) for s in strokes if len(s.times) > 1])
+    frame_dt = float(np.median(dts)) if dts.size else 1.0 / 30.0
+    t0 = move_time(d, protocol)
+    clock = Clock.fit([(t0, max(s.duration, frame_dt)) for s in strokes], frame_dt)
+    cal = Calibration(centre=centre, axes=axes, lvu_angle=protocol.lvu_length / protocol.r_c,
+                      clock=clock, r_c=protocol.r_c, d=d, strokes=7, residual=residual,
+                      frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n))
+    return replace(cal, axes_sigma=_axes_sigma(cal, residual * d * scale))

@@ -1,0 +1,524 @@
+"""The stroke reader: the tool strokes of an open MBC session in, LVU events out (pure).
+
+It gets every :class:`~vbc_mbc.stages.types.ToolStroke` after the opening cross (the lead-in
+first) and a :class:`~vbc_mbc.stages.calibration.Calibration` fitted on that cross. Every
+point is taken into the rectified window plane (``Calibration.to_plane``), where the symbol
+circle is a circle of r_c about the origin, and read as a radius ``r`` (units of r_c) and an
+unwrapped angle ``theta``:
+
+* **lead-in**: the radial move out to the circle; its end (where it reaches the circle) is a
+  known point (r_c, 0) and its duration a stroke of known length, both refit the calibration;
+* **symbols**: the angle, on the circle, is followed through the samples as one stream, so the
+  strokes' rests do not matter (a controller that rests inside a move, or blends two moves
+  with no rest at all, gives the same stream). A symbol ends where the rotation *reverses*:
+  the angle has come back ``reversal_lvu`` from its extreme. Its LVU is the angle swept from
+  the previous extreme to this one over one LVU's angle; its uncertainty comes from the
+  measured point noise, the calibration's, and the stretches that were bridged rather than
+  measured; the clock (the sender's pace, fitted on its own strokes of known length) only
+  lowers the confidence when it disagrees;
+* **lead-out and closing cross**: the tool leaves the circle inwards and reaches the cross's
+  top tip; then it must visit the centre, the left tip, the centre, the bottom tip, the centre,
+  the right tip and the centre in that order: a :class:`~vbc_core.lvu.Toggle` closes the session.
+
+What cannot be read is a :class:`~vbc_core.lvu.Gap` naming why, never a guessed symbol: a
+stretch hidden long enough for a reversal to hide in it, an arc too uncertain, a sender whose
+pace is outside ``[min_pace, max_pace]`` (its whole session is one Gap; the close is still
+recognised).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vbc_core.lvu import Gap, LVUEvent, Symbol, Toggle
+from vbc_core.params import ParamError, check_fields, param
+
+from ..params import MotionParams
+from .calibration import CROSS_TIPS, Calibration, CalibrationConfig, move_time
+from .types import ToolStroke
+
+log = logging.getLogger(__name__)
+
+
+class ReaderConfigError(ParamError):
+    """A reader parameter is out of range."""
+
+
+@dataclass(frozen=True)
+class ReaderConfig:
+    """The stroke reader's thresholds (geometry in units of r_c or of one LVU)."""
+
+    #: How far (LVU) the angle must come back from its extreme before that extreme counts as
+    #: a reversal: above the angle noise of a tool point tracked to a fraction of a px on a
+    #: circle of 11 px (5 m), well below the shortest symbol (1 LVU).
+    reversal_lvu: float = param(0.3, 0.05, 0.9)
+    #: A sample counts as on the circle within this band of radii (units of r_c): wide
+    #: enough for a calibration from a cross of a few px before the arcs refine it.
+    circle_lo: float = param(0.75, 0.3, 0.99)
+    circle_hi: float = param(1.25, 1.01, 3.0)
+    #: Extremes are looked for among samples at least this near the circle (r_c): the
+    #: lead-out leaves the circle within 20 deg of the radial, so its first samples add no
+    #: angle above this radius.
+    extreme_lo: float = param(0.85, 0.3, 0.99)
+    #: The tool has left the circle inwards (the lead-out) below this radius (r_c).
+    lead_out_r: float = param(0.6, 0.1, 0.95)
+    #: The lead-in reaches the circle within this angle (rad) of the plane's +x axis.
+    lead_in_angle: float = param(0.4, 0.05, 1.5, unit="rad")
+    #: A cross tip or the centre counts as visited within this distance (units of d).
+    tip_tolerance: float = param(0.4, 0.05, 1.0)
+    #: Readable pace range (the sender's speed over the protocol's, measured on its own
+    #: strokes of known length, stroke-cutting included). Below ``min_pace`` a sender rests
+    #: too long inside its moves for rests and motion to be told apart; above ``max_pace`` a
+    #: cross stroke lasts under 5 frames at 30 fps. Outside: the session is a Gap.
+    min_pace: float = param(0.25, 0.01, 1.0)
+    max_pace: float = param(2.0, 1.0, 20.0)
+    #: A bridged (unmeasured) stretch longer than this (s) may hide a reversal (a blended
+    #: reversal at 1.25x takes ~0.2 s): the arc around it is a Gap.
+    max_bridge_s: float = param(0.15, 0.0, 5.0, unit="s")
+    #: An arc whose reading is more uncertain than this (LVU, one sigma) is a Gap.
+    max_sigma: float = param(0.3, 0.05, 2.0)
+    #: Largest angular speed of the tool (rad/s) at pace 1, to bound what a bridged stretch
+    #: can hide: the protocol's cruise speed over r_c, with margin for a faster profile.
+    max_rate: float = param(2.0, 0.1, 20.0, unit="rad/s")
+    #: The clock's reading of an arc (from its duration at the sender's pace) may differ from
+    #: the geometry's by this fraction of it (at least 1 LVU x this) before it lowers the
+    #: confidence: re-timed controllers take 5-40 % longer on short moves.
+    clock_tolerance: float = param(0.5, 0.05, 5.0)
+    #: The confidence is multiplied by this when the clock disagrees (soft evidence).
+    clock_penalty: float = param(0.7, 0.0, 1.0)
+    #: What a reversal's shortfall (LVU, see ``StrokeReader``) may be: a servo lag of
+    #: 0.1-0.2 s rounds a reversal short by up to ~0.15 LVU when it rests there, more when
+    #: the moves are blended.
+    max_loss: float = param(0.4, 0.0, 1.0)
+    #: Its uncertainty before any arc was read (LVU per reversal).
+    loss_sigma: float = param(0.1, 0.0, 1.0)
+    #: The shortfall's estimate is shrunk towards 0 by this many reversals' worth.
+    loss_prior: float = param(1.0, 0.0, 100.0)
+    #: The arcs' points refine the calibration once they span this much angle (rad).
+    refine_after: float = param(1.0, 0.0, 20.0, unit="rad")
+    #: Calibration thresholds used by the refits.
+    calibration: CalibrationConfig = CalibrationConfig()
+
+    def __post_init__(self) -> None:
+        check_fields(self, ReaderConfigError, "reader parameter")
+        if self.circle_lo >= self.extreme_lo or self.lead_out_r >= self.circle_lo:
+            raise ReaderConfigError("reader radii must be lead_out_r < circle_lo < extreme_lo",
+                                    "circle_lo")
+
+
+def _phi(x: float) -> float:
+    return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+
+
+class StrokeReader:
+    """Reads one open session's strokes (see the module docstring); one instance per session."""
+
+    def __init__(self, calibration: Calibration, protocol: MotionParams,
+                 config: ReaderConfig | None = None, channel: str = "motion") -> None:
+        self.cfg = config or ReaderConfig()
+        self.protocol = protocol
+        self.channel = channel
+        self._initial = calibration
+        self.reset()
+
+    # -- public interface -------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget everything read; back to the state right after the opening cross."""
+        self.calibration = self._initial
+        self._phase = "lead_in"
+        self._refused: str | None = None
+        self._checked = False
+        self._px = np.zeros((0, 2))
+        self._t = np.zeros(0)
+        self._frame = np.zeros(0, int)
+        self._measured = np.zeros(0, bool)
+        self._stroke_start = np.zeros(0, bool)
+        self._stroke_end = np.zeros(0, bool)
+        self._sym0 = 0  # first sample of the symbols phase
+        self._bound: int | None = None  # index of the current arc's start extreme
+        self._bound_value = 0.0
+        self._sense = 0
+        self._arcs = 0
+        self._scan = 0  # samples before this one are scanned
+        self._arc_lo = 0  # arc points before this index were used for a refit
+        self._swept = 0.0
+        self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
+        self._closed = False
+        self._lead_in_t0: float | None = None
+        self._last_end = "rest"
+        # The angle (LVU) a reversal loses, fitted on the confident arcs: (sum of losses,
+        # sum of reversals they span).
+        self._loss = (0.0, 0.0)
+
+    @property
+    def closed(self) -> bool:
+        """Whether the closing cross was read (a Toggle was emitted)."""
+        return self._closed
+
+    @property
+    def refused(self) -> str | None:
+        """Why this session is not read (a sender outside the readable pace), or None."""
+        return self._refused
+
+    @property
+    def phase(self) -> str:
+        """``lead_in``, ``symbols``, ``lead_out``, ``closing`` or ``closed``."""
+        return self._phase
+
+    def update(self, stroke: ToolStroke) -> list[LVUEvent]:
+        """Read one more stroke; the events it completes."""
+        events: list[LVUEvent] = []
+        if self._closed:
+            return events
+        if not self._checked:
+            self._checked = True
+            self._check_pace(self.calibration.clock.pace, stroke, events)
+        start = len(self._t)
+        self._append(stroke)
+        if self._phase == "lead_in":
+            self._lead_in(start, stroke, events)
+        if self._phase == "symbols":
+            self._symbols(events)
+        if self._phase in ("lead_out", "closing"):
+            self._closing(events)
+        return events
+
+    def finish(self) -> list[LVUEvent]:
+        """At the end of the stream: an arc under way cannot be confirmed (its end may still
+        have been coming), so it is a Gap."""
+        events: list[LVUEvent] = []
+        if self._phase == "symbols" and self._bound is not None and self._sense != 0 \
+                and self._refused is None:
+            lo = self._bound
+            events.append(self._gap("the stream ended inside an arc", lo, len(self._t) - 1))
+        self._phase = "closed" if self._closed else self._phase
+        return events
+
+    # -- samples ----------------------------------------------------------------------------
+
+    def _append(self, s: ToolStroke) -> None:
+        measured = s.measured.astype(bool).copy()
+        if len(self._t):
+            gap_t = s.t_start - self._t[-1]
+            ends = self.calibration.to_plane(np.vstack([self._px[-1], s.points[0]]))
+            jump = float(np.hypot(*(ends[1] - ends[0])))
+            still = max(0.5 * self.cfg.reversal_lvu * self.protocol.lvu_length,
+                        5.0 * self._noise() * self.calibration.r_c)
+            if gap_t > 0 and (jump > still or self._last_end == "lost"):
+                # The tool moved while no stroke followed it: unobserved motion.
+                self._measured[-1] = False
+                measured[0] = False
+        self._last_end = s.end
+        self._px = np.vstack([self._px, s.points])
+        self._t = np.concatenate([self._t, s.times])
+        self._frame = np.concatenate([self._frame, np.arange(s.frame_start, s.frame_end + 1)])
+        self._measured = np.concatenate([self._measured, measured])
+        edge = np.zeros(len(s.times), bool)
+        start, end = edge.copy(), edge.copy()
+        start[0], end[-1] = True, True
+        self._stroke_start = np.concatenate([self._stroke_start, start])
+        self._stroke_end = np.concatenate([self._stroke_end, end])
+
+    def _polar(self, lo: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(r in units of r_c, wrapped angle) of samples ``lo``: in the rectified plane."""
+        m = self.calibration.to_plane(self._px[lo:])
+        return np.hypot(m[:, 0], m[:, 1]) / self.calibration.r_c, np.arctan2(m[:, 1], m[:, 0])
+
+    def _noise(self) -> float:
+        """Per-sample angular noise (rad) of the tool point: the robust spread of its second
+        differences in the plane (sqrt 6 of a point's noise), over one r_c."""
+        m = self.calibration.to_plane(self._px[self._sym0:])
+        ok = self._measured[self._sym0:]
+        if len(m) < 5:
+            return 0.02
+        d2 = m[2:] - 2.0 * m[1:-1] + m[:-2]
+        d2 = d2[ok[2:] & ok[1:-1] & ok[:-2]]
+        if len(d2) < 3:
+            return 0.02
+        mad = float(np.median(np.abs(d2 - np.median(d2, axis=0))))
+        return max(1.4826 * mad / math.sqrt(6.0) / self.calibration.r_c, 1e-4)
+
+    # -- lead-in ----------------------------------------------------------------------------
+
+    def _lead_in(self, start: int, stroke: ToolStroke, events: list[LVUEvent]) -> None:
+        if self._lead_in_t0 is None:
+            self._lead_in_t0 = stroke.t_start
+        r, theta = self._polar(start)
+        on = np.flatnonzero(r >= self.cfg.circle_lo)
+        if not on.size:
+            return  # still on the way out (a lead-in cut by a rest)
+        k = int(on[0])
+        cfg = self.cfg
+        if abs(math.remainder(float(theta[k]), 2 * math.pi)) > cfg.lead_in_angle:
+            events.append(self._gap(f"the lead-in reached the circle {math.degrees(theta[k]):.0f}"
+                                    " deg off the protocol's +x axis", start, start + k))
+        whole = stroke.end == "rest" and r[-1] >= cfg.extreme_lo and r[-1] <= cfg.circle_hi \
+            and stroke.measured_fraction == 1.0 and stroke.chord >= 0.9 * stroke.path_length
+        if whole:
+            # Rest to rest from the centre to (r_c, 0): a known point and a known duration.
+            n = min(3, len(stroke.points))
+            cal = self.calibration.with_known(stroke.points[-n:].mean(axis=0),
+                                              (self.calibration.r_c, 0.0),
+                                              cfg.calibration.lead_in_weight)
+            seconds = stroke.t_end - self._lead_in_t0
+            cal = cal.with_clock([(move_time(self.protocol.r_c, self.protocol), seconds)])
+            self.calibration = cal
+            self._check_pace(cal.clock.pace, stroke, events)
+        self._phase = "symbols"
+        self._sym0 = start + k
+        self._scan = self._sym0
+        self._arc_lo = self._sym0
+
+    def _check_pace(self, pace: float, s: ToolStroke, events: list[LVUEvent]) -> None:
+        if self._refused is not None or self.cfg.min_pace <= pace <= self.cfg.max_pace:
+            return
+        why = "too slow" if pace < self.cfg.min_pace else "too fast"
+        self._refused = why
+        log.info("sender at %.2fx the protocol's pace: %s to read", pace, why)
+        events.append(Gap(f"the sender moves at {pace:.2f}x the protocol's pace: {why} to read "
+                          f"(readable: {self.cfg.min_pace:g}-{self.cfg.max_pace:g}x); its "
+                          "symbols are not read", t_start=s.t_start, t_end=s.t_end,
+                          frame_start=s.frame_start, frame_end=s.frame_end,
+                          channel=self.channel))
+
+    # -- symbols ----------------------------------------------------------------------------
+
+    def _symbols(self, events: list[LVUEvent]) -> None:
+        cfg = self.cfg
+        lo = self._sym0
+        r, wrapped = self._polar(lo)
+        theta = np.unwrap(wrapped)
+        usable = self._measured[lo:] & (r >= cfg.circle_lo) & (r <= cfg.circle_hi)
+        h = cfg.reversal_lvu * self.calibration.lvu_angle
+        n = len(r)
+        i = self._scan - lo
+        lead_out = None
+        while i < n:
+            if self._measured[lo + i] and r[i] < cfg.lead_out_r:
+                lead_out = i
+                break
+            if not usable[i]:
+                i += 1
+                continue
+            if self._bound is None:
+                self._bound, self._bound_value = lo + i, float(theta[i])
+            b = self._bound - lo
+            if self._sense == 0:
+                delta = theta[i] - theta[b]
+                if abs(delta) > h:
+                    self._sense = 1 if delta > 0 else -1
+                    # The arc starts at the opposite extreme of what came before.
+                    seg = np.arange(b, i + 1)
+                    seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
+                    if seg.size:
+                        self._bound = lo + int(seg[np.argmin(self._sense * theta[seg])])
+                i += 1
+                continue
+            seg = np.arange(b, i + 1)
+            seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
+            if seg.size:
+                e = int(seg[np.argmax(self._sense * theta[seg])])
+                if self._sense * (theta[e] - theta[i]) > h:
+                    self._emit(theta, r, usable, b, e, events)
+                    self._bound = lo + e
+                    self._sense = -self._sense
+                    continue  # rescan from the new boundary
+            i += 1
+        self._scan = lo + (lead_out if lead_out is not None else n)
+        if lead_out is None:
+            return
+        if self._bound is not None and self._sense != 0:
+            b = self._bound - lo
+            seg = np.arange(b, lead_out)
+            seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
+            if seg.size:
+                e = int(seg[np.argmax(self._sense * theta[seg])])
+                self._emit(theta, r, usable, b, e, events, last=True)
+        self._phase = "lead_out"
+        self._close_from = lo + lead_out
+
+    def _extreme(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, e: int,
+                 sense: int, noise: float) -> tuple[float, int]:
+        """The angle of the extreme at sample ``e`` (relative index): the median of the
+        samples around it within a noise band of it (a rest at the reversal gives many), and
+        how many."""
+        band = max(3.0 * noise, 0.01)
+        ok = usable & (r >= self.cfg.extreme_lo)
+        lo = hi = e
+        while lo - 1 >= 0 and (not ok[lo - 1] or sense * (theta[e] - theta[lo - 1]) <= band):
+            lo -= 1
+            if not ok[lo] and not self._measured[self._sym0 + lo]:
+                break
+        while hi + 1 < len(theta) and (not ok[hi + 1]
+                                       or sense * (theta[e] - theta[hi + 1]) <= band):
+            hi += 1
+            if not ok[hi] and not self._measured[self._sym0 + hi]:
+                break
+        idx = np.arange(lo, hi + 1)
+        idx = idx[ok[idx]]
+        return float(np.median(theta[idx])), max(int(idx.size), 1)
+
+    def _reversal_loss(self) -> tuple[float, float]:
+        """The angle (LVU) the tool falls short of at a reversal, and its uncertainty: the
+        confident arcs' shortfall per reversal, shrunk towards 0 by ``loss_prior`` reversals."""
+        total, n = self._loss
+        cfg = self.cfg
+        n0 = cfg.loss_prior
+        loss = float(np.clip(total / (n + n0), -cfg.max_loss, cfg.max_loss))
+        return loss, cfg.loss_sigma / math.sqrt(1.0 + n)
+
+    def _emit(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, b: int, e: int,
+              events: list[LVUEvent], last: bool = False) -> None:
+        """Read the arc from extreme ``b`` to extreme ``e`` (indices relative to the symbols
+        phase) and emit its Symbol or Gap."""
+        cfg = self.cfg
+        lo = self._sym0
+        sense = self._sense
+        self._arcs += 1
+        if self._refused is not None:
+            return
+        noise = self._noise()
+        v0, n0 = self._extreme(theta, r, usable, b, -sense, noise)
+        v1, n1 = self._extreme(theta, r, usable, e, sense, noise)
+        unit = self.calibration.lvu_angle
+        measured_raw = sense * (v1 - v0) / unit
+        # A servo that lags rounds every reversal short of its extreme, by the same angle at
+        # each: the arcs already read tell how much (decision-directed, shrunk to 0).
+        ends = (1.0 if self._arcs > 1 else 0.0) + (1.0 if not last else 0.0)
+        loss, loss_sigma = self._reversal_loss()
+        raw = measured_raw + ends * loss
+        # Uncertainty (LVU): the two extremes' noise, the calibration's, bridged stretches.
+        var = (noise ** 2 / n0 + noise ** 2 / n1) / unit ** 2
+        # An error of the axes distorts angles periodically: the swept angle is off by at
+        # most about the axes' relative error (rad), whatever the arc's length.
+        var += (self.calibration.axes_sigma / unit) ** 2 + (ends * loss_sigma) ** 2
+        bridged = self._bridged(lo + b, lo + e)
+        if bridged > cfg.max_bridge_s:
+            events.append(self._gap(f"the tool was not seen for {bridged:.2f} s inside an arc "
+                                    "(a reversal may hide there)", lo + b, lo + e))
+            return
+        rate = cfg.max_rate * self.calibration.clock.pace
+        var += (0.5 * rate * bridged / unit) ** 2
+        sigma = math.sqrt(var)
+        if sigma > cfg.max_sigma:
+            events.append(self._gap(f"arc too uncertain to read ({raw:.2f} +- {sigma:.2f} LVU)",
+                                    lo + b, lo + e))
+            return
+        if raw < 0.5:
+            events.append(self._gap(f"a reversal after {raw:.2f} LVU: no whole symbol",
+                                    lo + b, lo + e))
+            return
+        k = max(1, int(round(raw)))
+        conf = _phi((k + 0.5 - raw) / sigma) - _phi((k - 0.5 - raw) / sigma)
+        seconds, single = self._arc_seconds(lo + b, lo + e)
+        clock = self.calibration.clock
+        if single and seconds > 0:
+            by_clock = clock.length(seconds, self.protocol) / self.protocol.lvu_length
+            if abs(by_clock - raw) > cfg.clock_tolerance * max(raw, 1.0):
+                conf *= cfg.clock_penalty
+            elif conf >= 0.9 and abs(raw - k) < 0.25:
+                self.calibration = self.calibration.with_clock(
+                    [(move_time(k * self.protocol.lvu_length, self.protocol), seconds)])
+        if conf >= 0.8 and abs(raw - k) < 0.3 and ends > 0:
+            total, n = self._loss
+            self._loss = (total + (k - measured_raw), n + ends)
+        t0, t1 = float(self._t[lo + b]), float(self._t[lo + e])
+        events.append(Symbol(lvu=k, raw=float(raw), confidence=float(min(max(conf, 0.0), 1.0)),
+                             t_start=t0, t_end=t1, frame_start=int(self._frame[lo + b]),
+                             frame_end=int(self._frame[lo + e]), channel=self.channel))
+        self._swept += abs(v1 - v0)
+        if self._swept >= cfg.refine_after:
+            self._refine(lo + e)
+
+    def _refine(self, upto: int) -> None:
+        """Refit the calibration on the arc points measured so far."""
+        idx = np.arange(self._sym0, upto + 1)
+        idx = idx[self._measured[idx]]
+        if idx.size >= 8:
+            self.calibration = self.calibration.refined(self._px[idx], self.cfg.calibration)
+
+    def _arc_seconds(self, b: int, e: int) -> tuple[float, bool]:
+        """The arc's moving time, and whether it is one stroke rest to rest (only then does
+        the clock, which times rest-to-rest moves, apply)."""
+        starts = np.flatnonzero(self._stroke_start[b:e + 1])
+        ends = np.flatnonzero(self._stroke_end[b:e + 1])
+        single = starts.size == 0 and ends.size == 0 or (
+            starts.size <= 1 and ends.size <= 1 and (not starts.size or starts[0] == 0))
+        if not single:
+            return 0.0, False
+        # The stroke holding the arc: from its start to its end.
+        s0 = b
+        while s0 > 0 and not self._stroke_start[s0]:
+            s0 -= 1
+        s1 = e
+        while s1 + 1 < len(self._t) and not self._stroke_end[s1]:
+            s1 += 1
+        return float(self._t[s1] - self._t[s0]), True
+
+    def _bridged(self, b: int, e: int) -> float:
+        """The longest stretch (s) of unmeasured samples that touches samples ``b``..``e``,
+        from the measured sample before it to the one after (the time between two strokes
+        is a rest the window stage saw, not a bridge)."""
+        m = self._measured
+        lo, hi = b, e
+        while lo > 0 and not m[lo]:
+            lo -= 1
+        while hi + 1 < len(m) and not m[hi]:
+            hi += 1
+        longest, i = 0.0, lo
+        while i <= hi:
+            if m[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 <= hi and not m[j + 1]:
+                j += 1
+            t0 = self._t[i - 1] if i > 0 else self._t[i]
+            t1 = self._t[j + 1] if j + 1 < len(m) else self._t[j]
+            longest = max(longest, float(t1 - t0))
+            i = j + 1
+        return longest
+
+    # -- lead-out and closing cross ---------------------------------------------------------
+
+    def _closing(self, events: list[LVUEvent]) -> None:
+        cal = self.calibration
+        d = cal.d
+        tol = self.cfg.tip_tolerance * d
+        lo = self._close_from
+        m = cal.to_plane(self._px[lo:])
+        targets = CROSS_TIPS * d
+        for j in range(len(m)):
+            if not self._measured[lo + j]:
+                continue
+            if float(np.hypot(*m[j])) > (self.cfg.circle_lo * cal.r_c) and self._tip > 0:
+                # Back out towards the circle after the lead-out: not the closing cross.
+                events.append(self._gap("the tool went back out during the closing cross",
+                                        lo, lo + j))
+                self._tip = 0
+                continue
+            if float(np.hypot(*(m[j] - targets[self._tip]))) <= tol:
+                self._tip += 1
+                if self._tip == 1:
+                    self._phase = "closing"
+                if self._tip == len(targets):
+                    self._closed = True
+                    self._phase = "closed"
+                    events.append(Toggle(t=float(self._t[lo + j]),
+                                         frame=int(self._frame[lo + j]), channel=self.channel,
+                                         info={"closes": True, "symbols": self._arcs,
+                                               **self.calibration.info()}))
+                    return
+        self._close_from = lo + len(m)
+
+    def _gap(self, reason: str, lo: int, hi: int) -> Gap:
+        hi = min(max(hi, lo), len(self._t) - 1)
+        return Gap(reason, t_start=float(self._t[lo]), t_end=float(self._t[hi]),
+                   frame_start=int(self._frame[lo]), frame_end=int(self._frame[hi]),
+                   channel=self.channel)
+

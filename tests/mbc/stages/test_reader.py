@@ -1,0 +1,120 @@
+"""The staged decoder's stroke reader and calibration on synthetic strokes of real sessions.
+
+The strokes come from the real encoder and sender timing (``vbc_mbc.stages.synthetic``): a
+pinhole camera at 1-5 m, azimuth up to 40 deg, elevation up to 20 deg, a small roll, pixel
+noise, speed scaled 0.6-1.25x, re-timed controllers, servo lag, blended reversals and extra
+rests inside arcs. Everything goes through the public ``calibrate_cross`` / ``StrokeReader``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from vbc_mbc.params import MotionParams
+from vbc_mbc.stages.calibration import calibrate_cross
+from vbc_mbc.stages.reader import ReaderConfig, ReaderConfigError, StrokeReader
+from vbc_mbc.stages.synthetic import Sender, View, session_strokes
+from vbc_mbc.timing import SenderTiming
+
+from vbc_core.lvu import Gap, Symbol, Toggle
+
+P = MotionParams()
+
+
+def read(lvus, sender=None, view=None, seed=0, occlude=()):
+    cross, rest = session_strokes(lvus, sender, view, seed, occlude)
+    cal = calibrate_cross(cross, P)
+    assert cal is not None
+    reader = StrokeReader(cal, P)
+    events = []
+    for s in rest:
+        events += reader.update(s)
+    events += reader.finish()
+    return reader, events
+
+
+def symbols(events):
+    return [e.lvu for e in events if isinstance(e, Symbol)]
+
+
+def test_nominal_session_reads_exactly_and_closes():
+    reader, events = read([3, 1, 4, 2])
+    assert symbols(events) == [3, 1, 4, 2]
+    assert reader.closed
+    assert isinstance(events[-1], Toggle)
+    assert not any(isinstance(e, Gap) for e in events)
+    assert all(e.confidence > 0.9 for e in events if isinstance(e, Symbol))
+
+
+def test_calibration_recovers_the_rotated_plane():
+    view = View(distance=3.0, azimuth_deg=40, elevation_deg=20, roll_deg=5)
+    cross, _ = session_strokes([2], view=view, seed=3)
+    cal = calibrate_cross(cross, P)
+    assert cal is not None
+    # The plane's x axis is foreshortened by cos(40 deg) against its y axis.
+    nx, ny = np.hypot(*cal.axes[:, 0]), np.hypot(*cal.axes[:, 1])
+    assert nx / ny == pytest.approx(math.cos(math.radians(40)) / math.cos(math.radians(20)),
+                                    rel=0.12)
+    assert cal.centre == pytest.approx(view.at, abs=1.0)
+    assert 0.85 < cal.clock.pace < 1.2
+
+
+def test_strokes_that_are_no_cross_are_refused():
+    _, rest = session_strokes([3, 1, 4, 2, 2, 5, 1], seed=1)
+    why: list[str] = []
+    assert calibrate_cross(rest[1:8], P, why=why) is None
+    assert why
+
+
+@pytest.mark.parametrize("sender", [
+    Sender(SenderTiming(0.6, True, 3), lag=0.2),
+    Sender(SenderTiming(1.25, True, 4), lag=0.15, blend=True, rest_in=(1,)),
+    Sender(SenderTiming(1.0), blend=True, rest_in=(0, 2)),
+], ids=["slow-retimed-lag", "fast-blended-lag-rest", "blended-rests"])
+def test_timing_variants_read_exactly(sender):
+    lvus = [3, 1, 4, 2, 8, 1, 5]
+    view = View(distance=5.0, azimuth_deg=40, elevation_deg=20, roll_deg=5, noise_px=0.3)
+    reader, events = read(lvus, sender, view, seed=1)
+    assert symbols(events) == lvus
+    assert reader.closed
+
+
+def test_out_of_range_pace_is_a_gap_never_a_symbol():
+    reader, events = read([3, 1, 4], Sender(SenderTiming(4.0)))
+    assert not symbols(events)
+    gaps = [e for e in events if isinstance(e, Gap)]
+    assert gaps and "too fast" in gaps[0].reason
+    assert reader.refused == "too fast"
+
+
+def test_reader_config_is_validated():
+    with pytest.raises(ReaderConfigError):
+        ReaderConfig(reversal_lvu=5.0)
+    with pytest.raises(ReaderConfigError):
+        ReaderConfig(circle_lo=0.9, extreme_lo=0.8)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(lvus=st.lists(st.integers(1, 9), min_size=1, max_size=5),
+       scale=st.floats(0.6, 1.25), retime=st.booleans(), seed=st.integers(0, 10_000),
+       distance=st.floats(1.0, 5.0), azimuth=st.floats(-40, 40), elevation=st.floats(-20, 20),
+       roll=st.floats(-5, 5), lag=st.sampled_from([0.0, 0.1, 0.2]), blend=st.booleans())
+def test_property_exact_symbols(lvus, scale, retime, seed, distance, azimuth, elevation, roll,
+                                lag, blend):
+    # A servo that lags belongs to a controller that rests at its corners (re-timed): with
+    # the protocol's 0.12 s dwell alone the lagged cross strokes never come to rest, and
+    # cutting them is the window stage's concern, not the reader's.
+    sender = Sender(SenderTiming(scale, retime or lag > 0, seed), lag=lag, blend=blend)
+    view = View(distance, azimuth, elevation, roll, noise_px=0.2)
+    reader, events = read(lvus, sender, view, seed)
+    got = [e for e in events if isinstance(e, Symbol | Gap)]
+    # Never a wrong symbol: every Symbol read is the one sent, in order, Gaps aside.
+    if not any(isinstance(e, Gap) for e in got):
+        assert symbols(events) == lvus
+    else:
+        assert set(symbols(events)) <= set(lvus)
+    assert reader.closed
