@@ -153,8 +153,9 @@ class WindowConfig:
     #: are tracked at full resolution.
     work_radius: float = param(_L.roi_work_radius, 8.0, 200.0, unit="px")
     #: Compute the dense flow on every frame (each stroke then carries ``flow_length``, an
-    #: independent second measurement); False: only where the corners fail (cheaper).
-    flow_always: bool = param(True)
+    #: independent second measurement); False: only where the corners fail (the dense flow
+    #: is most of a window frame's cost, and the reader reads the corners' points).
+    flow_always: bool = param(False)
     #: Follow corners on the tool (pyramidal Lucas-Kanade, ``vbc_mbc.tooltrack``): they
     #: move as the tool does whatever walks behind it. False: dense flow alone.
     corners: bool = param(True)

@@ -43,12 +43,12 @@ def test_the_tool_point_is_sub_pixel(session_clip):
 
 
 def test_the_dense_flow_is_a_second_measurement_of_each_move(session_clip):
-    _, strokes = _run(session_clip)
+    _, strokes = _run(session_clip, flow_always=True)
     for s in strokes:
         assert np.isfinite(s.flow_length)
         assert abs(s.flow_length / s.path_length - 1.0) < 0.35, (s.flow_length, s.path_length)
-    _, no_flow = _run(session_clip, flow_always=False)
-    assert [s.frame_end for s in no_flow] == [s.frame_end for s in strokes]
+    _, cheaper = _run(session_clip)  # the flow only where the corners fail: the same moves
+    assert [s.frame_end for s in cheaper] == [s.frame_end for s in strokes]
 
 
 def test_dense_flow_alone_still_follows_the_tool(session_clip):
