@@ -10,12 +10,14 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import BenchmarkSpec
 
 
-def run_mbc(config: dict[str, Any] | None = None, split: str = "dev", **options: Any) -> dict:
+def run_mbc(config: dict[str, Any] | None = None, split: str = "dev", decoder: str = "legacy",
+            **options: Any) -> dict:
     """The motion modality's Table-1 benchmark (see :func:`vbc_bench.mbc.run_bench`):
-    ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split."""
+    ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split,
+    ``decoder`` which MBC decoder runs (``--decoder legacy|staged``)."""
     from .mbc import run_bench
 
-    return run_bench(config=config, split=split, **options)
+    return run_bench(config=config, split=split, decoder=decoder, **options)
 
 
 @hookimpl

@@ -10,6 +10,7 @@ from vbc_lbc.decoder import DECODER_FIELDS as LBC
 from vbc_lbc.params import LedParams
 from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.params import MotionParams
+from vbc_mbc.stages.config import BufferConfig, LookBackConfig, SearchConfig, WindowConfig
 from vbc_sim.render import SCENE_OPTIONS, SimParams
 
 from vbc_core.params import ranges_doc
@@ -18,8 +19,11 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "config-ranges.md"
 
 
 @pytest.mark.parametrize("spec", [MBCDecoderConfig, MotionParams, LedParams, LBC, HYBRID,
-                                  SCENE_OPTIONS, SimParams],
-                         ids=["mbc", "motion", "led", "lbc", "hybrid", "simulate", "sim-params"])
+                                  SCENE_OPTIONS, SimParams, BufferConfig, SearchConfig,
+                                  WindowConfig, LookBackConfig],
+                         ids=["mbc", "motion", "led", "lbc", "hybrid", "simulate", "sim-params",
+                              "staged-buffer", "staged-search", "staged-window",
+                              "staged-lookback"])
 def test_the_ranges_page_matches_the_code(spec):
     assert ranges_doc(spec) in DOC.read_text(encoding="utf-8"), (
         "docs/config-ranges.md is out of date: paste vbc_core.params.ranges_doc(...) again")

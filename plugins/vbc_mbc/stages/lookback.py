@@ -61,7 +61,7 @@ def split_tool_stroke(s: ToolStroke, rho_step: int = 3) -> list[ToolStroke]:
     pieces = split_corner(as_stroke(s, rho_step), rho_step)
     if len(pieces) == 1:
         return [s]
-    k = pieces[0].frame_end - s.frame_start
+    k = len(pieces[0].points) - 1  # the corner's row (the pieces share it)
     if not 1 <= k < len(s.points) - 1:
         return [s]
 

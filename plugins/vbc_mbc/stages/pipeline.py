@@ -211,7 +211,7 @@ class StagedDecoder:
         for k, s in enumerate(cross, start=1):
             self._trace.append({"kind": "cross", "stroke": k, "frame_start": s.frame_start,
                                 "frame_end": s.frame_end, "t_start": s.t_start,
-                                "t_end": s.t_end, "measured": round(s.chord, 3)})
+                                "t_end": s.t_end, "chord_px": round(s.chord, 3)})
         centre = tuple(float(v) for v in cal.centre)
         self._session_info = {"roi_centre_px": centre, "d_px": float(cand.d)}
         events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
