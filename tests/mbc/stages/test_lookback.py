@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vbc_mbc.stages.frames import FrameBuffer
 from vbc_mbc.stages.config import StagedConfig
+from vbc_mbc.stages.frames import FrameBuffer
 from vbc_mbc.stages.lookback import look_back, look_back_start, split_tool_stroke
 from vbc_mbc.stages.search import SearchStage
 from vbc_mbc.stages.types import ToolStroke
