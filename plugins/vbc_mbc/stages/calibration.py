@@ -71,7 +71,7 @@ class CalibrationConfig:
     #: axes without outvoting the points the protocol fixes exactly.
     arc_weight: float = param(20.0, 0.0, 1000.0)
     #: How far (fraction of r_c) an arc point may lie off the circle to count in a refit.
-    arc_band: float = param(0.2, 0.01, 1.0)
+    arc_band: float = param(0.15, 0.01, 1.0)
     #: The lead-in's end weighs this many stroke ends (it is r_c from the centre, three
     #: times a cross stroke, so it fixes the x axis three times better per px of noise).
     lead_in_weight: float = param(3.0, 0.0, 100.0)
@@ -161,8 +161,9 @@ class Calibration:
     known_m: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(2))
     known_w: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(0))
     arc_points: int = 0
-    #: Relative uncertainty of the axes (a fraction): from the fit's residual and its points.
-    axes_sigma: float = 0.0
+    #: Standard error (rad) of an angle about the centre read through this calibration (the
+    #: largest over the circle), from the fit's parameter covariance.
+    angle_sigma: float = 0.0
 
     @property
     def px_per_m(self) -> float:
@@ -189,7 +190,8 @@ class Calibration:
                 "axes": self.axes.tolist(), "r_c_px": self.r_c_px,
                 "lvu_angle": self.lvu_angle, "pace": self.clock.pace,
                 "pace_sigma": self.clock.sigma, "strokes": self.strokes,
-                "arc_points": self.arc_points, "residual": self.residual}
+                "arc_points": self.arc_points, "residual": self.residual,
+                "angle_sigma": self.angle_sigma}
 
     def with_clock(self, pairs: Sequence[tuple[float, float]]) -> Calibration:
         """This calibration with the clock refitted on its own pairs plus ``pairs``."""
@@ -248,23 +250,39 @@ class Calibration:
             return self  # a refit that breaks the plane is no refinement
         cal = replace(self, centre=(float(theta[0]), float(theta[1])), axes=axes,
                       arc_points=len(arc_px))
-        rms = _known_rms(cal)
+        err = cal.to_px(cal.known_m) - cal.known_px
+        rms = float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
         return replace(cal, residual=rms / (self.d * cal.px_per_m),
-                       axes_sigma=_axes_sigma(cal, rms))
+                       angle_sigma=_angle_sigma(cal, jac, res))
 
 
-def _known_rms(cal: Calibration) -> float:
-    """RMS distance (px) of the known points from where the calibration puts them."""
-    err = cal.to_px(cal.known_m) - cal.known_px
-    return float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
+def _angle_sigma(cal: Calibration, jac: np.ndarray, res: np.ndarray) -> float:
+    """The largest standard error (rad) of an angle about the centre read through ``cal``,
+    over the circle: the fit's parameter covariance (``jac``, ``res``: the weighted
+    Jacobian and residuals of the least squares it solved) carried to the angles of 16
+    points of the circle."""
+    dof = max(len(res) - 6, 1)
+    s2 = float(res @ res) / dof
+    try:
+        cov = s2 * np.linalg.inv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        return math.pi
+    phi = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)
+    px = cal.to_px(cal.r_c * np.column_stack([np.cos(phi), np.sin(phi)]))
+    theta0 = np.array([cal.centre[0], cal.centre[1], *cal.axes.ravel()], float)
 
+    def angles(th: np.ndarray) -> np.ndarray:
+        m = (px - th[:2]) @ np.linalg.inv(th[2:].reshape(2, 2)).T
+        return np.arctan2(m[:, 1], m[:, 0])
 
-def _axes_sigma(cal: Calibration, rms_px: float) -> float:
-    """Relative uncertainty of the axes: the point scatter over the points' spread (px),
-    divided by the square root of how many points fix them."""
-    spread = math.sqrt(float(np.mean(np.sum(cal.known_m ** 2, axis=1)))) * cal.px_per_m
-    n = len(cal.known_m) + cal.arc_points / 4.0
-    return rms_px / max(spread, 1e-9) / math.sqrt(max(n - 3.0, 1.0))
+    base = angles(theta0)
+    ja = np.empty((16, 6))
+    for j in range(6):
+        step = np.zeros(6)
+        step[j] = 1e-6 * max(1.0, abs(theta0[j]))
+        ja[:, j] = np.angle(np.exp(1j * (angles(theta0 + step) - base))) / step[j]
+    var = np.einsum("ij,jk,ik->i", ja, cov, ja)
+    return float(math.sqrt(max(float(var.max()), 0.0)))
 
 
 def _plausible_axes(axes: np.ndarray, cfg: CalibrationConfig) -> bool:
@@ -332,4 +350,4 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     cal = Calibration(centre=centre, axes=axes, lvu_angle=protocol.lvu_length / protocol.r_c,
                       clock=clock, r_c=protocol.r_c, d=d, strokes=7, residual=residual,
                       frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n))
-    return replace(cal, axes_sigma=_axes_sigma(cal, residual * d * scale))
+    return replace(cal, angle_sigma=_angle_sigma(cal, design, design @ sol - px.ravel()))

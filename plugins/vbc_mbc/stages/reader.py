@@ -56,6 +56,10 @@ class ReaderConfig:
     #: a reversal: above the angle noise of a tool point tracked to a fraction of a px on a
     #: circle of 11 px (5 m), well below the shortest symbol (1 LVU).
     reversal_lvu: float = param(0.3, 0.05, 0.9)
+    #: Largest move (LVU of path) between the end of one stroke and the start of the next
+    #: that is still taken as the tool creeping at rest (a lagging servo catching up moves
+    #: up to ~0.3 LVU there); a larger jump is motion nobody saw (bridged).
+    still_lvu: float = param(0.5, 0.0, 5.0)
     #: A sample counts as on the circle within this band of radii (units of r_c): wide
     #: enough for a calibration from a cross of a few px before the arcs refine it.
     circle_lo: float = param(0.75, 0.3, 0.99)
@@ -95,11 +99,13 @@ class ReaderConfig:
     #: the moves are blended.
     max_loss: float = param(0.4, 0.0, 1.0)
     #: Its uncertainty before any arc was read (LVU per reversal).
-    loss_sigma: float = param(0.1, 0.0, 1.0)
+    loss_sigma: float = param(0.15, 0.0, 1.0)
+    #: Arcs read within this of a whole count (LVU) tell the shortfall: wide enough to
+    #: learn a large one from the first arcs, narrow enough that a misread arc (off by
+    #: about one) does not.
+    loss_fit: float = param(0.4, 0.05, 0.5)
     #: The shortfall's estimate is shrunk towards 0 by this many reversals' worth.
     loss_prior: float = param(1.0, 0.0, 100.0)
-    #: The arcs' points refine the calibration once they span this much angle (rad).
-    refine_after: float = param(1.0, 0.0, 20.0, unit="rad")
     #: Calibration thresholds used by the refits.
     calibration: CalibrationConfig = CalibrationConfig()
 
@@ -146,7 +152,7 @@ class StrokeReader:
         self._arcs = 0
         self._scan = 0  # samples before this one are scanned
         self._arc_lo = 0  # arc points before this index were used for a refit
-        self._swept = 0.0
+        self._arc0: int | None = None  # the first arc's first sample
         self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
         self._closed = False
         self._lead_in_t0: float | None = None
@@ -207,8 +213,11 @@ class StrokeReader:
             gap_t = s.t_start - self._t[-1]
             ends = self.calibration.to_plane(np.vstack([self._px[-1], s.points[0]]))
             jump = float(np.hypot(*(ends[1] - ends[0])))
-            still = max(0.5 * self.cfg.reversal_lvu * self.protocol.lvu_length,
-                        5.0 * self._noise() * self.calibration.r_c)
+            # Between two strokes the window stage saw the tool at rest; it may creep there
+            # (a servo catching up), too slowly to turn and come back by a reversal's
+            # threshold. A larger jump, or a stroke that ended lost, is unobserved motion.
+            still = max(self.cfg.still_lvu * self.protocol.lvu_length,
+                        7.0 * self._noise() * self.calibration.r_c)
             if gap_t > 0 and (jump > still or self._last_end == "lost"):
                 # The tool moved while no stroke followed it: unobserved motion.
                 self._measured[-1] = False
@@ -232,14 +241,16 @@ class StrokeReader:
     def _noise(self) -> float:
         """Per-sample angular noise (rad) of the tool point: the robust spread of its second
         differences in the plane (sqrt 6 of a point's noise), over one r_c."""
-        m = self.calibration.to_plane(self._px[self._sym0:])
-        ok = self._measured[self._sym0:]
+        cal = self.calibration
+        prior = max(cal.residual * cal.d / cal.r_c, 0.005)
+        m = cal.to_plane(self._px)
+        ok = self._measured
         if len(m) < 5:
-            return 0.02
+            return prior
         d2 = m[2:] - 2.0 * m[1:-1] + m[:-2]
         d2 = d2[ok[2:] & ok[1:-1] & ok[:-2]]
         if len(d2) < 3:
-            return 0.02
+            return prior
         mad = float(np.median(np.abs(d2 - np.median(d2, axis=0))))
         return max(1.4826 * mad / math.sqrt(6.0) / self.calibration.r_c, 1e-4)
 
@@ -294,7 +305,9 @@ class StrokeReader:
         r, wrapped = self._polar(lo)
         theta = np.unwrap(wrapped)
         usable = self._measured[lo:] & (r >= cfg.circle_lo) & (r <= cfg.circle_hi)
-        h = cfg.reversal_lvu * self.calibration.lvu_angle
+        # A reversal must stand out of the angle noise of two samples (6 sigma), and never
+        # less than ``reversal_lvu``.
+        h = max(cfg.reversal_lvu * self.calibration.lvu_angle, 6.0 * self._noise())
         n = len(r)
         i = self._scan - lo
         lead_out = None
@@ -317,13 +330,15 @@ class StrokeReader:
                     seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
                     if seg.size:
                         self._bound = lo + int(seg[np.argmin(self._sense * theta[seg])])
+                    else:
+                        self._sense = 0  # no start near the circle yet: wait for one
                 i += 1
                 continue
             seg = np.arange(b, i + 1)
             seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
             if seg.size:
                 e = int(seg[np.argmax(self._sense * theta[seg])])
-                if self._sense * (theta[e] - theta[i]) > h:
+                if r[i] >= cfg.extreme_lo and self._sense * (theta[e] - theta[i]) > h:
                     self._emit(theta, r, usable, b, e, events)
                     self._bound = lo + e
                     self._sense = -self._sense
@@ -338,30 +353,26 @@ class StrokeReader:
             seg = seg[usable[seg] & (r[seg] >= cfg.extreme_lo)]
             if seg.size:
                 e = int(seg[np.argmax(self._sense * theta[seg])])
-                self._emit(theta, r, usable, b, e, events, last=True)
+                # Less than half an LVU since the last reversal is the lead-out's own turn
+                # off the circle, not an arc (the shortest arc is one LVU).
+                if abs(theta[e] - theta[b]) >= 0.5 * self.calibration.lvu_angle:
+                    self._emit(theta, r, usable, b, e, events, last=True)
         self._phase = "lead_out"
         self._close_from = lo + lead_out
 
     def _extreme(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, e: int,
-                 sense: int, noise: float) -> tuple[float, int]:
+                 noise: float) -> tuple[float, int]:
         """The angle of the extreme at sample ``e`` (relative index): the median of the
-        samples around it within a noise band of it (a rest at the reversal gives many), and
-        how many."""
+        contiguous samples around it within a noise band of it (a rest at the reversal gives
+        many, a blended reversal few), and how many."""
         band = max(3.0 * noise, 0.01)
         ok = usable & (r >= self.cfg.extreme_lo)
         lo = hi = e
-        while lo - 1 >= 0 and (not ok[lo - 1] or sense * (theta[e] - theta[lo - 1]) <= band):
+        while lo - 1 >= 0 and ok[lo - 1] and abs(theta[e] - theta[lo - 1]) <= band:
             lo -= 1
-            if not ok[lo] and not self._measured[self._sym0 + lo]:
-                break
-        while hi + 1 < len(theta) and (not ok[hi + 1]
-                                       or sense * (theta[e] - theta[hi + 1]) <= band):
+        while hi + 1 < len(theta) and ok[hi + 1] and abs(theta[e] - theta[hi + 1]) <= band:
             hi += 1
-            if not ok[hi] and not self._measured[self._sym0 + hi]:
-                break
-        idx = np.arange(lo, hi + 1)
-        idx = idx[ok[idx]]
-        return float(np.median(theta[idx])), max(int(idx.size), 1)
+        return float(np.median(theta[lo:hi + 1])), hi - lo + 1
 
     def _reversal_loss(self) -> tuple[float, float]:
         """The angle (LVU) the tool falls short of at a reversal, and its uncertainty: the
@@ -382,9 +393,18 @@ class StrokeReader:
         self._arcs += 1
         if self._refused is not None:
             return
+        if self._arc0 is None:
+            self._arc0 = lo + b
+        # The arc's own points refine the calibration before it is read: the angles it
+        # spans are the ones its reading needs right.
+        self._refine(lo + e)
+        r, wrapped = self._polar(lo)
+        theta = np.unwrap(wrapped)
+        usable = self._measured[lo:] & (r >= cfg.circle_lo) & (r <= cfg.circle_hi)
         noise = self._noise()
-        v0, n0 = self._extreme(theta, r, usable, b, -sense, noise)
-        v1, n1 = self._extreme(theta, r, usable, e, sense, noise)
+        v0, n0 = self._extreme(theta, r, usable, b, noise)
+        v1, n1 = self._extreme(theta, r, usable, e, noise)
+        log.debug("arc %d-%d: %.3f -> %.3f (%d, %d samples)", b, e, v0, v1, n0, n1)
         unit = self.calibration.lvu_angle
         measured_raw = sense * (v1 - v0) / unit
         # A servo that lags rounds every reversal short of its extreme, by the same angle at
@@ -394,9 +414,9 @@ class StrokeReader:
         raw = measured_raw + ends * loss
         # Uncertainty (LVU): the two extremes' noise, the calibration's, bridged stretches.
         var = (noise ** 2 / n0 + noise ** 2 / n1) / unit ** 2
-        # An error of the axes distorts angles periodically: the swept angle is off by at
-        # most about the axes' relative error (rad), whatever the arc's length.
-        var += (self.calibration.axes_sigma / unit) ** 2 + (ends * loss_sigma) ** 2
+        # An error of the calibration distorts angles periodically: each extreme's angle is
+        # off by up to its angle error, whatever the arc's length.
+        var += 2.0 * (self.calibration.angle_sigma / unit) ** 2 + (ends * loss_sigma) ** 2
         bridged = self._bridged(lo + b, lo + e)
         if bridged > cfg.max_bridge_s:
             events.append(self._gap(f"the tool was not seen for {bridged:.2f} s inside an arc "
@@ -424,20 +444,17 @@ class StrokeReader:
             elif conf >= 0.9 and abs(raw - k) < 0.25:
                 self.calibration = self.calibration.with_clock(
                     [(move_time(k * self.protocol.lvu_length, self.protocol), seconds)])
-        if conf >= 0.8 and abs(raw - k) < 0.3 and ends > 0:
+        if abs(raw - k) < cfg.loss_fit and ends > 0:
             total, n = self._loss
             self._loss = (total + (k - measured_raw), n + ends)
         t0, t1 = float(self._t[lo + b]), float(self._t[lo + e])
         events.append(Symbol(lvu=k, raw=float(raw), confidence=float(min(max(conf, 0.0), 1.0)),
                              t_start=t0, t_end=t1, frame_start=int(self._frame[lo + b]),
                              frame_end=int(self._frame[lo + e]), channel=self.channel))
-        self._swept += abs(v1 - v0)
-        if self._swept >= cfg.refine_after:
-            self._refine(lo + e)
 
     def _refine(self, upto: int) -> None:
         """Refit the calibration on the arc points measured so far."""
-        idx = np.arange(self._sym0, upto + 1)
+        idx = np.arange(self._arc0 if self._arc0 is not None else self._sym0, upto + 1)
         idx = idx[self._measured[idx]]
         if idx.size >= 8:
             self.calibration = self.calibration.refined(self._px[idx], self.cfg.calibration)
@@ -466,9 +483,9 @@ class StrokeReader:
         is a rest the window stage saw, not a bridge)."""
         m = self._measured
         lo, hi = b, e
-        while lo > 0 and not m[lo]:
+        while lo > 0 and not m[lo - 1]:
             lo -= 1
-        while hi + 1 < len(m) and not m[hi]:
+        while hi + 1 < len(m) and not m[hi + 1]:
             hi += 1
         longest, i = 0.0, lo
         while i <= hi:
