@@ -161,6 +161,8 @@ class Calibration:
     known_m: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(2))
     known_w: np.ndarray = field(repr=False, compare=False, default_factory=lambda: _none(0))
     arc_points: int = 0
+    #: How many of the known points (the first ones) are the cross's stroke ends.
+    cross_points: int = 14
     #: Standard error (rad) of an angle about the centre read through this calibration (the
     #: largest over the circle), from the fit's parameter covariance.
     angle_sigma: float = 0.0
@@ -217,13 +219,21 @@ class Calibration:
             r = np.hypot(*self.to_plane(arc_px).T) / self.r_c
             arc_px = arc_px[np.abs(r - 1.0) <= cfg.arc_band]
         w_arc = min(1.0, cfg.arc_weight / len(arc_px)) if len(arc_px) else 0.0
-        theta = np.array([self.centre[0], self.centre[1], *self.axes.ravel()], float)
+        # The cross's stroke ends are measured short by the same slow ends of every stroke
+        # (a rest is detected before the tool quite stops), so once something else fixes
+        # the scale (the lead-in's end, the circle) they fix only the shape and the centre:
+        # their plane points get a free common scale.
+        free = np.arange(len(self.known_m)) < self.cross_points
+        scaled = bool(len(arc_px)) or bool(np.any(~free))
+        theta = np.array([self.centre[0], self.centre[1], *self.axes.ravel()]
+                         + ([1.0] if scaled else []), float)
         kw = np.sqrt(self.known_w)
         scale = self.px_per_m
 
         def residuals(th: np.ndarray) -> np.ndarray:
-            c, a = th[:2], th[2:].reshape(2, 2)
-            known = ((self.known_m @ a.T + c - self.known_px) * kw[:, None]).ravel()
+            c, a = th[:2], th[2:6].reshape(2, 2)
+            m = self.known_m * np.where(free, th[6], 1.0)[:, None] if scaled else self.known_m
+            known = ((m @ a.T + c - self.known_px) * kw[:, None]).ravel()
             if not len(arc_px):
                 return known
             try:
@@ -233,24 +243,26 @@ class Calibration:
             rad = np.hypot(*((arc_px - c) @ inv.T).T) - self.r_c
             return np.concatenate([known, rad * scale * math.sqrt(w_arc)])
 
+        n_par = len(theta)
         for _ in range(8):
             res = residuals(theta)
-            jac = np.empty((res.size, 6))
-            for j in range(6):
-                step = np.zeros(6)
+            jac = np.empty((res.size, n_par))
+            for j in range(n_par):
+                step = np.zeros(n_par)
                 step[j] = 1e-4 * max(1.0, abs(theta[j]))
                 jac[:, j] = (residuals(theta + step) - res) / step[j]
             delta, *_ = np.linalg.lstsq(jac, -res, rcond=None)
             theta = theta + delta
-            if float(np.max(np.abs(delta[2:]))) < 1e-6 * scale and \
+            if float(np.max(np.abs(delta[2:6]))) < 1e-6 * scale and \
                     float(np.max(np.abs(delta[:2]))) < 1e-4:
                 break
-        axes = theta[2:].reshape(2, 2)
+        axes = theta[2:6].reshape(2, 2)
         if not _plausible_axes(axes, cfg):
             return self  # a refit that breaks the plane is no refinement
         cal = replace(self, centre=(float(theta[0]), float(theta[1])), axes=axes,
                       arc_points=len(arc_px))
-        err = cal.to_px(cal.known_m) - cal.known_px
+        m = self.known_m * np.where(free, theta[6], 1.0)[:, None] if scaled else self.known_m
+        err = cal.to_px(m) - cal.known_px
         rms = float(np.sqrt(np.mean(np.sum(err * err, axis=1))))
         return replace(cal, residual=rms / (self.d * cal.px_per_m),
                        angle_sigma=_angle_sigma(cal, jac, res))
@@ -261,10 +273,10 @@ def _angle_sigma(cal: Calibration, jac: np.ndarray, res: np.ndarray) -> float:
     over the circle: the fit's parameter covariance (``jac``, ``res``: the weighted
     Jacobian and residuals of the least squares it solved) carried to the angles of 16
     points of the circle."""
-    dof = max(len(res) - 6, 1)
+    dof = max(len(res) - jac.shape[1], 1)
     s2 = float(res @ res) / dof
     try:
-        cov = s2 * np.linalg.inv(jac.T @ jac)
+        cov = (s2 * np.linalg.inv(jac.T @ jac))[:6, :6]  # the affine's (a scale aside)
     except np.linalg.LinAlgError:
         return math.pi
     phi = np.linspace(0.0, 2.0 * math.pi, 16, endpoint=False)

@@ -70,6 +70,11 @@ class ReaderConfig:
     extreme_lo: float = param(0.85, 0.3, 0.99)
     #: The tool has left the circle inwards (the lead-out) below this radius (r_c).
     lead_out_r: float = param(0.6, 0.1, 0.95)
+    #: A lead-in stroke that ends at rest this far out (units of r_c, on the cross's
+    #: calibration) is the whole lead-in, its end the point (r_c, 0): the cross's strokes,
+    #: cut short by the rests' detection, may measure the plane's scale 30-50 % off.
+    lead_in_lo: float = param(0.6, 0.1, 1.0)
+    lead_in_hi: float = param(2.0, 1.0, 5.0)
     #: The lead-in reaches the circle within this angle (rad) of the plane's +x axis.
     lead_in_angle: float = param(0.4, 0.05, 1.5, unit="rad")
     #: A cross tip or the centre counts as visited within this distance (units of d).
@@ -116,6 +121,18 @@ class ReaderConfig:
                                     "circle_lo")
 
 
+def _straight(points: np.ndarray, tol: float) -> bool:
+    """Whether every point lies within ``tol`` x the chord of the line from the first point
+    to the last (a polyline's length would grow with the noise of its many samples)."""
+    chord = points[-1] - points[0]
+    n = float(np.hypot(*chord))
+    if n <= 0:
+        return False
+    rel = points - points[0]
+    off = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / n
+    return float(off.max()) <= tol * n
+
+
 def _phi(x: float) -> float:
     return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
 
@@ -143,19 +160,18 @@ class StrokeReader:
         self._t = np.zeros(0)
         self._frame = np.zeros(0, int)
         self._measured = np.zeros(0, bool)
+        self._off = np.zeros(0, bool)  # seen off the circle during the symbols
         self._stroke_start = np.zeros(0, bool)
         self._stroke_end = np.zeros(0, bool)
         self._sym0 = 0  # first sample of the symbols phase
         self._bound: int | None = None  # index of the current arc's start extreme
-        self._bound_value = 0.0
         self._sense = 0
         self._arcs = 0
         self._scan = 0  # samples before this one are scanned
-        self._arc_lo = 0  # arc points before this index were used for a refit
         self._arc0: int | None = None  # the first arc's first sample
+        self._gap_from, self._gap_until = -1, -1  # the samples the last Gap covered
         self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
         self._closed = False
-        self._lead_in_t0: float | None = None
         self._last_end = "rest"
         # The angle (LVU) a reversal loses, fitted on the confident arcs: (sum of losses,
         # sum of reversals they span).
@@ -227,6 +243,7 @@ class StrokeReader:
         self._t = np.concatenate([self._t, s.times])
         self._frame = np.concatenate([self._frame, np.arange(s.frame_start, s.frame_end + 1)])
         self._measured = np.concatenate([self._measured, measured])
+        self._off = np.concatenate([self._off, np.zeros(len(measured), bool)])
         edge = np.zeros(len(s.times), bool)
         start, end = edge.copy(), edge.copy()
         start[0], end[-1] = True, True
@@ -257,33 +274,35 @@ class StrokeReader:
     # -- lead-in ----------------------------------------------------------------------------
 
     def _lead_in(self, start: int, stroke: ToolStroke, events: list[LVUEvent]) -> None:
-        if self._lead_in_t0 is None:
-            self._lead_in_t0 = stroke.t_start
-        r, theta = self._polar(start)
-        on = np.flatnonzero(r >= self.cfg.circle_lo)
-        if not on.size:
-            return  # still on the way out (a lead-in cut by a rest)
-        k = int(on[0])
         cfg = self.cfg
-        if abs(math.remainder(float(theta[k]), 2 * math.pi)) > cfg.lead_in_angle:
-            events.append(self._gap(f"the lead-in reached the circle {math.degrees(theta[k]):.0f}"
-                                    " deg off the protocol's +x axis", start, start + k))
-        whole = stroke.end == "rest" and r[-1] >= cfg.extreme_lo and r[-1] <= cfg.circle_hi \
-            and stroke.measured_fraction == 1.0 and stroke.chord >= 0.9 * stroke.path_length
+        r, theta = self._polar(start)
+        if not np.any(r >= cfg.lead_out_r):
+            return  # still on the way out (a lead-in cut by a rest)
+        whole = (start == 0 and stroke.end == "rest" and stroke.measured_fraction == 1.0
+                 and cfg.lead_in_lo <= r[-1] <= cfg.lead_in_hi
+                 and _straight(stroke.points, 0.15))
         if whole:
-            # Rest to rest from the centre to (r_c, 0): a known point and a known duration.
+            # Rest to rest from the centre to (r_c, 0): a known point (which also fixes the
+            # scale the cross's short strokes measure least well) and a known duration.
             n = min(3, len(stroke.points))
             cal = self.calibration.with_known(stroke.points[-n:].mean(axis=0),
                                               (self.calibration.r_c, 0.0),
                                               cfg.calibration.lead_in_weight)
-            seconds = stroke.t_end - self._lead_in_t0
-            cal = cal.with_clock([(move_time(self.protocol.r_c, self.protocol), seconds)])
+            cal = cal.with_clock([(move_time(self.protocol.r_c, self.protocol),
+                                   stroke.duration)])
             self.calibration = cal
             self._check_pace(cal.clock.pace, stroke, events)
+            r, theta = self._polar(start)
+        on = np.flatnonzero(r >= cfg.circle_lo)
+        if not on.size:
+            return
+        k = int(on[0])
+        if abs(math.remainder(float(theta[k]), 2 * math.pi)) > cfg.lead_in_angle:
+            events.append(self._gap(f"the lead-in reached the circle {math.degrees(theta[k]):.0f}"
+                                    " deg off the protocol's +x axis", start, start + k))
         self._phase = "symbols"
         self._sym0 = start + k
         self._scan = self._sym0
-        self._arc_lo = self._sym0
 
     def _check_pace(self, pace: float, s: ToolStroke, events: list[LVUEvent]) -> None:
         if self._refused is not None or self.cfg.min_pace <= pace <= self.cfg.max_pace:
@@ -316,10 +335,13 @@ class StrokeReader:
                 lead_out = i
                 break
             if not usable[i]:
+                # Seen, but off the circle (a passer-by's blob taken for the tool, a bad
+                # point): no angle to read there.
+                self._off[lo + i] = self._measured[lo + i]
                 i += 1
                 continue
             if self._bound is None:
-                self._bound, self._bound_value = lo + i, float(theta[i])
+                self._bound = lo + i
             b = self._bound - lo
             if self._sense == 0:
                 delta = theta[i] - theta[b]
@@ -357,6 +379,14 @@ class StrokeReader:
                 # off the circle, not an arc (the shortest arc is one LVU).
                 if abs(theta[e] - theta[b]) >= 0.5 * self.calibration.lvu_angle:
                     self._emit(theta, r, usable, b, e, events, last=True)
+        start = self._bound if self._bound is not None else lo
+        end = lo + lead_out - 1
+        while end > start and self._off[end]:  # the lead-out's own way off the circle
+            end -= 1
+        unseen = max(self._bridged(start, end), self._longest(self._off, start, end))
+        if unseen > cfg.max_bridge_s and not self._gapped(start):
+            events.append(self._gap(f"the tool was not followed on the circle for {unseen:.2f} s "
+                                    "before the lead-out", start, lo + lead_out))
         self._phase = "lead_out"
         self._close_from = lo + lead_out
 
@@ -417,7 +447,7 @@ class StrokeReader:
         # An error of the calibration distorts angles periodically: each extreme's angle is
         # off by up to its angle error, whatever the arc's length.
         var += 2.0 * (self.calibration.angle_sigma / unit) ** 2 + (ends * loss_sigma) ** 2
-        bridged = self._bridged(lo + b, lo + e)
+        bridged = max(self._bridged(lo + b, lo + e), self._longest(self._off, lo + b, lo + e))
         if bridged > cfg.max_bridge_s:
             events.append(self._gap(f"the tool was not seen for {bridged:.2f} s inside an arc "
                                     "(a reversal may hide there)", lo + b, lo + e))
@@ -487,16 +517,21 @@ class StrokeReader:
             lo -= 1
         while hi + 1 < len(m) and not m[hi + 1]:
             hi += 1
+        return self._longest(~m, lo, hi)
+
+    def _longest(self, mask: np.ndarray, lo: int, hi: int) -> float:
+        """The longest time (s) from the sample before a run of ``mask`` samples within
+        ``lo``..``hi`` to the sample after it."""
         longest, i = 0.0, lo
         while i <= hi:
-            if m[i]:
+            if not mask[i]:
                 i += 1
                 continue
             j = i
-            while j + 1 <= hi and not m[j + 1]:
+            while j + 1 <= hi and mask[j + 1]:
                 j += 1
             t0 = self._t[i - 1] if i > 0 else self._t[i]
-            t1 = self._t[j + 1] if j + 1 < len(m) else self._t[j]
+            t1 = self._t[j + 1] if j + 1 < len(mask) else self._t[j]
             longest = max(longest, float(t1 - t0))
             i = j + 1
         return longest
@@ -533,8 +568,14 @@ class StrokeReader:
                     return
         self._close_from = lo + len(m)
 
+    def _gapped(self, start: int) -> bool:
+        """Whether a Gap already covers the samples from ``start`` on."""
+        return self._gap_until >= start and self._gap_until >= 0 and \
+            self._gap_from <= start
+
     def _gap(self, reason: str, lo: int, hi: int) -> Gap:
         hi = min(max(hi, lo), len(self._t) - 1)
+        self._gap_from, self._gap_until = lo, hi
         return Gap(reason, t_start=float(self._t[lo]), t_end=float(self._t[hi]),
                    frame_start=int(self._frame[lo]), frame_end=int(self._frame[hi]),
                    channel=self.channel)
