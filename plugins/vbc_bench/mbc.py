@@ -276,7 +276,12 @@ def run_bench(quick: bool = False, out: str | None = None,
         secs = distractor_seconds or (60.0 if quick else 600.0)
         result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress,
                                                      decoder)
-        result["config"] = cfg.to_dict()
+        if decoder == "staged":  # its own configuration: the legacy one does not apply
+            from vbc_mbc.stages.config import StagedConfig
+
+            result["config"] = StagedConfig().to_dict()
+        else:
+            result["config"] = cfg.to_dict()
         result["split"] = split
         result["decoder"] = decoder
         result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
