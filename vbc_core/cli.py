@@ -13,7 +13,9 @@ import logging
 import math
 import os
 import re
+import signal
 import sys
+import threading
 import tomllib
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -56,6 +58,24 @@ EXIT_FAILED = 1
 #: No sender was seen: the video or camera showed no session at all.
 EXIT_NO_SENDER = 3
 EXIT_INTERRUPTED = 130
+#: SIGTERM (a service manager or ``kill`` stopping vbc): 128 + 15, as shells report it.
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the command is, so that it stops exactly as Ctrl-C stops it: the
+    open sessions are closed and written, the outputs flushed, then the exit (143)."""
+
+
+def _raise_terminated(_signum: int, _frame: Any) -> None:
+    raise Terminated
+
+
+def _stopped(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """The one word and the exit code for a stop by signal."""
+    if isinstance(exc, Terminated):
+        return "terminated", EXIT_TERMINATED
+    return "interrupted", EXIT_INTERRUPTED
 #: The most worker processes ``vbc bench --jobs`` starts (each holds a clip's frames).
 MAX_JOBS = 64
 #: ``vbc exchange``: the most seeded runs, attempts per session, and seconds of turnaround
@@ -564,7 +584,8 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
             raise failure
         where = f"decoded up to frame {last_frame}"
         if isinstance(failure, KeyboardInterrupt):
-            raise CLIError(f"interrupted ({where})", EXIT_INTERRUPTED) from None
+            word, code = _stopped(failure)
+            raise CLIError(f"{word} ({where})", code) from None
         if not isinstance(failure, Exception):  # SystemExit and the like: closed, go on
             raise failure
         if isinstance(getattr(failure, "err", None), str):  # cv2.error: say on what
@@ -1620,6 +1641,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=level, format="vbc: %(levelname)s: %(name)s: %(message)s")
     _quiet_native_logs(level)
     warnings.showwarning = _log_warning
+    on_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if on_main else None
+    try:
+        return _run(args)
+    finally:
+        if on_main and previous is not None:  # in-process callers (tests, embedding) get their own handler back
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The command, with every failure turned into one line and an exit code."""
     try:
         check_outputs(args)
         return int(args.func(args) or 0)
@@ -1635,9 +1667,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             for issue in exc.issues[1:]:
                 print(f"vbc:        {issue}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("vbc: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        word, code = _stopped(exc)
+        print(f"vbc: {word}", file=sys.stderr)
+        return code
     except BrokenPipeError:
         return 0
     except (OSError, RuntimeError, ValueError) as exc:  # bad files, ports, configs

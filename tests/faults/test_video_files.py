@@ -138,9 +138,12 @@ def test_a_truncated_mp4_is_one_line_that_says_why(tmp_path, frames) -> None:
     assert "index" in stderr[0]
 
 
-def test_ctrl_c_during_a_live_decode_closes_the_session(clip) -> None:
-    """SIGINT while a session is open (a replayed stream, paced like a camera): the session
-    is closed and written before the exit, 130, with one line."""
+@pytest.mark.parametrize(("sig", "code", "word"), [(signal.SIGINT, 130, "interrupted"),
+                                                  (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_during_a_live_decode_closes_the_session(clip, sig, code, word) -> None:
+    """SIGINT (Ctrl-C) or SIGTERM (a service manager) while a session is open (a replayed
+    stream, paced like a camera): the session is closed and written before the exit, with one
+    line and the signal's exit code."""
     p = subprocess.Popen([sys.executable, "-m", "vbc_core.cli", "decode",
                           f"replay://{clip}?speed=2", "--json", "--no-progress"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
@@ -149,12 +152,12 @@ def test_ctrl_c_during_a_live_decode_closes_the_session(clip) -> None:
     for line in p.stdout:
         lines.append(json.loads(line))
         if lines[-1]["event"] == "session_start":
-            p.send_signal(signal.SIGINT)
+            p.send_signal(sig)
             break
     out, err = p.communicate(timeout=60)
     lines += [json.loads(x) for x in out.splitlines()]
-    assert p.returncode == 130
-    assert err.splitlines() == [err.strip()] and "interrupted" in err
+    assert p.returncode == code
+    assert err.splitlines() == [err.strip()] and word in err
     assert len(_kinds(lines, "session_start")) == len(_kinds(lines, "session_end")) == 1
     assert lines[-1]["event"] == "session_end" and isinstance(lines[-1]["frame"], int)
 
