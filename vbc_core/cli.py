@@ -1646,7 +1646,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     finally:
-        if on_main and previous is not None:  # in-process callers (tests, embedding) get their own handler back
+        # in-process callers (tests, embedding) get their own handler back
+        if on_main and previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
