@@ -5,6 +5,7 @@ See docs/protocol-mbc.md.
 
 #: Modules other plugin packages may import (``tests/core/test_import_rules.py``): the encoder
 #: and its parameters (the simulator draws the arm's path), the decoder and its configuration
-#: (the benchmark in ``vbc_bench``), the sender timing model (the simulator re-times moves).
+#: (the benchmark in ``vbc_bench``), the staged decoder and its configuration (``stages``, the
+#: benchmark's ``--decoder staged``), the sender timing model (the simulator re-times moves).
 #: Everything else is this package's own.
-PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "timing")
+PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "stages", "timing")

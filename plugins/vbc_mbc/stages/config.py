@@ -193,10 +193,15 @@ class LookBackConfig:
     #: The re-measured cross's acceptance (which seven moves are the cross; the calibration
     #: then fits and checks its geometry): angle to each stroke's direction, length spread,
     #: straightness and residual (units of d).
-    angle_tolerance_deg: float = param(30.0, 0.0, 90.0, unit="deg")
-    length_tolerance: float = param(0.7, 0.0, 1.0)
-    min_straightness: float = param(0.6, 0.0, 1.0)
-    max_residual: float = param(0.5, 0.0, 5.0)
+    #: The legacy decoder's whole-cross tolerances: the window's corners measure the cross
+    #: precisely, and looser ones let a passer-by's pieces and the arcs after a cross
+    #: complete one (a wrong session on the quick bench, docs/decoder-staged.md).
+    angle_tolerance_deg: float = param(_L.cross_angle_tolerance_deg, 0.0, 90.0, unit="deg")
+    length_tolerance: float = param(_L.cross_length_tolerance, 0.0, 1.0)
+    min_straightness: float = param(_L.cross_min_straightness, 0.0, 1.0)
+    max_residual: float = param(_L.cross_max_residual, 0.0, 5.0)
+    #: The re-measured cross's last stroke ends within this many seconds of the search's.
+    max_end_offset: float = param(0.5, 0.0, 5.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged look-back parameter")

@@ -75,9 +75,12 @@ def split_tool_stroke(s: ToolStroke, rho_step: int = 3) -> list[ToolStroke]:
 
 
 def find_cross(strokes: Sequence[ToolStroke], candidate: CrossCandidate,
-               params: CrossParams) -> tuple[list[ToolStroke], int | None]:
+               params: CrossParams, max_offset: int = 15
+               ) -> tuple[list[ToolStroke], int | None]:
     """Where seven consecutive ``strokes`` form a cross (``params``: the re-measure's
-    tolerances, all seven strokes required) ending nearest the candidate's last stroke.
+    tolerances, all seven strokes required) ending nearest the candidate's last stroke, and
+    within ``max_offset`` frames of it (moves long after the candidate are no part of it:
+    the arcs that follow a cross could otherwise complete one).
 
     Returns the strokes, those up to the candidate's end cut at rounded corners
     (:func:`split_tool_stroke`; only there: an arc of several LVU may look like a corner),
@@ -93,7 +96,7 @@ def find_cross(strokes: Sequence[ToolStroke], candidate: CrossCandidate,
         if match_cross(conv[i:i + 7], p) is None:
             continue
         gap = abs(conv[i + 6].frame_end - candidate.frame_end)
-        if gap < best_gap:
+        if gap <= max_offset and gap < best_gap:
             best, best_gap = i, gap
     return cut, best
 
@@ -127,8 +130,14 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
                         protocol, frame_dt)
     first = look_back_start(candidate, config, frame_dt)
     strokes = run_window(stage, [f for f in frames if f[0] >= first])
-    cut, at = find_cross(strokes, candidate, replay_params(config))
+    cut, at = find_cross(strokes, candidate, replay_params(config),
+                         end_offset_frames(config, frame_dt))
     return LookBack(cut, at, stage)
+
+
+def end_offset_frames(config: StagedConfig, frame_dt: float) -> int:
+    """``lookback.max_end_offset`` in frames."""
+    return int(math.ceil(config.lookback.max_end_offset / max(frame_dt, 1e-3)))
 
 
 def look_back_start(candidate: CrossCandidate, config: StagedConfig, frame_dt: float) -> int:
