@@ -51,6 +51,9 @@ class CalibrationConfig:
     #: units of d: the ends of a cross drawn rest to rest repeat to within tracking noise;
     #: strokes of something else (a passer-by, a wave) do not fit a cross this well.
     max_residual: float = param(0.25, 0.01, 2.0)
+    #: Fewest measured stroke ends (of 14) to fit the cross on: 6 unknowns, and enough
+    #: left over to tell a cross from something else by the residual.
+    min_ends: int = param(10, 7, 14)
     #: Largest angle (deg) between a stroke and its direction under the fitted affine: a
     #: stroke that runs elsewhere is not this cross's, whatever the ends' average does.
     max_stroke_angle_deg: float = param(30.0, 1.0, 90.0, unit="deg")
@@ -67,9 +70,10 @@ class CalibrationConfig:
     min_px_per_m: float = param(30.0, 1.0, 1e4, unit="px/m")
     max_px_per_m: float = param(5000.0, 10.0, 1e5, unit="px/m")
     #: The arcs' points together weigh at most as much as this many stroke ends in a refit:
-    #: a servo lag pulls the tool a little inside the circle, so the arcs must refine the
-    #: axes without outvoting the points the protocol fixes exactly.
-    arc_weight: float = param(20.0, 0.0, 1000.0)
+    #: many points all round the circle fix the plane's shape better than 14 ends of strokes
+    #: of a few px (a servo lag pulls the tool a little inside the circle, but evenly: the
+    #: free scale of the cross's points absorbs it), yet a first short arc must not bend it.
+    arc_weight: float = param(200.0, 0.0, 10000.0)
     #: How far (fraction of r_c) an arc point may lie off the circle to count in a refit.
     arc_band: float = param(0.15, 0.01, 1.0)
     #: The lead-in's end weighs this many stroke ends (it is r_c from the centre, three
@@ -331,6 +335,11 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     d = protocol.d
     px = np.array([p for s in strokes for p in (s.points[0], s.points[-1])], float)
     m = np.array([p for i in range(7) for p in (CROSS_TIPS[i], CROSS_TIPS[i + 1])]) * d
+    # Only ends the window stage measured: a bridged end is a prediction, not a tip.
+    seen = np.array([f for s in strokes for f in (bool(s.measured[0]), bool(s.measured[-1]))])
+    if int(seen.sum()) < cfg.min_ends:
+        return no(f"only {int(seen.sum())} of the cross's 14 stroke ends were measured")
+    px, m = px[seen], m[seen]
     # px = c + A m: linear least squares in (cx, cy, a11, a12, a21, a22).
     n = len(m)
     design = np.zeros((2 * n, 6))
@@ -361,5 +370,6 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     clock = Clock.fit([(t0, max(s.duration, frame_dt)) for s in strokes], frame_dt)
     cal = Calibration(centre=centre, axes=axes, lvu_angle=protocol.lvu_length / protocol.r_c,
                       clock=clock, r_c=protocol.r_c, d=d, strokes=7, residual=residual,
-                      frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n))
+                      frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n),
+                      cross_points=n)
     return replace(cal, angle_sigma=_angle_sigma(cal, design, design @ sol - px.ravel()))

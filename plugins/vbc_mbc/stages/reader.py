@@ -88,8 +88,10 @@ class ReaderConfig:
     #: A bridged (unmeasured) stretch longer than this (s) may hide a reversal (a blended
     #: reversal at 1.25x takes ~0.2 s): the arc around it is a Gap.
     max_bridge_s: float = param(0.15, 0.0, 5.0, unit="s")
-    #: An arc whose reading is more uncertain than this (LVU, one sigma) is a Gap.
-    max_sigma: float = param(0.3, 0.05, 2.0)
+    #: An arc whose reading is more uncertain than this (LVU, one sigma) is a Gap: the
+    #: likeliest count would hold under 73 % of the probability. Below it the reading is a
+    #: Symbol whose confidence is that probability (the parser tries the alternatives).
+    max_sigma: float = param(0.45, 0.05, 2.0)
     #: Largest angular speed of the tool (rad/s) at pace 1, to bound what a bridged stretch
     #: can hide: the protocol's cruise speed over r_c, with margin for a faster profile.
     max_rate: float = param(2.0, 0.1, 20.0, unit="rad/s")
@@ -434,7 +436,6 @@ class StrokeReader:
         noise = self._noise()
         v0, n0 = self._extreme(theta, r, usable, b, noise)
         v1, n1 = self._extreme(theta, r, usable, e, noise)
-        log.debug("arc %d-%d: %.3f -> %.3f (%d, %d samples)", b, e, v0, v1, n0, n1)
         unit = self.calibration.lvu_angle
         measured_raw = sense * (v1 - v0) / unit
         # A servo that lags rounds every reversal short of its extreme, by the same angle at
@@ -447,6 +448,16 @@ class StrokeReader:
         # An error of the calibration distorts angles periodically: each extreme's angle is
         # off by up to its angle error, whatever the arc's length.
         var += 2.0 * (self.calibration.angle_sigma / unit) ** 2 + (ends * loss_sigma) ** 2
+        # A plane whose shape is off shows as the arc's points off the circle by about as
+        # much as its angles are off (beyond the points' noise): the fit's covariance
+        # cannot see a wrong point among the cross's ends, the arc itself can.
+        on = np.arange(b, e + 1)
+        on = on[usable[on]]
+        shape = 0.0
+        if on.size:
+            off = float(np.sqrt(np.mean((r[on] - 1.0) ** 2)))
+            shape = math.sqrt(max(off * off - noise * noise, 0.0))
+            var += 2.0 * (shape / unit) ** 2
         bridged = max(self._bridged(lo + b, lo + e), self._longest(self._off, lo + b, lo + e))
         if bridged > cfg.max_bridge_s:
             events.append(self._gap(f"the tool was not seen for {bridged:.2f} s inside an arc "
@@ -455,6 +466,10 @@ class StrokeReader:
         rate = cfg.max_rate * self.calibration.clock.pace
         var += (0.5 * rate * bridged / unit) ** 2
         sigma = math.sqrt(var)
+        log.debug("arc %.2f +- %.2f LVU: noise %.4f rad (%d, %d at the ends), calibration "
+                  "%.4f rad, shape %.4f, shortfall %.2f +- %.2f, bridged %.2f s", raw, sigma,
+                  noise, n0, n1, self.calibration.angle_sigma, shape, loss, loss_sigma,
+                  bridged)
         if sigma > cfg.max_sigma:
             events.append(self._gap(f"arc too uncertain to read ({raw:.2f} +- {sigma:.2f} LVU)",
                                     lo + b, lo + e))

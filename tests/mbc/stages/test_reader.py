@@ -9,15 +9,17 @@ rests inside arcs. Everything goes through the public ``calibrate_cross`` / ``St
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from vbc_mbc.params import MotionParams
 from vbc_mbc.stages.calibration import calibrate_cross
 from vbc_mbc.stages.reader import ReaderConfig, ReaderConfigError, StrokeReader
-from vbc_mbc.stages.synthetic import Sender, View, session_strokes
+from vbc_mbc.stages.synthetic import Sender, View, session_path, session_strokes, strokes_of
+from vbc_mbc.stages.types import ToolStroke
 from vbc_mbc.timing import SenderTiming
 
 from vbc_core.lvu import Gap, Symbol, Toggle
@@ -118,3 +120,82 @@ def test_property_exact_symbols(lvus, scale, retime, seed, distance, azimuth, el
     else:
         assert set(symbols(events)) <= set(lvus)
     assert reader.closed
+
+
+def _subsequence(read, sent):
+    it = iter(sent)
+    return all(any(k == s for s in it) for k in read)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Found by this test: an occlusion over the cross's strokes 5-6 bent the calibration (read
+# [1, 2] for [1, 3]); one over a whole arc once left a symbol missing without a Gap.
+@example(lvus=[1, 3], seed=0, start=0.0, length=1.0, distance=1.0, scale=1.0)
+@example(lvus=[1, 5, 1], seed=0, start=0.0, length=1.0, distance=3.0, scale=1.140625)
+@given(lvus=st.lists(st.integers(1, 8), min_size=2, max_size=5), seed=st.integers(0, 10_000),
+       start=st.floats(0.0, 1.0), length=st.floats(0.1, 1.2), distance=st.floats(1.0, 5.0),
+       scale=st.floats(0.6, 1.25))
+def test_property_occlusion_is_a_gap_never_a_wrong_symbol(lvus, seed, start, length, distance,
+                                                          scale):
+    sender = Sender(SenderTiming(scale, True, seed))
+    path = session_path(lvus, sender)
+    # An occlusion somewhere in the symbols (the cross and the lead-in take ~4.3 s / scale).
+    t0 = 4.5 / scale + start * max(path.duration - 9.0 / scale, 0.1)
+    strokes = strokes_of(path, View(distance, 20.0, 10.0, noise_px=0.2), seed,
+                         occlude=[(t0, t0 + length)])
+    cal = calibrate_cross(strokes[:7], P)
+    if cal is None:  # the cross was hidden: no session, nothing read
+        return
+    reader = StrokeReader(cal, P)
+    events = [e for s in strokes[7:] for e in reader.update(s)] + reader.finish()
+    read = symbols(events)
+    assert _subsequence(read, lvus)
+    if read != lvus:
+        assert any(isinstance(e, Gap) for e in events)
+
+
+def test_a_sender_too_slow_is_refused_with_a_gap():
+    # Strokes cut at a very low rest speed keep their whole duration: the pace is measured.
+    strokes = strokes_of(session_path([3, 1, 4, 2], Sender(SenderTiming(0.15))), View(2.0), 1,
+                         rest_speed=0.002)
+    cal = calibrate_cross(strokes[:7], P)
+    assert cal is not None and cal.clock.pace < 0.25
+    reader = StrokeReader(cal, P)
+    events = [e for s in strokes[7:] for e in reader.update(s)]
+    assert not symbols(events)
+    assert reader.refused == "too slow"
+    assert "too slow" in next(e for e in events if isinstance(e, Gap)).reason
+    assert reader.closed  # the session still ends where the sender ends it
+
+
+def test_an_empty_session_closes_with_no_symbol():
+    reader, events = read([])
+    assert reader.closed and events and isinstance(events[-1], Toggle)
+    assert not symbols(events) and not any(isinstance(e, Gap) for e in events)
+
+
+def test_a_stream_cut_inside_an_arc_is_a_gap_and_reset_starts_over():
+    cross, rest = session_strokes([3, 4, 2], seed=2)
+    cal = calibrate_cross(cross, P)
+    reader = StrokeReader(cal, P)
+    # The stream ends in the middle of the 4: the 3 is confirmed by its reversal, the 4 not.
+    arc, n = rest[2], len(rest[2].times) // 2
+    half = ToolStroke(arc.frame_start, arc.frame_start + n - 1, arc.times[:n], arc.points[:n],
+                      arc.measured[:n], end="flush")
+    events = [e for s in rest[:2] + [half] for e in reader.update(s)] + reader.finish()
+    assert symbols(events) == [3]
+    assert isinstance(events[-1], Gap) and "inside an arc" in events[-1].reason
+    reader.reset()
+    events = [e for s in rest for e in reader.update(s)] + reader.finish()
+    assert symbols(events) == [3, 4, 2] and reader.closed
+
+
+def test_a_stroke_lost_and_found_elsewhere_is_a_gap():
+    cross, rest = session_strokes([3, 1, 4, 2], seed=4)
+    cal = calibrate_cross(cross, P)
+    reader = StrokeReader(cal, P)
+    # The 1 and the 4 vanish: the window lost the tool after the 3 and found it again later.
+    lost = [replace(rest[1], end="lost")] + rest[4:]
+    events = [e for s in rest[:1] + lost for e in reader.update(s)] + reader.finish()
+    assert _subsequence(symbols(events), [3, 1, 4, 2])
+    assert any(isinstance(e, Gap) for e in events)
