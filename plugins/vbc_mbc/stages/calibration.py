@@ -24,12 +24,13 @@ rotated by the roll, y flipped) and the ``centre`` in frame px.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
-from vbc_core.params import ParamError, check_fields, param
+from vbc_core.params import ParamError, check_fields, check_mapping, param
 
 from ..params import MotionParams
 from .types import ToolStroke
@@ -82,6 +83,12 @@ class CalibrationConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, CalibrationConfigError, "calibration parameter")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any] | None) -> CalibrationConfig:
+        """Build from a config table; an unknown key or a bad value is an error naming it."""
+        return cls(**check_mapping(cls, mapping, CalibrationConfigError,
+                                   "calibration parameter"))
 
 
 @dataclass(frozen=True)
@@ -321,8 +328,8 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
                     config: CalibrationConfig | None = None, why: list[str] | None = None
                     ) -> Calibration | None:
     """The session's geometry and clock from the opening cross's seven strokes (in order:
-    down, left, right, down, up, right, left, from the top tip), or None when they are not a
-    cross (``why``, if given, receives the reason)."""
+    down, left, right, down, up, right, left, from the top tip; or its last six, the first
+    missed), or None when they are not a cross (``why``, if given, receives the reason)."""
     cfg = config or CalibrationConfig()
 
     def no(reason: str) -> None:
@@ -330,11 +337,12 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
             why.append(reason)
 
     strokes = list(strokes)
-    if len(strokes) != 7:
-        return no(f"a cross has 7 strokes, got {len(strokes)}")
+    if len(strokes) not in (6, 7):
+        return no(f"a cross has 7 strokes (or its last 6), got {len(strokes)}")
+    skip = 7 - len(strokes)  # a track that starts once the sender moves misses the first
     d = protocol.d
     px = np.array([p for s in strokes for p in (s.points[0], s.points[-1])], float)
-    m = np.array([p for i in range(7) for p in (CROSS_TIPS[i], CROSS_TIPS[i + 1])]) * d
+    m = np.array([p for i in range(skip, 7) for p in (CROSS_TIPS[i], CROSS_TIPS[i + 1])]) * d
     # Only ends the window stage measured: a bridged end is a prediction, not a tip.
     seen = np.array([f for s in strokes for f in (bool(s.measured[0]), bool(s.measured[-1]))])
     if int(seen.sum()) < cfg.min_ends:
@@ -358,7 +366,7 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     if residual > cfg.max_residual:
         return no(f"the strokes' ends do not fit a cross (residual {residual:.2f} d)")
     cos_tol = math.cos(math.radians(cfg.max_stroke_angle_deg))
-    for i, s in enumerate(strokes):
+    for i, s in enumerate(strokes, skip):
         want = axes @ (CROSS_TIPS[i + 1] - CROSS_TIPS[i])
         got = s.points[-1] - s.points[0]
         norm = float(np.hypot(*want) * np.hypot(*got))
@@ -369,7 +377,8 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     t0 = move_time(d, protocol)
     clock = Clock.fit([(t0, max(s.duration, frame_dt)) for s in strokes], frame_dt)
     cal = Calibration(centre=centre, axes=axes, lvu_angle=protocol.lvu_length / protocol.r_c,
-                      clock=clock, r_c=protocol.r_c, d=d, strokes=7, residual=residual,
+                      clock=clock, r_c=protocol.r_c, d=d, strokes=len(strokes),
+                      residual=residual,
                       frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n),
                       cross_points=n)
     return replace(cal, angle_sigma=_angle_sigma(cal, design, design @ sol - px.ravel()))

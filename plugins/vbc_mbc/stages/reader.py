@@ -30,12 +30,14 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from vbc_core.lvu import Gap, LVUEvent, Symbol, Toggle
-from vbc_core.params import ParamError, check_fields, param
+from vbc_core.params import ParamError, check_fields, check_mapping, param
 
 from ..params import MotionParams
 from .calibration import CROSS_TIPS, Calibration, CalibrationConfig, move_time
@@ -121,6 +123,18 @@ class ReaderConfig:
         if self.circle_lo >= self.extreme_lo or self.lead_out_r >= self.circle_lo:
             raise ReaderConfigError("reader radii must be lead_out_r < circle_lo < extreme_lo",
                                     "circle_lo")
+        if not isinstance(self.calibration, CalibrationConfig):
+            raise ReaderConfigError("reader parameter calibration must be a CalibrationConfig",
+                                    "calibration")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any] | None) -> ReaderConfig:
+        """Build from a config table (``calibration`` a nested table); an unknown key or a
+        bad value is an error naming it."""
+        mapping = dict(mapping or {})
+        nested = mapping.pop("calibration", None)
+        kw = check_mapping(cls, mapping, ReaderConfigError, "reader parameter")
+        return cls(**kw, calibration=CalibrationConfig.from_mapping(nested))
 
 
 def _straight(points: np.ndarray, tol: float) -> bool:

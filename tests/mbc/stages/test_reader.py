@@ -16,13 +16,14 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from vbc_mbc.params import MotionParams
-from vbc_mbc.stages.calibration import calibrate_cross
+from vbc_mbc.stages.calibration import CalibrationConfig, calibrate_cross
 from vbc_mbc.stages.reader import ReaderConfig, ReaderConfigError, StrokeReader
 from vbc_mbc.stages.synthetic import Sender, View, session_path, session_strokes, strokes_of
 from vbc_mbc.stages.types import ToolStroke
 from vbc_mbc.timing import SenderTiming
 
 from vbc_core.lvu import Gap, Symbol, Toggle
+from vbc_core.params import ParamError, ranges_of
 
 P = MotionParams()
 
@@ -199,3 +200,33 @@ def test_a_stroke_lost_and_found_elsewhere_is_a_gap():
     events = [e for s in rest[:1] + lost for e in reader.update(s)] + reader.finish()
     assert _subsequence(symbols(events), [3, 1, 4, 2])
     assert any(isinstance(e, Gap) for e in events)
+
+
+def test_the_cross_without_its_first_stroke_calibrates_alike():
+    cross, _ = session_strokes([2], view=View(2.0, 30.0, 10.0), seed=5)
+    whole, last6 = calibrate_cross(cross, P), calibrate_cross(cross[1:], P)
+    assert whole is not None and last6 is not None and last6.strokes == 6
+    assert last6.centre == pytest.approx(whole.centre, abs=0.5)
+    assert np.allclose(last6.axes, whole.axes, rtol=0.05, atol=5.0)
+
+
+@pytest.mark.parametrize("cls", [ReaderConfig, CalibrationConfig])
+def test_every_declared_range_is_accepted_at_its_ends_and_refused_beyond(cls):
+    for name, rng in ranges_of(cls).items():
+        if rng.kind not in (int, float):
+            continue
+        for end in (rng.lo, rng.hi):
+            try:
+                cls.from_mapping({name: end})
+            except ParamError as exc:  # only the reader's cross-field rule may object
+                assert exc.key == "circle_lo"
+        with pytest.raises(ParamError) as info:
+            cls.from_mapping({name: rng.hi * 2 + 1})
+        assert info.value.key == name
+
+
+def test_reader_config_reads_a_nested_calibration_table():
+    cfg = ReaderConfig.from_mapping({"reversal_lvu": 0.4, "calibration": {"min_ends": 12}})
+    assert cfg.reversal_lvu == 0.4 and cfg.calibration.min_ends == 12
+    with pytest.raises(ParamError, match="bogus"):
+        ReaderConfig.from_mapping({"calibration": {"bogus": 1}})
