@@ -15,7 +15,9 @@ scale 0.6, 0.8, 1.0, 1.25; timing ``exact`` (the protocol's, scaled), ``retime``
 controller), ``retime-lag`` (and a servo lag of 0.1-0.2 s), ``blend`` (no rest at reversals),
 ``blend-lag-rest`` (blended, lagged, a rest inside some arcs); angle ``front`` or ``oblique``
 (azimuth up to 40 deg, elevation up to 20 deg, roll up to 5 deg, each side drawn). Pixel noise
-is 0.1-0.4 px (drawn). Prints one JSON line per summary row (``"by"``: the factor, or
+is 0.1-0.4 px (drawn); ``--scales``, ``--noise`` and ``--angles`` widen the conditions past
+what the reader is built for (a stress run). Prints one JSON line per summary row
+(``"by"``: the factor, or
 ``total``), and with ``--sessions`` one per session first.
 """
 
@@ -34,9 +36,14 @@ DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
 SCALES = (0.6, 0.8, 1.0, 1.25)
 TIMINGS = ("exact", "retime", "retime-lag", "blend", "blend-lag-rest")
 ANGLES = ("front", "oblique")
+#: Pixel noise range (px, drawn per session) and the largest azimuth, elevation, roll (deg).
+NOISE = (0.1, 0.4)
+ANGLE_MAX = (40.0, 20.0, 5.0)
 
 
-def specs(split: str, per_condition: int) -> list[dict[str, Any]]:
+def specs(split: str, per_condition: int, scales: tuple[float, ...] = SCALES,
+          noise: tuple[float, float] = NOISE, angles: tuple[float, float, float] = ANGLE_MAX
+          ) -> list[dict[str, Any]]:
     """Every session of ``split``: its condition, seed and message."""
     from vbc_core.bench_messages import bench_messages, split_seed
     from vbc_core.grammar_files import resolve_grammar
@@ -45,12 +52,13 @@ def specs(split: str, per_condition: int) -> list[dict[str, Any]]:
     base = split_seed(split, 0)
     out = []
     for n, (dist, scale, timing, angle) in enumerate(
-            itertools.product(DISTANCES, SCALES, TIMINGS, ANGLES)):
+            itertools.product(DISTANCES, scales, TIMINGS, ANGLES)):
         for k in range(per_condition):
             seed = base + per_condition * n + k
             name, lvus, _ = msgs[seed % len(msgs)]
             out.append({"distance": dist, "scale": scale, "timing": timing, "angle": angle,
-                        "seed": seed, "message": name, "lvus": list(lvus)})
+                        "seed": seed, "message": name, "lvus": list(lvus),
+                        "noise": list(noise), "angle_max": list(angles)})
     return out
 
 
@@ -74,11 +82,11 @@ def run(spec: dict[str, Any]) -> dict[str, Any]:
                     lag=float(rng.uniform(0.1, 0.2)) if "lag" in timing else 0.0,
                     blend=timing.startswith("blend"), rest_in=rest_in)
     if spec["angle"] == "oblique":
-        az, el, roll = (float(rng.uniform(-1, 1) * m) for m in (40.0, 20.0, 5.0))
+        az, el, roll = (float(rng.uniform(-1, 1) * m) for m in spec["angle_max"])
     else:
         az = el = roll = 0.0
     at = (float(rng.uniform(200, 440)), float(rng.uniform(160, 320)))
-    view = View(spec["distance"], az, el, roll, at=at, noise_px=float(rng.uniform(0.1, 0.4)))
+    view = View(spec["distance"], az, el, roll, at=at, noise_px=float(rng.uniform(*spec["noise"])))
     p = MotionParams()
     cross, rest = session_strokes(lvus, sender, view, spec["seed"])
     rec = dict(spec, azimuth=az, elevation=el, roll=roll, noise_px=view.noise_px)
@@ -109,7 +117,8 @@ def run(spec: dict[str, Any]) -> dict[str, Any]:
 def summarise(rows: list[dict[str, Any]], split: str) -> list[dict[str, Any]]:
     def row(by: str, value: Any, sel: list[dict[str, Any]]) -> dict[str, Any]:
         sent = sum(len(r["lvus"]) for r in sel)
-        return {"split": split, "by": by, "value": value, "sessions": len(sel),
+        return {"split": split, "noise": sel[0]["noise"], "angle_max": sel[0]["angle_max"],
+                "by": by, "value": value, "sessions": len(sel),
                 "exact_sessions": sum(r["exact"] for r in sel),
                 "exact_session_rate": round(sum(r["exact"] for r in sel) / len(sel), 4),
                 "symbols": sent, "exact_symbol_rate": round(
@@ -133,11 +142,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", choices=("dev", "validation"), default="dev")
     ap.add_argument("--per-condition", type=int, default=1)
     ap.add_argument("--sessions", action="store_true", help="also one JSON line per session")
+    ap.add_argument("--scales", default=",".join(map(str, SCALES)),
+                    help="speed scales, comma-separated (default: %(default)s)")
+    ap.add_argument("--noise", default=",".join(map(str, NOISE)),
+                    help="pixel noise range LO,HI in px (default: %(default)s)")
+    ap.add_argument("--angles", default=",".join(map(str, ANGLE_MAX)),
+                    help="largest azimuth,elevation,roll in deg (default: %(default)s)")
     args = ap.parse_args(argv)
+    try:
+        scales = tuple(float(x) for x in args.scales.split(","))
+        lo, hi = (float(x) for x in args.noise.split(","))
+        az, el, roll = (float(x) for x in args.angles.split(","))
+    except ValueError:
+        print("reader_bench: --scales, --noise LO,HI and --angles AZ,EL,ROLL take numbers",
+              file=sys.stderr)
+        return 2
     if args.per_condition < 1:
         print("reader_bench: --per-condition must be >= 1", file=sys.stderr)
         return 2
-    rows = [run(s) for s in specs(args.split, args.per_condition)]
+    rows = [run(s) for s in specs(args.split, args.per_condition, scales, (lo, hi),
+                                  (az, el, roll))]
     if args.sessions:
         for r in rows:
             print(json.dumps(r))
