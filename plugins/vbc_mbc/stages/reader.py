@@ -189,8 +189,8 @@ class StrokeReader:
         self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
         self._closed = False
         self._last_end = "rest"
-        # The angle (LVU) a reversal loses, fitted on the confident arcs: (sum of losses,
-        # sum of reversals they span).
+        # The angle (LVU) a reversal loses, fitted on the arcs read near a whole count:
+        # (sum of their shortfalls, sum of the reversals they span).
         self._loss = (0.0, 0.0)
 
     @property
