@@ -363,12 +363,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.key and opt.kind == "session":
             raise CLIError(f"--key authenticates one session: not with {opt.flag}", EXIT_USAGE)
     frame = None
+    parallel = _link_parallel(args, spec)
+    options = _sim_options(args)
     if args.key:
         def frame(lvus: list[int]) -> list[int]:
             framed = _link_frame(args, g, lvus)
             assert framed is not None
-            return framed[0]
-    options = _sim_options(args)
+            if parallel is None:
+                return framed[0]
+            from .link.frame import split_frame
+
+            # the header as the second session, shown at the same time as the message
+            header, message = split_frame(g.link, framed[0])
+            options[parallel.keyword] = header
+            return message
     # the ground truth goes next to the video, else next to the bag (whose sink options,
     # if any, ride after a "?")
     bag_path = str(args.out_bag or "").partition("?")[0]
@@ -666,9 +674,19 @@ def cmd_decode(args: argparse.Namespace) -> int:
         from .link_loop import AnswerAfterWrite
 
         writer = AnswerAfterWrite(writer, pump)  # type: ignore[assignment]
+    parallel = _link_parallel(args, spec)
+    split = None
+    if parallel is not None:
+        from .link import SplitReceiver
+        from .link_files import LinkState
+
+        key = _link_key(args)
+        split = SplitReceiver(g, key, LinkState(args.link_state).receiver(key.sender),
+                              message_channel=parallel.main_channel,
+                              header_channel=parallel.channel)
     if args.key:
         def make_parser(channel: str) -> Any:
-            receivers.append(_answering_receiver(args, g, channel, pump))
+            receivers.append(_answering_receiver(args, g, channel, pump, spec.name, split))
             return receivers[-1]
     stats: dict[str, Any] = {}
     try:
@@ -681,8 +699,8 @@ def cmd_decode(args: argparse.Namespace) -> int:
             pump.close(wait=not isinstance(exc, KeyboardInterrupt))
         raise
     finally:
-        for r in receivers:  # what was verified stays recorded, even if the source failed
-            _link_save_receiver(args, r)
+        for r in receivers[:1] if split is not None else receivers:
+            _link_save_receiver(args, r)  # what was verified stays, even if the source failed
     if pump is not None:
         pump.close()
     if args.out_bag:
@@ -985,11 +1003,17 @@ def _add_modality_options(sp: argparse.ArgumentParser, pm: PluginManager | None,
 
 
 # -- link layer: keys, authenticated sessions, exchanges (docs/link.md) -----------------------
-def _link_args(sp: argparse.ArgumentParser, sender: bool = False) -> None:
+def _link_args(sp: argparse.ArgumentParser, sender: bool = False,
+               parallel: bool = False) -> None:
     sp.add_argument("--key", metavar="KEYFILE",
                     help="authenticate sessions with this pair's key (vbc keygen)")
     sp.add_argument("--link-state", metavar="FILE",
                     help="counters kept across runs (written atomically)")
+    if parallel:
+        sp.add_argument("--link-parallel", action="store_true",
+                        help="with --key and a modality that sends two sessions at once "
+                             "(hybrid): the link header on the second (the LED), in parallel "
+                             "with the message (docs/link.md)")
     if sender:
         sp.add_argument("--counter", type=int, metavar="N",
                         help="the session's counter (default: the next one in --link-state, "
@@ -1032,19 +1056,40 @@ def _link_header_symbols(g: Grammar, framed: list[int]) -> list[Any]:
     assert spec is not None
     return ([EncodedSymbol("LinkCounter", "counter digit", k)
              for k in framed[:spec.counter_digits]]
-            + [EncodedSymbol("LinkTag", "tag digit", k)
+            + [EncodedSymbol("LinkTag", "tag symbol", k)
                for k in framed[spec.counter_digits:spec.header_len]])
 
 
-def _link_receiver(args: argparse.Namespace, g: Grammar, channel: str = "") -> Any:
+def _link_parallel(args: argparse.Namespace, spec: ModalitySpec) -> Any:
+    """``--link-parallel``: the modality's :class:`ParallelSession`, refused where it has none."""
+    if not getattr(args, "link_parallel", False):
+        return None
+    if not getattr(args, "key", None):
+        raise CLIError("--link-parallel sends the link header: give --key too", EXIT_USAGE)
+    if spec.parallel_session is None:
+        raise CLIError(f"the {spec.name} modality sends one session at a time: "
+                       "--link-parallel needs one that sends two (hybrid)", EXIT_USAGE)
+    return spec.parallel_session
+
+
+def _link_slot(sender: str, channel: str, modality: str) -> str:
+    """Where a receiver's state is kept in the link-state file: the sender id for the
+    modality's own channel (as always), ``sender@channel`` for each other channel of a
+    decoder that speaks on several (hybrid: mbc, lbc), so they do not overwrite each other."""
+    return sender if channel in ("", modality) else f"{sender}@{channel}"
+
+
+def _link_receiver(args: argparse.Namespace, g: Grammar, channel: str = "",
+                   modality: str = "") -> Any:
     key = _link_key(args)
     if key is None:
         return None
     from .link import LinkReceiver
     from .link_files import LinkState
 
-    return LinkReceiver(g, key, LinkState(args.link_state).receiver(key.sender),
-                        channel=channel)
+    slot = _link_slot(key.sender, channel, modality)
+    return LinkReceiver(g, key, LinkState(args.link_state).receiver(slot, key.sender),
+                        channel=channel, slot=slot)
 
 
 def _link_save_receiver(args: argparse.Namespace, receiver: Any) -> None:
@@ -1052,7 +1097,7 @@ def _link_save_receiver(args: argparse.Namespace, receiver: Any) -> None:
 
     if args.link_state:
         state = LinkState(args.link_state)
-        state.set_receiver(_link_key(args).sender, receiver.state)
+        state.set_receiver(receiver.slot, receiver.state)
         state.save()
 
 
@@ -1064,7 +1109,7 @@ def _link_save(args: argparse.Namespace, events: list[Any]) -> None:
     if args.link_state and changes:
         state = LinkState(args.link_state)
         for e in changes:
-            state.set_receiver(e.sender, e.state)
+            state.set_receiver(e.slot, e.state)
         state.save()
 
 
@@ -1166,13 +1211,18 @@ def _answer_pump(args: argparse.Namespace, writer: EventWriter, live: bool) -> A
                       out_pattern=args.answer_out)
 
 
-def _answering_receiver(args: argparse.Namespace, g: Grammar, channel: str, pump: Any) -> Any:
+def _answering_receiver(args: argparse.Namespace, g: Grammar, channel: str, pump: Any,
+                        modality: str = "", split: Any = None) -> Any:
+    """The receiver of one channel with its edge duties; ``split`` (a SplitReceiver): that
+    channel's view of it (the header and the messages on two channels)."""
     from .link_loop import AnsweringReceiver
 
     def persist(change: Any) -> None:
         _link_save(args, [change])
 
-    return AnsweringReceiver(_link_receiver(args, g, channel=channel), persist, pump)
+    inner = (split.view(channel) if split is not None
+             else _link_receiver(args, g, channel=channel, modality=modality))
+    return AnsweringReceiver(inner, persist, pump)
 
 
 def _await_answer_args(sp: argparse.ArgumentParser) -> None:
@@ -1198,12 +1248,10 @@ def _answer_timeout(g: Grammar, modality: str) -> float:
     timing, plus 2 s either side (the receiver's decision after our closing TC, loading
     its actuator; the tail of the answer)."""
     from .link import link_spec
+    from .link.frame import longest_answer
     from .link_bench import encoder_duration
 
-    spec = link_spec(g)
-    longest = [max(spec.ack, spec.nack)] + [spec.digit_base] * (spec.counter_digits
-                                                                + spec.ack_tag_digits)
-    return encoder_duration(modality)(longest) + 4.0
+    return encoder_duration(modality)(longest_answer(link_spec(g))) + 4.0
 
 
 def _check_await_args(args: argparse.Namespace) -> None:
@@ -1334,6 +1382,20 @@ def cmd_exchange(args: argparse.Namespace) -> int:
     for text in args.messages:
         _session(g, text)  # every message must be valid before anything runs
     timing = default_timing(args.turnaround)
+    split = None
+    parallel_model = None
+    if args.link_parallel:
+        from .link_bench import parallel_timing
+
+        parallel, timing = parallel_timing(g, args.turnaround)
+        split = (parallel.main_channel, parallel.channel)
+        pm = get_plugin_manager()
+        parallel_model = ChannelModel(args.loss, args.symbol_loss,
+                                      symbol_errors(pm.modality(parallel.modality)))
+        if args.video:
+            raise CLIError("--link-parallel runs over the channel model (through the "
+                           "simulator: vbc simulate/decode --modality hybrid --link-parallel)",
+                           EXIT_USAGE)
     if args.video:
         if args.runs > 1:
             raise CLIError("--video runs one exchange (several: vbc bench --link)", EXIT_USAGE)
@@ -1349,17 +1411,51 @@ def cmd_exchange(args: argparse.Namespace) -> int:
 
             rng = random.Random(args.seed)
             result = exchange(g, key, session_lvus(g, args.messages),
-                              ModelChannel(model, rng, answers),
+                              ModelChannel(model, rng, answers, parallel_model),
                               timing, rng=rng, max_attempts=args.max_attempts,
-                              forge=args.forge, replay=args.replay).to_json()
+                              forge=args.forge, replay=args.replay, split=split).to_json()
         else:
             result = run_model(g, key, args.messages, runs=args.runs, seed=args.seed,
                                model=model, max_attempts=args.max_attempts, timing=timing,
-                               forge=args.forge, replay=args.replay, answers=answers)
+                               forge=args.forge, replay=args.replay, answers=answers,
+                               split=split, parallel=parallel_model)
+        if split:
+            result["link_parallel"] = {"messages_on": split[0], "header_on": split[1]}
     if args.json:
         print(json.dumps(result))
     else:
         print(_bench_summary(result))
+    return 0
+
+
+def cmd_link_info(args: argparse.Namespace) -> int:
+    """``vbc link-info``: the grammar's link frame -- forgery chance, lockout, and the seconds
+    it adds to each bench message at the default timings (docs/link.md)."""
+    from .bench_messages import DEFAULT_SET, bench_messages
+    from .link import LinkError, link_spec
+    from .link_bench import frame_costs
+
+    g = _grammar(args)
+    try:
+        link_spec(g)
+    except LinkError as exc:
+        raise CLIError(str(exc)) from None
+    texts = (dict(DEFAULT_SET) if g.name == "default"
+             else {name: text for name, text in bench_messages(g)})
+    result = frame_costs(g, texts, keys=args.keys)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    lk = result["lockout"]
+    print(f"tag {result['tag_bits']} bits in {result['tag_symbols']} symbols, counter "
+          f"{result['counter_digits']} base-{result['digit_base']} digits: forgery "
+          f"{result['forgery_per_attempt']} per attempt; lockout after {lk['after_failures']} "
+          f"failed tags, {lk['first_s']:g} s doubling: {lk['guesses_first_day']} guesses in the "
+          f"first day (p < {lk['forgery_first_day_p']:.2g})")
+    for row in result["rows"]:
+        cells = [f"{m} {c['plain_s']} -> {c['authenticated_s']} s ({c['longer_pct']:+} %)"
+                 for m, c in row.items() if isinstance(c, dict)]
+        print(f"  {row['message']:<4} " + "; ".join(cells))
     return 0
 
 
@@ -1466,7 +1562,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     _add_modality_options(sp, pm, "simulate")
     sp.add_argument("--json", action="store_true", help="a JSON summary of what was written")
     sp.add_argument("--no-progress", action="store_true")
-    _link_args(sp, sender=True)
+    _link_args(sp, sender=True, parallel=True)
     sp.set_defaults(func=cmd_simulate)
 
     sp = sub.add_parser("decode", help="decode messages from a video file, a bag or a camera")
@@ -1486,7 +1582,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--plot", metavar="OUT.png", help="plot measured vs expected per shift")
     sp.add_argument("--no-progress", action="store_true")
     _add_modality_options(sp, pm, "decode")
-    _link_args(sp)
+    _link_args(sp, parallel=True)
     _answer_actuator_args(sp)
     sp.set_defaults(func=cmd_decode)
 
@@ -1561,6 +1657,14 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--force", action="store_true", help="replace an existing file")
     sp.set_defaults(func=cmd_keygen)
 
+    sp = sub.add_parser("link-info", help="the link frame's forgery chance, lockout and "
+                        "seconds per session (docs/link.md)")
+    grammar_opt(sp)
+    sp.add_argument("--keys", type=int, default=16, choices=range(1, 257), metavar="N",
+                    help="seeded keys the mean cost is taken over (1..256, default 16)")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_link_info)
+
     sp = sub.add_parser("exchange", help="simulate sender and receiver: authenticated "
                         "sessions, ACK/NACK, retransmission")
     sp.add_argument("messages", nargs="+", metavar="MSG", help="one session each, in order")
@@ -1577,6 +1681,9 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--video", action="store_true",
                     help="through the camera simulator both ways (arm -> camera, LED -> camera)")
     sp.add_argument("--distance", type=_finite, default=3.0, help="--video: metres, 0.5..10")
+    sp.add_argument("--link-parallel", action="store_true",
+                    help="a hybrid sender: the link header on its LED in parallel with the "
+                         "message on its arm (docs/link.md)")
     sp.add_argument("--json", action="store_true")
     _exchange_args(sp)
     sp.set_defaults(func=cmd_exchange)

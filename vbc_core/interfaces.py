@@ -124,6 +124,22 @@ class CliOption:
 
 
 @dataclass(frozen=True)
+class ParallelSession:
+    """A second, independent session a modality sends at the same time as the main one, on
+    one clock (the hybrid modality: the LED beside the arm). The link layer can carry its
+    header there (``--link-parallel``, docs/link.md)."""
+
+    #: the encoder's and simulator's keyword taking the second session's LVUs
+    keyword: str
+    #: the channel the decoder reports the second session on
+    channel: str
+    #: the channel the decoder reports the main session on
+    main_channel: str
+    #: the modality that shows the second session alone (its timing, its error rate)
+    modality: str
+
+
+@dataclass(frozen=True)
 class ModalitySpec:
     """A way of speaking LVUs (motion, light, ...).
 
@@ -150,6 +166,8 @@ class ModalitySpec:
     symbol_error_rate: float | None = None
     #: The modality a receiver answers on when this one sends (the link layer's way back).
     answer_modality: str | None = None
+    #: A second session it can send in parallel with the main one (None: it cannot).
+    parallel_session: ParallelSession | None = None
 
 
 @dataclass(frozen=True)

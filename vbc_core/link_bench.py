@@ -19,7 +19,7 @@ from typing import Any
 from .grammar import Grammar, encode_session, lvus_of, parse_session
 from .interfaces import ModalitySpec
 from .link import ChannelModel, LinkKey, ModelChannel, Timing, exchange, link_spec
-from .link.frame import session_frame
+from .link.frame import session_frame, split_frame
 from .lvu import LVUEvent
 from .plugins import PluginError, get_plugin_manager
 from .sources import open_frames
@@ -79,14 +79,46 @@ def default_timing(turnaround_s: float = 1.0) -> Timing:
     return Timing(encoder_duration(forward.name), encoder_duration(backward.name), turnaround_s)
 
 
+def parallel_pair() -> tuple[ModalitySpec, Any]:
+    """The first modality that sends a second session in parallel whose main channel is the
+    link pair's way there (the hybrid: arm and LED), and its ParallelSession."""
+    forward, _ = link_pair()
+    for spec in get_plugin_manager().modalities().values():
+        ps = spec.parallel_session
+        if ps is not None and ps.main_channel == forward.name:
+            return spec, ps
+    raise PluginError(f"no modality sends a second session beside {forward.name}'s")
+
+
+def parallel_timing(g: Grammar, turnaround_s: float = 1.0) -> tuple[Any, Timing]:
+    """(the ParallelSession, the Timing of a sender showing the link header there): an
+    attempt lasts the parallel modality's whole session (message and header at once: its
+    encoder's duration); answers as in :func:`default_timing`."""
+    spec, ps = parallel_pair()
+    enc = spec.encoder
+    assert enc is not None
+    link = link_spec(g)
+
+    @functools.lru_cache(maxsize=4096)  # a retransmission repeats its frame
+    def both(framed: tuple[int, ...]) -> float:
+        header, message = split_frame(link, framed)
+        return float(enc(message, **{ps.keyword: header}).duration)
+
+    base = default_timing(turnaround_s)
+    return ps, Timing(lambda framed: both(tuple(framed)), base.answer_s, turnaround_s)
+
+
 def session_lvus(g: Grammar, texts: Sequence[str]) -> list[list[int]]:
     return [lvus_of(encode_session(g, parse_session(g, t))) for t in texts]
 
 
 def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed: int,
               model: ChannelModel, max_attempts: int, timing: Timing, forge: float = 0.0,
-              replay: float = 0.0, answers: ChannelModel | None = None) -> dict[str, Any]:
-    """``runs`` seeded exchanges of ``texts`` (one session each, in order), summarised."""
+              replay: float = 0.0, answers: ChannelModel | None = None,
+              split: tuple[str, str] | None = None,
+              parallel: ChannelModel | None = None) -> dict[str, Any]:
+    """``runs`` seeded exchanges of ``texts`` (one session each, in order), summarised;
+    ``split``/``parallel``: the header on a parallel channel with these faults (``exchange``)."""
     sessions = session_lvus(g, texts)
     tot = {"exchanges": runs, "messages": 0, "delivered": 0, "not_delivered": 0,
            "executed": 0, "executed_twice": 0, "out_of_order": 0, "accepted_wrong": 0,
@@ -95,8 +127,9 @@ def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed
     times, attempts = [], []
     for i in range(runs):
         rng = random.Random(seed * 1_000_003 + i)
-        res = exchange(g, key, sessions, ModelChannel(model, rng, answers), timing, rng=rng,
-                       max_attempts=max_attempts, forge=forge, replay=replay)
+        res = exchange(g, key, sessions, ModelChannel(model, rng, answers, parallel), timing,
+                       rng=rng, max_attempts=max_attempts, forge=forge, replay=replay,
+                       split=split)
         j = res.to_json()
         times.append(res.time_s)
         executed = res.executed
@@ -195,45 +228,115 @@ def run_video(g: Grammar, key: LinkKey, texts: Sequence[str], *, seed: int,
     return out
 
 
-def frame_costs(g: Grammar, texts: dict[str, str], seed: int = 0) -> dict[str, Any]:
+def frame_costs(g: Grammar, texts: dict[str, str], seed: int = 0,
+                keys: int = 64) -> dict[str, Any]:
     """Seconds each message's session takes without and with the link header, at the default
-    motion and light timings (counter 1; the tag digits vary by key, so the mean over 64
-    seeded keys is reported)."""
-    spec = link_spec(g)
+    motion and light timings, and with the header on the parallel channel of a sender that
+    has one (hybrid: ``parallel``, against the hybrid session without a header). Counter 1;
+    the tag varies by key, so the mean over ``keys`` seeded keys is reported."""
+    link_spec(g)  # a grammar without [link]: its one-line error first
     rows = []
     durations = {m.name: encoder_duration(m.name) for m in link_pair()}
+    try:
+        hybrid, ps = parallel_pair()
+        parallel: Duration | None = parallel_timing(g)[1].send_s
+        hybrid_plain = encoder_duration(hybrid.name)
+    except PluginError:
+        parallel = None
     rng = random.Random(seed)
-    keys = [LinkKey(rng.randbytes(32), "cost") for _ in range(64)]
+    pair_keys = [LinkKey(rng.randbytes(32), "cost") for _ in range(keys)]
     for name, text in texts.items():
         lvus = session_lvus(g, [text])[0]
         row: dict[str, Any] = {"message": name, "symbols": len(lvus)}
+        frames = [session_frame(g, k, 1, lvus) for k in pair_keys]
         for m, dur in durations.items():
             plain = dur(lvus)
-            framed = statistics.fmean(dur(session_frame(g, k, 1, lvus)) for k in keys)
+            framed = statistics.fmean(dur(f) for f in frames)
             row[m] = {"plain_s": round(plain, 2), "authenticated_s": round(framed, 2),
                       "longer_pct": round(100 * (framed / plain - 1), 1)}
+        if parallel is not None:
+            # the plain session of the hybrid sender: the message on both (its own default)
+            plain = hybrid_plain(lvus)
+            framed = statistics.fmean(parallel(f) for f in frames)
+            row["parallel"] = {"modality": hybrid.name, "header_on": ps.channel,
+                               "plain_s": round(plain, 2), "authenticated_s": round(framed, 2),
+                               "longer_pct": round(100 * (framed / plain - 1), 1)}
         rows.append(row)
-    return {"digit_base": spec.digit_base, "tag_digits": spec.tag_digits,
-            "counter_digits": spec.counter_digits,
-            "forgery_per_attempt": f"2^-{math.log2(spec.digit_base) * spec.tag_digits:g}",
-            "rows": rows}
+    return {**link_terms(g), "rows": rows}
+
+
+def link_terms(g: Grammar, max_failures: int = 8, lockout_s: float = 60.0) -> dict[str, Any]:
+    """The frame's security terms: what a forger gets per attempt and per day."""
+    spec = link_spec(g)
+    # lockouts of lockout_s, 2x, 4x, ...: how many fit in a day, max_failures guesses each
+    t, n = 0.0, 0
+    while t < 86400:
+        t += lockout_s * 2 ** n
+        n += 1
+    guesses = max_failures * n
+    return {"tag_bits": spec.tag_bits, "tag_symbols": spec.tag_symbols,
+            "counter_digits": spec.counter_digits, "digit_base": spec.digit_base,
+            "header_symbols": spec.header_len,
+            "forgery_per_attempt": f"2^-{spec.tag_bits}",
+            "forgery_per_attempt_p": 2.0 ** -spec.tag_bits,
+            "lockout": {"after_failures": max_failures, "first_s": lockout_s,
+                        "doubling": True, "guesses_first_day": guesses,
+                        "forgery_first_day_p": min(1.0, guesses * 2.0 ** -spec.tag_bits)}}
+
+
+def symbol_costs(modality: str, kmax: int = 32, n: int = 10) -> dict[int, float]:
+    """Seconds one symbol of ``k`` LVU adds to a session, timed by the real encoder: ``n``
+    of them appended to a typical message (M04's symbols), the difference over ``n``."""
+    dur = encoder_duration(modality)
+    plain = dur(_HEAD)
+    return {k: (dur(_HEAD + [k] * n) - plain) / n for k in range(1, kmax + 1)}
+
+
+def capacity_s_per_bit(costs: dict[int, float]) -> float:
+    """The least mean seconds per bit of any uniquely decodable code over symbols of these
+    costs (Shannon's noiseless channel with unequal letter costs: ``1 / C``, ``C`` the root
+    of ``sum_k 2^(-C t_k) = 1``). No way of sending a uniformly random tag in these symbols
+    does better on average."""
+    lo, hi = 1e-3, 100.0
+    for _ in range(200):
+        c = (lo + hi) / 2
+        if sum(2.0 ** (-c * t) for t in costs.values()) > 1.0:
+            lo = c
+        else:
+            hi = c
+    return 1.0 / lo
+
+
+_HEAD = [3, 1, 1, 1, 1, 1, 2]  # M04's symbols: what the tag is appended to
 
 
 def seconds_per_bit(modality: str, bases: Sequence[int] = range(2, 9), n: int = 10,
-                    trials: int = 20) -> dict[str, float]:
-    """Mean seconds per bit of uniform base-b digits (digit d sent as d + 1 LVU): ``trials``
-    seeded strings of ``n`` random digits appended to a typical message (M04's symbols),
-    timed by the real encoder (a symbol's cost depends on its neighbours: arcs alternate)."""
+                    trials: int = 20, bits: int = 20) -> dict[str, Any]:
+    """Mean seconds per bit of each way of sending a tag, timed by the real encoder
+    (``trials`` seeded tags appended to M04's symbols; a symbol's cost depends on its
+    neighbours: arcs alternate): ``digits`` -- ``n`` uniform base-b digits (digit d as
+    d + 1 LVU); ``lightest`` -- a ``bits``-bit value in the lightest code of each length;
+    ``bound`` -- the capacity bound of these symbols (:func:`capacity_s_per_bit`)."""
+    from .link.code import LightestCode
+
     dur = encoder_duration(modality)
-    head = [3, 1, 1, 1, 1, 1, 2]
-    plain = dur(head)
+    plain = dur(_HEAD)
     rng = random.Random(0)
-    out = {}
+    digits = {}
     for b in bases:
-        extra = [dur(head + [rng.randrange(b) + 1 for _ in range(n)]) - plain
+        extra = [dur(_HEAD + [rng.randrange(b) + 1 for _ in range(n)]) - plain
                  for _ in range(trials)]
-        out[str(b)] = round(statistics.fmean(extra) / (n * math.log2(b)), 4)
-    return out
+        digits[str(b)] = round(statistics.fmean(extra) / (n * math.log2(b)), 4)
+    lightest = {}
+    for symbols in range(bits // 3 + 1, bits // 2 + 3):
+        code = LightestCode(bits, symbols)
+        extra = [dur(_HEAD + code.encode(rng.randrange(code.size))) - plain
+                 for _ in range(trials)]
+        lightest[str(symbols)] = round(statistics.fmean(extra) / bits, 4)
+    costs = symbol_costs(modality)
+    return {"digits": digits, f"lightest_{bits}_bits": lightest,
+            "symbol_s": {str(k): round(v, 4) for k, v in costs.items() if k <= 8},
+            "bound": round(capacity_s_per_bit(costs), 4)}
 
 
 #: The exchange bench's sessions: a typical message, the cheapest, a long one (bench names).

@@ -2,7 +2,8 @@
 
 A key file is JSON ``{"vbc_link_key": 1, "sender": ID, "key": HEX}`` written with mode 0600;
 the secret is never printed or logged. A link-state file is JSON holding, per sender id, the
-receiver's :class:`~vbc_core.link.ReceiverState` and the sender's next counter; it is
+receiver's :class:`~vbc_core.link.ReceiverState` (per ``sender@channel`` for the other
+channels of a decoder that speaks on several) and the sender's next counter; it is
 replaced atomically (a temporary file in the same folder, fsync, ``os.replace``) so that a
 crash leaves the old state or the new one, never a torn one.
 """
@@ -66,8 +67,12 @@ class LinkState:
             data.setdefault("senders", {})
             self.data = data
 
-    def receiver(self, sender: str) -> ReceiverState:
-        return ReceiverState.from_json(self.data["receivers"].get(sender, {}))
+    def receiver(self, slot: str, fallback: str | None = None) -> ReceiverState:
+        """The receiver's state kept under ``slot`` (a sender id, or ``sender@channel``);
+        a slot not yet written starts from ``fallback``'s (a file written before channels had
+        their own slots kept every channel under the sender id)."""
+        rows = self.data["receivers"]
+        return ReceiverState.from_json(rows.get(slot, rows.get(fallback or slot, {})))
 
     def set_receiver(self, sender: str, state: ReceiverState) -> None:
         self.data["receivers"][sender] = state.to_json()

@@ -202,6 +202,10 @@ class AnsweringReceiver:
     def state(self) -> Any:
         return self.receiver.state
 
+    @property
+    def slot(self) -> str:
+        return self.receiver.slot
+
     def feed(self, ev: Any) -> list:
         if self.pump is not None:
             self.pump.flush()  # a file's answers: after their session, before what follows

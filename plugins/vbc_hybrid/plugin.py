@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from vbc_core.hookspecs import hookimpl
-from vbc_core.interfaces import CliOption, ModalitySpec, SimulatorSpec
+from vbc_core.interfaces import CliOption, ModalitySpec, ParallelSession, SimulatorSpec
 
 from .decoder import DECODER_DEFAULTS, make_decoder
 from .encoder import encode
@@ -33,6 +33,8 @@ def vbc_modalities() -> list[ModalitySpec]:
             cli_options=(CliOption("--lbc-message", "send this other session on the LED "
                                    "(default: the same one)", ("simulate",), dest="lbc_lvus",
                                    kind="session", metavar="MESSAGE"),),
+            # the LED's session on its own channel, beside the arm's (same clock)
+            parallel_session=ParallelSession("lbc_lvus", "lbc", "mbc", "lbc"),
         )
     ]
 

@@ -121,7 +121,7 @@ def test_send_dry_run_sends_the_authenticated_session(keys, capsys):
     assert code == 0 and "(3 symbols)" in err
     code, signed, err = run(capsys, "send", "--actuator", "ur5e", "--dry-run", "--key", str(k1),
                             "--counter", "2", "Atomic -> Halt")
-    assert code == 0 and "15 symbols, authenticated as counter 2" in err
+    assert code == 0 and "14 symbols, authenticated as counter 2" in err
     assert json.loads(signed)["duration_s"] > json.loads(plain)["duration_s"]
 
 

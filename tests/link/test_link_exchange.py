@@ -31,7 +31,7 @@ def test_lockout_after_repeated_failures_doubles_until_a_session_verifies(
         default_grammar, key, sessions):
     g = default_grammar
     recv = LinkReceiver(g, key, max_failures=3, lockout_s=10.0)
-    forged = [1] * 12 + sessions[0]
+    forged = [1] * g.link.header_len + sessions[0]
     for t in (0.0, 1.0):
         assert kinds(recv.feed_all(shown(forged, t))) == ["unauthenticated"]
     assert kinds(recv.feed_all(shown(forged, 2.0))) == ["unauthenticated", "locked_out"]
@@ -52,7 +52,7 @@ def test_replays_do_not_reset_the_run_of_failures(default_grammar, key, sessions
     recv = LinkReceiver(g, key, max_failures=3, lockout_s=10.0)
     genuine = session_frame(g, key, 1, sessions[0])
     recv.feed_all(shown(genuine, 0.0))
-    forged = [1] * 12 + sessions[0]
+    forged = [1] * g.link.header_len + sessions[0]
     out = []
     for t in range(6):  # a guess, a replay of the genuine session, a guess, ...
         out += recv.feed_all(shown(forged if t % 2 == 0 else genuine, float(t)))

@@ -49,7 +49,7 @@ MAX_INT_BOUND = 2**31 - 1
 MAX_PRIORITY = 1e9
 #: The most characters a string codec's alphabet may have.
 MAX_ALPHABET = 1024
-#: The most digits of a ``[link]`` tag, and of its counter (a counter is below 2^64).
+#: The most bits of a ``[link]`` tag, and the most digits of its counter (below 2^64).
 LINK_MAX_DIGITS = 64
 LINK_MAX_COUNTER_DIGITS = 16
 TOP_KEYS = {"grammar", "integrity", "link", "codecs", "categories", "atomic", "actions",
@@ -322,19 +322,43 @@ def _build_link(ck: _Checker, data: dict) -> LinkSpec | None:
     """The ``[link]`` table (docs/link.md), or None when the grammar has none."""
     if "link" not in data:
         return None
+    from ..link.code import MAX_LVU, auto_symbols
+
     table = ck.table(data.get("link"), "link")
     defaults = LinkSpec()
-    fields = ("digit_base", "tag_digits", "counter_digits", "ack_tag_digits", "ack", "nack")
-    ck.keys(table, "link", set(fields))
-    # a digit is d + 1 LVU and an answer kind one symbol (at most MAX_SYMBOL_LVU); a header of
-    # more than LINK_MAX_DIGITS digits per part costs airtime without adding security (the tag
-    # is cut from a 256-bit HMAC)
-    bounds = {"digit_base": (2, MAX_SYMBOL_LVU), "tag_digits": (1, LINK_MAX_DIGITS),
-              "counter_digits": (1, LINK_MAX_COUNTER_DIGITS),
-              "ack_tag_digits": (1, LINK_MAX_DIGITS), "ack": (1, MAX_SYMBOL_LVU),
-              "nack": (1, MAX_SYMBOL_LVU)}
+    fields = ("digit_base", "counter_digits", "tag_bits", "tag_symbols", "ack_tag_bits",
+              "ack_tag_symbols", "ack", "nack")
+    legacy = ("tag_digits", "ack_tag_digits")
+    ck.keys(table, "link", set(fields) | set(legacy))
+    # a digit is d + 1 LVU and an answer kind one symbol (at most MAX_SYMBOL_LVU); a counter
+    # of more than LINK_MAX_COUNTER_DIGITS digits is never needed (a counter is below 2^64);
+    # a tag of more than LINK_MAX_DIGITS bits costs airtime without adding security
+    bounds = {"digit_base": (2, MAX_SYMBOL_LVU), "counter_digits": (1, LINK_MAX_COUNTER_DIGITS),
+              "tag_bits": (1, LINK_MAX_DIGITS), "ack_tag_bits": (1, LINK_MAX_DIGITS),
+              "tag_symbols": (1, 2 * LINK_MAX_DIGITS),
+              "ack_tag_symbols": (1, 2 * LINK_MAX_DIGITS),
+              "ack": (1, MAX_SYMBOL_LVU), "nack": (1, MAX_SYMBOL_LVU)}
     values = {f: ck.bounded(table, "link", f, int, getattr(defaults, f), *bounds[f])
               for f in fields}
+    for old, bits in zip(legacy, ("tag_bits", "ack_tag_bits"), strict=True):
+        # Grammar files of session 27 gave the tag as base-b digits: read as the same
+        # strength (floor(digits * log2 b) bits) in the lightest code. The frame changed, so
+        # both ends must run the same version (docs/link.md).
+        if old not in table:
+            continue
+        if bits in table:
+            ck.err(f"link.{old}", f"give {bits} or {old} (read as bits), not both")
+            continue
+        digits = ck.bounded(table, "link", old, int, 10, 1, LINK_MAX_DIGITS)
+        values[bits] = min(LINK_MAX_DIGITS,
+                           max(1, math.floor(digits * math.log2(values["digit_base"]) + 1e-9)))
+    for bits, symbols in (("tag_bits", "tag_symbols"), ("ack_tag_bits", "ack_tag_symbols")):
+        if symbols not in table:  # the cheapest length for the bits asked
+            values[symbols] = auto_symbols(values[bits])
+        elif MAX_LVU ** values[symbols] < 2 ** values[bits]:
+            ck.err(f"link.{symbols}", f"{values[symbols]} symbols of 1..{MAX_LVU} LVU cannot "
+                                      f"carry {values[bits]} bits")
+            values[symbols] = auto_symbols(values[bits])
     if values["ack"] == values["nack"]:
         ck.err("link.nack", f"ACK and NACK must differ (both {values['ack']} LVU)")
     return LinkSpec(**values)

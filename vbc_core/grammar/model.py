@@ -137,22 +137,29 @@ class LinkSpec:
     """The link layer's frame (``[link]`` in a grammar file, docs/link.md): what sender and
     receiver must agree on to authenticate sessions and acknowledge them.
 
-    An authenticated session starts with a header of ``counter_digits`` then ``tag_digits``
-    digits, each digit ``d`` (0 <= d < ``digit_base``) sent as ``d + 1`` LVU; the grammar's
+    An authenticated session starts with a header of ``counter_digits`` digits (each digit
+    ``d``, 0 <= d < ``digit_base``, sent as ``d + 1`` LVU) then the MAC tag: ``tag_bits`` bits
+    as ``tag_symbols`` symbols of the lightest code (``vbc_core.link.code``); the grammar's
     messages follow. An answer session is ``kind`` (``ack`` or ``nack`` LVU), the counter
-    digits and ``ack_tag_digits`` tag digits.
+    digits and an ``ack_tag_bits`` tag in ``ack_tag_symbols`` symbols.
     """
 
     digit_base: int = 4
-    tag_digits: int = 10
     counter_digits: int = 2
-    ack_tag_digits: int = 10
+    tag_bits: int = 20
+    tag_symbols: int = 9
+    ack_tag_bits: int = 20
+    ack_tag_symbols: int = 9
     ack: int = 1
     nack: int = 2
 
     @property
     def header_len(self) -> int:
-        return self.counter_digits + self.tag_digits
+        return self.counter_digits + self.tag_symbols
+
+    @property
+    def answer_len(self) -> int:
+        return 1 + self.counter_digits + self.ack_tag_symbols
 
     @property
     def window(self) -> int:

@@ -20,10 +20,12 @@ from .frame import (
 )
 from .receiver import Accepted, Answer, LinkReceiver, ReceiverState, StateChanged
 from .sender import Delivered, Ignored, LinkSender, NotDelivered, SenderPhase, Transmit
+from .split import SplitReceiver
 
 __all__ = [
     "ACK", "NACK", "Accepted", "Answer", "ChannelModel", "Delivered", "ExchangeResult",
     "Ignored", "LinkError", "LinkKey", "LinkReceiver", "LinkSender", "ModelChannel",
-    "NotDelivered", "ReceiverState", "SenderPhase", "SessionCollector", "StateChanged", "Timing",
-    "Transmit", "answer_frame", "exchange", "link_spec", "session_frame", "session_tag",
+    "NotDelivered", "ReceiverState", "SenderPhase", "SessionCollector", "SplitReceiver",
+    "StateChanged", "Timing", "Transmit", "answer_frame", "exchange", "link_spec",
+    "session_frame", "session_tag",
 ]

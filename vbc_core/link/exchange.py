@@ -9,6 +9,7 @@ the sender read an answer, or the sender's whole wait (``timeout_s``) when it di
 
 from __future__ import annotations
 
+import dataclasses
 import random
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -17,14 +18,17 @@ from typing import Protocol
 from ..grammar.model import Grammar
 from ..grammar.parser import MessageDecoded
 from ..lvu import LVUEvent, Symbol, Toggle
-from .frame import LinkKey, SessionCollector
+from .frame import LinkKey, SessionCollector, longest_answer, split_frame, tag_code
 from .receiver import Accepted, Answer, LinkReceiver
 from .sender import Delivered, LinkSender, NotDelivered, Transmit
+from .split import SplitReceiver
 
 
 class Channel(Protocol):
     """What each end's camera reads of the other's actuator showing ``lvus``, as LVU events
-    (an empty list: the session was missed)."""
+    (an empty list: the session was missed). A channel for split sessions (the header on a
+    parallel channel, :mod:`.split`) also has ``forward_split(message, header, channels)``:
+    both shown at once, the events tagged with ``channels`` = (message's, header's)."""
 
     def forward(self, lvus: Sequence[int]) -> list[LVUEvent]: ...
 
@@ -51,9 +55,11 @@ class ModelChannel:
     (default the same)."""
 
     def __init__(self, model: ChannelModel, rng: random.Random,
-                 answers: ChannelModel | None = None):
+                 answers: ChannelModel | None = None, parallel: ChannelModel | None = None):
         self.model = model
         self.answers = answers or model
+        #: the faults of a header shown on a parallel channel (default: the answers', an LED)
+        self.parallel = parallel or self.answers
         self.rng = rng
 
     def _read(self, m: ChannelModel, lvus: Sequence[int]) -> list[LVUEvent]:
@@ -77,6 +83,14 @@ class ModelChannel:
 
     def backward(self, lvus: Sequence[int]) -> list[LVUEvent]:
         return self._read(self.answers, lvus)
+
+    def forward_split(self, message: Sequence[int], header: Sequence[int],
+                      channels: tuple[str, str]) -> list[LVUEvent]:
+        """Each part read (or missed) on its own channel, with its own faults."""
+        return ([dataclasses.replace(e, channel=channels[1])
+                 for e in self._read(self.parallel, header)]
+                + [dataclasses.replace(e, channel=channels[0])
+                   for e in self._read(self.model, message)])
 
 
 @dataclass(frozen=True)
@@ -109,51 +123,71 @@ class ExchangeResult:
 def exchange(g: Grammar, key: LinkKey, sessions: Sequence[Sequence[int]], channel: Channel,
              timing: Timing, *, max_attempts: int = 5, rng: random.Random | None = None,
              forge: float = 0.0, replay: float = 0.0,
-             receiver: LinkReceiver | None = None) -> ExchangeResult:
+             receiver: LinkReceiver | SplitReceiver | None = None,
+             split: tuple[str, str] | None = None) -> ExchangeResult:
     """Send each session's message symbols in turn, stop-and-wait, and record what happened.
 
     ``forge`` / ``replay``: before each attempt, with these probabilities an attacker shows
-    the receiver a session with a guessed tag, or one it recorded earlier."""
+    the receiver a session with a guessed tag, or one it recorded earlier. ``split`` =
+    (message channel, header channel): the header is shown on a parallel channel at the same
+    time as the messages (``channel.forward_split``; a :class:`SplitReceiver` reads them;
+    ``timing.send_s`` gets the whole frame and accounts for both)."""
     rng = rng or random.Random(0)
     sender = LinkSender(g, key, max_attempts=max_attempts)
-    recv = receiver or LinkReceiver(g, key)
+    recv: LinkReceiver | SplitReceiver = receiver or (
+        SplitReceiver(g, key, message_channel=split[0], header_channel=split[1])
+        if split else LinkReceiver(g, key))
     collector = SessionCollector()
     res = ExchangeResult()
     sent_by_counter: dict[int, tuple[int, tuple[int, ...]]] = {}
     recorded: list[tuple[int, ...]] = []
     spec = sender.spec
     # The sender waits for the longest answer there can be, and a turnaround either side.
-    longest = [max(spec.ack, spec.nack)] + [spec.digit_base] * (spec.counter_digits
-                                                                + spec.ack_tag_digits)
-    timeout_s = 2 * timing.turnaround_s + timing.answer_s(longest)
+    timeout_s = 2 * timing.turnaround_s + timing.answer_s(longest_answer(spec))
+
+    held: list[MessageDecoded] = []
 
     def at_receiver(events: list[LVUEvent]) -> list[Answer]:
-        answers, held = [], []
+        answers = []
         for ev in events:
-            for out in recv.feed(_at(ev, res.time_s)):
-                if isinstance(out, MessageDecoded):
-                    held.append(out)
-                elif isinstance(out, Accepted):
-                    got = tuple(k for m in held for k in m.lvus)
-                    index, want = sent_by_counter.get(out.counter, (-1, None))
-                    if want != got:
-                        res.accepted_wrong += 1
-                    else:
-                        res.executed.append(index)
-                    held = []
-                elif isinstance(out, Answer):
-                    answers.append(out)
+            answers += at_receiver_out(recv.feed(_at(ev, res.time_s)))
+        return answers
+
+    def at_receiver_out(events: list) -> list[Answer]:
+        """The receiver's events: what it executed recorded, its answers returned."""
+        answers = []
+        for out in events:
+            if isinstance(out, MessageDecoded):
+                held.append(out)
+            elif isinstance(out, Accepted):
+                got = tuple(k for m in held for k in m.lvus)
+                index, want = sent_by_counter.get(out.counter, (-1, None))
+                if want != got:
+                    res.accepted_wrong += 1
+                else:
+                    res.executed.append(index)
+                held.clear()
+            elif isinstance(out, Answer):
+                answers.append(out)
         return answers
 
     def attacker(lvus: Sequence[int]) -> None:
         if forge and rng.random() < forge:
             res.forgeries += 1
-            fake = [rng.randrange(spec.digit_base) + 1 for _ in range(spec.header_len)]
-            at_receiver([Toggle(), *(Symbol(k) for k in fake + list(lvus)), Toggle()])
+            code = tag_code(spec)
+            fake = ([rng.randrange(spec.digit_base) + 1 for _ in range(spec.counter_digits)]
+                    + code.encode(rng.randrange(code.size)))
+            at_receiver(_shown(fake + list(lvus)))
         if replay and recorded and rng.random() < replay:
             res.replays += 1
-            old = rng.choice(recorded)
-            at_receiver([Toggle(), *(Symbol(k) for k in old), Toggle()])
+            at_receiver(_shown(rng.choice(recorded)))
+
+    def _shown(framed: Sequence[int]) -> list[LVUEvent]:
+        """A session shown to the receiver as is (split: on both channels at once)."""
+        if not split:
+            return [Toggle(), *(Symbol(k) for k in framed), Toggle()]
+        header, message = split_frame(spec, framed)
+        return [*_session(header, split[1]), *_session(message, split[0])]
 
     for index, lvus in enumerate(sessions):
         tx: Transmit | None = sender.send(lvus)
@@ -164,7 +198,14 @@ def exchange(g: Grammar, key: LinkKey, sessions: Sequence[Sequence[int]], channe
             attacker(lvus)
             recorded.append(tx.lvus)
             res.time_s += timing.send_s(tx.lvus)
-            answers = at_receiver(channel.forward(tx.lvus))
+            if split:
+                header, message = split_frame(spec, tx.lvus)
+                shown = channel.forward_split(message, header, split)  # type: ignore[attr-defined]
+            else:
+                shown = channel.forward(tx.lvus)
+            answers = at_receiver(shown)
+            if isinstance(recv, SplitReceiver):  # a part whose partner was missed: judged now
+                answers += at_receiver_out(recv.expire(res.time_s + 2 * recv.slack_s + 1.0))
             verdict: list = []
             for ans in answers:
                 wait = timing.turnaround_s + timing.answer_s(ans.lvus)
@@ -187,6 +228,11 @@ def exchange(g: Grammar, key: LinkKey, sessions: Sequence[Sequence[int]], channe
                     row.update(delivered=False, attempts=v.attempts, reason=v.reason)
         res.sessions.append(row)
     return res
+
+
+def _session(lvus: Sequence[int], channel: str) -> list[LVUEvent]:
+    return [Toggle(channel=channel), *(Symbol(k, channel=channel) for k in lvus),
+            Toggle(channel=channel)]
 
 
 def _at(ev: LVUEvent, t: float) -> LVUEvent:

@@ -8,13 +8,15 @@ and the receiver's answer (on its own actuator) is
 
     TC  kind  counter digits  answer-tag digits  TC
 
-Every digit ``d`` (0 <= d < ``LinkSpec.digit_base``) is sent as ``d + 1`` LVU; the grammar's
-``[link]`` table (:class:`~vbc_core.grammar.model.LinkSpec`) fixes the base and the lengths.
-The tag is HMAC-SHA256 under the pair's shared key over a domain label, the grammar's name,
-the sender id, the *full* counter (8 bytes; only its low digits are sent) and the session's
-message symbols, truncated to ``tag_digits`` base-``digit_base`` digits: a guess is right with
-probability ``digit_base ** -tag_digits`` per attempt (2^-20 for the default 10 base-4 digits).
-The key never appears in a ``repr``, a log line or an event.
+Every counter digit ``d`` (0 <= d < ``LinkSpec.digit_base``) is sent as ``d + 1`` LVU; the
+tag is sent in the lightest code (:mod:`.code`: ``tag_bits`` bits as ``tag_symbols`` symbols
+of the smallest LVU sums); the grammar's ``[link]`` table
+(:class:`~vbc_core.grammar.model.LinkSpec`) fixes the base and the lengths. The tag is
+HMAC-SHA256 under the pair's shared key over a domain label, the grammar's name, the sender
+id, the *full* counter (8 bytes; only its low digits are sent) and the session's message
+symbols, truncated to its ``tag_bits`` lowest bits: a guess is right with probability
+``2 ** -tag_bits`` per attempt (2^-20 by default). The key never appears in a ``repr``, a log
+line or an event.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 
 from ..grammar.model import Grammar, LinkSpec
 from ..lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
+from .code import LightestCode
 
 _SESSION = b"vbc-link/1/session\0"
 _ANSWER = b"vbc-link/1/answer\0"
@@ -70,9 +73,18 @@ def _digits(value: int, base: int, n: int) -> list[int]:
     return out[::-1]
 
 
-def _mac_digits(key: LinkKey, label: bytes, body: bytes, base: int, n: int) -> list[int]:
+def tag_code(spec: LinkSpec) -> LightestCode:
+    """The code a session's tag is sent in."""
+    return LightestCode(spec.tag_bits, spec.tag_symbols)
+
+
+def answer_code(spec: LinkSpec) -> LightestCode:
+    return LightestCode(spec.ack_tag_bits, spec.ack_tag_symbols)
+
+
+def _mac_symbols(key: LinkKey, label: bytes, body: bytes, code: LightestCode) -> list[int]:
     digest = hmac.digest(key.secret, label + body, hashlib.sha256)
-    return _digits(int.from_bytes(digest, "big"), base, n)
+    return code.encode(int.from_bytes(digest, "big") % code.size)
 
 
 def _context(g: Grammar, key: LinkKey, counter: int) -> bytes:
@@ -83,16 +95,17 @@ def _context(g: Grammar, key: LinkKey, counter: int) -> bytes:
 
 
 def session_tag(g: Grammar, key: LinkKey, counter: int, lvus: Sequence[int]) -> list[int]:
-    """The tag digits of a session carrying message symbols ``lvus`` under ``counter``."""
+    """The tag symbols (LVU) of a session carrying message symbols ``lvus`` under ``counter``."""
     spec = link_spec(g)
     body = _context(g, key, counter) + ",".join(str(int(k)) for k in lvus).encode()
-    return _mac_digits(key, _SESSION, body, spec.digit_base, spec.tag_digits)
+    return _mac_symbols(key, _SESSION, body, tag_code(spec))
 
 
 def answer_tag(g: Grammar, key: LinkKey, counter: int, kind: str) -> list[int]:
+    """The tag symbols (LVU) of an ACK or NACK for ``counter``."""
     spec = link_spec(g)
     body = _context(g, key, counter) + kind.encode()
-    return _mac_digits(key, _ANSWER, body, spec.digit_base, spec.ack_tag_digits)
+    return _mac_symbols(key, _ANSWER, body, answer_code(spec))
 
 
 def counter_digits(spec: LinkSpec, counter: int) -> list[int]:
@@ -115,15 +128,26 @@ def session_frame(g: Grammar, key: LinkKey, counter: int, lvus: Sequence[int]) -
     """The LVU symbols of an authenticated session: header, then the message symbols."""
     spec = link_spec(g)
     tag = session_tag(g, key, counter, lvus)
-    return to_lvus(counter_digits(spec, counter)) + to_lvus(tag) + [int(k) for k in lvus]
+    return to_lvus(counter_digits(spec, counter)) + tag + [int(k) for k in lvus]
+
+
+def split_frame(spec: LinkSpec, framed: Sequence[int]) -> tuple[list[int], list[int]]:
+    """An authenticated session's symbols as (the link header, the message symbols): what a
+    sender with a parallel channel shows on each (:mod:`.split`)."""
+    return [int(k) for k in framed[:spec.header_len]], [int(k) for k in framed[spec.header_len:]]
 
 
 def answer_frame(g: Grammar, key: LinkKey, counter: int, kind: str) -> list[int]:
     """The LVU symbols of an ACK or NACK for ``counter``."""
     spec = link_spec(g)
     head = spec.ack if kind == ACK else spec.nack
-    return [head] + to_lvus(counter_digits(spec, counter)) + to_lvus(answer_tag(g, key, counter,
-                                                                                 kind))
+    return [head] + to_lvus(counter_digits(spec, counter)) + answer_tag(g, key, counter, kind)
+
+
+def longest_answer(spec: LinkSpec) -> list[int]:
+    """The LVU symbols of the longest answer there can be (what a sender's wait must cover)."""
+    return ([max(spec.ack, spec.nack)] + [spec.digit_base] * spec.counter_digits
+            + answer_code(spec).encode(answer_code(spec).size - 1))
 
 
 def residue(spec: LinkSpec, digits: Sequence[int]) -> int:
@@ -148,20 +172,20 @@ def reconstruct(spec: LinkSpec, last: int, r: int) -> int:
 class AnswerFrame:
     kind: str  # ack | nack
     residue: int
-    tag: tuple[int, ...]
+    tag: tuple[int, ...]  # the tag's symbols (LVU), a word of ``answer_code``
 
 
 def read_answer(spec: LinkSpec, lvus: Sequence[int]) -> AnswerFrame | None:
     """An answer session's symbols as a frame, or None if they are not one."""
-    n = 1 + spec.counter_digits + spec.ack_tag_digits
-    if len(lvus) != n or lvus[0] not in (spec.ack, spec.nack):
+    cd = spec.counter_digits
+    if len(lvus) != spec.answer_len or lvus[0] not in (spec.ack, spec.nack):
         return None
-    digits = from_lvus(spec, lvus[1:])
-    if digits is None:
+    digits = from_lvus(spec, lvus[1:1 + cd])
+    tag = tuple(int(k) for k in lvus[1 + cd:])
+    if digits is None or answer_code(spec).decode(tag) is None:
         return None
     kind = ACK if lvus[0] == spec.ack else NACK
-    cd = spec.counter_digits
-    return AnswerFrame(kind, residue(spec, digits[:cd]), tuple(digits[cd:]))
+    return AnswerFrame(kind, residue(spec, digits), tag)
 
 
 class SessionCollector:

@@ -75,8 +75,16 @@ class Answer:
 
 @dataclass(frozen=True)
 class StateChanged:
+    """The receiver's state for one sender changed: persist it under ``slot`` (the sender id,
+    or ``sender@channel`` for one channel of a receiver reading several) before acting."""
+
     sender: str
     state: ReceiverState
+    slot: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.slot:
+            object.__setattr__(self, "slot", self.sender)
 
 
 LinkEvent = Accepted | Answer | StateChanged
@@ -87,12 +95,14 @@ class LinkReceiver:
 
     def __init__(self, grammar: Grammar, key: LinkKey, state: ReceiverState | None = None, *,
                  channel: str = "", max_failures: int = 8, lockout_s: float = 60.0,
-                 parser: Parser | None = None):
+                 parser: Parser | None = None, slot: str = ""):
         self.g = grammar
         self.spec = fr.link_spec(grammar)
         self._key = key
         self.state = state or ReceiverState()
         self.channel = channel
+        #: where the state is persisted (``StateChanged.slot``): by default the sender id
+        self.slot = slot or key.sender
         #: consecutive tag failures that lock the receiver
         self.max_failures = max_failures
         #: the first lockout's length (s); each further one doubles it
@@ -107,12 +117,12 @@ class LinkReceiver:
         if not self._open:
             return []
         if isinstance(ev, Symbol):
-            if len(self._header) < self.spec.header_len:
+            if not self._header_given and len(self._header) < self.spec.header_len:
                 self._header.append(ev.lvu)
                 return []
             return self._inner(self._parser.feed(ev))
         if isinstance(ev, Gap):
-            if len(self._header) < self.spec.header_len:
+            if not self._header_given and len(self._header) < self.spec.header_len:
                 self._broken = "a gap in the header"
             return self._inner(self._parser.feed(ev))
         if isinstance(ev, SignalLost):
@@ -127,6 +137,18 @@ class LinkReceiver:
             out.extend(self.feed(ev))
         return out
 
+    def feed_header(self, lvus: list[int], broken: str | None = None) -> None:
+        """The open session's header, read elsewhere (a parallel channel carried it: see
+        :class:`~vbc_core.link.split.SplitReceiver`); every symbol after this is a message
+        symbol. ``broken`` says why the header cannot be trusted (the session is then not
+        verified)."""
+        if not self._open:
+            raise ValueError("feed_header needs an open session (feed its opening Toggle)")
+        self._header, self._header_given = list(lvus), True
+        if broken or len(lvus) != self.spec.header_len:
+            self._broken = self._broken or broken or (
+                f"the link header has {len(lvus)} symbols, not {self.spec.header_len}")
+
     def close(self, t: float = 0.0, frame: int | None = None) -> list:
         """End of the stream: an open session is refused as unread."""
         if not self._open:
@@ -138,6 +160,7 @@ class LinkReceiver:
     def _start(self, ev: Toggle) -> list:
         self._open = True
         self._header: list[int] = []
+        self._header_given = False
         self._held: list[MessageDecoded] = []
         self._broken: str | None = None
         return self._parser.feed(ev)
@@ -181,16 +204,17 @@ class LinkReceiver:
         digits = fr.from_lvus(spec, self._header[:cd]) if len(self._header) >= cd else None
         counter = (fr.reconstruct(spec, st.last, fr.residue(spec, digits))
                    if digits is not None else None)
-        if self._broken or len(self._header) < spec.header_len:
+        if self._broken or len(self._header) != spec.header_len:
             why = self._broken or "the session ended inside the link header"
             out: list = [self._error("unauthenticated", f"nothing verified ({why}); {withheld}",
                                      t, frame)]
             if counter is not None and counter >= 1:
                 out.append(self._answer(NACK, counter, t))
             return out
-        tag = fr.from_lvus(spec, self._header[cd:])
+        tag = self._header[cd:]
         lvus = [k for m in held for k in m.lvus]
-        good = (counter is not None and counter >= 1 and tag is not None
+        good = (counter is not None and counter >= 1
+                and fr.tag_code(spec).decode(tag) is not None
                 and hmac.compare_digest(bytes(tag),
                                         bytes(fr.session_tag(self.g, self._key, counter, lvus))))
         if not good:
@@ -204,7 +228,7 @@ class LinkReceiver:
         # A genuine session undoes one doubling of the lockout (not all: interleaved with
         # genuine traffic a forger still climbs) and ends the run of failures.
         self._set(ReceiverState(last=counter, lockouts=max(0, st.lockouts - 1)))
-        return [StateChanged(self._key.sender, self.state), *held,
+        return [StateChanged(self._key.sender, self.state, self.slot), *held,
                 Accepted(counter, n, t, self.channel), self._answer(ACK, counter, t)]
 
     def _failed(self, t: float, frame: int | None, counter: int | None, withheld: str) -> list:
@@ -217,7 +241,7 @@ class LinkReceiver:
             out.append(self._error("locked_out", f"{self.max_failures} failed tags in a row: "
                                    f"sessions refused unread until t={until:g} s", t, frame))
         self._set(st)
-        out.insert(0, StateChanged(self._key.sender, st))
+        out.insert(0, StateChanged(self._key.sender, st, self.slot))
         if counter is not None and counter >= 1:
             out.append(self._answer(NACK, counter, t))
         return out
