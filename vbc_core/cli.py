@@ -1413,16 +1413,13 @@ def cmd_exchange(args: argparse.Namespace) -> int:
         pm = get_plugin_manager()
         parallel_model = ChannelModel(args.loss, args.symbol_loss,
                                       symbol_errors(pm.modality(parallel.modality)))
-        if args.video:
-            raise CLIError("--link-parallel runs over the channel model (through the "
-                           "simulator: vbc simulate/decode --modality hybrid --link-parallel)",
-                           EXIT_USAGE)
     if args.video:
         if args.runs > 1:
             raise CLIError("--video runs one exchange (several: vbc bench --link)", EXIT_USAGE)
         result = run_video(g, key, args.messages, seed=args.seed, session_loss=args.loss,
                            max_attempts=args.max_attempts, timing=timing,
-                           distance=args.distance, forge=args.forge, replay=args.replay)
+                           distance=args.distance, forge=args.forge, replay=args.replay,
+                           split=split)
     else:
         model = ChannelModel(args.loss, args.symbol_loss, args.off_by_one)
         answers = ChannelModel(args.loss, args.symbol_loss, args.answer_off_by_one)
@@ -1440,8 +1437,8 @@ def cmd_exchange(args: argparse.Namespace) -> int:
                                model=model, max_attempts=args.max_attempts, timing=timing,
                                forge=args.forge, replay=args.replay, answers=answers,
                                split=split, parallel=parallel_model)
-        if split:
-            result["link_parallel"] = {"messages_on": split[0], "header_on": split[1]}
+    if split:
+        result["link_parallel"] = {"messages_on": split[0], "header_on": split[1]}
     if args.json:
         print(json.dumps(result))
     else:

@@ -22,10 +22,11 @@ def grammar_to_text(g: Grammar) -> str:
         lines.append("  check symbol: none")
     if g.link:
         k = g.link
-        lines.append(f"  link (docs/link.md): header of {k.counter_digits} counter + "
-                     f"{k.tag_digits} tag digits (base {k.digit_base}, digit d = d+1 LVU); "
-                     f"answers ACK={k.ack} / NACK={k.nack} LVU + {k.counter_digits} counter + "
-                     f"{k.ack_tag_digits} tag digits")
+        lines.append(f"  link (docs/link.md): header of {k.counter_digits} counter digits "
+                     f"(base {k.digit_base}, digit d = d+1 LVU) + a {k.tag_bits}-bit tag in "
+                     f"{k.tag_symbols} symbols (forgery 2^-{k.tag_bits} per attempt); answers "
+                     f"ACK={k.ack} / NACK={k.nack} LVU + {k.counter_digits} counter digits + a "
+                     f"{k.ack_tag_bits}-bit tag in {k.ack_tag_symbols} symbols")
     else:
         lines.append("  link: none (no authenticated sessions)")
     lines.append("CategoryType (LVU):")

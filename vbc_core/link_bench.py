@@ -157,15 +157,16 @@ def run_model(g: Grammar, key: LinkKey, texts: Sequence[str], *, runs: int, seed
 
 
 def render_frame(modality: str, lvus: Sequence[int], out: str | Path, *,
-                 distance: float = 3.0, seed: int = 0) -> Any:
+                 distance: float = 3.0, seed: int = 0, **options: Any) -> Any:
     """Render what a camera at ``distance`` m sees of ``modality``'s actuator showing the
     link frame ``lvus`` (a session or an answer) to the video ``out``, with the modality's
-    registered simulator; returns its ground truth."""
+    registered simulator (``options``: more of its keywords, e.g. a parallel session);
+    returns its ground truth."""
     pm = get_plugin_manager()
     spec = pm.modality(modality)
     meta = {"lvu": list(lvus), "modality": modality, "text": "link frame"}
     return pm.simulator_for(modality).render(spec.encoder(list(lvus)), out, meta=meta,
-                                             distance=distance, seed=seed)
+                                             distance=distance, seed=seed, **options)
 
 
 class VideoChannel:
@@ -188,15 +189,19 @@ class VideoChannel:
         self.modalities = (forward, backward)
         self.clips = 0
 
-    def _show(self, modality: str, lvus: Sequence[int]) -> list[LVUEvent]:
+    def _show(self, modality: str, lvus: Sequence[int],
+              parallel: tuple[str, Sequence[int]] | None = None) -> list[LVUEvent]:
+        """``modality`` showing ``lvus`` (and, with ``parallel`` = (keyword, LVUs), its
+        second session at the same time), rendered, then decoded by its decoder."""
         if self.rng.random() < self.session_loss:
             return []
         pm = get_plugin_manager()
         spec = pm.modality(modality)
         self.clips += 1
         out = self.folder / f"link_{self.clips:03d}_{modality}.mp4"
+        extra = {parallel[0]: list(parallel[1])} if parallel else {}
         render_frame(modality, lvus, out, distance=self.distance,
-                     seed=self.rng.randrange(2 ** 31))
+                     seed=self.rng.randrange(2 ** 31), **extra)
         events: list[LVUEvent] = []
         with open_frames(str(out), pm) as src:
             dec = spec.decoder(fps=src.fps, width=src.width, height=src.height)
@@ -211,18 +216,27 @@ class VideoChannel:
     def backward(self, lvus: Sequence[int]) -> list[LVUEvent]:
         return self._show(self.modalities[1], lvus)
 
+    def forward_split(self, message: Sequence[int], header: Sequence[int],
+                      channels: tuple[str, str]) -> list[LVUEvent]:
+        """The parallel sender (:func:`parallel_pair`: the hybrid arm with its LED) showing
+        the message and the header at once, in one clip, read by its decoder (whose events
+        already name their channels)."""
+        spec, ps = parallel_pair()
+        return self._show(spec.name, message, (ps.keyword, header))
+
 
 def run_video(g: Grammar, key: LinkKey, texts: Sequence[str], *, seed: int,
               session_loss: float, max_attempts: int, timing: Timing,
-              distance: float = 3.0, forge: float = 0.0, replay: float = 0.0
-              ) -> dict[str, Any]:
+              distance: float = 3.0, forge: float = 0.0, replay: float = 0.0,
+              split: tuple[str, str] | None = None) -> dict[str, Any]:
     """One exchange of ``texts`` through :class:`VideoChannel` (the attacker's sessions, if
-    any, are shown to the receiver as symbols, not rendered)."""
+    any, are shown to the receiver as symbols, not rendered); ``split``: the header on the
+    parallel sender's second channel (``exchange``)."""
     rng = random.Random(seed)
     with tempfile.TemporaryDirectory(prefix="vbc-link-") as tmp:
         channel = VideoChannel(tmp, rng=rng, session_loss=session_loss, distance=distance)
         res = exchange(g, key, session_lvus(g, texts), channel, timing, rng=rng,
-                       max_attempts=max_attempts, forge=forge, replay=replay)
+                       max_attempts=max_attempts, forge=forge, replay=replay, split=split)
     out = res.to_json()
     out["clips_rendered"] = channel.clips
     return out
@@ -376,6 +390,19 @@ def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
                        **run_model(g, key, msgs, model=model, **common)}
     out["exchange_attacked"] = {"messages": names, **run_model(
         g, key, msgs, model=model, forge=0.05, replay=0.05, **common)}
+    try:  # the header on the parallel sender's LED (hybrid), its faults the LED's
+        spec_p, ps = parallel_pair()
+        pm = get_plugin_manager()
+        parallel = ChannelModel(0.3, 0.0, symbol_errors(pm.modality(ps.modality)))
+        split = (ps.main_channel, ps.channel)
+        common_p = {**common, "timing": parallel_timing(g)[1]}
+        out["exchange_parallel"] = {"messages": names, "modality": spec_p.name, **run_model(
+            g, key, msgs, model=model, split=split, parallel=parallel, **common_p)}
+        out["exchange_parallel_attacked"] = {"messages": names, **run_model(
+            g, key, msgs, model=model, split=split, parallel=parallel, forge=0.05,
+            replay=0.05, **common_p)}
+    except PluginError:
+        split = None
     widths = {}
     for d in (1, 2, 3):
         gd = dataclasses.replace(g, link=dataclasses.replace(spec, counter_digits=d))
@@ -391,5 +418,11 @@ def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
         rows.append({"message": name, **{k: r[k] for k in ("delivered", "attempts", "time_s",
                                                             "executed", "accepted_wrong",
                                                             "clips_rendered")}})
+        if split:
+            r = run_video(g, key, [texts[name]], seed=seed + i, session_loss=0.3 if i else 0.0,
+                          max_attempts=5, timing=common_p["timing"], split=split)
+            rows.append({"message": name, "parallel": True,
+                         **{k: r[k] for k in ("delivered", "attempts", "time_s", "executed",
+                                              "accepted_wrong", "clips_rendered")}})
     out["video"] = rows
     return out

@@ -165,7 +165,8 @@ def test_validate_reports_every_file_and_does_not_hang(tmp_path):
 
 @pytest.mark.parametrize("key, value, issue", [
     ("counter_digits", "1000000000", "link.counter_digits: must be 1..16, got 1000000000"),
-    ("tag_digits", "65", "link.tag_digits: must be 1..64, got 65"),
+    ("tag_bits", "65", "link.tag_bits: must be 1..64, got 65"),
+    ("tag_symbols", "129", "link.tag_symbols: must be 1..128, got 129"),
     ("digit_base", "1" + "0" * 30, "link.digit_base: must be 2..256, got a 31-digit number"),
     ("ack", "257", "link.ack: must be 1..256, got 257"),
 ])

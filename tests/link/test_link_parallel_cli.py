@@ -88,8 +88,6 @@ def test_exchange_accounts_the_parallel_header(capsys):
     assert code == code2 == 0 and alone["delivered"] == split["delivered"] == 1
     assert split["link_parallel"] == {"messages_on": "mbc", "header_on": "lbc"}
     assert split["time_s"] < alone["time_s"]
-    code, _, err = run(capsys, *args, "--link-parallel", "--video")
-    assert code == 2 and "channel model" in err
 
 
 def test_link_info_prints_the_terms_and_costs(capsys):
@@ -109,3 +107,14 @@ def test_parallel_needs_a_key_and_a_modality_with_two_sessions(capsys, tmp_path,
     code, _, err = run(capsys, "simulate", "--modality", "mbc", "--key", str(key), MSG,
                        "--out", str(tmp_path / "a.mkv"), "--link-parallel")
     assert code == 2 and "one session at a time" in err
+
+
+def test_a_parallel_exchange_through_the_simulator_both_ways(capsys):
+    # the hybrid arm's message and its LED's header in one rendered clip, read by the hybrid
+    # decoder; the receiver's ACK rendered on its LED and read back by the sender
+    code, out, err = run(capsys, "exchange", MSG, "--video", "--loss", "0", "--json",
+                         "--link-parallel")
+    res = json.loads(out)
+    assert code == 0, err
+    assert (res["delivered"], res["executed"], res["accepted_wrong"]) == (1, [0], 0)
+    assert res["clips_rendered"] == 2 and res["link_parallel"]["header_on"] == "lbc"
