@@ -206,6 +206,11 @@ class AnsweringReceiver:
     def slot(self) -> str:
         return self.receiver.slot
 
+    @property
+    def channel(self) -> str:
+        """The receiver's channel: the stream's holes (Gaps) are given to it on this one."""
+        return self.receiver.channel
+
     def feed(self, ev: Any) -> list:
         if self.pump is not None:
             self.pump.flush()  # a file's answers: after their session, before what follows

@@ -30,9 +30,8 @@ def clip(tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def frames(clip) -> list[np.ndarray]:
-    cap = cv2.VideoCapture(str(clip))
+def _read(path: Path) -> list[np.ndarray]:
+    cap = cv2.VideoCapture(str(path))
     out = []
     while True:
         ok, frame = cap.read()
@@ -41,6 +40,11 @@ def frames(clip) -> list[np.ndarray]:
         out.append(frame)
     cap.release()
     return out
+
+
+@pytest.fixture(scope="module")
+def frames(clip) -> list[np.ndarray]:
+    return _read(clip)
 
 
 def _write(path: Path, frames: list[np.ndarray], fourcc: str = "mp4v") -> Path:
@@ -219,3 +223,33 @@ def test_a_short_soak_finds_every_session_it_replays(clip, default_grammar) -> N
 def test_soak_minutes_must_be_positive(capsys) -> None:
     assert main(["bench", "--soak", "0"]) == 2
     assert "--soak takes minutes > 0" in capsys.readouterr().err
+
+
+def test_a_hole_in_an_authenticated_session_is_refused_and_decoding_goes_on(tmp_path,
+                                                                            capsys) -> None:
+    """With --key the link receiver gets the stream's holes like the plain parser (it once
+    had no channel for them: the decode stopped at the hole with an AttributeError)."""
+    key = tmp_path / "pair.key"
+    assert main(["keygen", str(key), "--sender", "arm1"]) == 0
+    one = tmp_path / "one.mkv"
+    assert main(["simulate", "--key", str(key), "--counter", "1", "Atomic -> Halt",
+                 "--out", str(one), "--distance", "2", "--no-progress"]) == 0
+    frames = _read(one)
+    two = tmp_path / "two.mkv"
+    _write(two, frames * 2)
+    # random bytes over the first copy's link header
+    _write(tmp_path / "before.mkv", frames[:len(frames) // 2])
+    at = (tmp_path / "before.mkv").stat().st_size
+    data = bytearray(two.read_bytes())
+    data[at:at + 30_000] = random.Random(7).randbytes(30_000)
+    two.write_bytes(bytes(data))
+    capsys.readouterr()
+    code = main(["decode", "--key", str(key), str(two), "--json", "--no-progress"])
+    out, err = capsys.readouterr()
+    events = [json.loads(line) for line in out.splitlines()]
+    assert code == 1 and err == ""
+    assert len([e for e in events if e["event"] == "frames_lost"]) == 1
+    # the damaged copy is not verified; the copy after the hole is read and verified
+    assert "unauthenticated" in [e["kind"] for e in events if e["event"] == "error"]
+    assert [e["counter"] for e in events if e["event"] == "authenticated"] == [1]
+    assert [e["text"] for e in events if e["event"] == "message"] == ["Atomic -> Halt"]

@@ -86,6 +86,9 @@ class SplitReceiver:
             self._views[channel] = _View(self, channel)
         return self._views[channel]
 
+    def views(self) -> list[_View]:
+        return list(self._views.values())
+
     def feed(self, ev: LVUEvent) -> list:
         ch = ev.channel
         if ch not in self._open:
@@ -124,6 +127,15 @@ class SplitReceiver:
                    and (parts[0].t1 or 0.0) + self.slack_s < t):
                 out.extend(self._alone(parts.pop(0)))
         return out
+
+    def close_channel(self, channel: str, t: float = 0.0) -> list:
+        """One channel's stream ended: its open part ends broken (and may pair)."""
+        part = self._open.get(channel)
+        if part is None:
+            return []
+        part.broken = part.broken or "the stream ended inside the session"
+        self._finish(channel, part, t)
+        return self._pair()
 
     def close(self, t: float = 0.0, frame: int | None = None) -> list:
         """End of the stream: open parts end broken, every part still unpaired is judged."""
@@ -210,13 +222,7 @@ class _View:
     def close(self, t: float = 0.0, frame: int | None = None) -> list:
         """Closes this channel; the last view closed ends the stream for the receiver."""
         self.closed = True
-        owner = self.owner
-        part = owner._open.get(self.channel)
-        out: list = []
-        if part is not None:
-            part.broken = part.broken or "the stream ended inside the session"
-            owner._finish(self.channel, part, t)
-            out = owner._pair()
-        if all(v.closed for v in owner._views.values()):
-            out.extend(owner.close(t, frame))
+        out = self.owner.close_channel(self.channel, t)
+        if all(v.closed for v in self.owner.views()):
+            out.extend(self.owner.close(t, frame))
         return out
