@@ -1033,8 +1033,8 @@ def _link_args(sp: argparse.ArgumentParser, sender: bool = False,
     if parallel:
         sp.add_argument("--link-parallel", action="store_true",
                         help="with --key and a modality that sends two sessions at once "
-                             "(hybrid): the link header on the second (the LED), in parallel "
-                             "with the message (docs/link.md)")
+                             "(an arm with an LED on it): the link header on the second "
+                             "(the LED), in parallel with the message (docs/link.md)")
     if sender:
         sp.add_argument("--counter", type=int, metavar="N",
                         help="the session's counter (default: the next one in --link-state, "
@@ -1089,14 +1089,14 @@ def _link_parallel(args: argparse.Namespace, spec: ModalitySpec) -> Any:
         raise CLIError("--link-parallel sends the link header: give --key too", EXIT_USAGE)
     if spec.parallel_session is None:
         raise CLIError(f"the {spec.name} modality sends one session at a time: "
-                       "--link-parallel needs one that sends two (hybrid)", EXIT_USAGE)
+                       "--link-parallel needs one that sends two (see vbc plugins)", EXIT_USAGE)
     return spec.parallel_session
 
 
 def _link_slot(sender: str, channel: str, modality: str) -> str:
     """Where a receiver's state is kept in the link-state file: the sender id for the
     modality's own channel (as always), ``sender@channel`` for each other channel of a
-    decoder that speaks on several (hybrid: mbc, lbc), so they do not overwrite each other."""
+    decoder that speaks on several (an arm and its LED), so they do not overwrite each other."""
     return sender if channel in ("", modality) else f"{sender}@{channel}"
 
 
@@ -1700,7 +1700,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
                     help="through the camera simulator both ways (arm -> camera, LED -> camera)")
     sp.add_argument("--distance", type=_finite, default=3.0, help="--video: metres, 0.5..10")
     sp.add_argument("--link-parallel", action="store_true",
-                    help="a hybrid sender: the link header on its LED in parallel with the "
+                    help="a sender of two sessions at once: the link header on its LED beside the "
                          "message on its arm (docs/link.md)")
     sp.add_argument("--json", action="store_true")
     _exchange_args(sp)

@@ -126,7 +126,7 @@ class CliOption:
 @dataclass(frozen=True)
 class ParallelSession:
     """A second, independent session a modality sends at the same time as the main one, on
-    one clock (the hybrid modality: the LED beside the arm). The link layer can carry its
+    one clock (an LED on the arm beside the arm's own session). The link layer can carry its
     header there (``--link-parallel``, docs/link.md)."""
 
     #: the encoder's and simulator's keyword taking the second session's LVUs

@@ -81,7 +81,7 @@ def default_timing(turnaround_s: float = 1.0) -> Timing:
 
 def parallel_pair() -> tuple[ModalitySpec, Any]:
     """The first modality that sends a second session in parallel whose main channel is the
-    link pair's way there (the hybrid: arm and LED), and its ParallelSession."""
+    link pair's way there (an arm with its LED), and its ParallelSession."""
     forward, _ = link_pair()
     for spec in get_plugin_manager().modalities().values():
         ps = spec.parallel_session
@@ -218,7 +218,7 @@ class VideoChannel:
 
     def forward_split(self, message: Sequence[int], header: Sequence[int],
                       channels: tuple[str, str]) -> list[LVUEvent]:
-        """The parallel sender (:func:`parallel_pair`: the hybrid arm with its LED) showing
+        """The parallel sender (:func:`parallel_pair`: the arm with its LED) showing
         the message and the header at once, in one clip, read by its decoder (whose events
         already name their channels)."""
         spec, ps = parallel_pair()
@@ -246,15 +246,15 @@ def frame_costs(g: Grammar, texts: dict[str, str], seed: int = 0,
                 keys: int = 64) -> dict[str, Any]:
     """Seconds each message's session takes without and with the link header, at the default
     motion and light timings, and with the header on the parallel channel of a sender that
-    has one (hybrid: ``parallel``, against the hybrid session without a header). Counter 1;
+    has one (``parallel``, against its own session without a header). Counter 1;
     the tag varies by key, so the mean over ``keys`` seeded keys is reported."""
     link_spec(g)  # a grammar without [link]: its one-line error first
     rows = []
     durations = {m.name: encoder_duration(m.name) for m in link_pair()}
     try:
-        hybrid, ps = parallel_pair()
+        both, ps = parallel_pair()
         parallel: Duration | None = parallel_timing(g)[1].send_s
-        hybrid_plain = encoder_duration(hybrid.name)
+        both_plain = encoder_duration(both.name)
     except PluginError:
         parallel = None
     rng = random.Random(seed)
@@ -269,10 +269,10 @@ def frame_costs(g: Grammar, texts: dict[str, str], seed: int = 0,
             row[m] = {"plain_s": round(plain, 2), "authenticated_s": round(framed, 2),
                       "longer_pct": round(100 * (framed / plain - 1), 1)}
         if parallel is not None:
-            # the plain session of the hybrid sender: the message on both (its own default)
-            plain = hybrid_plain(lvus)
+            # the plain session of that sender: the message on both (its own default)
+            plain = both_plain(lvus)
             framed = statistics.fmean(parallel(f) for f in frames)
-            row["parallel"] = {"modality": hybrid.name, "header_on": ps.channel,
+            row["parallel"] = {"modality": both.name, "header_on": ps.channel,
                                "plain_s": round(plain, 2), "authenticated_s": round(framed, 2),
                                "longer_pct": round(100 * (framed / plain - 1), 1)}
         rows.append(row)
@@ -390,7 +390,7 @@ def link_bench(g: Grammar, *, quick: bool = False, runs: int | None = None,
                        **run_model(g, key, msgs, model=model, **common)}
     out["exchange_attacked"] = {"messages": names, **run_model(
         g, key, msgs, model=model, forge=0.05, replay=0.05, **common)}
-    try:  # the header on the parallel sender's LED (hybrid), its faults the LED's
+    try:  # the header on the parallel sender's LED, its faults the LED's
         spec_p, ps = parallel_pair()
         pm = get_plugin_manager()
         parallel = ChannelModel(0.3, 0.0, symbol_errors(pm.modality(ps.modality)))

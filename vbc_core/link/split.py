@@ -1,6 +1,6 @@
 """The link header on a parallel channel: a pure state machine combining two channels' sessions.
 
-A sender with two actuators on one clock (the hybrid modality: an arm and an LED on it) can
+A sender with two actuators on one clock (an arm and an LED on it) can
 show the message session on one channel (``message_channel``, the arm) and, at the same time,
 the link header -- counter digits and tag, :func:`~vbc_core.link.frame.split_frame` -- as a
 session of its own on the other (``header_channel``, the LED). The session then takes as long
@@ -14,7 +14,7 @@ lockout, counters and answers are exactly those of a single-channel session. A s
 no partner (the other channel missed it: their spans do not overlap, or the stream ended) is
 judged alone: a message alone is ``unauthenticated`` (nothing verified, its messages
 withheld), a header alone is ``unauthenticated`` with a NACK for its counter, so the sender
-retransmits at once. Other channels (a fused ``hybrid`` channel) are ignored: a session is
+retransmits at once. Other channels (a decoder's fused channel) are ignored: a session is
 judged once. The verdict comes when both parts have closed, so messages are given out after
 the later of the two ends.
 """
