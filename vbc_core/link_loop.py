@@ -202,6 +202,15 @@ class AnsweringReceiver:
     def state(self) -> Any:
         return self.receiver.state
 
+    @property
+    def slot(self) -> str:
+        return self.receiver.slot
+
+    @property
+    def channel(self) -> str:
+        """The receiver's channel: the stream's holes (Gaps) are given to it on this one."""
+        return self.receiver.channel
+
     def feed(self, ev: Any) -> list:
         if self.pump is not None:
             self.pump.flush()  # a file's answers: after their session, before what follows
