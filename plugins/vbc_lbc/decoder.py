@@ -108,6 +108,8 @@ class _Channel:
         self.state: bool | None = None
         self.prev_t = 0.0
         self.prev_frame = 0
+        #: the last frame's lit fraction (None: not measured)
+        self.prev_frac: float | None = None
         self.run_start: float | None = None
         self.start_unc = 0.0
         self.run_frame = 0
@@ -130,7 +132,29 @@ class _Channel:
             return 0.0
         return t - self.run_start - self.start_unc
 
-    def sample(self, on: bool, t: float, index: int) -> _Burst | None:
+    def _edge(self, t: float, frac: float | None) -> tuple[float, float]:
+        """Where the state changed between the last frame and this one, and the half-width of
+        its uncertainty.
+
+        Without lit fractions, halfway between the two frames. With them (the frames'
+        integrated brightness over a fully lit frame's, see :func:`lit_fraction`), the lit
+        time the two frames hold, counted from the edge, as if each exposure spanned its
+        frame period: a frame straddling the edge says where in its period the edge was
+        (exact for a full-period exposure; for a shorter one the error stays under the
+        frame period less the exposure, half a period or less where midpoints err by up to
+        one). A rising edge lies ``(f_prev + f_now)`` periods before this frame, a falling
+        one that many periods after the last frame's period began.
+        """
+        period = t - self.prev_t
+        mid, half = 0.5 * (self.prev_t + t), 0.5 * period
+        if frac is None or self.prev_frac is None or period <= 0:
+            return mid, half
+        lit = min(2.0, max(0.0, self.prev_frac + frac))
+        edge = t - lit * period if not self.state else self.prev_t - period + lit * period
+        return min(t, max(self.prev_t - period, edge)), half
+
+    def sample(self, on: bool, t: float, index: int,
+               frac: float | None = None) -> _Burst | None:
         """Feed one frame's state; returns a burst once the dark after it is known.
 
         The burst is closed when the light returns after a dark longer than the IPI threshold
@@ -141,11 +165,11 @@ class _Channel:
         """
         if self.state is None:
             self.begin(on, t, index, None)
+            self.prev_frac = frac
             return None
         burst = None
         if on != self.state:
-            edge = 0.5 * (self.prev_t + t)
-            half = 0.5 * (t - self.prev_t)
+            edge, half = self._edge(t, frac)
             if self.run_start is not None:
                 run = _Run(self.state, self.run_start, edge, self.start_unc + half,
                            self.run_frame, self.prev_frame)
@@ -159,7 +183,7 @@ class _Channel:
                 self._reset()
                 self.head = None
             self.state, self.run_start, self.start_unc, self.run_frame = on, edge, half, index
-        self.prev_t, self.prev_frame = t, index
+        self.prev_t, self.prev_frame, self.prev_frac = t, index, frac
         if self.state and self.run_start is not None and t - self.run_start > self.max_on:
             if not self.steady:
                 self.steady = True
@@ -223,6 +247,49 @@ def _bright_level(frame: np.ndarray) -> float:
     v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
     cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
     return float(np.searchsorted(cum, 0.999 * cum[-1]))
+
+
+def lit_energy(img: np.ndarray, x: float, y: float, half: int,
+               others: np.ndarray | None = None) -> float:
+    """A light's integrated brightness in the box of half-size ``half`` around ``(x, y)``:
+    the brightest channel's excess over the box's border (its median, plus a noise margin
+    of twice the border's spread and at least 8 grey levels), summed over the pixels nearer
+    to it than to any of ``others`` (rows ``(x, y, ...)``: other lights, whose bloom may
+    reach into the box).
+
+    It grows with how long the exposure saw the light lit (roughly linearly: the halo does not
+    saturate where the core does; a level of 0.5 measures 0.56-0.65 of a full frame's, from
+    0.7 to 3 px cores), so over a fully lit frame's energy it is the frame's lit fraction.
+    """
+    h, w = img.shape[:2]
+    cx, cy = int(round(x)), int(round(y))
+    x0, y0 = max(cx - half, 0), max(cy - half, 0)
+    x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return 0.0
+    box = img[y0:y1, x0:x1]
+    v = cv2.max(cv2.max(box[..., 0], box[..., 1]), box[..., 2])
+    border = np.concatenate((v[0], v[-1], v[1:-1, 0], v[1:-1, -1]))
+    q1, med, q3 = np.percentile(border, (25, 50, 75))
+    base = med + max(8.0, 2.0 * (q3 - q1))
+    excess = np.clip(v.astype(np.float32) - base, 0.0, None)
+    if others is not None and len(others):
+        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
+        mine = (xx - x) ** 2 + (yy - y) ** 2
+        for ox, oy in np.asarray(others, np.float64)[:, :2]:
+            if abs(ox - x) > 0.5 or abs(oy - y) > 0.5:
+                excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
+    return float(excess.sum())
+
+
+#: A frame at most this fraction as bright as the LED's fully lit frames is dark (its light
+#: integrated over less than half the exposure): the gap between two pulses at distance,
+#: where the bloom of a short dark still shows a core above threshold.
+_LIT_HALF = 0.5
+
+#: The lit fraction is used only while fully lit frames' energies spread by at most this
+#: fraction of their mean (see ``_Track.lit_fraction``).
+_LIT_STEADY = 0.15
 
 
 def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
@@ -320,6 +387,38 @@ class _Track:
     vx: float = 0.0
     vy: float = 0.0
     t_seen: float | None = None
+    #: locked mode: the integrated brightness of its fully lit frames (see lit_energy), its
+    #: spread over them, and how many were seen
+    full: float = 0.0
+    full_var: float = 0.0
+    full_n: int = 0
+
+    def lit_fraction(self, energy: float, inside: bool) -> float | None:
+        """``energy`` over the fully lit frames' typical energy, or None while that is no
+        measure of the light (fewer than 4 frames inside a lit run seen, or their energies
+        spread by more than :data:`_LIT_STEADY` of their mean).
+
+        ``inside``: this frame is lit and so was the last one (a fully lit frame, or the
+        first half-lit one of a run). The typical energy is an average over those at least
+        0.6 of it, so it follows an LED that dims or brightens. The spread test matters: an
+        LED whose core clips on a bright background (the simulator's nominal room at 2 m) has
+        its energy set by how many pixels saturate, and a steady LED then measured 0.3-1.0 of
+        its typical energy from frame to frame, where a dip meant nothing.
+        """
+        if inside:
+            if self.full <= 0:
+                self.full = energy
+            elif energy >= 0.6 * self.full:
+                dev = energy - self.full
+                self.full += 0.15 * dev
+                self.full_var += 0.15 * (dev * dev - self.full_var)
+            else:  # a dip: it counts against the measure's steadiness, not into its level
+                self.full_var += 0.15 * ((energy - self.full) ** 2 - self.full_var)
+            self.full_n += 1
+        if self.full_n < 4 or self.full <= 0 or (
+                math.sqrt(self.full_var) > _LIT_STEADY * self.full):
+            return None
+        return min(1.0, energy / self.full)
 
 
 class LbcDecoder:
@@ -507,7 +606,7 @@ class LbcDecoder:
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
             from_last = dist
-            if self._locked is not None and t is not None:
+            if t is not None:
                 # ...or from where its last velocity has taken it since (on an arm at 1 m in
                 # dim light the LED moved 37 px in an IPI, beyond the reach of its small,
                 # unsaturated core, and the session was lost; the arm's circle turns the
@@ -557,11 +656,14 @@ class LbcDecoder:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
                 peaks[ti] = float(dets[di, 4])
-                if self._locked is not None:
-                    # locked on an LED that may ride on a moving arm: the window follows it
-                    # (halving the step lagged 45 px behind it at 1 m and lost it)
-                    nx, ny = float(dets[di, 0]), float(dets[di, 1])
-                    tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                nx, ny = float(dets[di, 0]), float(dets[di, 1])
+                moved = math.hypot(nx - tr.x, ny - tr.y)
+                if self._locked is not None or (t is not None and moved > _STILL_PX):
+                    # an LED that may ride on a moving arm: the track follows it (halving the
+                    # step lagged 45 px behind it at 1 m and lost it), with a constant-velocity
+                    # model for where it goes in the dark (a search track too: the moving
+                    # LED's TC was lost before the decoder could lock, hybrid at 2 m)
+                    tr.step = moved
                     if t is not None:
                         if tr.t_seen is not None and t > tr.t_seen:
                             dt = t - tr.t_seen
@@ -676,7 +778,7 @@ class LbcDecoder:
         dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
         tracks = self._tracks
-        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0)
+        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0, t)
         events: list[LVUEvent] = []
         lock: tuple[_Track, _Burst] | None = None
         for tr, on, peak in zip(tracks, lit, peaks, strict=True):
@@ -721,9 +823,13 @@ class LbcDecoder:
         assert tr is not None
         h, w = frame.shape[:2]
         half = tr.info.get("window", self.window)
-        x0, y0 = max(int(tr.x) - half, 0), max(int(tr.y) - half, 0)
-        x1, y1 = min(int(tr.x) + half + 1, w), min(int(tr.y) + half + 1, h)
+        # the window is centred where the LED's last velocity has taken it (a moving LED
+        # in the dark between pulses, or behind the arm for a moment)
+        cx, cy = _predicted(tr, t, self.track_radius)
+        x0, y0 = max(int(cx) - half, 0), max(int(cy) - half, 0)
+        x1, y1 = min(int(cx) + half + 1, w), min(int(cy) + half + 1, h)
         on = False
+        frac: float | None = None
         self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
             # the LED's own threshold, halfway between its on and off levels (its TC and the
@@ -735,11 +841,23 @@ class LbcDecoder:
             self.lights = dets[:, :3]
             lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
-            self._calibrate(tr, on, peaks[0], img, x0, y0)
+            # the lit fraction: where the LED is (or has gone, in the dark), how bright over
+            # its fully lit frames; a dim frame is dark (a short gap at distance) and the
+            # frames straddling an edge place it within the frame period
+            px, py = (tr.x, tr.y) if on else _predicted(tr, t, self.track_radius)
+            others = dets[:, :2] - (x0, y0) if len(dets) else None
+            frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
+                                              max(5, int(3.0 * tr.r) + 3), others),
+                                   inside=on and bool(tr.channel.state))
+            partial = on and frac is not None and frac < _LIT_HALF
+            if partial:
+                on = False
+            else:
+                self._calibrate(tr, on, peaks[0], img, x0, y0)
         if on:
             tr.last_on = t
         events: list[LVUEvent] = []
-        burst = tr.channel.sample(on, t, index)
+        burst = tr.channel.sample(on, t, index, frac)
         if burst is not None:
             events.extend(self._locked_burst(burst))
         if self._locked is not None:
