@@ -38,10 +38,11 @@ log = logging.getLogger(__name__)
 DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
 QUICK_DISTANCES = (1.0, 3.0, 5.0)
 LIGHTINGS = ("nominal", "dim")
-#: Light-decoder settings per lighting: the simulator's dim preset scales the whole image,
-#: emitters included, to 0.6 of full scale, so the LED's core tops out near 153 and the
-#: default core threshold (230) never fires; the receiver is configured for the room.
-LBC_BY_LIGHTING: dict[str, dict[str, Any]] = {"nominal": {}, "dim": {"core_v": 140}}
+#: Light-decoder settings per lighting: none. The simulator's dim preset scales the whole
+#: image, emitters included, to 0.6 of full scale (the LED's core tops out near 153); the
+#: decoder's levels come from the session's own opening signal (vbc_lbc.levels) and the
+#: hybrid masks follow them, so nothing is set by hand for the room.
+LBC_BY_LIGHTING: dict[str, dict[str, Any]] = {"nominal": {}, "dim": {}}
 
 
 class HybridBenchError(ValueError):

@@ -157,6 +157,9 @@ class HybridDecoder:
                 min_amplitude=float(o["fft_min_amplitude"]), scale=int(o["fft_scale"]),
                 margin_px=int(o["mask_margin_px"]))
         self.fuser = Fuser(o["mode"], float(o["fuse_wait_s"]), float(o["fuse_trust"]))
+        #: A hand-set lbc core_v fixes the masks' core threshold; else they follow the light
+        #: decoder's levels.
+        self._follow_levels = "core_v" not in dict(o["lbc"])
         #: With the ``light`` mask the motion channel runs one frame behind: the frame waiting
         #: for the next one's lights (its own frame copy, time, index and lights).
         self._pending: tuple[np.ndarray, float, int, np.ndarray, Any] | None = None
@@ -225,6 +228,13 @@ class HybridDecoder:
         self._t = t
         c0 = time.perf_counter()
         light = [_tag(e, "lbc") for e in self.lbc.process(frame, t, index, invalid=invalid)]
+        level = getattr(self.lbc, "core_level", None)
+        if level is not None and self._follow_levels:
+            # the masks' core threshold follows the light decoder's calibrated levels (a fixed
+            # core_v left a dim LED unmasked for the motion channel)
+            for part in (self._masker, self._follow):
+                if part is not None and hasattr(part, "set_core_level"):
+                    part.set_core_level(float(level))
         c1 = time.perf_counter()
         colour = isinstance(frame, np.ndarray) and frame.ndim == 3
         motion: list[LVUEvent] = []

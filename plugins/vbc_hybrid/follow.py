@@ -50,6 +50,10 @@ class FollowFill:
         #: Where lit runs were last seen when they ended: ``(index, x, y)``.
         self._ended: list[tuple[int, float, float]] = []
 
+    def set_core_level(self, level: float) -> None:
+        """Follow the light decoder's core threshold (its levels, calibrated on the session)."""
+        self.core_v = max(1, min(255, int(math.ceil(level))))
+
     def centre(self, frame: np.ndarray, mask: np.ndarray,
                box: tuple[int, int, int, int]) -> tuple[float, float] | None:
         """The LED's core centroid inside ``mask`` within ``box`` (None: no core there)."""

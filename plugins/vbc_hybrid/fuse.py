@@ -89,7 +89,9 @@ class Fuser:
     ``mode``: ``"redundant"`` always fuses (a channel that saw nothing within ``wait_s`` of
     the other's end is reported missing and the other is taken alone); ``"auto"`` fuses only
     sessions that overlap, have the same length and disagree on at most a quarter of their
-    symbols (two different messages do not); ``"independent"`` never fuses.
+    symbols (two different messages do not), and passes a lone session on as redundant does
+    (one channel read it and the other stayed silent: a light channel's session beside an
+    arm the motion channel never saw move, issue 29); ``"independent"`` never fuses.
     """
 
     def __init__(self, mode: str = "auto", wait_s: float = 10.0, trust: float = 0.5) -> None:
@@ -159,8 +161,6 @@ class Fuser:
     def _alone(self, s: _Session, missing: str) -> list[LVUEvent]:
         check = {"agree": False, "missing": missing, s.channel: [x.lvu for x in s.symbols],
                  "disagreements": [], "chosen": s.channel}
-        if self.mode != "redundant":
-            return []
         self.checks.append(check)
         if s.lost:
             # nothing confirms it and it did not even close: its own channel already reported

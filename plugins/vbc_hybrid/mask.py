@@ -86,6 +86,12 @@ class BlobMasker:
         self._zero, self._below = (0, 0, 0), (max(int(core_v) - 1, 0),) * 3
         self._dirty = False
 
+    def set_core_level(self, level: float) -> None:
+        """Follow the light decoder's core threshold (its levels, calibrated on the session's
+        own signal: in dim light the LED's core never reaches the default 230)."""
+        self.core_v = max(1, min(255, int(math.ceil(level))))
+        self._below = (self.core_v - 1,) * 3
+
     def find(self, frame: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
         """The LED mask of ``frame`` (BGR uint8) and the boxes it covers."""
         h, w = frame.shape[:2]
@@ -251,6 +257,7 @@ class LightMasker:
         self._dom = int(np.argmax(bgr))
         self._others = [c for c in range(3) if c != self._dom]
         self.min_excess = int(min_excess)
+        self.core_fraction = float(core_fraction)
         self.core_level = int(math.ceil(core_fraction * core_v))
         self.margin = int(margin_px)
         self._kernel = cv2.getStructuringElement(
@@ -259,6 +266,10 @@ class LightMasker:
         self._recent: list[list[float]] = []
         self._mask: np.ndarray | None = None
         self._last: list[tuple[int, int, int, int]] = []
+
+    def set_core_level(self, level: float) -> None:
+        """Follow the light decoder's core threshold (see :meth:`BlobMasker.set_core_level`)."""
+        self.core_level = max(1, min(255, int(math.ceil(self.core_fraction * level))))
 
     def _radius(self, core_px: float) -> float:
         r = math.sqrt(max(float(core_px), 1.0) / math.pi)

@@ -1,11 +1,15 @@
-"""The LBC benchmark: closed-loop encode -> render -> decode over random sessions and scenes.
+"""The LBC benchmark: closed-loop encode -> render -> decode over the widened scene distribution.
 
-A session counts as correct only if the decoder emits exactly ``Toggle, Symbol(k1), ...,
-Toggle`` with the sent LVUs (no grammar correction), so the figure is the raw message accuracy
-the grammar parser starts from. Scenes cover the conditions the decoder must survive: noise,
-dim light, dim LED, jittered / variable / dropped frames, 15 and 60 FPS, full-period exposure,
-and other lights (steady white and same-colour lamps, same-colour lights blinking at other
-rhythms). Decoder time is measured apart from rendering time.
+Every clip is a scene of :func:`vbc_lbc.lightscene.sample_scene` (640 x 480): a cell of
+:data:`CELLS` (1-5 m, nominal or dim, a still LED or one on the moving arm) and, drawn from
+the clip's seed, the LED's colour, size, diffuser and beam, other lights (a second LED
+blinking elsewhere, lamps, glints, a window, a flickering screen), the room's light switched
+and the camera's auto-exposure. The decoder runs with the CLI's defaults, told only the LED's
+colour. A session is ``session_ok`` only if the decoder emits exactly ``Toggle, Symbol(k1),
+..., Toggle`` with the sent LVUs; with a grammar, a message is ``exact`` / ``wrong`` / ``none``
+as parsed. Decoder time is CPU seconds inside ``process`` (one OpenCV thread), full-frame
+search and locked window apart. :data:`SCENES` and :func:`decode_clip` are the earlier fixed
+presets on 320 x 240 frames, kept for tests and examples.
 """
 
 from __future__ import annotations
@@ -101,6 +105,61 @@ def _parsed_text(grammar: Any, events: list) -> tuple[str, int]:
     return " ; ".join(m.text for m in decoded), sum(m.correction is not None for m in decoded)
 
 
+#: The cells of the widened scene distribution (vbc_lbc.lightscene): distance (m) x
+#: lighting x a still or moving LED; every scene also draws its LED look, other lights and
+#: auto-exposure from its seed.
+DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0)
+LIGHTINGS = ("nominal", "dim")
+MOTIONS = (False, True)
+CELLS = tuple((d, light, moving) for d in DISTANCES for light in LIGHTINGS for moving in MOTIONS)
+
+
+def scene_clip(lvus: list[int], cell: tuple[float, str, bool], seed: int,
+               params: LedParams | None = None) -> dict[str, Any]:
+    """Render one scene of the distribution (``cell`` = distance, lighting, moving) and decode
+    it with the CLI's defaults (only the LED's colour set, as a user would); the events,
+    the scene's description and the decoder's CPU seconds by mode."""
+    import cv2
+
+    from .lightscene import render_scene, sample_scene
+
+    cv2.setNumThreads(1)
+    base = params or LedParams()
+    schedule = encode(lvus, base)
+    rng = np.random.default_rng(seed)
+    dist, light, moving = cell
+    scene = sample_scene(rng, distance=dist, lighting=light, moving=moving,
+                         duration=schedule.duration + 1.2)
+    led = LedParams(**{**base.to_dict(), "hues": (), "color": scene.look.color})
+    decoder = LbcDecoder(led)
+    events: list = []
+    cpu = {"search": [0.0, 0], "locked": [0.0, 0]}
+    for index, t, frame in render_scene(schedule, scene, seed=seed):
+        slot = cpu["locked" if decoder.locked else "search"]
+        c0 = time.process_time()
+        events.extend(decoder.process(frame, t, index))
+        slot[0] += time.process_time() - c0
+        slot[1] += 1
+    events.extend(decoder.finish())
+    return {"events": events, "scene": scene.describe(), "cpu": cpu}
+
+
+def _clip_job(args: tuple) -> tuple[int, dict[str, Any]]:
+    k, lvus, cell, seed = args
+    return k, scene_clip(lvus, cell, seed)
+
+
+def _map_clips(jobs: list[tuple], workers: int) -> Any:
+    if workers <= 1:
+        for job in jobs:
+            yield _clip_job(job)
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        yield from pool.imap_unordered(_clip_job, jobs)
+
+
 def bench(
     quick: bool = True,
     out: str | Path | None = None,
@@ -110,16 +169,23 @@ def bench(
     sessions: int | None = None,
     seed: int = 2026,
     split: str = "dev",
+    jobs: int = 1,
+    per_cell: int = 2,
 ) -> dict:
-    """Run the benchmark and return a report (written as JSON to ``out`` if given).
+    """Run the benchmark on the widened scene distribution; a report (JSON to ``out``).
 
-    With ``messages`` (``(name, lvus, text)``, e.g. the CLI's benchmark set) every message is
-    sent in every scene (quick: each message once, scenes in turn); without, ``sessions``
-    random LVU sessions per scene (default 3 quick, 20 full). With ``grammar`` the decoded
-    events also go through the grammar parser and the parsed-message accuracy is reported.
-    ``split`` ("dev" or "validation"; the caller passes the split's messages) draws the
-    scene seeds from another stream, and the validation split's from [2^30, 2^31), so no
-    scene is shared with dev's [0, 2^30).
+    The cells are :data:`CELLS` (1-5 m, nominal and dim, a still LED and one on the moving
+    arm); each scene draws the rest (LED colour, size, diffuser and beam, its path, other
+    lights, a screen or window, auto-exposure, dropped frames) from its seed. ``messages``
+    (``(name, lvus, text)``, the CLI passes the split's): ``quick`` sends each once, the
+    cells in turn; else every cell gets ``per_cell`` messages in turn. Without messages,
+    ``sessions`` random LVU sessions per cell (default 1). With ``grammar`` the events go
+    through the grammar parser: a message is ``exact`` when the parsed messages are the sent
+    ones, ``wrong`` when any parsed message was not sent (the figure that must stay 0).
+    ``split`` ("dev" or "validation") draws the scene seeds from disjoint streams
+    (``vbc_core.bench_messages.split_seed``; validation's from [2^30, 2^31)). ``jobs`` > 1
+    renders and decodes that many clips at once in worker processes (one OpenCV thread each:
+    the FPS figures are CPU seconds of one core).
     """
     say: Callable[[str], None]
     if callable(progress):
@@ -131,68 +197,92 @@ def bench(
     params = LedParams()
     rng = np.random.default_rng(split_seed(split, seed))
     seed_offset = 1 << 30 if split == "validation" else 0
-    names = list(SCENES)
-    plan: list[tuple[str, str, list[int], str | None]] = []  # scene, name, lvus, text
+    plan: list[tuple[tuple[float, str, bool], str, list[int], str | None]] = []
     if messages:
-        for i, (name, lvus, text) in enumerate(messages):
-            for scene in [names[i % len(names)]] if quick else names:
-                plan.append((scene, name, list(lvus), text))
+        if quick:
+            plan = [(CELLS[i % len(CELLS)], name, list(lv), text)
+                    for i, (name, lv, text) in enumerate(messages)]
+        else:
+            k = 0
+            for cell in CELLS:
+                for _ in range(per_cell):
+                    name, lv, text = messages[k % len(messages)]
+                    plan.append((cell, name, list(lv), text))
+                    k += 1
     else:
-        per_scene = sessions if sessions is not None else (3 if quick else 20)
-        for scene in names:
-            plan.extend((scene, f"random{i}", random_session(rng), None) for i in range(per_scene))
+        n = sessions if sessions is not None else 1
+        plan = [(cell, f"random{i}", random_session(rng), None) for cell in CELLS
+                for i in range(n)]
+    seeds = [seed_offset + int(rng.integers(1 << 30)) for _ in plan]
+    started = time.perf_counter()
+    jobs_list = [(k, lv, cell, seeds[k]) for k, (cell, _, lv, _) in enumerate(plan)]
+    results: dict[int, dict[str, Any]] = {}
+    for k, res in _map_clips(jobs_list, max(1, int(jobs))):
+        results[k] = res
+        cell, name, lvus, _ = plan[k]
+        say(f"lbc {cell[0]:g} m {cell[1]} {'moving' if cell[2] else 'still'} {name}: "
+            f"{'ok' if session_correct(res['events'], lvus) else 'WRONG'}")
+    clips = []
+    correct = parsed_ok = parsed_wrong = corrections = 0
+    cpu = {"search": [0.0, 0], "locked": [0.0, 0]}
+    by_cell: dict[str, list[int]] = {}
+    for k, (cell, name, lvus, text) in enumerate(plan):
+        res = results[k]
+        events = res["events"]
+        good = session_correct(events, lvus)
+        correct += good
+        for mode in cpu:
+            cpu[mode][0] += res["cpu"][mode][0]
+            cpu[mode][1] += res["cpu"][mode][1]
+        row = {"cell": {"distance_m": cell[0], "lighting": cell[1], "moving": cell[2]},
+               "message": name, "seed": seeds[k], "sent": lvus, "scene": res["scene"],
+               "decoded": [e.lvu for e in events if isinstance(e, Symbol)],
+               "session_ok": good,
+               "signal_lost": any(isinstance(e, SignalLost) for e in events)}
+        key = f"{cell[0]:g}m_{cell[1]}_{'moving' if cell[2] else 'still'}"
+        tally = by_cell.setdefault(key, [0, 0, 0])
+        tally[1] += 1
+        if grammar is not None and text is not None:
+            got, fixed = _parsed_text(grammar, events)
+            sent = [m.strip() for m in text.split(";")]
+            parts = [m.strip() for m in got.split(";")] if got else []
+            row["parsed"] = got
+            row["verdict"] = ("exact" if parts == sent else
+                              "wrong" if any(p not in sent for p in parts) else "none")
+            parsed_ok += row["verdict"] == "exact"
+            parsed_wrong += row["verdict"] == "wrong"
+            tally[0] += row["verdict"] == "exact"
+            tally[2] += row["verdict"] == "wrong"
+            corrections += fixed
+        else:
+            tally[0] += good
+        clips.append(row)
+    total = len(plan)
+
+    def fps(slot: list) -> float | None:
+        return round(slot[1] / slot[0], 1) if slot[0] > 0 else None
+
     report: dict[str, Any] = {
         "modality": "lbc",
         "split": split,
+        "distribution": "vbc_lbc.lightscene.sample_scene",
+        "frame_size": [640, 480],
         "params": params.to_dict(),
-        "lvu_per_s_mean3": round(params.lvu_per_second(3.0), 3),
-        "scenes": {},
+        "sessions": total,
+        "message_accuracy": round(correct / total, 4) if total else 0.0,
+        "cells": {k: {"exact": v[0], "clips": v[1], "wrong": v[2]}
+                  for k, v in sorted(by_cell.items())},
+        "decoder_fps_full_frame_cpu": fps(cpu["search"]),
+        "decoder_fps_locked_cpu": fps(cpu["locked"]),
+        "decoder_fps_cpu": fps([cpu["search"][0] + cpu["locked"][0],
+                                cpu["search"][1] + cpu["locked"][1]]),
+        "wall_seconds": round(time.perf_counter() - started, 1),
     }
-    per_scene: dict[str, list[int]] = {name: [0, 0, 0] for name in names}  # ok, total, lost
-    correct = parsed_ok = corrections = symbols = symbols_ok = frames_all = 0
-    spent_all = video_s = 0.0
-    conf_ok: list[float] = []
-    conf_bad: list[float] = []
-    for scene, name, lvus, text in plan:
-        events, spent, frames = decode_clip(lvus, SCENES[scene], params,
-                                             seed_offset + int(rng.integers(1 << 30)))
-        good = session_correct(events, lvus)
-        correct += good
-        stats = per_scene[scene]
-        stats[0] += good
-        stats[1] += 1
-        stats[2] += any(isinstance(e, SignalLost) for e in events)
-        decoded = [e for e in events if isinstance(e, Symbol)]
-        symbols += len(lvus)
-        if len(decoded) == len(lvus):
-            for e, k in zip(decoded, lvus, strict=True):
-                (conf_ok if e.lvu == k else conf_bad).append(e.confidence)
-                symbols_ok += e.lvu == k
-        spent_all += spent
-        frames_all += frames
-        video_s += encode(lvus, params).duration
-        if grammar is not None and text is not None:
-            got, fixed = _parsed_text(grammar, events)
-            parsed_ok += got == text
-            corrections += fixed
-        if not good:
-            log.warning("LBC bench %s %s: sent %s, decoded %s", scene, name, lvus, events)
-        say(f"lbc {scene} {name}: {'ok' if good else 'WRONG'}")
-    for scene, (ok, total, lost) in per_scene.items():
-        if total:
-            report["scenes"][scene] = {"accuracy": round(ok / total, 4), "sessions": total,
-                                       "signal_lost": lost}
-    total = len(plan)
-    report["sessions"] = total
-    report["message_accuracy"] = round(correct / total, 4) if total else 0.0
     if grammar is not None and messages:
         report["parsed_message_accuracy"] = round(parsed_ok / total, 4) if total else 0.0
+        report["wrong_messages"] = parsed_wrong
         report["parser_corrections"] = corrections
-    report["symbol_accuracy"] = round(symbols_ok / symbols, 4) if symbols else 0.0
-    report["mean_confidence_correct"] = round(float(np.mean(conf_ok)), 4) if conf_ok else None
-    report["mean_confidence_wrong"] = round(float(np.mean(conf_bad)), 4) if conf_bad else None
-    report["video_seconds"] = round(video_s, 1)
-    report["decoder_fps_320x240"] = round(frames_all / spent_all, 1) if spent_all else None
+    report["clips"] = clips
     if out is not None:
         path = Path(out)
         if path.is_dir():

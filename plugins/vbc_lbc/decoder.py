@@ -303,6 +303,13 @@ def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
     return tr.x + dx, tr.y + dy
 
 
+def _travel(tr: _Track, t: float) -> float:
+    """How far (px) a track's last speed can have taken it since it was last followed."""
+    if tr.t_seen is None:
+        return 0.0
+    return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -479,6 +486,9 @@ class LbcDecoder:
         # exposure and the codec's chroma, and its saturation sank below s_min (measured: S
         # 50-59 around a saturated core at 2 m in an mp4, so two pulses of a 4 were lost).
         self._locked_ranges = self._hsv_ranges(min(self.locked_s_min, self.s_min))
+        #: How far a light's last velocity may carry its predicted place (px): a moving LED
+        #: at 1 m travels 83 px/s (0.15 m/s), 33 px in an IPI
+        self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
         self._symbols: list[Symbol] = []
@@ -611,7 +621,7 @@ class LbcDecoder:
                 # dim light the LED moved 37 px in an IPI, beyond the reach of its small,
                 # unsaturated core, and the session was lost; the arm's circle turns the
                 # path, so both the last and the predicted position are tried)
-                ahead = np.array([_predicted(tr, t, self.track_radius) for tr in tracks])
+                ahead = np.array([_predicted(tr, t, self._reach_cap) for tr in tracks])
                 dist = np.minimum(dist, np.hypot(dets[:, None, 0] - ahead[None, :, 0],
                                                  dets[:, None, 1] - ahead[None, :, 1]))
             owner = np.argmin(dist, axis=1)
@@ -624,6 +634,12 @@ class LbcDecoder:
                 reach = np.array([min(self.track_radius, max(_MIN_REACH_PX,
                                                              _REACH_PER_R * tr.r))
                                   if tr.r > 0 else self.track_radius for tr in tracks])
+            if t is not None:
+                # a moving light's path turns (the arm's circle: 1.3 rad in an IPI and an
+                # edge at 1 m, 26 px off the straight prediction, measured) and its speed
+                # changes while it is dark: the reach grows by how far its last speed can
+                # have taken it since it was last seen
+                reach = reach + np.array([_travel(tr, t) for tr in tracks])
             near = dist[np.arange(len(dets)), owner] <= reach[owner]
             claimed = {int(di) for di in np.flatnonzero(near)}
             for ti, tr in enumerate(tracks):
@@ -658,7 +674,7 @@ class LbcDecoder:
                 peaks[ti] = float(dets[di, 4])
                 nx, ny = float(dets[di, 0]), float(dets[di, 1])
                 moved = math.hypot(nx - tr.x, ny - tr.y)
-                if self._locked is not None or (t is not None and moved > _STILL_PX):
+                if self._locked is not None or t is not None:
                     # an LED that may ride on a moving arm: the track follows it (halving the
                     # step lagged 45 px behind it at 1 m and lost it), with a constant-velocity
                     # model for where it goes in the dark (a search track too: the moving
@@ -667,8 +683,8 @@ class LbcDecoder:
                     if t is not None:
                         if tr.t_seen is not None and t > tr.t_seen:
                             dt = t - tr.t_seen
-                            tr.vx = 0.5 * tr.vx + 0.5 * (nx - tr.x) / dt
-                            tr.vy = 0.5 * tr.vy + 0.5 * (ny - tr.y) / dt
+                            tr.vx = 0.6 * tr.vx + 0.4 * (nx - tr.x) / dt
+                            tr.vy = 0.6 * tr.vy + 0.4 * (ny - tr.y) / dt
                         tr.t_seen = t
                     tr.x, tr.y = nx, ny
                 else:
@@ -692,6 +708,20 @@ class LbcDecoder:
         box = img[max(y - half, 0):max(y + half + 1, 0), max(x - half, 0):max(x + half + 1, 0)]
         if box.size:
             tr.levels.seen(False, float(box.max()))
+
+    @property
+    def locked(self) -> bool:
+        """Whether a session is open (the decoder watches a window around its LED only)."""
+        return self._locked is not None
+
+    @property
+    def core_level(self) -> float:
+        """The core threshold in use: the locked LED's own (its on/off levels), else the
+        scene's (see :mod:`vbc_lbc.levels`); the hybrid masks follow it."""
+        tr = self._locked
+        if tr is not None and tr.levels is not None:
+            return tr.levels.threshold(self._scene.threshold)
+        return self._scene.threshold
 
     # -- the Decoder protocol -------------------------------------------------------------
 
@@ -822,10 +852,12 @@ class LbcDecoder:
         tr = self._locked
         assert tr is not None
         h, w = frame.shape[:2]
-        half = tr.info.get("window", self.window)
         # the window is centred where the LED's last velocity has taken it (a moving LED
-        # in the dark between pulses, or behind the arm for a moment)
-        cx, cy = _predicted(tr, t, self.track_radius)
+        # in the dark between pulses, or behind the arm for a moment), and holds everywhere
+        # its speed can have taken it
+        half = max(int(tr.info.get("window", self.window)),
+                   int(min(_travel(tr, t), self._reach_cap) + 3 * tr.r + 4))
+        cx, cy = _predicted(tr, t, self._reach_cap)
         x0, y0 = max(int(cx) - half, 0), max(int(cy) - half, 0)
         x1, y1 = min(int(cx) + half + 1, w), min(int(cy) + half + 1, h)
         on = False
@@ -844,7 +876,7 @@ class LbcDecoder:
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period
-            px, py = (tr.x, tr.y) if on else _predicted(tr, t, self.track_radius)
+            px, py = (tr.x, tr.y) if on else _predicted(tr, t, self._reach_cap)
             others = dets[:, :2] - (x0, y0) if len(dets) else None
             frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
                                               max(5, int(3.0 * tr.r) + 3), others),
