@@ -743,6 +743,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         extra["split"] = args.split
     elif args.split != "dev":
         raise CLIError(f"the {name} benchmark has no {args.split} split", EXIT_USAGE)
+    if getattr(args, "no_sender", None) is not None:
+        if not _accepts(run, "no_sender_minutes", named=True):
+            raise CLIError(f"the {name} benchmark has no --no-sender run", EXIT_USAGE)
+        if not 0 < args.no_sender <= SOAK_MAX_MINUTES:
+            raise CLIError(f"--no-sender takes minutes > 0 and <= {SOAK_MAX_MINUTES}, got "
+                           f"{args.no_sender}", EXIT_USAGE)
+        extra["no_sender_minutes"] = args.no_sender
     result = run(quick=args.quick, out=args.out, grammar=g,
                  messages=bench_messages(g, args.split), progress=not args.no_progress,
                  **extra)
@@ -1508,6 +1515,10 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
     sp.add_argument("--soak", type=float, metavar="MINUTES",
                     help="instead: decode a simulated session replayed live, looping, for "
                     "MINUTES; reports sessions found and memory (RSS) at start and end")
+    sp.add_argument("--no-sender", type=float, metavar="MINUTES", dest="no_sender",
+                    help="instead: MINUTES of scenes with no sender in view (other lights, "
+                    "distractors) for a benchmark that has them; reports sessions opened "
+                    "(should be 0) and the decoder's frame rate")
     sp.add_argument("--no-progress", action="store_true")
     sp.add_argument("--link", action="store_true",
                     help="the link layer instead: costs, 1000 seeded exchanges, video exchanges")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -115,21 +116,28 @@ CELLS = tuple((d, light, moving) for d in DISTANCES for light in LIGHTINGS for m
 
 
 def scene_clip(lvus: list[int], cell: tuple[float, str, bool], seed: int,
-               params: LedParams | None = None) -> dict[str, Any]:
+               params: LedParams | None = None, no_sender_s: float = 0.0) -> dict[str, Any]:
     """Render one scene of the distribution (``cell`` = distance, lighting, moving) and decode
     it with the CLI's defaults (only the LED's colour set, as a user would); the events,
-    the scene's description and the decoder's CPU seconds by mode."""
+    the scene's description and the decoder's CPU seconds by mode.
+
+    ``no_sender_s`` > 0: that many seconds of the scene with its other lights and no LED
+    sending (``lvus`` ignored)."""
     import cv2
 
+    from .encoder import LedSchedule
     from .lightscene import render_scene, sample_scene
 
     cv2.setNumThreads(1)
     base = params or LedParams()
-    schedule = encode(lvus, base)
+    if no_sender_s > 0:
+        schedule = LedSchedule(np.zeros(1), np.zeros(1, np.uint8), float(no_sender_s))
+    else:
+        schedule = encode(lvus, base)
     rng = np.random.default_rng(seed)
     dist, light, moving = cell
     scene = sample_scene(rng, distance=dist, lighting=light, moving=moving,
-                         duration=schedule.duration + 1.2)
+                         duration=schedule.duration + 1.2, sender=no_sender_s <= 0)
     led = LedParams(**{**base.to_dict(), "hues": (), "color": scene.look.color})
     decoder = LbcDecoder(led)
     events: list = []
@@ -145,8 +153,49 @@ def scene_clip(lvus: list[int], cell: tuple[float, str, bool], seed: int,
 
 
 def _clip_job(args: tuple) -> tuple[int, dict[str, Any]]:
-    k, lvus, cell, seed = args
-    return k, scene_clip(lvus, cell, seed)
+    k, lvus, cell, seed, *rest = args
+    return k, scene_clip(lvus, cell, seed, no_sender_s=float(rest[0]) if rest else 0.0)
+
+
+#: Seconds of each clip of the no-sender run.
+NO_SENDER_CLIP_S = 30.0
+
+
+def no_sender(minutes: float, split: str = "dev", seed: int = 2026, jobs: int = 1,
+              say: Callable[[str], None] = log.info) -> dict[str, Any]:
+    """``minutes`` of scenes with other lights (a second LED blinking, lamps, glints, windows,
+    screens, the room's light switched, auto-exposure) and no sender, in clips of
+    :data:`NO_SENDER_CLIP_S`, the cells in turn: every session the decoder opens is a false
+    one (the target is 0). Also the decoder's frame rate on full frames (search mode: no
+    session open), CPU seconds of one core."""
+    rng = np.random.default_rng(split_seed(split, seed) + 77)
+    seed_offset = 1 << 30 if split == "validation" else 0
+    n = max(1, math.ceil(minutes * 60.0 / NO_SENDER_CLIP_S))
+    jobs_list = [(k, [], CELLS[k % len(CELLS)], seed_offset + int(rng.integers(1 << 30)),
+                  NO_SENDER_CLIP_S) for k in range(n)]
+    started = time.perf_counter()
+    opened = symbols = lost = frames = 0
+    cpu = 0.0
+    rows = []
+    for k, res in _map_clips(jobs_list, max(1, int(jobs))):
+        events = res["events"]
+        toggles = sum(isinstance(e, Toggle) for e in events)
+        opened += (toggles + 1) // 2 if toggles else 0
+        symbols += sum(isinstance(e, Symbol) for e in events)
+        lost += sum(isinstance(e, SignalLost) for e in events)
+        for mode in ("search", "locked"):
+            cpu += res["cpu"][mode][0]
+            frames += res["cpu"][mode][1]
+        rows.append({"clip": k, "seed": jobs_list[k][3], "scene": res["scene"],
+                     "toggles": toggles})
+        say(f"lbc no sender {k + 1}/{n}: {toggles} toggles")
+    rows.sort(key=lambda r: r["clip"])
+    return {"modality": "lbc", "split": split, "mode": "no_sender",
+            "stream_minutes": round(n * NO_SENDER_CLIP_S / 60.0, 2), "clips": n,
+            "frame_size": [640, 480], "sessions_opened": opened, "symbols": symbols,
+            "signal_lost": lost, "frames": frames,
+            "decoder_fps_full_frame_cpu": round(frames / cpu, 1) if cpu > 0 else None,
+            "wall_seconds": round(time.perf_counter() - started, 1), "rows": rows}
 
 
 def _map_clips(jobs: list[tuple], workers: int) -> Any:
@@ -171,6 +220,7 @@ def bench(
     split: str = "dev",
     jobs: int = 1,
     per_cell: int = 2,
+    no_sender_minutes: float | None = None,
 ) -> dict:
     """Run the benchmark on the widened scene distribution; a report (JSON to ``out``).
 
@@ -182,10 +232,11 @@ def bench(
     ``sessions`` random LVU sessions per cell (default 1). With ``grammar`` the events go
     through the grammar parser: a message is ``exact`` when the parsed messages are the sent
     ones, ``wrong`` when any parsed message was not sent (the figure that must stay 0).
-    ``split`` ("dev" or "validation") draws the scene seeds from disjoint streams
-    (``vbc_core.bench_messages.split_seed``; validation's from [2^30, 2^31)). ``jobs`` > 1
-    renders and decodes that many clips at once in worker processes (one OpenCV thread each:
-    the FPS figures are CPU seconds of one core).
+    ``no_sender_minutes``: instead, that many minutes of scenes with no sender
+    (:func:`no_sender`). ``split`` ("dev" or "validation") draws the scene seeds from
+    disjoint streams (``vbc_core.bench_messages.split_seed``; validation's from [2^30,
+    2^31)). ``jobs`` > 1 renders and decodes that many clips at once in worker processes
+    (one OpenCV thread each: the FPS figures are CPU seconds of one core).
     """
     say: Callable[[str], None]
     if callable(progress):
@@ -194,6 +245,11 @@ def bench(
         say = lambda s: write(s)  # noqa: E731 - a line above the CLI's bar, on a terminal
     else:
         say = log.info
+    if no_sender_minutes:
+        report = no_sender(no_sender_minutes, split, seed, jobs, say)
+        if out is not None:
+            Path(out).write_text(json.dumps(report, indent=2))
+        return report
     params = LedParams()
     rng = np.random.default_rng(split_seed(split, seed))
     seed_offset = 1 << 30 if split == "validation" else 0

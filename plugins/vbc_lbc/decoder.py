@@ -277,7 +277,7 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
         yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
         mine = (xx - x) ** 2 + (yy - y) ** 2
         for ox, oy in np.asarray(others, np.float64)[:, :2]:
-            if abs(ox - x) > 0.5 or abs(oy - y) > 0.5:
+            if math.hypot(ox - x, oy - y) > 3.0:  # (not its own light, at most 3 px off)
                 excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
     return float(excess.sum())
 
@@ -317,12 +317,14 @@ def _fit(error: float, allowance: float, margin: float) -> float:
 
 def _is_tc(durations: list[float], p: LedParams) -> bool:
     """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
-    and nothing else, or one lit run as long as the whole TC (its inner gap lost)."""
+    and nothing else, or one lit run as long as the whole TC (its inner gap lost) within a
+    gap's length (half a TC pulse took another device's LED blinking 1 s on, 1 s off for
+    a TC, and opened sessions with no sender in view)."""
     longs = sum(d >= p.on_threshold for d in durations)
     if longs >= p.tc_pulses and longs == len(durations):
         return True
     tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
-    return len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse
+    return len(durations) == 1 and abs(durations[0] - tc_len) <= p.gap
 
 
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
@@ -813,6 +815,11 @@ class LbcDecoder:
         lock: tuple[_Track, _Burst] | None = None
         for tr, on, peak in zip(tracks, lit, peaks, strict=True):
             self._calibrate(tr, on, peak, frame, 0, 0)
+            if on and tr.channel.state:
+                # its fully lit frames' energy, learnt from its first long pulses (a TC), so
+                # the lit fraction is a measure by the first symbol after the lock
+                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, max(5, int(3.0 * tr.r) + 3),
+                                           dets[:, :2] if len(dets) > 1 else None), inside=True)
             if on:
                 tr.last_on = t
             burst = tr.channel.sample(on, t, index)

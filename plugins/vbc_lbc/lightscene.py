@@ -247,8 +247,11 @@ def render_scene(schedule: LedSchedule, scene: LightScene,
     bloom = look.bloom * (1.0 + look.diffuser)
     drive = 600.0 * (1.0 - 0.75 * look.diffuser)
     canvas = np.empty((h, w, 3), np.float32)
-    noisy = np.empty((h, w, 3), np.float32)
     frame = np.empty((h, w, 3), np.uint8)
+    # sensor noise from a bank of 8 seeded fields, each frame one of them rolled by a random
+    # offset (drawing a fresh 640 x 480 x 3 field per frame was most of a clip's cost)
+    bank = (rng.standard_normal((8, h, w, 3), dtype=np.float32) * float(scene.noise)
+            if scene.noise > 0 else None)
     gain = 1.0
     ae = scene.auto_exposure
     prev_t: float | None = None
@@ -273,10 +276,13 @@ def render_scene(schedule: LedSchedule, scene: LightScene,
                        drive)
         if ae is not None:
             canvas *= gain
-        if scene.noise > 0:
-            rng.standard_normal(dtype=np.float32, out=noisy)
-            noisy *= float(scene.noise)
-            canvas += noisy
+        if bank is not None:
+            field = bank[int(rng.integers(8))]
+            dy, dx = int(rng.integers(h)), int(rng.integers(w))
+            canvas[:h - dy, :w - dx] += field[dy:, dx:]
+            canvas[h - dy:, :w - dx] += field[:dy, dx:]
+            canvas[:h - dy, w - dx:] += field[dy:, :dx]
+            canvas[h - dy:, w - dx:] += field[:dy, :dx]
         np.clip(canvas, 0, 255, out=canvas)
         frame[...] = canvas
         if ae is not None:
