@@ -2,7 +2,9 @@
 
 For every message, distance (1-5 m) and lighting (nominal, dim) three clips are rendered: the
 arm without an LED (the motion-only figures), the LED on a still arm (light alone) and the arm
-with the LED blinking the same session (hybrid, the redundant mode). The hybrid clip's frames
+with the LED blinking the same session (hybrid, the redundant mode). Each scene draws its LED
+from its seed (:func:`led_look`: colour, size, gain, diffuser); the light decoder is told its
+colour only, with no threshold set for dim light. The hybrid clip's frames
 go to one hybrid decoder per LED-suppression method (``light``, ``blob``, ``fft``, ``none``,
 each with the default fill) in the same pass, so the methods are compared on identical
 frames. A message counts as right on a channel only if that channel emitted exactly ``Toggle,
@@ -21,7 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import numpy as np
 from vbc_lbc.encoder import encode as encode_led
+from vbc_lbc.lightscene import COLORS
+from vbc_lbc.params import LedParams
 from vbc_sim import iter_frames
 
 from vbc_core.bench_messages import split_seed
@@ -43,6 +48,17 @@ LIGHTINGS = ("nominal", "dim")
 #: decoder's levels come from the session's own opening signal (vbc_lbc.levels) and the
 #: hybrid masks follow them, so nothing is set by hand for the room.
 LBC_BY_LIGHTING: dict[str, dict[str, Any]] = {"nominal": {}, "dim": {}}
+
+
+def led_look(seed: int) -> dict[str, Any]:
+    """The LED of one scene, drawn from its seed as the light bench's distribution does
+    (``vbc_lbc.lightscene``): red half the time, else another colour; a 2.5-5 mm emitter;
+    its gain; a clear lens or a diffuser (a wider bloom)."""
+    rng = np.random.default_rng((seed, 29))
+    color = str(rng.choice(COLORS)) if rng.random() < 0.5 else "red"
+    return {"color": color, "led_radius_m": round(float(rng.uniform(0.0025, 0.005)), 4),
+            "led_gain": round(float(rng.uniform(0.7, 1.0)), 3),
+            "led_bloom": float(rng.choice((1.5, 1.5, 2.2, 3.0)))}
 
 
 class HybridBenchError(ValueError):
@@ -192,11 +208,14 @@ def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
                ) -> tuple[int, dict[str, Any], dict[str, _Clock], dict[str, dict[str, float]]]:
     """One message at one distance and lighting: motion alone, light alone, hybrid per mask."""
     lvus, dist, light, s = spec["expected"], spec["distance"], spec["lighting"], spec["seed"]
-    session = encode(lvus)
-    lbc_opts = LBC_BY_LIGHTING.get(light, {})
+    look = led_look(s)
+    session = encode(lvus, led={"color": look["color"]})
+    # the receiver is told the LED's colour, nothing else (its levels come from the session)
+    lbc_opts = {**LBC_BY_LIGHTING.get(light, {}), "color": look["color"]}
+    led_opts = {k: v for k, v in look.items() if k != "color"}
     clocks = {"mbc": _Clock(), "lbc": _Clock(), **{f"hybrid_{m}": _Clock() for m in masks}}
     stages: dict[str, dict[str, float]] = {}
-    rec: dict[str, Any] = dict(spec)
+    rec: dict[str, Any] = {**spec, "led": look}
     # motion alone: the arm, no LED
     dec = channel_factory("mbc")()
     evs: list[Any] = []
@@ -207,14 +226,16 @@ def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
     # light alone: the LED on a still arm
     ldec = channel_factory("lbc")(**lbc_opts)
     evs = []
-    for i, t, f in iter_hybrid_frames(encode_led(lvus), distance=dist, lighting=light, seed=s):
+    for i, t, f in iter_hybrid_frames(encode_led(lvus, LedParams(color=look["color"])),
+                                      distance=dist, lighting=light, seed=s, **led_opts):
         clocks["lbc"].run(ldec, f, t, i, evs)
     evs += ldec.finish()
     rec["lbc_alone"] = {"ok": channel_ok(evs, "lbc", lvus), "decoded": _decoded(evs, "lbc")}
     # hybrid: one pass over the frames, one decoder per mask method
     decs = {m: HybridDecoder(fps=30.0, mask=m, mode="redundant", lbc=lbc_opts) for m in masks}
     hev: dict[str, list[Any]] = {m: [] for m in masks}
-    for i, t, f in iter_hybrid_frames(session, distance=dist, lighting=light, seed=s):
+    for i, t, f in iter_hybrid_frames(session, distance=dist, lighting=light, seed=s,
+                                      **led_opts):
         for m, d in decs.items():
             clocks[f"hybrid_{m}"].run(d, f, t, i, hev[m])
     for m, d in decs.items():

@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 from vbc_core.params import ParamError, Range, check_table, spec
 
 from .bloom import bloom_kernel, bloom_touches
@@ -97,6 +97,9 @@ class _Burst:
     tail_unc: float = 0.0  # 0: the dark had not ended (timeout, end of stream)
     #: The dark before the first pulse ``(seconds, uncertainty)``, if it was measured.
     head: tuple[float, float] | None = None
+    #: The dark after it was nearer a gap, a lost pulse and a gap than an IPI: the burst and
+    #: the next one may be one symbol whose middle pulse the camera lost.
+    split: bool = False
 
 
 class _Channel:
@@ -175,6 +178,7 @@ class _Channel:
                            self.run_frame, self.prev_frame)
                 if not run.on and self.pulses and run.duration >= self.p.off_threshold:
                     burst = self._close(index, run.duration, run.unc)
+                    burst.split = run.duration + 0.5 * run.unc < _split_below(self.p)
                 else:
                     self._completed(run)
                 if not run.on and not self.pulses:
@@ -310,6 +314,15 @@ def _travel(tr: _Track, t: float) -> float:
     return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
 
 
+def _split_below(p: LedParams) -> float:
+    """A dark between two bursts shorter than this (halfway between a gap, a pulse and a gap
+    run together, a pulse the camera lost, and an IPI) may be one symbol split in two: on
+    the moving arm at 3-5 m a 4 read as 1, 2 and a 3 as 1, 1, and the parser read a message
+    never sent from them (widened DEV scenes)."""
+    lost = 2.0 * p.gap + p.pulse
+    return 0.5 * (lost + p.ipi) if lost < p.ipi else p.off_threshold
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -401,28 +414,31 @@ class _Track:
     full: float = 0.0
     full_var: float = 0.0
     full_n: int = 0
+    _pending: tuple[int, float] | None = None
 
-    def lit_fraction(self, energy: float, inside: bool) -> float | None:
-        """``energy`` over the fully lit frames' typical energy, or None while that is no
-        measure of the light (fewer than 4 frames inside a lit run seen, or their energies
-        spread by more than :data:`_LIT_STEADY` of their mean).
+    def lit_fraction(self, energy: float, lit: bool, was_lit: bool,
+                     index: int) -> float | None:
+        """``energy`` (frame ``index``) over the fully lit frames' typical energy, or None
+        while that is no measure of the light (fewer than 4 fully lit frames seen, or their
+        energies spread by more than :data:`_LIT_STEADY` of their mean).
 
-        ``inside``: this frame is lit and so was the last one (a fully lit frame, or the
-        first half-lit one of a run). The typical energy is an average over those at least
-        0.6 of it, so it follows an LED that dims or brightens. The spread test matters: an
-        LED whose core clips on a bright background (the simulator's nominal room at 2 m) has
-        its energy set by how many pixels saturate, and a steady LED then measured 0.3-1.0 of
-        its typical energy from frame to frame, where a dip meant nothing.
+        A frame is fully lit when it and the frames either side of it are lit (``lit``,
+        ``was_lit``: this frame and the last one): the frames at a run's ends may straddle
+        its edges. The typical energy is an average over them, so it follows an LED that dims
+        or brightens. The spread test matters: an LED whose core clips on a bright background
+        (the simulator's nominal room at 2 m) has its energy set by how many pixels
+        saturate, and a steady LED then measured 0.3-1.0 of its typical energy from frame to
+        frame, where a dip meant nothing.
         """
-        if inside:
+        pending, self._pending = self._pending, ((index, energy) if lit and was_lit else None)
+        if lit and pending is not None and pending[0] == index - 1:
+            e = pending[1]
             if self.full <= 0:
-                self.full = energy
-            elif energy >= 0.6 * self.full:
-                dev = energy - self.full
+                self.full = e
+            else:
+                dev = e - self.full
                 self.full += 0.15 * dev
                 self.full_var += 0.15 * (dev * dev - self.full_var)
-            else:  # a dip: it counts against the measure's steadiness, not into its level
-                self.full_var += 0.15 * ((energy - self.full) ** 2 - self.full_var)
             self.full_n += 1
         if self.full_n < 4 or self.full <= 0 or (
                 math.sqrt(self.full_var) > _LIT_STEADY * self.full):
@@ -819,7 +835,8 @@ class LbcDecoder:
                 # its fully lit frames' energy, learnt from its first long pulses (a TC), so
                 # the lit fraction is a measure by the first symbol after the lock
                 tr.lit_fraction(lit_energy(frame, tr.x, tr.y, max(5, int(3.0 * tr.r) + 3),
-                                           dets[:, :2] if len(dets) > 1 else None), inside=True)
+                                           dets[:, :2] if len(dets) > 1 else None),
+                                True, True, index)
             if on:
                 tr.last_on = t
             burst = tr.channel.sample(on, t, index)
@@ -887,7 +904,7 @@ class LbcDecoder:
             others = dets[:, :2] - (x0, y0) if len(dets) else None
             frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
                                               max(5, int(3.0 * tr.r) + 3), others),
-                                   inside=on and bool(tr.channel.state))
+                                   on, bool(tr.channel.state), index)
             partial = on and frac is not None and frac < _LIT_HALF
             if partial:
                 on = False
@@ -920,7 +937,7 @@ class LbcDecoder:
         symbol = Symbol(
             lvu=lvu,
             raw=round(raw, 4),
-            confidence=round(conf, 4),
+            confidence=round(min(conf, 0.2) if burst.split else conf, 4),
             t_start=first.start,
             t_end=last.end,
             frame_start=first.frame_start,
@@ -928,6 +945,14 @@ class LbcDecoder:
             channel=self.channel,
         )
         self._symbols.append(symbol)
+        if burst.split:
+            # one symbol or two? Not to be guessed: the parser refuses the message here
+            # rather than read another one from the pieces
+            return [symbol, Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
+                                "between a lost pulse and an IPI: a symbol may be split",
+                                t_start=last.end, t_end=last.end + burst.tail,
+                                frame_start=last.frame_end, frame_end=burst.frame,
+                                channel=self.channel)]
         return [symbol]
 
     def _lose(self, reason: str, t: float, index: int) -> SignalLost:

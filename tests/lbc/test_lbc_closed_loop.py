@@ -99,9 +99,11 @@ def test_pulse_lost_to_dropped_frames_inside_a_burst(decode, kinds) -> None:
     lost = np.flatnonzero((times > middle - 0.01) & (times < middle + 0.11))
     events = decode(schedule, times=np.delete(times, lost), exposure=0.004)
     # a 300 ms dark is surely longer than the 250 ms threshold: the burst splits, but the
-    # part before the too-short IPI is flagged unsure
-    assert kinds(events) == ["Toggle", 1, 1, "Toggle"]
-    assert events[1].confidence < 0.7 and events[2].confidence == 1.0
+    # part before the too-short IPI is flagged unsure, and a Gap says a symbol may be split
+    # there (gap + lost pulse + gap is nearer 300 ms than an IPI's 400): no message is read
+    # from the pieces
+    assert kinds(events) == ["Toggle", 1, "Gap", 1, "Toggle"]
+    assert events[1].confidence <= 0.2 and events[3].confidence == 1.0
 
 
 def test_pulse_lost_next_to_an_ipi_is_flagged(decode, kinds) -> None:
