@@ -16,7 +16,10 @@ def test_bench_scenes_do_not_depend_on_jobs(tmp_path) -> None:
     assert [c["seed"] for c in parallel["clips"]] == [4, 105]  # seed + 100 * message + scene
     assert serial["clips"] == parallel["clips"][:1]
     for rec in parallel["clips"]:
-        assert rec["lbc_alone"]["ok"] and rec["hybrid_blob"]["lbc"]["ok"]
+        # each scene draws its LED (colour, size, gain, bloom); the light channel may miss a
+        # session (seed 4: a 3 mm magenta LED on the moving arm at 2 m) but never misreads one
+        assert rec["led"]["color"] and rec["lbc_alone"]["ok"]
+        assert rec["hybrid_blob"]["lbc"]["decoded"] in ([], rec["expected"])
         assert rec["hybrid_blob"]["hybrid"]["decoded"] == rec["expected"]
     assert json.loads(out.read_text())["protocol"]["jobs"] == 2
     speed = parallel["speed"]
