@@ -162,3 +162,26 @@ def test_a_benchmark_without_splits_refuses_validation(capsys, monkeypatch):
     assert code == 2 and "takes no --config" in err
     code, out, _ = run(capsys, "bench", "--modality", "toy", "--json")
     assert code == 0 and json.loads(out) == {"ok": 1, "split": "dev"}
+
+
+def test_no_sender_run_goes_to_a_benchmark_that_has_one(capsys, monkeypatch):
+    from vbc_core import cli
+    from vbc_core.interfaces import ModalitySpec
+    from vbc_core.plugins import PluginManager
+
+    seen: dict = {}
+
+    def quiet(no_sender_minutes=None, **kw):
+        seen["minutes"] = no_sender_minutes
+        return {"sessions_opened": 0}
+
+    pm = PluginManager(builtins=("vbc_grammars.plugin",), autoload=False)
+    pm.modalities = lambda: {"toy": ModalitySpec("toy", "a toy", bench=lambda **kw: {"ok": 1}),
+                             "lit": ModalitySpec("lit", "lights", bench=quiet)}
+    monkeypatch.setattr(cli, "get_plugin_manager", lambda: pm)
+    code, out, err = run(capsys, "bench", "--modality", "toy", "--no-sender", "1")
+    assert code == 2 and "no --no-sender run" in err and err.count("\n") == 1
+    code, out, err = run(capsys, "bench", "--modality", "lit", "--no-sender", "0")
+    assert code == 2 and "--no-sender takes minutes" in err
+    code, out, _ = run(capsys, "bench", "--modality", "lit", "--no-sender", "2.5", "--json")
+    assert code == 0 and json.loads(out)["sessions_opened"] == 0 and seen["minutes"] == 2.5
