@@ -45,7 +45,7 @@ from .lvu import Gap, SignalLost, Symbol, Toggle
 from .params import ParamError
 from .paths import OutputPathError, check_outputs
 from .plugins import PluginError, PluginManager, get_plugin_manager
-from .report import EventWriter, FramesLost
+from .report import SENDER_EVENTS, EventWriter, FramesLost
 from .sources import open_event_sink, open_frame_sink, open_frames
 from .tune import DEFAULT_PENALTY
 
@@ -331,10 +331,13 @@ def _simulate(g: Grammar, text: str, out: str | None, modality: str | None,
                             "sentences": [render(g, m) for m in messages]}
     options = dict(options)
     for opt, value in extra:
-        if opt.kind == "session":  # another session, in message notation
-            more, more_lvus = _session(g, value)
-            options[opt.dest] = more_lvus
-            meta[opt.dest] = {"text": session_text(more), "lvu": more_lvus}
+        if opt.kind == "session":  # another session (or several), in message notation
+            sessions = [_session(g, v) for v in (value if isinstance(value, list) else [value])]
+            found = [{"text": session_text(more), "lvu": more_lvus}
+                     for more, more_lvus in sessions]
+            options[opt.dest] = ([lv for _, lv in sessions] if isinstance(value, list)
+                                 else sessions[0][1])
+            meta[opt.dest] = found if isinstance(value, list) else found[0]
         else:
             options[opt.dest] = value
     if progress and _accepts(sim.render, "progress", named=True):
@@ -446,13 +449,22 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     modality = spec.name
     if spec.decoder is None:
         raise CLIError(f"the {modality} modality has no decoder")
-    parsers: dict[str, Parser] = {}  # one per channel: a decoder may speak on several
+    # One parser per channel and sender: a decoder may speak on several channels, and read
+    # several senders at once (each event's ``sender``), whose sessions must not mix.
+    parsers: dict[tuple[str, str], Parser] = {}
 
-    def parser_for(channel: str) -> Parser:
-        if channel not in parsers:
-            parsers[channel] = (make_parser(channel) if make_parser is not None
-                                else Parser(g, channel=channel))
-        return parsers[channel]
+    def parser_for(channel: str, sender: str = "") -> Parser:
+        if (channel, sender) not in parsers:
+            parsers[channel, sender] = (make_parser(channel) if make_parser is not None
+                                        else Parser(g, channel=channel))
+        return parsers[channel, sender]
+
+    def tagged(evs: Iterable[Any], sender: str) -> Iterable[Any]:
+        """Parse events naming the sender they came from."""
+        if not sender:
+            return evs
+        return [dataclasses.replace(e, sender=sender) if isinstance(e, SENDER_EVENTS) else e
+                for e in evs]
 
     events: list[Any] = []
     observe = pm.has_observers()
@@ -478,25 +490,26 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     # frame order: a decoder may report a session or a symbol frames after reading it, so a
     # hole goes in before the first event that ends after it began, not when it was read.
     holes: list[Gap] = []
-    holes_given: dict[str, int] = {}
+    holes_given: dict[tuple[str, str], int] = {}
 
-    def give_holes(channel: str, until: int | None) -> None:
-        p = parser_for(channel)
-        i = holes_given.get(channel, 0)
+    def give_holes(channel: str, sender: str, until: int | None) -> None:
+        p = parser_for(channel, sender)
+        i = holes_given.get((channel, sender), 0)
         while i < len(holes) and (until is None or holes[i].frame_start <= until):
-            emit(p.feed(dataclasses.replace(holes[i], channel=p.channel)))
+            emit(tagged(p.feed(dataclasses.replace(holes[i], channel=p.channel,
+                                                   sender=sender)), sender))
             i += 1
-        holes_given[channel] = i
+        holes_given[channel, sender] = i
 
     def feed(lvu_events: Iterable[Any]) -> None:
         for lvu_event in lvu_events:
             if isinstance(lvu_event, (Toggle, SignalLost)) and lvu_event.frame is None:
                 # end-of-stream events: where the stream ended
                 lvu_event = dataclasses.replace(lvu_event, frame=last_frame)
-            channel = lvu_event.channel or modality
-            give_holes(channel, lvu_event.frame_end if isinstance(lvu_event, (Symbol, Gap))
-                       else lvu_event.frame)
-            emit(parser_for(channel).feed(lvu_event))
+            channel, sender = lvu_event.channel or modality, lvu_event.sender
+            give_holes(channel, sender, lvu_event.frame_end
+                       if isinstance(lvu_event, (Symbol, Gap)) else lvu_event.frame)
+            emit(tagged(parser_for(channel, sender).feed(lvu_event), sender))
 
     failure: BaseException | None = None
     last_t, last_frame = 0.0, None
@@ -553,9 +566,9 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
             except Exception as exc:  # the decoder's flush failed: still close the sessions
                 log.warning("the %s decoder could not finish: %s", modality, _one_line(exc))
                 failure = failure or exc
-            for channel, p in list(parsers.items()):
-                give_holes(channel, None)
-                emit(p.close(last_t, last_frame))
+            for (channel, sender), p in list(parsers.items()):
+                give_holes(channel, sender, None)
+                emit(tagged(p.close(last_t, last_frame), sender))
         finally:
             if event_sink is not None:
                 event_sink.close()
@@ -975,8 +988,10 @@ def _add_modality_options(sp: argparse.ArgumentParser, pm: PluginManager | None,
     for flag, owners in _declared_options(pm, command).items():
         opt = owners[0][1]
         names = ", ".join(name for name, _ in owners)
-        kwargs: dict[str, Any] = ({"action": opt.action, "default": None} if opt.action
-                                  else {"metavar": opt.metavar, "type": opt.type})
+        kwargs: dict[str, Any] = (
+            {"action": opt.action, "default": None} if opt.action == "store_true"
+            else {"metavar": opt.metavar, "type": opt.type,
+                  **({"action": opt.action} if opt.action else {})})
         try:
             sp.add_argument(flag, dest=_option_dest(opt), help=f"{opt.help} ({names})",
                             **kwargs)

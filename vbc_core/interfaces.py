@@ -103,7 +103,8 @@ class CliOption:
 
     * ``"session"`` (``simulate``): a session in message notation, encoded with ``--grammar``;
       its LVUs go to the simulator as the keyword ``dest``, and the ground
-      truth's ``meta`` records it under ``dest`` as ``{"text": ..., "lvu": [...]}``.
+      truth's ``meta`` records it under ``dest`` as ``{"text": ..., "lvu": [...]}``; with
+      ``action="append"`` (a repeatable flag) a list of each.
     * ``"output"`` (``encode``): a file the encoder's output is written to
       (``write_csv(path)``); giving it selects the declaring modality when ``--modality`` is
       not given.
@@ -119,7 +120,8 @@ class CliOption:
     metavar: str | None = None
     #: argparse ``type`` of a value (``float``, ``int``; None: the text as given).
     type: Callable[[str], Any] | None = None
-    #: argparse ``action``: ``"store_true"`` for a switch (None: the option takes a value).
+    #: argparse ``action``: ``"store_true"`` for a switch, ``"append"`` for a repeatable
+    #: option (a list of values, in order; None: the option takes one value).
     action: str | None = None
 
 

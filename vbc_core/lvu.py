@@ -6,6 +6,10 @@ events in time order; the grammar parser (``vbc_core.grammar.parser``) consumes 
 events carry soft information (the raw measured value and a confidence) so that the parser
 can try the likeliest correction and so that tools can report what was measured.
 
+Every event names the ``channel`` it was read on and, when a decoder reads several senders
+at once, the ``sender`` (a per-window id such as "s1"): a receiver runs one parser per
+(channel, sender), so that two senders' sessions never mix.
+
 Pure data: no I/O, no numpy, no OpenCV.
 """
 
@@ -24,6 +28,9 @@ class Toggle:
     channel: str = ""
     #: Modality-specific facts about the signal (ROI centre/radius in px, one LVU's magnitude...).
     info: dict = field(default_factory=dict, compare=False)
+    #: Which of several senders in view it came from ("s1", "s2", ...; "" when the decoder
+    #: does not tell senders apart). See ``vbc_mbc.senders``.
+    sender: str = ""
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,8 @@ class Symbol:
     frame_start: int | None = None
     frame_end: int | None = None
     channel: str = ""
+    #: The sender it came from (see :class:`Toggle`).
+    sender: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.lvu, int) or isinstance(self.lvu, bool) or self.lvu < 1:
@@ -83,6 +92,8 @@ class SignalLost:
     t: float = 0.0
     frame: int | None = None
     channel: str = ""
+    #: The sender it came from (see :class:`Toggle`).
+    sender: str = ""
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,8 @@ class Gap:
     frame_start: int | None = None
     frame_end: int | None = None
     channel: str = ""
+    #: The sender it came from (see :class:`Toggle`).
+    sender: str = ""
 
     @property
     def t(self) -> float:

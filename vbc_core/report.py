@@ -43,8 +43,14 @@ def _clean(value: Any) -> Any:
     return value
 
 
+#: The parse events that name the sender they came from (``sender``, when a decoder tells
+#: several apart; the link layer's ``StateChanged.sender`` is a key's, not this).
+SENDER_EVENTS = (SessionStarted, SymbolRead, MessageDecoded, ParseError, SessionEnded)
+
+
 def event_to_json(ev: ParseEvent | FramesLost) -> dict[str, Any]:
-    """One JSON object per event: always ``event``, ``frame``, ``t`` and ``channel``."""
+    """One JSON object per event: always ``event``, ``frame``, ``t`` and ``channel``, and
+    ``sender`` when the decoder told several senders apart."""
     if isinstance(ev, FramesLost):
         out = {"event": "frames_lost", "frame": ev.frame_end, "t": ev.t_end, "channel": "",
                "count": ev.count, "frame_start": ev.frame_start, "t_start": ev.t_start,
@@ -85,11 +91,25 @@ def event_to_json(ev: ParseEvent | FramesLost) -> dict[str, Any]:
                "kind": ev.kind, "counter": ev.counter, "lvu": list(ev.lvus)}
     else:  # pragma: no cover - all events handled above
         raise TypeError(f"unknown event {ev!r}")
+    if getattr(ev, "sender", "") and isinstance(ev, SENDER_EVENTS):
+        out["sender"] = ev.sender
     return _clean(out)
 
 
-def event_to_text(ev: ParseEvent | FramesLost) -> str | None:
-    """A line for people; symbols are left out (use --json or --verbose for them)."""
+def event_to_text(ev: ParseEvent | FramesLost, senders: bool = False) -> str | None:
+    """A line for people; symbols are left out (use --json or --verbose for them).
+
+    ``senders``: name the sender after the channel (``[CHANNEL s2 t=...]``), as when more than
+    one was seen."""
+    line = _text(ev)
+    sender = getattr(ev, "sender", "")
+    if senders and sender and line and line.startswith("[") and isinstance(ev, SENDER_EVENTS):
+        channel, _, rest = line[1:].partition(" ")
+        line = f"[{channel} {sender} {rest}"
+    return line
+
+
+def _text(ev: ParseEvent | FramesLost) -> str | None:
     where = ""
     if isinstance(ev, FramesLost):
         return (f"[- t={ev.t_start:.2f}-{ev.t_end:.2f}s frames={ev.frame_start}-{ev.frame_end}]"
@@ -136,16 +156,20 @@ class EventWriter:
         self.stream = stream
         self.as_json = as_json
         self.verbose = verbose
+        #: Senders seen so far: once there are two, text lines name theirs.
+        self.senders: set[str] = set()
 
     def write(self, ev: ParseEvent | FramesLost) -> None:
         if isinstance(ev, StateChanged):  # for the caller to persist, not to show
             return
+        if getattr(ev, "sender", "") and isinstance(ev, SENDER_EVENTS):
+            self.senders.add(ev.sender)
         if self.as_json:
             self.stream.write(json.dumps(event_to_json(ev)) + "\n")
         else:
             if isinstance(ev, SymbolRead) and not self.verbose:
                 return
-            line = event_to_text(ev)
+            line = event_to_text(ev, senders=len(self.senders) > 1)
             if line:
                 self.stream.write(line + "\n")
         self.stream.flush()

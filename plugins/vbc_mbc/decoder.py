@@ -428,6 +428,7 @@ class MBCDecoder:
         self._invalid_kernel = (cv2.getStructuringElement(
             cv2.MORPH_ELLIPSE, (2 * c.invalid_margin + 1,) * 2) if c.invalid_margin > 0 else None)
         self._lock: _Lock | None = None
+        self._exclude: tuple[tuple[int, int, int, int], ...] = ()
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
         self._flow_vis_origin = (0, 0)
@@ -454,7 +455,8 @@ class MBCDecoder:
         return self._lock is not None
 
     def process(self, frame: Any, t: float, index: int,
-                invalid: np.ndarray | None = None) -> list[LVUEvent]:
+                invalid: np.ndarray | None = None,
+                exclude: Sequence[tuple[int, int, int, int]] = ()) -> list[LVUEvent]:
         """Consume one frame; returns the events it completed.
 
         In a session only the window is converted to grey and measured: the rest of the
@@ -462,9 +464,16 @@ class MBCDecoder:
         where the caller painted the frame over, as the hybrid decoder does a blinking
         LED) marks pixels whose content is not the scene's: where the painting begins or
         ends, the flow there and ``invalid_margin`` px around is no sender's motion.
+
+        ``exclude`` (optional): boxes ``(x0, y0, x1, y1)`` in frame pixels where the search
+        must not look on this frame -- other senders' windows, read by other decoders
+        (``vbc_mbc.senders``). Their pixels count as unchanged in the search's change gate,
+        so no track, probe or cross starts from motion inside them (a track may still
+        reach into one from outside). A session's window ignores them.
         """
         self._check(frame, t)
         self._note_invalid(invalid, index)
+        self._exclude = tuple(exclude)
         events: list[LVUEvent] = []
         if self._lock is None:
             self._search(self._to_grey(frame, copy=True), t, index, events)
@@ -631,6 +640,11 @@ class MBCDecoder:
                                             index, prev_index)
             if invalid is not None:
                 gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
+        if self._exclude:  # other senders' windows: nothing there changed, for the search
+            gate = gate.copy()
+            for x0, y0, x1, y1 in self._exclude:
+                gate[max(0, int(y0 * s)):max(0, int(math.ceil(y1 * s))),
+                     max(0, int(x0 * s)):max(0, int(math.ceil(x1 * s)))] = 0
         flow, origin = self._changed_flow(prev, small, gate)
         if step > 1:
             np.multiply(flow, 1.0 / step, out=flow)

@@ -20,6 +20,12 @@ def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
     return encode(list(lvus), MotionParams.from_mapping(options))
 
 
+def window_xy(text: str) -> tuple[float, float]:
+    """``"X,Y"`` -> (x, y) pixels (``--also-window``)."""
+    x, y = (float(v) for v in text.split(","))
+    return x, y
+
+
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
                  **options: Any) -> MBCDecoder:
     """A decoder; ``options`` are :class:`MBCDecoderConfig` fields (unknown ones: error).
@@ -53,6 +59,19 @@ def vbc_modalities() -> list[ModalitySpec]:
                 CliOption("--retime-seed", "seed of the re-timing controller (implies "
                           "--retime; default: --seed)", ("simulate",), dest="retime_seed",
                           type=int, metavar="N"),
+                CliOption("--also", "another sender in view, sending this session "
+                          "(repeatable; its window, distance and start drawn from --seed)",
+                          ("simulate",), dest="also", kind="session", metavar="MESSAGE",
+                          action="append"),
+                CliOption("--also-distance", "the distance of the next --also sender "
+                          "(repeatable, in order)", ("simulate",), dest="also_distance",
+                          type=float, metavar="M", action="append"),
+                CliOption("--also-start", "the clip time its session starts (repeatable, in "
+                          "order)", ("simulate",), dest="also_start", type=float,
+                          metavar="S", action="append"),
+                CliOption("--also-window", "its window centre in pixels (repeatable, in "
+                          "order)", ("simulate",), dest="also_window", type=window_xy,
+                          metavar="X,Y", action="append"),
             ),
             # session 26's bench: 54 of 3000 shifts wrong over the 260 clips (clean and two
             # lanes; docs/link.md)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,8 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import SimulatorSpec
 
 from .errors import SimError
-from .render import GroundTruth, as_trajectory, render
+from .render import GroundTruth, _window_px, as_trajectory, render
+from .senders import SenderSpec
 
 
 def render_session(session: Any, out: str | Path, progress: bool = False,
@@ -26,10 +28,11 @@ def render_session(session: Any, out: str | Path, progress: bool = False,
     """
     motion = options.pop("motion", None)
     traj = as_trajectory(session, motion)
+    also = _also(options, motion)
     scale, retime = options.pop("speed_scale", None), options.pop("retime", False)
     retime_seed = options.pop("retime_seed", None)
     if scale is None and not retime:
-        return render(traj, out, progress=progress, **options)
+        return render(traj, out, progress=progress, also=also, **options)
     if traj is None or not traj.segments:
         raise SimError("speed_scale and retime need an encoded session (LVUs), not a path")
     try:
@@ -39,10 +42,39 @@ def render_session(session: Any, out: str | Path, progress: bool = False,
     except TimingError as exc:
         raise SimError(str(exc)) from exc
     traj, ctl = execute(traj, timing)
+    # every other sender moves at the same speed, re-timed by a controller of its own
+    also = [replace(a, trajectory=execute(a.trajectory, replace(
+        timing, seed=timing.seed + k))[0]) for k, a in enumerate(also, start=1)]
     meta = dict(options.pop("meta", None) or {})
     meta["sender_timing"] = {"speed_scale": timing.speed_scale, "retime": timing.retime,
                              "seed": timing.seed, **ctl.to_dict()}
-    return render(traj, out, meta=meta, progress=progress, **options)
+    return render(traj, out, meta=meta, progress=progress, also=also, **options)
+
+
+def _also(options: dict[str, Any], motion: dict[str, Any] | None) -> list[SenderSpec]:
+    """The other senders of ``options`` (popped): ``also``, a list of sessions (LVUs, a
+    Trajectory or a waypoint CSV each), and per sender in the same order ``also_distance``
+    (m), ``also_start`` (the clip time its session starts, s) and ``also_window`` ((x, y)
+    px); a missing or None entry is drawn from the seed (``vbc_sim.senders``)."""
+    sessions = options.pop("also", None) or []
+    per = {k: list(options.pop(f"also_{k}", None) or []) for k in ("distance", "start", "window")}
+    for key, values in per.items():
+        if len(values) > len(sessions):
+            raise SimError(f"{len(values)} also_{key} value(s) for {len(sessions)} other "
+                           "sender(s)", f"also_{key}")
+    out = []
+    for k, session in enumerate(sessions):
+        traj = as_trajectory(session, motion)
+        if traj is None:
+            raise SimError("an other sender (also) needs a session")
+
+        def nth(key: str, k: int = k) -> Any:
+            return per[key][k] if k < len(per[key]) else None
+
+        window = nth("window")
+        out.append(SenderSpec(traj, window_px=None if window is None else _window_px(window),
+                              distance=nth("distance"), start_s=nth("start")))
+    return out
 
 
 @hookimpl

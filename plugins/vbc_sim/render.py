@@ -34,15 +34,11 @@ from .camera import Camera
 from .distractors import Crossing, schedule
 from .errors import SimError
 from .robots import RobotDistractor, robot_schedule
+from .senders import ExtraSender, as_spec, clip_end, extra_truth, place, session_truth
+from .senders import frame_of as frame_of  # the rule everyone uses (re-exported)
 from .sensor import Lighting, Sensor, lighting_preset
 
 log = logging.getLogger(__name__)
-
-#: Frame indices are rounded from clip time; this is the rule everyone uses.
-def frame_of(t_clip: float, fps: float) -> int:
-    """Index of the frame exposed around clip time ``t_clip``."""
-    return int(round(t_clip * fps))
-
 
 def _window_px(value: Any) -> tuple[float, float]:
     """``window_px`` as an ``(x, y)`` pair of finite pixel coordinates within +-1e5."""
@@ -172,6 +168,10 @@ class GroundTruth:
     robots: list[dict[str, Any]] = field(default_factory=list)
     #: TCP position (px, mid-exposure) in every frame; empty without a sender.
     tcp_px: list[list[float]] = field(default_factory=list)
+    #: Every sender in view, the first (the fields above) included: window_px, distance,
+    #: px_per_m, side, start_s, end_s, lvus, r_c_px, d_px, lvu_px, segments, shifts, toggles
+    #: (``vbc_sim.senders``); empty without a sender.
+    senders: list[dict[str, Any]] = field(default_factory=list)
     options: dict[str, Any] = field(default_factory=dict)
     video: str | None = None
     codec: str | None = None
@@ -236,7 +236,7 @@ class Scene:
         self, trajectory: Trajectory | Any | None, *, distance: float = 3.0,
         lighting: str | Lighting | None = "nominal", fps: float = 30.0,
         background: str | Path | None = "texture", distractors: int = 0, seed: int = 0,
-        params: SimParams | None = None,
+        params: SimParams | None = None, also: Sequence[Any] = (),
     ) -> None:
         given = {"distance": distance, "fps": fps, "distractors": distractors, "seed": seed}
         opts = check_table(SCENE_OPTIONS, given, SimError, "simulator option")
@@ -269,6 +269,17 @@ class Scene:
         else:
             self.t0, span = 0.0, p.duration_s
         self.clip_duration = p.lead_s + span + (p.tail_s if trajectory is not None else 0.0)
+        #: The other senders in view (``also``: SenderSpecs or Trajectories), farthest first.
+        self.extra_senders: list[ExtraSender] = []
+        if also:
+            if trajectory is None:
+                raise SimError("other senders (also) need a first sender")
+            self.extra_senders = sorted(place(
+                [as_spec(a) for a in also], seed=self.seed, width=p.width, height=p.height,
+                fx=self.camera.fx, first=(self.window_px, self.px_per_m, p.arm_side),
+                first_span=(p.lead_s, p.lead_s + span), window_jitter=p.window_jitter),
+                key=lambda x: -x.distance)
+            self.clip_duration = max(self.clip_duration, clip_end(self.extra_senders, p.tail_s))
         self.frame_count = max(1, int(math.floor(self.clip_duration * self.fps + 1e-9)) + 1)
         self.crossings: list[Crossing] = schedule(
             int(distractors), self.clip_duration, seed=self.seed, fx=self.camera.fx,
@@ -330,10 +341,14 @@ class Scene:
             rects = [self._draw_body(sharp, t, r.arm, r.path, 0.0, r.to_px, r.px_per_m)
                      for r in self.robots]
             rects += self._draw_distractors(sharp, t, front=False)
+            rects += [self._draw_body(sharp, t, x.arm, x.path, x.offset, x.to_px, x.px_per_m)
+                      for x in self.extra_senders if x.distance >= self.distance]
             if self.trajectory is not None:
                 rects.append(self._draw_body(
                     sharp, t, self.arm, self.trajectory, self.t0 - p.lead_s, self.to_px,
                     self.px_per_m, p.effector_drawers, p.effector_margin_px))
+            rects += [self._draw_body(sharp, t, x.arm, x.path, x.offset, x.to_px, x.px_per_m)
+                      for x in self.extra_senders if x.distance < self.distance]
             rects += self._draw_distractors(sharp, t, front=True)
             frame = self._soften_rects(sharp, soft, rects)
             if p.jitter_px > 0:
@@ -465,31 +480,18 @@ class Scene:
         traj = self.trajectory
         if traj is None:
             return gt
-        gt.lvus = list(traj.lvus)
         clip_t = np.arange(self.frame_count) / self.fps
         track = self.to_px(traj.position(clip_t - p.lead_s + self.t0))
         gt.tcp_px = np.round(track, 2).tolist()
-        if traj.params is not None:
-            mp = traj.params
-            gt.r_c_px = mp.r_c * self.px_per_m
-            gt.d_px = mp.d * self.px_per_m
-            gt.lvu_px = mp.lvu_length * self.px_per_m
-        for seg in traj.segments:
-            a, b = self.clip_time(seg.t0), self.clip_time(seg.t1)
-            rec = seg.to_dict()
-            rec.update(t_start=a, t_end=b, frame_start=frame_of(a, self.fps),
-                       frame_end=frame_of(b, self.fps))
-            gt.segments.append(rec)
-            if seg.kind == "symbol":
-                gt.shifts.append({k: rec[k] for k in ("symbol", "lvu", "direction", "t_start",
-                                                      "t_end", "frame_start", "frame_end")})
-        for kind, name in (("tc_open", "open"), ("tc_close", "close")):
-            parts = [s for s in gt.segments if s["kind"] == kind]
-            if parts:
-                gt.toggles.append({
-                    "kind": name, "t_start": parts[0]["t_start"], "t_end": parts[-1]["t_end"],
-                    "frame_start": parts[0]["frame_start"], "frame_end": parts[-1]["frame_end"],
-                })
+        first = session_truth(traj, self.clip_time, self.fps, self.px_per_m)
+        for key in ("lvus", "r_c_px", "d_px", "lvu_px", "segments", "shifts", "toggles"):
+            setattr(gt, key, first[key])
+        gt.senders = [{"window_px": list(self.window_px), "distance": self.distance,
+                       "px_per_m": self.px_per_m, "side": getattr(self.arm, "side", p.arm_side),
+                       "start_s": p.lead_s, "end_s": self.clip_time(float(traj.t[-1])),
+                       **first}]
+        gt.senders += [extra_truth(x, self.fps) for x in
+                       sorted(self.extra_senders, key=lambda x: x.start_s)]
         return gt
 
 
@@ -541,15 +543,16 @@ def _blur_draw(
 def iter_frames(
     trajectory: Trajectory | None, *, distance: float = 3.0, lighting: str = "nominal",
     fps: float = 30.0, background: str | Path = "texture", distractors: int = 0, seed: int = 0,
-    **params: Any,
+    also: Sequence[Any] = (), **params: Any,
 ) -> Iterator[tuple[int, float, np.ndarray]]:
     """Frames ``(index, t, bgr_uint8)`` of a sender following ``trajectory`` (None: no sender).
 
-    ``params`` are :class:`SimParams` fields. Deterministic for a given seed.
+    ``params`` are :class:`SimParams` fields; ``also``: other senders in view
+    (:class:`~vbc_sim.senders.SenderSpec` or Trajectory each). Deterministic for a given seed.
     """
     scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
                   background=background, distractors=distractors, seed=seed,
-                  params=SimParams.from_options(params))
+                  params=SimParams.from_options(params), also=also)
     return scene.frames()
 
 
@@ -568,14 +571,15 @@ def render(
     meta: dict[str, Any] | None = None, distance: float = 3.0, lighting: str = "nominal",
     fps: float = 30.0, background: str | Path = "texture", distractors: int = 0, seed: int = 0,
     sink: Any = None, truth_path: str | Path | None = None, progress: bool = False,
-    **params: Any,
+    also: Sequence[Any] = (), **params: Any,
 ) -> GroundTruth:
     """Write the clip to ``out_path`` and its :class:`GroundTruth` to ``<stem>.json``.
 
     ``sink`` (a ``vbc_core.interfaces.FrameSink``, e.g. a ROS 2 bag) also receives every
     frame with its time in seconds; with ``out_path=None`` it is the only output.
     ``truth_path`` overrides where the ground truth goes (needed without ``out_path``);
-    ``progress``: a bar on stderr while it renders, on a terminal only.
+    ``progress``: a bar on stderr while it renders, on a terminal only. ``also``: other
+    senders in view (see :func:`iter_frames`).
     """
     out = Path(out_path) if out_path is not None else None
     if out is None and sink is None:
@@ -592,7 +596,7 @@ def render(
         raise SimError("rendering to a sink alone needs truth_path (where the ground truth goes)")
     scene = Scene(trajectory, distance=distance, lighting=lighting, fps=fps,
                   background=background, distractors=distractors, seed=seed,
-                  params=SimParams.from_options(params))
+                  params=SimParams.from_options(params), also=also)
     gt = scene.ground_truth(meta)
     writer = None
     if out is not None:

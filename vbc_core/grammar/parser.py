@@ -58,6 +58,8 @@ class SessionStarted:
     frame: int | None
     channel: str
     info: dict = field(default_factory=dict, compare=False)
+    #: The sender the session came from (``vbc_core.lvu.Toggle.sender``; "" for one sender).
+    sender: str = ""
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,7 @@ class SymbolRead:
     meaning: str
     lvu: int
     symbol: Symbol
+    sender: str = ""
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,7 @@ class MessageDecoded:
     position: int  # session index of the first symbol
     corrections: tuple[Correction, ...]
     channel: str
+    sender: str = ""
 
     @property
     def correction(self) -> Correction | None:
@@ -132,6 +136,7 @@ class ParseError:
     t: float
     frame: int | None
     channel: str
+    sender: str = ""
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,7 @@ class SessionEnded:
     channel: str
     messages: int
     clean: bool
+    sender: str = ""
 
 
 ParseEvent = SessionStarted | SymbolRead | MessageDecoded | ParseError | SessionEnded
