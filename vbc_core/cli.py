@@ -661,6 +661,12 @@ def cmd_decode(args: argparse.Namespace) -> int:
         raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
                        f"--camera {args.camera})", EXIT_USAGE)
     _check_config(args.config, spec.decoder, config)
+    # the modality's own decode options (``--max-senders``) go to its decoder
+    _, given = _modality_and_options(pm, args, "decode", spec.name)
+    config.update({opt.dest: value for opt, value in given if opt.kind == "value"})
+    if args.key and "max_senders" in spec.decoder_defaults:
+        # a link receiver keeps one sender's counters: one sender is read
+        config["max_senders"] = 1
     if args.camera is not None:
         if args.camera < 0:
             raise CLIError(f"--camera takes a device number >= 0, got {args.camera}",

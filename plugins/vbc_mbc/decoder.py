@@ -468,8 +468,9 @@ class MBCDecoder:
         ``exclude`` (optional): boxes ``(x0, y0, x1, y1)`` in frame pixels where the search
         must not look on this frame -- other senders' windows, read by other decoders
         (``vbc_mbc.senders``). Their pixels count as unchanged in the search's change gate,
-        so no track, probe or cross starts from motion inside them (a track may still
-        reach into one from outside). A session's window ignores them.
+        so no track starts from motion inside them, and no probe is stepped and no session
+        opened whose window is centred in one (a track from outside, e.g. on the arm of a
+        sender whose window it is, may point there). A session's window ignores them.
         """
         self._check(frame, t)
         self._note_invalid(invalid, index)
@@ -516,6 +517,11 @@ class MBCDecoder:
         return list(self._trace)
 
     # -- input --------------------------------------------------------------------------
+
+    def _excluded(self, centre: np.ndarray) -> bool:
+        """Whether a window centred on ``centre`` (frame px) lies in an ``exclude`` box."""
+        x, y = float(centre[0]), float(centre[1])
+        return any(x0 <= x < x1 and y0 <= y < y1 for x0, y0, x1, y1 in self._exclude)
 
     def _check(self, frame: Any, t: float) -> None:
         if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
@@ -865,6 +871,10 @@ class MBCDecoder:
                 slack = 0.5 * float(np.max(np.abs(seen)))
             lock = self._make_lock(track_id, centre, fit.d, size, min_n_full, slack)
             lock.pos = here
+        if self._excluded(lock.centre):
+            log.info("cross at (%.0f, %.0f) px is in an excluded window: no session",
+                     lock.centre[0], lock.centre[1])
+            return
         if (look_back and c.lookback_seconds > 0
                 and self._look_back(lock, fit, size, min_n_full, track_id, events)):
             return
@@ -1258,6 +1268,7 @@ class MBCDecoder:
                      events: list[LVUEvent]) -> None:
         """Advance every probe by one frame; open the session once a probe's cross has
         waited ``probe_wait_frames`` for a larger one (see :meth:`_check_probe`)."""
+        self._probes = [p for p in self._probes if not self._excluded(p.lock.centre)]
         for probe in list(self._probes):
             if probe.ready is None and t > probe.t_expire:
                 self._probes.remove(probe)

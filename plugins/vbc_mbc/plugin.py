@@ -13,6 +13,7 @@ from .config import MBCDecoderConfig
 from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
+from .senders import SENDER_OPTIONS, SenderCoordinator, sender_options
 
 
 def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
@@ -27,13 +28,22 @@ def window_xy(text: str) -> tuple[float, float]:
 
 
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
-                 **options: Any) -> MBCDecoder:
-    """A decoder; ``options`` are :class:`MBCDecoderConfig` fields (unknown ones: error).
+                 **options: Any) -> SenderCoordinator:
+    """A decoder of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`, one
+    :class:`MBCDecoder` per sender); ``options`` are :class:`MBCDecoderConfig` fields and
+    ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`; unknown ones: error).
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
     takes its timing from each frame's timestamp and its geometry from the frames themselves.
     """
-    return MBCDecoder(MBCDecoderConfig.from_mapping(options))
+    options = dict(options)
+    mine = sender_options(options)
+    cfg = MBCDecoderConfig.from_mapping(options)
+    # a replay covers the longest cross; a finished window stays with its keeper while the
+    # searcher's buffer still holds that session (docs/senders.md)
+    return SenderCoordinator(lambda: MBCDecoder(cfg), mine["max_senders"],
+                             replay_s=cfg.cross_max_seconds,
+                             handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds))
 
 
 @hookimpl
@@ -45,7 +55,8 @@ def vbc_modalities() -> list[ModalitySpec]:
             "(one LVU = 5 cm of arc), decoded from dense optical flow",
             encoder=encode_session,
             decoder=make_decoder,
-            decoder_defaults=MBCDecoderConfig().to_dict(),
+            decoder_defaults={**MBCDecoderConfig().to_dict(),
+                              **{k: r.default for k, r in SENDER_OPTIONS.items()}},
             default=True,  # vbc's first modality, the paper's: what runs without --modality
             cli_options=(
                 CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
@@ -58,6 +69,9 @@ def vbc_modalities() -> list[ModalitySpec]:
                           "the seed", ("simulate",), dest="retime", action="store_true"),
                 CliOption("--retime-seed", "seed of the re-timing controller (implies "
                           "--retime; default: --seed)", ("simulate",), dest="retime_seed",
+                          type=int, metavar="N"),
+                CliOption("--max-senders", "read up to N senders in view at once (1: one "
+                          "sender, the single decoder)", ("decode",), dest="max_senders",
                           type=int, metavar="N"),
                 CliOption("--also", "another sender in view, sending this session "
                           "(repeatable; its window, distance and start drawn from --seed)",

@@ -1,0 +1,386 @@
+"""Several MBC senders in view, decoded at once: :class:`SenderCoordinator`.
+
+One decoder instance reads one sender. The coordinator keeps:
+
+* a **slot** per locked sender: its own decoder instance, given every frame but measuring
+  only its window (that is what a locked decoder does);
+* one **searcher**: a decoder instance searching the whole frame except the windows the
+  slots (and the keepers below) own, given to it as exclusion boxes, so a locked sender's
+  motion is not found a second time. It runs only while fewer than ``max_senders`` senders
+  are locked: with all slots taken the search stops, and its cost with it;
+* a **keeper** per window whose session just ended: the instance that read it goes on
+  searching in that window only (every pixel outside it excluded) for ``handover_s``, so
+  that the same sender's next session is found where its last one was, by an instance
+  that has none of the old session's frames buffered (a searcher that had them could read
+  the old session back a second time). Then the window returns to the common search.
+
+When the searcher locks on a sender it becomes that sender's slot and a fresh searcher
+replays the last ``replay_s`` of frames (the other windows excluded), so that a second
+sender whose cross began while the first was being found is not missed. A session opened
+on a partial cross is *tentative* in the legacy decoder: its events (and so its window)
+are held until its symbols confirm it; meanwhile the new searcher waits, the frames are
+kept, and it replays them once the window is known (a dropped tentative session's instance
+becomes the searcher again).
+
+Sender ids are per window position: "s1", "s2", ... in the order their first session
+opened; a session that opens on a window whose centre lies within an earlier sender's
+circle (its ROI radius) takes that sender's id. Every event is stamped with its ``sender``.
+Events are in time order per sender; a sender found by a replay reports its events a
+moment later than the other senders' of the same frames.
+
+**What a decoder must support to be coordinated** (``make`` returns a new instance):
+
+* ``process(frame, t, index, invalid=None, exclude=())``: ``exclude``, boxes
+  ``(x0, y0, x1, y1)`` in frame pixels in which the search must not start anything on
+  this frame (a locked decoder ignores them); frames may be grey (2-D);
+* ``locked``: whether it has a session open (or is reading a tentative one);
+* the opening ``Toggle`` (``info["opens"]`` true) carries ``info["window_px"]`` (the
+  window it reads, x0, y0, x1, y1), ``info["roi_centre_px"]`` and ``info["roi_radius_px"]``;
+* ``finish()``, ``annotate(frame)``, ``trace()`` as ``vbc_core.interfaces.Decoder``.
+
+``vbc_mbc.decoder.MBCDecoder`` supports all of it. Pure coordination: no flow, no pixels
+measured here beyond one grey conversion per frame and the replay buffer.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import cv2
+import numpy as np
+
+from vbc_core.lvu import LVUEvent, Toggle
+from vbc_core.params import Range, check_table, spec
+
+log = logging.getLogger(__name__)
+
+Box = tuple[int, int, int, int]
+
+#: ``max_senders``: how many senders may be locked at once. Each locked sender costs one
+#: window measurement per frame (its own instance) and, while one more may still be found,
+#: the search runs beside them on the rest of the frame; 1 is the single-sender decoder
+#: exactly (no searcher while locked, no replay buffer). 16 is far beyond what one 640x480
+#: view holds (three senders side by side at 2 m fill it) and bounds the instances kept.
+SENDER_OPTIONS: dict[str, Range] = {"max_senders": spec(4, 1, 16)}
+
+#: A follower's cross (``SenderCoordinator._follows``) ends within this many seconds of its
+#: sender's (it is drawn by the same motion), is at most this fraction of its size (the
+#: elbow follows the tool by about a third, the forearm by less than all), and lies within
+#: this many of its strokes d of it (the arm reaches 0.55 m from the window centre, 17 d).
+IN_STEP_S = 0.5
+FOLLOWER_RATIO = 0.8
+REACH_D = 25.0
+
+
+def sender_options(options: dict[str, Any]) -> dict[str, Any]:
+    """Pop and check the coordinator's own keys from a decoder's options (one-line
+    :class:`~vbc_core.params.ParamError` naming a bad one)."""
+    mine = {k: options.pop(k) for k in list(options) if k in SENDER_OPTIONS}
+    return check_table(SENDER_OPTIONS, mine, what="mbc decoder parameter")
+
+
+@dataclass
+class _Member:
+    """One decoder instance and what the coordinator knows of it."""
+
+    dec: Any
+    #: The sender its current (or last) session came from; "" before its first.
+    sender: str = ""
+    #: The window it reads or keeps (frame px), when known.
+    box: Box | None = None
+    #: A keeper's end of watch (clip time).
+    until: float = math.inf
+    traces: list[dict] = field(default_factory=list)
+    #: Its session's opening: (t, centre, d) from the opening Toggle.
+    opened: tuple[float, tuple[float, float], float] | None = None
+    #: Its session follows another sender's (``SenderCoordinator._follows``): dropped.
+    follower: bool = False
+
+
+class SenderCoordinator:
+    """Decodes every sender in view, each with its own decoder (see the module doc).
+
+    ``make()`` returns a new decoder instance; ``max_senders`` (:data:`SENDER_OPTIONS`);
+    ``replay_s``: seconds of frames kept to replay to a new searcher (a cross's length,
+    slow senders included: the legacy decoder's ``cross_max_seconds`` is 11 s);
+    ``handover_s``: how long a finished session's window stays with its keeper (at least
+    the searcher's own look-back, so that it never reads that session back);
+    ``exclude_margin``: each side of an excluded window grows by this fraction of its size
+    (the arm moves around its window too).
+    """
+
+    channel = "mbc"
+
+    def __init__(self, make: Callable[[], Any], max_senders: int = 4, replay_s: float = 11.0,
+                 handover_s: float = 30.0, exclude_margin: float = 0.25) -> None:
+        opts = check_table(SENDER_OPTIONS, {"max_senders": max_senders},
+                           what="mbc decoder parameter")
+        self.max_senders = int(opts["max_senders"])
+        self._make = make
+        self.replay_s = float(replay_s)
+        self.handover_s = float(handover_s)
+        self.exclude_margin = float(exclude_margin)
+        first = make()
+        self.channel = getattr(first, "channel", "mbc")
+        self._searcher: _Member | None = _Member(first)
+        self._slots: list[_Member] = []
+        self._keepers: list[_Member] = []
+        self._retired: list[_Member] = []
+        #: Windows of followers (part of a locked sender's arm seen drawing its cross),
+        #: excluded while that sender is read or kept.
+        self._ignored: list[tuple[Box, _Member]] = []
+        self._frames: deque[tuple[int, float, np.ndarray, Any]] = deque()
+        #: (id, centre, radius) of every sender seen, for ids stable per window.
+        self._ids: list[tuple[str, tuple[float, float], float]] = []
+        self._size: tuple[int, int] | None = None
+        #: Frames replayed to new searchers so far (a diagnostic of the replays' cost).
+        self.frames_replayed = 0
+
+    # -- public -------------------------------------------------------------------------
+
+    @property
+    def locked(self) -> bool:
+        """Whether any sender's session is open."""
+        return bool(self._slots) or bool(self._searcher and self._searcher.dec.locked)
+
+    @property
+    def senders(self) -> list[str]:
+        """The ids of the senders whose sessions are open."""
+        return [m.sender for m in self._slots]
+
+    def process(self, frame: Any, t: float, index: int, invalid: Any | None = None
+                ) -> list[LVUEvent]:
+        """Consume one frame; the events it completed, each naming its ``sender``."""
+        if self.max_senders == 1:  # the single decoder, untouched
+            assert self._searcher is not None
+            return self._tag(self._searcher, self._searcher.dec.process(frame, t, index,
+                                                                        invalid))
+        grey = frame  # kept for replays: a new array (a caller may reuse its own)
+        if isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] in (3, 4):
+            code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+            grey = cv2.cvtColor(frame, code)
+        elif isinstance(frame, np.ndarray):
+            grey = frame.copy()
+        if isinstance(grey, np.ndarray):
+            self._size = (grey.shape[1], grey.shape[0])
+        self._frames.append((index, t, grey, invalid))
+        while self._frames and t - self._frames[0][1] > self.replay_s:
+            self._frames.popleft()
+        events: list[LVUEvent] = []
+        for m in list(self._slots):
+            events += self._tag(m, m.dec.process(grey, t, index, invalid))
+            if not m.dec.locked:
+                self._release(m, t)
+        for m in list(self._keepers):
+            if t > m.until:
+                self._retire(m, self._keepers)
+                continue
+            events += self._tag(m, m.dec.process(grey, t, index, invalid,
+                                                 exclude=self._outside(m.box)))
+            if m.follower:
+                self._drop(m, self._keepers)
+            elif m.dec.locked:
+                self._keepers.remove(m)
+                self._slots.append(m)
+        if self._searcher is not None:
+            m = self._searcher
+            events += self._tag(m, m.dec.process(grey, t, index, invalid,
+                                                 exclude=self._owned()))
+            if m.follower:
+                self._searcher = None
+                self._drop(m, None)
+            elif m.dec.locked:
+                self._slots.append(m)
+                self._searcher = None
+        events += self._spawn()
+        return events
+
+    def finish(self) -> list[LVUEvent]:
+        """End of stream: every open session is reported lost (see the decoder's)."""
+        events: list[LVUEvent] = []
+        for m in self._members():
+            events += self._tag(m, m.dec.finish())
+        return events
+
+    def annotate(self, frame: np.ndarray) -> np.ndarray:
+        """Every instance's overlay on one copy of ``frame``, each window named by its
+        sender id."""
+        out = frame
+        for m in self._members():
+            out = m.dec.annotate(out)
+            if m.box is not None and m.sender and m in self._slots:
+                x0, y0 = m.box[:2]
+                cv2.putText(out, m.sender, (x0 + 2, y0 + 14), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                            (255, 0, 255), 1)
+        return out if out is not frame else frame.copy()
+
+    def trace(self) -> list[dict]:
+        """Every instance's trace rows, each with its ``sender``, in frame order."""
+        rows = []
+        for m in self._retired + self._members():
+            rows += m.traces + [{**r, "sender": m.sender} for r in m.dec.trace()]
+        return sorted(rows, key=lambda r: (r.get("frame_start") or 0))
+
+    # -- internals ----------------------------------------------------------------------
+
+    def _members(self) -> list[_Member]:
+        return self._slots + self._keepers + ([self._searcher] if self._searcher else [])
+
+    def _grow(self, box: Box) -> Box:
+        x0, y0, x1, y1 = box
+        mx, my = self.exclude_margin * (x1 - x0), self.exclude_margin * (y1 - y0)
+        return (int(x0 - mx), int(y0 - my), int(math.ceil(x1 + mx)), int(math.ceil(y1 + my)))
+
+    def _owned(self) -> list[Box]:
+        """The windows the slots and keepers own, and their followers': what the searcher
+        must not look at."""
+        live = self._slots + self._keepers
+        self._ignored = [(b, m) for b, m in self._ignored if m in live]
+        return ([self._grow(m.box) for m in live if m.box is not None]
+                + [self._grow(b) for b, _ in self._ignored])
+
+    def _follows(self, m: _Member) -> _Member | None:
+        """The open session ``m``'s new one follows, if any: opened within ``IN_STEP_S``
+        of it, smaller (d under ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of
+        its d from it. That is the cross another part of that sender's arm (its forearm, the
+        elbow: they move in step with the tool, less far) drew outside its window; a second
+        sender drawing its cross in step with a first one, nearby and farther away, would
+        be taken for one (docs/senders.md)."""
+        if m.opened is None:
+            return None
+        t, centre, d = m.opened
+        for o in self._slots + self._keepers:
+            if o is m or o.opened is None:
+                continue
+            t2, c2, d2 = o.opened
+            if (abs(t - t2) <= IN_STEP_S and d < FOLLOWER_RATIO * d2
+                    and math.dist(centre, c2) <= REACH_D * d2):
+                return o
+        return None
+
+    def _drop(self, m: _Member, where: list[_Member] | None) -> None:
+        """Retire a follower, its window ignored while its leader's is owned."""
+        leader = self._follows(m)
+        if m.box is not None and leader is not None:
+            self._ignored.append((m.box, leader))
+        log.info("session at %s follows sender %s's cross: dropped", m.box,
+                 leader.sender if leader else "?")
+        self._retire(m, where)
+
+    def _outside(self, box: Box | None) -> list[Box]:
+        """Everything but ``box`` (grown): what its keeper must not look at."""
+        if box is None or self._size is None:
+            return []
+        w, h = self._size
+        x0, y0, x1, y1 = self._grow(box)
+        return [(0, 0, w, y0), (0, y1, w, h), (0, y0, x0, y1), (x1, y0, w, y1)]
+
+    def _pending(self) -> bool:
+        """Whether a slot reads a session whose window it has not told yet (tentative)."""
+        return any(m.box is None or not m.sender for m in self._slots)
+
+    def _id_for(self, centre: tuple[float, float], radius: float) -> str:
+        """The id of the sender at ``centre``: an earlier one's whose circle holds it, not
+        taken by an open session, else a new one."""
+        taken = {m.sender for m in self._slots}
+        for k, (sid, c, r) in enumerate(self._ids):
+            if sid not in taken and math.dist(c, centre) <= max(r, radius):
+                self._ids[k] = (sid, centre, max(r, radius))
+                return sid
+        sid = f"s{len(self._ids) + 1}"
+        self._ids.append((sid, centre, radius))
+        return sid
+
+    def _tag(self, m: _Member, events: Sequence[LVUEvent]) -> list[LVUEvent]:
+        out: list[LVUEvent] = []
+        for ev in events:
+            if m.follower:
+                continue
+            if isinstance(ev, Toggle) and ev.info.get("opens"):
+                info = ev.info
+                window = info.get("window_px")
+                centre = info.get("roi_centre_px")
+                if window is not None:
+                    m.box = tuple(int(v) for v in window)  # type: ignore[assignment]
+                if centre is not None and info.get("d_px"):
+                    m.opened = (ev.t, (float(centre[0]), float(centre[1])),
+                                float(info["d_px"]))
+                    if self._follows(m) is not None:
+                        m.follower = True
+                        continue
+                if centre is not None:
+                    m.sender = self._id_for((float(centre[0]), float(centre[1])),
+                                            float(info.get("roi_radius_px") or 0.0))
+                elif not m.sender:
+                    m.sender = f"s{len(self._ids) + 1}"
+                    self._ids.append((m.sender, (math.nan, math.nan), 0.0))
+                log.info("sender %s: session opened at frame %s", m.sender, ev.frame)
+            out.append(replace(ev, sender=m.sender) if m.sender else ev)
+        return out
+
+    def _release(self, m: _Member, t: float) -> None:
+        """``m``'s session ended: it keeps its window for ``handover_s``, or, when its
+        window was never known (a tentative session dropped), searches again if no one
+        does."""
+        self._slots.remove(m)
+        if m.box is not None:
+            m.until = t + self.handover_s
+            self._keepers.append(m)
+        elif self._searcher is None:
+            self._searcher = m
+        else:
+            self._retire(m, None)
+
+    def _retire(self, m: _Member, where: list[_Member] | None) -> None:
+        if where is not None:
+            where.remove(m)
+        m.traces += [{**r, "sender": m.sender} for r in m.dec.trace()]
+        m.dec = _Done(m.dec)
+        self._retired.append(m)
+
+    def _spawn(self) -> list[LVUEvent]:
+        """A new searcher when there is none and one more sender may lock, replayed the
+        kept frames (the owned windows excluded); repeated while a replay locks."""
+        events: list[LVUEvent] = []
+        for _ in range(self.max_senders + 1):
+            if (self._searcher is not None or len(self._slots) >= self.max_senders
+                    or self._pending()):
+                break
+            m = _Member(self._make())
+            exclude = self._owned()
+            locked = False
+            for index, t, grey, invalid in list(self._frames):
+                self.frames_replayed += 1
+                if locked:
+                    events += self._tag(m, m.dec.process(grey, t, index, invalid))
+                    if not m.dec.locked:
+                        self._release(m, t)
+                        break
+                    continue
+                events += self._tag(m, m.dec.process(grey, t, index, invalid,
+                                                     exclude=exclude))
+                if m.follower:
+                    self._drop(m, None)
+                    locked = True  # this replay is spent; the next one ignores it
+                    break
+                if m.dec.locked:
+                    self._slots.append(m)
+                    locked = True
+            if not locked:
+                self._searcher = m
+        return events
+
+
+class _Done:
+    """A retired instance: its trace kept, nothing else (its frames are let go)."""
+
+    def __init__(self, dec: Any) -> None:
+        self.locked = False
+
+    def trace(self) -> list[dict]:
+        return []
