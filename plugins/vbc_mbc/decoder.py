@@ -1363,7 +1363,13 @@ class MBCDecoder:
         A probe that saw the cross in the buffered frames opens the session at the cross's
         end and measures the buffered frames after it as the session's.
         """
-        probe = self._leader_probe(probe) or probe
+        first = probe
+        for probe in (first, self._leader_probe(first) or first):
+            assert probe.ready is not None
+            if self._excluded(probe.lock.centre + np.array(probe.ready.centre)):
+                if first in self._probes:  # an excluded window's cross: never tried again
+                    self._probes.remove(first)
+                return
         fit = probe.ready
         assert fit is not None
         lock = probe.lock

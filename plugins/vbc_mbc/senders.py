@@ -100,6 +100,8 @@ class _Member:
     opened: tuple[float, tuple[float, float], float] | None = None
     #: Its session follows another sender's (``SenderCoordinator._follows``): dropped.
     follower: bool = False
+    #: A searcher made by ``make_beside`` (others were locked when it began).
+    beside: bool = False
 
 
 class SenderCoordinator:
@@ -111,17 +113,23 @@ class SenderCoordinator:
     ``handover_s``: how long a finished session's window stays with its keeper (at least
     the searcher's own look-back, so that it never reads that session back);
     ``exclude_margin``: each side of an excluded window grows by this fraction of its size
-    (the arm moves around its window too).
+    (the arm moves around its window too); ``make_beside()``: the searcher to run while
+    other senders are locked (default ``make``): a cheaper one keeps the cost of looking
+    for one more sender down (the plugin's measures every other frame and has no in-place
+    probes, docs/senders.md); once no sender is locked or kept, a ``make`` searcher takes
+    over again, replayed the kept frames.
     """
 
     channel = "mbc"
 
     def __init__(self, make: Callable[[], Any], max_senders: int = 4, replay_s: float = 11.0,
-                 handover_s: float = 30.0, exclude_margin: float = 0.25) -> None:
+                 handover_s: float = 30.0, exclude_margin: float = 0.25,
+                 make_beside: Callable[[], Any] | None = None) -> None:
         opts = check_table(SENDER_OPTIONS, {"max_senders": max_senders},
                            what="mbc decoder parameter")
         self.max_senders = int(opts["max_senders"])
         self._make = make
+        self._make_beside = make_beside or make
         self.replay_s = float(replay_s)
         self.handover_s = float(handover_s)
         self.exclude_margin = float(exclude_margin)
@@ -197,6 +205,10 @@ class SenderCoordinator:
             elif m.dec.locked:
                 self._slots.append(m)
                 self._searcher = None
+        if (self._searcher is not None and self._searcher.beside and not self._slots
+                and not self._keepers):
+            self._retire(self._searcher, None)
+            self._searcher = None
         events += self._spawn()
         return events
 
@@ -351,7 +363,8 @@ class SenderCoordinator:
             if (self._searcher is not None or len(self._slots) >= self.max_senders
                     or self._pending()):
                 break
-            m = _Member(self._make())
+            beside = bool(self._slots or self._keepers)
+            m = _Member((self._make_beside if beside else self._make)(), beside=beside)
             exclude = self._owned()
             locked = False
             for index, t, grey, invalid in list(self._frames):
