@@ -7,4 +7,5 @@ See docs/protocol-mbc.md.
 #: and its parameters (the simulator draws the arm's path), the decoder and its configuration
 #: (the benchmark in ``vbc_bench``), the sender timing model (the simulator re-times moves).
 #: Everything else is this package's own.
-PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "timing")
+PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "senders",
+                                   "timing")

@@ -4,17 +4,15 @@ clips with the simulator, so it lives in ``vbc_bench``)."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import CliOption, ModalitySpec
 
 from .config import MBCDecoderConfig
-from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
-from .senders import SENDER_OPTIONS, SenderCoordinator, sender_options
+from .senders import SENDER_OPTIONS, SenderCoordinator, coordinated, sender_options
 
 
 def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
@@ -39,17 +37,7 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
     """
     options = dict(options)
     mine = sender_options(options)
-    cfg = MBCDecoderConfig.from_mapping(options)
-    # a replay covers the longest cross; a finished window stays with its keeper while the
-    # searcher's buffer still holds that session (docs/senders.md)
-    # beside locked senders, the search for one more measures every other frame and runs
-    # no in-place probes: they would keep probing the locked senders' own arms
-    beside = replace(cfg, search_frame_step=max(2, cfg.search_frame_step),
-                     in_place_seconds=0.0)
-    return SenderCoordinator(lambda: MBCDecoder(cfg), mine["max_senders"],
-                             replay_s=cfg.cross_max_seconds,
-                             handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds),
-                             make_beside=lambda: MBCDecoder(beside))
+    return coordinated(MBCDecoderConfig.from_mapping(options), mine["max_senders"])
 
 
 @hookimpl

@@ -389,6 +389,28 @@ class SenderCoordinator:
         return events
 
 
+def coordinated(config: Any = None, max_senders: int = 4) -> SenderCoordinator:
+    """The legacy :class:`~vbc_mbc.decoder.MBCDecoder` (``config``: an ``MBCDecoderConfig``)
+    coordinated: ``vbc decode --modality mbc``'s decoder.
+
+    A replay covers the longest cross (``cross_max_seconds``); a finished window stays with
+    its keeper while the searcher's buffer may still hold that session (``buffer_seconds``,
+    ``lookback_seconds``). Beside locked senders the search for one more measures every
+    other frame and runs no in-place probes: they kept probing the locked senders' own
+    arms (docs/senders.md).
+    """
+    from .config import MBCDecoderConfig
+    from .decoder import MBCDecoder
+
+    cfg = config if config is not None else MBCDecoderConfig()
+    beside = replace(cfg, search_frame_step=max(2, cfg.search_frame_step),
+                     in_place_seconds=0.0)
+    return SenderCoordinator(lambda: MBCDecoder(cfg), max_senders,
+                             replay_s=cfg.cross_max_seconds,
+                             handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds),
+                             make_beside=lambda: MBCDecoder(beside))
+
+
 class _Done:
     """A retired instance: its trace kept, nothing else (its frames are let go)."""
 

@@ -13,11 +13,12 @@ from .render import (
     iter_frames,
     render,
 )
+from .senders import SenderSpec
 
 __all__ = [
     "ArmModel", "Camera", "EffectorDrawer", "EffectorView", "GroundTruth", "Scene",
-    "SimError", "SenderModel", "SimParams", "frame_of", "ground_truth_path", "iter_frames",
-    "led_drawer", "render",
+    "SimError", "SenderModel", "SenderSpec", "SimParams", "frame_of", "ground_truth_path",
+    "iter_frames", "led_drawer", "render",
 ]
 
 #: Modules other plugin packages may import besides this package's ``__all__`` (none: the
