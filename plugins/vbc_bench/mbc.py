@@ -257,6 +257,8 @@ def run_bench(quick: bool = False, out: str | None = None,
         result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base)
         secs = distractor_seconds or (60.0 if quick else 600.0)
         result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress)
+        result["two_senders"] = two_senders(msgs, cfg, dists, fps, motion, base, grammar,
+                                            progress)
         result["config"] = cfg.to_dict()
         result["split"] = split
         result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
@@ -460,3 +462,97 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def two_sender_specs(msgs: Sequence[tuple[str, Sequence[int], str]], dists: Sequence[float],
+                     base: int) -> list[dict]:
+    """The two-sender scenes: each message with the next one's as the second sender, the
+    first sender's distance cycling through ``dists``, nominal/dim and no/two passers-by
+    alternating; the second sender's window, distance and start drawn from the scene seed
+    (``base + 500000 + k``) by ``vbc_sim``."""
+    out = []
+    for k, (name, lvus, _text) in enumerate(msgs):
+        other = msgs[(k + 1) % len(msgs)]
+        out.append({"k": k, "names": [name, other[0]], "lvus": [list(lvus), list(other[1])],
+                    "distance": dists[k % len(dists)], "lighting": LIGHTINGS[k % 2],
+                    "distractors": DISTRACTOR_LEVELS[(k // 2) % 2], "seed": base + 500000 + k})
+    return out
+
+
+def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
+                  sent: dict[int, list[str]] | None = None) -> dict[str, Any]:
+    """Each true sender's session against the events of the sender id whose window holds
+    its centre: exact when one session opened and closed there with its LVUs; ``wrong``
+    counts messages the grammar reads from a sender id that its sender did not send (and,
+    without a grammar, sessions read cleanly with other LVUs)."""
+    by_id: dict[str, list[Any]] = {}
+    for e in events:
+        by_id.setdefault(getattr(e, "sender", ""), []).append(e)
+    where: dict[str, tuple[float, float]] = {}
+    for sid, evs in by_id.items():
+        for e in evs:
+            if isinstance(e, Toggle) and e.info.get("opens") and "roi_centre_px" in e.info:
+                where.setdefault(sid, tuple(e.info["roi_centre_px"]))
+    rows, wrong, owner = [], 0, {}
+    for i, tr in enumerate(truth):
+        ppm = tr["px_per_m"]
+        near = [sid for sid, c in where.items()
+                if np.hypot(c[0] - tr["window_px"][0], c[1] - tr["window_px"][1]) < 0.15 * ppm]
+        sid = near[0] if near else None
+        if sid is not None:
+            owner[sid] = i
+        sc = score_clip(tr["shifts"], by_id.get(sid, []) if sid else [])
+        rows.append({"sender": sid, "message_ok": sc["message_ok"], "decoded": sc["decoded"],
+                     "expected": sc["expected"], "distance": tr["distance"]})
+    from vbc_core.grammar.parser import read_messages
+
+    for sid, evs in by_id.items():
+        i = owner.get(sid)
+        if grammar is not None and sent is not None:
+            texts = [m.text for m in read_messages(grammar, evs, channel="mbc")]
+            wrong += sum(1 for t in texts if i is None or t not in sent.get(i, []))
+        elif i is None:
+            wrong += sum(1 for e in evs if isinstance(e, Symbol)) > 0
+    return {"senders": rows, "both_ok": all(r["message_ok"] for r in rows),
+            "wrong_messages": wrong, "sender_ids": sorted(k for k in by_id if k)}
+
+
+def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
+                dists: Sequence[float], fps: float, motion: MotionParams, base: int,
+                grammar: Any = None, progress: bool = False) -> dict[str, Any]:
+    """Two senders in view (``vbc simulate --also``), decoded by ``vbc decode``'s
+    coordinator: the share of scenes in which both sessions were decoded exact, and the
+    wrong messages (target: >= 95 %, 0 wrong; issue 28)."""
+    from vbc_mbc.senders import coordinated
+    from vbc_sim import Scene, SenderSpec
+
+    sent_texts = _sent_texts(grammar, msgs)
+    rows = []
+    cpu = 0.0
+    frames_n = 0
+    for sp in two_sender_specs(msgs, dists, base):
+        first, second = (encode(lv, motion) for lv in sp["lvus"])
+        scene = Scene(first, distance=sp["distance"], lighting=sp["lighting"], fps=fps,
+                      distractors=sp["distractors"], seed=sp["seed"],
+                      also=[SenderSpec(second)])
+        truth = scene.ground_truth().senders
+        dec = coordinated(cfg, max_senders=4)
+        events: list[Any] = []
+        for index, t, frame in scene.frames():
+            c1 = time.process_time()
+            events += dec.process(frame, t, index)
+            cpu += time.process_time() - c1
+            frames_n += 1
+        events += dec.finish()
+        sent = ({i: sent_texts[n] for i, n in enumerate(sp["names"])} if sent_texts
+                else None)
+        sc = score_senders(truth, events, grammar if sent else None, sent)
+        rows.append({"messages": sp["names"], "distance": sp["distance"],
+                     "lighting": sp["lighting"], "distractors": sp["distractors"], **sc})
+        write(f"two senders {sp['names']} {sp['distance']:g} m {sp['lighting']}: "
+              f"{'both ok' if sc['both_ok'] else 'NOT both'}, {sc['wrong_messages']} wrong",
+              progress)
+    return {"scenes": len(rows),
+            "both_exact": _pct(sum(1 for r in rows if r["both_ok"]), len(rows)),
+            "wrong_messages": sum(r["wrong_messages"] for r in rows),
+            "decode_fps_cpu": _fps(frames_n, cpu), "rows": rows}

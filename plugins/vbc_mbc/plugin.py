@@ -64,8 +64,8 @@ def vbc_modalities() -> list[ModalitySpec]:
                 CliOption("--retime-seed", "seed of the re-timing controller (implies "
                           "--retime; default: --seed)", ("simulate",), dest="retime_seed",
                           type=int, metavar="N"),
-                CliOption("--max-senders", "read up to N senders in view at once (1: one "
-                          "sender, the single decoder)", ("decode",), dest="max_senders",
+                CliOption("--max-senders", "read up to N senders in view at once (default "
+                          "1: the single decoder)", ("decode",), dest="max_senders",
                           type=int, metavar="N"),
                 CliOption("--also", "another sender in view, sending this session "
                           "(repeatable; its window, distance and start drawn from --seed)",

@@ -64,9 +64,11 @@ Box = tuple[int, int, int, int]
 #: ``max_senders``: how many senders may be locked at once. Each locked sender costs one
 #: window measurement per frame (its own instance) and, while one more may still be found,
 #: the search runs beside them on the rest of the frame; 1 is the single-sender decoder
-#: exactly (no searcher while locked, no replay buffer). 16 is far beyond what one 640x480
-#: view holds (three senders side by side at 2 m fill it) and bounds the instances kept.
-SENDER_OPTIONS: dict[str, Range] = {"max_senders": spec(4, 1, 16)}
+#: exactly (no searcher while locked, no replay buffer), and the default: looking for a
+#: second sender about doubled the CPU time of one-sender clips (docs/senders.md). 16 is
+#: far beyond what one 640x480 view holds (three senders side by side at 2 m fill it) and
+#: bounds the instances kept.
+SENDER_OPTIONS: dict[str, Range] = {"max_senders": spec(1, 1, 16)}
 
 #: A follower's cross (``SenderCoordinator._follows``) ends within this many seconds of its
 #: sender's (it is drawn by the same motion), is at most this fraction of its size (the
@@ -122,7 +124,7 @@ class SenderCoordinator:
 
     channel = "mbc"
 
-    def __init__(self, make: Callable[[], Any], max_senders: int = 4, replay_s: float = 11.0,
+    def __init__(self, make: Callable[[], Any], max_senders: int = 1, replay_s: float = 11.0,
                  handover_s: float = 30.0, exclude_margin: float = 0.25,
                  make_beside: Callable[[], Any] | None = None) -> None:
         opts = check_table(SENDER_OPTIONS, {"max_senders": max_senders},
@@ -389,7 +391,7 @@ class SenderCoordinator:
         return events
 
 
-def coordinated(config: Any = None, max_senders: int = 4) -> SenderCoordinator:
+def coordinated(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
     """The legacy :class:`~vbc_mbc.decoder.MBCDecoder` (``config``: an ``MBCDecoderConfig``)
     coordinated: ``vbc decode --modality mbc``'s decoder.
 

@@ -10,7 +10,9 @@ from vbc_lbc.decoder import DECODER_FIELDS as LBC
 from vbc_lbc.params import LedParams
 from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.params import MotionParams
+from vbc_mbc.senders import SENDER_OPTIONS as MBC_SENDERS
 from vbc_sim.render import SCENE_OPTIONS, SimParams
+from vbc_sim.senders import SENDER_OPTIONS as SIM_SENDERS
 
 from vbc_core.params import ranges_doc
 
@@ -18,8 +20,9 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "config-ranges.md"
 
 
 @pytest.mark.parametrize("spec", [MBCDecoderConfig, MotionParams, LedParams, LBC, HYBRID,
-                                  SCENE_OPTIONS, SimParams],
-                         ids=["mbc", "motion", "led", "lbc", "hybrid", "simulate", "sim-params"])
+                                  SCENE_OPTIONS, SimParams, MBC_SENDERS, SIM_SENDERS],
+                         ids=["mbc", "motion", "led", "lbc", "hybrid", "simulate", "sim-params",
+                              "mbc-senders", "sim-senders"])
 def test_the_ranges_page_matches_the_code(spec):
     assert ranges_doc(spec) in DOC.read_text(encoding="utf-8"), (
         "docs/config-ranges.md is out of date: paste vbc_core.params.ranges_doc(...) again")

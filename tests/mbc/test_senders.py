@@ -48,7 +48,7 @@ def test_the_ground_truth_lists_both_senders_apart(two) -> None:
 
 
 def test_both_messages_are_read_each_with_its_own_sender_id(two, capsys) -> None:
-    lines = _decode(two, capsys)
+    lines = _decode(two, capsys, "--max-senders", "2")
     truth = json.loads(two.with_suffix(".json").read_text())
     messages = {x["sender"]: x["text"] for x in lines if x["event"] == "message"}
     assert sorted(messages.values()) == ["Atomic -> Halt", "Atomic -> Yes"]
@@ -63,7 +63,7 @@ def test_both_messages_are_read_each_with_its_own_sender_id(two, capsys) -> None
             assert math.dist(x["info"]["roi_centre_px"], window) < x["info"]["roi_radius_px"]
     # the text output names the sender once two were seen
     capsys.readouterr()
-    assert main(["decode", str(two), "--no-progress"]) == 0
+    assert main(["decode", str(two), "--no-progress", "--max-senders", "4"]) == 0
     text = capsys.readouterr().out
     assert any(f"[mbc {sid} " in text for sid in messages)
 
@@ -71,7 +71,7 @@ def test_both_messages_are_read_each_with_its_own_sender_id(two, capsys) -> None
 def test_one_sender_at_most_reads_the_first_only(two, capsys) -> None:
     # the single decoder: the second sender's session, under way when the first one's
     # ends, is not read (the last cross it sees opens a session the clip ends in: exit 1)
-    lines = _decode(two, capsys, "--max-senders", "1", rc=1)
+    lines = _decode(two, capsys, rc=1)  # the default: one sender
     messages = [x["text"] for x in lines if x["event"] == "message"]
     assert messages == ["Atomic -> Halt"]
 
@@ -99,7 +99,7 @@ def test_the_sender_id_stays_with_its_window_across_two_sessions() -> None:
     t = np.concatenate([a.t, gap, b.t + a.t[-1] + 2.0 + 1e-3])
     xy = np.concatenate([a.xy, np.array([b.xy[0], b.xy[0]]), b.xy])
     scene = Scene(Trajectory(t=t, xy=xy), distance=2.0, seed=4)
-    dec = make_decoder()
+    dec = make_decoder(max_senders=3)
     events = []
     for index, ft, frame in scene.frames():
         events += dec.process(frame, ft, index)
@@ -120,6 +120,14 @@ def _run(dec, frames, **kw) -> list:
     for index, t, frame in frames:
         out += dec.process(frame, t, index, **kw)
     return out + dec.finish()
+
+
+def test_one_sender_s_ground_truth_lists_it_alone() -> None:
+    gt = Scene(encode([2]), distance=3.0, seed=1).ground_truth()
+    assert len(gt.senders) == 1
+    only = gt.senders[0]
+    assert only["window_px"] == gt.roi_centre_px and only["shifts"] == gt.shifts
+    assert only["toggles"] == gt.toggles and only["lvus"] == gt.lvus == [2]
 
 
 def test_a_sender_inside_an_excluded_box_opens_no_session(one) -> None:
