@@ -664,6 +664,11 @@ def cmd_decode(args: argparse.Namespace) -> int:
     # the modality's own decode options (``--max-senders``) go to its decoder
     _, given = _modality_and_options(pm, args, "decode", spec.name)
     config.update({opt.dest: value for opt, value in given if opt.kind == "value"})
+    if given:  # a bad value of one of them is a usage error, said before any video opens
+        try:
+            spec.decoder(**config)
+        except ParamError as exc:
+            raise CLIError(str(exc), EXIT_USAGE) from None
     if args.key and "max_senders" in spec.decoder_defaults:
         # a link receiver keeps one sender's counters: one sender is read
         config["max_senders"] = 1

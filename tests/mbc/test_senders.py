@@ -78,7 +78,7 @@ def test_one_sender_at_most_reads_the_first_only(two, capsys) -> None:
 
 def test_a_bad_max_senders_is_one_line(two, capsys) -> None:
     capsys.readouterr()
-    assert main(["decode", str(two), "--max-senders", "0", "--no-progress"]) != 0
+    assert main(["decode", str(two), "--max-senders", "0", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "max_senders" in err[0] and "[1, 16]" in err[0]
 
