@@ -59,9 +59,10 @@ def _field_set(modality: str) -> dict[str, Range | None]:
     from vbc_lbc.decoder import DECODER_FIELDS as LBC
     from vbc_lbc.params import LedParams
     from vbc_mbc.config import MBCDecoderConfig
+    from vbc_mbc.senders import SENDER_OPTIONS
 
     spec = get_plugin_manager().modality(modality)
-    declared = {"mbc": ranges_of(MBCDecoderConfig),
+    declared = {"mbc": {**ranges_of(MBCDecoderConfig), **SENDER_OPTIONS},
                 "lbc": {**ranges_of(LedParams), **LBC},
                 "hybrid": dict(HYBRID)}[modality]
     return {k: declared.get(k) for k in spec.decoder_defaults}
