@@ -479,6 +479,11 @@ def two_sender_specs(msgs: Sequence[tuple[str, Sequence[int], str]], dists: Sequ
     return out
 
 
+#: How far (m, in the sender's plane) a session's window centre may lie from a true sender's
+#: window centre to be that sender's (the senders' bodies stand >= 0.4 m apart).
+MATCH_M = 0.25
+
+
 def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
                   sent: dict[int, list[str]] | None = None) -> dict[str, Any]:
     """Each true sender's session against the events of the sender id whose window holds
@@ -495,10 +500,14 @@ def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
                 where.setdefault(sid, tuple(e.info["roi_centre_px"]))
     rows, wrong, owner = [], 0, {}
     for i, tr in enumerate(truth):
+        # the nearest sender id not taken, within MATCH_M of the true window centre (the
+        # decoder may centre its window off the circle's centre: 0.17 m at 1 m seen)
         ppm = tr["px_per_m"]
-        near = [sid for sid, c in where.items()
-                if np.hypot(c[0] - tr["window_px"][0], c[1] - tr["window_px"][1]) < 0.15 * ppm]
-        sid = near[0] if near else None
+        dist = {sid: float(np.hypot(c[0] - tr["window_px"][0], c[1] - tr["window_px"][1]))
+                for sid, c in where.items() if sid not in owner}
+        sid = min(dist, key=dist.get) if dist else None  # type: ignore[arg-type]
+        if sid is not None and dist[sid] > MATCH_M * ppm:
+            sid = None
         if sid is not None:
             owner[sid] = i
         sc = score_clip(tr["shifts"], by_id.get(sid, []) if sid else [])

@@ -63,3 +63,41 @@ def test_decode_clip_times_both_modes_in_wall_and_cpu_seconds():
     assert res["n_search"] == 20 and res["n_roi"] == 0
     assert res["t_search"] > 0 and res["c_search"] > 0 and res["c_roi"] == 0.0
     assert res["events"] == []
+
+
+def _sender_session(lvus, sender, centre, frame0):
+    """One sender's exact session: its Toggles name its window, its symbols their frames."""
+    info = {"opens": True, "roi_centre_px": centre, "window_px": (0, 0, 1, 1), "d_px": 6.0}
+    evs = [Toggle(frame=frame0, channel="mbc", info=info, sender=sender)]
+    evs += [Symbol(k, frame_start=frame0 + 10 * (i + 1), frame_end=frame0 + 10 * (i + 1) + 8,
+                   channel="mbc", sender=sender) for i, k in enumerate(lvus)]
+    return evs + [Toggle(frame=frame0 + 10 * (len(lvus) + 2), channel="mbc", sender=sender,
+                         info={"opens": False})]
+
+
+def test_two_senders_are_scored_each_on_its_own_window(default_grammar):
+    from vbc_bench.mbc import score_senders
+
+    g = default_grammar
+    (n1, lv1, _), (n2, lv2, _) = bench_messages(g)[:2]
+    sent = _sent_texts(g, bench_messages(g))
+    assert sent is not None
+
+    def truth(lvus, window, frame0):
+        return {"window_px": window, "px_per_m": 200.0, "distance": 3.0,
+                "shifts": [{"lvu": k, "frame_start": frame0 + 10 * (i + 1),
+                            "frame_end": frame0 + 10 * (i + 1) + 8}
+                           for i, k in enumerate(lvus)]}
+
+    tr = [truth(lv1, [100.0, 200.0], 0), truth(lv2, [400.0, 200.0], 500)]
+    both = (_sender_session(lv1, "s2", (105.0, 198.0), 0)
+            + _sender_session(lv2, "s1", (398.0, 203.0), 500))
+    got = score_senders(tr, both, g, {0: sent[n1], 1: sent[n2]})
+    assert got["both_ok"] and got["wrong_messages"] == 0
+    assert [r["sender"] for r in got["senders"]] == ["s2", "s1"]
+    # the second sender's session read on the first's window, and nothing where it is
+    swapped = (_sender_session(lv1, "s1", (105.0, 198.0), 0)
+               + _sender_session(lv2, "s2", (150.0, 200.0), 500))
+    bad = score_senders(tr, swapped, g, {0: sent[n1], 1: sent[n2]})
+    assert not bad["both_ok"] and bad["senders"][1]["sender"] is None
+    assert bad["wrong_messages"] == 1  # what s2 read its sender did not send
