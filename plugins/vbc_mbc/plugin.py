@@ -10,6 +10,7 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import CliOption, ModalitySpec
 
 from .config import MBCDecoderConfig
+from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
 from .senders import SENDER_OPTIONS, SenderCoordinator, coordinated, sender_options
@@ -27,7 +28,7 @@ def window_xy(text: str) -> tuple[float, float]:
 
 
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
-                 **options: Any) -> SenderCoordinator:
+                 **options: Any) -> MBCDecoder | SenderCoordinator:
     """A decoder of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`, one
     :class:`MBCDecoder` per sender); ``options`` are :class:`MBCDecoderConfig` fields and
     ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`; unknown ones: error).
@@ -37,7 +38,10 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
     """
     options = dict(options)
     mine = sender_options(options)
-    return coordinated(MBCDecoderConfig.from_mapping(options), mine["max_senders"])
+    cfg = MBCDecoderConfig.from_mapping(options)
+    if mine["max_senders"] == 1:  # one sender: the decoder itself (what the hybrid's uses)
+        return MBCDecoder(cfg)
+    return coordinated(cfg, mine["max_senders"])
 
 
 @hookimpl

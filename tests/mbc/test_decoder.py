@@ -142,7 +142,7 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
 def test_plugin_spec_and_protocol() -> None:
     (spec,) = vbc_modalities()
     assert spec.name == "mbc"
-    assert spec.decoder_defaults == MBCDecoderConfig().to_dict()
+    assert spec.decoder_defaults == {**MBCDecoderConfig().to_dict(), "max_senders": 1}
     dec = spec.decoder(flow="farneback")
     assert isinstance(dec, Decoder) and dec.channel == "mbc"
     traj = spec.encoder([2, 1], speed=0.2)

@@ -146,7 +146,7 @@ def test_one_sender_reads_as_the_single_decoder_did(one) -> None:
     alone = _run(MBCDecoder(), one)
     for n in (1, 4):
         got = _run(make_decoder(max_senders=n), one)
-        assert {e.sender for e in got} == {"s1"}
+        assert {e.sender for e in got} == ({""} if n == 1 else {"s1"})
         assert [type(e) for e in got] == [type(e) for e in alone]
         assert ([e.lvu for e in got if isinstance(e, Symbol)]
                 == [e.lvu for e in alone if isinstance(e, Symbol)] == [1, 1, 1])
