@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
+from vbc_core.lvu import Gap, LVUEvent, SignalLost, Symbol, Toggle
 from vbc_core.params import ParamError, Range, check_table, spec
 
 from .bloom import bloom_kernel, bloom_touches
@@ -97,6 +97,9 @@ class _Burst:
     tail_unc: float = 0.0  # 0: the dark had not ended (timeout, end of stream)
     #: The dark before the first pulse ``(seconds, uncertainty)``, if it was measured.
     head: tuple[float, float] | None = None
+    #: The dark after it was nearer a gap, a lost pulse and a gap than an IPI: the burst and
+    #: the next one may be one symbol whose middle pulse the camera lost.
+    split: bool = False
 
 
 class _Channel:
@@ -108,6 +111,8 @@ class _Channel:
         self.state: bool | None = None
         self.prev_t = 0.0
         self.prev_frame = 0
+        #: the last frame's lit fraction (None: not measured)
+        self.prev_frac: float | None = None
         self.run_start: float | None = None
         self.start_unc = 0.0
         self.run_frame = 0
@@ -130,7 +135,29 @@ class _Channel:
             return 0.0
         return t - self.run_start - self.start_unc
 
-    def sample(self, on: bool, t: float, index: int) -> _Burst | None:
+    def _edge(self, t: float, frac: float | None) -> tuple[float, float]:
+        """Where the state changed between the last frame and this one, and the half-width of
+        its uncertainty.
+
+        Without lit fractions, halfway between the two frames. With them (the frames'
+        integrated brightness over a fully lit frame's, see :func:`lit_fraction`), the lit
+        time the two frames hold, counted from the edge, as if each exposure spanned its
+        frame period: a frame straddling the edge says where in its period the edge was
+        (exact for a full-period exposure; for a shorter one the error stays under the
+        frame period less the exposure, half a period or less where midpoints err by up to
+        one). A rising edge lies ``(f_prev + f_now)`` periods before this frame, a falling
+        one that many periods after the last frame's period began.
+        """
+        period = t - self.prev_t
+        mid, half = 0.5 * (self.prev_t + t), 0.5 * period
+        if frac is None or self.prev_frac is None or period <= 0:
+            return mid, half
+        lit = min(2.0, max(0.0, self.prev_frac + frac))
+        edge = t - lit * period if not self.state else self.prev_t - period + lit * period
+        return min(t, max(self.prev_t - period, edge)), half
+
+    def sample(self, on: bool, t: float, index: int,
+               frac: float | None = None) -> _Burst | None:
         """Feed one frame's state; returns a burst once the dark after it is known.
 
         The burst is closed when the light returns after a dark longer than the IPI threshold
@@ -141,16 +168,17 @@ class _Channel:
         """
         if self.state is None:
             self.begin(on, t, index, None)
+            self.prev_frac = frac
             return None
         burst = None
         if on != self.state:
-            edge = 0.5 * (self.prev_t + t)
-            half = 0.5 * (t - self.prev_t)
+            edge, half = self._edge(t, frac)
             if self.run_start is not None:
                 run = _Run(self.state, self.run_start, edge, self.start_unc + half,
                            self.run_frame, self.prev_frame)
                 if not run.on and self.pulses and run.duration >= self.p.off_threshold:
                     burst = self._close(index, run.duration, run.unc)
+                    burst.split = run.duration + 0.5 * run.unc < _split_below(self.p)
                 else:
                     self._completed(run)
                 if not run.on and not self.pulses:
@@ -159,7 +187,7 @@ class _Channel:
                 self._reset()
                 self.head = None
             self.state, self.run_start, self.start_unc, self.run_frame = on, edge, half, index
-        self.prev_t, self.prev_frame = t, index
+        self.prev_t, self.prev_frame, self.prev_frac = t, index, frac
         if self.state and self.run_start is not None and t - self.run_start > self.max_on:
             if not self.steady:
                 self.steady = True
@@ -225,6 +253,49 @@ def _bright_level(frame: np.ndarray) -> float:
     return float(np.searchsorted(cum, 0.999 * cum[-1]))
 
 
+def lit_energy(img: np.ndarray, x: float, y: float, half: int,
+               others: np.ndarray | None = None) -> float:
+    """A light's integrated brightness in the box of half-size ``half`` around ``(x, y)``:
+    the brightest channel's excess over the box's border (its median, plus a noise margin
+    of twice the border's spread and at least 8 grey levels), summed over the pixels nearer
+    to it than to any of ``others`` (rows ``(x, y, ...)``: other lights, whose bloom may
+    reach into the box).
+
+    It grows with how long the exposure saw the light lit (roughly linearly: the halo does not
+    saturate where the core does; a level of 0.5 measures 0.56-0.65 of a full frame's, from
+    0.7 to 3 px cores), so over a fully lit frame's energy it is the frame's lit fraction.
+    """
+    h, w = img.shape[:2]
+    cx, cy = int(round(x)), int(round(y))
+    x0, y0 = max(cx - half, 0), max(cy - half, 0)
+    x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return 0.0
+    box = img[y0:y1, x0:x1]
+    v = cv2.max(cv2.max(box[..., 0], box[..., 1]), box[..., 2])
+    border = np.concatenate((v[0], v[-1], v[1:-1, 0], v[1:-1, -1]))
+    q1, med, q3 = np.percentile(border, (25, 50, 75))
+    base = med + max(8.0, 2.0 * (q3 - q1))
+    excess = np.clip(v.astype(np.float32) - base, 0.0, None)
+    if others is not None and len(others):
+        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
+        mine = (xx - x) ** 2 + (yy - y) ** 2
+        for ox, oy in np.asarray(others, np.float64)[:, :2]:
+            if math.hypot(ox - x, oy - y) > 3.0:  # (not its own light, at most 3 px off)
+                excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
+    return float(excess.sum())
+
+
+#: A frame at most this fraction as bright as the LED's fully lit frames is dark (its light
+#: integrated over less than half the exposure): the gap between two pulses at distance,
+#: where the bloom of a short dark still shows a core above threshold.
+_LIT_HALF = 0.5
+
+#: The lit fraction is used only while fully lit frames' energies spread by at most this
+#: fraction of their mean (see ``_Track.lit_fraction``).
+_LIT_STEADY = 0.15
+
+
 def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
     """Where a locked track's last velocity puts it at ``t`` (at most ``cap`` px away)."""
     if tr.t_seen is None:
@@ -236,6 +307,22 @@ def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
     return tr.x + dx, tr.y + dy
 
 
+def _travel(tr: _Track, t: float) -> float:
+    """How far (px) a track's last speed can have taken it since it was last followed."""
+    if tr.t_seen is None:
+        return 0.0
+    return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
+
+
+def _split_below(p: LedParams) -> float:
+    """A dark between two bursts shorter than this (halfway between a gap, a pulse and a gap
+    run together, a pulse the camera lost, and an IPI) may be one symbol split in two: on
+    the moving arm at 3-5 m a 4 read as 1, 2 and a 3 as 1, 1, and the parser read a message
+    never sent from them (widened DEV scenes)."""
+    lost = 2.0 * p.gap + p.pulse
+    return 0.5 * (lost + p.ipi) if lost < p.ipi else p.off_threshold
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -243,12 +330,14 @@ def _fit(error: float, allowance: float, margin: float) -> float:
 
 def _is_tc(durations: list[float], p: LedParams) -> bool:
     """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
-    and nothing else, or one lit run as long as the whole TC (its inner gap lost)."""
+    and nothing else, or one lit run as long as the whole TC (its inner gap lost) within a
+    gap's length (half a TC pulse took another device's LED blinking 1 s on, 1 s off for
+    a TC, and opened sessions with no sender in view)."""
     longs = sum(d >= p.on_threshold for d in durations)
     if longs >= p.tc_pulses and longs == len(durations):
         return True
     tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
-    return len(durations) == 1 and abs(durations[0] - tc_len) <= 0.5 * p.tc_pulse
+    return len(durations) == 1 and abs(durations[0] - tc_len) <= p.gap
 
 
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
@@ -320,6 +409,41 @@ class _Track:
     vx: float = 0.0
     vy: float = 0.0
     t_seen: float | None = None
+    #: locked mode: the integrated brightness of its fully lit frames (see lit_energy), its
+    #: spread over them, and how many were seen
+    full: float = 0.0
+    full_var: float = 0.0
+    full_n: int = 0
+    _pending: tuple[int, float] | None = None
+
+    def lit_fraction(self, energy: float, lit: bool, was_lit: bool,
+                     index: int) -> float | None:
+        """``energy`` (frame ``index``) over the fully lit frames' typical energy, or None
+        while that is no measure of the light (fewer than 4 fully lit frames seen, or their
+        energies spread by more than :data:`_LIT_STEADY` of their mean).
+
+        A frame is fully lit when it and the frames either side of it are lit (``lit``,
+        ``was_lit``: this frame and the last one): the frames at a run's ends may straddle
+        its edges. The typical energy is an average over them, so it follows an LED that dims
+        or brightens. The spread test matters: an LED whose core clips on a bright background
+        (the simulator's nominal room at 2 m) has its energy set by how many pixels
+        saturate, and a steady LED then measured 0.3-1.0 of its typical energy from frame to
+        frame, where a dip meant nothing.
+        """
+        pending, self._pending = self._pending, ((index, energy) if lit and was_lit else None)
+        if lit and pending is not None and pending[0] == index - 1:
+            e = pending[1]
+            if self.full <= 0:
+                self.full = e
+            else:
+                dev = e - self.full
+                self.full += 0.15 * dev
+                self.full_var += 0.15 * (dev * dev - self.full_var)
+            self.full_n += 1
+        if self.full_n < 4 or self.full <= 0 or (
+                math.sqrt(self.full_var) > _LIT_STEADY * self.full):
+            return None
+        return min(1.0, energy / self.full)
 
 
 class LbcDecoder:
@@ -380,6 +504,9 @@ class LbcDecoder:
         # exposure and the codec's chroma, and its saturation sank below s_min (measured: S
         # 50-59 around a saturated core at 2 m in an mp4, so two pulses of a 4 were lost).
         self._locked_ranges = self._hsv_ranges(min(self.locked_s_min, self.s_min))
+        #: How far a light's last velocity may carry its predicted place (px): a moving LED
+        #: at 1 m travels 83 px/s (0.15 m/s), 33 px in an IPI
+        self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
         self._symbols: list[Symbol] = []
@@ -507,12 +634,12 @@ class LbcDecoder:
         if len(dets):
             dist = np.hypot(dets[:, None, 0] - pos[None, :, 0], dets[:, None, 1] - pos[None, :, 1])
             from_last = dist
-            if self._locked is not None and t is not None:
+            if t is not None:
                 # ...or from where its last velocity has taken it since (on an arm at 1 m in
                 # dim light the LED moved 37 px in an IPI, beyond the reach of its small,
                 # unsaturated core, and the session was lost; the arm's circle turns the
                 # path, so both the last and the predicted position are tried)
-                ahead = np.array([_predicted(tr, t, self.track_radius) for tr in tracks])
+                ahead = np.array([_predicted(tr, t, self._reach_cap) for tr in tracks])
                 dist = np.minimum(dist, np.hypot(dets[:, None, 0] - ahead[None, :, 0],
                                                  dets[:, None, 1] - ahead[None, :, 1]))
             owner = np.argmin(dist, axis=1)
@@ -525,6 +652,12 @@ class LbcDecoder:
                 reach = np.array([min(self.track_radius, max(_MIN_REACH_PX,
                                                              _REACH_PER_R * tr.r))
                                   if tr.r > 0 else self.track_radius for tr in tracks])
+            if t is not None:
+                # a moving light's path turns (the arm's circle: 1.3 rad in an IPI and an
+                # edge at 1 m, 26 px off the straight prediction, measured) and its speed
+                # changes while it is dark: the reach grows by how far its last speed can
+                # have taken it since it was last seen
+                reach = reach + np.array([_travel(tr, t) for tr in tracks])
             near = dist[np.arange(len(dets)), owner] <= reach[owner]
             claimed = {int(di) for di in np.flatnonzero(near)}
             for ti, tr in enumerate(tracks):
@@ -557,16 +690,19 @@ class LbcDecoder:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
                 peaks[ti] = float(dets[di, 4])
-                if self._locked is not None:
-                    # locked on an LED that may ride on a moving arm: the window follows it
-                    # (halving the step lagged 45 px behind it at 1 m and lost it)
-                    nx, ny = float(dets[di, 0]), float(dets[di, 1])
-                    tr.step = math.hypot(nx - tr.x, ny - tr.y)
+                nx, ny = float(dets[di, 0]), float(dets[di, 1])
+                moved = math.hypot(nx - tr.x, ny - tr.y)
+                if self._locked is not None or t is not None:
+                    # an LED that may ride on a moving arm: the track follows it (halving the
+                    # step lagged 45 px behind it at 1 m and lost it), with a constant-velocity
+                    # model for where it goes in the dark (a search track too: the moving
+                    # LED's TC was lost before the decoder could lock, hybrid at 2 m)
+                    tr.step = moved
                     if t is not None:
                         if tr.t_seen is not None and t > tr.t_seen:
                             dt = t - tr.t_seen
-                            tr.vx = 0.5 * tr.vx + 0.5 * (nx - tr.x) / dt
-                            tr.vy = 0.5 * tr.vy + 0.5 * (ny - tr.y) / dt
+                            tr.vx = 0.6 * tr.vx + 0.4 * (nx - tr.x) / dt
+                            tr.vy = 0.6 * tr.vy + 0.4 * (ny - tr.y) / dt
                         tr.t_seen = t
                     tr.x, tr.y = nx, ny
                 else:
@@ -590,6 +726,20 @@ class LbcDecoder:
         box = img[max(y - half, 0):max(y + half + 1, 0), max(x - half, 0):max(x + half + 1, 0)]
         if box.size:
             tr.levels.seen(False, float(box.max()))
+
+    @property
+    def locked(self) -> bool:
+        """Whether a session is open (the decoder watches a window around its LED only)."""
+        return self._locked is not None
+
+    @property
+    def core_level(self) -> float:
+        """The core threshold in use: the locked LED's own (its on/off levels), else the
+        scene's (see :mod:`vbc_lbc.levels`); the hybrid masks follow it."""
+        tr = self._locked
+        if tr is not None and tr.levels is not None:
+            return tr.levels.threshold(self._scene.threshold)
+        return self._scene.threshold
 
     # -- the Decoder protocol -------------------------------------------------------------
 
@@ -676,11 +826,17 @@ class LbcDecoder:
         dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
         tracks = self._tracks
-        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0)
+        lit, claimed, peaks = self._match(tracks, dets, core, 0, 0, t)
         events: list[LVUEvent] = []
         lock: tuple[_Track, _Burst] | None = None
         for tr, on, peak in zip(tracks, lit, peaks, strict=True):
             self._calibrate(tr, on, peak, frame, 0, 0)
+            if on and tr.channel.state:
+                # its fully lit frames' energy, learnt from its first long pulses (a TC), so
+                # the lit fraction is a measure by the first symbol after the lock
+                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, max(5, int(3.0 * tr.r) + 3),
+                                           dets[:, :2] if len(dets) > 1 else None),
+                                True, True, index)
             if on:
                 tr.last_on = t
             burst = tr.channel.sample(on, t, index)
@@ -720,10 +876,16 @@ class LbcDecoder:
         tr = self._locked
         assert tr is not None
         h, w = frame.shape[:2]
-        half = tr.info.get("window", self.window)
-        x0, y0 = max(int(tr.x) - half, 0), max(int(tr.y) - half, 0)
-        x1, y1 = min(int(tr.x) + half + 1, w), min(int(tr.y) + half + 1, h)
+        # the window is centred where the LED's last velocity has taken it (a moving LED
+        # in the dark between pulses, or behind the arm for a moment), and holds everywhere
+        # its speed can have taken it
+        half = max(int(tr.info.get("window", self.window)),
+                   int(min(_travel(tr, t), self._reach_cap) + 3 * tr.r + 4))
+        cx, cy = _predicted(tr, t, self._reach_cap)
+        x0, y0 = max(int(cx) - half, 0), max(int(cy) - half, 0)
+        x1, y1 = min(int(cx) + half + 1, w), min(int(cy) + half + 1, h)
         on = False
+        frac: float | None = None
         self.lights = np.empty((0, 3))
         if x1 > x0 and y1 > y0:
             # the LED's own threshold, halfway between its on and off levels (its TC and the
@@ -735,11 +897,23 @@ class LbcDecoder:
             self.lights = dets[:, :3]
             lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
-            self._calibrate(tr, on, peaks[0], img, x0, y0)
+            # the lit fraction: where the LED is (or has gone, in the dark), how bright over
+            # its fully lit frames; a dim frame is dark (a short gap at distance) and the
+            # frames straddling an edge place it within the frame period
+            px, py = (tr.x, tr.y) if on else _predicted(tr, t, self._reach_cap)
+            others = dets[:, :2] - (x0, y0) if len(dets) else None
+            frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
+                                              max(5, int(3.0 * tr.r) + 3), others),
+                                   on, bool(tr.channel.state), index)
+            partial = on and frac is not None and frac < _LIT_HALF
+            if partial:
+                on = False
+            else:
+                self._calibrate(tr, on, peaks[0], img, x0, y0)
         if on:
             tr.last_on = t
         events: list[LVUEvent] = []
-        burst = tr.channel.sample(on, t, index)
+        burst = tr.channel.sample(on, t, index, frac)
         if burst is not None:
             events.extend(self._locked_burst(burst))
         if self._locked is not None:
@@ -763,7 +937,7 @@ class LbcDecoder:
         symbol = Symbol(
             lvu=lvu,
             raw=round(raw, 4),
-            confidence=round(conf, 4),
+            confidence=round(min(conf, 0.2) if burst.split else conf, 4),
             t_start=first.start,
             t_end=last.end,
             frame_start=first.frame_start,
@@ -771,6 +945,14 @@ class LbcDecoder:
             channel=self.channel,
         )
         self._symbols.append(symbol)
+        if burst.split:
+            # one symbol or two? Not to be guessed: the parser refuses the message here
+            # rather than read another one from the pieces
+            return [symbol, Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
+                                "between a lost pulse and an IPI: a symbol may be split",
+                                t_start=last.end, t_end=last.end + burst.tail,
+                                frame_start=last.frame_end, frame_end=burst.frame,
+                                channel=self.channel)]
         return [symbol]
 
     def _lose(self, reason: str, t: float, index: int) -> SignalLost:
