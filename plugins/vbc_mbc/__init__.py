@@ -6,6 +6,8 @@ See docs/protocol-mbc.md.
 #: Modules other plugin packages may import (``tests/core/test_import_rules.py``): the encoder
 #: and its parameters (the simulator draws the arm's path), the decoder and its configuration
 #: (the benchmark in ``vbc_bench``), the staged decoder and its configuration (``stages``, the
-#: benchmark's ``--decoder staged``), the sender timing model (the simulator re-times moves).
+#: benchmark's ``--decoder staged``), the coordinator of several senders (``senders``), the
+#: sender timing model (the simulator re-times moves).
 #: Everything else is this package's own.
-PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "stages", "timing")
+PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "senders",
+                                   "stages", "timing")

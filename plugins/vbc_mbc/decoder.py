@@ -428,6 +428,7 @@ class MBCDecoder:
         self._invalid_kernel = (cv2.getStructuringElement(
             cv2.MORPH_ELLIPSE, (2 * c.invalid_margin + 1,) * 2) if c.invalid_margin > 0 else None)
         self._lock: _Lock | None = None
+        self._exclude: tuple[tuple[int, int, int, int], ...] = ()
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
         self._flow_vis_origin = (0, 0)
@@ -454,7 +455,8 @@ class MBCDecoder:
         return self._lock is not None
 
     def process(self, frame: Any, t: float, index: int,
-                invalid: np.ndarray | None = None) -> list[LVUEvent]:
+                invalid: np.ndarray | None = None,
+                exclude: Sequence[tuple[int, int, int, int]] = ()) -> list[LVUEvent]:
         """Consume one frame; returns the events it completed.
 
         In a session only the window is converted to grey and measured: the rest of the
@@ -462,9 +464,17 @@ class MBCDecoder:
         where the caller painted the frame over, as the hybrid decoder does a blinking
         LED) marks pixels whose content is not the scene's: where the painting begins or
         ends, the flow there and ``invalid_margin`` px around is no sender's motion.
+
+        ``exclude`` (optional): boxes ``(x0, y0, x1, y1)`` in frame pixels where the search
+        must not look on this frame -- other senders' windows, read by other decoders
+        (``vbc_mbc.senders``). Their pixels count as unchanged in the search's change gate,
+        so no track starts from motion inside them, and no probe is stepped and no session
+        opened whose window is centred in one (a track from outside, e.g. on the arm of a
+        sender whose window it is, may point there). A session's window ignores them.
         """
         self._check(frame, t)
         self._note_invalid(invalid, index)
+        self._exclude = tuple(exclude)
         events: list[LVUEvent] = []
         if self._lock is None:
             self._search(self._to_grey(frame, copy=True), t, index, events)
@@ -507,6 +517,11 @@ class MBCDecoder:
         return list(self._trace)
 
     # -- input --------------------------------------------------------------------------
+
+    def _excluded(self, centre: np.ndarray) -> bool:
+        """Whether a window centred on ``centre`` (frame px) lies in an ``exclude`` box."""
+        x, y = float(centre[0]), float(centre[1])
+        return any(x0 <= x < x1 and y0 <= y < y1 for x0, y0, x1, y1 in self._exclude)
 
     def _check(self, frame: Any, t: float) -> None:
         if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
@@ -631,6 +646,11 @@ class MBCDecoder:
                                             index, prev_index)
             if invalid is not None:
                 gate = cv2.bitwise_and(gate, cv2.bitwise_xor(invalid, 1))
+        if self._exclude:  # other senders' windows: nothing there changed, for the search
+            gate = gate.copy()
+            for x0, y0, x1, y1 in self._exclude:
+                gate[max(0, int(y0 * s)):max(0, int(math.ceil(y1 * s))),
+                     max(0, int(x0 * s)):max(0, int(math.ceil(x1 * s)))] = 0
         flow, origin = self._changed_flow(prev, small, gate)
         if step > 1:
             np.multiply(flow, 1.0 / step, out=flow)
@@ -851,6 +871,10 @@ class MBCDecoder:
                 slack = 0.5 * float(np.max(np.abs(seen)))
             lock = self._make_lock(track_id, centre, fit.d, size, min_n_full, slack)
             lock.pos = here
+        if self._excluded(lock.centre):
+            log.info("cross at (%.0f, %.0f) px is in an excluded window: no session",
+                     lock.centre[0], lock.centre[1])
+            return
         if (look_back and c.lookback_seconds > 0
                 and self._look_back(lock, fit, size, min_n_full, track_id, events)):
             return
@@ -1244,6 +1268,7 @@ class MBCDecoder:
                      events: list[LVUEvent]) -> None:
         """Advance every probe by one frame; open the session once a probe's cross has
         waited ``probe_wait_frames`` for a larger one (see :meth:`_check_probe`)."""
+        self._probes = [p for p in self._probes if not self._excluded(p.lock.centre)]
         for probe in list(self._probes):
             if probe.ready is None and t > probe.t_expire:
                 self._probes.remove(probe)
@@ -1338,7 +1363,13 @@ class MBCDecoder:
         A probe that saw the cross in the buffered frames opens the session at the cross's
         end and measures the buffered frames after it as the session's.
         """
-        probe = self._leader_probe(probe) or probe
+        first = probe
+        for probe in (first, self._leader_probe(first) or first):
+            assert probe.ready is not None
+            if self._excluded(probe.lock.centre + np.array(probe.ready.centre)):
+                if first in self._probes:  # an excluded window's cross: never tried again
+                    self._probes.remove(first)
+                return
         fit = probe.ready
         assert fit is not None
         lock = probe.lock

@@ -13,6 +13,7 @@ from .config import DecoderConfigError, MBCDecoderConfig
 from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
+from .senders import SENDER_OPTIONS, coordinated, sender_options
 
 
 def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
@@ -25,23 +26,40 @@ def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
 DECODERS = ("legacy", "staged")
 
 
+def window_xy(text: str) -> tuple[float, float]:
+    """``"X,Y"`` -> (x, y) pixels (``--also-window``)."""
+    x, y = (float(v) for v in text.split(","))
+    return x, y
+
+
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
                  decoder: str = "legacy", **options: Any) -> Any:
-    """A decoder; ``options`` are :class:`MBCDecoderConfig` fields (unknown ones: error) for
-    the legacy decoder, :class:`~vbc_mbc.stages.config.StagedConfig` tables for the staged one.
+    """A decoder. Legacy: of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`,
+    one :class:`MBCDecoder` per sender, when ``max_senders`` > 1); ``options`` are
+    :class:`MBCDecoderConfig` fields and ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`;
+    unknown ones: error). Staged: ``options`` are
+    :class:`~vbc_mbc.stages.config.StagedConfig` tables; it follows one sender.
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
     takes its timing from each frame's timestamp and its geometry from the frames themselves.
     """
+    options = dict(options)
+    mine = sender_options(options)
     if decoder == "staged":
         from .stages.config import StagedConfig
         from .stages.pipeline import StagedDecoder
 
+        if mine["max_senders"] != 1:
+            raise DecoderConfigError("the staged decoder follows one sender: max_senders "
+                                     "needs --decoder legacy", "max_senders")
         return StagedDecoder(StagedConfig.from_mapping(options))
     if decoder != "legacy":
         raise DecoderConfigError(f"unknown mbc decoder {decoder!r} (expected one of "
                                  f"{', '.join(DECODERS)})", "decoder")
-    return MBCDecoder(MBCDecoderConfig.from_mapping(options))
+    cfg = MBCDecoderConfig.from_mapping(options)
+    if mine["max_senders"] == 1:  # one sender: the decoder itself (what the hybrid's uses)
+        return MBCDecoder(cfg)
+    return coordinated(cfg, mine["max_senders"])
 
 
 @hookimpl
@@ -53,7 +71,8 @@ def vbc_modalities() -> list[ModalitySpec]:
             "(one LVU = 5 cm of arc), decoded from dense optical flow",
             encoder=encode_session,
             decoder=make_decoder,
-            decoder_defaults=MBCDecoderConfig().to_dict(),
+            decoder_defaults={**MBCDecoderConfig().to_dict(),
+                              **{k: r.default for k, r in SENDER_OPTIONS.items()}},
             default=True,  # vbc's first modality, the paper's: what runs without --modality
             cli_options=(
                 CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
@@ -70,6 +89,22 @@ def vbc_modalities() -> list[ModalitySpec]:
                 CliOption("--retime-seed", "seed of the re-timing controller (implies "
                           "--retime; default: --seed)", ("simulate",), dest="retime_seed",
                           type=int, metavar="N"),
+                CliOption("--max-senders", "read up to N senders in view at once (default "
+                          "1: the single decoder)", ("decode",), dest="max_senders",
+                          type=int, metavar="N"),
+                CliOption("--also", "another sender in view, sending this session "
+                          "(repeatable; its window, distance and start drawn from --seed)",
+                          ("simulate",), dest="also", kind="session", metavar="MESSAGE",
+                          action="append"),
+                CliOption("--also-distance", "the distance of the next --also sender "
+                          "(repeatable, in order)", ("simulate",), dest="also_distance",
+                          type=float, metavar="M", action="append"),
+                CliOption("--also-start", "the clip time its session starts (repeatable, in "
+                          "order)", ("simulate",), dest="also_start", type=float,
+                          metavar="S", action="append"),
+                CliOption("--also-window", "its window centre in pixels (repeatable, in "
+                          "order)", ("simulate",), dest="also_window", type=window_xy,
+                          metavar="X,Y", action="append"),
             ),
             # session 26's bench: 54 of 3000 shifts wrong over the 260 clips (clean and two
             # lanes; docs/link.md)
