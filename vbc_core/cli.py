@@ -925,6 +925,13 @@ def _declared_options(pm: PluginManager, command: str
         for opt in spec.cli_options:
             if command in opt.commands:
                 out.setdefault(opt.flag, []).append((name, opt))
+    # a simulator's own options belong to every modality it renders
+    for sim in pm.simulators().values():
+        for opt in getattr(sim, "cli_options", ()):
+            if command in opt.commands:
+                for name in sim.modalities:
+                    if name in pm.modalities():
+                        out.setdefault(opt.flag, []).append((name, opt))
     return out
 
 
@@ -1460,7 +1467,7 @@ def build_parser(pm: PluginManager | None = None) -> argparse.ArgumentParser:
                     help="metres, 0.5..10 (default 3; decoding is benchmarked at 1..5)")
     sp.add_argument("--lighting", choices=["nominal", "dim"])
     sp.add_argument("--fps", type=_finite, help="frames per second, 1..240 (default 30)")
-    sp.add_argument("--background", metavar="FILE|texture")
+    sp.add_argument("--background", metavar="FILE|texture|room|plain")
     sp.add_argument("--distractors", type=int, help="people walking by, 0..50 (default 0)")
     sp.add_argument("--seed", type=int, help="0..2^32-1 (default 0)")
     _add_modality_options(sp, pm, "simulate")

@@ -228,6 +228,9 @@ class SimulatorSpec:
     description: str
     modalities: Sequence[str]
     render: Callable[..., Any]
+    #: Options of ``vbc simulate`` this simulator adds (:class:`CliOption`, kind ``"value"``),
+    #: owned by each modality it renders: the value goes to ``render`` as ``dest``.
+    cli_options: tuple[CliOption, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -85,7 +85,12 @@ def image_background(path: str | Path, width: int, height: int) -> np.ndarray:
 
 
 def make_background(spec: str | Path, width: int, height: int, seed: int = 0) -> np.ndarray:
-    """``"texture"`` for the procedural scene, ``"plain"`` for a flat grey wall, else a path."""
+    """``"texture"`` for the procedural collage, ``"room"`` for a procedural room in
+    perspective (:mod:`vbc_sim.scenery`), ``"plain"`` for a flat grey wall, else a path."""
+    if str(spec) == "room":
+        from .scenery import room_background
+
+        return room_background(width, height, seed)
     if str(spec) == "texture":
         return texture_background(width, height, seed)
     if str(spec) == "plain":

@@ -39,6 +39,8 @@ class Crossing:
     crosses_window: bool
     #: Walks between the camera and the sender (drawn over it) instead of behind it.
     in_front: bool = False
+    #: Distance from the camera (m), 0 when unknown.
+    depth_m: float = 0.0
 
     def x_at(self, t: float | np.ndarray) -> float | np.ndarray:
         """Horizontal centre at clip time ``t``."""
@@ -153,9 +155,13 @@ def _draw_machine(canvas: np.ndarray, cx: float, cy: float, c: Crossing, walked:
 def schedule(
     lanes: int, duration: float, *, seed: int, fx: float, width: int, height: int,
     sender_distance: float, roi_centre: tuple[float, float], window_fraction: float = 0.5,
-    front_fraction: float = 0.0,
+    front_fraction: float = 0.0, near_fraction: float = 0.0,
 ) -> list[Crossing]:
-    """Every crossing of ``lanes`` lanes over ``[0, duration]`` s of clip time."""
+    """Every crossing of ``lanes`` lanes over ``[0, duration]`` s of clip time.
+
+    ``near_fraction`` of those behind the sender walk right behind it (0.15-0.5 m behind the
+    window plane, across its window row): the case where their motion and the sender's mix.
+    """
     out: list[Crossing] = []
     for lane in range(lanes):
         rng = np.random.default_rng([seed, 0xD15, lane])
@@ -163,10 +169,13 @@ def schedule(
         while t < duration:
             kind = "person" if rng.random() < 0.7 else "machine"
             in_front = bool(rng.random() < front_fraction) and sender_distance > 0.9
+            near = False
             if in_front:  # between the camera and the sender, at least 0.5 m from each
                 depth = float(rng.uniform(0.5, sender_distance - 0.4))
             else:
-                depth = sender_distance + float(rng.uniform(0.4, 3.0))
+                near = near_fraction > 0 and bool(rng.random() < near_fraction)
+                depth = sender_distance + (float(rng.uniform(0.15, 0.5)) if near
+                                           else float(rng.uniform(0.4, 3.0)))
             s = fx / depth
             if kind == "person":
                 height_m, speed_m = float(rng.uniform(1.6, 1.9)), float(rng.uniform(0.8, 1.6))
@@ -174,6 +183,7 @@ def schedule(
                 height_m, speed_m = float(rng.uniform(0.6, 0.9)), float(rng.uniform(0.4, 1.0))
             hpx = height_m * s
             crosses = bool(rng.random() < window_fraction)
+            crosses = crosses or near
             if crosses:  # the body passes through the sender's window row
                 y = roi_centre[1] + float(rng.uniform(-0.25, 0.25)) * hpx
             else:
@@ -187,7 +197,7 @@ def schedule(
             colour2 = tuple(int(v) for v in rng.integers(20, 140, 3))
             out.append(
                 Crossing(kind, t, t + crossing_time, x_start, speed_px, y, hpx, colour, colour2,
-                         bool(rng.random() < 0.5), 0.75 * s, crosses, in_front)
+                         bool(rng.random() < 0.5), 0.75 * s, crosses, in_front, depth)
             )
             t += crossing_time + float(rng.uniform(0.3, 4.0))
     out.sort(key=lambda c: c.t_start)

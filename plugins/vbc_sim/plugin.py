@@ -11,6 +11,7 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import SimulatorSpec
 
 from .errors import SimError
+from .factors import cli_options
 from .render import GroundTruth, as_trajectory, render
 
 
@@ -51,8 +52,10 @@ def vbc_simulators() -> list[SimulatorSpec]:
         SimulatorSpec(
             name="camera",
             description="Logitech C270-like webcam (640x480, 60 deg HFOV) watching an arm: motion "
-            "blur, sensor noise, dim light, MJPEG, moving distractors",
+            "blur, sensor noise, dim light, MJPEG, moving distractors; other arm makes, rooms, "
+            "walking people, camera angle, lens distortion, rolling shutter, auto exposure",
             modalities=["mbc"],
             render=render_session,
+            cli_options=cli_options(),
         )
     ]

@@ -28,11 +28,21 @@ from vbc_video.writer import VideoWriteError, open_cv_writer
 from vbc_core.params import Range, check_fields, check_table, param, spec
 from vbc_core.progress import bar
 
-from .arm import ArmModel, EffectorDrawer, SenderModel
+from .arm import EffectorDrawer, SenderModel
 from .background import make_background
 from .camera import Camera
 from .distractors import Crossing, schedule
 from .errors import SimError
+from .factors import (
+    SceneFactors,
+    body_kind,
+    dress_people,
+    dress_robots,
+    make_sender,
+    person_style,
+    row_weights,
+)
+from .optics import AutoExposure, LensDistortion, LensWarp, WindowView
 from .robots import RobotDistractor, robot_schedule
 from .sensor import Lighting, Sensor, lighting_preset
 
@@ -56,8 +66,10 @@ def _window_px(value: Any) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class SimParams:
-    """Every realism knob of the simulator, with its default (see docs/simulator.md)."""
+class SimParams(SceneFactors):
+    """Every realism knob of the simulator, with its default (see docs/simulator.md); the
+    widened scene factors (arm makes, people, camera angle, lens, shutter, exposure) are
+    :class:`~vbc_sim.factors.SceneFactors`'."""
 
     width: int = param(640, 16, 4096, unit="px")
     height: int = param(480, 16, 4096, unit="px")
@@ -172,6 +184,9 @@ class GroundTruth:
     robots: list[dict[str, Any]] = field(default_factory=list)
     #: TCP position (px, mid-exposure) in every frame; empty without a sender.
     tcp_px: list[list[float]] = field(default_factory=list)
+    #: The scene factors as drawn for this clip: the sender's make, the window's scale along
+    #: its axes under the camera's angle, the homography, per-person styles (docs/simulator.md).
+    scene: dict[str, Any] = field(default_factory=dict)
     options: dict[str, Any] = field(default_factory=dict)
     video: str | None = None
     codec: str | None = None
@@ -260,7 +275,10 @@ class Scene:
         else:
             jx, jy = rng.uniform(-p.window_jitter, p.window_jitter, 2)
             self.window_px = (p.width / 2 + jx * p.width, p.height / 2 + jy * p.height)
-        self.arm: SenderModel = p.sender or ArmModel(side=p.arm_side, elbow_follow=p.elbow_follow)
+        self.view = WindowView(self.camera.fx, self.distance, self.window_px, p.azimuth_deg,
+                               p.elevation_deg, p.roll_deg)
+        self.lens = LensDistortion(p.lens_k1, p.lens_k2, self.camera.fx, p.width, p.height)
+        self.arm: SenderModel = p.sender or make_sender(p, self.seed)
         self.background = make_background(background, p.width, p.height, self.seed)
         self.background_name = str(background)
         if trajectory is not None:
@@ -275,12 +293,15 @@ class Scene:
             width=p.width, height=p.height, sender_distance=self.distance,
             roi_centre=self.window_px, window_fraction=p.distractor_window_fraction,
             front_fraction=p.distractor_front_fraction,
+            near_fraction=p.distractor_near_fraction,
         )
+        self.crossings = dress_people(self.crossings, p.people, self.seed)
         self.robots: list[RobotDistractor] = robot_schedule(
             int(p.robots), self.clip_duration, seed=self.seed, fx=self.camera.fx,
             width=p.width, height=p.height, sender_distance=self.distance,
             sender_window_px=self.window_px if trajectory is not None else None,
         )
+        self.robots = dress_robots(self.robots, p.robot_arms, self.seed)
         self._layers = {
             front: (
                 [c for c in self.crossings if c.in_front == front],
@@ -296,11 +317,8 @@ class Scene:
     # -- geometry ----------------------------------------------------------------------
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
-        """Window-plane metres -> frame pixels."""
-        xy = np.asarray(xy, np.float64)
-        u = self.window_px[0] + self.px_per_m * xy[..., 0]
-        v = self.window_px[1] - self.px_per_m * xy[..., 1]
-        return np.stack([u, v], axis=-1)
+        """Window-plane metres -> frame pixels before the lens (the camera's angle included)."""
+        return self.view.to_px(xy)
 
     def clip_time(self, traj_time: float) -> float:
         """Clip time of a trajectory time."""
@@ -324,6 +342,8 @@ class Scene:
         sharp = np.empty_like(self.background)
         soft = np.empty_like(self.background)
         shake = np.zeros(2)
+        lens = LensWarp(self.lens) if self.lens.active else None
+        auto = AutoExposure(p.auto_exposure, p.exposure_drift, self.fps, self.seed)
         for i in range(self.frame_count):
             t = i / self.fps
             np.copyto(sharp, self.background)
@@ -338,7 +358,10 @@ class Scene:
             frame = self._soften_rects(sharp, soft, rects)
             if p.jitter_px > 0:
                 frame = self._shake(frame, shake, jitter_rng)
-            yield i, t, sensor.apply(frame, i, self._light(t))
+            if lens is not None:
+                frame = lens.apply(frame)
+            light = self._light(t) * (auto.gain(frame, t) if auto.active else 1.0)
+            yield i, t, sensor.apply(frame, i, light)
 
     def _light(self, t: float) -> float:
         """Relative scene light over the exposure around ``t`` (1.0 without flicker)."""
@@ -381,9 +404,23 @@ class Scene:
         return soft
 
     def _exposure_times(self, t: float, n: int) -> np.ndarray:
+        """``n`` drawing instants over the frame's exposure (every row's, with a rolling
+        shutter: its read-out time is added to the span)."""
+        ro = self.params.rolling_shutter_s
+        if ro > 0:
+            return (np.array([t]) if n <= 1 else
+                    np.linspace(t - (ro + self.exposure) / 2, t + (ro + self.exposure) / 2, n))
         if n <= 1 or self.exposure <= 0:
             return np.array([t])
         return t + self.exposure * (np.arange(n) / (n - 1) - 0.5)
+
+    def _weights(self, t: float, times: np.ndarray) -> Callable[[int, int], np.ndarray] | None:
+        """Per-row weights of the drawings at ``times`` under a rolling shutter (else None)."""
+        ro = self.params.rolling_shutter_s
+        if ro <= 0 or len(times) <= 1:
+            return None
+        return lambda y0, y1: row_weights(times, np.arange(y0, y1), t, self.params.height,
+                                          self.exposure, ro)
 
     def _draw_distractors(
         self, frame: np.ndarray, t: float, front: bool
@@ -396,11 +433,12 @@ class Scene:
         rects = []
         for k in active:
             c = crossings[int(k)]
-            blur_px = abs(c.speed_px) * self.exposure
+            blur_px = abs(c.speed_px) * (self.exposure + self.params.rolling_shutter_s)
             n = self._n_sub(blur_px)
             times = self._exposure_times(t, n)
             rects.append(_blur_draw(frame, c.bbox_px(float(times[0]), float(times[-1])), times,
-                                    lambda canvas, ox, oy, ts, c=c: c.draw(canvas, ox, oy, ts)))
+                                    lambda canvas, ox, oy, ts, c=c: c.draw(canvas, ox, oy, ts),
+                                    self._weights(t, times)))
         return rects
 
     def _n_sub(self, travel_px: float) -> int:
@@ -414,7 +452,8 @@ class Scene:
     ) -> tuple[int, int, int, int] | None:
         """Draw an arm whose TCP follows ``path`` (path time = clip time + ``offset``)."""
         tau = t + offset
-        probe = path.position(tau + self.exposure * np.array([-0.5, -0.25, 0.0, 0.25, 0.5]))
+        span = self.exposure + self.params.rolling_shutter_s
+        probe = path.position(tau + span * np.array([-0.5, -0.25, 0.0, 0.25, 0.5]))
         travel = float(np.sum(np.linalg.norm(np.diff(probe, axis=0), axis=1))) * px_per_m
         times = self._exposure_times(t, self._n_sub(travel))
         tcp = path.position(times + offset)
@@ -427,7 +466,7 @@ class Scene:
             body.draw(canvas, tcp_at[float(ts)], lambda m: to_px(m) - off, px_per_m,
                       ts + offset, drawers, dt)
 
-        return _blur_draw(frame, box, times, draw)
+        return _blur_draw(frame, box, times, draw, self._weights(t, times))
 
     def _shake(self, frame: np.ndarray, off: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Mean-reverting random walk of the image position (a desk-mounted webcam).
@@ -449,7 +488,8 @@ class Scene:
         gt = GroundTruth(
             fps=self.fps, distance=self.distance, lighting=self.lighting.name, seed=self.seed,
             width=p.width, height=p.height, frame_count=self.frame_count, lead_s=p.lead_s,
-            px_per_m=self.px_per_m, roi_centre_px=[self.window_px[0], self.window_px[1]],
+            px_per_m=self.px_per_m,
+            roi_centre_px=[float(v) for v in self.lens.distort_points(np.array(self.window_px))],
             meta=dict(meta or {}), options=p.to_dict(),
         )
         gt.options.update(background=self.background_name, exposure_s=self.exposure,
@@ -460,14 +500,25 @@ class Scene:
         ]
         gt.robots = [
             {"window_px": list(r.window_px), "depth_m": r.depth, "px_per_m": r.px_per_m,
-             "side": r.arm.side} for r in self.robots
+             "side": r.arm.side, "arm": body_kind(r.arm)} for r in self.robots
         ]
+        for rec, c in zip(gt.distractors, self.crossings, strict=True):
+            rec.update(person_style(c) if c.kind == "person" else {"depth_m": c.depth_m})
+        sx, sy = self.view.scale_px_per_m()
+        gt.scene = {"arm": body_kind(self.arm), "background": self.background_name,
+                    "people": p.people, "px_per_m_x": sx, "px_per_m_y": sy,
+                    "homography": self.view.homography.round(9).tolist()}
         traj = self.trajectory
         if traj is None:
             return gt
         gt.lvus = list(traj.lvus)
         clip_t = np.arange(self.frame_count) / self.fps
         track = self.to_px(traj.position(clip_t - p.lead_s + self.t0))
+        if p.rolling_shutter_s > 0:  # the TCP is seen when its row is read out
+            rows = np.clip(track[:, 1], 0, p.height - 1)
+            track = self.to_px(traj.position(clip_t + p.rolling_shutter_s * (
+                rows / p.height - 0.5) - p.lead_s + self.t0))
+        track = self.lens.distort_points(track)
         gt.tcp_px = np.round(track, 2).tolist()
         if traj.params is not None:
             mp = traj.params
@@ -508,9 +559,12 @@ def _as_path(path: Any) -> Trajectory | None:
 def _blur_draw(
     frame: np.ndarray, box: tuple[float, float, float, float], times: np.ndarray,
     draw: Callable[[np.ndarray, float, float, float], None],
+    weights: Callable[[int, int], np.ndarray] | None = None,
 ) -> tuple[int, int, int, int] | None:
     """Draw at each of ``times`` over the same background crop and average (motion blur).
 
+    ``weights(y0, y1)``, when given (a rolling shutter), says how much each drawing counts in
+    each of rows ``y0..y1`` (``(rows, len(times))``) instead of equally.
     Returns the pixel box drawn in (x0, y0, x1, y1), None when it is outside the frame.
     """
     h, w = frame.shape[:2]
@@ -526,6 +580,16 @@ def _blur_draw(
         crop[...] = canvas
         return (x0, y0, x1, y1)
     base = crop.copy()
+    if weights is not None:
+        wts = weights(y0, y1)
+        mix = np.zeros(base.shape, np.float32)
+        canvas = np.empty_like(base)
+        for k, ts in enumerate(times):
+            np.copyto(canvas, base)
+            draw(canvas, float(x0), float(y0), float(ts))
+            mix += canvas * wts[:, k, None, None]
+        crop[...] = np.clip(mix + 0.5, 0, 255).astype(np.uint8)
+        return (x0, y0, x1, y1)
     canvas = np.empty_like(base)
     acc = np.zeros(base.shape, np.uint16)
     for ts in times:

@@ -1,0 +1,190 @@
+"""Camera geometry and read-out beyond the ideal fronto-parallel pinhole.
+
+A receiver's camera is rarely square to the sender's window: it sits off to a side
+(azimuth), above or below (elevation) and is not level (roll), its cheap lens bends straight
+lines (radial distortion), its CMOS sensor reads rows one after another (rolling shutter) and
+its auto exposure hunts. Each is a per-clip precomputation here, so the per-frame cost is a
+matrix product for points, one ``cv2.remap`` for the lens and a few extra sub-frame drawings
+for the shutter:
+
+* :class:`WindowView`: the homography from window-plane metres to frame pixels for a window
+  plane seen at ``azimuth_deg`` / ``elevation_deg`` (rotations of the plane about its vertical
+  and horizontal axes through the window centre) and ``roll_deg`` (the image rotated about the
+  window centre). The window centre stays at ``window_px``; at azimuth ``a`` a horizontal metre
+  near the centre is ``cos(a)`` of a fronto-parallel one.
+* :class:`LensDistortion`: Brown's radial model ``x_d = x_u (1 + k1 r^2 + k2 r^4)`` in
+  normalised coordinates (``r`` in units of the focal length), applied to whole frames by a
+  precomputed inverse map and to ground-truth points by the forward formula.
+* :func:`row_times`: the read-out time of each row (rolling shutter), centred on the frame time.
+* :class:`AutoExposure`: a gain that drifts slowly and answers a change of the scene's mean
+  brightness (a bright object entering) with a first-order lag, as webcams' auto exposure does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class WindowView:
+    """Window-plane metres (x right, y up, origin the window centre) -> frame pixels."""
+
+    fx: float
+    distance: float
+    window_px: tuple[float, float]
+    azimuth_deg: float = 0.0
+    elevation_deg: float = 0.0
+    roll_deg: float = 0.0
+
+    @property
+    def oblique(self) -> bool:
+        """Whether this differs from the fronto-parallel view (a pure scale and shift)."""
+        return bool(self.azimuth_deg or self.elevation_deg or self.roll_deg)
+
+    @property
+    def homography(self) -> np.ndarray:
+        """The 3x3 matrix ``H`` with ``[u, v, 1] ~ H [x, y, 1]``."""
+        az, el, ro = (math.radians(a) for a in (self.azimuth_deg, self.elevation_deg,
+                                                 self.roll_deg))
+        ry = np.array([[math.cos(az), 0.0, math.sin(az)], [0.0, 1.0, 0.0],
+                       [-math.sin(az), 0.0, math.cos(az)]])
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(el), -math.sin(el)],
+                       [0.0, math.sin(el), math.cos(el)]])
+        r = ry @ rx
+        # camera coordinates (x right, y up, z forward) of plane point (x, y): x r1 + y r2 + D z
+        plane = np.column_stack([r[:, 0], r[:, 1], [0.0, 0.0, self.distance]])
+        # pinhole with the principal point at the window centre, image y pointing down
+        k = np.array([[self.fx, 0.0, 0.0], [0.0, -self.fx, 0.0], [0.0, 0.0, 1.0]])
+        c, s = math.cos(math.radians(self.roll_deg)), math.sin(math.radians(self.roll_deg))
+        u0, v0 = self.window_px
+        roll = np.array([[c, -s, u0], [s, c, v0], [0.0, 0.0, 1.0]])
+        h = roll @ k @ plane
+        return h / h[2, 2]
+
+    def to_px(self, xy: np.ndarray) -> np.ndarray:
+        """Window-plane metres ``(..., 2)`` -> frame pixels ``(..., 2)``."""
+        xy = np.asarray(xy, np.float64)
+        if not self.oblique:
+            s = self.fx / self.distance
+            return np.stack([self.window_px[0] + s * xy[..., 0],
+                             self.window_px[1] - s * xy[..., 1]], axis=-1)
+        h = self.homography
+        x, y = xy[..., 0], xy[..., 1]
+        w = h[2, 0] * x + h[2, 1] * y + h[2, 2]
+        return np.stack([(h[0, 0] * x + h[0, 1] * y + h[0, 2]) / w,
+                         (h[1, 0] * x + h[1, 1] * y + h[1, 2]) / w], axis=-1)
+
+    def scale_px_per_m(self) -> tuple[float, float]:
+        """Pixels per metre along the plane's x and y axes at the window centre."""
+        e = 1e-4
+        p0, px, py = self.to_px(np.array([[0.0, 0.0], [e, 0.0], [0.0, e]]))
+        return (float(np.linalg.norm(px - p0) / e), float(np.linalg.norm(py - p0) / e))
+
+
+@dataclass(frozen=True)
+class LensDistortion:
+    """Radial distortion of a lens about the principal point (``k1``, ``k2``; fx in px)."""
+
+    k1: float
+    k2: float
+    fx: float
+    width: int
+    height: int
+
+    @property
+    def active(self) -> bool:
+        return bool(self.k1 or self.k2)
+
+    def distort_points(self, pts: np.ndarray) -> np.ndarray:
+        """Where undistorted pixel positions ``(..., 2)`` land in the distorted image."""
+        pts = np.asarray(pts, np.float64)
+        if not self.active:
+            return pts
+        c = np.array([self.width / 2.0, self.height / 2.0])
+        n = (pts - c) / self.fx
+        r2 = np.sum(n * n, axis=-1, keepdims=True)
+        return c + n * (1.0 + self.k1 * r2 + self.k2 * r2 * r2) * self.fx
+
+    def maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """``cv2.remap`` maps: for each distorted pixel, the undistorted pixel it shows.
+
+        The forward model is inverted by fixed-point iteration (converges for the declared
+        range of ``k1``, ``k2``, where the model is monotonic over the frame).
+        """
+        h, w = self.height, self.width
+        c = np.array([w / 2.0, h / 2.0])
+        yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+        d = np.stack([(xx - c[0]) / self.fx, (yy - c[1]) / self.fx], axis=-1)
+        u = d.copy()
+        for _ in range(20):
+            r2 = np.sum(u * u, axis=-1, keepdims=True)
+            u = d / (1.0 + self.k1 * r2 + self.k2 * r2 * r2)
+        src = c + u * self.fx
+        return (np.ascontiguousarray(src[..., 0], np.float32),
+                np.ascontiguousarray(src[..., 1], np.float32))
+
+
+class LensWarp:
+    """Applies a :class:`LensDistortion` to frames (maps made once per clip)."""
+
+    def __init__(self, lens: LensDistortion) -> None:
+        self.lens = lens
+        m1, m2 = lens.maps()
+        self._m1, self._m2 = cv2.convertMaps(m1, m2, cv2.CV_16SC2)
+        self._out: np.ndarray | None = None
+
+    def apply(self, frame: np.ndarray) -> np.ndarray:
+        if self._out is None or self._out.shape != frame.shape:
+            self._out = np.empty_like(frame)
+        cv2.remap(frame, self._m1, self._m2, cv2.INTER_LINEAR, dst=self._out,
+                  borderMode=cv2.BORDER_REFLECT101)
+        return self._out
+
+
+def row_times(t: float, rows: np.ndarray, height: int, readout_s: float) -> np.ndarray:
+    """Read-out time of image rows ``rows`` for the frame at ``t`` (the middle row's is ``t``)."""
+    return t + readout_s * (np.asarray(rows, np.float64) / height - 0.5)
+
+
+class AutoExposure:
+    """The webcam's auto exposure: a slowly drifting gain that answers bright objects.
+
+    ``strength`` 0..1: how much of a change of the scene's mean level it compensates (0: a
+    fixed exposure); it follows with a first-order lag of ``tau_s``. ``drift`` is the relative
+    amplitude of a slow wander of the gain (two incommensurate periods of 7-23 s, seeded): the
+    hunting real webcams show on a static scene. The gain multiplies the exposure, so it acts
+    on the scene light before the sensor's noise (shot noise follows it).
+    """
+
+    def __init__(self, strength: float, drift: float, fps: float, seed: int,
+                 tau_s: float = 0.6) -> None:
+        self.strength, self.drift = float(strength), float(drift)
+        rng = np.random.default_rng([seed, 0xAE])
+        self._periods = rng.uniform(7.0, 23.0, 2)
+        self._phases = rng.uniform(0.0, 2 * math.pi, 2)
+        self._alpha = 1.0 - math.exp(-1.0 / (max(fps, 1e-6) * tau_s))
+        self._ref: float | None = None
+        self._level = 1.0
+
+    @property
+    def active(self) -> bool:
+        return self.strength > 0 or self.drift > 0
+
+    def gain(self, clean: np.ndarray, t: float) -> float:
+        """The gain for the frame at clip time ``t`` whose clean image is ``clean`` (uint8)."""
+        g = 1.0
+        if self.strength > 0:
+            mean = float(np.mean(clean[::8, ::8])) + 1.0
+            if self._ref is None:
+                self._ref = mean  # the first frame's level is the target
+            target = (self._ref / mean) ** self.strength
+            self._level += self._alpha * (target - self._level)
+            g *= self._level
+        if self.drift > 0:
+            w = 2 * math.pi / self._periods
+            g *= 1.0 + self.drift * 0.5 * float(np.sum(np.sin(w * t + self._phases)))
+        return g
