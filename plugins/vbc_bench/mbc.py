@@ -10,6 +10,14 @@ but not sent: what a robot would have acted on wrongly). Overall figures, decode
 thread) and a distractor-only run that must open no session. ``quick`` runs a small subset.
 Truth comes from the simulator's ground truth: a decoded symbol is matched to the true shift
 it overlaps most in time.
+
+Every clip's scene is drawn from a seeded distribution over the simulator's scene factors
+(:func:`draw_scene`: the arm's make, the room, walking people right behind the sender, the
+camera's azimuth / elevation / roll, lens distortion, rolling shutter, auto exposure), so the
+benchmark covers what real cells show rather than the one scene it was tuned on; the draw
+comes from the clip's seed, so the dev and validation splits share no scene. The report
+breaks the accuracy down per factor (``overall.by_factor``). ``scenes="narrow"`` renders the
+first model's scenes (no factor) for comparison.
 """
 
 from __future__ import annotations
@@ -44,6 +52,42 @@ LIGHTINGS = ("nominal", "dim")
 DISTRACTOR_LEVELS = (0, 2)
 #: Distractor lanes of the distractor-only clip (a crowded view: 12 crossing at a time).
 DISTRACTOR_ONLY_LANES = 12
+#: Scene distributions a benchmark draws from: the widened one, or the first model's.
+SCENES = ("wide", "narrow")
+#: Azimuth buckets of the per-factor breakdown (|azimuth|, deg).
+AZIMUTH_BUCKETS = (10.0, 20.0, 30.0, 40.0)
+
+
+def draw_scene(seed: int, distractors: int = 0) -> dict[str, Any]:
+    """The scene factors of the clip with scene seed ``seed`` (``vbc_sim`` options).
+
+    The ranges are what a receiver meets in a cell (issue 28): any of three arm makes, a
+    room or a cluttered collage behind, articulated passers-by (in half of the clips with
+    passers-by, most of them walk right behind the sender; in a fifth, some briefly in front),
+    another arm at work in a third of the clips, the camera up to 40 deg to the side and 20
+    deg above or below, rolled by up to 3 deg, a webcam lens (mild barrel), a rolling shutter
+    of up to 33 ms and an auto exposure that hunts. Validation draws from the same
+    distribution with its own seeds.
+    """
+    rng = np.random.default_rng([int(seed), 0x5CE2E])
+    arm = ("ur", "industrial", "cobot")[int(rng.integers(3))]
+    background = "room" if rng.random() < 0.6 else "texture"
+    near = float(rng.uniform(0.5, 0.9)) if distractors and rng.random() < 0.5 else 0.0
+    front = 0.2 if distractors and rng.random() < 0.2 else 0.0
+    robots = 1 if rng.random() < 1 / 3 else 0
+    return {
+        "arm": arm, "background": background, "people": "articulated",
+        "distractor_near_fraction": round(near, 3), "distractor_front_fraction": front,
+        "robots": robots, "robot_arms": "random",
+        "azimuth_deg": round(float(rng.uniform(-40.0, 40.0)), 2),
+        "elevation_deg": round(float(rng.uniform(-20.0, 20.0)), 2),
+        "roll_deg": round(float(rng.uniform(-3.0, 3.0)), 2),
+        "lens_k1": round(float(rng.uniform(-0.15, 0.05)), 4),
+        "lens_k2": round(float(rng.uniform(-0.03, 0.03)), 4),
+        "rolling_shutter_s": round(float(rng.uniform(0.0, 0.033)), 4),
+        "auto_exposure": round(float(rng.uniform(0.3, 0.9)), 3),
+        "exposure_drift": round(float(rng.uniform(0.0, 0.06)), 4),
+    }
 
 
 class BenchError(ValueError):
@@ -147,34 +191,62 @@ def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
             "lost": [e.reason for e in lost]}
 
 
-def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
-          seed: int, fps: float, motion: MotionParams, duration: float | None = None
-          ) -> tuple[Any, list[dict]]:
+def _scene(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
+           seed: int, fps: float, motion: MotionParams, duration: float | None = None,
+           scene: dict[str, Any] | None = None) -> Any:
+    """The ``vbc_sim.Scene`` of a clip; ``scene``: its factors (:func:`draw_scene`)."""
     from vbc_sim import Scene, SimParams
 
     traj = encode(lvus, motion) if lvus is not None else None
-    params = SimParams(duration_s=duration) if duration else SimParams()
-    scene = Scene(traj, distance=distance, lighting=lighting, fps=fps, distractors=distractors,
-                  seed=seed, params=params)
-    truth = scene.ground_truth().shifts if traj is not None else []
-    return scene.frames(), truth
+    options = dict(scene or {})
+    background = options.pop("background", "texture")
+    if duration:
+        options["duration_s"] = duration
+    return Scene(traj, distance=distance, lighting=lighting, fps=fps, distractors=distractors,
+                 seed=seed, background=background, params=SimParams(**options))
+
+
+def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
+          seed: int, fps: float, motion: MotionParams, duration: float | None = None,
+          scene: dict[str, Any] | None = None) -> tuple[Any, list[dict]]:
+    sc = _scene(lvus, distance, lighting, distractors, seed, fps, motion, duration, scene)
+    truth = sc.ground_truth().shifts if lvus is not None else []
+    return sc.frames(), truth
+
+
+def scene_facts(gt: Any) -> dict[str, Any]:
+    """What the per-factor breakdown groups a clip by, from its ground truth."""
+    opts = gt.options
+    behind = any(d["kind"] == "person" and d["crosses_window"] and not d["in_front"]
+                 for d in gt.distractors)
+    return {"arm": gt.scene.get("arm"), "background": gt.scene.get("background"),
+            "azimuth_deg": opts.get("azimuth_deg", 0.0),
+            "elevation_deg": opts.get("elevation_deg", 0.0),
+            "people_behind": behind,
+            "people_in_front": any(d["in_front"] for d in gt.distractors),
+            "robots": len(gt.robots)}
 
 
 def clip_specs(msgs: Sequence[tuple[str, Sequence[int], str]], dists: Sequence[float],
-               base: int = 0) -> list[dict]:
+               base: int = 0, scenes: str = "wide") -> list[dict]:
     """The benchmark's clips: every message x distance x lighting x distractor level.
 
     ``k`` numbers them from 1; each clip's scene seed is ``base + 1000 * message index + k``
-    (``base``: the split's seed, :func:`vbc_core.bench_messages.split_seed`).
+    (``base``: the split's seed, :func:`vbc_core.bench_messages.split_seed`); its ``scene``
+    holds the factors :func:`draw_scene` draws from that seed (``scenes="narrow"``: none).
     """
+    if scenes not in SCENES:
+        raise BenchError(f"unknown scenes {scenes!r} (known: {', '.join(SCENES)})")
     specs: list[dict] = []
     for mi, (name, lvus, _text) in enumerate(msgs):
         for dist in dists:
             for light in LIGHTINGS:
                 for nd in DISTRACTOR_LEVELS:
+                    seed = base + 1000 * mi + len(specs) + 1
                     specs.append({"k": len(specs) + 1, "name": name, "lvus": list(lvus),
                                   "distance": dist, "lighting": light, "distractors": nd,
-                                  "seed": base + 1000 * mi + len(specs) + 1})
+                                  "seed": seed,
+                                  "scene": draw_scene(seed, nd) if scenes == "wide" else {}})
     return specs
 
 
@@ -197,13 +269,15 @@ def run_bench(quick: bool = False, out: str | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
-              split: str = "dev", **_: Any) -> dict:
+              split: str = "dev", scenes: str = "wide", **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
     ``split`` ("dev" or "validation", see ``vbc_core.bench_messages``) picks the scene seeds:
     the validation split's lie above ``VALIDATION_SEED_BASE``, so no scene layout (window
     position, background, passers-by) is shared with dev. The caller passes the split's
     messages (``bench_messages(grammar, split)``); the result names the split.
+    ``scenes``: "wide" draws each clip's scene factors (:func:`draw_scene`, also the
+    distractor-only clip's), "narrow" renders the first model's scenes.
 
     With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
     through the grammar parser, as ``vbc decode`` does, and are scored as messages.
@@ -228,7 +302,7 @@ def run_bench(quick: bool = False, out: str | None = None,
     cv2.setNumThreads(1)
     started = time.perf_counter()
     try:
-        specs = clip_specs(msgs, dists, base)
+        specs = clip_specs(msgs, dists, base, scenes)
         speed = {"search": [0.0, 0, 0.0], "roi": [0.0, 0, 0.0]}
         done: dict[int, dict] = {}
         sent = _sent_texts(grammar, msgs)
@@ -256,10 +330,12 @@ def run_bench(quick: bool = False, out: str | None = None,
         }
         result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base)
         secs = distractor_seconds or (60.0 if quick else 600.0)
-        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress)
+        result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress,
+                                                     scenes)
         result["config"] = cfg.to_dict()
         result["split"] = split
-        result["protocol"] = {"split": split, "seed_base": base, "distances_m": list(dists),
+        result["protocol"] = {"split": split, "scenes": scenes, "seed_base": base,
+                              "distances_m": list(dists),
                               "lightings": list(LIGHTINGS),
                               "distractors": list(distractor_levels), "fps": fps,
                               "quick": quick, "opencv_threads": 1, "jobs": jobs,
@@ -304,12 +380,14 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
 def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams
               ) -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
-    frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
-                          spec["distractors"], spec["seed"], fps, motion)
-    res = decode_clip(frames, cfg)
-    sc = score_clip(truth, res["events"])
+    scene = _scene(spec["lvus"], spec["distance"], spec["lighting"], spec["distractors"],
+                   spec["seed"], fps, motion, scene=spec.get("scene"))
+    gt = scene.ground_truth()
+    res = decode_clip(scene.frames(), cfg)
+    sc = score_clip(gt.shifts, res["events"])
     clip = {"message": spec["name"], "distance": spec["distance"],
-            "lighting": spec["lighting"], "distractors": spec["distractors"], **sc}
+            "lighting": spec["lighting"], "distractors": spec["distractors"], **sc,
+            "scene": scene_facts(gt)}
     timing = {"search": (res["t_search"], res["n_search"], res["c_search"]),
               "roi": (res["t_roi"], res["n_roi"], res["c_roi"])}
     return spec["k"], clip, timing, res["events"]
@@ -389,8 +467,46 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
         "with_distractors": acc([c for c in clips if c["distractors"] > 0]),
         "without_distractors": acc([c for c in clips if c["distractors"] == 0]),
         "clips": len(clips),
+        "by_factor": by_factor(clips),
     }
     return {"overall": overall, "messages": per_message}
+
+
+def _azimuth_bucket(az: float) -> str:
+    lo = 0.0
+    for hi in AZIMUTH_BUCKETS:
+        if abs(az) <= hi:
+            return f"{lo:g}-{hi:g}"
+        lo = hi
+    return f">{AZIMUTH_BUCKETS[-1]:g}"
+
+
+def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
+    """Message and shift accuracy per scene factor: arm make, |azimuth| bucket, background,
+    people right behind the sender or not, another arm in view or not (clips without scene
+    facts are left out)."""
+    keys = {
+        "arm": lambda f: str(f["arm"]),
+        "azimuth_deg": lambda f: _azimuth_bucket(float(f["azimuth_deg"])),
+        "elevation_deg": lambda f: "0-10" if abs(float(f["elevation_deg"])) <= 10 else "10-20",
+        "background": lambda f: str(f["background"]),
+        "people_behind": lambda f: "yes" if f["people_behind"] else "no",
+        "people_in_front": lambda f: "yes" if f["people_in_front"] else "no",
+        "robots": lambda f: "yes" if f["robots"] else "no",
+    }
+    out: dict[str, dict[str, dict]] = {}
+    rows = [c for c in clips if c.get("scene")]
+    for name, key in keys.items():
+        groups: dict[str, list[dict]] = {}
+        for c in rows:
+            groups.setdefault(key(c["scene"]), []).append(c)
+        out[name] = {
+            g: {"clips": len(rs), "messages_ok": sum(1 for r in rs if r["message_ok"]),
+                "message_accuracy": _pct(sum(1 for r in rs if r["message_ok"]), len(rs)),
+                "shift_accuracy": _pct(sum(r["correct"] for r in rs),
+                                       sum(r["shifts"] for r in rs))}
+            for g, rs in sorted(groups.items())}
+    return out
 
 
 def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
@@ -414,12 +530,14 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderC
 
 
 def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
-                     seed: int, progress: bool) -> dict:
+                     seed: int, progress: bool, scenes: str = "narrow") -> dict:
     """People and machines crossing an empty view: no session may open."""
     # A fixed crowd (12 lanes: a dozen people and machines in view at once), however long
     # the clip: the lane count is density, and a 10-minute clip must not draw 120 at once.
     n_dis = DISTRACTOR_ONLY_LANES
-    frames, _ = _clip(None, 3.0, "nominal", n_dis, seed + 999, fps, motion, duration=seconds)
+    factors = draw_scene(seed + 999, n_dis) if scenes == "wide" else None
+    frames, _ = _clip(None, 3.0, "nominal", n_dis, seed + 999, fps, motion, duration=seconds,
+                      scene=factors)
     res = decode_clip(frames, cfg)
     ev = res["events"]
     opened = sum(1 for e in ev if isinstance(e, Toggle) and e.info.get("opens"))
@@ -430,7 +548,7 @@ def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: 
     return {"seconds": seconds, "distractors": n_dis, "sessions_opened": opened,
             "symbols": symbols, "full_frame_fps": _fps(res["n_search"], res["t_search"]),
             "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),
-            "passed": opened == 0 and symbols == 0}
+            "passed": opened == 0 and symbols == 0, "scene": factors or {}}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

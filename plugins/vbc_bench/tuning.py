@@ -111,6 +111,7 @@ def _source_digest() -> str:
 
 def _key(spec: dict, digest: str) -> str:
     what = {k: spec[k] for k in ("lvus", "distance", "lighting", "distractors", "seed")}
+    what["scene"] = spec.get("scene") or {}
     what.update(fps=FPS, motion=MotionParams().to_dict(), code=digest)
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -125,7 +126,8 @@ def _render(spec: dict, folder: Path, key: str) -> None:
     renders the same clip at the same time leaves the same files)."""
     cv2.setNumThreads(1)
     frames, truth = _clip(spec["lvus"], spec["distance"], spec["lighting"],
-                          spec["distractors"], spec["seed"], FPS, MotionParams())
+                          spec["distractors"], spec["seed"], FPS, MotionParams(),
+                          scene=spec.get("scene"))
     grey, times = [], []
     for _index, t, frame in frames:
         grey.append(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))

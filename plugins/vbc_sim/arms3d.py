@@ -102,6 +102,8 @@ class ShadedArm:
     light: tuple[float, float, float] = (-0.35, -0.55, 0.76)
     _shape: ArmShape = field(init=False, repr=False, compare=False)
     _geom: ArmModel = field(init=False, repr=False, compare=False)
+    #: Pens by view Jacobian (fixed for a clip's view, so made once).
+    _pens: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.kind not in ARM_SHAPES:
@@ -142,8 +144,14 @@ class ShadedArm:
         names = ("base", "shoulder", "elbow", "wrist", "tcp")
         pm = np.stack([j[n] for n in names])
         px = to_px(np.concatenate([pm, pm + [1e-3, 0.0], pm + [0.0, 1e-3]]))
-        pen = _Pen(canvas, _unit(self.light), self._shape,
-                   np.column_stack([(px[5] - px[0]) / 1e-3, (px[10] - px[0]) / 1e-3]))
+        jac = np.column_stack([(px[5] - px[0]) / 1e-3, (px[10] - px[0]) / 1e-3])
+        key = tuple(np.round(jac, 2).ravel())
+        pen = self._pens.get(key)
+        if pen is None:
+            if len(self._pens) > 64:  # a moving view: keep the cache bounded
+                self._pens.clear()
+            pen = self._pens[key] = _Pen(_unit(self.light), self._shape, jac)
+        pen.canvas = canvas
         p = {n: px[i] for i, n in enumerate(names)}
         m = dict(zip(names, pm, strict=True))
         s, g = self._shape, self._geom
@@ -180,9 +188,11 @@ def _fix(p: Sequence[float]) -> tuple[int, int]:
 class _Pen:
     """Shaded primitives for one drawing: the light, the paint and the view's Jacobian."""
 
-    def __init__(self, canvas: np.ndarray, light: np.ndarray, shape: ArmShape,
-                 jac: np.ndarray) -> None:
-        self.canvas, self.light, self.shape, self.jac = canvas, light, shape, jac
+    def __init__(self, light: np.ndarray, shape: ArmShape, jac: np.ndarray) -> None:
+        self.canvas = np.zeros((1, 1, 3), np.uint8)  # set before each drawing
+        self.light, self.shape, self.jac = light, shape, jac
+        self._shades: dict[tuple, Colour] = {}
+        self._spheres: dict[tuple, list] = {}
         u, sv, _ = np.linalg.svd(jac)
         self._axes = sv  # px per metre along the ellipse axes
         self._angle = math.degrees(math.atan2(u[1, 0], u[0, 0]))
@@ -190,16 +200,24 @@ class _Pen:
         self._half = half
 
     def shade(self, colour: Colour, normal: np.ndarray, spec: bool = True) -> Colour:
-        """Lambert + Blinn-Phong of ``colour`` for a unit ``normal`` (image axes, z to camera)."""
+        """Lambert + Blinn-Phong of ``colour`` for a unit ``normal`` (image axes, z to camera).
+
+        Memoised on the normal to 1/100 (a shade step far below one grey level's worth)."""
+        key = (colour, round(float(normal[0]), 2), round(float(normal[1]), 2),
+               round(float(normal[2]), 2), spec)
+        hit = self._shades.get(key)
+        if hit is not None:
+            return hit
         lam = 0.38 + 0.62 * max(0.0, float(normal @ self.light))
         hl = 0.0
         if spec and self.shape.specular > 0:
             hl = self.shape.specular * max(0.0, float(normal @ self._half)) ** self.shape.shininess
-        return tuple(int(min(255.0, c * lam + 255.0 * hl)) for c in colour)  # type: ignore[return-value]
+        out: Colour = tuple(int(min(255.0, c * lam + 255.0 * hl)) for c in colour)  # type: ignore[assignment]
+        self._shades[key] = out
+        return out
 
     def ellipse(self, c: np.ndarray, r_m: float, colour: Colour) -> None:
-        ax = (max(1, int(round(r_m * self._axes[0] * _ONE))),
-              max(1, int(round(r_m * self._axes[1] * _ONE))))
+        ax = self._axes_of(r_m)
         cv2.ellipse(self.canvas, _fix(c), ax, self._angle, 0, 360, colour, -1, cv2.LINE_AA,
                     _SHIFT)
 
@@ -265,19 +283,37 @@ class _Pen:
         self.ellipse(c, r_m * 0.28, self.shade(s.link, np.array([0.0, 0.0, 1.0]), False))
 
     def sphere(self, c: np.ndarray, r_m: float, colour: Colour) -> None:
-        """A shaded dome: rings of decreasing size shifted towards the light, then the glint."""
-        lx, ly = self.light[0], self.light[1]
+        """A shaded dome: rings of decreasing size shifted towards the light, then the glint
+        (the rings' offsets, sizes and shades are fixed for a pen, so made once)."""
+        key = (colour, r_m)
+        rings = self._spheres.get(key)
+        if rings is None:
+            rings = self._spheres[key] = self._sphere_rings(r_m, colour)
+        cx, cy = float(c[0]), float(c[1])
+        for ox, oy, ax, colour_k in rings:
+            cv2.ellipse(self.canvas, (int(round((cx + ox) * _ONE)), int(round((cy + oy) * _ONE))),
+                        ax, self._angle, 0, 360, colour_k, -1, cv2.LINE_AA, _SHIFT)
+
+    def _axes_of(self, r_m: float) -> tuple[int, int]:
+        return (max(1, int(round(r_m * self._axes[0] * _ONE))),
+                max(1, int(round(r_m * self._axes[1] * _ONE))))
+
+    def _sphere_rings(self, r_m: float, colour: Colour) -> list:
+        lx, ly = float(self.light[0]), float(self.light[1])
         scale = float(self._axes.mean())
+        norm = max(math.hypot(lx, ly), 1e-9)
+        rings = []
         for k, f in enumerate((1.0, 0.75, 0.5, 0.28)):
             nz = 0.25 + 0.75 * k / 3
             rxy = math.sqrt(1 - nz * nz)
-            n = np.array([lx * rxy / max(math.hypot(lx, ly), 1e-9),
-                          ly * rxy / max(math.hypot(lx, ly), 1e-9), nz])
-            off = np.array([lx, ly]) * (1 - f) * r_m * scale * 0.8
-            self.ellipse(c + off, r_m * f, self.shade(colour, n, spec=k == 3))
-        glint = np.array([lx, ly]) * 0.45 * r_m * scale
-        self.ellipse(c + glint, r_m * 0.12, tuple(
-            int(min(255, v + 255 * self.shape.specular)) for v in colour))  # type: ignore[arg-type]
+            n = np.array([lx * rxy / norm, ly * rxy / norm, nz])
+            off = (1 - f) * r_m * scale * 0.8
+            rings.append((lx * off, ly * off, self._axes_of(r_m * f),
+                          self.shade(colour, n, spec=k == 3)))
+        glint = 0.45 * r_m * scale
+        rings.append((lx * glint, ly * glint, self._axes_of(r_m * 0.12), tuple(
+            int(min(255, v + 255 * self.shape.specular)) for v in colour)))
+        return rings
 
     def base(self, b: np.ndarray, sh: np.ndarray, mb: np.ndarray, msh: np.ndarray,
              width_m: float) -> None:
