@@ -54,10 +54,12 @@ class SceneFactors:
     #: Camera roll about the window centre (deg): a camera not quite level.
     roll_deg: float = param(0.0, -15.0, 15.0, unit="deg")
     #: Radial lens distortion (Brown's k1, k2 on coordinates in focal lengths): a webcam's
-    #: cheap lens bends straight strokes. Bounded where the model stays monotonic over the
-    #: 60 deg frame (its inverse, which the renderer needs, then exists).
-    lens_k1: float = param(0.0, -0.4, 0.4)
-    lens_k2: float = param(0.0, -0.2, 0.2)
+    #: cheap lens bends straight strokes (webcams: |k1| < 0.2). Beyond these bounds the model
+    #: folds over inside a 60 deg frame; within them a combination that still folds before
+    #: the frame's corners (strong barrel, a wide ``hfov_deg``) is refused when the scene
+    #: is made.
+    lens_k1: float = param(0.0, -0.3, 0.3)
+    lens_k2: float = param(0.0, -0.1, 0.1)
     #: Rolling shutter: time to read the frame's rows out, top to bottom (s; 0 = global
     #: shutter). A CMOS webcam takes most of a frame interval, so moving things shear.
     rolling_shutter_s: float = param(0.0, 0.0, 0.1, unit="s")

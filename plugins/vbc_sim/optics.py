@@ -14,7 +14,8 @@ for the shutter:
   near the centre is ``cos(a)`` of a fronto-parallel one.
 * :class:`LensDistortion`: Brown's radial model ``x_d = x_u (1 + k1 r^2 + k2 r^4)`` in
   normalised coordinates (``r`` in units of the focal length), applied to whole frames by a
-  precomputed inverse map and to ground-truth points by the forward formula.
+  precomputed inverse map and to ground-truth points by the forward formula; under barrel
+  distortion the frame is magnified just enough that its border shows rendered scene.
 * :func:`row_times`: the read-out time of each row (rolling shutter), centred on the frame time.
 * :class:`AutoExposure`: a gain that drifts slowly and answers a change of the scene's mean
   brightness (a bright object entering) with a first-order lag, as webcams' auto exposure does.
@@ -27,6 +28,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+from .errors import SimError
 
 
 @dataclass(frozen=True)
@@ -99,31 +102,74 @@ class LensDistortion:
     def active(self) -> bool:
         return bool(self.k1 or self.k2)
 
+    def _undistort(self, d: np.ndarray) -> np.ndarray:
+        """Normalised undistorted coordinates of normalised distorted ones ``d`` (..., 2):
+        Newton's method on the radius (the model is radial)."""
+        rd = np.sqrt(np.sum(d * d, axis=-1, keepdims=True))
+        r = rd.copy()
+        with np.errstate(all="ignore"):  # a folding lens diverges here; check() refuses it
+            for _ in range(12):
+                r2 = r * r
+                f = r * (1.0 + self.k1 * r2 + self.k2 * r2 * r2) - rd
+                fp = 1.0 + 3.0 * self.k1 * r2 + 5.0 * self.k2 * r2 * r2
+                r = r - f / np.maximum(fp, 1e-3)
+            return d * np.where(rd > 0, r / np.maximum(rd, 1e-12), 1.0)
+
+    def check(self) -> None:
+        """A :class:`SimError` when the frame's corners lie beyond what the lens can show
+        (the distortion folds over before them: strong barrel distortion, a wide view)."""
+        if not self.active:
+            return
+        corner = math.hypot(self.width / 2.0, self.height / 2.0) / self.fx
+        ru = float(self._undistort(np.array([[corner, 0.0]]))[0, 0])
+        if not math.isfinite(ru) or ru <= 0:
+            ru = 10.0 * corner
+        r = np.linspace(0.0, ru, 256)
+        f = r * (1.0 + self.k1 * r**2 + self.k2 * r**4)
+        fp = 1.0 + 3.0 * self.k1 * r**2 + 5.0 * self.k2 * r**4
+        if abs(f[-1] - corner) > 1e-6 or np.any(fp <= 0):
+            raise SimError(f"lens distortion k1={self.k1:g}, k2={self.k2:g} folds over before "
+                           "the frame's corners: weaken it (or narrow hfov_deg)", "lens_k1")
+
+    @property
+    def zoom(self) -> float:
+        """How much the distorted frame magnifies the pinhole image (>= 1).
+
+        Barrel distortion makes the frame's border show what lies outside the rendered
+        pinhole image; rather than invent it (a mirrored border would copy moving things
+        into the corners), the frame is magnified until its whole border maps inside the
+        rendered image, as a real lens's calibrated focal length absorbs it.
+        """
+        if not self.active:
+            return 1.0
+        w, h = self.width, self.height
+        xs, ys = np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64)
+        border = np.concatenate([np.column_stack([xs, np.zeros(w)]),
+                                 np.column_stack([xs, np.full(w, h - 1.0)]),
+                                 np.column_stack([np.zeros(h), ys]),
+                                 np.column_stack([np.full(h, w - 1.0), ys])])
+        c = np.array([w / 2.0, h / 2.0])
+        u = np.abs(self._undistort((border - c) / self.fx)) * self.fx
+        need = np.max(u / (c - 0.5), axis=0)
+        return float(max(1.0, need.max()))
+
     def distort_points(self, pts: np.ndarray) -> np.ndarray:
-        """Where undistorted pixel positions ``(..., 2)`` land in the distorted image."""
+        """Where undistorted (pinhole) pixel positions ``(..., 2)`` land in the frame."""
         pts = np.asarray(pts, np.float64)
         if not self.active:
             return pts
         c = np.array([self.width / 2.0, self.height / 2.0])
-        n = (pts - c) / self.fx
+        n = (pts - c) / (self.fx / self.zoom)
         r2 = np.sum(n * n, axis=-1, keepdims=True)
         return c + n * (1.0 + self.k1 * r2 + self.k2 * r2 * r2) * self.fx
 
     def maps(self) -> tuple[np.ndarray, np.ndarray]:
-        """``cv2.remap`` maps: for each distorted pixel, the undistorted pixel it shows.
-
-        The forward model is inverted by fixed-point iteration (converges for the declared
-        range of ``k1``, ``k2``, where the model is monotonic over the frame).
-        """
+        """``cv2.remap`` maps: for each frame pixel, the pinhole pixel it shows."""
         h, w = self.height, self.width
         c = np.array([w / 2.0, h / 2.0])
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
         d = np.stack([(xx - c[0]) / self.fx, (yy - c[1]) / self.fx], axis=-1)
-        u = d.copy()
-        for _ in range(20):
-            r2 = np.sum(u * u, axis=-1, keepdims=True)
-            u = d / (1.0 + self.k1 * r2 + self.k2 * r2 * r2)
-        src = c + u * self.fx
+        src = c + self._undistort(d) * self.fx / self.zoom
         return (np.ascontiguousarray(src[..., 0], np.float32),
                 np.ascontiguousarray(src[..., 1], np.float32))
 
@@ -141,7 +187,7 @@ class LensWarp:
         if self._out is None or self._out.shape != frame.shape:
             self._out = np.empty_like(frame)
         cv2.remap(frame, self._m1, self._m2, cv2.INTER_LINEAR, dst=self._out,
-                  borderMode=cv2.BORDER_REFLECT101)
+                  borderMode=cv2.BORDER_REPLICATE)
         return self._out
 
 

@@ -278,6 +278,7 @@ class Scene:
         self.view = WindowView(self.camera.fx, self.distance, self.window_px, p.azimuth_deg,
                                p.elevation_deg, p.roll_deg)
         self.lens = LensDistortion(p.lens_k1, p.lens_k2, self.camera.fx, p.width, p.height)
+        self.lens.check()
         self.arm: SenderModel = p.sender or make_sender(p, self.seed)
         self.background = make_background(background, p.width, p.height, self.seed)
         self.background_name = str(background)
@@ -507,6 +508,7 @@ class Scene:
         sx, sy = self.view.scale_px_per_m()
         gt.scene = {"arm": body_kind(self.arm), "background": self.background_name,
                     "people": p.people, "px_per_m_x": sx, "px_per_m_y": sy,
+                    "lens_zoom": self.lens.zoom,
                     "homography": self.view.homography.round(9).tolist()}
         traj = self.trajectory
         if traj is None:
