@@ -12,6 +12,7 @@ from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import SimulatorSpec
 
 from .errors import SimError
+from .factors import cli_options
 from .render import GroundTruth, _window_px, as_trajectory, render
 from .senders import SenderSpec
 
@@ -83,8 +84,10 @@ def vbc_simulators() -> list[SimulatorSpec]:
         SimulatorSpec(
             name="camera",
             description="Logitech C270-like webcam (640x480, 60 deg HFOV) watching an arm: motion "
-            "blur, sensor noise, dim light, MJPEG, moving distractors",
+            "blur, sensor noise, dim light, MJPEG, moving distractors; other arm makes, rooms, "
+            "walking people, camera angle, lens distortion, rolling shutter, auto exposure",
             modalities=["mbc"],
             render=render_session,
+            cli_options=cli_options(),
         )
     ]
