@@ -30,7 +30,7 @@ import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 
-from ..decoder import CHANNEL, DecoderInputError
+from ..decoder import CHANNEL, check_frame
 from ..params import MotionParams
 from .calibration import calibrate_cross
 from .config import StagedConfig
@@ -275,17 +275,5 @@ class StagedDecoder:
         return float(np.median(ts)) if len(ts) else 1.0 / 30.0
 
     def _check(self, frame: Any, t: float) -> None:
-        if not isinstance(frame, np.ndarray) or frame.ndim not in (2, 3) or frame.size == 0:
-            raise DecoderInputError("mbc decoder: frame is not an image array")
-        if frame.dtype != np.uint8:
-            raise DecoderInputError(f"mbc decoder: expected 8-bit frames, got {frame.dtype}")
-        if frame.ndim == 3 and frame.shape[2] not in (1, 3, 4):
-            raise DecoderInputError(f"mbc decoder: {frame.shape[2]} channels unsupported")
-        if not math.isfinite(t) or t < self._last_t:
-            raise DecoderInputError(f"mbc decoder: timestamp {t!r} goes backwards")
-        if self._shape is None:
-            self._shape = frame.shape[:2]
-        elif frame.shape[:2] != self._shape:
-            raise DecoderInputError(f"mbc decoder: frame size {frame.shape[:2]} changed "
-                                    f"from {self._shape}")
+        self._shape = check_frame(frame, t, self._last_t, self._shape)
         self._last_t = t
