@@ -861,7 +861,10 @@ def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
             lines.append(f"{indent}{key}:")
             lines.append(_bench_summary(value, indent + "  "))
         elif isinstance(value, list):
-            if value and not isinstance(value[0], (dict, list)):
+            if key == "table" and value and all(isinstance(r, dict) for r in value):
+                lines.append(f"{indent}{key}:")
+                lines.append(_table(value, indent + "  "))
+            elif value and not isinstance(value[0], (dict, list)):
                 lines.append(f"{indent}{key}: {', '.join(map(str, value))}")
             else:
                 lines.append(f"{indent}{key}: {len(value)} rows (see --json / --out)")
@@ -870,6 +873,19 @@ def _bench_summary(result: dict[str, Any], indent: str = "") -> str:
                 value = f"{value:.4g}"
             lines.append(f"{indent}{key}: {value}")
     return "\n".join(line for line in lines if line)
+
+
+def _table(rows: list[dict[str, Any]], indent: str = "") -> str:
+    """Rows of flat values as an aligned text table, the first row's keys as its header."""
+    keys = list(rows[0])
+
+    def cell(v: Any) -> str:
+        return "-" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    cells = [keys] + [[cell(r.get(k)) for k in keys] for r in rows]
+    widths = [max(len(row[i]) for row in cells) for i in range(len(keys))]
+    return "\n".join(indent + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True))
+                     .rstrip() for row in cells)
 
 
 def cmd_tune(args: argparse.Namespace) -> int:

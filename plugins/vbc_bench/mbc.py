@@ -283,7 +283,7 @@ def run_bench(quick: bool = False, out: str | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
               split: str = "dev", decoder: str = "legacy", scenes: str = "wide",
-              **_: Any) -> dict:
+              whole_process_seconds: float | None = None, **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
     ``split`` ("dev" or "validation", see ``vbc_core.bench_messages``) picks the scene seeds:
@@ -303,6 +303,11 @@ def run_bench(quick: bool = False, out: str | None = None,
     ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
     decoder still single-threaded, so its frames per second stay comparable as long as
     ``jobs`` does not exceed the machine's idle cores).
+
+    ``speed.whole_process`` is ``vbc decode``'s whole process on a busy scene with no
+    sender (``whole_process_seconds`` of it: 20 s quick, 60 s else; 0: not run), beside
+    full-frame Farneback on the same frames (:func:`vbc_bench.whole.whole_process`);
+    ``speed.table`` puts it next to the window's rate and Farneback's.
     """
     cfg = (config if isinstance(config, MBCDecoderConfig)
            else MBCDecoderConfig.from_mapping(config))
@@ -348,6 +353,15 @@ def run_bench(quick: bool = False, out: str | None = None,
         }
         result["speed"]["side_by_side"] = _speed_side_by_side(msgs, cfg, fps, motion, base,
                                                               decoder)
+        wp_secs = (whole_process_seconds if whole_process_seconds is not None
+                   else 20.0 if quick else 60.0)
+        if wp_secs > 0:
+            from .whole import whole_process
+
+            wp = whole_process(decoder, cfg.to_dict(), wp_secs, base + 888, fps,
+                               grammar=grammar, progress=progress)
+            result["speed"]["whole_process"] = wp
+            result["speed"]["table"] = speed_table(result["speed"], decoder)
         secs = distractor_seconds or (60.0 if quick else 600.0)
         result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress,
                                                      decoder, scenes)
@@ -374,6 +388,26 @@ def run_bench(quick: bool = False, out: str | None = None,
     if out:
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def speed_table(speed: dict[str, Any], decoder: str) -> list[dict[str, Any]]:
+    """The bench's speed figures side by side (frames per CPU second, one OpenCV thread):
+    the whole ``vbc decode`` process on the busy no-sender scene, the decoder inside a
+    locked window (every clip) and full-frame Farneback on the busy scene's frames."""
+    wp = speed["whole_process"]
+    rows = [{"what": f"whole process ({decoder}), busy scene, no sender",
+             "fps_cpu": wp["fps_cpu"], "x_farneback": wp["x_farneback"],
+             "target": ">= 150 FPS, <= 0.15x"},
+            {"what": f"locked window ({decoder} decoder, every clip)",
+             "fps_cpu": speed["dis"]["roi_fps_cpu"], "x_farneback": None,
+             "target": ">= 1000 FPS"},
+            {"what": "full-frame Farneback alone, same busy frames",
+             "fps_cpu": wp["farneback_full_frame_fps_cpu"], "x_farneback": 1.0,
+             "target": ""}]
+    farn = wp["farneback_full_frame_fps_cpu"]
+    if farn and rows[1]["fps_cpu"]:
+        rows[1]["x_farneback"] = round(farn / rows[1]["fps_cpu"], 4)
+    return rows
 
 
 def _sent_texts(grammar: Any, msgs: list[tuple[str, list[int], str]]
