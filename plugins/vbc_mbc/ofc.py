@@ -226,14 +226,16 @@ class BlobExtractor:
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
         lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
-        sel = np.flatnonzero((xx[lo:hi] >= x0) & (xx[lo:hi] < x1)) + lo
+        cols = (xx[lo:hi] >= x0) & (xx[lo:hi] < x1)
+        sel = np.flatnonzero(cols) + lo
         if sel.size == len(xx):
             return blob, (blob.vx, blob.vy)
         if sel.size == 0:
             return None, (blob.vx, blob.vy)
-        outside = np.ones(len(xx), bool)
-        outside[sel] = False
-        out_v = (_median(v_x[outside]), _median(v_y[outside]))
+        # the pixels outside the box: the rows above and below it, and its rows' others
+        rest = ~cols
+        out_v = (_median(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
+                 _median(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
         vi, xi, yi = v[sel], xx[sel], yy[sel]
         own = np.asarray(own_v, np.float64)
         vx, vy = v_x[sel], v_y[sel]
@@ -340,6 +342,38 @@ def _same_motion(part: tuple[float, float], rest: tuple[float, float]) -> bool:
     return cos >= 0.8 and 0.5 <= sp / sr <= 3.0
 
 
+#: Relative slack of the vectorised distance test that picks the (track, blob) pairs whose
+#: exact distance (``math.hypot``, as the association has always measured it) is then taken:
+#: wide enough that no pair within reach is missed by a rounding of the squared distance.
+_REACH_SLACK = 1e-9
+
+
+def _near(centres: list[tuple[float, float]], reaches: list[float], blobs: list[Blob]
+          ) -> np.ndarray:
+    """(tracks, blobs) booleans: the blob's centre may lie within the track's reach (a
+    superset of the pairs whose exact distance is within it)."""
+    c = np.array(centres, np.float64).reshape(-1, 2)
+    b = np.array([(bl.cx, bl.cy) for bl in blobs], np.float64).reshape(-1, 2)
+    d2 = (b[None, :, 0] - c[:, None, 0]) ** 2 + (b[None, :, 1] - c[:, None, 1]) ** 2
+    r = np.asarray(reaches, np.float64) * (1.0 + _REACH_SLACK)
+    return d2 <= (r * r)[:, None]
+
+
+def _candidates(centres: list[tuple[float, float]], reaches: list[float], blobs: list[Blob]
+                ) -> list[tuple[int, int, bool]]:
+    """The (track, blob) index pairs a track may take, with whether the track's centre lies
+    in the blob's box: every pair in reach (see :func:`_near`) or with the centre inside."""
+    if not centres or not blobs:
+        return []
+    c = np.array(centres, np.float64)
+    box = np.array([bl.bbox for bl in blobs], np.int64)
+    tx, ty = c[:, 0:1], c[:, 1:2]
+    inside = ((box[None, :, 0] <= tx) & (tx < box[None, :, 0] + box[None, :, 2])
+              & (box[None, :, 1] <= ty) & (ty < box[None, :, 1] + box[None, :, 3]))
+    ti, bi = np.nonzero(_near(centres, reaches, blobs) | inside)
+    return list(zip(ti.tolist(), bi.tolist(), inside[ti, bi].tolist(), strict=True))
+
+
 def _half_diagonal(b: Blob) -> float:
     return 0.5 * math.hypot(b.bbox[2], b.bbox[3])
 
@@ -403,19 +437,18 @@ class OFCTracker:
         self._now = t
         pairs: list[tuple[float, int, int]] = []
         tracks = list(self.tracks.values())
-        for ti, tr in enumerate(tracks):
-            tx, ty = tr.centre
-            reach = self._reach(tr)
-            for bi, b in enumerate(blobs):
-                dist = math.hypot(b.cx - tx, b.cy - ty)
-                x, y, w, h = b.bbox
-                inside = x <= tx < x + w and y <= ty < y + h
-                if dist <= reach or inside:
-                    # The biggest blob in reach wins: a noise speck sitting right on the
-                    # track's centre must not steal the arm, whose centroid jumps. Of two
-                    # tracks reaching it, the older wins: a second track on another part
-                    # of the same arm must not take the sender's history over.
-                    pairs.append((-b.n, -tr.hits, dist, ti, bi))
+        centres = [tr.centre for tr in tracks]
+        reaches = [self._reach(tr) for tr in tracks]
+        for ti, bi, inside in _candidates(centres, reaches, blobs):
+            tx, ty = centres[ti]
+            b = blobs[bi]
+            dist = math.hypot(b.cx - tx, b.cy - ty)
+            if dist <= reaches[ti] or inside:
+                # The biggest blob in reach wins: a noise speck sitting right on the
+                # track's centre must not steal the arm, whose centroid jumps. Of two
+                # tracks reaching it, the older wins: a second track on another part
+                # of the same arm must not take the sender's history over.
+                pairs.append((-b.n, -tracks[ti].hits, dist, ti, bi))
         pairs.sort()
         used_t: set[int] = set()
         used_b: set[int] = set()
@@ -446,8 +479,9 @@ class OFCTracker:
             tr.hits += 1
             out.append((tr, b))
         matched = [tr for tr, _ in out]
+        fragments = self._fragments(blobs, matched)
         for bi, b in enumerate(blobs):
-            if bi in used_b or self._fragment(b, matched):
+            if bi in used_b or bi in fragments:
                 continue
             if len(self.tracks) >= self.max_tracks:
                 # Full: the least confirmed, stalest track makes room (noise blobs must
@@ -547,22 +581,34 @@ class OFCTracker:
         """
         return self.t_t + tr.extent
 
-    def _fragment(self, b: Blob, matched: list[Track]) -> bool:
-        """Whether ``b`` is a piece of a mover already matched this frame.
+    def _fragments(self, blobs: list[Blob], matched: list[Track]) -> set[int]:
+        """The indices of ``blobs`` that are pieces of a mover already matched this frame:
+        within a matched track's reach of its centre, or overlapping its blob's box.
 
         An arm's flow often splits into two blobs (tool and forearm); a second blob right
         next to a track that just got its blob must not start a rival track, or the two
         tracks take turns at the sender's blob and neither collects the whole cross.
         """
-        for tr in matched:
-            x, y, w, h = tr.blob.bbox
-            tx, ty = tr.centre
-            if math.hypot(b.cx - tx, b.cy - ty) <= self._reach(tr):
-                return True
+        if not blobs or not matched:
+            return set()
+        centres = [tr.centre for tr in matched]
+        reaches = [self._reach(tr) for tr in matched]
+        near = _near(centres, reaches, blobs)
+        out: set[int] = set()
+        for bi, b in enumerate(blobs):
             bx, by, bw, bh = b.bbox
-            if bx < x + w and x < bx + bw and by < y + h and y < by + bh:
-                return True
-        return False
+            for ti in np.flatnonzero(near[:, bi]).tolist():
+                tx, ty = centres[ti]
+                if math.hypot(b.cx - tx, b.cy - ty) <= reaches[ti]:
+                    out.add(bi)
+                    break
+            else:
+                for tr in matched:
+                    x, y, w, h = tr.blob.bbox
+                    if bx < x + w and x < bx + bw and by < y + h and y < by + bh:
+                        out.add(bi)
+                        break
+        return out
 
     def reset(self) -> None:
         """Forget every track (after a session, the receiver starts afresh)."""
