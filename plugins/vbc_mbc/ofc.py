@@ -218,10 +218,15 @@ class BlobExtractor:
             bx, by, bw, bh = blob.bbox
             ox, oy = self.last_origin
             lx, ly = bx - ox, by - oy  # in the label image
-            yy, xx = np.nonzero(labels[ly:ly + bh, lx:lx + bw] == blob.label)
-            v = flow[ly:ly + bh, lx:lx + bw][yy, xx].astype(np.float64)
-            px = self._pixels[blob.label] = (xx + bx, yy + by, v, np.ascontiguousarray(v[:, 0]),
-                                             np.ascontiguousarray(v[:, 1]))
+            mine = labels[ly:ly + bh, lx:lx + bw] == blob.label
+            yy, xx = np.nonzero(mine)
+            # each plane by the boolean mask (row-major, like nonzero): a quarter of the
+            # time of indexing the interleaved field by the two index arrays
+            f = flow[ly:ly + bh, lx:lx + bw]
+            v_x = f[..., 0][mine].astype(np.float64)
+            v_y = f[..., 1][mine].astype(np.float64)
+            px = self._pixels[blob.label] = (xx + bx, yy + by, np.stack((v_x, v_y), axis=1),
+                                             v_x, v_y)
         xx, yy, v, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
@@ -315,11 +320,23 @@ class Track:
     merged_t: float = -math.inf
     #: Top speed of its own (unmerged) blobs, px/frame, slowly forgetting.
     v_peak: float = 0.0
+    #: ``centre`` read off the filter once per correction (reading ``statePost`` copies
+    #: the state out of OpenCV on every access, and the tracker asks many times a frame).
+    _xy: tuple[float, float] | None = field(default=None, repr=False, compare=False)
 
     @property
     def centre(self) -> tuple[float, float]:
-        s = self.kf.statePost
-        return float(s[0, 0]), float(s[1, 0])
+        """The filtered centre (px); valid until the filter is stepped (``moved``)."""
+        if self._xy is None:
+            s = self.kf.statePost
+            self._xy = (float(s[0, 0]), float(s[1, 0]))
+        return self._xy
+
+    def moved(self, x: float, y: float) -> None:
+        """Step the filter on a measured centre (predict, then correct)."""
+        self.kf.predict()
+        self.kf.correct(np.array([[x], [y]], np.float32))
+        self._xy = None
 
 
 #: ``split(blob, box, own_v, min_pixels, max_speed) -> (part or None, intruder velocity)``,
@@ -470,8 +487,7 @@ class OFCTracker:
             else:
                 used_b.add(bi)
                 tr.v_peak = max(math.hypot(b.vx, b.vy), 0.99 * tr.v_peak)
-            tr.kf.predict()
-            tr.kf.correct(np.array([[b.cx], [b.cy]], np.float32))
+            tr.moved(b.cx, b.cy)
             tr.last_frame, tr.last_t, tr.blob = index, t, b
             if kind == "same":
                 # A part keeps the footprint it was cut with (its pixels are scattered).
