@@ -358,7 +358,8 @@ def run_bench(quick: bool = False, out: str | None = None,
         if wp_secs > 0:
             from .whole import whole_process
 
-            wp = whole_process(decoder, cfg.to_dict(), wp_secs, base + 888, fps,
+            wp = whole_process(decoder, cfg.to_dict() if decoder == "legacy" else None,
+                               wp_secs, base + 888, fps,
                                grammar=grammar, progress=progress)
             result["speed"]["whole_process"] = wp
             result["speed"]["table"] = speed_table(result["speed"], decoder)

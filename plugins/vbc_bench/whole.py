@@ -123,13 +123,14 @@ def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
 
     ``fps_cpu``: frames per CPU second of the whole decode; ``x_farneback``: its CPU time
     per frame over full-frame Farneback's (the target is <= 0.15 and >= 150 FPS).
-    ``config``: the legacy decoder's parameters (the staged one runs on its defaults).
+    ``config``: the chosen decoder's parameters (``--config``'s table; the legacy
+    decoder's flat fields, the staged one's nested tables).
     """
     scene = busy_scene(seconds, seed, fps, lanes)
     with tempfile.TemporaryDirectory(prefix="vbc-bench-") as tmp:
         path = Path(tmp) / "busy.mkv"
         n, w, h = write_video(scene, path, fps)
-        res = decode_whole(path, decoder, config if decoder == "legacy" else None, grammar)
+        res = decode_whole(path, decoder, config, grammar)
         farn = farneback_full_frame(path, farneback_frames)
     fps_cpu = _fps(res["frames"], res["cpu_s"])
     per_frame = res["cpu_s"] / res["frames"] if res["frames"] else None
@@ -147,3 +148,26 @@ def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
             "farneback_full_frame_fps_cpu": farn["fps_cpu"],
             "farneback_frames": farn["frames"], "x_farneback": ratio,
             "opencv_threads": cv2.getNumThreads()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m vbc_bench.whole [--decoder staged] [--seconds 20] [--seed 888]
+    [--config JSON]``: one whole-process figure as a JSON line (one OpenCV thread)."""
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser(prog="python -m vbc_bench.whole", description=__doc__)
+    ap.add_argument("--decoder", default="legacy", choices=("legacy", "staged"))
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--seed", type=int, default=888, help="scene seed (dev: below 1000000)")
+    ap.add_argument("--farneback-frames", type=int, default=FARNEBACK_FRAMES)
+    ap.add_argument("--config", default="{}", help="decoder parameters as a JSON object")
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    print(json.dumps(whole_process(args.decoder, json.loads(args.config), args.seconds,
+                                   args.seed, farneback_frames=args.farneback_frames)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
