@@ -162,10 +162,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=888, help="scene seed (dev: below 1000000)")
     ap.add_argument("--farneback-frames", type=int, default=FARNEBACK_FRAMES)
     ap.add_argument("--config", default="{}", help="decoder parameters as a JSON object")
+    ap.add_argument("--video", help="time this video file instead of rendering a scene")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    print(json.dumps(whole_process(args.decoder, json.loads(args.config), args.seconds,
-                                   args.seed, farneback_frames=args.farneback_frames)))
+    config = json.loads(args.config)
+    if args.video:
+        res = decode_whole(Path(args.video), args.decoder, config)
+        farn = farneback_full_frame(Path(args.video), args.farneback_frames)
+        res["fps_cpu"] = _fps(res["frames"], res["cpu_s"])
+        res["farneback_full_frame_fps_cpu"] = farn["fps_cpu"]
+        print(json.dumps({"decoder": args.decoder, "video": args.video, **res}))
+        return 0
+    print(json.dumps(whole_process(args.decoder, config, args.seconds, args.seed,
+                                   farneback_frames=args.farneback_frames)))
     return 0
 
 
