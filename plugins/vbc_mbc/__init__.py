@@ -7,7 +7,8 @@ See docs/protocol-mbc.md.
 #: and its parameters (the simulator draws the arm's path), the decoder and its configuration
 #: (the benchmark in ``vbc_bench``), the staged decoder and its configuration (``stages``, the
 #: benchmark's ``--decoder staged``), the coordinator of several senders (``senders``), the
-#: sender timing model (the simulator re-times moves).
+#: sender timing model (the simulator re-times moves), the flow engines (``flow``: the
+#: benchmark times full-frame Farneback with the decoders' own parameters).
 #: Everything else is this package's own.
-PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "params", "senders",
-                                   "stages", "timing")
+PUBLIC_MODULES: tuple[str, ...] = ("config", "decoder", "encoder", "flow", "params",
+                                   "senders", "stages", "timing")
