@@ -351,13 +351,13 @@ def run_bench(quick: bool = False, out: str | None = None,
         secs = distractor_seconds or (60.0 if quick else 600.0)
         result["distractor_only"] = _distractor_only(cfg, secs, fps, motion, base, progress,
                                                      decoder, scenes)
+        result["two_senders"] = two_senders(msgs, cfg, dists, fps, motion, base, grammar,
+                                            progress, decoder)
         if decoder == "staged":  # its own configuration: the legacy one does not apply
             from vbc_mbc.stages.config import StagedConfig
 
             result["config"] = StagedConfig().to_dict()
         else:
-            result["two_senders"] = two_senders(msgs, cfg, dists, fps, motion, base, grammar,
-                                                progress)
             result["config"] = cfg.to_dict()
         result["split"] = split
         result["decoder"] = decoder
@@ -676,11 +676,13 @@ def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
 
 def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
                 dists: Sequence[float], fps: float, motion: MotionParams, base: int,
-                grammar: Any = None, progress: bool = False) -> dict[str, Any]:
+                grammar: Any = None, progress: bool = False, decoder: str = "legacy"
+                ) -> dict[str, Any]:
     """Two senders in view (``vbc simulate --also``), decoded by ``vbc decode``'s
-    coordinator: the share of scenes in which both sessions were decoded exact, and the
+    coordinator (``decoder``: of legacy or staged decoders, the staged ones on their own
+    defaults): the share of scenes in which both sessions were decoded exact, and the
     wrong messages (target: >= 95 %, 0 wrong; issue 28)."""
-    from vbc_mbc.senders import coordinated
+    from vbc_mbc.senders import coordinated, coordinated_staged
     from vbc_sim import Scene, SenderSpec
 
     sent_texts = _sent_texts(grammar, msgs)
@@ -693,7 +695,8 @@ def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
                       distractors=sp["distractors"], seed=sp["seed"],
                       also=[SenderSpec(second)])
         truth = scene.ground_truth().senders
-        dec = coordinated(cfg, max_senders=4)
+        dec = (coordinated_staged(None, max_senders=4) if decoder == "staged"
+               else coordinated(cfg, max_senders=4))
         events: list[Any] = []
         for index, t, frame in scene.frames():
             c1 = time.process_time()

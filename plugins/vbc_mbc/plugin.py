@@ -13,7 +13,7 @@ from .config import DecoderConfigError, MBCDecoderConfig
 from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
-from .senders import SENDER_OPTIONS, coordinated, sender_options
+from .senders import SENDER_OPTIONS, coordinated, coordinated_staged, sender_options
 
 
 def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
@@ -34,11 +34,12 @@ def window_xy(text: str) -> tuple[float, float]:
 
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
                  decoder: str = "legacy", **options: Any) -> Any:
-    """A decoder. Legacy: of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`,
-    one :class:`MBCDecoder` per sender, when ``max_senders`` > 1); ``options`` are
-    :class:`MBCDecoderConfig` fields and ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`;
-    unknown ones: error). Staged: ``options`` are
-    :class:`~vbc_mbc.stages.config.StagedConfig` tables; it follows one sender.
+    """A decoder of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`, one
+    decoder instance per sender, when ``max_senders`` > 1; else the decoder itself).
+    ``options``: ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`) and, for the
+    legacy decoder, :class:`MBCDecoderConfig` fields; for the staged one
+    :class:`~vbc_mbc.stages.config.StagedConfig` tables (``{"search": {...}, ...}``).
+    Unknown ones: error.
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
     takes its timing from each frame's timestamp and its geometry from the frames themselves.
@@ -49,10 +50,10 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
         from .stages.config import StagedConfig
         from .stages.pipeline import StagedDecoder
 
-        if mine["max_senders"] != 1:
-            raise DecoderConfigError("the staged decoder follows one sender: max_senders "
-                                     "needs --decoder legacy", "max_senders")
-        return StagedDecoder(StagedConfig.from_mapping(options))
+        staged = StagedConfig.from_mapping(options)
+        if mine["max_senders"] == 1:
+            return StagedDecoder(staged)
+        return coordinated_staged(staged, mine["max_senders"])
     if decoder != "legacy":
         raise DecoderConfigError(f"unknown mbc decoder {decoder!r} (expected one of "
                                  f"{', '.join(DECODERS)})", "decoder")

@@ -38,7 +38,8 @@ moment later than the other senders' of the same frames.
   window it reads, x0, y0, x1, y1), ``info["roi_centre_px"]`` and ``info["roi_radius_px"]``;
 * ``finish()``, ``annotate(frame)``, ``trace()`` as ``vbc_core.interfaces.Decoder``.
 
-``vbc_mbc.decoder.MBCDecoder`` supports all of it. Pure coordination: no flow, no pixels
+``vbc_mbc.decoder.MBCDecoder`` and ``vbc_mbc.stages.pipeline.StagedDecoder`` support all of
+it (:func:`coordinated`, :func:`coordinated_staged`). Pure coordination: no flow, no pixels
 measured here beyond one grey conversion per frame and the replay buffer.
 """
 
@@ -411,6 +412,26 @@ def coordinated(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
                              replay_s=cfg.cross_max_seconds,
                              handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds),
                              make_beside=lambda: MBCDecoder(beside))
+
+
+def coordinated_staged(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
+    """The staged :class:`~vbc_mbc.stages.pipeline.StagedDecoder` (``config``: a
+    ``StagedConfig``) coordinated: ``vbc decode --modality mbc --decoder staged``'s decoder.
+
+    A replay covers the longest cross the search accepts (``search.cross_max_seconds``); a
+    finished window stays with its keeper for as long as a searcher's buffer holds frames
+    (``buffer.seconds``). The staged decoder empties its buffer when a session opens and
+    when it ends, so it cannot read an old session back; the keeper is what keeps the
+    sender's id and window for its next session. Beside locked senders the searcher is
+    the same (the staged search has no in-place probes to spare).
+    """
+    from .stages.config import StagedConfig
+    from .stages.pipeline import StagedDecoder
+
+    cfg = config if config is not None else StagedConfig()
+    return SenderCoordinator(lambda: StagedDecoder(cfg), max_senders,
+                             replay_s=cfg.search.cross_max_seconds,
+                             handover_s=cfg.buffer.seconds)
 
 
 class _Done:

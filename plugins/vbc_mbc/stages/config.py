@@ -22,6 +22,7 @@ from vbc_core.params import check_fields, check_mapping, param
 
 from ..config import DecoderConfigError, MBCDecoderConfig
 from ..toggle import CrossParams
+from .reader import ReaderConfig
 
 _L = MBCDecoderConfig()
 _PRESETS = ("ultrafast", "fast", "medium")
@@ -38,6 +39,10 @@ class BufferConfig:
     #: The highest frame rate the buffer is sized for (it holds ``seconds * max_fps``
     #: frames, allocated once; a faster camera keeps proportionally fewer seconds).
     max_fps: float = param(30.0, 1.0, 240.0, unit="fps")
+    #: Pixels a caller painted over (``process(invalid=...)``) are kept with the frames;
+    #: where a painting begins or ends, the flow this many px around it is no one's motion
+    #: too (the legacy decoder's ``invalid_margin``).
+    painted_margin: int = param(_L.invalid_margin, 0, 32, unit="px")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged buffer parameter")
@@ -207,8 +212,9 @@ class LookBackConfig:
         check_fields(self, DecoderConfigError, "staged look-back parameter")
 
 
-_STAGES = {"buffer": BufferConfig, "search": SearchConfig, "window": WindowConfig,
-           "lookback": LookBackConfig}
+_STAGES: dict[str, Any] = {"buffer": BufferConfig, "search": SearchConfig,
+                           "window": WindowConfig, "lookback": LookBackConfig,
+                           "reader": ReaderConfig}
 
 
 @dataclass(frozen=True)
@@ -219,6 +225,9 @@ class StagedConfig:
     search: SearchConfig = field(default_factory=SearchConfig)
     window: WindowConfig = field(default_factory=WindowConfig)
     lookback: LookBackConfig = field(default_factory=LookBackConfig)
+    #: The stroke reader's table, with the calibration's nested in it
+    #: (``[reader.calibration]``).
+    reader: ReaderConfig = field(default_factory=ReaderConfig)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any] | None) -> StagedConfig:
@@ -235,8 +244,16 @@ class StagedConfig:
             if not isinstance(table, Mapping):
                 raise DecoderConfigError(f"staged decoder table {name} must be a table of "
                                          f"parameters, got {type(table).__name__}", name)
-            parts[name] = kind(**check_mapping(kind, table, DecoderConfigError,
-                                               f"staged {name} parameter"))
+            if kind is ReaderConfig:  # its calibration is a table of its own
+                nested = table.get("calibration")
+                if nested is not None and not isinstance(nested, Mapping):
+                    raise DecoderConfigError("staged decoder table reader.calibration must "
+                                             "be a table of parameters, got "
+                                             f"{type(nested).__name__}", "calibration")
+                parts[name] = ReaderConfig.from_mapping(table)
+            else:
+                parts[name] = kind(**check_mapping(kind, table, DecoderConfigError,
+                                                   f"staged {name} parameter"))
         return cls(**parts)
 
     def to_dict(self) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from ..params import MotionParams
 from ..shifts import Stroke, path_length, split_corner, stroke_from_points
 from ..toggle import CROSS_POINTS, CrossParams, match_cross
 from .config import StagedConfig
+from .painted import PaintedPixels
 from .types import CrossCandidate, ToolStroke
 from .window import WindowStage, run_window, window_box
 
@@ -114,11 +115,12 @@ def replay_params(config: StagedConfig) -> CrossParams:
 
 def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.ndarray]],
               shape: tuple[int, int], config: StagedConfig | None = None,
-              protocol: MotionParams | None = None, frame_dt: float = 1.0 / 30.0
-              ) -> LookBack:
+              protocol: MotionParams | None = None, frame_dt: float = 1.0 / 30.0,
+              painted: PaintedPixels | None = None) -> LookBack:
     """Re-measure ``candidate``'s cross (and what followed) in a fresh window stage over
     ``frames`` (full grey frames, oldest first, e.g. ``FrameBuffer.since``; those before
-    :func:`look_back_start` are skipped) of a stream of frame size ``shape`` (h, w)."""
+    :func:`look_back_start` are skipped) of a stream of frame size ``shape`` (h, w);
+    ``painted``: the frames' painted pixels (read, not changed)."""
     config = config or StagedConfig()
     protocol = protocol or MotionParams()
     box = window_box(candidate.centre, candidate.d, candidate.size, shape, config.window,
@@ -129,7 +131,7 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
     stage = WindowStage(box, candidate.d, (float(top[0]), float(top[1])), config.window,
                         protocol, frame_dt)
     first = look_back_start(candidate, config, frame_dt)
-    strokes = run_window(stage, [f for f in frames if f[0] >= first])
+    strokes = run_window(stage, [f for f in frames if f[0] >= first], painted)
     cut, at = find_cross(strokes, candidate, replay_params(config),
                          end_offset_frames(config, frame_dt))
     return LookBack(cut, at, stage)

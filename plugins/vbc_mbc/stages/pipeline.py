@@ -23,6 +23,7 @@ import logging
 import math
 import time
 from collections import deque
+from collections.abc import Sequence
 from typing import Any
 
 import cv2
@@ -36,6 +37,7 @@ from .calibration import calibrate_cross
 from .config import StagedConfig
 from .frames import FrameBuffer
 from .lookback import LookBack, end_offset_frames, find_cross, look_back, replay_params
+from .painted import Box, PaintedPixels, boxes_mask
 from .reader import StrokeReader
 from .search import SearchStage
 from .types import CrossCandidate, ToolStroke
@@ -77,6 +79,11 @@ class StagedDecoder:
         self._times: deque[float] = deque(maxlen=16)
         self._trace: list[dict] = []
         self._session_info: dict[str, Any] = {}
+        self._painted = PaintedPixels(self.cfg.buffer.painted_margin)
+        self._prev_index: int | None = None
+        self._exclude: tuple[Box, ...] = ()
+        #: A candidate the search proposed while another was pending.
+        self._queued: CrossCandidate | None = None
         self.frames_search = 0
         self.frames_roi = 0
         #: Buffered frames the look-back measured inside one call of ``process`` (window
@@ -95,24 +102,52 @@ class StagedDecoder:
         return self._mode != "search"
 
     def process(self, frame: Any, t: float, index: int,
-                invalid: np.ndarray | None = None) -> list[LVUEvent]:
-        """Consume one frame; the events it completed. ``invalid`` is not used (this
-        decoder does not yet leave painted pixels out)."""
+                invalid: np.ndarray | None = None,
+                exclude: Sequence[Box] = ()) -> list[LVUEvent]:
+        """Consume one frame; the events it completed.
+
+        ``invalid`` (optional, 2-D, the frame's size, non-zero where the caller painted the
+        frame over, as the hybrid decoder does a blinking LED): where a painting begins or
+        ends between two frames, the flow there (and ``buffer.painted_margin`` px around)
+        is no one's motion, for the search, the look-back and the window alike.
+
+        ``exclude`` (optional): boxes ``(x0, y0, x1, y1)`` in frame px where the search
+        must not start anything on this frame -- other senders' windows, read by other
+        instances (``vbc_mbc.senders``): their pixels count as unchanged for the search, and
+        no cross centred in one is looked back at. A window being read ignores them.
+        """
         self._check(frame, t)
+        assert self._shape is not None
+        self._painted.note(index, invalid, (self._shape[0], self._shape[1]))
+        self._exclude = tuple(tuple(int(v) for v in b) for b in exclude)  # type: ignore[misc]
         self._times.append(t)
+        prev, self._prev_index = self._prev_index, index
         events: list[LVUEvent] = []
-        if self._mode == "search":
+        if self._mode != "session":
+            # The search goes on while a candidate is pending: it is only a trial, and
+            # another sender's cross (or the real one beside an arm's elbow) may be under way.
             grey = to_grey(frame)
             self._buffer.push(index, t, grey)
+            first = self._buffer.first_index
+            self._painted.forget_before(first if first is not None else index)
             self.frames_search += 1
-            cand = self._search.update(grey, t, index)
-            if cand is not None:
+            cand = self._search.update(grey, t, index, self._unchanged(index, prev))
+            if cand is not None and self._excluded(cand.centre):
+                log.info("cross at (%.0f, %.0f) px is in an excluded window: not tried",
+                         cand.centre[0], cand.centre[1])
+            elif cand is not None and self._mode == "pending":
+                self._queued = cand  # tried if the pending one is refused
+            elif cand is not None:
                 self._on_candidate(cand, t, index, events)
-            return events
+            if self._mode == "search":
+                return events
         window = self._window
         assert window is not None
         self.frames_roi += 1
-        strokes = window.update(to_grey(window.crop(frame)), t, index)
+        if self._mode == "session":
+            self._painted.forget_before(index)
+        strokes = window.update(to_grey(window.crop(frame)), t, index,
+                                self._painted.between(window.box, index, prev))
         if self._mode == "pending":
             self._on_pending(strokes, t, index, events)
         else:
@@ -161,7 +196,8 @@ class StagedDecoder:
         assert self._shape is not None
         w0, c0 = time.perf_counter(), time.process_time()
         lb = look_back(cand, self._buffer.since(cand.frame_start - self._buffer.capacity),
-                       self._shape, self.cfg, self.protocol, self._frame_dt())
+                       self._shape, self.cfg, self.protocol, self._frame_dt(),
+                       self._painted)
         self.catch_up_frames += lb.window.frames
         self.catch_up_seconds += time.perf_counter() - w0
         self.catch_up_cpu += time.process_time() - c0
@@ -189,22 +225,26 @@ class StagedDecoder:
         if t - cand.t > _PENDING_SECONDS:
             log.info("the window did not re-measure the candidate's cross: searching again")
             self.crosses_refused += 1
-            self._release()
+            self._release(keep_search=True)
+            queued, self._queued = self._queued, None
+            if queued is not None:
+                self._on_candidate(queued, t, index, events)
 
     def _open(self, cand: CrossCandidate, lb: LookBack, t: float, index: int,
               events: list[LVUEvent]) -> None:
         """Calibrate on the re-measured cross; a session opens when it is one."""
         cross = lb.cross
         assert cross is not None
-        cal = calibrate_cross(cross, self.protocol)
+        cal = calibrate_cross(cross, self.protocol, self.cfg.reader.calibration)
         if cal is None:
             log.info("the re-measured strokes are not a cross: searching again")
             self.crosses_refused += 1
             self._release(keep_search=True)
             return
-        self._reader = StrokeReader(cal, self.protocol, channel=CHANNEL)
+        self._reader = StrokeReader(cal, self.protocol, self.cfg.reader, channel=CHANNEL)
         self._mode = "session"
         self._pending = None
+        self._queued = None
         self.sessions_opened += 1
         self._buffer.reset()
         self._search.reset()
@@ -212,11 +252,14 @@ class StagedDecoder:
         for k, s in enumerate(cross, start=1):
             self._trace.append({"kind": "cross", "stroke": k, "frame_start": s.frame_start,
                                 "frame_end": s.frame_end, "t_start": s.t_start,
-                                "t_end": s.t_end, "chord_px": round(s.chord, 3)})
+                                "t_end": s.t_end, "chord_px": round(s.chord, 3),
+                                "start_px": [round(float(v), 2) for v in s.points[0]],
+                                "end_px": [round(float(v), 2) for v in s.points[-1]]})
         centre = tuple(float(v) for v in cal.centre)
         self._session_info = {"roi_centre_px": centre, "d_px": float(cand.d)}
         events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
             "opens": True, "roi_centre_px": centre, "window_px": lb.window.box,
+            "roi_radius_px": float(lb.window.radius),
             "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "lookback",
             "cross_residual": float(cand.residual), "decoder": "staged"}))
         self._on_strokes(lb.after, events)
@@ -256,8 +299,8 @@ class StagedDecoder:
                                     "confidence": e.confidence})
 
     def _release(self, keep_search: bool = False) -> None:
-        """Back to the search (its tracks kept when ``keep_search``: the look-back did not
-        consume frames then)."""
+        """Back to the search (its tracks and buffer kept when ``keep_search``: no session
+        consumed the frames, and the search went on while a candidate was pending)."""
         if self._mode != "search" and not keep_search:
             self._search.reset()
             self._buffer.reset()
@@ -265,8 +308,26 @@ class StagedDecoder:
         self._window = None
         self._reader = None
         self._pending = None
+        if not keep_search:
+            self._queued = None
 
     # -- input --------------------------------------------------------------------------
+
+    def _excluded(self, centre: tuple[float, float]) -> bool:
+        """Whether a cross centred on ``centre`` (frame px) lies in an ``exclude`` box."""
+        x, y = centre
+        return any(x0 <= x < x1 and y0 <= y < y1 for x0, y0, x1, y1 in self._exclude)
+
+    def _unchanged(self, index: int, prev: int | None) -> np.ndarray | None:
+        """What the search must see as unchanged on this frame: the painted pixels that
+        stepped since the last frame and the excluded boxes (a full-frame 0/1 mask), or
+        None."""
+        assert self._shape is not None
+        h, w = self._shape[0], self._shape[1]
+        mask = self._painted.between((0, 0, w, h), index, prev)
+        if self._exclude:
+            mask = boxes_mask(self._exclude, (h, w), mask)
+        return mask
 
     def _frame_dt(self) -> float:
         """Median time between recent frames (s); 1/30 if unknown."""

@@ -73,14 +73,21 @@ class SearchStage:
     def tracks(self) -> list[Track]:
         return list(self._tracker.tracks.values())
 
-    def update(self, grey: np.ndarray, t: float, index: int) -> CrossCandidate | None:
-        """One full-resolution grey frame; the cross it completed, if any."""
+    def update(self, grey: np.ndarray, t: float, index: int,
+               unchanged: np.ndarray | None = None) -> CrossCandidate | None:
+        """One full-resolution grey frame; the cross it completed, if any. ``unchanged``
+        (optional, 0/1, the frame's size): pixels that count as unchanged on this frame
+        (other senders' windows, painted pixels), so no track moves from them."""
         c = self.cfg
         small = prepared(grey, c.scale, c.pre_blur)
         prev, self._prev = self._prev, small
         gate = self._gate.update(small)
         if prev is None or gate is None:
             return None
+        if unchanged is not None:  # a search pixel any unchanged pixel overlaps
+            quiet = cv2.resize(cv2.compare(unchanged, 0, cv2.CMP_GT),
+                               (gate.shape[1], gate.shape[0]), interpolation=cv2.INTER_AREA)
+            gate = cv2.bitwise_and(gate, (quiet == 0).view(np.uint8))
         self.frames += 1
         flow, origin = self._changed_flow(prev, small, gate)
         self.last_flow = (flow, origin)

@@ -35,6 +35,7 @@ from ..shifts import ShiftDetector, ShiftParams, Stroke
 from ..toggle import roi_radius
 from ..tooltrack import ToolTracker
 from .config import WindowConfig
+from .painted import PaintedPixels
 from .types import ToolStroke
 
 #: OpenCV's DIS refuses an image under 12 px a side.
@@ -119,8 +120,15 @@ class WindowStage:
         x0, y0, x1, y1 = self.box
         return grey[y0:y1, x0:x1]
 
-    def update(self, crop: np.ndarray, t: float, index: int) -> list[ToolStroke]:
-        """The window of one frame (uint8 grey, the box's size); the moves it ended."""
+    def update(self, crop: np.ndarray, t: float, index: int,
+               invalid: np.ndarray | None = None) -> list[ToolStroke]:
+        """The window of one frame (uint8 grey, the box's size); the moves it ended.
+
+        ``invalid`` (optional, the box's size, non-zero: no one's motion): pixels whose flow
+        from the last frame to this one is not the scene's (where a caller's painting began
+        or ended, :meth:`~vbc_mbc.stages.painted.PaintedPixels.between`). They are left out
+        of the dense flow's blob, and corners on them are dropped and not seeded again on
+        this frame (the tool's texture there is not its own)."""
         c = self.cfg
         self.frames += 1
         self.last_t = t
@@ -138,7 +146,20 @@ class WindowStage:
         measured = True
         fv = math.nan
         if prev_small is not None and prev_full is not None:
-            v, measured, fv = self._motion(prev_small, small, gate, prev_full, full)
+            painted = None
+            if invalid is not None and invalid.dtype != np.uint8:
+                invalid = (np.asarray(invalid) != 0).view(np.uint8)
+            if invalid is not None and invalid.any():
+                painted = cv2.compare(invalid, 0, cv2.CMP_GT)
+                if painted.shape != small.shape:  # a working pixel any painted one overlaps
+                    painted = cv2.resize(painted, self._work, interpolation=cv2.INTER_AREA)
+                painted = (painted > 0).view(np.uint8)
+                if self._tool is not None and self._tool.on_mask(invalid):
+                    self._tool.points = None
+                if gate is not None:
+                    gate = cv2.bitwise_and(gate, cv2.bitwise_xor(painted, 1))
+            v, measured, fv = self._motion(prev_small, small, gate, prev_full, full,
+                                           may_seed=painted is None)
         if math.hypot(v[0], v[1]) >= c.v_stop:
             self.last_motion_t = t
         self.point = self.point + v
@@ -184,9 +205,11 @@ class WindowStage:
         return self._gate.update(small)
 
     def _motion(self, prev_small: np.ndarray, small: np.ndarray, gate: np.ndarray | None,
-                prev_full: np.ndarray, full: np.ndarray) -> tuple[np.ndarray, bool, float]:
+                prev_full: np.ndarray, full: np.ndarray, may_seed: bool = True
+                ) -> tuple[np.ndarray, bool, float]:
         """The tool's displacement (px) from the last frame, whether it was measured (not
-        bridged), and the dense flow's reading of its speed (nan: not computed)."""
+        bridged), and the dense flow's reading of its speed (nan: not computed); corners
+        are seeded only when ``may_seed``."""
         c = self.cfg
         tool = self._tool
         v_corners = None
@@ -202,7 +225,7 @@ class WindowStage:
             blob, flow_mag = self._sender_blob(prev_small, small, gate)
             if blob is not None:
                 fv = math.hypot(blob.vx / self.sx, blob.vy / self.sy)
-                if v_corners is None and tool is not None:
+                if v_corners is None and tool is not None and may_seed:
                     v_corners = self._seed(blob, flow_mag, prev_full, full)
             else:
                 fv = 0.0
@@ -306,10 +329,14 @@ class WindowStage:
                           info={"cut": s.end, "rho": s.rho, "box": self.box})
 
 
-def run_window(stage: WindowStage, frames: Sequence[tuple[int, float, np.ndarray]]
-               ) -> list[ToolStroke]:
-    """Feed ``stage`` the window of each full grey frame of ``frames``; every move ended."""
+def run_window(stage: WindowStage, frames: Sequence[tuple[int, float, np.ndarray]],
+               painted: PaintedPixels | None = None) -> list[ToolStroke]:
+    """Feed ``stage`` the window of each full grey frame of ``frames`` (``painted``: the
+    frames' painted pixels, left out where they step); every move ended."""
     out: list[ToolStroke] = []
+    prev: int | None = None
     for index, t, grey in frames:
-        out.extend(stage.update(stage.crop(grey), t, index))
+        invalid = painted.between(stage.box, index, prev) if painted is not None else None
+        out.extend(stage.update(stage.crop(grey), t, index, invalid))
+        prev = index
     return out
