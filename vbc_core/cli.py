@@ -685,11 +685,13 @@ def cmd_decode(args: argparse.Namespace) -> int:
     g = _grammar(args)
     pm = get_plugin_manager()
     spec = pm.modality(args.modality)
-    config = _load_config(args.config, spec.decoder_defaults)
+    _, chosen = _modality_and_options(pm, args, "decode", spec.name, "decoder")
+    # A decoder chosen by a modality option (``--decoder``) has parameters of its own (the
+    # modality's defaults list its default decoder's): it checks its keys itself, below.
+    config = _load_config(args.config, {} if chosen else spec.decoder_defaults)
     if args.camera is not None and args.input:
         raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
                        f"--camera {args.camera})", EXIT_USAGE)
-    _, chosen = _modality_and_options(pm, args, "decode", spec.name, "decoder")
     config = {**config, **{opt.dest: value for opt, value in chosen}}
     _check_config(args.config, spec.decoder, config)
     # the modality's own decode options (``--max-senders``) go to its decoder

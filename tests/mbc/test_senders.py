@@ -150,3 +150,18 @@ def test_one_sender_reads_as_the_single_decoder_did(one) -> None:
         assert [type(e) for e in got] == [type(e) for e in alone]
         assert ([e.lvu for e in got if isinstance(e, Symbol)]
                 == [e.lvu for e in alone if isinstance(e, Symbol)] == [1, 1, 1])
+
+
+def test_the_staged_decoder_reads_both_with_their_sender_ids(two, capsys) -> None:
+    lines = _decode(two, capsys, "--decoder", "staged", "--max-senders", "2")
+    truth = json.loads(two.with_suffix(".json").read_text())
+    messages = {x["sender"]: x["text"] for x in lines if x["event"] == "message"}
+    assert sorted(messages.values()) == ["Atomic -> Halt", "Atomic -> Yes"]
+    assert len(messages) == 2 and not [x for x in lines if x["event"] == "error"]
+    wanted = {"Atomic -> Halt": truth["senders"][0]["window_px"],
+              "Atomic -> Yes": truth["senders"][1]["window_px"]}
+    starts = [x for x in lines if x["event"] == "session_start"]
+    assert len(starts) == 2 and all(x["info"]["decoder"] == "staged" for x in starts)
+    for x in starts:
+        window = wanted[messages[x["sender"]]]
+        assert math.dist(x["info"]["roi_centre_px"], window) < x["info"]["roi_radius_px"]

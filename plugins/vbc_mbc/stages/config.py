@@ -207,6 +207,12 @@ class LookBackConfig:
     max_residual: float = param(_L.cross_max_residual, 0.0, 5.0)
     #: The re-measured cross's last stroke ends within this many seconds of the search's.
     max_end_offset: float = param(0.5, 0.0, 5.0, unit="s")
+    #: The search places a cross by its blob (the arm's fast part), not by the tool: at
+    #: 1-2 m the window and the tool point start up to a circle radius off the tool. When
+    #: the tool's corners (``WindowStage.corner_offset``) put the tool more than this
+    #: many circle radii from where the window assumed it over the cross's frames, the
+    #: look-back measures again in a window re-centred on the tool. 0: never.
+    recentre: float = param(0.15, 0.02, 5.0, off=0.0)
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged look-back parameter")

@@ -123,18 +123,40 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
     ``painted``: the frames' painted pixels (read, not changed)."""
     config = config or StagedConfig()
     protocol = protocol or MotionParams()
-    box = window_box(candidate.centre, candidate.d, candidate.size, shape, config.window,
-                     protocol)
-    # The tool starts the cross at its top tip: the window's first point (the reader
-    # calibrates the centre from the strokes themselves, so only consistency matters).
-    top = np.asarray(candidate.centre) + CROSS_POINTS[0] * candidate.d
-    stage = WindowStage(box, candidate.d, (float(top[0]), float(top[1])), config.window,
-                        protocol, frame_dt)
     first = look_back_start(candidate, config, frame_dt)
-    strokes = run_window(stage, [f for f in frames if f[0] >= first], painted)
+    frames = [f for f in frames if f[0] >= first]
+    centre = np.asarray(candidate.centre, np.float64)
+    # First the cross's frames: where the tool's corners are against the assumed path.
+    cross = [f for f in frames if f[0] <= candidate.frame_end]
+    stage, strokes = _measure(candidate, centre, cross, shape, config, protocol, frame_dt,
+                              painted)
+    off = stage.corner_offset
+    if (off is not None and config.lookback.recentre > 0
+            and math.hypot(*off) > config.lookback.recentre * stage.radius):
+        # The tool is not where the search's blob put it: measure again with the window
+        # and its start point on the tool (the corners move with the tool, so their
+        # offset from the integrated path is one vector).
+        stage, strokes = _measure(candidate, centre + off, frames, shape, config, protocol,
+                                  frame_dt, painted)
+    else:
+        strokes += run_window(stage, frames[len(cross):], painted)
     cut, at = find_cross(strokes, candidate, replay_params(config),
                          end_offset_frames(config, frame_dt))
     return LookBack(cut, at, stage)
+
+
+def _measure(candidate: CrossCandidate, centre: np.ndarray,
+             frames: Sequence[tuple[int, float, np.ndarray]], shape: tuple[int, int],
+             config: StagedConfig, protocol: MotionParams, frame_dt: float,
+             painted: PaintedPixels | None) -> tuple[WindowStage, list[ToolStroke]]:
+    """A fresh window stage on the circle about ``centre``, run over ``frames``."""
+    box = window_box((float(centre[0]), float(centre[1])), candidate.d, candidate.size, shape,
+                     config.window, protocol)
+    # The tool starts the cross at its top tip: the window's first point.
+    top = centre + CROSS_POINTS[0] * candidate.d
+    stage = WindowStage(box, candidate.d, (float(top[0]), float(top[1])), config.window,
+                        protocol, frame_dt)
+    return stage, run_window(stage, frames, painted)
 
 
 def end_offset_frames(config: StagedConfig, frame_dt: float) -> int:
