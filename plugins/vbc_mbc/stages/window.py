@@ -160,6 +160,8 @@ class WindowStage:
                     gate = cv2.bitwise_and(gate, cv2.bitwise_xor(painted, 1))
             v, measured, fv = self._motion(prev_small, small, gate, prev_full, full,
                                            may_seed=painted is None)
+            if painted is not None and self.source == "none":
+                measured = False  # nothing but painted pixels moved: not seen, bridged
         if math.hypot(v[0], v[1]) >= c.v_stop:
             self.last_motion_t = t
         self.point = self.point + v
