@@ -1,6 +1,6 @@
 """CPU seconds of ``vbc decode --modality mbc``'s decoder on a clip, at a given max_senders.
 
-    python examples/senders_cost.py CLIP.mkv [MAX_SENDERS ...]
+    python examples/senders_cost.py [--decoder legacy|staged] CLIP.mkv [MAX_SENDERS ...]
 
 Decodes the clip (frames read first, one OpenCV thread) once per ``MAX_SENDERS`` (default
 1 and 4) and prints the CPU seconds, frames per CPU second, and the sessions each sender
@@ -13,13 +13,17 @@ import sys
 import time
 
 import cv2
-from vbc_mbc.senders import coordinated
+from vbc_mbc.senders import coordinated, coordinated_staged
 from vbc_video import open_source
 
 from vbc_core.lvu import Symbol, Toggle
 
 
 def main(argv: list[str]) -> int:
+    make = coordinated
+    if argv[:1] == ["--decoder"] and len(argv) >= 2:
+        make = {"legacy": coordinated, "staged": coordinated_staged}[argv[1]]
+        argv = argv[2:]
     if not argv:
         print(__doc__.strip(), file=sys.stderr)
         return 2
@@ -27,7 +31,7 @@ def main(argv: list[str]) -> int:
     with open_source(argv[0]) as src:
         frames = list(src)
     for n in [int(x) for x in argv[1:]] or [1, 4]:
-        dec = coordinated(max_senders=n)
+        dec = make(max_senders=n)
         events = []
         c0 = time.process_time()
         for index, t, frame in frames:

@@ -101,6 +101,9 @@ class _Member:
     traces: list[dict] = field(default_factory=list)
     #: Its session's opening: (t, centre, d) from the opening Toggle.
     opened: tuple[float, tuple[float, float], float] | None = None
+    #: When its last session ended (clip time; None: not yet): the closing cross ends then,
+    #: and the arm's elbow draws one in step with it.
+    closed: float | None = None
     #: Its session follows another sender's (``SenderCoordinator._follows``): dropped.
     follower: bool = False
     #: A searcher made by ``make_beside`` (others were locked when it began).
@@ -260,12 +263,13 @@ class SenderCoordinator:
                 + [self._grow(b) for b, _ in self._ignored])
 
     def _follows(self, m: _Member) -> _Member | None:
-        """The open session ``m``'s new one follows, if any: opened within ``IN_STEP_S``
-        of it, smaller (d under ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of
-        its d from it. That is the cross another part of that sender's arm (its forearm, the
-        elbow: they move in step with the tool, less far) drew outside its window; a second
-        sender drawing its cross in step with a first one, nearby and farther away, would
-        be taken for one (docs/senders.md)."""
+        """The session ``m``'s new one follows, if any: one that opened, or (its closing
+        cross) ended, within ``IN_STEP_S`` of it, larger (``m``'s d under
+        ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of its d from it. That is
+        the cross another part of that sender's arm (its forearm, the elbow: they move in
+        step with the tool, less far) drew outside its window; a second sender drawing its
+        cross in step with a first one's opening or closing cross, nearby and farther
+        away, would be taken for one (docs/senders.md)."""
         if m.opened is None:
             return None
         t, centre, d = m.opened
@@ -273,7 +277,9 @@ class SenderCoordinator:
             if o is m or o.opened is None:
                 continue
             t2, c2, d2 = o.opened
-            if (abs(t - t2) <= IN_STEP_S and d < FOLLOWER_RATIO * d2
+            in_step = abs(t - t2) <= IN_STEP_S or (
+                o.closed is not None and abs(t - o.closed) <= IN_STEP_S)
+            if (in_step and d < FOLLOWER_RATIO * d2
                     and math.dist(centre, c2) <= REACH_D * d2):
                 return o
         return None
@@ -343,6 +349,7 @@ class SenderCoordinator:
         window was never known (a tentative session dropped), searches again if no one
         does."""
         self._slots.remove(m)
+        m.closed = t
         if m.box is not None:
             m.until = t + self.handover_s
             self._keepers.append(m)
