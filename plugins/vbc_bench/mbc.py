@@ -304,6 +304,10 @@ def run_bench(quick: bool = False, out: str | None = None,
     decoder still single-threaded, so its frames per second stay comparable as long as
     ``jobs`` does not exceed the machine's idle cores).
     """
+    if decoder == "staged" and config:
+        # it would run its own defaults and report them under the file's name
+        raise BenchError("the staged decoder's benchmark runs its defaults: --config is the "
+                         "legacy decoder's (--decoder legacy)")
     cfg = (config if isinstance(config, MBCDecoderConfig)
            else MBCDecoderConfig.from_mapping(config))
     msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
