@@ -211,7 +211,9 @@ class LookBackConfig:
     #: 1-2 m the window and the tool point start up to a circle radius off the tool. When
     #: the tool's corners (``WindowStage.corner_offset``) put the tool more than this
     #: many circle radii from where the window assumed it over the cross's frames, the
-    #: look-back measures again in a window re-centred on the tool. 0: never.
+    #: look-back measures again in a window re-centred on the tool, and keeps it when the
+    #: moved window's corners agree (their own offset within this, or half the first's).
+    #: 0: never.
     recentre: float = param(0.15, 0.02, 5.0, off=0.0)
 
     def __post_init__(self) -> None:

@@ -131,15 +131,26 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
     stage, strokes = _measure(candidate, centre, cross, shape, config, protocol, frame_dt,
                               painted)
     off = stage.corner_offset
-    if (off is not None and config.lookback.recentre > 0
-            and math.hypot(*off) > config.lookback.recentre * stage.radius):
+    limit = config.lookback.recentre * stage.radius
+    if off is not None and config.lookback.recentre > 0 and math.hypot(*off) > limit:
         # The tool is not where the search's blob put it: measure again with the window
         # and its start point on the tool (the corners move with the tool, so their
-        # offset from the integrated path is one vector).
-        stage, strokes = _measure(candidate, centre + off, frames, shape, config, protocol,
-                                  frame_dt, painted)
-    else:
-        strokes += run_window(stage, frames[len(cross):], painted)
+        # offset from the integrated path is one vector). The corners of the moved window
+        # must agree (their own offset at most half the first's, or within the limit):
+        # they sit where the window's flow seeded them, on the tool or on the arm beside
+        # it, and a window moved onto the arm seeds them elsewhere again.
+        moved, moved_strokes = _measure(candidate, centre + off, cross, shape, config,
+                                        protocol, frame_dt, painted)
+        again = moved.corner_offset
+        if again is not None and math.hypot(*again) <= max(limit, 0.5 * math.hypot(*off)):
+            stage, strokes = moved, moved_strokes
+    strokes += run_window(stage, frames[len(cross):], painted)
+    return _found(candidate, stage, strokes, config, frame_dt)
+
+
+def _found(candidate: CrossCandidate, stage: WindowStage, strokes: list[ToolStroke],
+           config: StagedConfig, frame_dt: float) -> LookBack:
+    """The look-back's result: the moves ``stage`` cut, and where the cross is among them."""
     cut, at = find_cross(strokes, candidate, replay_params(config),
                          end_offset_frames(config, frame_dt))
     return LookBack(cut, at, stage)
