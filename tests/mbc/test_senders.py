@@ -160,8 +160,12 @@ def test_the_staged_decoder_reads_both_with_their_sender_ids(two, capsys) -> Non
     assert len(messages) == 2 and not [x for x in lines if x["event"] == "error"]
     wanted = {"Atomic -> Halt": truth["senders"][0]["window_px"],
               "Atomic -> Yes": truth["senders"][1]["window_px"]}
+    scale = {"Atomic -> Halt": truth["senders"][0]["px_per_m"],
+             "Atomic -> Yes": truth["senders"][1]["px_per_m"]}
     starts = [x for x in lines if x["event"] == "session_start"]
     assert len(starts) == 2 and all(x["info"]["decoder"] == "staged" for x in starts)
     for x in starts:
-        window = wanted[messages[x["sender"]]]
-        assert math.dist(x["info"]["roi_centre_px"], window) < x["info"]["roi_radius_px"]
+        # each on its own sender's window, as the bench scores it (within 0.25 m: the
+        # staged window may start up to a circle radius off the tool, docs/decoder-staged.md)
+        text = messages[x["sender"]]
+        assert math.dist(x["info"]["roi_centre_px"], wanted[text]) < 0.25 * scale[text]
