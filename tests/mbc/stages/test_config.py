@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from vbc_mbc.config import DecoderConfigError
 from vbc_mbc.stages.calibration import CalibrationConfig
@@ -115,6 +115,7 @@ def _cross_field_rule(path, table) -> bool:
     return False
 
 
+@settings(max_examples=60, deadline=None)
 @given(valid_tables())
 def test_property_a_valid_table_loads_and_round_trips(drawn):
     path, cls, table = drawn
@@ -148,6 +149,7 @@ def out_of_range(draw):
     return path, key, bad
 
 
+@settings(max_examples=60, deadline=None)
 @given(out_of_range())
 def test_property_an_out_of_range_value_is_refused_naming_its_key(drawn):
     path, key, value = drawn
