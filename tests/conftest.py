@@ -1,12 +1,17 @@
-"""Shared fixtures: the shipped grammars, loaded once per session."""
+"""Shared fixtures: the shipped grammars, loaded once per session; link keys from fixed bytes."""
 
 from __future__ import annotations
 
+import random
 import sys
+from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
 from vbc_core.grammar_files import resolve_grammar
+from vbc_core.link import LinkKey
+from vbc_core.link_files import KEY_BYTES, write_key
 
 #: ur_rtde's native modules. A process that loaded them can hang or crash at exit (their
 #: threads outlive the Python objects), so the actuator runs the real client in a child process
@@ -23,6 +28,28 @@ def default_grammar():
 @pytest.fixture(scope="session")
 def phase1_grammar():
     return resolve_grammar("phase1")
+
+
+def fixed_link_key(seed: int = 1, sender: str = "arm1") -> LinkKey:
+    """The link key drawn from ``random.Random(seed)``: the same bytes on every run."""
+    return LinkKey(random.Random(seed).randbytes(KEY_BYTES), sender)
+
+
+@pytest.fixture(scope="session")
+def fixed_key(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+    """A factory: ``fixed_key(path=None, seed=1, sender="arm1")`` writes the key file of
+    :func:`fixed_link_key` (at ``path``, or in a new temporary folder) and returns its path.
+
+    Tests that simulate or decode video with a key must use it, not ``vbc keygen``: the link
+    tag's bits depend on the key, so a random key renders a different clip on every run (CI
+    once failed on a key that made a damaged clip read differently)."""
+
+    def make(path: str | Path | None = None, seed: int = 1, sender: str = "arm1") -> Path:
+        p = Path(path) if path is not None else tmp_path_factory.mktemp("key") / "pair.key"
+        write_key(p, fixed_link_key(seed, sender))
+        return p
+
+    return make
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -23,7 +23,15 @@ KEY_BYTES = 32
 
 
 def keygen(path: str | Path, sender: str, force: bool = False) -> LinkKey:
-    key = LinkKey(secrets.token_bytes(KEY_BYTES), sender)
+    """A new random secret for ``sender``, written to ``path`` (see :func:`write_key`)."""
+    return write_key(path, LinkKey(secrets.token_bytes(KEY_BYTES), sender), force=force)
+
+
+def write_key(path: str | Path, key: LinkKey, force: bool = False) -> LinkKey:
+    """Write ``key`` as a key file (mode 0600); an existing file is kept unless ``force``.
+
+    Returns ``key``. The file is created with mode 0600 so that the secret is never readable by
+    others, not even for a moment."""
     p = Path(path)
     flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if force else os.O_EXCL)
     try:
@@ -32,7 +40,7 @@ def keygen(path: str | Path, sender: str, force: bool = False) -> LinkKey:
         raise LinkError(f"{p} exists (give --force to replace it)") from None
     with os.fdopen(fd, "w", encoding="utf-8") as f:
         os.fchmod(f.fileno(), 0o600)
-        json.dump({"vbc_link_key": 1, "sender": sender, "key": key.secret.hex()}, f)
+        json.dump({"vbc_link_key": 1, "sender": key.sender, "key": key.secret.hex()}, f)
         f.write("\n")
     return key
 

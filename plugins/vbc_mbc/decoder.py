@@ -2000,6 +2000,18 @@ class MBCDecoder:
                 return True
         return False
 
+    def _cross_drawn(self, lock: _Lock) -> bool:
+        """Whether the last strokes of the closing phase run like a cross's first strokes
+        (``_cross_prefix``): a cross is being drawn.
+
+        The closing phase gives up after ``7 + max_junk`` strokes that end in no cross, but
+        never in the middle of one: a lead-out misread among the symbols (the stroke right
+        after a hole in the video, its start unseen, ran inwards) puts the rest of the
+        message there, and giving up on the closing cross's first stroke left its other six
+        to the search, which took them for an opening cross and read the next session's
+        opening cross inside that wrong session (seed-12 key of the hole fault test)."""
+        return any(self._cross_prefix(lock, lock.closing[-k:]) for k in range(1, 7))
+
     def _closing_fit(self, lock: _Lock, strokes: list[Stroke]) -> CrossFit | None:
         """The closing cross ``strokes`` end in (whole, else partial), of the session's size."""
         c = self.cfg
@@ -2141,7 +2153,7 @@ class MBCDecoder:
         fit = self._closing_fit(lock, lock.closing)
         if fit is not None:
             self._close(lock, fit, s, events)
-        elif len(lock.closing) >= 7 + c.max_junk:
+        elif len(lock.closing) >= 7 + c.max_junk and not self._cross_drawn(lock):
             events.append(SignalLost("closing ToggleCommunications not recognised",
                                      t=s.t_end, frame=s.frame_end, channel=CHANNEL))
             self._release()

@@ -225,12 +225,18 @@ def test_soak_minutes_must_be_positive(capsys) -> None:
     assert "--soak takes minutes > 0" in capsys.readouterr().err
 
 
-def test_a_hole_in_an_authenticated_session_is_refused_and_decoding_goes_on(tmp_path,
-                                                                            capsys) -> None:
+def test_a_hole_in_an_authenticated_session_is_refused_and_decoding_goes_on(
+        tmp_path, capsys, fixed_key) -> None:
     """With --key the link receiver gets the stream's holes like the plain parser (it once
-    had no channel for them: the decode stopped at the hole with an AttributeError)."""
-    key = tmp_path / "pair.key"
-    assert main(["keygen", str(key), "--sender", "arm1"]) == 0
+    had no channel for them: the decode stopped at the hole with an AttributeError).
+
+    The key is fixed (the tag's bits, hence the clip, depend on it), and this one is a hard
+    case: after the hole a stroke reads like the lead-out, so the rest of the damaged copy
+    falls in its closing phase; that phase once gave up on the closing cross's first stroke,
+    the search took the cross's other six for an opening one, and the second copy was read
+    inside that wrong session (CI failed on a random key that did this). The damaged copy
+    must end on its own closing cross."""
+    key = fixed_key(tmp_path / "pair.key", seed=12)
     one = tmp_path / "one.mkv"
     assert main(["simulate", "--key", str(key), "--counter", "1", "Atomic -> Halt",
                  "--out", str(one), "--distance", "2", "--no-progress"]) == 0
@@ -253,3 +259,11 @@ def test_a_hole_in_an_authenticated_session_is_refused_and_decoding_goes_on(tmp_
     assert "unauthenticated" in [e["kind"] for e in events if e["event"] == "error"]
     assert [e["counter"] for e in events if e["event"] == "authenticated"] == [1]
     assert [e["text"] for e in events if e["event"] == "message"] == ["Atomic -> Halt"]
+    # two sessions, the first closed where its closing cross ends, the second where its own
+    # opening cross does
+    toggles = json.loads(one.with_suffix(".json").read_text())["toggles"]
+    starts = [e["frame"] for e in events if e["event"] == "session_start"]
+    ends = [e["frame"] for e in events if e["event"] == "session_end"]
+    assert len(starts) == len(ends) == 2
+    assert abs(ends[0] - toggles[1]["frame_end"]) <= 5
+    assert abs(starts[1] - (len(frames) + toggles[0]["frame_end"])) <= 5

@@ -86,7 +86,8 @@ def test_a_dim_frame_in_the_ipi_does_not_merge_two_ones() -> None:
     assert _kinds(events) == ["T", 1, 1, "T"]
 
 
-@settings(max_examples=4, deadline=None)
+# derandomized: a rendered round trip must draw the same scenes on every run (CI)
+@settings(max_examples=4, deadline=None, derandomize=True)
 @given(st.floats(0.0, 1.0 / 30), st.integers(0, 1000))
 def test_edges_within_the_frame_measure_pulses_to_a_tenth_of_an_lvu(shift: float,
                                                                      seed: int) -> None:

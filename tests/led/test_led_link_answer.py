@@ -13,7 +13,7 @@ from vbc_core.cli import main
 from vbc_core.grammar import encode_session, lvus_of, parse_session
 from vbc_core.hookspecs import hookimpl
 from vbc_core.link import ACK, NACK, Answer, Delivered, LinkSender, Transmit, answer_frame
-from vbc_core.link_files import keygen, read_key
+from vbc_core.link_files import read_key
 from vbc_core.link_loop import Actuation, AnswerPump
 from vbc_core.plugins import get_plugin_manager
 
@@ -25,11 +25,10 @@ FAST_ARGS = [a for k, v in FAST.items() for a in ("--answer-timing", f"{k}={v}")
 
 
 @pytest.fixture(scope="module")
-def signed_video(tmp_path_factory):
+def signed_video(tmp_path_factory, fixed_key):
     """An authenticated session (counter 1) on the LED, rendered by the camera simulator."""
     folder = tmp_path_factory.mktemp("link_answer")
-    key = folder / "pair.key"
-    keygen(key, "arm1")
+    key = fixed_key(folder / "pair.key")
     video = folder / "halt.mp4"
     assert main(["simulate", "--modality", "lbc", "--key", str(key), "--counter", "1", MSG,
                  "--out", str(video)]) == 0
@@ -129,9 +128,9 @@ def test_vanished_led_port_is_one_line_and_loses_no_message(signed_video, host_p
     assert json.loads(state.read_text())["receivers"]["arm1"]["last"] == 1
 
 
-def test_threaded_pump_shows_answers_in_order(host_pty, default_grammar, tmp_path):
+def test_threaded_pump_shows_answers_in_order(host_pty, default_grammar, tmp_path, fixed_key):
     """What a live camera uses: answers queued while decoding goes on, shown in order."""
-    key = keygen(tmp_path / "k.key", "arm1")
+    key = read_key(fixed_key(tmp_path / "k.key"))
     answers = [Answer(ACK, 1, tuple(answer_frame(default_grammar, key, 1, ACK)), 1.0),
                Answer(NACK, 2, tuple(answer_frame(default_grammar, key, 2, NACK)), 2.0)]
     rows: list[dict] = []

@@ -9,6 +9,8 @@ import stat
 import pytest
 
 from vbc_core.cli import main
+from vbc_core.link import LinkError, LinkKey
+from vbc_core.link_files import read_key, write_key
 
 MSG = "Manipulation -> Handling -> Tool -> Nearest"
 
@@ -20,12 +22,10 @@ def run(capsys, *argv):
 
 
 @pytest.fixture
-def keys(tmp_path, capsys):
-    k1, k2 = tmp_path / "k1.key", tmp_path / "k2.key"
-    for k in (k1, k2):
-        code, out, err = run(capsys, "keygen", str(k), "--sender", "arm1")
-        assert code == 0
-    return k1, k2
+def keys(tmp_path, fixed_key):
+    """Two pairs' keys from fixed bytes (the same sender id), so every run renders the same
+    clips; `vbc keygen` itself is tested below."""
+    return fixed_key(tmp_path / "k1.key", seed=1), fixed_key(tmp_path / "k2.key", seed=2)
 
 
 def encoded(capsys, *argv) -> list[int]:
@@ -39,13 +39,32 @@ def parsed(capsys, lvus, *argv):
     return code, json.loads(out)
 
 
-def test_keygen_writes_a_private_file_and_never_prints_the_key(keys, capsys, tmp_path):
-    k1, _ = keys
+def test_keygen_writes_a_private_file_and_never_prints_the_key(capsys, tmp_path):
+    k1 = tmp_path / "k1.key"
+    code, out, err = run(capsys, "keygen", str(k1), "--sender", "arm1")
+    assert code == 0 and "mode 0600" in err
     assert stat.S_IMODE(os.stat(k1).st_mode) == 0o600
     secret = json.loads(k1.read_text())["key"]
+    assert len(bytes.fromhex(secret)) == 32 and secret not in out + err
     code, out, err = run(capsys, "keygen", str(k1))
     assert code != 0 and "exists" in err and secret not in out + err
     assert json.loads(k1.read_text())["key"] == secret  # not replaced without --force
+    assert run(capsys, "keygen", str(k1), "--force")[0] == 0
+    assert json.loads(k1.read_text())["key"] != secret  # a new random secret
+
+
+def test_a_written_key_reads_back_and_is_private(tmp_path):
+    key = LinkKey(bytes(range(32)), "arm7")
+    path = tmp_path / "fixed.key"
+    assert write_key(path, key) is key
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+    back = read_key(path)
+    assert (back.secret, back.sender) == (key.secret, key.sender)
+    with pytest.raises(LinkError, match="exists"):
+        write_key(path, LinkKey(bytes(32), "arm7"))
+    assert read_key(path).secret == key.secret  # kept without force
+    write_key(path, LinkKey(bytes(32), "arm7"), force=True)
+    assert read_key(path).secret == bytes(32)
 
 
 def test_authenticated_round_trip_and_refusals(keys, capsys, tmp_path):

@@ -16,19 +16,19 @@ from vbc_core.cli import main
 from vbc_core.grammar_files import resolve_grammar
 from vbc_core.link import ACK, NACK, answer_frame
 from vbc_core.link_bench import render_frame
-from vbc_core.link_files import keygen
+from vbc_core.link_files import read_key
 
 MSG = "Atomic -> Halt"
 _no_raise = contextlib.nullcontext
 
 
 @pytest.fixture(scope="module")
-def answers(tmp_path_factory):
+def answers(tmp_path_factory, fixed_key):
     """The pair's key, its ACK and NACK for counter 1 on video, another pair's key."""
     folder = tmp_path_factory.mktemp("await")
     g = resolve_grammar("default")
-    key = keygen(folder / "pair.key", "arm1")
-    keygen(folder / "other.key", "arm1")
+    key = read_key(fixed_key(folder / "pair.key"))
+    fixed_key(folder / "other.key", seed=2)  # another pair's key, the same sender id
     videos = {}
     for kind in (ACK, NACK):
         videos[kind] = folder / f"{kind}.mp4"

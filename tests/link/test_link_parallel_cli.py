@@ -24,10 +24,8 @@ def events(out: str) -> list[dict]:
 
 
 @pytest.fixture
-def key(tmp_path, capsys):
-    k = tmp_path / "pair.key"
-    assert run(capsys, "keygen", str(k), "--sender", "arm1")[0] == 0
-    return k
+def key(tmp_path, fixed_key):
+    return fixed_key(tmp_path / "pair.key")
 
 
 def simulate(capsys, tmp_path, key, name, *extra):
