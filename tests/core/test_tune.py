@@ -154,27 +154,74 @@ def test_two_worker_processes_finish_the_trials_together(toy_env, tmp_path):
     assert_whole(trials_of(journal, "s"), 8)
 
 
+def _worker_state(pid: int) -> tuple[int, bool] | None:
+    """(parent pid, running) of process ``pid`` if it is a multiprocessing child, else None
+    (from /proc; a zombie is not running)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:  # it ended meanwhile
+        return None
+    if b"multiprocessing" not in cmdline:
+        return None
+    return int(fields[1]), fields[0] != "Z"
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The running multiprocessing children of process ``pid``."""
+    out = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        state = _worker_state(int(proc.name))
+        if state is not None and state == (pid, True):
+            out.append(int(proc.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    state = _worker_state(pid)
+    return state is not None and state[1]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_a_stopped_command_stops_its_workers(toy_env, tmp_path):
+    """SIGTERM while both workers run a trial: the command ends, no worker outlives it (an
+    orphan would go on adding trials), and the interrupted trials are marked failed.
+
+    Everything waits on a condition with a generous deadline, never on a fixed sleep: a
+    loaded machine only makes it slower."""
     journal = str(tmp_path / "tune.journal")
     env = {**toy_env, "TOY_CLIP_SECONDS": "0.5"}
     proc = start(env, "tune", "--modality", "toy", "--trials", "200", "--jobs", "2",
                  "--storage", journal, "--study", "s", "--no-progress")
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        time.sleep(0.5)
-        try:
-            if sum(t.state.name == "RUNNING" for t in trials_of(journal, "s")) == 2:
-                break
-        except KeyError:  # the study is not created yet
-            continue
-    proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=60)
-    after = trials_of(journal, "s")
-    time.sleep(3)  # an orphaned worker would go on adding trials
-    again = trials_of(journal, "s")
-    assert len(again) == len(after) < 200
-    assert not [t.number for t in again if not t.state.is_finished()]
-    assert any(t.state.name == "FAIL" for t in again)  # the interrupted ones
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 300
+        running = 0
+        while running < 2:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the two workers never ran a trial at once"
+            time.sleep(0.2)
+            try:
+                running = sum(t.state.name == "RUNNING" for t in trials_of(journal, "s"))
+            except KeyError:  # the study is not created yet
+                continue
+        workers = _workers_of(proc.pid)
+        assert len(workers) >= 2  # the two workers (and multiprocessing's helper, if any)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=300)  # not communicate(): an orphan would hold its pipes open
+        orphans = [pid for pid in workers if _alive(pid)]
+    finally:
+        for pid in workers:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+    assert not orphans  # no worker outlived its command
+    trials = trials_of(journal, "s")
+    assert len(trials) < 200
+    assert not [t.number for t in trials if not t.state.is_finished()]
+    assert any(t.state.name == "FAIL" for t in trials)  # the interrupted ones
 
 
 def test_two_commands_share_one_sqlite_study(toy_env, tmp_path):

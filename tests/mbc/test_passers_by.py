@@ -174,6 +174,50 @@ def test_two_strokes_do_not_close() -> None:
     assert events == [] and dec._lock is lock
 
 
+def _after_a_false_lead_out(dec: MBCDecoder, lock: object, arcs: int,
+                            events: list) -> int:
+    """The rest of a message read in the closing phase (a stroke right after a hole in the
+    video looked like the lead-out): ``arcs`` 2-LVU arcs back and forth on the circle, then
+    the real lead-out to the cross's top tip. Returns the next frame."""
+    r, unit = lock.radius, lock.unit
+    a, f = 0.0, 0
+    for k in range(arcs):
+        sweep = (2 * unit / r) * (1 if k % 2 == 0 else -1)
+        dec._on_stroke(_arc(np.zeros(2), r, a, sweep, f), events)
+        a, f = a + sweep, f + 34
+    start = r * np.array([np.cos(a), np.sin(a)])
+    dec._on_stroke(_line(start, np.array([0.0, -D]), f, 20), events)
+    return f + 24
+
+
+@pytest.mark.parametrize("arcs", [7, 4])
+def test_a_closing_cross_after_the_rest_of_the_message_still_closes(arcs: int) -> None:
+    # The hole fault test's seed-12 key: seven symbols, the lead-out, then the cross. The
+    # closing phase once gave up on the cross's first stroke (7 + max_junk strokes) and the
+    # search took its other six for an opening cross: a wrong session.
+    dec, lock = _locked("closing")
+    events: list = []
+    f = _after_a_false_lead_out(dec, lock, arcs, events)
+    assert events == [] and dec._lock is lock
+    p = np.array([0.0, -D])
+    for k, (ux, uy) in enumerate(CROSS_DIRECTIONS):
+        q = p + D * np.array([ux, uy])
+        dec._on_stroke(_line(p, q, f + 14 * k), events)
+        p = q
+    assert [type(e) for e in events] == [Toggle] and not events[0].info["opens"]
+    assert dec._lock is None
+
+
+def test_a_closing_phase_that_sees_no_cross_still_gives_up() -> None:
+    # Strokes that run like no cross's first ones end the session as before: the rule waits
+    # only while a cross is being drawn.
+    dec, lock = _locked("closing")
+    events: list = []
+    _after_a_false_lead_out(dec, lock, 8, events)  # the ninth stroke: R long, no cross's
+    assert [type(e) for e in events] == [SignalLost] and dec._lock is None
+    assert "closing ToggleCommunications not recognised" in events[0].reason
+
+
 def test_a_lead_in_cut_short_is_joined_with_its_rest() -> None:
     dec, lock = _locked("lead_in")
     unit = lock.unit
@@ -631,11 +675,22 @@ def test_a_tentative_session_at_the_end_of_the_stream_leaves_no_error() -> None:
     assert [type(e) for e in dec.finish()] == [SignalLost]
 
 
-def _decode_until(scene: Scene, last: int, **options: object) -> list:
+def _grey_frames(scene: Scene, last: int | None = None) -> list:
+    """The scene's frames (up to frame ``last``), rendered once and made grey as the decoder
+    makes them: a test that decodes a scene several ways renders it only once."""
+    frames = []
+    for index, t, frame in scene.frames():
+        frames.append((index, t, cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)))
+        if last is not None and index >= last:
+            break
+    return frames
+
+
+def _decode_until(scene: Scene | list, last: int, **options: object) -> list:
     """(frame at which the decoder returned it, event) pairs."""
     dec = MBCDecoder(MBCDecoderConfig(**options))
     events: list = []
-    for index, t, frame in scene.frames():
+    for index, t, frame in scene.frames() if isinstance(scene, Scene) else scene:
         events += [(index, e) for e in dec.process(frame, t, index)]
         if index >= last:
             break
@@ -651,11 +706,12 @@ def test_a_cross_a_passer_by_spoiled_opens_a_tentative_session_that_the_arcs_con
     scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=10210)
     truth = scene.ground_truth()
     last = truth.shifts[3]["frame_end"] + 5
+    frames = _grey_frames(scene, last)
     # Measured by the blob's flow alone (the tool's corners see this cross whole).
-    assert not [e for e in _decode_until(scene, last, partial_cross_min_strokes=0,
+    assert not [e for e in _decode_until(frames, last, partial_cross_min_strokes=0,
                                          tool_track="off")
                 if isinstance(e, Toggle)], "a whole cross is seen now: pick a harder scene"
-    returned = _decode_until(scene, last, tool_track="off")
+    returned = _decode_until(frames, last, tool_track="off")
     events = [e for _, e in returned]
     toggle = events[0]
     assert isinstance(toggle, Toggle) and toggle.info["opens"]
@@ -693,13 +749,25 @@ def _decode_all(scene: Scene | list, **options: object) -> list:
     return events + [(None, e) for e in dec.finish()]
 
 
-def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_one() -> None:
+M05_LVUS = [3, 2, 1, 1, 1, 1]
+
+
+@pytest.fixture(scope="module")
+def m05_at_3m() -> tuple[object, list]:
+    """The MBC bench's M05 at 3 m, 2 lanes (seed 4090): its ground truth and grey frames,
+    shared by the two tests that decode it."""
+    scene = Scene(encode(M05_LVUS), distance=3.0, lighting="nominal", distractors=2,
+                  seed=4090)
+    return scene.ground_truth(), _grey_frames(scene)
+
+
+def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_one(
+        m05_at_3m) -> None:
     # The MBC bench's M05 at 3 m, 2 lanes: passers-by spoil the opening cross for the
     # search and its probes; the first cross it sees is the closing one (in-place probes
     # off: they find this sender before its closing cross, see the next test).
-    lvus = [3, 2, 1, 1, 1, 1]
-    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=4090)
-    truth = scene.ground_truth()
+    lvus = M05_LVUS
+    truth, scene = m05_at_3m
     opening, closing = truth.toggles[0], truth.toggles[-1]
     blind = [e for _, e in _decode_all(scene, lookback_seconds=0, in_place_seconds=0)]
     toggles = [e for e in blind if isinstance(e, Toggle)]
@@ -720,13 +788,13 @@ def test_a_session_whose_opening_cross_was_missed_is_read_back_from_its_closing_
     assert returned[0][0] >= closing["frame_end"]
 
 
-def test_an_in_place_probe_opens_the_session_whose_crosses_the_search_missed() -> None:
+def test_an_in_place_probe_opens_the_session_whose_crosses_the_search_missed(
+        m05_at_3m) -> None:
     # The same scene: the sender's search track never ran like the cross, but it stayed
     # where the sender is and moved like one. Its in-place probe found the opening cross
     # in the buffered frames: the session opens there, long before the closing cross.
-    lvus = [3, 2, 1, 1, 1, 1]
-    scene = Scene(encode(lvus), distance=3.0, lighting="nominal", distractors=2, seed=4090)
-    truth = scene.ground_truth()
+    lvus = M05_LVUS
+    truth, scene = m05_at_3m
     opening, closing = truth.toggles[0], truth.toggles[-1]
     returned = _decode_all(scene)
     events = [e for _, e in returned]
@@ -771,7 +839,7 @@ def test_at_1m_the_tools_spoilt_cross_beats_the_elbows_its_lead_in_opens_the_rea
     truth = scene.ground_truth()
     d_true = scene.px_per_m * 0.1 / 3.0
     opening, closing = truth.toggles[0], truth.toggles[-1]
-    frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
+    frames = _grey_frames(scene)
     # Measured by the blob's flow alone (the tool's corners see the opening cross whole).
     # (And without the later checks that find the tool here too: the leader, the probes'
     # speed limit, a session window widened over where the probe saw the sender.)
@@ -832,7 +900,7 @@ def test_a_read_back_session_drawing_its_closing_cross_goes_on_live() -> None:
     scene = Scene(encode(lvus), distance=4.0, lighting="nominal", distractors=2, seed=14)
     truth = scene.ground_truth()
     opening, closing = truth.toggles[0], truth.toggles[-1]
-    frames = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
+    frames = _grey_frames(scene)
     # (in-place probes off: this test is about the read-back)
     dropped = [e for _, e in _decode_all(frames, lookback_live_strokes=0, in_place_seconds=0)]
     assert not [e for e in dropped if isinstance(e, Symbol)]

@@ -103,8 +103,13 @@ class LoopbackController:
         version: tuple[int, int, int, int] = (5, 15, 0, 0),
         q_init: Sequence[float] | None = None,
         tick: float = 0.002,
+        watchdog_scale: float = 1.0,
     ) -> None:
+        """``watchdog_scale`` stretches the watchdog period the client sets (1: as a real
+        controller keeps it); tests that are not about the watchdog stretch it, since a loaded
+        test host stalls the client's servo loop longer than its 100 ms."""
         self.host = host
+        self.watchdog_scale = float(watchdog_scale)
         self.ports = ports or Ports()
         self.version = version
         self.tick = tick
@@ -610,7 +615,7 @@ class LoopbackController:
             self._halt(f"command {cmd}")
         elif cmd == CMD_SET_WATCHDOG:
             freq = float(d[od])
-            self._watchdog_period = 1.0 / freq if freq > 0 else None
+            self._watchdog_period = self.watchdog_scale / freq if freq > 0 else None
             self._last_cmd_input = time.monotonic()
         elif cmd in (CMD_FK_DEFAULT,):
             self.out_double[od : od + 6] = self.tcp.tolist()

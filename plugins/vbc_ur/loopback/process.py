@@ -24,8 +24,8 @@ def private_host() -> str:
 _COMMANDS = ("protective_stop", "die", "freeze", "report")
 
 
-def _serve(conn: Any, ports: Ports, host: str) -> None:
-    ctl = LoopbackController(host=host, ports=ports)
+def _serve(conn: Any, ports: Ports, host: str, watchdog_scale: float = 1.0) -> None:
+    ctl = LoopbackController(host=host, ports=ports, watchdog_scale=watchdog_scale)
     try:
         ctl.start()
     except Exception as exc:  # noqa: BLE001 - reported to the parent
@@ -72,17 +72,24 @@ class LoopbackProcess:
 
     ``host`` may be any loopback address (127.x.y.z on Linux): the ports are fixed, so a
     private address keeps tests apart from other controllers on the same machine.
+    ``watchdog_scale``: see :class:`LoopbackController`.
     """
 
     def __init__(
-        self, ports: Ports | None = None, timeout: float = 5.0, host: str = "127.0.0.1"
+        self,
+        ports: Ports | None = None,
+        timeout: float = 5.0,
+        host: str = "127.0.0.1",
+        watchdog_scale: float = 1.0,
     ) -> None:
         self.ports = ports or Ports()
         self.host = host
         self.timeout = timeout
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child, self.ports, host), daemon=True)
+        self._proc = ctx.Process(
+            target=_serve, args=(child, self.ports, host, watchdog_scale), daemon=True
+        )
 
     def __enter__(self) -> LoopbackProcess:
         self._proc.start()
