@@ -30,6 +30,21 @@ def phase1_grammar():
     return resolve_grammar("phase1")
 
 
+@pytest.fixture(scope="session")
+def halt_clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``vbc simulate "Atomic -> Halt" --distance 2`` in the default container (its ground
+    truth beside it): rendered once for every test that only reads it."""
+    from vbc_video.writer import DEFAULT_SUFFIX
+
+    from vbc_core.cli import main
+
+    out = tmp_path_factory.mktemp("halt") / f"halt{DEFAULT_SUFFIX}"
+    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2",
+                 "--no-progress"]) == 0
+    assert out.exists() and out.with_suffix(".json").exists()
+    return out
+
+
 def fixed_link_key(seed: int = 1, sender: str = "arm1") -> LinkKey:
     """The link key drawn from ``random.Random(seed)``: the same bytes on every run."""
     return LinkKey(random.Random(seed).randbytes(KEY_BYTES), sender)

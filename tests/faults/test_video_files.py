@@ -23,11 +23,9 @@ ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "plugi
 
 
 @pytest.fixture(scope="module")
-def clip(tmp_path_factory) -> Path:
+def clip(halt_clip) -> Path:
     """``vbc simulate`` of one short session at 2 m, in the default container."""
-    out = tmp_path_factory.mktemp("faults") / f"halt{DEFAULT_SUFFIX}"
-    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2"]) == 0
-    return out
+    return halt_clip
 
 
 def _read(path: Path) -> list[np.ndarray]:

@@ -13,12 +13,10 @@ from vbc_core.plotting import trace_points
 
 
 @pytest.fixture(scope="module")
-def clip(tmp_path_factory) -> Path:
-    """A short simulated session (three 1-LVU arcs at 2 m) and its ground truth."""
-    out = tmp_path_factory.mktemp("cli") / "halt.mp4"
-    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2"]) == 0
-    assert out.exists() and out.with_suffix(".json").exists()
-    return out
+def clip(halt_clip) -> Path:
+    """A short simulated session (three 1-LVU arcs at 2 m, in the default container) and its
+    ground truth."""
+    return halt_clip
 
 
 def test_decode_json_lines_carry_the_session_and_its_message(clip, capsys) -> None:
