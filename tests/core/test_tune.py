@@ -155,20 +155,21 @@ def test_two_worker_processes_finish_the_trials_together(toy_env, tmp_path):
 
 
 def _worker_state(pid: int) -> tuple[int, bool] | None:
-    """(parent pid, running) of process ``pid`` if it is a multiprocessing child, else None
-    (from /proc; a zombie is not running)."""
+    """(parent pid, running) of process ``pid`` if it is a spawned multiprocessing worker,
+    else None (from /proc; a zombie is not running). Not multiprocessing's resource tracker:
+    it ends on its own once its parent has gone, a moment later on a loaded machine."""
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
         cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:  # it ended meanwhile
         return None
-    if b"multiprocessing" not in cmdline:
+    if b"spawn_main" not in cmdline:
         return None
     return int(fields[1]), fields[0] != "Z"
 
 
 def _workers_of(pid: int) -> list[int]:
-    """The running multiprocessing children of process ``pid``."""
+    """The running spawned multiprocessing workers of process ``pid``."""
     out = []
     for proc in Path("/proc").glob("[0-9]*"):
         state = _worker_state(int(proc.name))
@@ -206,7 +207,7 @@ def test_a_stopped_command_stops_its_workers(toy_env, tmp_path):
             except KeyError:  # the study is not created yet
                 continue
         workers = _workers_of(proc.pid)
-        assert len(workers) >= 2  # the two workers (and multiprocessing's helper, if any)
+        assert len(workers) == 2
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=300)  # not communicate(): an orphan would hold its pipes open
         orphans = [pid for pid in workers if _alive(pid)]
