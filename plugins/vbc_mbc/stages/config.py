@@ -109,6 +109,43 @@ class SearchConfig:
     partial_min_strokes: int = param(5, 4, 7, off=0)
     partial_extras: int = param(_L.partial_cross_extras, 0, 3)
 
+    #: Probes (``stages.probes``): where a track's last ``probe_strokes`` strokes run like
+    #: consecutive strokes of the cross, a window at full resolution looks for the whole
+    #: cross (a passer-by behind the sender breaks its track mid-cross, but two consecutive
+    #: strokes tell which they are, hence the centre). 0: no probes.
+    probe_strokes: int = param(2, 2, 6, off=0)
+    #: ...their longest at most this many times their shortest: a cross's strokes are
+    #: equally long, and the search reads one up to about half short (a track that starts
+    #: mid-stroke, the arm's blob bending it at 5 m).
+    probe_length_ratio: float = param(2.0, 1.0, 10.0)
+    #: At most this many probes at once: each is a window measured on every frame (3: the
+    #: sender's tool, its elbow at 1 m, and one passer-by's chance pair).
+    probe_max: int = param(3, 1, 16)
+    #: The probe's window is padded by this many d more than a session's: its centre comes
+    #: from two search strokes, off by up to a stroke length at the search's scale.
+    probe_slack: float = param(1.0, 0.0, 10.0)
+    #: The rest of the cross may take this many times the strokes' own pace (a cross's
+    #: strokes are equally long, so equally timed; the margin covers rests and ramps),
+    #: plus ``probe_cut_delay`` s for the window to see its last rest; the same pace back
+    #: in time, plus ``probe_before`` s, places the first buffered frame a probe measures.
+    probe_patience: float = param(1.5, 1.0, 10.0)
+    probe_cut_delay: float = param(1.0, 0.0, 10.0, unit="s")
+    probe_before: float = param(0.5, 0.0, 5.0, unit="s")
+    #: A probe that saw a cross waits this many frames for a larger one: at 1 m the elbow
+    #: traces a smaller cross that ends a frame or two before the tool's.
+    probe_wait_frames: int = param(3, 0, 60)
+    #: The whole cross a probe sees must contain the strokes that proposed it: the first
+    #: of them starting within this many seconds of where the search saw it start (the
+    #: search cuts strokes at its coarse scale, a few frames off the window's rests; a
+    #: cross stroke takes 0.3-0.6 s), its d within ``probe_length_ratio`` of theirs.
+    probe_max_lag: float = param(0.3, 0.0, 5.0, unit="s")
+    #: A probe's window takes no motion faster than this (d per second; a session's
+    #: window takes up to ``window.max_speed``): a probe watches the sender before its
+    #: cross, at rest, while people pass behind; their slower parts move at 9-10 d/s at
+    #: 1 m. The fastest supported sender (1.25x the protocol's 0.15 m/s cruise, d =
+    #: 3.3 cm) moves 5.6 d/s.
+    probe_max_speed: float = param(8.0, 0.1, 100.0, unit="d/s")
+
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged search parameter")
         if self.cross_min_d > self.cross_max_d:
@@ -144,6 +181,10 @@ class WindowConfig:
     #: Window change gate: lag (frames) and threshold (noise sigmas), as in the search.
     gate_lag: int = param(_L.gate_lag, 1, 10)
     gate_k: float = param(_L.roi_gate_k, 0.0, 20.0)
+    #: The gate's noise is the lowest estimate over the window's first this many seconds
+    #: (a passer-by filling a small window at 3-5 m can only raise an estimate; one on
+    #: the first frames hid the sender for the whole cross). 0: the first estimate.
+    noise_seconds: float = param(1.0, 0.0, 10.0, unit="s")
     #: Flow magnitude (px/frame) above which a gated pixel moves, and the smallest moving
     #: blob that can be the sender (px^2 at full resolution).
     threshold: float = param(_L.threshold, 0.0, 10.0, lo_open=True, unit="px/frame")
@@ -176,6 +217,13 @@ class WindowConfig:
     #: Fastest plausible tool motion, in d per second (the protocol caps the TCP speed;
     #: 0.32 m/s over d = 3.3 cm is ~10 d/s): a faster reading is a passer-by.
     max_speed: float = param(12.0, 0.1, 100.0, unit="d/s")
+    #: Pixels within ``intruder_margin`` working px of flow faster than ``max_speed`` are
+    #: left out of the sender's blob (DIS smears a passer-by's flow over its rim, where it
+    #: reads slower but is no sender's); while at least ``intruder_min_px`` such fast
+    #: pixels are in the window no corners are seeded (the legacy decoder's values).
+    #: 0 margin: off.
+    intruder_margin: int = param(_L.intruder_margin, 0, 32, off=0, unit="px")
+    intruder_min_px: int = param(_L.intruder_min_px, 1, 100000, unit="px")
     #: No motion for this long (s) in a session: the sender is lost.
     lost_timeout: float = param(_L.lost_timeout, 0.0, 60.0, lo_open=True, unit="s")
 

@@ -67,7 +67,8 @@ class StagedDecoder:
         self.cfg = config or StagedConfig()
         self.protocol = protocol or MotionParams()
         self._buffer = FrameBuffer(self.cfg.buffer.capacity)
-        self._search = SearchStage(self.cfg.search)
+        self._search = SearchStage(self.cfg.search, self._buffer.since, self.cfg.window,
+                                   self.protocol)
         self._mode = "search"
         self._window: WindowStage | None = None
         self._reader: StrokeReader | None = None

@@ -22,9 +22,11 @@ from ..flow import FlowEngine
 from ..gate import ChangeGate
 from ..inplace import blob_radius
 from ..ofc import BlobExtractor, BlobParams, OFCTracker, Track
+from ..params import MotionParams
 from ..shifts import ShiftDetector, ShiftParams, Stroke, join_collinear, split_corner
 from ..toggle import CrossFit, match_cross, match_partial_cross
-from .config import SearchConfig
+from .config import SearchConfig, WindowConfig
+from .probes import FrameSource, ProbeSet, hypothesis
 from .types import CrossCandidate
 
 
@@ -39,10 +41,21 @@ def prepared(grey: np.ndarray, scale: float, blur: float) -> np.ndarray:
 
 
 class SearchStage:
-    """Feed every full grey frame (:meth:`update`); get a cross candidate when one shows."""
+    """Feed every full grey frame (:meth:`update`); get a cross candidate when one shows.
 
-    def __init__(self, config: SearchConfig | None = None) -> None:
+    ``frames`` gives the buffered full frames from an index on (``FrameBuffer.since``):
+    with it, the stage probes where part of a cross showed (:mod:`.probes`), with windows
+    configured by ``window``; without it, only crosses a track saw are proposed.
+    """
+
+    def __init__(self, config: SearchConfig | None = None, frames: FrameSource | None = None,
+                 window: WindowConfig | None = None,
+                 protocol: MotionParams | None = None) -> None:
         self.cfg = c = config or SearchConfig()
+        self._frames = frames
+        self._window_cfg = window or WindowConfig()
+        self._probes = ProbeSet(c, self._window_cfg, c.cross_params(), protocol)
+        self._times: deque[float] = deque(maxlen=16)
         s = c.scale
         self._flow = FlowEngine("dis", c.preset, c.finest_scale)
         self._crop_flow = FlowEngine("dis", c.preset, c.finest_scale)
@@ -66,6 +79,8 @@ class SearchStage:
         """Forget every track and frame (after a session, or a new stream)."""
         self._tracker.reset()
         self._gate.reset()
+        self._probes.reset()
+        self._times.clear()
         self._prev = None
         self.last_flow = (self._no_flow, (0, 0))
 
@@ -73,9 +88,15 @@ class SearchStage:
     def tracks(self) -> list[Track]:
         return list(self._tracker.tracks.values())
 
+    @property
+    def probes(self) -> ProbeSet:
+        """The live probes (read-only use: overlays, diagnostics)."""
+        return self._probes
+
     def update(self, grey: np.ndarray, t: float, index: int) -> CrossCandidate | None:
         """One full-resolution grey frame; the cross it completed, if any."""
         c = self.cfg
+        self._times.append(t)
         small = prepared(grey, c.scale, c.pre_blur)
         prev, self._prev = self._prev, small
         gate = self._gate.update(small)
@@ -128,7 +149,35 @@ class SearchStage:
             if fit is not None and found is None:
                 tr, fit = self._largest(tr, fit)
                 found = self._candidate(tr, fit, t, index)
-        return found
+            elif fit is None:
+                self._maybe_probe(tr, grey.shape[:2], t)
+        probed = self._probes.update(grey, t, index) if self._probes.probes else None
+        return found or probed
+
+    def _frame_dt(self) -> float:
+        """Median time between recent frames (s); 1/30 if unknown."""
+        ts = np.diff(np.asarray(self._times, np.float64))
+        ts = ts[ts > 0]
+        return float(np.median(ts)) if len(ts) else 1.0 / 30.0
+
+    def _maybe_probe(self, tr: Track, shape: tuple[int, int], t: float) -> None:
+        """Probe where ``tr``'s last strokes put a cross (see :mod:`.probes`), unless they
+        ran faster than a sender's tool can (``window.max_speed``: a passer-by's limbs)."""
+        c = self.cfg
+        if not c.probe_strokes or self._frames is None:
+            return
+        st = tr.state
+        size = blob_radius(st.get("n_max", tr.blob.n), c.scale)
+        hyp = hypothesis(st["strokes"], st["off"], self._cross, c.probe_strokes, tr.id, size,
+                         c.probe_length_ratio)
+        if hyp is None:
+            return
+        dt = self._frame_dt()
+        cap = self._window_cfg.max_speed * hyp.d * dt
+        if any(s.rho > cap * max(1, s.frame_end - s.frame_start)
+               for s in list(st["strokes"])[-c.probe_strokes:]):
+            return
+        self._probes.propose(hyp, t, dt, shape, self._frames)
 
     def _candidate(self, tr: Track, fit: CrossFit, t: float, index: int) -> CrossCandidate:
         centre = np.array(fit.centre) + tr.state["off"]

@@ -39,6 +39,9 @@ from .types import ToolStroke
 
 #: OpenCV's DIS refuses an image under 12 px a side.
 _DIS_MIN_SIDE = 12
+#: Opening kernel that drops isolated fast specks (noise in dim light, at 5 m) from a
+#: passer-by's region.
+_SPECK = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
 
 
 def window_box(centre: tuple[float, float], d: float, size: float, shape: tuple[int, int],
@@ -102,6 +105,7 @@ class WindowStage:
         self._ok: list[bool] = []
         self._fv: list[float] = []
         self._keep = int(math.ceil(60.0 / max(frame_dt, 1e-3)))  # a minute of frames
+        self._noise_frames = c.gate_lag + int(math.ceil(c.noise_seconds / max(frame_dt, 1e-3)))
         #: Where the tool's corners are (their centroid, frame px) less the tool point, on
         #: frames they were tracked: how far the start point was off (the search places a
         #: cross by its blob, the arm's fast part, not the tool).
@@ -111,6 +115,8 @@ class WindowStage:
         self.frames = 0
         #: The last frame's sender blob centre (frame px), for overlays; None: none.
         self.blob_xy: tuple[float, float] | None = None
+        #: Whether a passer-by (flow faster than a sender) was in the window last frame.
+        self.intruded = False
         #: How the last frame's motion was measured: "corners", "flow" or "none".
         self.source = "none"
 
@@ -180,7 +186,16 @@ class WindowStage:
             self._gate = ChangeGate(lag=c.gate_lag, k=c.gate_k, noise=noise)
             for f in self._gate_frames[:-1]:
                 self._gate.update(f)
-            self._gate_frames = []
+            self._gate_frames = self._gate_frames[1:]
+        elif self._gate_frames:
+            # A passer-by filling the window raises the estimate many times over (and the
+            # gate then hides the sender); it can only raise it, so the lowest estimate
+            # over the first ``noise_seconds`` is kept.
+            self._gate_frames.append(small)
+            noise = estimate_noise(small, self._gate_frames.pop(0))
+            self._gate.noise = self._gate.fixed_noise = min(self._gate.noise, noise)
+            if self.frames > self._noise_frames:
+                self._gate_frames = []
         return self._gate.update(small)
 
     def _motion(self, prev_small: np.ndarray, small: np.ndarray, gate: np.ndarray | None,
@@ -232,6 +247,7 @@ class WindowStage:
         flow = self._flow.compute(prev, cur)
         planes = flow_planes(flow)
         s = math.sqrt(self.sx * self.sy)
+        gate = self._drop_intruders(planes[2], gate, self.max_v * s)
         blobs = self._blobs.extract(flow, gate, self.max_v * s, planes)
         if not blobs:
             return None, planes[2]
@@ -243,11 +259,35 @@ class WindowStage:
         self.blob_xy = (x0 + best.cx / self.sx, y0 + best.cy / self.sy)
         return best, planes[2]
 
+    def _drop_intruders(self, mag: np.ndarray, gate: np.ndarray, max_v: float) -> np.ndarray:
+        """``gate`` without the pixels within ``intruder_margin`` working px of flow faster
+        than a sender (``max_v``, working px/frame): DIS smears a passer-by's flow over its
+        rim, where it reads slower than the passer-by but is no sender's. Sets
+        ``intruded`` when such a region (specks left out) of ``intruder_min_px`` pixels
+        is in the window: corners are then not seeded (the blob's fastest pixels may be
+        the passer-by's)."""
+        self.intruded = False
+        m = self.cfg.intruder_margin
+        if m <= 0:
+            return gate
+        fast = cv2.bitwise_and((mag >= max_v).view(np.uint8), gate)
+        if not cv2.countNonZero(fast):
+            return gate
+        fast = cv2.morphologyEx(fast, cv2.MORPH_OPEN, _SPECK)
+        n_fast = cv2.countNonZero(fast)
+        if not n_fast:
+            return gate
+        self.intruded = n_fast >= self.cfg.intruder_min_px
+        near = cv2.dilate(fast, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
+        return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
+
     def _seed(self, blob: Blob, mag: np.ndarray | None, prev_full: np.ndarray,
               full: np.ndarray) -> np.ndarray | None:
         """Seed corners on the blob's fastest pixels (while it moves fast enough) and track
         them over this frame, keeping only those that move as the blob does."""
         tool = self._tool
+        if self.intruded:
+            return None
         labels = self._blobs.last_labels
         bv = (blob.vx / self.sx, blob.vy / self.sy)
         if (tool is None or labels is None or mag is None

@@ -1,0 +1,238 @@
+"""Probes: where part of a cross showed, a window at full resolution looks for the whole.
+
+A passer-by walking right behind the sender merges with it in the search's downscaled
+flow, so no search track sees the cross's seven strokes in a row: the track belongs to the
+person for a while, then to the arm again. But any two consecutive strokes of the cross
+(no two consecutive pairs point alike) tell which strokes they are and so where the
+cross's centre is. A *probe* is a fresh :class:`~vbc_mbc.stages.window.WindowStage` placed
+there: the window stage follows corners on the tool at full resolution and leaves out
+motion faster than a sender, so a person behind the tool does not move its point. It is
+run over the buffered frames from before the cross, then live on every frame, until its
+own strokes hold a whole cross (seven consecutive moves with the cross's directions,
+straightness, equal lengths and the template's ends, at the look-back's tolerances) or
+the time the rest of the cross needs has run out.
+
+:class:`ProbeSet` owns the probes (``propose`` / ``update`` / ``reset``). Of the probes
+that saw a cross within a few frames of each other, the one whose cross is the largest is
+the sender's tool (at 1 m the elbow is a blob of its own that traces a cross a third of the
+tool's size, ending with it): :meth:`ProbeSet.update` returns it as a
+:class:`~vbc_mbc.stages.types.CrossCandidate`, placed by the window's own measurement,
+for the look-back to re-measure and the calibration to accept or refuse.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import MotionParams
+from ..shifts import Stroke
+from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
+from .config import SearchConfig, WindowConfig
+from .lookback import as_stroke, split_tool_stroke
+from .types import CrossCandidate, ToolStroke
+from .window import WindowStage, window_box
+
+log = logging.getLogger(__name__)
+
+#: ``frames_since(index) -> (index, t, full grey frame)`` oldest first: the buffer.
+FrameSource = Callable[[int], Iterable[tuple[int, float, np.ndarray]]]
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """Where a search track's last strokes put a cross: its centre and stroke length (frame
+    px), which cross strokes they were (``first``: 0-based number of the first of them),
+    when they ran, the track and the sender's size (blob radius, px)."""
+
+    centre: tuple[float, float]
+    d: float
+    first: int
+    count: int
+    t_start: float
+    t_end: float
+    frame_start: int
+    track_id: int
+    size: float
+
+
+def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParams,
+               count: int, track_id: int, size: float, max_ratio: float = 2.0
+               ) -> Hypothesis | None:
+    """The cross that the last ``count`` of a track's ``strokes`` are consecutive strokes
+    of (each pointing its way within the angle tolerance, straight, the longest at most
+    ``max_ratio`` times the shortest, d in the plausible range), or None. ``offset``
+    moves the integrated path to where the track's blob is (frame px)."""
+    last = list(strokes)[-count:]
+    if len(last) < count:
+        return None
+    cos_tol = math.cos(math.radians(params.angle_tolerance_deg))
+    first = None
+    for j in range(0, 8 - count):
+        if all(s.chord > 0 and s.straightness >= params.min_straightness
+               and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
+               for s, e in zip(last, CROSS_DIRECTIONS[j:j + count], strict=True)):
+            first = j
+            break
+    if first is None:
+        return None
+    lengths = np.array([s.rho for s in last])
+    d = float(np.median(lengths))
+    if not params.min_d <= d <= params.max_d:
+        return None
+    if lengths.max() > max_ratio * lengths.min():
+        return None
+    centre = last[-1].stop - d * CROSS_POINTS[first + count] + offset
+    return Hypothesis(centre=(float(centre[0]), float(centre[1])), d=d, first=first,
+                      count=count, t_start=last[0].t_start, t_end=last[-1].t_end,
+                      frame_start=last[0].frame_start, track_id=track_id, size=size)
+
+
+@dataclass
+class Probe:
+    """One window looking for a whole cross (see the module docstring)."""
+
+    hyp: Hypothesis
+    window: WindowStage
+    t_expire: float
+    strokes: list[ToolStroke] = field(default_factory=list)
+    #: The whole cross its strokes hold (index of its first stroke), and the frame it was
+    #: seen at; None: not yet.
+    cross_at: int | None = None
+    ready_index: int | None = None
+    fit: CrossFit | None = None
+    #: The newest frame the window has measured.
+    last_index: int = -1
+
+
+def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
+                accept: Callable[[int, CrossFit], bool] | None = None
+                ) -> tuple[int, CrossFit] | None:
+    """The latest seven consecutive ``strokes`` that form a whole cross (``params``, the
+    first stroke required) and that ``accept(index of its first stroke, fit)`` takes, and
+    its fit, or None."""
+    p = dataclasses.replace(params, allow_missing_first=False)
+    conv = [as_stroke(s) for s in strokes]
+    for i in range(len(conv) - 7, -1, -1):
+        fit = match_cross(conv[i:i + 7], p)
+        if fit is not None and (accept is None or accept(i, fit)):
+            return i, fit
+    return None
+
+
+def explains(hyp: Hypothesis, strokes: Sequence[ToolStroke], at: int, fit: CrossFit,
+             max_ratio: float, max_lag: float) -> bool:
+    """Whether the cross ``strokes[at:at + 7]`` (``fit``) is the one ``hyp`` proposed:
+    its stroke ``hyp.first`` began within ``max_lag`` s of the search's, and its d is within
+    ``max_ratio`` of the search's (both ways). A probe's window may see some other cross
+    (a passer-by's pieces, the elbow's); only the one whose strokes proposed it counts."""
+    s = strokes[at + hyp.first]
+    return (abs(s.t_start - hyp.t_start) <= max_lag
+            and 1.0 / max_ratio <= fit.d / hyp.d <= max_ratio)
+
+
+class ProbeSet:
+    """The live probes of one search; ``propose`` a hypothesis, ``update`` every frame."""
+
+    def __init__(self, config: SearchConfig, window: WindowConfig, params: CrossParams,
+                 protocol: MotionParams | None = None) -> None:
+        self.cfg = config
+        self.window_cfg = window
+        self.params = params
+        self.protocol = protocol or MotionParams()
+        self.probes: list[Probe] = []
+        self.opened = 0
+
+    def reset(self) -> None:
+        self.probes.clear()
+
+    def covers(self, centre: tuple[float, float], d: float) -> bool:
+        """Whether a live probe looks near ``centre`` already (within two stroke lengths)."""
+        return any(math.hypot(p.hyp.centre[0] - centre[0], p.hyp.centre[1] - centre[1])
+                   < 2.0 * max(d, p.hyp.d) for p in self.probes)
+
+    def propose(self, hyp: Hypothesis, t: float, frame_dt: float, shape: tuple[int, int],
+                frames: FrameSource) -> bool:
+        """Open a probe on ``hyp`` (unless one looks there already or ``probe_max`` are
+        live) and measure it over the buffered ``frames``; whether one was opened."""
+        c = self.cfg
+        if len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d):
+            return False
+        per_stroke = max(frame_dt, (hyp.t_end - hyp.t_start) / hyp.count)
+        remaining = 7 - hyp.first - hyp.count
+        box = window_box(hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, shape,
+                         self.window_cfg, self.protocol)
+        top = np.asarray(hyp.centre) + CROSS_POINTS[0] * hyp.d
+        stage = WindowStage(box, hyp.d, (float(top[0]), float(top[1])),
+                            dataclasses.replace(self.window_cfg, max_speed=c.probe_max_speed),
+                            self.protocol, frame_dt)
+        probe = Probe(hyp, stage, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay)
+        self.opened += 1
+        log.debug("probe on track %d at (%.0f, %.0f), d %.1f px: strokes %d-%d of a cross",
+                  hyp.track_id, hyp.centre[0], hyp.centre[1], hyp.d, hyp.first + 1,
+                  hyp.first + hyp.count)
+        t_first = hyp.t_start - c.probe_patience * hyp.first * per_stroke - c.probe_before
+        start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
+        for index, ft, grey in frames(start):
+            if ft >= t_first:
+                self._step(probe, grey, ft, index)
+        self.probes.append(probe)
+        return True
+
+    def update(self, grey: np.ndarray, t: float, index: int) -> CrossCandidate | None:
+        """Step every live probe on the full grey frame; the largest cross seen, once the
+        first one seen has waited ``probe_wait_frames`` for a larger one."""
+        for probe in list(self.probes):
+            if probe.cross_at is None and t > probe.t_expire:
+                self.probes.remove(probe)
+                continue
+            if probe.last_index < index:
+                self._step(probe, grey, t, index)
+        ready = [p for p in self.probes if p.ready_index is not None]
+        if not ready or min(p.ready_index for p in ready) + self.cfg.probe_wait_frames > index:
+            return None
+        best = max(ready, key=lambda p: p.fit.d if p.fit is not None else 0.0)
+        self.probes.remove(best)
+        return self._candidate(best, t, index)
+
+    def _step(self, probe: Probe, grey: np.ndarray, t: float, index: int) -> None:
+        w = probe.window
+        probe.last_index = index
+        new = w.update(w.crop(grey), t, index)
+        if not new or probe.cross_at is not None:
+            return
+        for s in new:
+            probe.strokes.extend(split_tool_stroke(s))
+        c = self.cfg
+
+        def ok(at: int, fit: CrossFit) -> bool:
+            return explains(probe.hyp, probe.strokes, at, fit, c.probe_length_ratio,
+                            c.probe_max_lag)
+
+        found = whole_cross(probe.strokes, self.params, ok)
+        if found is not None:
+            probe.cross_at, probe.fit = found
+            probe.ready_index = index
+            log.info("probe on track %d saw a whole cross (d %.1f px)", probe.hyp.track_id,
+                     probe.fit.d)
+
+    def _candidate(self, probe: Probe, t: float, index: int) -> CrossCandidate:
+        """The probe's cross as a candidate, placed where its window measured it (the
+        tool's corners, when tracked, correct the guessed start point)."""
+        fit = probe.fit
+        assert fit is not None and probe.cross_at is not None
+        centre = np.asarray(fit.centre, np.float64)
+        off = probe.window.corner_offset
+        if off is not None:
+            centre = centre + np.asarray(off)
+        cross = probe.strokes[probe.cross_at:probe.cross_at + 7]
+        return CrossCandidate(
+            centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
+            strokes=tuple((s.frame_start, s.frame_end) for s in cross),
+            size=probe.hyp.size, track_id=probe.hyp.track_id, residual=float(fit.residual),
+            first=1, index=index, t=t)

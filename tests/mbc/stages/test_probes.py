@@ -1,0 +1,121 @@
+"""Probes: part of a cross proposes a window, the window at full resolution finds the whole."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vbc_mbc.shifts import Stroke
+from vbc_mbc.stages.config import SearchConfig, WindowConfig
+from vbc_mbc.stages.frames import FrameBuffer
+from vbc_mbc.stages.probes import Hypothesis, ProbeSet, hypothesis
+from vbc_mbc.stages.search import SearchStage
+from vbc_mbc.toggle import CROSS_POINTS
+
+
+def _stroke(a, b, f0: int, frames: int = 10) -> Stroke:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    pts = np.linspace(a, b, frames + 1)
+    dx, dy = b - a
+    return Stroke(f0, f0 + frames, f0 / 30.0, (f0 + frames) / 30.0,
+                  float(np.hypot(dx, dy)), float(dx), float(dy), pts)
+
+
+def _cross_strokes(centre, d: float, numbers: range) -> list[Stroke]:
+    """Cross strokes ``numbers`` (0-based) of a cross at ``centre`` with stroke ``d``."""
+    c = np.asarray(centre, float)
+    return [_stroke(c + d * CROSS_POINTS[j], c + d * CROSS_POINTS[j + 1], 15 * j)
+            for j in numbers]
+
+
+@pytest.mark.parametrize("first", range(6))
+def test_two_consecutive_cross_strokes_place_the_cross(first):
+    strokes = _cross_strokes((200.0, 150.0), 20.0, range(first, first + 2))
+    hyp = hypothesis(strokes, np.zeros(2), SearchConfig().cross_params(), 2, 7, 5.0)
+    assert hyp is not None
+    assert hyp.first == first and hyp.count == 2 and hyp.track_id == 7
+    assert hyp.centre == pytest.approx((200.0, 150.0), abs=1e-6)
+    assert hyp.d == pytest.approx(20.0)
+
+
+def test_strokes_that_are_no_part_of_a_cross_propose_nothing():
+    params = SearchConfig().cross_params()
+    # two strokes the same way (no two consecutive cross strokes do that)
+    same = [_stroke((0, 0), (20, 0), 0), _stroke((20, 0), (40, 0), 15)]
+    assert hypothesis(same, np.zeros(2), params, 2, 1, 5.0) is None
+    # down then left, but one three times the other's length
+    unequal = [_stroke((0, 0), (0, 20), 0), _stroke((0, 20), (-60, 20), 15)]
+    assert hypothesis(unequal, np.zeros(2), params, 2, 1, 5.0) is None
+    # one stroke where two are needed
+    assert hypothesis(same[:1], np.zeros(2), params, 2, 1, 5.0) is None
+
+
+def test_a_probe_on_part_of_the_cross_finds_the_whole_cross(session_clip):
+    """A probe placed from two of the cross's strokes (as a broken search track gives them)
+    measures the buffered frames and then the live ones, and proposes the whole cross
+    where it was drawn."""
+    gt = session_clip.truth
+    opening = session_clip.segments("tc_open")
+    assert len(opening) == 7
+    # strokes 3 and 4 (right, down) as the search would have seen them: when they ended,
+    # the probe opens, with a centre off by a third of a stroke
+    s3, s4 = opening[2], opening[3]
+    d = float(gt.d_px)
+    centre = (gt.roi_centre_px[0] + d / 3, gt.roi_centre_px[1] - d / 3)
+    hyp = Hypothesis(centre=centre, d=d, first=2, count=2, t_start=s3["t_start"],
+                     t_end=s4["t_end"], frame_start=s3["frame_start"], track_id=1, size=6.0)
+    buffer = FrameBuffer(400)
+    probes = ProbeSet(SearchConfig(), WindowConfig(), SearchConfig().cross_params())
+    found = []
+    for i, t, g in session_clip.grey:
+        buffer.push(i, t, g)
+        if i == s4["frame_end"] + 2:
+            assert probes.propose(hyp, t, 1 / 30.0, g.shape[:2], buffer.since)
+            assert not probes.propose(hyp, t, 1 / 30.0, g.shape[:2], buffer.since)  # one there
+        if probes.probes:
+            cand = probes.update(g, t, i)
+            if cand is not None:
+                found.append(cand)
+    assert len(found) == 1
+    cand = found[0]
+    assert len(cand.strokes) == 7 and cand.first == 1
+    assert abs(cand.frame_end - opening[-1]["frame_end"]) <= 4
+    assert abs(cand.d / d - 1.0) < 0.25
+    # within the circle's radius (3 d): the look-back's window around it holds the cross
+    assert np.hypot(cand.centre[0] - gt.roi_centre_px[0],
+                    cand.centre[1] - gt.roi_centre_px[1]) < 3 * d
+    probes.reset()
+    assert probes.probes == []
+
+
+def test_a_probe_that_sees_no_cross_expires(crowd_clip):
+    """A probe on a crowd (no sender) proposes nothing and is dropped once the rest of
+    its cross would have been drawn."""
+    hyp = Hypothesis(centre=(160.0, 120.0), d=10.0, first=0, count=2, t_start=1.0, t_end=2.0,
+                     frame_start=30, track_id=1, size=6.0)
+    buffer = FrameBuffer(400)
+    probes = ProbeSet(SearchConfig(), WindowConfig(), SearchConfig().cross_params())
+    out = []
+    for i, t, g in crowd_clip.grey[:240]:
+        buffer.push(i, t, g)
+        if i == 60:
+            probes.propose(hyp, t, 1 / 30.0, g.shape[:2], buffer.since)
+        if probes.probes:
+            out.append(probes.update(g, t, i))
+    assert not any(out)
+    assert probes.probes == [] and probes.opened == 1
+
+
+def test_the_search_with_probes_still_proposes_the_clean_cross(session_clip):
+    buffer = FrameBuffer(400)
+    stage = SearchStage(SearchConfig(), buffer.since)
+    found = []
+    for i, t, g in session_clip.grey:
+        buffer.push(i, t, g)
+        c = stage.update(g, t, i)
+        if c is not None:
+            found.append(c)
+    assert found
+    gt = session_clip.truth
+    assert abs(found[0].d / gt.d_px - 1.0) < 0.25
+    stage.reset()
+    assert stage.probes.probes == []
