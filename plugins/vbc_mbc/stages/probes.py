@@ -47,8 +47,9 @@ FrameSource = Callable[[int], Iterable[tuple[int, float, np.ndarray]]]
 @dataclass(frozen=True)
 class Hypothesis:
     """Where a search track's last strokes put a cross: its centre and stroke length (frame
-    px), which cross strokes they were (``first``: 0-based number of the first of them),
-    when they ran, the track and the sender's size (blob radius, px)."""
+    px), which cross strokes they were (``first``: 0-based number of the first of them;
+    ``last_first``: the latest numbering they also fit, the angle tolerance lets a pair
+    fit more than one), when they ran, the track and the sender's size (blob radius, px)."""
 
     centre: tuple[float, float]
     d: float
@@ -59,6 +60,11 @@ class Hypothesis:
     frame_start: int
     track_id: int
     size: float
+    last_first: int = -1
+
+    @property
+    def latest(self) -> int:
+        return max(self.first, self.last_first)
 
 
 def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParams,
@@ -72,15 +78,13 @@ def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParam
     if len(last) < count:
         return None
     cos_tol = math.cos(math.radians(params.angle_tolerance_deg))
-    first = None
-    for j in range(0, 8 - count):
-        if all(s.chord > 0 and s.straightness >= params.min_straightness
-               and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
-               for s, e in zip(last, CROSS_DIRECTIONS[j:j + count], strict=True)):
-            first = j
-            break
-    if first is None:
+    fits = [j for j in range(0, 8 - count)
+            if all(s.chord > 0 and s.straightness >= params.min_straightness
+                   and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
+                   for s, e in zip(last, CROSS_DIRECTIONS[j:j + count], strict=True))]
+    if not fits:
         return None
+    first = fits[0]
     lengths = np.array([s.rho for s in last])
     d = float(np.median(lengths))
     if not params.min_d <= d <= params.max_d:
@@ -90,7 +94,8 @@ def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParam
     centre = last[-1].stop - d * CROSS_POINTS[first + count] + offset
     return Hypothesis(centre=(float(centre[0]), float(centre[1])), d=d, first=first,
                       count=count, t_start=last[0].t_start, t_end=last[-1].t_end,
-                      frame_start=last[0].frame_start, track_id=track_id, size=size)
+                      frame_start=last[0].frame_start, track_id=track_id, size=size,
+                      last_first=fits[-1])
 
 
 @dataclass
@@ -113,26 +118,31 @@ class Probe:
 def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
                 accept: Callable[[int, CrossFit], bool] | None = None
                 ) -> tuple[int, CrossFit] | None:
-    """The latest seven consecutive ``strokes`` that form a whole cross (``params``, the
-    first stroke required) and that ``accept(index of its first stroke, fit)`` takes, and
-    its fit, or None."""
-    p = dataclasses.replace(params, allow_missing_first=False)
+    """The latest seven consecutive ``strokes`` that form a whole cross (``params``), or
+    the latest six that form its last six (a window opened while the first stroke ran
+    misses it: the look-back, which starts earlier, re-measures it), that
+    ``accept(index of its first stroke, fit)`` takes: that index and the fit, or None."""
     conv = [as_stroke(s) for s in strokes]
-    for i in range(len(conv) - 7, -1, -1):
-        fit = match_cross(conv[i:i + 7], p)
-        if fit is not None and (accept is None or accept(i, fit)):
-            return i, fit
+    for n in (7, 6):
+        p = dataclasses.replace(params, allow_missing_first=n == 6, max_missing_first=1)
+        for i in range(len(conv) - n, -1, -1):
+            fit = match_cross(conv[i:i + n], p)
+            if fit is not None and len(fit.strokes) == n and (accept is None
+                                                             or accept(i, fit)):
+                return i, fit
     return None
 
 
 def explains(hyp: Hypothesis, strokes: Sequence[ToolStroke], at: int, fit: CrossFit,
              max_ratio: float, max_lag: float) -> bool:
     """Whether the cross ``strokes[at:at + 7]`` (``fit``) is the one ``hyp`` proposed:
-    its stroke ``hyp.first`` began within ``max_lag`` s of the search's, and its d is within
-    ``max_ratio`` of the search's (both ways). A probe's window may see some other cross
-    (a passer-by's pieces, the elbow's); only the one whose strokes proposed it counts."""
-    s = strokes[at + hyp.first]
-    return (abs(s.t_start - hyp.t_start) <= max_lag
+    one of its strokes began within ``max_lag`` s of the search's first, and its d is
+    within ``max_ratio`` of the search's (both ways). A probe's window may see some other
+    cross (a passer-by's pieces, the elbow's); only the one whose strokes proposed it
+    counts. (Any of its strokes: the search's pair may fit another numbering than the
+    cross's, when an arm's blob bends its strokes at an angle of view.)"""
+    return (any(abs(s.t_start - hyp.t_start) <= max_lag
+                for s in strokes[at:at + len(fit.strokes)])
             and 1.0 / max_ratio <= fit.d / hyp.d <= max_ratio)
 
 
@@ -164,7 +174,9 @@ class ProbeSet:
         if len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d):
             return False
         per_stroke = max(frame_dt, (hyp.t_end - hyp.t_start) / hyp.count)
-        remaining = 7 - hyp.first - hyp.count
+        # What is left of the cross if the strokes were its first (their numbering may be
+        # wrong: see :func:`explains`).
+        remaining = 7 - hyp.count
         box = window_box(hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, shape,
                          self.window_cfg, self.protocol)
         top = np.asarray(hyp.centre) + CROSS_POINTS[0] * hyp.d
@@ -176,7 +188,7 @@ class ProbeSet:
         log.debug("probe on track %d at (%.0f, %.0f), d %.1f px: strokes %d-%d of a cross",
                   hyp.track_id, hyp.centre[0], hyp.centre[1], hyp.d, hyp.first + 1,
                   hyp.first + hyp.count)
-        t_first = hyp.t_start - c.probe_patience * hyp.first * per_stroke - c.probe_before
+        t_first = hyp.t_start - c.probe_patience * hyp.latest * per_stroke - c.probe_before
         start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
         for index, ft, grey in frames(start):
             if ft >= t_first:
@@ -230,9 +242,10 @@ class ProbeSet:
         off = probe.window.corner_offset
         if off is not None:
             centre = centre + np.asarray(off)
-        cross = probe.strokes[probe.cross_at:probe.cross_at + 7]
+        n = len(fit.strokes)
+        cross = probe.strokes[probe.cross_at:probe.cross_at + n]
         return CrossCandidate(
             centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
             strokes=tuple((s.frame_start, s.frame_end) for s in cross),
             size=probe.hyp.size, track_id=probe.hyp.track_id, residual=float(fit.residual),
-            first=1, index=index, t=t)
+            first=8 - n, index=index, t=t)
