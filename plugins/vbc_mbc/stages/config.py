@@ -139,6 +139,12 @@ class SearchConfig:
     #: search cuts strokes at its coarse scale, a few frames off the window's rests; a
     #: cross stroke takes 0.3-0.6 s), its d within ``probe_length_ratio`` of theirs.
     probe_max_lag: float = param(0.3, 0.0, 5.0, unit="s")
+    #: A track's whole cross waits up to ``probe_hold`` s while a probe ``probe_larger``
+    #: times its d or more looks at strokes drawn during it (the elbow's cross, a third of
+    #: the tool's at 1 m, ends with the tool's; the tool's probe sees its last rest within
+    #: a few frames, the search later, at its coarse scale). The larger one is proposed.
+    probe_hold: float = param(0.5, 0.0, 5.0, off=0.0, unit="s")
+    probe_larger: float = param(1.6, 1.0, 10.0)
     #: A probe's window takes no motion faster than this (d per second; a session's
     #: window takes up to ``window.max_speed``): a probe watches the sender before its
     #: cross, at rest, while people pass behind; their slower parts move at 9-10 d/s at

@@ -13,6 +13,7 @@ that follows the tool at about a third of its travel), the largest cross is the 
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 
 import cv2
@@ -28,6 +29,8 @@ from ..toggle import CrossFit, match_cross, match_partial_cross
 from .config import SearchConfig, WindowConfig
 from .probes import FrameSource, ProbeSet, hypothesis
 from .types import CrossCandidate
+
+log = logging.getLogger(__name__)
 
 
 def prepared(grey: np.ndarray, scale: float, blur: float) -> np.ndarray:
@@ -56,6 +59,7 @@ class SearchStage:
         self._window_cfg = window or WindowConfig()
         self._probes = ProbeSet(c, self._window_cfg, c.cross_params(), protocol)
         self._times: deque[float] = deque(maxlen=16)
+        self._held: CrossCandidate | None = None
         s = c.scale
         self._flow = FlowEngine("dis", c.preset, c.finest_scale)
         self._crop_flow = FlowEngine("dis", c.preset, c.finest_scale)
@@ -81,6 +85,7 @@ class SearchStage:
         self._gate.reset()
         self._probes.reset()
         self._times.clear()
+        self._held = None
         self._prev = None
         self.last_flow = (self._no_flow, (0, 0))
 
@@ -152,6 +157,35 @@ class SearchStage:
             elif fit is None:
                 self._maybe_probe(tr, grey.shape[:2], t)
         probed = self._probes.update(grey, t, index) if self._probes.probes else None
+        return self._choose(found, probed, t)
+
+    def _choose(self, found: CrossCandidate | None, probed: CrossCandidate | None,
+                t: float) -> CrossCandidate | None:
+        """The candidate to propose now: of a track's cross and a probe's, the larger (the
+        tool moves the most of the arm's parts). A track's cross is held back (up to
+        ``probe_hold`` s) while a probe at least ``probe_larger`` times its size looks at
+        strokes drawn during it: at 1 m the elbow's track may see its whole cross when a
+        passer-by broke the tool's, whose probe then completes a moment later."""
+        c = self.cfg
+        if found is not None and self._held is None and c.probe_hold > 0:
+            t0 = found.t - c.cross_max_seconds
+            if any(p.hyp.d >= c.probe_larger * found.d and p.hyp.t_end >= t0
+                   and p.cross_at is None for p in self._probes.probes):
+                log.info("cross of d %.1f px held: a probe %.1fx larger is under way",
+                         found.d, c.probe_larger)
+                self._held = found
+                found = None
+        held = self._held
+        if held is not None:
+            if probed is not None and probed.d > held.d:
+                self._held = None
+                return probed
+            if t - held.t > c.probe_hold or not any(p.hyp.d >= c.probe_larger * held.d
+                                                     for p in self._probes.probes):
+                self._held = None
+                return held
+        if found is not None and probed is not None:
+            return found if found.d >= probed.d else probed
         return found or probed
 
     def _frame_dt(self) -> float:
