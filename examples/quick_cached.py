@@ -1,0 +1,86 @@
+"""The quick MBC bench's 36 clips, rendered once into the tuning cache and decoded from it.
+
+``vbc bench --modality mbc --quick --split dev`` renders every clip again on each run (most
+of its time on a shared machine); this decodes the same clips (``clip_specs`` of the split's
+three shortest messages x 1, 3, 5 m x nominal, dim x 0, 2 passers-by), with the same
+``decode_clip`` and the same scores (the grammar parser reads exactly the messages sent), from
+grey frames rendered once into ``vbc_bench.tuning``'s cache. One line per clip, then totals:
+
+    python examples/quick_cached.py staged|legacy [kN ...] [--split dev] [--out F.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import cv2
+from vbc_bench.mbc import (
+    QUICK_DISTANCES,
+    clip_label,
+    clip_specs,
+    decode_clip,
+    score_clip,
+    score_parsed,
+)
+from vbc_bench.mbc import _sent_texts as sent_texts
+from vbc_bench.tuning import _load as load_clip
+from vbc_bench.tuning import _source_digest as source_digest
+from vbc_bench.tuning import default_cache
+from vbc_mbc.config import MBCDecoderConfig
+
+from vbc_core.bench_messages import bench_messages, split_seed
+from vbc_core.grammar_files import resolve_grammar
+from vbc_core.lvu import Toggle
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("decoder", choices=("staged", "legacy"))
+    ap.add_argument("clips", nargs="*", help="clip numbers (k1..k36) to run; all by default")
+    ap.add_argument("--split", default="dev", choices=("dev", "validation"))
+    ap.add_argument("--out")
+    a = ap.parse_args()
+    cv2.setNumThreads(1)
+    grammar = resolve_grammar(None)
+    msgs = sorted(bench_messages(grammar, a.split), key=lambda m: len(m[1]))[:3]
+    sent = sent_texts(grammar, msgs)
+    assert sent is not None
+    want = {int(k.lstrip("k")) for k in a.clips}
+    rows = []
+    for spec in clip_specs(msgs, QUICK_DISTANCES, split_seed(a.split)):
+        if want and spec["k"] not in want:
+            continue
+        frames, truth = load_clip(spec, default_cache(), source_digest())
+        c0 = time.process_time()
+        res = decode_clip(frames, MBCDecoderConfig(), a.decoder)
+        cpu = time.process_time() - c0
+        sc = score_clip(truth, res["events"])
+        sc.update(score_parsed(grammar, sent[spec["name"]], res["events"]))
+        opens = [e.info for e in res["events"] if isinstance(e, Toggle) and e.info.get("opens")]
+        row = {"k": spec["k"], "clip": clip_label(spec), "cpu_s": round(cpu, 2),
+               "opened_at": [[round(o.get("d_px", 0.0), 1), *(round(v) for v in
+                                                             o["roi_centre_px"])] for o in opens],
+               **{key: sc[key] for key in ("parsed_ok", "wrong_messages", "opened", "decoded",
+                                           "expected")}}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+
+    def parsed(rs: list[dict]) -> str:
+        return f"{sum(r['parsed_ok'] for r in rs)}/{len(rs)}"
+
+    clean = [r for r in rows if "distractors=0" in r["clip"]]
+    busy = [r for r in rows if "distractors=2" in r["clip"]]
+    total = {"split": a.split, "decoder": a.decoder, "parsed": parsed(rows),
+             "clean": parsed(clean), "passers_by": parsed(busy),
+             "wrong_messages": sum(len(r["wrong_messages"]) for r in rows)}
+    print(json.dumps(total))
+    if a.out:
+        with open(a.out, "w") as fh:
+            json.dump({"total": total, "clips": rows}, fh, indent=1, default=str)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
