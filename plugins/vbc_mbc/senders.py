@@ -38,7 +38,8 @@ moment later than the other senders' of the same frames.
   window it reads, x0, y0, x1, y1), ``info["roi_centre_px"]`` and ``info["roi_radius_px"]``;
 * ``finish()``, ``annotate(frame)``, ``trace()`` as ``vbc_core.interfaces.Decoder``.
 
-``vbc_mbc.decoder.MBCDecoder`` supports all of it. Pure coordination: no flow, no pixels
+``vbc_mbc.decoder.MBCDecoder`` and ``vbc_mbc.stages.pipeline.StagedDecoder`` support all of
+it (:func:`coordinated`, :func:`coordinated_staged`). Pure coordination: no flow, no pixels
 measured here beyond one grey conversion per frame and the replay buffer.
 """
 
@@ -100,6 +101,9 @@ class _Member:
     traces: list[dict] = field(default_factory=list)
     #: Its session's opening: (t, centre, d) from the opening Toggle.
     opened: tuple[float, tuple[float, float], float] | None = None
+    #: When its last session ended (clip time; None: not yet): the closing cross ends then,
+    #: and the arm's elbow draws one in step with it.
+    closed: float | None = None
     #: Its session follows another sender's (``SenderCoordinator._follows``): dropped.
     follower: bool = False
     #: A searcher made by ``make_beside`` (others were locked when it began).
@@ -259,12 +263,13 @@ class SenderCoordinator:
                 + [self._grow(b) for b, _ in self._ignored])
 
     def _follows(self, m: _Member) -> _Member | None:
-        """The open session ``m``'s new one follows, if any: opened within ``IN_STEP_S``
-        of it, smaller (d under ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of
-        its d from it. That is the cross another part of that sender's arm (its forearm, the
-        elbow: they move in step with the tool, less far) drew outside its window; a second
-        sender drawing its cross in step with a first one, nearby and farther away, would
-        be taken for one (docs/senders.md)."""
+        """The session ``m``'s new one follows, if any: one that opened, or (its closing
+        cross) ended, within ``IN_STEP_S`` of it, larger (``m``'s d under
+        ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of its d from it. That is
+        the cross another part of that sender's arm (its forearm, the elbow: they move in
+        step with the tool, less far) drew outside its window; a second sender drawing its
+        cross in step with a first one's opening or closing cross, nearby and farther
+        away, would be taken for one (docs/senders.md)."""
         if m.opened is None:
             return None
         t, centre, d = m.opened
@@ -272,7 +277,9 @@ class SenderCoordinator:
             if o is m or o.opened is None:
                 continue
             t2, c2, d2 = o.opened
-            if (abs(t - t2) <= IN_STEP_S and d < FOLLOWER_RATIO * d2
+            in_step = abs(t - t2) <= IN_STEP_S or (
+                o.closed is not None and abs(t - o.closed) <= IN_STEP_S)
+            if (in_step and d < FOLLOWER_RATIO * d2
                     and math.dist(centre, c2) <= REACH_D * d2):
                 return o
         return None
@@ -342,6 +349,7 @@ class SenderCoordinator:
         window was never known (a tentative session dropped), searches again if no one
         does."""
         self._slots.remove(m)
+        m.closed = t
         if m.box is not None:
             m.until = t + self.handover_s
             self._keepers.append(m)
@@ -411,6 +419,26 @@ def coordinated(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
                              replay_s=cfg.cross_max_seconds,
                              handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds),
                              make_beside=lambda: MBCDecoder(beside))
+
+
+def coordinated_staged(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
+    """The staged :class:`~vbc_mbc.stages.pipeline.StagedDecoder` (``config``: a
+    ``StagedConfig``) coordinated: ``vbc decode --modality mbc --decoder staged``'s decoder.
+
+    A replay covers the longest cross the search accepts (``search.cross_max_seconds``); a
+    finished window stays with its keeper for as long as a searcher's buffer holds frames
+    (``buffer.seconds``). The staged decoder empties its buffer when a session opens and
+    when it ends, so it cannot read an old session back; the keeper is what keeps the
+    sender's id and window for its next session. Beside locked senders the searcher is
+    the same (the staged search has no in-place probes to spare).
+    """
+    from .stages.config import StagedConfig
+    from .stages.pipeline import StagedDecoder
+
+    cfg = config if config is not None else StagedConfig()
+    return SenderCoordinator(lambda: StagedDecoder(cfg), max_senders,
+                             replay_s=cfg.search.cross_max_seconds,
+                             handover_s=cfg.buffer.seconds)
 
 
 class _Done:

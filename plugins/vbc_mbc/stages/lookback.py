@@ -21,6 +21,7 @@ from ..params import MotionParams
 from ..shifts import Stroke, path_length, split_corner, stroke_from_points
 from ..toggle import CROSS_POINTS, CrossParams, match_cross
 from .config import StagedConfig
+from .painted import PaintedPixels
 from .types import CrossCandidate, ToolStroke
 from .window import WindowStage, run_window, window_box
 
@@ -114,25 +115,59 @@ def replay_params(config: StagedConfig) -> CrossParams:
 
 def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.ndarray]],
               shape: tuple[int, int], config: StagedConfig | None = None,
-              protocol: MotionParams | None = None, frame_dt: float = 1.0 / 30.0
-              ) -> LookBack:
+              protocol: MotionParams | None = None, frame_dt: float = 1.0 / 30.0,
+              painted: PaintedPixels | None = None) -> LookBack:
     """Re-measure ``candidate``'s cross (and what followed) in a fresh window stage over
     ``frames`` (full grey frames, oldest first, e.g. ``FrameBuffer.since``; those before
-    :func:`look_back_start` are skipped) of a stream of frame size ``shape`` (h, w)."""
+    :func:`look_back_start` are skipped) of a stream of frame size ``shape`` (h, w);
+    ``painted``: the frames' painted pixels (read, not changed)."""
     config = config or StagedConfig()
     protocol = protocol or MotionParams()
-    box = window_box(candidate.centre, candidate.d, candidate.size, shape, config.window,
-                     protocol)
-    # The tool starts the cross at its top tip: the window's first point (the reader
-    # calibrates the centre from the strokes themselves, so only consistency matters).
-    top = np.asarray(candidate.centre) + CROSS_POINTS[0] * candidate.d
-    stage = WindowStage(box, candidate.d, (float(top[0]), float(top[1])), config.window,
-                        protocol, frame_dt)
     first = look_back_start(candidate, config, frame_dt)
-    strokes = run_window(stage, [f for f in frames if f[0] >= first])
+    frames = [f for f in frames if f[0] >= first]
+    centre = np.asarray(candidate.centre, np.float64)
+    # First the cross's frames: where the tool's corners are against the assumed path.
+    cross = [f for f in frames if f[0] <= candidate.frame_end]
+    stage, strokes = _measure(candidate, centre, cross, shape, config, protocol, frame_dt,
+                              painted)
+    off = stage.corner_offset
+    limit = config.lookback.recentre * stage.radius
+    if off is not None and config.lookback.recentre > 0 and math.hypot(*off) > limit:
+        # The tool is not where the search's blob put it: measure again with the window
+        # and its start point on the tool (the corners move with the tool, so their
+        # offset from the integrated path is one vector). The corners of the moved window
+        # must agree (their own offset at most half the first's, or within the limit):
+        # they sit where the window's flow seeded them, on the tool or on the arm beside
+        # it, and a window moved onto the arm seeds them elsewhere again.
+        moved, moved_strokes = _measure(candidate, centre + off, cross, shape, config,
+                                        protocol, frame_dt, painted)
+        again = moved.corner_offset
+        if again is not None and math.hypot(*again) <= max(limit, 0.5 * math.hypot(*off)):
+            stage, strokes = moved, moved_strokes
+    strokes += run_window(stage, frames[len(cross):], painted)
+    return _found(candidate, stage, strokes, config, frame_dt)
+
+
+def _found(candidate: CrossCandidate, stage: WindowStage, strokes: list[ToolStroke],
+           config: StagedConfig, frame_dt: float) -> LookBack:
+    """The look-back's result: the moves ``stage`` cut, and where the cross is among them."""
     cut, at = find_cross(strokes, candidate, replay_params(config),
                          end_offset_frames(config, frame_dt))
     return LookBack(cut, at, stage)
+
+
+def _measure(candidate: CrossCandidate, centre: np.ndarray,
+             frames: Sequence[tuple[int, float, np.ndarray]], shape: tuple[int, int],
+             config: StagedConfig, protocol: MotionParams, frame_dt: float,
+             painted: PaintedPixels | None) -> tuple[WindowStage, list[ToolStroke]]:
+    """A fresh window stage on the circle about ``centre``, run over ``frames``."""
+    box = window_box((float(centre[0]), float(centre[1])), candidate.d, candidate.size, shape,
+                     config.window, protocol)
+    # The tool starts the cross at its top tip: the window's first point.
+    top = centre + CROSS_POINTS[0] * candidate.d
+    stage = WindowStage(box, candidate.d, (float(top[0]), float(top[1])), config.window,
+                        protocol, frame_dt)
+    return stage, run_window(stage, frames, painted)
 
 
 def end_offset_frames(config: StagedConfig, frame_dt: float) -> int:
