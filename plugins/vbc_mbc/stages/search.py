@@ -13,6 +13,7 @@ that follows the tool at about a third of its travel), the largest cross is the 
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 
 import cv2
@@ -22,10 +23,14 @@ from ..flow import FlowEngine
 from ..gate import ChangeGate
 from ..inplace import blob_radius
 from ..ofc import BlobExtractor, BlobParams, OFCTracker, Track
+from ..params import MotionParams
 from ..shifts import ShiftDetector, ShiftParams, Stroke, join_collinear, split_corner
 from ..toggle import CrossFit, match_cross, match_partial_cross
-from .config import SearchConfig
+from .config import SearchConfig, WindowConfig
+from .probes import FrameSource, ProbeSet, hypothesis
 from .types import CrossCandidate
+
+log = logging.getLogger(__name__)
 
 
 def prepared(grey: np.ndarray, scale: float, blur: float) -> np.ndarray:
@@ -39,10 +44,22 @@ def prepared(grey: np.ndarray, scale: float, blur: float) -> np.ndarray:
 
 
 class SearchStage:
-    """Feed every full grey frame (:meth:`update`); get a cross candidate when one shows."""
+    """Feed every full grey frame (:meth:`update`); get a cross candidate when one shows.
 
-    def __init__(self, config: SearchConfig | None = None) -> None:
+    ``frames`` gives the buffered full frames from an index on (``FrameBuffer.since``):
+    with it, the stage probes where part of a cross showed (:mod:`.probes`), with windows
+    configured by ``window``; without it, only crosses a track saw are proposed.
+    """
+
+    def __init__(self, config: SearchConfig | None = None, frames: FrameSource | None = None,
+                 window: WindowConfig | None = None,
+                 protocol: MotionParams | None = None) -> None:
         self.cfg = c = config or SearchConfig()
+        self._frames = frames
+        self._window_cfg = window or WindowConfig()
+        self._probes = ProbeSet(c, self._window_cfg, c.cross_params(), protocol)
+        self._times: deque[float] = deque(maxlen=16)
+        self._held: CrossCandidate | None = None
         s = c.scale
         self._flow = FlowEngine("dis", c.preset, c.finest_scale)
         self._crop_flow = FlowEngine("dis", c.preset, c.finest_scale)
@@ -66,6 +83,9 @@ class SearchStage:
         """Forget every track and frame (after a session, or a new stream)."""
         self._tracker.reset()
         self._gate.reset()
+        self._probes.reset()
+        self._times.clear()
+        self._held = None
         self._prev = None
         self.last_flow = (self._no_flow, (0, 0))
 
@@ -73,12 +93,18 @@ class SearchStage:
     def tracks(self) -> list[Track]:
         return list(self._tracker.tracks.values())
 
+    @property
+    def probes(self) -> ProbeSet:
+        """The live probes (read-only use: overlays, diagnostics)."""
+        return self._probes
+
     def update(self, grey: np.ndarray, t: float, index: int,
                unchanged: np.ndarray | None = None) -> CrossCandidate | None:
         """One full-resolution grey frame; the cross it completed, if any. ``unchanged``
         (optional, 0/1, the frame's size): pixels that count as unchanged on this frame
         (other senders' windows, painted pixels), so no track moves from them."""
         c = self.cfg
+        self._times.append(t)
         small = prepared(grey, c.scale, c.pre_blur)
         prev, self._prev = self._prev, small
         gate = self._gate.update(small)
@@ -135,7 +161,64 @@ class SearchStage:
             if fit is not None and found is None:
                 tr, fit = self._largest(tr, fit)
                 found = self._candidate(tr, fit, t, index)
-        return found
+            elif fit is None:
+                self._maybe_probe(tr, grey.shape[:2], t)
+        probed = self._probes.update(grey, t, index) if self._probes.probes else None
+        return self._choose(found, probed, t)
+
+    def _choose(self, found: CrossCandidate | None, probed: CrossCandidate | None,
+                t: float) -> CrossCandidate | None:
+        """The candidate to propose now: of a track's cross and a probe's, the larger (the
+        tool moves the most of the arm's parts). A track's cross is held back (up to
+        ``probe_hold`` s) while a probe at least ``probe_larger`` times its size looks at
+        strokes drawn during it: at 1 m the elbow's track may see its whole cross when a
+        passer-by broke the tool's, whose probe then completes a moment later."""
+        c = self.cfg
+        if found is not None and self._held is None and c.probe_hold > 0:
+            t0 = found.t - c.cross_max_seconds
+            if any(p.hyp.d >= c.probe_larger * found.d and p.hyp.t_end >= t0
+                   and p.cross_at is None for p in self._probes.probes):
+                log.info("cross of d %.1f px held: a probe %.1fx larger is under way",
+                         found.d, c.probe_larger)
+                self._held = found
+                found = None
+        held = self._held
+        if held is not None:
+            if probed is not None and probed.d > held.d:
+                self._held = None
+                return probed
+            if t - held.t > c.probe_hold or not any(p.hyp.d >= c.probe_larger * held.d
+                                                     for p in self._probes.probes):
+                self._held = None
+                return held
+        if found is not None and probed is not None:
+            return found if found.d >= probed.d else probed
+        return found or probed
+
+    def _frame_dt(self) -> float:
+        """Median time between recent frames (s); 1/30 if unknown."""
+        ts = np.diff(np.asarray(self._times, np.float64))
+        ts = ts[ts > 0]
+        return float(np.median(ts)) if len(ts) else 1.0 / 30.0
+
+    def _maybe_probe(self, tr: Track, shape: tuple[int, int], t: float) -> None:
+        """Probe where ``tr``'s last strokes put a cross (see :mod:`.probes`), unless they
+        ran faster than a sender's tool can (``window.max_speed``: a passer-by's limbs)."""
+        c = self.cfg
+        if not c.probe_strokes or self._frames is None:
+            return
+        st = tr.state
+        size = blob_radius(st.get("n_max", tr.blob.n), c.scale)
+        hyp = hypothesis(st["strokes"], st["off"], self._cross, c.probe_strokes, tr.id, size,
+                         c.probe_length_ratio)
+        if hyp is None:
+            return
+        dt = self._frame_dt()
+        cap = self._window_cfg.max_speed * hyp.d * dt
+        if any(s.rho > cap * max(1, s.frame_end - s.frame_start)
+               for s in list(st["strokes"])[-c.probe_strokes:]):
+            return
+        self._probes.propose(hyp, t, dt, shape, self._frames)
 
     def _candidate(self, tr: Track, fit: CrossFit, t: float, index: int) -> CrossCandidate:
         centre = np.array(fit.centre) + tr.state["off"]
