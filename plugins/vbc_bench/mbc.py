@@ -13,11 +13,13 @@ it overlaps most in time.
 
 Every clip's scene is drawn from a seeded distribution over the simulator's scene factors
 (:func:`draw_scene`: the arm's make, the room, walking people right behind the sender, the
-camera's azimuth / elevation / roll, lens distortion, rolling shutter, auto exposure), so the
+camera's azimuth / elevation / roll, lens distortion, rolling shutter, auto exposure, and the
+sender's timing: a speed scale and a re-timing controller, :func:`draw_timing`), so the
 benchmark covers what real cells show rather than the one scene it was tuned on; the draw
 comes from the clip's seed, so the dev and validation splits share no scene. The report
-breaks the accuracy down per factor (``overall.by_factor``). ``scenes="narrow"`` renders the
-first model's scenes (no factor) for comparison.
+breaks the accuracy down per factor (``overall.by_factor``) and gives the clips off the
+protocol's timing their own row (``overall.timing``). ``scenes="narrow"`` renders the first
+model's scenes (no factor, the protocol's timing) for comparison.
 """
 
 from __future__ import annotations
@@ -56,6 +58,34 @@ DISTRACTOR_ONLY_LANES = 12
 SCENES = ("wide", "narrow")
 #: Azimuth buckets of the per-factor breakdown (|azimuth|, deg).
 AZIMUTH_BUCKETS = (10.0, 20.0, 30.0, 40.0)
+#: The sender speed scales a clip draws from (issue 28: a speed slider or reduced mode at
+#: 0.6x-1.25x the protocol's speed), log-uniform so slowing and speeding weigh alike.
+SPEED_SCALE_RANGE = (0.6, 1.25)
+#: Share of clips whose sender keeps the protocol's speed (1.0x): the baseline the timed
+#: clips are compared with, and a scale a real sender mostly runs at.
+PROTOCOL_SPEED_SHARE = 0.5
+#: Share of clips whose controller re-times every move (``vbc_mbc.timing.SenderTiming``:
+#: its own cruise speed and profile, 0.1-0.3 s extra rest after every move, 0.1-0.2 s servo
+#: lag), drawn independently of the speed: so a third of the clips keep the protocol's
+#: timing and the rest are speed scaled, re-timed or both.
+RETIME_SHARE = 1 / 3
+#: The timing keys of a drawn scene (the rest are ``vbc_sim`` options).
+TIMING_KEYS = ("speed_scale", "retime")
+#: The target on clips off the protocol's timing (issue 28): messages exact, none wrong.
+TIMING_TARGET_PCT = 97.0
+
+
+def draw_timing(seed: int) -> dict[str, Any]:
+    """The sender timing of the clip with scene seed ``seed``: ``speed_scale`` (1.0, or
+    log-uniform in :data:`SPEED_SCALE_RANGE`) and ``retime`` (whether its controller
+    re-times its moves; the controller itself is drawn from the same seed by
+    ``vbc_mbc.timing``). A stream of its own, so the other factors of a seed are the ones
+    :func:`draw_scene` drew before timing was a factor."""
+    rng = np.random.default_rng([int(seed), 0x71BE])
+    lo, hi = np.log(SPEED_SCALE_RANGE[0]), np.log(SPEED_SCALE_RANGE[1])
+    scale = 1.0 if rng.random() < PROTOCOL_SPEED_SHARE else float(np.exp(rng.uniform(lo, hi)))
+    return {"speed_scale": round(min(max(scale, SPEED_SCALE_RANGE[0]), SPEED_SCALE_RANGE[1]), 3),
+            "retime": bool(rng.random() < RETIME_SHARE)}
 
 
 def draw_scene(seed: int, distractors: int = 0) -> dict[str, Any]:
@@ -66,7 +96,8 @@ def draw_scene(seed: int, distractors: int = 0) -> dict[str, Any]:
     passers-by, most of them walk right behind the sender; in a fifth, some briefly in front),
     another arm at work in a third of the clips, the camera up to 40 deg to the side and 20
     deg above or below, rolled by up to 3 deg, a webcam lens (mild barrel), a rolling shutter
-    of up to 33 ms and an auto exposure that hunts. Validation draws from the same
+    of up to 33 ms, an auto exposure that hunts, and the sender's timing
+    (:func:`draw_timing`: ``speed_scale``, ``retime``). Validation draws from the same
     distribution with its own seeds.
     """
     rng = np.random.default_rng([int(seed), 0x5CE2E])
@@ -87,6 +118,7 @@ def draw_scene(seed: int, distractors: int = 0) -> dict[str, Any]:
         "rolling_shutter_s": round(float(rng.uniform(0.0, 0.033)), 4),
         "auto_exposure": round(float(rng.uniform(0.3, 0.9)), 3),
         "exposure_drift": round(float(rng.uniform(0.0, 0.06)), 4),
+        **draw_timing(seed),
     }
 
 
@@ -206,29 +238,45 @@ def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
 
 def _scene(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
            seed: int, fps: float, motion: MotionParams, duration: float | None = None,
-           scene: dict[str, Any] | None = None) -> Any:
-    """The ``vbc_sim.Scene`` of a clip; ``scene``: its factors (:func:`draw_scene`)."""
+           scene: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+    """The ``vbc_sim.Scene`` of a clip and its sender's timing record; ``scene``: its factors
+    (:func:`draw_scene`). Its ``speed_scale`` / ``retime`` time the encoded path
+    (``vbc_mbc.timing.execute``, the controller drawn from ``seed``) before it is rendered,
+    so the ground truth (shifts, frames) is the executed path's; the LVUs are the message's.
+    The record: the scale, whether re-timed, and the controller's ``lag``, ``cruise``,
+    ``profile`` (the protocol's timing: scale 1, not re-timed, no lag)."""
+    from vbc_mbc.timing import SenderTiming, execute
     from vbc_sim import Scene, SimParams
 
-    traj = encode(lvus, motion) if lvus is not None else None
     options = dict(scene or {})
+    timing = SenderTiming(speed_scale=float(options.pop("speed_scale", 1.0)),
+                          retime=bool(options.pop("retime", False)), seed=int(seed))
+    traj = encode(lvus, motion) if lvus is not None else None
+    record: dict[str, Any] = {"speed_scale": timing.speed_scale, "retime": timing.retime,
+                              "lag": 0.0, "cruise": 1.0, "profile": None}
+    if traj is not None and not timing.nominal:
+        traj, ctl = execute(traj, timing)
+        record.update(lag=round(ctl.lag, 4), cruise=round(ctl.cruise, 4),
+                      profile=ctl.profile if timing.retime else None)
     background = options.pop("background", "texture")
     if duration:
         options["duration_s"] = duration
-    return Scene(traj, distance=distance, lighting=lighting, fps=fps, distractors=distractors,
-                 seed=seed, background=background, params=SimParams(**options))
+    return (Scene(traj, distance=distance, lighting=lighting, fps=fps, distractors=distractors,
+                  seed=seed, background=background, params=SimParams(**options)), record)
 
 
 def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
           seed: int, fps: float, motion: MotionParams, duration: float | None = None,
           scene: dict[str, Any] | None = None) -> tuple[Any, list[dict]]:
-    sc = _scene(lvus, distance, lighting, distractors, seed, fps, motion, duration, scene)
+    sc, _timing = _scene(lvus, distance, lighting, distractors, seed, fps, motion, duration,
+                         scene)
     truth = sc.ground_truth().shifts if lvus is not None else []
     return sc.frames(), truth
 
 
-def scene_facts(gt: Any) -> dict[str, Any]:
-    """What the per-factor breakdown groups a clip by, from its ground truth."""
+def scene_facts(gt: Any, timing: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What the per-factor breakdown groups a clip by, from its ground truth and its
+    sender's timing record (:func:`_scene`)."""
     opts = gt.options
     behind = any(d["kind"] == "person" and d["crosses_window"] and not d["in_front"]
                  for d in gt.distractors)
@@ -237,7 +285,8 @@ def scene_facts(gt: Any) -> dict[str, Any]:
             "elevation_deg": opts.get("elevation_deg", 0.0),
             "people_behind": behind,
             "people_in_front": any(d["in_front"] for d in gt.distractors),
-            "robots": len(gt.robots)}
+            "robots": len(gt.robots),
+            **(timing or {"speed_scale": 1.0, "retime": False})}
 
 
 def clip_specs(msgs: Sequence[tuple[str, Sequence[int], str]], dists: Sequence[float],
@@ -365,6 +414,10 @@ def run_bench(quick: bool = False, out: str | None = None,
                               "distances_m": list(dists),
                               "lightings": list(LIGHTINGS),
                               "distractors": list(distractor_levels), "fps": fps,
+                              "sender_timing": ({"speed_scale": list(SPEED_SCALE_RANGE),
+                                                 "protocol_speed_share": PROTOCOL_SPEED_SHARE,
+                                                 "retime_share": round(RETIME_SHARE, 4)}
+                                                if scenes == "wide" else "protocol"),
                               "quick": quick, "opencv_threads": 1, "jobs": jobs,
                               "messages": {n: lv for n, lv, _ in msgs}}
         result["clips"] = clips
@@ -407,14 +460,15 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
 def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
               decoder: str = "legacy") -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
-    scene = _scene(spec["lvus"], spec["distance"], spec["lighting"], spec["distractors"],
-                   spec["seed"], fps, motion, scene=spec.get("scene"))
+    scene, sender_timing = _scene(spec["lvus"], spec["distance"], spec["lighting"],
+                                  spec["distractors"], spec["seed"], fps, motion,
+                                  scene=spec.get("scene"))
     gt = scene.ground_truth()
     res = decode_clip(scene.frames(), cfg, decoder)
     sc = score_clip(gt.shifts, res["events"])
     clip = {"message": spec["name"], "distance": spec["distance"],
             "lighting": spec["lighting"], "distractors": spec["distractors"], **sc,
-            "scene": scene_facts(gt)}
+            "scene": scene_facts(gt, sender_timing)}
     timing = {"search": (res["t_search"], res["n_search"], res["c_search"]),
               "roi": (res["t_roi"], res["n_roi"], res["c_roi"])}
     return spec["k"], clip, timing, res["events"]
@@ -496,6 +550,7 @@ def _summarise(msgs: list[tuple[str, list[int], str]], clips: list[dict],
         "without_distractors": acc([c for c in clips if c["distractors"] == 0]),
         "clips": len(clips),
         "by_factor": by_factor(clips),
+        "timing": timing_row(clips),
     }
     return {"overall": overall, "messages": per_message}
 
@@ -509,10 +564,47 @@ def _azimuth_bucket(az: float) -> str:
     return f">{AZIMUTH_BUCKETS[-1]:g}"
 
 
+def _speed_bucket(scale: float) -> str:
+    """A speed scale's bucket: "1" (the protocol's speed), "0.6-0.8", "0.8-1", "1-1.25"."""
+    if scale == 1.0:
+        return "1"
+    lo, hi = SPEED_SCALE_RANGE
+    return f"{lo:g}-0.8" if scale < 0.8 else "0.8-1" if scale < 1.0 else f"1-{hi:g}"
+
+
+def off_protocol_timing(clip: dict) -> bool:
+    """Whether a clip's sender is off the protocol's timing (speed scaled or re-timed)."""
+    sc = clip.get("scene") or {}
+    return float(sc.get("speed_scale", 1.0)) != 1.0 or bool(sc.get("retime", False))
+
+
+def timing_row(clips: list[dict]) -> dict[str, Any]:
+    """Messages exact / parsed / wrong of the clips whose sender is speed scaled or re-timed
+    (``timed``) and of those at the protocol's timing (``protocol``), and whether the timed
+    ones meet issue 28's target (:data:`TIMING_TARGET_PCT` % exact, no wrong message)."""
+    def row(rs: list[dict]) -> dict[str, Any]:
+        out: dict[str, Any] = {"clips": len(rs), "exact": sum(1 for r in rs if r["message_ok"]),
+                               "exact_pct": _pct(sum(1 for r in rs if r["message_ok"]), len(rs))}
+        if rs and all("parsed_ok" in r for r in rs):
+            out.update(parsed=sum(1 for r in rs if r["parsed_ok"]),
+                       parsed_pct=_pct(sum(1 for r in rs if r["parsed_ok"]), len(rs)),
+                       wrong=sum(len(r["wrong_messages"]) for r in rs))
+        return out
+
+    timed = [c for c in clips if off_protocol_timing(c)]
+    res = {"timed": row(timed), "protocol": row([c for c in clips if not off_protocol_timing(c)]),
+           "target_exact_pct": TIMING_TARGET_PCT}
+    t = res["timed"]
+    res["timed_meets_target"] = (bool(timed) and t["exact_pct"] >= TIMING_TARGET_PCT
+                                 and t.get("wrong", 0) == 0)
+    return res
+
+
 def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
     """Message and shift accuracy per scene factor: arm make, |azimuth| bucket, background,
-    people right behind the sender or not, another arm in view or not (clips without scene
-    facts are left out)."""
+    people right behind the sender or not, another arm in view or not, the sender's speed
+    scale bucket and whether its controller re-times its moves (clips without scene facts
+    are left out)."""
     keys = {
         "arm": lambda f: str(f["arm"]),
         "azimuth_deg": lambda f: _azimuth_bucket(float(f["azimuth_deg"])),
@@ -521,6 +613,8 @@ def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
         "people_behind": lambda f: "yes" if f["people_behind"] else "no",
         "people_in_front": lambda f: "yes" if f["people_in_front"] else "no",
         "robots": lambda f: "yes" if f["robots"] else "no",
+        "speed_scale": lambda f: _speed_bucket(float(f.get("speed_scale", 1.0))),
+        "retime": lambda f: "yes" if f.get("retime") else "no",
     }
     out: dict[str, dict[str, dict]] = {}
     rows = [c for c in clips if c.get("scene")]
@@ -534,6 +628,11 @@ def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
                 "shift_accuracy": _pct(sum(r["correct"] for r in rs),
                                        sum(r["shifts"] for r in rs))}
             for g, rs in sorted(groups.items())}
+        for g, rs in groups.items():
+            if all("parsed_ok" in r for r in rs):
+                out[name][g].update(
+                    messages_parsed=sum(1 for r in rs if r["parsed_ok"]),
+                    wrong_messages=sum(len(r["wrong_messages"]) for r in rs))
     return out
 
 

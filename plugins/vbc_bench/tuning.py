@@ -95,14 +95,16 @@ def subset(split: str, clips: int | None, grammar: Any) -> tuple[list[dict], lis
 
 
 def _source_digest() -> str:
-    """A digest of the code a rendered clip depends on (the simulator and the encoder)."""
+    """A digest of the code a rendered clip depends on (the simulator, the encoder and the
+    sender timing)."""
     import vbc_mbc.encoder
     import vbc_mbc.params
+    import vbc_mbc.timing
     import vbc_sim
 
     h = hashlib.sha256()
     files = sorted(Path(vbc_sim.__file__).parent.glob("*.py"))
-    files += [Path(vbc_mbc.encoder.__file__), Path(vbc_mbc.params.__file__)]
+    files += [Path(m.__file__) for m in (vbc_mbc.encoder, vbc_mbc.params, vbc_mbc.timing)]
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
