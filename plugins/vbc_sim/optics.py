@@ -7,11 +7,16 @@ its auto exposure hunts. Each is a per-clip precomputation here, so the per-fram
 matrix product for points, one ``cv2.remap`` for the lens and a few extra sub-frame drawings
 for the shutter:
 
-* :class:`WindowView`: the homography from window-plane metres to frame pixels for a window
-  plane seen at ``azimuth_deg`` / ``elevation_deg`` (rotations of the plane about its vertical
-  and horizontal axes through the window centre) and ``roll_deg`` (the image rotated about the
-  window centre). The window centre stays at ``window_px``; at azimuth ``a`` a horizontal metre
-  near the centre is ``cos(a)`` of a fronto-parallel one.
+* :class:`WindowView`: the one camera every object is seen through. The cell (the window
+  plane and every plane parallel to it: the other arms' workspaces, the passers-by, the
+  backdrop) is seen at ``azimuth_deg`` / ``elevation_deg`` (the cell rotated about the
+  vertical and horizontal axes through the window centre, i.e. the camera orbiting it) and
+  ``roll_deg`` (the image rotated about the window centre). ``homography`` maps window-plane
+  metres to frame pixels; ``frontal_to_view(depth_m)`` maps the fronto-parallel camera's
+  pixels of the plane ``depth_m`` from the camera to this view's, which is how objects drawn
+  in fronto-parallel pixels (people, other arms, the backdrop) are put in the same view. The
+  window centre stays at ``window_px``; at azimuth ``a`` a horizontal metre near the centre
+  is ``cos(a)`` of a fronto-parallel one.
 * :class:`LensDistortion`: Brown's radial model ``x_d = x_u (1 + k1 r^2 + k2 r^4)`` in
   normalised coordinates (``r`` in units of the focal length), applied to whole frames by a
   precomputed inverse map and to ground-truth points by the forward formula; under barrel
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -50,16 +56,24 @@ class WindowView:
 
     @property
     def homography(self) -> np.ndarray:
-        """The 3x3 matrix ``H`` with ``[u, v, 1] ~ H [x, y, 1]``."""
-        az, el, ro = (math.radians(a) for a in (self.azimuth_deg, self.elevation_deg,
-                                                 self.roll_deg))
+        """The 3x3 matrix ``H`` with ``[u, v, 1] ~ H [x, y, 1]`` (window-plane metres)."""
+        return self.plane_homography(self.distance)
+
+    def plane_homography(self, depth_m: float) -> np.ndarray:
+        """``H`` of the plane parallel to the window plane ``depth_m`` from the camera (along
+        the window's normal), in metres about the point the fronto-parallel camera sees at
+        ``window_px``: the cell rotates about the window centre, so the other planes move
+        (parallax) as well as turn."""
+        az, el = math.radians(self.azimuth_deg), math.radians(self.elevation_deg)
         ry = np.array([[math.cos(az), 0.0, math.sin(az)], [0.0, 1.0, 0.0],
                        [-math.sin(az), 0.0, math.cos(az)]])
         rx = np.array([[1.0, 0.0, 0.0], [0.0, math.cos(el), -math.sin(el)],
                        [0.0, math.sin(el), math.cos(el)]])
         r = ry @ rx
-        # camera coordinates (x right, y up, z forward) of plane point (x, y): x r1 + y r2 + D z
-        plane = np.column_stack([r[:, 0], r[:, 1], [0.0, 0.0, self.distance]])
+        # camera coordinates (x right, y up, z forward) of the plane's point (x, y):
+        # x r1 + y r2 + (depth - D) r3 + D z (the cell turned about the window centre)
+        origin = (depth_m - self.distance) * r[:, 2] + np.array([0.0, 0.0, self.distance])
+        plane = np.column_stack([r[:, 0], r[:, 1], origin])
         # pinhole with the principal point at the window centre, image y pointing down
         k = np.array([[self.fx, 0.0, 0.0], [0.0, -self.fx, 0.0], [0.0, 0.0, 1.0]])
         c, s = math.cos(math.radians(self.roll_deg)), math.sin(math.radians(self.roll_deg))
@@ -67,6 +81,17 @@ class WindowView:
         roll = np.array([[c, -s, u0], [s, c, v0], [0.0, 0.0, 1.0]])
         h = roll @ k @ plane
         return h / h[2, 2]
+
+    def frontal_to_view(self, depth_m: float) -> np.ndarray | None:
+        """The 3x3 map from the fronto-parallel camera's pixels of the plane ``depth_m`` from
+        the camera to this view's pixels; None when the view is fronto-parallel (identity)."""
+        if not self.oblique:
+            return None
+        s = self.fx / depth_m
+        frontal = np.array([[s, 0.0, self.window_px[0]], [0.0, -s, self.window_px[1]],
+                            [0.0, 0.0, 1.0]])
+        g = self.plane_homography(depth_m) @ np.linalg.inv(frontal)
+        return g / g[2, 2]
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
         """Window-plane metres ``(..., 2)`` -> frame pixels ``(..., 2)``."""
@@ -86,6 +111,76 @@ class WindowView:
         e = 1e-4
         p0, px, py = self.to_px(np.array([[0.0, 0.0], [e, 0.0], [0.0, e]]))
         return (float(np.linalg.norm(px - p0) / e), float(np.linalg.norm(py - p0) / e))
+
+
+#: Mapped coordinates are clipped to this many px: a point the view puts behind the camera
+#: or near its horizon must not overflow OpenCV's fixed-point drawing.
+_FAR_PX = 1.0e5
+
+
+def map_points(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Pixels ``pts`` ``(..., 2)`` through the homography ``h`` (clipped to +-1e5 px)."""
+    pts = np.asarray(pts, np.float64)
+    x, y = pts[..., 0], pts[..., 1]
+    w = h[2, 0] * x + h[2, 1] * y + h[2, 2]
+    w = np.where(w > 1e-6, w, 1e-6)  # behind the camera: far away, off the frame
+    out = np.stack([(h[0, 0] * x + h[0, 1] * y + h[0, 2]) / w,
+                    (h[1, 0] * x + h[1, 1] * y + h[1, 2]) / w], axis=-1)
+    return np.clip(out, -_FAR_PX, _FAR_PX)
+
+
+def plane_px(window_px: tuple[float, float], px_per_m: float, xy: np.ndarray,
+             warp: Any = None) -> np.ndarray:
+    """Metres ``(..., 2)`` on a plane parallel to the window plane (x right, y up, about the
+    point the fronto-parallel camera sees at ``window_px``, ``px_per_m`` px per metre there)
+    -> frame pixels of the view whose map of that plane is ``warp`` (None: fronto-parallel)."""
+    xy = np.asarray(xy, np.float64)
+    out = np.stack([window_px[0] + px_per_m * xy[..., 0],
+                    window_px[1] - px_per_m * xy[..., 1]], axis=-1)
+    return out if warp is None else map_points(np.asarray(warp, np.float64), out)
+
+
+def local_scale(h: np.ndarray, pt: tuple[float, float]) -> float:
+    """How much ``h`` magnifies lengths at pixel ``pt`` (the root of its Jacobian's
+    determinant): what a drawing's line widths and radii are multiplied by."""
+    e = 0.5
+    p0, px, py = map_points(h, np.array([pt, (pt[0] + e, pt[1]), (pt[0], pt[1] + e)]))
+    a, b = px - p0, py - p0
+    return float(math.sqrt(abs(a[0] * b[1] - a[1] * b[0])) / e)
+
+
+#: The most a backdrop is drawn beyond the frame, in frame sizes each side: near a view's
+#: horizon the region it shows grows without bound.
+BACKDROP_REACH = 3.0
+
+
+def backdrop_extent(h: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
+    """The region ``(x0, y0, x1, y1)`` of a fronto-parallel backdrop (frame pixels) that the
+    view ``h`` (``frontal_to_view``) shows in its ``width`` x ``height`` frame, holding the
+    frame itself and bounded by :data:`BACKDROP_REACH`."""
+    n = 64
+    xs, ys = np.linspace(0.0, width, n), np.linspace(0.0, height, n)
+    border = np.concatenate([np.column_stack([xs, np.zeros(n)]),
+                             np.column_stack([xs, np.full(n, float(height))]),
+                             np.column_stack([np.zeros(n), ys]),
+                             np.column_stack([np.full(n, float(width)), ys])])
+    q = map_points(np.linalg.inv(h), border)
+    rx, ry = BACKDROP_REACH * width, BACKDROP_REACH * height
+    x0 = int(math.floor(max(-rx, min(0.0, float(q[:, 0].min()) - 2))))
+    y0 = int(math.floor(max(-ry, min(0.0, float(q[:, 1].min()) - 2))))
+    x1 = int(math.ceil(min(width + rx, max(float(width), float(q[:, 0].max()) + 2))))
+    y1 = int(math.ceil(min(height + ry, max(float(height), float(q[:, 1].max()) + 2))))
+    return x0, y0, x1, y1
+
+
+def warp_backdrop(img: np.ndarray, h: np.ndarray, origin: tuple[int, int], width: int,
+                  height: int) -> np.ndarray:
+    """The backdrop drawn for the fronto-parallel camera over a region starting at frame pixel
+    ``origin`` (:func:`backdrop_extent`) as the view ``h`` sees it in its frame; should the
+    view show beyond the region (past :data:`BACKDROP_REACH`), the drawing is mirrored."""
+    shift = np.array([[1.0, 0.0, origin[0]], [0.0, 1.0, origin[1]], [0.0, 0.0, 1.0]])
+    return cv2.warpPerspective(img, h @ shift, (width, height), flags=cv2.INTER_CUBIC,
+                               borderMode=cv2.BORDER_REFLECT_101)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .distractors import Crossing
+from .distractors import Crossing, Pen, warped_bbox
 
 _SHIFT = 4
 _ONE = 1 << _SHIFT
@@ -49,10 +49,12 @@ class WalkingPerson(Crossing):
     def bbox_px(self, t0: float, t1: float) -> tuple[float, float, float, float]:
         xa, xb = float(self.x_at(t0)), float(self.x_at(t1))
         hw, hh = self.half_width_px + 2, self.height_px * 0.56 + 2
-        return (min(xa, xb) - hw, self.y_centre - hh, max(xa, xb) + hw, self.y_centre + hh)
+        return warped_bbox((min(xa, xb) - hw, self.y_centre - hh, max(xa, xb) + hw,
+                            self.y_centre + hh), self.warp)
 
     def pose(self, t: float) -> dict[str, tuple[float, float]]:
-        """Joint positions (frame px) at clip time ``t``: the gait model, for drawing and tests."""
+        """Joint positions (fronto-parallel frame px) at clip time ``t``: the gait model, for
+        drawing and tests."""
         h = self.height_px
         walked = abs(self.speed_px) * (t - self.t_start)
         ph = self.phase0 + 2 * math.pi * walked / max(self.cycle_px, 1.0)
@@ -83,64 +85,70 @@ class WalkingPerson(Crossing):
         """Draw at clip time ``t`` on a canvas whose top-left is frame pixel (ox, oy)."""
         h = self.height_px
         p = {k: (v[0] - ox, v[1] - oy) for k, v in self.pose(t).items()}
+        pen = self.pen(ox, oy, t)
+        hs = h * pen.scale
         trousers, shirt = self.colour2, self.colour
         far_t, far_s = _dim(trousers, 0.7), _dim(shirt, 0.7)
         # far limbs first (in shadow), then the body, then the near limbs
-        self._leg(canvas, p, "far", far_t, h)
-        self._arm(canvas, p, "far", far_s, h)
-        self._torso(canvas, p, h)
-        self._leg(canvas, p, "near", trousers, h)
-        self._arm(canvas, p, "near", shirt, h)
+        self._leg(canvas, pen, p, "far", far_t, h)
+        self._arm(canvas, pen, p, "far", far_s, h)
+        self._torso(canvas, pen, p, h)
+        self._leg(canvas, pen, p, "near", trousers, h)
+        self._arm(canvas, pen, p, "near", shirt, h)
         head = p["head"]
-        _disc(canvas, head, 0.07 * h, self.skin)
-        cv2.ellipse(canvas, _pt(head[0], head[1] - 0.02 * h),
-                    (max(1, int(0.074 * h * _ONE)), max(1, int(0.05 * h * _ONE))), 0, 180, 360,
+        _disc(canvas, pen, head, 0.07 * h, self.skin)
+        cv2.ellipse(canvas, pen.pt(head[0], head[1] - 0.02 * h),
+                    (max(1, int(0.074 * hs * _ONE)), max(1, int(0.05 * hs * _ONE))), 0, 180, 360,
                     self.hair, -1, cv2.LINE_AA, _SHIFT)
 
-    def _leg(self, canvas: np.ndarray, p: dict, side: str, colour: tuple, h: float) -> None:
-        w = _w(h, 0.075)
-        _seg(canvas, p["hip"], p[f"{side}_knee"], colour, w)
-        _seg(canvas, p[f"{side}_knee"], p[f"{side}_ankle"], colour, _w(h, 0.06))
+    def _leg(self, canvas: np.ndarray, pen: Pen, p: dict, side: str, colour: tuple,
+             h: float) -> None:
+        hs = h * pen.scale
+        _seg(canvas, pen, p["hip"], p[f"{side}_knee"], colour, _w(hs, 0.075))
+        _seg(canvas, pen, p[f"{side}_knee"], p[f"{side}_ankle"], colour, _w(hs, 0.06))
         a = p[f"{side}_ankle"]
         fwd = 1.0 if self.speed_px >= 0 else -1.0
-        _seg(canvas, (a[0] - fwd * 0.015 * h, a[1] + 0.01 * h),
-             (a[0] + fwd * 0.055 * h, a[1] + 0.012 * h), (28, 28, 30), _w(h, 0.03))
+        _seg(canvas, pen, (a[0] - fwd * 0.015 * h, a[1] + 0.01 * h),
+             (a[0] + fwd * 0.055 * h, a[1] + 0.012 * h), (28, 28, 30), _w(hs, 0.03))
 
-    def _arm(self, canvas: np.ndarray, p: dict, side: str, colour: tuple, h: float) -> None:
-        _seg(canvas, p[f"{side}_shoulder"], p[f"{side}_elbow"], colour, _w(h, 0.055))
-        _seg(canvas, p[f"{side}_elbow"], p[f"{side}_hand"], colour, _w(h, 0.045))
-        _disc(canvas, p[f"{side}_hand"], 0.025 * h, self.skin)
+    def _arm(self, canvas: np.ndarray, pen: Pen, p: dict, side: str, colour: tuple,
+             h: float) -> None:
+        hs = h * pen.scale
+        _seg(canvas, pen, p[f"{side}_shoulder"], p[f"{side}_elbow"], colour, _w(hs, 0.055))
+        _seg(canvas, pen, p[f"{side}_elbow"], p[f"{side}_hand"], colour, _w(hs, 0.045))
+        _disc(canvas, pen, p[f"{side}_hand"], 0.025 * h, self.skin)
 
-    def _torso(self, canvas: np.ndarray, p: dict, h: float) -> None:
+    def _torso(self, canvas: np.ndarray, pen: Pen, p: dict, h: float) -> None:
         neck, hip = p["neck"], p["hip"]
+        hs = h * pen.scale
         tw = 0.11 * h
         body = np.array([[neck[0] - tw, neck[1]], [neck[0] + tw, neck[1]],
                          [hip[0] + tw * 0.85, hip[1]], [hip[0] - tw * 0.85, hip[1]]])
         shirt = self.colour
-        _poly(canvas, body, shirt)
+        _poly(canvas, pen, body, shirt)
         # shading: the side away from the ceiling light's azimuth is darker
         shade = np.array([[neck[0] + tw * 0.35, neck[1]], [neck[0] + tw, neck[1]],
                           [hip[0] + tw * 0.85, hip[1]], [hip[0] + tw * 0.3, hip[1]]])
-        _poly(canvas, shade, _dim(shirt, 0.78))
+        _poly(canvas, pen, shade, _dim(shirt, 0.78))
         y0, y1 = neck[1], hip[1]
         x0, x1 = min(neck[0], hip[0]) - tw * 0.85, max(neck[0], hip[0]) + tw * 0.85
         if self.shirt == "stripes":
             ink = _dim(shirt, 0.5)
             for k in range(1, 7):
                 y = y0 + (y1 - y0) * k / 7
-                _seg(canvas, (x0 + 1, y), (x1 - 1, y), ink, _w(h, 0.012))
+                _seg(canvas, pen, (x0 + 1, y), (x1 - 1, y), ink, _w(hs, 0.012))
         elif self.shirt == "checks":
             ink = _dim(shirt, 0.55)
             for k in range(1, 6):
                 y = y0 + (y1 - y0) * k / 6
-                _seg(canvas, (x0 + 1, y), (x1 - 1, y), ink, _w(h, 0.008))
+                _seg(canvas, pen, (x0 + 1, y), (x1 - 1, y), ink, _w(hs, 0.008))
             for k in range(1, 4):
                 x = x0 + (x1 - x0) * k / 4
-                _seg(canvas, (x, y0 + 1), (x, y1 - 1), ink, _w(h, 0.008))
+                _seg(canvas, pen, (x, y0 + 1), (x, y1 - 1), ink, _w(hs, 0.008))
         elif self.shirt == "vest":
             for f in (0.45, 0.75):
                 y = y0 + (y1 - y0) * f
-                _seg(canvas, (x0 + 1, y), (x1 - 1, y), (215, 225, 230), _w(h, 0.02))
+                _seg(canvas, pen, (x0 + 1, y), (x1 - 1, y), (215, 225, 230), _w(hs, 0.02))
 
 
 def articulate(crossings: list[Crossing], seed: int) -> list[Crossing]:
@@ -165,10 +173,6 @@ def articulate(crossings: list[Crossing], seed: int) -> list[Crossing]:
     return out
 
 
-def _pt(x: float, y: float) -> tuple[int, int]:
-    return (int(round(x * _ONE)), int(round(y * _ONE)))
-
-
 def _w(h: float, frac: float) -> int:
     return max(1, int(round(h * frac)))
 
@@ -177,14 +181,14 @@ def _dim(colour: tuple, f: float) -> tuple[int, int, int]:
     return tuple(int(v * f) for v in colour)  # type: ignore[return-value]
 
 
-def _seg(canvas: np.ndarray, a: tuple, b: tuple, colour: tuple, width: int) -> None:
-    cv2.line(canvas, _pt(*a), _pt(*b), colour, width, cv2.LINE_AA, _SHIFT)
+def _seg(canvas: np.ndarray, pen: Pen, a: tuple, b: tuple, colour: tuple, width: int) -> None:
+    cv2.line(canvas, pen.pt(*a), pen.pt(*b), colour, width, cv2.LINE_AA, _SHIFT)
 
 
-def _disc(canvas: np.ndarray, c: tuple, r: float, colour: tuple) -> None:
-    cv2.circle(canvas, _pt(*c), max(1, int(r * _ONE)), colour, -1, cv2.LINE_AA, _SHIFT)
+def _disc(canvas: np.ndarray, pen: Pen, c: tuple, r: float, colour: tuple) -> None:
+    cv2.circle(canvas, pen.pt(*c), max(1, int(r * pen.scale * _ONE)), colour, -1, cv2.LINE_AA,
+               _SHIFT)
 
 
-def _poly(canvas: np.ndarray, pts: np.ndarray, colour: tuple) -> None:
-    cv2.fillConvexPoly(canvas, np.round(pts * _ONE).astype(np.int32), colour, cv2.LINE_AA,
-                       _SHIFT)
+def _poly(canvas: np.ndarray, pen: Pen, pts: np.ndarray, colour: tuple) -> None:
+    cv2.fillConvexPoly(canvas, pen.poly(pts), colour, cv2.LINE_AA, _SHIFT)

@@ -42,7 +42,14 @@ from .factors import (
     person_style,
     row_weights,
 )
-from .optics import AutoExposure, LensDistortion, LensWarp, WindowView
+from .optics import (
+    AutoExposure,
+    LensDistortion,
+    LensWarp,
+    WindowView,
+    backdrop_extent,
+    warp_backdrop,
+)
 from .robots import RobotDistractor, robot_schedule
 from .senders import ExtraSender, as_spec, clip_end, extra_truth, place, session_truth
 from .senders import frame_of as frame_of  # the rule everyone uses (re-exported)
@@ -244,6 +251,12 @@ SCENE_OPTIONS: dict[str, Range] = {
 }
 
 
+#: How far behind the sender's window plane the backdrop (the background image) stands, m:
+#: beyond the passers-by (up to 3 m behind) and the other arms (up to 2 m), so that under a
+#: camera angle it moves less than they do (parallax).
+BACKDROP_M = 3.5
+
+
 class Scene:
     """Everything fixed for one clip, computed once: camera, background, arm, distractors."""
 
@@ -314,6 +327,8 @@ class Scene:
             sender_window_px=self.window_px if trajectory is not None else None,
         )
         self.robots = dress_robots(self.robots, p.robot_arms, self.seed)
+        if self.view.oblique:  # one camera: everything in the cell is seen at its angle
+            self._view_everything(background)
         self._layers = {
             front: (
                 [c for c in self.crossings if c.in_front == front],
@@ -327,6 +342,29 @@ class Scene:
         self.background_soft = self._soften(self.background)
 
     # -- geometry ----------------------------------------------------------------------
+
+    def _view_everything(self, background: str | Path) -> None:
+        """Put the other arms, the other senders, the passers-by and the backdrop in the
+        camera's oblique view: each is laid out in the fronto-parallel camera's pixels on a
+        plane parallel to the window at its own depth, and that plane's map
+        (``WindowView.frontal_to_view``) takes it into the view, as one camera would see
+        them (parallax included). The backdrop stands ``BACKDROP_M`` behind the window and
+        is drawn over all of the region the view shows of it (``backdrop_extent``), so
+        what a turned camera sees beyond the fronto-parallel frame is more wall, not a
+        mirror image."""
+        def warp(depth: float) -> tuple:
+            g = self.view.frontal_to_view(depth)
+            return tuple(tuple(float(v) for v in row) for row in g)
+
+        self.robots = [dataclasses.replace(r, warp=warp(r.depth)) for r in self.robots]
+        self.extra_senders = [dataclasses.replace(x, warp=warp(x.distance))
+                              for x in self.extra_senders]
+        self.crossings = [dataclasses.replace(c, warp=warp(c.depth_m)) for c in self.crossings]
+        g = self.view.frontal_to_view(self.distance + BACKDROP_M)
+        p = self.params
+        extent = backdrop_extent(g, p.width, p.height)
+        wide = make_background(background, p.width, p.height, self.seed, extent)
+        self.background = warp_backdrop(wide, g, extent[:2], p.width, p.height)
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
         """Window-plane metres -> frame pixels before the lens (the camera's angle included)."""
@@ -515,7 +553,8 @@ class Scene:
              "crosses_window": c.crosses_window, "in_front": c.in_front} for c in self.crossings
         ]
         gt.robots = [
-            {"window_px": list(r.window_px), "depth_m": r.depth, "px_per_m": r.px_per_m,
+            {"window_px": [float(v) for v in r.to_px(np.zeros(2))], "depth_m": r.depth,
+             "px_per_m": r.px_per_m,
              "side": r.arm.side, "arm": body_kind(r.arm)} for r in self.robots
         ]
         for rec, c in zip(gt.distractors, self.crossings, strict=True):

@@ -18,6 +18,7 @@ from vbc_mbc.encoder import Trajectory, polyline
 from vbc_mbc.params import MotionParams
 
 from .arm import ArmModel
+from .optics import plane_px
 
 
 @dataclass(frozen=True)
@@ -29,13 +30,13 @@ class RobotDistractor:
     window_px: tuple[float, float]
     px_per_m: float
     depth: float
+    #: The view's map of its workspace plane (``WindowView.frontal_to_view(depth)``, nested
+    #: tuples; None: the fronto-parallel view, where ``window_px`` is where it is seen).
+    warp: tuple | None = None
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
-        """Its workspace metres -> frame pixels."""
-        xy = np.asarray(xy, np.float64)
-        u = self.window_px[0] + self.px_per_m * xy[..., 0]
-        v = self.window_px[1] - self.px_per_m * xy[..., 1]
-        return np.stack([u, v], axis=-1)
+        """Its workspace metres -> frame pixels (the camera's angle included)."""
+        return plane_px(self.window_px, self.px_per_m, xy, self.warp)
 
 
 def _random_path(rng: np.random.Generator, duration: float) -> Trajectory:

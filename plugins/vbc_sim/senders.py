@@ -27,6 +27,7 @@ from vbc_core.params import Range, check_table, spec
 
 from .arm import ArmModel
 from .errors import SimError
+from .optics import plane_px
 
 #: Half-width (m) of what a sender draws about its window centre: the circle (r_c 0.1 m),
 #: the tool and gripper around the TCP on it (0.06 m), and a margin.
@@ -73,6 +74,9 @@ class ExtraSender:
     px_per_m: float
     #: Clip time (s) at which its path starts (it holds its first pose before).
     start_s: float
+    #: The view's map of its window plane (``WindowView.frontal_to_view(distance)``, nested
+    #: tuples; None: the fronto-parallel view, where ``window_px`` is where it is seen).
+    warp: tuple | None = None
 
     @property
     def offset(self) -> float:
@@ -80,11 +84,8 @@ class ExtraSender:
         return float(self.path.t[0]) - self.start_s
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:
-        """Its window-plane metres -> frame pixels."""
-        xy = np.asarray(xy, np.float64)
-        u = self.window_px[0] + self.px_per_m * xy[..., 0]
-        v = self.window_px[1] - self.px_per_m * xy[..., 1]
-        return np.stack([u, v], axis=-1)
+        """Its window-plane metres -> frame pixels (the camera's angle included)."""
+        return plane_px(self.window_px, self.px_per_m, xy, self.warp)
 
     def clip_time(self, path_time: float) -> float:
         return path_time - self.offset
@@ -205,8 +206,10 @@ def session_truth(path: Trajectory, clip_time: Callable[[float], float], fps: fl
 
 
 def extra_truth(x: ExtraSender, fps: float) -> dict[str, Any]:
-    """An extra sender's ground-truth entry (``GroundTruth.senders``)."""
-    return {"window_px": [x.window_px[0], x.window_px[1]], "distance": x.distance,
+    """An extra sender's ground-truth entry (``GroundTruth.senders``); ``window_px`` is where
+    its window centre is seen (the camera's angle included, before the lens)."""
+    seen = x.to_px(np.zeros(2))
+    return {"window_px": [float(seen[0]), float(seen[1])], "distance": x.distance,
             "px_per_m": x.px_per_m, "side": x.arm.side, "start_s": x.start_s,
             "end_s": x.end_s, **session_truth(x.path, x.clip_time, fps, x.px_per_m)}
 

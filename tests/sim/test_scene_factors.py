@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from vbc_bench.mbc import by_factor, clip_specs, draw_scene
+from vbc_bench.mbc import TIMING_KEYS, by_factor, clip_specs, draw_scene
 from vbc_mbc.encoder import Trajectory, encode
 from vbc_sim import EffectorView, SimError, iter_frames
 from vbc_sim.optics import AutoExposure, LensDistortion
@@ -193,6 +193,8 @@ def test_random_arm_and_room_are_seeded_and_recorded():
 def test_every_factor_at_once_is_deterministic_per_seed():
     wide = {**draw_scene(7, 2), "distractor_near_fraction": 1.0}
     background = wide.pop("background")
+    for key in TIMING_KEYS:  # the sender's timing is the bench's, not a simulator option
+        wide.pop(key)
 
     path = Trajectory(t=np.linspace(0, 0.5, 51), xy=np.column_stack(
         [np.linspace(0, 0.1, 51), np.zeros(51)]))
@@ -245,7 +247,8 @@ def test_the_bench_draws_scenes_per_clip_and_split():
     for s in dev + val:
         sc = s["scene"]
         assert abs(sc["azimuth_deg"]) <= 40 and abs(sc["elevation_deg"]) <= 20
-        SimParams.from_options({k: v for k, v in sc.items() if k != "background"})
+        SimParams.from_options({k: v for k, v in sc.items()
+                                if k != "background" and k not in TIMING_KEYS})
         assert (sc["distractor_near_fraction"] > 0) <= (s["distractors"] > 0)
     assert all(s["scene"] == {} for s in clip_specs(msgs, (1.0,), 0, scenes="narrow"))
 
