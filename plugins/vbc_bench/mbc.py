@@ -236,7 +236,7 @@ def score_clip(truth: list[dict], events: list[Any]) -> dict[str, Any]:
             "lost": [e.reason for e in lost]}
 
 
-def _scene(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
+def bench_scene(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
            seed: int, fps: float, motion: MotionParams, duration: float | None = None,
            scene: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
     """The ``vbc_sim.Scene`` of a clip and its sender's timing record; ``scene``: its factors
@@ -268,15 +268,15 @@ def _scene(lvus: list[int] | None, distance: float, lighting: str, distractors: 
 def _clip(lvus: list[int] | None, distance: float, lighting: str, distractors: int,
           seed: int, fps: float, motion: MotionParams, duration: float | None = None,
           scene: dict[str, Any] | None = None) -> tuple[Any, list[dict]]:
-    sc, _timing = _scene(lvus, distance, lighting, distractors, seed, fps, motion, duration,
-                         scene)
+    sc, _timing = bench_scene(lvus, distance, lighting, distractors, seed, fps, motion,
+                              duration, scene)
     truth = sc.ground_truth().shifts if lvus is not None else []
     return sc.frames(), truth
 
 
 def scene_facts(gt: Any, timing: dict[str, Any] | None = None) -> dict[str, Any]:
     """What the per-factor breakdown groups a clip by, from its ground truth and its
-    sender's timing record (:func:`_scene`)."""
+    sender's timing record (:func:`bench_scene`)."""
     opts = gt.options
     behind = any(d["kind"] == "person" and d["crosses_window"] and not d["in_front"]
                  for d in gt.distractors)
@@ -460,7 +460,7 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
 def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
               decoder: str = "legacy") -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
-    scene, sender_timing = _scene(spec["lvus"], spec["distance"], spec["lighting"],
+    scene, sender_timing = bench_scene(spec["lvus"], spec["distance"], spec["lighting"],
                                   spec["distractors"], spec["seed"], fps, motion,
                                   scene=spec.get("scene"))
     gt = scene.ground_truth()

@@ -108,7 +108,9 @@ def make_background(spec: str | Path, width: int, height: int, seed: int = 0,
     """``"texture"`` for the procedural collage, ``"room"`` for a procedural room in
     perspective (:mod:`vbc_sim.scenery`), ``"plain"`` for a flat grey wall, else a path.
     ``extent``: the region of the backdrop to draw in frame pixels (see
-    :func:`texture_background`; an image is scaled to cover it)."""
+    :func:`texture_background`). An image keeps its scale (fitted to the frame as without
+    ``extent``) and is mirrored at its edges beyond: a photograph shows no more than it
+    shows, and zooming it would change what a camera angle does to it."""
     ex0, ey0, ex1, ey1 = extent or (0, 0, width, height)
     if str(spec) == "room":
         from .scenery import room_background
@@ -118,4 +120,8 @@ def make_background(spec: str | Path, width: int, height: int, seed: int = 0,
         return texture_background(width, height, seed, extent)
     if str(spec) == "plain":
         return np.full((ey1 - ey0, ex1 - ex0, 3), 128, np.uint8)
-    return image_background(spec, ex1 - ex0, ey1 - ey0)
+    img = image_background(spec, width, height)
+    if extent is None:
+        return img
+    return cv2.copyMakeBorder(img, -ey0, ey1 - height, -ex0, ex1 - width,
+                              cv2.BORDER_REFLECT_101)

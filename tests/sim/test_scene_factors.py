@@ -284,3 +284,102 @@ def test_a_lens_that_folds_over_inside_the_frame_is_refused():
     with pytest.raises(SimError, match="folds over") as err:
         Scene(encode([1]), params=SimParams(**SMALL, lens_k1=-0.3, lens_k2=-0.1))
     assert "\n" not in str(err.value)
+
+
+def _drawn_box(frame: np.ndarray, empty: np.ndarray) -> tuple[int, int, int, int]:
+    """The bounding box (x0, y0, x1, y1) of the pixels a frame draws over the empty view."""
+    ys, xs = np.nonzero(np.abs(frame.astype(int) - empty.astype(int)).max(axis=-1) > 8)
+    return int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+
+
+def _no_sender(seed: int = 4, **kw) -> Scene:
+    return Scene(None, distance=2.0, background="plain", seed=seed,
+                 params=SimParams(**{**SMALL, **CLEAN, "window_px": (160.0, 120.0),
+                                     "duration_s": 4.0, **kw}))
+
+
+def _frame(scene: Scene, index: int) -> np.ndarray:
+    for i, _, f in scene.frames():
+        if i == index:
+            return f
+    raise AssertionError(index)
+
+
+def test_other_arms_are_seen_at_the_cameras_angle():
+    """One camera: another arm's workspace plane is parallel to the sender's window plane,
+    so its horizontal lines meet the window's at the same vanishing point, and it is
+    foreshortened (horizontal metres shorter than vertical ones), in its drawing and truth."""
+    flat, tilted = _no_sender(robots=1), _no_sender(robots=1, azimuth_deg=40.0)
+    r_flat, r_tilt = flat.robots[0], tilted.robots[0]
+    far = np.array([-1.0e5, 0.0])  # the direction whose vanishing point is in front
+    assert np.allclose(r_tilt.to_px(far), tilted.to_px(far), atol=0.5)
+    e = 0.05
+    pts = r_tilt.to_px(np.array([[0.0, 0.0], [e, 0.0], [0.0, e]]))
+    ratio = np.linalg.norm(pts[1] - pts[0]) / np.linalg.norm(pts[2] - pts[0])
+    assert 0.55 < ratio < 0.9
+    assert np.allclose(flat.ground_truth().robots[0]["window_px"], r_flat.window_px)
+    assert np.allclose(tilted.ground_truth().robots[0]["window_px"], pts[0])
+    empty = _frame(_no_sender(), 30)
+    a, b = _drawn_box(_frame(flat, 30), empty), _drawn_box(_frame(tilted, 30), empty)
+    assert a != b  # the arm is drawn where the turned camera sees it
+
+
+@pytest.mark.parametrize("seed,kind,people", [(0, "machine", "simple"),
+                                               (2, "person", "articulated")])
+def test_passers_by_are_seen_at_the_cameras_angle(seed, kind, people):
+    """A passer-by is drawn through the view's map of its own plane: seen at azimuth 40 deg
+    it is where and as big as that map puts it, and a rigid cart in the middle of the view
+    is narrower for its height by about cos(40 deg) = 0.77, as the sender's window is."""
+    def seen(az: float) -> tuple[tuple[int, int, int, int], tuple[float, ...]]:
+        sc = Scene(None, distance=2.0, background="plain", seed=seed, distractors=1,
+                   params=SimParams(**SMALL, **CLEAN, window_px=(160.0, 120.0),
+                                    duration_s=4.0, people=people, azimuth_deg=az,
+                                    distractor_window_fraction=1.0))
+        c = sc.crossings[0]
+        assert c.kind == kind
+        # the frame in which it is seen in the middle (on the optical axis)
+        index = min(range(sc.frame_count), key=lambda i: abs(
+            sum(c.bbox_px(i / 30.0, i / 30.0)[0::2]) / 2 - 160.0))
+        drawn = _drawn_box(_frame(sc, index), _frame(_no_sender(seed=seed, azimuth_deg=az),
+                                                     index))
+        return drawn, c.bbox_px(index / 30.0, index / 30.0)
+
+    def aspect(box: tuple[float, ...]) -> float:
+        return (box[2] - box[0]) / (box[3] - box[1])
+
+    (flat, _), (turned, where) = seen(0.0), seen(40.0)
+    # drawn inside the box the view's map gives, and filling most of its height
+    assert where[0] - 1 <= turned[0] and turned[2] <= where[2] + 1
+    assert turned[3] - turned[1] > 0.6 * (where[3] - where[1] - 4)
+    if kind == "machine":
+        assert 0.65 < aspect(turned) / aspect(flat) < 0.9
+
+
+@pytest.mark.parametrize("kind,axis", [("azimuth_deg", 0), ("elevation_deg", 1)])
+def test_the_backdrop_is_a_plane_seen_by_the_same_camera(tmp_path, kind, axis):
+    """A backdrop of vertical stripes seen at an azimuth keeps its stripes vertical (a plane
+    turned about the vertical axis), its stripes foreshortened; elevation: horizontal ones."""
+    import cv2
+
+    stripes = np.full((240, 320, 3), 200, np.uint8)
+    if axis == 0:
+        stripes[:, ::16] = 40
+    else:
+        stripes[::16, :] = 40
+    path = tmp_path / "stripes.png"
+    cv2.imwrite(str(path), stripes)
+
+    def backdrop(angle: float) -> np.ndarray:
+        sc = Scene(None, distance=2.0, background=path, seed=1,
+                   params=SimParams(**SMALL, **CLEAN, window_px=(160.0, 120.0),
+                                    duration_s=0.1, **{kind: angle}))
+        img = sc.background.astype(float).mean(axis=-1)
+        return img if axis == 0 else img.T
+
+    flat, turned = backdrop(0.0), backdrop(30.0)
+    assert not np.array_equal(flat, turned)
+    # every row of the turned backdrop is the same profile: the stripes stay straight
+    assert np.abs(turned[20] - turned[-20]).mean() < 3.0
+    dark = (turned[len(turned) // 2] < 120).astype(int)
+    edges = int(np.sum(np.diff(dark) == 1))
+    assert edges > int(np.sum(np.diff((flat[len(flat) // 2] < 120).astype(int)) == 1))
