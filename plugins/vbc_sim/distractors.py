@@ -17,6 +17,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from .optics import FAR_PX as _FAR
 from .optics import local_scale, map_points
 
 _SHIFT = 4
@@ -98,6 +99,9 @@ class Pen:
         self.warp = None if warp is None else np.asarray(warp, np.float64)
         self.off = np.array([ox, oy], np.float64)
         self.scale = 1.0 if self.warp is None else local_scale(self.warp, centre)
+        # single points in plain floats (a drawing maps dozens of them per sub-frame)
+        self._h = None if self.warp is None else [float(v) for v in self.warp.ravel()]
+        self._ox, self._oy = float(ox), float(oy)
 
     def xy(self, pts: np.ndarray) -> np.ndarray:
         """Canvas coordinates ``(..., 2)`` of fronto-parallel canvas coordinates."""
@@ -107,10 +111,14 @@ class Pen:
 
     def pt(self, x: float, y: float) -> tuple[int, int]:
         """A point for OpenCV's fixed-point drawing (4 fractional bits)."""
-        if self.warp is None:
+        h = self._h
+        if h is None:
             return _pt(x, y)
-        q = self.xy(np.array([x, y]))
-        return _pt(float(q[0]), float(q[1]))
+        fx, fy = x + self._ox, y + self._oy
+        w = max(h[6] * fx + h[7] * fy + h[8], 1e-6)  # as map_points: behind = far away
+        u = min(max((h[0] * fx + h[1] * fy + h[2]) / w, -_FAR), _FAR) - self._ox
+        v = min(max((h[3] * fx + h[4] * fy + h[5]) / w, -_FAR), _FAR) - self._oy
+        return _pt(u, v)
 
     def poly(self, pts: np.ndarray) -> np.ndarray:
         """Polygon vertices for OpenCV's fixed-point drawing."""

@@ -115,7 +115,7 @@ class WindowView:
 
 #: Mapped coordinates are clipped to this many px: a point the view puts behind the camera
 #: or near its horizon must not overflow OpenCV's fixed-point drawing.
-_FAR_PX = 1.0e5
+FAR_PX = 1.0e5
 
 
 def map_points(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -126,7 +126,7 @@ def map_points(h: np.ndarray, pts: np.ndarray) -> np.ndarray:
     w = np.where(w > 1e-6, w, 1e-6)  # behind the camera: far away, off the frame
     out = np.stack([(h[0, 0] * x + h[0, 1] * y + h[0, 2]) / w,
                     (h[1, 0] * x + h[1, 1] * y + h[1, 2]) / w], axis=-1)
-    return np.clip(out, -_FAR_PX, _FAR_PX)
+    return np.clip(out, -FAR_PX, FAR_PX)
 
 
 def plane_px(window_px: tuple[float, float], px_per_m: float, xy: np.ndarray,
