@@ -15,6 +15,10 @@ the ten conditions (speed scale 0.6, 0.74, 1.0, 1.18, 1.25, re-timing off and on
 sets its distance (1-5 m: ``1 + seed % 5``), its lighting (dim when ``seed // 5`` is odd),
 its message (``seed % len(messages)``) and its controller. Prints one JSON line per clip,
 then a summary per condition; ``--out`` writes everything as one JSON document.
+
+This is the timing study on plain scenes, a grid of fixed conditions. The benchmark
+(``vbc bench --modality mbc``) draws a speed scale and re-timing per clip in its widened
+scenes too and reports them apart (``overall.timing``, ``overall.by_factor``).
 """
 
 from __future__ import annotations

@@ -381,9 +381,17 @@ def run_bench(quick: bool = False, out: str | None = None,
                 for mode in ("search", "roi"):
                     for j in range(3):
                         speed[mode][j] += timing[mode][j]
+                # one line per clip with what the summary counts, so that a run cut short
+                # can still be read (its timing facts included)
+                sc = clip["scene"]
+                parsed = ("" if "parsed_ok" not in clip else
+                          f", parsed {'ok' if clip['parsed_ok'] else 'no'}, "
+                          f"{len(clip['wrong_messages'])} wrong")
                 log.info("[%d/%d] %s %s", len(done), len(specs), clip_label(clip),
                          f"{clip['correct']}/{clip['shifts']} shifts, message "
-                         f"{'ok' if clip['message_ok'] else 'WRONG'}")
+                         f"{'ok' if clip['message_ok'] else 'WRONG'}{parsed}; speed "
+                         f"{sc.get('speed_scale', 1.0):g}x, retime "
+                         f"{'yes' if sc.get('retime') else 'no'}")
                 pbar.set_postfix_str(clip_label(clip), refresh=False)
                 pbar.update(1)
         clips = [done[k] for k in sorted(done)]
