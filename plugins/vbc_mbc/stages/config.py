@@ -22,6 +22,7 @@ from vbc_core.params import check_fields, check_mapping, param
 
 from ..config import DecoderConfigError, MBCDecoderConfig
 from ..toggle import CrossParams
+from .reader import ReaderConfig
 
 _L = MBCDecoderConfig()
 _PRESETS = ("ultrafast", "fast", "medium")
@@ -38,6 +39,10 @@ class BufferConfig:
     #: The highest frame rate the buffer is sized for (it holds ``seconds * max_fps``
     #: frames, allocated once; a faster camera keeps proportionally fewer seconds).
     max_fps: float = param(30.0, 1.0, 240.0, unit="fps")
+    #: Pixels a caller painted over (``process(invalid=...)``) are kept with the frames;
+    #: where a painting begins or ends, the flow this many px around it is no one's motion
+    #: too (the legacy decoder's ``invalid_margin``).
+    painted_margin: int = param(_L.invalid_margin, 0, 32, unit="px")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged buffer parameter")
@@ -202,13 +207,22 @@ class LookBackConfig:
     max_residual: float = param(_L.cross_max_residual, 0.0, 5.0)
     #: The re-measured cross's last stroke ends within this many seconds of the search's.
     max_end_offset: float = param(0.5, 0.0, 5.0, unit="s")
+    #: The search places a cross by its blob (the arm's fast part), not by the tool: at
+    #: 1-2 m the window and the tool point start up to a circle radius off the tool. When
+    #: the tool's corners (``WindowStage.corner_offset``) put the tool more than this
+    #: many circle radii from where the window assumed it over the cross's frames, the
+    #: look-back measures again in a window re-centred on the tool, and keeps it when the
+    #: moved window's corners agree (their own offset within this, or half the first's).
+    #: 0: never.
+    recentre: float = param(0.15, 0.02, 5.0, off=0.0)
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged look-back parameter")
 
 
-_STAGES = {"buffer": BufferConfig, "search": SearchConfig, "window": WindowConfig,
-           "lookback": LookBackConfig}
+_STAGES: dict[str, Any] = {"buffer": BufferConfig, "search": SearchConfig,
+                           "window": WindowConfig, "lookback": LookBackConfig,
+                           "reader": ReaderConfig}
 
 
 @dataclass(frozen=True)
@@ -219,6 +233,9 @@ class StagedConfig:
     search: SearchConfig = field(default_factory=SearchConfig)
     window: WindowConfig = field(default_factory=WindowConfig)
     lookback: LookBackConfig = field(default_factory=LookBackConfig)
+    #: The stroke reader's table, with the calibration's nested in it
+    #: (``[reader.calibration]``).
+    reader: ReaderConfig = field(default_factory=ReaderConfig)
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any] | None) -> StagedConfig:
@@ -235,8 +252,16 @@ class StagedConfig:
             if not isinstance(table, Mapping):
                 raise DecoderConfigError(f"staged decoder table {name} must be a table of "
                                          f"parameters, got {type(table).__name__}", name)
-            parts[name] = kind(**check_mapping(kind, table, DecoderConfigError,
-                                               f"staged {name} parameter"))
+            if kind is ReaderConfig:  # its calibration is a table of its own
+                nested = table.get("calibration")
+                if nested is not None and not isinstance(nested, Mapping):
+                    raise DecoderConfigError("staged decoder table reader.calibration must "
+                                             "be a table of parameters, got "
+                                             f"{type(nested).__name__}", "calibration")
+                parts[name] = ReaderConfig.from_mapping(table)
+            else:
+                parts[name] = kind(**check_mapping(kind, table, DecoderConfigError,
+                                                   f"staged {name} parameter"))
         return cls(**parts)
 
     def to_dict(self) -> dict[str, Any]:
