@@ -31,7 +31,7 @@ from vbc_mbc.params import MotionParams
 
 from vbc_core.progress import write
 
-from .mbc import _fps, _scene, draw_scene
+from .mbc import _fps, bench_scene, draw_scene
 
 #: The busy scene's people and machines in view at once (the distractor-only run's crowd).
 BUSY_LANES = 12
@@ -44,8 +44,9 @@ def busy_scene(seconds: float, seed: int, fps: float = 30.0, lanes: int = BUSY_L
     """The ``vbc_sim.Scene`` of a busy view with no sender: the factors :func:`draw_scene`
     draws from ``seed``, with a room behind and ``lanes`` lanes of people and machines."""
     factors = {**draw_scene(seed, lanes), "background": "room"}
-    return _scene(None, 3.0, "nominal", lanes, seed, fps, MotionParams(), duration=seconds,
-                  scene=factors)
+    scene, _timing = bench_scene(None, 3.0, "nominal", lanes, seed, fps, MotionParams(),
+                                 duration=seconds, scene=factors)
+    return scene
 
 
 def write_video(scene: Any, path: Path, fps: float) -> tuple[int, int, int]:
