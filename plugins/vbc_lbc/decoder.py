@@ -62,6 +62,10 @@ DECODER_DEFAULTS: dict[str, Any] = {k: r.default for k, r in DECODER_FIELDS.item
 #: A locked track whose last step was at most this (px) is a still LED.
 _STILL_PX = 1.5
 
+#: A search track lit in fewer frames than this is a speck (noise) when tracks must be dropped:
+#: a pulse of the protocol holds 3 frames at 30 FPS.
+_SPECK_FRAMES = 3
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -100,6 +104,10 @@ class _Burst:
     #: The dark after it was nearer a gap, a lost pulse and a gap than an IPI: the burst and
     #: the next one may be one symbol whose middle pulse the camera lost.
     split: bool = False
+    #: The dark before it, less how much the pulses either side of it fell short of their
+    #: nominal length, is of a split symbol's kind (see :func:`_split_dark`), and the dark
+    #: after the burst before did not already say so: a Gap goes before this one.
+    split_before: bool = False
 
 
 class _Channel:
@@ -122,6 +130,10 @@ class _Channel:
         self.head: tuple[float, float] | None = None
         #: A burst is closed at the latest once the dark has lasted this long for sure.
         self.timeout = params.ipi + params.pulse + params.gap
+        #: How much the last pulse of the burst closed last fell short of its nominal length
+        #: (None: none, or it was a TC), and whether the dark after it was flagged a split.
+        self.last_short: float | None = None
+        self.last_split = False
 
     def begin(self, on: bool, t: float, index: int, known_start: float | None) -> None:
         """First sample; ``known_start`` is the time the state began if known (else unknown)."""
@@ -177,8 +189,14 @@ class _Channel:
                 run = _Run(self.state, self.run_start, edge, self.start_unc + half,
                            self.run_frame, self.prev_frame)
                 if not run.on and self.pulses and run.duration >= self.p.off_threshold:
+                    # the dark, less how much the pulse before it fell short: an LED the
+                    # camera lost for a moment takes its time from the pulses beside the
+                    # lost one too (widened DEV, 5 m on the moving arm: a 3 read 1, 1 across
+                    # a dark of 400 ms, its outer pulses measured 67 and 33 ms)
                     burst = self._close(index, run.duration, run.unc)
-                    burst.split = run.duration + 0.5 * run.unc < _split_below(self.p)
+                    burst.split = (self.last_short is not None and _split_dark(
+                        run.duration - self.last_short, run.unc, self.p))
+                    self.last_split = burst.split
                 else:
                     self._completed(run)
                 if not run.on and not self.pulses:
@@ -186,6 +204,7 @@ class _Channel:
             else:
                 self._reset()
                 self.head = None
+                self.last_short = None
             self.state, self.run_start, self.start_unc, self.run_frame = on, edge, half, index
         self.prev_t, self.prev_frame, self.prev_frac = t, index, frac
         if self.state and self.run_start is not None and t - self.run_start > self.max_on:
@@ -212,12 +231,42 @@ class _Channel:
 
     def _close(self, index: int, tail: float, tail_unc: float) -> _Burst:
         burst = _Burst(self.pulses, self.gaps, tail, index, tail_unc, self.head)
+        if self.head is not None and self.last_short is not None and not self.last_split:
+            # the dark before this burst, less how short the pulses either side of it were
+            first = self._edge_short(last=False, tail=tail if tail_unc > 0 else None)
+            burst.split_before = _split_dark(self.head[0] - self.last_short - first,
+                                             self.head[1], self.p)
+        tc = _is_tc([r.duration for r in self.pulses], self.p)
+        # (a lone pulse whose loss already explained the split before it lost it there, not
+        # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
+        lone_split = burst.split_before and len(self.pulses) == 1
+        self.last_short = None if tc else 0.0 if lone_split else self._edge_short(last=True)
+        self.last_split = False
         self._reset()
         self.head = None
         return burst
 
     def _reset(self) -> None:
         self.pulses, self.gaps = [], []
+
+    def _edge_short(self, last: bool, tail: float | None = None) -> float:
+        """How much of the current burst's last (or first) pulse's shortfall lies at its
+        outer edge, beside the dark between bursts: its shortfall less how much longer than
+        nominal the dark on its other side was (a gap, or for a lone pulse the dark before it
+        or ``tail`` after it), where the rest of the loss shows. (DEV, the moving arm at 4 m:
+        the arm hid the first two frames of a 2's second pulse; its gap measured 167 ms, and
+        the shortfall was not the IPI's.)"""
+        run = self.pulses[-1] if last else self.pulses[0]
+        short = _shortfall(run, self.p)
+        if not short:
+            return 0.0
+        if self.gaps:
+            other = (self.gaps[-1] if last else self.gaps[0]).duration - self.p.gap
+        else:
+            dark = self.head[0] if last and self.head is not None else (
+                None if last else tail)
+            other = 0.0 if dark is None else dark - self.p.ipi
+        return max(0.0, short - max(0.0, other))
 
     def _completed(self, run: _Run) -> None:
         if run.on:
@@ -253,6 +302,22 @@ def _bright_level(frame: np.ndarray) -> float:
     return float(np.searchsorted(cum, 0.999 * cum[-1]))
 
 
+def _quartiles(values: np.ndarray) -> tuple[float, float, float]:
+    """``np.percentile(values, (25, 50, 75))`` (linear interpolation, as NumPy computes it),
+    without its overhead: this runs for every lit light in every frame."""
+    s = np.sort(values.ravel()).astype(np.float64)
+    n = len(s)
+    out = []
+    for q in (0.25, 0.5, 0.75):
+        pos = q * (n - 1)
+        lo = int(pos)
+        hi = min(lo + 1, n - 1)
+        f = pos - lo
+        d = s[hi] - s[lo]
+        out.append(float(s[hi] - d * (1.0 - f) if f >= 0.5 else s[lo] + d * f))
+    return out[0], out[1], out[2]
+
+
 def lit_energy(img: np.ndarray, x: float, y: float, half: int,
                others: np.ndarray | None = None) -> float:
     """A light's integrated brightness in the box of half-size ``half`` around ``(x, y)``:
@@ -274,14 +339,20 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
     box = img[y0:y1, x0:x1]
     v = cv2.max(cv2.max(box[..., 0], box[..., 1]), box[..., 2])
     border = np.concatenate((v[0], v[-1], v[1:-1, 0], v[1:-1, -1]))
-    q1, med, q3 = np.percentile(border, (25, 50, 75))
+    q1, med, q3 = _quartiles(border)
     base = med + max(8.0, 2.0 * (q3 - q1))
-    excess = np.clip(v.astype(np.float32) - base, 0.0, None)
-    if others is not None and len(others):
-        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
-        mine = (xx - x) ** 2 + (yy - y) ** 2
-        for ox, oy in np.asarray(others, np.float64)[:, :2]:
-            if math.hypot(ox - x, oy - y) > 3.0:  # (not its own light, at most 3 px off)
+    excess = np.clip(v.astype(np.float64) - base, 0.0, None)
+    if others is not None and len(others) and excess.any():
+        # a pixel of the box is nearer to another light than to this one only if that
+        # light lies within twice the box's farthest corner (the others beyond cannot matter)
+        far = 2.0 * math.hypot(max(x - x0, x1 - 1 - x), max(y - y0, y1 - 1 - y)) + 1.0
+        near = [(ox, oy) for ox, oy in np.asarray(others, np.float64)[:, :2].tolist()
+                if 3.0 < math.hypot(ox - x, oy - y) <= far]  # (3 px: its own light)
+        if near:
+            yy = np.arange(y0, y1, dtype=np.float32)[:, None]
+            xx = np.arange(x0, x1, dtype=np.float32)[None, :]
+            mine = (xx - x) ** 2 + (yy - y) ** 2
+            for ox, oy in near:
                 excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
     return float(excess.sum())
 
@@ -290,6 +361,10 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
 #: integrated over less than half the exposure): the gap between two pulses at distance,
 #: where the bloom of a short dark still shows a core above threshold.
 _LIT_HALF = 0.5
+
+#: A locked LED's light whose core is at least this fraction of the LED's usual core size is
+#: fully lit (a frame lit for part of its exposure shows a smaller core).
+_WHOLE_CORE = 0.6
 
 #: The lit fraction is used only while fully lit frames' energies spread by at most this
 #: fraction of their mean (see ``_Track.lit_fraction``).
@@ -314,13 +389,38 @@ def _travel(tr: _Track, t: float) -> float:
     return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
 
 
-def _split_below(p: LedParams) -> float:
-    """A dark between two bursts shorter than this (halfway between a gap, a pulse and a gap
-    run together, a pulse the camera lost, and an IPI) may be one symbol split in two: on
-    the moving arm at 3-5 m a 4 read as 1, 2 and a 3 as 1, 1, and the parser read a message
-    never sent from them (widened DEV scenes)."""
-    lost = 2.0 * p.gap + p.pulse
-    return 0.5 * (lost + p.ipi) if lost < p.ipi else p.off_threshold
+def _shortfall(run: _Run, p: LedParams) -> float:
+    """How much a lit run fell short of the nominal length of the pulses it holds (s, >= 0):
+    where the camera lost the LED at a pulse's end, that time was added to the dark beside
+    it. (Frame quantisation moves an edge between a pulse and the dark beside it, so the
+    dark less the shortfall keeps only the far edge's error.)"""
+    period = p.pulse + p.gap
+    n = max(1, int(round((run.duration + p.gap) / period - 0.25)))
+    return max(0.0, n * p.pulse + (n - 1) * p.gap - run.duration)
+
+
+def _split_dark(dark: float, unc: float, p: LedParams) -> bool:
+    """Whether a dark between two bursts (s, its edges' uncertainty ``unc``) is nearer the
+    darks that one symbol leaves when the camera loses ``n`` of its pulses (``gap + n *
+    (pulse + gap)``: 300, 500 ms) than the darks between two symbols (an IPI, or an IPI and
+    ``m`` pulses lost beside it: ``ipi + m * (pulse + gap)``: 400, 600 ms), the measurement
+    given half its uncertainty's benefit of the doubt towards the IPI. Then the two bursts
+    may be one symbol split in two, and the parser must not read a message from the pieces
+    (widened DEV scenes, the moving arm at 3-5 m: a 4 read as 1, 2 and a 3 as 1, 1, and the
+    parser read messages never sent from them). Darks beyond an IPI and two pulse periods
+    (the sender paused) are not judged."""
+    period = p.pulse + p.gap
+    if dark > p.ipi + 2.0 * period or p.gap + period >= p.ipi:
+        return False
+    ipis = [p.ipi + m * period for m in range(2)]
+    ipi = min(ipis, key=lambda d: abs(dark - d))
+    toward = dark + (0.5 * unc if ipi > dark else -0.5 * unc)
+    # two pulses lost only where that dark stands clear of both IPI kinds by the frames'
+    # resolution (a 45 ms pulse at 30 FPS: 225 ms against 200 and 290 cannot be told apart)
+    losts = [p.gap + period] + [p.gap + 2 * period] * all(
+        abs(p.gap + 2 * period - d) >= 2.0 * unc for d in ipis)
+    lost = min(abs(toward - d) for d in losts)
+    return lost < min(abs(toward - d) for d in ipis)
 
 
 def _fit(error: float, allowance: float, margin: float) -> float:
@@ -415,6 +515,10 @@ class _Track:
     full_var: float = 0.0
     full_n: int = 0
     _pending: tuple[int, float] | None = None
+    #: frames it was seen lit in (search mode): a speck of noise is lit in one or two
+    lit_frames: int = 0
+    #: the core size (px) of its own light in the last frame, if one was matched to it
+    seen_area: float | None = None
 
     def lit_fraction(self, energy: float, lit: bool, was_lit: bool,
                      index: int) -> float | None:
@@ -623,6 +727,8 @@ class LbcDecoder:
             return lit, claimed, peaks
         h, w = core.shape[:2]
         pos = np.array([(tr.x, tr.y) for tr in tracks])
+        for tr in tracks:
+            tr.seen_area = None
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
             # (not for a locked LED that moves: it rides on an arm, whose white parts then
@@ -690,6 +796,7 @@ class LbcDecoder:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
                 peaks[ti] = float(dets[di, 4])
+                tr.seen_area = area
                 nx, ny = float(dets[di, 0]), float(dets[di, 1])
                 moved = math.hypot(nx - tr.x, ny - tr.y)
                 if self._locked is not None or t is not None:
@@ -839,6 +946,7 @@ class LbcDecoder:
                                 True, True, index)
             if on:
                 tr.last_on = t
+                tr.lit_frames += 1
             burst = tr.channel.sample(on, t, index)
             if burst is not None and lock is None:
                 kind, *_ = _interpret_burst(burst, self.params)
@@ -847,14 +955,19 @@ class LbcDecoder:
         for di in range(len(dets)):
             if di in claimed:
                 continue
-            if len(tracks) >= self.max_tracks:  # full: forget the light dark the longest
-                tracks.remove(min(tracks, key=lambda tr: tr.last_on))
+            if len(tracks) >= self.max_tracks:
+                # full: forget a speck first (lit in fewer frames than a pulse holds), then
+                # the light dark the longest. (Dim room, auto-exposure: noise made up to 24
+                # new lights a frame, and the LED, dark for two frames in its TC's gap, was
+                # the one forgotten: the TC was never seen, widened DEV at 2 m)
+                tracks.remove(min(tracks, key=lambda tr: (tr.lit_frames >= _SPECK_FRAMES,
+                                                          tr.last_on)))
             ch = _Channel(self.params, self.max_on)
             # the whole frame was searched last time, so a new blob lit up since then; one
             # lit in the very first frame has an unknown start
             ch.begin(True, t, index, None if prev_t is None else 0.5 * (prev_t + t))
             x, y, area = float(dets[di, 0]), float(dets[di, 1]), float(dets[di, 2])
-            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area)
+            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area, lit_frames=1)
             self._calibrate(new, True, float(dets[di, 4]), frame, 0, 0)
             tracks.append(new)
         self._tracks = [tr for tr in tracks if t - tr.last_on <= self.lost_after]
@@ -905,7 +1018,12 @@ class LbcDecoder:
             frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
                                               max(5, int(3.0 * tr.r) + 3), others),
                                    on, bool(tr.channel.state), index)
-            partial = on and frac is not None and frac < _LIT_HALF
+            # (a frame whose light has its full core size is lit whatever its energy says:
+            # beside a lamp whose bloom joins the LED's, the energy of the LED's box is
+            # shared with the lamp's clipped blob in the window, and a fully lit LED at 1 m
+            # measured under half its TC's energy: every pulse of the session was lost)
+            whole = tr.seen_area is not None and tr.seen_area >= _WHOLE_CORE * tr.area
+            partial = on and frac is not None and frac < _LIT_HALF and not whole
             if partial:
                 on = False
             else:
@@ -934,10 +1052,11 @@ class LbcDecoder:
             self._locked = None
             log.debug("LBC: session closed at %.3f s", last.end)
             return [Toggle(t=last.end, frame=burst.frame, channel=self.channel, info=info)]
+        split = burst.split or burst.split_before
         symbol = Symbol(
             lvu=lvu,
             raw=round(raw, 4),
-            confidence=round(min(conf, 0.2) if burst.split else conf, 4),
+            confidence=round(min(conf, 0.2) if split else conf, 4),
             t_start=first.start,
             t_end=last.end,
             frame_start=first.frame_start,
@@ -945,15 +1064,22 @@ class LbcDecoder:
             channel=self.channel,
         )
         self._symbols.append(symbol)
+        # one symbol or two? Not to be guessed: the parser refuses the message here rather
+        # than read another one from the pieces
+        events: list[LVUEvent] = [symbol]
+        if burst.split_before and burst.head is not None:
+            events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
+                                 "burst, its pulses either side short: a symbol may be split",
+                                 t_start=first.start - burst.head[0], t_end=first.start,
+                                 frame_start=first.frame_start, frame_end=first.frame_start,
+                                 channel=self.channel))
         if burst.split:
-            # one symbol or two? Not to be guessed: the parser refuses the message here
-            # rather than read another one from the pieces
-            return [symbol, Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
-                                "between a lost pulse and an IPI: a symbol may be split",
-                                t_start=last.end, t_end=last.end + burst.tail,
-                                frame_start=last.frame_end, frame_end=burst.frame,
-                                channel=self.channel)]
-        return [symbol]
+            events.append(Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
+                              "between a lost pulse and an IPI: a symbol may be split",
+                              t_start=last.end, t_end=last.end + burst.tail,
+                              frame_start=last.frame_end, frame_end=burst.frame,
+                              channel=self.channel))
+        return events
 
     def _lose(self, reason: str, t: float, index: int) -> SignalLost:
         log.info("LBC: signal lost: %s", reason)
