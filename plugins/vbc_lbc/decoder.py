@@ -292,13 +292,33 @@ _MIN_REACH_PX = 10.0
 _BESIDE_PER_R = 5.0
 
 
-def _bright_level(frame: np.ndarray) -> float:
-    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``."""
+#: Grid cells (4 px each) around a blown-out light left out of the scene's bright level: its
+#: glow (a lamp of 16 px radius glows some 30 px out).
+_GLOW_CELLS = 8
+
+
+def _bright_level(frame: np.ndarray, blown: float = 255.0) -> float:
+    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``, leaving
+    out the lights: every cell at or above ``blown`` and its glow (:data:`_GLOW_CELLS`).
+
+    The level says how bright the room is, so that a light is what stands above it. Lamps,
+    glints and a sunlit window's blown-out patches are lights, not the room: counted in, one
+    lamp of 0.1 % of the frame put the level at 255 and the threshold at its ceiling, and a
+    small LED beside it kept a single core pixel, or none when diffused (widened DEV, dim
+    rooms with a lamp at 2-5 m: no session found). Everything blown out: ``blown``'s level.
+    """
     grid = np.ascontiguousarray(frame[::4, ::4])
     if not grid.size:
         return math.nan
     v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
-    cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
+    lights = cv2.inRange(v, int(math.ceil(blown)), 255)
+    room = None
+    if cv2.countNonZero(lights):
+        k = 2 * _GLOW_CELLS + 1
+        room = cv2.bitwise_not(cv2.dilate(lights, np.ones((k, k), np.uint8)))
+        if not cv2.countNonZero(room):
+            return float(blown)
+    cum = np.cumsum(cv2.calcHist([v], [0], room, [256], [0, 256]).ravel())
     return float(np.searchsorted(cum, 0.999 * cum[-1]))
 
 
@@ -515,10 +535,24 @@ class _Track:
     full_var: float = 0.0
     full_n: int = 0
     _pending: tuple[int, float] | None = None
+    _box: int | None = None
     #: frames it was seen lit in (search mode): a speck of noise is lit in one or two
     lit_frames: int = 0
     #: the core size (px) of its own light in the last frame, if one was matched to it
     seen_area: float | None = None
+
+    def energy_box(self) -> int:
+        """The half-size (px) of the box its lit energy is measured in: fixed by its first
+        fully lit frame, so that the energies compared are of one box. (Its core size follows
+        the core threshold, which drops from the scene's to the LED's own at the lock: a box
+        from each frame's core size measured the TC in a box of 20 px, the symbols in one of
+        15, and every fraction 10-15 % off.)"""
+        if self._box is not None:
+            return self._box
+        half = max(5, int(3.0 * self.r) + 3)
+        if self.full_n > 0 or self._pending is not None:
+            self._box = half
+        return half
 
     def lit_fraction(self, energy: float, lit: bool, was_lit: bool,
                      index: int) -> float | None:
@@ -928,7 +962,7 @@ class LbcDecoder:
         # 1-in-16 grid (a 1 m LED's core is ~0.04 % of the frame, so not the LED's own level)
         # (every 4th frame: the room's level changes slowly, and this is most of the cost
         # of a search frame that holds no light)
-        thr = (self._scene.update(_bright_level(frame))
+        thr = (self._scene.update(_bright_level(frame, self._scene.ceiling - self.core_margin))
                if self._scene.level is None or index % 4 == 0 else self._scene.threshold)
         dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
@@ -941,7 +975,7 @@ class LbcDecoder:
             if on and tr.channel.state:
                 # its fully lit frames' energy, learnt from its first long pulses (a TC), so
                 # the lit fraction is a measure by the first symbol after the lock
-                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, max(5, int(3.0 * tr.r) + 3),
+                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, tr.energy_box(),
                                            dets[:, :2] if len(dets) > 1 else None),
                                 True, True, index)
             if on:
@@ -1016,7 +1050,7 @@ class LbcDecoder:
             px, py = (tr.x, tr.y) if on else _predicted(tr, t, self._reach_cap)
             others = dets[:, :2] - (x0, y0) if len(dets) else None
             frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
-                                              max(5, int(3.0 * tr.r) + 3), others),
+                                              tr.energy_box(), others),
                                    on, bool(tr.channel.state), index)
             # (a frame whose light has its full core size is lit whatever its energy says:
             # beside a lamp whose bloom joins the LED's, the energy of the LED's box is
