@@ -66,6 +66,10 @@ _STILL_PX = 1.5
 #: a pulse of the protocol holds 3 frames at 30 FPS.
 _SPECK_FRAMES = 3
 
+#: How much (grey levels, brightest channel) a pixel's light must add to its box's background
+#: for its hue to be read (see ``LbcDecoder._added_colour``): noise of a few levels has none.
+_ADDED_V = 24
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -674,6 +678,31 @@ class LbcDecoder:
             color |= cv2.inRange(hsv, lo, hi)
         return color
 
+    def _added_colour(self, box: np.ndarray,
+                      ranges: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Pixels whose light *added* to the box's background (the median of its border) has
+        the LED's colour (uint8 0/255): the bloom's own colour, whatever it lies on.
+
+        On a bright, pale background a bloom is pale: a blue LED at 5 m in front of a sunlit
+        wall (V 206-236) had S 15-50 around its core, under both saturation floors, and its
+        pulses were seen only while the track sat still on it (widened DEV: a 3 split into
+        1, 1 on the moving arm). What it adds there, (45, 0, 0) in BGR, is pure blue. A white
+        highlight on a wall of the LED's colour adds white less that colour: not the LED's.
+        """
+        h, w = box.shape[:2]
+        if h < 3 or w < 3:
+            return np.zeros((h, w), np.uint8)
+        border = np.concatenate((box[0], box[-1], box[1:-1, 0], box[1:-1, -1]))
+        bg = np.median(border, axis=0)
+        added = cv2.subtract(box, np.full_like(box, np.clip(bg, 0, 255).astype(np.uint8)))
+        hsv = cv2.cvtColor(added, cv2.COLOR_BGR2HSV)
+        out = np.zeros((h, w), np.uint8)
+        for lo, hi in ranges:
+            lo = lo.copy()
+            lo[2] = _ADDED_V  # the excess is measured from the background up
+            out |= cv2.inRange(hsv, lo, hi)
+        return out
+
     def _detect(self, img: np.ndarray, ox: int, oy: int,
                 thr: float) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
@@ -720,8 +749,14 @@ class LbcDecoder:
             area = int(cst[k, cv2.CC_STAT_AREA])
             if area < self.min_core_px:
                 continue
-            color = (full[y0:y1, x0:x1] if full is not None
-                     else self._colour(img[y0:y1, x0:x1], ranges))
+            if full is not None:
+                color = full[y0:y1, x0:x1]
+            else:
+                color = self._colour(img[y0:y1, x0:x1], ranges)
+                if self._locked is not None:
+                    # (locked only: in the search, a flickering screen's pale blocks read as
+                    # the LED's colour this way and opened a session with no sender)
+                    color |= self._added_colour(img[y0:y1, x0:x1], ranges)
             if cv2.countNonZero(color) < self.min_color_px:
                 continue
             blob = np.zeros_like(color)
@@ -1012,6 +1047,12 @@ class LbcDecoder:
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
                        "window": half}
+            if tr.levels is not None and tr.levels.threshold(self._scene.threshold) > thr + 1.0:
+                # its core is measured against its own, higher threshold from now on: its
+                # size is learnt again (a core of 67 px at the scene's 100 was one of 4 at its
+                # own 230, every later light "much smaller" than the track: a bolt head, not
+                # the LED; widened DEV, 4 m dim on the moving arm: the session was lost)
+                tr.area = 0.0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
                                  info=dict(tr.info)))
