@@ -70,6 +70,9 @@ _SPECK_FRAMES = 3
 #: for its hue to be read (see ``LbcDecoder._added_colour``): noise of a few levels has none.
 _ADDED_V = 24
 
+#: How far (px, beyond bloom_px) a search box reaches around a core blob at most.
+_SEARCH_BOX_PX = 4
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -370,14 +373,18 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
         # a pixel of the box is nearer to another light than to this one only if that
         # light lies within twice the box's farthest corner (the others beyond cannot matter)
         far = 2.0 * math.hypot(max(x - x0, x1 - 1 - x), max(y - y0, y1 - 1 - y)) + 1.0
-        near = [(ox, oy) for ox, oy in np.asarray(others, np.float64)[:, :2].tolist()
+        near = [(ox, oy) for ox, oy in np.asarray(others, np.float64)[:, :2]
                 if 3.0 < math.hypot(ox - x, oy - y) <= far]  # (3 px: its own light)
         if near:
-            yy = np.arange(y0, y1, dtype=np.float32)[:, None]
-            xx = np.arange(x0, x1, dtype=np.float32)[None, :]
+            # (only the pixels that count: the light's few lit ones, not the whole box)
+            ys, xs = np.nonzero(excess)
+            yy = (ys + y0).astype(np.float32)
+            xx = (xs + x0).astype(np.float32)
             mine = (xx - x) ** 2 + (yy - y) ** 2
+            keep = np.ones(len(xs), bool)
             for ox, oy in near:
-                excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
+                keep &= ~((xx - ox) ** 2 + (yy - oy) ** 2 < mine)
+            excess[ys[~keep], xs[~keep]] = 0.0
     return float(excess.sum())
 
 
@@ -738,6 +745,12 @@ class LbcDecoder:
             if bw * bh < self.min_core_px:
                 continue
             m = 4 + 3 * max(bw, bh)  # the bloom reaches a few core sizes out
+            if self._locked is None:
+                # (searching, what is tested is the colour within bloom_px of the core and
+                # its count in the box: a box reaching farther than that accepts exactly the
+                # same lights, and a window's or lamp's box of three times its size was most
+                # of a search frame's cost)
+                m = min(m, _SEARCH_BOX_PX + self.bloom_px)
             x0, y0, x1, y1 = max(x - m, 0), max(y - m, 0), min(x + bw + m, w), min(y + bh + m, h)
             if ii is not None and (int(ii[y1, x1]) - int(ii[y0, x1]) - int(ii[y1, x0])
                                    + int(ii[y0, x0])) < 255 * self.min_color_px:
