@@ -732,18 +732,19 @@ class LbcDecoder:
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling
         # the whole image), in raster order of their first pixel like a labelling's
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        contours = sorted(contours, key=lambda c: (int(c[0, 0, 1]), int(c[0, 0, 0])))
+        n_blobs = len(contours)
+        # (blobs too small to be a core dropped before sorting: most of a noisy frame's)
+        boxed = [(r, c) for r, c in ((cv2.boundingRect(c), c) for c in contours)
+                 if r[2] * r[3] >= self.min_core_px]
+        boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
         ranges = self._ranges if self._locked is None else self._locked_ranges
         h, w = core.shape
         # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
         # integral image of it to drop the boxes without min_color_px coloured pixels at once.
-        full = self._colour(img, ranges) if len(contours) > _MANY_CORES else None
+        full = self._colour(img, ranges) if n_blobs > _MANY_CORES else None
         ii = cv2.integral(full) if full is not None else None
         rows = []
-        for c in contours:
-            x, y, bw, bh = cv2.boundingRect(c)
-            if bw * bh < self.min_core_px:
-                continue
+        for (x, y, bw, bh), c in boxed:
             m = 4 + 3 * max(bw, bh)  # the bloom reaches a few core sizes out
             if self._locked is None:
                 # (searching, what is tested is the colour within bloom_px of the core and
