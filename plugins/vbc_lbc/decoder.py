@@ -226,7 +226,8 @@ class _Channel:
             # search, on a moving arm, lost it)
             if dark >= self.timeout or (
                     dark >= self.p.off_threshold
-                    and _is_tc([r.duration for r in self.pulses], self.p)):
+                    and _is_tc([r.duration for r in self.pulses], self.p,
+                               [g.duration for g in self.gaps])):
                 return self._close(index, dark, 0.0)
         return burst
 
@@ -243,7 +244,7 @@ class _Channel:
             first = self._edge_short(last=False, tail=tail if tail_unc > 0 else None)
             burst.split_before = _split_dark(self.head[0] - self.last_short - first,
                                              self.head[1], self.p)
-        tc = _is_tc([r.duration for r in self.pulses], self.p)
+        tc = _is_tc([r.duration for r in self.pulses], self.p, [g.duration for g in self.gaps])
         # (a lone pulse whose loss already explained the split before it lost it there, not
         # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
         lone_split = burst.split_before and len(self.pulses) == 1
@@ -326,7 +327,15 @@ def _bright_level(frame: np.ndarray, blown: float = 255.0) -> float:
         if not cv2.countNonZero(room):
             return float(blown)
     cum = np.cumsum(cv2.calcHist([v], [0], room, [256], [0, 256]).ravel())
-    return float(np.searchsorted(cum, 0.999 * cum[-1]))
+    level = float(np.searchsorted(cum, 0.999 * cum[-1]))
+    # the room's top is its brightest 0.1 %, which noise lifts across any margin smaller
+    # than itself: the level is raised by 3 sigma of the grid's pixel-to-pixel differences
+    # (texture counts too: the safe side). Dim room, auto-exposure at gain ~3 (sigma ~18):
+    # a patch of wall at the room's top flickered over a threshold 8 above it and signalled
+    # a TC with no sender in view (widened DEV no-sender run).
+    d = cv2.absdiff(v[:, 1:], v[:, :-1])
+    sigma = 1.4826 * float(np.median(d if room is None else d[room[:, 1:] > 0])) / math.sqrt(2)
+    return level + 3.0 * sigma
 
 
 def _quartiles(values: np.ndarray) -> tuple[float, float, float]:
@@ -459,14 +468,18 @@ def _fit(error: float, allowance: float, margin: float) -> float:
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
 
 
-def _is_tc(durations: list[float], p: LedParams) -> bool:
-    """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
-    and nothing else, or one lit run as long as the whole TC (its inner gap lost) within a
-    gap's length (half a TC pulse took another device's LED blinking 1 s on, 1 s off for
-    a TC, and opened sessions with no sender in view)."""
+def _is_tc(durations: list[float], p: LedParams, gaps: list[float] | None = None) -> bool:
+    """Whether lit runs of these durations (and the ``gaps`` between them) make a TC:
+    ``tc_pulses`` (or more) long pulses and nothing else, their gaps at least half the
+    protocol's gap (two dark frames at 30 FPS for its 100 ms: a screen's brightness beating
+    at 13 Hz dipped for one frame between two long stretches of one blue block and opened
+    a session with no sender, widened DEV no-sender run), or one lit run as long as the
+    whole TC (its inner gap lost) within a gap's length (half a TC pulse took another
+    device's LED blinking 1 s on, 1 s off for a TC, and opened sessions with no sender in
+    view)."""
     longs = sum(d >= p.on_threshold for d in durations)
     if longs >= p.tc_pulses and longs == len(durations):
-        return True
+        return all(g >= 0.5 * p.gap for g in gaps or ())
     tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
     return len(durations) == 1 and abs(durations[0] - tc_len) <= p.gap
 
@@ -474,7 +487,7 @@ def _is_tc(durations: list[float], p: LedParams) -> bool:
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
     """``(kind, lvu, raw, confidence)`` with kind ``"tc"`` or ``"symbol"``."""
     durations = [r.duration for r in burst.pulses]
-    if _is_tc(durations, p):
+    if _is_tc(durations, p, [r.duration for r in burst.gaps]):
         longs = sum(d >= p.on_threshold for d in durations)
         if longs == len(durations):
             return "tc", 0, float(longs), 1.0
