@@ -6,6 +6,7 @@ LED out of the tracks.
 
 from __future__ import annotations
 
+import numpy as np
 from vbc_lbc.decoder import make_decoder
 from vbc_lbc.encoder import LedSchedule, encode
 from vbc_lbc.lightscene import Blinker, LedLook, LedPath, LightScene, render_scene
@@ -87,3 +88,12 @@ def test_noise_specks_do_not_push_the_led_out_of_the_tracks() -> None:
                        path=LedPath(center=(200.0, 180.0)))
     lvus = [2, 1]
     assert _kinds(_decode(encode(lvus), scene, max_tracks=4)) == ["T", *lvus, "T"]
+
+
+def test_a_one_frame_dip_between_two_long_lights_is_no_tc() -> None:
+    # a light of the LED's colour lit for 0.6 s twice with a dip of one frame between (a
+    # screen's brightness beat): no session; the protocol's TC gap is 100 ms, 2-3 frames
+    dip = Blinker((160.0, 120.0), (30, 30, 255), radius=1.5, pattern=(0.6, 0.045, 0.6, 1.2))
+    scene = LightScene(look=LedLook(gain=0.0), size=SMALL, lights=(dip,))
+    quiet = LedSchedule(np.zeros(1), np.zeros(1, np.uint8), 8.0)
+    assert not [e for e in _decode(quiet, scene) if isinstance(e, Toggle | Symbol)]
