@@ -62,6 +62,17 @@ DECODER_DEFAULTS: dict[str, Any] = {k: r.default for k, r in DECODER_FIELDS.item
 #: A locked track whose last step was at most this (px) is a still LED.
 _STILL_PX = 1.5
 
+#: A search track lit in fewer frames than this is a speck (noise) when tracks must be dropped:
+#: a pulse of the protocol holds 3 frames at 30 FPS.
+_SPECK_FRAMES = 3
+
+#: How much (grey levels, brightest channel) a pixel's light must add to its box's background
+#: for its hue to be read (see ``LbcDecoder._added_colour``): noise of a few levels has none.
+_ADDED_V = 24
+
+#: How far (px, beyond bloom_px) a search box reaches around a core blob at most.
+_SEARCH_BOX_PX = 4
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -100,6 +111,10 @@ class _Burst:
     #: The dark after it was nearer a gap, a lost pulse and a gap than an IPI: the burst and
     #: the next one may be one symbol whose middle pulse the camera lost.
     split: bool = False
+    #: The dark before it, less how much the pulses either side of it fell short of their
+    #: nominal length, is of a split symbol's kind (see :func:`_split_dark`), and the dark
+    #: after the burst before did not already say so: a Gap goes before this one.
+    split_before: bool = False
 
 
 class _Channel:
@@ -122,6 +137,10 @@ class _Channel:
         self.head: tuple[float, float] | None = None
         #: A burst is closed at the latest once the dark has lasted this long for sure.
         self.timeout = params.ipi + params.pulse + params.gap
+        #: How much the last pulse of the burst closed last fell short of its nominal length
+        #: (None: none, or it was a TC), and whether the dark after it was flagged a split.
+        self.last_short: float | None = None
+        self.last_split = False
 
     def begin(self, on: bool, t: float, index: int, known_start: float | None) -> None:
         """First sample; ``known_start`` is the time the state began if known (else unknown)."""
@@ -177,8 +196,14 @@ class _Channel:
                 run = _Run(self.state, self.run_start, edge, self.start_unc + half,
                            self.run_frame, self.prev_frame)
                 if not run.on and self.pulses and run.duration >= self.p.off_threshold:
+                    # the dark, less how much the pulse before it fell short: an LED the
+                    # camera lost for a moment takes its time from the pulses beside the
+                    # lost one too (widened DEV, 5 m on the moving arm: a 3 read 1, 1 across
+                    # a dark of 400 ms, its outer pulses measured 67 and 33 ms)
                     burst = self._close(index, run.duration, run.unc)
-                    burst.split = run.duration + 0.5 * run.unc < _split_below(self.p)
+                    burst.split = (self.last_short is not None and _split_dark(
+                        run.duration - self.last_short, run.unc, self.p))
+                    self.last_split = burst.split
                 else:
                     self._completed(run)
                 if not run.on and not self.pulses:
@@ -186,6 +211,7 @@ class _Channel:
             else:
                 self._reset()
                 self.head = None
+                self.last_short = None
             self.state, self.run_start, self.start_unc, self.run_frame = on, edge, half, index
         self.prev_t, self.prev_frame, self.prev_frac = t, index, frac
         if self.state and self.run_start is not None and t - self.run_start > self.max_on:
@@ -200,7 +226,8 @@ class _Channel:
             # search, on a moving arm, lost it)
             if dark >= self.timeout or (
                     dark >= self.p.off_threshold
-                    and _is_tc([r.duration for r in self.pulses], self.p)):
+                    and _is_tc([r.duration for r in self.pulses], self.p,
+                               [g.duration for g in self.gaps])):
                 return self._close(index, dark, 0.0)
         return burst
 
@@ -212,12 +239,42 @@ class _Channel:
 
     def _close(self, index: int, tail: float, tail_unc: float) -> _Burst:
         burst = _Burst(self.pulses, self.gaps, tail, index, tail_unc, self.head)
+        if self.head is not None and self.last_short is not None and not self.last_split:
+            # the dark before this burst, less how short the pulses either side of it were
+            first = self._edge_short(last=False, tail=tail if tail_unc > 0 else None)
+            burst.split_before = _split_dark(self.head[0] - self.last_short - first,
+                                             self.head[1], self.p)
+        tc = _is_tc([r.duration for r in self.pulses], self.p, [g.duration for g in self.gaps])
+        # (a lone pulse whose loss already explained the split before it lost it there, not
+        # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
+        lone_split = burst.split_before and len(self.pulses) == 1
+        self.last_short = None if tc else 0.0 if lone_split else self._edge_short(last=True)
+        self.last_split = False
         self._reset()
         self.head = None
         return burst
 
     def _reset(self) -> None:
         self.pulses, self.gaps = [], []
+
+    def _edge_short(self, last: bool, tail: float | None = None) -> float:
+        """How much of the current burst's last (or first) pulse's shortfall lies at its
+        outer edge, beside the dark between bursts: its shortfall less how much longer than
+        nominal the dark on its other side was (a gap, or for a lone pulse the dark before it
+        or ``tail`` after it), where the rest of the loss shows. (DEV, the moving arm at 4 m:
+        the arm hid the first two frames of a 2's second pulse; its gap measured 167 ms, and
+        the shortfall was not the IPI's.)"""
+        run = self.pulses[-1] if last else self.pulses[0]
+        short = _shortfall(run, self.p)
+        if not short:
+            return 0.0
+        if self.gaps:
+            other = (self.gaps[-1] if last else self.gaps[0]).duration - self.p.gap
+        else:
+            dark = self.head[0] if last and self.head is not None else (
+                None if last else tail)
+            other = 0.0 if dark is None else dark - self.p.ipi
+        return max(0.0, short - max(0.0, other))
 
     def _completed(self, run: _Run) -> None:
         if run.on:
@@ -243,14 +300,58 @@ _MIN_REACH_PX = 10.0
 _BESIDE_PER_R = 5.0
 
 
-def _bright_level(frame: np.ndarray) -> float:
-    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``."""
+#: Grid cells (4 px each) around a blown-out light left out of the scene's bright level: its
+#: glow (a lamp of 16 px radius glows some 30 px out).
+_GLOW_CELLS = 8
+
+
+def _bright_level(frame: np.ndarray, blown: float = 255.0) -> float:
+    """The 99.9th percentile of the brightest channel on a 1-in-16 grid of ``frame``, leaving
+    out the lights: every cell at or above ``blown`` and its glow (:data:`_GLOW_CELLS`).
+
+    The level says how bright the room is, so that a light is what stands above it. Lamps,
+    glints and a sunlit window's blown-out patches are lights, not the room: counted in, one
+    lamp of 0.1 % of the frame put the level at 255 and the threshold at its ceiling, and a
+    small LED beside it kept a single core pixel, or none when diffused (widened DEV, dim
+    rooms with a lamp at 2-5 m: no session found). Everything blown out: ``blown``'s level.
+    """
     grid = np.ascontiguousarray(frame[::4, ::4])
     if not grid.size:
         return math.nan
     v = cv2.max(cv2.max(grid[..., 0], grid[..., 1]), grid[..., 2])
-    cum = np.cumsum(cv2.calcHist([v], [0], None, [256], [0, 256]).ravel())
-    return float(np.searchsorted(cum, 0.999 * cum[-1]))
+    lights = cv2.inRange(v, int(math.ceil(blown)), 255)
+    room = None
+    if cv2.countNonZero(lights):
+        k = 2 * _GLOW_CELLS + 1
+        room = cv2.bitwise_not(cv2.dilate(lights, np.ones((k, k), np.uint8)))
+        if not cv2.countNonZero(room):
+            return float(blown)
+    cum = np.cumsum(cv2.calcHist([v], [0], room, [256], [0, 256]).ravel())
+    level = float(np.searchsorted(cum, 0.999 * cum[-1]))
+    # the room's top is its brightest 0.1 %, which noise lifts across any margin smaller
+    # than itself: the level is raised by 3 sigma of the grid's pixel-to-pixel differences
+    # (texture counts too: the safe side). Dim room, auto-exposure at gain ~3 (sigma ~18):
+    # a patch of wall at the room's top flickered over a threshold 8 above it and signalled
+    # a TC with no sender in view (widened DEV no-sender run).
+    d = cv2.absdiff(v[:, 1:], v[:, :-1])
+    sigma = 1.4826 * float(np.median(d if room is None else d[room[:, 1:] > 0])) / math.sqrt(2)
+    return level + 3.0 * sigma
+
+
+def _quartiles(values: np.ndarray) -> tuple[float, float, float]:
+    """``np.percentile(values, (25, 50, 75))`` (linear interpolation, as NumPy computes it),
+    without its overhead: this runs for every lit light in every frame."""
+    s = np.sort(values.ravel()).astype(np.float64)
+    n = len(s)
+    out = []
+    for q in (0.25, 0.5, 0.75):
+        pos = q * (n - 1)
+        lo = int(pos)
+        hi = min(lo + 1, n - 1)
+        f = pos - lo
+        d = s[hi] - s[lo]
+        out.append(float(s[hi] - d * (1.0 - f) if f >= 0.5 else s[lo] + d * f))
+    return out[0], out[1], out[2]
 
 
 def lit_energy(img: np.ndarray, x: float, y: float, half: int,
@@ -274,15 +375,25 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
     box = img[y0:y1, x0:x1]
     v = cv2.max(cv2.max(box[..., 0], box[..., 1]), box[..., 2])
     border = np.concatenate((v[0], v[-1], v[1:-1, 0], v[1:-1, -1]))
-    q1, med, q3 = np.percentile(border, (25, 50, 75))
+    q1, med, q3 = _quartiles(border)
     base = med + max(8.0, 2.0 * (q3 - q1))
-    excess = np.clip(v.astype(np.float32) - base, 0.0, None)
-    if others is not None and len(others):
-        yy, xx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
-        mine = (xx - x) ** 2 + (yy - y) ** 2
-        for ox, oy in np.asarray(others, np.float64)[:, :2]:
-            if math.hypot(ox - x, oy - y) > 3.0:  # (not its own light, at most 3 px off)
-                excess[(xx - ox) ** 2 + (yy - oy) ** 2 < mine] = 0.0
+    excess = np.clip(v.astype(np.float64) - base, 0.0, None)
+    if others is not None and len(others) and excess.any():
+        # a pixel of the box is nearer to another light than to this one only if that
+        # light lies within twice the box's farthest corner (the others beyond cannot matter)
+        far = 2.0 * math.hypot(max(x - x0, x1 - 1 - x), max(y - y0, y1 - 1 - y)) + 1.0
+        near = [(ox, oy) for ox, oy in np.asarray(others, np.float64)[:, :2]
+                if 3.0 < math.hypot(ox - x, oy - y) <= far]  # (3 px: its own light)
+        if near:
+            # (only the pixels that count: the light's few lit ones, not the whole box)
+            ys, xs = np.nonzero(excess)
+            yy = (ys + y0).astype(np.float32)
+            xx = (xs + x0).astype(np.float32)
+            mine = (xx - x) ** 2 + (yy - y) ** 2
+            keep = np.ones(len(xs), bool)
+            for ox, oy in near:
+                keep &= ~((xx - ox) ** 2 + (yy - oy) ** 2 < mine)
+            excess[ys[~keep], xs[~keep]] = 0.0
     return float(excess.sum())
 
 
@@ -290,6 +401,10 @@ def lit_energy(img: np.ndarray, x: float, y: float, half: int,
 #: integrated over less than half the exposure): the gap between two pulses at distance,
 #: where the bloom of a short dark still shows a core above threshold.
 _LIT_HALF = 0.5
+
+#: A locked LED's light whose core is at least this fraction of the LED's usual core size is
+#: fully lit (a frame lit for part of its exposure shows a smaller core).
+_WHOLE_CORE = 0.6
 
 #: The lit fraction is used only while fully lit frames' energies spread by at most this
 #: fraction of their mean (see ``_Track.lit_fraction``).
@@ -314,13 +429,38 @@ def _travel(tr: _Track, t: float) -> float:
     return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
 
 
-def _split_below(p: LedParams) -> float:
-    """A dark between two bursts shorter than this (halfway between a gap, a pulse and a gap
-    run together, a pulse the camera lost, and an IPI) may be one symbol split in two: on
-    the moving arm at 3-5 m a 4 read as 1, 2 and a 3 as 1, 1, and the parser read a message
-    never sent from them (widened DEV scenes)."""
-    lost = 2.0 * p.gap + p.pulse
-    return 0.5 * (lost + p.ipi) if lost < p.ipi else p.off_threshold
+def _shortfall(run: _Run, p: LedParams) -> float:
+    """How much a lit run fell short of the nominal length of the pulses it holds (s, >= 0):
+    where the camera lost the LED at a pulse's end, that time was added to the dark beside
+    it. (Frame quantisation moves an edge between a pulse and the dark beside it, so the
+    dark less the shortfall keeps only the far edge's error.)"""
+    period = p.pulse + p.gap
+    n = max(1, int(round((run.duration + p.gap) / period - 0.25)))
+    return max(0.0, n * p.pulse + (n - 1) * p.gap - run.duration)
+
+
+def _split_dark(dark: float, unc: float, p: LedParams) -> bool:
+    """Whether a dark between two bursts (s, its edges' uncertainty ``unc``) is nearer the
+    darks that one symbol leaves when the camera loses ``n`` of its pulses (``gap + n *
+    (pulse + gap)``: 300, 500 ms) than the darks between two symbols (an IPI, or an IPI and
+    ``m`` pulses lost beside it: ``ipi + m * (pulse + gap)``: 400, 600 ms), the measurement
+    given half its uncertainty's benefit of the doubt towards the IPI. Then the two bursts
+    may be one symbol split in two, and the parser must not read a message from the pieces
+    (widened DEV scenes, the moving arm at 3-5 m: a 4 read as 1, 2 and a 3 as 1, 1, and the
+    parser read messages never sent from them). Darks beyond an IPI and two pulse periods
+    (the sender paused) are not judged."""
+    period = p.pulse + p.gap
+    if dark > p.ipi + 2.0 * period or p.gap + period >= p.ipi:
+        return False
+    ipis = [p.ipi + m * period for m in range(2)]
+    ipi = min(ipis, key=lambda d: abs(dark - d))
+    toward = dark + (0.5 * unc if ipi > dark else -0.5 * unc)
+    # two pulses lost only where that dark stands clear of both IPI kinds by the frames'
+    # resolution (a 45 ms pulse at 30 FPS: 225 ms against 200 and 290 cannot be told apart)
+    losts = [p.gap + period] + [p.gap + 2 * period] * all(
+        abs(p.gap + 2 * period - d) >= 2.0 * unc for d in ipis)
+    lost = min(abs(toward - d) for d in losts)
+    return lost < min(abs(toward - d) for d in ipis)
 
 
 def _fit(error: float, allowance: float, margin: float) -> float:
@@ -328,14 +468,18 @@ def _fit(error: float, allowance: float, margin: float) -> float:
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
 
 
-def _is_tc(durations: list[float], p: LedParams) -> bool:
-    """Whether lit runs of these durations make a TC: ``tc_pulses`` (or more) long pulses
-    and nothing else, or one lit run as long as the whole TC (its inner gap lost) within a
-    gap's length (half a TC pulse took another device's LED blinking 1 s on, 1 s off for
-    a TC, and opened sessions with no sender in view)."""
+def _is_tc(durations: list[float], p: LedParams, gaps: list[float] | None = None) -> bool:
+    """Whether lit runs of these durations (and the ``gaps`` between them) make a TC:
+    ``tc_pulses`` (or more) long pulses and nothing else, their gaps at least half the
+    protocol's gap (two dark frames at 30 FPS for its 100 ms: a screen's brightness beating
+    at 13 Hz dipped for one frame between two long stretches of one blue block and opened
+    a session with no sender, widened DEV no-sender run), or one lit run as long as the
+    whole TC (its inner gap lost) within a gap's length (half a TC pulse took another
+    device's LED blinking 1 s on, 1 s off for a TC, and opened sessions with no sender in
+    view)."""
     longs = sum(d >= p.on_threshold for d in durations)
     if longs >= p.tc_pulses and longs == len(durations):
-        return True
+        return all(g >= 0.5 * p.gap for g in gaps or ())
     tc_len = p.tc_pulses * p.tc_pulse + (p.tc_pulses - 1) * p.gap
     return len(durations) == 1 and abs(durations[0] - tc_len) <= p.gap
 
@@ -343,7 +487,7 @@ def _is_tc(durations: list[float], p: LedParams) -> bool:
 def _interpret_burst(burst: _Burst, p: LedParams) -> tuple[str, int, float, float]:
     """``(kind, lvu, raw, confidence)`` with kind ``"tc"`` or ``"symbol"``."""
     durations = [r.duration for r in burst.pulses]
-    if _is_tc(durations, p):
+    if _is_tc(durations, p, [r.duration for r in burst.gaps]):
         longs = sum(d >= p.on_threshold for d in durations)
         if longs == len(durations):
             return "tc", 0, float(longs), 1.0
@@ -415,6 +559,24 @@ class _Track:
     full_var: float = 0.0
     full_n: int = 0
     _pending: tuple[int, float] | None = None
+    _box: int | None = None
+    #: frames it was seen lit in (search mode): a speck of noise is lit in one or two
+    lit_frames: int = 0
+    #: the core size (px) of its own light in the last frame, if one was matched to it
+    seen_area: float | None = None
+
+    def energy_box(self) -> int:
+        """The half-size (px) of the box its lit energy is measured in: fixed by its first
+        fully lit frame, so that the energies compared are of one box. (Its core size follows
+        the core threshold, which drops from the scene's to the LED's own at the lock: a box
+        from each frame's core size measured the TC in a box of 20 px, the symbols in one of
+        15, and every fraction 10-15 % off.)"""
+        if self._box is not None:
+            return self._box
+        half = max(5, int(3.0 * self.r) + 3)
+        if self.full_n > 0 or self._pending is not None:
+            self._box = half
+        return half
 
     def lit_fraction(self, energy: float, lit: bool, was_lit: bool,
                      index: int) -> float | None:
@@ -536,6 +698,31 @@ class LbcDecoder:
             color |= cv2.inRange(hsv, lo, hi)
         return color
 
+    def _added_colour(self, box: np.ndarray,
+                      ranges: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """Pixels whose light *added* to the box's background (the median of its border) has
+        the LED's colour (uint8 0/255): the bloom's own colour, whatever it lies on.
+
+        On a bright, pale background a bloom is pale: a blue LED at 5 m in front of a sunlit
+        wall (V 206-236) had S 15-50 around its core, under both saturation floors, and its
+        pulses were seen only while the track sat still on it (widened DEV: a 3 split into
+        1, 1 on the moving arm). What it adds there, (45, 0, 0) in BGR, is pure blue. A white
+        highlight on a wall of the LED's colour adds white less that colour: not the LED's.
+        """
+        h, w = box.shape[:2]
+        if h < 3 or w < 3:
+            return np.zeros((h, w), np.uint8)
+        border = np.concatenate((box[0], box[-1], box[1:-1, 0], box[1:-1, -1]))
+        bg = np.median(border, axis=0)
+        added = cv2.subtract(box, np.full_like(box, np.clip(bg, 0, 255).astype(np.uint8)))
+        hsv = cv2.cvtColor(added, cv2.COLOR_BGR2HSV)
+        out = np.zeros((h, w), np.uint8)
+        for lo, hi in ranges:
+            lo = lo.copy()
+            lo[2] = _ADDED_V  # the excess is measured from the background up
+            out |= cv2.inRange(hsv, lo, hi)
+        return out
+
     def _detect(self, img: np.ndarray, ox: int, oy: int,
                 thr: float) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
@@ -558,19 +745,26 @@ class LbcDecoder:
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling
         # the whole image), in raster order of their first pixel like a labelling's
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        contours = sorted(contours, key=lambda c: (int(c[0, 0, 1]), int(c[0, 0, 0])))
+        n_blobs = len(contours)
+        # (blobs too small to be a core dropped before sorting: most of a noisy frame's)
+        boxed = [(r, c) for r, c in ((cv2.boundingRect(c), c) for c in contours)
+                 if r[2] * r[3] >= self.min_core_px]
+        boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
         ranges = self._ranges if self._locked is None else self._locked_ranges
         h, w = core.shape
         # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
         # integral image of it to drop the boxes without min_color_px coloured pixels at once.
-        full = self._colour(img, ranges) if len(contours) > _MANY_CORES else None
+        full = self._colour(img, ranges) if n_blobs > _MANY_CORES else None
         ii = cv2.integral(full) if full is not None else None
         rows = []
-        for c in contours:
-            x, y, bw, bh = cv2.boundingRect(c)
-            if bw * bh < self.min_core_px:
-                continue
+        for (x, y, bw, bh), c in boxed:
             m = 4 + 3 * max(bw, bh)  # the bloom reaches a few core sizes out
+            if self._locked is None:
+                # (searching, what is tested is the colour within bloom_px of the core and
+                # its count in the box: a box reaching farther than that accepts exactly the
+                # same lights, and a window's or lamp's box of three times its size was most
+                # of a search frame's cost)
+                m = min(m, _SEARCH_BOX_PX + self.bloom_px)
             x0, y0, x1, y1 = max(x - m, 0), max(y - m, 0), min(x + bw + m, w), min(y + bh + m, h)
             if ii is not None and (int(ii[y1, x1]) - int(ii[y0, x1]) - int(ii[y1, x0])
                                    + int(ii[y0, x0])) < 255 * self.min_color_px:
@@ -582,8 +776,14 @@ class LbcDecoder:
             area = int(cst[k, cv2.CC_STAT_AREA])
             if area < self.min_core_px:
                 continue
-            color = (full[y0:y1, x0:x1] if full is not None
-                     else self._colour(img[y0:y1, x0:x1], ranges))
+            if full is not None:
+                color = full[y0:y1, x0:x1]
+            else:
+                color = self._colour(img[y0:y1, x0:x1], ranges)
+                if self._locked is not None:
+                    # (locked only: in the search, a flickering screen's pale blocks read as
+                    # the LED's colour this way and opened a session with no sender)
+                    color |= self._added_colour(img[y0:y1, x0:x1], ranges)
             if cv2.countNonZero(color) < self.min_color_px:
                 continue
             blob = np.zeros_like(color)
@@ -623,6 +823,8 @@ class LbcDecoder:
             return lit, claimed, peaks
         h, w = core.shape[:2]
         pos = np.array([(tr.x, tr.y) for tr in tracks])
+        for tr in tracks:
+            tr.seen_area = None
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
             # (not for a locked LED that moves: it rides on an arm, whose white parts then
@@ -690,6 +892,7 @@ class LbcDecoder:
                     continue  # neither its centre nor its size is this light's
                 lit[ti] = True
                 peaks[ti] = float(dets[di, 4])
+                tr.seen_area = area
                 nx, ny = float(dets[di, 0]), float(dets[di, 1])
                 moved = math.hypot(nx - tr.x, ny - tr.y)
                 if self._locked is not None or t is not None:
@@ -821,7 +1024,7 @@ class LbcDecoder:
         # 1-in-16 grid (a 1 m LED's core is ~0.04 % of the frame, so not the LED's own level)
         # (every 4th frame: the room's level changes slowly, and this is most of the cost
         # of a search frame that holds no light)
-        thr = (self._scene.update(_bright_level(frame))
+        thr = (self._scene.update(_bright_level(frame, self._scene.ceiling - self.core_margin))
                if self._scene.level is None or index % 4 == 0 else self._scene.threshold)
         dets, core = self._detect(frame, 0, 0, thr)
         self.lights = dets[:, :3]
@@ -834,11 +1037,12 @@ class LbcDecoder:
             if on and tr.channel.state:
                 # its fully lit frames' energy, learnt from its first long pulses (a TC), so
                 # the lit fraction is a measure by the first symbol after the lock
-                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, max(5, int(3.0 * tr.r) + 3),
+                tr.lit_fraction(lit_energy(frame, tr.x, tr.y, tr.energy_box(),
                                            dets[:, :2] if len(dets) > 1 else None),
                                 True, True, index)
             if on:
                 tr.last_on = t
+                tr.lit_frames += 1
             burst = tr.channel.sample(on, t, index)
             if burst is not None and lock is None:
                 kind, *_ = _interpret_burst(burst, self.params)
@@ -847,14 +1051,19 @@ class LbcDecoder:
         for di in range(len(dets)):
             if di in claimed:
                 continue
-            if len(tracks) >= self.max_tracks:  # full: forget the light dark the longest
-                tracks.remove(min(tracks, key=lambda tr: tr.last_on))
+            if len(tracks) >= self.max_tracks:
+                # full: forget a speck first (lit in fewer frames than a pulse holds), then
+                # the light dark the longest. (Dim room, auto-exposure: noise made up to 24
+                # new lights a frame, and the LED, dark for two frames in its TC's gap, was
+                # the one forgotten: the TC was never seen, widened DEV at 2 m)
+                tracks.remove(min(tracks, key=lambda tr: (tr.lit_frames >= _SPECK_FRAMES,
+                                                          tr.last_on)))
             ch = _Channel(self.params, self.max_on)
             # the whole frame was searched last time, so a new blob lit up since then; one
             # lit in the very first frame has an unknown start
             ch.begin(True, t, index, None if prev_t is None else 0.5 * (prev_t + t))
             x, y, area = float(dets[di, 0]), float(dets[di, 1]), float(dets[di, 2])
-            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area)
+            new = _Track(x, y, math.sqrt(area / math.pi), ch, t, area=area, lit_frames=1)
             self._calibrate(new, True, float(dets[di, 4]), frame, 0, 0)
             tracks.append(new)
         self._tracks = [tr for tr in tracks if t - tr.last_on <= self.lost_after]
@@ -865,6 +1074,12 @@ class LbcDecoder:
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
                        "window": half}
+            if tr.levels is not None and tr.levels.threshold(self._scene.threshold) > thr + 1.0:
+                # its core is measured against its own, higher threshold from now on: its
+                # size is learnt again (a core of 67 px at the scene's 100 was one of 4 at its
+                # own 230, every later light "much smaller" than the track: a bolt head, not
+                # the LED; widened DEV, 4 m dim on the moving arm: the session was lost)
+                tr.area = 0.0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
                                  info=dict(tr.info)))
@@ -903,9 +1118,14 @@ class LbcDecoder:
             px, py = (tr.x, tr.y) if on else _predicted(tr, t, self._reach_cap)
             others = dets[:, :2] - (x0, y0) if len(dets) else None
             frac = tr.lit_fraction(lit_energy(img, px - x0, py - y0,
-                                              max(5, int(3.0 * tr.r) + 3), others),
+                                              tr.energy_box(), others),
                                    on, bool(tr.channel.state), index)
-            partial = on and frac is not None and frac < _LIT_HALF
+            # (a frame whose light has its full core size is lit whatever its energy says:
+            # beside a lamp whose bloom joins the LED's, the energy of the LED's box is
+            # shared with the lamp's clipped blob in the window, and a fully lit LED at 1 m
+            # measured under half its TC's energy: every pulse of the session was lost)
+            whole = tr.seen_area is not None and tr.seen_area >= _WHOLE_CORE * tr.area
+            partial = on and frac is not None and frac < _LIT_HALF and not whole
             if partial:
                 on = False
             else:
@@ -934,10 +1154,11 @@ class LbcDecoder:
             self._locked = None
             log.debug("LBC: session closed at %.3f s", last.end)
             return [Toggle(t=last.end, frame=burst.frame, channel=self.channel, info=info)]
+        split = burst.split or burst.split_before
         symbol = Symbol(
             lvu=lvu,
             raw=round(raw, 4),
-            confidence=round(min(conf, 0.2) if burst.split else conf, 4),
+            confidence=round(min(conf, 0.2) if split else conf, 4),
             t_start=first.start,
             t_end=last.end,
             frame_start=first.frame_start,
@@ -945,15 +1166,22 @@ class LbcDecoder:
             channel=self.channel,
         )
         self._symbols.append(symbol)
+        # one symbol or two? Not to be guessed: the parser refuses the message here rather
+        # than read another one from the pieces
+        events: list[LVUEvent] = [symbol]
+        if burst.split_before and burst.head is not None:
+            events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
+                                 "burst, its pulses either side short: a symbol may be split",
+                                 t_start=first.start - burst.head[0], t_end=first.start,
+                                 frame_start=first.frame_start, frame_end=first.frame_start,
+                                 channel=self.channel))
         if burst.split:
-            # one symbol or two? Not to be guessed: the parser refuses the message here
-            # rather than read another one from the pieces
-            return [symbol, Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
-                                "between a lost pulse and an IPI: a symbol may be split",
-                                t_start=last.end, t_end=last.end + burst.tail,
-                                frame_start=last.frame_end, frame_end=burst.frame,
-                                channel=self.channel)]
-        return [symbol]
+            events.append(Gap(reason=f"LBC: a dark of {burst.tail:.3f} s after a burst, "
+                              "between a lost pulse and an IPI: a symbol may be split",
+                              t_start=last.end, t_end=last.end + burst.tail,
+                              frame_start=last.frame_end, frame_end=burst.frame,
+                              channel=self.channel))
+        return events
 
     def _lose(self, reason: str, t: float, index: int) -> SignalLost:
         log.info("LBC: signal lost: %s", reason)
