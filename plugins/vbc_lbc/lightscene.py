@@ -32,7 +32,7 @@ import numpy as np
 
 from .encoder import LedSchedule
 from .params import NAMED_BGR
-from .render import _led_profile, frame_times, make_background
+from .render import frame_times, led_patch, make_background
 
 
 class LightSceneError(ValueError):
@@ -199,18 +199,12 @@ def _add_light(canvas: np.ndarray, center: tuple[float, float], strength: float,
     float32 canvas in place (no clipping: the exposure's gain comes after)."""
     if strength <= 0:
         return
-    core, halo, half = _led_profile(float(radius), float(bloom))
-    h, w = canvas.shape[:2]
-    cx, cy = int(round(center[0])), int(round(center[1]))
-    x0, x1 = max(cx - half, 0), min(cx + half + 1, w)
-    y0, y1 = max(cy - half, 0), min(cy + half + 1, h)
-    if x0 >= x1 or y0 >= y1:
+    placed = led_patch(center, radius, bloom, canvas.shape)
+    if placed is None:
         return
-    px0, py0 = x0 - (cx - half), y0 - (cy - half)
-    c = core[py0:py0 + (y1 - y0), px0:px0 + (x1 - x0)]
-    g = halo[py0:py0 + (y1 - y0), px0:px0 + (x1 - x0)]
+    where, c, g = placed
     col = np.asarray(color, np.float32)
-    canvas[y0:y1, x0:x1] += strength * (c[..., None] * drive + g[..., None] * col * 1.1)
+    canvas[where] += strength * (c[..., None] * drive + g[..., None] * col * 1.1)
 
 
 def _panel_image(p: Panel, t: float) -> np.ndarray:

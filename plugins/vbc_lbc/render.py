@@ -36,6 +36,22 @@ def _led_profile(radius: float, bloom: float) -> tuple[np.ndarray, np.ndarray, i
     return core.astype(np.float32), halo.astype(np.float32), half
 
 
+def led_patch(center: tuple[float, float], radius: float, bloom: float, shape: tuple[int, ...]
+              ) -> tuple[tuple[slice, slice], np.ndarray, np.ndarray] | None:
+    """Where an LED's profile lands on a frame of ``shape``: the frame's (rows, cols) slices
+    and the core and halo profiles cropped to them; None when the LED is wholly outside."""
+    core, halo, half = _led_profile(float(radius), float(bloom))
+    h, w = shape[:2]
+    cx, cy = int(round(center[0])), int(round(center[1]))
+    x0, x1 = max(cx - half, 0), min(cx + half + 1, w)
+    y0, y1 = max(cy - half, 0), min(cy + half + 1, h)
+    if x0 >= x1 or y0 >= y1:
+        return None
+    px0, py0 = x0 - (cx - half), y0 - (cy - half)
+    crop = (slice(py0, py0 + (y1 - y0)), slice(px0, px0 + (x1 - x0)))
+    return (slice(y0, y1), slice(x0, x1)), core[crop], halo[crop]
+
+
 def draw_led(
     frame: np.ndarray,
     center: tuple[float, float],
@@ -53,24 +69,18 @@ def draw_led(
     """
     if level <= 0.0 or gain <= 0.0:
         return
-    core, halo, half = _led_profile(float(radius), float(bloom))
-    h, w = frame.shape[:2]
-    cx, cy = int(round(center[0])), int(round(center[1]))
-    x0, x1 = max(cx - half, 0), min(cx + half + 1, w)
-    y0, y1 = max(cy - half, 0), min(cy + half + 1, h)
-    if x0 >= x1 or y0 >= y1:
+    placed = led_patch(center, radius, bloom, frame.shape)
+    if placed is None:
         return
-    px0, py0 = x0 - (cx - half), y0 - (cy - half)
-    c = core[py0 : py0 + (y1 - y0), px0 : px0 + (x1 - x0)]
-    g = halo[py0 : py0 + (y1 - y0), px0 : px0 + (x1 - x0)]
+    where, c, g = placed
     strength = float(level) * float(gain)
     col = np.asarray(color, dtype=np.float32)
     # core: colour scaled so its weakest channel still clips (white); halo: pure colour
     add = strength * (c[..., None] * 600.0 + g[..., None] * col * 1.1)
-    patch = frame[y0:y1, x0:x1].astype(np.float32)
+    patch = frame[where].astype(np.float32)
     np.add(patch, add, out=patch)
     np.clip(patch, 0, 255, out=patch)
-    frame[y0:y1, x0:x1] = patch.astype(np.uint8)
+    frame[where] = patch.astype(np.uint8)
 
 
 @dataclass(frozen=True)
