@@ -10,8 +10,11 @@ It owns one instance of each stage and moves between three modes:
 * **session**: ``calibrate_cross`` on the seven re-measured cross strokes, a
   :class:`~vbc_mbc.stages.reader.StrokeReader` on the calibration, fed the moves after the
   cross, then live: only the window is read, each move it ends goes to the reader. The
-  reader's closing cross, or a sender that stops moving (``window.lost_timeout``), ends
-  the session and the decoder searches again.
+  reader's closing cross, or a sender that stops moving (``window.lost_timeout``, counted
+  on frames seen), ends the session and the decoder searches again. Frames the caller
+  skipped inside a session (a hole in a damaged file: the frame index jumps) are told to
+  the reader (:meth:`~vbc_mbc.stages.reader.StrokeReader.unseen`) before the first move
+  after them, unless a move spans them (the window stage marks their rows unmeasured).
 
 The coordinator holds no measurement logic of its own; it implements
 :class:`vbc_core.interfaces.Decoder` like the legacy :class:`~vbc_mbc.decoder.MBCDecoder`.
@@ -82,6 +85,11 @@ class StagedDecoder:
         self._session_info: dict[str, Any] = {}
         self._painted = PaintedPixels(self.cfg.buffer.painted_margin)
         self._prev_index: int | None = None
+        self._prev_t = -math.inf
+        #: Frames skipped inside the session: (first, last, time seen before, time seen
+        #: after), not yet told to the reader; and every skip's (before, after) times.
+        self._holes: list[tuple[int, int, float, float]] = []
+        self._unseen: list[tuple[float, float]] = []
         self._exclude: tuple[Box, ...] = ()
         #: A candidate the search proposed while another was pending.
         self._queued: CrossCandidate | None = None
@@ -123,7 +131,11 @@ class StagedDecoder:
         self._exclude = tuple(tuple(int(v) for v in b) for b in exclude)  # type: ignore[misc]
         self._times.append(t)
         prev, self._prev_index = self._prev_index, index
+        prev_t, self._prev_t = self._prev_t, t
         events: list[LVUEvent] = []
+        if self._mode == "session" and prev is not None and index > prev + 1:
+            self._holes.append((prev + 1, index - 1, prev_t, t))
+            self._unseen.append((prev_t, t))
         if self._mode != "session":
             # The search goes on while a candidate is pending: it is only a trial, and
             # another sender's cross (or the real one beside an arm's elbow) may be under way.
@@ -153,10 +165,16 @@ class StagedDecoder:
             self._on_pending(strokes, t, index, events)
         else:
             self._on_strokes(strokes, events)
-            if self._mode == "session" and t - window.last_motion_t > window.cfg.lost_timeout:
+            if self._mode == "session" and self._still_for(t, window.last_motion_t) \
+                    > window.cfg.lost_timeout:
                 self._end(events, window.flush("lost"),
                           f"no motion for {window.cfg.lost_timeout:g} s in the window")
         return events
+
+    def _still_for(self, t: float, since: float) -> float:
+        """Seconds from ``since`` to ``t`` on frames seen (a hole's time is no one's rest)."""
+        hidden = sum(max(0.0, b - max(a, since)) for a, b in self._unseen if b > since)
+        return t - since - hidden
 
     def finish(self) -> list[LVUEvent]:
         """End of stream: an open session is flushed, then reported lost unless it closed."""
@@ -271,6 +289,13 @@ class StagedDecoder:
         if reader is None:
             return
         for s in strokes:
+            holes = [h for h in self._holes if h[0] <= s.frame_end]
+            self._holes = self._holes[len(holes):]
+            for first, last, before, after in holes:
+                if last < s.frame_start:  # a hole between two moves: no row shows it
+                    new = reader.unseen(before, after, first, last)
+                    self._note(new)
+                    events.extend(new)
             new = reader.update(s)
             self._note(new)
             events.extend(new)
@@ -309,6 +334,8 @@ class StagedDecoder:
         self._window = None
         self._reader = None
         self._pending = None
+        self._holes = []
+        self._unseen = []
         if not keep_search:
             self._queued = None
 

@@ -19,6 +19,13 @@ unwrapped angle ``theta``:
 * **lead-out and closing cross**: the tool leaves the circle inwards and reaches the cross's
   top tip; then it must visit the centre, the left tip, the centre, the bottom tip, the centre,
   the right tip and the centre in that order: a :class:`~vbc_core.lvu.Toggle` closes the session.
+* **position lost**: the tool point is the window stage's integrated motion, so what the tool
+  did while it was not seen for longer than ``max_bridge_s`` (frames the caller lost, told by
+  :meth:`StrokeReader.unseen`, or a stretch a stroke marks unmeasured) is missing from every
+  later point: they are off by an unknown shift. The session is then one Gap from there on
+  (nothing after a Gap is read by the parser either), and its closing cross is recognised by
+  its shape alone: the eight tips visited in order, relative to a rest taken as its first
+  tip (the lead-out ends at rest there).
 
 What cannot be read is a :class:`~vbc_core.lvu.Gap` naming why, never a guessed symbol: a
 stretch hidden long enough for a reversal to hide in it, an arc too uncertain, a sender whose
@@ -149,6 +156,15 @@ def _straight(points: np.ndarray, tol: float) -> bool:
     return float(off.max()) <= tol * n
 
 
+def _rows(s: ToolStroke, lo: int, hi: int) -> ToolStroke:
+    """Rows ``lo``..``hi - 1`` of ``s`` as a stroke of their own (the first piece ends at
+    rest where the second begins: a stroke's end is where nothing more was seen)."""
+    return ToolStroke(frame_start=s.frame_start + lo, frame_end=s.frame_start + hi - 1,
+                      times=s.times[lo:hi], points=s.points[lo:hi],
+                      measured=s.measured[lo:hi], end=s.end if hi == len(s.times) else "lost",
+                      info=s.info)
+
+
 def _phi(x: float) -> float:
     return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
 
@@ -187,6 +203,13 @@ class StrokeReader:
         self._arc0: int | None = None  # the first arc's first sample
         self._gap_from, self._gap_until = -1, -1  # the samples the last Gap covered
         self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
+        # Position lost (see the module docstring): samples before ``_lost_at`` s are not
+        # the closing cross's; rests from then on are tried as its first tip, those that
+        # failed are dead; which tips a rest may be (the top only, or also the left when
+        # the position was lost after the symbols, inside the cross).
+        self._lost_at: float | None = None
+        self._anchor_tips: tuple[int, ...] = (0,)
+        self._dead: set[tuple[int, int]] = set()
         self._closed = False
         self._last_end = "rest"
         # The angle (LVU) a reversal loses, fitted on the arcs read near a whole count:
@@ -205,7 +228,8 @@ class StrokeReader:
 
     @property
     def phase(self) -> str:
-        """``lead_in``, ``symbols``, ``lead_out``, ``closing`` or ``closed``."""
+        """``lead_in``, ``symbols``, ``lead_out``, ``closing``, ``lost`` (the tool's position
+        is lost, only the closing cross is looked for) or ``closed``."""
         return self._phase
 
     def update(self, stroke: ToolStroke) -> list[LVUEvent]:
@@ -216,6 +240,57 @@ class StrokeReader:
         if not self._checked:
             self._checked = True
             self._check_pace(self.calibration.clock.pace, stroke, events)
+        unseen = self._unseen_rows(stroke)
+        if unseen is not None:
+            # Read what was seen before the stretch, then lose the position.
+            k, m = unseen
+            if k > 0:
+                events += self._update(_rows(stroke, 0, k))
+            t0 = float(stroke.times[k - 1]) if k > 0 else (
+                float(self._t[-1]) if len(self._t) else stroke.t_start)
+            end = min(m + 1, len(stroke.times) - 1)
+            events += self.unseen(t0, float(stroke.times[end]), stroke.frame_start + k,
+                                  stroke.frame_start + m)
+            if k > 0:
+                stroke = _rows(stroke, k, len(stroke.times))
+        return events + self._update(stroke)
+
+    def unseen(self, t_start: float, t_end: float, frame_start: int, frame_end: int
+               ) -> list[LVUEvent]:
+        """Frames ``frame_start``..``frame_end`` were not seen at all (the caller lost
+        them): ``t_start`` is the time of the last frame seen before them, ``t_end`` of the
+        first after. Longer than ``max_bridge_s``, what the tool did then is missing from
+        every later point (see the module docstring): a Gap, unless the symbols were read
+        already, and from then on only the closing cross is looked for."""
+        events: list[LVUEvent] = []
+        if self._closed or t_end - t_start <= self.cfg.max_bridge_s:
+            return events
+        if self._phase == "lost":
+            self._lost_at = max(t_end, self._lost_at or t_end)
+            return events
+        if self._phase in ("lead_in", "symbols") and self._refused is None:
+            frame0 = frame_start
+            if self._phase == "symbols" and self._bound is not None:
+                frame0 = min(frame0, int(self._frame[self._bound]))
+            t0 = float(self._t[self._bound]) if self._bound is not None and \
+                self._phase == "symbols" else t_start
+            events.append(Gap(f"{frame_end - frame_start + 1} frame(s) not seen "
+                              f"({t_end - t_start:.2f} s): the tool's position is lost, the "
+                              "session's symbols after them are not read",
+                              t_start=min(t0, t_start), t_end=t_end, frame_start=frame0,
+                              frame_end=frame_end, channel=self.channel))
+        else:
+            # After the symbols: the closing cross may be under way, its left tip may be
+            # the first rest seen again.
+            self._anchor_tips = (0, 2)
+        log.info("tool not seen for %.2f s in the %s phase: position lost", t_end - t_start,
+                 self._phase)
+        self._phase = "lost"
+        self._lost_at = t_end
+        return events
+
+    def _update(self, stroke: ToolStroke) -> list[LVUEvent]:
+        events: list[LVUEvent] = []
         start = len(self._t)
         self._append(stroke)
         if self._phase == "lead_in":
@@ -224,7 +299,30 @@ class StrokeReader:
             self._symbols(events)
         if self._phase in ("lead_out", "closing"):
             self._closing(events)
+        if self._phase == "lost":
+            self._closing_shape(events)
         return events
+
+    def _unseen_rows(self, s: ToolStroke) -> tuple[int, int] | None:
+        """The first run of rows ``k``..``m`` of ``s`` that were not measured for longer
+        than ``max_bridge_s`` (from the row seen before them to the row after), or None."""
+        ok = s.measured.astype(bool)
+        t = s.times
+        prev_t = float(self._t[-1]) if len(self._t) else None
+        i, n = 0, len(ok)
+        while i < n:
+            if ok[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < n and not ok[j + 1]:
+                j += 1
+            t0 = float(t[i - 1]) if i > 0 else (prev_t if prev_t is not None else float(t[i]))
+            t1 = float(t[j + 1]) if j + 1 < n else float(t[j])
+            if t1 - t0 > self.cfg.max_bridge_s:
+                return i, j
+            i = j + 1
+        return None
 
     def finish(self) -> list[LVUEvent]:
         """At the end of the stream: an arc under way cannot be confirmed (its end may still
@@ -596,6 +694,50 @@ class StrokeReader:
                                                **self.calibration.info()}))
                     return
         self._close_from = lo + len(m)
+
+    def _closing_shape(self, events: list[LVUEvent]) -> None:
+        """Position lost: the closing cross by its shape. Each rest (a stroke's first or
+        last sample) seen since the loss is tried as the cross's first tip (or, after the
+        symbols, its left tip), which fixes the unknown shift; from there the remaining
+        tips must be visited in order, within ``tip_tolerance`` d, without going back out
+        towards the circle (then the rest was none of the cross's and is not tried again)."""
+        cal = self.calibration
+        d = cal.d
+        tol = self.cfg.tip_tolerance * d
+        out = self.cfg.circle_lo * cal.r_c
+        assert self._lost_at is not None
+        m = cal.to_plane(self._px)
+        targets = CROSS_TIPS * d
+        ok = self._measured
+        rests = np.flatnonzero((self._stroke_start | self._stroke_end) & ok
+                               & (self._t >= self._lost_at))
+        for a in rests:
+            for first in self._anchor_tips:
+                if (int(a), first) in self._dead:
+                    continue
+                shift = m[a] - targets[first]
+                tip = first + 1
+                for j in range(int(a) + 1, len(m)):
+                    if not ok[j]:
+                        continue
+                    p = m[j] - shift
+                    if float(np.hypot(*p)) > out:
+                        self._dead.add((int(a), first))
+                        break
+                    if float(np.hypot(*(p - targets[tip]))) <= tol:
+                        tip += 1
+                        if tip == len(targets):
+                            self._closed = True
+                            self._phase = "closed"
+                            px = cal.to_px(shift[None, :])[0] - np.asarray(cal.centre)
+                            events.append(Toggle(
+                                t=float(self._t[j]), frame=int(self._frame[j]),
+                                channel=self.channel,
+                                info={"closes": True, "symbols": self._arcs,
+                                      "position_lost": True,
+                                      "shift_px": [round(float(v), 2) for v in px],
+                                      **cal.info()}))
+                            return
 
     def _gapped(self, start: int) -> bool:
         """Whether a Gap already covers the samples from ``start`` on."""
