@@ -22,6 +22,7 @@ The coordinator holds no measurement logic of its own; it implements
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -36,10 +37,19 @@ from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 
 from ..decoder import CHANNEL, check_frame
 from ..params import MotionParams
-from .calibration import calibrate_cross
+from ..toggle import match_cross
+from .calibration import Calibration, calibrate_cross
 from .config import StagedConfig
 from .frames import FrameBuffer
-from .lookback import LookBack, end_offset_frames, find_cross, look_back, replay_params
+from .lookback import (
+    LookBack,
+    as_stroke,
+    end_offset_frames,
+    find_cross,
+    look_back,
+    replay_params,
+    split_tool_stroke,
+)
 from .painted import Box, PaintedPixels, boxes_mask
 from .reader import StrokeReader
 from .search import SearchStage
@@ -90,6 +100,11 @@ class StagedDecoder:
         #: after), not yet told to the reader; and every skip's (before, after) times.
         self._holes: list[tuple[int, int, float, float]] = []
         self._unseen: list[tuple[float, float]] = []
+        #: A tentative session (see the module docstring): its opening Toggle, the events
+        #: held after it and the moves fed since its cross.
+        self._held_open: Toggle | None = None
+        self._held: list[LVUEvent] = []
+        self._since_cross: list[ToolStroke] = []
         self._exclude: tuple[Box, ...] = ()
         #: A candidate the search proposed while another was pending.
         self._queued: CrossCandidate | None = None
@@ -185,6 +200,13 @@ class StagedDecoder:
         self._release()
         return events
 
+    def _drop(self, why: str) -> None:
+        """A tentative session ends: it was no session (nothing of it is reported)."""
+        log.info("cross at frame %s dropped: %s", self._held_open.frame
+                 if self._held_open is not None else None, why)
+        self.crosses_refused += 1
+        self._release()
+
     def trace(self) -> list[dict]:
         """One row per cross stroke and per symbol read (frames, measured chord, raw LVU)."""
         return list(self._trace)
@@ -260,14 +282,23 @@ class StagedDecoder:
             self.crosses_refused += 1
             self._release(keep_search=True)
             return
-        self._reader = StrokeReader(cal, self.protocol, self.cfg.reader, channel=CHANNEL)
         self._mode = "session"
         self._pending = None
         self._queued = None
-        self.sessions_opened += 1
         self._buffer.reset()
         self._search.reset()
         assert self._window is not None
+        self._start(cal, cross, t, index, {
+            "window_px": lb.window.box, "roi_radius_px": float(lb.window.radius),
+            "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "lookback",
+            "cross_residual": float(cand.residual)})
+        self._on_strokes(lb.after, events)
+
+    def _start(self, cal: Calibration, cross: Sequence[ToolStroke], t: float, index: int,
+               info: dict[str, Any]) -> None:
+        """A tentative session on the calibrated ``cross``: a fresh reader, the opening
+        Toggle held until the lead-in shows."""
+        self._reader = StrokeReader(cal, self.protocol, self.cfg.reader, channel=CHANNEL)
         for k, s in enumerate(cross, start=1):
             self._trace.append({"kind": "cross", "stroke": k, "frame_start": s.frame_start,
                                 "frame_end": s.frame_end, "t_start": s.t_start,
@@ -275,38 +306,99 @@ class StagedDecoder:
                                 "start_px": [round(float(v), 2) for v in s.points[0]],
                                 "end_px": [round(float(v), 2) for v in s.points[-1]]})
         centre = tuple(float(v) for v in cal.centre)
-        self._session_info = {"roi_centre_px": centre, "d_px": float(cand.d)}
-        events.append(Toggle(t=t, frame=index, channel=CHANNEL, info={
-            "opens": True, "roi_centre_px": centre, "window_px": lb.window.box,
-            "roi_radius_px": float(lb.window.radius),
-            "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "lookback",
-            "cross_residual": float(cand.residual), "decoder": "staged"}))
-        self._on_strokes(lb.after, events)
+        self._session_info = {"roi_centre_px": centre, "d_px": info["d_px"]}
+        self._held_open = Toggle(t=t, frame=index, channel=CHANNEL, info={
+            "opens": True, "roi_centre_px": centre, **info, "decoder": "staged"})
+        self._held = []
+        self._since_cross = []
+
+    def _confirm(self, events: list[LVUEvent]) -> None:
+        """The tentative session's lead-in showed: the opening Toggle and what was held."""
+        if self._held_open is None:
+            return
+        self.sessions_opened += 1
+        events.append(self._held_open)
+        events.extend(self._held)
+        self._held_open, self._held = None, []
+        self._since_cross = []
+
+    def _later_cross(self, upto: int) -> tuple[list[ToolStroke], int] | None:
+        """The latest whole cross among the moves fed to a tentative session before its
+        ``upto``-th (that one reached the circle): the moves cut at rounded corners as the
+        look-back cuts them, and the index of the cross's first; or None."""
+        cut: list[ToolStroke] = []
+        for s in self._since_cross[:upto]:
+            cut.extend(split_tool_stroke(s))
+        conv = [as_stroke(s) for s in cut]
+        params = dataclasses.replace(replay_params(self.cfg), allow_missing_first=False)
+        for i in range(len(conv) - 7, -1, -1):
+            if match_cross(conv[i:i + 7], params) is not None:
+                return cut, i
+        return None
 
     def _on_strokes(self, strokes: list[ToolStroke], events: list[LVUEvent]) -> None:
-        """Moves of the session to the reader; its closing cross ends the session."""
-        reader = self._reader
-        if reader is None:
-            return
-        for s in strokes:
+        """Moves of the session to the reader; its closing cross ends the session. While
+        the session is tentative, its events are held and its moves kept; the first move
+        that takes the reader out of its lead-in confirms it, or re-opens it on a later
+        whole cross among the moves before that one."""
+        for k, s in enumerate(strokes):
+            reader = self._reader
+            if reader is None:
+                return
+            if self._held_open is not None:
+                self._since_cross.append(s)
+                out = self._held
+            else:
+                out = events
             holes = [h for h in self._holes if h[0] <= s.frame_end]
             self._holes = self._holes[len(holes):]
             for first, last, before, after in holes:
                 if last < s.frame_start:  # a hole between two moves: no row shows it
                     new = reader.unseen(before, after, first, last)
                     self._note(new)
-                    events.extend(new)
+                    out.extend(new)
             new = reader.update(s)
             self._note(new)
-            events.extend(new)
+            out.extend(new)
+            if self._held_open is not None and reader.phase != "lead_in":
+                if self._reopen(len(self._since_cross) - 1, strokes[k + 1:], events):
+                    return
+                self._confirm(events)
             if reader.closed:
                 self._release()
                 return
 
+    def _reopen(self, upto: int, rest: list[ToolStroke], events: list[LVUEvent]) -> bool:
+        """Whether a later whole cross among the tentative session's moves before its
+        ``upto``-th re-opened it (on that cross; the moves after it, the ``upto``-th on and
+        ``rest`` fed again); else the session stands."""
+        found = self._later_cross(upto)
+        if found is None:
+            return False
+        cut, i = found
+        cal = calibrate_cross(cut[i:i + 7], self.protocol, self.cfg.reader.calibration)
+        if cal is None:
+            return False
+        assert self._held_open is not None
+        info = {k: v for k, v in self._held_open.info.items()
+                if k not in ("opens", "roi_centre_px", "decoder")}
+        info["d_source"] = "later cross"
+        log.info("a later cross (frames %d-%d) before the lead-in: the session opens there",
+                 cut[i].frame_start, cut[i + 6].frame_end)
+        last = cut[i + 6]
+        again = cut[i + 7:] + self._since_cross[upto:] + rest  # the lead-in among them
+        self._start(cal, cut[i:i + 7], last.t_end, last.frame_end, info)
+        self._on_strokes(again, events)
+        return True
+
     def _end(self, events: list[LVUEvent], last: list[ToolStroke], why: str) -> None:
         """The session ends without (yet) its closing cross: the last moves, the reader's
-        flush, and a ``SignalLost`` unless the reader read the close meanwhile."""
+        flush, and a ``SignalLost`` unless the reader read the close meanwhile. A session
+        still tentative was none: it is dropped."""
         self._on_strokes(last, events)
+        if self._held_open is not None:
+            self._drop(why)
+            return
         reader = self._reader
         if reader is not None:
             new = reader.finish()
@@ -336,6 +428,7 @@ class StagedDecoder:
         self._pending = None
         self._holes = []
         self._unseen = []
+        self._held_open, self._held, self._since_cross = None, [], []
         if not keep_search:
             self._queued = None
 

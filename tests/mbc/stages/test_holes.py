@@ -1,7 +1,13 @@
-"""A hole in the video (frames the caller lost) inside a staged session: the damaged session is
-a Gap (never a wrong symbol), it still ends on its own closing cross, and the next session is
-read whole (once, it swallowed the next copy: the tool point, integrated motion, was off by
-what the tool did in the hole, so the closing cross was never where the reader looked)."""
+"""Holes and pauses inside a staged session.
+
+A hole in the video (frames the caller lost): the damaged session is a Gap (never a wrong
+symbol), it still ends on its own closing cross, and the next session is read whole (once, it
+swallowed the next copy: the tool point, integrated motion, was off by what the tool did in
+the hole, so the closing cross was never where the reader looked).
+
+A session released long before its end (the sender stopped mid-message): its closing cross
+opens no session (once it opened one that ended lost, or read the next copy under the wrong
+cross)."""
 
 from __future__ import annotations
 
@@ -102,3 +108,45 @@ def test_the_parser_refuses_the_damaged_copy_and_reads_the_next(session_clip,
     assert errors == [("symbols_missing", False), ("incomplete", True)]
     assert ended[0].frame is not None and ended[0].frame < n <= started[1].frame
     assert not [p for p in out if type(p).__name__ == "MessageDecoded"]
+
+
+def _frozen(clip, at: int, seconds: float, copies: int):
+    """The clip ``copies`` times in a row, the first copy's frame ``at`` shown for
+    ``seconds`` more (the sender stops mid-arc, then goes on): one stream."""
+    dt = 1.0 / clip.truth.fps
+    extra = int(round(seconds / dt))
+    k = 0
+    for c in range(copies):
+        for i, _, f in clip.frames:
+            for _ in range(1 + (extra if c == 0 and i == at else 0)):
+                yield k, k * dt, f
+                k += 1
+
+
+@pytest.mark.parametrize("copies", [1, 2])
+def test_a_session_released_long_before_its_closing_cross_opens_none_there(session_clip,
+                                                                           copies):
+    """The sender stops for 2.5 s in its first arc: the session is released (lost). Its
+    closing cross, drawn later, looks like an opening one, but no lead-in follows it: no
+    session opens there (once one did, ending lost). When the next copy follows, its own
+    opening cross opens the next session, which reads it whole."""
+    at = session_clip.segments("symbol")[0]["frame_start"] + 5
+    dec = StagedDecoder()
+    events = []
+    frames = list(_frozen(session_clip, at, 2.5, copies))
+    for i, t, f in frames:
+        events.extend(dec.process(f, t, i))
+    events += dec.finish()
+    opens = [e for e in events if isinstance(e, Toggle) and e.info.get("opens")]
+    lost = [e for e in events if isinstance(e, SignalLost)]
+    assert len(lost) == 1 and "no motion" in lost[0].reason
+    assert len(opens) == copies
+    if copies == 2:
+        # at the second copy's own opening cross, not at the first copy's closing one
+        start = len(frames) - len(session_clip.frames)
+        cross_end = start + session_clip.segments("tc_open")[-1]["frame_end"]
+        assert cross_end - 2 <= opens[1].frame <= cross_end + 2
+        assert opens[1].info["d_source"] == "later cross"
+        second = _sessions(events)[1]
+        assert [e.lvu for e in second if isinstance(e, Symbol)] == session_clip.truth.lvus
+        assert isinstance(second[-1], Toggle) and second[-1].info.get("closes")
