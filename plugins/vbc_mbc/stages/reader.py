@@ -246,8 +246,7 @@ class StrokeReader:
             k, m = unseen
             if k > 0:
                 events += self._update(_rows(stroke, 0, k))
-            t0 = float(stroke.times[k - 1]) if k > 0 else (
-                float(self._t[-1]) if len(self._t) else stroke.t_start)
+            t0 = float(stroke.times[k - 1] if k > 0 else stroke.times[0])
             end = min(m + 1, len(stroke.times) - 1)
             events += self.unseen(t0, float(stroke.times[end]), stroke.frame_start + k,
                                   stroke.frame_start + m)
@@ -305,10 +304,11 @@ class StrokeReader:
 
     def _unseen_rows(self, s: ToolStroke) -> tuple[int, int] | None:
         """The first run of rows ``k``..``m`` of ``s`` that were not measured for longer
-        than ``max_bridge_s`` (from the row seen before them to the row after), or None."""
+        than ``max_bridge_s`` (from the row seen before them to the row after; a run that
+        starts the stroke from its own first row: the rest before a stroke was seen), or
+        None."""
         ok = s.measured.astype(bool)
         t = s.times
-        prev_t = float(self._t[-1]) if len(self._t) else None
         i, n = 0, len(ok)
         while i < n:
             if ok[i]:
@@ -317,7 +317,7 @@ class StrokeReader:
             j = i
             while j + 1 < n and not ok[j + 1]:
                 j += 1
-            t0 = float(t[i - 1]) if i > 0 else (prev_t if prev_t is not None else float(t[i]))
+            t0 = float(t[i - 1] if i > 0 else t[0])
             t1 = float(t[j + 1]) if j + 1 < n else float(t[j])
             if t1 - t0 > self.cfg.max_bridge_s:
                 return i, j
