@@ -20,24 +20,13 @@ import random
 from pathlib import Path
 
 import cv2
+from vbc_video.sources import FileSource
 
 from vbc_core.cli import main
 from vbc_core.link import LinkKey
 from vbc_core.link_files import KEY_BYTES, write_key
 
 D = Path("/tmp/hole")
-
-def _read(path: Path) -> list:
-    cap = cv2.VideoCapture(str(path))
-    out = []
-    while True:
-        ok, f = cap.read()
-        if not ok:
-            break
-        out.append(f)
-    cap.release()
-    return out
-
 
 def _write(path: Path, frames: list) -> Path:
     h, w = frames[0].shape[:2]
@@ -57,7 +46,7 @@ def clip(seed: int) -> tuple[Path, Path]:
     one = D / f"one{seed}.mkv"
     assert main(["simulate", "--key", str(key), "--counter", "1", "Atomic -> Halt",
                  "--out", str(one), "--distance", "2", "--no-progress"]) == 0
-    frames = _read(one)
+    frames = [f for _, _, f in FileSource(one)]
     _write(D / f"tmp{seed}.mkv", frames * 2)
     _write(D / f"before{seed}.mkv", frames[:len(frames) // 2])
     at = (D / f"before{seed}.mkv").stat().st_size
