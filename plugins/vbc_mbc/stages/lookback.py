@@ -4,8 +4,14 @@
 buffered frames, builds a FRESH :class:`~vbc_mbc.stages.window.WindowStage` (nothing shared
 with any other stage, nothing to undo) and runs it over the frames from just before the
 cross to the newest. It returns the window stage in the state those frames left it, the
-moves it cut, and which seven of them are the cross (:func:`find_cross`). The coordinator
-may then keep that window stage to follow the sender live, or drop it.
+moves it cut, and which seven of them are the cross, or which six are its last six
+(:func:`find_cross`). The coordinator may then keep that window stage to follow the sender
+live, or drop it.
+
+A candidate a probe proposed carries the probe's own window stage and moves
+(``CrossCandidate.measured``): the look-back continues that measurement (the probe's speed
+cap, start point and frames) instead of guessing again, and measures afresh only when the
+probe's moves hold no cross at the look-back's tolerances.
 """
 
 from __future__ import annotations
@@ -29,24 +35,33 @@ from .window import WindowStage, run_window, window_box
 @dataclass
 class LookBack:
     """What the look-back measured: every move since just before the cross, the index in
-    ``strokes`` of the cross's first stroke (None: no cross among them yet), and the
-    window stage that measured them (fed up to the newest buffered frame)."""
+    ``strokes`` of the cross's first stroke (None: no cross among them yet), how many of
+    its strokes were measured (7, or 6: its last six, the first missed or spoiled), and
+    the window stage that measured them (fed up to the newest buffered frame)."""
 
     strokes: list[ToolStroke]
     cross_at: int | None
     window: WindowStage
+    cross_len: int = 7
 
     @property
     def cross(self) -> list[ToolStroke] | None:
-        """The seven cross strokes, in order, or None."""
+        """The cross's strokes in order (all seven, or the last six), or None."""
         if self.cross_at is None:
             return None
-        return self.strokes[self.cross_at:self.cross_at + 7]
+        return self.strokes[self.cross_at:self.cross_at + self.cross_len]
 
     @property
     def after(self) -> list[ToolStroke]:
         """The moves after the cross (the lead-in first); empty without a cross."""
-        return [] if self.cross_at is None else self.strokes[self.cross_at + 7:]
+        return [] if self.cross_at is None else self.strokes[self.cross_at + self.cross_len:]
+
+    def extend(self, strokes: Sequence[ToolStroke], candidate: CrossCandidate,
+               config: StagedConfig, frame_dt: float) -> None:
+        """Add the moves the window cut since (followed live), and look for the cross again."""
+        self.strokes, self.cross_at, self.cross_len = find_cross(
+            self.strokes + list(strokes), candidate, replay_params(config),
+            end_offset_frames(config, frame_dt))
 
 
 def as_stroke(s: ToolStroke, rho_step: int = 3) -> Stroke:
@@ -77,29 +92,40 @@ def split_tool_stroke(s: ToolStroke, rho_step: int = 3) -> list[ToolStroke]:
 
 def find_cross(strokes: Sequence[ToolStroke], candidate: CrossCandidate,
                params: CrossParams, max_offset: int = 15
-               ) -> tuple[list[ToolStroke], int | None]:
-    """Where seven consecutive ``strokes`` form a cross (``params``: the re-measure's
-    tolerances, all seven strokes required) ending nearest the candidate's last stroke, and
-    within ``max_offset`` frames of it (moves long after the candidate are no part of it:
-    the arcs that follow a cross could otherwise complete one).
+               ) -> tuple[list[ToolStroke], int | None, int]:
+    """Where consecutive ``strokes`` form a cross (``params``: the re-measure's tolerances)
+    ending nearest the candidate's last stroke, and within ``max_offset`` frames of it
+    (moves long after the candidate are no part of it: the arcs that follow a cross could
+    otherwise complete one): seven strokes, or the cross's last six, as
+    :func:`~vbc_mbc.stages.calibration.calibrate_cross` takes them (a window that starts
+    while the first stroke runs, or a passer-by over it, spoils only that one; the six
+    must still fit the template's directions, lengths and ends). Seven win a tie.
 
     Returns the strokes, those up to the candidate's end cut at rounded corners
     (:func:`split_tool_stroke`; only there: an arc of several LVU may look like a corner),
-    and the index of the cross's first stroke among them, or None.
+    the index of the cross's first measured stroke among them (or None) and how many
+    strokes it has (7 or 6).
     """
-    p = dataclasses.replace(params, allow_missing_first=False)
+    whole = dataclasses.replace(params, allow_missing_first=False)
+    last_six = dataclasses.replace(params, allow_missing_first=True, max_missing_first=1)
     cut: list[ToolStroke] = []
     for s in strokes:
         cut.extend(split_tool_stroke(s) if s.frame_start <= candidate.frame_end else [s])
     conv = [as_stroke(s) for s in cut]
-    best, best_gap = None, math.inf
-    for i in range(len(conv) - 6):
-        if match_cross(conv[i:i + 7], p) is None:
-            continue
-        gap = abs(conv[i + 6].frame_end - candidate.frame_end)
-        if gap <= max_offset and gap < best_gap:
-            best, best_gap = i, gap
-    return cut, best
+    best: tuple[int, int] | None = None
+    best_key = (math.inf, 0)
+    for n, p in ((7, whole), (6, last_six)):
+        for i in range(len(conv) - n + 1):
+            fit = match_cross(conv[i:i + n], p)
+            if fit is None or len(fit.strokes) != n:
+                continue
+            gap = abs(conv[i + n - 1].frame_end - candidate.frame_end)
+            key = (gap, 7 - n)
+            if gap <= max_offset and key < best_key:
+                best, best_key = (i, n), key
+    if best is None:
+        return cut, None, 7
+    return cut, best[0], best[1]
 
 
 def replay_params(config: StagedConfig) -> CrossParams:
@@ -123,6 +149,19 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
     ``painted``: the frames' painted pixels (read, not changed)."""
     config = config or StagedConfig()
     protocol = protocol or MotionParams()
+    frames = list(frames)
+    if candidate.measured is not None:
+        # The probe's own window measured this cross: go on with it (no second guess at
+        # where to start and how fast the sender may move).
+        stage, probed = candidate.measured
+        newer = [f for f in frames if f[0] > stage.last_index]
+        lb = _found(candidate, stage, list(probed) + run_window(stage, newer, painted),
+                    config, frame_dt)
+        if lb.cross_at is not None:
+            # The probe's tighter speed cap was for watching before the cross, while
+            # people passed; the session's window takes what a sender's tool can do.
+            stage.set_max_speed(config.window.max_speed)
+            return lb
     first = look_back_start(candidate, config, frame_dt)
     frames = [f for f in frames if f[0] >= first]
     centre = np.asarray(candidate.centre, np.float64)
@@ -151,9 +190,9 @@ def look_back(candidate: CrossCandidate, frames: Iterable[tuple[int, float, np.n
 def _found(candidate: CrossCandidate, stage: WindowStage, strokes: list[ToolStroke],
            config: StagedConfig, frame_dt: float) -> LookBack:
     """The look-back's result: the moves ``stage`` cut, and where the cross is among them."""
-    cut, at = find_cross(strokes, candidate, replay_params(config),
-                         end_offset_frames(config, frame_dt))
-    return LookBack(cut, at, stage)
+    cut, at, n = find_cross(strokes, candidate, replay_params(config),
+                            end_offset_frames(config, frame_dt))
+    return LookBack(cut, at, stage, n)
 
 
 def _measure(candidate: CrossCandidate, centre: np.ndarray,

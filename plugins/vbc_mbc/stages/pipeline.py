@@ -36,7 +36,7 @@ from ..params import MotionParams
 from .calibration import calibrate_cross
 from .config import StagedConfig
 from .frames import FrameBuffer
-from .lookback import LookBack, end_offset_frames, find_cross, look_back, replay_params
+from .lookback import LookBack, look_back
 from .painted import Box, PaintedPixels, boxes_mask
 from .reader import StrokeReader
 from .search import SearchStage
@@ -217,9 +217,7 @@ class StagedDecoder:
         assert self._pending is not None
         cand, lb = self._pending
         if strokes:
-            lb.strokes, lb.cross_at = find_cross(
-                lb.strokes + strokes, cand, replay_params(self.cfg),
-                end_offset_frames(self.cfg, self._frame_dt()))
+            lb.extend(strokes, cand, self.cfg, self._frame_dt())
             if lb.cross_at is not None:
                 self._open(cand, lb, t, index, events)
                 return

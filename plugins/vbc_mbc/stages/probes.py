@@ -136,13 +136,17 @@ def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
 def explains(hyp: Hypothesis, strokes: Sequence[ToolStroke], at: int, fit: CrossFit,
              max_ratio: float, max_lag: float) -> bool:
     """Whether the cross ``strokes[at:at + 7]`` (``fit``) is the one ``hyp`` proposed:
-    one of its strokes began within ``max_lag`` s of the search's first, and its d is
-    within ``max_ratio`` of the search's (both ways). A probe's window may see some other
-    cross (a passer-by's pieces, the elbow's); only the one whose strokes proposed it
-    counts. (Any of its strokes: the search's pair may fit another numbering than the
-    cross's, when an arm's blob bends its strokes at an angle of view.)"""
+    one of its strokes began within ``max_lag`` s of the search's first, or ended within
+    ``max_lag`` s of the search's last, and its d is within ``max_ratio`` of the search's
+    (both ways). A probe's window may see some other cross (a passer-by's pieces, the
+    elbow's); only the one whose strokes proposed it counts. (Any of its strokes: the
+    search's pair may fit another numbering than the cross's, when an arm's blob bends its
+    strokes at an angle of view. Either end: a window that misses the cross's first
+    stroke, which the search's pair began with, still saw the second, which it ended
+    with.)"""
+    own = strokes[at:at + len(fit.strokes)]
     return (any(abs(s.t_start - hyp.t_start) <= max_lag
-                for s in strokes[at:at + len(fit.strokes)])
+                or abs(s.t_end - hyp.t_end) <= max_lag for s in own)
             and 1.0 / max_ratio <= fit.d / hyp.d <= max_ratio)
 
 
@@ -216,7 +220,10 @@ class ProbeSet:
         w = probe.window
         probe.last_index = index
         new = w.update(w.crop(grey), t, index)
-        if not new or probe.cross_at is not None:
+        if new and probe.cross_at is not None:
+            probe.strokes.extend(new)  # after the cross: handed over with it, uncut
+            return
+        if not new:
             return
         for s in new:
             probe.strokes.extend(split_tool_stroke(s))
@@ -248,4 +255,4 @@ class ProbeSet:
             centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
             strokes=tuple((s.frame_start, s.frame_end) for s in cross),
             size=probe.hyp.size, track_id=probe.hyp.track_id, residual=float(fit.residual),
-            first=8 - n, index=index, t=t)
+            first=8 - n, index=index, t=t, measured=(probe.window, list(probe.strokes)))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -93,6 +94,10 @@ class CrossCandidate:
     #: The frame and time at which the search recognised it.
     index: int = 0
     t: float = 0.0
+    #: A probe's own measurement of the cross, handed over with it: ``(window stage, its
+    #: moves)``, the stage fed up to ``index`` and owned by no one else from then on (the
+    #: look-back goes on with it); None for a track's cross.
+    measured: Any = field(default=None, compare=False, repr=False)
 
     @property
     def frame_start(self) -> int:

@@ -20,6 +20,7 @@ shifts); each move becomes a :class:`~vbc_mbc.stages.types.ToolStroke`.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -190,6 +191,18 @@ class WindowStage:
             return None
         m = np.median(np.asarray(self._offsets), axis=0)
         return float(m[0]), float(m[1])
+
+    def set_max_speed(self, max_speed: float) -> None:
+        """From the next frame on, take motion up to ``max_speed`` d/s (a probe's window,
+        capped tighter while it watched for a cross, handed over to read the session)."""
+        if self.cfg.max_speed > 0:
+            self.max_v *= max_speed / self.cfg.max_speed
+        self.cfg = dataclasses.replace(self.cfg, max_speed=max_speed)
+
+    @property
+    def last_index(self) -> int:
+        """The index of the newest frame measured (-1: none yet)."""
+        return self._idx[-1] if self._idx else -1
 
     @property
     def moving(self) -> bool:
