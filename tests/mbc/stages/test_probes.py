@@ -7,8 +7,9 @@ import pytest
 from vbc_mbc.shifts import Stroke
 from vbc_mbc.stages.config import SearchConfig, WindowConfig
 from vbc_mbc.stages.frames import FrameBuffer
-from vbc_mbc.stages.probes import Hypothesis, ProbeSet, hypothesis
+from vbc_mbc.stages.probes import Hypothesis, ProbeSet, explains, hypothesis, whole_cross
 from vbc_mbc.stages.search import SearchStage
+from vbc_mbc.stages.synthetic import View, session_strokes
 from vbc_mbc.toggle import CROSS_POINTS
 
 
@@ -119,3 +120,24 @@ def test_the_search_with_probes_still_proposes_the_clean_cross(session_clip):
     assert abs(found[0].d / gt.d_px - 1.0) < 0.25
     stage.reset()
     assert stage.probes.probes == []
+
+
+def test_a_probe_that_missed_the_first_stroke_explains_the_pair_that_began_with_it():
+    """The search's pair was strokes 1-2; the probe's window, opened late, saw strokes 2-7
+    (their last six): its cross is the pair's by the second stroke's end, and a pair
+    drawn a second earlier is not explained by it."""
+    cross, _ = session_strokes([2], view=View(distance=3.0), seed=2)
+    seen = cross[1:]
+    found = whole_cross(seen, SearchConfig().cross_params())
+    assert found is not None
+    at, fit = found
+    assert (at, len(fit.strokes)) == (0, 6)
+    d = fit.d
+    pair = dict(centre=(320.0, 240.0), d=d, first=0, count=2, frame_start=cross[0].frame_start,
+                track_id=1, size=6.0)
+    # the search cuts strokes late: its pair began 0.4 s before the window's first move
+    hyp = Hypothesis(t_start=seen[0].t_start - 0.4 - cross[0].duration,
+                     t_end=seen[0].t_end + 0.05, **pair)
+    assert explains(hyp, seen, at, fit, 2.0, 0.3)
+    earlier = Hypothesis(t_start=hyp.t_start - 1.0, t_end=hyp.t_end - 1.0, **pair)
+    assert not explains(earlier, seen, at, fit, 2.0, 0.3)
