@@ -41,15 +41,7 @@ from ..toggle import match_cross
 from .calibration import Calibration, calibrate_cross
 from .config import StagedConfig
 from .frames import FrameBuffer
-from .lookback import (
-    LookBack,
-    as_stroke,
-    end_offset_frames,
-    find_cross,
-    look_back,
-    replay_params,
-    split_tool_stroke,
-)
+from .lookback import LookBack, as_stroke, look_back, replay_params, split_tool_stroke
 from .painted import Box, PaintedPixels, boxes_mask
 from .reader import StrokeReader
 from .search import SearchStage
@@ -257,9 +249,7 @@ class StagedDecoder:
         assert self._pending is not None
         cand, lb = self._pending
         if strokes:
-            lb.strokes, lb.cross_at = find_cross(
-                lb.strokes + strokes, cand, replay_params(self.cfg),
-                end_offset_frames(self.cfg, self._frame_dt()))
+            lb.extend(strokes, cand, self.cfg, self._frame_dt())
             if lb.cross_at is not None:
                 self._open(cand, lb, t, index, events)
                 return
