@@ -46,6 +46,11 @@ class BlobParams:
     peak_cone_deg: float = 0.0
 
 
+#: Above this many labels in one extraction, :meth:`BlobExtractor._peak` finds every
+#: label's percentile by one sort instead of one selection per label.
+_SORT_LABELS = 4
+
+
 @dataclass(frozen=True)
 class Blob:
     """One moving region of a flow field (coordinates in the flow image's pixels)."""
@@ -67,10 +72,24 @@ class Blob:
     label: int = 0
 
 
+def _aligned_float32(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised float32 array whose data starts on a 64-byte boundary."""
+    n = int(np.prod(shape))
+    buf = np.empty(n + 16, np.float32)
+    start = (-buf.ctypes.data // 4) % 16
+    return buf[start:start + n].reshape(shape)
+
+
 def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The x, y and magnitude planes of a flow field, each contiguous."""
+    """The x, y and magnitude planes of a flow field, each contiguous.
+
+    The magnitude is written to a 64-byte aligned array: OpenCV's magnitude computes the
+    elements before its output's first 32-byte boundary by other code than the rest, which
+    rounds differently in the last bit, so an output wherever numpy happens to allocate it
+    made the same flow give different blobs from one run to the next.
+    """
     fx, fy = cv2.split(flow)
-    return fx, fy, cv2.magnitude(fx, fy)
+    return fx, fy, cv2.magnitude(fx, fy, _aligned_float32(fx.shape))
 
 
 def _median(a: np.ndarray) -> float:
@@ -178,19 +197,17 @@ class BlobExtractor:
         inv = 1.0 / m
         s_cos = np.bincount(lab, vx * inv, n)
         s_sin = np.bincount(lab, vy * inv, n)
-        blobs = []
-        for k in keep.tolist():
-            c = int(cnt[k])
-            if c == 0:
-                continue
-            x, y, bw, bh, area = stats[k].tolist()
-            sm = s_m[k]
-            blobs.append(Blob(
-                cx=float(s_x[k] / sm), cy=float(s_y[k] / sm), area=area,
-                magnitude=float(sm / c), angle=math.atan2(s_sin[k], s_cos[k]),
-                vx=float(s_vx[k] / c), vy=float(s_vy[k] / c), bbox=(x + ox, y + oy, bw, bh),
-                n=c,
-                label=k))
+        keep = keep[cnt[keep] > 0]
+        # Every kept label's means at once (the same float64 divisions as one by one).
+        c = cnt[keep]
+        sm = s_m[keep]
+        blobs = [Blob(cx=bx_, cy=by_, area=area, magnitude=mg, angle=math.atan2(sn, cs),
+                      vx=ux, vy=uy, bbox=(x + ox, y + oy, bw, bh), n=ci, label=k)
+                 for k, ci, bx_, by_, mg, sn, cs, ux, uy, (x, y, bw, bh, area) in zip(
+                     keep.tolist(), c.tolist(), (s_x[keep] / sm).tolist(),
+                     (s_y[keep] / sm).tolist(), (sm / c).tolist(), s_sin[keep].tolist(),
+                     s_cos[keep].tolist(), (s_vx[keep] / c).tolist(), (s_vy[keep] / c).tolist(),
+                     stats[keep].tolist(), strict=True)]
         blobs.sort(key=lambda b: -b.area)
         return blobs
 
@@ -225,9 +242,8 @@ class BlobExtractor:
             f = flow[ly:ly + bh, lx:lx + bw]
             v_x = f[..., 0][mine].astype(np.float64)
             v_y = f[..., 1][mine].astype(np.float64)
-            px = self._pixels[blob.label] = (xx + bx, yy + by, np.stack((v_x, v_y), axis=1),
-                                             v_x, v_y)
-        xx, yy, v, v_x, v_y = px
+            px = self._pixels[blob.label] = (xx + bx, yy + by, v_x, v_y)
+        xx, yy, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
         lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
@@ -241,33 +257,38 @@ class BlobExtractor:
         rest = ~cols
         out_v = (_median(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
                  _median(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
-        vi, xi, yi = v[sel], xx[sel], yy[sel]
-        own = np.asarray(own_v, np.float64)
+        xi, yi = xx[sel], yy[sel]
+        own_x, own_y = float(own_v[0]), float(own_v[1])
         vx, vy = v_x[sel], v_y[sel]
         mag = np.hypot(vx, vy)
         slow = mag <= max_speed
         # The intruder's distance is the same in both passes.
         d_out = (vx - out_v[0]) ** 2 + (vy - out_v[1]) ** 2
         for _ in range(2):
-            mine = (((vx - own[0]) ** 2 + (vy - own[1]) ** 2) < d_out) & slow
-            if not mine.any():
+            mine = (((vx - own_x) ** 2 + (vy - own_y) ** 2) < d_out) & slow
+            k = int(np.count_nonzero(mine))
+            if not k:
                 break
-            own = vi[mine].mean(axis=0)
+            # The running sum over the pixels in order, then / k: exactly the mean of
+            # their (k, 2) velocity rows along axis 0, as this was measured before.
+            own_x = float(np.cumsum(vx[mine])[-1] / k)
+            own_y = float(np.cumsum(vy[mine])[-1] / k)
         mine &= mag > self.p.floor  # (slow already holds)
-        if int(mine.sum()) < min_pixels:
+        if int(np.count_nonzero(mine)) < min_pixels:
             return None, (float(out_v[0]), float(out_v[1]))
-        vi, xi, yi, m = vi[mine], xi[mine], yi[mine], mag[mine]
+        vx, vy, xi, yi, m = vx[mine], vy[mine], xi[mine], yi[mine], mag[mine]
         area = int(len(m))
         if self.p.measure == "peak" and len(m) > 1:
-            q = float(np.sort(m)[int(math.floor(0.9 * (len(m) - 1)))])
+            k = int(math.floor(0.9 * (len(m) - 1)))
+            q = float(np.partition(m, k)[k])
             keep = m >= self.p.peak_fraction * q
-            vi, xi, yi, m = vi[keep], xi[keep], yi[keep], m[keep]
+            vx, vy, xi, yi, m = vx[keep], vy[keep], xi[keep], yi[keep], m[keep]
         sx, sy = float(np.sum(m * xi)), float(np.sum(m * yi))
         tot = float(np.sum(m))
-        ang = math.atan2(float(np.sum(vi[:, 1] / m)), float(np.sum(vi[:, 0] / m)))
+        ang = math.atan2(float(np.sum(vy / m)), float(np.sum(vx / m)))
         x_lo, y_lo = int(xi.min()), int(yi.min())
         part = Blob(cx=sx / tot, cy=sy / tot, area=area, magnitude=tot / len(m), angle=ang,
-                    vx=float(vi[:, 0].mean()), vy=float(vi[:, 1].mean()),
+                    vx=float(vx.mean()), vy=float(vy.mean()),
                     bbox=(x_lo, y_lo, int(xi.max()) - x_lo + 1, int(yi.max()) - y_lo + 1),
                     n=int(len(m)))
         return part, (float(out_v[0]), float(out_v[1]))
@@ -293,10 +314,22 @@ class BlobExtractor:
             sel = m >= frac * float(np.partition(m, k)[k])
         else:
             thr = np.zeros(n)
-            for label in present.tolist():
-                r = m[lab == label]
-                k = int(math.floor(0.9 * (r.size - 1)))
-                thr[label] = frac * float(np.partition(r, k)[k])
+            if present.size > _SORT_LABELS and m.dtype == np.float32:
+                # All labels at once: the pixels sorted by (label, magnitude) as one 64-bit
+                # key (a positive float32's bits order as it does), each label's k-th
+                # smallest then read off its run -- the same values as selecting per label.
+                key = np.sort((lab.astype(np.uint64) << np.uint64(32))
+                              | m.view(np.uint32).astype(np.uint64))
+                cnt = np.bincount(lab, minlength=n)[present]
+                start = np.cumsum(cnt) - cnt
+                kth = key[start + np.floor(0.9 * (cnt - 1)).astype(np.int64)]
+                vals = (kth & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.float32)
+                thr[present] = frac * vals.astype(np.float64)
+            else:
+                for label in present.tolist():
+                    r = m[lab == label]
+                    k = int(math.floor(0.9 * (r.size - 1)))
+                    thr[label] = frac * float(np.partition(r, k)[k])
             sel = m >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
@@ -551,10 +584,11 @@ class OFCTracker:
         own_v = (tr.blob.vx, tr.blob.vy) if moving else (0.0, 0.0)
         part, out_v = split(b, box, own_v, self.merge_min_pixels, cap)
         out_speed = math.hypot(*out_v)
-        log.debug("track %d in a blob %.1fx its extent: own v (%.2f, %.2f), intruder v "
-                  "(%.2f, %.2f), part %s", tr.id, _half_diagonal(b) / max(tr.extent, 1.0),
-                  own_v[0], own_v[1], out_v[0], out_v[1],
-                  None if part is None else f"n {part.n} v ({part.vx:.2f}, {part.vy:.2f})")
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("track %d in a blob %.1fx its extent: own v (%.2f, %.2f), intruder v "
+                      "(%.2f, %.2f), part %s", tr.id, _half_diagonal(b) / max(tr.extent, 1.0),
+                      own_v[0], own_v[1], out_v[0], out_v[1],
+                      None if part is None else f"n {part.n} v ({part.vx:.2f}, {part.vy:.2f})")
         if part is None:
             if moving and math.hypot(own_v[0] - out_v[0], own_v[1] - out_v[1]) \
                     <= 0.5 * out_speed:
