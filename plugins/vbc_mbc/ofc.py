@@ -92,9 +92,10 @@ def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return fx, fy, cv2.magnitude(fx, fy, _aligned_float32(fx.shape))
 
 
-def _median(a: np.ndarray) -> float:
-    """``np.median`` of a non-empty 1-D array, bit for bit, by partition (no copy of a
-    strided column, no generic axis handling: a third of its time on a passer-by's pixels)."""
+def median_1d(a: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D array without NaN, bit for bit, by partition (no
+    copy of a strided column, no generic axis handling: a third of its time on a
+    passer-by's pixels)."""
     n = a.size
     k = n // 2
     if n & 1:
@@ -255,8 +256,8 @@ class BlobExtractor:
             return None, (blob.vx, blob.vy)
         # the pixels outside the box: the rows above and below it, and its rows' others
         rest = ~cols
-        out_v = (_median(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
-                 _median(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
+        out_v = (median_1d(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
+                 median_1d(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
         xi, yi = xx[sel], yy[sel]
         own_x, own_y = float(own_v[0]), float(own_v[1])
         vx, vy = v_x[sel], v_y[sel]
