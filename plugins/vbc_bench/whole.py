@@ -20,6 +20,7 @@ Interpreter start-up and imports are not counted (a receiver starts once).
 from __future__ import annotations
 
 import io
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -153,7 +154,9 @@ def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m vbc_bench.whole [--decoder staged] [--seconds 20] [--seed 888]
-    [--config JSON]``: one whole-process figure as a JSON line (one OpenCV thread)."""
+    [--config JSON] [--video FILE [--profile N]] [--render FILE]``: one whole-process
+    figure as a JSON line (one OpenCV thread); ``--profile``: where its CPU time goes, by
+    function."""
     import argparse
     import json
 
@@ -164,9 +167,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--farneback-frames", type=int, default=FARNEBACK_FRAMES)
     ap.add_argument("--config", default="{}", help="decoder parameters as a JSON object")
     ap.add_argument("--video", help="time this video file instead of rendering a scene")
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="with --video: also print the N functions of most CPU time "
+                    "(cProfile on CPU time, cumulative; its overhead inflates the figure)")
+    ap.add_argument("--render", metavar="FILE",
+                    help="only write the busy scene (--seconds, --seed) to this video file, "
+                    "to time it again with --video")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
     config = json.loads(args.config)
+    if args.render:
+        n, w, h = write_video(busy_scene(args.seconds, args.seed), Path(args.render), 30.0)
+        print(json.dumps({"video": args.render, "frames": n, "size": [w, h],
+                          "seconds": args.seconds, "seed": args.seed}))
+        return 0
+    if args.video and args.profile:
+        import cProfile
+        import pstats
+
+        prof = cProfile.Profile(time.process_time)
+        res = prof.runcall(decode_whole, Path(args.video), args.decoder, config)
+        res["fps_cpu"] = _fps(res["frames"], res["cpu_s"])
+        print(json.dumps({"decoder": args.decoder, "video": args.video, "profiled": True,
+                          **res}))
+        pstats.Stats(prof, stream=sys.stdout).sort_stats("cumulative").print_stats(
+            args.profile)
+        return 0
     if args.video:
         res = decode_whole(Path(args.video), args.decoder, config)
         farn = farneback_full_frame(Path(args.video), args.farneback_frames)
