@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .ofc import median_1d
+from .ofc import column_medians
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ class ToolTracker:
             ref = np.asarray(expect, np.float64)
             tol = self.p.rel_tolerance * float(np.hypot(*ref))
         else:
-            ref = _column_medians(d[ok])
+            ref = column_medians(d[ok])
             tol = self.p.abs_tolerance + self.p.rel_tolerance * float(np.hypot(*ref))
         ok &= np.hypot(d[:, 0] - ref[0], d[:, 1] - ref[1]) <= tol
         if int(ok.sum()) < self.p.min_points:
@@ -123,7 +123,7 @@ class ToolTracker:
             return None
         self.points = nxt[ok]
         self.age = 0
-        v = _column_medians(d[ok])
+        v = column_medians(d[ok])
         self._last_v = v.astype(np.float32)
         if len(self.points) < self.p.max_points // 2:
             self._top_up(cur)
@@ -150,12 +150,6 @@ class ToolTracker:
         new = _corners(image, mask, len(pts), self.p.quality, self.p.min_distance)
         if new is not None:
             self.points = np.concatenate([pts, new])
-
-
-def _column_medians(d: np.ndarray) -> np.ndarray:
-    """``np.median(d, axis=0)`` of an (N, 2) array without NaN, bit for bit and of its
-    dtype, one column at a time (a tenth of the generic median's time on a few corners)."""
-    return np.array([median_1d(d[:, 0]), median_1d(d[:, 1])], d.dtype)
 
 
 def _corners(image: np.ndarray, mask: np.ndarray, n: int, quality: float,

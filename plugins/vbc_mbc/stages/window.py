@@ -29,7 +29,7 @@ import numpy as np
 
 from ..flow import FlowEngine
 from ..gate import ChangeGate, estimate_noise
-from ..ofc import Blob, BlobExtractor, BlobParams, flow_planes
+from ..ofc import Blob, BlobExtractor, BlobParams, column_medians, flow_planes
 from ..params import MotionParams
 from ..shifts import ShiftDetector, ShiftParams, Stroke
 from ..toggle import roi_radius
@@ -248,7 +248,7 @@ class WindowStage:
                 fv = 0.0
         if v_corners is not None:
             assert tool is not None and tool.points is not None
-            c_xy = np.median(tool.points.reshape(-1, 2), axis=0)
+            c_xy = column_medians(tool.points.reshape(-1, 2))
             # (the point is moved by v after this: compare with where it will be)
             self._offsets.append((float(c_xy[0] + self.box[0] - self.point[0] - v_corners[0]),
                                   float(c_xy[1] + self.box[1] - self.point[1] - v_corners[1])))
