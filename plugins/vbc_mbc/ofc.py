@@ -46,11 +46,6 @@ class BlobParams:
     peak_cone_deg: float = 0.0
 
 
-#: Above this many labels in one extraction, :meth:`BlobExtractor._peak` finds every
-#: label's percentile by one sort instead of one selection per label.
-_SORT_LABELS = 4
-
-
 @dataclass(frozen=True)
 class Blob:
     """One moving region of a flow field (coordinates in the flow image's pixels)."""
@@ -321,22 +316,10 @@ class BlobExtractor:
             sel = m >= frac * float(np.partition(m, k)[k])
         else:
             thr = np.zeros(n)
-            if present.size > _SORT_LABELS and m.dtype == np.float32:
-                # All labels at once: the pixels sorted by (label, magnitude) as one 64-bit
-                # key (a positive float32's bits order as it does), each label's k-th
-                # smallest then read off its run -- the same values as selecting per label.
-                key = np.sort((lab.astype(np.uint64) << np.uint64(32))
-                              | m.view(np.uint32).astype(np.uint64))
-                cnt = np.bincount(lab, minlength=n)[present]
-                start = np.cumsum(cnt) - cnt
-                kth = key[start + np.floor(0.9 * (cnt - 1)).astype(np.int64)]
-                vals = (kth & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.float32)
-                thr[present] = frac * vals.astype(np.float64)
-            else:
-                for label in present.tolist():
-                    r = m[lab == label]
-                    k = int(math.floor(0.9 * (r.size - 1)))
-                    thr[label] = frac * float(np.partition(r, k)[k])
+            for label in present.tolist():
+                r = m[lab == label]
+                k = int(math.floor(0.9 * (r.size - 1)))
+                thr[label] = frac * float(np.partition(r, k)[k])
             sel = m >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
