@@ -422,11 +422,57 @@ def _predicted(tr: _Track, t: float, cap: float) -> tuple[float, float]:
     return tr.x + dx, tr.y + dy
 
 
-def _travel(tr: _Track, t: float) -> float:
-    """How far (px) a track's last speed can have taken it since it was last followed."""
+def _travel(tr: _Track, t: float, locked: bool = True) -> float:
+    """How far (px) a track's last speed can have taken it since it was last followed: its
+    velocity's, or for a ``locked`` LED :data:`_SPEED_MARGIN` times its speed between
+    consecutive lit frames, if that is more."""
     if tr.t_seen is None:
         return 0.0
-    return math.hypot(tr.vx, tr.vy) * max(0.0, t - tr.t_seen)
+    speed = math.hypot(tr.vx, tr.vy)
+    if locked:
+        speed = max(speed, _SPEED_MARGIN * tr.speed)
+    return speed * max(0.0, t - tr.t_seen)
+
+
+#: A locked LED's reach grows at this many times its speed between consecutive lit frames:
+#: its velocity, measured across the darks, is the chord of a path that turns (the arm's 10 cm
+#: circle turns 1.3 rad in an IPI) and lagged its speed by half (widened DEV, 1 m on the arm:
+#: 40 px/s measured, 100 px/s moved; the LED was 43 px from where it was last seen), and an
+#: approach move may speed it up in the dark (2 m: 18 px/s before an IPI, 44 px/s in it).
+_SPEED_MARGIN = 1.5
+
+#: Time constant (s) of the smoothing of a locked LED's consecutive-frame speed.
+_SPEED_TAU = 0.3
+
+#: How far (px) a still light's core centroid wanders from frame to frame (noise, partly lit
+#: frames): a step that short is no motion. (A still LED's jitter read as 3-5 px/s grew its
+#: reach over a blinking neighbour 11 px away, whose merged bloom the track then followed.)
+_JITTER_PX = 0.5
+
+#: A light whose box was at least this fraction core pixels in the locked LED's last dark
+#: frame is another light (lit while the LED was dark), not the LED.
+_WAS_THERE = 0.3
+
+
+#: The local threshold (see ``_ring_median``) never asks for more than this: a saturated
+#: core, 255, must stay above it.
+_LOCAL_CAP = 250.0
+
+
+def _ring_median(frame: np.ndarray, x: float, y: float, r: float) -> float:
+    """The median of the brightest channel on the border of the box of half-size ``2 r + 4``
+    around ``(x, y)``: the background around a light of core radius ``r`` (its core does not
+    reach the border; a neighbour covering less than half of it does not move a median)."""
+    h, w = frame.shape[:2]
+    half = int(2.0 * r) + 4
+    cx, cy = int(round(x)), int(round(y))
+    x0, y0, x1, y1 = max(cx - half, 0), max(cy - half, 0), min(cx + half + 1, w), min(
+        cy + half + 1, h)
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return 0.0
+    box = frame[y0:y1, x0:x1]
+    v = cv2.max(cv2.max(box[..., 0], box[..., 1]), box[..., 2])
+    return float(np.median(np.concatenate((v[0], v[-1], v[1:-1, 0], v[1:-1, -1]))))
 
 
 def _shortfall(run: _Run, p: LedParams) -> float:
@@ -553,6 +599,8 @@ class _Track:
     vx: float = 0.0
     vy: float = 0.0
     t_seen: float | None = None
+    #: locked mode: its speed (px/s) between consecutive lit frames, smoothed
+    speed: float = 0.0
     #: locked mode: the integrated brightness of its fully lit frames (see lit_energy), its
     #: spread over them, and how many were seen
     full: float = 0.0
@@ -671,6 +719,13 @@ class LbcDecoder:
         self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
+        #: the core mask of the locked window's last frame in which the LED was dark, and
+        #: its offset: a light there then is not the LED
+        self._dark: tuple[np.ndarray, int, int] | None = None
+        #: the time of the frame before this one (None: none)
+        self._last_t: float | None = None
+        #: the locked window's core threshold in the last frame (None: not locked)
+        self._thr_used: float | None = None
         self._symbols: list[Symbol] = []
         self._prev_t: float | None = None
         self._index = -1
@@ -859,8 +914,20 @@ class LbcDecoder:
                 # edge at 1 m, 26 px off the straight prediction, measured) and its speed
                 # changes while it is dark: the reach grows by how far its last speed can
                 # have taken it since it was last seen
-                reach = reach + np.array([_travel(tr, t) for tr in tracks])
-            near = dist[np.arange(len(dets)), owner] <= reach[owner]
+                reach = reach + np.array([_travel(tr, t, self._locked is not None)
+                                          for tr in tracks])
+            if self._locked is not None and t is not None:
+                # a locked LED is looked for within its reach of where it was last seen,
+                # the whole disk its speed can have covered (a predicted place is a guess
+                # on a turning path, and a reach around it took a second LED lit 26 px from
+                # it, 43 px from the LED's last place, 0.17 s into an IPI: widened DEV, 1 m
+                # on the arm); and a light that was lit in its last dark frame is another
+                # light, however near (that second LED, lit while the locked one was dark)
+                near = from_last[np.arange(len(dets)), owner] <= reach[owner]
+                near &= ~np.array([self._was_lit(float(d[0]), float(d[1]), float(d[2]))
+                                   for d in dets], bool)
+            else:
+                near = dist[np.arange(len(dets)), owner] <= reach[owner]
             claimed = {int(di) for di in np.flatnonzero(near)}
             for ti, tr in enumerate(tracks):
                 mine = np.flatnonzero(near & (owner == ti))
@@ -877,10 +944,18 @@ class LbcDecoder:
                 area = float(dets[di, 2])
                 small = self._locked is not None and tr.area > 0 and area < tr.area / 2.5
                 if small and from_last[di, ti] <= _BESIDE_PER_R * tr.r:
-                    # a lit bolt head beside the LED, or a half-exposed LED: the LED is lit,
-                    # but neither its centre nor its size is this blob's
-                    lit[ti] = True
-                    continue
+                    if (dets[mine, 2] >= tr.area / 2.5).any():
+                        # a lit bolt head beside the LED, or a half-exposed LED: the LED is
+                        # lit, but neither its centre nor its size is this blob's
+                        lit[ti] = True
+                        continue
+                    # no light of the LED's size near it: a bolt head is lit by the LED's
+                    # bloom, so this is the LED itself, shrunk (turned away, dimmer): it is
+                    # followed and its size learnt down, boundedly (widened DEV, 3 m on the
+                    # moving arm, a narrow beam: its core fell from 33 to 9 px as it turned,
+                    # the track stayed where it was and lost it)
+                    tr.area = 0.7 * tr.area + 0.3 * max(area, tr.area / 2.5)
+                    tr.r = math.sqrt(tr.area / math.pi)
                 merged = tr.area > 0 and area > 2.5 * tr.area
                 if not small:  # (a small light farther out is the LED, moved and smeared)
                     # the size estimate may only grow boundedly (a first, half-exposed frame
@@ -906,12 +981,29 @@ class LbcDecoder:
                             dt = t - tr.t_seen
                             tr.vx = 0.6 * tr.vx + 0.4 * (nx - tr.x) / dt
                             tr.vy = 0.6 * tr.vy + 0.4 * (ny - tr.y) / dt
+                            if self._last_t is not None and tr.t_seen >= self._last_t:
+                                # lit in the frame before too: its speed along its path
+                                # (less the centroid's jitter: a still LED's is no speed)
+                                a = 1.0 - math.exp(-dt / _SPEED_TAU)
+                                step = max(0.0, moved - _JITTER_PX)
+                                tr.speed += a * (step / dt - tr.speed)
                         tr.t_seen = t
                     tr.x, tr.y = nx, ny
                 else:
                     tr.x = 0.5 * (tr.x + float(dets[di, 0]))
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed, peaks
+
+    def _was_lit(self, x: float, y: float, area: float) -> bool:
+        """Whether the box of a light at ``(x, y)`` of ``area`` core pixels was at least
+        :data:`_WAS_THERE` core in the locked LED's last dark frame (False: not known)."""
+        if self._dark is None:
+            return False
+        mask, dx0, dy0 = self._dark
+        rad = max(1, int(math.ceil(math.sqrt(max(area, 1.0) / math.pi))))
+        cx, cy = int(round(x)) - dx0, int(round(y)) - dy0
+        box = mask[max(cy - rad, 0):max(cy + rad + 1, 0), max(cx - rad, 0):max(cx + rad + 1, 0)]
+        return bool(box.size) and cv2.countNonZero(box) >= _WAS_THERE * box.size
 
     def _calibrate(self, tr: _Track, on: bool, peak: float | None, img: np.ndarray,
                    ox: int, oy: int) -> None:
@@ -937,9 +1029,12 @@ class LbcDecoder:
 
     @property
     def core_level(self) -> float:
-        """The core threshold in use: the locked LED's own (its on/off levels), else the
-        scene's (see :mod:`vbc_lbc.levels`); the hybrid masks follow it."""
+        """The core threshold in use: the locked LED's own (its on/off levels, raised above
+        its surroundings, in the last frame), else the scene's (see :mod:`vbc_lbc.levels`);
+        the hybrid masks follow it."""
         tr = self._locked
+        if tr is not None and self._thr_used is not None:
+            return self._thr_used
         if tr is not None and tr.levels is not None:
             return tr.levels.threshold(self._scene.threshold)
         return self._scene.threshold
@@ -963,6 +1058,7 @@ class LbcDecoder:
         events: list[LVUEvent] = []
         prev_t = self._prev_t
         self._prev_t, self._index = t, index
+        self._last_t = prev_t
         if prev_t is not None and t - prev_t > self.lost_after:
             # timing across a hole in the video means nothing: start over
             if self._locked is not None:
@@ -1071,14 +1167,18 @@ class LbcDecoder:
             tr, burst = lock
             self._locked = tr
             self._tracks = []
+            self._dark = None
+            self._thr_used = None
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
                        "window": half}
-            if tr.levels is not None and tr.levels.threshold(self._scene.threshold) > thr + 1.0:
-                # its core is measured against its own, higher threshold from now on: its
-                # size is learnt again (a core of 67 px at the scene's 100 was one of 4 at its
-                # own 230, every later light "much smaller" than the track: a bolt head, not
-                # the LED; widened DEV, 4 m dim on the moving arm: the session was lost)
+            if tr.levels is not None and abs(
+                    tr.levels.threshold(self._scene.threshold) - thr) > 1.0:
+                # its core is measured against its own threshold from now on: its size is
+                # learnt again (a core of 67 px at the scene's 100 was one of 4 at its own
+                # 230, every later light "much smaller" than the track: a bolt head, not the
+                # LED; widened DEV, 4 m dim on the moving arm: the session was lost; and a
+                # lower threshold grows it, 9 px to 22 at 3 m, "merged" from then on)
                 tr.area = 0.0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
@@ -1091,12 +1191,13 @@ class LbcDecoder:
         tr = self._locked
         assert tr is not None
         h, w = frame.shape[:2]
-        # the window is centred where the LED's last velocity has taken it (a moving LED
-        # in the dark between pulses, or behind the arm for a moment), and holds everywhere
-        # its speed can have taken it
+        # the window is centred where the LED was last seen and holds everywhere its speed
+        # can have taken it since (a moving LED in the dark between pulses, or behind the
+        # arm for a moment): the reach of _match and the LED's size
         half = max(int(tr.info.get("window", self.window)),
-                   int(min(_travel(tr, t), self._reach_cap) + 3 * tr.r + 4))
-        cx, cy = _predicted(tr, t, self._reach_cap)
+                   int(min(_travel(tr, t), 2.0 * self._reach_cap) + self.track_radius
+                       + 3 * tr.r + 4))
+        cx, cy = tr.x, tr.y
         x0, y0 = max(int(cx) - half, 0), max(int(cy) - half, 0)
         x1, y1 = min(int(cx) + half + 1, w), min(int(cy) + half + 1, h)
         on = False
@@ -1107,11 +1208,22 @@ class LbcDecoder:
             # IPI after it calibrated them; they follow it over the session)
             thr = (tr.levels.threshold(self._scene.threshold) if tr.levels is not None
                    else self._scene.threshold)
+            # ...and above what lies around it now: the median of the brightest channel on
+            # the border of a box beyond its core, plus twice core_margin (a screen or a
+            # window behind it, the room's light switched on: its off level, learnt where it
+            # sat in the dark, lags; widened DEV, 5 m: an LED's threshold of 194 under a
+            # screen block at 215 read it lit for 2 s, "lit steadily", session lost)
+            thr = max(thr, min(_LOCAL_CAP, _ring_median(frame, tr.x, tr.y, tr.r)
+                               + 2.0 * self.core_margin))
+            self._thr_used = thr
             img = frame[y0:y1, x0:x1]
             dets, core = self._detect(img, x0, y0, thr)
             self.lights = dets[:, :3]
             lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
+            if not on:
+                # what is lit while the LED is dark is another light (see _match)
+                self._dark = (core.copy(), x0, y0)
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period

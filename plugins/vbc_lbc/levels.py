@@ -9,15 +9,15 @@ Pure state, no image code: the decoder measures, these classes decide.
   in a dim one (the simulator's dim preset scales the whole image, emitters included, so a
   red LED's centre tops out near 155-180 where the ceiling is 230) it follows the room down.
 * :class:`LedLevels` — one light's own on and off levels: the peak brightness of its core in
-  the frames it is lit, and the brightest pixel where it sits in the frames it is dark. An
-  LED whose core saturates (on level at the ceiling: a bright room) keeps the ceiling, the
-  classic blown-out-core test: a midpoint of 215-225 there took a moving arm's white bolt
-  heads, lit red by the LED's bloom, for the LED in front of a red wall at 2 m, and the
-  session was lost. One that does not (dim light: the LED peaks at 135-180) gets the midpoint
-  of its on and off levels once they are ``min_contrast`` apart: the scene's threshold would
-  sit at its very peak (149 against peaks of 135-162 for an LED moving on an arm at 2 m, dim),
-  its core shrinks to a few pixels, and so does the reach the tracker allows it (12 core
-  radii): it was lost between two pulses. Until calibrated, the scene's threshold. The levels
+  the frames it is lit, and the brightest pixel where it sits in the frames it is dark; its
+  threshold is their midpoint once they are ``min_contrast`` apart: the scene's threshold
+  would sit at its very peak (149 against peaks of 135-162 for an LED moving on an arm at
+  2 m, dim), its core shrinks to a few pixels, and so does the reach the tracker allows it
+  (12 core radii): it was lost between two pulses. A saturating LED gets the midpoint too,
+  not the blown-out-core ceiling (once thought to keep the arm's bolt heads, lit by the
+  bloom, from being taken for it in a bright room; the tracker tells them apart by size now):
+  an LED that saturated in its TC may turn away or dim, and under the ceiling every symbol
+  was lost. Until calibrated, the scene's threshold. The levels
   follow the light over the session (exponential averages), so a light that dims or
   brightens as it moves, or a room whose exposure changes, keeps its threshold in the middle.
 """
@@ -99,10 +99,15 @@ class LedLevels:
                 and self.on - self.off >= self.min_contrast)
 
     def threshold(self, scene: float) -> float:
-        """The light's core threshold: the ceiling for a saturating light, else halfway
-        between its on and off levels; ``scene`` (the scene's threshold) until calibrated."""
+        """The light's core threshold: halfway between its on and off levels (at most the
+        ceiling); ``scene`` (the scene's threshold) until calibrated."""
         level = scene
         if self.calibrated:
             assert self.on is not None and self.off is not None
-            level = self.ceiling if self.on >= self.ceiling else 0.5 * (self.on + self.off)
+            # halfway between its on and off levels, a saturating light's too: one that
+            # saturated in its TC may turn away, dim or shrink after it (widened DEV: a
+            # diffused LED at 3-5 m, and one on the arm at 1 m in dim light, peaked at 255 in
+            # the TC and 220-240 after it; the ceiling lost every symbol, and the lit frames
+            # it missed fed its off level, raising a threshold there further)
+            level = 0.5 * (self.on + self.off)
         return min(self.ceiling, max(self.floor, level))
