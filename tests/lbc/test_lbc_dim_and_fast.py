@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from vbc_lbc.decoder import make_decoder
 from vbc_lbc.encoder import LedSchedule, encode
-from vbc_lbc.lightscene import AutoExposure, LedLook, LedPath, LightScene, render_scene
 from vbc_lbc.levels import LedLevels
+from vbc_lbc.lightscene import AutoExposure, LedLook, LedPath, LightScene, render_scene
 
 from vbc_core.lvu import SignalLost, Symbol, Toggle
 
