@@ -434,6 +434,11 @@ def _travel(tr: _Track, t: float, locked: bool = True) -> float:
     return speed * max(0.0, t - tr.t_seen)
 
 
+#: A track's core size is learnt from this many lights before a much bigger one is "merged"
+#: (hybrid, 2 m: relearnt at the lock, a half-exposed first frame set it to 3 px and the
+#: LED's full 19 px cores were refused as merged for a whole pulse).
+_AREA_LEARN = 3
+
 #: A locked LED's reach grows at this many times its speed between consecutive lit frames:
 #: its velocity, measured across the darks, is the chord of a path that turns (the arm's 10 cm
 #: circle turns 1.3 rad in an IPI) and lagged its speed by half (widened DEV, 1 m on the arm:
@@ -449,9 +454,6 @@ _SPEED_TAU = 0.3
 #: reach over a blinking neighbour 11 px away, whose merged bloom the track then followed.)
 _JITTER_PX = 0.5
 
-#: A light whose box was at least this fraction core pixels in the locked LED's last dark
-#: frame is another light (lit while the LED was dark), not the LED.
-_WAS_THERE = 0.3
 
 
 #: The local threshold (see ``_ring_median``) never asks for more than this: a saturated
@@ -591,6 +593,9 @@ class _Track:
     last_on: float
     info: dict = field(default_factory=dict)
     area: float = 0.0  # smoothed core area (px)
+    #: how many lights have set its area since it was (re)learnt: the first few set it
+    #: freely (a first, half-exposed frame is small), only then is a bigger one "merged"
+    area_n: int = 0
     step: float = 0.0  # how far the last followed detection moved it (px, locked mode)
     #: its own on / off brightness, measured since it was first seen (its TC calibrates it)
     levels: LedLevels | None = None
@@ -719,9 +724,9 @@ class LbcDecoder:
         self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
-        #: the core mask of the locked window's last frame in which the LED was dark, and
-        #: its offset: a light there then is not the LED
-        self._dark: tuple[np.ndarray, int, int] | None = None
+        #: the lights (rows ``x, y, core_px``) of the locked window's last frame in which the
+        #: LED was dark: a light there then is not the LED
+        self._dark: np.ndarray | None = None
         #: the time of the frame before this one (None: none)
         self._last_t: float | None = None
         #: the locked window's core threshold in the last frame (None: not locked)
@@ -956,11 +961,13 @@ class LbcDecoder:
                     # the track stayed where it was and lost it)
                     tr.area = 0.7 * tr.area + 0.3 * max(area, tr.area / 2.5)
                     tr.r = math.sqrt(tr.area / math.pi)
-                merged = tr.area > 0 and area > 2.5 * tr.area
+                merged = tr.area > 0 and tr.area_n >= _AREA_LEARN and area > 2.5 * tr.area
                 if not small:  # (a small light farther out is the LED, moved and smeared)
                     # the size estimate may only grow boundedly (a first, half-exposed frame
                     # shows a small core; a merged blob is transient)
-                    grown = area if tr.area <= 0 else min(area, 2.5 * tr.area)
+                    grown = area if tr.area <= 0 or tr.area_n < _AREA_LEARN else min(
+                        area, 2.5 * tr.area)
+                    tr.area_n += 1
                     tr.area = grown if tr.area <= 0 else 0.7 * tr.area + 0.3 * grown
                     tr.r = math.sqrt(tr.area / math.pi)
                 if merged:
@@ -995,15 +1002,17 @@ class LbcDecoder:
         return lit, claimed, peaks
 
     def _was_lit(self, x: float, y: float, area: float) -> bool:
-        """Whether the box of a light at ``(x, y)`` of ``area`` core pixels was at least
-        :data:`_WAS_THERE` core in the locked LED's last dark frame (False: not known)."""
-        if self._dark is None:
+        """Whether a light at ``(x, y)`` of ``area`` core pixels overlaps one of the lights
+        of the locked LED's last dark frame (their cores' radii apart, plus 2 px). Lights,
+        not the core mask: the arm's white parts beside the LED stand above its threshold in
+        the dark too (hybrid, 2 m: the mask there blocked the LED itself)."""
+        if self._dark is None or not len(self._dark):
             return False
-        mask, dx0, dy0 = self._dark
-        rad = max(1, int(math.ceil(math.sqrt(max(area, 1.0) / math.pi))))
-        cx, cy = int(round(x)) - dx0, int(round(y)) - dy0
-        box = mask[max(cy - rad, 0):max(cy + rad + 1, 0), max(cx - rad, 0):max(cx + rad + 1, 0)]
-        return bool(box.size) and cv2.countNonZero(box) >= _WAS_THERE * box.size
+        d = self._dark
+        gap = np.hypot(d[:, 0] - x, d[:, 1] - y)
+        reach = np.sqrt(np.maximum(d[:, 2], 1.0) / math.pi) + math.sqrt(
+            max(area, 1.0) / math.pi) + 2.0
+        return bool((gap <= reach).any())
 
     def _calibrate(self, tr: _Track, on: bool, peak: float | None, img: np.ndarray,
                    ox: int, oy: int) -> None:
@@ -1179,7 +1188,7 @@ class LbcDecoder:
                 # 230, every later light "much smaller" than the track: a bolt head, not the
                 # LED; widened DEV, 4 m dim on the moving arm: the session was lost; and a
                 # lower threshold grows it, 9 px to 22 at 3 m, "merged" from then on)
-                tr.area = 0.0
+                tr.area, tr.area_n = 0.0, 0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
                                  info=dict(tr.info)))
@@ -1223,7 +1232,7 @@ class LbcDecoder:
             on = lit[0]
             if not on:
                 # what is lit while the LED is dark is another light (see _match)
-                self._dark = (core.copy(), x0, y0)
+                self._dark = dets[:, :3].copy()
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period

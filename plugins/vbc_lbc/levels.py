@@ -13,11 +13,11 @@ Pure state, no image code: the decoder measures, these classes decide.
   threshold is their midpoint once they are ``min_contrast`` apart: the scene's threshold
   would sit at its very peak (149 against peaks of 135-162 for an LED moving on an arm at
   2 m, dim), its core shrinks to a few pixels, and so does the reach the tracker allows it
-  (12 core radii): it was lost between two pulses. A saturating LED gets the midpoint too,
-  not the blown-out-core ceiling (once thought to keep the arm's bolt heads, lit by the
-  bloom, from being taken for it in a bright room; the tracker tells them apart by size now):
-  an LED that saturated in its TC may turn away or dim, and under the ceiling every symbol
-  was lost. Until calibrated, the scene's threshold. The levels
+  (12 core radii): it was lost between two pulses. A saturating LED's threshold sits three
+  quarters of the way up (the ceiling in a bright room, where a midpoint of 215-225 took a
+  moving arm's white bolt heads, lit red by the LED's bloom, for the LED in front of a red
+  wall at 2 m; well under it in a dim room, where an LED that saturated in its TC and dimmed
+  after it was lost under the ceiling). Until calibrated, the scene's threshold. The levels
   follow the light over the session (exponential averages), so a light that dims or
   brightens as it moves, or a room whose exposure changes, keeps its threshold in the middle.
 """
@@ -26,6 +26,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+#: How far up from its off level towards its on level a saturating light's threshold sits.
+_SATURATED_UP = 0.75
 
 
 class LevelError(ValueError):
@@ -99,15 +102,20 @@ class LedLevels:
                 and self.on - self.off >= self.min_contrast)
 
     def threshold(self, scene: float) -> float:
-        """The light's core threshold: halfway between its on and off levels (at most the
-        ceiling); ``scene`` (the scene's threshold) until calibrated."""
+        """The light's core threshold: halfway between its on and off levels, three quarters
+        of the way up for a saturating light (on level at the ceiling), at most the ceiling;
+        ``scene`` (the scene's threshold) until calibrated."""
         level = scene
         if self.calibrated:
             assert self.on is not None and self.off is not None
-            # halfway between its on and off levels, a saturating light's too: one that
-            # saturated in its TC may turn away, dim or shrink after it (widened DEV: a
-            # diffused LED at 3-5 m, and one on the arm at 1 m in dim light, peaked at 255 in
-            # the TC and 220-240 after it; the ceiling lost every symbol, and the lit frames
-            # it missed fed its off level, raising a threshold there further)
-            level = 0.5 * (self.on + self.off)
+            # halfway between its on and off levels; for a saturating light (its true peak
+            # unknown) three quarters of the way up from its off level, at most the ceiling:
+            # in a bright room (off 180-200) that is the ceiling, the blown-out-core test
+            # that keeps the arm's white bolt heads, lit by the LED's bloom, from passing for
+            # it (a midpoint of 215-225 took them for the LED in front of a red wall at 2 m);
+            # in a dim one (off 45-90) it sits well under the ceiling, so an LED that
+            # saturated in its TC and dims or turns away after it is still seen (widened
+            # DEV: peaks of 220-240 after the TC, under the ceiling: every symbol was lost)
+            span = self.on - self.off
+            level = self.off + (_SATURATED_UP if self.on >= self.ceiling else 0.5) * span
         return min(self.ceiling, max(self.floor, level))

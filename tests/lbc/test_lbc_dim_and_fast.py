@@ -25,13 +25,17 @@ def _kinds(schedule: LedSchedule, scene: LightScene, seed: int = 0) -> list:
             for e in events if isinstance(e, Toggle | Symbol | SignalLost)]
 
 
-def test_a_saturating_leds_threshold_is_halfway_to_its_off_level() -> None:
+def test_a_saturating_leds_threshold_falls_below_the_ceiling_only_in_a_dark_room() -> None:
     # saturated in its TC (255), dark at 45: its symbols peak at 220-240 and must pass
     led = LedLevels(floor=100.0, ceiling=230.0, min_contrast=16.0)
+    bright = LedLevels(floor=100.0, ceiling=230.0, min_contrast=16.0)
     for _ in range(20):
         led.seen(True, 255.0)
         led.seen(False, 45.0)
-    assert led.threshold(180.0) == 150.0
+        bright.seen(True, 255.0)  # a bright room: the blown-out-core test stays
+        bright.seen(False, 190.0)
+    assert led.threshold(180.0) == 45.0 + 0.75 * 210.0
+    assert bright.threshold(180.0) == 230.0
 
 
 def test_a_diffused_led_with_a_narrow_beam_at_5_m_in_a_dim_room() -> None:

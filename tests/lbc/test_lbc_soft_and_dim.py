@@ -106,9 +106,10 @@ def test_led_threshold_lies_between_its_levels(on, off, scene, pattern) -> None:
     assert 100.0 <= thr <= 230.0
     if not led.calibrated:  # one level unseen, or too close: the scene's threshold
         assert thr == max(100.0, min(scene, 230.0))
-    else:  # halfway between its levels (a saturating LED's too), as floor and ceiling allow
+    else:  # halfway between its levels (3/4 up for a saturating LED), as floor and ceiling allow
         assert on - off >= 16.0
-        assert thr == pytest.approx(min(230.0, max(100.0, 0.5 * (on + off))))
+        up = 0.75 if on >= 230.0 else 0.5
+        assert thr == pytest.approx(min(230.0, max(100.0, off + up * (on - off))))
         assert thr < on
 
 
