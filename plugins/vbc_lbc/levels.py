@@ -27,8 +27,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-#: How far up from its off level towards its on level a saturating light's threshold sits.
+#: How far up from its off level towards its on level a saturating light's threshold sits
+#: over a bright background (an off level of _BRIGHT_OFF of the ceiling or more); over a dark
+#: one (_DARK_OFF of it or less) halfway, as for any light; in between, in proportion.
 _SATURATED_UP = 0.75
+_DARK_OFF = 0.35
+_BRIGHT_OFF = 0.7
 
 
 class LevelError(ValueError):
@@ -117,5 +121,10 @@ class LedLevels:
             # saturated in its TC and dims or turns away after it is still seen (widened
             # DEV: peaks of 220-240 after the TC, under the ceiling: every symbol was lost)
             span = self.on - self.off
-            level = self.off + (_SATURATED_UP if self.on >= self.ceiling else 0.5) * span
+            up = 0.5
+            if self.on >= self.ceiling:
+                # (from halfway over a dark background to 3/4 over a bright one)
+                lo, hi = _DARK_OFF * self.ceiling, _BRIGHT_OFF * self.ceiling
+                up += (_SATURATED_UP - 0.5) * min(1.0, max(0.0, (self.off - lo) / (hi - lo)))
+            level = self.off + up * span
         return min(self.ceiling, max(self.floor, level))

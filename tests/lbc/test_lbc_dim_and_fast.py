@@ -34,7 +34,7 @@ def test_a_saturating_leds_threshold_falls_below_the_ceiling_only_in_a_dark_room
         led.seen(False, 45.0)
         bright.seen(True, 255.0)  # a bright room: the blown-out-core test stays
         bright.seen(False, 190.0)
-    assert led.threshold(180.0) == 45.0 + 0.75 * 210.0
+    assert led.threshold(180.0) == 150.0  # halfway
     assert bright.threshold(180.0) == 230.0
 
 

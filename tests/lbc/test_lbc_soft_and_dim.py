@@ -106,10 +106,14 @@ def test_led_threshold_lies_between_its_levels(on, off, scene, pattern) -> None:
     assert 100.0 <= thr <= 230.0
     if not led.calibrated:  # one level unseen, or too close: the scene's threshold
         assert thr == max(100.0, min(scene, 230.0))
-    else:  # halfway between its levels (3/4 up for a saturating LED), as floor and ceiling allow
+    else:  # halfway between its levels, as floor and ceiling allow; a saturating LED's
+        # from halfway over a dark background up to 3/4 over a bright one
         assert on - off >= 16.0
-        up = 0.75 if on >= 230.0 else 0.5
-        assert thr == pytest.approx(min(230.0, max(100.0, off + up * (on - off))))
+        half = min(230.0, max(100.0, 0.5 * (on + off)))
+        if on < 230.0 or off <= 0.35 * 230.0:
+            assert thr == pytest.approx(half)
+        else:
+            assert half - 1e-9 <= thr <= min(230.0, max(100.0, off + 0.75 * (on - off))) + 1e-9
         assert thr < on
 
 
