@@ -324,12 +324,34 @@ def _plausible_axes(axes: np.ndarray, cfg: CalibrationConfig) -> bool:
             and float(np.linalg.det(axes)) < 0)  # y up in the plane, down in the image
 
 
+def cross_tips(strokes: Sequence[ToolStroke]) -> list[tuple[int, int]] | None:
+    """The cross tips (:data:`CROSS_TIPS` rows) each of ``strokes`` runs between: those a
+    mended cross's strokes carry (``info["cross_tips"]``, see
+    :func:`~vbc_mbc.stages.lookback.annotate_mended`), else all seven in order or the last
+    six; None when the carried ones do not run from tip 0 or 1 to tip 7, each from where
+    the last ended."""
+    carried = [s.info.get("cross_tips") for s in strokes]
+    if all(t is None for t in carried):
+        skip = 7 - len(strokes)
+        return [(i, i + 1) for i in range(skip, 7)]
+    if any(t is None for t in carried):
+        return None
+    tips = [(int(a), int(b)) for a, b in carried]
+    chained = all(p[1] == q[0] for p, q in zip(tips, tips[1:], strict=False))
+    if tips[0][0] not in (0, 1) or tips[-1][1] != 7 or not chained \
+            or any(b <= a for a, b in tips):
+        return None
+    return tips
+
+
 def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
                     config: CalibrationConfig | None = None, why: list[str] | None = None
                     ) -> Calibration | None:
     """The session's geometry and clock from the opening cross's seven strokes (in order:
     down, left, right, down, up, right, left, from the top tip; or its last six, the first
-    missed), or None when they are not a cross (``why``, if given, receives the reason)."""
+    missed; or a mended cross's strokes, annotated with the tips they run between and the
+    one spoiled stroke whose ends and duration are left out), or None when they are not a
+    cross (``why``, if given, receives the reason)."""
     cfg = config or CalibrationConfig()
 
     def no(reason: str) -> None:
@@ -339,12 +361,17 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     strokes = list(strokes)
     if len(strokes) not in (6, 7):
         return no(f"a cross has 7 strokes (or its last 6), got {len(strokes)}")
-    skip = 7 - len(strokes)  # a track that starts once the sender moves misses the first
+    tips = cross_tips(strokes)
+    if tips is None:
+        return no("the strokes' cross tips do not run from one to the next")
+    spoiled = [bool(s.info.get("cross_spoiled", False)) for s in strokes]
     d = protocol.d
     px = np.array([p for s in strokes for p in (s.points[0], s.points[-1])], float)
-    m = np.array([p for i in range(skip, 7) for p in (CROSS_TIPS[i], CROSS_TIPS[i + 1])]) * d
-    # Only ends the window stage measured: a bridged end is a prediction, not a tip.
-    seen = np.array([f for s in strokes for f in (bool(s.measured[0]), bool(s.measured[-1]))])
+    m = np.array([CROSS_TIPS[t] for ab in tips for t in ab]) * d
+    # Only ends the window stage measured (a bridged end is a prediction, not a tip), of
+    # strokes that count (a mended cross's spoiled one is left out).
+    seen = np.array([f and not bad for s, bad in zip(strokes, spoiled, strict=True)
+                     for f in (bool(s.measured[0]), bool(s.measured[-1]))])
     if int(seen.sum()) < cfg.min_ends:
         return no(f"only {int(seen.sum())} of the cross's 14 stroke ends were measured")
     px, m = px[seen], m[seen]
@@ -366,16 +393,19 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
     if residual > cfg.max_residual:
         return no(f"the strokes' ends do not fit a cross (residual {residual:.2f} d)")
     cos_tol = math.cos(math.radians(cfg.max_stroke_angle_deg))
-    for i, s in enumerate(strokes, skip):
-        want = axes @ (CROSS_TIPS[i + 1] - CROSS_TIPS[i])
+    for s, (a, b), bad in zip(strokes, tips, spoiled, strict=True):
+        if bad:
+            continue
+        want = axes @ (CROSS_TIPS[b] - CROSS_TIPS[a])
         got = s.points[-1] - s.points[0]
         norm = float(np.hypot(*want) * np.hypot(*got))
         if norm <= 0 or float(want @ got) / norm < cos_tol:
-            return no(f"stroke {i + 1} does not run the cross's way")
+            return no(f"stroke {a + 1} does not run the cross's way")
     dts = np.concatenate([np.diff(s.times) for s in strokes if len(s.times) > 1])
     frame_dt = float(np.median(dts)) if dts.size else 1.0 / 30.0
     t0 = move_time(d, protocol)
-    clock = Clock.fit([(t0, max(s.duration, frame_dt)) for s in strokes], frame_dt)
+    clock = Clock.fit([(t0, max(s.duration, frame_dt))
+                       for s, bad in zip(strokes, spoiled, strict=True) if not bad], frame_dt)
     cal = Calibration(centre=centre, axes=axes, lvu_angle=protocol.lvu_length / protocol.r_c,
                       clock=clock, r_c=protocol.r_c, d=d, strokes=len(strokes),
                       residual=residual,

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..params import MotionParams
 from ..shifts import Stroke, path_length, split_corner, stroke_from_points
-from ..toggle import CROSS_POINTS, CrossParams, match_cross
+from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
 from .config import StagedConfig
 from .painted import PaintedPixels
 from .types import CrossCandidate, ToolStroke
@@ -99,12 +99,15 @@ def find_cross(strokes: Sequence[ToolStroke], candidate: CrossCandidate,
     otherwise complete one): seven strokes, or the cross's last six, as
     :func:`~vbc_mbc.stages.calibration.calibrate_cross` takes them (a window that starts
     while the first stroke runs, or a passer-by over it, spoils only that one; the six
-    must still fit the template's directions, lengths and ends). Seven win a tie.
+    must still fit the template's directions, lengths and ends), or else a mended cross
+    (:func:`match_mended`: one middle stroke spoiled, or two run together). Seven win a
+    tie, a mended cross comes last.
 
     Returns the strokes, those up to the candidate's end cut at rounded corners
     (:func:`split_tool_stroke`; only there: an arc of several LVU may look like a corner),
     the index of the cross's first measured stroke among them (or None) and how many
-    strokes it has (7 or 6).
+    strokes it has (7 or 6). The strokes of a mended cross are returned annotated
+    (:func:`annotate_mended`) so that the calibration leaves the spoiled one out.
     """
     whole = dataclasses.replace(params, allow_missing_first=False)
     last_six = dataclasses.replace(params, allow_missing_first=True, max_missing_first=1)
@@ -112,20 +115,141 @@ def find_cross(strokes: Sequence[ToolStroke], candidate: CrossCandidate,
     for s in strokes:
         cut.extend(split_tool_stroke(s) if s.frame_start <= candidate.frame_end else [s])
     conv = [as_stroke(s) for s in cut]
-    best: tuple[int, int] | None = None
+    best: tuple[int, int, MendedCross | None] | None = None
     best_key = (math.inf, 0)
-    for n, p in ((7, whole), (6, last_six)):
+    for rank, n in enumerate((7, 6, 7, 6)):
         for i in range(len(conv) - n + 1):
-            fit = match_cross(conv[i:i + n], p)
-            if fit is None or len(fit.strokes) != n:
-                continue
+            mended = None
+            if rank < 2:
+                fit = match_cross(conv[i:i + n], whole if n == 7 else last_six)
+                if fit is None or len(fit.strokes) != n:
+                    continue
+            else:
+                mended = match_mended(conv[i:i + n], params)
+                if mended is None:
+                    continue
             gap = abs(conv[i + n - 1].frame_end - candidate.frame_end)
-            key = (gap, 7 - n)
+            key = (gap, rank)
             if gap <= max_offset and key < best_key:
-                best, best_key = (i, n), key
+                best, best_key = (i, n, mended), key
     if best is None:
         return cut, None, 7
-    return cut, best[0], best[1]
+    at, n, mended = best
+    if mended is not None:
+        cut[at:at + n] = annotate_mended(cut[at:at + n], mended)
+    return cut, at, n
+
+
+#: A mended cross's measured strokes, but for the one left out, must fit more tightly than
+#: a whole cross's: their directions within this angle (deg) of the template's, their
+#: lengths within this fraction of their median, their ends within this RMS (units of d)
+#: of the template's tips, and their starts within this fraction of the cross's own
+#: period of an even rhythm. Fewer strokes carry the evidence, so each must carry more.
+MENDED_ANGLE_DEG = 20.0
+MENDED_LENGTH_TOLERANCE = 0.25
+MENDED_RESIDUAL = 0.2
+MENDED_RHYTHM = 0.25
+
+
+@dataclass(frozen=True)
+class MendedCross:
+    """A cross of which one measured stroke (``spoiled``, its index) is left out: seven
+    strokes, one of them spoiled (a passer-by bent it), or six, one of them two of the
+    cross's run together (a corner the window did not cut, or a stroke it missed while
+    its point stood still). ``tips[k]``: the cross tips (:data:`CROSS_POINTS` rows)
+    stroke k runs from and to; ``fit`` the cross the other strokes make."""
+
+    fit: CrossFit
+    tips: tuple[tuple[int, int], ...]
+    spoiled: int
+
+
+def match_mended(strokes: Sequence[Stroke], params: CrossParams) -> MendedCross | None:
+    """The mended cross (:class:`MendedCross`) that ``strokes`` (7 or 6) make, or None.
+
+    Every layout with one middle stroke left out is tried: of seven, any of strokes 2-6
+    spoiled; of six, one covering two consecutive cross strokes among 2-6. The strokes
+    that count (at least five: ten ends for the calibration's six unknowns and a residual)
+    must point their way, be straight, of one length (the first may be short), fit the
+    template's tips and start in the cross's even rhythm, all at the tighter ``MENDED_*``
+    limits; the one left out must lie in its own time slot(s) of that rhythm and be at
+    most one stroke longer than the cross strokes it stands for (a single spoiled stroke
+    must also point its way). A cross drawn rest to rest repeats its moves to within a
+    frame, so sequences of other moves seldom meet all of this (see the tests)."""
+    n = len(strokes)
+    if n == 7:
+        layouts = [(j, 1) for j in range(1, 6)]
+    elif n == 6:
+        layouts = [(j, 2) for j in range(1, 5)]
+    else:
+        return None
+    for j, span in layouts:
+        tips = tuple((k, k + 1) if k < j else (j, j + span) if k == j else
+                     (k + span - 1, k + span) for k in range(n))
+        found = _mended(strokes, tips, j, params)
+        if found is not None:
+            return found
+    return None
+
+
+def _mended(strokes: Sequence[Stroke], tips: tuple[tuple[int, int], ...], bad: int,
+            params: CrossParams) -> MendedCross | None:
+    good = [k for k in range(len(strokes)) if k != bad]
+    cos_tol = math.cos(math.radians(min(MENDED_ANGLE_DEG, params.angle_tolerance_deg)))
+    for k in good:
+        s, e = strokes[k], CROSS_DIRECTIONS[tips[k][0]]
+        if not (s.chord > 0 and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
+                and s.straightness >= params.min_straightness):
+            return None
+    rho = np.array([strokes[k].rho for k in good])
+    d = float(np.median(rho))
+    if not params.min_d <= d <= params.max_d:
+        return None
+    ratio = rho / d
+    if good[0] == 0:  # the first stroke starts from rest: it may be short
+        ratio[0] = max(ratio[0], min(1.0, ratio[0] / params.first_stroke_shortfall))
+    if np.any(np.abs(ratio - 1.0) > MENDED_LENGTH_TOLERANCE):
+        return None
+    pauses = [b.t_start - a.t_end for a, b in zip(strokes, strokes[1:], strict=False)]
+    if max(pauses) > params.max_gap or strokes[-1].t_end - strokes[0].t_start > params.max_duration:
+        return None
+    # The rhythm: stroke k of the cross starts at t0 + k * period.
+    slot = np.array([tips[k][0] for k in good], float)
+    start = np.array([strokes[k].t_start for k in good])
+    period, t0 = np.polyfit(slot, start, 1)
+    if period <= 0 or np.any(np.abs(start - (t0 + period * slot)) > MENDED_RHYTHM * period):
+        return None
+    s, (a, b) = strokes[bad], tips[bad]
+    span = b - a
+    length = float(np.median([strokes[k].t_end - strokes[k].t_start for k in good]))
+    if s.t_start < t0 + (a - 0.5) * period or \
+            s.t_end > t0 + (b - 1) * period + length + 0.5 * period:
+        return None
+    if s.rho > (span + 1) * d:
+        return None
+    if span == 1:
+        e = CROSS_DIRECTIONS[a]
+        if not (s.chord > 0 and (s.dx * e[0] + s.dy * e[1]) / s.chord
+                >= math.cos(math.radians(params.angle_tolerance_deg))):
+            return None
+    pts = np.vstack([p for k in good for p in (strokes[k].start, strokes[k].stop)])
+    tmpl = np.vstack([CROSS_POINTS[t] for k in good for t in tips[k]])
+    centre = (pts - d * tmpl).mean(axis=0)
+    residual = float(np.sqrt(np.mean(np.sum((pts - centre - d * tmpl) ** 2, axis=1)))) / d
+    if residual > min(MENDED_RESIDUAL, params.max_residual):
+        return None
+    fit = CrossFit(centre=(float(centre[0]), float(centre[1])), d=d, residual=residual,
+                   strokes=tuple(strokes), numbers=tuple(a + 1 for a, _ in tips))
+    return MendedCross(fit=fit, tips=tips, spoiled=bad)
+
+
+def annotate_mended(strokes: Sequence[ToolStroke], mended: MendedCross) -> list[ToolStroke]:
+    """``strokes`` (a mended cross's) with ``info["cross_tips"]``, the tips each runs
+    between, and ``info["cross_spoiled"]`` on the one to leave out (read by
+    :func:`~vbc_mbc.stages.calibration.calibrate_cross`)."""
+    return [dataclasses.replace(s, info={**s.info, "cross_tips": mended.tips[k],
+                                         "cross_spoiled": k == mended.spoiled})
+            for k, s in enumerate(strokes)]
 
 
 def replay_params(config: StagedConfig) -> CrossParams:

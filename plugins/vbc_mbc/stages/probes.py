@@ -34,7 +34,7 @@ from ..params import MotionParams
 from ..shifts import Stroke
 from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
 from .config import SearchConfig, WindowConfig
-from .lookback import as_stroke, split_tool_stroke
+from .lookback import as_stroke, match_mended, split_tool_stroke
 from .types import CrossCandidate, ToolStroke
 from .window import WindowStage, window_box
 
@@ -120,8 +120,11 @@ def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
                 ) -> tuple[int, CrossFit] | None:
     """The latest seven consecutive ``strokes`` that form a whole cross (``params``), or
     the latest six that form its last six (a window opened while the first stroke ran
-    misses it: the look-back, which starts earlier, re-measures it), that
-    ``accept(index of its first stroke, fit)`` takes: that index and the fit, or None."""
+    misses it: the look-back, which starts earlier, re-measures it), or else the latest
+    mended cross (:func:`~vbc_mbc.stages.lookback.match_mended`: a passer-by spoiled one
+    middle stroke, or two ran together), that ``accept(index of its first stroke, fit)``
+    takes: that index and the fit (a mended one's ``numbers`` say which cross strokes its
+    strokes begin), or None."""
     conv = [as_stroke(s) for s in strokes]
     for n in (7, 6):
         p = dataclasses.replace(params, allow_missing_first=n == 6, max_missing_first=1)
@@ -130,6 +133,11 @@ def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
             if fit is not None and len(fit.strokes) == n and (accept is None
                                                              or accept(i, fit)):
                 return i, fit
+    for n in (7, 6):
+        for i in range(len(conv) - n, -1, -1):
+            mended = match_mended(conv[i:i + n], params)
+            if mended is not None and (accept is None or accept(i, mended.fit)):
+                return i, mended.fit
     return None
 
 
@@ -255,4 +263,5 @@ class ProbeSet:
             centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
             strokes=tuple((s.frame_start, s.frame_end) for s in cross),
             size=probe.hyp.size, track_id=probe.hyp.track_id, residual=float(fit.residual),
-            first=8 - n, index=index, t=t, measured=(probe.window, list(probe.strokes)))
+            first=fit.numbers[0] if fit.numbers else 8 - n, index=index, t=t,
+            measured=(probe.window, list(probe.strokes)))
