@@ -9,15 +9,15 @@ Pure state, no image code: the decoder measures, these classes decide.
   in a dim one (the simulator's dim preset scales the whole image, emitters included, so a
   red LED's centre tops out near 155-180 where the ceiling is 230) it follows the room down.
 * :class:`LedLevels` — one light's own on and off levels: the peak brightness of its core in
-  the frames it is lit, and the brightest pixel where it sits in the frames it is dark. An
-  LED whose core saturates (on level at the ceiling: a bright room) keeps the ceiling, the
-  classic blown-out-core test: a midpoint of 215-225 there took a moving arm's white bolt
-  heads, lit red by the LED's bloom, for the LED in front of a red wall at 2 m, and the
-  session was lost. One that does not (dim light: the LED peaks at 135-180) gets the midpoint
-  of its on and off levels once they are ``min_contrast`` apart: the scene's threshold would
-  sit at its very peak (149 against peaks of 135-162 for an LED moving on an arm at 2 m, dim),
-  its core shrinks to a few pixels, and so does the reach the tracker allows it (12 core
-  radii): it was lost between two pulses. Until calibrated, the scene's threshold. The levels
+  the frames it is lit, and the brightest pixel where it sits in the frames it is dark; its
+  threshold is their midpoint once they are ``min_contrast`` apart: the scene's threshold
+  would sit at its very peak (149 against peaks of 135-162 for an LED moving on an arm at
+  2 m, dim), its core shrinks to a few pixels, and so does the reach the tracker allows it
+  (12 core radii): it was lost between two pulses. A saturating LED's threshold sits three
+  quarters of the way up (the ceiling in a bright room, where a midpoint of 215-225 took a
+  moving arm's white bolt heads, lit red by the LED's bloom, for the LED in front of a red
+  wall at 2 m; well under it in a dim room, where an LED that saturated in its TC and dimmed
+  after it was lost under the ceiling). Until calibrated, the scene's threshold. The levels
   follow the light over the session (exponential averages), so a light that dims or
   brightens as it moves, or a room whose exposure changes, keeps its threshold in the middle.
 """
@@ -26,6 +26,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+#: How far up from its off level towards its on level a saturating light's threshold sits
+#: over a bright background (an off level of _BRIGHT_OFF of the ceiling or more); over a dark
+#: one (_DARK_OFF of it or less) halfway, as for any light; in between, in proportion.
+_SATURATED_UP = 0.75
+_DARK_OFF = 0.35
+_BRIGHT_OFF = 0.7
 
 
 class LevelError(ValueError):
@@ -99,10 +106,25 @@ class LedLevels:
                 and self.on - self.off >= self.min_contrast)
 
     def threshold(self, scene: float) -> float:
-        """The light's core threshold: the ceiling for a saturating light, else halfway
-        between its on and off levels; ``scene`` (the scene's threshold) until calibrated."""
+        """The light's core threshold: halfway between its on and off levels, three quarters
+        of the way up for a saturating light (on level at the ceiling), at most the ceiling;
+        ``scene`` (the scene's threshold) until calibrated."""
         level = scene
         if self.calibrated:
             assert self.on is not None and self.off is not None
-            level = self.ceiling if self.on >= self.ceiling else 0.5 * (self.on + self.off)
+            # halfway between its on and off levels; for a saturating light (its true peak
+            # unknown) three quarters of the way up from its off level, at most the ceiling:
+            # in a bright room (off 180-200) that is the ceiling, the blown-out-core test
+            # that keeps the arm's white bolt heads, lit by the LED's bloom, from passing for
+            # it (a midpoint of 215-225 took them for the LED in front of a red wall at 2 m);
+            # in a dim one (off 45-90) it sits well under the ceiling, so an LED that
+            # saturated in its TC and dims or turns away after it is still seen (widened
+            # DEV: peaks of 220-240 after the TC, under the ceiling: every symbol was lost)
+            span = self.on - self.off
+            up = 0.5
+            if self.on >= self.ceiling:
+                # (from halfway over a dark background to 3/4 over a bright one)
+                lo, hi = _DARK_OFF * self.ceiling, _BRIGHT_OFF * self.ceiling
+                up += (_SATURATED_UP - 0.5) * min(1.0, max(0.0, (self.off - lo) / (hi - lo)))
+            level = self.off + up * span
         return min(self.ceiling, max(self.floor, level))
