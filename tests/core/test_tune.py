@@ -330,9 +330,12 @@ def test_mbc_scores_its_clips_from_the_cache(tmp_path):
                                cache=tmp_path))
     assert sorted(p.name for p in tmp_path.iterdir()) == cached
     assert first == again and len(first) == 1 and first[0].total == 1
-    # a score, not a verdict on the decoder (that clip's sender runs at 0.7x the protocol's
-    # speed, and what the decoder makes of it is the bench's to report)
-    assert 0.0 <= first[0].precision <= 1.0 and (first[0].wrong == 0 or not first[0].ok)
+    assert 0.0 <= first[0].precision <= 1.0
+    # That clip (M04 [3, 1, 1, 1] at 5 m, dim, the sender at 0.7x) is read or refused, never
+    # misread: the legacy decoder reads its 3 as 3.59, rounded to 4, and with no check
+    # symbol in phase1 the parser refuses a reading that far from a count (it read
+    # "Perception -> Analyze -> None" before the parser's max_offset).
+    assert first[0].wrong == 0
 
 
 @pytest.mark.skipif(not os.environ.get("VBC_TEST_PG_URL"),

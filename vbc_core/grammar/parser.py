@@ -32,6 +32,13 @@ that rival dies and the symbols after it read, the margin decides if both comple
 refused (``ambiguous``) if neither can be confirmed (``hold_contested``).
 
 Exact symbols (confidence 1.0) are never corrected.
+
+Without a check symbol nothing can confirm a count, so a symbol whose raw reading lies
+further than ``max_offset`` LVU from the whole count it was rounded to (a 3 measured 3.59
+and rounded to 4) is not read at all: the message it belongs to is refused
+(``uncertain_symbol``) and, as after an impossible symbol, nothing more of the session is
+read (had it been the other count, the message would have taken another path through the
+grammar). A 1 measured below 1 is exempt: no count lies on that side of it.
 """
 
 from __future__ import annotations
@@ -44,6 +51,13 @@ from . import atn
 from .message import Message
 from .model import CHECK, EA, VA, VALUE, Grammar
 from .sentence import render
+
+#: The default ``Parser.max_offset`` (LVU). A raw reading is at most 0.5 from the count it
+#: rounds to; 0.5 means it is as close to the next count, so past some distance the count
+#: is a guess that only a check symbol could confirm. The value is chosen on the benchmark's
+#: dev split, between the farthest reading of a symbol in a message read right and the
+#: nearest of the misreads it must stop (docs/protocol.md, section 6, has the measurement).
+MAX_OFFSET = 0.4
 
 
 class ParserState(Enum):
@@ -124,9 +138,10 @@ class MessageDecoded:
 class ParseError:
     """Something the grammar could not accept. ``kind`` is one of ``impossible_symbol``,
     ``check_failed``, ``incomplete`` (session closed mid-message), ``symbols_missing`` (the
-    decoder reported a gap), ``signal_lost`` or ``ambiguous`` (a message read as measured
+    decoder reported a gap), ``signal_lost``, ``ambiguous`` (a message read as measured
     refused: a doubtful symbol read another way made a different message as likely, and
-    what followed it did not read)."""
+    what followed it did not read) or ``uncertain_symbol`` (no check symbol in the grammar,
+    and a symbol's raw reading lies more than ``Parser.max_offset`` from its count)."""
 
     kind: str
     reason: str
@@ -176,7 +191,8 @@ class Parser:
 
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
                  min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 1,
-                 margin: float = 4.0, hold_contested: bool = True):
+                 margin: float = 4.0, hold_contested: bool = True,
+                 max_offset: float | None = MAX_OFFSET):
         self.g = grammar
         self.channel = channel
         self.correct = correct and grammar.integrity is not None
@@ -194,6 +210,12 @@ class Parser:
         #: symbols changed is alive and within ``margin`` of it (``_contested``); off: it is
         #: taken the moment it completes
         self.hold_contested = hold_contested
+        #: grammars without a check symbol only: a symbol whose raw reading lies further
+        #: than this (LVU) from the count it was rounded to refuses its message
+        #: (``uncertain_symbol``; see :data:`MAX_OFFSET`); None: every reading is taken
+        if max_offset is not None and not 0.0 < max_offset <= 0.5:
+            raise ValueError(f"max_offset must be in (0, 0.5] LVU or None, got {max_offset!r}")
+        self.max_offset = max_offset if grammar.integrity is None else None
         self.state = ParserState.IDLE
         self._position = 0
         self._messages = 0
@@ -312,6 +334,8 @@ class Parser:
         return exp.describe() if exp else ""
 
     def _symbol(self, s: Symbol) -> list[ParseEvent]:
+        if self._uncertain(s):
+            return self._refuse_uncertain(s)
         out: list[ParseEvent] = []
         pos = self._position
         self._position += 1
@@ -453,7 +477,7 @@ class Parser:
         sub = Parser(self.g, channel=self.channel, correct=self.correct,
                      min_score=self.min_score, trust=self.trust,
                      max_corrections=self.max_corrections, margin=self.margin,
-                     hold_contested=self.hold_contested)
+                     hold_contested=self.hold_contested, max_offset=self.max_offset)
         out = sub.feed(Toggle(channel=self.channel))
         for sym in rest:
             out.extend(sub.feed(sym))
@@ -479,6 +503,34 @@ class Parser:
             return False
         rival = max((h.score for h in self._hyps), default=0.0)
         return rival * self.margin > exact.score
+
+    def _uncertain(self, s: Symbol) -> bool:
+        """Whether ``s`` is too far from a whole count to be read without a check symbol
+        (``max_offset``); a 1 measured below 1 has no other count on that side."""
+        if self.max_offset is None or s.raw is None:
+            return False
+        if s.lvu == 1 and s.raw < 1.0:
+            return False
+        return abs(s.raw - s.lvu) > self.max_offset
+
+    def _refuse_uncertain(self, s: Symbol) -> list[ParseEvent]:
+        """The symbol as measured, then the error: the message in progress and the rest of
+        the session are not read (as after an impossible symbol)."""
+        pos = self._position
+        self._position += 1
+        best = self._best_alive()
+        exp = atn.expect(self.g, best.state if best else atn.start())
+        raw = float(s.raw if s.raw is not None else s.lvu)
+        error = ParseError(
+            "uncertain_symbol",
+            f"symbol read {raw:.2f} LVU, {abs(raw - s.lvu):.2f} from the count {s.lvu} it "
+            f"rounds to (more than {self.max_offset:g}), and the grammar has no check "
+            "symbol to confirm it: refused", pos, exp.describe(), s.lvu, s.t_end,
+            s.frame_end, self.channel)
+        self._errors += 1
+        self.state = ParserState.LOST
+        self._reset_message()
+        return [SymbolRead(pos, exp.group, _meaning(exp, s.lvu), s.lvu, s), error]
 
     def _doubtful(self, s: Symbol) -> bool:
         """Whether ``s`` may have been another count: its confidence is below ``trust``,
