@@ -398,6 +398,12 @@ class MBCDecoderConfig:
     #: find the session it may close (its opening cross spoiled; see ``_look_back``). The
     #: frames are kept while searching: 640x480 grey is 9.2 MB a second (0: off).
     lookback_seconds: float = param(30.0, 0.0, 60.0, unit="s")
+    #: A session released before its lead-out (the sender lost, junk, a hole in the video)
+    #: leaves a sender still drawing the rest of its message and then its closing cross,
+    #: which looks like an opening one: for this long (s) after the release, the first
+    #: cross in that session's window, of its size, is taken as its closing cross and
+    #: opens nothing (0: off; see ``MBCDecoder._closes_released``).
+    release_memory_seconds: float = param(30.0, 0.0, 120.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "mbc decoder parameter")

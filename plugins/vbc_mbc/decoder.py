@@ -257,6 +257,19 @@ class _Probe:
     in_place: bool = False
 
 
+@dataclass(frozen=True)
+class _Released:
+    """A session released before its lead-out: where its sender draws (window centre and
+    circle radius, full-resolution px), its cross's size, and until when (s) a cross there
+    is taken as its closing one (``MBCDecoder._closes_released``)."""
+
+    centre: np.ndarray
+    radius: float
+    d: float
+    until: float
+    frame: int | None
+
+
 @dataclass
 class _Lock:
     """The state of an open session with one sender."""
@@ -447,6 +460,7 @@ class MBCDecoder:
         self._invalid_kernel = (cv2.getStructuringElement(
             cv2.MORPH_ELLIPSE, (2 * c.invalid_margin + 1,) * 2) if c.invalid_margin > 0 else None)
         self._lock: _Lock | None = None
+        self._released: _Released | None = None
         self._exclude: tuple[tuple[int, int, int, int], ...] = ()
         self._trace: list[dict] = []
         self._flow_vis: np.ndarray | None = None
@@ -885,6 +899,8 @@ class MBCDecoder:
         if (look_back and c.lookback_seconds > 0
                 and self._look_back(lock, fit, size, min_n_full, track_id, events)):
             return
+        if look_back and self._closes_released(lock, fit, t):
+            return
         x0, y0, x1, y1 = lock.box
         frames = list(self._buffer) if prime is None else prime
         for fi, _, g in frames[-(c.gate_lag + 1):]:
@@ -918,6 +934,43 @@ class MBCDecoder:
                      c.partial_confirm_symbols)
         else:
             events.append(toggle)
+
+    def _remember(self, lock: _Lock, t: float, frame: int | None) -> None:
+        """``lock`` is released before its lead-out: its sender goes on drawing the rest of
+        the message, then its closing cross (``_closes_released``). A tentative session was
+        never reported (its closing cross may still open a session the look-back reads)."""
+        c = self.cfg
+        if c.release_memory_seconds > 0 and not lock.tentative and lock.phase in (
+                "lead_in", "symbols"):
+            self._released = _Released(lock.centre.copy(), lock.radius, lock.d,
+                                       t + c.release_memory_seconds, frame)
+
+    def _closes_released(self, lock: _Lock, fit: CrossFit, t: float) -> bool:
+        """Whether the cross ``fit`` (the session ``lock`` it would open) is the closing
+        cross of the session released before its lead-out (``_remember``): in its window
+        (centres within its circle's radius), of its size (d within 50 %), in time. Then it
+        opens nothing and the search starts over: the receiver was told that session was
+        lost, and a session opened on its closing cross would read the sender's next
+        opening cross as 1-LVU symbols (wrong messages) and the next session's symbols in
+        it. The first such cross is taken; a cross after it opens a session as usual (a
+        sender that gave up on a session and began a new one loses that one, never reads
+        wrong; its closing cross's look-back may still read it)."""
+        rel = self._released
+        if rel is None:
+            return False
+        if t > rel.until:
+            self._released = None
+            return False
+        if (float(np.hypot(*(lock.centre - rel.centre))) > rel.radius
+                or abs(fit.d / rel.d - 1.0) > 0.5):
+            return False
+        log.info("the cross at frames %d-%d is the closing cross of the session released at "
+                 "frame %s: no session", fit.frame_start, fit.frame_end, rel.frame)
+        self._released = None
+        self._buffer.clear()
+        self._tracker.reset()
+        self._probes.clear()
+        return True
 
     def _look_back(self, lock: _Lock, fit: CrossFit, size: float, min_n_full: float,
                    track_id: int, events: list[LVUEvent]) -> bool:
@@ -980,9 +1033,11 @@ class MBCDecoder:
             # opened 3 frames early, in the dwell before the lead-in (0.12 s)
             trials += [("lookback_lead_in", opening_fit, np.zeros(2), st.frame_start - 3)
                        for st in self._lead_ins(every, fit.d)[:4]]
+        released = self._released  # a session read back is never one released here
         for source, cand, pos, frame in trials:
             outcome = self._read_back(lock, cand, pos, frame, source, fit, size, min_n_full,
                                       track_id, saved, events)
+            self._released = released
             if outcome is not None:
                 return outcome
         return False
@@ -1874,6 +1929,7 @@ class MBCDecoder:
             self._flush_piece(events)
             events.append(SignalLost("sender stopped moving or left the view", t=t,
                                      frame=index, channel=CHANNEL))
+            self._remember(self._lock, t, index)
             self._release()
 
     def _on_stroke(self, s: Stroke, events: list[LVUEvent]) -> None:
@@ -1950,6 +2006,7 @@ class MBCDecoder:
                 events.append(SignalLost("lock released: stroke is neither an arc nor the "
                                          "lead-out", t=s.t_end, frame=s.frame_end,
                                          channel=CHANNEL))
+                self._remember(lock, s.t_end, s.frame_end)
                 self._release()
                 return
             self._read_stroke(s, events)
@@ -2518,6 +2575,7 @@ class MBCDecoder:
         events.append(SignalLost(f"lock released: sender {why} to read", t=what.t_end,
                                  frame=what.frame_end, channel=CHANNEL))
         if lock is not None:
+            self._remember(lock, what.t_end, what.frame_end)
             self._release()
             return
         self._buffer.clear()
@@ -2584,6 +2642,7 @@ class MBCDecoder:
         if lock.junk > self.cfg.max_junk and lock.watch is None:
             events.append(SignalLost(f"lock released: {why}", t=s.t_end, frame=s.frame_end,
                                      channel=CHANNEL))
+            self._remember(lock, s.t_end, s.frame_end)
             self._release()
 
     def _release(self) -> None:
