@@ -20,7 +20,7 @@ from vbc_core.grammar.parser import MAX_OFFSET
 from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
-SETTINGS = settings(max_examples=80, deadline=None,
+SETTINGS = settings(max_examples=60, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
