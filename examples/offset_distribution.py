@@ -1,0 +1,84 @@
+"""How far MBC readings lie from their whole counts, right symbols against misreads: the
+measurement that chose the parser's ``max_offset`` (docs/protocol.md, section 6).
+
+On the quick bench's cached dev clips (``examples/quick_cached.py``), each decoded symbol is
+matched to the true shift it overlaps most (``vbc_bench.mbc.match_symbols``); its offset is
+``|raw - lvu|`` (0 for a 1 read below 1: no count lies there). Printed as JSON lines: per
+clip, whether the parser read the messages sent and the farthest offset in it; then totals:
+the offsets of right and misread symbols, and how many clips read right a threshold refuses.
+
+    python examples/offset_distribution.py legacy|staged [kN ...] [--split dev]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import cv2
+from vbc_bench.mbc import (
+    QUICK_DISTANCES,
+    clip_label,
+    clip_specs,
+    decode_clip,
+    match_symbols,
+    score_parsed,
+)
+from vbc_bench.mbc import _sent_texts as sent_texts
+from vbc_bench.tuning import _load as load_clip
+from vbc_bench.tuning import _source_digest as source_digest
+from vbc_bench.tuning import default_cache
+from vbc_mbc.config import MBCDecoderConfig
+
+from vbc_core.bench_messages import bench_messages, split_seed
+from vbc_core.grammar_files import resolve_grammar
+from vbc_core.lvu import Symbol
+
+THRESHOLDS = (0.3, 0.35, 0.4, 0.45)
+
+
+def offset(s: Symbol) -> float:
+    raw = float(s.raw if s.raw is not None else s.lvu)
+    return 0.0 if s.lvu == 1 and raw < 1.0 else abs(raw - s.lvu)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("decoder", choices=("staged", "legacy"))
+    ap.add_argument("clips", nargs="*", help="clip numbers (k1..k36) to run; all by default")
+    ap.add_argument("--split", default="dev", choices=("dev", "validation"))
+    a = ap.parse_args()
+    cv2.setNumThreads(1)
+    grammar = resolve_grammar(None)
+    msgs = sorted(bench_messages(grammar, a.split), key=lambda m: len(m[1]))[:3]
+    sent = sent_texts(grammar, msgs)
+    assert sent is not None
+    want = {int(k.lstrip("k")) for k in a.clips}
+    right: list[float] = []
+    wrong: list[float] = []
+    read_right: list[float] = []  # the farthest offset of each clip read right
+    for spec in clip_specs(msgs, QUICK_DISTANCES, split_seed(a.split)):
+        if want and spec["k"] not in want:
+            continue
+        frames, truth = load_clip(spec, default_cache(), source_digest())
+        events = decode_clip(frames, MBCDecoderConfig(), a.decoder)["events"]
+        symbols = [e for e in events if isinstance(e, Symbol)]
+        for t, s in zip(truth, match_symbols(truth, symbols), strict=True):
+            if s is not None:
+                (right if s.lvu == t["lvu"] else wrong).append(round(offset(s), 3))
+        ok = bool(score_parsed(grammar, sent[spec["name"]], events)["parsed_ok"])
+        far = max((offset(s) for s in symbols), default=0.0)
+        if ok:
+            read_right.append(far)
+        print(json.dumps({"k": spec["k"], "clip": clip_label(spec), "parsed_ok": ok,
+                          "farthest": round(far, 3)}), flush=True)
+    print(json.dumps({
+        "split": a.split, "decoder": a.decoder, "right_symbols": len(right),
+        "farthest_right": max(right, default=0.0),
+        "misread_offsets": sorted(wrong, reverse=True), "clips_read_right": len(read_right),
+        "refused_by": {str(x): sum(f > x for f in read_right) for x in THRESHOLDS}}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
