@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .ofc import column_medians
+
 
 @dataclass(frozen=True)
 class ToolTrackParams:
@@ -113,7 +115,7 @@ class ToolTracker:
             ref = np.asarray(expect, np.float64)
             tol = self.p.rel_tolerance * float(np.hypot(*ref))
         else:
-            ref = np.median(d[ok], axis=0)
+            ref = column_medians(d[ok])
             tol = self.p.abs_tolerance + self.p.rel_tolerance * float(np.hypot(*ref))
         ok &= np.hypot(d[:, 0] - ref[0], d[:, 1] - ref[1]) <= tol
         if int(ok.sum()) < self.p.min_points:
@@ -121,7 +123,7 @@ class ToolTracker:
             return None
         self.points = nxt[ok]
         self.age = 0
-        v = np.median(d[ok], axis=0)
+        v = column_medians(d[ok])
         self._last_v = v.astype(np.float32)
         if len(self.points) < self.p.max_points // 2:
             self._top_up(cur)
