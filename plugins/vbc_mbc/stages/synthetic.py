@@ -23,7 +23,7 @@ import numpy as np
 from ..encoder import Trajectory, encode
 from ..params import MotionParams
 from ..timing import SenderTiming, _follow, execute
-from .types import ToolStroke
+from .types import CrossCandidate, ToolStroke
 
 
 @dataclass(frozen=True)
@@ -175,3 +175,14 @@ def session_strokes(lvus: Sequence[int], sender: Sender | None = None,
     path = session_path(lvus, sender or Sender())
     strokes = strokes_of(path, view or View(), seed, occlude)
     return strokes[:7], strokes[7:]
+
+
+def cross_candidate(strokes: Sequence[ToolStroke],
+                    centre: tuple[float, float] = (320.0, 240.0)) -> CrossCandidate:
+    """A candidate for the session's cross (its first seven strokes) as the search proposes
+    it: the cross's frames and d roughly (their median chord), for the look-back's tests."""
+    cross = strokes[:7]
+    d = float(np.median([s.chord for s in cross]))
+    return CrossCandidate(centre=centre, d=d,
+                          strokes=tuple((s.frame_start, s.frame_end) for s in cross),
+                          size=6.0)

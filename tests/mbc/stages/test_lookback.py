@@ -20,8 +20,8 @@ from vbc_mbc.stages.lookback import (
     split_tool_stroke,
 )
 from vbc_mbc.stages.search import SearchStage
-from vbc_mbc.stages.synthetic import View, session_strokes
-from vbc_mbc.stages.types import CrossCandidate, ToolStroke
+from vbc_mbc.stages.synthetic import View, cross_candidate, session_strokes
+from vbc_mbc.stages.types import ToolStroke
 from vbc_mbc.stages.window import WindowStage
 
 
@@ -104,15 +104,6 @@ def _session(distance: float = 3.0, seed: int = 5) -> list[ToolStroke]:
     return cross + rest
 
 
-def _candidate_for(strokes: list[ToolStroke]) -> CrossCandidate:
-    """A candidate as the search proposes it: the cross's frames, its d roughly."""
-    cross = strokes[:7]
-    d = float(np.median([s.chord for s in cross]))
-    return CrossCandidate(centre=(320.0, 240.0), d=d,
-                          strokes=tuple((s.frame_start, s.frame_end) for s in cross),
-                          size=6.0)
-
-
 def _spoiled(s: ToolStroke, by: tuple[float, float]) -> ToolStroke:
     """``s`` with its end moved by ``by`` px (as a window spoiled by a passer-by reads it)."""
     pts = s.points + np.linspace(0.0, 1.0, len(s.points))[:, None] * np.asarray(by)
@@ -125,7 +116,7 @@ def _offset() -> int:
 
 def test_a_whole_cross_is_found_with_all_seven_strokes():
     strokes = _session()
-    cut, at, n = find_cross(strokes, _candidate_for(strokes), replay_params(StagedConfig()),
+    cut, at, n = find_cross(strokes, cross_candidate(strokes), replay_params(StagedConfig()),
                             _offset())
     assert (at, n) == (0, 7)
     lb = LookBack(cut, at, WindowStage((0, 0, 64, 64), 6.0, (32.0, 32.0)), n)
@@ -140,7 +131,7 @@ def test_a_spoiled_first_stroke_leaves_the_cross_s_last_six(distance):
     strokes = _session(distance)
     d = float(np.median([s.chord for s in strokes[:7]]))
     spoiled = [_spoiled(strokes[0], (-12.0 * d / 6.6, 11.0 * d / 6.6)), *strokes[1:]]
-    cand = _candidate_for(strokes)
+    cand = cross_candidate(strokes)
     cut, at, n = find_cross(spoiled, cand, replay_params(StagedConfig()), _offset())
     assert (at, n) == (1, 6)
     lb = LookBack(cut, at, WindowStage((0, 0, 64, 64), d, (32.0, 32.0)), n)
@@ -160,7 +151,7 @@ def test_six_strokes_that_are_not_the_cross_s_last_six_are_no_cross():
     """Looser acceptance is only the first stroke: the six must run the cross's way, be of
     one length, and end where its template does."""
     strokes = _session()
-    cand = _candidate_for(strokes)
+    cand = cross_candidate(strokes)
     params = replay_params(StagedConfig())
     six = strokes[1:7]
     d = float(np.median([s.chord for s in six]))
@@ -182,7 +173,7 @@ def test_a_probe_s_measurement_is_continued_not_measured_again():
     that stage (fed no frame twice) with the cross among its moves; one whose moves hold
     no cross is measured afresh."""
     strokes = _session()
-    cand = _candidate_for(strokes)
+    cand = cross_candidate(strokes)
     stage = WindowStage((0, 0, 64, 64), cand.d, (32.0, 32.0))
     lb = look_back(dataclasses.replace(cand, measured=(stage, strokes)), [], (480, 640))
     assert lb.window is stage and lb.window.frames == 0

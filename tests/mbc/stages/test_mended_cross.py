@@ -26,7 +26,7 @@ from vbc_mbc.stages.lookback import (
     match_mended,
     replay_params,
 )
-from vbc_mbc.stages.synthetic import View, session_strokes
+from vbc_mbc.stages.synthetic import View, cross_candidate, session_strokes
 from vbc_mbc.stages.types import CrossCandidate, ToolStroke
 from vbc_mbc.stages.window import WindowStage
 
@@ -34,14 +34,6 @@ from vbc_mbc.stages.window import WindowStage
 def _session(distance: float, seed: int = 5) -> list[ToolStroke]:
     cross, rest = session_strokes([2, 1], view=View(distance=distance), seed=seed)
     return cross + rest
-
-
-def _candidate_for(strokes: list[ToolStroke]) -> CrossCandidate:
-    cross = strokes[:7]
-    d = float(np.median([s.chord for s in cross]))
-    return CrossCandidate(centre=(320.0, 240.0), d=d,
-                          strokes=tuple((s.frame_start, s.frame_end) for s in cross),
-                          size=6.0)
 
 
 def _stretched(s: ToolStroke, factor: float) -> ToolStroke:
@@ -76,7 +68,7 @@ def test_a_spoiled_middle_stroke_is_left_out_of_the_calibration(distance, which)
     strokes = _session(distance)
     d = float(np.median([s.chord for s in strokes[:7]]))
     spoiled = [*strokes[:which], _stretched(strokes[which], 1.8), *strokes[which + 1:]]
-    cut, at, n = _find(spoiled, _candidate_for(strokes))
+    cut, at, n = _find(spoiled, cross_candidate(strokes))
     assert (at, n) == (0, 7)
     lb = LookBack(cut, at, WindowStage((0, 0, 64, 64), d, (32.0, 32.0)), n)
     cross = lb.cross
@@ -100,7 +92,7 @@ def test_two_strokes_run_together_are_one_move_of_the_cross(distance, which):
     d = float(np.median([s.chord for s in strokes[:7]]))
     joined = [*strokes[:which], _joined(strokes[which], strokes[which + 1]),
               *strokes[which + 2:]]
-    cut, at, n = _find(joined, _candidate_for(strokes))
+    cut, at, n = _find(joined, cross_candidate(strokes))
     assert (at, n) == (0, 6)
     tips = [s.info["cross_tips"] for s in cut[:6]]
     assert tips[which] == (which, which + 2)
@@ -112,7 +104,7 @@ def test_two_strokes_run_together_are_one_move_of_the_cross(distance, which):
 
 def test_a_cross_with_two_strokes_spoiled_or_out_of_rhythm_is_refused():
     strokes = _session(3.0)
-    cand = _candidate_for(strokes)
+    cand = cross_candidate(strokes)
     two = [strokes[0], _stretched(strokes[1], 1.8), strokes[2], _stretched(strokes[3], 1.8),
            *strokes[4:]]
     assert _find(two, cand)[1] is None
