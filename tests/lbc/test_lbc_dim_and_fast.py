@@ -1,4 +1,4 @@
-"""Issue 29 (session 30): an LED that saturated in its TC and is dimmer after it, and an LED
+"""Issue 29: an LED that saturated in its TC and is dimmer after it, and an LED
 on the arm moving faster between two pulses than its last velocity says.
 
 Scenes from the widened light simulator (:mod:`vbc_lbc.lightscene`), decoded through the
