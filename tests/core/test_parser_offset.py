@@ -1,4 +1,4 @@
-"""A symbol read too far from a whole count refuses its
+"""Grammars without a check symbol: a symbol read too far from a whole count refuses its
 message (``uncertain_symbol``) instead of becoming another message (issues 28 and 29)."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from vbc_core.grammar import (
     lvus_of,
     parse_session,
 )
-from vbc_core.grammar.parser import MAX_OFFSET, MAX_OFFSET_CHECKED
+from vbc_core.grammar.parser import MAX_OFFSET
 from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
@@ -117,42 +117,17 @@ def test_the_misread_found_by_the_tuner_is_refused(phase1_grammar):
 
 
 def test_a_check_symbol_confirms_what_the_rule_would_refuse(default_grammar):
-    """With a check symbol the check decides up to ``max_offset_checked`` (a reading 0.45
-    from its count whose check matches is a message)."""
+    """With a check symbol the rule is off: the check decides (a reading 0.45 from its
+    count whose check matches is a message)."""
     g = default_grammar
     lvus = lvus_of(encode_session(g, parse_session(g, "Atomic -> Halt")))
     p = Parser(g)
-    assert p.max_offset == MAX_OFFSET_CHECKED == 0.45
+    assert p.max_offset is None
     out = feed(p, [measured(k, k + 0.45) for k in lvus])
     assert [e.text for e in out if isinstance(e, MessageDecoded)] == ["Atomic -> Halt"]
-
-
-@SETTINGS
-@given(data=st.data())
-def test_a_coin_flip_reading_is_not_left_to_a_check_symbol(default_grammar, data):
-    """With a check symbol, one symbol about halfway between two counts (further than
-    ``max_offset_checked``), every other symbol exact: the messages before it stand, it
-    and the rest of the session are refused (``uncertain_symbol``), whatever the check."""
-    g = default_grammar
-    messages = data.draw(sessions(g))
-    lvus = lvus_of(encode_session(g, messages))
-    candidates = list(range(len(lvus)))
-    bad = data.draw(st.sampled_from(candidates))
-    far = data.draw(st.floats(MAX_OFFSET_CHECKED + 1e-6, 0.499))
-    raw = lvus[bad] + (far if lvus[bad] == 1 or data.draw(st.booleans()) else -far)
-    symbols = [measured(k, raw) if i == bad else Symbol(k) for i, k in enumerate(lvus)]
-    out = feed(Parser(g), symbols)
-    errors = [e for e in out if isinstance(e, ParseError)]
-    assert [(e.kind, e.position) for e in errors] == [("uncertain_symbol", bad)]
-    assert "by chance" in errors[0].reason
-    ends = [len(lvus_of(encode_session(g, messages[: i + 1]))) for i in range(len(messages))]
-    before = [m for m, end in zip(messages, ends, strict=True) if end <= bad]
-    assert [e.message for e in out if isinstance(e, MessageDecoded)] == before
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, 0.51, float("nan")])
 def test_max_offset_must_be_a_distance_a_reading_can_have(phase1_grammar, bad):
     with pytest.raises(ValueError, match="max_offset"):
         Parser(phase1_grammar, max_offset=bad)
-    with pytest.raises(ValueError, match="max_offset_checked"):
-        Parser(phase1_grammar, max_offset_checked=bad)

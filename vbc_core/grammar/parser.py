@@ -39,11 +39,6 @@ and rounded to 4) is not read at all: the message it belongs to is refused
 (``uncertain_symbol``) and, as after an impossible symbol, nothing more of the session is
 read (had it been the other count, the message would have taken another path through the
 grammar). A 1 measured below 1 is exempt: no count lies on that side of it.
-
-With a check symbol the check decides for readings up to ``max_offset_checked`` from their
-count; past it (a reading about halfway between two counts, as when a passer-by cuts an arc
-in two pieces) the check is the only thing that would tell the counts apart, and a check
-symbol matches by chance, so such a symbol refuses its message in the same way.
 """
 
 from __future__ import annotations
@@ -63,12 +58,6 @@ from .sentence import render
 #: dev split, between the farthest reading of a symbol in a message read right and the
 #: nearest of the misreads it must stop (docs/protocol.md, section 6, has the measurement).
 MAX_OFFSET = 0.4
-
-#: The default ``Parser.max_offset_checked`` (LVU): the same limit for grammars with a check
-#: symbol, where readings up to it are left to the check and its corrections. Chosen on the
-#: dev split too: above the farthest reading of a symbol in a message read right there
-#: (docs/protocol.md, section 6), below a reading that is as near one count as the next.
-MAX_OFFSET_CHECKED = 0.45
 
 
 class ParserState(Enum):
@@ -151,9 +140,8 @@ class ParseError:
     ``check_failed``, ``incomplete`` (session closed mid-message), ``symbols_missing`` (the
     decoder reported a gap), ``signal_lost``, ``ambiguous`` (a message read as measured
     refused: a doubtful symbol read another way made a different message as likely, and
-    what followed it did not read) or ``uncertain_symbol`` (a symbol's raw reading lies more
-    than ``Parser.max_offset`` from its count: 0.4 LVU without a check symbol in the grammar,
-    0.45 with one)."""
+    what followed it did not read) or ``uncertain_symbol`` (no check symbol in the grammar,
+    and a symbol's raw reading lies more than ``Parser.max_offset`` from its count)."""
 
     kind: str
     reason: str
@@ -204,8 +192,7 @@ class Parser:
     def __init__(self, grammar: Grammar, channel: str = "", correct: bool = True,
                  min_score: float = 1e-6, trust: float = 0.5, max_corrections: int = 1,
                  margin: float = 4.0, hold_contested: bool = True,
-                 max_offset: float | None = MAX_OFFSET,
-                 max_offset_checked: float | None = MAX_OFFSET_CHECKED):
+                 max_offset: float | None = MAX_OFFSET):
         self.g = grammar
         self.channel = channel
         self.correct = correct and grammar.integrity is not None
@@ -226,12 +213,9 @@ class Parser:
         #: grammars without a check symbol only: a symbol whose raw reading lies further
         #: than this (LVU) from the count it was rounded to refuses its message
         #: (``uncertain_symbol``; see :data:`MAX_OFFSET`); None: every reading is taken
-        #: grammars with a check symbol: the same, past this (see :data:`MAX_OFFSET_CHECKED`)
-        for name, v in (("max_offset", max_offset), ("max_offset_checked", max_offset_checked)):
-            if v is not None and not 0.0 < v <= 0.5:
-                raise ValueError(f"{name} must be in (0, 0.5] LVU or None, got {v!r}")
-        self.max_offset_checked = max_offset_checked
-        self.max_offset = max_offset if grammar.integrity is None else max_offset_checked
+        if max_offset is not None and not 0.0 < max_offset <= 0.5:
+            raise ValueError(f"max_offset must be in (0, 0.5] LVU or None, got {max_offset!r}")
+        self.max_offset = max_offset if grammar.integrity is None else None
         self.state = ParserState.IDLE
         self._position = 0
         self._messages = 0
@@ -493,8 +477,7 @@ class Parser:
         sub = Parser(self.g, channel=self.channel, correct=self.correct,
                      min_score=self.min_score, trust=self.trust,
                      max_corrections=self.max_corrections, margin=self.margin,
-                     hold_contested=self.hold_contested, max_offset=self.max_offset,
-                     max_offset_checked=self.max_offset_checked)
+                     hold_contested=self.hold_contested, max_offset=self.max_offset)
         out = sub.feed(Toggle(channel=self.channel))
         for sym in rest:
             out.extend(sub.feed(sym))
@@ -541,10 +524,8 @@ class Parser:
         error = ParseError(
             "uncertain_symbol",
             f"symbol read {raw:.2f} LVU, {abs(raw - s.lvu):.2f} from the count {s.lvu} it "
-            f"rounds to (more than {self.max_offset:g}), and "
-            + ("the grammar has no check symbol to confirm it" if self.g.integrity is None
-               else "a check symbol can match by chance") + ": refused",
-            pos, exp.describe(), s.lvu, s.t_end,
+            f"rounds to (more than {self.max_offset:g}), and the grammar has no check "
+            "symbol to confirm it: refused", pos, exp.describe(), s.lvu, s.t_end,
             s.frame_end, self.channel)
         self._errors += 1
         self.state = ParserState.LOST
