@@ -16,22 +16,10 @@ import argparse
 import json
 
 import cv2
-from vbc_bench.mbc import (
-    QUICK_DISTANCES,
-    clip_label,
-    clip_specs,
-    decode_clip,
-    match_symbols,
-    score_parsed,
-)
-from vbc_bench.mbc import _sent_texts as sent_texts
-from vbc_bench.tuning import _load as load_clip
-from vbc_bench.tuning import _source_digest as source_digest
-from vbc_bench.tuning import default_cache
+from quick_cached import cached_clips, quick_plan  # this folder (run as a script)
+from vbc_bench.mbc import clip_label, decode_clip, match_symbols, score_parsed
 from vbc_mbc.config import MBCDecoderConfig
 
-from vbc_core.bench_messages import bench_messages, split_seed
-from vbc_core.grammar_files import resolve_grammar
 from vbc_core.lvu import Symbol
 
 THRESHOLDS = (0.3, 0.35, 0.4, 0.45)
@@ -49,18 +37,11 @@ def main() -> int:
     ap.add_argument("--split", default="dev", choices=("dev", "validation"))
     a = ap.parse_args()
     cv2.setNumThreads(1)
-    grammar = resolve_grammar(None)
-    msgs = sorted(bench_messages(grammar, a.split), key=lambda m: len(m[1]))[:3]
-    sent = sent_texts(grammar, msgs)
-    assert sent is not None
-    want = {int(k.lstrip("k")) for k in a.clips}
+    grammar, msgs, sent = quick_plan(a.split)
     right: list[float] = []
     wrong: list[float] = []
     read_right: list[float] = []  # the farthest offset of each clip read right
-    for spec in clip_specs(msgs, QUICK_DISTANCES, split_seed(a.split)):
-        if want and spec["k"] not in want:
-            continue
-        frames, truth = load_clip(spec, default_cache(), source_digest())
+    for spec, frames, truth in cached_clips(msgs, a.split, a.clips):
         events = decode_clip(frames, MBCDecoderConfig(), a.decoder)["events"]
         symbols = [e for e in events if isinstance(e, Symbol)]
         for t, s in zip(truth, match_symbols(truth, symbols), strict=True):

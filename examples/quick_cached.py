@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Iterator
+from typing import Any
 
 import cv2
 from vbc_bench.mbc import (
@@ -35,6 +37,27 @@ from vbc_core.grammar_files import resolve_grammar
 from vbc_core.lvu import Toggle
 
 
+def quick_plan(split: str) -> tuple[Any, list, dict[str, list[str]]]:
+    """The default grammar, the split's three shortest bench messages (the quick bench's)
+    and the texts each one sends."""
+    grammar = resolve_grammar(None)
+    msgs = sorted(bench_messages(grammar, split), key=lambda m: len(m[1]))[:3]
+    sent = sent_texts(grammar, msgs)
+    assert sent is not None
+    return grammar, msgs, sent
+
+
+def cached_clips(msgs: list, split: str, clips: list[str]) -> Iterator[tuple[dict, Any, Any]]:
+    """(spec, frames, truth) of each quick clip (all, or those numbered ``clips``: "k1"...),
+    rendered into the tuning cache the first time."""
+    want = {int(k.lstrip("k")) for k in clips}
+    for spec in clip_specs(msgs, QUICK_DISTANCES, split_seed(split)):
+        if want and spec["k"] not in want:
+            continue
+        frames, truth = load_clip(spec, default_cache(), source_digest())
+        yield spec, frames, truth
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("decoder", choices=("staged", "legacy"))
@@ -43,16 +66,9 @@ def main() -> int:
     ap.add_argument("--out")
     a = ap.parse_args()
     cv2.setNumThreads(1)
-    grammar = resolve_grammar(None)
-    msgs = sorted(bench_messages(grammar, a.split), key=lambda m: len(m[1]))[:3]
-    sent = sent_texts(grammar, msgs)
-    assert sent is not None
-    want = {int(k.lstrip("k")) for k in a.clips}
+    grammar, msgs, sent = quick_plan(a.split)
     rows = []
-    for spec in clip_specs(msgs, QUICK_DISTANCES, split_seed(a.split)):
-        if want and spec["k"] not in want:
-            continue
-        frames, truth = load_clip(spec, default_cache(), source_digest())
+    for spec, frames, truth in cached_clips(msgs, a.split, a.clips):
         c0 = time.process_time()
         res = decode_clip(frames, MBCDecoderConfig(), a.decoder)
         cpu = time.process_time() - c0

@@ -198,8 +198,7 @@ class _Channel:
                 if not run.on and self.pulses and run.duration >= self.p.off_threshold:
                     # the dark, less how much the pulse before it fell short: an LED the
                     # camera lost for a moment takes its time from the pulses beside the
-                    # lost one too (widened DEV, 5 m on the moving arm: a 3 read 1, 1 across
-                    # a dark of 400 ms, its outer pulses measured 67 and 33 ms)
+                    # lost one too (docs/protocol-lbc.md has the case that showed it)
                     burst = self._close(index, run.duration, run.unc)
                     burst.split = (self.last_short is not None and _split_dark(
                         run.duration - self.last_short, run.unc, self.p))
@@ -261,9 +260,8 @@ class _Channel:
         """How much of the current burst's last (or first) pulse's shortfall lies at its
         outer edge, beside the dark between bursts: its shortfall less how much longer than
         nominal the dark on its other side was (a gap, or for a lone pulse the dark before it
-        or ``tail`` after it), where the rest of the loss shows. (DEV, the moving arm at 4 m:
-        the arm hid the first two frames of a 2's second pulse; its gap measured 167 ms, and
-        the shortfall was not the IPI's.)"""
+        or ``tail`` after it), where the rest of the loss shows: an arm that hides the start
+        of a burst's second pulse lengthens the gap inside the burst, not the IPI."""
         run = self.pulses[-1] if last else self.pulses[0]
         short = _shortfall(run, self.p)
         if not short:
@@ -434,16 +432,15 @@ def _travel(tr: _Track, t: float, locked: bool = True) -> float:
     return speed * max(0.0, t - tr.t_seen)
 
 
-#: A track's core size is learnt from this many lights before a much bigger one is "merged"
-#: (hybrid, 2 m: relearnt at the lock, a half-exposed first frame set it to 3 px and the
-#: LED's full 19 px cores were refused as merged for a whole pulse).
+#: A track's core size is learnt from this many lights before a much bigger one is "merged":
+#: one half-exposed frame would set it too small, and the LED's full cores after it would be
+#: refused as merged.
 _AREA_LEARN = 3
 
 #: A locked LED's reach grows at this many times its speed between consecutive lit frames:
-#: its velocity, measured across the darks, is the chord of a path that turns (the arm's 10 cm
-#: circle turns 1.3 rad in an IPI) and lagged its speed by half (widened DEV, 1 m on the arm:
-#: 40 px/s measured, 100 px/s moved; the LED was 43 px from where it was last seen), and an
-#: approach move may speed it up in the dark (2 m: 18 px/s before an IPI, 44 px/s in it).
+#: its velocity, measured across the darks, is the chord of a path that turns (the arm's
+#: circle turns about a radian in an IPI), so it lags the LED's speed, and an approach move
+#: may speed it up in the dark (the dev cases are in docs/protocol-lbc.md).
 _SPEED_MARGIN = 1.5
 
 #: Time constant (s) of the smoothing of a locked LED's consecutive-frame speed.
@@ -1243,8 +1240,8 @@ class LbcDecoder:
                                    on, bool(tr.channel.state), index)
             # (a frame whose light has its full core size is lit whatever its energy says:
             # beside a lamp whose bloom joins the LED's, the energy of the LED's box is
-            # shared with the lamp's clipped blob in the window, and a fully lit LED at 1 m
-            # measured under half its TC's energy: every pulse of the session was lost)
+            # shared with the lamp's clipped blob in the window, and a fully lit LED can
+            # measure under half its TC's energy)
             whole = tr.seen_area is not None and tr.seen_area >= _WHOLE_CORE * tr.area
             partial = on and frac is not None and frac < _LIT_HALF and not whole
             if partial:
