@@ -298,6 +298,20 @@ _MIN_REACH_PX = 10.0
 _BESIDE_PER_R = 5.0
 
 
+#: How long (s) a light seen in the locked window while the LED was dark is remembered as
+#: another light. Another device's LED blinks on its own rhythm, and it may be dark in the
+#: locked LED's last dark frame and light up exactly as the LED's next pulse is due: a
+#: memory of one frame took such a second LED (0.5 s on, 0.5 off, 50 px from the LED's
+#: last place, inside the reach the LED's speed grew over an IPI) for the LED, and the rest
+#: of the session was read from it (widened DEV, 1 m on the arm). The memory spans a slow
+#: device blink's whole cycle (1 s on, 1 s off) plus an IPI, so such a light has been seen
+#: lit during some dark of the LED's; a still LED never lights in its own darks, and a
+#: moving one leaves a place it was seen at faster than that.
+_OTHER_MEMORY_S = 2.5
+
+#: At most this many remembered lights (a bound on each frame's work).
+_OTHER_MEMORY_ROWS = 256
+
 #: Grid cells (4 px each) around a blown-out light left out of the scene's bright level: its
 #: glow (a lamp of 16 px radius glows some 30 px out).
 _GLOW_CELLS = 8
@@ -614,6 +628,9 @@ class _Track:
     lit_frames: int = 0
     #: the core size (px) of its own light in the last frame, if one was matched to it
     seen_area: float | None = None
+    #: the row of the last frame's lights that was its own light, whether or not it was
+    #: taken as lit (merged, partly exposed); None: no light of its own
+    candidate: int | None = None
 
     def energy_box(self) -> int:
         """The half-size (px) of the box its lit energy is measured in: fixed by its first
@@ -721,8 +738,9 @@ class LbcDecoder:
         self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
-        #: the lights (rows ``x, y, core_px``) of the locked window's last frame in which the
-        #: LED was dark: a light there then is not the LED
+        #: the lights (rows ``x, y, core_px, t``) of the locked window's frames in which the
+        #: LED was dark, over the last :data:`_OTHER_MEMORY_S`: a light there then is not
+        #: the LED (None: no dark frame yet in this session)
         self._dark: np.ndarray | None = None
         #: the time of the frame before this one (None: none)
         self._last_t: float | None = None
@@ -882,6 +900,7 @@ class LbcDecoder:
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for tr in tracks:
             tr.seen_area = None
+            tr.candidate = None
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
             # (not for a locked LED that moves: it rides on an arm, whose white parts then
@@ -959,6 +978,14 @@ class LbcDecoder:
                     tr.area = 0.7 * tr.area + 0.3 * max(area, tr.area / 2.5)
                     tr.r = math.sqrt(tr.area / math.pi)
                 merged = tr.area > 0 and tr.area_n >= _AREA_LEARN and area > 2.5 * tr.area
+                if merged and self._locked is not None and self._dark is not None:
+                    # a locked LED's light merges only with a light that is there while the
+                    # LED is dark: with none there in its last dark frame, a bigger core is
+                    # the LED's own (a diffused LED's core grows threefold when its threshold
+                    # drops with the room's exposure; refused as merged, a whole pulse of a 1
+                    # was lost, widened DEV at 2 m on the arm)
+                    merged = self._was_lit(float(dets[di, 0]), float(dets[di, 1]), area)
+                tr.candidate = di
                 if not small:  # (a small light farther out is the LED, moved and smeared)
                     # the size estimate may only grow boundedly (a first, half-exposed frame
                     # shows a small core; a merged blob is transient)
@@ -998,14 +1025,26 @@ class LbcDecoder:
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed, peaks
 
+    def _remember_dark(self, lights: np.ndarray, t: float) -> None:
+        """Add the lights (rows ``x, y, core_px``) of a frame in which the locked LED was
+        dark, and forget those older than :data:`_OTHER_MEMORY_S` (at most
+        :data:`_OTHER_MEMORY_ROWS` rows are kept, the newest)."""
+        rows = np.column_stack((lights, np.full(len(lights), t)))
+        old = self._dark if self._dark is not None else np.empty((0, 4))
+        old = old[old[:, 3] >= t - _OTHER_MEMORY_S]
+        self._dark = np.concatenate((old, rows))[-_OTHER_MEMORY_ROWS:]
+
     def _was_lit(self, x: float, y: float, area: float) -> bool:
         """Whether a light at ``(x, y)`` of ``area`` core pixels overlaps one of the lights
-        of the locked LED's last dark frame (their cores' radii apart, plus 2 px). Lights,
-        not the core mask: the arm's white parts beside the LED stand above its threshold in
-        the dark too (hybrid, 2 m: the mask there blocked the LED itself)."""
+        of the locked LED's dark frames of the last :data:`_OTHER_MEMORY_S` (their cores'
+        radii apart, plus 2 px). Lights, not the core mask: the arm's white parts beside the
+        LED stand above its threshold in the dark too (hybrid, 2 m: the mask there blocked the
+        LED itself)."""
         if self._dark is None or not len(self._dark):
             return False
         d = self._dark
+        if self._prev_t is not None:
+            d = d[d[:, 3] >= self._prev_t - _OTHER_MEMORY_S]
         gap = np.hypot(d[:, 0] - x, d[:, 1] - y)
         reach = np.sqrt(np.maximum(d[:, 2], 1.0) / math.pi) + math.sqrt(
             max(area, 1.0) / math.pi) + 2.0
@@ -1228,8 +1267,13 @@ class LbcDecoder:
             lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
             if not on:
-                # what is lit while the LED is dark is another light (see _match)
-                self._dark = dets[:, :3].copy()
+                # what is lit while the LED is dark is another light (see _match), except
+                # the LED's own light refused in this frame (merged, partly exposed): kept,
+                # it barred the LED from its own next frames (a pulse lost, widened DEV)
+                keep = np.ones(len(dets), bool)
+                if tr.candidate is not None:
+                    keep[tr.candidate] = False
+                self._remember_dark(dets[keep, :3], t)
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period
