@@ -115,6 +115,9 @@ class _Burst:
     #: nominal length, is of a split symbol's kind (see :func:`_split_dark`), and the dark
     #: after the burst before did not already say so: a Gap goes before this one.
     split_before: bool = False
+    #: The dark before it is long enough to hide a whole symbol (see :func:`_lost_dark`):
+    #: a Gap goes before this one.
+    lost_before: bool = False
 
 
 class _Channel:
@@ -243,6 +246,8 @@ class _Channel:
             first = self._edge_short(last=False, tail=tail if tail_unc > 0 else None)
             burst.split_before = _split_dark(self.head[0] - self.last_short - first,
                                              self.head[1], self.p)
+        if self.head is not None:
+            burst.lost_before = _lost_dark(self.head[0], self.head[1], self.p)
         tc = _is_tc([r.duration for r in self.pulses], self.p, [g.duration for g in self.gaps])
         # (a lone pulse whose loss already explained the split before it lost it there, not
         # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
@@ -522,6 +527,24 @@ def _split_dark(dark: float, unc: float, p: LedParams) -> bool:
     return lost < min(abs(toward - d) for d in ipis)
 
 
+def _lost_dark(dark: float, unc: float, p: LedParams) -> bool:
+    """Whether a dark between two bursts of a session (s) is nearer the dark a whole lost
+    symbol of one pulse leaves (``2 ipi + pulse``: 900 ms) than the longest dark a symbol's
+    neighbours explain (an IPI and a pulse lost on each side of it: ``ipi + 2 (pulse +
+    gap)``, 800 ms). The two lie a pulse period apart and a dark's error is at most one
+    frame period either way (``unc``, not needed at 30 FPS), so the midpoint tells them
+    apart, and an error towards the Gap refuses a message, never invents one. A sender does
+    not pause inside a
+    session, so a symbol may be missing there, and the parser must not read a message
+    without it (a diffused LED on the arm in a room whose light was switched on lost a 1
+    of six: the five read as a shorter message with nothing to say one was missing)."""
+    period = p.pulse + p.gap
+    whole = 2.0 * p.ipi + p.pulse
+    pieces = p.ipi + 2.0 * period
+    del unc
+    return whole > pieces and dark > 0.5 * (whole + pieces)
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -738,10 +761,12 @@ class LbcDecoder:
         self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
-        #: the lights (rows ``x, y, core_px, t``) of the locked window's frames in which the
-        #: LED was dark, over the last :data:`_OTHER_MEMORY_S`: a light there then is not
-        #: the LED (None: no dark frame yet in this session)
+        #: the lights (rows ``x, y, core_px, t, sure``) of the locked window's frames in which
+        #: the LED was dark, over the last :data:`_OTHER_MEMORY_S`: a light there then is not
+        #: the LED (None: no dark frame yet in this session; see _remember_dark)
         self._dark: np.ndarray | None = None
+        #: the time of the locked LED's last dark frame
+        self._dark_t = -math.inf
         #: the time of the frame before this one (None: none)
         self._last_t: float | None = None
         #: the locked window's core threshold in the last frame (None: not locked)
@@ -1025,14 +1050,28 @@ class LbcDecoder:
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed, peaks
 
-    def _remember_dark(self, lights: np.ndarray, t: float) -> None:
-        """Add the lights (rows ``x, y, core_px``) of a frame in which the locked LED was
-        dark, and forget those older than :data:`_OTHER_MEMORY_S` (at most
-        :data:`_OTHER_MEMORY_ROWS` rows are kept, the newest)."""
-        rows = np.column_stack((lights, np.full(len(lights), t)))
-        old = self._dark if self._dark is not None else np.empty((0, 4))
+    def _remember_dark(self, lights: np.ndarray, t: float, last_on: float) -> None:
+        """Add the lights (rows ``x, y, core_px``) of a frame at ``t`` in which the locked
+        LED, last seen lit at ``last_on``, was dark, and forget those older than
+        :data:`_OTHER_MEMORY_S` (at most :data:`_OTHER_MEMORY_ROWS` rows are kept).
+
+        Each is marked *sure* if the protocol says the LED was dark then: no later than a
+        gap after its last lit frame (no pulse can begin sooner), or once the dark has
+        surely outlasted the gap threshold and is not yet an IPI long (the dark after a
+        burst). Only sure ones are kept beyond the next dark frame: in a frame between
+        those the LED may have been lit and missed, and its own light (out of reach after
+        the room's light changed, merged with the wall) was remembered as another light
+        and barred the LED from its next pulse."""
+        p = self.params
+        dark = t - last_on
+        period = t - self._last_t if self._last_t is not None else 0.0
+        sure = dark <= p.gap or p.off_threshold + period < dark <= p.ipi
+        rows = np.column_stack((lights, np.full(len(lights), t),
+                                np.full(len(lights), float(sure))))
+        old = self._dark if self._dark is not None else np.empty((0, 5))
         old = old[old[:, 3] >= t - _OTHER_MEMORY_S]
         self._dark = np.concatenate((old, rows))[-_OTHER_MEMORY_ROWS:]
+        self._dark_t = t
 
     def _was_lit(self, x: float, y: float, area: float) -> bool:
         """Whether a light at ``(x, y)`` of ``area`` core pixels overlaps one of the lights
@@ -1044,7 +1083,10 @@ class LbcDecoder:
             return False
         d = self._dark
         if self._prev_t is not None:
-            d = d[d[:, 3] >= self._prev_t - _OTHER_MEMORY_S]
+            # the last dark frame's lights, and older ones seen when the protocol says the
+            # LED was dark (see _remember_dark)
+            d = d[(d[:, 3] >= self._dark_t)
+                  | ((d[:, 3] >= self._prev_t - _OTHER_MEMORY_S) & (d[:, 4] > 0))]
         gap = np.hypot(d[:, 0] - x, d[:, 1] - y)
         reach = np.sqrt(np.maximum(d[:, 2], 1.0) / math.pi) + math.sqrt(
             max(area, 1.0) / math.pi) + 2.0
@@ -1212,7 +1254,7 @@ class LbcDecoder:
             tr, burst = lock
             self._locked = tr
             self._tracks = []
-            self._dark = None
+            self._dark, self._dark_t = None, -math.inf
             self._thr_used = None
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
@@ -1273,7 +1315,7 @@ class LbcDecoder:
                 keep = np.ones(len(dets), bool)
                 if tr.candidate is not None:
                     keep[tr.candidate] = False
-                self._remember_dark(dets[keep, :3], t)
+                self._remember_dark(dets[keep, :3], t, tr.last_on)
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period
@@ -1331,6 +1373,13 @@ class LbcDecoder:
         # one symbol or two? Not to be guessed: the parser refuses the message here rather
         # than read another one from the pieces
         events: list[LVUEvent] = [symbol]
+        if burst.lost_before and not burst.split_before and burst.head is not None:
+            events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
+                                 "burst, longer than an IPI, a pulse and an IPI: a symbol "
+                                 "may be lost",
+                                 t_start=first.start - burst.head[0], t_end=first.start,
+                                 frame_start=first.frame_start, frame_end=first.frame_start,
+                                 channel=self.channel))
         if burst.split_before and burst.head is not None:
             events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
                                  "burst, its pulses either side short: a symbol may be split",

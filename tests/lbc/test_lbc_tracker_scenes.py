@@ -63,6 +63,18 @@ def test_a_short_occlusion_does_not_lose_the_moving_led() -> None:
     assert _kinds(_decode(encode([2, 2]), scene)) == ["T", 2, 2, "T"]
 
 
+def test_a_second_led_lit_as_the_next_pulse_is_due_is_not_taken_for_the_moving_led() -> None:
+    # a second LED of the sender's colour (0.5 s on, 0.5 s off) 35 px beside the arm's path:
+    # it lights one frame before the first pulse of the 1, inside the reach the LED's speed
+    # grew over the IPI, and was dark in the LED's last dark frame; it was lit in earlier
+    # darks of the LED, so it is another light (remembered, not one frame only)
+    path = LedPath(center=(10.0, 120.0), approach=((0.0, 6.0, 300.0, 0.0),))
+    other = Blinker((130.0, 140.0), NAMED_BGR["red"], radius=1.4, pattern=(0.5, 0.5),
+                    phase=0.63)
+    scene = LightScene(look=LedLook(radius=1.4), path=path, lights=(other,), size=SMALL)
+    assert _kinds(_decode(encode([2, 1, 2]), scene)) == ["T", 2, 1, 2, "T"]
+
+
 def _with_flash(schedule: LedSchedule, at: float, width: float) -> LedSchedule:
     t = np.concatenate((schedule.t, [at, at + width]))
     on = np.concatenate((schedule.on, [1, 0]))
