@@ -247,7 +247,7 @@ class _Channel:
             burst.split_before = _split_dark(self.head[0] - self.last_short - first,
                                              self.head[1], self.p)
         if self.head is not None:
-            burst.lost_before = _lost_dark(self.head[0], self.head[1], self.p)
+            burst.lost_before = _lost_dark(self.head[0], self.p)
         tc = _is_tc([r.duration for r in self.pulses], self.p, [g.duration for g in self.gaps])
         # (a lone pulse whose loss already explained the split before it lost it there, not
         # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
@@ -304,14 +304,13 @@ _BESIDE_PER_R = 5.0
 
 
 #: How long (s) a light seen in the locked window while the LED was dark is remembered as
-#: another light. Another device's LED blinks on its own rhythm, and it may be dark in the
-#: locked LED's last dark frame and light up exactly as the LED's next pulse is due: a
-#: memory of one frame took such a second LED (0.5 s on, 0.5 off, 50 px from the LED's
-#: last place, inside the reach the LED's speed grew over an IPI) for the LED, and the rest
-#: of the session was read from it (widened DEV, 1 m on the arm). The memory spans a slow
-#: device blink's whole cycle (1 s on, 1 s off) plus an IPI, so such a light has been seen
-#: lit during some dark of the LED's; a still LED never lights in its own darks, and a
-#: moving one leaves a place it was seen at faster than that.
+#: another light. Another device's LED blinks on its own rhythm: it may be dark in the
+#: locked LED's last dark frame and light up just as the LED's next pulse is due, inside
+#: the reach the LED's speed grew over the IPI, and a memory of one frame then took it for
+#: the LED and read the rest of the session from it (widened DEV, docs/protocol-lbc.md,
+#: session 31). The memory spans a slow device blink's whole cycle (the light scenes' 1 s
+#: on, 1 s off) plus an IPI, so such a light has been seen lit in some dark of the LED's;
+#: the LED never lights in its own darks, and on the arm it leaves a place faster.
 _OTHER_MEMORY_S = 2.5
 
 #: At most this many remembered lights (a bound on each frame's work).
@@ -527,21 +526,18 @@ def _split_dark(dark: float, unc: float, p: LedParams) -> bool:
     return lost < min(abs(toward - d) for d in ipis)
 
 
-def _lost_dark(dark: float, unc: float, p: LedParams) -> bool:
+def _lost_dark(dark: float, p: LedParams) -> bool:
     """Whether a dark between two bursts of a session (s) is nearer the dark a whole lost
     symbol of one pulse leaves (``2 ipi + pulse``: 900 ms) than the longest dark a symbol's
     neighbours explain (an IPI and a pulse lost on each side of it: ``ipi + 2 (pulse +
-    gap)``, 800 ms). The two lie a pulse period apart and a dark's error is at most one
-    frame period either way (``unc``, not needed at 30 FPS), so the midpoint tells them
-    apart, and an error towards the Gap refuses a message, never invents one. A sender does
-    not pause inside a
-    session, so a symbol may be missing there, and the parser must not read a message
-    without it (a diffused LED on the arm in a room whose light was switched on lost a 1
-    of six: the five read as a shorter message with nothing to say one was missing)."""
+    gap)``, 800 ms). The two lie a pulse period apart and a measured dark errs by at most a
+    frame period, so the midpoint tells them apart at 30 FPS; an error towards the Gap
+    refuses a message, never invents one. A sender does not pause inside a session, so a
+    symbol may be missing there, and the parser must not read a message without it (the
+    symbols either side of a lost 1 made a clean session one symbol short)."""
     period = p.pulse + p.gap
     whole = 2.0 * p.ipi + p.pulse
     pieces = p.ipi + 2.0 * period
-    del unc
     return whole > pieces and dark > 0.5 * (whole + pieces)
 
 
@@ -1005,10 +1001,10 @@ class LbcDecoder:
                 merged = tr.area > 0 and tr.area_n >= _AREA_LEARN and area > 2.5 * tr.area
                 if merged and self._locked is not None and self._dark is not None:
                     # a locked LED's light merges only with a light that is there while the
-                    # LED is dark: with none there in its last dark frame, a bigger core is
-                    # the LED's own (a diffused LED's core grows threefold when its threshold
-                    # drops with the room's exposure; refused as merged, a whole pulse of a 1
-                    # was lost, widened DEV at 2 m on the arm)
+                    # LED is dark: with none seen there in its darks, a bigger core is the
+                    # LED's own (a diffused LED's core grows several times when its
+                    # threshold drops with the camera's exposure; refused as merged, a whole
+                    # pulse was lost on widened DEV, docs/protocol-lbc.md session 31)
                     merged = self._was_lit(float(dets[di, 0]), float(dets[di, 1]), area)
                 tr.candidate = di
                 if not small:  # (a small light farther out is the LED, moved and smeared)
@@ -1311,7 +1307,7 @@ class LbcDecoder:
             if not on:
                 # what is lit while the LED is dark is another light (see _match), except
                 # the LED's own light refused in this frame (merged, partly exposed): kept,
-                # it barred the LED from its own next frames (a pulse lost, widened DEV)
+                # it barred the LED from the rest of its pulse
                 keep = np.ones(len(dets), bool)
                 if tr.candidate is not None:
                     keep[tr.candidate] = False
