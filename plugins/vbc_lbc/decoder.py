@@ -73,6 +73,11 @@ _ADDED_V = 24
 #: How far (px, beyond bloom_px) a search box reaches around a core blob at most.
 _SEARCH_BOX_PX = 4
 
+#: A core of one pixel is a light's (with the LED's colour around it) if that pixel is at
+#: least this bright: an LED far away has a core under two pixels wide, one of them
+#: saturated, while sensor noise never reaches saturation from a room's level.
+_SATURATED_V = 250
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -844,7 +849,8 @@ class LbcDecoder:
         n_blobs = len(contours)
         # (blobs too small to be a core dropped before sorting: most of a noisy frame's)
         boxed = [(r, c) for r, c in ((cv2.boundingRect(c), c) for c in contours)
-                 if r[2] * r[3] >= self.min_core_px]
+                 if r[2] * r[3] >= self.min_core_px
+                 or int(img[r[1], r[0]].max()) >= _SATURATED_V]
         boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
         ranges = self._ranges if self._locked is None else self._locked_ranges
         h, w = core.shape
@@ -870,7 +876,8 @@ class LbcDecoder:
                 core[y:y + bh, x:x + bw], connectivity=8)
             k = clab[int(c[0, 0, 1]) - y, int(c[0, 0, 0]) - x]
             area = int(cst[k, cv2.CC_STAT_AREA])
-            if area < self.min_core_px:
+            if area < self.min_core_px and not (
+                    area == 1 and int(img[y, x].max()) >= _SATURATED_V):
                 continue
             if full is not None:
                 color = full[y0:y1, x0:x1]
