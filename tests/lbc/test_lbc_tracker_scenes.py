@@ -141,6 +141,16 @@ def test_a_diffused_led_in_a_dim_room_needs_no_hand_set_threshold() -> None:
     assert _kinds(_decode(encode(lvus), scene)) == ["T", *lvus, "T"]
 
 
+def test_a_far_led_whose_core_is_one_saturated_pixel_is_found_beside_a_screen() -> None:
+    # a dim room with a screen: the screen sets the search's core threshold, and the far LED's
+    # core above it is one saturated pixel (its colour around it), found all the same
+    panels = (Panel((10, 150, 110, 230), color=(255, 255, 255), level=110.0, content_hz=2.0,
+                    flicker_hz=9.0, flicker_depth=0.3, seed=5),)
+    scene = LightScene(look=LedLook(radius=0.6, gain=0.45), path=LedPath(center=(200.0, 110.0)),
+                       panels=panels, size=SMALL, brightness=0.3, noise=6.0)
+    assert _kinds(_decode(encode([2, 1, 3]), scene, seed=4)) == ["T", 2, 1, 3, "T"]
+
+
 def test_the_distribution_draws_a_scene_per_seed_and_keeps_the_led_in_its_beam() -> None:
     a = sample_scene(np.random.default_rng(5), distance=2.0, moving=True)
     b = sample_scene(np.random.default_rng(5), distance=2.0, moving=True)
