@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from vbc_core.grammar_files import resolve_grammar
 from vbc_core.link import LinkKey
@@ -18,6 +19,15 @@ from vbc_core.link_files import KEY_BYTES, write_key
 #: (``vbc_ur.ur5e.UR5eActuator``; tests: ``vbc_ur.loopback.client``) and this one must never
 #: import them.
 UR_RTDE_MODULES = ("rtde_control", "rtde_receive", "rtde_io", "dashboard_client", "script_client")
+
+#: The hypothesis settings of the property tests that draw from the session fixtures (the
+#: grammars, link keys and sessions): ``settings.get_profile(PROPERTIES)``, one place for
+#: them all. No deadline (a shared machine times an example badly, not the code); the
+#: fixture health check is off because those fixtures are read-only, so one value serves
+#: every example.
+PROPERTIES = "properties"
+settings.register_profile(PROPERTIES, max_examples=60, deadline=None,
+                          suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vbc_core.grammar import (
@@ -22,8 +22,7 @@ from vbc_core.grammar.codecs import BinaryInteger, String, UnaryInteger, Vector
 from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
-SETTINGS = settings(max_examples=60, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
 
 
 def sessions(g):
@@ -84,8 +83,7 @@ def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar,
         assert g.integrity.symbol(body) != check
 
 
-@settings(max_examples=30, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(SETTINGS, max_examples=30)
 @given(data=st.data())
 def test_off_by_one_never_passes_as_the_sent_session(default_grammar, data):
     """Any single off-by-one error is detected: the parser reports an error, or (rarely, when

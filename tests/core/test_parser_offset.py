@@ -4,7 +4,7 @@ message (``uncertain_symbol``) instead of becoming another message (issues 28 an
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vbc_core.grammar import (
@@ -20,8 +20,7 @@ from vbc_core.grammar.parser import MAX_OFFSET
 from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
-SETTINGS = settings(max_examples=60, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
 
 
 def sessions(g):

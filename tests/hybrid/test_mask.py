@@ -130,23 +130,35 @@ def test_light_mask_leaves_a_white_highlight_without_a_light():
     assert boxes == [] and not mask.any()
 
 
-@pytest.mark.parametrize("mask", ["light", "blob"])
-def test_masks_keep_the_motion_channel_on_a_clip_the_led_broke(mask):
-    """[2, 5, 1] at 3 m, nominal light (the benchmark's scene): with the frames unmasked the
-    session-2 decoder saw the LED's steps during the opening cross's dwells as jitter strokes
-    and never found the cross (only the closing one); masked, both channels read."""
-    from vbc_hybrid.bench import channel_ok
+MASKS = ("light", "blob")
+
+
+@pytest.fixture(scope="module")
+def broken_clip_decoded() -> dict:
+    """[2, 5, 1] at 3 m, nominal light, seed 5, rendered once and read by one hybrid decoder
+    per mask (each given its own copy of every frame): ``{mask: (decoder, events)}``."""
     from vbc_hybrid.decoder import make_decoder
     from vbc_hybrid.encoder import encode
     from vbc_hybrid.simulate import iter_hybrid_frames
 
-    dec = make_decoder(fps=30.0, mode="redundant", mask=mask)
-    assert dec.mask_method == mask
-    events = []
+    decoders = {m: make_decoder(fps=30.0, mode="redundant", mask=m) for m in MASKS}
+    events: dict[str, list] = {m: [] for m in MASKS}
     for i, t, f in iter_hybrid_frames(encode([2, 5, 1]), distance=3.0, lighting="nominal",
                                       seed=5):
-        events += dec.process(f, t, i)
-    events += dec.finish()
+        for m, dec in decoders.items():
+            events[m] += dec.process(f.copy(), t, i)
+    return {m: (dec, events[m] + dec.finish()) for m, dec in decoders.items()}
+
+
+@pytest.mark.parametrize("mask", MASKS)
+def test_masks_keep_the_motion_channel_on_a_clip_the_led_broke(mask, broken_clip_decoded):
+    """[2, 5, 1] at 3 m, nominal light (the benchmark's scene): with the frames unmasked the
+    session-2 decoder saw the LED's steps during the opening cross's dwells as jitter strokes
+    and never found the cross (only the closing one); masked, both channels read."""
+    from vbc_hybrid.bench import channel_ok
+
+    dec, events = broken_clip_decoded[mask]
+    assert dec.mask_method == mask
     assert channel_ok(events, "mbc", [2, 5, 1])
     assert channel_ok(events, "lbc", [2, 5, 1])
     assert dec.masked_frames > 50

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import random
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vbc_core.grammar import MessageDecoded, ParseError
@@ -25,8 +25,7 @@ from vbc_core.link import (
 )
 from vbc_core.lvu import Symbol, Toggle, session
 
-SLOW = settings(max_examples=60, deadline=None,
-                suppress_health_check=[HealthCheck.function_scoped_fixture])
+SLOW = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
 
 #: one item shown to the receiver: an intact session, one with a symbol changed, one cut
 #: short, or a forgery (a guessed header on real messages)

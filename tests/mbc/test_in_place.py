@@ -7,6 +7,7 @@ import math
 from collections import deque
 from types import SimpleNamespace
 
+import cv2
 import numpy as np
 import pytest
 import vbc_mbc.decoder as decoder_module
@@ -15,7 +16,7 @@ from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, _Lock
 from vbc_mbc.encoder import encode
 from vbc_mbc.inplace import InPlaceParams, blob_radius, in_place
-from vbc_sim.render import Scene, SimParams
+from vbc_sim.render import GroundTruth, Scene, SimParams
 
 from vbc_core.lvu import Symbol, Toggle
 
@@ -95,22 +96,30 @@ def _search_blind(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(MBCDecoder, "_larger_cross", lambda self, fit, exclude: None)
 
 
-def _decode(scene: Scene, dec: MBCDecoder) -> list:
+@pytest.fixture(scope="module")
+def clip_3_1() -> tuple[GroundTruth, list]:
+    """[3, 1] at 3 m (seed 5, short lead and tail): its ground truth and its frames, made
+    grey as the decoder makes them, rendered once for the three tests that decode it."""
+    scene = Scene(encode([3, 1]), distance=3.0, seed=5,
+                  params=SimParams(lead_s=0.4, tail_s=0.4))
+    grey = [(i, t, cv2.cvtColor(f, cv2.COLOR_BGR2GRAY)) for i, t, f in scene.frames()]
+    return scene.ground_truth(), grey
+
+
+def _decode(frames: list, dec: MBCDecoder) -> list:
     events = []
-    for i, t, f in scene.frames():
+    for i, t, f in frames:
         events.extend(dec.process(f, t, i))
     return events + dec.finish()
 
 
-def test_a_session_opens_where_a_track_moves_in_place(monkeypatch: pytest.MonkeyPatch
-                                                       ) -> None:
+def test_a_session_opens_where_a_track_moves_in_place(monkeypatch: pytest.MonkeyPatch,
+                                                       clip_3_1) -> None:
     _search_blind(monkeypatch)
     lvus = [3, 1]
-    scene = Scene(encode(lvus), distance=3.0, seed=5,
-                  params=SimParams(lead_s=0.4, tail_s=0.4))
-    truth = scene.ground_truth()
+    truth, frames = clip_3_1
     dec = MBCDecoder()
-    events = _decode(scene, dec)
+    events = _decode(frames, dec)
     assert dec.in_place_probes >= 1
     # It opened on the cross in the buffer and caught up on the frames after it.
     assert 0 < dec.catch_up_frames < truth.frame_count
@@ -124,23 +133,21 @@ def test_a_session_opens_where_a_track_moves_in_place(monkeypatch: pytest.Monkey
     assert sum(1 for e in events if isinstance(e, Toggle) and not e.info["opens"]) == 1
 
 
-def test_the_bench_counts_a_catch_up_as_window_frames(monkeypatch: pytest.MonkeyPatch
-                                                        ) -> None:
+def test_the_bench_counts_a_catch_up_as_window_frames(monkeypatch: pytest.MonkeyPatch,
+                                                        clip_3_1) -> None:
     _search_blind(monkeypatch)
-    scene = Scene(encode([3, 1]), distance=3.0, seed=5,
-                  params=SimParams(lead_s=0.4, tail_s=0.4))
-    res = decode_clip(scene.frames(), MBCDecoderConfig())
+    truth, frames = clip_3_1
+    res = decode_clip(frames, MBCDecoderConfig())
     assert res["catch_up_frames"] > 0
     # Every frame once, plus each caught-up frame once more in the window.
-    assert res["n_search"] + res["n_roi"] == (scene.frame_count + res["catch_up_frames"])
+    assert len(frames) == truth.frame_count
+    assert res["n_search"] + res["n_roi"] == (truth.frame_count + res["catch_up_frames"])
     assert res["c_search"] > 0 and res["c_roi"] >= res["catch_up_cpu"] > 0
 
 
-def test_no_in_place_probe_when_off(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_no_in_place_probe_when_off(monkeypatch: pytest.MonkeyPatch, clip_3_1) -> None:
     _search_blind(monkeypatch)
-    scene = Scene(encode([3, 1]), distance=3.0, seed=5,
-                  params=SimParams(lead_s=0.4, tail_s=0.4))
     dec = MBCDecoder(MBCDecoderConfig(in_place_seconds=0.0))
-    events = _decode(scene, dec)
+    events = _decode(clip_3_1[1], dec)
     assert dec.in_place_probes == 0
     assert not any(isinstance(e, Symbol) for e in events)
