@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import takewhile
+
 import numpy as np
 import pytest
 from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
@@ -64,7 +66,7 @@ def test_sender_leaving_mid_session_is_a_signal_lost() -> None:
     scene = Scene(traj, distance=2.0, seed=5, params=SimParams(**SHORT))
     gt = scene.ground_truth()
     cut = gt.shifts[1]["frame_start"]
-    frames = [x for x in scene.frames() if x[0] < cut]
+    frames = list(takewhile(lambda x: x[0] < cut, scene.frames()))  # none rendered past it
     empty = Scene(None, distance=2.0, seed=5, params=SimParams(duration_s=2.5, **SHORT))
     t0 = frames[-1][1]
     frames += [(cut + i, t0 + (i + 1) / 30.0, f) for i, (_, _, f) in enumerate(empty.frames())]
