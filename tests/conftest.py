@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
 
 from vbc_core.grammar_files import resolve_grammar
 from vbc_core.link import LinkKey
@@ -38,6 +39,15 @@ def default_grammar():
 @pytest.fixture(scope="session")
 def phase1_grammar():
     return resolve_grammar("phase1")
+
+
+@pytest.fixture(scope="session")
+def session_strategy() -> Callable[..., st.SearchStrategy]:
+    """``session_strategy(grammar)``: a hypothesis strategy of the grammar's random sessions
+    (``random_session`` on a hypothesis-drawn, reproducible ``Random``)."""
+    from vbc_core.grammar.sampling import random_session
+
+    return lambda g: st.randoms(use_true_random=False).map(lambda r: random_session(g, r))
 
 
 @pytest.fixture(scope="session")

@@ -25,15 +25,11 @@ from vbc_core.lvu import Symbol, Toggle
 SETTINGS = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
 
 
-def sessions(g):
-    return st.randoms(use_true_random=False).map(lambda r: random_session(g, r))
-
-
 @SETTINGS
 @given(data=st.data())
-def test_every_message_round_trips(default_grammar, phase1_grammar, data):
+def test_every_message_round_trips(default_grammar, phase1_grammar, session_strategy, data):
     for g in (default_grammar, phase1_grammar):
-        messages = data.draw(sessions(g))
+        messages = data.draw(session_strategy(g))
         lvus = lvus_of(encode_session(g, messages))
         events = parse_lvus(g, lvus)
         assert not [e for e in events if isinstance(e, ParseError)]
@@ -66,11 +62,12 @@ def _corruptions(lvus):
 
 @SETTINGS
 @given(data=st.data())
-def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar, data):
+def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar, session_strategy,
+                                                                 data):
     """The check symbol's guarantee: any single symbol changed by +-1 while the message keeps
     its length is caught (weights are non-zero modulo a prime)."""
     g = default_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     bounds, pos = [], 0
     for m in messages:
@@ -85,13 +82,13 @@ def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar,
 
 @settings(SETTINGS, max_examples=30)
 @given(data=st.data())
-def test_off_by_one_never_passes_as_the_sent_session(default_grammar, data):
+def test_off_by_one_never_passes_as_the_sent_session(default_grammar, session_strategy, data):
     """Any single off-by-one error is detected: the parser reports an error, or (rarely, when
     the error changes the message's structure) decodes something else — it never silently
     returns the sent session with a wrong symbol in it, and never fails to flag a change that
     keeps every message's structure."""
     g = default_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     for _, bad in _corruptions(lvus):
         events = parse_lvus(g, bad)

@@ -17,14 +17,9 @@ from vbc_core.grammar import (
     parse_session,
 )
 from vbc_core.grammar.parser import MAX_OFFSET
-from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
 SETTINGS = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
-
-
-def sessions(g):
-    return st.randoms(use_true_random=False).map(lambda r: random_session(g, r))
 
 
 def measured(k: int, raw: float) -> Symbol:
@@ -47,10 +42,10 @@ def _offsets(n: int, near: bool):
 
 @SETTINGS
 @given(data=st.data())
-def test_readings_near_their_counts_are_all_read(phase1_grammar, data):
+def test_readings_near_their_counts_are_all_read(phase1_grammar, session_strategy, data):
     """No message is lost to the rule while every reading is within ``max_offset``."""
     g = phase1_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     offs = data.draw(_offsets(len(lvus), near=True))
     out = feed(Parser(g), [measured(k, k + o) for k, o in zip(lvus, offs, strict=True)])
@@ -60,13 +55,14 @@ def test_readings_near_their_counts_are_all_read(phase1_grammar, data):
 
 @SETTINGS
 @given(data=st.data())
-def test_a_reading_far_from_its_count_is_never_read_as_a_message(phase1_grammar, data):
+def test_a_reading_far_from_its_count_is_never_read_as_a_message(phase1_grammar, session_strategy,
+                                                                 data):
     """One symbol (not a 1 read below 1) further than ``max_offset`` from its count: the
     messages that ended before it stand, it and everything after it in the session are
     refused with one ``uncertain_symbol`` error at its position, and the session ends
     unclean."""
     g = phase1_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     offs = data.draw(_offsets(len(lvus), near=False))
     candidates = [i for i, k in enumerate(lvus) if k > 1 or offs[i] > 0]
