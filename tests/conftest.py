@@ -51,18 +51,39 @@ def session_strategy() -> Callable[..., st.SearchStrategy]:
 
 
 @pytest.fixture(scope="session")
-def halt_clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``vbc simulate "Atomic -> Halt" --distance 2`` in the default container (its ground
-    truth beside it): rendered once for every test that only reads it."""
+def halt_render(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """``vbc simulate "Atomic -> Halt" --distance 2 --json``, rendered once for every test that
+    only reads what it wrote: the video in the default container (its ground truth beside
+    it) and, where rosbags is installed, the same frames in a ROS 2 bag (``--out-bag``).
+
+    ``{"video": Path, "bag": Path | None, "summary": its JSON line, "stderr": str}``; run
+    as ``vbc`` runs off a terminal (stdout and stderr are not ttys)."""
+    import contextlib
+    import importlib.util
+    import io
+    import json
+
     from vbc_video.writer import DEFAULT_SUFFIX
 
     from vbc_core.cli import main
 
-    out = tmp_path_factory.mktemp("halt") / f"halt{DEFAULT_SUFFIX}"
-    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2",
-                 "--no-progress"]) == 0
-    assert out.exists() and out.with_suffix(".json").exists()
-    return out
+    folder = tmp_path_factory.mktemp("halt")
+    video = folder / f"halt{DEFAULT_SUFFIX}"
+    bag = folder / "halt" if importlib.util.find_spec("rosbags") else None
+    argv = ["simulate", "Atomic -> Halt", "--out", str(video), "--distance", "2", "--json"]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv + (["--out-bag", str(bag)] if bag else []))
+    assert code == 0, err.getvalue()
+    assert video.exists() and video.with_suffix(".json").exists()
+    return {"video": video, "bag": bag, "summary": json.loads(out.getvalue()),
+            "stderr": err.getvalue()}
+
+
+@pytest.fixture(scope="session")
+def halt_clip(halt_render: dict) -> Path:
+    """The video of :func:`halt_render` (its ground truth beside it)."""
+    return halt_render["video"]
 
 
 def fixed_link_key(seed: int = 1, sender: str = "arm1") -> LinkKey:

@@ -137,15 +137,16 @@ def test_grammar_show_json(capsys):
     assert "Tool" in g["categories"]["Manipulation"]["actions"]["Handling"]["entities"]
 
 
-def test_simulate_json_names_what_it_wrote(capsys, tmp_path):
-    video = tmp_path / "halt.mp4"
-    code, out, err = run(capsys, "simulate", "Atomic -> Halt", "--out", str(video), "--json",
-                         "--distance", "2")
-    summary = json.loads(out)
-    assert code == 0 and err == ""  # no progress bar off a terminal
+def test_simulate_json_names_what_it_wrote(halt_render):
+    # `vbc simulate "Atomic -> Halt" --distance 2 --json --out VIDEO [--out-bag BAG]`,
+    # rendered once in tests/conftest.py (exit code 0 asserted there)
+    video, bag, summary = halt_render["video"], halt_render["bag"], halt_render["summary"]
+    assert halt_render["stderr"] == ""  # no progress bar off a terminal
     assert summary["video"] == str(video) and summary["frames"] > 0
+    assert summary["bag"] == (str(bag) if bag else None)
+    assert summary["ground_truth"] == str(video.with_suffix(".json"))
     assert summary["distance"] == 2.0 and summary["text"] == "Atomic -> Halt"
-    assert json.loads((tmp_path / "halt.json").read_text())["frame_count"] == summary["frames"]
+    assert json.loads(video.with_suffix(".json").read_text())["frame_count"] == summary["frames"]
 
 
 def test_a_benchmark_without_splits_refuses_validation(capsys, monkeypatch):

@@ -181,11 +181,11 @@ def test_a_bag_is_never_overwritten(tmp_path):
 
 # -- a simulated session through a bag and back (the CLI) -------------------------------------
 @pytest.fixture(scope="module")
-def halt_bag(tmp_path_factory):
-    """``vbc simulate "Atomic -> Halt" --out-bag``: the shortest session, at 2 m."""
-    out = tmp_path_factory.mktemp("bag") / "halt"
-    assert main(["simulate", "Atomic -> Halt", "--out-bag", str(out), "--distance", "2"]) == 0
-    return out
+def halt_bag(halt_render):
+    """``vbc simulate "Atomic -> Halt" --out-bag``: the shortest session, at 2 m (rendered
+    once with the video of tests/conftest.py's halt_clip)."""
+    assert halt_render["bag"] is not None and halt_render["bag"].is_dir()
+    return halt_render["bag"]
 
 
 def _decode_to_bag(bag: Path, tmp_path: Path, capsys) -> tuple[list[dict], list]:
