@@ -108,6 +108,22 @@ def fixed_key(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
     return make
 
 
+@pytest.fixture(scope="session")
+def signed_lbc_halt(tmp_path_factory: pytest.TempPathFactory,
+                    fixed_key: Callable[..., Path]) -> tuple[Path, Path, Path]:
+    """``vbc simulate --modality lbc --key KEY --link-state tx.json "Atomic -> Halt"``: an
+    authenticated session on the LED, counter 1 (the first of a new state file), rendered
+    once for the link and LED-answer tests that read it. ``(key, video, tx state)``; the
+    key is :func:`fixed_key`'s (seed 1, sender arm1)."""
+    from vbc_core.cli import main
+
+    folder = tmp_path_factory.mktemp("signed_lbc")
+    key, video, tx = fixed_key(folder / "pair.key"), folder / "halt.mp4", folder / "tx.json"
+    assert main(["simulate", "--modality", "lbc", "--key", str(key), "--link-state", str(tx),
+                 "Atomic -> Halt", "--out", str(video), "--no-progress"]) == 0
+    return key, video, tx
+
+
 def pytest_sessionfinish(session, exitstatus):
     """Fail the run if a test loaded ur_rtde into the test process (see UR_RTDE_MODULES)."""
     loaded = sorted(m for m in UR_RTDE_MODULES if m in sys.modules)

@@ -25,13 +25,10 @@ FAST_ARGS = [a for k, v in FAST.items() for a in ("--answer-timing", f"{k}={v}")
 
 
 @pytest.fixture(scope="module")
-def signed_video(tmp_path_factory, fixed_key):
-    """An authenticated session (counter 1) on the LED, rendered by the camera simulator."""
-    folder = tmp_path_factory.mktemp("link_answer")
-    key = fixed_key(folder / "pair.key")
-    video = folder / "halt.mp4"
-    assert main(["simulate", "--modality", "lbc", "--key", str(key), "--counter", "1", MSG,
-                 "--out", str(video)]) == 0
+def signed_video(signed_lbc_halt):
+    """An authenticated session (counter 1) on the LED, rendered by the camera simulator
+    (tests/conftest.py's signed_lbc_halt, shared with the link tests)."""
+    key, video, _ = signed_lbc_halt
     return key, video
 
 

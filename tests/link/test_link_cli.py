@@ -144,14 +144,13 @@ def test_send_dry_run_sends_the_authenticated_session(keys, capsys):
     assert json.loads(signed)["duration_s"] > json.loads(plain)["duration_s"]
 
 
-def test_simulate_and_decode_with_key_then_replayed(keys, capsys, tmp_path):
-    """The light modality (the quicker clip): an authenticated session rendered, decoded and
-    verified; the same video shown again is refused as replayed."""
-    k1, _ = keys
-    video, tx, rx = tmp_path / "halt.mp4", tmp_path / "tx.json", tmp_path / "rx.json"
-    code, _, _ = run(capsys, "simulate", "--modality", "lbc", "--key", str(k1), "--link-state",
-                     str(tx), "Atomic -> Halt", "--out", str(video))
-    assert code == 0
+def test_simulate_and_decode_with_key_then_replayed(signed_lbc_halt, capsys, tmp_path):
+    """The light modality (the quicker clip): an authenticated session rendered (`vbc
+    simulate --key --link-state`, once in tests/conftest.py), decoded and verified; the same
+    video shown again is refused as replayed."""
+    k1, video, tx = signed_lbc_halt
+    assert json.loads(tx.read_text())["senders"]["arm1"]["next_counter"] == 2  # 1 was sent
+    rx = tmp_path / "rx.json"
     argv = ("decode", "--modality", "lbc", "--key", str(k1), "--link-state", str(rx),
             str(video), "--json", "--no-progress")
     code, out, _ = run(capsys, *argv)
