@@ -156,12 +156,44 @@ class SearchConfig:
     #: 1 m. The fastest supported sender (1.25x the protocol's 0.15 m/s cruise, d =
     #: 3.3 cm) moves 5.6 d/s.
     probe_max_speed: float = param(8.0, 0.1, 100.0, unit="d/s")
+    #: In-place probes (``vbc_mbc.inplace``, as the legacy decoder's, with its defaults):
+    #: when passers-by spoil the sender's strokes for the search and its probes (they walk
+    #: right behind it through the cross), the sender's search track still stays where
+    #: the sender is. A track whose blobs over the last ``in_place_seconds`` stayed within
+    #: ``in_place_max_extent`` of its sizes of their median, their speeds adding up to
+    #: ``in_place_min_path``-``in_place_max_path`` sizes, the first third's median centre
+    #: within ``in_place_max_travel`` sizes of the last third's (a slow machine far behind
+    #: goes one way), moves like a sender, not like a passer-by. A window there is measured
+    #: over the last ``in_place_replay`` s of buffered frames with the cross's d guessed as
+    #: ``in_place_d_per_size`` of the track's size (the sender's search blob is 2.4-3.3
+    #: times its d), then ``in_place_rung_ratio`` times less (``in_place_rungs`` guesses);
+    #: failing all, the middle guess's window stays live for ``in_place_live`` s. A cross
+    #: one sees is re-measured by a probe of the usual size where the tool drew it before
+    #: it is proposed. Checked every ``in_place_every`` search frames; a place looked at is
+    #: not looked at again for ``in_place_cooldown`` s. 0 seconds: off.
+    in_place_seconds: float = param(_L.in_place_seconds, 0.0, 30.0, off=0.0, unit="s")
+    in_place_max_extent: float = param(_L.in_place_max_extent, 0.0, 50.0, lo_open=True)
+    in_place_max_travel: float = param(_L.in_place_max_travel, 0.0, 50.0)
+    in_place_min_path: float = param(_L.in_place_min_path, 0.0, 100.0)
+    in_place_max_path: float = param(_L.in_place_max_path, 0.0, 100.0)
+    in_place_d_per_size: float = param(_L.in_place_d_per_size, 0.0, 10.0, lo_open=True)
+    in_place_rungs: int = param(_L.in_place_rungs, 1, 10)
+    in_place_rung_ratio: float = param(_L.in_place_rung_ratio, 0.0, 1.0, lo_open=True,
+                                       hi_open=True)
+    in_place_live: float = param(_L.in_place_live, 0.0, 60.0, unit="s")
+    in_place_replay: float = param(_L.in_place_replay, 0.0, 60.0, unit="s")
+    in_place_every: int = param(_L.in_place_every, 1, 1000, log=True)
+    in_place_cooldown: float = param(_L.in_place_cooldown, 0.0, 600.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged search parameter")
         if self.cross_min_d > self.cross_max_d:
             raise DecoderConfigError(f"search cross_min_d ({self.cross_min_d}) must not exceed "
                                      f"cross_max_d ({self.cross_max_d})", "cross_min_d")
+        if self.in_place_min_path > self.in_place_max_path:
+            raise DecoderConfigError(f"search in_place_min_path ({self.in_place_min_path}) "
+                                     f"must not exceed in_place_max_path "
+                                     f"({self.in_place_max_path})", "in_place_min_path")
 
     def cross_params(self) -> CrossParams:
         """The cross acceptance in search pixels' terms (d limits scaled by ``scale``

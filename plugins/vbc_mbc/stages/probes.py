@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..inplace import InPlace
 from ..params import MotionParams
 from ..shifts import Stroke
 from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
@@ -113,6 +114,9 @@ class Probe:
     fit: CrossFit | None = None
     #: The newest frame the window has measured.
     last_index: int = -1
+    #: An in-place probe (:meth:`ProbeSet.propose_in_place`): any cross its window sees
+    #: counts, and is then placed (a probe of the usual size where the tool drew it).
+    in_place: bool = False
 
 
 def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
@@ -169,9 +173,17 @@ class ProbeSet:
         self.protocol = protocol or MotionParams()
         self.probes: list[Probe] = []
         self.opened = 0
+        #: In-place probes opened so far (a diagnostic, like ``opened``).
+        self.in_place_opened = 0
+        #: Places an in-place probe looked at: (centre, reach px, until when).
+        self._tried: list[tuple[tuple[float, float], float, float]] = []
+        self._frames: FrameSource | None = None
+        self._shape: tuple[int, int] = (0, 0)
+        self._frame_dt = 1.0 / 30.0
 
     def reset(self) -> None:
         self.probes.clear()
+        self._tried.clear()
 
     def covers(self, centre: tuple[float, float], d: float) -> bool:
         """Whether a live probe looks near ``centre`` already (within two stroke lengths)."""
@@ -179,11 +191,14 @@ class ProbeSet:
                    < 2.0 * max(d, p.hyp.d) for p in self.probes)
 
     def propose(self, hyp: Hypothesis, t: float, frame_dt: float, shape: tuple[int, int],
-                frames: FrameSource) -> bool:
+                frames: FrameSource, placed: bool = False) -> bool:
         """Open a probe on ``hyp`` (unless one looks there already or ``probe_max`` are
-        live) and measure it over the buffered ``frames``; whether one was opened."""
+        live; ``placed``: a cross an in-place probe saw, opened regardless, it lives only
+        while it re-measures that cross) and measure it over the buffered ``frames``;
+        whether one was opened."""
         c = self.cfg
-        if len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d):
+        self._frames, self._shape, self._frame_dt = frames, shape, frame_dt
+        if not placed and (len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d)):
             return False
         per_stroke = max(frame_dt, (hyp.t_end - hyp.t_start) / hyp.count)
         # What is left of the cross if the strokes were its first (their numbering may be
@@ -217,6 +232,9 @@ class ProbeSet:
                 continue
             if probe.last_index < index:
                 self._step(probe, grey, t, index)
+            if probe.in_place and probe.cross_at is not None:
+                self.probes.remove(probe)
+                self._place(probe, t)
         ready = [p for p in self.probes if p.ready_index is not None]
         if not ready or min(p.ready_index for p in ready) + self.cfg.probe_wait_frames > index:
             return None
@@ -238,8 +256,8 @@ class ProbeSet:
         c = self.cfg
 
         def ok(at: int, fit: CrossFit) -> bool:
-            return explains(probe.hyp, probe.strokes, at, fit, c.probe_length_ratio,
-                            c.probe_max_lag)
+            return probe.in_place or explains(probe.hyp, probe.strokes, at, fit,
+                                              c.probe_length_ratio, c.probe_max_lag)
 
         found = whole_cross(probe.strokes, self.params, ok)
         if found is not None:
@@ -247,6 +265,89 @@ class ProbeSet:
             probe.ready_index = index
             log.info("probe on track %d saw a whole cross (d %.1f px)", probe.hyp.track_id,
                      probe.fit.d)
+
+    def propose_in_place(self, ip: InPlace, track_id: int, t: float, frame_dt: float,
+                         shape: tuple[int, int], frames: FrameSource) -> bool:
+        """Look for a cross where a search track moves in place (:mod:`vbc_mbc.inplace`:
+        passers-by spoiled the sender's strokes for the search, but its track stays where
+        the sender is), unless a probe or a recent in-place probe looked there: a window
+        around the track's median centre, padded by its extent, measured over the last
+        ``in_place_replay`` s of buffered frames for each guess of the cross's d in turn
+        (``in_place_d_per_size`` of the track's size, then ``in_place_rung_ratio`` times
+        less: a window sized for a d too large takes in the passers-by). A cross one of
+        them sees is placed (:meth:`_place`); if none does, the middle guess's window stays
+        live for ``in_place_live`` s. Whether a probe was opened or placed."""
+        c = self.cfg
+        self._frames, self._shape, self._frame_dt = frames, shape, frame_dt
+        self._tried = [e for e in self._tried if e[2] > t]
+        reach = max(ip.extent, 2.0 * ip.size)
+        near = [(p.hyp.centre, 2.0 * p.hyp.d + p.hyp.size) for p in self.probes]
+        near += [(xy, r) for xy, r, _ in self._tried]
+        if any(math.hypot(xy[0] - ip.centre[0], xy[1] - ip.centre[1]) < reach + r
+               for xy, r in near):
+            return False
+        self._tried.append((ip.centre, reach, t + c.in_place_cooldown))
+        self.in_place_opened += 1
+        log.debug("in-place probe on track %d at (%.0f, %.0f): extent %.1f px, size %.1f px",
+                  track_id, ip.centre[0], ip.centre[1], ip.extent, ip.size)
+        slack = min(ip.extent, 2.0 * ip.size)
+        keep: Probe | None = None
+        for i in range(c.in_place_rungs):
+            d = max(self.params.min_d, ip.size * c.in_place_d_per_size
+                    * c.in_place_rung_ratio ** i)
+            hyp = Hypothesis(centre=ip.centre, d=d, first=0, count=0, t_start=t, t_end=t,
+                             frame_start=-1, track_id=track_id, size=ip.size)
+            box = window_box(ip.centre, d, ip.size + slack, shape, self.window_cfg,
+                             self.protocol)
+            top = np.asarray(ip.centre) + CROSS_POINTS[0] * d
+            stage = WindowStage(box, d, (float(top[0]), float(top[1])),
+                                dataclasses.replace(self.window_cfg,
+                                                    max_speed=c.probe_max_speed),
+                                self.protocol, frame_dt)
+            probe = Probe(hyp, stage, t + c.in_place_live, in_place=True)
+            t_first = t - c.in_place_replay
+            for index, ft, grey in frames(0):
+                if ft >= t_first and probe.cross_at is None:
+                    self._step(probe, grey, ft, index)
+            if probe.cross_at is not None:
+                if self._place(probe, t):
+                    return True
+            elif i == c.in_place_rungs // 2:
+                keep = probe
+        if keep is not None and len(self.probes) < c.probe_max:
+            self.probes.append(keep)
+            return True
+        return False
+
+    def _place(self, probe: Probe, t: float) -> bool:
+        """A probe of the usual size on the cross an in-place ``probe`` saw, centred where
+        its window measured it (plus the tool's corners' offset): its centre was a guess,
+        and the window a session reads is sized by the cross. It must see that cross
+        again (:func:`explains` of its strokes' times) to be proposed."""
+        fit = probe.fit
+        assert fit is not None and probe.cross_at is not None and self._frames is not None
+        cross = probe.strokes[probe.cross_at:probe.cross_at + len(fit.strokes)]
+        centre = np.asarray(fit.centre, np.float64)
+        off = probe.window.corner_offset
+        if off is not None:
+            centre = centre + np.asarray(off)
+        first = (fit.numbers[0] - 1) if fit.numbers else 7 - len(cross)
+        hyp = Hypothesis(centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
+                         first=first, count=len(cross), t_start=cross[0].t_start,
+                         t_end=cross[-1].t_end, frame_start=cross[0].frame_start,
+                         track_id=probe.hyp.track_id, size=probe.hyp.size)
+        before = len(self.probes)
+        self.propose(hyp, t, self._frame_dt, self._shape, self._frames, placed=True)
+        placed = self.probes[-1] if len(self.probes) > before else None
+        if placed is None or placed.cross_at is None:
+            if placed is not None:
+                self.probes.remove(placed)
+            log.debug("in-place probe on track %d: no cross where its tool was (%.0f, %.0f)",
+                      hyp.track_id, hyp.centre[0], hyp.centre[1])
+            return False
+        log.info("in-place probe on track %d: the cross at (%.0f, %.0f), d %.1f px",
+                 hyp.track_id, hyp.centre[0], hyp.centre[1], fit.d)
+        return True
 
     def _candidate(self, probe: Probe, t: float, index: int) -> CrossCandidate:
         """The probe's cross as a candidate, placed where its window measured it (the

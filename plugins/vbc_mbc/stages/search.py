@@ -14,6 +14,7 @@ that follows the tool at about a third of its travel), the largest cross is the 
 from __future__ import annotations
 
 import logging
+import math
 from collections import deque
 
 import cv2
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..flow import FlowEngine
 from ..gate import ChangeGate
-from ..inplace import blob_radius
+from ..inplace import InPlaceParams, blob_radius, in_place
 from ..ofc import BlobExtractor, BlobParams, OFCTracker, Track
 from ..params import MotionParams
 from ..shifts import ShiftDetector, ShiftParams, Stroke, join_collinear, split_corner
@@ -71,6 +72,12 @@ class SearchStage:
                                   t_theta=c.t_theta, angle_window=c.angle_window)
         self._cross = c.cross_params()
         self._tracker = OFCTracker(t_t=c.t_t * s, max_gap=c.track_gap)
+        self._in_place = InPlaceParams(
+            seconds=c.in_place_seconds, max_extent=c.in_place_max_extent,
+            max_travel=c.in_place_max_travel, min_path=c.in_place_min_path,
+            max_path=c.in_place_max_path)
+        #: Search frames of blobs kept per track for :func:`in_place` (up to 60 fps).
+        self._in_place_len = int(math.ceil(60 * c.in_place_seconds))
         self._gate = ChangeGate(lag=c.gate_lag, k=c.gate_k)
         self._prev: np.ndarray | None = None
         self._no_flow = np.zeros((0, 0, 2), np.float32)
@@ -133,9 +140,13 @@ class SearchStage:
                 st["pos"] = np.array([b.cx * inv, b.cy * inv]) if b else np.zeros(2)
                 st["off"] = np.zeros(2)
                 st["strokes"] = deque(maxlen=7 + c.partial_extras)
+                st["blobs"] = deque(maxlen=self._in_place_len)
             if b is not None:
                 st["n_max"] = max(b.n, 0.97 * st.get("n_max", 0.0))
                 vx, vy = b.vx * inv, b.vy * inv
+                if self._in_place_len:
+                    st["blobs"].append((t, b.cx * inv, b.cy * inv, blob_radius(b.n, c.scale),
+                                        math.hypot(vx, vy)))
                 st["pos"] += (vx, vy)
                 # Where the blob is, less where its integrated motion puts it: the cross's
                 # centre is measured on the integrated path, its place in the frame by this.
@@ -163,8 +174,26 @@ class SearchStage:
                 found = self._candidate(tr, fit, t, index)
             elif fit is None:
                 self._maybe_probe(tr, grey.shape[:2], t)
+        if (found is None and self._in_place_len and self._frames is not None
+                and self.frames % c.in_place_every == 0):
+            self._in_place_probes(grey.shape[:2], t)
         probed = self._probes.update(grey, t, index) if self._probes.probes else None
         return self._choose(found, probed, t)
+
+    def _in_place_probes(self, shape: tuple[int, int], t: float) -> None:
+        """Probe where a track moves in place (see :meth:`ProbeSet.propose_in_place`),
+        until one such probe has seen a cross."""
+        assert self._frames is not None
+        dt = self._frame_dt()
+        for tr in list(self._tracker.tracks.values()):
+            hist = tr.state.get("blobs")
+            if not hist or hist[-1][0] < t - 1e-6:
+                continue
+            ip = in_place(hist, t, dt, self._in_place)
+            if ip is not None and self._probes.propose_in_place(ip, tr.id, t, dt, shape,
+                                                                self._frames):
+                if any(p.cross_at is not None for p in self._probes.probes):
+                    return
 
     def _choose(self, found: CrossCandidate | None, probed: CrossCandidate | None,
                 t: float) -> CrossCandidate | None:
