@@ -206,10 +206,7 @@ class ProbeSet:
         remaining = 7 - hyp.count
         box = window_box(hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, shape,
                          self.window_cfg, self.protocol)
-        top = np.asarray(hyp.centre) + CROSS_POINTS[0] * hyp.d
-        stage = WindowStage(box, hyp.d, (float(top[0]), float(top[1])),
-                            dataclasses.replace(self.window_cfg, max_speed=c.probe_max_speed),
-                            self.protocol, frame_dt)
+        stage = self._window(box, hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, frame_dt)
         probe = Probe(hyp, stage, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay)
         self.opened += 1
         log.debug("probe on track %d at (%.0f, %.0f), d %.1f px: strokes %d-%d of a cross",
@@ -266,6 +263,22 @@ class ProbeSet:
             log.info("probe on track %d saw a whole cross (d %.1f px)", probe.hyp.track_id,
                      probe.fit.d)
 
+    def _window(self, box: tuple[int, int, int, int], centre: tuple[float, float], d: float,
+                reach: float, frame_dt: float) -> WindowStage:
+        """A probe's window stage on ``box``, its tool point started at the top tip of a
+        cross of ``d`` about ``centre``, motion capped at ``probe_max_speed``. Its centre
+        is a guess off by up to ``reach`` px (the box is padded by as much: the search
+        places a cross by the arm's blob, whose centroid is not the tool), so the sender's
+        blob is looked for that far from the guessed point too, not only
+        ``window.max_blob_offset`` d (at 5 m that is a few px, less than the guess's
+        error, and the window then saw no move at all)."""
+        top = np.asarray(centre) + CROSS_POINTS[0] * d
+        cfg = dataclasses.replace(
+            self.window_cfg, max_speed=self.cfg.probe_max_speed,
+            max_blob_offset=max(self.window_cfg.max_blob_offset, reach / max(d, 1e-6)))
+        return WindowStage(box, d, (float(top[0]), float(top[1])), cfg, self.protocol,
+                           frame_dt)
+
     def propose_in_place(self, ip: InPlace, track_id: int, t: float, frame_dt: float,
                          shape: tuple[int, int], frames: FrameSource) -> bool:
         """Look for a cross where a search track moves in place (:mod:`vbc_mbc.inplace`:
@@ -299,11 +312,7 @@ class ProbeSet:
                              frame_start=-1, track_id=track_id, size=ip.size)
             box = window_box(ip.centre, d, ip.size + slack, shape, self.window_cfg,
                              self.protocol)
-            top = np.asarray(ip.centre) + CROSS_POINTS[0] * d
-            stage = WindowStage(box, d, (float(top[0]), float(top[1])),
-                                dataclasses.replace(self.window_cfg,
-                                                    max_speed=c.probe_max_speed),
-                                self.protocol, frame_dt)
+            stage = self._window(box, ip.centre, d, ip.size + slack, frame_dt)
             probe = Probe(hyp, stage, t + c.in_place_live, in_place=True)
             t_first = t - c.in_place_replay
             for index, ft, grey in frames(0):
