@@ -117,6 +117,11 @@ class Probe:
     #: An in-place probe (:meth:`ProbeSet.propose_in_place`): any cross its window sees
     #: counts, and is then placed (a probe of the usual size where the tool drew it).
     in_place: bool = False
+    #: The first frame (index, time) it measured, and whether its window looks for the
+    #: sender's blob as far as its centre may be off (:meth:`ProbeSet._window`).
+    start: int = 0
+    t_first: float = 0.0
+    wide: bool = False
 
 
 def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
@@ -204,21 +209,30 @@ class ProbeSet:
         # What is left of the cross if the strokes were its first (their numbering may be
         # wrong: see :func:`explains`).
         remaining = 7 - hyp.count
-        box = window_box(hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, shape,
-                         self.window_cfg, self.protocol)
-        stage = self._window(box, hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, frame_dt)
-        probe = Probe(hyp, stage, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay)
+        t_first = hyp.t_start - c.probe_patience * hyp.latest * per_stroke - c.probe_before
+        start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
         self.opened += 1
         log.debug("probe on track %d at (%.0f, %.0f), d %.1f px: strokes %d-%d of a cross",
                   hyp.track_id, hyp.centre[0], hyp.centre[1], hyp.d, hyp.first + 1,
                   hyp.first + hyp.count)
-        t_first = hyp.t_start - c.probe_patience * hyp.latest * per_stroke - c.probe_before
-        start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
-        for index, ft, grey in frames(start):
+        self.probes.append(self._measure(
+            hyp, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay,
+            start, t_first, frame_dt, wide=False))
+        return True
+
+    def _measure(self, hyp: Hypothesis, t_expire: float, start: int, t_first: float,
+                 frame_dt: float, wide: bool) -> Probe:
+        """A probe on ``hyp`` measured over the buffered frames from ``t_first`` on."""
+        c = self.cfg
+        assert self._frames is not None
+        reach = hyp.size + c.probe_slack * hyp.d
+        box = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg, self.protocol)
+        stage = self._window(box, hyp.centre, hyp.d, reach if wide else 0.0, frame_dt)
+        probe = Probe(hyp, stage, t_expire, start=start, t_first=t_first, wide=wide)
+        for index, ft, grey in self._frames(start):
             if ft >= t_first:
                 self._step(probe, grey, ft, index)
-        self.probes.append(probe)
-        return True
+        return probe
 
     def update(self, grey: np.ndarray, t: float, index: int) -> CrossCandidate | None:
         """Step every live probe on the full grey frame; the largest cross seen, once the
@@ -226,6 +240,7 @@ class ProbeSet:
         for probe in list(self.probes):
             if probe.cross_at is None and t > probe.t_expire:
                 self.probes.remove(probe)
+                self._look_wider(probe)
                 continue
             if probe.last_index < index:
                 self._step(probe, grey, t, index)
@@ -263,15 +278,30 @@ class ProbeSet:
             log.info("probe on track %d saw a whole cross (d %.1f px)", probe.hyp.track_id,
                      probe.fit.d)
 
+    def _look_wider(self, probe: Probe) -> None:
+        """A probe that saw no cross in its time is measured once more over the same
+        buffered frames, its window looking for the sender's blob as far as the probe's
+        centre may be off (``wide``). Its window looks only near its guessed tool point
+        first: a passer-by's blob farther off, taken while the tool rests, spoils a stroke
+        (at 5 m, with people behind the sender); but where the guess is off by more than
+        that (the arm's blob's centroid is not the tool) it never saw the sender move."""
+        if probe.wide or probe.in_place or self._frames is None:
+            return
+        wide = self._measure(probe.hyp, probe.t_expire, probe.start, probe.t_first,
+                             self._frame_dt, wide=True)
+        if wide.cross_at is not None:
+            log.debug("probe on track %d saw the cross looking wider", probe.hyp.track_id)
+            self.probes.append(wide)
+
     def _window(self, box: tuple[int, int, int, int], centre: tuple[float, float], d: float,
                 reach: float, frame_dt: float) -> WindowStage:
         """A probe's window stage on ``box``, its tool point started at the top tip of a
         cross of ``d`` about ``centre``, motion capped at ``probe_max_speed``. Its centre
         is a guess off by up to ``reach`` px (the box is padded by as much: the search
         places a cross by the arm's blob, whose centroid is not the tool), so the sender's
-        blob is looked for that far from the guessed point too, not only
+        blob may be looked for that far from the guessed point too, not only
         ``window.max_blob_offset`` d (at 5 m that is a few px, less than the guess's
-        error, and the window then saw no move at all)."""
+        error, and the window then saw no move at all); 0: not."""
         top = np.asarray(centre) + CROSS_POINTS[0] * d
         cfg = dataclasses.replace(
             self.window_cfg, max_speed=self.cfg.probe_max_speed,
@@ -313,7 +343,7 @@ class ProbeSet:
             box = window_box(ip.centre, d, ip.size + slack, shape, self.window_cfg,
                              self.protocol)
             stage = self._window(box, ip.centre, d, ip.size + slack, frame_dt)
-            probe = Probe(hyp, stage, t + c.in_place_live, in_place=True)
+            probe = Probe(hyp, stage, t + c.in_place_live, in_place=True, wide=True)
             t_first = t - c.in_place_replay
             for index, ft, grey in frames(0):
                 if ft >= t_first and probe.cross_at is None:
