@@ -1,0 +1,108 @@
+"""In-place probes and the probe's wider look: where the search's track stays, or where a
+probe's guessed centre is further off the tool than a session's window looks for it."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from vbc_mbc.inplace import InPlace, InPlaceParams, in_place
+from vbc_mbc.stages.config import SearchConfig, WindowConfig
+from vbc_mbc.stages.frames import FrameBuffer
+from vbc_mbc.stages.probes import Hypothesis, ProbeSet
+
+
+def _probes() -> ProbeSet:
+    return ProbeSet(SearchConfig(), WindowConfig(), SearchConfig().cross_params())
+
+
+def _run(clip, act_at: int, act, frames: int | None = None) -> tuple[ProbeSet, list]:
+    """Feed ``clip`` to a buffer and a probe set; call ``act(probes, t, shape, buffer)`` on
+    frame ``act_at``; the candidates the probes proposed."""
+    buffer = FrameBuffer(400)
+    probes = _probes()
+    found = []
+    for i, t, g in clip.grey[:frames]:
+        buffer.push(i, t, g)
+        if i == act_at:
+            act(probes, t, g.shape[:2], buffer)
+        if probes.probes:
+            cand = probes.update(g, t, i)
+            if cand is not None:
+                found.append(cand)
+    return probes, found
+
+
+def test_a_track_moving_in_place_finds_and_places_the_cross(session_clip):
+    """An in-place probe around where the sender's blob stayed (its centre a guess, off by
+    a stroke) finds the cross in the buffered frames; the cross is proposed where it was
+    drawn, at its size, and the place is not looked at again at once."""
+    gt = session_clip.truth
+    opening = session_clip.segments("tc_open")
+    d = float(gt.d_px)
+    guess = (gt.roi_centre_px[0] + d, gt.roi_centre_px[1] + d)
+    ip = InPlace(centre=guess, extent=2.0 * d, size=3.0 * d, path=20.0 * d)
+    tried = []
+
+    def act(probes, t, shape, buffer):
+        tried.append(probes.propose_in_place(ip, 1, t, 1 / 30.0, shape, buffer.since))
+        tried.append(probes.propose_in_place(ip, 1, t, 1 / 30.0, shape, buffer.since))
+
+    probes, found = _run(session_clip, opening[-1]["frame_end"] + 10, act)
+    assert tried == [True, False] and probes.in_place_opened == 1
+    assert len(found) == 1
+    cand = found[0]
+    assert len(cand.strokes) in (6, 7)
+    assert abs(cand.frame_end - opening[-1]["frame_end"]) <= 4
+    assert abs(cand.d / d - 1.0) < 0.25
+    # placed by its window's measurement: nearer than the guess (the look-back's window
+    # around it holds the cross)
+    miss = np.hypot(cand.centre[0] - gt.roi_centre_px[0], cand.centre[1] - gt.roi_centre_px[1])
+    assert miss < np.hypot(guess[0] - gt.roi_centre_px[0], guess[1] - gt.roi_centre_px[1])
+
+
+def test_an_in_place_probe_on_a_crowd_proposes_nothing(crowd_clip):
+    ip = InPlace(centre=(160.0, 120.0), extent=20.0, size=24.0, path=150.0)
+
+    def act(probes, t, shape, buffer):
+        probes.propose_in_place(ip, 1, t, 1 / 30.0, shape, buffer.since)
+
+    probes, found = _run(crowd_clip, 100, act, 240)  # live 4 s: expired by frame 240
+    assert found == [] and probes.probes == []
+
+
+def test_a_probe_guessed_far_off_the_tool_still_finds_the_cross(session_clip):
+    """The search places a cross by the arm's blob, whose centroid is not the tool: a
+    probe whose centre is off by more than a session's window looks for the sender's
+    blob (``window.max_blob_offset`` d), but within its padding, finds the cross."""
+    gt = session_clip.truth
+    opening = session_clip.segments("tc_open")
+    s3, s4 = opening[2], opening[3]
+    d = float(gt.d_px)
+    off = 1.5 * WindowConfig().max_blob_offset * d / np.sqrt(2)
+    centre = (gt.roi_centre_px[0] + off, gt.roi_centre_px[1] + off)
+    hyp = Hypothesis(centre=centre, d=d, first=2, count=2, t_start=s3["t_start"],
+                     t_end=s4["t_end"], frame_start=s3["frame_start"], track_id=1,
+                     size=5.0 * d)
+
+    def act(probes, t, shape, buffer):
+        assert probes.propose(hyp, t, 1 / 30.0, shape, buffer.since)
+
+    _, found = _run(session_clip, s4["frame_end"] + 2, act)
+    assert len(found) == 1
+    assert abs(found[0].frame_end - opening[-1]["frame_end"]) <= 4
+    assert abs(found[0].d / d - 1.0) < 0.25
+
+
+def test_in_place_tells_a_sender_from_a_passer_by():
+    """The legacy module, as the search feeds it: blobs circling a place in place, and
+    blobs walking across the view."""
+    p = InPlaceParams()
+    t = np.arange(0, 3.2, 1 / 30.0)
+    ang = 2 * np.pi * t / 1.5
+    sender = deque((ti, 200 + 10 * np.cos(a), 150 + 10 * np.sin(a), 20.0, 1.5)
+                   for ti, a in zip(t, ang, strict=True))
+    got = in_place(sender, float(t[-1]), 1 / 30.0, p)
+    assert got is not None and np.hypot(got.centre[0] - 200, got.centre[1] - 150) < 5
+    walker = deque((ti, 100 + 60 * ti, 150.0, 20.0, 2.0) for ti in t)
+    assert in_place(walker, float(t[-1]), 1 / 30.0, p) is None
