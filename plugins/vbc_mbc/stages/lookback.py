@@ -168,7 +168,10 @@ def match_mended(strokes: Sequence[Stroke], params: CrossParams) -> MendedCross 
     """The mended cross (:class:`MendedCross`) that ``strokes`` (7 or 6) make, or None.
 
     Every layout with one middle stroke left out is tried: of seven, any of strokes 2-6
-    spoiled; of six, one covering two consecutive cross strokes among 2-6. The strokes
+    spoiled; of six, one covering two consecutive cross strokes among 2-6, or the first
+    move standing for strokes 1-2 whatever its length and start (a passer-by merged with
+    the tool as the cross began: the window cut one long move from before the cross to
+    the end of its second stroke; the five after it hold ten ends). The strokes
     that count (at least five: ten ends for the calibration's six unknowns and a residual)
     must point their way, be straight, of one length (the first may be short), fit the
     template's tips and start in the cross's even rhythm, all at the tighter ``MENDED_*``
@@ -180,7 +183,7 @@ def match_mended(strokes: Sequence[Stroke], params: CrossParams) -> MendedCross 
     if n == 7:
         layouts = [(j, 1) for j in range(1, 6)]
     elif n == 6:
-        layouts = [(j, 2) for j in range(1, 5)]
+        layouts = [(j, 2) for j in range(0, 5)]
     else:
         return None
     for j, span in layouts:
@@ -222,10 +225,14 @@ def _mended(strokes: Sequence[Stroke], tips: tuple[tuple[int, int], ...], bad: i
     s, (a, b) = strokes[bad], tips[bad]
     span = b - a
     length = float(np.median([strokes[k].t_end - strokes[k].t_start for k in good]))
-    if s.t_start < t0 + (a - 0.5) * period or \
+    # A first move that stands for the first two strokes is where a passer-by merged with
+    # the tool as the cross began: it may have begun before the cross and run anywhere;
+    # the five strokes after it carry the cross.
+    opening = bad == 0
+    if (not opening and s.t_start < t0 + (a - 0.5) * period) or \
             s.t_end > t0 + (b - 1) * period + length + 0.5 * period:
         return None
-    if s.rho > (span + 1) * d:
+    if not opening and s.rho > (span + 1) * d:
         return None
     if span == 1:
         e = CROSS_DIRECTIONS[a]

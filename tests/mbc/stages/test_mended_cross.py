@@ -118,6 +118,45 @@ def test_a_cross_with_two_strokes_spoiled_or_out_of_rhythm_is_refused():
     assert _find([*strokes[:2], _stretched(back, 1.8), *strokes[3:]], cand)[1] is None
 
 
+def _merged_opening(first: ToolStroke, second: ToolStroke, lead_s: float,
+                    drift: np.ndarray) -> ToolStroke:
+    """The cross's first two strokes as one move, begun ``lead_s`` earlier and pulled by
+    ``drift`` px (a passer-by merged with the tool as the cross began)."""
+    joined = _joined(first, second)
+    n0 = int(round(lead_s * 30.0))
+    frames = np.arange(joined.frame_start - n0, joined.frame_end + 1)
+    u = np.linspace(0.0, 1.0, len(frames))[:, None]
+    pts = np.vstack([np.repeat(joined.points[:1], n0, axis=0), joined.points])
+    pts = pts + drift * np.sin(np.pi * u) + drift * u
+    times = joined.t_start + (frames - joined.frame_start) / 30.0
+    return ToolStroke(int(frames[0]), int(frames[-1]), times, pts, np.ones(len(frames), bool))
+
+
+@pytest.mark.parametrize("distance", [1.0, 5.0])
+def test_a_first_move_a_passer_by_ran_into_leaves_the_last_five_strokes(distance):
+    """At 1 m a passer-by merged with the tool as the cross began: the window cut the
+    first two strokes as one long move that began before the cross (5 d, traced on a dev
+    clip); the five strokes after it, in the cross's rhythm, carry it and calibrate it."""
+    strokes = _session(distance)
+    d = float(np.median([s.chord for s in strokes[:7]]))
+    merged = _merged_opening(strokes[0], strokes[1], 0.3, np.array([-3.0 * d, 1.5 * d]))
+    assert merged.chord > 3.0 * d
+    moves = [merged, *strokes[2:]]
+    cut, at, n = _find(moves, cross_candidate(strokes))
+    assert (at, n) == (0, 6)
+    assert cut[0].info["cross_spoiled"] and cut[0].info["cross_tips"] == (0, 2)
+    cal = calibrate_cross(cut[:6], MotionParams())
+    whole = calibrate_cross(strokes[:7], MotionParams())
+    assert cal is not None and whole is not None
+    assert np.hypot(*np.subtract(cal.centre, whole.centre)) < 0.1 * d
+    # a first move that runs on into the third stroke's time is no such cross
+    period = strokes[2].t_start - strokes[1].t_start
+    late = dataclasses.replace(merged, times=merged.times + period)
+    params = replay_params(StagedConfig())
+    assert match_mended([as_stroke(s) for s in moves[:6]], params) is not None
+    assert match_mended([as_stroke(s) for s in [late, *strokes[2:7]]], params) is None
+
+
 def _move(start: np.ndarray, angle: float, length: float, t0: float, frames: int,
           fps: float = 30.0) -> ToolStroke:
     f0 = int(round(t0 * fps))
