@@ -67,7 +67,9 @@ _STILL_PX = 1.5
 _SPECK_FRAMES = 3
 
 #: How much (grey levels, brightest channel) a pixel's light must add to its box's background
-#: for its hue to be read (see ``LbcDecoder._added_colour``): noise of a few levels has none.
+#: for its hue to be read (see ``LbcDecoder._added_colour``), and how much colour (its
+#: brightest less its weakest channel) the added light must carry: noise of a few levels has
+#: none, and neither has a neutral light over a tinted background.
 _ADDED_V = 24
 
 #: How far (px, beyond bloom_px) a search box reaches around a core blob at most.
@@ -809,6 +811,11 @@ class LbcDecoder:
         pulses were seen only while the track sat still on it (widened DEV: a 3 split into
         1, 1 on the moving arm). What it adds there, (45, 0, 0) in BGR, is pure blue. A white
         highlight on a wall of the LED's colour adds white less that colour: not the LED's.
+        The added light's colour must itself be :data:`_ADDED_V` levels, not only its
+        brightness: a grey or white part brighter than a slightly tinted background adds
+        white less that tint, the tint's complement at a high relative saturation but a few
+        levels of colour (a white gripper bar over a bluish grey wall adds "yellow"), and was
+        taken for a yellow LED lit steadily in its darks (docs/hybrid.md, session 31).
         """
         h, w = box.shape[:2]
         if h < 3 or w < 3:
@@ -822,6 +829,9 @@ class LbcDecoder:
             lo = lo.copy()
             lo[2] = _ADDED_V  # the excess is measured from the background up
             out |= cv2.inRange(hsv, lo, hi)
+        chroma = cv2.subtract(cv2.max(cv2.max(added[..., 0], added[..., 1]), added[..., 2]),
+                              cv2.min(cv2.min(added[..., 0], added[..., 1]), added[..., 2]))
+        out &= cv2.compare(chroma, _ADDED_V, cv2.CMP_GE)
         return out
 
     def _detect(self, img: np.ndarray, ox: int, oy: int,
@@ -886,7 +896,13 @@ class LbcDecoder:
                 if self._locked is not None:
                     # (locked only: in the search, a flickering screen's pale blocks read as
                     # the LED's colour this way and opened a session with no sender)
-                    color |= self._added_colour(img[y0:y1, x0:x1], ranges)
+                    # against the background just beyond its bloom (a far border of a big
+                    # box may lie on another surface: see _added_colour)
+                    n = _SEARCH_BOX_PX + self.bloom_px + max(bw, bh)
+                    nx0, ny0 = max(x - n, x0), max(y - n, y0)
+                    nx1, ny1 = min(x + bw + n, x1), min(y + bh + n, y1)
+                    color[ny0 - y0:ny1 - y0, nx0 - x0:nx1 - x0] |= self._added_colour(
+                        img[ny0:ny1, nx0:nx1], ranges)
             if cv2.countNonZero(color) < self.min_color_px:
                 continue
             blob = np.zeros_like(color)
