@@ -11,7 +11,21 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import cv2
 import numpy as np
+
+#: Downscales by at least this factor on both axes go through :class:`AreaDownscale`'s
+#: integral image; smaller ones through ``cv2.resize`` (faster there).
+INTEGRAL_MIN_FACTOR = 4.0
+
+
+def _cuts(n_src: int, n_dst: int) -> tuple[np.ndarray, np.ndarray]:
+    """The source pixel each destination pixel's edge falls in, and how far into it:
+    the edges of an area downscale, ``n_dst + 1`` of them."""
+    edges = np.arange(n_dst + 1, dtype=np.float64) * (n_src / n_dst)
+    edges[-1] = n_src
+    whole = np.minimum(edges.astype(np.int64), n_src - 1)
+    return whole, edges - whole
 
 
 class FrameBuffer:
@@ -80,3 +94,40 @@ class FrameBuffer:
                 view = self._frames[slot]  # type: ignore[index]
                 view.flags.writeable = False
                 yield i, float(self._times[slot]), view
+
+
+class AreaDownscale:
+    """``cv2.resize(img, dst, interpolation=cv2.INTER_AREA)`` for images of one size.
+
+    OpenCV's area resize takes its generic path when the factor is not a whole number,
+    which costs about 2-3 ns a source pixel: most of a probe's window step when the
+    window is large and its working image small. The same box averages come from the
+    image's integral (exact integer sums), which is bilinear within every pixel, so
+    sampling it bilinearly at the destination pixels' fractional edges gives each area
+    sum exactly; the sums are then taken in float64 rather than OpenCV's float32, so an
+    average within rounding of a half grey level may come out one level apart. Downscales
+    below ``INTEGRAL_MIN_FACTOR`` keep ``cv2.resize`` (faster there).
+    """
+
+    def __init__(self, src: tuple[int, int], dst: tuple[int, int]) -> None:
+        (sw, sh), (dw, dh) = src, dst
+        self.src, self.dst = (int(sw), int(sh)), (int(dw), int(dh))
+        self._fast = sw >= INTEGRAL_MIN_FACTOR * dw and sh >= INTEGRAL_MIN_FACTOR * dh
+        self._xi, xf = _cuts(self.src[0], self.dst[0])
+        self._yi, yf = _cuts(self.src[1], self.dst[1])
+        self._xf, self._yf = xf, yf[:, None]
+        self._inv_area = (dw / sw) * (dh / sh)
+
+    def __call__(self, img: np.ndarray) -> np.ndarray:
+        """``img`` (uint8, 2-D, ``src``'s size) at ``dst``'s size."""
+        if img.shape[1] != self.src[0] or img.shape[0] != self.src[1]:
+            raise ValueError(f"image of {img.shape[1]}x{img.shape[0]} px, expected "
+                             f"{self.src[0]}x{self.src[1]}")
+        if not self._fast:
+            return cv2.resize(img, self.dst, interpolation=cv2.INTER_AREA)
+        total = cv2.integral(img)  # (h + 1, w + 1) int32: exact for any uint8 frame
+        xi, xf, yi, yf = self._xi, self._xf, self._yi, self._yf
+        cols = total[:, xi] * (1.0 - xf) + total[:, xi + 1] * xf
+        f = cols[yi] * (1.0 - yf) + cols[yi + 1] * yf
+        sums = f[1:, 1:] - f[:-1, 1:] - f[1:, :-1] + f[:-1, :-1]
+        return cv2.convertScaleAbs(sums, alpha=self._inv_area)

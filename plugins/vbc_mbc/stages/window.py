@@ -36,6 +36,7 @@ from ..shifts import ShiftDetector, ShiftParams, Stroke
 from ..toggle import roi_radius
 from ..tooltrack import ToolTracker
 from .config import WindowConfig
+from .frames import AreaDownscale
 from .painted import PaintedPixels
 from .types import ToolStroke
 
@@ -82,6 +83,7 @@ class WindowStage:
         ww = max(_DIS_MIN_SIDE, int(round(bw * scale)))
         wh = max(_DIS_MIN_SIDE, int(round(bh * scale)))
         self._work = (ww, wh)
+        self._down = AreaDownscale((bw, bh), self._work)
         self.sx, self.sy = ww / bw, wh / bh
         s = math.sqrt(self.sx * self.sy)
         self._blobs = BlobExtractor(BlobParams(
@@ -142,8 +144,7 @@ class WindowStage:
         if self.frames == 1:
             self.last_motion_t = t
         full = np.array(crop, np.uint8, copy=True)
-        small = full if self._work == (full.shape[1], full.shape[0]) else cv2.resize(
-            full, self._work, interpolation=cv2.INTER_AREA)
+        small = full if self._work == (full.shape[1], full.shape[0]) else self._down(full)
         if c.pre_blur > 0:
             small = cv2.GaussianBlur(small, (0, 0), c.pre_blur)
         gate = self._gate_update(small)

@@ -59,3 +59,30 @@ def test_bad_frames_and_capacity_are_refused():
         buf.push(0, 0.0, np.zeros((4, 6, 3), np.uint8))
     with pytest.raises(ValueError):
         buf.push(0, 0.0, np.zeros((4, 6), np.float32))
+
+
+@given(seed=st.integers(0, 2**32 - 1), src_w=st.integers(12, 400), src_h=st.integers(12, 300),
+       fx=st.floats(1.0, 24.0), fy=st.floats(1.0, 24.0))
+def test_area_downscale_is_opencvs_area_resize(seed, src_w, src_h, fx, fy):
+    """Every pixel within one grey level of ``cv2.resize(INTER_AREA)``, and almost all
+    equal (a box average within float rounding of a half level may round the other way)."""
+    import cv2
+    from vbc_mbc.stages.frames import AreaDownscale
+
+    rng = np.random.default_rng(seed)
+    # a smooth image with texture, like a camera's (pure noise averages to mid-grey)
+    img = cv2.GaussianBlur(rng.integers(0, 256, (src_h, src_w), np.uint8), (0, 0), 2.0)
+    dst = (max(1, int(src_w / fx)), max(1, int(src_h / fy)))
+    got = AreaDownscale((src_w, src_h), dst)(img)
+    ref = cv2.resize(img, dst, interpolation=cv2.INTER_AREA)
+    assert got.shape == ref.shape and got.dtype == np.uint8
+    diff = np.abs(got.astype(np.int16) - ref)
+    assert diff.max() <= 1
+    assert np.count_nonzero(diff) <= max(1, ref.size // 100)
+
+
+def test_area_downscale_refuses_another_size():
+    from vbc_mbc.stages.frames import AreaDownscale
+
+    with pytest.raises(ValueError, match="expected 80x60"):
+        AreaDownscale((80, 60), (10, 10))(np.zeros((61, 80), np.uint8))
