@@ -90,13 +90,17 @@ def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def median_1d(a: np.ndarray) -> float:
     """``np.median`` of a non-empty 1-D array without NaN, bit for bit, by partition (no
     copy of a strided column, no generic axis handling: a third of its time on a
-    passer-by's pixels)."""
+    passer-by's pixels). Of a float32 array, the median of its values as float64 (the
+    two middle values averaged in float64), which is ``np.median`` of the array cast to
+    float64: the selection runs on half the memory."""
     n = a.size
     k = n // 2
+    part = np.partition(a, k)
     if n & 1:
-        return float(np.partition(a, k)[k])
-    part = np.partition(a, (k - 1, k))
-    return float((part[k - 1] + part[k]) / 2)
+        return float(part[k])
+    # everything before k is at most part[k]: the next lower value is their largest (one
+    # pass, cheaper than selecting both middle values)
+    return float((np.float64(part[:k].max()) + np.float64(part[k])) / 2)
 
 
 def column_medians(d: np.ndarray) -> np.ndarray:
@@ -242,10 +246,12 @@ class BlobExtractor:
             # each plane by the boolean mask (row-major, like nonzero): a quarter of the
             # time of indexing the interleaved field by the two index arrays
             f = flow[ly:ly + bh, lx:lx + bw]
-            v_x = f[..., 0][mine].astype(np.float64)
-            v_y = f[..., 1][mine].astype(np.float64)
-            px = self._pixels[blob.label] = (xx + bx, yy + by, v_x, v_y)
-        xx, yy, v_x, v_y = px
+            # float32 as measured (the intruder's medians select among them: half the
+            # memory to partition) and float64 for the sums
+            f_x, f_y = f[..., 0][mine], f[..., 1][mine]
+            px = self._pixels[blob.label] = (xx + bx, yy + by, f_x, f_y,
+                                             f_x.astype(np.float64), f_y.astype(np.float64))
+        xx, yy, f_x, f_y, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
         lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
@@ -257,8 +263,8 @@ class BlobExtractor:
             return None, (blob.vx, blob.vy)
         # the pixels outside the box: the rows above and below it, and its rows' others
         rest = ~cols
-        out_v = (median_1d(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
-                 median_1d(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
+        out_v = (median_1d(np.concatenate((f_x[:lo], f_x[lo:hi][rest], f_x[hi:]))),
+                 median_1d(np.concatenate((f_y[:lo], f_y[lo:hi][rest], f_y[hi:]))))
         xi, yi = xx[sel], yy[sel]
         own_x, own_y = float(own_v[0]), float(own_v[1])
         vx, vy = v_x[sel], v_y[sel]

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from vbc_mbc.ofc import column_medians, flow_planes, median_1d
+from vbc_mbc.ofc import BlobExtractor, column_medians, flow_planes, median_1d
 
 _finite = st.floats(-1e3, 1e3, allow_nan=False, width=32)
 
@@ -39,3 +39,36 @@ def test_column_medians_are_numpys_median_along_axis_0(d: np.ndarray, wide: bool
 @given(arrays(np.float64, st.integers(1, 200), elements=st.floats(-1e6, 1e6)))
 def test_median_1d_is_numpys_median(a: np.ndarray) -> None:
     assert median_1d(a) == float(np.median(a))
+
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(np.float32, st.integers(1, 200), elements=_finite))
+def test_median_1d_of_float32_is_numpys_median_of_it_as_float64(a: np.ndarray) -> None:
+    assert median_1d(a) == float(np.median(a.astype(np.float64)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 30), st.integers(0, 22), st.integers(4, 20))
+def test_split_gives_the_median_flow_outside_the_box_as_the_intruders(seed: int, x0: int,
+                                                                       y0: int, side: int
+                                                                       ) -> None:
+    """A passer-by's blob (one connected mover, its flow noisy) and a box on it: the
+    intruder's velocity ``split`` returns is numpy's median of the blob's flow outside
+    the box, bit for bit."""
+    rng = np.random.default_rng(seed)
+    flow = np.zeros((40, 60, 2), np.float32)
+    flow[5:35, 5:55] = rng.normal((1.5, -0.7), 0.4, (30, 50, 2)).astype(np.float32)
+    ext = BlobExtractor()
+    blobs = ext.extract(flow)
+    assert len(blobs) == 1
+    blob = blobs[0]
+    box = (x0, y0, x0 + side, y0 + side)
+    _part, out_v = ext.split(blob, box, (0.0, 0.0), 3)
+    mine = ext.last_labels == blob.label
+    yy, xx = np.nonzero(mine)
+    inside = (xx >= box[0]) & (xx < box[2]) & (yy >= box[1]) & (yy < box[3])
+    if inside.all() or not inside.any():
+        return  # the whole blob, or none of it: no split
+    vx = flow[..., 0][mine].astype(np.float64)[~inside]
+    vy = flow[..., 1][mine].astype(np.float64)[~inside]
+    assert out_v == (float(np.median(vx)), float(np.median(vy)))
