@@ -322,8 +322,14 @@ class BlobExtractor:
             sel = m >= frac * float(np.partition(m, k)[k])
         else:
             thr = np.zeros(n)
+            # Each label's magnitudes as one slice of them grouped by label (a stable
+            # counting sort when the labels fit 16 bits): one pass, not one per label.
+            # The selection does not depend on the order within a label.
+            order = np.argsort(lab.astype(np.uint16) if n <= 0xFFFF else lab, kind="stable")
+            grouped = m[order]
+            ends = np.cumsum(np.bincount(lab, minlength=n)).tolist()
             for label in present.tolist():
-                r = m[lab == label]
+                r = grouped[ends[label - 1] if label else 0:ends[label]]
                 k = int(math.floor(0.9 * (r.size - 1)))
                 thr[label] = frac * float(np.partition(r, k)[k])
             sel = m >= thr[lab]

@@ -72,3 +72,29 @@ def test_split_gives_the_median_flow_outside_the_box_as_the_intruders(seed: int,
     vx = flow[..., 0][mine].astype(np.float64)[~inside]
     vy = flow[..., 1][mine].astype(np.float64)[~inside]
     assert out_v == (float(np.median(vx)), float(np.median(vy)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 9))
+def test_a_blobs_peak_measure_does_not_depend_on_the_other_movers_in_view(seed: int,
+                                                                          movers: int
+                                                                          ) -> None:
+    """Each mover's blob, measured by its fastest part ("peak"), is the same bit for bit
+    with the other movers in the field as alone in it."""
+    from vbc_mbc.ofc import BlobParams
+
+    rng = np.random.default_rng(seed)
+    flow = np.zeros((60, 30 * movers, 2), np.float32)
+    for i in range(movers):  # separate movers of their own speed, noisy
+        flow[10:50, 30 * i + 5:30 * i + 25] = rng.normal(
+            rng.uniform(-2, 2, 2), 0.5, (40, 20, 2)).astype(np.float32)
+    ext = BlobExtractor(BlobParams(measure="peak", peak_fraction=0.5))
+    every = {b.bbox: b for b in ext.extract(flow)}
+    assert len(every) == movers
+    for i in range(movers):
+        alone = np.zeros_like(flow)
+        alone[:, 30 * i:30 * i + 30] = flow[:, 30 * i:30 * i + 30]
+        (b,) = ext.extract(alone)
+        other = every[b.bbox]
+        assert (b.cx, b.cy, b.vx, b.vy, b.magnitude, b.angle, b.n) == (
+            other.cx, other.cy, other.vx, other.vy, other.magnitude, other.angle, other.n)
