@@ -103,6 +103,13 @@ def median_1d(a: np.ndarray) -> float:
     return float((np.float64(part[:k].max()) + np.float64(part[k])) / 2)
 
 
+def _p90(r: np.ndarray) -> float:
+    """The 90th percentile of a non-empty 1-D array, the lower of the two values it falls
+    between (by selection, not a sort)."""
+    k = int(math.floor(0.9 * (r.size - 1)))
+    return float(np.partition(r, k)[k])
+
+
 def column_medians(d: np.ndarray) -> np.ndarray:
     """``np.median(d, axis=0)`` of an (N, 2) array without NaN, bit for bit and of its
     dtype, one column at a time (a tenth of the generic median's time on a few points)."""
@@ -287,9 +294,7 @@ class BlobExtractor:
         vx, vy, xi, yi, m = vx[mine], vy[mine], xi[mine], yi[mine], mag[mine]
         area = int(len(m))
         if self.p.measure == "peak" and len(m) > 1:
-            k = int(math.floor(0.9 * (len(m) - 1)))
-            q = float(np.partition(m, k)[k])
-            keep = m >= self.p.peak_fraction * q
+            keep = m >= self.p.peak_fraction * _p90(m)
             vx, vy, xi, yi, m = vx[keep], vy[keep], xi[keep], yi[keep], m[keep]
         sx, sy = float(np.sum(m * xi)), float(np.sum(m * yi))
         tot = float(np.sum(m))
@@ -318,20 +323,23 @@ class BlobExtractor:
         present = np.flatnonzero(np.bincount(lab, minlength=n))
         frac = self.p.peak_fraction
         if present.size == 1:
-            k = int(math.floor(0.9 * (m.size - 1)))
-            sel = m >= frac * float(np.partition(m, k)[k])
+            sel = m >= frac * _p90(m)
         else:
             thr = np.zeros(n)
-            # Each label's magnitudes as one slice of them grouped by label (a stable
-            # counting sort when the labels fit 16 bits): one pass, not one per label.
-            # The selection does not depend on the order within a label.
-            order = np.argsort(lab.astype(np.uint16) if n <= 0xFFFF else lab, kind="stable")
-            grouped = m[order]
-            ends = np.cumsum(np.bincount(lab, minlength=n)).tolist()
-            for label in present.tolist():
-                r = grouped[ends[label - 1] if label else 0:ends[label]]
-                k = int(math.floor(0.9 * (r.size - 1)))
-                thr[label] = frac * float(np.partition(r, k)[k])
+            if present.size < 4:  # a pass per label is cheaper than grouping for a few
+                for label in present.tolist():
+                    thr[label] = frac * _p90(m[lab == label])
+            else:
+                # Each label's magnitudes as one slice of them grouped by label (a stable
+                # counting sort when the labels fit 16 bits): one pass, not one per label;
+                # the selection does not depend on the order within a label.
+                order = np.argsort(lab.astype(np.uint16) if n <= 0xFFFF else lab,
+                                   kind="stable")
+                grouped = m[order]
+                ends = np.cumsum(np.bincount(lab, minlength=n)).tolist()
+                for label in present.tolist():
+                    thr[label] = frac * _p90(grouped[ends[label - 1] if label else 0:
+                                                     ends[label]])
             sel = m >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
