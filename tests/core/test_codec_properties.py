@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vbc_core.grammar import (
@@ -22,19 +22,14 @@ from vbc_core.grammar.codecs import BinaryInteger, String, UnaryInteger, Vector
 from vbc_core.grammar.sampling import random_session
 from vbc_core.lvu import Symbol, Toggle
 
-SETTINGS = settings(max_examples=60, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
-
-
-def sessions(g):
-    return st.randoms(use_true_random=False).map(lambda r: random_session(g, r))
+SETTINGS = settings.get_profile("properties")  # tests/conftest.py: PROPERTIES
 
 
 @SETTINGS
 @given(data=st.data())
-def test_every_message_round_trips(default_grammar, phase1_grammar, data):
+def test_every_message_round_trips(default_grammar, phase1_grammar, session_strategy, data):
     for g in (default_grammar, phase1_grammar):
-        messages = data.draw(sessions(g))
+        messages = data.draw(session_strategy(g))
         lvus = lvus_of(encode_session(g, messages))
         events = parse_lvus(g, lvus)
         assert not [e for e in events if isinstance(e, ParseError)]
@@ -67,11 +62,12 @@ def _corruptions(lvus):
 
 @SETTINGS
 @given(data=st.data())
-def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar, data):
+def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar, session_strategy,
+                                                                 data):
     """The check symbol's guarantee: any single symbol changed by +-1 while the message keeps
     its length is caught (weights are non-zero modulo a prime)."""
     g = default_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     bounds, pos = [], 0
     for m in messages:
@@ -84,16 +80,15 @@ def test_off_by_one_that_keeps_the_structure_is_always_detected(default_grammar,
         assert g.integrity.symbol(body) != check
 
 
-@settings(max_examples=30, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(SETTINGS, max_examples=30)
 @given(data=st.data())
-def test_off_by_one_never_passes_as_the_sent_session(default_grammar, data):
+def test_off_by_one_never_passes_as_the_sent_session(default_grammar, session_strategy, data):
     """Any single off-by-one error is detected: the parser reports an error, or (rarely, when
     the error changes the message's structure) decodes something else — it never silently
     returns the sent session with a wrong symbol in it, and never fails to flag a change that
     keeps every message's structure."""
     g = default_grammar
-    messages = data.draw(sessions(g))
+    messages = data.draw(session_strategy(g))
     lvus = lvus_of(encode_session(g, messages))
     for _, bad in _corruptions(lvus):
         events = parse_lvus(g, bad)

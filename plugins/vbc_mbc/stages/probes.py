@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..inplace import InPlace
 from ..params import MotionParams
 from ..shifts import Stroke
 from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
@@ -113,6 +114,14 @@ class Probe:
     fit: CrossFit | None = None
     #: The newest frame the window has measured.
     last_index: int = -1
+    #: An in-place probe (:meth:`ProbeSet.propose_in_place`): any cross its window sees
+    #: counts, and is then placed (a probe of the usual size where the tool drew it).
+    in_place: bool = False
+    #: The first frame (index, time) it measured, and whether its window looks for the
+    #: sender's blob as far as its centre may be off (:meth:`ProbeSet._window`).
+    start: int = 0
+    t_first: float = 0.0
+    wide: bool = False
 
 
 def whole_cross(strokes: Sequence[ToolStroke], params: CrossParams,
@@ -169,9 +178,17 @@ class ProbeSet:
         self.protocol = protocol or MotionParams()
         self.probes: list[Probe] = []
         self.opened = 0
+        #: In-place probes opened so far (a diagnostic, like ``opened``).
+        self.in_place_opened = 0
+        #: Places an in-place probe looked at: (centre, reach px, until when).
+        self._tried: list[tuple[tuple[float, float], float, float]] = []
+        self._frames: FrameSource | None = None
+        self._shape: tuple[int, int] = (0, 0)
+        self._frame_dt = 1.0 / 30.0
 
     def reset(self) -> None:
         self.probes.clear()
+        self._tried.clear()
 
     def covers(self, centre: tuple[float, float], d: float) -> bool:
         """Whether a live probe looks near ``centre`` already (within two stroke lengths)."""
@@ -179,34 +196,43 @@ class ProbeSet:
                    < 2.0 * max(d, p.hyp.d) for p in self.probes)
 
     def propose(self, hyp: Hypothesis, t: float, frame_dt: float, shape: tuple[int, int],
-                frames: FrameSource) -> bool:
+                frames: FrameSource, placed: bool = False) -> bool:
         """Open a probe on ``hyp`` (unless one looks there already or ``probe_max`` are
-        live) and measure it over the buffered ``frames``; whether one was opened."""
+        live; ``placed``: a cross an in-place probe saw, opened regardless, it lives only
+        while it re-measures that cross) and measure it over the buffered ``frames``;
+        whether one was opened."""
         c = self.cfg
-        if len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d):
+        self._frames, self._shape, self._frame_dt = frames, shape, frame_dt
+        if not placed and (len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d)):
             return False
         per_stroke = max(frame_dt, (hyp.t_end - hyp.t_start) / hyp.count)
         # What is left of the cross if the strokes were its first (their numbering may be
         # wrong: see :func:`explains`).
         remaining = 7 - hyp.count
-        box = window_box(hyp.centre, hyp.d, hyp.size + c.probe_slack * hyp.d, shape,
-                         self.window_cfg, self.protocol)
-        top = np.asarray(hyp.centre) + CROSS_POINTS[0] * hyp.d
-        stage = WindowStage(box, hyp.d, (float(top[0]), float(top[1])),
-                            dataclasses.replace(self.window_cfg, max_speed=c.probe_max_speed),
-                            self.protocol, frame_dt)
-        probe = Probe(hyp, stage, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay)
+        t_first = hyp.t_start - c.probe_patience * hyp.latest * per_stroke - c.probe_before
+        start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
         self.opened += 1
         log.debug("probe on track %d at (%.0f, %.0f), d %.1f px: strokes %d-%d of a cross",
                   hyp.track_id, hyp.centre[0], hyp.centre[1], hyp.d, hyp.first + 1,
                   hyp.first + hyp.count)
-        t_first = hyp.t_start - c.probe_patience * hyp.latest * per_stroke - c.probe_before
-        start = hyp.frame_start - int(math.ceil((hyp.t_start - t_first) / frame_dt))
-        for index, ft, grey in frames(start):
+        self.probes.append(self._measure(
+            hyp, t + c.probe_patience * remaining * per_stroke + c.probe_cut_delay,
+            start, t_first, frame_dt, wide=False))
+        return True
+
+    def _measure(self, hyp: Hypothesis, t_expire: float, start: int, t_first: float,
+                 frame_dt: float, wide: bool) -> Probe:
+        """A probe on ``hyp`` measured over the buffered frames from ``t_first`` on."""
+        c = self.cfg
+        assert self._frames is not None
+        reach = hyp.size + c.probe_slack * hyp.d
+        box = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg, self.protocol)
+        stage = self._window(box, hyp.centre, hyp.d, reach if wide else 0.0, frame_dt)
+        probe = Probe(hyp, stage, t_expire, start=start, t_first=t_first, wide=wide)
+        for index, ft, grey in self._frames(start):
             if ft >= t_first:
                 self._step(probe, grey, ft, index)
-        self.probes.append(probe)
-        return True
+        return probe
 
     def update(self, grey: np.ndarray, t: float, index: int) -> CrossCandidate | None:
         """Step every live probe on the full grey frame; the largest cross seen, once the
@@ -214,9 +240,13 @@ class ProbeSet:
         for probe in list(self.probes):
             if probe.cross_at is None and t > probe.t_expire:
                 self.probes.remove(probe)
+                self._look_wider(probe)
                 continue
             if probe.last_index < index:
                 self._step(probe, grey, t, index)
+            if probe.in_place and probe.cross_at is not None:
+                self.probes.remove(probe)
+                self._place(probe, t)
         ready = [p for p in self.probes if p.ready_index is not None]
         if not ready or min(p.ready_index for p in ready) + self.cfg.probe_wait_frames > index:
             return None
@@ -238,8 +268,8 @@ class ProbeSet:
         c = self.cfg
 
         def ok(at: int, fit: CrossFit) -> bool:
-            return explains(probe.hyp, probe.strokes, at, fit, c.probe_length_ratio,
-                            c.probe_max_lag)
+            return probe.in_place or explains(probe.hyp, probe.strokes, at, fit,
+                                              c.probe_length_ratio, c.probe_max_lag)
 
         found = whole_cross(probe.strokes, self.params, ok)
         if found is not None:
@@ -247,6 +277,116 @@ class ProbeSet:
             probe.ready_index = index
             log.info("probe on track %d saw a whole cross (d %.1f px)", probe.hyp.track_id,
                      probe.fit.d)
+
+    def _look_wider(self, probe: Probe) -> None:
+        """A probe that saw no cross in its time is measured once more over the same
+        buffered frames, its window looking for the sender's blob as far as the probe's
+        centre may be off (``wide``). Its window looks only near its guessed tool point
+        first: a passer-by's blob farther off, taken while the tool rests, spoils a stroke
+        (at 5 m, with people behind the sender); but where the guess is off by more than
+        that (the arm's blob's centroid is not the tool) it never saw the sender move."""
+        if probe.wide or probe.in_place or self._frames is None:
+            return
+        wide = self._measure(probe.hyp, probe.t_expire, probe.start, probe.t_first,
+                             self._frame_dt, wide=True)
+        if wide.cross_at is not None:
+            log.debug("probe on track %d saw the cross looking wider", probe.hyp.track_id)
+            self.probes.append(wide)
+
+    def _window(self, box: tuple[int, int, int, int], centre: tuple[float, float], d: float,
+                reach: float, frame_dt: float) -> WindowStage:
+        """A probe's window stage on ``box``, its tool point started at the top tip of a
+        cross of ``d`` about ``centre``, motion capped at ``probe_max_speed``. Its centre
+        is a guess off by up to ``reach`` px (the box is padded by as much: the search
+        places a cross by the arm's blob, whose centroid is not the tool), so the sender's
+        blob may be looked for that far from the guessed point too, not only
+        ``window.max_blob_offset`` d (at 5 m that is a few px, less than the guess's
+        error, and the window then saw no move at all); 0: not."""
+        top = np.asarray(centre) + CROSS_POINTS[0] * d
+        cfg = dataclasses.replace(
+            self.window_cfg, max_speed=self.cfg.probe_max_speed,
+            max_blob_offset=max(self.window_cfg.max_blob_offset, reach / max(d, 1e-6)))
+        return WindowStage(box, d, (float(top[0]), float(top[1])), cfg, self.protocol,
+                           frame_dt)
+
+    def propose_in_place(self, ip: InPlace, track_id: int, t: float, frame_dt: float,
+                         shape: tuple[int, int], frames: FrameSource) -> bool:
+        """Look for a cross where a search track moves in place (:mod:`vbc_mbc.inplace`:
+        passers-by spoiled the sender's strokes for the search, but its track stays where
+        the sender is), unless a probe or a recent in-place probe looked there: a window
+        around the track's median centre, padded by its extent, measured over the last
+        ``in_place_replay`` s of buffered frames for each guess of the cross's d in turn
+        (``in_place_d_per_size`` of the track's size, then ``in_place_rung_ratio`` times
+        less: a window sized for a d too large takes in the passers-by). A cross one of
+        them sees is placed (:meth:`_place`); if none does, the middle guess's window stays
+        live for ``in_place_live`` s. Whether a probe was opened or placed."""
+        c = self.cfg
+        self._frames, self._shape, self._frame_dt = frames, shape, frame_dt
+        self._tried = [e for e in self._tried if e[2] > t]
+        reach = max(ip.extent, 2.0 * ip.size)
+        near = [(p.hyp.centre, 2.0 * p.hyp.d + p.hyp.size) for p in self.probes]
+        near += [(xy, r) for xy, r, _ in self._tried]
+        if any(math.hypot(xy[0] - ip.centre[0], xy[1] - ip.centre[1]) < reach + r
+               for xy, r in near):
+            return False
+        self._tried.append((ip.centre, reach, t + c.in_place_cooldown))
+        self.in_place_opened += 1
+        log.debug("in-place probe on track %d at (%.0f, %.0f): extent %.1f px, size %.1f px",
+                  track_id, ip.centre[0], ip.centre[1], ip.extent, ip.size)
+        slack = min(ip.extent, 2.0 * ip.size)
+        keep: Probe | None = None
+        for i in range(c.in_place_rungs):
+            d = max(self.params.min_d, ip.size * c.in_place_d_per_size
+                    * c.in_place_rung_ratio ** i)
+            hyp = Hypothesis(centre=ip.centre, d=d, first=0, count=0, t_start=t, t_end=t,
+                             frame_start=-1, track_id=track_id, size=ip.size)
+            box = window_box(ip.centre, d, ip.size + slack, shape, self.window_cfg,
+                             self.protocol)
+            stage = self._window(box, ip.centre, d, ip.size + slack, frame_dt)
+            probe = Probe(hyp, stage, t + c.in_place_live, in_place=True, wide=True)
+            t_first = t - c.in_place_replay
+            for index, ft, grey in frames(0):
+                if ft >= t_first and probe.cross_at is None:
+                    self._step(probe, grey, ft, index)
+            if probe.cross_at is not None:
+                if self._place(probe, t):
+                    return True
+            elif i == c.in_place_rungs // 2:
+                keep = probe
+        if keep is not None and len(self.probes) < c.probe_max:
+            self.probes.append(keep)
+            return True
+        return False
+
+    def _place(self, probe: Probe, t: float) -> bool:
+        """A probe of the usual size on the cross an in-place ``probe`` saw, centred where
+        its window measured it (plus the tool's corners' offset): its centre was a guess,
+        and the window a session reads is sized by the cross. It must see that cross
+        again (:func:`explains` of its strokes' times) to be proposed."""
+        fit = probe.fit
+        assert fit is not None and probe.cross_at is not None and self._frames is not None
+        cross = probe.strokes[probe.cross_at:probe.cross_at + len(fit.strokes)]
+        centre = np.asarray(fit.centre, np.float64)
+        off = probe.window.corner_offset
+        if off is not None:
+            centre = centre + np.asarray(off)
+        first = (fit.numbers[0] - 1) if fit.numbers else 7 - len(cross)
+        hyp = Hypothesis(centre=(float(centre[0]), float(centre[1])), d=float(fit.d),
+                         first=first, count=len(cross), t_start=cross[0].t_start,
+                         t_end=cross[-1].t_end, frame_start=cross[0].frame_start,
+                         track_id=probe.hyp.track_id, size=probe.hyp.size)
+        before = len(self.probes)
+        self.propose(hyp, t, self._frame_dt, self._shape, self._frames, placed=True)
+        placed = self.probes[-1] if len(self.probes) > before else None
+        if placed is None or placed.cross_at is None:
+            if placed is not None:
+                self.probes.remove(placed)
+            log.debug("in-place probe on track %d: no cross where its tool was (%.0f, %.0f)",
+                      hyp.track_id, hyp.centre[0], hyp.centre[1])
+            return False
+        log.info("in-place probe on track %d: the cross at (%.0f, %.0f), d %.1f px",
+                 hyp.track_id, hyp.centre[0], hyp.centre[1], fit.d)
+        return True
 
     def _candidate(self, probe: Probe, t: float, index: int) -> CrossCandidate:
         """The probe's cross as a candidate, placed where its window measured it (the
