@@ -77,6 +77,9 @@ class CalibrationConfig:
     arc_weight: float = param(200.0, 0.0, 10000.0)
     #: How far (fraction of r_c) an arc point may lie off the circle to count in a refit.
     arc_band: float = param(0.15, 0.01, 1.0)
+    #: How many times a refit takes the band again about its own circle (see
+    #: :meth:`Calibration.refined`); 1 takes it once, about the plane before the refit.
+    band_rounds: int = param(4, 1, 20)
     #: The lead-in's end weighs this many stroke ends (it is r_c from the centre, three
     #: times a cross stroke, so it fixes the x axis three times better per px of noise).
     lead_in_weight: float = param(3.0, 0.0, 100.0)
@@ -222,13 +225,33 @@ class Calibration:
     def refined(self, arc_px: np.ndarray, config: CalibrationConfig | None = None
                 ) -> Calibration:
         """The geometry refitted on the known points and ``arc_px``, points of the symbol
-        circle (frame px; the ones farther than ``arc_band`` off the current circle are left
-        out). Gauss-Newton on the six affine parameters from the current ones."""
+        circle (frame px). Gauss-Newton on the six affine parameters from the current ones,
+        on the points within ``arc_band`` of the circle; the band is taken again about each
+        refit's circle, up to ``band_rounds`` times, until it holds the same points (a plane
+        fitted on a stretched cross puts the arcs' far points outside a band about its own
+        circle, so one band about it would keep the stretch)."""
         cfg = config or CalibrationConfig()
         arc_px = np.asarray(arc_px, float).reshape(-1, 2)
-        if len(arc_px):
-            r = np.hypot(*self.to_plane(arc_px).T) / self.r_c
-            arc_px = arc_px[np.abs(r - 1.0) <= cfg.arc_band]
+        cal, taken = self, None
+        for _ in range(max(1, cfg.band_rounds)):
+            if len(arc_px):
+                r = np.hypot(*cal.to_plane(arc_px).T) / self.r_c
+                band = np.abs(r - 1.0) <= cfg.arc_band
+            else:
+                band = np.zeros(0, bool)
+            if taken is not None and np.array_equal(band, taken):
+                break
+            taken = band
+            fit = self._fit(arc_px[band], cal, cfg)
+            if fit is None:
+                break
+            cal = fit
+        return cal
+
+    def _fit(self, arc_px: np.ndarray, start: Calibration, cfg: CalibrationConfig
+             ) -> Calibration | None:
+        """One Gauss-Newton refit of this calibration's known points and ``arc_px`` (all
+        taken), from ``start``'s geometry; None when the result is no plausible plane."""
         w_arc = min(1.0, cfg.arc_weight / len(arc_px)) if len(arc_px) else 0.0
         # The cross's stroke ends are measured short by the same slow ends of every stroke
         # (a rest is detected before the tool quite stops), so once something else fixes
@@ -236,10 +259,10 @@ class Calibration:
         # their plane points get a free common scale.
         free = np.arange(len(self.known_m)) < self.cross_points
         scaled = bool(len(arc_px)) or bool(np.any(~free))
-        theta = np.array([self.centre[0], self.centre[1], *self.axes.ravel()]
+        theta = np.array([start.centre[0], start.centre[1], *start.axes.ravel()]
                          + ([1.0] if scaled else []), float)
         kw = np.sqrt(self.known_w)
-        scale = self.px_per_m
+        scale = start.px_per_m
 
         def residuals(th: np.ndarray) -> np.ndarray:
             c, a = th[:2], th[2:6].reshape(2, 2)
@@ -269,7 +292,7 @@ class Calibration:
                 break
         axes = theta[2:6].reshape(2, 2)
         if not _plausible_axes(axes, cfg):
-            return self  # a refit that breaks the plane is no refinement
+            return None  # a refit that breaks the plane is no refinement
         cal = replace(self, centre=(float(theta[0]), float(theta[1])), axes=axes,
                       arc_points=len(arc_px))
         m = self.known_m * np.where(free, theta[6], 1.0)[:, None] if scaled else self.known_m

@@ -435,6 +435,13 @@ class StrokeReader:
     def _symbols(self, events: list[LVUEvent]) -> None:
         cfg = self.cfg
         lo = self._sym0
+        if self._arcs == 0:
+            # Until the first arc is read, the plane is the cross's (and the lead-in's):
+            # strokes of a few px whose lengths may be off by tens of percent along one
+            # axis. The arc under way spans the angles its extremes are looked for at, so
+            # it refits the plane before they are: on a stretched plane the arc's far
+            # points fall off the circle and its extreme would be taken short of them.
+            self._refine(len(self._t) - 1)
         r, wrapped = self._polar(lo)
         theta = np.unwrap(wrapped)
         usable = self._measured[lo:] & (r >= cfg.circle_lo) & (r <= cfg.circle_hi)
