@@ -38,7 +38,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -88,6 +88,10 @@ class ReaderConfig:
     lead_in_angle: float = param(0.4, 0.05, 1.5, unit="rad")
     #: A cross tip or the centre counts as visited within this distance (units of d).
     tip_tolerance: float = param(0.4, 0.05, 1.0)
+    #: How far (units of d) the closing cross may lie from where the calibration puts it
+    #: and still be recognised by its shape: the tool point is integrated motion, and over
+    #: a session it drifts (a re-timed sender at 3 m drew its closing cross 0.43 d off).
+    close_drift: float = param(0.75, 0.0, 3.0)
     #: Readable pace range (the sender's speed over the protocol's, measured on its own
     #: strokes of known length, stroke-cutting included). Below ``min_pace`` a sender rests
     #: too long inside its moves for rests and motion to be told apart; above ``max_pace`` a
@@ -122,6 +126,13 @@ class ReaderConfig:
     loss_fit: float = param(0.4, 0.05, 0.5)
     #: The shortfall's estimate is shrunk towards 0 by this many reversals' worth.
     loss_prior: float = param(1.0, 0.0, 100.0)
+    #: Until the arcs read span this angle (rad) of the circle, each stroke refits the
+    #: plane before its angle is followed (see ``_symbols``): a half circle fixes the
+    #: ellipse's shape whatever the cross's strokes measured.
+    young_span: float = param(3.2, 0.0, 6.3, unit="rad")
+    #: How far (units of r_c, one sigma) an arc's own points may move the centre it is
+    #: read about from the session's (see ``StrokeReader._arc_centred``); 0: not moved.
+    drift_prior: float = param(0.1, 0.0, 1.0)
     #: Calibration thresholds used by the refits.
     calibration: CalibrationConfig = CalibrationConfig()
 
@@ -203,6 +214,7 @@ class StrokeReader:
         self._arc0: int | None = None  # the first arc's first sample
         self._gap_from, self._gap_until = -1, -1  # the samples the last Gap covered
         self._tip = 0  # closing: the next cross tip to visit (1..7), 0: top not yet reached
+        self._lead_out_at = 0  # the lead-out's first sample (the closing cross comes after)
         # Position lost (see the module docstring): samples before ``_lost_at`` s are not
         # the closing cross's; rests from then on are tried as its first tip, those that
         # failed are dead; which tips a rest may be (the top only, or also the left when
@@ -298,6 +310,8 @@ class StrokeReader:
             self._symbols(events)
         if self._phase in ("lead_out", "closing"):
             self._closing(events)
+            if not self._closed:
+                self._closing_shape(events, since=self._lead_out_at)
         if self._phase == "lost":
             self._closing_shape(events)
         return events
@@ -364,10 +378,45 @@ class StrokeReader:
         self._stroke_start = np.concatenate([self._stroke_start, start])
         self._stroke_end = np.concatenate([self._stroke_end, end])
 
-    def _polar(self, lo: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """(r in units of r_c, wrapped angle) of samples ``lo``: in the rectified plane."""
-        m = self.calibration.to_plane(self._px[lo:])
-        return np.hypot(m[:, 0], m[:, 1]) / self.calibration.r_c, np.arctan2(m[:, 1], m[:, 0])
+    def _polar(self, lo: int = 0, cal: Calibration | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(r in units of r_c, wrapped angle) of samples ``lo``: in the rectified plane (of
+        ``cal``, default the session's calibration)."""
+        cal = cal or self.calibration
+        m = cal.to_plane(self._px[lo:])
+        return np.hypot(m[:, 0], m[:, 1]) / cal.r_c, np.arctan2(m[:, 1], m[:, 0])
+
+    def _arc_centred(self, b: int, e: int) -> Calibration:
+        """The calibration with its centre moved to fit the arc of samples ``b``..``e``
+        (axes kept): the tool point is integrated motion and drifts over a session, so
+        the centre the whole session's arcs give is off for this arc by the drift since
+        the average. The move is shrunk towards 0 by a prior of ``drift_prior`` r_c (an
+        arc of one LVU fixes the centre along its radius, not across it)."""
+        cal = self.calibration
+        sigma = self.cfg.drift_prior * cal.r_c
+        idx = np.arange(b, e + 1)
+        idx = idx[self._measured[idx]]
+        if sigma <= 0 or idx.size < 5:
+            return cal
+        m = cal.to_plane(self._px[idx])
+        keep = np.abs(np.hypot(m[:, 0], m[:, 1]) / cal.r_c - 1.0) <= self.cfg.calibration.arc_band
+        m = m[keep]
+        if len(m) < 5:
+            return cal
+        noise = max(self._noise() * cal.r_c, 1e-6)
+        shift = np.zeros(2)
+        for _ in range(5):
+            q = m - shift
+            rad = np.hypot(q[:, 0], q[:, 1])
+            u = q / rad[:, None]  # d(rad)/d(shift) = -u
+            res = np.concatenate([(rad - cal.r_c) / noise, shift / sigma])
+            jac = np.vstack([-u / noise, np.eye(2) / sigma])
+            step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+            shift = shift + step
+            if float(np.hypot(*step)) < 1e-4 * cal.r_c:
+                break
+        centre = cal.to_px(shift[None, :])[0]
+        return replace(cal, centre=(float(centre[0]), float(centre[1])))
 
     def _noise(self) -> float:
         """Per-sample angular noise (rad) of the tool point: the robust spread of its second
@@ -435,12 +484,13 @@ class StrokeReader:
     def _symbols(self, events: list[LVUEvent]) -> None:
         cfg = self.cfg
         lo = self._sym0
-        if self._arcs == 0:
-            # Until the first arc is read, the plane is the cross's (and the lead-in's):
-            # strokes of a few px whose lengths may be off by tens of percent along one
-            # axis. The arc under way spans the angles its extremes are looked for at, so
-            # it refits the plane before they are: on a stretched plane the arc's far
-            # points fall off the circle and its extreme would be taken short of them.
+        if self._covered() < cfg.young_span:
+            # Until the arcs read span enough of the circle, the plane is mostly the
+            # cross's (and the lead-in's): strokes of a few px whose lengths may be off by
+            # tens of percent along one axis. The arc under way spans the angles its
+            # extremes are looked for at, so it refits the plane before they are: on a
+            # stretched plane the arc's far points fall off the circle and its extreme
+            # would be taken short of them.
             self._refine(len(self._t) - 1)
         r, wrapped = self._polar(lo)
         theta = np.unwrap(wrapped)
@@ -510,6 +560,7 @@ class StrokeReader:
                                     "before the lead-out", start, lo + lead_out))
         self._phase = "lead_out"
         self._close_from = lo + lead_out
+        self._lead_out_at = lo + lead_out
 
     def _extreme(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, e: int,
                  noise: float) -> tuple[float, int]:
@@ -549,7 +600,7 @@ class StrokeReader:
         # The arc's own points refine the calibration before it is read: the angles it
         # spans are the ones its reading needs right.
         self._refine(lo + e)
-        r, wrapped = self._polar(lo)
+        r, wrapped = self._polar(lo, self._arc_centred(lo + b, lo + e))
         theta = np.unwrap(wrapped)
         usable = self._measured[lo:] & (r >= cfg.circle_lo) & (r <= cfg.circle_hi)
         noise = self._noise()
@@ -615,6 +666,19 @@ class StrokeReader:
         events.append(Symbol(lvu=k, raw=float(raw), confidence=float(min(max(conf, 0.0), 1.0)),
                              t_start=t0, t_end=t1, frame_start=int(self._frame[lo + b]),
                              frame_end=int(self._frame[lo + e]), channel=self.channel))
+
+    def _covered(self) -> float:
+        """The angle (rad) the arcs read so far span about the centre (0 before the first):
+        how much of the circle's shape the calibration has seen."""
+        if self._arc0 is None or self._bound is None or self._arcs == 0:
+            return 0.0
+        idx = np.arange(self._arc0, self._bound + 1)
+        idx = idx[self._measured[idx]]
+        if idx.size < 2:
+            return 0.0
+        m = self.calibration.to_plane(self._px[idx])
+        theta = np.unwrap(np.arctan2(m[:, 1], m[:, 0]))
+        return float(theta.max() - theta.min())
 
     def _refine(self, upto: int) -> None:
         """Refit the calibration on the arc points measured so far."""
@@ -702,27 +766,36 @@ class StrokeReader:
                     return
         self._close_from = lo + len(m)
 
-    def _closing_shape(self, events: list[LVUEvent]) -> None:
-        """Position lost: the closing cross by its shape. Each rest (a stroke's first or
-        last sample) seen since the loss is tried as the cross's first tip (or, after the
-        symbols, its left tip), which fixes the unknown shift; from there the remaining
-        tips must be visited in order, within ``tip_tolerance`` d, without going back out
-        towards the circle (then the rest was none of the cross's and is not tried again)."""
+    def _closing_shape(self, events: list[LVUEvent], since: int | None = None) -> None:
+        """The closing cross by its shape. Each rest (a stroke's first or last sample) seen
+        since the loss (or from sample ``since`` on, when the position is not lost) is
+        tried as the cross's first tip (or, after a loss past the symbols, its left tip),
+        which fixes a shift; from there the remaining tips must be visited in order, within
+        ``tip_tolerance`` d, without going back out towards the circle (then the rest was
+        none of the cross's and is not tried again). With the position lost the shift is
+        anything; otherwise at most ``close_drift`` d (what the integrated tool point
+        drifts over a session)."""
         cal = self.calibration
         d = cal.d
         tol = self.cfg.tip_tolerance * d
         out = self.cfg.circle_lo * cal.r_c
-        assert self._lost_at is not None
+        lost = since is None
+        if lost:
+            assert self._lost_at is not None
         m = cal.to_plane(self._px)
         targets = CROSS_TIPS * d
         ok = self._measured
-        rests = np.flatnonzero((self._stroke_start | self._stroke_end) & ok
-                               & (self._t >= self._lost_at))
-        for a in rests:
-            for first in self._anchor_tips:
+        rest = (self._stroke_start | self._stroke_end) & ok
+        rest &= (self._t >= self._lost_at) if lost else (np.arange(len(ok)) >= since)
+        anchors = self._anchor_tips if lost else (0,)
+        for a in np.flatnonzero(rest):
+            for first in anchors:
                 if (int(a), first) in self._dead:
                     continue
                 shift = m[a] - targets[first]
+                if not lost and float(np.hypot(*shift)) > self.cfg.close_drift * d:
+                    self._dead.add((int(a), first))
+                    continue
                 tip = first + 1
                 for j in range(int(a) + 1, len(m)):
                     if not ok[j]:
@@ -737,13 +810,13 @@ class StrokeReader:
                             self._closed = True
                             self._phase = "closed"
                             px = cal.to_px(shift[None, :])[0] - np.asarray(cal.centre)
+                            shifted = {"shift_px": [round(float(v), 2) for v in px]}
                             events.append(Toggle(
                                 t=float(self._t[j]), frame=int(self._frame[j]),
                                 channel=self.channel,
                                 info={"closes": True, "symbols": self._arcs,
-                                      "position_lost": True,
-                                      "shift_px": [round(float(v), 2) for v in px],
-                                      **cal.info()}))
+                                      **({"position_lost": True} if lost else {}),
+                                      **shifted, **cal.info()}))
                             return
 
     def _gapped(self, start: int) -> bool:

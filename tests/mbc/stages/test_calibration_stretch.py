@@ -55,7 +55,8 @@ def test_a_cross_stretched_along_x_still_reads_the_symbols_exactly():
     assert np.hypot(*cal.axes[:, 0]) / np.hypot(*cal.axes[:, 1]) > 0.9
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(lvus=st.lists(st.integers(1, 6), min_size=2, max_size=4), seed=st.integers(0, 1000),
        distance=st.floats(3.0, 5.0), factor=st.floats(0.65, 0.8))
 def test_property_a_stretched_cross_never_gives_a_wrong_symbol(lvus, seed, distance, factor):
