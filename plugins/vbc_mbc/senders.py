@@ -188,7 +188,9 @@ class SenderCoordinator:
         events: list[LVUEvent] = []
         for m in list(self._slots):
             events += self._tag(m, m.dec.process(grey, t, index, invalid))
-            if not m.dec.locked:
+            if m.follower or self._held_follower(m):
+                self._drop(m, self._slots)
+            elif not m.dec.locked:
                 self._release(m, t)
         for m in list(self._keepers):
             if t > m.until:
@@ -259,8 +261,17 @@ class SenderCoordinator:
         must not look at."""
         live = self._slots + self._keepers
         self._ignored = [(b, m) for b, m in self._ignored if m in live]
-        return ([self._grow(m.box) for m in live if m.box is not None]
+        boxes = [m.box if m.box is not None else self._told(m) for m in live]
+        return ([self._grow(b) for b in boxes if b is not None]
                 + [self._grow(b) for b, _ in self._ignored])
+
+    @staticmethod
+    def _told(m: _Member) -> Box | None:
+        """The window ``m``'s decoder says it reads before its session's opening Toggle
+        (``window_box``, the staged decoder's: its tentative sessions are held until their
+        lead-in shows), or None."""
+        box = getattr(m.dec, "window_box", None)
+        return tuple(int(v) for v in box) if box is not None else None  # type: ignore[return-value]
 
     def _follows(self, m: _Member) -> _Member | None:
         """The session ``m``'s new one follows, if any: one that opened, or (its closing
@@ -270,13 +281,15 @@ class SenderCoordinator:
         step with the tool, less far) drew outside its window; a second sender drawing its
         cross in step with a first one's opening or closing cross, nearby and farther
         away, would be taken for one (docs/senders.md)."""
-        if m.opened is None:
+        mine = m.opened or self._held_opening(m)
+        if mine is None:
             return None
-        t, centre, d = m.opened
+        t, centre, d = mine
         for o in self._slots + self._keepers:
-            if o is m or o.opened is None:
+            theirs = o.opened or self._held_opening(o)
+            if o is m or theirs is None or o.follower:
                 continue
-            t2, c2, d2 = o.opened
+            t2, c2, d2 = theirs
             in_step = abs(t - t2) <= IN_STEP_S or (
                 o.closed is not None and abs(t - o.closed) <= IN_STEP_S)
             if (in_step and d < FOLLOWER_RATIO * d2
@@ -284,13 +297,37 @@ class SenderCoordinator:
                 return o
         return None
 
+    def _held_follower(self, m: _Member) -> bool:
+        """Whether ``m``'s tentative session (its opening Toggle held back by the decoder,
+        ``held_open``: the staged decoder's, until the lead-in shows) follows another
+        sender's cross (``_follows``). Judged at once: an arm's elbow or forearm draws a
+        cross in step with its tool's, its tentative session can stay so for many seconds,
+        and meanwhile it takes a slot the search for another sender needs."""
+        if m.opened is not None or self._held_opening(m) is None:
+            return False
+        if self._follows(m) is None:
+            return False
+        m.follower = True
+        return True
+
+    @staticmethod
+    def _held_opening(m: _Member) -> tuple[float, tuple[float, float], float] | None:
+        """(t, centre, d) of ``m``'s tentative session from its held opening Toggle."""
+        held = getattr(m.dec, "held_open", None)
+        info = getattr(held, "info", None) or {}
+        centre = info.get("roi_centre_px")
+        if held is None or centre is None or not info.get("d_px"):
+            return None
+        return (float(held.t), (float(centre[0]), float(centre[1])), float(info["d_px"]))
+
     def _drop(self, m: _Member, where: list[_Member] | None) -> None:
         """Retire a follower, its window ignored while its leader's is owned."""
         leader = self._follows(m)
-        if m.box is not None and leader is not None:
-            self._ignored.append((m.box, leader))
-        log.info("session at %s follows sender %s's cross: dropped", m.box,
-                 leader.sender if leader else "?")
+        box = m.box if m.box is not None else self._told(m)
+        if box is not None and leader is not None:
+            self._ignored.append((box, leader))
+        log.info("session at %s follows sender %s's cross: dropped", box,
+                 leader.sender or "(tentative)" if leader else "?")
         self._retire(m, where)
 
     def _outside(self, box: Box | None) -> list[Box]:
@@ -302,8 +339,14 @@ class SenderCoordinator:
         return [(0, 0, w, y0), (0, y1, w, h), (0, y0, x0, y1), (x1, y0, w, y1)]
 
     def _pending(self) -> bool:
-        """Whether a slot reads a session whose window it has not told yet (tentative)."""
-        return any(m.box is None or not m.sender for m in self._slots)
+        """Whether a slot reads a session whose window it has not told yet (tentative):
+        the search for one more sender waits, since it would find that session's cross
+        again. A decoder that tells its window meanwhile (``window_box``) does not hold
+        it up: that window is excluded instead (a tentative session may stay so for many
+        seconds, e.g. an arm's elbow drawing its sender's cross, and another sender's
+        cross meanwhile would be missed)."""
+        return any((m.box is None or not m.sender) and self._told(m) is None
+                   for m in self._slots)
 
     def _id_for(self, centre: tuple[float, float], radius: float) -> str:
         """The id of the sender at ``centre``: an earlier one's whose circle holds it, not
@@ -381,6 +424,9 @@ class SenderCoordinator:
                 self.frames_replayed += 1
                 if locked:
                     events += self._tag(m, m.dec.process(grey, t, index, invalid))
+                    if m.follower or self._held_follower(m):
+                        self._drop(m, self._slots)
+                        break
                     if not m.dec.locked:
                         self._release(m, t)
                         break

@@ -117,6 +117,22 @@ class StagedDecoder:
         """Whether the window is being read (a session open, or its cross being finished)."""
         return self._mode != "search"
 
+    @property
+    def window_box(self) -> Box | None:
+        """The window being read, ``(x0, y0, x1, y1)`` frame px, while ``locked`` (also
+        while its session is tentative and its opening Toggle held back); else None. A
+        coordinator excludes it from the search for other senders at once."""
+        if self._mode == "search" or self._window is None:
+            return None
+        return tuple(int(v) for v in self._window.box)  # type: ignore[return-value]
+
+    @property
+    def held_open(self) -> Toggle | None:
+        """A tentative session's opening Toggle, held back until its lead-in shows (see
+        "tentative" in docs/decoder-staged.md); None when no session is tentative. A
+        coordinator may judge where and when it opened before it is reported."""
+        return self._held_open
+
     def process(self, frame: Any, t: float, index: int,
                 invalid: np.ndarray | None = None,
                 exclude: Sequence[Box] = ()) -> list[LVUEvent]:
