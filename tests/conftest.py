@@ -8,6 +8,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
 
 from vbc_core.grammar_files import resolve_grammar
 from vbc_core.link import LinkKey
@@ -18,6 +20,15 @@ from vbc_core.link_files import KEY_BYTES, write_key
 #: (``vbc_ur.ur5e.UR5eActuator``; tests: ``vbc_ur.loopback.client``) and this one must never
 #: import them.
 UR_RTDE_MODULES = ("rtde_control", "rtde_receive", "rtde_io", "dashboard_client", "script_client")
+
+#: The hypothesis settings of the property tests that draw from the session fixtures (the
+#: grammars, link keys and sessions): ``settings.get_profile(PROPERTIES)``, one place for
+#: them all. No deadline (a shared machine times an example badly, not the code); the
+#: fixture health check is off because those fixtures are read-only, so one value serves
+#: every example.
+PROPERTIES = "properties"
+settings.register_profile(PROPERTIES, max_examples=60, deadline=None,
+                          suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 @pytest.fixture(scope="session")
@@ -31,18 +42,48 @@ def phase1_grammar():
 
 
 @pytest.fixture(scope="session")
-def halt_clip(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``vbc simulate "Atomic -> Halt" --distance 2`` in the default container (its ground
-    truth beside it): rendered once for every test that only reads it."""
+def session_strategy() -> Callable[..., st.SearchStrategy]:
+    """``session_strategy(grammar)``: a hypothesis strategy of the grammar's random sessions
+    (``random_session`` on a hypothesis-drawn, reproducible ``Random``)."""
+    from vbc_core.grammar.sampling import random_session
+
+    return lambda g: st.randoms(use_true_random=False).map(lambda r: random_session(g, r))
+
+
+@pytest.fixture(scope="session")
+def halt_render(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """``vbc simulate "Atomic -> Halt" --distance 2 --json``, rendered once for every test that
+    only reads what it wrote: the video in the default container (its ground truth beside
+    it) and, where rosbags is installed, the same frames in a ROS 2 bag (``--out-bag``).
+
+    ``{"video": Path, "bag": Path | None, "summary": its JSON line, "stderr": str}``; run
+    as ``vbc`` runs off a terminal (stdout and stderr are not ttys)."""
+    import contextlib
+    import importlib.util
+    import io
+    import json
+
     from vbc_video.writer import DEFAULT_SUFFIX
 
     from vbc_core.cli import main
 
-    out = tmp_path_factory.mktemp("halt") / f"halt{DEFAULT_SUFFIX}"
-    assert main(["simulate", "Atomic -> Halt", "--out", str(out), "--distance", "2",
-                 "--no-progress"]) == 0
-    assert out.exists() and out.with_suffix(".json").exists()
-    return out
+    folder = tmp_path_factory.mktemp("halt")
+    video = folder / f"halt{DEFAULT_SUFFIX}"
+    bag = folder / "halt" if importlib.util.find_spec("rosbags") else None
+    argv = ["simulate", "Atomic -> Halt", "--out", str(video), "--distance", "2", "--json"]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv + (["--out-bag", str(bag)] if bag else []))
+    assert code == 0, err.getvalue()
+    assert video.exists() and video.with_suffix(".json").exists()
+    return {"video": video, "bag": bag, "summary": json.loads(out.getvalue()),
+            "stderr": err.getvalue()}
+
+
+@pytest.fixture(scope="session")
+def halt_clip(halt_render: dict) -> Path:
+    """The video of :func:`halt_render` (its ground truth beside it)."""
+    return halt_render["video"]
 
 
 def fixed_link_key(seed: int = 1, sender: str = "arm1") -> LinkKey:
@@ -65,6 +106,22 @@ def fixed_key(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
         return p
 
     return make
+
+
+@pytest.fixture(scope="session")
+def signed_lbc_halt(tmp_path_factory: pytest.TempPathFactory,
+                    fixed_key: Callable[..., Path]) -> tuple[Path, Path, Path]:
+    """``vbc simulate --modality lbc --key KEY --link-state tx.json "Atomic -> Halt"``: an
+    authenticated session on the LED, counter 1 (the first of a new state file), rendered
+    once for the link and LED-answer tests that read it. ``(key, video, tx state)``; the
+    key is :func:`fixed_key`'s (seed 1, sender arm1)."""
+    from vbc_core.cli import main
+
+    folder = tmp_path_factory.mktemp("signed_lbc")
+    key, video, tx = fixed_key(folder / "pair.key"), folder / "halt.mp4", folder / "tx.json"
+    assert main(["simulate", "--modality", "lbc", "--key", str(key), "--link-state", str(tx),
+                 "Atomic -> Halt", "--out", str(video), "--no-progress"]) == 0
+    return key, video, tx
 
 
 def pytest_sessionfinish(session, exitstatus):
