@@ -359,6 +359,17 @@ class MBCDecoderConfig:
     #: the circle within ``piece_gap`` s, the two are one symbol a false stop cut. 0: off.
     piece_lvu: float = param(0.65, 0.0, 10.0, unit="LVU")
     piece_gap: float = param(0.35, 0.0, 5.0, unit="s")
+    #: A 1 read below this (LVU) is held back like a piece too: the parser never doubts a
+    #: 1 read below 1 (no count lies below it), so a piece of a longer arc an occluder cut
+    #: would otherwise be taken as a sure 1 at once. If nothing joins it and a passer-by's
+    #: flow was in the window from its start to the next stroke, it is a ``Gap`` (the
+    #: arc's rest may have been hidden), else a symbol of its own. 0: off.
+    piece_doubt_lvu: float = param(0.8, 0.0, 1.0, unit="LVU")
+    #: Two arcs are joined as one only if the second starts within this (LVU of the
+    #: circle, on the session's clock: the time between them at the sender's pace added)
+    #: of where the first stopped, on its way round: a stroke that starts elsewhere
+    #: follows motion nobody saw (a reversal may hide there), and the two are a ``Gap``.
+    piece_jump_lvu: float = param(0.5, 0.0, 10.0, unit="LVU")
     #: Decision-directed calibration: measured LVU = gain * LVU + offset, fitted to the
     #: session's confidently read arcs; the gain within 1 +- this, the offset within
     #: 3x this in LVU (0: off).

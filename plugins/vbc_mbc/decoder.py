@@ -315,8 +315,11 @@ class _Lock:
     watch_lead_out: Stroke | None = None
     #: The lead-in's pieces so far, when a false stop cut it short of the circle.
     lead_in_part: Stroke | None = None
-    #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``).
+    #: A short arc held back: a false stop may have cut a symbol (see ``_on_arc``); a
+    #: rescued one's reading (``_rescue``) and its largest confidence, None: read it.
     piece: Stroke | None = None
+    piece_raw: float | None = None
+    piece_confidence: float = 1.0
     #: (decoded LVU, measured LVU) of recent confidently read arcs, and the line
     #: measured = gain * decoded + offset fitted to them (see ``_emit_arc``).
     readings: deque = field(default_factory=lambda: deque(maxlen=12))
@@ -1966,7 +1969,9 @@ class MBCDecoder:
                 lock.watch = []
                 lock.watch_events = [e for e in read if isinstance(e, Gap)]
                 lock.watch_mark = len(self._trace)
-            elif not (had_marks and self._trace and self._trace[-1]["kind"] == "arc"):
+            elif not (had_marks and (lock.piece is s or self._trace
+                                     and self._trace[-1]["kind"] == "arc")):
+                # Not read as an arc (or held back as a piece of one, ``_on_arc``).
                 events.extend(read)
             elif self._like_lead_out(r) and any(isinstance(e, Symbol) for e in read):
                 # Read as an arc, but it ran inwards like the lead-out (one whose path
@@ -2301,9 +2306,11 @@ class MBCDecoder:
         """An arc is a Symbol: rho / LVU rounded, with a soft confidence.
 
         The sender reverses at every symbol, so two arcs running the same way round the
-        circle, one after the other, are one symbol that a false stop cut (the LED's
-        flicker masked, a passer-by): an arc shorter than ``piece_lvu`` is held back and
-        joined with the next if that runs the same way within ``piece_gap`` seconds.
+        circle, one after the other, are never two symbols: they are one symbol that a
+        false stop cut (the LED's flicker masked, a passer-by hiding the tool), joined
+        when the second follows the first closely in time and place (``_joined``), else
+        a Gap (``_runs_on``). So an arc that may be such a piece is held back until the
+        next stroke tells (``_arc_or_piece``).
         """
         lock = self._lock
         assert lock is not None
@@ -2312,22 +2319,75 @@ class MBCDecoder:
             log.info("arc at frame %d joined with the piece before it (%.2f LVU): "
                      "both run the same way round", s.frame_start,
                      (joined.rho - s.rho) / lock.unit)
-            lock.piece, s = None, joined
-        else:
-            self._flush_piece(events)  # a symbol of its own
-        if s.rho < self.cfg.piece_lvu * lock.unit:
-            lock.piece = s
+            rescued = lock.piece_raw is not None  # its flow was spoilt: read by the clock
+            raw = self._clock_reading(lock, joined) if rescued else None
+            conf = lock.piece_confidence if rescued else 1.0
+            lock.piece = None
+            self._arc_or_piece(lock, joined, events, raw, conf)
             return
-        self._emit_arc(s, events)
+        if self._runs_on(lock, s, events):
+            return
+        self._flush_piece(events)  # a symbol of its own
+        self._arc_or_piece(lock, s, events)
+
+    def _arc_or_piece(self, lock: _Lock, s: Stroke, events: list[LVUEvent],
+                      raw: float | None = None, max_confidence: float = 1.0) -> None:
+        """Emit arc ``s`` (``raw``, ``max_confidence``: see ``_emit_arc``), or hold it back
+        as a piece when it may be part of a longer arc: shorter than ``piece_lvu``, or a 1
+        read below ``piece_doubt_lvu`` (which the parser would take as a sure 1)."""
+        c = self.cfg
+        reading = raw if raw is not None else self._mixed_reading(lock, s)
+        if s.rho < c.piece_lvu * lock.unit or reading < c.piece_doubt_lvu:
+            lock.piece, lock.piece_raw, lock.piece_confidence = s, raw, max_confidence
+            return
+        self._emit_arc(s, events, raw=raw, max_confidence=max_confidence)
 
     def _joined(self, lock: _Lock, s: Stroke) -> Stroke | None:
-        """The held piece and ``s`` as one stroke if they run the same way round within
-        ``piece_gap`` (one symbol a false stop cut), else None; the piece stays held."""
+        """The held piece and ``s`` as one stroke if they are one symbol a false stop cut,
+        else None (the piece stays held): they run the same way round, ``s`` starts within
+        ``piece_gap`` s of the piece's end, and where the piece stopped, moved on by what
+        the sender covers in that time, within ``piece_jump_lvu``."""
         piece = lock.piece
-        if (piece is None or not _sense(piece) == _sense(s) != 0
-                or s.t_start - piece.t_end > self.cfg.piece_gap):
+        c = self.cfg
+        sense = _sense(s)
+        pause = s.t_start - piece.t_end if piece is not None else 0.0
+        if piece is None or not _sense(piece) == sense != 0 or pause > c.piece_gap:
+            return None
+        a, b = piece.stop, s.start
+        turn = sense * math.atan2(float(a[0] * b[1] - a[1] * b[0]), float(a @ b))
+        moved = turn * lock.radius / lock.unit  # LVU along the circle, the piece's way
+        unseen = max(pause, 0.0) / lock.rate if lock.rate > 0 else 0.0
+        if not -c.piece_jump_lvu <= moved <= unseen + c.piece_jump_lvu:
+            log.info("arc at frame %d runs the piece's way but starts %.2f LVU on from it "
+                     "(at most %.2f unseen): not joined", s.frame_start, moved, unseen)
             return None
         return concat_strokes(piece, s, self._shift_params.rho_step)
+
+    def _runs_on(self, lock: _Lock, s: Stroke, events: list[LVUEvent]) -> bool:
+        """Whether arc ``s`` runs the same way round as the arc before it (the held piece,
+        else the last symbol) with no join (``_joined``): then both are one arc cut where
+        a stretch nobody saw may hide anything (a reversal too), and never two symbols: a
+        Gap over both (the held piece is dropped; a tentative session counts it as junk,
+        the evidence that drops it)."""
+        sense = _sense(s)
+        before = _sense(lock.piece) if lock.piece is not None else lock.sense
+        if sense == 0 or sense != before:
+            return False
+        if lock.tentative:
+            self._junk(s, events, "arc runs the same way round as the one before it")
+            return True
+        first = lock.piece if lock.piece is not None else s
+        lock.piece = None
+        lock.sense = sense
+        self._record("same_way", s)
+        log.info("arc at frame %d runs the same way round as the arc before it (frame %d): "
+                 "gap", s.frame_start, first.frame_start)
+        events.append(Gap("two arcs ran the same way round the circle, and the sender "
+                          "reverses at every symbol: one arc cut by an occluder, or a "
+                          "reversal nobody saw; symbols may be missing",
+                          t_start=first.t_start, t_end=s.t_end, frame_start=first.frame_start,
+                          frame_end=s.frame_end, channel=CHANNEL))
+        return True
 
     def _rescue(self, lock: _Lock, s: Stroke, events: list[LVUEvent]) -> bool:
         """Read ``s``, which fits neither the circle nor the lead-out, as an arc if it runs
@@ -2364,7 +2424,7 @@ class MBCDecoder:
         log.info("stroke at frame %d fits no arc but runs the way the next arc must: read "
                  "from its duration (%.2f LVU)", whole.frame_start, raw)
         lock.rescued += 1
-        self._emit_arc(whole, events, raw=raw, max_confidence=c.rescue_confidence)
+        self._arc_or_piece(lock, whole, events, raw, c.rescue_confidence)
         return True
 
     @staticmethod
@@ -2396,11 +2456,27 @@ class MBCDecoder:
             lock.watch, lock.watch_events, lock.watch_lead_out = None, [], None
 
     def _flush_piece(self, events: list[LVUEvent]) -> None:
-        """A held-back short arc that nothing joined is a symbol of its own."""
+        """A held-back short arc that nothing joined is a symbol of its own; but a 1 read
+        below ``piece_doubt_lvu`` with a passer-by's flow in the window since its start is
+        a Gap: the rest of a longer arc may have been hidden."""
         lock = self._lock
-        if lock is not None and lock.piece is not None:
-            piece, lock.piece = lock.piece, None
-            self._emit_arc(piece, events)
+        if lock is None or lock.piece is None:
+            return
+        piece, raw, conf = lock.piece, lock.piece_raw, lock.piece_confidence
+        lock.piece = None
+        reading = raw if raw is not None else self._mixed_reading(lock, piece)
+        if reading < self.cfg.piece_doubt_lvu and lock.intruded_index >= piece.frame_start:
+            lock.sense = _sense(piece)
+            self._record("doubtful", piece, raw=reading)
+            log.info("arc at frames %d-%d read %.2f LVU with a passer-by in the window: gap",
+                     piece.frame_start, piece.frame_end, reading)
+            events.append(Gap(f"a 1 read {reading:.2f} LVU while a passer-by was in the "
+                              "window: part of a longer arc may have been hidden",
+                              t_start=piece.t_start, t_end=piece.t_end,
+                              frame_start=piece.frame_start, frame_end=piece.frame_end,
+                              channel=CHANNEL))
+            return
+        self._emit_arc(piece, events, raw=raw, max_confidence=conf)
 
     def _emit_arc(self, s: Stroke, events: list[LVUEvent], raw: float | None = None,
                   max_confidence: float = 1.0) -> None:
@@ -2436,22 +2512,10 @@ class MBCDecoder:
         c = self.cfg
         measured = s.rho / lock.unit
         seconds = s.t_end - s.t_start
-        w = c.duration_weight
         rescued = raw is not None
         flow, clock = self._flow_reading(lock, s), self._clock_reading(lock, s)
         if raw is None:
-            raw = flow
-            if w > 0:
-                var_c = self._clock_error(lock, clock) ** 2
-                var_f = (c.flow_sigma * max(flow, 1.0)) ** 2
-                clean = lock.intruded_index < s.frame_start  # no passer-by's flow left out
-                if clean:  # no more weight on the clock than its uncertainty earns it
-                    w = min(w, var_f / (var_f + var_c))
-                if self._readings_agree(flow, clock):
-                    w = c.duration_weight_agreed
-                elif clean and abs(clock - flow) > c.clock_sigmas * math.sqrt(var_c + var_f):
-                    w = c.duration_weight_disagreed
-                raw = (1.0 - w) * flow + w * clock
+            raw = self._mixed_reading(lock, s)
         lvu = max(1, int(round(raw)))
         conf = float(np.clip(1.0 - 2.0 * abs(raw - lvu), 0.0, max_confidence))
         lock.sense = _sense(s)
@@ -2468,6 +2532,25 @@ class MBCDecoder:
         events.append(Symbol(lvu=lvu, raw=raw, confidence=conf, t_start=s.t_start,
                              t_end=s.t_end, frame_start=s.frame_start,
                              frame_end=s.frame_end, channel=CHANNEL))
+
+    def _mixed_reading(self, lock: _Lock, s: Stroke) -> float:
+        """Arc ``s``'s LVU from its flow and clock readings, mixed (see ``_emit_arc``)."""
+        c = self.cfg
+        w = c.duration_weight
+        flow = self._flow_reading(lock, s)
+        if w <= 0:
+            return flow
+        clock = self._clock_reading(lock, s)
+        var_c = self._clock_error(lock, clock) ** 2
+        var_f = (c.flow_sigma * max(flow, 1.0)) ** 2
+        clean = lock.intruded_index < s.frame_start  # no passer-by's flow left out
+        if clean:  # no more weight on the clock than its uncertainty earns it
+            w = min(w, var_f / (var_f + var_c))
+        if self._readings_agree(flow, clock):
+            w = c.duration_weight_agreed
+        elif clean and abs(clock - flow) > c.clock_sigmas * math.sqrt(var_c + var_f):
+            w = c.duration_weight_disagreed
+        return (1.0 - w) * flow + w * clock
 
     def _readings_agree(self, flow: float, clock: float) -> bool:
         """Whether an arc's flow and clock readings give the same count, or differ only
