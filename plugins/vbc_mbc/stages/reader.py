@@ -212,6 +212,10 @@ class StrokeReader:
         self._dead: set[tuple[int, int]] = set()
         self._closed = False
         self._last_end = "rest"
+        # The last arc read, its events held until the swing after it is known to be a
+        # symbol's (``_reversal``), and its first sample; None: nothing held.
+        self._pending: list[LVUEvent] | None = None
+        self._pending_from = 0
         # The angle (LVU) a reversal loses, fitted on the arcs read near a whole count:
         # (sum of their shortfalls, sum of the reversals they span).
         self._loss = (0.0, 0.0)
@@ -267,6 +271,7 @@ class StrokeReader:
         if self._phase == "lost":
             self._lost_at = max(t_end, self._lost_at or t_end)
             return events
+        self._release_pending(events)
         if self._phase in ("lead_in", "symbols") and self._refused is None:
             frame0 = frame_start
             if self._phase == "symbols" and self._bound is not None:
@@ -328,6 +333,7 @@ class StrokeReader:
         """At the end of the stream: an arc under way cannot be confirmed (its end may still
         have been coming), so it is a Gap."""
         events: list[LVUEvent] = []
+        self._release_pending(events)
         if self._phase == "symbols" and self._bound is not None and self._sense != 0 \
                 and self._refused is None:
             lo = self._bound
@@ -475,7 +481,7 @@ class StrokeReader:
             if seg.size:
                 e = int(seg[np.argmax(self._sense * theta[seg])])
                 if r[i] >= cfg.extreme_lo and self._sense * (theta[e] - theta[i]) > h:
-                    self._emit(theta, r, usable, b, e, events)
+                    self._reversal(theta, r, usable, b, e, events)
                     self._bound = lo + e
                     self._sense = -self._sense
                     continue  # rescan from the new boundary
@@ -483,6 +489,7 @@ class StrokeReader:
         self._scan = lo + (lead_out if lead_out is not None else n)
         if lead_out is None:
             return
+        self._release_pending(events)
         if self._bound is not None and self._sense != 0:
             b = self._bound - lo
             seg = np.arange(b, lead_out)
@@ -503,6 +510,42 @@ class StrokeReader:
                                     "before the lead-out", start, lo + lead_out))
         self._phase = "lead_out"
         self._close_from = lo + lead_out
+
+    def _reversal(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, b: int, e: int,
+                  events: list[LVUEvent]) -> None:
+        """The arc from extreme ``b`` to extreme ``e`` (relative indices) ended at a
+        reversal: read it, its events held until the next reversal shows that this swing
+        was a symbol's (or until the lead-out, a lost position or the end of the stream).
+
+        An arc cut in two: the sender's smallest symbol is 1 LVU at its own pace, so a swing
+        shorter than half an LVU, or one swept in less than half the time the sender needs
+        for it, is no symbol but the tracked point dragged back and forth (an occluder
+        crossing in front of the tool), and the arcs either side of it, running the same way
+        round, are pieces of one arc. Read at its first reversal, the first piece (a 1 read
+        below 1, which the parser never doubts) would complete whatever message it could;
+        instead it and the swing are one Gap.
+        """
+        lo = self._sym0
+        swing = abs(float(theta[e] - theta[b])) / self.calibration.lvu_angle
+        seconds = float(self._t[lo + e] - self._t[lo + b])
+        by_clock = self.calibration.clock.length(seconds, self.protocol) / \
+            self.protocol.lvu_length
+        if self._pending is not None and (swing < 0.5 or by_clock < 0.5 * swing):
+            start, self._pending = self._pending_from, None
+            self._arcs += 1
+            events.append(self._gap(f"the tool point swung back {swing:.2f} LVU in {seconds:.2f}"
+                                    " s and turned again (an occluder in front of the tool?): "
+                                    "the arc it cut is not read", start, lo + e))
+            return
+        self._release_pending(events)
+        held: list[LVUEvent] = []
+        self._emit(theta, r, usable, b, e, held)
+        self._pending, self._pending_from = held, lo + b
+
+    def _release_pending(self, events: list[LVUEvent]) -> None:
+        if self._pending is not None:
+            events.extend(self._pending)
+            self._pending = None
 
     def _extreme(self, theta: np.ndarray, r: np.ndarray, usable: np.ndarray, e: int,
                  noise: float) -> tuple[float, int]:
