@@ -55,7 +55,7 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
             return StagedDecoder(staged)
         return coordinated_staged(staged, mine["max_senders"])
     if decoder != "legacy":
-        raise DecoderConfigError(f"unknown mbc decoder {decoder!r} (expected one of "
+        raise DecoderConfigError(f"unknown mbc decoder {str(decoder)[:30]!r} (expected one of "
                                  f"{', '.join(DECODERS)})", "decoder")
     cfg = MBCDecoderConfig.from_mapping(options)
     if mine["max_senders"] == 1:  # one sender: the decoder itself (what the hybrid's uses)
