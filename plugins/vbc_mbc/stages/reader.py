@@ -15,7 +15,9 @@ unwrapped angle ``theta``:
   the previous extreme to this one over one LVU's angle; its uncertainty comes from the
   measured point noise, the calibration's, and the stretches that were bridged rather than
   measured; the clock (the sender's pace, fitted on its own strokes of known length) only
-  lowers the confidence when it disagrees;
+  lowers the confidence when it disagrees. A symbol goes out at the next reversal, once the
+  swing after it proved a symbol's: a swing back too short or too fast for the sender is the
+  tracked point dragged by an occluder, and the arc it cut is a Gap (``_reversal``);
 * **lead-out and closing cross**: the tool leaves the circle inwards and reaches the cross's
   top tip; then it must visit the centre, the left tip, the centre, the bottom tip, the centre,
   the right tip and the centre in that order: a :class:`~vbc_core.lvu.Toggle` closes the session.
