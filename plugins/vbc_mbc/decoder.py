@@ -365,6 +365,9 @@ class _Lock:
     anchors: deque | None = None
     #: The sender's blob's centre (full-resolution frame px) on the last measured frame.
     blob_xy: tuple[float, float] | None = None
+    #: The first frame of the run of frames identical to the one before (the stream froze,
+    #: see ``MBCDecoder._roi_motion``); None: the last frame was not.
+    frozen_from: int | None = None
 
 
 class MBCDecoder:
@@ -1766,6 +1769,15 @@ class MBCDecoder:
             crop = crop.copy()  # a view of the caller's frame must not be kept
         gate = lock.gate.update(crop)
         prev, lock.prev = lock.prev, crop
+        if prev is not None and np.array_equal(prev, crop):
+            # A window identical to the last one to the last pixel is no live camera's (its
+            # sensor noise changes every frame): the stream froze, repeating its last frame.
+            # Nothing was seen to move (the flow of two identical images is ~1e-5 px, not
+            # zero), so the session's lost timeout runs.
+            if lock.frozen_from is None:
+                lock.frozen_from = lock.prev_index
+            return np.zeros(2)
+        lock.frozen_from = None
         if not measure or prev is None or gate is None:
             if lock.tool is not None:
                 lock.tool.points = None  # not followed over this frame
@@ -1924,7 +1936,16 @@ class MBCDecoder:
         v, stroke = self._window_step(lock, crop, t, index)
         if v[0] or v[1]:
             lock.last_motion_t = t
-        if stroke is not None:
+        if stroke is not None and lock.frozen_from is not None \
+                and lock.frozen_from <= stroke.frame_end + 2 and lock.phase == "symbols":
+            # The stream froze while the tool moved: the stroke's end is where the video
+            # stopped, not the sender; what it carried is unknown.
+            self._flush_watch(events)
+            self._flush_piece(events)
+            events.append(Gap(f"the video froze at frame {lock.frozen_from} during a stroke: "
+                              "symbols may be missing", t_start=stroke.t_start, t_end=t,
+                              frame_start=stroke.frame_start, frame_end=index, channel=CHANNEL))
+        elif stroke is not None:
             lock.last_motion_t = t
             self._on_stroke(stroke, events)
         if self._lock is not None and t - self._lock.last_motion_t > self.cfg.lost_timeout:
