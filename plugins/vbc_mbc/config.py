@@ -361,9 +361,9 @@ class MBCDecoderConfig:
     piece_gap: float = param(0.35, 0.0, 5.0, unit="s")
     #: A 1 read below this (LVU) is held back like a piece too: the parser never doubts a
     #: 1 read below 1 (no count lies below it), so a piece of a longer arc an occluder cut
-    #: would otherwise be taken as a sure 1 at once. If nothing joins it and a passer-by's
-    #: flow was in the window from its start to the next stroke, it is a ``Gap`` (the
-    #: arc's rest may have been hidden), else a symbol of its own. 0: off.
+    #: would otherwise be taken as a sure 1 at once. If nothing joins it, it is a symbol of
+    #: its own, or a ``Gap`` when a passer-by's flow was in the window since its start and
+    #: the pause before the next stroke could have hidden the rest of a 2. 0: off.
     piece_doubt_lvu: float = param(0.8, 0.0, 1.0, unit="LVU")
     #: Two arcs are joined as one only if the second starts within this (LVU of the
     #: circle, on the session's clock: the time between them at the sender's pace added)

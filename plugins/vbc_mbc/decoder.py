@@ -2198,7 +2198,7 @@ class MBCDecoder:
                 return
             if inward and not first:
                 if self._is_lead_out(lock, s):
-                    self._flush_piece(events)
+                    self._flush_piece(events, s.t_start)
                     s = self._last_arc_of(lock, s, events)
                     lock.phase = "closing"
                     self._record("lead_out", s)
@@ -2320,7 +2320,7 @@ class MBCDecoder:
         log.info("the last arc ran into the lead-out (no stop before it): split at frame %d, "
                  "%.1f px arc + %.1f px lead-out", arc.frame_end, arc.rho, rest.rho)
         self._on_arc(arc, events)
-        self._flush_piece(events)
+        self._flush_piece(events, rest.t_start)
         return rest
 
     def _on_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
@@ -2348,7 +2348,7 @@ class MBCDecoder:
             return
         if self._runs_on(lock, s, events):
             return
-        self._flush_piece(events)  # a symbol of its own
+        self._flush_piece(events, s.t_start)  # a symbol of its own
         self._arc_or_piece(lock, s, events)
 
     def _arc_or_piece(self, lock: _Lock, s: Stroke, events: list[LVUEvent],
@@ -2441,7 +2441,7 @@ class MBCDecoder:
         if joined is not None:
             lock.piece = None
         else:
-            self._flush_piece(events)
+            self._flush_piece(events, s.t_start)
         log.info("stroke at frame %d fits no arc but runs the way the next arc must: read "
                  "from its duration (%.2f LVU)", whole.frame_start, raw)
         lock.rescued += 1
@@ -2476,17 +2476,22 @@ class MBCDecoder:
             events.extend(lock.watch_events)
             lock.watch, lock.watch_events, lock.watch_lead_out = None, [], None
 
-    def _flush_piece(self, events: list[LVUEvent]) -> None:
+    def _flush_piece(self, events: list[LVUEvent], until: float | None = None) -> None:
         """A held-back short arc that nothing joined is a symbol of its own; but a 1 read
         below ``piece_doubt_lvu`` with a passer-by's flow in the window since its start is
-        a Gap: the rest of a longer arc may have been hidden."""
+        a Gap when the rest of a longer arc may have been hidden: the time from its end to
+        the next stroke's start (``until``; None: unknown) would let the sender, at its
+        pace, take it to 1.5 LVU or more."""
         lock = self._lock
         if lock is None or lock.piece is None:
             return
         piece, raw, conf = lock.piece, lock.piece_raw, lock.piece_confidence
         lock.piece = None
         reading = raw if raw is not None else self._mixed_reading(lock, piece)
-        if reading < self.cfg.piece_doubt_lvu and lock.intruded_index >= piece.frame_start:
+        hidden = math.inf if until is None or lock.rate <= 0 else \
+            max(until - piece.t_end, 0.0) / lock.rate
+        if (reading < self.cfg.piece_doubt_lvu and lock.intruded_index >= piece.frame_start
+                and reading + hidden >= 1.5):
             lock.sense = _sense(piece)
             self._record("doubtful", piece, raw=reading)
             log.info("arc at frames %d-%d read %.2f LVU with a passer-by in the window: gap",

@@ -517,7 +517,11 @@ def test_an_arc_that_drifted_inwards_is_a_symbol_not_junk(
     dec, lock = _locked("symbols")
     r, unit = lock.radius, lock.unit
     events: list = []
-    dec._on_stroke(_arc(np.zeros(2), r, 0.0, 3 * unit / r, 0), events)  # one symbol first
+    # One symbol first, the other way round (the sender reverses at every symbol; without
+    # the rule the drifted arc is junk only if it runs on the same way: one that reverses
+    # is rescued, read from its duration).
+    way = -1.0 if drift_rule else 1.0
+    dec._on_stroke(_arc(np.zeros(2), r, 0.0, way * 3 * unit / r, 0), events)
     centre = 0.48 * r * np.array([np.cos(5.236), np.sin(5.236)])
     drifted = _arc(centre, r, 0.7505, 2 * unit / r, 40)
     assert np.hypot(*drifted.stop) / r < dec.cfg.lead_out_radius

@@ -11,6 +11,7 @@ legacy stroke tests do); ``docs/reliability.md`` names the rendered dev clip.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.shifts import Stroke
@@ -96,17 +97,22 @@ def test_a_piece_and_a_stroke_that_starts_elsewhere_are_a_gap() -> None:
     assert events[0].frame_start == piece.frame_start and events[0].frame_end == far.frame_end
 
 
-def test_a_short_one_then_a_reversal_is_a_symbol_unless_a_passer_by_was_there() -> None:
-    for intruded, want in ((False, [1, 1, 1]), (True, [1, "Gap", 1])):
-        dec, lock = locked()
-        before = arc(lock, 1.3, -1.0, 0)
-        piece = arc(lock, end_angle(lock, before), 0.7, 14, 7)
-        back = arc(lock, end_angle(lock, piece), -1.0, 24)
-        events = feed(dec, [before])
-        if intruded:  # a passer-by's flow was left out of the window during the piece
-            lock.intruded_index = piece.frame_start + 2
-        events += feed(dec, [piece, back])
-        assert kinds(events) == want, intruded
+@pytest.mark.parametrize("intruded, back_at, want", [
+    (False, 36, [1, 1, 1]),  # nothing hid it: a 1 read short
+    (True, 24, [1, 1, 1]),  # a passer-by, but the next arc came at once: no room for more
+    (True, 36, [1, "Gap", 1]),  # 0.5 s unseen after it: it may have been a 2
+])
+def test_a_short_one_then_a_reversal_is_a_symbol_unless_its_rest_may_have_been_hidden(
+        intruded: bool, back_at: int, want: list) -> None:
+    dec, lock = locked()
+    before = arc(lock, 1.3, -1.0, 0)
+    piece = arc(lock, end_angle(lock, before), 0.7, 14, 7)
+    back = arc(lock, end_angle(lock, piece), -1.0, back_at)
+    events = feed(dec, [before])
+    if intruded:  # a passer-by's flow was left out of the window during the piece
+        lock.intruded_index = piece.frame_start + 2
+    events += feed(dec, [piece, back])
+    assert kinds(events) == want
 
 
 def test_the_rules_can_be_switched_off() -> None:
