@@ -73,6 +73,11 @@ _ADDED_V = 24
 #: How far (px, beyond bloom_px) a search box reaches around a core blob at most.
 _SEARCH_BOX_PX = 4
 
+#: A core of one pixel is a light's (with the LED's colour around it) if that pixel is at
+#: least this bright: an LED far away has a core under two pixels wide, one of them
+#: saturated, while sensor noise never reaches saturation from a room's level.
+_SATURATED_V = 250
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 
@@ -115,6 +120,9 @@ class _Burst:
     #: nominal length, is of a split symbol's kind (see :func:`_split_dark`), and the dark
     #: after the burst before did not already say so: a Gap goes before this one.
     split_before: bool = False
+    #: The dark before it is long enough to hide a whole symbol (see :func:`_lost_dark`):
+    #: a Gap goes before this one.
+    lost_before: bool = False
 
 
 class _Channel:
@@ -243,6 +251,8 @@ class _Channel:
             first = self._edge_short(last=False, tail=tail if tail_unc > 0 else None)
             burst.split_before = _split_dark(self.head[0] - self.last_short - first,
                                              self.head[1], self.p)
+        if self.head is not None:
+            burst.lost_before = _lost_dark(self.head[0], self.p)
         tc = _is_tc([r.duration for r in self.pulses], self.p, [g.duration for g in self.gaps])
         # (a lone pulse whose loss already explained the split before it lost it there, not
         # at its other edge: counted twice, one lost pulse at 5 m raised three Gaps)
@@ -297,6 +307,19 @@ _MIN_REACH_PX = 10.0
 #: core shrank from 63-100 px to 25 as it moved 37 px in an IPI, and was left behind).
 _BESIDE_PER_R = 5.0
 
+
+#: How long (s) a light seen in the locked window while the LED was dark is remembered as
+#: another light. Another device's LED blinks on its own rhythm: it may be dark in the
+#: locked LED's last dark frame and light up just as the LED's next pulse is due, inside
+#: the reach the LED's speed grew over the IPI, and a memory of one frame then took it for
+#: the LED and read the rest of the session from it (widened DEV, docs/protocol-lbc.md,
+#: session 31). The memory spans a slow device blink's whole cycle (the light scenes' 1 s
+#: on, 1 s off) plus an IPI, so such a light has been seen lit in some dark of the LED's;
+#: the LED never lights in its own darks, and on the arm it leaves a place faster.
+_OTHER_MEMORY_S = 2.5
+
+#: At most this many remembered lights (a bound on each frame's work).
+_OTHER_MEMORY_ROWS = 256
 
 #: Grid cells (4 px each) around a blown-out light left out of the scene's bright level: its
 #: glow (a lamp of 16 px radius glows some 30 px out).
@@ -508,6 +531,21 @@ def _split_dark(dark: float, unc: float, p: LedParams) -> bool:
     return lost < min(abs(toward - d) for d in ipis)
 
 
+def _lost_dark(dark: float, p: LedParams) -> bool:
+    """Whether a dark between two bursts of a session (s) is nearer the dark a whole lost
+    symbol of one pulse leaves (``2 ipi + pulse``: 900 ms) than the longest dark a symbol's
+    neighbours explain (an IPI and a pulse lost on each side of it: ``ipi + 2 (pulse +
+    gap)``, 800 ms). The two lie a pulse period apart and a measured dark errs by at most a
+    frame period, so the midpoint tells them apart at 30 FPS; an error towards the Gap
+    refuses a message, never invents one. A sender does not pause inside a session, so a
+    symbol may be missing there, and the parser must not read a message without it (the
+    symbols either side of a lost 1 made a clean session one symbol short)."""
+    period = p.pulse + p.gap
+    whole = 2.0 * p.ipi + p.pulse
+    pieces = p.ipi + 2.0 * period
+    return whole > pieces and dark > 0.5 * (whole + pieces)
+
+
 def _fit(error: float, allowance: float, margin: float) -> float:
     """1 within the allowance, falling linearly to 0 at ``margin`` beyond it."""
     return float(min(1.0, max(0.0, 1.0 - max(0.0, abs(error) - allowance) / margin)))
@@ -614,6 +652,9 @@ class _Track:
     lit_frames: int = 0
     #: the core size (px) of its own light in the last frame, if one was matched to it
     seen_area: float | None = None
+    #: the row of the last frame's lights that was its own light, whether or not it was
+    #: taken as lit (merged, partly exposed); None: no light of its own
+    candidate: int | None = None
 
     def energy_box(self) -> int:
         """The half-size (px) of the box its lit energy is measured in: fixed by its first
@@ -721,9 +762,12 @@ class LbcDecoder:
         self._reach_cap = max(self.track_radius, 60.0)
         self._tracks: list[_Track] = []
         self._locked: _Track | None = None
-        #: the lights (rows ``x, y, core_px``) of the locked window's last frame in which the
-        #: LED was dark: a light there then is not the LED
+        #: the lights (rows ``x, y, core_px, t, sure``) of the locked window's frames in which
+        #: the LED was dark, over the last :data:`_OTHER_MEMORY_S`: a light there then is not
+        #: the LED (None: no dark frame yet in this session; see _remember_dark)
         self._dark: np.ndarray | None = None
+        #: the time of the locked LED's last dark frame
+        self._dark_t = -math.inf
         #: the time of the frame before this one (None: none)
         self._last_t: float | None = None
         #: the locked window's core threshold in the last frame (None: not locked)
@@ -805,7 +849,8 @@ class LbcDecoder:
         n_blobs = len(contours)
         # (blobs too small to be a core dropped before sorting: most of a noisy frame's)
         boxed = [(r, c) for r, c in ((cv2.boundingRect(c), c) for c in contours)
-                 if r[2] * r[3] >= self.min_core_px]
+                 if r[2] * r[3] >= self.min_core_px
+                 or int(img[r[1], r[0]].max()) >= _SATURATED_V]
         boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
         ranges = self._ranges if self._locked is None else self._locked_ranges
         h, w = core.shape
@@ -831,7 +876,8 @@ class LbcDecoder:
                 core[y:y + bh, x:x + bw], connectivity=8)
             k = clab[int(c[0, 0, 1]) - y, int(c[0, 0, 0]) - x]
             area = int(cst[k, cv2.CC_STAT_AREA])
-            if area < self.min_core_px:
+            if area < self.min_core_px and not (
+                    area == 1 and int(img[y, x].max()) >= _SATURATED_V):
                 continue
             if full is not None:
                 color = full[y0:y1, x0:x1]
@@ -882,6 +928,7 @@ class LbcDecoder:
         pos = np.array([(tr.x, tr.y) for tr in tracks])
         for tr in tracks:
             tr.seen_area = None
+            tr.candidate = None
         for ti, tr in enumerate(tracks):
             x, y = int(round(tr.x)) - ox, int(round(tr.y)) - oy
             # (not for a locked LED that moves: it rides on an arm, whose white parts then
@@ -959,6 +1006,14 @@ class LbcDecoder:
                     tr.area = 0.7 * tr.area + 0.3 * max(area, tr.area / 2.5)
                     tr.r = math.sqrt(tr.area / math.pi)
                 merged = tr.area > 0 and tr.area_n >= _AREA_LEARN and area > 2.5 * tr.area
+                if merged and self._locked is not None and self._dark is not None:
+                    # a locked LED's light merges only with a light that is there while the
+                    # LED is dark: with none seen there in its darks, a bigger core is the
+                    # LED's own (a diffused LED's core grows several times when its
+                    # threshold drops with the camera's exposure; refused as merged, a whole
+                    # pulse was lost on widened DEV, docs/protocol-lbc.md session 31)
+                    merged = self._was_lit(float(dets[di, 0]), float(dets[di, 1]), area)
+                tr.candidate = di
                 if not small:  # (a small light farther out is the LED, moved and smeared)
                     # the size estimate may only grow boundedly (a first, half-exposed frame
                     # shows a small core; a merged blob is transient)
@@ -998,14 +1053,43 @@ class LbcDecoder:
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed, peaks
 
+    def _remember_dark(self, lights: np.ndarray, t: float, last_on: float) -> None:
+        """Add the lights (rows ``x, y, core_px``) of a frame at ``t`` in which the locked
+        LED, last seen lit at ``last_on``, was dark, and forget those older than
+        :data:`_OTHER_MEMORY_S` (at most :data:`_OTHER_MEMORY_ROWS` rows are kept).
+
+        Each is marked *sure* if the protocol says the LED was dark then: no later than a
+        gap after its last lit frame (no pulse can begin sooner), or once the dark has
+        surely outlasted the gap threshold and is not yet an IPI long (the dark after a
+        burst). Only sure ones are kept beyond the next dark frame: in a frame between
+        those the LED may have been lit and missed, and its own light (out of reach after
+        the room's light changed, merged with the wall) was remembered as another light
+        and barred the LED from its next pulse."""
+        p = self.params
+        dark = t - last_on
+        period = t - self._last_t if self._last_t is not None else 0.0
+        sure = dark <= p.gap or p.off_threshold + period < dark <= p.ipi
+        rows = np.column_stack((lights, np.full(len(lights), t),
+                                np.full(len(lights), float(sure))))
+        old = self._dark if self._dark is not None else np.empty((0, 5))
+        old = old[old[:, 3] >= t - _OTHER_MEMORY_S]
+        self._dark = np.concatenate((old, rows))[-_OTHER_MEMORY_ROWS:]
+        self._dark_t = t
+
     def _was_lit(self, x: float, y: float, area: float) -> bool:
         """Whether a light at ``(x, y)`` of ``area`` core pixels overlaps one of the lights
-        of the locked LED's last dark frame (their cores' radii apart, plus 2 px). Lights,
-        not the core mask: the arm's white parts beside the LED stand above its threshold in
-        the dark too (hybrid, 2 m: the mask there blocked the LED itself)."""
+        of the locked LED's dark frames of the last :data:`_OTHER_MEMORY_S` (their cores'
+        radii apart, plus 2 px). Lights, not the core mask: the arm's white parts beside the
+        LED stand above its threshold in the dark too (hybrid, 2 m: the mask there blocked the
+        LED itself)."""
         if self._dark is None or not len(self._dark):
             return False
         d = self._dark
+        if self._prev_t is not None:
+            # the last dark frame's lights, and older ones seen when the protocol says the
+            # LED was dark (see _remember_dark)
+            d = d[(d[:, 3] >= self._dark_t)
+                  | ((d[:, 3] >= self._prev_t - _OTHER_MEMORY_S) & (d[:, 4] > 0))]
         gap = np.hypot(d[:, 0] - x, d[:, 1] - y)
         reach = np.sqrt(np.maximum(d[:, 2], 1.0) / math.pi) + math.sqrt(
             max(area, 1.0) / math.pi) + 2.0
@@ -1173,7 +1257,7 @@ class LbcDecoder:
             tr, burst = lock
             self._locked = tr
             self._tracks = []
-            self._dark = None
+            self._dark, self._dark_t = None, -math.inf
             self._thr_used = None
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
@@ -1228,8 +1312,13 @@ class LbcDecoder:
             lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
             if not on:
-                # what is lit while the LED is dark is another light (see _match)
-                self._dark = dets[:, :3].copy()
+                # what is lit while the LED is dark is another light (see _match), except
+                # the LED's own light refused in this frame (merged, partly exposed): kept,
+                # it barred the LED from the rest of its pulse
+                keep = np.ones(len(dets), bool)
+                if tr.candidate is not None:
+                    keep[tr.candidate] = False
+                self._remember_dark(dets[keep, :3], t, tr.last_on)
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period
@@ -1287,6 +1376,13 @@ class LbcDecoder:
         # one symbol or two? Not to be guessed: the parser refuses the message here rather
         # than read another one from the pieces
         events: list[LVUEvent] = [symbol]
+        if burst.lost_before and not burst.split_before and burst.head is not None:
+            events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
+                                 "burst, longer than an IPI, a pulse and an IPI: a symbol "
+                                 "may be lost",
+                                 t_start=first.start - burst.head[0], t_end=first.start,
+                                 frame_start=first.frame_start, frame_end=first.frame_start,
+                                 channel=self.channel))
         if burst.split_before and burst.head is not None:
             events.insert(0, Gap(reason=f"LBC: a dark of {burst.head[0]:.3f} s before a "
                                  "burst, its pulses either side short: a symbol may be split",

@@ -63,6 +63,18 @@ def test_a_short_occlusion_does_not_lose_the_moving_led() -> None:
     assert _kinds(_decode(encode([2, 2]), scene)) == ["T", 2, 2, "T"]
 
 
+def test_a_second_led_lit_as_the_next_pulse_is_due_is_not_taken_for_the_moving_led() -> None:
+    # a second LED of the sender's colour (0.5 s on, 0.5 s off) 35 px beside the arm's path:
+    # it lights one frame before the first pulse of the 1, inside the reach the LED's speed
+    # grew over the IPI, and was dark in the LED's last dark frame; it was lit in earlier
+    # darks of the LED, so it is another light (remembered, not one frame only)
+    path = LedPath(center=(10.0, 120.0), approach=((0.0, 6.0, 300.0, 0.0),))
+    other = Blinker((130.0, 140.0), NAMED_BGR["red"], radius=1.4, pattern=(0.5, 0.5),
+                    phase=0.63)
+    scene = LightScene(look=LedLook(radius=1.4), path=path, lights=(other,), size=SMALL)
+    assert _kinds(_decode(encode([2, 1, 2]), scene)) == ["T", 2, 1, 2, "T"]
+
+
 def _with_flash(schedule: LedSchedule, at: float, width: float) -> LedSchedule:
     t = np.concatenate((schedule.t, [at, at + width]))
     on = np.concatenate((schedule.on, [1, 0]))
@@ -127,6 +139,16 @@ def test_a_diffused_led_in_a_dim_room_needs_no_hand_set_threshold() -> None:
                        noise=6.0, auto_exposure=AutoExposure())
     lvus = [2, 4, 1]
     assert _kinds(_decode(encode(lvus), scene)) == ["T", *lvus, "T"]
+
+
+def test_a_far_led_whose_core_is_one_saturated_pixel_is_found_beside_a_screen() -> None:
+    # a dim room with a screen: the screen sets the search's core threshold, and the far LED's
+    # core above it is one saturated pixel (its colour around it), found all the same
+    panels = (Panel((10, 150, 110, 230), color=(255, 255, 255), level=110.0, content_hz=2.0,
+                    flicker_hz=9.0, flicker_depth=0.3, seed=5),)
+    scene = LightScene(look=LedLook(radius=0.6, gain=0.45), path=LedPath(center=(200.0, 110.0)),
+                       panels=panels, size=SMALL, brightness=0.3, noise=6.0)
+    assert _kinds(_decode(encode([2, 1, 3]), scene, seed=4)) == ["T", 2, 1, 3, "T"]
 
 
 def test_the_distribution_draws_a_scene_per_seed_and_keeps_the_led_in_its_beam() -> None:
