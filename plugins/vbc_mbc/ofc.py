@@ -90,13 +90,24 @@ def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def median_1d(a: np.ndarray) -> float:
     """``np.median`` of a non-empty 1-D array without NaN, bit for bit, by partition (no
     copy of a strided column, no generic axis handling: a third of its time on a
-    passer-by's pixels)."""
+    passer-by's pixels). Of a float32 array, the median of its values as float64 (the
+    two middle values averaged in float64), which is ``np.median`` of the array cast to
+    float64: the selection runs on half the memory."""
     n = a.size
     k = n // 2
+    part = np.partition(a, k)
     if n & 1:
-        return float(np.partition(a, k)[k])
-    part = np.partition(a, (k - 1, k))
-    return float((part[k - 1] + part[k]) / 2)
+        return float(part[k])
+    # everything before k is at most part[k]: the next lower value is their largest (one
+    # pass, cheaper than selecting both middle values)
+    return float((np.float64(part[:k].max()) + np.float64(part[k])) / 2)
+
+
+def _p90(r: np.ndarray) -> float:
+    """The 90th percentile of a non-empty 1-D array, the lower of the two values it falls
+    between (by selection, not a sort)."""
+    k = int(math.floor(0.9 * (r.size - 1)))
+    return float(np.partition(r, k)[k])
 
 
 def column_medians(d: np.ndarray) -> np.ndarray:
@@ -242,10 +253,12 @@ class BlobExtractor:
             # each plane by the boolean mask (row-major, like nonzero): a quarter of the
             # time of indexing the interleaved field by the two index arrays
             f = flow[ly:ly + bh, lx:lx + bw]
-            v_x = f[..., 0][mine].astype(np.float64)
-            v_y = f[..., 1][mine].astype(np.float64)
-            px = self._pixels[blob.label] = (xx + bx, yy + by, v_x, v_y)
-        xx, yy, v_x, v_y = px
+            # float32 as measured (the intruder's medians select among them: half the
+            # memory to partition) and float64 for the sums
+            f_x, f_y = f[..., 0][mine], f[..., 1][mine]
+            px = self._pixels[blob.label] = (xx + bx, yy + by, f_x, f_y,
+                                             f_x.astype(np.float64), f_y.astype(np.float64))
+        xx, yy, f_x, f_y, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
         lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
@@ -257,8 +270,8 @@ class BlobExtractor:
             return None, (blob.vx, blob.vy)
         # the pixels outside the box: the rows above and below it, and its rows' others
         rest = ~cols
-        out_v = (median_1d(np.concatenate((v_x[:lo], v_x[lo:hi][rest], v_x[hi:]))),
-                 median_1d(np.concatenate((v_y[:lo], v_y[lo:hi][rest], v_y[hi:]))))
+        out_v = (median_1d(np.concatenate((f_x[:lo], f_x[lo:hi][rest], f_x[hi:]))),
+                 median_1d(np.concatenate((f_y[:lo], f_y[lo:hi][rest], f_y[hi:]))))
         xi, yi = xx[sel], yy[sel]
         own_x, own_y = float(own_v[0]), float(own_v[1])
         vx, vy = v_x[sel], v_y[sel]
@@ -281,9 +294,7 @@ class BlobExtractor:
         vx, vy, xi, yi, m = vx[mine], vy[mine], xi[mine], yi[mine], mag[mine]
         area = int(len(m))
         if self.p.measure == "peak" and len(m) > 1:
-            k = int(math.floor(0.9 * (len(m) - 1)))
-            q = float(np.partition(m, k)[k])
-            keep = m >= self.p.peak_fraction * q
+            keep = m >= self.p.peak_fraction * _p90(m)
             vx, vy, xi, yi, m = vx[keep], vy[keep], xi[keep], yi[keep], m[keep]
         sx, sy = float(np.sum(m * xi)), float(np.sum(m * yi))
         tot = float(np.sum(m))
@@ -312,14 +323,23 @@ class BlobExtractor:
         present = np.flatnonzero(np.bincount(lab, minlength=n))
         frac = self.p.peak_fraction
         if present.size == 1:
-            k = int(math.floor(0.9 * (m.size - 1)))
-            sel = m >= frac * float(np.partition(m, k)[k])
+            sel = m >= frac * _p90(m)
         else:
             thr = np.zeros(n)
-            for label in present.tolist():
-                r = m[lab == label]
-                k = int(math.floor(0.9 * (r.size - 1)))
-                thr[label] = frac * float(np.partition(r, k)[k])
+            if present.size < 4:  # a pass per label is cheaper than grouping for a few
+                for label in present.tolist():
+                    thr[label] = frac * _p90(m[lab == label])
+            else:
+                # Each label's magnitudes as one slice of them grouped by label (a stable
+                # counting sort when the labels fit 16 bits): one pass, not one per label;
+                # the selection does not depend on the order within a label.
+                order = np.argsort(lab.astype(np.uint16) if n <= 0xFFFF else lab,
+                                   kind="stable")
+                grouped = m[order]
+                ends = np.cumsum(np.bincount(lab, minlength=n)).tolist()
+                for label in present.tolist():
+                    thr[label] = frac * _p90(grouped[ends[label - 1] if label else 0:
+                                                     ends[label]])
             sel = m >= thr[lab]
         return idx[sel], lab[sel], m[sel], vx[sel], vy[sel]
 
