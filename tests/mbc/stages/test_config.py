@@ -108,7 +108,8 @@ def _cross_field_rule(path, table) -> bool:
     """Whether ``table`` breaks a rule between two parameters (checked after the ranges)."""
     if path == ("search",):
         c = {**dataclasses.asdict(SearchConfig()), **table}
-        return c["cross_min_d"] > c["cross_max_d"]
+        return (c["cross_min_d"] > c["cross_max_d"]
+                or c["in_place_min_path"] > c["in_place_max_path"])
     if path == ("reader",):
         c = {**dataclasses.asdict(ReaderConfig()), **table}
         return not c["lead_out_r"] < c["circle_lo"] < c["extreme_lo"]
