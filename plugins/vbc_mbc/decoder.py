@@ -2198,8 +2198,11 @@ class MBCDecoder:
                 return
             if inward and not first:
                 if self._is_lead_out(lock, s):
-                    self._flush_piece(events, s.t_start)
+                    # The last arc that ran into the lead-out first (it joins a held piece,
+                    # or with it is a Gap: a piece flushed before it would be a sure 1),
+                    # then a piece nothing joined.
                     s = self._last_arc_of(lock, s, events)
+                    self._flush_piece(events, s.t_start)
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return

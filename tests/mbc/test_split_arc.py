@@ -120,3 +120,37 @@ def test_the_rules_can_be_switched_off() -> None:
     before = arc(lock, 1.3, -1.0, 0)
     piece = arc(lock, end_angle(lock, before), 0.7, 14, 7)
     assert kinds(feed(dec, [before, piece])) == [1, 1]  # not held: read at once
+
+
+def arc_into_lead_out(lock: object, a0: float, lvu: float, f: int, frames: int = 14,
+                      lead: int = 10) -> Stroke:
+    """One stroke: an arc from angle ``a0``, ``lvu`` long, that runs with no stop into the
+    lead-out, a straight line to the closing cross's top tip."""
+    r = lock.radius
+    a = np.linspace(a0, a0 + lvu * lock.unit / r, frames + 1)
+    pts = r * np.stack([np.cos(a), np.sin(a)], axis=1)
+    tip = np.array([0.0, -lock.d])
+    pts = np.vstack([pts, pts[-1] + (tip - pts[-1]) * np.linspace(0, 1, lead + 1)[1:, None]])
+    d = pts[-1] - pts[0]
+    n = len(pts) - 1
+    return Stroke(frame_start=f, frame_end=f + n - 1, t_start=f / 30, t_end=(f + n - 1) / 30,
+                  rho=float(np.sum(np.hypot(*np.diff(pts, axis=0).T))), dx=float(d[0]),
+                  dy=float(d[1]), points=pts)
+
+
+def test_a_piece_of_the_last_arc_joins_the_rest_that_ran_into_the_lead_out() -> None:
+    # Session 30's wrong message: the last arc, a 2, was cut by a passer-by; its first piece
+    # (read 0.6) was flushed as a sure 1 when the lead-out came, before the rest of the arc
+    # was split off the lead-out, and completed a message whose check matched by chance.
+    dec, lock = locked()
+    before = arc(lock, 1.3, -1.0, 0)
+    piece = arc(lock, end_angle(lock, before), 0.6, 14, 6)
+    events = feed(dec, [before, piece])
+    assert kinds(events) == [1]  # the piece waits
+    lock.intruded_index = piece.frame_start + 2
+    rest = arc_into_lead_out(lock, end_angle(lock, piece) + 0.13 * lock.unit / lock.radius,
+                             1.3, 24)
+    events += feed(dec, [rest])
+    assert kinds(events) == [1, 2]  # never [1, 1, ...]
+    assert events[-1].frame_start == piece.frame_start
+    assert lock.phase == "closing"
