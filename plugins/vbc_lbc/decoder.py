@@ -314,9 +314,9 @@ _BESIDE_PER_R = 5.0
 #: another light. Another device's LED blinks on its own rhythm: it may be dark in the
 #: locked LED's last dark frame and light up just as the LED's next pulse is due, inside
 #: the reach the LED's speed grew over the IPI, and a memory of one frame then took it for
-#: the LED and read the rest of the session from it (widened DEV, docs/protocol-lbc.md,
-#: session 31). The memory spans a slow device blink's whole cycle (the light scenes' 1 s
-#: on, 1 s off) plus an IPI, so such a light has been seen lit in some dark of the LED's;
+#: the LED and read the rest of the session from it (docs/protocol-lbc.md has the case).
+#: The memory spans a slow device blink's whole cycle plus an IPI, so such a light has
+#: been seen lit in some dark of the LED's;
 #: the LED never lights in its own darks, and on the arm it leaves a place faster.
 _OTHER_MEMORY_S = 2.5
 
@@ -472,10 +472,9 @@ _SPEED_MARGIN = 1.5
 _SPEED_TAU = 0.3
 
 #: How far (px) a still light's core centroid wanders from frame to frame (noise, partly lit
-#: frames): a step that short is no motion. (A still LED's jitter read as 3-5 px/s grew its
-#: reach over a blinking neighbour 11 px away, whose merged bloom the track then followed.)
+#: frames): a step that short is no motion (read as speed, a still LED's jitter grows its
+#: reach over a blinking neighbour, whose merged bloom the track then follows).
 _JITTER_PX = 0.5
-
 
 
 #: The local threshold (see ``_ring_median``) never asks for more than this: a saturated
@@ -984,9 +983,8 @@ class LbcDecoder:
             if self._locked is not None and t is not None:
                 # a locked LED is looked for within its reach of where it was last seen,
                 # the whole disk its speed can have covered (a predicted place is a guess
-                # on a turning path, and a reach around it took a second LED lit 26 px from
-                # it, 43 px from the LED's last place, 0.17 s into an IPI: widened DEV, 1 m
-                # on the arm); and a light that was lit in its last dark frame is another
+                # on a turning path, and a reach around it can take a second LED lit beside
+                # the path for the LED); and a light that was lit in its last dark frame is another
                 # light, however near (that second LED, lit while the locked one was dark)
                 near = from_last[np.arange(len(dets)), owner] <= reach[owner]
                 near &= ~np.array([self._was_lit(float(d[0]), float(d[1]), float(d[2]))
@@ -1016,9 +1014,9 @@ class LbcDecoder:
                         continue
                     # no light of the LED's size near it: a bolt head is lit by the LED's
                     # bloom, so this is the LED itself, shrunk (turned away, dimmer): it is
-                    # followed and its size learnt down, boundedly (widened DEV, 3 m on the
-                    # moving arm, a narrow beam: its core fell from 33 to 9 px as it turned,
-                    # the track stayed where it was and lost it)
+                    # followed and its size learnt down, boundedly (a narrow beam turning
+                    # away shrinks its core several times; a track that kept its size stayed
+                    # where it was and lost it)
                     tr.area = 0.7 * tr.area + 0.3 * max(area, tr.area / 2.5)
                     tr.r = math.sqrt(tr.area / math.pi)
                 merged = tr.area > 0 and tr.area_n >= _AREA_LEARN and area > 2.5 * tr.area
@@ -1027,7 +1025,7 @@ class LbcDecoder:
                     # LED is dark: with none seen there in its darks, a bigger core is the
                     # LED's own (a diffused LED's core grows several times when its
                     # threshold drops with the camera's exposure; refused as merged, a whole
-                    # pulse was lost on widened DEV, docs/protocol-lbc.md session 31)
+                    # pulse is lost)
                     merged = self._was_lit(float(dets[di, 0]), float(dets[di, 1]), area)
                 tr.candidate = di
                 if not small:  # (a small light farther out is the LED, moved and smeared)
@@ -1281,10 +1279,9 @@ class LbcDecoder:
             if tr.levels is not None and abs(
                     tr.levels.threshold(self._scene.threshold) - thr) > 1.0:
                 # its core is measured against its own threshold from now on: its size is
-                # learnt again (a core of 67 px at the scene's 100 was one of 4 at its own
-                # 230, every later light "much smaller" than the track: a bolt head, not the
-                # LED; widened DEV, 4 m dim on the moving arm: the session was lost; and a
-                # lower threshold grows it, 9 px to 22 at 3 m, "merged" from then on)
+                # learnt again (a higher threshold shrinks the core many times, and every
+                # later light would be "much smaller" than the track: a bolt head, not the
+                # LED; a lower one grows it, and every later light would be "merged")
                 tr.area, tr.area_n = 0.0, 0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
@@ -1317,8 +1314,7 @@ class LbcDecoder:
             # ...and above what lies around it now: the median of the brightest channel on
             # the border of a box beyond its core, plus twice core_margin (a screen or a
             # window behind it, the room's light switched on: its off level, learnt where it
-            # sat in the dark, lags; widened DEV, 5 m: an LED's threshold of 194 under a
-            # screen block at 215 read it lit for 2 s, "lit steadily", session lost)
+            # sat in the dark, lags, and the LED would read lit steadily)
             thr = max(thr, min(_LOCAL_CAP, _ring_median(frame, tr.x, tr.y, tr.r)
                                + 2.0 * self.core_margin))
             self._thr_used = thr

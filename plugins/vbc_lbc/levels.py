@@ -117,9 +117,9 @@ class LedLevels:
             # in a bright room (off 180-200) that is the ceiling, the blown-out-core test
             # that keeps the arm's white bolt heads, lit by the LED's bloom, from passing for
             # it (a midpoint of 215-225 took them for the LED in front of a red wall at 2 m);
-            # in a dim one (off 45-90) it sits well under the ceiling, so an LED that
-            # saturated in its TC and dims or turns away after it is still seen (widened
-            # DEV: peaks of 220-240 after the TC, under the ceiling: every symbol was lost)
+            # in a dim one it sits well under the ceiling, so an LED that saturated in its
+            # TC and dims or turns away after it is still seen (its peaks fall under the
+            # ceiling; at the ceiling every symbol would be lost)
             span = self.on - self.off
             up = 0.5
             if self.on >= self.ceiling:

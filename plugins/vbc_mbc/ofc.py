@@ -89,10 +89,9 @@ def flow_planes(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def median_1d(a: np.ndarray) -> float:
     """``np.median`` of a non-empty 1-D array without NaN, bit for bit, by partition (no
-    copy of a strided column, no generic axis handling: a third of its time on a
-    passer-by's pixels). Of a float32 array, the median of its values as float64 (the
-    two middle values averaged in float64), which is ``np.median`` of the array cast to
-    float64: the selection runs on half the memory."""
+    copy of a strided column, no generic axis handling). Of a float32 array, the median
+    of its values as float64 (the two middle values averaged in float64), which is
+    ``np.median`` of the array cast to float64: the selection runs on half the memory."""
     n = a.size
     k = n // 2
     part = np.partition(a, k)
@@ -112,7 +111,7 @@ def _p90(r: np.ndarray) -> float:
 
 def column_medians(d: np.ndarray) -> np.ndarray:
     """``np.median(d, axis=0)`` of an (N, 2) array without NaN, bit for bit and of its
-    dtype, one column at a time (a tenth of the generic median's time on a few points)."""
+    dtype, one column at a time (the generic median's axis handling dominates on a few points)."""
     return np.array([median_1d(d[:, 0]), median_1d(d[:, 1])], d.dtype)
 
 

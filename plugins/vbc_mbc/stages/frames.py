@@ -99,9 +99,9 @@ class FrameBuffer:
 class AreaDownscale:
     """``cv2.resize(img, dst, interpolation=cv2.INTER_AREA)`` for images of one size.
 
-    OpenCV's area resize takes its generic path when the factor is not a whole number,
-    which costs about 2-3 ns a source pixel: most of a probe's window step when the
-    window is large and its working image small. The same box averages come from the
+    OpenCV's area resize takes its slow generic path when the factor is not a whole
+    number: most of a probe's window step when the window is large and its working image
+    small (docs/decoder-staged.md, "Speed: session 31"). The same box averages come from the
     image's integral (exact integer sums), which is bilinear within every pixel, so
     sampling it bilinearly at the destination pixels' fractional edges gives each area
     sum exactly; the sums are then taken in float64 rather than OpenCV's float32, so an
