@@ -69,7 +69,7 @@ class Blob:
 
 def _aligned_float32(shape: tuple[int, ...]) -> np.ndarray:
     """An uninitialised float32 array whose data starts on a 64-byte boundary."""
-    n = int(np.prod(shape))
+    n = math.prod(shape)
     buf = np.empty(n + 16, np.float32)
     start = (-buf.ctypes.data // 4) % 16
     return buf[start:start + n].reshape(shape)
@@ -92,21 +92,40 @@ def median_1d(a: np.ndarray) -> float:
     copy of a strided column, no generic axis handling). Of a float32 array, the median
     of its values as float64 (the two middle values averaged in float64), which is
     ``np.median`` of the array cast to float64: the selection runs on half the memory."""
+    return _median_of_own(a.copy())  # what ``np.partition`` selects in: a copy
+
+
+def _median_of_own(a: np.ndarray) -> float:
+    """:func:`median_1d` of an array the caller owns and no longer needs: selected in
+    place (the same selection, without the copy)."""
     n = a.size
     k = n // 2
-    part = np.partition(a, k)
+    a.partition(k)
     if n & 1:
-        return float(part[k])
-    # everything before k is at most part[k]: the next lower value is their largest (one
+        return float(a[k])
+    # everything before k is at most a[k]: the next lower value is their largest (one
     # pass, cheaper than selecting both middle values)
-    return float((np.float64(part[:k].max()) + np.float64(part[k])) / 2)
+    return float((np.float64(a[:k].max()) + np.float64(a[k])) / 2)
+
+
+def _sq_dist(vx: np.ndarray, vy: np.ndarray, x: float, y: float) -> np.ndarray:
+    """``(vx - x) ** 2 + (vy - y) ** 2``, elementwise, with its values (a square is the
+    product of the value with itself), in two temporaries instead of five."""
+    dx = vx - x
+    dx *= dx
+    dy = vy - y
+    dy *= dy
+    dx += dy
+    return dx
 
 
 def _p90(r: np.ndarray) -> float:
     """The 90th percentile of a non-empty 1-D array, the lower of the two values it falls
     between (by selection, not a sort)."""
     k = int(math.floor(0.9 * (r.size - 1)))
-    return float(np.partition(r, k)[k])
+    part = r.copy()
+    part.partition(k)
+    return float(part[k])
 
 
 def column_medians(d: np.ndarray) -> np.ndarray:
@@ -183,12 +202,12 @@ class BlobExtractor:
         self.last_labels = labels
         if n <= 1:
             return []
-        keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] >= p.min_area) + 1
+        keep = (stats[1:, cv2.CC_STAT_AREA] >= p.min_area).nonzero()[0] + 1
         if keep.size == 0:
             return []
         lab_all = labels.ravel()
         mag_all = mag.ravel()
-        idx = np.flatnonzero((lab_all > 0) & (mag_all > p.floor))
+        idx = ((lab_all > 0) & (mag_all > p.floor)).nonzero()[0]
         lab = lab_all[idx]
         m = mag_all[idx]
         vx = fx.ravel()[idx]
@@ -260,49 +279,59 @@ class BlobExtractor:
         xx, yy, f_x, f_y, v_x, v_y = px
         x0, y0, x1, y1 = box
         # Row-major pixels: the box's rows are one slice, only their columns are tested.
-        lo, hi = np.searchsorted(yy, (y0, y1)).tolist()
-        cols = (xx[lo:hi] >= x0) & (xx[lo:hi] < x1)
-        sel = np.flatnonzero(cols) + lo
+        lo, hi = yy.searchsorted((y0, y1)).tolist()
+        row_x = xx[lo:hi]
+        cols = row_x >= x0
+        cols &= row_x < x1
+        sel = cols.nonzero()[0]
         if sel.size == len(xx):
             return blob, (blob.vx, blob.vy)
         if sel.size == 0:
             return None, (blob.vx, blob.vy)
+        sel += lo
         # the pixels outside the box: the rows above and below it, and its rows' others
+        # (each concatenation a fresh array, selected in place)
         rest = ~cols
-        out_v = (median_1d(np.concatenate((f_x[:lo], f_x[lo:hi][rest], f_x[hi:]))),
-                 median_1d(np.concatenate((f_y[:lo], f_y[lo:hi][rest], f_y[hi:]))))
+        out_v = (_median_of_own(np.concatenate((f_x[:lo], f_x[lo:hi][rest], f_x[hi:]))),
+                 _median_of_own(np.concatenate((f_y[:lo], f_y[lo:hi][rest], f_y[hi:]))))
         xi, yi = xx[sel], yy[sel]
         own_x, own_y = float(own_v[0]), float(own_v[1])
         vx, vy = v_x[sel], v_y[sel]
         mag = np.hypot(vx, vy)
-        slow = mag <= max_speed
-        # The intruder's distance is the same in both passes.
-        d_out = (vx - out_v[0]) ** 2 + (vy - out_v[1]) ** 2
+        slow = mag <= max_speed if max_speed < math.inf else None
+        # The intruder's distance is the same in both passes (squares as products: the
+        # same values as ``** 2``, into the arrays just made).
+        d_out = _sq_dist(vx, vy, out_v[0], out_v[1])
         for _ in range(2):
-            mine = (((vx - own_x) ** 2 + (vy - own_y) ** 2) < d_out) & slow
+            mine = _sq_dist(vx, vy, own_x, own_y) < d_out
+            if slow is not None:
+                mine &= slow
             k = int(np.count_nonzero(mine))
             if not k:
                 break
             # The running sum over the pixels in order, then / k: exactly the mean of
             # their (k, 2) velocity rows along axis 0, as this was measured before.
-            own_x = float(np.cumsum(vx[mine])[-1] / k)
-            own_y = float(np.cumsum(vy[mine])[-1] / k)
+            own_x = float(vx[mine].cumsum()[-1] / k)
+            own_y = float(vy[mine].cumsum()[-1] / k)
         mine &= mag > self.p.floor  # (slow already holds)
-        if int(np.count_nonzero(mine)) < min_pixels:
+        keep = mine.nonzero()[0]
+        if keep.size < min_pixels:
             return None, (float(out_v[0]), float(out_v[1]))
-        vx, vy, xi, yi, m = vx[mine], vy[mine], xi[mine], yi[mine], mag[mine]
-        area = int(len(m))
-        if self.p.measure == "peak" and len(m) > 1:
-            keep = m >= self.p.peak_fraction * _p90(m)
-            vx, vy, xi, yi, m = vx[keep], vy[keep], xi[keep], yi[keep], m[keep]
-        sx, sy = float(np.sum(m * xi)), float(np.sum(m * yi))
-        tot = float(np.sum(m))
-        ang = math.atan2(float(np.sum(vy / m)), float(np.sum(vx / m)))
+        m = mag[keep]
+        area = int(m.size)
+        if self.p.measure == "peak" and area > 1:
+            keep = keep[m >= self.p.peak_fraction * _p90(m)]
+            m = mag[keep]
+        vx, vy, xi, yi = vx[keep], vy[keep], xi[keep], yi[keep]
+        sx, sy = float((m * xi).sum()), float((m * yi).sum())
+        tot = float(m.sum())
+        ang = math.atan2(float((vy / m).sum()), float((vx / m).sum()))
         x_lo, y_lo = int(xi.min()), int(yi.min())
-        part = Blob(cx=sx / tot, cy=sy / tot, area=area, magnitude=tot / len(m), angle=ang,
-                    vx=float(vx.mean()), vy=float(vy.mean()),
+        # (a mean is the pairwise sum over the count: ``mean()``'s own arithmetic)
+        part = Blob(cx=sx / tot, cy=sy / tot, area=area, magnitude=tot / m.size, angle=ang,
+                    vx=float(vx.sum() / m.size), vy=float(vy.sum() / m.size),
                     bbox=(x_lo, y_lo, int(xi.max()) - x_lo + 1, int(yi.max()) - y_lo + 1),
-                    n=int(len(m)))
+                    n=int(m.size))
         return part, (float(out_v[0]), float(out_v[1]))
 
     def _peak(self, idx: np.ndarray, lab: np.ndarray, m: np.ndarray, vx: np.ndarray,
@@ -319,7 +348,8 @@ class BlobExtractor:
                 idx, lab, m, vx, vy = idx[ok], lab[ok], m[ok], vx[ok], vy[ok]
         # Per label, the 90th percentile by selection, not a sort: a window holds one or
         # two blobs, the search a few more.
-        present = np.flatnonzero(np.bincount(lab, minlength=n))
+        counts = np.bincount(lab, minlength=n)
+        present = counts.nonzero()[0]
         frac = self.p.peak_fraction
         if present.size == 1:
             sel = m >= frac * _p90(m)
@@ -335,7 +365,7 @@ class BlobExtractor:
                 order = np.argsort(lab.astype(np.uint16) if n <= 0xFFFF else lab,
                                    kind="stable")
                 grouped = m[order]
-                ends = np.cumsum(np.bincount(lab, minlength=n)).tolist()
+                ends = counts.cumsum().tolist()
                 for label in present.tolist():
                     thr[label] = frac * _p90(grouped[ends[label - 1] if label else 0:
                                                      ends[label]])
@@ -656,7 +686,7 @@ class OFCTracker:
         out: set[int] = set()
         for bi, b in enumerate(blobs):
             bx, by, bw, bh = b.bbox
-            for ti in np.flatnonzero(near[:, bi]).tolist():
+            for ti in near[:, bi].nonzero()[0].tolist():
                 tx, ty = centres[ti]
                 if math.hypot(b.cx - tx, b.cy - ty) <= reaches[ti]:
                     out.add(bi)

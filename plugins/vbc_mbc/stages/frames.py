@@ -113,10 +113,17 @@ class AreaDownscale:
         (sw, sh), (dw, dh) = src, dst
         self.src, self.dst = (int(sw), int(sh)), (int(dw), int(dh))
         self._fast = sw >= INTEGRAL_MIN_FACTOR * dw and sh >= INTEGRAL_MIN_FACTOR * dh
-        self._xi, xf = _cuts(self.src[0], self.dst[0])
-        self._yi, yf = _cuts(self.src[1], self.dst[1])
-        self._xf, self._yf = xf, yf[:, None]
+        xi, xf = _cuts(self.src[0], self.dst[0])
+        yi, yf = _cuts(self.src[1], self.dst[1])
+        # The integral's four neighbours of every edge crossing, as flat indices (only
+        # those are read, not whole rows), and the bilinear weights.
+        stride = self.src[0] + 1
+        top, bottom = (yi * stride)[:, None], ((yi + 1) * stride)[:, None]
+        self._corners = (top + xi, top + xi + 1, bottom + xi, bottom + xi + 1)
+        self._xw = (1.0 - xf, xf)
+        self._yw = (1.0 - yf[:, None], yf[:, None])
         self._inv_area = (dw / sw) * (dh / sh)
+        self._total = np.empty((self.src[1] + 1, stride), np.int32)
 
     def __call__(self, img: np.ndarray) -> np.ndarray:
         """``img`` (uint8, 2-D, ``src``'s size) at ``dst``'s size."""
@@ -125,9 +132,12 @@ class AreaDownscale:
                              f"{self.src[0]}x{self.src[1]}")
         if not self._fast:
             return cv2.resize(img, self.dst, interpolation=cv2.INTER_AREA)
-        total = cv2.integral(img)  # (h + 1, w + 1) int32: exact for any uint8 frame
-        xi, xf, yi, yf = self._xi, self._xf, self._yi, self._yf
-        cols = total[:, xi] * (1.0 - xf) + total[:, xi + 1] * xf
-        f = cols[yi] * (1.0 - yf) + cols[yi + 1] * yf
+        # (h + 1, w + 1) int32: exact for any uint8 frame; written into one buffer
+        total = cv2.integral(img, self._total, cv2.CV_32S).ravel()
+        a, b, c, d = (total[k] for k in self._corners)
+        (x0, x1), (y0, y1) = self._xw, self._yw
+        # the integral interpolated along x on the rows above and below each edge, then
+        # along y: bilinear in every pixel, so exact at the edges' fractional positions
+        f = (a * x0 + b * x1) * y0 + (c * x0 + d * x1) * y1
         sums = f[1:, 1:] - f[:-1, 1:] - f[1:, :-1] + f[:-1, :-1]
         return cv2.convertScaleAbs(sums, alpha=self._inv_area)
