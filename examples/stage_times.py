@@ -3,7 +3,9 @@
 Decodes the file as ``python -m vbc_bench.whole --video FILE`` does (``vbc decode``'s code,
 one OpenCV thread, CPU time) with the main stages' methods timed in place, and prints one
 JSON line: the whole figure and each stage's CPU ms a frame (nested stages are counted in
-their callers too: ``search_total`` holds the search flow, blobs, tracker and probes)::
+their callers too: ``search_total`` holds the search flow, blobs, tracker and probes;
+``flow_all``, ``blobs_all``, ``gate_all`` and ``corners_all`` count the search's and the
+windows' calls; the ``legacy_`` keys are the legacy decoder's windows and probes)::
 
     python -m vbc_bench.whole --render busy.mkv --seconds 20 --seed 888
     PYTHONPATH=$PWD:$PWD/plugins python examples/stage_times.py busy.mkv [staged|legacy]
@@ -21,8 +23,8 @@ from typing import Any
 
 import cv2
 from vbc_bench.whole import decode_whole
-from vbc_mbc import gate, ofc
-from vbc_mbc.stages import probes, search, window
+from vbc_mbc import decoder, flow, gate, ofc, tooltrack
+from vbc_mbc.stages import frames, probes, search, window
 
 
 def _timed(acc: dict[str, float], key: str, f: Callable[..., Any]) -> Callable[..., Any]:
@@ -39,12 +41,20 @@ def _timed(acc: dict[str, float], key: str, f: Callable[..., Any]) -> Callable[.
 STAGES = (
     (search.SearchStage, "update", "search_total"),
     (search.SearchStage, "_changed_flow", "search_flow"),
+    (decoder.MBCDecoder, "_changed_flow", "search_flow"),
+    (flow.FlowEngine, "compute", "flow_all"),
     (ofc.OFCTracker, "update", "tracker"),
+    (ofc.BlobExtractor, "split", "tracker_split"),
     (ofc.BlobExtractor, "extract", "blobs_all"),
     (gate.ChangeGate, "update", "gate_all"),
     (window.WindowStage, "update", "window_all"),
+    (frames.AreaDownscale, "__call__", "window_downscale"),
+    (tooltrack.ToolTracker, "track", "corners_all"),
     (probes.ProbeSet, "propose", "probes_propose"),
     (probes.ProbeSet, "update", "probes_update"),
+    (decoder.MBCDecoder, "_window_step", "legacy_window_all"),
+    (decoder.MBCDecoder, "_maybe_probe", "legacy_probes_propose"),
+    (decoder.MBCDecoder, "_step_probes", "legacy_probes_update"),
 )
 
 

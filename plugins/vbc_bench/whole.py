@@ -117,6 +117,21 @@ def farneback_full_frame(path: Path, max_frames: int = FARNEBACK_FRAMES) -> dict
     return {"frames": n, "cpu_s": round(cpu, 3), "fps_cpu": _fps(n, cpu)}
 
 
+def video_read(path: Path, threads: int = 1) -> dict[str, Any]:
+    """The file at ``path`` read as ``vbc decode`` reads it (``FileSource`` with
+    ``threads`` video-decoder threads) and each frame converted to grey, nothing else: the
+    process's CPU seconds of the video alone."""
+    from vbc_video.sources import FileSource
+
+    c0 = time.process_time()
+    n = 0
+    for _index, _t, frame in FileSource(path, threads=threads):
+        cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        n += 1
+    cpu = time.process_time() - c0
+    return {"frames": n, "threads": threads, "cpu_s": round(cpu, 3), "fps_cpu": _fps(n, cpu)}
+
+
 def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
                   seconds: float = 20.0, seed: int = 0, fps: float = 30.0,
                   lanes: int = BUSY_LANES, farneback_frames: int = FARNEBACK_FRAMES,
@@ -154,9 +169,9 @@ def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m vbc_bench.whole [--decoder staged] [--seconds 20] [--seed 888]
-    [--config JSON] [--video FILE [--profile N]] [--render FILE]``: one whole-process
-    figure as a JSON line (one OpenCV thread); ``--profile``: where its CPU time goes, by
-    function."""
+    [--config JSON] [--video FILE [--profile N | --read-threads N ...]] [--render FILE]``:
+    one whole-process figure as a JSON line (one OpenCV thread); ``--profile``: where its
+    CPU time goes, by function; ``--read-threads``: the video read alone."""
     import argparse
     import json
 
@@ -170,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", type=int, default=0, metavar="N",
                     help="with --video: also print the N functions of most CPU time "
                     "(cProfile on CPU time, cumulative; its overhead inflates the figure)")
+    ap.add_argument("--read-threads", type=int, nargs="+", metavar="N",
+                    help="with --video: only read the file (and convert it to grey) with N "
+                    "video-decoder threads (0: the library's choice), one line per N")
     ap.add_argument("--render", metavar="FILE",
                     help="only write the busy scene (--seconds, --seed) to this video file, "
                     "to time it again with --video")
@@ -180,6 +198,10 @@ def main(argv: list[str] | None = None) -> int:
         n, w, h = write_video(busy_scene(args.seconds, args.seed), Path(args.render), 30.0)
         print(json.dumps({"video": args.render, "frames": n, "size": [w, h],
                           "seconds": args.seconds, "seed": args.seed}))
+        return 0
+    if args.video and args.read_threads:
+        for threads in args.read_threads:
+            print(json.dumps({"video": args.video, **video_read(Path(args.video), threads)}))
         return 0
     if args.video and args.profile:
         import cProfile

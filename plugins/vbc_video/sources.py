@@ -112,16 +112,21 @@ class FileSource(_CaptureSource):
     the container announces, or ``max_unreadable`` failed reads in a row when it announces
     none. ``truncation_tolerance`` frames may be missing at the end without an error (frame
     counts of some containers are estimates).
+
+    ``threads``: the video decoder's threads (FFmpeg's; 0: its own choice, one per core).
+    One by default: the frames are the same, and a receiver's decoder, not the video's,
+    is what takes the time, so the video library's frame threads only cost their
+    hand-over (a fifth of the video's CPU time on a 640x480 clip; docs/video-io.md).
     """
 
     def __init__(self, path: str | os.PathLike[str], truncation_tolerance: int = 1,
-                 max_unreadable: int = 300) -> None:
+                 max_unreadable: int = 300, threads: int = 1) -> None:
         self.path = os.fspath(path)
         self.truncation_tolerance = int(truncation_tolerance)
         self.max_unreadable = int(max_unreadable)
         self._cap: Any = None
         _check_video_path(self.path)
-        cap = cv2.VideoCapture(self.path)
+        cap = _open_capture(self.path, int(threads))
         if not cap.isOpened():
             cap.release()
             raise VideoOpenError(f"cannot read video file (corrupt or unsupported"
@@ -185,6 +190,18 @@ class FileSource(_CaptureSource):
                 f"video file truncated: {self.path} ended after {index} of "
                 f"{self.frame_count} frames"
             )
+
+
+def _open_capture(path: str, threads: int) -> Any:
+    """An OpenCV capture of the file at ``path`` whose decoder runs ``threads`` threads
+    where the backend takes that setting; a backend that refuses it opens the file with
+    its own."""
+    if threads > 0:
+        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, threads])
+        if cap.isOpened():
+            return cap
+        cap.release()
+    return cv2.VideoCapture(path)
 
 
 def _check_video_path(path: str) -> None:

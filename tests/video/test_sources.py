@@ -42,6 +42,29 @@ def test_file_source_yields_all_frames_with_timestamps(tmp_path: Path) -> None:
     assert items[0][2].shape == (48, 64, 3)
 
 
+@pytest.mark.parametrize("suffix, fourcc", [(".mkv", "mp4v"), (".avi", "MJPG")])
+def test_one_decoder_thread_reads_the_same_frames_as_the_video_librarys_own(
+        tmp_path: Path, suffix: str, fourcc: str) -> None:
+    """``FileSource`` runs one video-decoder thread by default: the same frames, indices
+    and times as FFmpeg's own thread count (0) and as two threads."""
+    path = tmp_path / f"clip{suffix}"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), 30.0, (96, 64))
+    rng = np.random.default_rng(3)
+    for i in range(24):  # texture moving: inter-coded frames, not repeats
+        img = cv2.GaussianBlur(rng.integers(0, 256, (64, 96, 3), np.uint8), (0, 0), 1.5)
+        cv2.circle(img, (10 + 3 * i, 32), 6, (255, 255, 255), -1)
+        writer.write(img)
+    writer.release()
+    runs = []
+    for threads in (1, 0, 2):
+        items = list(FileSource(path, threads=threads))
+        runs.append(([(i, t) for i, t, _ in items], np.stack([f for _, _, f in items])))
+    assert len(runs[0][0]) == 24
+    for idx_t, frames in runs[1:]:
+        assert idx_t == runs[0][0]
+        assert np.array_equal(frames, runs[0][1])
+
+
 def test_file_url_scheme(tmp_path: Path) -> None:
     path = _write(tmp_path / "clip.avi", n=3)
     with open_source(f"file://{path}") as src:
