@@ -123,12 +123,31 @@ class SearchConfig:
     #: equally long, and the search reads one up to about half short (a track that starts
     #: mid-stroke, the arm's blob bending it at 5 m).
     probe_length_ratio: float = param(2.0, 1.0, 10.0)
+    #: ...and their median length at least this many px: under ``cross_min_d`` the probe
+    #: is sized for a cross of ``cross_min_d`` (far off in dim light the search's
+    #: downscaled flow reads the tool's few low-contrast pixels at a third to a half of
+    #: their motion, while its directions hold; the probe's window, at full resolution,
+    #: measures the cross itself).
+    probe_min_d: float = param(1.0, 0.0, 1000.0, unit="px")
     #: At most this many probes at once: each is a window measured on every frame (3: the
     #: sender's tool, its elbow at 1 m, and one passer-by's chance pair).
     probe_max: int = param(3, 1, 16)
     #: The probe's window is padded by this many d more than a session's: its centre comes
     #: from two search strokes, off by up to a stroke length at the search's scale.
     probe_slack: float = param(1.0, 0.0, 10.0)
+    #: A probe that saw no cross is measured once more looking for the sender's blob this
+    #: many circle radii from its guessed tool point (the box padded as much), if that is
+    #: farther than its padding: far off in dim light the search's blob may be the
+    #: forearm alone, the tool's few pixels too faint for the gate, two radii from it.
+    probe_wide_reach: float = param(3.0, 0.0, 20.0)
+    #: ...for this many guesses of d, the search's, then ``in_place_rung_ratio`` times less
+    #: each (not under ``cross_min_d``): far off the search's d is off by half either way,
+    #: and a window sized for too large a d cuts none of the tool's slower strokes.
+    probe_wide_rungs: int = param(3, 1, 10)
+    #: ...and failing all of them, a search of the probe's own at full resolution over
+    #: the wider look's box (``stages.probes``: far off in dim light the search's blob
+    #: may be the arm's forearm alone, two circle radii from the tool). False: not.
+    probe_look_around: bool = param(True)
     #: The rest of the cross may take this many times the strokes' own pace (a cross's
     #: strokes are equally long, so equally timed; the margin covers rests and ramps),
     #: plus ``probe_cut_delay`` s for the window to see its last rest; the same pace back
@@ -190,6 +209,9 @@ class SearchConfig:
         if self.cross_min_d > self.cross_max_d:
             raise DecoderConfigError(f"search cross_min_d ({self.cross_min_d}) must not exceed "
                                      f"cross_max_d ({self.cross_max_d})", "cross_min_d")
+        if self.probe_min_d > self.cross_min_d:
+            raise DecoderConfigError(f"search probe_min_d ({self.probe_min_d}) must not exceed "
+                                     f"cross_min_d ({self.cross_min_d})", "probe_min_d")
         if self.in_place_min_path > self.in_place_max_path:
             raise DecoderConfigError(f"search in_place_min_path ({self.in_place_min_path}) "
                                      f"must not exceed in_place_max_path "

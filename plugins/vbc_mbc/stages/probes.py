@@ -33,7 +33,7 @@ import numpy as np
 from ..inplace import InPlace
 from ..params import MotionParams
 from ..shifts import Stroke
-from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
+from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross, roi_radius
 from .config import SearchConfig, WindowConfig
 from .lookback import as_stroke, match_mended, split_tool_stroke
 from .types import CrossCandidate, ToolStroke
@@ -69,8 +69,8 @@ class Hypothesis:
 
 
 def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParams,
-               count: int, track_id: int, size: float, max_ratio: float = 2.0
-               ) -> Hypothesis | None:
+               count: int, track_id: int, size: float, max_ratio: float = 2.0,
+               min_d: float | None = None) -> Hypothesis | None:
     """The cross that the last ``count`` of a track's ``strokes`` are consecutive strokes
     of (each pointing its way within the angle tolerance, straight, the longest at most
     ``max_ratio`` times the shortest, d in the plausible range), or None. ``offset``
@@ -87,12 +87,15 @@ def hypothesis(strokes: Sequence[Stroke], offset: np.ndarray, params: CrossParam
         return None
     first = fits[0]
     lengths = np.array([s.rho for s in last])
-    d = float(np.median(lengths))
-    if not params.min_d <= d <= params.max_d:
+    measured = float(np.median(lengths))
+    if not (params.min_d if min_d is None else min_d) <= measured <= params.max_d:
         return None
     if lengths.max() > max_ratio * lengths.min():
         return None
-    centre = last[-1].stop - d * CROSS_POINTS[first + count] + offset
+    # The centre lies on the path the strokes were measured on (read short, it is short
+    # throughout); the window is sized for a cross of at least the smallest d.
+    centre = last[-1].stop - measured * CROSS_POINTS[first + count] + offset
+    d = max(measured, params.min_d)
     return Hypothesis(centre=(float(centre[0]), float(centre[1])), d=d, first=first,
                       count=count, t_start=last[0].t_start, t_end=last[-1].t_end,
                       frame_start=last[0].frame_start, track_id=track_id, size=size,
@@ -226,6 +229,8 @@ class ProbeSet:
         c = self.cfg
         assert self._frames is not None
         reach = hyp.size + c.probe_slack * hyp.d
+        if wide:
+            reach = max(reach, c.probe_wide_reach * roi_radius(hyp.d, self.protocol.alpha))
         box = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg, self.protocol)
         stage = self._window(box, hyp.centre, hyp.d, reach if wide else 0.0, frame_dt)
         probe = Probe(hyp, stage, t_expire, start=start, t_first=t_first, wide=wide)
@@ -281,17 +286,81 @@ class ProbeSet:
     def _look_wider(self, probe: Probe) -> None:
         """A probe that saw no cross in its time is measured once more over the same
         buffered frames, its window looking for the sender's blob as far as the probe's
-        centre may be off (``wide``). Its window looks only near its guessed tool point
-        first: a passer-by's blob farther off, taken while the tool rests, spoils a stroke
-        (at 5 m, with people behind the sender); but where the guess is off by more than
-        that (the arm's blob's centroid is not the tool) it never saw the sender move."""
+        centre may be off (``wide``), for each of ``probe_wide_rungs`` guesses of d in
+        turn (the search's, then ``in_place_rung_ratio`` times less each, down to
+        ``cross_min_d``), until one sees the cross. Its window looks only near its guessed
+        tool point first: a passer-by's blob farther off, taken while the tool rests,
+        spoils a stroke (at 5 m, with people behind the sender); but where the guess is off
+        by more than that (the arm's blob's centroid is not the tool) it never saw the
+        sender move. And far off the search's d is off by half either way (a tool seen
+        end on moves along its own edges, which the downscaled flow hardly sees), while
+        the window's thresholds scale with d: sized for a d half as large again, it
+        seeded no corners on the tool's slower strokes and cut none of them."""
         if probe.wide or probe.in_place or self._frames is None:
             return
-        wide = self._measure(probe.hyp, probe.t_expire, probe.start, probe.t_first,
-                             self._frame_dt, wide=True)
-        if wide.cross_at is not None:
-            log.debug("probe on track %d saw the cross looking wider", probe.hyp.track_id)
-            self.probes.append(wide)
+        c = self.cfg
+        for i in range(c.probe_wide_rungs):
+            d = max(self.params.min_d, probe.hyp.d * c.in_place_rung_ratio ** i)
+            if i and d >= probe.hyp.d * c.in_place_rung_ratio ** (i - 1):
+                break  # at the smallest d already
+            hyp = dataclasses.replace(probe.hyp, d=d)
+            wide = self._measure(hyp, probe.t_expire, probe.start, probe.t_first,
+                                 self._frame_dt, wide=True)
+            if wide.cross_at is not None:
+                log.debug("probe on track %d saw the cross looking wider (d %.1f px)",
+                          probe.hyp.track_id, d)
+                self.probes.append(wide)
+                return
+        if c.probe_look_around:
+            self._look_around(probe)
+
+    def _look_around(self, probe: Probe) -> None:
+        """A probe that saw no cross looking wider: a search of its own at full resolution
+        over the wide look's box and frames, and a cross one of its tracks drew there
+        placed (:meth:`propose`, ``placed``) where the tool drew it. Far off in dim light
+        the search's blob may be the arm's forearm alone, whose motion is no cross (the
+        wrist's joints turn it sideways as the tool goes down) and whose centroid is two
+        circle radii from the tool: the window's blob nearest the guessed point is then
+        the forearm's again, while at full resolution the tool's own pixels pass the gate
+        and form a track of their own."""
+        from .search import SearchStage  # the search owns the probes: imported late
+
+        c = self.cfg
+        assert self._frames is not None
+        hyp = probe.hyp
+        reach = max(hyp.size + c.probe_slack * hyp.d,
+                    c.probe_wide_reach * roi_radius(hyp.d, self.protocol.alpha))
+        x0, y0, x1, y1 = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg,
+                                    self.protocol)
+        local = SearchStage(dataclasses.replace(
+            c, scale=1.0, probe_strokes=0, in_place_seconds=0.0, probe_hold=0.0,
+            cross_min_d=min(c.cross_min_d, c.probe_min_d)), None, self.window_cfg,
+            self.protocol)
+        times: dict[int, float] = {}
+        for index, ft, grey in self._frames(probe.start):
+            if ft < probe.t_first:
+                continue
+            times[index] = ft
+            cand = local.update(np.ascontiguousarray(grey[y0:y1, x0:x1]), ft, index)
+            if cand is None or cand.frame_start not in times:
+                continue
+            first, last = cand.strokes[0], cand.strokes[-1]
+            found = Hypothesis(
+                centre=(cand.centre[0] + x0, cand.centre[1] + y0),
+                d=max(cand.d, self.params.min_d), first=cand.first - 1,
+                count=len(cand.strokes), t_start=times[first[0]],
+                t_end=times.get(last[1], ft), frame_start=first[0],
+                track_id=hyp.track_id, size=hyp.size)
+            before = len(self.probes)
+            self.propose(found, ft, self._frame_dt, self._shape, self._frames, placed=True)
+            placed = self.probes[-1] if len(self.probes) > before else None
+            if placed is not None and placed.cross_at is not None:
+                log.info("probe on track %d: a cross at full resolution at (%.0f, %.0f), "
+                         "d %.1f px", hyp.track_id, found.centre[0], found.centre[1],
+                         found.d)
+                return
+            if placed is not None:
+                self.probes.remove(placed)
 
     def _window(self, box: tuple[int, int, int, int], centre: tuple[float, float], d: float,
                 reach: float, frame_dt: float) -> WindowStage:

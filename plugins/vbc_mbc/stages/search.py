@@ -239,7 +239,7 @@ class SearchStage:
         st = tr.state
         size = blob_radius(st.get("n_max", tr.blob.n), c.scale)
         hyp = hypothesis(st["strokes"], st["off"], self._cross, c.probe_strokes, tr.id, size,
-                         c.probe_length_ratio)
+                         c.probe_length_ratio, c.probe_min_d)
         if hyp is None:
             return
         dt = self._frame_dt()

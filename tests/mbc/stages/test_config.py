@@ -109,6 +109,7 @@ def _cross_field_rule(path, table) -> bool:
     if path == ("search",):
         c = {**dataclasses.asdict(SearchConfig()), **table}
         return (c["cross_min_d"] > c["cross_max_d"]
+                or c["probe_min_d"] > c["cross_min_d"]
                 or c["in_place_min_path"] > c["in_place_max_path"])
     if path == ("reader",):
         c = {**dataclasses.asdict(ReaderConfig()), **table}

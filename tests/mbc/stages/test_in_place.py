@@ -3,6 +3,7 @@ probe's guessed centre is further off the tool than a session's window looks for
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 
 import numpy as np
@@ -106,3 +107,63 @@ def test_in_place_tells_a_sender_from_a_passer_by():
     assert got is not None and np.hypot(got.centre[0] - 200, got.centre[1] - 150) < 5
     walker = deque((ti, 100 + 60 * ti, 150.0, 20.0, 2.0) for ti in t)
     assert in_place(walker, float(t[-1]), 1 / 30.0, p) is None
+
+
+def _far_probe(clip, config: SearchConfig, off_radii: float, d_scale: float) -> list:
+    """The candidates of a pair probe on strokes 3-4 of ``clip``'s opening cross whose
+    centre is ``off_radii`` circle radii off the tool and whose d is ``d_scale`` times
+    the cross's."""
+    gt = clip.truth
+    opening = clip.segments("tc_open")
+    s3, s4 = opening[2], opening[3]
+    off = off_radii * float(gt.r_c_px) / np.sqrt(2)
+    hyp = Hypothesis(centre=(gt.roi_centre_px[0] + off, gt.roi_centre_px[1] + off),
+                     d=d_scale * float(gt.d_px), first=2, count=2, t_start=s3["t_start"],
+                     t_end=s4["t_end"], frame_start=s3["frame_start"], track_id=1,
+                     size=float(gt.d_px))
+    buffer = FrameBuffer(400)
+    probes = ProbeSet(config, WindowConfig(), config.cross_params())
+    found = []
+    for i, t, g in clip.grey:
+        buffer.push(i, t, g)
+        if i == s4["frame_end"] + 2:
+            assert probes.propose(hyp, t, 1 / 30.0, g.shape[:2], buffer.since)
+        if probes.probes:
+            cand = probes.update(g, t, i)
+            if cand is not None:
+                found.append(cand)
+    return found
+
+
+#: The wider look as it was: one more look at the search's d, within the probe's padding.
+_ONE_LOOK = dict(probe_wide_reach=0.0, probe_wide_rungs=1, probe_look_around=False)
+
+
+def test_a_probe_sized_for_twice_the_cross_finds_it_at_a_smaller_guess(session_clip):
+    """Far off the search's d is off by half either way, and a window sized for too large
+    a d cuts none of the tool's strokes: the wider look tries smaller guesses of d
+    (``probe_wide_rungs``), and the cross is proposed at its own size."""
+    d = float(session_clip.truth.d_px)
+    one = dataclasses.replace(SearchConfig(), **_ONE_LOOK)
+    assert _far_probe(session_clip, one, 1.0, 2.0) == []
+    rungs = dataclasses.replace(one, probe_wide_rungs=SearchConfig().probe_wide_rungs)
+    found = _far_probe(session_clip, rungs, 1.0, 2.0)
+    assert len(found) == 1 and abs(found[0].d / d - 1.0) < 0.25
+
+
+def test_a_probe_two_radii_off_the_tool_finds_the_cross(session_clip):
+    """Far off in dim light the search's blob may be the arm's forearm alone, two circle
+    radii from the tool: the wider look reaches ``probe_wide_reach`` radii, and a search
+    of the probe's own at full resolution (``probe_look_around``) places the cross where
+    the tool drew it."""
+    gt = session_clip.truth
+    d = float(gt.d_px)
+    one = dataclasses.replace(SearchConfig(), **_ONE_LOOK)
+    assert _far_probe(session_clip, one, 2.5, 1.0) == []
+    around = dataclasses.replace(one, probe_look_around=True)
+    for config in (around, SearchConfig()):
+        found = _far_probe(session_clip, config, 2.5, 1.0)
+        assert len(found) == 1 and abs(found[0].d / d - 1.0) < 0.25
+        miss = np.hypot(found[0].centre[0] - gt.roi_centre_px[0],
+                        found[0].centre[1] - gt.roi_centre_px[1])
+        assert miss < float(gt.r_c_px)

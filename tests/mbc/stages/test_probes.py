@@ -141,3 +141,24 @@ def test_a_probe_that_missed_the_first_stroke_explains_the_pair_that_began_with_
     assert explains(hyp, seen, at, fit, 2.0, 0.3)
     earlier = Hypothesis(t_start=hyp.t_start - 1.0, t_end=hyp.t_end - 1.0, **pair)
     assert not explains(earlier, seen, at, fit, 2.0, 0.3)
+
+
+@pytest.mark.parametrize("first", [0, 3])
+def test_strokes_read_short_far_off_propose_a_probe_sized_for_the_smallest_cross(first):
+    """Far off in dim light the search reads the cross's strokes at a third to a half of
+    their length (here 1.3 px of a 3.7 px cross, under ``cross_min_d``): a pair of them
+    still proposes a probe, sized for a cross of ``cross_min_d`` and centred on the path
+    they were measured on; under ``probe_min_d`` (or with no floor given) nothing."""
+    cfg = SearchConfig()
+    params = cfg.cross_params()
+    measured = 1.3
+    assert cfg.probe_min_d < measured < params.min_d
+    strokes = _cross_strokes((200.0, 150.0), measured, range(first, first + 2))
+    hyp = hypothesis(strokes, np.zeros(2), params, 2, 4, 5.0, cfg.probe_length_ratio,
+                     cfg.probe_min_d)
+    assert hyp is not None and hyp.first == first
+    assert hyp.d == pytest.approx(params.min_d)
+    assert hyp.centre == pytest.approx((200.0, 150.0), abs=1e-6)
+    assert hypothesis(strokes, np.zeros(2), params, 2, 4, 5.0) is None
+    tiny = _cross_strokes((200.0, 150.0), 0.5 * cfg.probe_min_d, range(first, first + 2))
+    assert hypothesis(tiny, np.zeros(2), params, 2, 4, 5.0, 2.0, cfg.probe_min_d) is None
