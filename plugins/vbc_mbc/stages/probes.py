@@ -41,6 +41,10 @@ from .window import WindowStage, window_box
 
 log = logging.getLogger(__name__)
 
+#: The smallest box side (px) a probe's own search looks at (OpenCV's DIS refuses an
+#: image under 12 px a side; the search pads its changed box by as much).
+_LOOK_AROUND_MIN_SIDE = 24
+
 #: ``frames_since(index) -> (index, t, full grey frame)`` oldest first: the buffer.
 FrameSource = Callable[[int], Iterable[tuple[int, float, np.ndarray]]]
 
@@ -332,6 +336,8 @@ class ProbeSet:
                     c.probe_wide_reach * roi_radius(hyp.d, self.protocol.alpha))
         x0, y0, x1, y1 = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg,
                                     self.protocol)
+        if min(x1 - x0, y1 - y0) < _LOOK_AROUND_MIN_SIDE:
+            return  # clipped by the frame's edge to less than a search can look at
         local = SearchStage(dataclasses.replace(
             c, scale=1.0, probe_strokes=0, in_place_seconds=0.0, probe_hold=0.0,
             cross_min_d=min(c.cross_min_d, c.probe_min_d)), None, self.window_cfg,
@@ -351,16 +357,11 @@ class ProbeSet:
                 count=len(cand.strokes), t_start=times[first[0]],
                 t_end=times.get(last[1], ft), frame_start=first[0],
                 track_id=hyp.track_id, size=hyp.size)
-            before = len(self.probes)
-            self.propose(found, ft, self._frame_dt, self._shape, self._frames, placed=True)
-            placed = self.probes[-1] if len(self.probes) > before else None
-            if placed is not None and placed.cross_at is not None:
+            if self._placed(found, ft):
                 log.info("probe on track %d: a cross at full resolution at (%.0f, %.0f), "
                          "d %.1f px", hyp.track_id, found.centre[0], found.centre[1],
                          found.d)
                 return
-            if placed is not None:
-                self.probes.remove(placed)
 
     def _window(self, box: tuple[int, int, int, int], centre: tuple[float, float], d: float,
                 reach: float, frame_dt: float) -> WindowStage:
@@ -444,18 +445,25 @@ class ProbeSet:
                          first=first, count=len(cross), t_start=cross[0].t_start,
                          t_end=cross[-1].t_end, frame_start=cross[0].frame_start,
                          track_id=probe.hyp.track_id, size=probe.hyp.size)
-        before = len(self.probes)
-        self.propose(hyp, t, self._frame_dt, self._shape, self._frames, placed=True)
-        placed = self.probes[-1] if len(self.probes) > before else None
-        if placed is None or placed.cross_at is None:
-            if placed is not None:
-                self.probes.remove(placed)
+        if not self._placed(hyp, t):
             log.debug("in-place probe on track %d: no cross where its tool was (%.0f, %.0f)",
                       hyp.track_id, hyp.centre[0], hyp.centre[1])
             return False
         log.info("in-place probe on track %d: the cross at (%.0f, %.0f), d %.1f px",
                  hyp.track_id, hyp.centre[0], hyp.centre[1], fit.d)
         return True
+
+    def _placed(self, hyp: Hypothesis, t: float) -> bool:
+        """Whether a probe on ``hyp`` (a cross seen there: :meth:`propose`, ``placed``) saw
+        that cross again in the buffered frames; it is kept only then."""
+        assert self._frames is not None
+        before = len(self.probes)
+        self.propose(hyp, t, self._frame_dt, self._shape, self._frames, placed=True)
+        placed = self.probes[-1] if len(self.probes) > before else None
+        if placed is not None and placed.cross_at is None:
+            self.probes.remove(placed)
+            return False
+        return placed is not None
 
     def _candidate(self, probe: Probe, t: float, index: int) -> CrossCandidate:
         """The probe's cross as a candidate, placed where its window measured it (the
