@@ -148,6 +148,11 @@ class SearchConfig:
     #: the wider look's box (``stages.probes``: far off in dim light the search's blob
     #: may be the arm's forearm alone, two circle radii from the tool). False: not.
     probe_look_around: bool = param(True)
+    #: The wider look's reach, smaller guesses and own search are for probes of a d of at
+    #: most this many px (a cross far off, a few search px: where the downscaled flow loses
+    #: the tool); a larger probe's wider look is one more look at its padding, at its d
+    #: (at 1 m the probe's box searched at full resolution is most of the frame).
+    probe_far_d: float = param(6.0, 0.0, 1000.0, unit="px")
     #: The rest of the cross may take this many times the strokes' own pace (a cross's
     #: strokes are equally long, so equally timed; the margin covers rests and ramps),
     #: plus ``probe_cut_delay`` s for the window to see its last rest; the same pace back

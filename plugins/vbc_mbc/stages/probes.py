@@ -233,7 +233,7 @@ class ProbeSet:
         c = self.cfg
         assert self._frames is not None
         reach = hyp.size + c.probe_slack * hyp.d
-        if wide:
+        if wide and hyp.d <= c.probe_far_d:
             reach = max(reach, c.probe_wide_reach * roi_radius(hyp.d, self.protocol.alpha))
         box = window_box(hyp.centre, hyp.d, reach, self._shape, self.window_cfg, self.protocol)
         stage = self._window(box, hyp.centre, hyp.d, reach if wide else 0.0, frame_dt)
@@ -290,20 +290,24 @@ class ProbeSet:
     def _look_wider(self, probe: Probe) -> None:
         """A probe that saw no cross in its time is measured once more over the same
         buffered frames, its window looking for the sender's blob as far as the probe's
-        centre may be off (``wide``), for each of ``probe_wide_rungs`` guesses of d in
-        turn (the search's, then ``in_place_rung_ratio`` times less each, down to
-        ``cross_min_d``), until one sees the cross. Its window looks only near its guessed
-        tool point first: a passer-by's blob farther off, taken while the tool rests,
-        spoils a stroke (at 5 m, with people behind the sender); but where the guess is off
-        by more than that (the arm's blob's centroid is not the tool) it never saw the
-        sender move. And far off the search's d is off by half either way (a tool seen
-        end on moves along its own edges, which the downscaled flow hardly sees), while
-        the window's thresholds scale with d: sized for a d half as large again, it
-        seeded no corners on the tool's slower strokes and cut none of them."""
+        centre may be off (``wide``); a probe far off (d at most ``probe_far_d``) for each
+        of ``probe_wide_rungs`` guesses of d in turn (the search's, then
+        ``in_place_rung_ratio`` times less each, down to ``cross_min_d``), until one sees
+        the cross, and failing all, around (:meth:`_look_around`).
+
+        Its window looks only near its guessed tool point first: a passer-by's blob
+        farther off, taken while the tool rests, spoils a stroke (at 5 m, with people
+        behind the sender); but where the guess is off by more than that (the arm's
+        blob's centroid is not the tool) it never saw the sender move. And far off the
+        search's d is off by half either way (a tool seen end on moves along its own
+        edges, which the downscaled flow hardly sees), while the window's thresholds
+        scale with d: sized for a d half as large again, it seeded no corners on the
+        tool's slower strokes and cut none of them."""
         if probe.wide or probe.in_place or self._frames is None:
             return
         c = self.cfg
-        for i in range(c.probe_wide_rungs):
+        far = probe.hyp.d <= c.probe_far_d
+        for i in range(c.probe_wide_rungs if far else 1):
             d = max(self.params.min_d, probe.hyp.d * c.in_place_rung_ratio ** i)
             if i and d >= probe.hyp.d * c.in_place_rung_ratio ** (i - 1):
                 break  # at the smallest d already
@@ -315,7 +319,7 @@ class ProbeSet:
                           probe.hyp.track_id, d)
                 self.probes.append(wide)
                 return
-        if c.probe_look_around:
+        if far and c.probe_look_around:
             self._look_around(probe)
 
     def _look_around(self, probe: Probe) -> None:

@@ -137,6 +137,9 @@ def _far_probe(clip, config: SearchConfig, off_radii: float, d_scale: float) -> 
 
 #: The wider look as it was: one more look at the search's d, within the probe's padding.
 _ONE_LOOK = dict(probe_wide_reach=0.0, probe_wide_rungs=1, probe_look_around=False)
+#: The test clip's cross (320x240 at 1.5 m, d 6.2 px; probed at up to twice that) counted
+#: as far off: in search pixels about as small as a cross at 5 m on the bench's 640x480.
+_FAR = SearchConfig(probe_far_d=20.0)
 
 
 def test_a_probe_sized_for_twice_the_cross_finds_it_at_a_smaller_guess(session_clip):
@@ -144,7 +147,7 @@ def test_a_probe_sized_for_twice_the_cross_finds_it_at_a_smaller_guess(session_c
     a d cuts none of the tool's strokes: the wider look tries smaller guesses of d
     (``probe_wide_rungs``), and the cross is proposed at its own size."""
     d = float(session_clip.truth.d_px)
-    one = dataclasses.replace(SearchConfig(), **_ONE_LOOK)
+    one = dataclasses.replace(_FAR, **_ONE_LOOK)
     assert _far_probe(session_clip, one, 1.0, 2.0) == []
     rungs = dataclasses.replace(one, probe_wide_rungs=SearchConfig().probe_wide_rungs)
     found = _far_probe(session_clip, rungs, 1.0, 2.0)
@@ -155,13 +158,16 @@ def test_a_probe_two_radii_off_the_tool_finds_the_cross(session_clip):
     """Far off in dim light the search's blob may be the arm's forearm alone, two circle
     radii from the tool: the wider look reaches ``probe_wide_reach`` radii, and a search
     of the probe's own at full resolution (``probe_look_around``) places the cross where
-    the tool drew it."""
+    the tool drew it. A probe nearer (d over ``probe_far_d``) looks once more only: at 1 m
+    its box searched at full resolution would be most of the frame."""
     gt = session_clip.truth
     d = float(gt.d_px)
-    one = dataclasses.replace(SearchConfig(), **_ONE_LOOK)
+    one = dataclasses.replace(_FAR, **_ONE_LOOK)
     assert _far_probe(session_clip, one, 2.5, 1.0) == []
+    assert d > SearchConfig().probe_far_d
+    assert _far_probe(session_clip, SearchConfig(), 2.5, 1.0) == []
     around = dataclasses.replace(one, probe_look_around=True)
-    for config in (around, SearchConfig()):
+    for config in (around, _FAR):
         found = _far_probe(session_clip, config, 2.5, 1.0)
         assert len(found) == 1 and abs(found[0].d / d - 1.0) < 0.25
         miss = np.hypot(found[0].centre[0] - gt.roi_centre_px[0],
