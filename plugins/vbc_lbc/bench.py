@@ -209,6 +209,81 @@ def _map_clips(jobs: list[tuple], workers: int) -> Any:
         yield from pool.imap_unordered(_clip_job, jobs)
 
 
+def _scene_seeds(scene_seeds: list[int] | None, split: str, seed: int) -> list[int]:
+    """The scene seed offsets to run (default ``[0]``); a ValueError names a bad one."""
+    from vbc_core.bench_messages import VALIDATION_SEED_BASE
+
+    offsets = [int(s) for s in (scene_seeds or [0])]
+    for s in offsets:
+        if s < 0 or (split == "dev" and seed + s >= VALIDATION_SEED_BASE):
+            raise ValueError(f"--scene-seed {s}: a {split} scene seed must be >= 0 and, with "
+                             f"the base {seed}, below the validation base "
+                             f"{VALIDATION_SEED_BASE}")
+    if len(set(offsets)) != len(offsets):
+        raise ValueError(f"--scene-seed given twice: {offsets}")
+    return offsets
+
+
+def _plan(rng: np.random.Generator, messages: list[tuple[str, list[int], str]] | None,
+          quick: bool, per_cell: int, sessions: int | None
+          ) -> list[tuple[tuple[float, str, bool], str, list[int], str | None]]:
+    """The clips of one scene seed: (cell, message name, LVUs, message text or None)."""
+    if not messages:
+        n = sessions if sessions is not None else 1
+        return [(cell, f"random{i}", random_session(rng), None) for cell in CELLS
+                for i in range(n)]
+    if quick:
+        return [(CELLS[i % len(CELLS)], name, list(lv), text)
+                for i, (name, lv, text) in enumerate(messages)]
+    plan = []
+    for k in range(len(CELLS) * per_cell):
+        name, lv, text = messages[k % len(messages)]
+        plan.append((CELLS[k // per_cell], name, list(lv), text))
+    return plan
+
+
+#: The scene factors :func:`failure_kinds` sorts the failed clips by (row -> value).
+FAILURE_FACTORS: dict[str, Callable[[dict[str, Any]], Any]] = {
+    "distance_m": lambda r: r["cell"]["distance_m"],
+    "lighting": lambda r: r["cell"]["lighting"],
+    "moving": lambda r: r["cell"]["moving"],
+    "color": lambda r: r["scene"]["color"],
+    "diffused": lambda r: r["scene"]["diffuser"] > 0,
+    "other_lights": lambda r: r["scene"]["lights"] > 0,
+    "screens_windows": lambda r: r["scene"]["panels"] > 0,
+    "auto_exposure": lambda r: r["scene"]["auto_exposure"],
+    "room_light_switched": lambda r: r["scene"]["room_steps"] > 0,
+    "occluded": lambda r: r["scene"]["occlusions"] > 0,
+}
+
+
+def failure_kinds(clips: list[dict[str, Any]]) -> dict[str, Any]:
+    """The clips that were not exact (parsed verdict if there is one, else the raw session),
+    by kind: for every factor of :data:`FAILURE_FACTORS` and each of its values, the clips
+    with that value and how many of them failed, then the failed clips themselves with their
+    verdict and factors, the most common kind first."""
+    def failed(r: dict[str, Any]) -> bool:
+        return r.get("verdict", "exact" if r["session_ok"] else "none") != "exact"
+
+    bad = [r for r in clips if failed(r)]
+    table: dict[str, dict[str, list[int]]] = {}
+    for name, get in FAILURE_FACTORS.items():
+        col = table.setdefault(name, {})
+        for r in clips:
+            cell = col.setdefault(str(get(r)), [0, 0])
+            cell[0] += 1
+            cell[1] += failed(r)
+    listed = [{"scene_seed": r.get("scene_seed", 0), "message": r["message"],
+               "verdict": r.get("verdict", "none"), "signal_lost": r["signal_lost"],
+               "sent": r["sent"], "decoded": r["decoded"],
+               **{n: get(r) for n, get in FAILURE_FACTORS.items()}} for r in bad]
+    listed.sort(key=lambda f: (f["distance_m"], f["lighting"], f["moving"], f["color"]))
+    return {"count": len(bad), "clips": len(clips),
+            "by_factor": {n: {v: {"clips": c[0], "failed": c[1]} for v, c in sorted(col.items())}
+                          for n, col in table.items()},
+            "list": listed}
+
+
 def bench(
     quick: bool = True,
     out: str | Path | None = None,
@@ -221,6 +296,7 @@ def bench(
     jobs: int = 1,
     per_cell: int = 2,
     no_sender_minutes: float | None = None,
+    scene_seeds: list[int] | None = None,
 ) -> dict:
     """Run the benchmark on the widened scene distribution; a report (JSON to ``out``).
 
@@ -237,6 +313,11 @@ def bench(
     disjoint streams (``vbc_core.bench_messages.split_seed``; validation's from [2^30,
     2^31)). ``jobs`` > 1 renders and decodes that many clips at once in worker processes
     (one OpenCV thread each: the FPS figures are CPU seconds of one core).
+    ``scene_seeds`` (``vbc bench --modality lbc --scene-seed S``, repeatable): the same plan
+    once per S, its scenes drawn from ``split_seed(split, seed + S)`` (0: the default
+    scenes); a dev ``seed + S`` must stay below the validation base, so no dev scene is a
+    validation one. The report's ``failures`` sorts the clips that were not exact by their
+    scene's factors.
     """
     say: Callable[[str], None]
     if callable(progress):
@@ -251,25 +332,17 @@ def bench(
             Path(out).write_text(json.dumps(report, indent=2))
         return report
     params = LedParams()
-    rng = np.random.default_rng(split_seed(split, seed))
+    offsets = _scene_seeds(scene_seeds, split, seed)
     seed_offset = 1 << 30 if split == "validation" else 0
     plan: list[tuple[tuple[float, str, bool], str, list[int], str | None]] = []
-    if messages:
-        if quick:
-            plan = [(CELLS[i % len(CELLS)], name, list(lv), text)
-                    for i, (name, lv, text) in enumerate(messages)]
-        else:
-            k = 0
-            for cell in CELLS:
-                for _ in range(per_cell):
-                    name, lv, text = messages[k % len(messages)]
-                    plan.append((cell, name, list(lv), text))
-                    k += 1
-    else:
-        n = sessions if sessions is not None else 1
-        plan = [(cell, f"random{i}", random_session(rng), None) for cell in CELLS
-                for i in range(n)]
-    seeds = [seed_offset + int(rng.integers(1 << 30)) for _ in plan]
+    seeds: list[int] = []
+    scene_of: list[int] = []
+    for offset in offsets:
+        rng = np.random.default_rng(split_seed(split, seed + offset))
+        part = _plan(rng, messages, quick, per_cell, sessions)
+        plan += part
+        seeds += [seed_offset + int(rng.integers(1 << 30)) for _ in part]
+        scene_of += [offset] * len(part)
     started = time.perf_counter()
     jobs_list = [(k, lv, cell, seeds[k]) for k, (cell, _, lv, _) in enumerate(plan)]
     results: dict[int, dict[str, Any]] = {}
@@ -291,7 +364,8 @@ def bench(
             cpu[mode][0] += res["cpu"][mode][0]
             cpu[mode][1] += res["cpu"][mode][1]
         row = {"cell": {"distance_m": cell[0], "lighting": cell[1], "moving": cell[2]},
-               "message": name, "seed": seeds[k], "sent": lvus, "scene": res["scene"],
+               "message": name, "scene_seed": scene_of[k], "seed": seeds[k], "sent": lvus,
+               "scene": res["scene"],
                "decoded": [e.lvu for e in events if isinstance(e, Symbol)],
                "session_ok": good,
                "signal_lost": any(isinstance(e, SignalLost) for e in events)}
@@ -338,6 +412,8 @@ def bench(
         report["parsed_message_accuracy"] = round(parsed_ok / total, 4) if total else 0.0
         report["wrong_messages"] = parsed_wrong
         report["parser_corrections"] = corrections
+    report["scene_seeds"] = offsets
+    report["failures"] = failure_kinds(clips)
     report["clips"] = clips
     if out is not None:
         path = Path(out)

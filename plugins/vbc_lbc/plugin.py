@@ -32,7 +32,12 @@ def vbc_modalities() -> list[ModalitySpec]:
             bench=bench,
             cli_options=(CliOption("--led-schedule", "write the LED schedule (t,on)",
                                    ("encode",), dest="led_schedule", kind="output",
-                                   metavar="OUT.csv"),),
+                                   metavar="OUT.csv"),
+                         CliOption("--scene-seed", "bench: also run the plan on the scenes of "
+                                   "this seed of the split (repeatable; 0 = the default scenes,"
+                                   " dev seeds below the validation base)", ("bench",),
+                                   dest="scene_seeds", kind="decoder", metavar="S", type=int,
+                                   action="append")),
             symbol_error_rate=0.0008,  # the bench's 99.92 % symbol accuracy (docs/link.md)
         )
     ]
