@@ -769,6 +769,9 @@ class LbcDecoder:
         self._dark: np.ndarray | None = None
         #: the time of the locked LED's last dark frame
         self._dark_t = -math.inf
+        #: until when (s) the locked LED is surely dark after its opening TC (see
+        #: _process_locked)
+        self._quiet_until = -math.inf
         #: the time of the frame before this one (None: none)
         self._last_t: float | None = None
         #: the locked window's core threshold in the last frame (None: not locked)
@@ -833,8 +836,8 @@ class LbcDecoder:
         out &= cv2.compare(chroma, _ADDED_V, cv2.CMP_GE)
         return out
 
-    def _detect(self, img: np.ndarray, ox: int, oy: int,
-                thr: float) -> tuple[np.ndarray, np.ndarray]:
+    def _detect(self, img: np.ndarray, ox: int, oy: int, thr: float,
+                relaxed: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
         core mask.
 
@@ -861,7 +864,7 @@ class LbcDecoder:
                  if r[2] * r[3] >= self.min_core_px
                  or int(img[r[1], r[0]].max()) >= _SATURATED_V]
         boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
-        ranges = self._ranges if self._locked is None else self._locked_ranges
+        ranges = self._ranges if self._locked is None and not relaxed else self._locked_ranges
         h, w = core.shape
         # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
         # integral image of it to drop the boxes without min_color_px coloured pixels at once.
@@ -1217,6 +1220,48 @@ class LbcDecoder:
 
     # -- search mode: whole frame, every bright coloured blob ------------------------------
 
+    def _hold_lit(self, tracks: list[_Track], lit: list[bool], frame: np.ndarray,
+                  thr: float, t: float) -> None:
+        """Hysteresis of the search: a track lit in the last frame stays lit if a light lies
+        within a short reach of where it was or where its velocity took it, found with the
+        threshold ``core_margin`` lower (still above the room's bright level and its noise,
+        which the margin is added to) and the locked window's saturation floor
+        (``locked_s_min``); the track follows it. Only a light already being followed is
+        continued this way: a new light must pass the search's own tests.
+
+        Why: a dim LED at 3 m on the moving arm peaks 0-12 levels over the search's
+        threshold (the white arm sets the room's level), and one frame under it cut a TC
+        pulse in two; at 1 m the moving LED's bloom over the white arm is pale (S 30-60:
+        0-4 pixels of S >= 60 beside its core, 7-31 of S >= 50, none round the white bolt
+        heads), and frames without a light cut its TC pulses too. No session opened in
+        either (hybrid DEV; docs/hybrid.md, session 32)."""
+        hold = thr - self.core_margin
+        h, w = frame.shape[:2]
+        for ti, tr in enumerate(tracks):
+            if lit[ti] or not tr.channel.state:
+                continue
+            px, py = _predicted(tr, t, self._reach_cap)
+            # (a new track has no velocity yet, and the LED at 1 m moves 3 px a frame; the
+            # reach _match gives a track on the arm, 48 px, held a blue LED's track lit
+            # through its TC's gap on a bluish part of the scene 19 px away, 3 m nominal)
+            reach = max(_MIN_REACH_PX, 2.0 * tr.r + 2.0) + _travel(tr, t, False)
+            half = int(reach + 0.5 * math.hypot(px - tr.x, py - tr.y) + 2 * tr.r) + 6
+            cx, cy = int(round(0.5 * (tr.x + px))), int(round(0.5 * (tr.y + py)))
+            x0, y0 = max(cx - half, 0), max(cy - half, 0)
+            x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
+            if x1 - x0 < 3 or y1 - y0 < 3:
+                continue
+            dets, _ = self._detect(frame[y0:y1, x0:x1], x0, y0, hold, relaxed=True)
+            if not len(dets):
+                continue
+            d = np.minimum(np.hypot(dets[:, 0] - tr.x, dets[:, 1] - tr.y),
+                           np.hypot(dets[:, 0] - px, dets[:, 1] - py))
+            k = int(np.argmin(d))
+            if d[k] <= reach:
+                lit[ti] = True
+                tr.x, tr.y = float(dets[k, 0]), float(dets[k, 1])
+                tr.t_seen = t
+
     def _process_search(
         self, frame: np.ndarray, t: float, index: int, prev_t: float | None
     ) -> list[LVUEvent]:
@@ -1230,6 +1275,7 @@ class LbcDecoder:
         self.lights = dets[:, :3]
         tracks = self._tracks
         lit, claimed, peaks = self._match(tracks, dets, core, 0, 0, t)
+        self._hold_lit(tracks, lit, frame, thr, t)
         events: list[LVUEvent] = []
         lock: tuple[_Track, _Burst] | None = None
         for tr, on, peak in zip(tracks, lit, peaks, strict=True):
@@ -1272,6 +1318,10 @@ class LbcDecoder:
             self._locked = tr
             self._tracks = []
             self._dark, self._dark_t = None, -math.inf
+            # the IPI after the TC: no pulse can begin before it has passed (less half a
+            # gap: the TC's end is known to half a frame, and a frame's exposure ends at its
+            # timestamp)
+            self._quiet_until = burst.pulses[-1].end + self.params.ipi - 0.5 * self.params.gap
             self._thr_used = None
             half = int(max(self.window, 4 * tr.r + self.track_radius))
             tr.info = {"center": (round(tr.x, 1), round(tr.y, 1)), "radius": round(tr.r, 2),
@@ -1321,7 +1371,17 @@ class LbcDecoder:
             img = frame[y0:y1, x0:x1]
             dets, core = self._detect(img, x0, y0, thr)
             self.lights = dets[:, :3]
-            lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
+            if t <= self._quiet_until:
+                # the LED is surely dark (the IPI after its opening TC): every light in the
+                # window is another one, remembered as such. The window's own rules (the
+                # added colour, the lower saturation floor) show lights the search did not,
+                # and the track, whose size is learnt again at the lock, took one 37 px off
+                # for the LED in its first dark frame and followed it (a yellow LED at 1 m
+                # on the arm: the session read 9 and was lost)
+                lit, peaks = [False], [None]
+                tr.seen_area, tr.candidate = None, None
+            else:
+                lit, _, peaks = self._match([tr], dets, core, x0, y0, t)
             on = lit[0]
             if not on:
                 # what is lit while the LED is dark is another light (see _match), except
