@@ -836,8 +836,14 @@ class LbcDecoder:
         out &= cv2.compare(chroma, _ADDED_V, cv2.CMP_GE)
         return out
 
-    def _detect(self, img: np.ndarray, ox: int, oy: int, thr: float,
-                relaxed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def _detect(self, img: np.ndarray, ox: int, oy: int,
+                thr: float) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's (or the locked window's) lights: :meth:`_lights_in` with the search's
+        colour test, or the locked window's once locked."""
+        return self._lights_in(img, ox, oy, thr, self._locked is not None)
+
+    def _lights_in(self, img: np.ndarray, ox: int, oy: int, thr: float,
+                   relaxed: bool) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
         core mask.
 
@@ -847,7 +853,8 @@ class LbcDecoder:
         :mod:`vbc_lbc.levels`) is made for the whole image; the colour test only
         in a box around each core blob big enough to hold its bloom (4 px plus 3 core
         sizes), so a 640x480 search frame costs one range test and a contour search, not a
-        full HSV conversion and two labellings.
+        full HSV conversion and two labellings. ``relaxed``: the colour test takes the
+        locked window's saturation floor (``locked_s_min``).
         """
         # V >= thr: some channel reaches thr, i.e. not all of them stay below it
         level = max(1, min(255, int(math.ceil(thr))))
@@ -864,7 +871,7 @@ class LbcDecoder:
                  if r[2] * r[3] >= self.min_core_px
                  or int(img[r[1], r[0]].max()) >= _SATURATED_V]
         boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
-        ranges = self._ranges if self._locked is None and not relaxed else self._locked_ranges
+        ranges = self._locked_ranges if relaxed else self._ranges
         h, w = core.shape
         # Many blobs (a bright, speckled scene): one colour mask for the whole image, and an
         # integral image of it to drop the boxes without min_color_px coloured pixels at once.
@@ -1251,7 +1258,7 @@ class LbcDecoder:
             x1, y1 = min(cx + half + 1, w), min(cy + half + 1, h)
             if x1 - x0 < 3 or y1 - y0 < 3:
                 continue
-            dets, _ = self._detect(frame[y0:y1, x0:x1], x0, y0, hold, relaxed=True)
+            dets, _ = self._lights_in(frame[y0:y1, x0:x1], x0, y0, hold, True)
             if not len(dets):
                 continue
             d = np.minimum(np.hypot(dets[:, 0] - tr.x, dets[:, 1] - tr.y),

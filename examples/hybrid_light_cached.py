@@ -1,0 +1,125 @@
+"""The hybrid quick bench's light channel, on cached frames, for more scene seeds.
+
+``vbc_hybrid.bench`` renders every hybrid scene again on each run, and its seeds are fixed.
+This renders the hybrid clips of the quick DEV bench (the 2 shortest messages at 1, 3, 5 m,
+nominal and dim; the bench's specs, seeds and LED looks, ``seed`` = the bench's ``seed``
+argument) once into ``CACHE`` (``.npy``, ~370 MB a clip), then decodes the light channel as
+``HybridDecoder`` builds it (``LBC_ON_ARM`` plus the LED's colour; the light decoder gets the
+untouched frames, so its events are the bench's ``hybrid_*.lbc`` channel). A clip is OK as
+the bench counts it (``channel_ok``: exactly one clean session with the sent LVUs). Usage::
+
+    PYTHONPATH=$PWD:$PWD/plugins python examples/hybrid_light_cached.py CACHE render SEED [k ...]
+    PYTHONPATH=$PWD:$PWD/plugins python examples/hybrid_light_cached.py CACHE decode SEED [k ...]
+
+(session 32: seeds 0, 10000, 20000, 36 clips, rendered in ~2.5 min a seed.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from vbc_hybrid.bench import LIGHTINGS, QUICK_DISTANCES, channel_ok, led_look
+from vbc_hybrid.decoder import LBC_ON_ARM
+from vbc_hybrid.encoder import encode
+from vbc_hybrid.simulate import iter_hybrid_frames
+from vbc_lbc.decoder import make_decoder
+
+from vbc_core.bench_messages import bench_messages, split_seed
+from vbc_core.grammar_files import resolve_grammar
+from vbc_core.lvu import Symbol, Toggle
+
+
+def specs(seed: int, split: str = "dev") -> list[dict[str, Any]]:
+    """The quick hybrid bench's scenes for ``seed`` (as ``vbc_hybrid.bench.bench``)."""
+    msgs = [(n, [int(getattr(k, "lvu", k)) for k in lv], t)
+            for n, lv, t in bench_messages(resolve_grammar(), split)]
+    msgs = sorted(msgs, key=lambda m: sum(m[1]))[:2]
+    base = split_seed(split, seed)
+    out: list[dict[str, Any]] = []
+    for mi, (name, lvus, _text) in enumerate(msgs):
+        for dist in QUICK_DISTANCES:
+            for light in LIGHTINGS:
+                out.append({"message": name, "distance": dist, "lighting": light,
+                            "seed": base + 100 * mi + len(out) + 1, "expected": lvus})
+    return out
+
+
+def render(cache: Path, seed: int, ks: list[int]) -> None:
+    for k, sp in enumerate(specs(seed)):
+        stem = cache / f"s{seed}_k{k}"
+        if (ks and k not in ks) or stem.with_suffix(".npy").exists():
+            continue
+        look = led_look(sp["seed"])
+        session = encode(sp["expected"], led={"color": look["color"]})
+        opts = {a: b for a, b in look.items() if a != "color"}
+        frames, ts = [], []
+        for _i, t, frame in iter_hybrid_frames(session, distance=sp["distance"],
+                                               lighting=sp["lighting"], seed=sp["seed"],
+                                               **opts):
+            frames.append(frame)
+            ts.append(t)
+        tmp = cache / f"s{seed}_k{k}.tmp.npy"
+        np.save(tmp, np.stack(frames))
+        np.save(cache / f"s{seed}_k{k}_t.npy", np.array(ts))
+        tmp.rename(stem.with_suffix(".npy"))
+        stem.with_suffix(".json").write_text(json.dumps({**sp, "led": look}))
+        print("rendered", seed, k, sp["message"], sp["distance"], sp["lighting"], look,
+              flush=True)
+
+
+def decode(cache: Path, seed: int, ks: list[int]) -> int:
+    n = ok = 0
+    for k, sp in enumerate(specs(seed)):
+        stem = cache / f"s{seed}_k{k}"
+        if (ks and k not in ks) or not stem.with_suffix(".npy").exists():
+            continue
+        look = json.loads(stem.with_suffix(".json").read_text())["led"]
+        frames = np.load(stem.with_suffix(".npy"), mmap_mode="r")
+        ts = np.load(cache / f"s{seed}_k{k}_t.npy")
+        dec = make_decoder(fps=30.0, width=640, height=480,
+                           **{**LBC_ON_ARM, "color": look["color"]})
+        events: list[Any] = []
+        c0 = time.process_time()
+        for i in range(len(frames)):
+            events += dec.process(np.ascontiguousarray(frames[i]), float(ts[i]), i)
+        events += dec.finish()
+        cpu = time.process_time() - c0
+        events = [dataclasses.replace(e, channel="lbc") if not e.channel else e
+                  for e in events]
+        good = channel_ok(events, "lbc", sp["expected"])
+        n += 1
+        ok += good
+        read = " ".join(f"T@{e.frame}" if isinstance(e, Toggle)
+                        else f"{e.lvu}({e.confidence:.2f})" if isinstance(e, Symbol)
+                        else f"{type(e).__name__}@{e.frame}" for e in events)
+        print(f"s{seed} k{k} {sp['message']} {sp['distance']:g} m {sp['lighting']} "
+              f"{look['color']}: {'OK' if good else 'FAIL'} sent {sp['expected']} read {read}"
+              f" ({1000 * cpu / max(len(frames), 1):.2f} ms/frame CPU)", flush=True)
+    print(f"seed {seed}: {ok}/{n} light channel exact")
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) < 3 or argv[1] not in ("render", "decode"):
+        print("usage: hybrid_light_cached.py CACHE render|decode SEED [k ...]",
+              file=sys.stderr)
+        return 2
+    cv2.setNumThreads(1)
+    cache = Path(argv[0])
+    cache.mkdir(parents=True, exist_ok=True)
+    seed, ks = int(argv[2]), [int(k) for k in argv[3:]]
+    if argv[1] == "render":
+        render(cache, seed, ks)
+        return 0
+    return decode(cache, seed, ks)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
