@@ -25,7 +25,7 @@ from typing import Any
 
 import cv2
 import numpy as np
-from vbc_hybrid.bench import LIGHTINGS, QUICK_DISTANCES, channel_ok, led_look
+from vbc_hybrid.bench import LIGHTINGS, QUICK_DISTANCES, channel_ok, led_look, scene_specs
 from vbc_hybrid.decoder import LBC_ON_ARM
 from vbc_hybrid.encoder import encode
 from vbc_hybrid.simulate import iter_hybrid_frames
@@ -41,14 +41,7 @@ def specs(seed: int, split: str = "dev") -> list[dict[str, Any]]:
     msgs = [(n, [int(getattr(k, "lvu", k)) for k in lv], t)
             for n, lv, t in bench_messages(resolve_grammar(), split)]
     msgs = sorted(msgs, key=lambda m: sum(m[1]))[:2]
-    base = split_seed(split, seed)
-    out: list[dict[str, Any]] = []
-    for mi, (name, lvus, _text) in enumerate(msgs):
-        for dist in QUICK_DISTANCES:
-            for light in LIGHTINGS:
-                out.append({"message": name, "distance": dist, "lighting": light,
-                            "seed": base + 100 * mi + len(out) + 1, "expected": lvus})
-    return out
+    return scene_specs(msgs, QUICK_DISTANCES, LIGHTINGS, split_seed(split, seed))
 
 
 def render(cache: Path, seed: int, ks: list[int]) -> None:

@@ -149,12 +149,7 @@ def bench(quick: bool = False, out: str | None = None,
     lights = tuple(lightings or LIGHTINGS)
     masks = tuple(masks)
     base = split_seed(split, seed)
-    specs: list[dict[str, Any]] = []
-    for mi, (name, lvus, _text) in enumerate(msgs):
-        for dist in dists:
-            for light in lights:
-                specs.append({"message": name, "distance": dist, "lighting": light,
-                              "seed": base + 100 * mi + len(specs) + 1, "expected": lvus})
+    specs = scene_specs(msgs, dists, lights, base)
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     started = time.perf_counter()
@@ -202,6 +197,19 @@ def bench(quick: bool = False, out: str | None = None,
     if out:
         Path(out).write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def scene_specs(msgs: Sequence[tuple[str, list[int], str]], dists: Sequence[float],
+                lights: Sequence[str], base: int) -> list[dict[str, Any]]:
+    """The benchmark's scenes: every message x distance x lighting, each with its seed
+    (``base + 100 x message index + scene number``) and the LVUs it must read."""
+    specs: list[dict[str, Any]] = []
+    for mi, (name, lvus, _text) in enumerate(msgs):
+        for dist in dists:
+            for light in lights:
+                specs.append({"message": name, "distance": dist, "lighting": light,
+                              "seed": base + 100 * mi + len(specs) + 1, "expected": lvus})
+    return specs
 
 
 def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
