@@ -1244,15 +1244,8 @@ class LbcDecoder:
         either (hybrid DEV; docs/hybrid.md, session 32)."""
         hold = thr - self.core_margin
         h, w = frame.shape[:2]
-        # (no longer than a TC pulse needs, plus a pulse: a speck held lit for seconds is a
-        # "steady" light whose track then took a diffused LED lighting up beside it, and the
-        # LED's first TC pulse was lost in that track's run; 4 m on the arm, widened DEV)
-        longest = self.params.tc_pulse + self.params.pulse
         for ti, tr in enumerate(tracks):
             if lit[ti] or not tr.channel.state:
-                continue
-            start = tr.channel.run_start
-            if start is None or t - start > longest:
                 continue
             px, py = _predicted(tr, t, self._reach_cap)
             # (a new track has no velocity yet, and the LED at 1 m moves 3 px a frame; the
