@@ -63,3 +63,27 @@ def test_a_still_window_cuts_no_stroke(session_clip):
     gt = session_clip.truth
     stage = WindowStage((0, 0, 60, 60), gt.d_px, (30.0, 30.0))  # a corner with no sender
     assert run_window(stage, session_clip.grey[:120]) + stage.flush() == []
+
+
+def test_a_frame_already_measured_is_not_measured_again(session_clip):
+    """A look-back runs the window up to the newest frame and the coordinator then feeds
+    that frame live: the second look is ignored (it would be a frame of no motion inside
+    a move, and a second row for one frame)."""
+    stage, strokes = _run(session_clip)
+    gt = session_clip.truth
+    cfg = WindowConfig()
+    box = window_box(tuple(gt.roi_centre_px), gt.d_px, 4.0, (gt.height, gt.width), cfg,
+                     MotionParams())
+    twice = WindowStage(box, gt.d_px, tuple(session_clip.tcp[0]), cfg)
+    again = []
+    for i, t, g in session_clip.grey:
+        again += twice.update(twice.crop(g), t, i)
+        if i % 5 == 0:
+            assert twice.update(twice.crop(g), t, i) == []
+    again += twice.flush()
+    assert twice.frames == stage.frames == len(session_clip.grey)
+    assert [(s.frame_start, s.frame_end) for s in again] == \
+        [(s.frame_start, s.frame_end) for s in strokes]
+    for s, r in zip(again, strokes, strict=True):
+        assert len(s.times) == s.frame_end - s.frame_start + 1
+        np.testing.assert_allclose(s.points, r.points)
