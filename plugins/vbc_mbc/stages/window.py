@@ -134,6 +134,10 @@ class WindowStage:
         self._hidden = False
         #: The last frame of the last stroke cut.
         self._cut_at = -(10 ** 9)
+        #: Whether the last frame's motion was the dense flow's beside a passer-by (see
+        #: ``ToolStroke.guessed``).
+        self.guessed = False
+        self._gs: list[bool] = []
 
     def crop(self, grey: np.ndarray) -> np.ndarray:
         """The window of a full grey frame (a view)."""
@@ -259,6 +263,7 @@ class WindowStage:
         c = self.cfg
         tool = self._tool
         self._passer = None
+        self.guessed = False
         v_corners = None
         if tool is not None and tool.points is not None:
             v_corners = tool.track(prev_full, full)
@@ -288,6 +293,8 @@ class WindowStage:
         if blob is not None:
             self.source = "flow"
             self._hidden = False
+            labels = self._blobs.last_labels
+            self.guessed = labels is not None and self._beside_passer(labels == blob.label)
             return np.array([blob.vx / self.sx, blob.vy / self.sy]), True, fv
         self.source = "none"
         # Nothing moved in the gate: the tool is still (measured); no gate yet: bridged.
@@ -298,6 +305,17 @@ class WindowStage:
         present = self.frames - self._passer_frame <= _PASSER_FRAMES
         self._hidden = self._hides_tool() or (present and self._hidden)
         return np.zeros(2), gate is not None and not self._hidden, fv
+
+    def _beside_passer(self, own: np.ndarray) -> bool:
+        """Whether a passer-by's region (this frame's, left out of the gate) lies within
+        ``intruder_margin`` working px of the pixels ``own``: DIS's patches there mix the
+        passer-by's motion into the blob's."""
+        near = self._passer
+        if near is None or not own.any():
+            return False
+        m = max(1, self.cfg.intruder_margin)
+        reach = cv2.dilate(near, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
+        return bool(np.any(reach.view(bool) & own))
 
     def _hides_tool(self) -> bool:
         """Whether a passer-by's region covers pixels within one d (about the tool's size
@@ -394,8 +412,9 @@ class WindowStage:
         self._xy.append((float(self.point[0]), float(self.point[1])))
         self._ok.append(measured)
         self._fv.append(fv)
+        self._gs.append(self.guessed)
         if len(self._idx) > 2 * self._keep:
-            for a in (self._idx, self._t, self._xy, self._ok, self._fv):
+            for a in (self._idx, self._t, self._xy, self._ok, self._fv, self._gs):
                 del a[:-self._keep]
 
     def _tool_stroke(self, s: Stroke, end: str) -> ToolStroke:
@@ -421,12 +440,15 @@ class WindowStage:
             pts = np.stack([np.interp(full, idx, pts[:, 0]), np.interp(full, idx, pts[:, 1])],
                            axis=1)
             ok = np.isin(full, idx) & np.interp(full, idx, self._ok[rows]).astype(bool)
+            gs = np.isin(full, np.asarray(idx)[np.asarray(self._gs[rows], bool)])
         else:
             ok = np.asarray(self._ok[rows], bool)
+            gs = np.asarray(self._gs[rows], bool)
+        gs &= ok
         fv = np.asarray(self._fv[rows][1:], np.float64)
         flow_length = float(fv.sum()) if len(fv) and np.isfinite(fv).all() else math.nan
         return ToolStroke(frame_start=f0, frame_end=f1, times=times, points=pts, measured=ok,
-                          flow_length=flow_length, end=end,
+                          flow_length=flow_length, end=end, guessed=gs if gs.any() else None,
                           info={"cut": s.end, "rho": s.rho, "box": self.box})
 
 

@@ -303,3 +303,16 @@ def test_a_tool_hidden_by_a_passer_by_is_bridged_not_read_as_still():
         assert not s.measured[:-1][(true >= 1.0) & (step < 0.05)].any()
     assert frozen == 0
     assert moved >= 8  # the rest of the move is measured
+
+
+def test_dense_flow_beside_a_passer_by_is_marked_guessed():
+    """Rows whose motion came from the dense flow's blob beside a passer-by's region are
+    ``guessed`` (partly the passer-by's motion); with no passer-by no row is."""
+    _, frames = _passer_scene()
+    strokes, _, sources = _run(_window(), frames)
+    guessed = [f for s in strokes if s.guessed is not None
+               for f in range(s.frame_start, s.frame_end + 1) if s.guessed[f - s.frame_start]]
+    assert guessed and all(sources[f] == "flow" for f in guessed)
+    _, frames = _passer_scene(passer_from=10_000)
+    strokes, _, _ = _run(_window(), frames)
+    assert strokes and all(s.guessed is None for s in strokes)
