@@ -42,8 +42,6 @@ from .types import ToolStroke
 
 #: OpenCV's DIS refuses an image under 12 px a side.
 _DIS_MIN_SIDE = 12
-#: A passer-by's region seen within this many frames is still beside the tool.
-_PASSER_FRAMES = 2
 #: Opening kernel that drops isolated fast specks (noise in dim light, at 5 m) from a
 #: passer-by's region.
 _SPECK = cv2.getStructuringElement(cv2.MORPH_RECT, (3, 3))
@@ -128,12 +126,6 @@ class WindowStage:
         #: This frame's pixels (working px, 0/1) left out of the gate as a passer-by's, or
         #: None: none (or the dense flow was not computed).
         self._passer: np.ndarray | None = None
-        #: The last frame (``frames``) a passer-by's region was in the window, and whether
-        #: the tool is out of sight beside it since its last measurement.
-        self._passer_frame = -(10 ** 9)
-        self._hidden = False
-        #: The last frame of the last stroke cut.
-        self._cut_at = -(10 ** 9)
         #: Whether the last frame's motion was the dense flow's beside a passer-by (see
         #: ``ToolStroke.guessed``).
         self.guessed = False
@@ -282,7 +274,6 @@ class WindowStage:
             else:
                 fv = 0.0
         if v_corners is not None:
-            self._hidden = False
             assert tool is not None and tool.points is not None
             c_xy = column_medians(tool.points.reshape(-1, 2))
             # (the point is moved by v after this: compare with where it will be)
@@ -292,19 +283,12 @@ class WindowStage:
             return np.asarray(v_corners, np.float64), True, fv
         if blob is not None:
             self.source = "flow"
-            self._hidden = False
             labels = self._blobs.last_labels
             self.guessed = labels is not None and self._beside_passer(labels == blob.label)
             return np.array([blob.vx / self.sx, blob.vy / self.sy]), True, fv
         self.source = "none"
         # Nothing moved in the gate: the tool is still (measured); no gate yet: bridged.
-        # Not where a passer-by's region covers the tool's surroundings: its pixels were
-        # left out of the gate, so the gate cannot show the tool moving there. The tool is
-        # hidden (bridged), and stays so until it is measured again or the passer-by has
-        # gone (a tool hidden while it moved may come to rest unseen).
-        present = self.frames - self._passer_frame <= _PASSER_FRAMES
-        self._hidden = self._hides_tool() or (present and self._hidden)
-        return np.zeros(2), gate is not None and not self._hidden, fv
+        return np.zeros(2), gate is not None, fv
 
     def _beside_passer(self, own: np.ndarray) -> bool:
         """Whether a passer-by's region (this frame's, left out of the gate) lies within
@@ -316,19 +300,6 @@ class WindowStage:
         m = max(1, self.cfg.intruder_margin)
         reach = cv2.dilate(near, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
         return bool(np.any(reach.view(bool) & own))
-
-    def _hides_tool(self) -> bool:
-        """Whether a passer-by's region covers pixels within one d (about the tool's size
-        on screen) of the tool point."""
-        if self._passer is None:
-            return False
-        h, w = self._passer.shape
-        ex = (self.point[0] - self.box[0]) * self.sx
-        ey = (self.point[1] - self.box[1]) * self.sy
-        r = max(1.0, self.d * math.sqrt(self.sx * self.sy))
-        yy, xx = np.ogrid[:h, :w]
-        disc = (xx - ex) ** 2 + (yy - ey) ** 2 <= r * r
-        return bool(np.any(self._passer.view(bool) & disc))
 
     def _sender_blob(self, prev: np.ndarray, cur: np.ndarray, gate: np.ndarray
                      ) -> tuple[Blob | None, np.ndarray | None]:
@@ -374,7 +345,6 @@ class WindowStage:
         self.intruded = n_fast >= self.cfg.intruder_min_px
         near = cv2.dilate(fast, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
         self._passer = near
-        self._passer_frame = self.frames
         return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
 
     def _seed(self, blob: Blob, mag: np.ndarray | None, prev_full: np.ndarray,
@@ -419,16 +389,10 @@ class WindowStage:
 
     def _tool_stroke(self, s: Stroke, end: str) -> ToolStroke:
         """The recorded frames of move ``s``: from the rest before it (the frame before its
-        first moving one) to its last. Unmeasured frames right before it (the tool hidden:
-        the move may have begun unseen) belong to it, back to the last stroke's end, so
-        the reader sees them."""
+        first moving one) to its last."""
         lo = bisect.bisect_left(self._idx, s.frame_start - 1)
         hi = bisect.bisect_right(self._idx, s.frame_end)
         lo = min(lo, hi - 1)
-        floor = bisect.bisect_right(self._idx, self._cut_at)
-        while lo - 1 >= floor and not self._ok[lo - 1]:
-            lo -= 1
-        self._cut_at = max(self._cut_at, s.frame_end)
         rows = slice(lo, hi)
         idx = self._idx[rows]
         f0, f1 = idx[0], idx[-1]

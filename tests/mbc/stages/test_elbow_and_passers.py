@@ -262,48 +262,6 @@ def test_no_corners_are_seeded_while_a_passer_by_is_in_the_window():
 
 
 
-# -- a passer-by over the tool: hidden, not still --------------------------------------------
-
-
-def _covered_scene(frames: int = 70):
-    """The tool (a 10 px square) at rest, then a move 40 px right at 1.6 px/frame; a wide
-    block (90 x 60 px) sweeps over it at 9 px/frame (faster than any sender) while it
-    moves, hiding it for about ten frames."""
-    tool = np.array([(CENTRE[0] - 20.0, CENTRE[1])] * frames)
-    tool[25:50] = np.linspace(tool[24], tool[24] + (40.0, 0.0), 26)[1:]
-    tool[50:] = tool[49]
-
-    def passer(i: int):
-        return (CENTRE[0] - 200.0 + 9.0 * (i - 10), CENTRE[1] - 30.0) if i >= 10 else None
-
-    block = np.random.default_rng(9).integers(20, 235, (60, 90)).astype(np.uint8)
-    return tool, _frames([(_texture(10, 4), tool - 5.0), (block, passer)], frames, seed=5)
-
-
-def test_a_tool_hidden_by_a_passer_by_is_bridged_not_read_as_still():
-    """Where a passer-by's region (left out of the gate) covers the moving tool, nothing
-    near the tool moves in what the gate passes: those frames are bridged (``measured``
-    false) until the tool is measured again, not read as a tool at rest, and they belong
-    to the stroke that follows, so the reader sees that part of the move was not followed.
-    Before, the hidden frames read as a rest before the stroke (the move began unseen, 8
-    px short, and nothing said so)."""
-    tool, frames = _covered_scene()
-    stage = _window()
-    strokes, _, _ = _run(stage, frames)
-    moving = np.flatnonzero(np.hypot(*np.diff(tool, axis=0).T) >= 1.0) + 1
-    covered = {f for s in strokes for f in range(s.frame_start + 1, s.frame_end + 1)}
-    assert set(moving.tolist()) <= covered, sorted(set(moving.tolist()) - covered)
-    frozen = moved = 0
-    for s in strokes:
-        step = np.hypot(*np.diff(s.points, axis=0).T)
-        true = np.hypot(*np.diff(tool[s.frame_start:s.frame_end + 1], axis=0).T)
-        both = s.measured[1:] & s.measured[:-1]
-        frozen += int(((true >= 1.0) & (step < 0.05) & both).sum())
-        moved += int(((true >= 1.0) & both).sum())
-        assert not s.measured[:-1][(true >= 1.0) & (step < 0.05)].any()
-    assert frozen == 0
-    assert moved >= 8  # the rest of the move is measured
-
 
 def test_dense_flow_beside_a_passer_by_is_marked_guessed():
     """Rows whose motion came from the dense flow's blob beside a passer-by's region are
