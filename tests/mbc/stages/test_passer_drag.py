@@ -3,10 +3,10 @@
 Traced on dev clip 20000:k10 (5 m, people behind the sender): the tool's corners were lost
 while a passer-by walked behind it, the dense flow stood in, and its blob's motion was
 partly the passer-by's: over 1.6 s the tool point went 0.5 r_c one way and then 0.5 r_c the
-other, and a 1 read 2.17 (confidence 0.93). The window marks such rows ``guessed``; until
-the lead-out the reader takes them as unmeasured (bridged), so what the drag spoilt is a
-Gap, and the closing cross is still read. Synthetic strokes of a real session, the same
-drag added to the tool point.
+other, and a 1 read 2.17 (confidence 0.93). The window marks such rows ``guessed``; in the
+symbols the reader takes them as unmeasured (bridged), so what the drag spoilt is a Gap,
+and the closing cross is still read; a guessed lead-in is read for where it ends. Synthetic
+strokes of a real session, the same drag added to the tool point.
 """
 
 from __future__ import annotations
@@ -66,3 +66,16 @@ def test_motion_guessed_beside_a_passer_by_is_a_gap_not_a_wrong_symbol(distance)
     unmarked, _ = _read(_dragged(distance, mark=False)[0], cal)
     read = [e.lvu for e in unmarked if isinstance(e, Symbol)]
     assert read[:len(LVUS)] != LVUS[:len(read)]
+
+
+def test_a_guessed_lead_in_still_leads_to_the_symbols():
+    """A lead-in the dense flow followed beside a passer-by (dev clip 10000:k10, 5 m: its
+    drag 0.1 r_c) is read for where it reaches the circle, not taken as the known point
+    (r_c, 0), and the session reads on. Bridging it lost the whole session there."""
+    cross, rest = session_strokes(LVUS, view=View(5.0), seed=3)
+    cal = calibrate_cross(cross, P)
+    lead_in = rest[0]
+    marked = [dataclasses.replace(lead_in, guessed=np.ones(len(lead_in.times), bool))]
+    events, reader = _read(marked + rest[1:], cal)
+    assert [e.lvu for e in events if isinstance(e, Symbol)] == LVUS
+    assert not any(isinstance(e, Gap) for e in events) and reader.closed
