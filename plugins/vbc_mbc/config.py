@@ -380,6 +380,23 @@ class MBCDecoderConfig:
     #: weights, so that a few short arcs do not extrapolate their noise to a long one.
     arc_gain_prior: float = param(0.5, 0.0, 1000.0, lo_open=True, log=True)
     arc_offset_prior: float = param(0.1, 0.0, 1000.0, lo_open=True, log=True)
+    #: How an arc's length is measured in the window's flow: "plane", the angle it swept
+    #: about the circle's centre in the sender's drawing plane (the image undistorted by
+    #: the cross's own foreshortening, ``toggle.cross_plane``); "image", that angle in the
+    #: image; "path", its path length over one LVU from the cross. The angle needs no
+    #: length unit and noise across the arc turns none of it; see docs/decoder.md
+    #: (Session 32) for how they were compared.
+    arc_reading: str = param("plane", choices=("plane", "image", "path"))
+    #: The angle is undefined where the path comes near the centre: a stroke with a point
+    #: within this fraction of its median distance from the centre is read by its path.
+    sweep_min_radius: float = param(0.5, 0.0, 1.0, hi_open=True)
+    #: The relative uncertainty of an arc read by its angle, in place of ``flow_sigma``
+    #: (which is the path length's: the unit from the cross) when the clock's weight is
+    #: set by the two readings' uncertainties. Chosen on dev (docs/decoder.md, Session 32):
+    #: the angle's scatter about the true LVU was a third of the path length's on long
+    #: arcs, and at ``flow_sigma`` the clock still outweighed it on a sender faster than
+    #: the protocol (a 5 read 5.2 by its angle and 5.7 by the clock, rounded to 6).
+    sweep_sigma: float = param(0.05, 0.0, 1.0, lo_open=True)
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = param(2, 0, 100)
     #: A junk stroke among the symbols that lasted as long as an arc of this many LVU (by

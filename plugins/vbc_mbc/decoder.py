@@ -47,6 +47,7 @@ from .toggle import (
     CROSS_POINTS,
     CrossFit,
     CrossParams,
+    cross_plane,
     cross_under_way,
     lvu_magnitude,
     match_cross,
@@ -233,6 +234,25 @@ def fit_circle(points: np.ndarray, radius: float, max_rms: float = 0.1) -> np.nd
     return c
 
 
+def swept_angle(points: np.ndarray, plane: np.ndarray, min_radius: float) -> float | None:
+    """The angle (rad, >= 0) that ``points`` (relative to the circle's centre) sweep about
+    the centre in the sender's drawing plane (``plane``: image to plane, see
+    ``toggle.cross_plane``); None if a point comes within ``min_radius`` (a fraction of
+    the points' median distance from the centre) of it, where the angle says nothing.
+
+    The angle a sender sweeps is what a symbol is, whatever its speed and wherever the
+    flow's noise adds path length: jitter across the arc lengthens the path but turns no
+    angle, and the angle needs no unit from the cross, whose seven short strokes a few
+    pixels long are the session's noisiest measure of length.
+    """
+    q = np.asarray(points, float) @ np.asarray(plane, float).T
+    r = np.hypot(q[:, 0], q[:, 1])
+    if len(q) < 2 or not np.all(r > min_radius * float(np.median(r))):
+        return None
+    a = np.unwrap(np.arctan2(q[:, 1], q[:, 0]))
+    return abs(float(a[-1] - a[0]))
+
+
 @dataclass
 class _Probe:
     """A tentative window where part of a cross was seen (see ``MBCDecoder._maybe_probe``)."""
@@ -368,6 +388,9 @@ class _Lock:
     #: The first frame of the run of frames identical to the one before (the stream froze,
     #: see ``MBCDecoder._roi_motion``); None: the last frame was not.
     frozen_from: int | None = None
+    #: Image to the sender's drawing plane (``toggle.cross_plane``), measured on the
+    #: session's cross: arcs are read by the angle they sweep in it.
+    plane: np.ndarray = field(default_factory=lambda: np.eye(2))
 
 
 class MBCDecoder:
@@ -920,6 +943,7 @@ class MBCDecoder:
         self._probes.clear()
         lock.tentative = fit.partial
         lock.trace_mark = len(self._trace)
+        lock.plane = cross_plane(fit)
         self._calibrate_clock(lock, list(fit.strokes))
         for s in fit.strokes:
             self._record("cross", s)
@@ -2193,8 +2217,8 @@ class MBCDecoder:
             first = not lock.marks
             curved = s.straightness < c.arc_max_straightness
             if (inward and (curved or first)
-                    and self._reanchor(lock, s, 0.75)):
-                self._on_arc(s, events)
+                    and (anchored := self._reanchor(lock, s, 0.75)) is not None):
+                self._on_arc(anchored, events)
                 return
             if inward and not first:
                 if self._is_lead_out(lock, s):
@@ -2206,25 +2230,26 @@ class MBCDecoder:
                     lock.phase = "closing"
                     self._record("lead_out", s)
                     return
-                if s.straightness < _INWARD_ARC_STRAIGHTNESS and self._reanchor(lock, s):
+                if (s.straightness < _INWARD_ARC_STRAIGHTNESS
+                        and (anchored := self._reanchor(lock, s)) is not None):
                     # Not the lead-out, yet on a circle of R: an arc the integrated position
                     # drifted off inwards (M02's last 3 LVU at 4 m dim under the masked LED
                     # ran from 1.0 to 0.53 R, straightness 0.94, and was dropped as junk).
-                    self._on_arc(s, events)
+                    self._on_arc(anchored, events)
                     return
             elif float(np.max(np.abs(r - 1.0))) <= tol:
                 self._snap(lock)
                 self._on_arc(s, events)
                 return
-            elif self._reanchor(lock, s):
-                self._on_arc(s, events)
+            elif (anchored := self._reanchor(lock, s)) is not None:
+                self._on_arc(anchored, events)
                 return
             if (not inward and curved and c.arc_fit_rms > 0
-                    and self._reanchor(lock, s, 0.75, c.arc_fit_rms)):
+                    and (anchored := self._reanchor(lock, s, 0.75, c.arc_fit_rms)) is not None):
                 # M02's 8-LVU arc at 5 m in dim light (hybrid) read 11-23 % long, its path
                 # off the circle by more than 0.1 R, and was dropped as junk: a curved
                 # stroke is an arc misread, a symbol the parser may still correct.
-                self._on_arc(s, events)
+                self._on_arc(anchored, events)
                 return
             # The sender is still on the circle: one misread stroke must not throw every
             # following one off it.
@@ -2271,10 +2296,11 @@ class MBCDecoder:
         return off
 
     def _reanchor(self, lock: _Lock, s: Stroke, limit: float = 0.5,
-                  max_rms: float = 0.1) -> bool:
-        """Whether ``s`` lies on a circle of radius R (RMS within ``max_rms`` R) within
-        ``limit`` R of the assumed one; if so the positions are re-anchored on it (the
-        sender is on that circle).
+                  max_rms: float = 0.1) -> Stroke | None:
+        """``s`` about the centre of the circle of radius R it lies on (RMS within
+        ``max_rms`` R), if that centre is within ``limit`` R of the assumed one (None
+        otherwise); the positions are then re-anchored on it (the sender is on that
+        circle), and the arc's angle is read about that centre.
 
         The integrated position drifts (the lead-in's direction misread in noise, flow
         lost for a few frames), and then an arc leaves the assumed circle. A visibly curved
@@ -2283,12 +2309,12 @@ class MBCDecoder:
         """
         centre = fit_circle(s.points, lock.radius, max_rms)
         if centre is None or float(np.hypot(*centre)) > limit * lock.radius:
-            return False
+            return None
         log.info("arc at frame %d re-anchored: the circle's centre was off by (%.1f, %.1f) px",
                  s.frame_start, centre[0], centre[1])
         lock.pos -= centre
         self._snap(lock)
-        return True
+        return replace(s, points=s.points - centre)
 
     def _is_lead_out(self, lock: _Lock, s: Stroke) -> bool:
         """Whether ``s`` (ending inside ``lead_out_radius``) is the lead-out, straight from
@@ -2451,10 +2477,26 @@ class MBCDecoder:
         self._arc_or_piece(lock, whole, events, raw, c.rescue_confidence)
         return True
 
-    @staticmethod
-    def _flow_reading(lock: _Lock, s: Stroke) -> float:
-        """``s``'s LVU from its length in the flow, through the session's gain fit."""
-        return (s.rho / lock.unit - lock.offset) / lock.gain
+    def _arc_angle(self, lock: _Lock, s: Stroke) -> float | None:
+        """Arc ``s``'s LVU from the angle it swept about the centre (``arc_reading``; see
+        ``swept_angle``), before the session's gain fit; None for "path", or when the
+        angle is undefined."""
+        c = self.cfg
+        if c.arc_reading == "path":
+            return None
+        plane = lock.plane if c.arc_reading == "plane" else np.eye(2)
+        angle = swept_angle(s.points, plane, c.sweep_min_radius)
+        return None if angle is None else angle / (c.alpha * c.lvu_per_d)
+
+    def _arc_measure(self, lock: _Lock, s: Stroke) -> float:
+        """Arc ``s``'s LVU as the flow measures it, before the session's gain fit: the
+        angle it swept (``_arc_angle``), else its path length over one LVU."""
+        angle = self._arc_angle(lock, s)
+        return s.rho / lock.unit if angle is None else angle
+
+    def _flow_reading(self, lock: _Lock, s: Stroke) -> float:
+        """``s``'s LVU from the flow (``_arc_measure``), through the session's gain fit."""
+        return (self._arc_measure(lock, s) - lock.offset) / lock.gain
 
     @staticmethod
     def _clock_reading(lock: _Lock, s: Stroke) -> float:
@@ -2539,7 +2581,7 @@ class MBCDecoder:
         lock = self._lock
         assert lock is not None
         c = self.cfg
-        measured = s.rho / lock.unit
+        measured = self._arc_measure(lock, s)
         seconds = s.t_end - s.t_start
         rescued = raw is not None
         flow, clock = self._flow_reading(lock, s), self._clock_reading(lock, s)
@@ -2571,7 +2613,8 @@ class MBCDecoder:
             return flow
         clock = self._clock_reading(lock, s)
         var_c = self._clock_error(lock, clock) ** 2
-        var_f = (c.flow_sigma * max(flow, 1.0)) ** 2
+        sigma = c.flow_sigma if self._arc_angle(lock, s) is None else c.sweep_sigma
+        var_f = (sigma * max(flow, 1.0)) ** 2
         clean = lock.intruded_index < s.frame_start  # no passer-by's flow left out
         if clean:  # no more weight on the clock than its uncertainty earns it
             w = min(w, var_f / (var_f + var_c))

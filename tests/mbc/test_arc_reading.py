@@ -78,8 +78,10 @@ def test_in_a_clean_window_the_geometry_reads_an_arc_the_clock_disagrees_with() 
     sym, flow, clock = _read(2.0, 3.3, passer_by=False)
     assert sym.lvu == 2
     assert sym.raw == pytest.approx(0.9 * flow + 0.1 * clock)
-    # closer, the clock weighs what its uncertainty against the flow's earns it (0.1-0.7)
-    near, flow, clock = _read(1.05, 1.7, passer_by=False, late_stop_excess=0.0)
+    # closer, the clock weighs what its uncertainty against the flow's earns it (0.1-0.7
+    # at an angle's uncertainty of 10 %)
+    near, flow, clock = _read(1.05, 1.7, passer_by=False, late_stop_excess=0.0,
+                              sweep_sigma=0.1)
     assert 0.3 * flow + 0.7 * clock > near.raw > 0.9 * flow + 0.1 * clock
 
 

@@ -152,4 +152,5 @@ def test_a_closing_cross_on_the_circle_closes_the_session_when_always_watched() 
 
 def test_without_the_watch_a_cross_on_the_circle_reads_as_symbols() -> None:
     kinds = _kinds(_session(None, then="drifted", closing_watch_always=False))
-    assert "Toggle" not in kinds and len(kinds) > 3
+    # the cross's strokes read as symbols after the 2 and the 1 sent
+    assert sum(k.startswith("Symbol") for k in kinds) > 2

@@ -547,6 +547,9 @@ def test_an_arc_that_drifted_inwards_is_a_symbol_not_junk(
 @pytest.mark.parametrize("rule", [True, False])
 def test_a_long_arc_misread_long_is_a_symbol_not_junk(rule: bool) -> None:
     dec, lock = _locked("symbols")
+    # What is read of the stroke is its path (25 % long: 10 LVU); the angle it swept
+    # about the centre, off the circle, says less.
+    dec.cfg = replace(dec.cfg, arc_reading="path")
     if not rule:
         dec.cfg = replace(dec.cfg, arc_fit_rms=0.0, max_rescued_arcs=0)
     r, unit = lock.radius, lock.unit

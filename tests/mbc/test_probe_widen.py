@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder, _Probe
-from vbc_mbc.toggle import CrossFit, roi_radius
+from vbc_mbc.toggle import CROSS_DIRECTIONS, CrossFit, roi_radius
 
 from vbc_core.lvu import Toggle
 
@@ -29,7 +29,8 @@ def _opened(monkeypatch: pytest.MonkeyPatch, cfg: MBCDecoderConfig, seen: tuple[
     # each stroke lasting what a cross stroke takes at the protocol's speed (0.3 s: the
     # session's clock is calibrated on them)
     strokes = tuple(SimpleNamespace(frame_start=f, frame_end=f + 4, t_start=f / 30,
-                                    t_end=f / 30 + 0.3, rho=D) for f in range(10, 40, 5))
+                                    t_end=f / 30 + 0.3, rho=D, dx=D * u[0], dy=D * u[1])
+                    for f, u in zip(range(10, 40, 5), CROSS_DIRECTIONS[1:], strict=True))
     probe = _Probe(lock=lock, track_id=1, size=4.0, min_n_full=0.0, t_expire=9.0)
     probe.ready = CrossFit(centre=(0.0, 0.0), d=D, residual=0.02, strokes=strokes)
     events: list = []
