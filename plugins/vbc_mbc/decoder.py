@@ -117,6 +117,40 @@ def lead_in_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     return k
 
 
+def ray_corner(points: np.ndarray, ray_end: int, tol: float, min_arc: float, step: int
+               ) -> int | None:
+    """Index of ``points`` where a lead-in leaves its ray, if an arc follows it.
+
+    For a lead-in pieced together (``points[:ray_end + 1]``, its first piece, stopped
+    short of the circle): the reason it stopped may be a passer-by's flow that under-read
+    it, and then the positions after it are short of the circle too, so the circle's
+    radius (``lead_in_corner``) says nothing about where the lead-in ended. Its geometry
+    still does: it is straight, so the corner is the last point before the path leaves
+    the first piece's ray by more than ``tol`` px, farthest along the ray (the arm
+    dwells there). None: the path never leaves the ray, or less than ``min_arc`` px of
+    path (measured like rho) follows the corner.
+    """
+    n = len(points)
+    if not 1 <= ray_end < n - 2:
+        return None
+    u = points[ray_end] - points[0]
+    norm = float(np.hypot(*u))
+    if norm <= 0:
+        return None
+    u = u / norm
+    rel = points - points[0]
+    off = np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
+    left = np.flatnonzero(off[ray_end:] > tol)
+    if len(left) == 0:
+        return None
+    leave = ray_end + int(left[0])
+    along = rel[:leave] @ u
+    k = int(np.argmax(along))
+    if not 1 <= k <= n - 2 or path_length(points[k:], step) < min_arc:
+        return None
+    return k
+
+
 def lead_out_corner(points: np.ndarray, min_arc: float, step: int) -> int | None:
     """Index of ``points`` where a lead-out leaves the circle, if an arc precedes it.
 
@@ -2146,6 +2180,7 @@ class MBCDecoder:
         assert lock is not None
         c = self.cfg
         tol = c.arc_tolerance
+        pieced = 0  # the points of a lead-in's first piece, joined with this stroke
         if lock.phase == "lead_in" and lock.lead_in_part is not None:
             part, lock.lead_in_part = lock.lead_in_part, None
             runs_on = s.straightness > 0.8 and _outward(s)
@@ -2157,6 +2192,7 @@ class MBCDecoder:
                 self._record("lead_in", part)
                 lock.phase = "symbols"
             else:
+                pieced = len(part.points) - 1
                 s = concat_strokes(part, s, self._shift_params.rho_step)
         r = np.hypot(s.points[:, 0], s.points[:, 1]) / lock.radius
         r0, r1 = float(r[0]), float(r[-1])
@@ -2187,6 +2223,9 @@ class MBCDecoder:
                 return
             k = lead_in_corner(s.points, c.lead_in_min_arc * lock.unit,
                                self._shift_params.rho_step)
+            if pieced and c.lead_in_ray_tolerance > 0:
+                k = ray_corner(s.points, pieced, c.lead_in_ray_tolerance * lock.radius,
+                               c.lead_in_min_arc * lock.unit, self._shift_params.rho_step)
             if k is None:
                 if c.calibrate_with_lead_in and not lock.lead_in_pieces:
                     self._calibrate(lock, s)
@@ -2206,6 +2245,9 @@ class MBCDecoder:
             log.info("lead-in ran into the first arc (no stop at the circle): split at "
                      "frame %d, %.1f px radial + %.1f px arc", lead_in.frame_end,
                      lead_in.rho, arc.rho)
+            if pieced and c.lead_in_ray_tolerance > 0:
+                # The corner is on the circle whatever the flow read of the lead-in.
+                arc = replace(arc, points=arc.points + self._to_circle(lock, lead_in))
             self._record("lead_in", lead_in)
             self._on_stroke(arc, events)
             return
