@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from vbc_mbc.config import MBCDecoderConfig
@@ -95,3 +97,42 @@ def test_a_late_stop_counts_as_agreed() -> None:
     assert sym.lvu == 1
     late, _, _ = _read(1.1, 1.7, late_stop_excess=0.0)
     assert late.lvu == 2
+
+
+@functools.lru_cache(maxsize=1)
+def _oblique_frames() -> list:
+    """A session at 4 m seen from 38 degrees of azimuth (the circle an ellipse in the
+    image), rendered once."""
+    from vbc_mbc.encoder import encode
+    from vbc_mbc.timing import SenderTiming, execute
+    from vbc_sim.render import Scene, SimParams
+
+    traj, _ = execute(encode(OBLIQUE), SenderTiming(seed=3))
+    return list(Scene(traj, distance=4.0, seed=3, params=SimParams(azimuth_deg=38.0)).frames())
+
+
+def _oblique(reading: str) -> list[Symbol]:
+    """The oblique session's symbols, through the public process/finish."""
+    dec = MBCDecoder(MBCDecoderConfig(arc_reading=reading))
+    events: list = []
+    for index, t, frame in _oblique_frames():
+        events.extend(dec.process(frame, t, index))
+    events.extend(dec.finish())
+    return [e for e in events if isinstance(e, Symbol)]
+
+
+OBLIQUE = [3, 5, 1, 5]
+
+
+def test_an_arc_seen_obliquely_is_read_by_the_angle_it_swept_in_its_plane() -> None:
+    """Foreshortened, the circle is an ellipse and the arc's path over the cross's unit
+    reads long where it runs along the axis the camera does not shorten (the 5 through
+    the top read 5.57, a 6); the angle it swept about the centre, with the plane's
+    foreshortening measured on the cross's own strokes, reads every symbol."""
+    plane = _oblique("plane")
+    assert [s.lvu for s in plane] == OBLIQUE
+    path = _oblique("path")
+    assert [s.lvu for s in path] != OBLIQUE
+    # every arc read closer to its count by the angle than by the path (3.08 vs 3.38, ...)
+    assert sum(abs(s.raw - k) for s, k in zip(plane, OBLIQUE, strict=True)) < \
+        sum(abs(s.raw - k) for s, k in zip(path, OBLIQUE, strict=True))

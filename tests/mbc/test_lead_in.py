@@ -212,7 +212,8 @@ def test_a_lead_in_the_flow_under_read_is_known_by_its_duration(clock: float) ->
     # The lead-in took its 0.8 s but the flow read it 0.47 R long (a passer-by right behind
     # the tool: bench M11 at 2 m, 2 lanes); the first arc then starts 0.53 R short of the
     # circle in the integrated positions.
-    dec = _locked(MBCDecoderConfig(duration_weight=0.0, lead_in_clock=clock))
+    dec = _locked(MBCDecoderConfig(duration_weight=0.0, lead_in_clock=clock,
+                                   lead_in_ray_tolerance=0.0))
     lock = dec._lock
     r, u = lock.radius, lock.unit
     events: list = []
@@ -229,17 +230,28 @@ def test_a_lead_in_the_flow_under_read_is_known_by_its_duration(clock: float) ->
         assert dec.trace()[0]["kind"] == "lead_in" and dec.trace()[0]["rho_px"] > 1.5 * r
 
 
-def test_a_short_piece_of_lead_in_is_not_taken_for_the_whole() -> None:
-    # Cut by a false stop after 0.3 s: not the whole lead-in, whatever follows.
-    dec = _locked(MBCDecoderConfig(duration_weight=0.0))
+@pytest.mark.parametrize("ray", [0.15, 0.0])
+def test_a_short_piece_of_lead_in_is_not_taken_for_the_whole(ray: float) -> None:
+    # Cut by a false stop after 0.3 s: not the whole lead-in, whatever follows. The flow
+    # under-read it (0.47 R), and the first arc ran on from it with no stop.
+    dec = _locked(MBCDecoderConfig(duration_weight=0.0, lead_in_ray_tolerance=ray))
     lock = dec._lock
     r, u = lock.radius, lock.unit
     events: list = []
     dec._on_stroke(_timed(_radial(0.0, 0.47 * r, 9), 100), events)
     dec._on_stroke(_timed(_ccw_arc(r, 3, u, 40, -0.53 * r), 115), events)
-    # The pieces are joined as before (here they happen to reach the circle as one).
-    assert 3 not in [e.lvu for e in events if isinstance(e, Symbol)]
-    assert dec.trace()[0]["kind"] == "lead_in" and dec.trace()[0]["rho_px"] > 1.5 * r
+    symbols = [e for e in events if isinstance(e, Symbol)]
+    if ray:
+        # Where the path leaves the first piece's ray is the corner, put on the circle:
+        # the first arc is read whole (dev seed 10000 k16, k18: a 3 read as a 1 and
+        # "Atomic -> Halt" parsed twice).
+        assert [s.lvu for s in symbols] == [3] and abs(symbols[0].raw - 3) < 0.15
+        assert [t["kind"] for t in dec.trace()] == ["lead_in", "arc"]
+        assert dec.trace()[0]["rho_px"] < 0.6 * r
+        assert np.hypot(*lock.pos) == pytest.approx(r, rel=0.05)  # back on the circle
+    else:  # the corner placed by the circle's radius: part of the arc taken for lead-in
+        assert 3 not in [s.lvu for s in symbols]
+        assert dec.trace()[0]["kind"] == "lead_in" and dec.trace()[0]["rho_px"] > 1.5 * r
 
 
 def test_a_jitter_at_the_centre_before_the_lead_in_is_ignored() -> None:
