@@ -6,9 +6,10 @@ cross becomes the sender. *Locked*: only a window around the communication circl
 processed, at full resolution; the cross is first re-measured from buffered frames with the
 very same window and measure as the arcs (so one LVU and the arcs agree), then each stroke is
 classified by where it runs relative to the circle: the lead-in (centre -> circle), arcs
-(symbols: rho / LVU rounded), the lead-out (circle -> cross top) and the closing cross,
-which ends the session. A sender that stops moving or makes strokes that fit nothing
-releases the lock with a :class:`~vbc_core.lvu.SignalLost` instead of garbage.
+(symbols: the angle swept about the centre, in LVU, rounded), the lead-out (circle -> cross
+top) and the closing cross, which ends the session. A sender that stops moving or makes
+strokes that fit nothing releases the lock with a :class:`~vbc_core.lvu.SignalLost` instead
+of garbage.
 """
 
 from __future__ import annotations
@@ -2395,7 +2396,7 @@ class MBCDecoder:
         return rest
 
     def _on_arc(self, s: Stroke, events: list[LVUEvent]) -> None:
-        """An arc is a Symbol: rho / LVU rounded, with a soft confidence.
+        """An arc is a Symbol: its LVU (``_emit_arc``) rounded, with a soft confidence.
 
         The sender reverses at every symbol, so two arcs running the same way round the
         circle, one after the other, are never two symbols: they are one symbol that a
