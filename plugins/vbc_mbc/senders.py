@@ -55,7 +55,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from vbc_core.lvu import LVUEvent, Toggle
+from vbc_core.lvu import LVUEvent, SignalLost, Toggle
 from vbc_core.params import Range, check_table, spec
 
 log = logging.getLogger(__name__)
@@ -104,8 +104,13 @@ class _Member:
     #: When its last session ended (clip time; None: not yet): the closing cross ends then,
     #: and the arm's elbow draws one in step with it.
     closed: float | None = None
-    #: Its session follows another sender's (``SenderCoordinator._follows``): dropped.
+    #: Its session is another sender's (``SenderCoordinator._judge``): dropped.
     follower: bool = False
+    #: The member whose sender its dropped session belongs to (its window is ignored while
+    #: that one's is owned).
+    leader: _Member | None = None
+    #: The opening last judged, (t, centre, d) of its held or reported Toggle: once each.
+    judged: Any = None
     #: A searcher made by ``make_beside`` (others were locked when it began).
     beside: bool = False
 
@@ -187,9 +192,13 @@ class SenderCoordinator:
             self._frames.popleft()
         events: list[LVUEvent] = []
         for m in list(self._slots):
-            events += self._tag(m, m.dec.process(grey, t, index, invalid))
-            if m.follower or self._held_follower(m):
-                self._drop(m, self._slots)
+            if not m.follower:  # (one another's session just showed to be its sender's)
+                # A slot whose candidate is pending still searches: not in others' windows.
+                events += self._tag(m, m.dec.process(grey, t, index, invalid,
+                                                     exclude=self._owned(m)))
+                self._judge_held(m)
+            if m.follower:
+                events += self._drop(m)
             elif not m.dec.locked:
                 self._release(m, t)
         for m in list(self._keepers):
@@ -198,8 +207,11 @@ class SenderCoordinator:
                 continue
             events += self._tag(m, m.dec.process(grey, t, index, invalid,
                                                  exclude=self._outside(m.box)))
+            if m.dec.locked and m.closed is not None:  # a new session: the last is over
+                m.opened, m.closed = None, None
+            self._judge_held(m)
             if m.follower:
-                self._drop(m, self._keepers)
+                events += self._drop(m)
             elif m.dec.locked:
                 self._keepers.remove(m)
                 self._slots.append(m)
@@ -207,9 +219,9 @@ class SenderCoordinator:
             m = self._searcher
             events += self._tag(m, m.dec.process(grey, t, index, invalid,
                                                  exclude=self._owned()))
+            self._judge_held(m)
             if m.follower:
-                self._searcher = None
-                self._drop(m, None)
+                events += self._drop(m)
             elif m.dec.locked:
                 self._slots.append(m)
                 self._searcher = None
@@ -224,7 +236,7 @@ class SenderCoordinator:
         """End of stream: every open session is reported lost (see the decoder's)."""
         events: list[LVUEvent] = []
         for m in self._members():
-            events += self._tag(m, m.dec.finish())
+            events += self._drop(m) if m.follower else self._tag(m, m.dec.finish())
         return events
 
     def annotate(self, frame: np.ndarray) -> np.ndarray:
@@ -256,14 +268,20 @@ class SenderCoordinator:
         mx, my = self.exclude_margin * (x1 - x0), self.exclude_margin * (y1 - y0)
         return (int(x0 - mx), int(y0 - my), int(math.ceil(x1 + mx)), int(math.ceil(y1 + my)))
 
-    def _owned(self) -> list[Box]:
-        """The windows the slots and keepers own, and their followers': what the searcher
-        must not look at."""
-        live = self._slots + self._keepers
+    def _owned(self, but: _Member | None = None) -> list[Box]:
+        """The windows the slots and keepers (all but ``but``) own, and their followers':
+        what a search must not look at."""
+        live = [m for m in self._slots + self._keepers if not m.follower]
         self._ignored = [(b, m) for b, m in self._ignored if m in live]
-        boxes = [m.box if m.box is not None else self._told(m) for m in live]
+        boxes = [self._box(m) for m in live if m is not but]
         return ([self._grow(b) for b in boxes if b is not None]
                 + [self._grow(b) for b, _ in self._ignored])
+
+    def _box(self, m: _Member) -> Box | None:
+        """The window ``m`` reads: the one its decoder tells (a keeper's new session), else
+        its last opening's."""
+        told = self._told(m)
+        return told if told is not None else m.box
 
     @staticmethod
     def _told(m: _Member) -> Box | None:
@@ -273,42 +291,94 @@ class SenderCoordinator:
         box = getattr(m.dec, "window_box", None)
         return tuple(int(v) for v in box) if box is not None else None  # type: ignore[return-value]
 
+    @staticmethod
+    def _in_step(mine: tuple[float, tuple[float, float], float],
+                 theirs: tuple[float, tuple[float, float], float],
+                 closed: float | None = None) -> bool:
+        """Whether the cross ``mine`` (t, centre, d) is one another part of the arm that
+        drew ``theirs`` drew beside it: it ended within ``IN_STEP_S`` of it (or of that
+        session's end, ``closed``: its closing cross), it is under ``FOLLOWER_RATIO`` of
+        its size and centred within ``REACH_D`` of its strokes from it."""
+        t, centre, d = mine
+        t2, c2, d2 = theirs
+        in_step = abs(t - t2) <= IN_STEP_S or (closed is not None
+                                               and abs(t - closed) <= IN_STEP_S)
+        return in_step and d < FOLLOWER_RATIO * d2 and math.dist(centre, c2) <= REACH_D * d2
+
+    def _opening(self, m: _Member) -> tuple[float, tuple[float, float], float] | None:
+        return m.opened or self._held_opening(m)
+
     def _follows(self, m: _Member) -> _Member | None:
-        """The session ``m``'s new one follows, if any: one that opened, or (its closing
-        cross) ended, within ``IN_STEP_S`` of it, larger (``m``'s d under
-        ``FOLLOWER_RATIO`` of its), centred within ``REACH_D`` of its d from it. That is
-        the cross another part of that sender's arm (its forearm, the elbow: they move in
-        step with the tool, less far) drew outside its window; a second sender drawing its
-        cross in step with a first one's opening or closing cross, nearby and farther
-        away, would be taken for one (docs/senders.md)."""
-        mine = m.opened or self._held_opening(m)
+        """The session ``m``'s new one follows, if any (``_in_step``): the cross another
+        part of that sender's arm (its forearm, the elbow: they move in step with the tool,
+        less far) drew outside its window; a second sender drawing its cross in step with
+        a first one's opening or closing cross, nearby and farther away, would be taken
+        for one (docs/senders.md)."""
+        mine = self._opening(m)
         if mine is None:
             return None
-        t, centre, d = mine
         for o in self._slots + self._keepers:
-            theirs = o.opened or self._held_opening(o)
-            if o is m or theirs is None or o.follower:
-                continue
-            t2, c2, d2 = theirs
-            in_step = abs(t - t2) <= IN_STEP_S or (
-                o.closed is not None and abs(t - o.closed) <= IN_STEP_S)
-            if (in_step and d < FOLLOWER_RATIO * d2
-                    and math.dist(centre, c2) <= REACH_D * d2):
+            theirs = self._opening(o)
+            if o is not m and theirs is not None and not o.follower and self._in_step(
+                    mine, theirs, o.closed):
                 return o
         return None
 
-    def _held_follower(self, m: _Member) -> bool:
-        """Whether ``m``'s tentative session (its opening Toggle held back by the decoder,
-        ``held_open``: the staged decoder's, until the lead-in shows) follows another
-        sender's cross (``_follows``). Judged at once: an arm's elbow or forearm draws a
-        cross in step with its tool's, its tentative session can stay so for many seconds,
-        and meanwhile it takes a slot the search for another sender needs."""
-        if m.opened is not None or self._held_opening(m) is None:
+    def _overlaps(self, box: Box | None, other: Box | None) -> bool:
+        """Whether the window ``box`` overlaps ``other`` grown (``exclude_margin``)."""
+        if box is None or other is None:
             return False
-        if self._follows(m) is None:
-            return False
-        m.follower = True
-        return True
+        x0, y0, x1, y1 = box
+        g = self._grow(other)
+        return x0 < g[2] and g[0] < x1 and y0 < g[3] and g[1] < y1
+
+    def _overlapped(self, m: _Member) -> _Member | None:
+        """The member whose window (or one of its followers' ignored) ``m``'s window
+        overlaps, if any: one window holds one sender's session."""
+        box = self._box(m)
+        owners = [(self._box(o), o) for o in self._slots + self._keepers
+                  if o is not m and not o.follower]
+        for b, o in owners + self._ignored:
+            if o is not m and self._overlaps(box, b):
+                return o
+        return None
+
+    def _judge(self, m: _Member) -> None:
+        """Whether ``m``'s new session (its opening, held or reported; judged once)
+        is a sender's own. It is not when it follows another's cross (``_follows``) or when
+        its window overlaps another's (``_overlapped``: that sender's, read there already,
+        e.g. its arm drawing the lead-in or a symbol beside its window, or the same cross
+        found a second time): ``m`` is marked a follower of that one. An open session whose
+        window ``m``'s overlaps and whose cross follows ``m``'s (its arm's cross found
+        first, the tool's larger one a moment later) is marked ``m``'s follower instead,
+        and ``m`` stands. Marked members are dropped by the caller (``_drop``)."""
+        opening = self._opening(m)
+        if opening is None or m.judged == opening:
+            return
+        m.judged = opening
+        leader = self._follows(m)
+        if leader is None:
+            mine, box = self._opening(m), self._box(m)
+            for o in self._slots:
+                theirs = self._opening(o)
+                if (o is not m and not o.follower and mine is not None and theirs is not None
+                        and self._overlaps(box, self._box(o)) and self._in_step(theirs, mine)):
+                    o.follower, o.leader = True, m
+                    log.info("sender %s's session follows a larger cross at %s: dropped",
+                             o.sender or "(tentative)", mine[1])
+            leader = self._overlapped(m)
+        if leader is not None:
+            m.follower, m.leader = True, leader
+
+    def _judge_held(self, m: _Member) -> None:
+        """Judge ``m``'s tentative session at once when its decoder tells its held opening
+        (``held_open``: the staged decoder's, until the lead-in shows). An arm's elbow or
+        forearm draws a cross in step with its tool's, its tentative session can stay so
+        for many seconds, and meanwhile it takes a slot the search for another sender
+        needs."""
+        if m.follower or m.opened is not None or self._held_opening(m) is None:
+            return
+        self._judge(m)
 
     @staticmethod
     def _held_opening(m: _Member) -> tuple[float, tuple[float, float], float] | None:
@@ -320,15 +390,27 @@ class SenderCoordinator:
             return None
         return (float(held.t), (float(centre[0]), float(centre[1])), float(info["d_px"]))
 
-    def _drop(self, m: _Member, where: list[_Member] | None) -> None:
-        """Retire a follower, its window ignored while its leader's is owned."""
-        leader = self._follows(m)
-        box = m.box if m.box is not None else self._told(m)
-        if box is not None and leader is not None:
-            self._ignored.append((box, leader))
-        log.info("session at %s follows sender %s's cross: dropped", box,
-                 leader.sender or "(tentative)" if leader else "?")
-        self._retire(m, where)
+    def _drop(self, m: _Member) -> list[LVUEvent]:
+        """Retire a follower, its window ignored while its leader's is owned; a session
+        whose opening was reported already ends with a ``SignalLost``."""
+        box = self._box(m)
+        if box is not None and m.leader is not None:
+            self._ignored.append((box, m.leader))
+        leader = m.leader.sender or "(tentative)" if m.leader is not None else "?"
+        log.info("session at %s is sender %s's: dropped", box, leader)
+        out: list[LVUEvent] = []
+        if m.opened is not None and m.sender:
+            out.append(SignalLost(f"the session was another sender's ({leader})",
+                                  t=self._frames[-1][1] if self._frames else 0.0,
+                                  channel=self.channel, sender=m.sender))
+        for where in (self._slots, self._keepers):
+            if m in where:
+                self._retire(m, where)
+                return out
+        if self._searcher is m:
+            self._searcher = None
+        self._retire(m, None)
+        return out
 
     def _outside(self, box: Box | None) -> list[Box]:
         """Everything but ``box`` (grown): what its keeper must not look at."""
@@ -371,12 +453,14 @@ class SenderCoordinator:
                 centre = info.get("roi_centre_px")
                 if window is not None:
                     m.box = tuple(int(v) for v in window)  # type: ignore[assignment]
+                m.opened, m.closed = None, None
                 if centre is not None and info.get("d_px"):
                     m.opened = (ev.t, (float(centre[0]), float(centre[1])),
                                 float(info["d_px"]))
-                    if self._follows(m) is not None:
-                        m.follower = True
-                        continue
+                self._judge(m)
+                if m.follower:
+                    m.opened = None  # nothing of it was reported
+                    continue
                 if centre is not None:
                     m.sender = self._id_for((float(centre[0]), float(centre[1])),
                                             float(info.get("roi_radius_px") or 0.0))
@@ -423,9 +507,11 @@ class SenderCoordinator:
             for index, t, grey, invalid in list(self._frames):
                 self.frames_replayed += 1
                 if locked:
-                    events += self._tag(m, m.dec.process(grey, t, index, invalid))
-                    if m.follower or self._held_follower(m):
-                        self._drop(m, self._slots)
+                    events += self._tag(m, m.dec.process(grey, t, index, invalid,
+                                                         exclude=self._owned(m)))
+                    self._judge_held(m)
+                    if m.follower:
+                        events += self._drop(m)
                         break
                     if not m.dec.locked:
                         self._release(m, t)
@@ -433,8 +519,9 @@ class SenderCoordinator:
                     continue
                 events += self._tag(m, m.dec.process(grey, t, index, invalid,
                                                      exclude=exclude))
+                self._judge_held(m)
                 if m.follower:
-                    self._drop(m, None)
+                    events += self._drop(m)
                     locked = True  # this replay is spent; the next one ignores it
                     break
                 if m.dec.locked:
@@ -443,7 +530,6 @@ class SenderCoordinator:
             if not locked:
                 self._searcher = m
         return events
-
 
 def coordinated(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
     """The legacy :class:`~vbc_mbc.decoder.MBCDecoder` (``config``: an ``MBCDecoderConfig``)

@@ -1,7 +1,10 @@
 """The coordinator with decoders whose sessions stay tentative for a while (the staged
 decoder holds its opening Toggle until the lead-in shows, but tells its window and its held
 opening at once: ``window_box``, ``held_open``). Scripted decoders, no video: each finds the
-first scripted cross it saw whole (from its start) outside the boxes it is told to exclude."""
+first scripted cross it saw whole (from its start) outside the boxes it is told to exclude; a
+*trial* cross is pending for a while (the decoder locked, its window told, no session yet),
+and meanwhile the instance goes on searching, queueing the next cross it sees, which it tries
+when the trial is refused (the staged decoder's pending mode)."""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from vbc_mbc.senders import SenderCoordinator
 
-from vbc_core.lvu import Symbol, Toggle
+from vbc_core.lvu import SignalLost, Symbol, Toggle
 
 
 @dataclass(frozen=True)
@@ -21,21 +24,29 @@ class Cross:
     end: float  # its closing cross
     centre: tuple[float, float]
     d: float
+    #: > 0: a trial, pending this long and then refused (no session).
+    trial: float = 0.0
 
     @property
     def box(self) -> tuple[int, int, int, int]:
         x, y = self.centre
-        r = int(4 * self.d)
+        r = int(max(7 * self.d, 30))  # about the staged window's, and its least size
         return (int(x) - r, int(y) - r, int(x) + r, int(y) + r)
 
 
+def inside(c: Cross, boxes) -> bool:
+    return any(b[0] <= c.centre[0] <= b[2] and b[1] <= c.centre[1] <= b[3] for b in boxes)
+
+
 class Scripted:
-    """A decoder that finds the scripted crosses."""
+    """A decoder that finds the scripted crosses (see the module doc)."""
 
     def __init__(self, crosses: list[Cross], tells: bool = True) -> None:
         self.crosses, self.tells = crosses, tells
         self.first_t: float | None = None
         self.cross: Cross | None = None
+        self.since = 0.0
+        self.queued: Cross | None = None
         self.reported = False
 
     @property
@@ -48,7 +59,7 @@ class Scripted:
 
     @property
     def held_open(self):
-        if not self.tells or self.cross is None or self.reported:
+        if not self.tells or self.cross is None or self.cross.trial or self.reported:
             return None
         return self._open()
 
@@ -59,24 +70,30 @@ class Scripted:
                                             "roi_centre_px": c.centre,
                                             "roi_radius_px": 3.0 * c.d, "d_px": c.d})
 
+    def _seen(self, t: float, exclude) -> Cross | None:
+        for c in self.crosses:
+            # proposed when its last stroke is seen (live or in a replay)
+            if (c.t <= t < c.t + 0.2 and self.first_t <= c.t_start and not inside(c, exclude)
+                    and c is not self.cross):
+                return c
+        return None
+
     def process(self, frame, t, index, invalid=None, exclude=()):
         if self.first_t is None:
             self.first_t = t
         out = []
         if self.cross is None:
-            for c in self.crosses:
-                inside = any(b[0] <= c.centre[0] <= b[2] and b[1] <= c.centre[1] <= b[3]
-                             for b in exclude)
-                # proposed when its last stroke is seen (live or in a replay)
-                if c.t <= t < c.t + 0.2 and self.first_t <= c.t_start and not inside:
-                    self.cross = c
-                    break
+            self.cross, self.since = self._seen(t, exclude), t
+        elif self.cross.trial:  # pending: the search goes on
+            self.queued = self.queued or self._seen(t, exclude)
+            if t - self.since > self.cross.trial:  # refused: the queued cross is tried
+                self.cross, self.since, self.queued = self.queued, t, None
         c = self.cross
-        if c is not None and not self.reported and t >= c.confirm:
+        if c is not None and not c.trial and not self.reported and t >= c.confirm:
             self.reported = True
             out += [self._open(), Symbol(lvu=1, raw=1.0, confidence=1.0, t_start=t,
                                          t_end=t)]
-        if c is not None and t >= c.end:
+        if c is not None and not c.trial and t >= c.end:
             out.append(Toggle(t=t, frame=index, info={"closes": True}))
             self.cross, self.reported = None, False
         return out
@@ -127,3 +144,78 @@ def test_a_decoder_that_tells_no_window_still_holds_the_search_for_its_session()
     got = opened(run([TOOL, ELBOW, FOREARM, OTHER], tells=False))
     assert TOOL.centre in got.values()
     assert OTHER.centre not in got.values()
+
+
+# -- whose session is it: a message only for a sender's own window (the mechanisms of the
+# unmatched messages found on the dev two-sender scenes, docs/senders.md)
+
+
+def openings(events) -> list[tuple[str, tuple[float, float]]]:
+    return [(e.sender, tuple(e.info["roi_centre_px"])) for e in events
+            if isinstance(e, Toggle) and e.info.get("opens")]
+
+
+def closed(events) -> list[str]:
+    return [e.sender for e in events if isinstance(e, Toggle) and e.info.get("closes")]
+
+
+# A sender at 3 m (d 5.7 px) and a second one at 2.6 m joining 2.5 s later.
+AT3M = Cross(1.0, 4.2, 5.0, 14.0, (373.0, 269.0), 5.7)
+BESIDE = Cross(3.5, 6.7, 7.5, 19.0, (591.0, 290.0), 7.1)
+
+
+def test_a_slot_whose_trial_is_pending_does_not_read_another_sender_s_window_again():
+    # The first sender's elbow draws a smaller cross in step with its tool's: a second
+    # instance tries it (pending 2 s, then refused) and meanwhile sees the first sender's
+    # cross once more (an in-place probe's look at the frames). Before, the pending slot
+    # searched with nothing excluded and opened that cross again: the first sender read
+    # twice, the second time under a new id.
+    elbow = Cross(1.0, 4.25, 0.0, 0.0, (435.0, 264.0), 2.7, trial=2.0)
+    again = Cross(2.0, 5.6, 6.0, 14.5, (374.0, 270.0), 6.1)
+    events = run([AT3M, elbow, again, BESIDE], seconds=20.0)
+    assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, BESIDE.centre])
+    assert len({s for s, _ in openings(events)}) == 2
+    assert sorted(closed(events)) == ["s1", "s2"]
+
+
+def test_a_session_whose_window_overlaps_another_sender_s_is_dropped_unreported():
+    # The elbow's cross outside the tool's window (its centre 67 px from the tool's, outside
+    # the window grown by a quarter) but its window overlapping it, 1.5 s after the tool's
+    # cross: not in step, yet that sender's arm (before: read as a third sender, s2).
+    elbow = Cross(2.0, 5.7, 5.8, 17.3, (440.0, 266.0), 3.2)
+    events = run([AT3M, elbow, BESIDE], seconds=20.0)
+    assert [c for _, c in openings(events)] == [AT3M.centre, BESIDE.centre]
+    assert {e.sender for e in events} == {"s1", "s2"}
+    assert not [e for e in events if isinstance(e, SignalLost)]
+
+
+# A sender at 1.28 m whose forearm (d 8 px, 147 px beside the tool) draws its cross in step.
+NEAR = Cross(0.9, 4.2, 5.5, 16.0, (186.0, 252.0), 14.3)
+FAR = Cross(1.0, 4.2, 5.1, 16.5, (385.0, 287.0), 2.7)  # a first sender at 5 m
+
+
+def test_the_tool_s_larger_cross_found_after_its_forearm_s_takes_the_window():
+    # The forearm's cross is found first (its instance's list has it before the tool's);
+    # the tool's, larger and in step, a moment later by the next searcher. Before, the
+    # forearm's session stood and read the message 0.33 m off the sender's window; the
+    # tool's was refused.
+    forearm = Cross(0.9, 4.2, 6.0, 16.0, (39.0, 255.0), 8.0)
+    events = run([forearm, FAR, NEAR], seconds=18.0)
+    assert sorted(c for _, c in openings(events)) == sorted([NEAR.centre, FAR.centre])
+    assert not [e for e in events if isinstance(e, SignalLost)]
+    assert sorted(closed(events)) == ["s1", "s2"]
+
+
+def test_an_arm_s_session_reported_before_the_tool_s_cross_is_found_ends_lost():
+    # The forearm's session is reported (its lead-in seen) before the tool's cross, 0.3 s
+    # later, is found: it is ended with a SignalLost (no message from it), the tool's read.
+    forearm = Cross(0.9, 4.2, 4.3, 16.0, (39.0, 255.0), 8.0)
+    near = Cross(0.9, 4.5, 5.5, 16.0, (186.0, 252.0), 14.3)
+    events = run([forearm, FAR, near], seconds=18.0)
+    (arm_id,) = [s for s, c in openings(events) if c == forearm.centre]
+    lost = [e for e in events if isinstance(e, SignalLost)]
+    assert [e.sender for e in lost] == [arm_id] and "another sender" in lost[0].reason
+    assert arm_id not in closed(events)
+    assert sorted(c for s, c in openings(events) if s != arm_id) == sorted(
+        [near.centre, FAR.centre])
+    assert len(closed(events)) == 2

@@ -274,7 +274,8 @@ class StagedDecoder:
             self.crosses_refused += 1
             self._release(keep_search=True)
             queued, self._queued = self._queued, None
-            if queued is not None:
+            # the boxes to exclude may have grown since it was queued (another sender found)
+            if queued is not None and not self._excluded(queued.centre):
                 self._on_candidate(queued, t, index, events)
 
     def _open(self, cand: CrossCandidate, lb: LookBack, t: float, index: int,
@@ -282,13 +283,8 @@ class StagedDecoder:
         """Calibrate on the re-measured cross; a session opens when it is one."""
         cross = lb.cross
         assert cross is not None
-        if self._overlaps_excluded(lb.window.box):
-            # Another sender's window: the cross its arm's elbow draws beside it (outside
-            # the box, in step with the tool) is that sender's, read there already.
-            log.info("the cross's window overlaps another sender's: searching again")
-            self.crosses_refused += 1
-            self._release(keep_search=True)
-            return
+        # A window overlapping another sender's is judged by the coordinator, which knows
+        # both (vbc_mbc.senders): the larger cross may be this one, the other its arm's.
         cal = calibrate_cross(cross, self.protocol, self.cfg.reader.calibration)
         if cal is None:
             log.info("the re-measured strokes are not a cross: searching again")
@@ -451,11 +447,6 @@ class StagedDecoder:
         """Whether a cross centred on ``centre`` (frame px) lies in an ``exclude`` box."""
         x, y = centre
         return any(x0 <= x < x1 and y0 <= y < y1 for x0, y0, x1, y1 in self._exclude)
-
-    def _overlaps_excluded(self, box: tuple[int, int, int, int]) -> bool:
-        """Whether the window ``box`` (x0, y0, x1, y1) overlaps an ``exclude`` box."""
-        x0, y0, x1, y1 = box
-        return any(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in self._exclude)
 
     def _unchanged(self, index: int, prev: int | None) -> np.ndarray | None:
         """What the search must see as unchanged on this frame: the painted pixels that
