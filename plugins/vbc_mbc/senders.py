@@ -22,6 +22,12 @@ are held until its symbols confirm it; meanwhile the new searcher waits, the fra
 kept, and it replays them once the window is known (a dropped tentative session's instance
 becomes the searcher again).
 
+A message is only given for a sender's own window: a new session that follows another's
+cross (an arm's part drawing it in step, smaller) or whose window overlaps another's is that
+sender's and is dropped, unless the other one's cross follows the new one's (the arm's cross
+was found first): then that one is dropped (``_judge``). Every slot is given the other
+windows as exclusions (a staged decoder whose candidate is pending still searches).
+
 Sender ids are per window position: "s1", "s2", ... in the order their first session
 opened; a session that opens on a window whose centre lies within an earlier sender's
 circle (its ROI radius) takes that sender's id. Every event is stamped with its ``sender``.
@@ -334,7 +340,13 @@ class SenderCoordinator:
 
     def _overlapped(self, m: _Member) -> _Member | None:
         """The member whose window (or one of its followers' ignored) ``m``'s window
-        overlaps, if any: one window holds one sender's session."""
+        overlaps, if any: one window holds one sender's session. Only for a decoder that
+        tells its window while tentative (``window_box``, the staged one, which refused such
+        windows itself before): a second sender farther away may stand close beside a near
+        one's large window (dev, legacy: 160 px from a 1 m sender's centre, at 4.1 m), and
+        the legacy decoder read it."""
+        if not hasattr(m.dec, "window_box"):
+            return None
         box = self._box(m)
         owners = [(self._box(o), o) for o in self._slots + self._keepers
                   if o is not m and not o.follower]
