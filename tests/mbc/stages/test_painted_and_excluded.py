@@ -114,8 +114,16 @@ def test_a_sender_in_an_excluded_window_is_not_looked_for(session_clip):
     gt = session_clip.truth
     cx, cy = gt.roi_centre_px
     r = 3.0 * gt.r_c_px  # the window and the arm around it (as the coordinator grows it)
-    opens, events = _opens(session_clip, [(cx - r, cy - r, cx + r, cy + r)])
-    assert opens == [] and events == []
+    box = (cx - r, cy - r, cx + r, cy + r)
+    opens, events = _opens(session_clip, [box])
+    # nothing is opened centred in the box: the sender is not read. A cross its arm draws
+    # beside the box may open (its window overlapping the box): whose it is, is the
+    # coordinator's to judge, which knows both crosses (tests/mbc/test_senders_tentative.py)
+    assert not [e for e in opens if box[0] <= e.info["roi_centre_px"][0] < box[2]
+                and box[1] <= e.info["roi_centre_px"][1] < box[3]]
+    for e in opens:
+        x0, y0, x1, y1 = e.info["window_px"]
+        assert x0 < box[2] and box[0] < x1 and y0 < box[3] and box[1] < y1
     # a box elsewhere in the frame changes nothing: the session opens on the sender
     opens, events = _opens(session_clip, [(0, 0, 20, 20)])
     assert len(opens) == 1
