@@ -23,8 +23,7 @@ unwrapped angle ``theta``:
   the right tip and the centre in that order: a :class:`~vbc_core.lvu.Toggle` closes the session.
 * **position lost**: the tool point is the window stage's integrated motion, so what the tool
   did while it was not seen for longer than ``max_bridge_s`` (frames the caller lost, told by
-  :meth:`StrokeReader.unseen`, or a stretch a stroke marks unmeasured, or, in the symbols,
-  ``guessed``: followed only by the dense flow beside a passer-by) is missing from every
+  :meth:`StrokeReader.unseen`, or a stretch a stroke marks unmeasured) is missing from every
   later point: they are off by an unknown shift. The session is then one Gap from there on
   (nothing after a Gap is read by the parser either), and its closing cross is recognised by
   its shape alone: the eight tips visited in order, relative to a rest taken as its first
@@ -259,13 +258,6 @@ class StrokeReader:
         if not self._checked:
             self._checked = True
             self._check_pace(self.calibration.clock.pace, stroke, events)
-        if stroke.guessed is not None and self._phase == "symbols":
-            # Motion the dense flow guessed beside a passer-by is partly the passer-by's
-            # (it dragged a 5 m tool point half a circle radius over one arc): for the
-            # angles it is no measurement (bridged). The lead-in (a guessed one is not
-            # taken as a known point, see ``_lead_in``) and the closing cross are read by
-            # where they end, which a drag of a fraction of d does not spoil.
-            stroke = replace(stroke, measured=stroke.measured & ~stroke.guessed, guessed=None)
         unseen = self._unseen_rows(stroke)
         if unseen is not None:
             # Read what was seen before the stretch, then lose the position.
@@ -458,7 +450,6 @@ class StrokeReader:
         if not np.any(r >= cfg.lead_out_r):
             return  # still on the way out (a lead-in cut by a rest)
         whole = (start == 0 and stroke.end == "rest" and stroke.measured_fraction == 1.0
-                 and stroke.guessed is None
                  and cfg.lead_in_lo <= r[-1] <= cfg.lead_in_hi
                  and _straight(stroke.points, 0.15))
         if whole:

@@ -26,8 +26,6 @@ class ToolStroke:
     independent second measurement (``nan`` when the window stage did not measure it).
     ``end`` says how the move ended: ``"rest"`` (the tool stopped), ``"flush"`` (the stream
     ended or the session was cut) or ``"lost"`` (the tool could not be followed).
-    ``guessed`` (None: no row) marks measured rows whose motion came from the window's dense
-    flow beside a passer-by: partly the passer-by's motion, a guess at the tool's.
     """
 
     frame_start: int
@@ -37,15 +35,13 @@ class ToolStroke:
     measured: np.ndarray
     flow_length: float = math.nan
     end: str = "rest"
-    guessed: np.ndarray | None = field(default=None, compare=False)
     #: Stage-specific facts for traces (never needed to read the stroke).
     info: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
         n = self.frame_end - self.frame_start + 1
         if n < 1 or self.points.shape != (n, 2) or self.times.shape != (n,) \
-                or self.measured.shape != (n,) \
-                or (self.guessed is not None and self.guessed.shape != (n,)):
+                or self.measured.shape != (n,):
             raise ValueError(f"a ToolStroke of frames {self.frame_start}-{self.frame_end} needs "
                              f"{n} rows of times, points and measured")
 

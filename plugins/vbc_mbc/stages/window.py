@@ -123,13 +123,6 @@ class WindowStage:
         self.intruded = False
         #: How the last frame's motion was measured: "corners", "flow" or "none".
         self.source = "none"
-        #: This frame's pixels (working px, 0/1) left out of the gate as a passer-by's, or
-        #: None: none (or the dense flow was not computed).
-        self._passer: np.ndarray | None = None
-        #: Whether the last frame's motion was the dense flow's beside a passer-by (see
-        #: ``ToolStroke.guessed``).
-        self.guessed = False
-        self._gs: list[bool] = []
 
     def crop(self, grey: np.ndarray) -> np.ndarray:
         """The window of a full grey frame (a view)."""
@@ -254,8 +247,6 @@ class WindowStage:
         are seeded only when ``may_seed``."""
         c = self.cfg
         tool = self._tool
-        self._passer = None
-        self.guessed = False
         v_corners = None
         if tool is not None and tool.points is not None:
             v_corners = tool.track(prev_full, full)
@@ -283,23 +274,10 @@ class WindowStage:
             return np.asarray(v_corners, np.float64), True, fv
         if blob is not None:
             self.source = "flow"
-            labels = self._blobs.last_labels
-            self.guessed = labels is not None and self._beside_passer(labels == blob.label)
             return np.array([blob.vx / self.sx, blob.vy / self.sy]), True, fv
         self.source = "none"
         # Nothing moved in the gate: the tool is still (measured); no gate yet: bridged.
         return np.zeros(2), gate is not None, fv
-
-    def _beside_passer(self, own: np.ndarray) -> bool:
-        """Whether a passer-by's region (this frame's, left out of the gate) lies within
-        ``intruder_margin`` working px of the pixels ``own``: DIS's patches there mix the
-        passer-by's motion into the blob's."""
-        near = self._passer
-        if near is None or not own.any():
-            return False
-        m = max(1, self.cfg.intruder_margin)
-        reach = cv2.dilate(near, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
-        return bool(np.any(reach.view(bool) & own))
 
     def _sender_blob(self, prev: np.ndarray, cur: np.ndarray, gate: np.ndarray
                      ) -> tuple[Blob | None, np.ndarray | None]:
@@ -344,7 +322,6 @@ class WindowStage:
             return gate
         self.intruded = n_fast >= self.cfg.intruder_min_px
         near = cv2.dilate(fast, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2))
-        self._passer = near
         return cv2.bitwise_and(gate, cv2.bitwise_xor(near, 1))
 
     def _seed(self, blob: Blob, mag: np.ndarray | None, prev_full: np.ndarray,
@@ -382,9 +359,8 @@ class WindowStage:
         self._xy.append((float(self.point[0]), float(self.point[1])))
         self._ok.append(measured)
         self._fv.append(fv)
-        self._gs.append(self.guessed)
         if len(self._idx) > 2 * self._keep:
-            for a in (self._idx, self._t, self._xy, self._ok, self._fv, self._gs):
+            for a in (self._idx, self._t, self._xy, self._ok, self._fv):
                 del a[:-self._keep]
 
     def _tool_stroke(self, s: Stroke, end: str) -> ToolStroke:
@@ -404,15 +380,12 @@ class WindowStage:
             pts = np.stack([np.interp(full, idx, pts[:, 0]), np.interp(full, idx, pts[:, 1])],
                            axis=1)
             ok = np.isin(full, idx) & np.interp(full, idx, self._ok[rows]).astype(bool)
-            gs = np.isin(full, np.asarray(idx)[np.asarray(self._gs[rows], bool)])
         else:
             ok = np.asarray(self._ok[rows], bool)
-            gs = np.asarray(self._gs[rows], bool)
-        gs &= ok
         fv = np.asarray(self._fv[rows][1:], np.float64)
         flow_length = float(fv.sum()) if len(fv) and np.isfinite(fv).all() else math.nan
         return ToolStroke(frame_start=f0, frame_end=f1, times=times, points=pts, measured=ok,
-                          flow_length=flow_length, end=end, guessed=gs if gs.any() else None,
+                          flow_length=flow_length, end=end,
                           info={"cut": s.end, "rho": s.rho, "box": self.box})
 
 

@@ -259,18 +259,3 @@ def test_no_corners_are_seeded_while_a_passer_by_is_in_the_window():
     guarded = first_corners(_window(), frames)
     unguarded = first_corners(_window(intruder_margin=0), frames)
     assert unguarded < guarded
-
-
-
-
-def test_dense_flow_beside_a_passer_by_is_marked_guessed():
-    """Rows whose motion came from the dense flow's blob beside a passer-by's region are
-    ``guessed`` (partly the passer-by's motion); with no passer-by no row is."""
-    _, frames = _passer_scene()
-    strokes, _, sources = _run(_window(), frames)
-    guessed = [f for s in strokes if s.guessed is not None
-               for f in range(s.frame_start, s.frame_end + 1) if s.guessed[f - s.frame_start]]
-    assert guessed and all(sources[f] == "flow" for f in guessed)
-    _, frames = _passer_scene(passer_from=10_000)
-    strokes, _, _ = _run(_window(), frames)
-    assert strokes and all(s.guessed is None for s in strokes)
