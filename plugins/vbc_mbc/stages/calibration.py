@@ -180,6 +180,8 @@ class Calibration:
     #: Standard error (rad) of an angle about the centre read through this calibration (the
     #: largest over the circle), from the fit's parameter covariance.
     angle_sigma: float = 0.0
+    #: When the cross's last stroke ended (s, the stream's clock; nan: unknown).
+    t_end: float = math.nan
 
     @property
     def px_per_m(self) -> float:
@@ -433,5 +435,5 @@ def calibrate_cross(strokes: Sequence[ToolStroke], protocol: MotionParams,
                       clock=clock, r_c=protocol.r_c, d=d, strokes=len(strokes),
                       residual=residual,
                       frame_dt=frame_dt, known_px=px, known_m=m, known_w=np.ones(n),
-                      cross_points=n)
+                      cross_points=n, t_end=float(strokes[-1].t_end))
     return replace(cal, angle_sigma=_angle_sigma(cal, design, design @ sol - px.ravel()))

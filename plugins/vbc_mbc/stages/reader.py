@@ -88,6 +88,15 @@ class ReaderConfig:
     lead_in_hi: float = param(2.0, 1.0, 5.0)
     #: The lead-in reaches the circle within this angle (rad) of the plane's +x axis.
     lead_in_angle: float = param(0.4, 0.05, 1.5, unit="rad")
+    #: A move that leaves a rest inside the circle heading within this angle (rad) of the
+    #: plane's +-y axis, when the first arc is due (``first_arc_slack``), is the first arc:
+    #: the rest it leaves is the lead-in's end, the known point (r_c, 0), however much of
+    #: the lead-in was seen (a passer-by in front of the tool hid it). 0: off.
+    first_arc_angle: float = param(0.6, 0.0, 1.5, off=0.0, unit="rad")
+    #: The first arc is due the protocol's dwell, lead-in and dwell after the cross ends,
+    #: at the sender's pace, within this (s at pace 1): under half of the next arc's
+    #: shortest start (one LVU and a dwell later), so a later arc is never taken for it.
+    first_arc_slack: float = param(0.28, 0.0, 2.0, unit="s")
     #: A cross tip or the centre counts as visited within this distance (units of d).
     tip_tolerance: float = param(0.4, 0.05, 1.0)
     #: How far (units of d) the closing cross may lie from where the calibration puts it
@@ -202,6 +211,8 @@ class StrokeReader:
         self._refused: str | None = None
         self._checked = False
         self._px = np.zeros((0, 2))
+        # Added to every stroke's points: the motion a re-anchored lead-in missed (px).
+        self._shift = np.zeros(2)
         self._t = np.zeros(0)
         self._frame = np.zeros(0, int)
         self._measured = np.zeros(0, bool)
@@ -363,7 +374,7 @@ class StrokeReader:
         measured = s.measured.astype(bool).copy()
         if len(self._t):
             gap_t = s.t_start - self._t[-1]
-            ends = self.calibration.to_plane(np.vstack([self._px[-1], s.points[0]]))
+            ends = self.calibration.to_plane(np.vstack([self._px[-1], s.points[0] + self._shift]))
             jump = float(np.hypot(*(ends[1] - ends[0])))
             # Between two strokes the window stage saw the tool at rest; it may creep there
             # (a servo catching up), too slowly to turn and come back by a reversal's
@@ -375,7 +386,7 @@ class StrokeReader:
                 self._measured[-1] = False
                 measured[0] = False
         self._last_end = s.end
-        self._px = np.vstack([self._px, s.points])
+        self._px = np.vstack([self._px, s.points + self._shift])
         self._t = np.concatenate([self._t, s.times])
         self._frame = np.concatenate([self._frame, np.arange(s.frame_start, s.frame_end + 1)])
         self._measured = np.concatenate([self._measured, measured])
@@ -447,9 +458,11 @@ class StrokeReader:
     def _lead_in(self, start: int, stroke: ToolStroke, events: list[LVUEvent]) -> None:
         cfg = self.cfg
         r, theta = self._polar(start)
-        if not np.any(r >= cfg.lead_out_r):
+        first_arc = self._first_arc(stroke, r)
+        if not first_arc and not np.any(r >= cfg.lead_out_r):
             return  # still on the way out (a lead-in cut by a rest)
-        whole = (start == 0 and stroke.end == "rest" and stroke.measured_fraction == 1.0
+        whole = (not first_arc and start == 0 and stroke.end == "rest"
+                 and stroke.measured_fraction == 1.0
                  and cfg.lead_in_lo <= r[-1] <= cfg.lead_in_hi
                  and _straight(stroke.points, 0.15))
         if whole:
@@ -464,6 +477,17 @@ class StrokeReader:
             self.calibration = cal
             self._check_pace(cal.clock.pace, stroke, events)
             r, theta = self._polar(start)
+        elif first_arc:
+            # The lead-in's end was not seen where it is: the rest this first arc leaves
+            # is the known point (r_c, 0), and the motion the window missed on the way
+            # out is missing from every later point alike (integrated motion).
+            shift = self.calibration.to_px(np.array([[self.calibration.r_c, 0.0]]))[0] \
+                - self._px[start]
+            log.info("first arc from a rest %.2f r_c out: the lead-in's end re-anchored "
+                     "(%.1f, %.1f px)", float(r[0]), float(shift[0]), float(shift[1]))
+            self._shift = self._shift + shift
+            self._px[start:] += shift
+            r, theta = self._polar(start)
         on = np.flatnonzero(r >= cfg.circle_lo)
         if not on.size:
             return
@@ -474,6 +498,25 @@ class StrokeReader:
         self._phase = "symbols"
         self._sym0 = start + k
         self._scan = self._sym0
+
+    def _first_arc(self, stroke: ToolStroke, r: np.ndarray) -> bool:
+        """Whether ``stroke`` (``r``: its samples' radii) is the first arc leaving a rest
+        short of the circle (see ``first_arc_angle``): it starts measured, inside
+        ``circle_lo``, when the first arc is due, and heads along +-y in the plane over
+        its first ``reversal_lvu`` LVU of path."""
+        cfg, cal, p = self.cfg, self.calibration, self.protocol
+        if cfg.first_arc_angle <= 0 or r[0] >= cfg.circle_lo or not stroke.measured[0] \
+                or not math.isfinite(cal.t_end) or cal.clock.pace <= 0:
+            return False
+        due = (2.0 * p.dwell + move_time(p.r_c, p)) / cal.clock.pace
+        if abs(stroke.t_start - cal.t_end - due) > cfg.first_arc_slack / cal.clock.pace:
+            return False
+        m = cal.to_plane(stroke.points)
+        far = np.flatnonzero(np.hypot(*(m - m[0]).T) >= cfg.reversal_lvu * p.lvu_length)
+        if not far.size or not bool(np.all(stroke.measured[:far[0] + 1])):
+            return False
+        dx, dy = m[far[0]] - m[0]
+        return abs(abs(math.atan2(dy, dx)) - 0.5 * math.pi) <= cfg.first_arc_angle
 
     def _check_pace(self, pace: float, s: ToolStroke, events: list[LVUEvent]) -> None:
         if self._refused is not None or self.cfg.min_pace <= pace <= self.cfg.max_pace:
