@@ -230,3 +230,50 @@ def test_reader_config_reads_a_nested_calibration_table():
     assert cfg.reversal_lvu == 0.4 and cfg.calibration.min_ends == 12
     with pytest.raises(ParamError, match="bogus"):
         ReaderConfig.from_mapping({"calibration": {"bogus": 1}})
+
+
+def _lead_in_short(rest, cal, seen=0.42, drop=0):
+    """The strokes after the cross as a window reports them when it missed part of the
+    lead-in (a passer-by in front of the tool: its frames read as still): the lead-in ends
+    ``seen`` r_c out on the plane's +x axis; the ``drop`` strokes after it are not reported
+    at all, and the next one starts where the lead-in ended (every point shifted alike)."""
+    lead = rest[0]
+    end = cal.to_px(np.array([[seen * cal.r_c, 0.0]]))[0]
+    frac = (lead.points - lead.points[0]) / (lead.points[-1] - lead.points[0] + 1e-12)
+    short = replace(lead, points=lead.points[0] + frac * (end - lead.points[0]))
+    shift = end - rest[1 + drop].points[0]
+    return [short] + [replace(s, points=s.points + shift) for s in rest[1 + drop:]]
+
+
+@pytest.mark.parametrize("view", [View(3.0, 20.0, 5.0), View(1.0), View(5.0, -30.0, 10.0)])
+def test_a_lead_in_seen_short_is_re_anchored_by_the_first_arc(view):
+    # Traced on dev 10000:k18 (3 m): the window integrated 0.42 r_c of the lead-in, read the
+    # first arc from 88 deg (a Gap) and the rest shifted.
+    lvus = [3, 1, 2, 4]
+    cross, rest = session_strokes(lvus, Sender(SenderTiming(0.88)), view, seed=5)
+    cal = calibrate_cross(cross, P)
+    assert cal is not None
+    reader = StrokeReader(cal, P)
+    events = [e for s in _lead_in_short(rest, cal) for e in reader.update(s)] + reader.finish()
+    assert symbols(events) == lvus
+    assert not any(isinstance(e, Gap) for e in events)
+    assert reader.closed
+
+
+def test_an_arc_after_lost_arcs_is_not_taken_for_the_first():
+    # The lead-in seen short and the first two arcs not reported at all: the third leaves
+    # the lead-in's end of the plane along +y, as a first arc does (1 ccw then 1 cw came
+    # back), but later than the first arc is due, so it re-anchors nothing: a Gap comes
+    # before anything read (the parser reads nothing after a Gap).
+    lvus = [1, 1, 2, 3]
+    cross, rest = session_strokes(lvus, view=View(3.0), seed=5)
+    cal = calibrate_cross(cross, P)
+    reader = StrokeReader(cal, P)
+    events = [e for s in _lead_in_short(rest, cal, drop=2) for e in reader.update(s)]
+    events += reader.finish()
+    assert events and isinstance(events[0], Gap)
+    # What the timing guards: allowed 2 s, the third arc is taken for the first and read
+    # as the message's start.
+    loose = StrokeReader(cal, P, ReaderConfig(first_arc_slack=2.0))
+    events = [e for s in _lead_in_short(rest, cal, drop=2) for e in loose.update(s)]
+    assert isinstance(events[0], Symbol) and symbols(events)[:2] == [2, 3]
