@@ -7,7 +7,11 @@ circle is a circle of r_c about the origin, and read as a radius ``r`` (units of
 unwrapped angle ``theta``:
 
 * **lead-in**: the radial move out to the circle; its end (where it reaches the circle) is a
-  known point (r_c, 0) and its duration a stroke of known length, both refit the calibration;
+  known point (r_c, 0) and its duration a stroke of known length, both refit the calibration.
+  A lead-in the window did not see whole (a passer-by in front of the tool: frames read as
+  still) leaves the tool short of the circle; the first arc, a move leaving that rest along
+  the plane's +-y when it is due after the cross, then re-anchors it: its rest is (r_c, 0),
+  and the missed motion is added to every later point (``first_arc_angle``);
 * **symbols**: the angle, on the circle, is followed through the samples as one stream, so the
   strokes' rests do not matter (a controller that rests inside a move, or blends two moves
   with no rest at all, gives the same stream). A symbol ends where the rotation *reverses*:
