@@ -35,7 +35,9 @@ class BufferConfig:
     #: Seconds of full frames kept while searching: the look-back re-measures the cross
     #: from them, so they must cover the longest cross the search accepts plus the frames
     #: before it (640x480 grey: 9.2 MB per second at 30 fps).
-    seconds: float = param(_L.cross_max_seconds + 1.0, 1.0, 60.0, unit="s")
+    #: They also bound how long a session the look-back may read back from a later cross
+    #: (``lookback.read_back``; the legacy decoder's ``lookback_seconds``).
+    seconds: float = param(_L.lookback_seconds, 1.0, 60.0, unit="s")
     #: The highest frame rate the buffer is sized for (it holds ``seconds * max_fps``
     #: frames, allocated once; a faster camera keeps proportionally fewer seconds).
     max_fps: float = param(30.0, 1.0, 240.0, unit="fps")
@@ -328,6 +330,12 @@ class LookBackConfig:
     #: moved window's corners agree (their own offset within this, or half the first's).
     #: 0: never.
     recentre: float = param(0.15, 0.02, 5.0, off=0.0)
+    #: A session is read back from a later cross (:func:`~vbc_mbc.stages.lookback.read_back`)
+    #: over at most this many seconds of buffered frames before it (bounded by
+    #: ``buffer.seconds``): passers-by may hide the opening cross from the search and even
+    #: drag a window following it forward, while a window that follows the tool backwards
+    #: from the later cross, locked on it, keeps it through them. 0: never.
+    read_back: float = param(_L.lookback_seconds, 1.0, 60.0, off=0.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged look-back parameter")

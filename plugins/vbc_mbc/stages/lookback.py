@@ -23,11 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vbc_core.lvu import Symbol
+
 from ..params import MotionParams
 from ..shifts import Stroke, path_length, split_corner, stroke_from_points
 from ..toggle import CROSS_DIRECTIONS, CROSS_POINTS, CrossFit, CrossParams, match_cross
+from .calibration import Calibration, calibrate_cross
 from .config import StagedConfig
-from .painted import PaintedPixels
+from .painted import Box, PaintedPixels
+from .reader import StrokeReader
 from .types import CrossCandidate, ToolStroke
 from .window import WindowStage, run_window, window_box
 
@@ -352,3 +356,125 @@ def look_back_start(candidate: CrossCandidate, config: StagedConfig, frame_dt: f
     missed = candidate.first - 1
     seconds = config.lookback.before + missed * (1.0 + config.search.cross_max_pause)
     return candidate.frame_start - int(math.ceil(seconds / max(frame_dt, 1e-3)))
+
+
+@dataclass
+class ReadBack:
+    """A session read back from a later cross (:func:`read_back`): its opening cross
+    (seven strokes), its calibration, the moves from the cross on (the later cross's among
+    them, the last), and whether a reader fed them read the later cross as the session's
+    closing cross."""
+
+    cross: list[ToolStroke]
+    calibration: Calibration
+    after: list[ToolStroke]
+    closed: bool
+
+
+class _Reversed:
+    """A :class:`PaintedPixels` seen by a window fed frames backwards: frame ``index`` is
+    ``last - index`` (which pixels step between two frames does not depend on the order)."""
+
+    def __init__(self, painted: PaintedPixels, last: int) -> None:
+        self._painted, self._last = painted, last
+
+    def between(self, box: Box, index: int, prev: int | None) -> np.ndarray | None:
+        return self._painted.between(box, self._last - index,
+                                     None if prev is None else self._last - prev)
+
+
+def _forward(s: ToolStroke, last: int, t_last: float) -> ToolStroke:
+    """A move a backwards-fed window cut, as it ran forwards in time."""
+    return ToolStroke(frame_start=last - s.frame_end, frame_end=last - s.frame_start,
+                      times=(t_last - s.times)[::-1].copy(), points=s.points[::-1].copy(),
+                      measured=s.measured[::-1].copy(), flow_length=s.flow_length,
+                      end="rest", info={**s.info, "read_back": True})
+
+
+def moves_before(cross: Sequence[ToolStroke], frames: Sequence[tuple[int, float, np.ndarray]],
+                 box: Box, d: float, config: StagedConfig, protocol: MotionParams,
+                 frame_dt: float, painted: PaintedPixels | None = None) -> list[ToolStroke]:
+    """The tool's moves before ``cross`` (a cross of stroke ``d`` px a window on ``box``
+    measured), oldest first, measured by a FRESH window stage on ``box`` fed ``frames``
+    (full grey frames, oldest first, up to the cross's last) backwards in time from the
+    cross's last frame, its tool point started where the cross ended: the window is locked
+    on the tool there, so a passer-by behind the sender earlier drags it less than one
+    that had to find the tool as the session began. It stops when the tool has not moved
+    for ``window.lost_timeout`` (no session rests that long) or ``lookback.read_back``
+    seconds before the cross."""
+    end = cross[-1]
+    last, t_last = end.frame_end, end.t_end
+    reach = t_last - config.lookback.read_back
+    tip = end.points[-1]
+    stage = WindowStage(box, d, (float(tip[0]), float(tip[1])), config.window, protocol,
+                        frame_dt)
+    back = _Reversed(painted, last) if painted is not None else None
+    moves: list[ToolStroke] = []
+    prev: int | None = None
+    for index, t, grey in reversed(frames):
+        if index > last:
+            continue
+        if t < reach:
+            break
+        i, tt = last - index, t_last - t
+        invalid = back.between(stage.box, i, prev) if back is not None else None
+        moves.extend(stage.update(stage.crop(grey), tt, i, invalid))
+        prev = i
+        if tt - stage.last_motion_t > config.window.lost_timeout:
+            break
+    moves.extend(stage.flush("rest"))
+    out = [_forward(s, last, t_last) for s in reversed(moves)]
+    return [s for s in out if s.frame_end <= cross[0].frame_start]
+
+
+def read_back(cross: Sequence[ToolStroke], frames: Sequence[tuple[int, float, np.ndarray]],
+              box: Box, d: float, config: StagedConfig | None = None,
+              protocol: MotionParams | None = None, frame_dt: float = 1.0 / 30.0,
+              painted: PaintedPixels | None = None) -> ReadBack | None:
+    """The whole session that ``cross`` (a cross of stroke ``d`` px that a window on
+    ``box`` measured, seven or six strokes) closes, read back from the buffered ``frames``
+    before it, or None.
+
+    The moves before it (:func:`moves_before`) must hold a whole opening cross (seven
+    strokes at the look-back's tolerances) that calibrates, and a FRESH reader on that
+    calibration, fed the moves after it and then ``cross``, must leave its lead-in, read at
+    least one symbol and close (the later cross read as the session's closing cross). Of
+    several such crosses the latest wins. Nothing is shared with the caller's stages."""
+    config = config or StagedConfig()
+    protocol = protocol or MotionParams()
+    if not config.lookback.read_back or not cross:
+        return None
+    moves = moves_before(cross, frames, box, d, config, protocol, frame_dt, painted)
+    if not moves:
+        return None
+    # The cross among them that ends last (seven strokes, its last six, or a mended one: the
+    # look-back's acceptance, :func:`find_cross`), at most a session before the later one.
+    end = cross[0].frame_start
+    anchor = CrossCandidate(centre=(0.0, 0.0), d=d, strokes=((end, end),), size=0.0)
+    cut, at, n = find_cross(moves, anchor, replay_params(config), end - moves[0].frame_start)
+    if at is None:
+        return None
+    opening = cut[at:at + n]
+    cal = calibrate_cross(opening, protocol, config.reader.calibration)
+    if cal is None:
+        return None
+    after = cut[at + n:] + list(cross)
+    read = _trial_read(cal, after, protocol, config)
+    if read is None:
+        return None
+    return ReadBack(opening, cal, after, read)
+
+
+def _trial_read(cal: Calibration, moves: Sequence[ToolStroke], protocol: MotionParams,
+                config: StagedConfig) -> bool | None:
+    """Whether a fresh reader on ``cal`` fed ``moves`` closed, if it left its lead-in and
+    read a symbol (refusing none of it); None if not."""
+    reader = StrokeReader(cal, protocol, config.reader)
+    symbols = 0
+    for s in moves:
+        symbols += sum(isinstance(e, Symbol) for e in reader.update(s))
+        if reader.closed:
+            break
+    if not symbols or reader.refused is not None:
+        return None
+    return reader.closed

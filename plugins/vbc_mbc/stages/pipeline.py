@@ -41,7 +41,14 @@ from ..toggle import match_cross
 from .calibration import Calibration, calibrate_cross
 from .config import StagedConfig
 from .frames import FrameBuffer
-from .lookback import LookBack, as_stroke, look_back, replay_params, split_tool_stroke
+from .lookback import (
+    LookBack,
+    as_stroke,
+    look_back,
+    read_back,
+    replay_params,
+    split_tool_stroke,
+)
 from .painted import Box, PaintedPixels, boxes_mask
 from .reader import StrokeReader
 from .search import SearchStage
@@ -291,6 +298,8 @@ class StagedDecoder:
             self.crosses_refused += 1
             self._release(keep_search=True)
             return
+        if self._read_back(cand, lb, events):
+            return
         self._mode = "session"
         self._pending = None
         self._queued = None
@@ -302,6 +311,37 @@ class StagedDecoder:
             "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "lookback",
             "cross_residual": float(cand.residual)})
         self._on_strokes(lb.after, events)
+
+    def _read_back(self, cand: CrossCandidate, lb: LookBack, events: list[LVUEvent]) -> bool:
+        """A session read back from the buffer that the cross just re-measured closes
+        (:func:`~.lookback.read_back`: passers-by hid its opening cross from the search and
+        the window), read whole as a tentative one; whether it closed on this cross (then
+        the decoder searches again; else the cross opens a session of its own)."""
+        cross = lb.cross
+        assert cross is not None
+        frames = list(self._buffer.since(cross[0].frame_start - self._buffer.capacity))
+        back = read_back(cross, frames, lb.window.box, lb.window.d, self.cfg, self.protocol,
+                         self._frame_dt(), self._painted)
+        if back is None:
+            return False
+        opening = back.cross
+        log.info("the cross at frames %d-%d follows a session read back from frames %d-%d "
+                 "(closed on it: %s)", cross[0].frame_start, cross[-1].frame_end,
+                 opening[0].frame_start, opening[-1].frame_end, back.closed)
+        self._mode = "session"
+        last = opening[-1]
+        self._start(back.calibration, opening, last.t_end, last.frame_end, {
+            "window_px": lb.window.box, "roi_radius_px": float(lb.window.radius),
+            "d_px": float(cand.d), "ofc": cand.track_id, "d_source": "read back",
+            "cross_residual": float(cand.residual)})
+        feed = back.after if back.closed else back.after[:-len(cross)]
+        self._on_strokes(feed, events)
+        if self._mode == "session":
+            self._end(events, [], "the session read back did not close")
+        if back.closed:
+            return True
+        self._window = lb.window  # the cross opens a session of its own
+        return False
 
     def _start(self, cal: Calibration, cross: Sequence[ToolStroke], t: float, index: int,
                info: dict[str, Any]) -> None:
