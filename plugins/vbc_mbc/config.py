@@ -400,10 +400,10 @@ class MBCDecoderConfig:
     sweep_min_radius: float = param(0.5, 0.0, 1.0, hi_open=True)
     #: The relative uncertainty of an arc read by its angle, in place of ``flow_sigma``
     #: (which is the path length's: the unit from the cross) when the clock's weight is
-    #: set by the two readings' uncertainties. Chosen on dev (docs/decoder.md, Session 32):
-    #: the angle's scatter about the true LVU was a third of the path length's on long
-    #: arcs, and at ``flow_sigma`` the clock still outweighed it on a sender faster than
-    #: the protocol (a 5 read 5.2 by its angle and 5.7 by the clock, rounded to 6).
+    #: set by the two readings' uncertainties. The angle needs no unit from the cross, so it
+    #: is the surer reading of the two: at ``flow_sigma`` the clock would outweigh it on a
+    #: sender faster than the protocol. Chosen on dev; the measurements are in
+    #: docs/decoder.md ("Session 32", the angle reading).
     sweep_sigma: float = param(0.05, 0.0, 1.0, lo_open=True)
     #: Strokes that fit nothing before the lock is released.
     max_junk: int = param(2, 0, 100)
