@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from pathlib import Path
@@ -15,7 +16,9 @@ from vbc_sim import Scene, SimError
 from vbc_sim.senders import SenderSpec
 
 from vbc_core.cli import main
+from vbc_core.grammar.parser import SessionStarted
 from vbc_core.lvu import Symbol, Toggle
+from vbc_core.report import EventWriter
 
 
 @pytest.fixture(scope="module")
@@ -61,11 +64,17 @@ def test_both_messages_are_read_each_with_its_own_sender_id(two, capsys) -> None
         if x["event"] == "session_start":
             window = wanted[messages[x["sender"]]]
             assert math.dist(x["info"]["roi_centre_px"], window) < x["info"]["roi_radius_px"]
-    # the text output names the sender once two were seen
-    capsys.readouterr()
-    assert main(["decode", str(two), "--no-progress", "--max-senders", "4"]) == 0
-    text = capsys.readouterr().out
-    assert any(f"[mbc {sid} " in text for sid in messages)
+
+
+def test_the_text_output_names_the_sender_once_two_were_seen() -> None:
+    # what `vbc decode` (no --json) writes for the sessions above, without decoding again
+    out = io.StringIO()
+    writer = EventWriter(out, as_json=False)
+    for sender in ("s1", "s1", "s2", "s1"):
+        writer.write(SessionStarted(1.0, 30, "mbc", sender=sender))
+    assert out.getvalue().splitlines() == [
+        "[mbc t=1.00s frame=30] session started", "[mbc t=1.00s frame=30] session started",
+        "[mbc s2 t=1.00s frame=30] session started", "[mbc s1 t=1.00s frame=30] session started"]
 
 
 def test_one_sender_at_most_reads_the_first_only(two, capsys) -> None:
