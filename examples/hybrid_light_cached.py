@@ -17,7 +17,6 @@ the bench counts it (``channel_ok``: exactly one clean session with the sent LVU
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from vbc_bench.tuning import load_frames, store_frames
 from vbc_hybrid.bench import LIGHTINGS, QUICK_DISTANCES, channel_ok, led_look, scene_specs
 from vbc_hybrid.decoder import LBC_ON_ARM
 from vbc_hybrid.encoder import encode
@@ -44,10 +44,17 @@ def specs(seed: int, split: str = "dev") -> list[dict[str, Any]]:
     return scene_specs(msgs, QUICK_DISTANCES, LIGHTINGS, split_seed(split, seed))
 
 
+def _cached(cache: Path, seed: int, k: int) -> tuple[np.ndarray, dict[str, Any]] | None:
+    """Clip ``k``'s frames and meta (its spec, LED look and frame times), if rendered
+    (``vbc_bench.tuning``'s frame cache; a clip cached before the times moved into its meta
+    is rendered again)."""
+    cached = load_frames(cache, f"s{seed}_k{k}")
+    return cached if cached is not None and "t" in cached[1] else None
+
+
 def render(cache: Path, seed: int, ks: list[int]) -> None:
     for k, sp in enumerate(specs(seed)):
-        stem = cache / f"s{seed}_k{k}"
-        if (ks and k not in ks) or stem.with_suffix(".npy").exists():
+        if (ks and k not in ks) or _cached(cache, seed, k) is not None:
             continue
         look = led_look(sp["seed"])
         session = encode(sp["expected"], led={"color": look["color"]})
@@ -58,11 +65,8 @@ def render(cache: Path, seed: int, ks: list[int]) -> None:
                                                **opts):
             frames.append(frame)
             ts.append(t)
-        tmp = cache / f"s{seed}_k{k}.tmp.npy"
-        np.save(tmp, np.stack(frames))
-        np.save(cache / f"s{seed}_k{k}_t.npy", np.array(ts))
-        tmp.rename(stem.with_suffix(".npy"))
-        stem.with_suffix(".json").write_text(json.dumps({**sp, "led": look}))
+        store_frames(cache, f"s{seed}_k{k}", np.stack(frames),
+                     {**sp, "led": look, "t": [float(t) for t in ts]})
         print("rendered", seed, k, sp["message"], sp["distance"], sp["lighting"], look,
               flush=True)
 
@@ -70,12 +74,11 @@ def render(cache: Path, seed: int, ks: list[int]) -> None:
 def decode(cache: Path, seed: int, ks: list[int]) -> int:
     n = ok = 0
     for k, sp in enumerate(specs(seed)):
-        stem = cache / f"s{seed}_k{k}"
-        if (ks and k not in ks) or not stem.with_suffix(".npy").exists():
+        cached = _cached(cache, seed, k)
+        if (ks and k not in ks) or cached is None:
             continue
-        look = json.loads(stem.with_suffix(".json").read_text())["led"]
-        frames = np.load(stem.with_suffix(".npy"), mmap_mode="r")
-        ts = np.load(cache / f"s{seed}_k{k}_t.npy")
+        frames, meta = cached
+        look, ts = meta["led"], meta["t"]
         dec = make_decoder(fps=30.0, width=640, height=480,
                            **{**LBC_ON_ARM, "color": look["color"]})
         events: list[Any] = []

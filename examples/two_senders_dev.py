@@ -23,8 +23,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -33,7 +31,7 @@ import cv2
 import numpy as np
 from vbc_bench.mbc import QUICK_DISTANCES, score_senders, two_sender_specs
 from vbc_bench.mbc import _sent_texts as sent_texts
-from vbc_bench.tuning import FPS
+from vbc_bench.tuning import FPS, default_cache, load_frames, store_frames
 from vbc_bench.tuning import _source_digest as source_digest
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
@@ -46,8 +44,7 @@ from vbc_core.lvu import SignalLost, Symbol, Toggle
 
 
 def cache_folder() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "vbc" / "two"
+    return default_cache().parent / "two"
 
 
 def scene_key(spec: dict, digest: str) -> str:
@@ -61,10 +58,9 @@ def load_scene(spec: dict, digest: str) -> tuple[np.ndarray, list[float], list[d
     ``two_senders`` scene), rendered into the cache the first time."""
     from vbc_sim import Scene, SenderSpec
 
-    folder = cache_folder()
-    key = scene_key(spec, digest)
-    npy, meta = folder / f"{key}.npy", folder / f"{key}.json"
-    if not (npy.exists() and meta.exists()):
+    folder, key = cache_folder(), scene_key(spec, digest)
+    cached = load_frames(folder, key)
+    if cached is None:
         motion = MotionParams()
         first, second = (encode(lv, motion) for lv in spec["lvus"])
         scene = Scene(first, distance=spec["distance"], lighting=spec["lighting"], fps=FPS,
@@ -75,16 +71,12 @@ def load_scene(spec: dict, digest: str) -> tuple[np.ndarray, list[float], list[d
         for _i, t, frame in scene.frames():
             grey.append(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
             times.append(float(t))
-        folder.mkdir(parents=True, exist_ok=True)
-        for path, write in ((npy, lambda fh: np.save(fh, np.stack(grey))),
-                            (meta, lambda fh: fh.write(json.dumps(
-                                {"t": times, "truth": truth}).encode()))):
-            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
-            with os.fdopen(fd, "wb") as fh:
-                write(fh)
-            os.replace(tmp, path)
-    info = json.loads(meta.read_text())
-    return np.load(npy, mmap_mode="r"), info["t"], info["truth"]
+        store_frames(folder, key, np.stack(grey), {"t": times, "truth": truth})
+        cached = load_frames(folder, key)  # as every later run reads it (JSON's types)
+    if cached is None:
+        raise OSError(f"scene {key} is not in {folder} after rendering it")
+    frames, info = cached
+    return frames, info["t"], info["truth"]
 
 
 def describe(events: list[Any], grammar: Any, owner: dict[str, int]) -> dict[str, dict]:

@@ -134,22 +134,40 @@ def _render(spec: dict, folder: Path, key: str) -> None:
     for _index, t, frame in frames:
         grey.append(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
         times.append(t)
+    store_frames(folder, key, np.stack(grey), {"t": times, "truth": truth})
+
+
+def store_frames(folder: Path, key: str, frames: np.ndarray, meta: dict[str, Any]) -> None:
+    """Keep rendered ``frames`` (one array, frame first) as ``key.npy`` and ``meta`` (JSON)
+    as ``key.json`` in ``folder``, each written whole and then renamed: a worker that
+    stores the same clip at the same time leaves the same files, and a stopped render
+    leaves none that :func:`load_frames` would read."""
     folder.mkdir(parents=True, exist_ok=True)
-    for name, write in ((f"{key}.npy", lambda fh: np.save(fh, np.stack(grey))),
-                        (f"{key}.json", lambda fh: fh.write(
-                            json.dumps({"t": times, "truth": truth}).encode()))):
+    for name, write in ((f"{key}.npy", lambda fh: np.save(fh, frames)),
+                        (f"{key}.json", lambda fh: fh.write(json.dumps(meta).encode()))):
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
         with os.fdopen(fd, "wb") as fh:
             write(fh)
         os.replace(tmp, folder / name)
 
 
+def load_frames(folder: Path, key: str) -> tuple[np.ndarray, dict[str, Any]] | None:
+    """The frames (memory-mapped) and meta that :func:`store_frames` kept, or None."""
+    npy, meta = folder / f"{key}.npy", folder / f"{key}.json"
+    if not (npy.exists() and meta.exists()):
+        return None
+    return np.load(npy, mmap_mode="r"), json.loads(meta.read_text())
+
+
 def _load(spec: dict, folder: Path, digest: str) -> tuple[Iterator, list[dict]]:
     key = _key(spec, digest)
-    if not (folder / f"{key}.json").exists() or not (folder / f"{key}.npy").exists():
+    cached = load_frames(folder, key)
+    if cached is None:
         _render(spec, folder, key)
-    meta = json.loads((folder / f"{key}.json").read_text())
-    grey = np.load(folder / f"{key}.npy", mmap_mode="r")
+        cached = load_frames(folder, key)
+    if cached is None:
+        raise OSError(f"clip {key} is not in {folder} after rendering it")
+    grey, meta = cached
     frames = ((i, t, np.asarray(grey[i])) for i, t in enumerate(meta["t"]))
     return frames, meta["truth"]
 
