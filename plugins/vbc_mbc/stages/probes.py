@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vbc_core.params import ranges_of
+
 from ..inplace import InPlace
 from ..params import MotionParams
 from ..shifts import Stroke
@@ -40,6 +42,10 @@ from .types import CrossCandidate, ToolStroke
 from .window import WindowStage, window_box
 
 log = logging.getLogger(__name__)
+
+#: The largest ``window.max_blob_offset`` its declared range allows: a probe widens the
+#: offset for its guessed centre, but never past what a user could configure.
+_MAX_BLOB_OFFSET = float(ranges_of(WindowConfig)["max_blob_offset"].hi)
 
 #: The smallest box side (px) a probe's own search looks at (OpenCV's DIS refuses an
 #: image under 12 px a side; the search pads its changed box by as much).
@@ -375,11 +381,14 @@ class ProbeSet:
         places a cross by the arm's blob, whose centroid is not the tool), so the sender's
         blob may be looked for that far from the guessed point too, not only
         ``window.max_blob_offset`` d (at 5 m that is a few px, less than the guess's
-        error, and the window then saw no move at all); 0: not."""
+        error, and the window then saw no move at all), capped at the largest offset the
+        window's configuration allows (a guess of d far below the blob's size would ask for
+        more); 0: not."""
         top = np.asarray(centre) + CROSS_POINTS[0] * d
         cfg = dataclasses.replace(
             self.window_cfg, max_speed=self.cfg.probe_max_speed,
-            max_blob_offset=max(self.window_cfg.max_blob_offset, reach / max(d, 1e-6)))
+            max_blob_offset=min(_MAX_BLOB_OFFSET,
+                                max(self.window_cfg.max_blob_offset, reach / max(d, 1e-6))))
         return WindowStage(box, d, (float(top[0]), float(top[1])), cfg, self.protocol,
                            frame_dt)
 

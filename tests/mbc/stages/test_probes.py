@@ -162,3 +162,23 @@ def test_strokes_read_short_far_off_propose_a_probe_sized_for_the_smallest_cross
     assert hypothesis(strokes, np.zeros(2), params, 2, 4, 5.0) is None
     tiny = _cross_strokes((200.0, 150.0), 0.5 * cfg.probe_min_d, range(first, first + 2))
     assert hypothesis(tiny, np.zeros(2), params, 2, 4, 5.0, 2.0, cfg.probe_min_d) is None
+
+
+def test_an_in_place_probe_whose_guess_of_d_is_far_below_the_blob_opens_without_error(
+        crowd_clip):
+    """A track moving in place whose blob is many times the guessed cross (a small
+    ``in_place_d_per_size``, a big blob) asks the probe's window for a blob offset beyond
+    ``window.max_blob_offset``'s range: the probe caps it and looks, it does not raise (it
+    did: a DecoderConfigError out of ``process`` on a dev clip)."""
+    from vbc_mbc.inplace import InPlace
+    cfg = SearchConfig(in_place_d_per_size=0.05)
+    probes = ProbeSet(cfg, WindowConfig(), cfg.cross_params())
+    buffer = FrameBuffer(400)
+    for i, t, g in crowd_clip.grey[:90]:
+        buffer.push(i, t, g)
+    i, t, g = crowd_clip.grey[89]
+    ip = InPlace(centre=(160.0, 120.0), extent=60.0, size=40.0, path=200.0)
+    # the crowd draws no cross: the middle guess's window stays live
+    assert probes.propose_in_place(ip, 3, t, 1 / 30.0, g.shape[:2], buffer.since)
+    assert probes.in_place_opened == 1 and len(probes.probes) == 1
+    assert probes.probes[0].window.cfg.max_blob_offset == pytest.approx(20.0)
