@@ -198,31 +198,9 @@ class ProbeSet:
         self._tried.clear()
 
     def covers(self, centre: tuple[float, float], d: float) -> bool:
-        """Whether a live probe looks for this cross already: near ``centre`` (within two
-        stroke lengths) and sized for it (d within ``probe_length_ratio`` either way). A
-        probe takes only a cross of about its own d (:func:`explains`), so one sized for
-        a passer-by's stride beside the sender does not look for the sender's cross."""
-        ratio = self.cfg.probe_length_ratio
+        """Whether a live probe looks near ``centre`` already (within two stroke lengths)."""
         return any(math.hypot(p.hyp.centre[0] - centre[0], p.hyp.centre[1] - centre[1])
-                   < 2.0 * max(d, p.hyp.d) and 1.0 / ratio <= d / p.hyp.d <= ratio
-                   for p in self.probes)
-
-    def _make_room(self, hyp: Hypothesis) -> bool:
-        """Whether a probe may open on ``hyp`` with ``probe_max`` live: the smallest live
-        probe that has seen no cross gives way to a hypothesis ``probe_larger`` times its
-        d or more (of the arm's parts and the pieces of passers-by, the tool draws the
-        largest cross, as :meth:`SearchStage._choose` rules; first come, the small pairs
-        of a busy scene would hold every probe while the sender's cross goes by)."""
-        idle = [p for p in self.probes if p.cross_at is None and not p.in_place]
-        if not idle:
-            return False
-        smallest = min(idle, key=lambda p: p.hyp.d)
-        if hyp.d < self.cfg.probe_larger * smallest.hyp.d:
-            return False
-        log.debug("probe on track %d (d %.1f px) gives way to one of d %.1f px",
-                  smallest.hyp.track_id, smallest.hyp.d, hyp.d)
-        self.probes.remove(smallest)
-        return True
+                   < 2.0 * max(d, p.hyp.d) for p in self.probes)
 
     def propose(self, hyp: Hypothesis, t: float, frame_dt: float, shape: tuple[int, int],
                 frames: FrameSource, placed: bool = False) -> bool:
@@ -232,8 +210,7 @@ class ProbeSet:
         whether one was opened."""
         c = self.cfg
         self._frames, self._shape, self._frame_dt = frames, shape, frame_dt
-        if not placed and (self.covers(hyp.centre, hyp.d) or (
-                len(self.probes) >= c.probe_max and not self._make_room(hyp))):
+        if not placed and (len(self.probes) >= c.probe_max or self.covers(hyp.centre, hyp.d)):
             return False
         per_stroke = max(frame_dt, (hyp.t_end - hyp.t_start) / hyp.count)
         # What is left of the cross if the strokes were its first (their numbering may be
