@@ -82,6 +82,14 @@ _SATURATED_V = 250
 
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
+#: the LED's colour signature: the median saturation of the ring 2-3 px outside its core
+#: blob (its bloom). A locked LED's light is one whose ring keeps at least _PALE_FRACTION of
+#: the ring saturation learnt from its own whole-core frames (after _RING_LEARN of them);
+#: a white speck or a specular highlight on the arm has a grey ring however bright its core
+#: (measured, hybrid 1 m: the LED's ring S 43-56, including its half-exposed frames, the
+#: arm's white specks and highlights 8-20; docs/hybrid.md, session 33)
+_PALE_FRACTION = 0.5
+_RING_LEARN = 3
 
 
 class LbcDecodeError(ParamError):
@@ -656,6 +664,10 @@ class _Track:
     #: the row of the last frame's lights that was its own light, whether or not it was
     #: taken as lit (merged, partly exposed); None: no light of its own
     candidate: int | None = None
+    #: its colour signature: the smoothed ring saturation of its whole-core lights, and how
+    #: many set it (see :data:`_PALE_FRACTION`)
+    ring_s: float = 0.0
+    ring_n: int = 0
 
     def energy_box(self) -> int:
         """The half-size (px) of the box its lit energy is measured in: fixed by its first
@@ -780,6 +792,7 @@ class LbcDecoder:
         self._prev_t: float | None = None
         self._index = -1
         self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        self._ring_kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))
         self._bloom_kernel = bloom_kernel(self.bloom_px)
         #: The lights seen in the last frame, rows ``(x, y, core_px)`` in full-frame pixels
         #: (the whole frame in search mode, the window once locked): the hybrid decoder masks
@@ -836,6 +849,15 @@ class LbcDecoder:
         out &= cv2.compare(chroma, _ADDED_V, cv2.CMP_GE)
         return out
 
+    def _ring_s(self, box: np.ndarray, blob: np.ndarray) -> float:
+        """The median HSV saturation of the ring 2-3 px outside the core blob ``blob`` (uint8
+        0/255 over ``box``): the LED's bloom, its colour signature (see
+        :data:`_PALE_FRACTION`)."""
+        ring = cv2.dilate(blob, self._ring_kernel)
+        ring &= ~cv2.dilate(blob, self._kernel)
+        sat = cv2.cvtColor(box, cv2.COLOR_BGR2HSV)[..., 1][ring > 0]
+        return float(np.median(sat)) if sat.size else 0.0
+
     def _detect(self, img: np.ndarray, ox: int, oy: int,
                 thr: float) -> tuple[np.ndarray, np.ndarray]:
         """The frame's (or the locked window's) lights: :meth:`_lights_in` with the search's
@@ -844,8 +866,8 @@ class LbcDecoder:
 
     def _lights_in(self, img: np.ndarray, ox: int, oy: int, thr: float,
                    relaxed: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Lights as rows ``(x, y, core_px, colour_px, peak_v)`` in full-frame pixels, and the
-        core mask.
+        """Lights as rows ``(x, y, core_px, colour_px, peak_v, ring_s)`` in full-frame pixels
+        (``ring_s``: see :meth:`_ring_s`), and the core mask.
 
         The position is the centroid of the saturated core, not of the whole blob: noise and
         bloom make the coloured fringe ragged, the core is stable. The core mask (brightest
@@ -861,7 +883,7 @@ class LbcDecoder:
         core = cv2.inRange(img, (0, 0, 0), (level - 1,) * 3)
         cv2.bitwise_not(core, dst=core)
         if not cv2.countNonZero(core):
-            return np.empty((0, 5)), core
+            return np.empty((0, 6)), core
         # the core blobs by their outer contours (an order of magnitude cheaper than labelling
         # the whole image), in raster order of their first pixel like a labelling's
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
@@ -927,9 +949,9 @@ class LbcDecoder:
             if color_px >= self.min_color_px and stats[parent, cv2.CC_STAT_AREA] >= self.min_area:
                 peak = float(img[y:y + bh, x:x + bw][clab == k].max())
                 rows.append((ccen[k, 0] + x + ox, ccen[k, 1] + y + oy, float(area),
-                             float(color_px), peak))
+                             float(color_px), peak, self._ring_s(img[y0:y1, x0:x1], blob)))
         if not rows:
-            return np.empty((0, 5)), core
+            return np.empty((0, 6)), core
         return np.array(rows, np.float64), core
 
     def _match(
@@ -999,6 +1021,13 @@ class LbcDecoder:
                 near = from_last[np.arange(len(dets)), owner] <= reach[owner]
                 near &= ~np.array([self._was_lit(float(d[0]), float(d[1]), float(d[2]))
                                    for d in dets], bool)
+                # ...and a light without the LED's colour signature is another light: a
+                # white speck or a highlight on the arm, lit in the LED's darks, was taken
+                # for the LED (shrunk) and followed until the track drifted onto a steady
+                # light (hybrid, 1 m: the session lost, or a 1 read 9)
+                sig = np.array([tr.ring_s if tr.ring_n >= _RING_LEARN else 0.0
+                                for tr in tracks])
+                near &= dets[:, 5] >= _PALE_FRACTION * sig[owner]
             else:
                 near = dist[np.arange(len(dets)), owner] <= reach[owner]
             claimed = {int(di) for di in np.flatnonzero(near)}
@@ -1051,6 +1080,10 @@ class LbcDecoder:
                 lit[ti] = True
                 peaks[ti] = float(dets[di, 4])
                 tr.seen_area = area
+                if tr.area_n >= _AREA_LEARN and area >= _WHOLE_CORE * tr.area:
+                    ring = float(dets[di, 5])
+                    tr.ring_s = ring if tr.ring_n == 0 else 0.8 * tr.ring_s + 0.2 * ring
+                    tr.ring_n += 1
                 nx, ny = float(dets[di, 0]), float(dets[di, 1])
                 moved = math.hypot(nx - tr.x, ny - tr.y)
                 if self._locked is not None or t is not None:
