@@ -88,7 +88,7 @@ _MANY_CORES = 12
 #: a white speck or a specular highlight on the arm has a grey ring however bright its core
 #: (measured, hybrid 1 m: the LED's ring S 43-56, including its half-exposed frames, the
 #: arm's white specks and highlights 8-20; docs/hybrid.md, session 33)
-_PALE_FRACTION = 0.5
+_PALE_FRACTION = 0.35
 _RING_LEARN = 3
 
 
@@ -1373,6 +1373,7 @@ class LbcDecoder:
                 # later light would be "much smaller" than the track: a bolt head, not the
                 # LED; a lower one grows it, and every later light would be "merged")
                 tr.area, tr.area_n = 0.0, 0
+                tr.ring_s, tr.ring_n = 0.0, 0
             log.debug("LBC: locked on the LED at (%.1f, %.1f)", tr.x, tr.y)
             events.append(Toggle(t=burst.pulses[-1].end, frame=index, channel=self.channel,
                                  info=dict(tr.info)))
