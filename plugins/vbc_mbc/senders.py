@@ -105,7 +105,8 @@ class _Member:
     #: A keeper's end of watch (clip time).
     until: float = math.inf
     traces: list[dict] = field(default_factory=list)
-    #: Its session's opening: (t, centre, d) from the opening Toggle.
+    #: Its session's opening: (t, centre, d) from the opening Toggle (t: its cross's end,
+    #: ``SenderCoordinator._cross_t``).
     opened: tuple[float, tuple[float, float], float] | None = None
     #: When its last session ended (clip time; None: not yet): the closing cross ends then,
     #: and the arm's elbow draws one in step with it.
@@ -400,7 +401,17 @@ class SenderCoordinator:
         centre = info.get("roi_centre_px")
         if held is None or centre is None or not info.get("d_px"):
             return None
-        return (float(held.t), (float(centre[0]), float(centre[1])), float(info["d_px"]))
+        return (SenderCoordinator._cross_t(held), (float(centre[0]), float(centre[1])),
+                float(info["d_px"]))
+
+    @staticmethod
+    def _cross_t(opening: Toggle) -> float:
+        """When the opening's cross ended: its ``info["cross_end_t"]`` when the decoder tells
+        it (the staged one), else the Toggle's time (the legacy decoder's, which opens as it
+        sees the cross end). The time the cross was *found* is no measure of being in step:
+        a pending trial on another cross delays finding an arm's cross by seconds."""
+        end = opening.info.get("cross_end_t")
+        return float(end) if end is not None else float(opening.t)
 
     def _drop(self, m: _Member) -> list[LVUEvent]:
         """Retire a follower, its window ignored while its leader's is owned; a session
@@ -467,7 +478,7 @@ class SenderCoordinator:
                     m.box = tuple(int(v) for v in window)  # type: ignore[assignment]
                 m.opened, m.closed = None, None
                 if centre is not None and info.get("d_px"):
-                    m.opened = (ev.t, (float(centre[0]), float(centre[1])),
+                    m.opened = (self._cross_t(ev), (float(centre[0]), float(centre[1])),
                                 float(info["d_px"]))
                 self._judge(m)
                 if m.follower:

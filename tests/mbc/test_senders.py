@@ -169,3 +169,9 @@ def test_the_staged_decoder_reads_both_with_their_sender_ids(two, capsys) -> Non
         # staged window may start up to a circle radius off the tool, docs/decoder-staged.md)
         text = messages[x["sender"]]
         assert math.dist(x["info"]["roi_centre_px"], wanted[text]) < 0.25 * scale[text]
+        # when its cross ended (what the coordinator judges an arm's cross in step by):
+        # the sender's opening cross's end, a few frames at most, not when it was found
+        sender = 0 if text == "Atomic -> Halt" else 1
+        cross_end = truth["senders"][sender]["toggles"][0]["t_end"]
+        assert x["info"]["cross_end_t"] <= x["t"]
+        assert abs(x["info"]["cross_end_t"] - cross_end) < 0.2

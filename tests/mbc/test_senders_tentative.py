@@ -26,6 +26,10 @@ class Cross:
     d: float
     #: > 0: a trial, pending this long and then refused (no session).
     trial: float = 0.0
+    #: Found this long after its last stroke (the staged decoder finds a cross late when a
+    #: trial on another was pending meanwhile): the opening Toggle's time is then, and its
+    #: ``info["cross_end_t"]`` tells ``t``.
+    late: float = 0.0
 
     @property
     def box(self) -> tuple[int, int, int, int]:
@@ -66,14 +70,16 @@ class Scripted:
     def _open(self) -> Toggle:
         c = self.cross
         assert c is not None
-        return Toggle(t=c.t, frame=0, info={"opens": True, "window_px": c.box,
-                                            "roi_centre_px": c.centre,
-                                            "roi_radius_px": 3.0 * c.d, "d_px": c.d})
+        return Toggle(t=c.t + c.late, frame=0, info={
+            "opens": True, "window_px": c.box, "roi_centre_px": c.centre,
+            "roi_radius_px": 3.0 * c.d, "d_px": c.d, "cross_end_t": c.t})
 
     def _seen(self, t: float, exclude) -> Cross | None:
         for c in self.crosses:
             # proposed when its last stroke is seen (live or in a replay)
-            if (c.t <= t < c.t + 0.2 and self.first_t <= c.t_start and not inside(c, exclude)
+            found = c.t + c.late
+            if (found <= t < found + 0.2 and self.first_t <= c.t_start
+                    and not inside(c, exclude)
                     and c is not self.cross):
                 return c
         return None
@@ -219,3 +225,17 @@ def test_an_arm_s_session_reported_before_the_tool_s_cross_is_found_ends_lost():
     assert sorted(c for s, c in openings(events) if s != arm_id) == sorted(
         [near.centre, FAR.centre])
     assert len(closed(events)) == 2
+
+
+def test_an_arm_s_cross_found_late_is_still_the_sender_s_in_step():
+    # A 1 m sender's arm (d 3.7 px, 16 d from the tool) draws its cross in step with the
+    # tool's, stroke for stroke; it is found 1.1 s after its last stroke (a trial on another
+    # part of the arm was pending meanwhile) and reads the sender's own message. Before, the
+    # coordinator compared the times the crosses were found: not in step, and the arm's
+    # session was reported as a third sender (the one wrong message on the dev scenes).
+    tool = Cross(1.0, 4.2, 5.1, 14.0, (340.0, 220.0), 17.8)
+    arm = Cross(1.0, 4.2, 5.4, 14.0, (600.0, 345.0), 3.7, late=1.1)
+    events = run([tool, arm, OTHER])
+    assert sorted(c for _, c in openings(events)) == sorted([tool.centre, OTHER.centre])
+    assert {e.sender for e in events if isinstance(e, Symbol)} == {"s1", "s2"}
+    assert not [e for e in events if isinstance(e, SignalLost)]

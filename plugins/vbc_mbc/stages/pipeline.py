@@ -316,8 +316,12 @@ class StagedDecoder:
                                 "end_px": [round(float(v), 2) for v in s.points[-1]]})
         centre = tuple(float(v) for v in cal.centre)
         self._session_info = {"roi_centre_px": centre, "d_px": info["d_px"]}
+        # The Toggle's own time is when the cross was found (a pending trial on another
+        # cross can delay that by seconds); "cross_end_t" is when its last stroke ended: a
+        # coordinator tells an arm's cross drawn in step with its tool's by it.
         self._held_open = Toggle(t=t, frame=index, channel=CHANNEL, info={
-            "opens": True, "roi_centre_px": centre, **info, "decoder": "staged"})
+            "opens": True, "roi_centre_px": centre, **info,
+            "cross_end_t": float(cross[-1].t_end), "decoder": "staged"})
         self._held = []
         self._since_cross = []
 
@@ -390,7 +394,7 @@ class StagedDecoder:
             return False
         assert self._held_open is not None
         info = {k: v for k, v in self._held_open.info.items()
-                if k not in ("opens", "roi_centre_px", "decoder")}
+                if k not in ("opens", "roi_centre_px", "cross_end_t", "decoder")}
         info["d_source"] = "later cross"
         log.info("a later cross (frames %d-%d) before the lead-in: the session opens there",
                  cut[i].frame_start, cut[i + 6].frame_end)
