@@ -351,10 +351,13 @@ class SenderCoordinator:
         box = self._box(m)
         owners = [(self._box(o), o) for o in self._slots + self._keepers
                   if o is not m and not o.follower]
+        trial = None
         for b, o in owners + self._ignored:
             if o is not m and self._overlaps(box, b):
-                return o
-        return None
+                if self._opening(o) is not None:
+                    return o
+                trial = trial or o
+        return trial
 
     def _judge(self, m: _Member) -> None:
         """Whether ``m``'s new session (its opening, held or reported; judged once)
@@ -380,6 +383,13 @@ class SenderCoordinator:
                     log.info("sender %s's session follows a larger cross at %s: dropped",
                              o.sender or "(tentative)", mine[1])
             leader = self._overlapped(m)
+            if leader is not None and self._opening(leader) is None:
+                # That window holds a trial only (a candidate pending, no cross yet): which
+                # of the two is the sender's is not known until it opens or is refused, so
+                # ``m`` is judged again then (an elbow's pending trial dropped the tool's
+                # larger cross found beside it, and then opened on the elbow).
+                m.judged = None
+                return
         if leader is not None:
             m.follower, m.leader = True, leader
 

@@ -239,3 +239,17 @@ def test_an_arm_s_cross_found_late_is_still_the_sender_s_in_step():
     assert sorted(c for _, c in openings(events)) == sorted([tool.centre, OTHER.centre])
     assert {e.sender for e in events if isinstance(e, Symbol)} == {"s1", "s2"}
     assert not [e for e in events if isinstance(e, SignalLost)]
+
+
+def test_a_cross_beside_a_pending_trial_waits_for_the_trial_to_resolve():
+    # A 3 m sender's elbow: its cross is tried first (pending, then refused), and found
+    # again whole 1.5 s late, in step with the tool's; the tool's larger cross, found by the
+    # next searcher while the elbow's trial was pending, overlaps the trial's window. Before,
+    # the tool's session was dropped as the trial's (whose nothing was known yet) and the
+    # elbow's read in its place (the dev scene 30000:k1).
+    trial = Cross(1.0, 4.2, 0.0, 0.0, (435.0, 264.0), 2.7, trial=2.0)
+    elbow = Cross(1.0, 4.2, 6.5, 14.0, (440.0, 265.0), 3.0, late=1.5)
+    events = run([trial, AT3M, elbow, BESIDE], seconds=20.0)
+    assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, BESIDE.centre])
+    assert not [e for e in events if isinstance(e, SignalLost)]
+    assert sorted(closed(events)) == ["s1", "s2"]
