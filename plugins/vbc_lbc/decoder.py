@@ -85,9 +85,11 @@ _MANY_CORES = 12
 #: the LED's colour signature: the median saturation of the ring 2-3 px outside its core
 #: blob (its bloom). A locked LED's light is one whose ring keeps at least _PALE_FRACTION of
 #: the ring saturation learnt from its own whole-core frames (after _RING_LEARN of them);
-#: a white speck or a specular highlight on the arm has a grey ring however bright its core
-#: (measured, hybrid 1 m: the LED's ring S 43-56, including its half-exposed frames, the
-#: arm's white specks and highlights 8-20; docs/hybrid.md, session 33)
+#: a white speck or a specular highlight on the arm has a grey ring however bright its core,
+#: while the LED's ring keeps its colour in its half-exposed frames too. The fraction is well
+#: under one half because a moving LED's ring pales when it leaves the surface it signalled
+#: its TC over for another (the measured rings and the fractions tried: docs/hybrid.md,
+#: session 33)
 _PALE_FRACTION = 0.35
 _RING_LEARN = 3
 
