@@ -142,7 +142,10 @@ def _finite(text: str) -> float:
     return value
 
 
-def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
+def _load_config(path: str | None, defaults: dict[str, Any], hint: str = ""
+                 ) -> dict[str, Any]:
+    """The ``[decoder]`` table (or the whole file) of the TOML file ``path``; with
+    ``defaults``, its keys must be theirs (``hint``: said after the known keys)."""
     if not path:
         return {}
     try:
@@ -161,8 +164,18 @@ def _load_config(path: str | None, defaults: dict[str, Any]) -> dict[str, Any]:
         unknown = sorted(set(section) - set(defaults))
         if unknown:
             raise CLIError(f"config {path}: unknown decoder parameter(s) {', '.join(unknown)} "
-                           f"(known: {', '.join(sorted(defaults))})")
+                           f"(known: {', '.join(sorted(defaults))}){hint}")
     return dict(section)
+
+
+def _decoder_choice_hint(spec: ModalitySpec, command: str) -> str:
+    """What a ``--config`` of another of the modality's decoders needs (its ``--decoder``
+    option), for the unknown-keys error of a config read against the default decoder's."""
+    for opt in spec.cli_options:
+        if opt.kind == "decoder" and command in opt.commands:
+            return (f"; another decoder's parameters need {opt.flag}"
+                    + (f" ({', '.join(opt.choices)})" if opt.choices else ""))
+    return ""
 
 
 def _check_config(path: str | None, factory: Any, config: dict[str, Any]) -> None:
@@ -688,7 +701,8 @@ def cmd_decode(args: argparse.Namespace) -> int:
     _, chosen = _modality_and_options(pm, args, "decode", spec.name, "decoder")
     # A decoder chosen by a modality option (``--decoder``) has parameters of its own (the
     # modality's defaults list its default decoder's): it checks its keys itself, below.
-    config = _load_config(args.config, {} if chosen else spec.decoder_defaults)
+    config = _load_config(args.config, {} if chosen else spec.decoder_defaults,
+                          _decoder_choice_hint(spec, "decode"))
     if args.camera is not None and args.input:
         raise CLIError(f"give a video file or --camera N, not both (got {args.input} and "
                        f"--camera {args.camera})", EXIT_USAGE)
@@ -800,13 +814,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
         {"jobs": args.jobs} if args.jobs > 1 and _accepts(run, "jobs") else {})
     if args.jobs > 1 and not extra:
         log.warning("the %s benchmark has no --jobs: it runs serially", name)
+    chosen = _modality_and_options(pm, args, "bench", name, "decoder")[1]
     if args.config:
         # Named, not swallowed by **options: a benchmark that ignored it would report the
-        # defaults under the config's name.
+        # defaults under the config's name. A decoder chosen by --decoder checks its own
+        # keys (as in vbc decode); else the modality's default decoder's.
         if not _accepts(run, "config", named=True):
             raise CLIError(f"the {name} benchmark takes no --config", EXIT_USAGE)
-        extra["config"] = _load_config(args.config, spec.decoder_defaults)
-    for opt, value in _modality_and_options(pm, args, "bench", name, "decoder")[1]:
+        extra["config"] = _load_config(args.config, {} if chosen else spec.decoder_defaults,
+                                       _decoder_choice_hint(spec, "bench"))
+    for opt, value in chosen:
         if not _accepts(run, opt.dest, named=True):
             raise CLIError(f"the {name} benchmark takes no {opt.flag}", EXIT_USAGE)
         extra[opt.dest] = value
@@ -890,6 +907,18 @@ def _table(rows: list[dict[str, Any]], indent: str = "") -> str:
                      .rstrip() for row in cells)
 
 
+def _tuned_decoder(pm: Any, modality: str) -> tuple[dict[str, Any], str]:
+    """The parameters (with defaults) of the decoder ``vbc tune`` tunes for ``modality``,
+    and the options that run it (empty: the modality's default decoder)."""
+    try:
+        spec = pm.tunable(modality)
+    except PluginError:  # a study of a modality no longer tunable: its default decoder
+        return pm.modality(modality).decoder_defaults, ""
+    if spec.decoder_defaults is None:
+        return pm.modality(modality).decoder_defaults, spec.decoder
+    return dict(spec.decoder_defaults), spec.decoder
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Search a modality's declared parameters on the dev split (``vbc_core.tune``)."""
     from . import tune
@@ -913,18 +942,18 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if args.out:
             if not rep["best"]:
                 raise CLIError(f"study {study_name} has no completed trial yet")
-            modality = get_plugin_manager().modality(rep.get("modality", args.modality))
-            Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
-                                      encoding="utf-8")
+            defaults, use = _tuned_decoder(get_plugin_manager(),
+                                           rep.get("modality", args.modality))
+            Path(args.out).write_text(tune.best_toml(study, defaults, use), encoding="utf-8")
             print(f"wrote {args.out}", file=sys.stderr)
         print(json.dumps(rep) if args.json else tune.format_report(rep))
         return 0
     if args.trials < 1 or not 1 <= args.jobs <= MAX_JOBS:
         raise CLIError(f"--trials must be >= 1 and --jobs 1..{MAX_JOBS}", EXIT_USAGE)
     pm = get_plugin_manager()
-    modality = pm.modality(args.modality)
     spec = pm.tunable(args.modality)
-    defaults = tune.defaults_in_space(spec, modality.decoder_defaults)
+    decoder_defaults, use = _tuned_decoder(pm, args.modality)
+    defaults = tune.defaults_in_space(spec, decoder_defaults)
     job = tune.Job(modality=args.modality, storage=args.storage, study=study_name,
                    trials=args.trials, split=args.split, clips=args.clips,
                    grammar=args.grammar, cache=args.cache, penalty=args.penalty, seed=args.seed)
@@ -941,14 +970,15 @@ def cmd_tune(args: argparse.Namespace) -> int:
     study = tune.run(job, jobs=args.jobs, spec=spec, progress=not args.no_progress)
     rep = tune.report(study)
     if args.out:
-        Path(args.out).write_text(tune.best_toml(study, modality.decoder_defaults),
+        Path(args.out).write_text(tune.best_toml(study, decoder_defaults, use),
                                   encoding="utf-8")
     if args.json:
         print(json.dumps(rep))
     else:
         print(tune.format_report(rep))
         if args.out:
-            print(f"best configuration: {args.out} (vbc decode/bench --config {args.out})")
+            print(f"best configuration: {args.out} (vbc decode/bench {use + ' ' if use else ''}"
+                  f"--config {args.out})")
     return 0
 
 

@@ -8,7 +8,7 @@ only, so plugins can grow options without breaking callers.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -324,6 +324,12 @@ class TuningSpec:
     evaluate: Callable[..., Iterator[ClipScore]]
     prepare: Callable[..., None] | None = None
     description: str = ""
+    #: The parameters, with their defaults, of the decoder this space tunes when it is not
+    #: the modality's default one (None: the modality's ``decoder_defaults``); ``decoder``
+    #: names it, as the ``vbc decode`` / ``vbc bench`` options that run it with the tuned
+    #: configuration (e.g. ``"--decoder legacy"``: written into the best configuration).
+    decoder_defaults: Mapping[str, Any] | None = None
+    decoder: str = ""
 
 
 @dataclass(frozen=True)

@@ -399,8 +399,10 @@ def _fmt(v: Any) -> str:
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
-def best_toml(study: Any, defaults: Mapping[str, Any]) -> str:
-    """The best trial's configuration as a TOML file ``--config`` accepts (``[decoder]``)."""
+def best_toml(study: Any, defaults: Mapping[str, Any], use: str = "") -> str:
+    """The best trial's configuration as a TOML file ``--config`` accepts (``[decoder]``);
+    ``use``: the options that pick the tuned decoder (``TuningSpec.decoder``), said in its
+    header."""
     best = study.best_trial
     head = [f"# vbc tune: study {study.study_name}, best trial #{best.number}, score "
             f"{best.value:.2f} ({best.user_attrs.get('ok')}/{best.user_attrs.get('clips')} "
@@ -413,6 +415,8 @@ def best_toml(study: Any, defaults: Mapping[str, Any]) -> str:
     head.append(f"# split {study.user_attrs.get('split')}, clips "
                 f"{study.user_attrs.get('clips') or best.user_attrs.get('clips')}, penalty "
                 f"{study.user_attrs.get('penalty')}")
+    if use:
+        head.append(f"# read with: vbc decode/bench {use} --config FILE")
     body = ["[decoder]"]
     for k, v in sorted(best.params.items()):
         if k not in defaults:

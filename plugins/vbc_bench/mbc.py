@@ -34,7 +34,7 @@ from typing import Any
 
 import cv2
 import numpy as np
-from vbc_mbc.config import MBCDecoderConfig
+from vbc_mbc.config import DECODERS, DEFAULT_DECODER, MBCDecoderConfig
 from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
@@ -162,19 +162,20 @@ def match_symbols(truth: list[dict], symbols: list[Symbol]) -> list[Symbol | Non
     return got
 
 
-def new_decoder(config: MBCDecoderConfig, decoder: str = "legacy") -> Any:
-    """The benchmark's decoder: the legacy :class:`MBCDecoder` on ``config``, or the staged
-    one (``decoder="staged"``, its own defaults: ``config`` is the legacy decoder's)."""
+def new_decoder(config: MBCDecoderConfig, decoder: str = DEFAULT_DECODER) -> Any:
+    """The benchmark's decoder: the staged one (the default; its own defaults: ``config`` is
+    the legacy decoder's), or the legacy :class:`MBCDecoder` on ``config``
+    (``decoder="legacy"``)."""
     if decoder == "staged":
         from vbc_mbc.stages.pipeline import StagedDecoder
 
         return StagedDecoder()
     if decoder != "legacy":
-        raise BenchError(f"unknown mbc decoder {decoder!r} (legacy or staged)")
+        raise BenchError(f"unknown mbc decoder {decoder!r} ({' or '.join(DECODERS)})")
     return MBCDecoder(config)
 
 
-def decode_clip(frames: Any, config: MBCDecoderConfig, decoder: str = "legacy"
+def decode_clip(frames: Any, config: MBCDecoderConfig, decoder: str = DEFAULT_DECODER
                 ) -> dict[str, Any]:
     """Decode frames; events plus time spent per mode (search / ROI).
 
@@ -331,7 +332,7 @@ def run_bench(quick: bool = False, out: str | None = None,
               progress: bool = False, config: MBCDecoderConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
-              split: str = "dev", decoder: str = "legacy", scenes: str = "wide",
+              split: str = "dev", decoder: str = DEFAULT_DECODER, scenes: str = "wide",
               whole_process_seconds: float | None = None, **_: Any) -> dict:
     """Run the benchmark; returns (and writes to ``out`` as JSON) the results.
 
@@ -345,7 +346,8 @@ def run_bench(quick: bool = False, out: str | None = None,
     With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
     through the grammar parser, as ``vbc decode`` does, and are scored as messages.
 
-    ``decoder`` ("legacy" or "staged") picks the MBC decoder (``vbc bench --decoder``); the
+    ``decoder`` ("staged", the default, or "legacy") picks the MBC decoder (``vbc bench
+    --decoder``); ``config`` is the legacy decoder's (the staged one runs its defaults); the
     Farneback side-by-side row always runs the legacy decoder (the staged one has no
     Farneback flow).
 
@@ -505,7 +507,7 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
 
 
 def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
-              decoder: str = "legacy") -> tuple[int, dict, dict, list]:
+              decoder: str = DEFAULT_DECODER) -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
     scene, sender_timing = bench_scene(spec["lvus"], spec["distance"], spec["lighting"],
                                   spec["distractors"], spec["seed"], fps, motion,
@@ -530,7 +532,7 @@ def _worker_clip(args: tuple) -> tuple[int, dict, dict, list]:
 
 
 def _map_clips(specs: list[dict], cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
-               jobs: int, decoder: str = "legacy") -> Any:
+               jobs: int, decoder: str = DEFAULT_DECODER) -> Any:
     """Results of every clip as they finish: in order here, or from ``jobs`` workers."""
     if jobs <= 1:
         for spec in specs:
@@ -684,7 +686,7 @@ def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
 
 
 def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
-                        fps: float, motion: MotionParams, seed: int, decoder: str = "legacy"
+                        fps: float, motion: MotionParams, seed: int, decoder: str = DEFAULT_DECODER
                         ) -> dict:
     """DIS (the benchmark's decoder) vs Farneback (the legacy decoder: the only one with
     Farneback flow) on the same clip (the longest message at 3 m, nominal)."""
@@ -707,7 +709,7 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderC
 
 
 def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
-                     seed: int, progress: bool, decoder: str = "legacy",
+                     seed: int, progress: bool, decoder: str = DEFAULT_DECODER,
                      scenes: str = "narrow") -> dict:
     """People and machines crossing an empty view: no session may open."""
     # A fixed crowd (12 lanes: a dozen people and machines in view at once), however long
@@ -737,7 +739,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vbc_bench.mbc", description=__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out")
-    ap.add_argument("--config", help="TOML file of decoder parameters")
+    ap.add_argument("--decoder", default=DEFAULT_DECODER, choices=DECODERS)
+    ap.add_argument("--config", help="TOML file of the legacy decoder's parameters "
+                    "(with --decoder legacy)")
     ap.add_argument("--distances", help="comma-separated metres, e.g. 1,3,5")
     ap.add_argument("--messages", type=int, help="only the first N messages")
     ap.add_argument("--distractor-seconds", type=float)
@@ -749,7 +753,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     msgs = default_messages()[: args.messages] if args.messages else None
     dists = [float(x) for x in args.distances.split(",")] if args.distances else None
     res = run_bench(quick=args.quick, out=args.out, messages=msgs, progress=True, config=config,
-                    distances=dists, distractor_seconds=args.distractor_seconds)
+                    distances=dists, distractor_seconds=args.distractor_seconds,
+                    decoder=args.decoder)
     print(json.dumps({k: res[k] for k in ("overall", "speed", "distractor_only")}, indent=2))
     return 0
 
@@ -822,7 +827,7 @@ def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
 
 def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
                 dists: Sequence[float], fps: float, motion: MotionParams, base: int,
-                grammar: Any = None, progress: bool = False, decoder: str = "legacy"
+                grammar: Any = None, progress: bool = False, decoder: str = DEFAULT_DECODER
                 ) -> dict[str, Any]:
     """Two senders in view (``vbc simulate --also``), decoded by ``vbc decode``'s
     coordinator (``decoder``: of legacy or staged decoders, the staged ones on their own

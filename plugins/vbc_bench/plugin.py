@@ -6,15 +6,17 @@ from __future__ import annotations
 
 from typing import Any
 
+from vbc_mbc.config import DEFAULT_DECODER
+
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import BenchmarkSpec
 
 
-def run_mbc(config: dict[str, Any] | None = None, split: str = "dev", decoder: str = "legacy",
-            **options: Any) -> dict:
+def run_mbc(config: dict[str, Any] | None = None, split: str = "dev",
+            decoder: str = DEFAULT_DECODER, **options: Any) -> dict:
     """The motion modality's Table-1 benchmark (see :func:`vbc_bench.mbc.run_bench`):
     ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split,
-    ``decoder`` which MBC decoder runs (``--decoder legacy|staged``)."""
+    ``decoder`` which MBC decoder runs (``--decoder staged|legacy``, staged by default)."""
     from .mbc import run_bench
 
     return run_bench(config=config, split=split, decoder=decoder, **options)

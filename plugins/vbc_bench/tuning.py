@@ -1,4 +1,5 @@
-"""What ``vbc tune`` may vary in the MBC decoder, and how one configuration is scored.
+"""What ``vbc tune`` may vary in the legacy MBC decoder (``--decoder legacy``: the default
+(staged) decoder is not tuned yet), and how one configuration is scored.
 
 The search space is a dozen parameters that decide what a stroke, an arc and a session are
 (the change gates, the motion threshold, the stop speed, the arc and lead-out geometry, the
@@ -215,7 +216,7 @@ def evaluate(config: dict[str, Any] | None = None, split: str = "dev",
     try:
         for spec in specs:
             frames, truth = _load(spec, folder, digest)
-            events = decode_clip(frames, cfg)["events"]
+            events = decode_clip(frames, cfg, "legacy")["events"]
             label = clip_label(spec)
             prec = precision(truth, events)
             if sent is not None:
@@ -243,6 +244,10 @@ def precision(truth: list[dict], events: list[Any]) -> float:
 
 
 def tuning_spec(parameters: Sequence[TunableParameter] = PARAMETERS) -> TuningSpec:
+    # The legacy decoder's flat parameters: the staged (default) decoder's tables are not
+    # in this space yet, so tune runs and writes --decoder legacy configurations.
     return TuningSpec("mbc", tuple(parameters), evaluate=evaluate, prepare=prepare,
-                      description="a dozen stroke, arc and session parameters, scored on "
-                      f"{DEFAULT_CLIPS} dev clips by default (rendered once, cached)")
+                      description="a dozen stroke, arc and session parameters of the legacy "
+                      f"decoder (--decoder legacy), scored on {DEFAULT_CLIPS} dev clips by "
+                      "default (rendered once, cached)",
+                      decoder_defaults=MBCDecoderConfig().to_dict(), decoder="--decoder legacy")

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+from vbc_mbc.config import DECODERS, DEFAULT_DECODER
 from vbc_mbc.flow import FlowEngine
 from vbc_mbc.params import MotionParams
 
@@ -132,7 +133,7 @@ def video_read(path: Path, threads: int = 1) -> dict[str, Any]:
     return {"frames": n, "threads": threads, "cpu_s": round(cpu, 3), "fps_cpu": _fps(n, cpu)}
 
 
-def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
+def whole_process(decoder: str = DEFAULT_DECODER, config: dict[str, Any] | None = None,
                   seconds: float = 20.0, seed: int = 0, fps: float = 30.0,
                   lanes: int = BUSY_LANES, farneback_frames: int = FARNEBACK_FRAMES,
                   grammar: Any = None, progress: bool = False) -> dict[str, Any]:
@@ -168,7 +169,7 @@ def whole_process(decoder: str = "legacy", config: dict[str, Any] | None = None,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m vbc_bench.whole [--decoder staged] [--seconds 20] [--seed 888]
+    """``python -m vbc_bench.whole [--decoder legacy] [--seconds 20] [--seed 888]
     [--config JSON] [--video FILE [--profile N | --read-threads N ...]] [--render FILE]``:
     one whole-process figure as a JSON line (one OpenCV thread); ``--profile``: where its
     CPU time goes, by function; ``--read-threads``: the video read alone."""
@@ -176,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     import json
 
     ap = argparse.ArgumentParser(prog="python -m vbc_bench.whole", description=__doc__)
-    ap.add_argument("--decoder", default="legacy", choices=("legacy", "staged"))
+    ap.add_argument("--decoder", default=DEFAULT_DECODER, choices=DECODERS)
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--seed", type=int, default=888, help="scene seed (dev: below 1000000)")
     ap.add_argument("--farneback-frames", type=int, default=FARNEBACK_FRAMES)

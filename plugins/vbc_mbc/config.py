@@ -24,6 +24,13 @@ from .params import MAX_SPEED, MotionParams
 
 _MOTION = MotionParams()
 
+#: The MBC decoders ``--decoder`` chooses between, the default first: the staged pipeline
+#: (``vbc_mbc.stages``, :class:`~vbc_mbc.stages.config.StagedConfig`'s nested tables) and the
+#: legacy :class:`~vbc_mbc.decoder.MBCDecoder` (this module's flat
+#: :class:`MBCDecoderConfig`), kept runnable until the staged one has replaced it (issue #28).
+DECODERS: tuple[str, ...] = ("staged", "legacy")
+DEFAULT_DECODER = DECODERS[0]
+
 #: The DIS presets (``vbc_mbc.flow``).
 _PRESETS = ("ultrafast", "fast", "medium")
 

@@ -9,21 +9,17 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import CliOption, ModalitySpec
 
-from .config import DecoderConfigError, MBCDecoderConfig
+from .config import DECODERS, DEFAULT_DECODER, DecoderConfigError, MBCDecoderConfig
 from .decoder import MBCDecoder
 from .encoder import Trajectory, encode
 from .params import MotionParams
 from .senders import SENDER_OPTIONS, coordinated, coordinated_staged, sender_options
+from .stages.config import StagedConfig
 
 
 def encode_session(lvus: Sequence[Any], **options: Any) -> Trajectory:
     """The arm path of one session; ``options`` are :class:`MotionParams` fields."""
     return encode(list(lvus), MotionParams.from_mapping(options))
-
-
-#: The decoders ``--decoder`` chooses between (legacy: :class:`MBCDecoder`, the default
-#: until the staged one beats it on the validation split).
-DECODERS = ("legacy", "staged")
 
 
 def window_xy(text: str) -> tuple[float, float]:
@@ -33,12 +29,13 @@ def window_xy(text: str) -> tuple[float, float]:
 
 
 def make_decoder(fps: float | None = None, width: int | None = None, height: int | None = None,
-                 decoder: str = "legacy", **options: Any) -> Any:
+                 decoder: str = DEFAULT_DECODER, **options: Any) -> Any:
     """A decoder of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`, one
     decoder instance per sender, when ``max_senders`` > 1; else the decoder itself).
+    ``decoder``: one of :data:`~vbc_mbc.config.DECODERS` (default: the staged pipeline).
     ``options``: ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`) and, for the
-    legacy decoder, :class:`MBCDecoderConfig` fields; for the staged one
-    :class:`~vbc_mbc.stages.config.StagedConfig` tables (``{"search": {...}, ...}``).
+    staged decoder, :class:`~vbc_mbc.stages.config.StagedConfig` tables
+    (``{"search": {...}, ...}``); for the legacy one flat :class:`MBCDecoderConfig` fields.
     Unknown ones: error.
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
@@ -47,7 +44,6 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
     options = dict(options)
     mine = sender_options(options)
     if decoder == "staged":
-        from .stages.config import StagedConfig
         from .stages.pipeline import StagedDecoder
 
         staged = StagedConfig.from_mapping(options)
@@ -72,14 +68,18 @@ def vbc_modalities() -> list[ModalitySpec]:
             "(one LVU = 5 cm of arc), decoded from dense optical flow",
             encoder=encode_session,
             decoder=make_decoder,
-            decoder_defaults={**MBCDecoderConfig().to_dict(),
+            # the default decoder's parameters (a --config without --decoder): the staged
+            # decoder's tables; --decoder legacy checks its own flat fields
+            decoder_defaults={**StagedConfig().to_dict(),
                               **{k: r.default for k, r in SENDER_OPTIONS.items()}},
             default=True,  # vbc's first modality, the paper's: what runs without --modality
             cli_options=(
                 CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
                           dest="waypoints", kind="output", metavar="OUT.csv"),
-                CliOption("--decoder", "which MBC decoder reads the video: legacy (the "
-                          "default) or staged (issue #28's staged pipeline)", ("decode", "bench"),
+                CliOption("--decoder", "which MBC decoder reads the video: staged (the "
+                          "default, issue #28's staged pipeline; --config: its tables) or "
+                          "legacy (the earlier decoder; --config: its flat fields)",
+                          ("decode", "bench"),
                           dest="decoder", kind="decoder", metavar="NAME", choices=DECODERS),
                 CliOption("--speed-scale", "the sender moves at F x the protocol's speeds "
                           "(moves take 1/F)", ("simulate",), dest="speed_scale", type=float,
