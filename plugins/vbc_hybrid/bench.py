@@ -33,7 +33,7 @@ from vbc_core.bench_messages import split_seed
 from vbc_core.lvu import SignalLost, Symbol, Toggle
 from vbc_core.progress import bar
 
-from .decoder import HybridDecoder, channel_factory
+from .decoder import MOTION_DECODER, HybridDecoder, channel_factory
 from .encoder import encode
 from .mask import MASK_METHODS
 from .simulate import iter_hybrid_frames
@@ -225,7 +225,7 @@ def _one_scene(k: int, spec: dict[str, Any], masks: Sequence[str]
     stages: dict[str, dict[str, float]] = {}
     rec: dict[str, Any] = {**spec, "led": look}
     # motion alone: the arm, no LED
-    dec = channel_factory("mbc")()
+    dec = channel_factory("mbc")(decoder=MOTION_DECODER)  # the hybrid's motion channel's
     evs: list[Any] = []
     for i, t, f in iter_frames(session.trajectory, distance=dist, lighting=light, seed=s):
         clocks["mbc"].run(dec, f, t, i, evs)

@@ -93,6 +93,12 @@ LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
 #: hybrid bench read wrong against 5 of 130 in session 10 (session 11).
 MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0, "probe_size": "largest"}
 
+#: The MBC decoder the motion channel runs (the ``mbc`` factory's ``decoder``): the legacy
+#: one, whose flat parameters the ``mbc`` table and :data:`MBC_UNDER_LED` are and on which
+#: every hybrid figure was measured; the staged default is not measured under the LED's mask
+#: yet (docs/hybrid.md).
+MOTION_DECODER = "legacy"
+
 
 def channel_factory(modality: str) -> Callable[..., Decoder]:
     """A channel's decoder factory (``"mbc"``, ``"lbc"``), from its modality's public
@@ -130,7 +136,10 @@ class HybridDecoder:
         mbc_opts = {**MBC_UNDER_LED, **dict(o["mbc"])}
         # the channel decoders first: they check their own tables' values
         self.lbc = channel_factory("lbc")(fps=fps, width=width, height=height, **lbc_opts)
-        self.mbc = channel_factory("mbc")(**mbc_opts)
+        if "decoder" in mbc_opts:
+            raise MaskError(f"hybrid decoder parameter mbc.decoder: the motion channel runs "
+                            f"the {MOTION_DECODER} MBC decoder (docs/hybrid.md)", "decoder")
+        self.mbc = channel_factory("mbc")(decoder=MOTION_DECODER, **mbc_opts)
         self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
                                    max_gap=int(o["follow_max_gap"]))
                         if self.fill == "follow" else None)

@@ -8,6 +8,7 @@ acceptable failure is a :class:`vbc_core.params.ParamError`: one line that names
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -17,7 +18,25 @@ from hypothesis import strategies as st
 from vbc_core.params import ParamError, Range, ranges_of
 from vbc_core.plugins import get_plugin_manager
 
-MODALITIES = ("mbc", "lbc", "hybrid")
+#: The modalities' default decoders, and the MBC's legacy one (``--decoder legacy``).
+MODALITIES = ("mbc", "mbc-legacy", "lbc", "hybrid")
+
+
+def _factory(modality: str):
+    """The decoder factory the CLI calls for ``modality`` (``mbc-legacy``: with
+    ``--decoder legacy``, the MBC's flat parameters)."""
+    if modality == "mbc-legacy":
+        mbc = get_plugin_manager().modality("mbc").decoder
+        # as vbc decode does: the option's value wins over a "decoder" key in the file
+        return lambda **table: mbc(**{**table, "decoder": "legacy"})
+    return get_plugin_manager().modality(modality).decoder
+
+
+def _stages() -> dict:
+    """The staged MBC decoder's tables (its ``--config``'s), each stage's dataclass."""
+    from vbc_mbc.stages.config import StagedConfig
+
+    return {f.name: type(getattr(StagedConfig(), f.name)) for f in dataclasses.fields(StagedConfig)}
 
 #: Values of every type TOML can give, and the kinds of number that broke the decoders.
 NASTY = st.one_of(
@@ -61,11 +80,23 @@ def _field_set(modality: str) -> dict[str, Range | None]:
     from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.senders import SENDER_OPTIONS
 
+    if modality == "mbc-legacy":
+        return {**ranges_of(MBCDecoderConfig), **SENDER_OPTIONS}
     spec = get_plugin_manager().modality(modality)
-    declared = {"mbc": {**ranges_of(MBCDecoderConfig), **SENDER_OPTIONS},
+    declared = {"mbc": dict(SENDER_OPTIONS),  # and the stages' tables (no Range of their own)
                 "lbc": {**ranges_of(LedParams), **LBC},
                 "hybrid": dict(HYBRID)}[modality]
     return {k: declared.get(k) for k in spec.decoder_defaults}
+
+
+def _stage_table(kind) -> st.SearchStrategy:
+    """A staged decoder's table: some of its stage's keys (and a few unknown ones), each
+    a value in its range or a nasty one."""
+    fields = ranges_of(kind)
+    known = st.sampled_from(sorted(fields)).flatmap(
+        lambda k: st.tuples(st.just(k), st.one_of(NASTY, _valid_values(fields[k]))))
+    unknown = st.tuples(st.sampled_from(["gate_kk", "scale_", ""]), NASTY)
+    return st.lists(st.one_of(known, known, known, unknown), max_size=4).map(dict)
 
 
 def _tables(modality: str, depth: int = 0) -> st.SearchStrategy:
@@ -78,7 +109,10 @@ def _tables(modality: str, depth: int = 0) -> st.SearchStrategy:
         if rng is not None:
             options.append(_valid_values(rng))
         if modality == "hybrid" and key in ("mbc", "lbc") and depth == 0:
-            options.append(_tables(key, depth + 1))
+            # the hybrid's motion channel is the legacy MBC decoder (docs/hybrid.md)
+            options.append(_tables("mbc-legacy" if key == "mbc" else key, depth + 1))
+        if modality == "mbc" and key in _stages():
+            options += [_stage_table(_stages()[key])] * 3
         return st.one_of(*options)
 
     known = st.sampled_from(keys).flatmap(lambda k: st.tuples(st.just(k), value_for(k)))
@@ -88,17 +122,17 @@ def _tables(modality: str, depth: int = 0) -> st.SearchStrategy:
 
 
 def _check(modality: str, table: dict) -> None:
-    factory = get_plugin_manager().modality(modality).decoder
+    factory = _factory(modality)
     try:
         decoder = factory(**table)
     except ParamError as exc:
         message = str(exc)
         assert message and "\n" not in message, message
         assert len(message) < 400, message
-        nested = set()
-        for sub in ("mbc", "lbc"):
-            if isinstance(table.get(sub), dict):
-                nested |= set(table[sub])
+        nested = set()  # the keys of its tables (the hybrid's channels, the staged stages)
+        for sub in table.values():
+            if isinstance(sub, dict):
+                nested |= set(sub)
         assert isinstance(exc.key, str), message
         assert exc.key in table or exc.key in nested or exc.key in ("mbc", "lbc"), (exc.key, table)
         assert exc.key in message, message
@@ -128,7 +162,7 @@ def test_every_declared_value_in_range_is_accepted(modality):
         lambda k: st.tuples(st.just(k), _valid_values(fields[k]))))
     def check(pair):
         key, value = pair
-        factory = get_plugin_manager().modality(modality).decoder
+        factory = _factory(modality)
         try:
             factory(**{key: value})
         except ParamError as exc:
@@ -141,13 +175,15 @@ def test_every_declared_value_in_range_is_accepted(modality):
 
 def test_the_issue_cases_name_their_key():
     """The values issue 30 found: each refused, naming the key (and nothing decodes silently)."""
-    cases = [("mbc", {"search_crop_pad": 0}), ("mbc", {"roi_margin": -1}),
-             ("mbc", {"search_finest_scale": -3}), ("mbc", {"roi_margin": math.nan}),
-             ("mbc", {"gate_k": math.nan}), ("mbc", {"pre_blur": math.inf}),
+    cases = [("mbc-legacy", {"search_crop_pad": 0}), ("mbc-legacy", {"roi_margin": -1}),
+             ("mbc-legacy", {"search_finest_scale": -3}),
+             ("mbc-legacy", {"roi_margin": math.nan}), ("mbc-legacy", {"gate_k": math.nan}),
+             ("mbc-legacy", {"pre_blur": math.inf}), ("mbc", {"search": {"crop_pad": 0}}),
+             ("mbc", {"window": {"margin": math.nan}}), ("mbc", {"buffer": {"seconds": 0}}),
              ("lbc", {"v_min": "bright"}), ("hybrid", {"lbc": {"v_min": "bright"}}),
              ("hybrid", {"mbc": {"gate_k": math.nan}}), ("hybrid", {"mbc": 5})]
     for modality, table in cases:
-        factory = get_plugin_manager().modality(modality).decoder
+        factory = _factory(modality)
         with pytest.raises(ParamError) as info:
             factory(**table)
         key = next(iter(table))
@@ -162,16 +198,19 @@ def test_ranges_are_public_and_complete():
     for modality in MODALITIES:
         fields = _field_set(modality)
         missing = sorted(k for k, r in fields.items() if r is None)
-        assert missing == ({"hybrid": ["lbc", "mbc"], "lbc": ["hues"]}.get(modality, [])), missing
+        assert missing == ({"hybrid": ["lbc", "mbc"], "lbc": ["hues"],
+                            "mbc": sorted(_stages())}.get(modality, [])), missing
         for key, rng in fields.items():
             if rng is not None:
                 assert rng.check(key, rng.default) == rng.default
                 if rng.kind in (int, float):
                     assert math.isfinite(rng.lo) and math.isfinite(rng.hi)
+    for kind in _stages().values():  # the staged MBC decoder's tables, field by field
+        for key, rng in ranges_of(kind).items():
+            assert rng.check(key, rng.default) == rng.default
 
 
 def _sim_fields() -> dict[str, Range | None]:
-    import dataclasses
 
     from vbc_sim.render import SCENE_OPTIONS, SimParams
 
