@@ -307,7 +307,10 @@ def test_mbc_declares_a_space_around_its_defaults():
 
     pm = get_plugin_manager()
     spec = pm.tunable("mbc")
-    defaults = defaults_in_space(spec, pm.modality("mbc").decoder_defaults)
+    # the legacy decoder's space (the staged default is not tuned): its own defaults
+    assert spec.decoder == "--decoder legacy"
+    assert spec.decoder_defaults == MBCDecoderConfig().to_dict()
+    defaults = defaults_in_space(spec, spec.decoder_defaults)
     assert 6 <= len(defaults) <= 12
     for p in spec.parameters:  # both ends of every range are configurations the decoder takes
         MBCDecoderConfig.from_mapping({p.name: p.low})

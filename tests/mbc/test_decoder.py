@@ -10,6 +10,7 @@ from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
 from vbc_mbc.decoder import DecoderInputError, MBCDecoder
 from vbc_mbc.encoder import encode
 from vbc_mbc.plugin import make_decoder, vbc_modalities
+from vbc_mbc.stages.config import StagedConfig
 from vbc_sim import iter_frames
 from vbc_sim.render import Scene, SimParams
 
@@ -138,14 +139,15 @@ def test_config_from_mapping_rejects_unknown_and_mistyped_keys() -> None:
             MBCDecoderConfig(**bad)
     assert MBCDecoder(MBCDecoderConfig(roi_patch_stride=6))._roi_flow._dis.getPatchStride() == 6
     with pytest.raises(DecoderConfigError):
-        make_decoder(nonsense=1)
+        make_decoder(decoder="legacy", nonsense=1)
 
 
 def test_plugin_spec_and_protocol() -> None:
     (spec,) = vbc_modalities()
     assert spec.name == "mbc"
-    assert spec.decoder_defaults == {**MBCDecoderConfig().to_dict(), "max_senders": 1}
-    dec = spec.decoder(flow="farneback")
+    # the default decoder's (the staged one's tables); --decoder legacy: the flat fields
+    assert spec.decoder_defaults == {**StagedConfig().to_dict(), "max_senders": 1}
+    dec = spec.decoder(decoder="legacy", flow="farneback")
     assert isinstance(dec, Decoder) and dec.channel == "mbc"
     traj = spec.encoder([2, 1], speed=0.2)
     assert list(traj.lvus) == [2, 1]

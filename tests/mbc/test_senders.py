@@ -51,7 +51,7 @@ def test_the_ground_truth_lists_both_senders_apart(two) -> None:
 
 
 def test_both_messages_are_read_each_with_its_own_sender_id(two, capsys) -> None:
-    lines = _decode(two, capsys, "--max-senders", "2")
+    lines = _decode(two, capsys, "--decoder", "legacy", "--max-senders", "2")
     truth = json.loads(two.with_suffix(".json").read_text())
     messages = {x["sender"]: x["text"] for x in lines if x["event"] == "message"}
     assert sorted(messages.values()) == ["Atomic -> Halt", "Atomic -> Yes"]
@@ -80,7 +80,7 @@ def test_the_text_output_names_the_sender_once_two_were_seen() -> None:
 def test_one_sender_at_most_reads_the_first_only(two, capsys) -> None:
     # the single decoder: the second sender's session, under way when the first one's
     # ends, is not read (the last cross it sees opens a session the clip ends in: exit 1)
-    lines = _decode(two, capsys, rc=1)  # the default: one sender
+    lines = _decode(two, capsys, "--decoder", "legacy", rc=1)  # the default: one sender
     messages = [x["text"] for x in lines if x["event"] == "message"]
     assert messages == ["Atomic -> Halt"]
 
@@ -108,7 +108,7 @@ def test_the_sender_id_stays_with_its_window_across_two_sessions() -> None:
     t = np.concatenate([a.t, gap, b.t + a.t[-1] + 2.0 + 1e-3])
     xy = np.concatenate([a.xy, np.array([b.xy[0], b.xy[0]]), b.xy])
     scene = Scene(Trajectory(t=t, xy=xy), distance=2.0, seed=4)
-    dec = make_decoder(max_senders=3)
+    dec = make_decoder(decoder="legacy", max_senders=3)
     events = []
     for index, ft, frame in scene.frames():
         events += dec.process(frame, ft, index)
@@ -154,7 +154,7 @@ def test_a_sender_inside_an_excluded_box_opens_no_session(one) -> None:
 def test_one_sender_reads_as_the_single_decoder_did(one) -> None:
     alone = _run(MBCDecoder(), one)
     for n in (1, 4):
-        got = _run(make_decoder(max_senders=n), one)
+        got = _run(make_decoder(decoder="legacy", max_senders=n), one)
         assert {e.sender for e in got} == ({""} if n == 1 else {"s1"})
         assert [type(e) for e in got] == [type(e) for e in alone]
         assert ([e.lvu for e in got if isinstance(e, Symbol)]
