@@ -58,14 +58,18 @@ def bench(quick=False, config=None, split="dev", **_):
 
 @hookimpl
 def vbc_modalities():
-    return [ModalitySpec("toy", "a toy", decoder_defaults=dict(DEFAULTS), bench=bench)]
+    return [ModalitySpec("toy", "a toy", decoder_defaults=dict(DEFAULTS), bench=bench),
+            # its default decoder has other parameters: the tuned one is chosen by an option
+            ModalitySpec("toyold", "a toy", decoder_defaults={"tables": {}}, bench=bench)]
 
 
 @hookimpl
 def vbc_tunables():
     return [TuningSpec("toy", (TunableParameter("x", 0.0, 1.0), TunableParameter("n", 1, 4),
                                TunableParameter("mode", choices=("a", "b"))),
-                       evaluate=evaluate)]
+                       evaluate=evaluate),
+            TuningSpec("toyold", (TunableParameter("x", 0.0, 1.0),), evaluate=evaluate,
+                       decoder_defaults=dict(DEFAULTS), decoder="--decoder old")]
 '''
 
 
@@ -252,6 +256,21 @@ def test_best_configuration_is_a_config_file(toy_env, tmp_path):
     got = json.loads(vbc(toy_env, "bench", "--modality", "toy", "--config", str(best),
                          "--json").stdout)
     assert got["config"] == table and got["split"] == "dev"
+
+
+def test_a_space_of_another_decoder_than_the_default_says_how_to_run_it(toy_env, tmp_path):
+    # as mbc's: the legacy decoder's space while the staged one is the default
+    journal, best = str(tmp_path / "t.journal"), tmp_path / "best.toml"
+    out = vbc(toy_env, "tune", "--modality", "toyold", "--trials", "3", "--storage", journal,
+              "--study", "s", "--seed", "1", "--out", str(best), "--no-progress")
+    assert f"vbc decode/bench --decoder old --config {best}" in out.stdout
+    text = best.read_text()
+    assert "# read with: vbc decode/bench --decoder old --config FILE" in text.splitlines()
+    assert set(tomllib.loads(text)["decoder"]) == {"x"}
+    # --report --out writes the same for the stored study
+    again = tmp_path / "again.toml"
+    vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s", "--out", str(again))
+    assert again.read_text() == text
 
 
 def test_hopeless_trials_are_pruned_at_the_first_clip(toy_env, tmp_path):
