@@ -85,8 +85,9 @@ def test_damage_in_the_middle_skips_the_unreadable_frames_and_decodes_on(
     data[at:at + 30_000] = random.Random(7).randbytes(30_000)
     video.write_bytes(bytes(data))
 
-    # the legacy decoder: each copy gives 0.9 s of view before its cross, and the staged
-    # one (the default) needs 2-3 s of view before it opens a session (docs/decoder-staged.md)
+    # the legacy decoder: the staged one (the default) did not read this damaged three-copy
+    # clip's sessions when it became the default (session 33; not traced, see
+    # docs/decoder-staged.md, "Lead before the opening cross")
     code, events, stderr = _decode(str(video), "--decoder", "legacy")
     assert stderr == [] and code == 1  # 1: the middle session has an error
     lost = _kinds(events, "frames_lost")
