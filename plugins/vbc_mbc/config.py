@@ -342,9 +342,9 @@ class MBCDecoderConfig:
     #: into the first arc is split where its path leaves the first piece's ray by this
     #: fraction of R, and that corner is put on the circle: the flow that cut it short
     #: (a passer-by right behind the tool) under-read it, so where its positions reach
-    #: the circle's radius is part of the way round the first arc (a 3 then read as a 1,
-    #: and the message's check symbol matched: docs/decoder.md, Session 32). 0: the
-    #: circle's radius places the corner, as for a lead-in in one piece.
+    #: the circle's radius is part of the way round the first arc, and the arc reads
+    #: short (docs/decoder.md, Session 32, has the case). 0: the circle's radius places
+    #: the corner, as for a lead-in in one piece.
     lead_in_ray_tolerance: float = param(0.15, 0.0, 1.0)
     #: A lead-in that stopped short of the circle, when what follows does not finish it, is
     #: still the whole lead-in if it lasted as long (its R in LVU on the session's clock,

@@ -343,9 +343,9 @@ class SenderCoordinator:
         """The member whose window (or one of its followers' ignored) ``m``'s window
         overlaps, if any: one window holds one sender's session. Only for a decoder that
         tells its window while tentative (``window_box``, the staged one, which refused such
-        windows itself before): a second sender farther away may stand close beside a near
-        one's large window (dev, legacy: 160 px from a 1 m sender's centre, at 4.1 m), and
-        the legacy decoder read it."""
+        windows itself before): the legacy decoder's window is not known while tentative,
+        and a second sender farther away may stand close beside a near one's large window
+        (docs/senders.md has the case)."""
         if not hasattr(m.dec, "window_box"):
             return None
         box = self._box(m)
