@@ -6,7 +6,11 @@ move), then optionally warped the way other controllers drive it (no rest at a r
 moves blended; an extra rest inside an arc), followed through a servo lag, seen by a pinhole
 camera (640 px, 60 deg HFOV like ``vbc_sim``'s) at a distance, azimuth, elevation and roll,
 sampled at the camera's frame rate with pixel noise, and cut into :class:`ToolStroke` moves
-at its rests, as the window stage cuts them. ``occlude`` marks stretches of frames as not
+at its rests, as the window stage cuts them. A lagging servo after a short rest rounds the
+cross's right-angle corners without stopping, so two of its strokes come as one; the session's
+cross is then cut at its corners the way the pipeline's look-back cuts it
+(:func:`~vbc_mbc.stages.lookback.split_tool_stroke`), so the reader gets the cross as the
+pipeline hands it over. ``occlude`` marks stretches of frames as not
 measured (bridged by a straight line, as a tracker predicts through an occlusion).
 
 Everything random is drawn from ``seed``, so a condition is reproducible.
@@ -16,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -117,6 +121,10 @@ def session_path(lvus: Sequence[int], sender: Sender, protocol: MotionParams | N
     end_old = float(traj.t[-1])
     knots_new.append(end_old + shift)
     knots_old.append(end_old)
+    # The warps move nothing before the first arc, the lag delays everything: the cross's
+    # segments keep their times, delayed by the lag.
+    cross = [replace(s, t0=s.t0 + sender.lag, t1=s.t1 + sender.lag)
+             for s in segs if s.kind == "tc_open"]
     t_new = np.arange(0.0, end_old + shift, 1.0 / params.sample_rate)
     t_old = np.interp(t_new, knots_new, knots_old)
     xy = traj.position(t_old)
@@ -124,7 +132,7 @@ def session_path(lvus: Sequence[int], sender: Sender, protocol: MotionParams | N
         hold = np.repeat(xy[-1:], int(3 * sender.lag * params.sample_rate) + 1, axis=0)
         xy = _follow(np.vstack([xy, hold]), params.sample_rate, sender.lag)
         t_new = np.arange(len(xy)) / params.sample_rate
-    return Trajectory(t=t_new, xy=xy, params=params, lvus=traj.lvus)
+    return Trajectory(t=t_new, xy=xy, segments=cross, params=params, lvus=traj.lvus)
 
 
 def strokes_of(path: Trajectory, view: View, seed: int = 0,
@@ -171,10 +179,44 @@ def session_strokes(lvus: Sequence[int], sender: Sender | None = None,
                     view: View | None = None, seed: int = 0,
                     occlude: Sequence[tuple[float, float]] = ()
                     ) -> tuple[list[ToolStroke], list[ToolStroke]]:
-    """(the opening cross's 7 strokes, every stroke after it) of one synthetic session."""
+    """(the opening cross's 7 strokes, every stroke after it) of one synthetic session; a
+    cross whose rounded corners joined strokes is cut there (see the module docstring)."""
     path = session_path(lvus, sender or Sender())
-    strokes = strokes_of(path, view or View(), seed, occlude)
-    return strokes[:7], strokes[7:]
+    return opening_cross(strokes_of(path, view or View(), seed, occlude), path)
+
+
+def opening_cross(strokes: Sequence[ToolStroke], path: Trajectory
+                  ) -> tuple[list[ToolStroke], list[ToolStroke]]:
+    """(the opening cross's strokes, every stroke after it) of ``strokes`` (of ``path``, a
+    :func:`session_path`): the first seven, or, when a corner rounded without a rest joined
+    two of the cross's strokes (fewer than seven start inside it), the cross as the pipeline
+    hands it over: cut at the corners the look-back's
+    :func:`~vbc_mbc.stages.lookback.split_tool_stroke` finds; a joined stroke it cannot cut
+    (a corner of a few px in the noise) as the look-back's mended cross does
+    (:func:`~vbc_mbc.stages.lookback.annotate_mended`: each stroke carries the cross tips it
+    runs between, here from the path's own stroke times, and a joined one is left out)."""
+    from .calibration import cross_tips
+    from .lookback import split_tool_stroke  # the pipeline's own corner cut
+
+    moves = [s for s in path.segments if s.kind == "tc_open"]
+    t_end = max((s.t1 for s in moves), default=-math.inf)
+    n = sum(1 for s in strokes if s.t_start < t_end)
+    if n >= 7:
+        return list(strokes[:7]), list(strokes[7:])
+    cut = [p for s in strokes[:n] for p in split_tool_stroke(s)]
+    rest = list(strokes[n:])
+    if len(cut) >= 7:
+        return cut[:7], cut[7:] + rest
+    mids = [(0.5 * (m.t0 + m.t1), m.stroke) for m in moves if m.stroke is not None]
+    tips = []
+    for s in cut:
+        inside = [k for t, k in mids if s.t_start <= t <= s.t_end]
+        tips.append((min(inside), max(inside) + 1) if inside else None)
+    if any(t is None for t in tips):
+        return cut, rest
+    mended = [replace(s, info={**s.info, "cross_tips": t, "cross_spoiled": t[1] - t[0] > 1})
+              for s, t in zip(cut, tips, strict=True)]
+    return (mended if cross_tips(mended) is not None else cut), rest
 
 
 def cross_candidate(strokes: Sequence[ToolStroke],

@@ -18,7 +18,14 @@ from hypothesis import strategies as st
 from vbc_mbc.params import MotionParams
 from vbc_mbc.stages.calibration import CalibrationConfig, calibrate_cross
 from vbc_mbc.stages.reader import ReaderConfig, ReaderConfigError, StrokeReader
-from vbc_mbc.stages.synthetic import Sender, View, session_path, session_strokes, strokes_of
+from vbc_mbc.stages.synthetic import (
+    Sender,
+    View,
+    opening_cross,
+    session_path,
+    session_strokes,
+    strokes_of,
+)
 from vbc_mbc.stages.types import ToolStroke
 from vbc_mbc.timing import SenderTiming
 
@@ -102,18 +109,21 @@ def test_reader_config_is_validated():
 
 
 # derandomized, as the project's other decode round trips: CI draws the same examples on every
-# run. A random draw found a case the calibration refuses (docs/decoder-staged.md, session 33).
+# run. A random draw found a cross the calibration refused: the lag had rounded a corner without
+# a rest, and the first seven strokes were no cross (docs/decoder-staged.md, session 34).
 @settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
+@example(lvus=[1], scale=1.2421875, retime=True, seed=1103, distance=1.0, azimuth=0.0,
+         elevation=0.0, roll=0.0, lag=0.2, blend=False)
 @given(lvus=st.lists(st.integers(1, 9), min_size=1, max_size=5),
        scale=st.floats(0.6, 1.25), retime=st.booleans(), seed=st.integers(0, 10_000),
        distance=st.floats(1.0, 5.0), azimuth=st.floats(-40, 40), elevation=st.floats(-20, 20),
        roll=st.floats(-5, 5), lag=st.sampled_from([0.0, 0.1, 0.2]), blend=st.booleans())
 def test_property_exact_symbols(lvus, scale, retime, seed, distance, azimuth, elevation, roll,
                                 lag, blend):
-    # A servo that lags belongs to a controller that rests at its corners (re-timed): with
-    # the protocol's 0.12 s dwell alone the lagged cross strokes never come to rest, and
-    # cutting them is the window stage's concern, not the reader's.
+    # A servo that lags belongs to a controller that rests at its corners (re-timed) here:
+    # with the protocol's 0.12 s dwell alone the lag joins the cross's strokes at its
+    # corners, which at 5 m the look-back cannot always cut apart (the test below).
     sender = Sender(SenderTiming(scale, retime or lag > 0, seed), lag=lag, blend=blend)
     view = View(distance, azimuth, elevation, roll, noise_px=0.2)
     reader, events = read(lvus, sender, view, seed)
@@ -123,6 +133,35 @@ def test_property_exact_symbols(lvus, scale, retime, seed, distance, azimuth, el
         assert symbols(events) == lvus
     else:
         assert set(symbols(events)) <= set(lvus)
+    assert reader.closed
+
+
+# Swept by examples/timing_sweep.py (docs/decoder-staged.md, session 34): the protocol's dwell
+# alone and a servo lag of 0.15-0.2 s round the cross's right-angle corners without a rest, so
+# two of its strokes come as one; the calibration once got the first seven strokes, the lead-in
+# among them, and refused them. Cut at the corners (or, at 5 m, where a corner of a few px does
+# not cut, handed over as a mended cross) as the pipeline's look-back does, they read exactly.
+@pytest.mark.parametrize("scale, lag, blend, distance, noise, angles, seed, lvus", [
+    (0.8, 0.2, False, 1.0, 0.2, (37.2, -13.5, -2.4), 7126, [7, 5, 7, 5, 2]),
+    (1.25, 0.2, True, 1.0, 0.2, (37.5, -8.6, 3.8), 7345, [3, 5, 3, 5, 3]),
+    (1.0, 0.15, True, 1.0, 0.2, (31.6, 13.0, 3.8), 7183, [9, 8]),
+    (1.0, 0.15, False, 5.0, 0.2, (-27.4, -0.1, 3.2), 7181, [5]),
+    (1.1, 0.2, False, 5.0, 0.4, (17.6, 14.0, 1.2), 7272, [2, 8, 1, 5]),
+], ids=["1m-0.8x", "1m-1.25x-blend", "1m-1.0x-blend", "5m-mended", "5m-1.1x-noisy"])
+def test_a_cross_whose_corners_the_lag_rounded_reads_exactly(scale, lag, blend, distance, noise,
+                                                             angles, seed, lvus):
+    path = session_path(lvus, Sender(SenderTiming(scale), lag=lag, blend=blend))
+    strokes = strokes_of(path, View(distance, *angles, noise_px=noise), seed)
+    t_cross = max(s.t1 for s in path.segments if s.kind == "tc_open")
+    assert sum(1 for s in strokes if s.t_start < t_cross) < 7  # corners rounded without a rest
+    assert calibrate_cross(strokes[:7], P) is None  # the first seven are no cross
+    cross, rest = opening_cross(strokes, path)
+    cal = calibrate_cross(cross, P)
+    assert cal is not None
+    reader = StrokeReader(cal, P)
+    events = [e for s in rest for e in reader.update(s)] + reader.finish()
+    assert symbols(events) == lvus
+    assert not any(isinstance(e, Gap) for e in events)
     assert reader.closed
 
 
