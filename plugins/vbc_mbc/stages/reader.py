@@ -742,10 +742,12 @@ class StrokeReader:
             return
         k = max(1, int(round(raw)))
         conf = _phi((k + 0.5 - raw) / sigma) - _phi((k - 0.5 - raw) / sigma)
-        seconds, single = self._arc_seconds(lo + b, lo + e)
+        seconds, single = self._arc_seconds(lo + b, lo + e, theta[b:e + 1])
         clock = self.calibration.clock
         if single and seconds > 0:
             by_clock = clock.length(seconds, self.protocol) / self.protocol.lvu_length
+            log.debug("arc %.2f LVU by geometry, %.2f by the clock (%.2f s at pace %.3f)",
+                      raw, by_clock, seconds, clock.pace)
             if abs(by_clock - raw) > cfg.clock_tolerance * max(raw, 1.0):
                 conf *= cfg.clock_penalty
             elif conf >= 0.9 and abs(raw - k) < 0.25:
@@ -779,22 +781,45 @@ class StrokeReader:
         if idx.size >= 8:
             self.calibration = self.calibration.refined(self._px[idx], self.cfg.calibration)
 
-    def _arc_seconds(self, b: int, e: int) -> tuple[float, bool]:
+    def _arc_seconds(self, b: int, e: int, theta: np.ndarray) -> tuple[float, bool]:
         """The arc's moving time, and whether it is one stroke rest to rest (only then does
-        the clock, which times rest-to-rest moves, apply)."""
-        starts = np.flatnonzero(self._stroke_start[b:e + 1])
-        ends = np.flatnonzero(self._stroke_end[b:e + 1])
-        single = starts.size == 0 and ends.size == 0 or (
-            starts.size <= 1 and ends.size <= 1 and (not starts.size or starts[0] == 0))
-        if not single:
+        the clock, which times rest-to-rest moves, apply). ``theta`` is the angle (rad) of
+        each sample from ``b`` on.
+
+        An extreme is the median of the rest around a reversal, so the rest's samples may
+        straddle the cut between two strokes: a cut whose both sides lie within
+        ``reversal_lvu`` of the arc's start (or end) angle is that rest, and the arc's
+        stroke starts (ends) there. Any other cut inside the arc is a stop mid-arc: the arc
+        is more than one move and the clock does not time it.
+        """
+        unit = self.calibration.lvu_angle
+        near = self.cfg.reversal_lvu * unit
+        s0: int | None = None
+        s1: int | None = None
+        for i in range(b, e):
+            if not (self._stroke_end[i] and self._stroke_start[i + 1]):
+                continue
+            a0, a1 = float(theta[i - b]), float(theta[i + 1 - b])
+            if max(abs(a0 - theta[0]), abs(a1 - theta[0])) <= near and s1 is None:
+                s0 = i + 1
+            elif max(abs(a0 - theta[e - b]), abs(a1 - theta[e - b])) <= near:
+                if s1 is None:
+                    s1 = i
+            else:
+                return 0.0, False
+        if s0 is None:
+            # The stroke holding the arc's start: from its first sample.
+            s0 = b
+            while s0 > 0 and not self._stroke_start[s0]:
+                s0 -= 1
+        if s1 is None:
+            s1 = e
+            while s1 + 1 < len(self._t) and not self._stroke_end[s1]:
+                s1 += 1
+        starts = np.flatnonzero(self._stroke_start[s0 + 1:s1 + 1])
+        ends = np.flatnonzero(self._stroke_end[s0:s1])
+        if starts.size or ends.size:
             return 0.0, False
-        # The stroke holding the arc: from its start to its end.
-        s0 = b
-        while s0 > 0 and not self._stroke_start[s0]:
-            s0 -= 1
-        s1 = e
-        while s1 + 1 < len(self._t) and not self._stroke_end[s1]:
-            s1 += 1
         return float(self._t[s1] - self._t[s0]), True
 
     def _bridged(self, b: int, e: int) -> float:

@@ -319,3 +319,31 @@ def test_an_arc_after_lost_arcs_is_not_taken_for_the_first():
     loose = StrokeReader(cal, P, ReaderConfig(first_arc_slack=2.0))
     events = [e for s in _lead_in_short(rest, cal, drop=2) for e in loose.update(s)]
     assert isinstance(events[0], Symbol) and symbols(events)[:2] == [2, 3]
+
+
+def test_the_clock_times_an_arc_whose_rest_straddles_a_stroke_cut():
+    """An arc's extreme is the median of the rest at its reversal, which lies on the previous
+    stroke's last sample: the arc is still one move rest to rest, and the clock weighs in (a
+    move that took 2.5x as long as its angle says lowers the symbol's confidence)."""
+    cross, rest = session_strokes([3, 1, 4], seed=2)
+
+    def read_stretched(stretch):
+        j = max(range(len(rest)), key=lambda i: rest[i].t_end - rest[i].t_start)
+        out, shift = [], 0.0
+        for i, s in enumerate(rest):
+            t = s.times + shift
+            if i == j:
+                t = t[0] + (t - t[0]) * stretch
+                shift += float(s.times[-1] - s.times[0]) * (stretch - 1.0)
+            out.append(replace(s, times=t))
+        reader = StrokeReader(calibrate_cross(cross, P), P)
+        events = [e for s in out for e in reader.update(s)] + reader.finish()
+        lo, hi = out[j].t_start, out[j].t_end
+        return [(e.lvu, e.confidence) for e in events if isinstance(e, Symbol)
+                and e.t_start >= lo - 0.2 and e.t_end <= hi + 0.2]
+
+    (k, conf), = read_stretched(1.0)
+    (k2, conf2), = read_stretched(2.5)
+    assert k == k2 == 4
+    assert conf > 0.95
+    assert conf2 <= ReaderConfig().clock_penalty * conf + 1e-9
