@@ -131,9 +131,11 @@ class SearchConfig:
     #: their motion, while its directions hold; the probe's window, at full resolution,
     #: measures the cross itself).
     probe_min_d: float = param(1.0, 0.0, 1000.0, unit="px")
-    #: At most this many probes at once: each is a window measured on every frame (3: the
-    #: sender's tool, its elbow at 1 m, and one passer-by's chance pair).
-    probe_max: int = param(3, 1, 16)
+    #: At most this many probes at once: each is a window measured on every frame (the
+    #: sender's tool, its elbow at 1 m, and passers-by's chance pairs: a probe sized for a
+    #: person's stride stays live for seconds and does not cover the sender's smaller cross
+    #: beside it, so the sender's probe needs a slot of its own while strides hold others).
+    probe_max: int = param(6, 1, 16)
     #: The probe's window is padded by this many d more than a session's: its centre comes
     #: from two search strokes, off by up to a stroke length at the search's scale.
     probe_slack: float = param(1.0, 0.0, 10.0)

@@ -204,9 +204,15 @@ class ProbeSet:
         self._tried.clear()
 
     def covers(self, centre: tuple[float, float], d: float) -> bool:
-        """Whether a live probe looks near ``centre`` already (within two stroke lengths)."""
+        """Whether a live probe looks near ``centre`` already (within two stroke lengths)
+        for a cross of about this size: its d within ``probe_length_ratio`` of ``d`` either
+        way. A probe takes only a cross of its own size (:func:`explains`), so one sized for
+        a passer-by's stride looks past the sender's cross drawn beside it, and must not
+        keep a probe of the sender's size from opening there."""
+        ratio = self.cfg.probe_length_ratio
         return any(math.hypot(p.hyp.centre[0] - centre[0], p.hyp.centre[1] - centre[1])
-                   < 2.0 * max(d, p.hyp.d) for p in self.probes)
+                   < 2.0 * max(d, p.hyp.d) and d <= ratio * p.hyp.d and p.hyp.d <= ratio * d
+                   for p in self.probes)
 
     def propose(self, hyp: Hypothesis, t: float, frame_dt: float, shape: tuple[int, int],
                 frames: FrameSource, placed: bool = False) -> bool:

@@ -135,6 +135,36 @@ def test_probes_wait_for_the_larger_cross_the_tool_draws_beside_the_elbow():
     assert hasty[0][0] < found[0][0]
 
 
+def test_a_probe_sized_for_a_stride_does_not_cover_the_senders_cross_beside_it():
+    """A probe sized for a passer-by's stride (3.5 d, proposed by a person's two strides
+    behind the sender) is live over the tool's cross. It takes only a cross of its own size
+    (``explains``), so it must not keep the tool's probe from opening there: the tool's
+    probe opens and proposes the tool's cross. (Before, any probe within two of the larger
+    stroke lengths covered the place, whatever its size, and the cross was never seen.)"""
+    frames = _elbow_scene(frames=tool_end() + 15)
+    cfg = SearchConfig()
+    probes = ProbeSet(cfg, WindowConfig(), cfg.cross_params())
+    buffer = FrameBuffer(400)
+    stride = dataclasses.replace(_hypothesis((TOOL_C[0] + 12.0, TOOL_C[1] + 8.0),
+                                             3.5 * TOOL_D, START), track_id=2, size=20.0)
+    at = START + 4 * (MOVE + REST)
+    found = []
+    for i, t, g in frames:
+        buffer.push(i, t, g)
+        if i == at - 6:
+            assert probes.propose(stride, t, DT, (H, W), buffer.since)
+        if i == at:
+            assert probes.propose(_hypothesis(TOOL_C, TOOL_D, START), t, DT, (H, W),
+                                  buffer.since), "the stride's probe covered the tool's"
+        if probes.probes:
+            cand = probes.update(g, t, i)
+            if cand is not None:
+                found.append(cand)
+    assert found, "no cross proposed"
+    assert found[0].d == pytest.approx(TOOL_D, rel=0.15)
+    assert np.hypot(*(np.asarray(found[0].centre) - TOOL_C)) < TOOL_D
+
+
 def _search_candidates(hold: float):
     """The search over the elbow scene, the tool's first three strokes hidden from it (an
     ``unchanged`` box over the tool, as a passer-by breaks the tool's track): the elbow's
