@@ -1112,28 +1112,46 @@ class LbcDecoder:
                     tr.y = 0.5 * (tr.y + float(dets[di, 1]))
         return lit, claimed, peaks
 
-    def _remember_dark(self, lights: np.ndarray, t: float, last_on: float) -> None:
+    def _remember_dark(self, lights: np.ndarray, t: float, tr: _Track) -> None:
         """Add the lights (rows ``x, y, core_px``) of a frame at ``t`` in which the locked
-        LED, last seen lit at ``last_on``, was dark, and forget those older than
-        :data:`_OTHER_MEMORY_S` (at most :data:`_OTHER_MEMORY_ROWS` rows are kept).
+        LED ``tr`` was dark, and forget those older than :data:`_OTHER_MEMORY_S` (at most
+        :data:`_OTHER_MEMORY_ROWS` rows are kept).
 
         Each is marked *sure* if the protocol says the LED was dark then: no later than a
-        gap after its last lit frame (no pulse can begin sooner), or once the dark has
-        surely outlasted the gap threshold and is not yet an IPI long (the dark after a
-        burst). Only sure ones are kept beyond the next dark frame: in a frame between
-        those the LED may have been lit and missed, and its own light (out of reach after
-        the room's light changed, merged with the wall) was remembered as another light
-        and barred the LED from its next pulse."""
+        gap after its last lit frame (no pulse can begin sooner) once the pulse it was lit
+        for has surely ended (see :meth:`_pulse_over`), or once the dark has surely
+        outlasted the gap threshold and is not yet an IPI long (the dark after a burst).
+        Only sure ones are kept beyond the next dark frame: in a frame between those the LED
+        may have been lit and missed, and its own light (out of reach after the room's light
+        changed, merged with the wall) was remembered as another light and barred the LED
+        from its next pulse."""
         p = self.params
-        dark = t - last_on
+        dark = t - tr.last_on
         period = t - self._last_t if self._last_t is not None else 0.0
-        sure = dark <= p.gap or p.off_threshold + period < dark <= p.ipi
+        sure = ((dark <= p.gap and self._pulse_over(tr, t, period))
+                or p.off_threshold + period < dark <= p.ipi)
         rows = np.column_stack((lights, np.full(len(lights), t),
                                 np.full(len(lights), float(sure))))
         old = self._dark if self._dark is not None else np.empty((0, 5))
         old = old[old[:, 3] >= t - _OTHER_MEMORY_S]
         self._dark = np.concatenate((old, rows))[-_OTHER_MEMORY_ROWS:]
         self._dark_t = t
+
+    def _pulse_over(self, tr: _Track, t: float, period: float) -> bool:
+        """Whether the pulse the locked LED ``tr`` was last lit for has surely ended by the
+        frame at ``t`` (``period`` after the last one): ``t`` lies a pulse past its rising
+        edge, or, for a run already longer than a pulse and a frame (a TC pulse), a TC pulse
+        past it. A frame inside the pulse in which the LED was missed (its light merged
+        with the room's, brightened at that moment) is no dark frame: its lights, kept as
+        another light's, barred the LED from the rest of that pulse and the next ones, and
+        the session was lost (the case: docs/protocol-lbc.md, session 34)."""
+        ch = tr.channel
+        start = ch.run_start if ch.state else (ch.pulses[-1].start if ch.pulses else None)
+        if start is None:
+            return True
+        p = self.params
+        length = p.pulse if tr.last_on - start <= p.pulse + period else p.tc_pulse
+        return t >= start + length
 
     def _was_lit(self, x: float, y: float, area: float) -> bool:
         """Whether a light at ``(x, y)`` of ``area`` core pixels overlaps one of the lights
@@ -1433,7 +1451,7 @@ class LbcDecoder:
                 keep = np.ones(len(dets), bool)
                 if tr.candidate is not None:
                     keep[tr.candidate] = False
-                self._remember_dark(dets[keep, :3], t, tr.last_on)
+                self._remember_dark(dets[keep, :3], t, tr)
             # the lit fraction: where the LED is (or has gone, in the dark), how bright over
             # its fully lit frames; a dim frame is dark (a short gap at distance) and the
             # frames straddling an edge place it within the frame period
