@@ -10,6 +10,10 @@ the bench counts it (``channel_ok``: exactly one clean session with the sent LVU
 
     PYTHONPATH=$PWD:$PWD/plugins python examples/hybrid_light_cached.py CACHE render SEED [k ...]
     PYTHONPATH=$PWD:$PWD/plugins python examples/hybrid_light_cached.py CACHE decode SEED [k ...]
+    PYTHONPATH=$PWD:$PWD/plugins python examples/hybrid_light_cached.py - run SEED [k ...]
+
+``run`` renders each clip in memory and decodes it as it comes (no cache: 36 clips do not fit
+on a nearly full disk; ``CACHE`` is ignored).
 
 (session 32: seeds 0, 10000, 20000, 36 clips, rendered in ~2.5 min a seed.)
 """
@@ -57,13 +61,9 @@ def render(cache: Path, seed: int, ks: list[int]) -> None:
         if (ks and k not in ks) or _cached(cache, seed, k) is not None:
             continue
         look = led_look(sp["seed"])
-        session = encode(sp["expected"], led={"color": look["color"]})
-        opts = {a: b for a, b in look.items() if a != "color"}
         frames, ts = [], []
-        for _i, t, frame in iter_hybrid_frames(session, distance=sp["distance"],
-                                               lighting=sp["lighting"], seed=sp["seed"],
-                                               **opts):
-            frames.append(frame)
+        for t, frame in _frames(sp, look):
+            frames.append(frame.copy())
             ts.append(t)
         store_frames(cache, f"s{seed}_k{k}", np.stack(frames),
                      {**sp, "led": look, "t": [float(t) for t in ts]})
@@ -71,46 +71,73 @@ def render(cache: Path, seed: int, ks: list[int]) -> None:
               flush=True)
 
 
-def decode(cache: Path, seed: int, ks: list[int]) -> int:
+def _frames(sp: dict[str, Any], look: dict[str, Any]) -> Any:
+    """Clip ``sp``'s frames as ``(t, frame)``, rendered now (the frame buffer is reused)."""
+    session = encode(sp["expected"], led={"color": look["color"]})
+    opts = {a: b for a, b in look.items() if a != "color"}
+    for _i, t, frame in iter_hybrid_frames(session, distance=sp["distance"],
+                                           lighting=sp["lighting"], seed=sp["seed"], **opts):
+        yield float(t), frame
+
+
+def _decode_clip(seed: int, k: int, sp: dict[str, Any], look: dict[str, Any],
+                 frames: Any) -> bool:
+    """Decode one clip's ``(t, frame)`` as the hybrid's light channel; print its line."""
+    dec = make_decoder(fps=30.0, width=640, height=480,
+                       **{**LBC_ON_ARM, "color": look["color"]})
+    events: list[Any] = []
+    cpu, n = 0.0, 0
+    for i, (t, frame) in enumerate(frames):
+        c0 = time.process_time()
+        events += dec.process(np.ascontiguousarray(frame), t, i)
+        cpu += time.process_time() - c0
+        n += 1
+    events += dec.finish()
+    events = [dataclasses.replace(e, channel="lbc") if not e.channel else e for e in events]
+    good = channel_ok(events, "lbc", sp["expected"])
+    read = " ".join(f"T@{e.frame}" if isinstance(e, Toggle)
+                    else f"{e.lvu}({e.confidence:.2f})" if isinstance(e, Symbol)
+                    else f"{type(e).__name__}@{e.frame}" for e in events)
+    print(f"s{seed} k{k} {sp['message']} {sp['distance']:g} m {sp['lighting']} "
+          f"{look['color']}: {'OK' if good else 'FAIL'} sent {sp['expected']} read {read}"
+          f" ({1000 * cpu / max(n, 1):.2f} ms/frame CPU)", flush=True)
+    return good
+
+
+def decode(cache: Path | None, seed: int, ks: list[int]) -> int:
+    """Decode the cached clips of ``seed`` (``cache`` None: render each one now, in
+    memory, and decode it as it comes: no disk needed)."""
     n = ok = 0
     for k, sp in enumerate(specs(seed)):
-        cached = _cached(cache, seed, k)
-        if (ks and k not in ks) or cached is None:
+        if ks and k not in ks:
             continue
-        frames, meta = cached
-        look, ts = meta["led"], meta["t"]
-        dec = make_decoder(fps=30.0, width=640, height=480,
-                           **{**LBC_ON_ARM, "color": look["color"]})
-        events: list[Any] = []
-        c0 = time.process_time()
-        for i in range(len(frames)):
-            events += dec.process(np.ascontiguousarray(frames[i]), float(ts[i]), i)
-        events += dec.finish()
-        cpu = time.process_time() - c0
-        events = [dataclasses.replace(e, channel="lbc") if not e.channel else e
-                  for e in events]
-        good = channel_ok(events, "lbc", sp["expected"])
+        if cache is None:
+            look = led_look(sp["seed"])
+            frames: Any = _frames(sp, look)
+        else:
+            cached = _cached(cache, seed, k)
+            if cached is None:
+                continue
+            stack, meta = cached
+            look = meta["led"]
+            frames = zip((float(t) for t in meta["t"]), stack, strict=True)
         n += 1
-        ok += good
-        read = " ".join(f"T@{e.frame}" if isinstance(e, Toggle)
-                        else f"{e.lvu}({e.confidence:.2f})" if isinstance(e, Symbol)
-                        else f"{type(e).__name__}@{e.frame}" for e in events)
-        print(f"s{seed} k{k} {sp['message']} {sp['distance']:g} m {sp['lighting']} "
-              f"{look['color']}: {'OK' if good else 'FAIL'} sent {sp['expected']} read {read}"
-              f" ({1000 * cpu / max(len(frames), 1):.2f} ms/frame CPU)", flush=True)
+        ok += _decode_clip(seed, k, sp, look, frames)
     print(f"seed {seed}: {ok}/{n} light channel exact")
     return 0
 
 
 def main(argv: list[str]) -> int:
-    if len(argv) < 3 or argv[1] not in ("render", "decode"):
-        print("usage: hybrid_light_cached.py CACHE render|decode SEED [k ...]",
+    if len(argv) < 3 or argv[1] not in ("render", "decode", "run"):
+        print("usage: hybrid_light_cached.py CACHE render|decode|run SEED [k ...]",
               file=sys.stderr)
         return 2
     cv2.setNumThreads(1)
+    seed, ks = int(argv[2]), [int(k) for k in argv[3:]]
+    if argv[1] == "run":
+        return decode(None, seed, ks)
     cache = Path(argv[0])
     cache.mkdir(parents=True, exist_ok=True)
-    seed, ks = int(argv[2]), [int(k) for k in argv[3:]]
     if argv[1] == "render":
         render(cache, seed, ks)
         return 0

@@ -80,6 +80,14 @@ _SEARCH_BOX_PX = 4
 #: saturated, while sensor noise never reaches saturation from a room's level.
 _SATURATED_V = 250
 
+#: Once locked on an LED whose own core is at most this many pixels (a far one), a core of
+#: one pixel at or above the LED's own threshold is a light too: the LED's threshold there
+#: is calibrated from its own on and off levels, and such an LED turned away from the camera
+#: (its beam falling off at 60 degrees and more off its axis) keeps a single pixel at
+#: 218-224, under :data:`_SATURATED_V`, and whole symbols were lost (the case:
+#: docs/protocol-lbc.md, session 34).
+_FAR_CORE_PX = 8.0
+
 #: Above this many core blobs in an image the colour mask is made once for all of it.
 _MANY_CORES = 12
 #: the LED's colour signature: the median saturation of the ring 2-3 px outside its core
@@ -864,10 +872,12 @@ class LbcDecoder:
                 thr: float) -> tuple[np.ndarray, np.ndarray]:
         """The frame's (or the locked window's) lights: :meth:`_lights_in` with the search's
         colour test, or the locked window's once locked."""
-        return self._lights_in(img, ox, oy, thr, self._locked is not None)
+        tr = self._locked
+        one_px = tr is not None and 0 < tr.area <= _FAR_CORE_PX
+        return self._lights_in(img, ox, oy, thr, tr is not None, one_px)
 
     def _lights_in(self, img: np.ndarray, ox: int, oy: int, thr: float,
-                   relaxed: bool) -> tuple[np.ndarray, np.ndarray]:
+                   relaxed: bool, one_px: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Lights as rows ``(x, y, core_px, colour_px, peak_v, ring_s)`` in full-frame pixels
         (``ring_s``: see :meth:`_ring_s`), and the core mask.
 
@@ -878,7 +888,8 @@ class LbcDecoder:
         in a box around each core blob big enough to hold its bloom (4 px plus 3 core
         sizes), so a 640x480 search frame costs one range test and a contour search, not a
         full HSV conversion and two labellings. ``relaxed``: the colour test takes the
-        locked window's saturation floor (``locked_s_min``).
+        locked window's saturation floor (``locked_s_min``). ``one_px``: a core of one pixel
+        needs only ``thr``, not :data:`_SATURATED_V` (see :data:`_FAR_CORE_PX`).
         """
         # V >= thr: some channel reaches thr, i.e. not all of them stay below it
         level = max(1, min(255, int(math.ceil(thr))))
@@ -891,9 +902,9 @@ class LbcDecoder:
         contours, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         n_blobs = len(contours)
         # (blobs too small to be a core dropped before sorting: most of a noisy frame's)
+        single = level if one_px else _SATURATED_V
         boxed = [(r, c) for r, c in ((cv2.boundingRect(c), c) for c in contours)
-                 if r[2] * r[3] >= self.min_core_px
-                 or int(img[r[1], r[0]].max()) >= _SATURATED_V]
+                 if r[2] * r[3] >= self.min_core_px or int(img[r[1], r[0]].max()) >= single]
         boxed.sort(key=lambda rc: (int(rc[1][0, 0, 1]), int(rc[1][0, 0, 0])))
         ranges = self._locked_ranges if relaxed else self._ranges
         h, w = core.shape
@@ -920,7 +931,7 @@ class LbcDecoder:
             k = clab[int(c[0, 0, 1]) - y, int(c[0, 0, 0]) - x]
             area = int(cst[k, cv2.CC_STAT_AREA])
             if area < self.min_core_px and not (
-                    area == 1 and int(img[y, x].max()) >= _SATURATED_V):
+                    area == 1 and int(img[y, x].max()) >= single):
                 continue
             if full is not None:
                 color = full[y0:y1, x0:x1]
