@@ -9,13 +9,18 @@ by default: 24 scenes), decoded by ``vbc decode``'s coordinator (``--max-senders
 frames are rendered once into ``~/.cache/vbc/two/`` (keyed by the scene and the simulator's
 source digest, as ``vbc_bench.tuning``'s clip cache), so reruns decode only.
 
+``--designed`` adds the scenes of :data:`DESIGNED` (named ``x:kJ``, dev scene seeds
+``DESIGNED_SEED + J``, below the validation base): distance pairs and placements the
+bench's cycle draws rarely, e.g. a 1 m first sender with a 3 m second one, dim pairs, and
+a second sender standing partly behind the first one's arm.
+
 One JSON line per scene: each true sender (its window centre, distance, the sender id matched
 to it and whether its session read exactly), each sender id the decoder reported (its first
 opening's centre and d, its sessions, symbols and messages, and the true sender it was matched
 to, or none), the wrong messages; then the totals:
 
     python examples/two_senders_dev.py staged|legacy [--seed S ...] [--messages N]
-        [--scene S:k ...] [--out F.json]
+        [--scene S:k ...] [--designed] [--out F.json]
 """
 
 from __future__ import annotations
@@ -42,6 +47,45 @@ from vbc_core.grammar.parser import read_messages
 from vbc_core.grammar_files import resolve_grammar
 from vbc_core.lvu import SignalLost, Symbol, Toggle
 
+#: Dev scene seeds of the designed scenes: ``two_sender_specs`` uses ``base + 500000 + k``
+#: for bases up to 90000, and validation starts at 1_000_000.
+DESIGNED_SEED = 700_000
+
+#: The designed scenes: (first distance m, lighting, passers-by, second distance m, where
+#: the second stands: "drawn" by the simulator, or "behind" the first one's arm, which
+#: runs to the lower right of its window).
+DESIGNED: tuple[tuple[float, str, int, float, str], ...] = (
+    (1.0, "nominal", 0, 3.0, "drawn"),
+    (1.0, "dim", 0, 3.0, "drawn"),
+    (1.0, "nominal", 2, 2.8, "drawn"),
+    (1.0, "dim", 2, 3.0, "drawn"),
+    (1.0, "nominal", 0, 2.0, "drawn"),
+    (3.0, "dim", 0, 3.0, "drawn"),
+    (3.0, "dim", 2, 2.8, "drawn"),
+    (2.0, "nominal", 2, 4.0, "drawn"),
+    (5.0, "nominal", 0, 1.0, "drawn"),
+    (4.0, "dim", 0, 2.5, "drawn"),
+    (3.0, "nominal", 0, 4.5, "behind"),
+    (2.0, "dim", 0, 4.0, "behind"),
+    (1.5, "nominal", 2, 3.5, "behind"),
+    (3.0, "dim", 2, 5.0, "behind"),
+)
+
+#: Where a "behind" second sender's window stands from the first one's, in the first's
+#: plane (m, right and down): under its forearm.
+BEHIND_M = (0.3, 0.12)
+
+
+def designed_specs(msgs: list) -> list[dict]:
+    """The :data:`DESIGNED` scenes as ``two_sender_specs`` rows (plus ``second``)."""
+    out = []
+    for j, (d1, light, people, d2, where) in enumerate(DESIGNED):
+        a, b = msgs[j % len(msgs)], msgs[(j + 1) % len(msgs)]
+        out.append({"k": j, "names": [a[0], b[0]], "lvus": [list(a[1]), list(b[1])],
+                    "distance": d1, "lighting": light, "distractors": people,
+                    "seed": DESIGNED_SEED + j, "second": {"distance": d2, "where": where}})
+    return out
+
 
 def cache_folder() -> Path:
     return default_cache().parent / "two"
@@ -49,6 +93,8 @@ def cache_folder() -> Path:
 
 def scene_key(spec: dict, digest: str) -> str:
     what = {k: spec[k] for k in ("lvus", "distance", "lighting", "distractors", "seed")}
+    if "second" in spec:  # (the bench's scenes keep their keys)
+        what["second"] = spec["second"]
     what.update(fps=FPS, motion=MotionParams().to_dict(), code=digest)
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:24]
 
@@ -63,9 +109,17 @@ def load_scene(spec: dict, digest: str) -> tuple[np.ndarray, list[float], list[d
     if cached is None:
         motion = MotionParams()
         first, second = (encode(lv, motion) for lv in spec["lvus"])
-        scene = Scene(first, distance=spec["distance"], lighting=spec["lighting"], fps=FPS,
-                      distractors=spec["distractors"], seed=spec["seed"],
-                      also=[SenderSpec(second)])
+        common = dict(distance=spec["distance"], lighting=spec["lighting"], fps=FPS,
+                      distractors=spec["distractors"], seed=spec["seed"])
+        other = SenderSpec(second)
+        if "second" in spec:
+            window = None
+            if spec["second"]["where"] == "behind":
+                alone = Scene(first, **common)  # the first sender's window, as placed
+                (u, v), ppm = alone.window_px, alone.px_per_m
+                window = (u + BEHIND_M[0] * ppm, v + BEHIND_M[1] * ppm)
+            other = SenderSpec(second, window_px=window, distance=spec["second"]["distance"])
+        scene = Scene(first, also=[other], **common)
         truth = scene.ground_truth().senders
         grey, times = [], []
         for _i, t, frame in scene.frames():
@@ -109,6 +163,8 @@ def main() -> int:
     ap.add_argument("--messages", type=int, default=6,
                     help="the dev split's N shortest messages (default 6)")
     ap.add_argument("--scene", nargs="*", default=[], help="only these scenes (S:k)")
+    ap.add_argument("--designed", action="store_true",
+                    help="also the designed scenes (x:kJ, DESIGNED)")
     ap.add_argument("--out")
     a = ap.parse_args()
     cv2.setNumThreads(1)
@@ -118,35 +174,38 @@ def main() -> int:
     assert texts is not None
     digest = source_digest()
     rows = []
-    for seed in a.seed:
-        for spec in two_sender_specs(msgs, QUICK_DISTANCES, split_seed("dev", seed)):
-            name = f"{seed}:k{spec['k']}"
-            if a.scene and name not in a.scene:
-                continue
-            grey, times, truth = load_scene(spec, digest)
-            dec = (coordinated_staged(None, max_senders=4) if a.decoder == "staged"
-                   else coordinated(None, max_senders=4))
-            events: list[Any] = []
-            c0 = time.process_time()
-            for i, t in enumerate(times):
-                events += dec.process(np.asarray(grey[i]), t, i)
-            events += dec.finish()
-            cpu = time.process_time() - c0
-            sent = {i: texts[n] for i, n in enumerate(spec["names"])}
-            sc = score_senders(truth, events, grammar, sent)
-            owner = {r["sender"]: i for i, r in enumerate(sc["senders"]) if r["sender"]}
-            row = {"scene": name, "messages": spec["names"], "distance": spec["distance"],
-                   "lighting": spec["lighting"], "distractors": spec["distractors"],
-                   "cpu_s": round(cpu, 1), "both_ok": sc["both_ok"],
-                   "wrong": sc["wrong_messages"],
-                   "truth": [{"window": [round(v) for v in tr["window_px"][:2]],
-                              "distance": round(tr["distance"], 2),
-                              "px_per_m": round(tr["px_per_m"], 1),
-                              "id": r["sender"], "ok": r["message_ok"]}
-                             for tr, r in zip(truth, sc["senders"], strict=True)],
-                   "ids": describe(events, grammar, owner)}
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+    runs = [(f"{seed}:k", spec) for seed in a.seed
+            for spec in two_sender_specs(msgs, QUICK_DISTANCES, split_seed("dev", seed))]
+    if a.designed:
+        runs += [("x:k", spec) for spec in designed_specs(msgs)]
+    for prefix, spec in runs:
+        name = f"{prefix}{spec['k']}"
+        if a.scene and name not in a.scene:
+            continue
+        grey, times, truth = load_scene(spec, digest)
+        dec = (coordinated_staged(None, max_senders=4) if a.decoder == "staged"
+               else coordinated(None, max_senders=4))
+        events: list[Any] = []
+        c0 = time.process_time()
+        for i, t in enumerate(times):
+            events += dec.process(np.asarray(grey[i]), t, i)
+        events += dec.finish()
+        cpu = time.process_time() - c0
+        sent = {i: texts[n] for i, n in enumerate(spec["names"])}
+        sc = score_senders(truth, events, grammar, sent)
+        owner = {r["sender"]: i for i, r in enumerate(sc["senders"]) if r["sender"]}
+        row = {"scene": name, "messages": spec["names"], "distance": spec["distance"],
+               "lighting": spec["lighting"], "distractors": spec["distractors"],
+               "cpu_s": round(cpu, 1), "both_ok": sc["both_ok"],
+               "wrong": sc["wrong_messages"],
+               "truth": [{"window": [round(v) for v in tr["window_px"][:2]],
+                          "distance": round(tr["distance"], 2),
+                          "px_per_m": round(tr["px_per_m"], 1),
+                          "id": r["sender"], "ok": r["message_ok"]}
+                         for tr, r in zip(truth, sc["senders"], strict=True)],
+               "ids": describe(events, grammar, owner)}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
     total = {"split": "dev", "seeds": a.seed, "decoder": a.decoder, "scenes": len(rows),
              "both_exact": sum(r["both_ok"] for r in rows),
              "wrong_messages": sum(r["wrong"] for r in rows)}

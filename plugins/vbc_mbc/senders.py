@@ -84,6 +84,12 @@ SENDER_OPTIONS: dict[str, Range] = {"max_senders": spec(1, 1, 16)}
 IN_STEP_S = 0.5
 FOLLOWER_RATIO = 0.8
 REACH_D = 25.0
+#: An arm's part rests when its tool rests, so its cross ends when the tool's does, within a
+#: frame or so of measurement; a second sender's cross ends that close to a first one's only
+#: by chance. Where an older session's window does not overlap the new one's, it is taken
+#: for the new one's arm only when its cross ended within this many seconds of the new one's
+#: (two frame periods at 30 fps; docs/senders.md has the measured ends).
+ARM_IN_STEP_S = 0.07
 
 
 def sender_options(options: dict[str, Any]) -> dict[str, Any]:
@@ -301,15 +307,16 @@ class SenderCoordinator:
     @staticmethod
     def _in_step(mine: tuple[float, tuple[float, float], float],
                  theirs: tuple[float, tuple[float, float], float],
-                 closed: float | None = None) -> bool:
+                 closed: float | None = None, within: float = IN_STEP_S) -> bool:
         """Whether the cross ``mine`` (t, centre, d) is one another part of the arm that
-        drew ``theirs`` drew beside it: it ended within ``IN_STEP_S`` of it (or of that
-        session's end, ``closed``: its closing cross), it is under ``FOLLOWER_RATIO`` of
-        its size and centred within ``REACH_D`` of its strokes from it."""
+        drew ``theirs`` drew beside it: it ended within ``within`` s of it (or within
+        ``IN_STEP_S`` of that session's end, ``closed``: its closing cross), it is under
+        ``FOLLOWER_RATIO`` of its size and centred within ``REACH_D`` of its strokes from
+        it."""
         t, centre, d = mine
         t2, c2, d2 = theirs
-        in_step = abs(t - t2) <= IN_STEP_S or (closed is not None
-                                               and abs(t - closed) <= IN_STEP_S)
+        in_step = abs(t - t2) <= within or (closed is not None
+                                            and abs(t - closed) <= IN_STEP_S)
         return in_step and d < FOLLOWER_RATIO * d2 and math.dist(centre, c2) <= REACH_D * d2
 
     def _opening(self, m: _Member) -> tuple[float, tuple[float, float], float] | None:
@@ -327,9 +334,18 @@ class SenderCoordinator:
         for o in self._slots + self._keepers:
             theirs = self._opening(o)
             if o is not m and theirs is not None and not o.follower and self._in_step(
-                    mine, theirs, o.closed):
+                    mine, theirs, o.closed, self._within(m, o)):
                 return o
         return None
+
+    def _within(self, m: _Member, o: _Member) -> float:
+        """How close (s) the ends of ``m``'s and ``o``'s crosses must be for one to be the
+        other's arm: ``IN_STEP_S``, or ``ARM_IN_STEP_S`` when their windows do not overlap
+        and ``m``'s decoder measures its cross's end (``window_box``, the staged one; the
+        legacy decoder's opening time is when it found its cross)."""
+        if not hasattr(m.dec, "window_box") or self._overlaps(self._box(m), self._box(o)):
+            return IN_STEP_S
+        return ARM_IN_STEP_S
 
     def _overlaps(self, box: Box | None, other: Box | None) -> bool:
         """Whether the window ``box`` overlaps ``other`` grown (``exclude_margin``)."""
@@ -365,20 +381,25 @@ class SenderCoordinator:
         its window overlaps another's (``_overlapped``: that sender's, read there already,
         e.g. its arm drawing the lead-in or a symbol beside its window, or the same cross
         found a second time): ``m`` is marked a follower of that one. An open session whose
-        window ``m``'s overlaps and whose cross follows ``m``'s (its arm's cross found
-        first, the tool's larger one a moment later) is marked ``m``'s follower instead,
-        and ``m`` stands. Marked members are dropped by the caller (``_drop``)."""
+        cross follows ``m``'s (its arm's cross found first, the tool's larger one a moment
+        later) is marked ``m``'s follower instead, and ``m`` stands: the same rule as
+        ``_follows``, whichever of the two crosses was found first; but when the two
+        windows do not overlap (an elbow stands beside its tool's window at 1 m) only a
+        cross ended within ``ARM_IN_STEP_S`` of ``m``'s: a farther sender beside a near
+        one may draw its cross a moment apart from it. Marked members are dropped by the
+        caller (``_drop``)."""
         opening = self._opening(m)
         if opening is None or m.judged == opening:
             return
         m.judged = opening
         leader = self._follows(m)
         if leader is None:
-            mine, box = self._opening(m), self._box(m)
+            mine = self._opening(m)
             for o in self._slots:
                 theirs = self._opening(o)
-                if (o is not m and not o.follower and mine is not None and theirs is not None
-                        and self._overlaps(box, self._box(o)) and self._in_step(theirs, mine)):
+                if o is m or o.follower or mine is None or theirs is None:
+                    continue
+                if self._in_step(theirs, mine, within=self._within(m, o)):
                     o.follower, o.leader = True, m
                     log.info("sender %s's session follows a larger cross at %s: dropped",
                              o.sender or "(tentative)", mine[1])

@@ -197,7 +197,8 @@ def test_a_session_whose_window_overlaps_another_sender_s_is_dropped_unreported(
 
 # A sender at 1.28 m whose forearm (d 8 px, 147 px beside the tool) draws its cross in step.
 NEAR = Cross(0.9, 4.2, 5.5, 16.0, (186.0, 252.0), 14.3)
-FAR = Cross(1.0, 4.2, 5.1, 16.5, (385.0, 287.0), 2.7)  # a first sender at 5 m
+# a first sender at 5 m: its cross ended 0.1 s after the near one's (dev scene 20000:k2)
+FAR = Cross(1.0, 4.3, 5.1, 16.5, (385.0, 287.0), 2.7)
 
 
 def test_the_tool_s_larger_cross_found_after_its_forearm_s_takes_the_window():
@@ -253,3 +254,16 @@ def test_a_cross_beside_a_pending_trial_waits_for_the_trial_to_resolve():
     assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, BESIDE.centre])
     assert not [e for e in events if isinstance(e, SignalLost)]
     assert sorted(closed(events)) == ["s1", "s2"]
+
+
+def test_an_arm_s_cross_found_first_outside_the_tool_s_window_is_dropped_for_the_tool_s():
+    # A 1 m sender's elbow (d 6.9 px, 217 px beside the tool, its window not overlapping the
+    # tool's) draws its cross in step and is found one frame before the tool's larger one.
+    # Before, the elbow's session stood (only an overlapping one gave way) and read the
+    # tool's message as a third sender: a wrong message (dev scene x:k2).
+    elbow = Cross(1.0, 4.2, 5.0, 14.0, (560.0, 240.0), 6.9)
+    tool = Cross(1.0, 4.23, 5.1, 14.0, (343.0, 201.0), 17.5)
+    events = run([elbow, tool, OTHER])
+    assert sorted(c for _, c in openings(events)) == sorted([tool.centre, OTHER.centre])
+    assert {e.sender for e in events if isinstance(e, Symbol)} == {"s1", "s2"}
+    assert not [e for e in events if isinstance(e, SignalLost)]
