@@ -364,16 +364,33 @@ class SenderCoordinator:
         (docs/senders.md has the case)."""
         if not hasattr(m.dec, "window_box"):
             return None
-        box = self._box(m)
+        box, mine = self._box(m), self._opening(m)
         owners = [(self._box(o), o) for o in self._slots + self._keepers
                   if o is not m and not o.follower]
         trial = None
         for b, o in owners + self._ignored:
             if o is not m and self._overlaps(box, b):
-                if self._opening(o) is not None:
+                theirs = self._opening(o)
+                if theirs is None:
+                    trial = trial or o
+                elif mine is None or self._theirs(mine, theirs, o.closed, b):
                     return o
-                trial = trial or o
         return trial
+
+    @staticmethod
+    def _theirs(mine: tuple[float, tuple[float, float], float],
+                theirs: tuple[float, tuple[float, float], float], closed: float | None,
+                box: Box) -> bool:
+        """Whether the cross ``mine``, whose window overlaps ``box`` (the window of the
+        sender whose opening is ``theirs``, or of one of its arm's dropped crosses), is that
+        sender's: centred inside that window (its own cross found again), or ended within
+        ``IN_STEP_S`` of that sender's opening or closing cross (its arm draws crosses
+        only as its tool does). A cross beside it at another time is another sender's,
+        standing behind or beside that one's arm."""
+        (x, y), t = mine[1], mine[0]
+        inside = box[0] <= x < box[2] and box[1] <= y < box[3]
+        return inside or abs(t - theirs[0]) <= IN_STEP_S or (
+            closed is not None and abs(t - closed) <= IN_STEP_S)
 
     def _judge(self, m: _Member) -> None:
         """Whether ``m``'s new session (its opening, held or reported; judged once)

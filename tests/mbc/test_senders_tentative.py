@@ -186,12 +186,25 @@ def test_a_slot_whose_trial_is_pending_does_not_read_another_sender_s_window_aga
 
 def test_a_session_whose_window_overlaps_another_sender_s_is_dropped_unreported():
     # The elbow's cross outside the tool's window (its centre 67 px from the tool's, outside
-    # the window grown by a quarter) but its window overlapping it, 1.5 s after the tool's
-    # cross: not in step, yet that sender's arm (before: read as a third sender, s2).
-    elbow = Cross(2.0, 5.7, 5.8, 17.3, (440.0, 266.0), 3.2)
+    # the window grown by a quarter) but its window overlapping it, found 1.5 s after the
+    # tool's cross (its own ended with the tool's): that sender's arm (before: read as a
+    # third sender, s2).
+    elbow = Cross(1.0, 4.2, 5.8, 17.3, (440.0, 266.0), 3.2, late=1.5)
     events = run([AT3M, elbow, BESIDE], seconds=20.0)
     assert [c for _, c in openings(events)] == [AT3M.centre, BESIDE.centre]
     assert {e.sender for e in events} == {"s1", "s2"}
+    assert not [e for e in events if isinstance(e, SignalLost)]
+
+
+def test_a_second_sender_behind_the_first_one_s_arm_is_read_though_the_windows_overlap():
+    # A 3 m sender and a second one at 4.5 m standing behind its forearm, 75 px from its
+    # window's centre (the windows overlap), drawing its cross 2 s later. Before, one window
+    # held one session, whenever its cross was drawn: the second sender was dropped as the
+    # first's arm (designed dev scene x:k10).
+    behind = Cross(3.2, 6.4, 7.3, 18.0, (445.0, 290.0), 4.1)
+    events = run([AT3M, behind], seconds=20.0)
+    assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, behind.centre])
+    assert sorted(closed(events)) == ["s1", "s2"]
     assert not [e for e in events if isinstance(e, SignalLost)]
 
 
