@@ -559,6 +559,9 @@ def decode_stream(g: Grammar, modality: str | None, source_url: str | int, *,
     with src_cm as src:
         decoder = _make_decoder(spec, fps=src.fps, width=src.width, height=src.height,
                                 **config)
+        if (not annotate and getattr(decoder, "takes_grey", False)
+                and callable(getattr(src, "prefer_grey", None))):
+            src.prefer_grey()  # a grey reader: the source may skip its colour conversion
 
         def open_events() -> Any:
             # At the first frame: a live source knows its clock (time_origin) only then.

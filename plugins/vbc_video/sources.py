@@ -140,9 +140,50 @@ class FileSource(_CaptureSource):
         #: Frames skipped as unreadable so far, and the holes they made: (first, last) index.
         self.unreadable = 0
         self.holes: list[tuple[int, int]] = []
+        self.threads = int(threads)
+        self._grey = False
+        #: In grey mode: the look-up table from the decoder's luma plane to grey levels
+        #: (None: the frames are converted from BGR); set when the stream starts.
+        self.luma_lut: np.ndarray | None = None
+
+    def prefer_grey(self) -> None:
+        """Yield grey frames (2-D uint8) instead of BGR ones, for a consumer that reads
+        grey only. Where the video decodes to 8-bit YUV, the luma plane straight from the
+        decoder, mapped to the grey levels ``cv2.COLOR_BGR2GRAY`` gives on the first
+        frame (:func:`luma_lut`: limited or full range, whatever the file's tags say):
+        the decoder's YUV-to-BGR conversion and the grey conversion are skipped (about
+        half the video's CPU time at 640x480, docs/video-io.md). Otherwise, or when the
+        luma plane does not match the first frame's grey, BGR frames converted to grey.
+        Call before iterating."""
+        self._grey = True
 
     def _closed_message(self) -> str:
         return f"video source already closed: {self.path}"
+
+    def _start_grey(self, cap: Any) -> tuple[bool, np.ndarray | None]:
+        """Switch ``cap`` to the raw luma plane if its first frame's luma maps onto the
+        grey of its BGR (read through a second capture of the file). Returns whether a
+        frame was read from ``cap`` and that first frame, grey (None: its read failed);
+        ``(False, None)``: nothing read, ``cap`` is as it was."""
+        if cap.get(cv2.CAP_PROP_CODEC_PIXEL_FORMAT) not in _LUMA_FIRST:
+            return False, None
+        ref_cap = _open_capture(self.path, self.threads)
+        try:
+            ok, bgr = ref_cap.read()
+        finally:
+            ref_cap.release()
+        if not ok or bgr is None or bgr.ndim != 3 or bgr.shape[2] != 3:
+            return False, None
+        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+        cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
+        ok, luma = _read_luma(cap)
+        self.luma_lut = (luma_lut(luma, grey) if ok and luma is not None
+                         and luma.shape == grey.shape and luma.dtype == np.uint8 else None)
+        if self.luma_lut is None:
+            cap.set(cv2.CAP_PROP_CONVERT_RGB, 1)
+            return True, grey if ok else None
+        log.debug("%s: grey frames from the decoder's luma plane", self.path)
+        return True, cv2.LUT(luma, self.luma_lut)
 
     def _more(self, next_index: int, failures: int) -> bool:
         """Whether to read on after ``failures`` failed reads in a row at ``next_index``."""
@@ -155,8 +196,16 @@ class FileSource(_CaptureSource):
         last_t = -math.inf
         clock_ok = True
         failures = 0
+        read, first = self._start_grey(cap) if self._grey else (False, None)
+        lut = self.luma_lut
         while True:
-            ok, frame = cap.read()
+            if read:  # the first frame, read to choose the grey path
+                ok, frame, read = first is not None, first, False
+            else:
+                ok, frame = _read_luma(cap) if lut is not None else cap.read()
+                if ok and frame is not None and self._grey:
+                    frame = (cv2.LUT(frame, lut) if lut is not None
+                             else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
             if not ok or frame is None:
                 failures += 1
                 if not self._more(index, failures):
@@ -190,6 +239,51 @@ class FileSource(_CaptureSource):
                 f"video file truncated: {self.path} ended after {index} of "
                 f"{self.frame_count} frames"
             )
+
+
+#: Pixel formats (OpenCV's ``CAP_PROP_CODEC_PIXEL_FORMAT`` tags) whose first plane is an
+#: 8-bit luma plane of the frame's size: planar and semi-planar YUV.
+_LUMA_FIRST = frozenset(cv2.VideoWriter_fourcc(*tag) for tag in (
+    "I420", "IYUV", "Y42B", "444P", "NV12", "NV21", "YV12", "J420", "J422", "J444"))
+
+#: A luma look-up table is used only when it reproduces the first frame's grey within
+#: this mean (and 99th percentile) absolute difference, grey levels.
+LUMA_MAX_MEAN_ERROR = 1.0
+LUMA_MAX_P99_ERROR = 3.0
+
+
+def _read_luma(cap: Any) -> tuple[bool, Any]:
+    """``cap.read()`` of a capture switched to its raw first plane, OpenCV's warnings
+    muted for the call: it warns (once it may) that it hands the planar frame over as one
+    8-bit plane, which is what was asked for."""
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    try:
+        return cap.read()
+    finally:
+        cv2.utils.logging.setLogLevel(level)
+
+
+def luma_lut(luma: np.ndarray, grey: np.ndarray) -> np.ndarray | None:
+    """The 256-entry uint8 look-up table taking a decoder's luma plane ``luma`` to the grey
+    levels ``grey`` (``cv2.COLOR_BGR2GRAY`` of the same frame decoded to BGR): the least
+    squares line through their pixels, rounded and clipped (limited-range luma, 16-235,
+    is stretched to 0-255; full-range luma is kept). None when that line does not
+    reproduce ``grey`` within ``LUMA_MAX_MEAN_ERROR`` / ``LUMA_MAX_P99_ERROR`` (not a
+    luma plane, or a conversion no line explains), or the frame is flat (no slope)."""
+    y = luma[::2, ::2].ravel().astype(np.float64)
+    g = grey[::2, ::2].ravel().astype(np.float64)
+    if y.size < 16 or float(y.std()) < 4.0:
+        return None
+    slope, offset = np.polyfit(y, g, 1)
+    if not 0.5 <= slope <= 2.0:
+        return None
+    lut = np.clip(np.round(slope * np.arange(256) + offset), 0, 255).astype(np.uint8)
+    err = np.abs(cv2.LUT(luma, lut).astype(np.int16) - grey)
+    if (float(err.mean()) > LUMA_MAX_MEAN_ERROR
+            or float(np.percentile(err, 99)) > LUMA_MAX_P99_ERROR):
+        return None
+    return lut
 
 
 def _open_capture(path: str, threads: int) -> Any:

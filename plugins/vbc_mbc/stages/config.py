@@ -63,6 +63,10 @@ class SearchConfig:
     #: DIS preset and finest pyramid level of the search flow (``vbc_mbc.flow``).
     preset: str = param(_L.search_preset, choices=_PRESETS)
     finest_scale: int = param(_L.search_finest_scale, 0, 4)
+    #: DIS patch stride of the search flow (px of its finest level; 0: the preset's, 4 for
+    #: ``ultrafast``). A larger stride computes fewer patches: the flow's cost falls with
+    #: its square, its detail with it.
+    patch_stride: int = param(0, 2, 16, off=0, unit="px")
     #: The flow is computed only over the box of changed pixels padded by this many search
     #: pixels (DIS needs context; at least 12, OpenCV's DIS refuses smaller images).
     crop_pad: int = param(_L.search_crop_pad, 12, 256, unit="px")

@@ -75,6 +75,9 @@ class StagedDecoder:
     """Implements :class:`vbc_core.interfaces.Decoder` for the motion modality, staged."""
 
     channel = CHANNEL
+    #: It reads grey frames only: ``vbc decode`` asks the frame source for grey ones
+    #: (``prefer_grey``), which a video file gives without its colour conversion.
+    takes_grey = True
 
     def __init__(self, config: StagedConfig | None = None,
                  protocol: MotionParams | None = None) -> None:

@@ -62,8 +62,8 @@ class SearchStage:
         self._times: deque[float] = deque(maxlen=16)
         self._held: CrossCandidate | None = None
         s = c.scale
-        self._flow = FlowEngine("dis", c.preset, c.finest_scale)
-        self._crop_flow = FlowEngine("dis", c.preset, c.finest_scale)
+        self._flow = FlowEngine("dis", c.preset, c.finest_scale, c.patch_stride)
+        self._crop_flow = FlowEngine("dis", c.preset, c.finest_scale, c.patch_stride)
         self._blobs = BlobExtractor(BlobParams(
             threshold=c.threshold * s, min_area=max(2, int(round(c.min_area * s * s))),
             floor=0.25 * c.threshold * s, measure=c.measure, peak_fraction=c.peak_fraction,

@@ -47,3 +47,23 @@ def test_a_still_view_proposes_nothing(session_clip):
 def test_whole_crosses_only_when_partial_ones_are_off(session_clip):
     found = _candidates(session_clip.grey, SearchStage(SearchConfig(partial_min_strokes=0)))
     assert found and all(len(c.strokes) >= 5 for c in found)
+
+
+def test_the_search_flow_patch_stride_is_the_presets_unless_set(session_clip):
+    """``patch_stride`` 0 is the DIS preset's own (4 for ultrafast); another stride
+    computes another flow."""
+    frames = session_clip.grey[40:70]
+
+    def flows(cfg):
+        stage = SearchStage(cfg)
+        out = []
+        for i, t, g in frames:
+            stage.update(g, t, i)
+            out.append(stage.last_flow[0].copy())
+        return out
+
+    default, four, eight = (flows(SearchConfig(patch_stride=s)) for s in (0, 4, 8))
+    assert any(f.size for f in default)
+    assert all(a.shape == b.shape and (a == b).all() for a, b in zip(default, four, strict=True))
+    assert any(a.shape != b.shape or not (a == b).all()
+               for a, b in zip(default, eight, strict=True))
