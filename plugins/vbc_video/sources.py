@@ -160,30 +160,32 @@ class FileSource(_CaptureSource):
     def _closed_message(self) -> str:
         return f"video source already closed: {self.path}"
 
-    def _start_grey(self, cap: Any) -> tuple[bool, np.ndarray | None]:
-        """Switch ``cap`` to the raw luma plane if its first frame's luma maps onto the
-        grey of its BGR (read through a second capture of the file). Returns whether a
-        frame was read from ``cap`` and that first frame, grey (None: its read failed);
-        ``(False, None)``: nothing read, ``cap`` is as it was."""
+    def _start_grey(self, cap: Any) -> None:
+        """Switch ``cap`` (nothing read from it yet) to the raw luma plane if the first
+        frame's luma maps onto the grey of its BGR (each read through a capture of its own:
+        a capture switched back to BGR after a raw read does not convert right)."""
         if cap.get(cv2.CAP_PROP_CODEC_PIXEL_FORMAT) not in _LUMA_FIRST:
-            return False, None
-        ref_cap = _open_capture(self.path, self.threads)
-        try:
-            ok, bgr = ref_cap.read()
-        finally:
-            ref_cap.release()
-        if not ok or bgr is None or bgr.ndim != 3 or bgr.shape[2] != 3:
-            return False, None
-        grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
-        cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
-        ok, luma = _read_luma(cap)
-        self.luma_lut = (luma_lut(luma, grey) if ok and luma is not None
-                         and luma.shape == grey.shape and luma.dtype == np.uint8 else None)
-        if self.luma_lut is None:
-            cap.set(cv2.CAP_PROP_CONVERT_RGB, 1)
-            return True, grey if ok else None
-        log.debug("%s: grey frames from the decoder's luma plane", self.path)
-        return True, cv2.LUT(luma, self.luma_lut)
+            return
+        first: list[Any] = []
+        for raw in (False, True):
+            probe = _open_capture(self.path, self.threads)
+            try:
+                if raw:
+                    probe.set(cv2.CAP_PROP_CONVERT_RGB, 0)
+                ok, frame = _read_luma(probe) if raw else probe.read()
+            finally:
+                probe.release()
+            if not ok or frame is None:
+                return
+            first.append(frame)
+        bgr, luma = first
+        if (bgr.ndim != 3 or bgr.shape[2] != 3 or luma.dtype != np.uint8
+                or luma.shape != bgr.shape[:2]):
+            return
+        self.luma_lut = luma_lut(luma, cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+        if self.luma_lut is not None:
+            cap.set(cv2.CAP_PROP_CONVERT_RGB, 0)
+            log.debug("%s: grey frames from the decoder's luma plane", self.path)
 
     def _more(self, next_index: int, failures: int) -> bool:
         """Whether to read on after ``failures`` failed reads in a row at ``next_index``."""
@@ -196,16 +198,14 @@ class FileSource(_CaptureSource):
         last_t = -math.inf
         clock_ok = True
         failures = 0
-        read, first = self._start_grey(cap) if self._grey else (False, None)
+        if self._grey:
+            self._start_grey(cap)
         lut = self.luma_lut
         while True:
-            if read:  # the first frame, read to choose the grey path
-                ok, frame, read = first is not None, first, False
-            else:
-                ok, frame = _read_luma(cap) if lut is not None else cap.read()
-                if ok and frame is not None and self._grey:
-                    frame = (cv2.LUT(frame, lut) if lut is not None
-                             else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+            ok, frame = _read_luma(cap) if lut is not None else cap.read()
+            if ok and frame is not None and self._grey:
+                frame = (cv2.LUT(frame, lut) if lut is not None
+                         else cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
             if not ok or frame is None:
                 failures += 1
                 if not self._more(index, failures):

@@ -42,6 +42,28 @@ def test_grey_frames_are_the_colour_frames_in_grey(tmp_path: Path, name: str, fo
         assert g.shape == (64, 96) and g.dtype == np.uint8
         err = np.abs(g.astype(np.int16) - cv2.cvtColor(c, cv2.COLOR_BGR2GRAY))
         assert err.mean() <= 1.0 and err.max() <= 8
+        if not luma:
+            assert err.max() == 0
+
+
+def test_a_luma_plane_that_does_not_match_its_colour_is_not_used(tmp_path: Path) -> None:
+    """Tiny frames of colour noise: 4:2:0 chroma leaves the grey of the BGR frames far
+    from a line through the luma, so the BGR frames are converted instead, exactly."""
+    rng = np.random.default_rng(0)
+    path = tmp_path / "noise.mkv"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30.0, (8, 8))
+    for _ in range(10):
+        writer.write(rng.integers(0, 255, (8, 8, 3), dtype=np.uint8))
+    writer.release()
+    src = FileSource(path)
+    src.prefer_grey()
+    grey = list(src)
+    assert src.luma_lut is None
+    colour = list(FileSource(path))
+    assert len(grey) == len(colour) == 10
+    for (i, t, g), (j, u, c) in zip(grey, colour, strict=True):
+        assert (i, t) == (j, u)
+        assert np.array_equal(g, cv2.cvtColor(c, cv2.COLOR_BGR2GRAY))
 
 
 def test_the_luma_table_stretches_limited_range_and_refuses_what_is_no_luma() -> None:
