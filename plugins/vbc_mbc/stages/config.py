@@ -63,6 +63,10 @@ class SearchConfig:
     #: DIS preset and finest pyramid level of the search flow (``vbc_mbc.flow``).
     preset: str = param(_L.search_preset, choices=_PRESETS)
     finest_scale: int = param(_L.search_finest_scale, 0, 4)
+    #: DIS patch stride of the search flow (px of its finest level; 0: the preset's, 4 for
+    #: ``ultrafast``). A larger stride computes fewer patches: the flow's cost falls with
+    #: its square, its detail with it.
+    patch_stride: int = param(0, 2, 16, off=0, unit="px")
     #: The flow is computed only over the box of changed pixels padded by this many search
     #: pixels (DIS needs context; at least 12, OpenCV's DIS refuses smaller images).
     crop_pad: int = param(_L.search_crop_pad, 12, 256, unit="px")
@@ -131,9 +135,11 @@ class SearchConfig:
     #: their motion, while its directions hold; the probe's window, at full resolution,
     #: measures the cross itself).
     probe_min_d: float = param(1.0, 0.0, 1000.0, unit="px")
-    #: At most this many probes at once: each is a window measured on every frame (3: the
-    #: sender's tool, its elbow at 1 m, and one passer-by's chance pair).
-    probe_max: int = param(3, 1, 16)
+    #: At most this many probes at once: each is a window measured on every frame (the
+    #: sender's tool, its elbow at 1 m, and passers-by's chance pairs: a probe sized for a
+    #: person's stride stays live for seconds and does not cover the sender's smaller cross
+    #: beside it, so the sender's probe needs a slot of its own while strides hold others).
+    probe_max: int = param(6, 1, 16)
     #: The probe's window is padded by this many d more than a session's: its centre comes
     #: from two search strokes, off by up to a stroke length at the search's scale.
     probe_slack: float = param(1.0, 0.0, 10.0)
