@@ -47,8 +47,8 @@ FILL_METHODS = ("follow", "hold", "blur")
 
 #: What ``--config`` may set for ``--modality hybrid``, each with its type and range
 #: (``vbc_core.params``). The ``mbc`` / ``lbc`` tables go to the channel decoders as their own
-#: options and are checked there (``MBCDecoderConfig``, ``vbc_lbc.decoder.DECODER_FIELDS`` and
-#: ``LedParams``).
+#: options and are checked there (the staged decoder's ``StagedConfig``,
+#: ``vbc_lbc.decoder.DECODER_FIELDS`` and ``LedParams``).
 DECODER_FIELDS: dict[str, Range] = {
     "mask": spec("blob", choices=MASK_METHODS),
     "mode": spec("auto", choices=FUSE_MODES),
@@ -82,22 +82,11 @@ DECODER_DEFAULTS: dict[str, Any] = {**{k: r.default for k, r in DECODER_FIELDS.i
 LBC_ON_ARM: dict[str, Any] = {"track_radius": 48.0, "window": 64}
 
 
-#: Motion-decoder settings under a masked LED (merged under the ``mbc`` table). The peak
-#: direction cone that mends the motion decoder's 4-5 m clips (see ``peak_cone_deg``) made
-#: the hybrid motion channel worse: replayed on the 130 cached hybrid scenes, 30 degrees read
-#: 122 messages against 124 without it, and twice the arcs off by more than 0.35 LVU (31
-#: against 15); 45 degrees 124, with 23 such arcs. Why is not understood (see docs/hybrid.md).
-#: Probes keep the sender's largest blob for their windows here (``probe_size``): with the
-#: last blob, as the motion decoder alone now has it, the motion channel of M01 at 1 m
-#: (hybrid bench scene, seed 1) opened no session, and 13 of the first 105 scenes of the
-#: hybrid bench read wrong against 5 of 130 in session 10 (session 11).
-MBC_UNDER_LED: dict[str, Any] = {"peak_cone_deg": 0.0, "probe_size": "largest"}
-
-#: The MBC decoder the motion channel runs (the ``mbc`` factory's ``decoder``): the legacy
-#: one, whose flat parameters the ``mbc`` table and :data:`MBC_UNDER_LED` are and on which
-#: every hybrid figure was measured; the staged default is not measured under the LED's mask
-#: yet (docs/hybrid.md).
-MOTION_DECODER = "legacy"
+#: The MBC decoder the motion channel runs (the ``mbc`` factory's ``decoder``): the staged
+#: one, the motion modality's default; the ``mbc`` table holds its stage tables
+#: (``StagedConfig``: ``{"search": {...}, ...}``). Its figures under the LED's mask are in
+#: docs/hybrid.md.
+MOTION_DECODER = "staged"
 
 
 def channel_factory(modality: str) -> Callable[..., Decoder]:
@@ -133,12 +122,13 @@ class HybridDecoder:
         lbc_opts = {**LBC_ON_ARM, **dict(o["lbc"])}
         #: Whether the previous cleaned frame is kept (the hold and follow fills paint from it).
         self._keeps_prev = self.fill in ("hold", "follow")
-        mbc_opts = {**MBC_UNDER_LED, **dict(o["mbc"])}
+        mbc_opts = dict(o["mbc"])
         # the channel decoders first: they check their own tables' values
         self.lbc = channel_factory("lbc")(fps=fps, width=width, height=height, **lbc_opts)
         if "decoder" in mbc_opts:
             raise MaskError(f"hybrid decoder parameter mbc.decoder: the motion channel runs "
-                            f"the {MOTION_DECODER} MBC decoder (docs/hybrid.md)", "decoder")
+                            f"the {MOTION_DECODER} MBC decoder, its tables only "
+                            "(docs/hybrid.md)", "decoder")
         self.mbc = channel_factory("mbc")(decoder=MOTION_DECODER, **mbc_opts)
         self._follow = (FollowFill(core_v=int(lbc_opts.get("core_v", 230)),
                                    max_gap=int(o["follow_max_gap"]))

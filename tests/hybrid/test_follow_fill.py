@@ -9,6 +9,8 @@ from vbc_hybrid.decoder import HybridDecoder
 from vbc_hybrid.follow import FollowFill
 from vbc_hybrid.mask import MaskError
 from vbc_lbc.render import draw_led
+from vbc_mbc.config import DecoderConfigError
+from vbc_mbc.stages.config import StagedConfig
 
 W, H = 160, 120
 SPEED = 2.0  # px/frame, to the right (draw_led places the LED on whole pixels)
@@ -107,7 +109,11 @@ def test_unknown_fill_is_refused():
         HybridDecoder(fill="smear")
 
 
-def test_the_motion_decoder_under_a_masked_led_measures_peaks_in_any_direction():
-    # MBC_UNDER_LED: the peak direction cone is off under the LED unless the mbc table sets it.
-    assert HybridDecoder(fps=30.0).mbc.cfg.peak_cone_deg == 0.0
-    assert HybridDecoder(fps=30.0, mbc={"peak_cone_deg": 30}).mbc.cfg.peak_cone_deg == 30.0
+def test_the_motion_channel_is_the_staged_decoder_with_the_mbc_table():
+    # the mbc table is the staged decoder's stage tables, checked by it
+    assert HybridDecoder(fps=30.0).mbc.cfg.search.gate_k == StagedConfig().search.gate_k
+    assert HybridDecoder(fps=30.0, mbc={"search": {"gate_k": 4.5}}).mbc.cfg.search.gate_k == 4.5
+    with pytest.raises(DecoderConfigError, match="gate_k"):
+        HybridDecoder(fps=30.0, mbc={"search": {"gate_k": -1}})
+    with pytest.raises(MaskError, match="staged"):
+        HybridDecoder(fps=30.0, mbc={"decoder": "legacy"})
