@@ -162,20 +162,21 @@ def match_symbols(truth: list[dict], symbols: list[Symbol]) -> list[Symbol | Non
     return got
 
 
-def new_decoder(config: MBCDecoderConfig, decoder: str = DEFAULT_DECODER) -> Any:
-    """The benchmark's decoder: the staged one (the default; its own defaults: ``config`` is
-    the legacy decoder's), or the legacy :class:`MBCDecoder` on ``config``
-    (``decoder="legacy"``)."""
+def new_decoder(config: Any, decoder: str = DEFAULT_DECODER) -> Any:
+    """The benchmark's decoder: the staged one (the default; on ``config`` when that is a
+    :class:`~vbc_mbc.stages.config.StagedConfig`, else on its defaults), or the legacy
+    :class:`MBCDecoder` on ``config`` (``decoder="legacy"``)."""
     if decoder == "staged":
+        from vbc_mbc.stages.config import StagedConfig
         from vbc_mbc.stages.pipeline import StagedDecoder
 
-        return StagedDecoder()
+        return StagedDecoder(config if isinstance(config, StagedConfig) else None)
     if decoder != "legacy":
         raise BenchError(f"unknown mbc decoder {decoder!r} ({' or '.join(DECODERS)})")
     return MBCDecoder(config)
 
 
-def decode_clip(frames: Any, config: MBCDecoderConfig, decoder: str = DEFAULT_DECODER
+def decode_clip(frames: Any, config: Any, decoder: str = DEFAULT_DECODER
                 ) -> dict[str, Any]:
     """Decode frames; events plus time spent per mode (search / ROI).
 

@@ -1,11 +1,17 @@
-"""What ``vbc tune`` may vary in the legacy MBC decoder (``--decoder legacy``: the default
-(staged) decoder is not tuned yet), and how one configuration is scored.
+"""What ``vbc tune`` may vary in the staged MBC decoder (the default), and how one
+configuration is scored.
 
-The search space is a dozen parameters that decide what a stroke, an arc and a session are
-(the change gates, the motion threshold, the stop speed, the arc and lead-out geometry, the
-duration/flow mix, the passer-by cap, the cross template's tolerance), each over a range
-around its hand-chosen default; parameters that only trade speed (DIS presets, strides,
-downscales) or switch a mechanism off are left out.
+The search space is thirteen fields of the staged decoder's stage tables
+(:class:`~vbc_mbc.stages.config.StagedConfig`), named by their dotted path
+(``search.gate_k``, ``reader.calibration.max_residual``): the fields that decide what a
+stroke, a cross and an arc are (the change gates and the motion threshold of the search and
+the window, their stop speeds, the window's shortest stroke, the cross's acceptance in the
+search, the look-back and the calibration, the reader's lead-out radius, its clock penalty
+and its tip tolerance), each over a range around its default and inside its declared range;
+fields that only trade speed (DIS presets, scales, strides) or switch a mechanism off are
+left out. A trial's configuration is the nested tables (:func:`nested`), and the best one is
+written as ``[decoder]`` with dotted keys (``search.gate_k = 4.2``), which TOML reads as the
+same tables: ``vbc decode --config`` reads it as it is.
 
 A configuration is scored on clips of the benchmark's ``dev`` split (``vbc_bench.mbc``): the
 same scenes the benchmark renders, ``clips`` of them drawn deterministically (stratified by
@@ -30,8 +36,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.params import MotionParams
+from vbc_mbc.stages.config import StagedConfig
 
 from vbc_core.bench_messages import bench_messages, split_seed
 from vbc_core.interfaces import ClipScore, TunableParameter, TuningSpec
@@ -59,19 +65,48 @@ SUBSET_SEED = 0x7E5E
 FPS = 30.0
 
 PARAMETERS: tuple[TunableParameter, ...] = (
-    TunableParameter("gate_k", 2.5, 6.0),
-    TunableParameter("roi_gate_k", 2.5, 6.0),
-    TunableParameter("threshold", 0.02, 0.15, log=True),
-    TunableParameter("v_stop", 0.06, 0.25, log=True),
-    TunableParameter("min_stroke", 0.4, 0.8),
-    TunableParameter("arc_tolerance", 0.25, 0.6),
-    TunableParameter("lead_out_radius", 0.45, 0.8),
-    TunableParameter("duration_weight", 0.4, 0.95),
-    TunableParameter("duration_weight_agreed", 0.0, 0.6),
-    TunableParameter("max_sender_speed", 0.26, 0.45),
-    TunableParameter("peak_cone_deg", 15.0, 60.0),
-    TunableParameter("cross_length_tolerance", 0.3, 0.6),
+    TunableParameter("search.gate_k", 2.5, 6.0),
+    TunableParameter("search.threshold", 0.02, 0.15, log=True),
+    TunableParameter("search.v_stop", 0.06, 0.25, log=True),
+    TunableParameter("search.cross_length_tolerance", 0.4, 0.8),
+    TunableParameter("window.gate_k", 2.5, 6.0),
+    TunableParameter("window.threshold", 0.02, 0.15, log=True),
+    TunableParameter("window.v_stop", 0.06, 0.25, log=True),
+    TunableParameter("window.min_stroke", 0.4, 0.8),
+    TunableParameter("lookback.max_residual", 0.2, 0.45),
+    TunableParameter("reader.lead_out_r", 0.45, 0.8),
+    TunableParameter("reader.clock_penalty", 0.4, 0.95),
+    TunableParameter("reader.tip_tolerance", 0.25, 0.6),
+    TunableParameter("reader.calibration.max_residual", 0.15, 0.4),
 )
+
+
+def flat(config: StagedConfig) -> dict[str, Any]:
+    """Every field of ``config`` under its dotted path (``{"search.gate_k": 4.0, ...}``)."""
+    out: dict[str, Any] = {}
+
+    def walk(prefix: str, table: dict[str, Any]) -> None:
+        for k, v in table.items():
+            if isinstance(v, dict):
+                walk(f"{prefix}{k}.", v)
+            else:
+                out[prefix + k] = v
+
+    walk("", config.to_dict())
+    return out
+
+
+def nested(config: dict[str, Any]) -> dict[str, Any]:
+    """Dotted paths back to the stage tables :meth:`StagedConfig.from_mapping` takes (a key
+    without a dot stays where it is, so the staged decoder names it if it is unknown)."""
+    out: dict[str, Any] = {}
+    for key, value in config.items():
+        *tables, name = key.split(".")
+        here = out
+        for t in tables:
+            here = here.setdefault(t, {})
+        here[name] = value
+    return out
 
 
 def subset(split: str, clips: int | None, grammar: Any) -> tuple[list[dict], list[tuple]]:
@@ -206,7 +241,7 @@ def evaluate(config: dict[str, Any] | None = None, split: str = "dev",
     counts the messages it read that were not sent (without parseable message texts: the
     session's symbols must all be right, and a whole session read wrong counts as one).
     """
-    cfg = MBCDecoderConfig.from_mapping(config or {})
+    cfg = StagedConfig.from_mapping(nested(dict(config or {})))
     folder = Path(cache) if cache else default_cache()
     digest = _source_digest()
     specs, msgs = subset(split, clips, grammar)
@@ -216,7 +251,7 @@ def evaluate(config: dict[str, Any] | None = None, split: str = "dev",
     try:
         for spec in specs:
             frames, truth = _load(spec, folder, digest)
-            events = decode_clip(frames, cfg, "legacy")["events"]
+            events = decode_clip(frames, cfg)["events"]
             label = clip_label(spec)
             prec = precision(truth, events)
             if sent is not None:
@@ -244,10 +279,8 @@ def precision(truth: list[dict], events: list[Any]) -> float:
 
 
 def tuning_spec(parameters: Sequence[TunableParameter] = PARAMETERS) -> TuningSpec:
-    # The legacy decoder's flat parameters: the staged (default) decoder's tables are not
-    # in this space yet, so tune runs and writes --decoder legacy configurations.
     return TuningSpec("mbc", tuple(parameters), evaluate=evaluate, prepare=prepare,
-                      description="a dozen stroke, arc and session parameters of the legacy "
-                      f"decoder (--decoder legacy), scored on {DEFAULT_CLIPS} dev clips by "
+                      description=f"{len(parameters)} stroke, cross and arc fields of the "
+                      f"staged decoder's tables, scored on {DEFAULT_CLIPS} dev clips by "
                       "default (rendered once, cached)",
-                      decoder_defaults=MBCDecoderConfig().to_dict(), decoder="--decoder legacy")
+                      decoder_defaults=flat(StagedConfig()))

@@ -259,7 +259,7 @@ def test_best_configuration_is_a_config_file(toy_env, tmp_path):
 
 
 def test_a_space_of_another_decoder_than_the_default_says_how_to_run_it(toy_env, tmp_path):
-    # as mbc's: the legacy decoder's space while the staged one is the default
+    # a space of another decoder than the modality's default one
     journal, best = str(tmp_path / "t.journal"), tmp_path / "best.toml"
     out = vbc(toy_env, "tune", "--modality", "toyold", "--trials", "3", "--storage", journal,
               "--study", "s", "--seed", "1", "--out", str(best), "--no-progress")
@@ -318,22 +318,60 @@ def test_a_study_keeps_its_scoring(toy_env, tmp_path):
     assert bad.returncode != 0 and "made with penalty = 5.0" in bad.stderr
 
 
-def test_mbc_declares_a_space_around_its_defaults():
-    from vbc_mbc.config import MBCDecoderConfig
+def test_mbc_declares_a_space_of_staged_fields_around_their_defaults():
+    from vbc_bench.tuning import nested
+    from vbc_mbc.stages.config import StagedConfig
 
     from vbc_core.plugins import get_plugin_manager
     from vbc_core.tune import defaults_in_space
 
     pm = get_plugin_manager()
     spec = pm.tunable("mbc")
-    # the legacy decoder's space (the staged default is not tuned): its own defaults
-    assert spec.decoder == "--decoder legacy"
-    assert spec.decoder_defaults == MBCDecoderConfig().to_dict()
+    # the default (staged) decoder's space: no option picks another decoder
+    assert spec.decoder == ""
     defaults = defaults_in_space(spec, spec.decoder_defaults)
-    assert 6 <= len(defaults) <= 12
+    assert 6 <= len(defaults) <= 14 and all("." in k for k in defaults)
+    assert StagedConfig.from_mapping(nested(dict(spec.decoder_defaults))) == StagedConfig()
     for p in spec.parameters:  # both ends of every range are configurations the decoder takes
-        MBCDecoderConfig.from_mapping({p.name: p.low})
-        MBCDecoderConfig.from_mapping({p.name: p.high})
+        for end in (p.low, p.high):
+            cfg = StagedConfig.from_mapping(nested({p.name: end}))
+            *tables, name = p.name.split(".")
+            table = cfg
+            for t in tables:
+                table = getattr(table, t)
+            assert getattr(table, name) == end
+
+
+def test_a_short_mbc_tune_writes_a_config_that_decode_reads(tmp_path, capsys):
+    import cv2
+    import numpy as np
+
+    from vbc_core.cli import main
+
+    # phase1's first dev clip is a short one (4 symbols at 5 m): the run takes seconds
+    journal, best, cache = tmp_path / "t.journal", tmp_path / "best.toml", tmp_path / "clips"
+    assert main(["tune", "--modality", "mbc", "--grammar", "phase1", "--trials", "2",
+                 "--clips", "1", "--cache", str(cache), "--storage", str(journal),
+                 "--study", "s", "--seed", "1", "--out", str(best), "--no-progress",
+                 "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert len(list(cache.glob("*.npy"))) == 1  # the one clip, rendered once
+    assert rep["defaults"] is not None and rep["best"]
+    text = best.read_text()
+    table = tomllib.loads(text)["decoder"]
+    assert set(table) <= {"search", "window", "lookback", "reader"}  # dotted keys: tables
+    assert "read with" not in text  # the default decoder: no option needed
+    # vbc decode --config reads it (a still view: no sender, exit 3, no config error)
+    video = tmp_path / "still.mkv"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 30.0, (96, 64))
+    frame = np.random.default_rng(0).integers(0, 255, (64, 96, 3)).astype(np.uint8)
+    for _ in range(10):
+        w.write(frame)
+    w.release()
+    rc = main(["decode", "--modality", "mbc", "--config", str(best), str(video), "--json",
+               "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 3 and "no sender seen" in err and "config" not in err
 
 
 def test_mbc_scores_its_clips_from_the_cache(tmp_path):
@@ -354,10 +392,12 @@ def test_mbc_scores_its_clips_from_the_cache(tmp_path):
     assert first == again and len(first) == 1 and first[0].total == 1
     assert 0.0 <= first[0].precision <= 1.0
     # That clip (M04 [3, 1, 1, 1] at 5 m, dim, the sender at 0.7x) is read or refused, never
-    # misread: the legacy decoder reads its 3 as 3.59, rounded to 4, and with no check
-    # symbol in phase1 the parser refuses a reading that far from a count (it read
-    # "Perception -> Analyze -> None" before the parser's max_offset).
+    # misread (with no check symbol in phase1 the parser refuses a reading far from a count).
     assert first[0].wrong == 0
+    # a trial's dotted fields reach the staged decoder: one it refuses is named
+    with pytest.raises(ValueError, match="gate_k"):
+        list(spec.evaluate(config={"search.gate_k": -1.0}, split="dev", clips=1,
+                           grammar=default_grammar, cache=tmp_path))
 
 
 @pytest.mark.skipif(not os.environ.get("VBC_TEST_PG_URL"),
