@@ -58,7 +58,10 @@ DECODER_FIELDS: dict[str, Range] = {
     "mask_margin_px": spec(3, 0, 32, unit="px"),
     "fill": spec("follow", choices=FILL_METHODS),
     "follow_max_gap": spec(12, 0, 300, unit="frames"),
-    "mark_invalid": spec(True),
+    #: tell the motion decoder which pixels were painted (``invalid=``): off, because the
+    #: staged decoder leaves the flow out where a painting begins or ends, and the follow
+    #: fill's patch moves with the LED, so short moves went unread (docs/hybrid.md)
+    "mark_invalid": spec(False),
     "fft_frames": spec(8, 4, 64, unit="frames"),
     "fft_min_hz": spec(5.0, 0.0, 500.0, lo_open=True, unit="Hz"),
     "fft_min_amplitude": spec(60.0, 0.0, 255.0),

@@ -166,11 +166,11 @@ def test_masks_keep_the_motion_channel_on_a_clip_the_led_broke(mask, broken_clip
 
 def test_a_callers_invalid_pixels_reach_the_motion_channel_with_the_painted_led():
     """``HybridDecoder.process(..., invalid=)`` (the Decoder protocol): the motion decoder is
-    told the caller's pixels joined to the LED it painted over; the light decoder gets the
-    frame untouched."""
+    told the caller's pixels joined to the LED it painted over (``mark_invalid``); the light
+    decoder gets the frame untouched."""
     from vbc_hybrid.decoder import HybridDecoder
 
-    dec = HybridDecoder(mask="blob", fill="blur")
+    dec = HybridDecoder(mask="blob", fill="blur", mark_invalid=True)
     told = []
     motion, light = dec.mbc.process, dec.lbc.process
     dec.mbc.process = lambda f, t, i, invalid=None: told.append(invalid) or motion(f, t, i)
