@@ -7,7 +7,7 @@ matched to the true shift it overlaps most (``vbc_bench.mbc.match_symbols``); it
 clip, whether the parser read the messages sent and the farthest offset in it; then totals:
 the offsets of right and misread symbols, and how many clips read right a threshold refuses.
 
-    python examples/offset_distribution.py legacy|staged [kN ...] [--split dev]
+    python examples/offset_distribution.py staged [kN ...] [--split dev]
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import json
 import cv2
 from quick_cached import cached_clips, quick_plan  # this folder (run as a script)
 from vbc_bench.mbc import clip_label, decode_clip, match_symbols, score_parsed
-from vbc_mbc.config import MBCDecoderConfig
 
 from vbc_core.lvu import Symbol
 
@@ -32,7 +31,7 @@ def offset(s: Symbol) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("decoder", choices=("staged", "legacy"))
+    ap.add_argument("decoder", choices=("staged",))
     ap.add_argument("clips", nargs="*", help="clip numbers (k1..k36) to run; all by default")
     ap.add_argument("--split", default="dev", choices=("dev", "validation"))
     a = ap.parse_args()
@@ -42,7 +41,7 @@ def main() -> int:
     wrong: list[float] = []
     read_right: list[float] = []  # the farthest offset of each clip read right
     for spec, frames, truth in cached_clips(msgs, a.split, a.clips):
-        events = decode_clip(frames, MBCDecoderConfig(), a.decoder)["events"]
+        events = decode_clip(frames, None, a.decoder)["events"]
         symbols = [e for e in events if isinstance(e, Symbol)]
         for t, s in zip(truth, match_symbols(truth, symbols), strict=True):
             if s is not None:

@@ -6,7 +6,7 @@ three shortest messages x 1, 3, 5 m x nominal, dim x 0, 2 passers-by), with the 
 ``decode_clip`` and the same scores (the grammar parser reads exactly the messages sent), from
 grey frames rendered once into ``vbc_bench.tuning``'s cache. One line per clip, then totals:
 
-    python examples/quick_cached.py staged|legacy [kN | S:kN ...] [--split dev] [--seed S ...]
+    python examples/quick_cached.py staged [kN | S:kN ...] [--split dev] [--seed S ...]
         [--out F.json]
 
 ``--seed`` draws other scene layouts of the same split (``split_seed(split, S)``: the clip
@@ -36,7 +36,6 @@ from vbc_bench.mbc import _sent_texts as sent_texts
 from vbc_bench.tuning import _load as load_clip
 from vbc_bench.tuning import _source_digest as source_digest
 from vbc_bench.tuning import default_cache
-from vbc_mbc.config import MBCDecoderConfig
 
 from vbc_core.bench_messages import bench_messages, split_seed
 from vbc_core.grammar_files import resolve_grammar
@@ -77,7 +76,8 @@ def cached_clips(msgs: list, split: str, clips: list[str],
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("decoder", choices=("staged", "legacy"))
+    ap.add_argument("decoder", choices=("staged",),
+                    help="the MBC decoder (staged, the only one since session 34)")
     ap.add_argument("clips", nargs="*", help="clip numbers (k1..k36) to run; all by default")
     ap.add_argument("--split", default="dev", choices=("dev", "validation"))
     ap.add_argument("--seed", type=int, nargs="+", default=[0],
@@ -91,7 +91,7 @@ def main() -> int:
              for clip in cached_clips(msgs, a.split, a.clips, seed))
     for seed, spec, frames, truth in clips:
         c0 = time.process_time()
-        res = decode_clip(frames, MBCDecoderConfig(), a.decoder)
+        res = decode_clip(frames, None, a.decoder)
         cpu = time.process_time() - c0
         sc = score_clip(truth, res["events"])
         sc.update(score_parsed(grammar, sent[spec["name"]], res["events"]))

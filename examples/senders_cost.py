@@ -1,10 +1,11 @@
 """CPU seconds of ``vbc decode --modality mbc``'s decoder on a clip, at a given max_senders.
 
-    python examples/senders_cost.py [--decoder legacy|staged] CLIP.mkv [MAX_SENDERS ...]
+    python examples/senders_cost.py CLIP.mkv [MAX_SENDERS ...]
 
 Decodes the clip (frames read first, one OpenCV thread) once per ``MAX_SENDERS`` (default
 1 and 4) and prints the CPU seconds, frames per CPU second, and the sessions each sender
-id opened. The figures in docs/senders.md come from it.
+id opened (the staged decoder's coordinator). The figures in docs/senders.md come from it
+(those before session 34 from the legacy decoder's).
 """
 
 from __future__ import annotations
@@ -13,17 +14,14 @@ import sys
 import time
 
 import cv2
-from vbc_mbc.senders import coordinated, coordinated_staged
+from vbc_mbc.senders import coordinated_staged
 from vbc_video import open_source
 
 from vbc_core.lvu import Symbol, Toggle
 
 
 def main(argv: list[str]) -> int:
-    make = coordinated
-    if argv[:1] == ["--decoder"] and len(argv) >= 2:
-        make = {"legacy": coordinated, "staged": coordinated_staged}[argv[1]]
-        argv = argv[2:]
+    make = coordinated_staged
     if not argv:
         print(__doc__.strip(), file=sys.stderr)
         return 2

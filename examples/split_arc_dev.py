@@ -1,5 +1,5 @@
 """An arc cut by a passer-by in front of the tool, on the dev split: the clip behind the
-legacy decoder's split-arc rule (docs/reliability.md).
+split-arc rule (the legacy decoder's first, then the staged reader's; docs/reliability.md).
 
 The validation run's message (V04, ``[3, 1, 1, 1, 2, 2, 2, 2]``) at 1 m, dim, two lanes of
 passers-by, all of them walking between the camera and the sender (``vbc_sim``'s
@@ -7,7 +7,7 @@ passers-by, all of them walking between the camera and the sender (``vbc_sim``'s
 ``/tmp/vbc_split_arc`` (a minute or two), then decoded by the chosen decoder; one JSON line
 per symbol or Gap, then the parser's messages and errors:
 
-    python examples/split_arc_dev.py [legacy|staged] [--seed 101]
+    python examples/split_arc_dev.py [staged] [--seed 101]
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 from vbc_bench.mbc import bench_scene, draw_scene, new_decoder
-from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.params import MotionParams
 
 from vbc_core.grammar.parser import read_messages
@@ -48,12 +47,12 @@ def clip(seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("decoder", nargs="?", default="legacy", choices=("legacy", "staged"))
+    ap.add_argument("decoder", nargs="?", default="staged", choices=("staged",))
     ap.add_argument("--seed", type=int, default=101)
     a = ap.parse_args()
     cv2.setNumThreads(1)
     grey, times = clip(a.seed)
-    dec = new_decoder(MBCDecoderConfig(), a.decoder)
+    dec = new_decoder(None, a.decoder)
     events = []
     for i, (t, frame) in enumerate(zip(times, grey, strict=True)):
         events += dec.process(frame, float(t), i)

@@ -5,10 +5,10 @@ one OpenCV thread, CPU time) with the main stages' methods timed in place, and p
 JSON line: the whole figure and each stage's CPU ms a frame (nested stages are counted in
 their callers too: ``search_total`` holds the search flow, blobs, tracker and probes;
 ``flow_all``, ``blobs_all``, ``gate_all`` and ``corners_all`` count the search's and the
-windows' calls; the ``legacy_`` keys are the legacy decoder's windows and probes)::
+windows' calls)::
 
     python -m vbc_bench.whole --render busy.mkv --seconds 20 --seed 888
-    PYTHONPATH=$PWD:$PWD/plugins python examples/stage_times.py busy.mkv [staged|legacy]
+    PYTHONPATH=$PWD:$PWD/plugins python examples/stage_times.py busy.mkv [staged]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 
 import cv2
 from vbc_bench.whole import decode_whole
-from vbc_mbc import decoder, flow, gate, ofc, tooltrack
+from vbc_mbc import flow, gate, ofc, tooltrack
 from vbc_mbc.stages import frames, probes, search, window
 
 
@@ -41,7 +41,6 @@ def _timed(acc: dict[str, float], key: str, f: Callable[..., Any]) -> Callable[.
 STAGES = (
     (search.SearchStage, "update", "search_total"),
     (search.SearchStage, "_changed_flow", "search_flow"),
-    (decoder.MBCDecoder, "_changed_flow", "search_flow"),
     (flow.FlowEngine, "compute", "flow_all"),
     (ofc.OFCTracker, "update", "tracker"),
     (ofc.BlobExtractor, "split", "tracker_split"),
@@ -52,16 +51,13 @@ STAGES = (
     (tooltrack.ToolTracker, "track", "corners_all"),
     (probes.ProbeSet, "propose", "probes_propose"),
     (probes.ProbeSet, "update", "probes_update"),
-    (decoder.MBCDecoder, "_window_step", "legacy_window_all"),
-    (decoder.MBCDecoder, "_maybe_probe", "legacy_probes_propose"),
-    (decoder.MBCDecoder, "_step_probes", "legacy_probes_update"),
 )
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("video")
-    ap.add_argument("decoder", nargs="?", default="staged", choices=("staged", "legacy"))
+    ap.add_argument("decoder", nargs="?", default="staged", choices=("staged",))
     a = ap.parse_args()
     acc: dict[str, float] = {}
     for cls, name, key in STAGES:

@@ -4,11 +4,13 @@
 
 Every clip is a default-grammar session encoded by ``vbc_mbc.encoder``, executed by a
 sender timed by ``vbc_mbc.timing.SenderTiming`` (a speed scale, with or without a
-re-timing controller), rendered by ``vbc_sim`` and decoded by ``MBCDecoder`` with its
-default configuration, its events read by the grammar parser as ``vbc decode`` does.
+re-timing controller), rendered by ``vbc_sim`` and decoded by the staged MBC decoder with
+its default configuration (or ``--config``'s tables), its events read by the grammar parser
+as ``vbc decode`` does.
 
-Splits (docs/decoder.md, "Sender timing"): ``dev`` (seeds 100-119, messages M04, M05, M07,
-M08, M09, M12 of ``vbc_core.bench_messages``) is where parameters may be chosen;
+Splits (docs/decoder.md, "Sender timing", the legacy decoder's log): ``dev`` (seeds 100-119,
+messages M04, M05, M07, M08, M09, M12 of ``vbc_core.bench_messages``) is where parameters
+may be chosen;
 ``validation`` (seeds 500-519, seven other messages) is measured once, at the end. Each of
 the ten conditions (speed scale 0.6, 0.74, 1.0, 1.18, 1.25, re-timing off and on) gets
 ``--per-condition`` clips; clip k of condition c uses seed ``base + (n c + k) % 20``, which
@@ -71,14 +73,14 @@ def specs(split: str, per_condition: int) -> list[dict[str, Any]]:
 
 
 def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None,
-             decoder: str = "legacy") -> dict[str, Any]:
+             decoder: str = "staged") -> dict[str, Any]:
     """Render, decode and score one clip; a JSON-friendly record."""
     import cv2
 
     cv2.setNumThreads(1)
     from vbc_bench.mbc import decode_clip, score_clip, score_parsed
-    from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.encoder import encode
+    from vbc_mbc.stages.config import StagedConfig
     from vbc_mbc.timing import SenderTiming, execute
     from vbc_sim.render import Scene
 
@@ -93,7 +95,7 @@ def run_clip(spec: dict[str, Any], config: dict[str, Any] | None = None,
     scene = Scene(traj, distance=spec["distance"], lighting=spec["lighting"],
                   seed=spec["seed"])
     truth = scene.ground_truth().shifts
-    res = decode_clip(scene.frames(), MBCDecoderConfig.from_mapping(config), decoder)
+    res = decode_clip(scene.frames(), StagedConfig.from_mapping(config), decoder)
     rec = dict(spec, **score_clip(truth, res["events"]),
                **score_parsed(g, [m.text() for m in msgs], res["events"]))
     rec["controller"] = {k: v for k, v in ctl.to_dict().items() if k != "corner_rest"}
@@ -159,8 +161,8 @@ def main() -> None:
     ap.add_argument("--per-condition", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--config", help="decoder TOML (default: the decoder's defaults)")
-    ap.add_argument("--decoder", choices=("legacy", "staged"), default="legacy",
-                    help="which MBC decoder (the staged one takes no --config yet)")
+    ap.add_argument("--decoder", choices=("staged",), default="staged",
+                    help="the MBC decoder (staged, the only one since session 34)")
     ap.add_argument("--out")
     ap.add_argument("--resume", metavar="LOG",
                     help="reuse the clips an interrupted run printed to LOG (its JSON lines)")

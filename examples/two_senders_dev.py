@@ -14,7 +14,7 @@ to it and whether its session read exactly), each sender id the decoder reported
 opening's centre and d, its sessions, symbols and messages, and the true sender it was matched
 to, or none), the wrong messages; then the totals:
 
-    python examples/two_senders_dev.py staged|legacy [--seed S ...] [--messages N]
+    python examples/two_senders_dev.py staged [--seed S ...] [--messages N]
         [--scene S:k ...] [--out F.json]
 """
 
@@ -35,7 +35,7 @@ from vbc_bench.tuning import FPS, default_cache, load_frames, store_frames
 from vbc_bench.tuning import _source_digest as source_digest
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
-from vbc_mbc.senders import coordinated, coordinated_staged
+from vbc_mbc.senders import coordinated_staged
 
 from vbc_core.bench_messages import bench_messages, split_seed
 from vbc_core.grammar.parser import read_messages
@@ -104,7 +104,7 @@ def describe(events: list[Any], grammar: Any, owner: dict[str, int]) -> dict[str
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("decoder", choices=("staged", "legacy"))
+    ap.add_argument("decoder", choices=("staged",))
     ap.add_argument("--seed", type=int, nargs="+", default=[0, 10000, 20000, 30000])
     ap.add_argument("--messages", type=int, default=6,
                     help="the dev split's N shortest messages (default 6)")
@@ -124,8 +124,7 @@ def main() -> int:
             if a.scene and name not in a.scene:
                 continue
             grey, times, truth = load_scene(spec, digest)
-            dec = (coordinated_staged(None, max_senders=4) if a.decoder == "staged"
-                   else coordinated(None, max_senders=4))
+            dec = coordinated_staged(None, max_senders=4)
             events: list[Any] = []
             c0 = time.process_time()
             for i, t in enumerate(times):

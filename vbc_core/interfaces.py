@@ -327,7 +327,7 @@ class TuningSpec:
     #: The parameters, with their defaults, of the decoder this space tunes when it is not
     #: the modality's default one (None: the modality's ``decoder_defaults``); ``decoder``
     #: names it, as the ``vbc decode`` / ``vbc bench`` options that run it with the tuned
-    #: configuration (e.g. ``"--decoder legacy"``: written into the best configuration).
+    #: configuration (e.g. ``"--decoder other"``: written into the best configuration).
     decoder_defaults: Mapping[str, Any] | None = None
     decoder: str = ""
 

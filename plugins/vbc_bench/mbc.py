@@ -1,13 +1,14 @@
 """The MBC benchmark: the paper's Table 1 protocol on simulated clips.
 
 13 messages x distances 1-5 m x nominal / dim light x without / with distractors, each clip
-rendered by ``vbc_sim`` and decoded by :class:`~vbc_mbc.decoder.MBCDecoder`. Per message:
+rendered by ``vbc_sim`` and decoded by the staged MBC decoder
+(:class:`~vbc_mbc.stages.pipeline.StagedDecoder`). Per message:
 shifts, shift accuracy at 1-3 m and 1-5 m, message accuracy (opened, every symbol right,
 closed) and, given the grammar, parsed message accuracy (the messages the receiver's parser
 reads, its corrections included, are exactly those sent) with a count of wrong messages (read
 but not sent: what a robot would have acted on wrongly). Overall figures, decoder speed
-(full-frame search vs ROI, DIS and Farneback side by side on the same clip, one OpenCV
-thread) and a distractor-only run that must open no session. ``quick`` runs a small subset.
+(full-frame search vs ROI, one OpenCV thread; the whole process beside full-frame
+Farneback) and a distractor-only run that must open no session. ``quick`` runs a small subset.
 Truth comes from the simulator's ground truth: a decoded symbol is matched to the true shift
 it overlaps most in time.
 
@@ -28,16 +29,15 @@ import json
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
-from vbc_mbc.config import DECODERS, DEFAULT_DECODER, MBCDecoderConfig
-from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.config import DECODERS, DEFAULT_DECODER, REMOVED
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
+from vbc_mbc.stages.config import StagedConfig
 
 from vbc_core.bench_messages import split_seed
 from vbc_core.lvu import SignalLost, Symbol, Toggle
@@ -162,21 +162,23 @@ def match_symbols(truth: list[dict], symbols: list[Symbol]) -> list[Symbol | Non
     return got
 
 
-def new_decoder(config: Any, decoder: str = DEFAULT_DECODER) -> Any:
-    """The benchmark's decoder: the staged one (the default; on ``config`` when that is a
-    :class:`~vbc_mbc.stages.config.StagedConfig`, else on its defaults), or the legacy
-    :class:`MBCDecoder` on ``config`` (``decoder="legacy"``)."""
-    if decoder == "staged":
-        from vbc_mbc.stages.config import StagedConfig
-        from vbc_mbc.stages.pipeline import StagedDecoder
-
-        return StagedDecoder(config if isinstance(config, StagedConfig) else None)
-    if decoder != "legacy":
-        raise BenchError(f"unknown mbc decoder {decoder!r} ({' or '.join(DECODERS)})")
-    return MBCDecoder(config)
+def check_decoder(decoder: str) -> None:
+    """Refuse a decoder the benchmark cannot run (a removed one: the line that says so)."""
+    if isinstance(decoder, str) and decoder in REMOVED:
+        raise BenchError(REMOVED[decoder])
+    if not isinstance(decoder, str) or decoder not in DECODERS:
+        raise BenchError(f"unknown mbc decoder {str(decoder)[:30]!r} ({' or '.join(DECODERS)})")
 
 
-def decode_clip(frames: Any, config: Any, decoder: str = DEFAULT_DECODER
+def new_decoder(config: StagedConfig | None = None, decoder: str = DEFAULT_DECODER) -> Any:
+    """The benchmark's decoder: the staged one on ``config`` (None: its defaults)."""
+    from vbc_mbc.stages.pipeline import StagedDecoder
+
+    check_decoder(decoder)
+    return StagedDecoder(config)
+
+
+def decode_clip(frames: Any, config: StagedConfig | None = None, decoder: str = DEFAULT_DECODER
                 ) -> dict[str, Any]:
     """Decode frames; events plus time spent per mode (search / ROI).
 
@@ -330,7 +332,7 @@ def _pct(num: int, den: int) -> float | None:
 
 def run_bench(quick: bool = False, out: str | None = None,
               messages: Sequence[tuple[str, Sequence[int], str]] | None = None,
-              progress: bool = False, config: MBCDecoderConfig | dict | None = None,
+              progress: bool = False, config: StagedConfig | dict | None = None,
               distances: Sequence[float] | None = None, fps: float = 30.0, seed: int = 0,
               distractor_seconds: float | None = None, jobs: int = 1, grammar: Any = None,
               split: str = "dev", decoder: str = DEFAULT_DECODER, scenes: str = "wide",
@@ -347,10 +349,9 @@ def run_bench(quick: bool = False, out: str | None = None,
     With ``grammar`` (and ``messages`` whose texts it reads) every clip's events also go
     through the grammar parser, as ``vbc decode`` does, and are scored as messages.
 
-    ``decoder`` ("staged", the default, or "legacy") picks the MBC decoder (``vbc bench
-    --decoder``); ``config`` is the legacy decoder's (the staged one runs its defaults); the
-    Farneback side-by-side row always runs the legacy decoder (the staged one has no
-    Farneback flow).
+    ``decoder`` names the MBC decoder (``vbc bench --decoder``: "staged", the only one; the
+    removed legacy one is refused in one line); ``config`` is its configuration (a
+    :class:`~vbc_mbc.stages.config.StagedConfig` or its nested tables, ``--config``).
 
     ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
     decoder still single-threaded, so its frames per second stay comparable as long as
@@ -361,12 +362,8 @@ def run_bench(quick: bool = False, out: str | None = None,
     full-frame Farneback on the same frames (:func:`vbc_bench.whole.whole_process`);
     ``speed.table`` puts it next to the window's rate and Farneback's.
     """
-    if decoder == "staged" and config:
-        # it would run its own defaults and report them under the file's name
-        raise BenchError("the staged decoder's benchmark runs its defaults: --config is the "
-                         "legacy decoder's (--decoder legacy)")
-    cfg = (config if isinstance(config, MBCDecoderConfig)
-           else MBCDecoderConfig.from_mapping(config))
+    check_decoder(decoder)
+    cfg = config if isinstance(config, StagedConfig) else StagedConfig.from_mapping(config)
     msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
             for n, lv, tx in (messages if messages is not None else default_messages())]
     if not msgs:
@@ -422,8 +419,7 @@ def run_bench(quick: bool = False, out: str | None = None,
         if wp_secs > 0:
             from .whole import whole_process
 
-            wp = whole_process(decoder, cfg.to_dict() if decoder == "legacy" else None,
-                               wp_secs, base + 888, fps,
+            wp = whole_process(decoder, cfg.to_dict(), wp_secs, base + 888, fps,
                                grammar=grammar, progress=progress)
             result["speed"]["whole_process"] = wp
             result["speed"]["table"] = speed_table(result["speed"], decoder)
@@ -432,12 +428,7 @@ def run_bench(quick: bool = False, out: str | None = None,
                                                      decoder, scenes)
         result["two_senders"] = two_senders(msgs, cfg, dists, fps, motion, base, grammar,
                                             progress, decoder)
-        if decoder == "staged":  # its own configuration: the legacy one does not apply
-            from vbc_mbc.stages.config import StagedConfig
-
-            result["config"] = StagedConfig().to_dict()
-        else:
-            result["config"] = cfg.to_dict()
+        result["config"] = cfg.to_dict()
         result["split"] = split
         result["decoder"] = decoder
         result["protocol"] = {"split": split, "scenes": scenes, "seed_base": base,
@@ -507,7 +498,7 @@ def score_parsed(grammar: Any, sent: list[str], events: list[Any]) -> dict[str, 
             "wrong_messages": [t for t in texts if t not in sent]}
 
 
-def _one_clip(spec: dict, cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
+def _one_clip(spec: dict, cfg: StagedConfig, fps: float, motion: MotionParams,
               decoder: str = DEFAULT_DECODER) -> tuple[int, dict, dict, list]:
     """Render, decode and score one benchmark clip (in this process or a worker)."""
     scene, sender_timing = bench_scene(spec["lvus"], spec["distance"], spec["lighting"],
@@ -532,7 +523,7 @@ def _worker_clip(args: tuple) -> tuple[int, dict, dict, list]:
     return _one_clip(*args)
 
 
-def _map_clips(specs: list[dict], cfg: MBCDecoderConfig, fps: float, motion: MotionParams,
+def _map_clips(specs: list[dict], cfg: StagedConfig, fps: float, motion: MotionParams,
                jobs: int, decoder: str = DEFAULT_DECODER) -> Any:
     """Results of every clip as they finish: in order here, or from ``jobs`` workers."""
     if jobs <= 1:
@@ -686,30 +677,27 @@ def by_factor(clips: list[dict]) -> dict[str, dict[str, dict]]:
     return out
 
 
-def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
+def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: StagedConfig,
                         fps: float, motion: MotionParams, seed: int, decoder: str = DEFAULT_DECODER
                         ) -> dict:
-    """DIS (the benchmark's decoder) vs Farneback (the legacy decoder: the only one with
-    Farneback flow) on the same clip (the longest message at 3 m, nominal)."""
+    """The decoder (DIS flow) on one fixed clip, the longest message at 3 m, nominal. (Its
+    Farneback twin ran the legacy decoder, the only one with Farneback flow, removed in
+    session 34; ``speed.whole_process`` keeps full-frame Farneback as the reference.)"""
     name, lvus, _ = max(msgs, key=lambda m: len(m[1]))
     out: dict[str, Any] = {"clip": f"{name} 3 m nominal"}
-    frames = None
-    for method in ("dis", "farneback"):
-        f, truth = _clip(lvus, 3.0, "nominal", 0, seed + 77, fps, motion)
-        frames = frames or list(f)
-        res = decode_clip(iter(frames), replace(cfg, flow=method),
-                          decoder if method == "dis" else "legacy")
-        sc = score_clip(truth, res["events"])
-        out[method] = {"full_frame_fps": _fps(res["n_search"], res["t_search"]),
-                       "roi_fps": _fps(res["n_roi"], res["t_roi"]),
-                       "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),
-                       "roi_fps_cpu": _fps(res["n_roi"], res["c_roi"]),
-                       "correct": sc["correct"], "shifts": sc["shifts"],
-                       "message_ok": sc["message_ok"]}
+    frames, truth = _clip(lvus, 3.0, "nominal", 0, seed + 77, fps, motion)
+    res = decode_clip(frames, cfg, decoder)
+    sc = score_clip(truth, res["events"])
+    out["dis"] = {"full_frame_fps": _fps(res["n_search"], res["t_search"]),
+                  "roi_fps": _fps(res["n_roi"], res["t_roi"]),
+                  "full_frame_fps_cpu": _fps(res["n_search"], res["c_search"]),
+                  "roi_fps_cpu": _fps(res["n_roi"], res["c_roi"]),
+                  "correct": sc["correct"], "shifts": sc["shifts"],
+                  "message_ok": sc["message_ok"]}
     return out
 
 
-def _distractor_only(cfg: MBCDecoderConfig, seconds: float, fps: float, motion: MotionParams,
+def _distractor_only(cfg: StagedConfig, seconds: float, fps: float, motion: MotionParams,
                      seed: int, progress: bool, decoder: str = DEFAULT_DECODER,
                      scenes: str = "narrow") -> dict:
     """People and machines crossing an empty view: no session may open."""
@@ -741,8 +729,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out")
     ap.add_argument("--decoder", default=DEFAULT_DECODER, choices=DECODERS)
-    ap.add_argument("--config", help="TOML file of the legacy decoder's parameters "
-                    "(with --decoder legacy)")
+    ap.add_argument("--config", help="TOML file of the staged decoder's tables")
     ap.add_argument("--distances", help="comma-separated metres, e.g. 1,3,5")
     ap.add_argument("--messages", type=int, help="only the first N messages")
     ap.add_argument("--distractor-seconds", type=float)
@@ -826,15 +813,14 @@ def score_senders(truth: list[dict], events: list[Any], grammar: Any = None,
             "wrong_messages": wrong, "sender_ids": sorted(k for k in by_id if k)}
 
 
-def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
+def two_senders(msgs: list[tuple[str, list[int], str]], cfg: StagedConfig,
                 dists: Sequence[float], fps: float, motion: MotionParams, base: int,
                 grammar: Any = None, progress: bool = False, decoder: str = DEFAULT_DECODER
                 ) -> dict[str, Any]:
     """Two senders in view (``vbc simulate --also``), decoded by ``vbc decode``'s
-    coordinator (``decoder``: of legacy or staged decoders, the staged ones on their own
-    defaults): the share of scenes in which both sessions were decoded exact, and the
-    wrong messages (target: >= 95 %, 0 wrong; issue 28)."""
-    from vbc_mbc.senders import coordinated, coordinated_staged
+    coordinator of staged decoders on ``cfg``: the share of scenes in which both sessions
+    were decoded exact, and the wrong messages (target: >= 95 %, 0 wrong; issue 28)."""
+    from vbc_mbc.senders import coordinated_staged
     from vbc_sim import Scene, SenderSpec
 
     sent_texts = _sent_texts(grammar, msgs)
@@ -847,8 +833,8 @@ def two_senders(msgs: list[tuple[str, list[int], str]], cfg: MBCDecoderConfig,
                       distractors=sp["distractors"], seed=sp["seed"],
                       also=[SenderSpec(second)])
         truth = scene.ground_truth().senders
-        dec = (coordinated_staged(None, max_senders=4) if decoder == "staged"
-               else coordinated(cfg, max_senders=4))
+        check_decoder(decoder)
+        dec = coordinated_staged(cfg, max_senders=4)
         events: list[Any] = []
         for index, t, frame in scene.frames():
             c1 = time.process_time()

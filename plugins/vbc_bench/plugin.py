@@ -16,7 +16,7 @@ def run_mbc(config: dict[str, Any] | None = None, split: str = "dev",
             decoder: str = DEFAULT_DECODER, **options: Any) -> dict:
     """The motion modality's Table-1 benchmark (see :func:`vbc_bench.mbc.run_bench`):
     ``config`` holds decoder parameters (a ``--config`` TOML), ``split`` the scenes' split,
-    ``decoder`` which MBC decoder runs (``--decoder staged|legacy``, staged by default)."""
+    ``decoder`` which MBC decoder runs (``--decoder staged``, the only one)."""
     from .mbc import run_bench
 
     return run_bench(config=config, split=split, decoder=decoder, **options)

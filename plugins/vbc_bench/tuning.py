@@ -74,7 +74,7 @@ PARAMETERS: tuple[TunableParameter, ...] = (
     TunableParameter("window.v_stop", 0.06, 0.25, log=True),
     TunableParameter("window.min_stroke", 0.4, 0.8),
     TunableParameter("lookback.max_residual", 0.2, 0.45),
-    TunableParameter("reader.lead_out_r", 0.45, 0.8),
+    TunableParameter("reader.lead_out_r", 0.45, 0.7),
     TunableParameter("reader.clock_penalty", 0.4, 0.95),
     TunableParameter("reader.tip_tolerance", 0.25, 0.6),
     TunableParameter("reader.calibration.max_residual", 0.15, 0.4),

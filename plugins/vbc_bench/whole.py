@@ -141,8 +141,8 @@ def whole_process(decoder: str = DEFAULT_DECODER, config: dict[str, Any] | None 
 
     ``fps_cpu``: frames per CPU second of the whole decode; ``x_farneback``: its CPU time
     per frame over full-frame Farneback's (the target is <= 0.15 and >= 150 FPS).
-    ``config``: the chosen decoder's parameters (``--config``'s table; the legacy
-    decoder's flat fields, the staged one's nested tables).
+    ``config``: the decoder's parameters (``--config``'s table: the staged decoder's nested
+    tables).
     """
     scene = busy_scene(seconds, seed, fps, lanes)
     with tempfile.TemporaryDirectory(prefix="vbc-bench-") as tmp:
@@ -169,7 +169,7 @@ def whole_process(decoder: str = DEFAULT_DECODER, config: dict[str, Any] | None 
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m vbc_bench.whole [--decoder legacy] [--seconds 20] [--seed 888]
+    """``python -m vbc_bench.whole [--decoder staged] [--seconds 20] [--seed 888]
     [--config JSON] [--video FILE [--profile N | --read-threads N ...]] [--render FILE]``:
     one whole-process figure as a JSON line (one OpenCV thread); ``--profile``: where its
     CPU time goes, by function; ``--read-threads``: the video read alone."""

@@ -5,7 +5,7 @@ speed of an arm; a person or a machine crossing the view moves many of its sizes
 and leaves. When passers-by spoil every stroke of the sender's search track (they walk
 right behind it through both crosses), the track itself still stays where the sender is:
 :func:`in_place` tells such a track from its last few seconds of blobs, and the decoder
-then measures a window there like a probe's (see ``MBCDecoder._in_place_probe``).
+then measures a window there like a probe's (``stages.probes``).
 
 Measured on the bench's clips (the sender's search tracks, 3 s of blobs): the centres of
 its blobs stay within 1.7-3.8 of its sizes of their median (clean, 1-5 m; 2-4.8 with

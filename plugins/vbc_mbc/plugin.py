@@ -9,11 +9,10 @@ from typing import Any
 from vbc_core.hookspecs import hookimpl
 from vbc_core.interfaces import CliOption, ModalitySpec
 
-from .config import DECODERS, DEFAULT_DECODER, DecoderConfigError, MBCDecoderConfig
-from .decoder import MBCDecoder
+from .config import DECODERS, DEFAULT_DECODER, REMOVED, DecoderConfigError
 from .encoder import Trajectory, encode
 from .params import MotionParams
-from .senders import SENDER_OPTIONS, coordinated, coordinated_staged, sender_options
+from .senders import SENDER_OPTIONS, coordinated_staged, sender_options
 from .stages.config import StagedConfig
 
 
@@ -32,31 +31,28 @@ def make_decoder(fps: float | None = None, width: int | None = None, height: int
                  decoder: str = DEFAULT_DECODER, **options: Any) -> Any:
     """A decoder of every sender in view (:class:`~vbc_mbc.senders.SenderCoordinator`, one
     decoder instance per sender, when ``max_senders`` > 1; else the decoder itself).
-    ``decoder``: one of :data:`~vbc_mbc.config.DECODERS` (default: the staged pipeline).
-    ``options``: ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`) and, for the
-    staged decoder, :class:`~vbc_mbc.stages.config.StagedConfig` tables
-    (``{"search": {...}, ...}``); for the legacy one flat :class:`MBCDecoderConfig` fields.
+    ``decoder``: one of :data:`~vbc_mbc.config.DECODERS` (the staged pipeline; a removed
+    one, :data:`~vbc_mbc.config.REMOVED`, is one error line saying so).
+    ``options``: ``max_senders`` (:data:`~vbc_mbc.senders.SENDER_OPTIONS`) and
+    :class:`~vbc_mbc.stages.config.StagedConfig` tables (``{"search": {...}, ...}``).
     Unknown ones: error.
 
     The stream's fps and frame size are accepted for the common factory signature; the decoder
     takes its timing from each frame's timestamp and its geometry from the frames themselves.
     """
-    options = dict(options)
-    mine = sender_options(options)
-    if decoder == "staged":
-        from .stages.pipeline import StagedDecoder
-
-        staged = StagedConfig.from_mapping(options)
-        if mine["max_senders"] == 1:
-            return StagedDecoder(staged)
-        return coordinated_staged(staged, mine["max_senders"])
-    if decoder != "legacy":
+    if isinstance(decoder, str) and decoder in REMOVED:
+        raise DecoderConfigError(REMOVED[decoder], "decoder")
+    if not isinstance(decoder, str) or decoder not in DECODERS:
         raise DecoderConfigError(f"unknown mbc decoder {str(decoder)[:30]!r} (expected one of "
                                  f"{', '.join(DECODERS)})", "decoder")
-    cfg = MBCDecoderConfig.from_mapping(options)
+    from .stages.pipeline import StagedDecoder
+
+    options = dict(options)
+    mine = sender_options(options)
+    staged = StagedConfig.from_mapping(options)
     if mine["max_senders"] == 1:  # one sender: the decoder itself (what the hybrid's uses)
-        return MBCDecoder(cfg)
-    return coordinated(cfg, mine["max_senders"])
+        return StagedDecoder(staged)
+    return coordinated_staged(staged, mine["max_senders"])
 
 
 @hookimpl
@@ -68,19 +64,18 @@ def vbc_modalities() -> list[ModalitySpec]:
             "(one LVU = 5 cm of arc), decoded from dense optical flow",
             encoder=encode_session,
             decoder=make_decoder,
-            # the default decoder's parameters (a --config without --decoder): the staged
-            # decoder's tables; --decoder legacy checks its own flat fields
+            # the decoder's parameters: the staged decoder's tables
             decoder_defaults={**StagedConfig().to_dict(),
                               **{k: r.default for k, r in SENDER_OPTIONS.items()}},
             default=True,  # vbc's first modality, the paper's: what runs without --modality
             cli_options=(
                 CliOption("--waypoints", "write the TCP path (t,x,y)", ("encode",),
                           dest="waypoints", kind="output", metavar="OUT.csv"),
-                CliOption("--decoder", "which MBC decoder reads the video: staged (the "
-                          "default, issue #28's staged pipeline; --config: its tables) or "
-                          "legacy (the earlier decoder; --config: its flat fields)",
+                CliOption("--decoder", "which MBC decoder reads the video: staged, the only "
+                          "one (issue #28's staged pipeline; --config: its tables); the "
+                          "legacy decoder was removed in session 34",
                           ("decode", "bench"),
-                          dest="decoder", kind="decoder", metavar="NAME", choices=DECODERS),
+                          dest="decoder", kind="decoder", metavar="NAME"),
                 CliOption("--speed-scale", "the sender moves at F x the protocol's speeds "
                           "(moves take 1/F)", ("simulate",), dest="speed_scale", type=float,
                           metavar="F"),

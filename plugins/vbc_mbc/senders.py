@@ -17,7 +17,7 @@ One decoder instance reads one sender. The coordinator keeps:
 When the searcher locks on a sender it becomes that sender's slot and a fresh searcher
 replays the last ``replay_s`` of frames (the other windows excluded), so that a second
 sender whose cross began while the first was being found is not missed. A session opened
-on a partial cross is *tentative* in the legacy decoder: its events (and so its window)
+on a partial cross may be *tentative*: its events (and so its window)
 are held until its symbols confirm it; meanwhile the new searcher waits, the frames are
 kept, and it replays them once the window is known (a dropped tentative session's instance
 becomes the searcher again).
@@ -44,9 +44,9 @@ moment later than the other senders' of the same frames.
   window it reads, x0, y0, x1, y1), ``info["roi_centre_px"]`` and ``info["roi_radius_px"]``;
 * ``finish()``, ``annotate(frame)``, ``trace()`` as ``vbc_core.interfaces.Decoder``.
 
-``vbc_mbc.decoder.MBCDecoder`` and ``vbc_mbc.stages.pipeline.StagedDecoder`` support all of
-it (:func:`coordinated`, :func:`coordinated_staged`). Pure coordination: no flow, no pixels
-measured here beyond one grey conversion per frame and the replay buffer.
+``vbc_mbc.stages.pipeline.StagedDecoder`` supports all of it (:func:`coordinated_staged`).
+Pure coordination: no flow, no pixels measured here beyond one grey conversion per frame
+and the replay buffer.
 """
 
 from __future__ import annotations
@@ -563,28 +563,6 @@ class SenderCoordinator:
             if not locked:
                 self._searcher = m
         return events
-
-def coordinated(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
-    """The legacy :class:`~vbc_mbc.decoder.MBCDecoder` (``config``: an ``MBCDecoderConfig``)
-    coordinated: ``vbc decode --modality mbc``'s decoder.
-
-    A replay covers the longest cross (``cross_max_seconds``); a finished window stays with
-    its keeper while the searcher's buffer may still hold that session (``buffer_seconds``,
-    ``lookback_seconds``). Beside locked senders the search for one more measures every
-    other frame and runs no in-place probes: they kept probing the locked senders' own
-    arms (docs/senders.md).
-    """
-    from .config import MBCDecoderConfig
-    from .decoder import MBCDecoder
-
-    cfg = config if config is not None else MBCDecoderConfig()
-    beside = replace(cfg, search_frame_step=max(2, cfg.search_frame_step),
-                     in_place_seconds=0.0)
-    return SenderCoordinator(lambda: MBCDecoder(cfg), max_senders,
-                             replay_s=cfg.cross_max_seconds,
-                             handover_s=max(cfg.buffer_seconds, cfg.lookback_seconds),
-                             make_beside=lambda: MBCDecoder(beside))
-
 
 def coordinated_staged(config: Any = None, max_senders: int = 1) -> SenderCoordinator:
     """The staged :class:`~vbc_mbc.stages.pipeline.StagedDecoder` (``config``: a

@@ -333,14 +333,3 @@ def join_collinear(a: Stroke, b: Stroke, max_gap: float = 0.5,
     bridge = float(np.hypot(*(b.start - a.stop)))
     return stroke_from_points(np.vstack([a.points, b.points]), a.frame_start, b.frame_end,
                               a.t_start, b.t_end, a.rho + bridge + b.rho, b.end)
-
-
-def concat_strokes(a: Stroke, b: Stroke, step: int) -> Stroke:
-    """``a`` then ``b`` as one stroke, re-measured like a stroke (whatever their directions).
-
-    For one motion that a false stop cut in two (a passer-by behind the sender hid it for
-    a few frames) when the protocol says what the whole must be: the lead-in.
-    """
-    pts = np.vstack([a.points, b.points])
-    return stroke_from_points(pts, a.frame_start, b.frame_end, a.t_start, b.t_end,
-                              path_length(pts, step), b.end)

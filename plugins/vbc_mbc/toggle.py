@@ -145,23 +145,6 @@ def _match(last: tuple[Stroke, ...], skip: int, p: CrossParams, scale: float,
     return CrossFit(centre=centre, d=d, residual=residual, strokes=last)
 
 
-def cross_under_way(strokes: Sequence[Stroke], d: float, params: CrossParams | None = None
-                    ) -> int:
-    """How many of ``strokes`` trace, from the first, the opening strokes of a cross of
-    stroke length ``d`` (each pointing its way, straight, ``d`` long within the tolerance):
-    0 if the first does not. A cross is drawn stroke by stroke; this tells one that is
-    being drawn from strokes that are no cross."""
-    p = params or CrossParams()
-    cos_tol = math.cos(math.radians(p.angle_tolerance_deg))
-    n = 0
-    for s, e in zip(strokes, CROSS_DIRECTIONS[:-1], strict=False):
-        if not (_points_along(s, e, cos_tol) and s.straightness >= p.min_straightness
-                and abs(s.rho / d - 1.0) <= p.length_tolerance):
-            break
-        n += 1
-    return n
-
-
 def _points_along(s: Stroke, e: np.ndarray, cos_tol: float) -> bool:
     """Whether stroke ``s`` points within the angle tolerance of unit direction ``e``."""
     return s.chord > 0 and (s.dx * e[0] + s.dy * e[1]) / s.chord >= cos_tol
@@ -203,7 +186,7 @@ def match_partial_cross(strokes: Sequence[Stroke], params: CrossParams | None = 
     the matched strokes after the last gap (the integrated path is intact there).
 
     This is weaker evidence than a whole cross: the decoder opens such a session
-    tentatively and confirms it by the symbols that follow (see ``MBCDecoder``).
+    tentatively and confirms it by the symbols that follow (``stages.pipeline``).
     """
     p = params or CrossParams()
     tail = tuple(strokes)[-(7 + max_extras):]
@@ -282,37 +265,6 @@ def _check_partial(run: tuple[Stroke, ...], got: list[int | None], p: CrossParam
                     numbers=tuple(j + 1 for _, j in pairs), extras=len(extras))
 
 
-def cross_plane(fit: CrossFit, min_ratio: float = 0.5) -> np.ndarray:
-    """The 2x2 map from the image to the sender's drawing plane, up to scale and rotation,
-    measured on the cross's strokes (identity when they cannot tell).
-
-    The camera sees the plane the sender draws in obliquely (azimuth, elevation, roll), so
-    the circle is an ellipse in the image and an arc's angle about the centre is not the
-    angle the sender swept. The cross's strokes run along the plane's two axes, so their
-    displacements ``V`` are ``d`` times the image of their unit directions ``U``: the least
-    squares ``A`` of ``V = U A^T`` maps the plane to the image, and its inverse undoes
-    the foreshortening. Identity when fewer than two strokes run along each axis, when
-    ``A`` flips or is singular, or when it foreshortens one axis below ``min_ratio`` of
-    the other (no sender reads at such an angle; the strokes are then more likely spoiled).
-    """
-    numbers = fit.numbers or tuple(range(8 - len(fit.strokes), 8))
-    u = CROSS_DIRECTIONS[[n - 1 for n in numbers]]
-    if min(int(np.sum(u[:, 0] != 0)), int(np.sum(u[:, 1] != 0))) < 2:
-        return np.eye(2)
-    v = np.array([(s.dx, s.dy) for s in fit.strokes], float)
-    at, *_ = np.linalg.lstsq(u, v, rcond=None)
-    a = at.T
-    sv = np.linalg.svd(a, compute_uv=False)
-    if np.linalg.det(a) <= 0 or sv[1] < min_ratio * sv[0]:
-        return np.eye(2)
-    return np.linalg.inv(a) * float(np.sqrt(np.linalg.det(a)))
-
-
 def roi_radius(d: float, alpha: float) -> float:
     """The communication window's radius from the cross stroke (eq. 6 times 1/alpha)."""
     return d / alpha
-
-
-def lvu_magnitude(d: float, lvu_per_d: float) -> float:
-    """Pixels of path per LVU, from the cross stroke length and the protocol's ratio."""
-    return d * lvu_per_d

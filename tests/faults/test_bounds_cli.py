@@ -31,31 +31,22 @@ def one_error_line(err: str) -> str:
     return lines[0]
 
 
-#: ``--modality`` and, for the MBC's legacy decoder, ``--decoder legacy`` (its flat fields).
-MODALITY_ARGS = {"mbc-legacy": ("--modality", "mbc", "--decoder", "legacy")}
-
-
 @pytest.mark.parametrize("modality, toml, key", [
-    ("mbc-legacy", "search_crop_pad = 0", "search_crop_pad"),
-    ("mbc-legacy", "roi_margin = -1", "roi_margin"),
-    ("mbc-legacy", "search_finest_scale = -3", "search_finest_scale"),
-    ("mbc-legacy", "roi_margin = nan", "roi_margin"),
-    ("mbc-legacy", "gate_k = nan", "gate_k"),
-    ("mbc-legacy", "pre_blur = inf", "pre_blur"),
-    ("mbc-legacy", "lookback_seconds = 1" + "0" * 400, "lookback_seconds"),
-    ("mbc-legacy", "[decoder]\nthreshold = [1, 2]", "threshold"),
-    ("mbc-legacy", "decoder = 5", "decoder"),
     ("mbc", "[search]\ncrop_pad = 0", "crop_pad"),
+    ("mbc", "[window]\nmargin = -1", "margin"),
+    ("mbc", "[search]\nfinest_scale = -3", "finest_scale"),
+    ("mbc", "[search]\ngate_k = nan", "gate_k"),
+    ("mbc", "[search]\npre_blur = inf", "pre_blur"),
     ("mbc", "[window]\nmargin = nan", "margin"),
     ("mbc", "[buffer]\nseconds = 1" + "0" * 400, "seconds"),
     ("mbc", "[decoder.search]\nthreshold = [1, 2]", "threshold"),
     ("mbc", "decoder = 5", "decoder"),
-    ("mbc", "gate_k = 3.0", "--decoder"),  # a legacy key: the line says how to use it
+    ("mbc", "gate_k = 3.0", "gate_k"),  # a key of the removed legacy decoder
     ("lbc", 'v_min = "bright"', "v_min"),
     ("lbc", "pulse = -0.1", "pulse"),
     ("lbc", "hues = [[10, 400]]", "hue"),
     ("hybrid", 'fill = 3', "fill"),
-    ("hybrid", "[mbc]\ngate_k = nan", "gate_k"),
+    ("hybrid", "[mbc.search]\ngate_k = nan", "gate_k"),
     ("hybrid", "lbc = 3", "lbc"),
     ("mbc", "a = " + "[" * 3000 + "]" * 3000, "nested too deeply"),
 ])
@@ -64,7 +55,7 @@ def test_a_bad_config_is_one_line_naming_file_and_key(tmp_path, capsys, modality
     cfg.write_text(toml + "\n", encoding="utf-8")
     video = tmp_path / "never-opened.mp4"  # the config is checked before the video
     code, out, err = run(capsys, "decode", str(video),
-                         *MODALITY_ARGS.get(modality, ("--modality", modality)), "--config",
+                         "--modality", modality, "--config",
                          str(cfg), "--no-progress")
     line = one_error_line(err)
     assert code != 0 and out == ""
@@ -75,20 +66,20 @@ def test_a_bad_config_is_one_line_naming_file_and_key(tmp_path, capsys, modality
 def test_a_bad_config_exits_non_zero_with_one_line_from_the_installed_command(tmp_path):
     """The same through a real process (stderr as a user sees it, warnings included)."""
     cfg = tmp_path / "bad.toml"
-    cfg.write_text("gate_k = nan\n", encoding="utf-8")
+    cfg.write_text("[search]\ngate_k = nan\n", encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "vbc_core.cli", "decode", "x.mp4",
-                           "--decoder", "legacy", "--config", str(cfg)],
+                           "--config", str(cfg)],
                           cwd=tmp_path, capture_output=True, text=True, timeout=120,
                           env={**os.environ, "PYTHONPATH": f"{ROOT}:{ROOT / 'plugins'}"})
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr.splitlines() == [
-        f"vbc: error: config {cfg}: mbc decoder parameter gate_k must be a number in [0, 20], "
-        "got nan"]
+        f"vbc: error: config {cfg}: staged search parameter gate_k must be a number in "
+        "[0, 20], got nan"]
 
 
 @pytest.mark.parametrize("toml, options", [
-    ("[decoder.search]\ngate_k = 3\n[decoder.window]\nmargin = 2.0\n", ()),  # staged
-    ("[decoder]\ngate_k = 3\nsearch_crop_pad = -1\n", ("--decoder", "legacy")),
+    ("[decoder.search]\ngate_k = 3\n[decoder.window]\nmargin = 2.0\n", ()),
+    ("[search]\ngate_k = 3\n", ("--decoder", "staged")),
 ])
 def test_a_good_config_still_reaches_the_video(tmp_path, capsys, toml, options):
     cfg = tmp_path / "good.toml"

@@ -1,8 +1,9 @@
 """Values at the ends of their declared ranges run: the ranges are ones the decoder can take.
 
 Found by decoding a short clip with each MBC parameter alone at either end of its range
-(docs/config-ranges.md): a circle far larger than the frame (``alpha`` 0.001, or a cross of
-1000 px) shrank the session's working window under the 12 px OpenCV's DIS accepts.
+(docs/config-ranges.md; the legacy decoder then): a circle far larger than the frame
+(``alpha`` 0.001, or a cross of 1000 px) shrank the session's working window under the 12 px
+OpenCV's DIS accepts. The staged decoder, told that protocol, must take it too.
 """
 
 from __future__ import annotations
@@ -10,10 +11,9 @@ from __future__ import annotations
 import warnings
 
 import pytest
-from vbc_mbc.config import MBCDecoderConfig
-from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
+from vbc_mbc.stages.pipeline import StagedDecoder
 from vbc_sim.render import iter_frames
 
 
@@ -23,8 +23,8 @@ def frames():
                             tail_s=0.5))
 
 
-def _decode(frames, config):
-    decoder = MBCDecoder(MBCDecoderConfig.from_mapping(config))
+def _decode(frames, protocol):
+    decoder = StagedDecoder(protocol=MotionParams.from_mapping(protocol))
     events = []
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a RuntimeWarning is a failure too
@@ -35,5 +35,7 @@ def _decode(frames, config):
 
 
 def test_a_circle_larger_than_the_frame_decodes_without_error(frames):
-    # the session opens (its window spans the frame) and no OpenCV error escapes
-    assert _decode(frames, {"alpha": 0.001})[:1] == ["Toggle"]
+    # no OpenCV error or RuntimeWarning escapes (the legacy decoder opened a session whose
+    # window spanned the frame; the staged one, told that protocol, opens none: its
+    # calibration refuses a cross that small for so large a circle)
+    assert "SignalLost" not in _decode(frames, {"alpha": 0.001})

@@ -18,17 +18,12 @@ from hypothesis import strategies as st
 from vbc_core.params import ParamError, Range, ranges_of
 from vbc_core.plugins import get_plugin_manager
 
-#: The modalities' default decoders, and the MBC's legacy one (``--decoder legacy``).
-MODALITIES = ("mbc", "mbc-legacy", "lbc", "hybrid")
+#: The modalities' decoders.
+MODALITIES = ("mbc", "lbc", "hybrid")
 
 
 def _factory(modality: str):
-    """The decoder factory the CLI calls for ``modality`` (``mbc-legacy``: with
-    ``--decoder legacy``, the MBC's flat parameters)."""
-    if modality == "mbc-legacy":
-        mbc = get_plugin_manager().modality("mbc").decoder
-        # as vbc decode does: the option's value wins over a "decoder" key in the file
-        return lambda **table: mbc(**{**table, "decoder": "legacy"})
+    """The decoder factory the CLI calls for ``modality``."""
     return get_plugin_manager().modality(modality).decoder
 
 
@@ -77,11 +72,8 @@ def _field_set(modality: str) -> dict[str, Range | None]:
     from vbc_hybrid.decoder import DECODER_FIELDS as HYBRID
     from vbc_lbc.decoder import DECODER_FIELDS as LBC
     from vbc_lbc.params import LedParams
-    from vbc_mbc.config import MBCDecoderConfig
     from vbc_mbc.senders import SENDER_OPTIONS
 
-    if modality == "mbc-legacy":
-        return {**ranges_of(MBCDecoderConfig), **SENDER_OPTIONS}
     spec = get_plugin_manager().modality(modality)
     declared = {"mbc": dict(SENDER_OPTIONS),  # and the stages' tables (no Range of their own)
                 "lbc": {**ranges_of(LedParams), **LBC},
@@ -109,8 +101,8 @@ def _tables(modality: str, depth: int = 0) -> st.SearchStrategy:
         if rng is not None:
             options.append(_valid_values(rng))
         if modality == "hybrid" and key in ("mbc", "lbc") and depth == 0:
-            # the hybrid's motion channel is the legacy MBC decoder (docs/hybrid.md)
-            options.append(_tables("mbc-legacy" if key == "mbc" else key, depth + 1))
+            # the channels' own tables (the motion channel's: the staged decoder's)
+            options.append(_tables(key, depth + 1))
         if modality == "mbc" and key in _stages():
             options += [_stage_table(_stages()[key])] * 3
         return st.one_of(*options)
@@ -130,9 +122,11 @@ def _check(modality: str, table: dict) -> None:
         assert message and "\n" not in message, message
         assert len(message) < 400, message
         nested = set()  # the keys of its tables (the hybrid's channels, the staged stages)
-        for sub in table.values():
-            if isinstance(sub, dict):
-                nested |= set(sub)
+        subs = [sub for sub in table.values() if isinstance(sub, dict)]
+        while subs:
+            sub = subs.pop()
+            nested |= set(sub)
+            subs += [v for v in sub.values() if isinstance(v, dict)]
         assert isinstance(exc.key, str), message
         assert exc.key in table or exc.key in nested or exc.key in ("mbc", "lbc"), (exc.key, table)
         assert exc.key in message, message
@@ -175,20 +169,19 @@ def test_every_declared_value_in_range_is_accepted(modality):
 
 def test_the_issue_cases_name_their_key():
     """The values issue 30 found: each refused, naming the key (and nothing decodes silently)."""
-    cases = [("mbc-legacy", {"search_crop_pad": 0}), ("mbc-legacy", {"roi_margin": -1}),
-             ("mbc-legacy", {"search_finest_scale": -3}),
-             ("mbc-legacy", {"roi_margin": math.nan}), ("mbc-legacy", {"gate_k": math.nan}),
-             ("mbc-legacy", {"pre_blur": math.inf}), ("mbc", {"search": {"crop_pad": 0}}),
+    cases = [("mbc", {"search": {"crop_pad": 0}}), ("mbc", {"window": {"margin": -1}}),
+             ("mbc", {"search": {"finest_scale": -3}}), ("mbc", {"search": {"gate_k": math.nan}}),
+             ("mbc", {"search": {"pre_blur": math.inf}}),
              ("mbc", {"window": {"margin": math.nan}}), ("mbc", {"buffer": {"seconds": 0}}),
              ("lbc", {"v_min": "bright"}), ("hybrid", {"lbc": {"v_min": "bright"}}),
-             ("hybrid", {"mbc": {"gate_k": math.nan}}), ("hybrid", {"mbc": 5})]
+             ("hybrid", {"mbc": {"search": {"gate_k": math.nan}}}), ("hybrid", {"mbc": 5})]
     for modality, table in cases:
         factory = _factory(modality)
         with pytest.raises(ParamError) as info:
             factory(**table)
-        key = next(iter(table))
-        inner = table[key]
-        named = next(iter(inner)) if isinstance(inner, dict) else key
+        named, inner = next(iter(table.items()))
+        while isinstance(inner, dict):  # the innermost key names the value
+            named, inner = next(iter(inner.items()))
         assert info.value.key == named and named in str(info.value), str(info.value)
 
 

@@ -8,7 +8,6 @@ import pytest
 from vbc_hybrid.decoder import DECODER_FIELDS as HYBRID
 from vbc_lbc.decoder import DECODER_FIELDS as LBC
 from vbc_lbc.params import LedParams
-from vbc_mbc.config import MBCDecoderConfig
 from vbc_mbc.params import MotionParams
 from vbc_mbc.senders import SENDER_OPTIONS as MBC_SENDERS
 from vbc_mbc.stages.calibration import CalibrationConfig
@@ -22,11 +21,11 @@ from vbc_core.params import ranges_doc
 DOC = Path(__file__).resolve().parents[2] / "docs" / "config-ranges.md"
 
 
-@pytest.mark.parametrize("spec", [MBCDecoderConfig, MotionParams, LedParams, LBC, HYBRID,
+@pytest.mark.parametrize("spec", [MotionParams, LedParams, LBC, HYBRID,
                                   SCENE_OPTIONS, SimParams, ReaderConfig, CalibrationConfig,
                                   BufferConfig, SearchConfig, WindowConfig, LookBackConfig,
                                   MBC_SENDERS, SIM_SENDERS],
-                         ids=["mbc", "motion", "led", "lbc", "hybrid", "simulate", "sim-params",
+                         ids=["motion", "led", "lbc", "hybrid", "simulate", "sim-params",
                               "staged-reader", "staged-calibration", "staged-buffer",
                               "staged-search", "staged-window", "staged-lookback", "mbc-senders",
                               "sim-senders"])

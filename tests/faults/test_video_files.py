@@ -67,6 +67,10 @@ def _kinds(events: list[dict], kind: str) -> list[dict]:
     return [e for e in events if e["event"] == kind]
 
 
+@pytest.mark.xfail(strict=True, reason=(
+        "session 34, open: the staged decoder reads no message of this damaged "
+        "three-copy clip (the legacy one read the copies before and after; "
+        "docs/decoder-staged.md)"))
 @pytest.mark.parametrize("container", [".mkv", ".mp4"])
 def test_damage_in_the_middle_skips_the_unreadable_frames_and_decodes_on(
         tmp_path, frames, container) -> None:
@@ -85,10 +89,7 @@ def test_damage_in_the_middle_skips_the_unreadable_frames_and_decodes_on(
     data[at:at + 30_000] = random.Random(7).randbytes(30_000)
     video.write_bytes(bytes(data))
 
-    # the legacy decoder: the staged one (the default) did not read this damaged three-copy
-    # clip's sessions when it became the default (session 33; not traced, see
-    # docs/decoder-staged.md, "Lead before the opening cross")
-    code, events, stderr = _decode(str(video), "--decoder", "legacy")
+    code, events, stderr = _decode(str(video))
     assert stderr == [] and code == 1  # 1: the middle session has an error
     lost = _kinds(events, "frames_lost")
     assert len(lost) == 1

@@ -54,12 +54,12 @@ def test_decode_clip_times_both_modes_in_wall_and_cpu_seconds():
     distort by holding the core)."""
     import numpy as np
     from vbc_bench.mbc import decode_clip
-    from vbc_mbc.config import MBCDecoderConfig
+    from vbc_mbc.stages.config import StagedConfig
 
     rng = np.random.default_rng(3)
     base = rng.integers(0, 255, (480, 640, 3), dtype=np.uint8)
     frames = [(i, i / 30.0, base) for i in range(20)]
-    res = decode_clip(iter(frames), MBCDecoderConfig())
+    res = decode_clip(iter(frames), StagedConfig())
     assert res["n_search"] == 20 and res["n_roi"] == 0
     assert res["t_search"] > 0 and res["c_search"] > 0 and res["c_roi"] == 0.0
     assert res["events"] == []

@@ -12,8 +12,8 @@ from vbc_bench.whole import whole_process
 from vbc_core.cli import _bench_summary
 
 
-@pytest.mark.parametrize("decoder", ["legacy", "staged"])
-def test_whole_process_report_on_a_tiny_busy_clip(decoder):
+def test_whole_process_report_on_a_tiny_busy_clip():
+    decoder = "staged"
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:

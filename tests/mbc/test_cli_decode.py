@@ -32,9 +32,9 @@ def test_decode_json_lines_carry_the_session_and_its_message(clip, capsys) -> No
 
 
 def test_the_plot_shows_every_symbol_against_the_ground_truth(clip, tmp_path) -> None:
-    from vbc_mbc.decoder import MBCDecoder
+    from vbc_mbc.stages.pipeline import StagedDecoder
 
-    dec = MBCDecoder()
+    dec = StagedDecoder()
     cap = cv2.VideoCapture(str(clip))
     index = 0
     while True:

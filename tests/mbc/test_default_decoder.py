@@ -1,5 +1,5 @@
-"""The MBC modality's default decoder is the staged one; ``--decoder legacy`` runs the legacy
-one (issue #28 item 1: kept runnable until the staged one has replaced it)."""
+"""The MBC modality's decoder is the staged one; the legacy decoder it replaced (issue #28
+item 1) was removed in session 34, and asking for it is one line naming the staged one."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 from vbc_mbc.config import DECODERS, DEFAULT_DECODER, DecoderConfigError
-from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.plugin import make_decoder
 from vbc_mbc.senders import SenderCoordinator
 from vbc_mbc.stages.config import StagedConfig
@@ -18,18 +17,18 @@ from vbc_core.cli import main
 from vbc_core.plugins import get_plugin_manager
 
 
-def test_the_factory_makes_the_staged_decoder_unless_told_legacy() -> None:
-    assert DEFAULT_DECODER == "staged" and DECODERS == ("staged", "legacy")
+def test_the_factory_makes_the_staged_decoder() -> None:
+    assert DEFAULT_DECODER == "staged" and DECODERS == ("staged",)
     assert isinstance(make_decoder(), StagedDecoder)
-    assert isinstance(make_decoder(search={"scale": 0.4}), StagedDecoder)
-    assert isinstance(make_decoder(decoder="legacy"), MBCDecoder)
-    assert isinstance(make_decoder(decoder="legacy", gate_k=3.0), MBCDecoder)
+    assert isinstance(make_decoder(decoder="staged", search={"scale": 0.4}), StagedDecoder)
     assert isinstance(make_decoder(max_senders=2), SenderCoordinator)
-    # each decoder takes its own parameters only: the other's is one error naming it
+    # a flat key of the removed decoder is one error naming it
     with pytest.raises(DecoderConfigError, match="gate_k"):
         make_decoder(gate_k=3.0)
-    with pytest.raises(DecoderConfigError, match="search"):
-        make_decoder(decoder="legacy", search={"scale": 0.4})
+    with pytest.raises(DecoderConfigError, match="removed.*staged"):
+        make_decoder(decoder="legacy")
+    with pytest.raises(DecoderConfigError, match="unknown mbc decoder"):
+        make_decoder(decoder="fancy")
 
 
 def test_the_modality_s_factory_and_defaults_are_the_staged_decoder_s() -> None:
@@ -38,31 +37,33 @@ def test_the_modality_s_factory_and_defaults_are_the_staged_decoder_s() -> None:
     assert spec.decoder_defaults == {**StagedConfig().to_dict(), "max_senders": 1}
 
 
-def _decode(clip: Path, capsys, *extra: str) -> list[dict]:
+def _decode(clip: Path, capsys, *extra: str) -> tuple[int, list[dict], str]:
     capsys.readouterr()
-    assert main(["decode", "--modality", "mbc", str(clip), "--json", "--no-progress",
-                 *extra]) == 0
-    return [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    rc = main(["decode", "--modality", "mbc", str(clip), "--json", "--no-progress", *extra])
+    out, err = capsys.readouterr()
+    return rc, [json.loads(x) for x in out.splitlines()], err
 
 
-@pytest.mark.parametrize("options, decoder", [((), "staged"),
-                                              (("--decoder", "legacy"), "legacy")])
-def test_vbc_decode_reads_the_clip_with_the_chosen_decoder(halt_clip, capsys, options,
-                                                           decoder) -> None:
-    lines = _decode(halt_clip, capsys, *options)
+@pytest.mark.parametrize("options", [(), ("--decoder", "staged")])
+def test_vbc_decode_reads_the_clip_with_the_staged_decoder(halt_clip, capsys, options) -> None:
+    rc, lines, _ = _decode(halt_clip, capsys, *options)
+    assert rc == 0
     starts = [x for x in lines if x["event"] == "session_start"]
-    # the staged decoder names itself in its session's facts; the legacy one names none
-    assert len(starts) == 1 and starts[0]["info"].get("decoder", "legacy") == decoder
+    assert len(starts) == 1 and starts[0]["info"].get("decoder") == "staged"
     assert [x["text"] for x in lines if x["event"] == "message"] == ["Atomic -> Halt"]
 
 
-def test_a_legacy_config_without_decoder_legacy_is_one_line_saying_so(tmp_path, capsys
-                                                                       ) -> None:
+def test_decoder_legacy_is_one_line_naming_the_staged_decoder(halt_clip, capsys) -> None:
+    rc, lines, err = _decode(halt_clip, capsys, "--decoder", "legacy")
+    assert rc != 0 and lines == [] and len(err.splitlines()) == 1
+    assert "legacy" in err and "removed" in err and "staged" in err
+
+
+def test_a_legacy_config_is_one_line_naming_the_key(tmp_path, capsys) -> None:
     cfg = tmp_path / "legacy.toml"
     cfg.write_text("[decoder]\ngate_k = 3.0\n", encoding="utf-8")
     capsys.readouterr()
     # refused before the video is opened (it need not exist)
     assert main(["decode", str(tmp_path / "none.mkv"), "--config", str(cfg)]) != 0
     out, err = capsys.readouterr()
-    assert out == "" and len(err.splitlines()) == 1
-    assert "gate_k" in err and "--decoder" in err and "legacy" in err
+    assert out == "" and len(err.splitlines()) == 1 and "gate_k" in err

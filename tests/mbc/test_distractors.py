@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from vbc_mbc.decoder import MBCDecoder
 from vbc_mbc.encoder import encode
+from vbc_mbc.stages.pipeline import StagedDecoder
 from vbc_sim.render import Scene
 
 from vbc_core.lvu import Symbol, Toggle
@@ -23,7 +23,7 @@ def test_cross_is_found_while_a_person_passes_right_behind_the_sender() -> None:
         abs(float(c.x_at(cross["t_start"] + 0.1 * k)) - wx) < c.half_width_px
         for k in range(int(10 * (cross["t_end"] - cross["t_start"]))))]
     assert len(behind) == 1, "the scene no longer has a person passing during the cross"
-    dec = MBCDecoder()
+    dec = StagedDecoder()
     events = []
     for index, t, frame in scene.frames():
         events += dec.process(frame, t, index)
@@ -31,6 +31,7 @@ def test_cross_is_found_while_a_person_passes_right_behind_the_sender() -> None:
             break
     opening = events[0]
     assert isinstance(opening, Toggle) and opening.info["opens"]
-    assert opening.frame <= cross["frame_end"] + 15
+    # the staged decoder opens once its window has cut the cross's last stroke (pending mode)
+    assert opening.frame <= cross["frame_end"] + 30
     assert opening.info["d_px"] == pytest.approx(truth.d_px, rel=0.2)
     assert [e.lvu for e in events if isinstance(e, Symbol)] == [3, 2]

@@ -1,4 +1,4 @@
-"""ToggleCommunications recognition: directions, geometry, size; ROI and LVU arithmetic."""
+"""ToggleCommunications recognition: directions, geometry, size; ROI arithmetic."""
 
 from __future__ import annotations
 
@@ -8,8 +8,6 @@ from vbc_mbc.shifts import Stroke
 from vbc_mbc.toggle import (
     CROSS_DIRECTIONS,
     CrossParams,
-    cross_under_way,
-    lvu_magnitude,
     match_cross,
     match_partial_cross,
     roi_radius,
@@ -89,9 +87,8 @@ def test_ends_that_do_not_close_are_rejected() -> None:
     assert "fit a cross" in why[-1]
 
 
-def test_roi_and_lvu_arithmetic() -> None:
+def test_roi_arithmetic() -> None:
     assert roi_radius(10.0, 1 / 3) == pytest.approx(30.0)
-    assert lvu_magnitude(10.0, 1.5) == pytest.approx(15.0)
 
 
 def test_the_first_two_strokes_may_be_missing_when_allowed() -> None:
@@ -165,16 +162,3 @@ def test_what_is_not_a_partial_cross(case: str) -> None:
     why: list[str] = []
     assert match_partial_cross(_path(vectors, (0.0, -D)), why=why) is None
     assert why
-
-
-def test_a_cross_under_way_counts_its_strokes_drawn_so_far() -> None:
-    d = 10.0
-    strokes = _strokes(CROSS_DIRECTIONS, d, (0.0, -d))
-    for k in range(7):
-        assert cross_under_way(strokes[:k], d) == min(k, 6)
-    # a wrong turn, a stroke of another length, or another size: the count stops there
-    wrong = _strokes(np.vstack([CROSS_DIRECTIONS[:3], [(0, -1)]]), d, (0.0, -d))
-    assert cross_under_way(wrong, d) == 3
-    assert cross_under_way(_strokes(CROSS_DIRECTIONS[:4], d, (0.0, -d),
-                                    [d, d, 2 * d, d]), d) == 2
-    assert cross_under_way(strokes[:5], 2.5 * d) == 0

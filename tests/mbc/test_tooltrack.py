@@ -97,80 +97,6 @@ def test_on_mask_scales_the_corners_to_a_downscaled_mask() -> None:
     assert tracker.on_mask(small, 0.5, 0.5)
 
 
-CART_FROM = 16
-
-
-def _window_readings(tool_track: str, frames: int = 30, cart_speed: float = 2.5,
-                     flows: list | None = None) -> np.ndarray:
-    """Per-frame sender motion a session window reads: a textured tool moving 1 px a frame
-    right and, from frame ``CART_FROM`` on, a textured band (a cart) coming in from the left
-    right behind it (``cart_speed`` px a frame; 2.5 is below the speed cap, so its flow merges with
-    the tool's and no passer-by is flagged: "passers_by" reads the blob's flow there,
-    "always" the corners). ``flows``: gets, per frame, whether the window's dense flow
-    was computed."""
-    from vbc_mbc.config import MBCDecoderConfig
-    from vbc_mbc.decoder import MBCDecoder
-
-    rng = np.random.default_rng(5)
-    background = cv2.GaussianBlur(rng.integers(40, 140, (480, 640)).astype(np.uint8),
-                                  (0, 0), 1.0)
-    cart = cv2.GaussianBlur(rng.integers(60, 200, (60, 1400)).astype(np.uint8), (0, 0), 1.5)
-    tool = cv2.GaussianBlur(rng.integers(0, 255, (24, 24)).astype(np.uint8), (0, 0), 0.8)
-    dec = MBCDecoder(MBCDecoderConfig(tool_track=tool_track))
-    dec._shape = (480, 640)
-    lock = dec._make_lock(1, np.array([320.0, 240.0]), 12.0, 6.0)
-    x0, y0, x1, y1 = lock.box
-    out = []
-    for i in range(frames):
-        frame = background.copy()
-        if i >= CART_FROM:  # the tool moves alone first: its corners are seeded
-            shift = int(round(cart_speed * i))
-            front = 280 + int(round(cart_speed * (i - CART_FROM)))  # it comes in from the left
-            frame[225:285, :front] = cart[:, 700 - shift:700 - shift + front]
-        x = 300 + i
-        frame[238:262, x:x + 24] = tool
-        dec._flow_vis = None
-        v, _ = dec._window_step(lock, frame[y0:y1, x0:x1], i / 30.0, i)
-        if flows is not None:
-            flows.append(dec._flow_vis is not None)
-        out.append(v)
-    return np.array(out[CART_FROM + 12:])  # the cart has reached the tool
-
-
-def test_a_window_reads_the_tools_corners_not_the_cart_behind_it() -> None:
-    flow_only = _window_readings("off")
-    np.testing.assert_array_equal(_window_readings("passers_by"), flow_only)
-    corners = _window_readings("always")
-    # the tool's 1 px a frame, right, read from its corners...
-    np.testing.assert_allclose(np.median(corners, axis=0), (1.0, 0.0), atol=0.1)
-    assert np.abs(corners[:, 0] - 1.0).max() < 0.3
-    # ...where the blob's flow, merged with the cart's, is pulled away from it
-    assert np.abs(flow_only[:, 0] - 1.0).max() > 0.5
-
-
-def test_with_a_passer_by_flagged_the_window_reads_the_tools_corners() -> None:
-    # A passer-by faster than the speed cap (8 px a frame) right behind the tool.
-    flow_only = _window_readings("off", 40, cart_speed=8.0)
-    corners = _window_readings("passers_by", 40, cart_speed=8.0)
-    np.testing.assert_allclose(np.median(corners, axis=0), (1.0, 0.0), atol=0.1)
-    assert np.abs(corners[:, 0] - 1.0).max() < 0.3
-    assert np.abs(flow_only[:, 0] - 1.0).max() > 0.5
-
-
-def test_the_dense_flow_is_computed_only_while_the_corners_fail() -> None:
-    """With "always" the corners' reading replaces the blob's, so the window's DIS flow
-    (most of its time) is computed only to seed them: on the first frames, not after."""
-    flows: list = []
-    corners = _window_readings("always", flows=flows)
-    np.testing.assert_allclose(np.median(corners, axis=0), (1.0, 0.0), atol=0.1)
-    first = flows.index(True)  # the first measured frame: no corners yet, the flow seeds
-    assert first < CART_FROM
-    assert not any(flows[first + 1:])  # then the corners alone, cart or not
-    off: list = []
-    _window_readings("off", flows=off)
-    assert all(off[first:])
-
-
 def test_shift_moves_the_corners_and_ages_them() -> None:
     tracker = ToolTracker()
     tracker.points = np.float32([[[10.0, 20.0]], [[12.0, 22.0]]])
@@ -179,13 +105,12 @@ def test_shift_moves_the_corners_and_ages_them() -> None:
     assert tracker.age == 1
 
 
-def test_tool_seed_speed_is_checked() -> None:
-    from vbc_mbc.config import DecoderConfigError, MBCDecoderConfig
+def test_the_window_s_corner_fields_are_checked() -> None:
+    from vbc_mbc.config import DecoderConfigError
+    from vbc_mbc.stages.config import StagedConfig
 
-    with pytest.raises(DecoderConfigError, match="tool_seed_speed"):
-        MBCDecoderConfig(tool_seed_speed=-0.1)
-    with pytest.raises(DecoderConfigError, match="tool_reseed_frames"):
-        MBCDecoderConfig(tool_reseed_frames=0)
-    with pytest.raises(DecoderConfigError, match="tool_track"):
-        MBCDecoderConfig(tool_track="sometimes")
-    assert MBCDecoderConfig.from_mapping({"tool_track": "off"}).tool_track == "off"
+    with pytest.raises(DecoderConfigError, match="seed_speed"):
+        StagedConfig.from_mapping({"window": {"seed_speed": -0.1}})
+    with pytest.raises(DecoderConfigError, match="corners"):
+        StagedConfig.from_mapping({"window": {"corners": "sometimes"}})
+    assert StagedConfig.from_mapping({"window": {"corners": False}}).window.corners is False

@@ -3,7 +3,7 @@
 import pytest
 
 vbc_mbc_encoder = pytest.importorskip("vbc_mbc.encoder")
-vbc_mbc_decoder = pytest.importorskip("vbc_mbc.decoder")
+vbc_mbc_pipeline = pytest.importorskip("vbc_mbc.stages.pipeline")
 vbc_sim_render = pytest.importorskip("vbc_sim.render")
 
 from vbc_ur.sim_actuator import SimArmActuator  # noqa: E402
@@ -22,7 +22,7 @@ def test_session_executed_by_the_arm_model_decodes():
         seed=4,
         params=vbc_sim_render.SimParams(lead_s=0.4, tail_s=0.4),
     )
-    dec = vbc_mbc_decoder.MBCDecoder()
+    dec = vbc_mbc_pipeline.StagedDecoder()
     events = []
     for i, t, frame in scene.frames():
         events.extend(dec.process(frame, t, i))

@@ -1,13 +1,12 @@
 """The staged decoder's configuration: one frozen dataclass per stage, nested in
 :class:`StagedConfig`.
 
-Every field is declared with its type and range (:func:`vbc_core.params.param`), like the
-legacy :class:`~vbc_mbc.config.MBCDecoderConfig`; pixel quantities are *full-resolution*
-pixels (per frame) unless the field says otherwise. Where a stage does what the legacy
-decoder did, its default is the legacy default (read from ``MBCDecoderConfig()``, not
-copied), so the two decoders start from the same measurements. ``StagedConfig.from_mapping``
-takes a nested mapping (``{"search": {...}, "window": {...}}``, a TOML file's tables): an
-unknown table or key, a wrong type or a value out of range is a
+Every field is declared with its type and range (:func:`vbc_core.params.param`); pixel
+quantities are *full-resolution* pixels (per frame) unless the field says otherwise. Where a
+stage does what the legacy decoder (removed in session 34) did, its default is the legacy
+default, so the staged decoder started from the same measurements (docs/decoder-staged.md).
+``StagedConfig.from_mapping`` takes a nested mapping (``{"search": {...}, "window": {...}}``,
+a TOML file's tables): an unknown table or key, a wrong type or a value out of range is a
 :class:`~vbc_mbc.config.DecoderConfigError` naming it.
 """
 
@@ -20,11 +19,10 @@ from typing import Any
 
 from vbc_core.params import check_fields, check_mapping, param
 
-from ..config import DecoderConfigError, MBCDecoderConfig
+from ..config import DecoderConfigError
 from ..toggle import CrossParams
 from .reader import ReaderConfig
 
-_L = MBCDecoderConfig()
 _PRESETS = ("ultrafast", "fast", "medium")
 
 
@@ -37,14 +35,14 @@ class BufferConfig:
     #: before it (640x480 grey: 9.2 MB per second at 30 fps).
     #: They also bound how long a session the look-back may read back from a later cross
     #: (``lookback.read_back``; the legacy decoder's ``lookback_seconds``).
-    seconds: float = param(_L.lookback_seconds, 1.0, 60.0, unit="s")
+    seconds: float = param(30.0, 1.0, 60.0, unit="s")
     #: The highest frame rate the buffer is sized for (it holds ``seconds * max_fps``
     #: frames, allocated once; a faster camera keeps proportionally fewer seconds).
     max_fps: float = param(30.0, 1.0, 240.0, unit="fps")
     #: Pixels a caller painted over (``process(invalid=...)``) are kept with the frames;
     #: where a painting begins or ends, the flow this many px around it is no one's motion
     #: too (the legacy decoder's ``invalid_margin``).
-    painted_margin: int = param(_L.invalid_margin, 0, 32, unit="px")
+    painted_margin: int = param(1, 0, 32, unit="px")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged buffer parameter")
@@ -59,39 +57,39 @@ class SearchConfig:
     """The full-frame search for a sender's opening cross (``stages.search``)."""
 
     #: Downscale of the frame the search flow runs on (1/2: 4x fewer pixels).
-    scale: float = param(_L.search_scale, 0.05, 1.0)
+    scale: float = param(0.5, 0.05, 1.0)
     #: DIS preset and finest pyramid level of the search flow (``vbc_mbc.flow``).
-    preset: str = param(_L.search_preset, choices=_PRESETS)
-    finest_scale: int = param(_L.search_finest_scale, 0, 4)
+    preset: str = param("ultrafast", choices=_PRESETS)
+    finest_scale: int = param(1, 0, 4)
     #: The flow is computed only over the box of changed pixels padded by this many search
     #: pixels (DIS needs context; at least 12, OpenCV's DIS refuses smaller images).
-    crop_pad: int = param(_L.search_crop_pad, 12, 256, unit="px")
+    crop_pad: int = param(16, 12, 256, unit="px")
     #: Gaussian blur before the flow (sigma in search pixels; 0: off).
-    pre_blur: float = param(_L.pre_blur, 0.0, 8.0, unit="px")
+    pre_blur: float = param(1.0, 0.0, 8.0, unit="px")
     #: Change gate: frames between the differenced images and the threshold in noise
     #: sigmas (DIS invents flow on flat noisy background; the gate keeps real movers).
-    gate_lag: int = param(_L.gate_lag, 1, 10)
-    gate_k: float = param(_L.gate_k, 0.0, 20.0)
+    gate_lag: int = param(3, 1, 10)
+    gate_k: float = param(4.0, 0.0, 20.0)
     #: Flow magnitude (px/frame) above which a gated pixel moves; low, the gate drops noise.
-    threshold: float = param(_L.threshold, 0.0, 10.0, lo_open=True, unit="px/frame")
+    threshold: float = param(0.05, 0.0, 10.0, lo_open=True, unit="px/frame")
     #: Blob shaping: magnitude blur (sigma), opening and closing kernel sides (px of the
     #: search image) and the smallest blob (full-resolution px^2).
-    blur_sigma: float = param(_L.blur_sigma, 0.0, 8.0, unit="px")
-    open_size: int = param(_L.open_size, 0, 15)
-    close_size: int = param(_L.close_size, 0, 15)
-    min_area: int = param(_L.min_area, 1, 10000, unit="px^2")
+    blur_sigma: float = param(1.0, 0.0, 8.0, unit="px")
+    open_size: int = param(3, 0, 15)
+    close_size: int = param(5, 0, 15)
+    min_area: int = param(12, 1, 10000, unit="px^2")
     #: "peak": a blob's motion is that of its fastest part (the tool, not the whole arm).
-    measure: str = param(_L.measure, choices=("mean", "peak"))
-    peak_fraction: float = param(_L.peak_fraction, 0.0, 1.0)
+    measure: str = param("peak", choices=("mean", "peak"))
+    peak_fraction: float = param(0.8, 0.0, 1.0)
     #: Track association reach (full-resolution px) and how long a track survives unseen.
-    t_t: float = param(_L.t_t, 0.0, 500.0, unit="px")
-    track_gap: float = param(_L.track_gap, 0.0, 10.0, unit="s")
+    t_t: float = param(22.5, 0.0, 500.0, unit="px")
+    track_gap: float = param(1.0, 0.0, 10.0, unit="s")
     #: Stroke cutting of each track: still below ``v_stop`` px/frame for ``stop_frames``
     #: frames, or a direction shift of ``t_theta`` rad over ``angle_window`` frames.
-    v_stop: float = param(_L.v_stop, 0.0, 10.0, unit="px/frame")
-    stop_frames: int = param(_L.stop_frames, 1, 30)
-    t_theta: float = param(_L.t_theta, 0.0, 3.141592653589793, unit="rad")
-    angle_window: int = param(_L.angle_window, 1, 8)
+    v_stop: float = param(0.12, 0.0, 10.0, unit="px/frame")
+    stop_frames: int = param(2, 1, 30)
+    t_theta: float = param(1.5707963267948966, 0.0, 3.141592653589793, unit="rad")
+    angle_window: int = param(1, 1, 8)
     #: The cross's acceptance (``vbc_mbc.toggle.CrossParams``): angle to each expected
     #: direction, the strokes' length spread, straightness, RMS template residual (units
     #: of d), d's plausible range (full-resolution px), leading strokes that may be
@@ -103,18 +101,18 @@ class SearchConfig:
     cross_length_tolerance: float = param(0.6, 0.0, 1.0)
     cross_min_straightness: float = param(0.7, 0.0, 1.0)
     cross_max_residual: float = param(0.4, 0.0, 5.0)
-    cross_min_d: float = param(_L.cross_min_d, 0.0, 1000.0, unit="px")
-    cross_max_d: float = param(_L.cross_max_d, 0.0, 4000.0, unit="px")
-    cross_max_missing_first: int = param(_L.cross_max_missing_first, 0, 3)
-    cross_max_pause: float = param(_L.cross_max_pause, 0.0, 10.0, unit="s")
-    cross_max_seconds: float = param(_L.cross_max_seconds, 0.0, 60.0, unit="s")
+    cross_min_d: float = param(2.5, 0.0, 1000.0, unit="px")
+    cross_max_d: float = param(160.0, 0.0, 4000.0, unit="px")
+    cross_max_missing_first: int = param(2, 0, 3)
+    cross_max_pause: float = param(1.0, 0.0, 10.0, unit="s")
+    cross_max_seconds: float = param(11.0, 0.0, 60.0, unit="s")
 
     #: A cross of which only this many strokes (in order, the last one the seventh) showed
     #: with at most ``partial_extras`` foreign pieces between them is proposed too (a
     #: passer-by or the arm's own blob spoils strokes at the search's scale; the look-back
     #: re-measures all seven at full resolution). 0: whole crosses only.
     partial_min_strokes: int = param(5, 4, 7, off=0)
-    partial_extras: int = param(_L.partial_cross_extras, 0, 3)
+    partial_extras: int = param(2, 0, 3)
 
     #: Probes (``stages.probes``): where a track's last ``probe_strokes`` strokes run like
     #: consecutive strokes of the cross, a window at full resolution looks for the whole
@@ -197,19 +195,19 @@ class SearchConfig:
     #: one sees is re-measured by a probe of the usual size where the tool drew it before
     #: it is proposed. Checked every ``in_place_every`` search frames; a place looked at is
     #: not looked at again for ``in_place_cooldown`` s. 0 seconds: off.
-    in_place_seconds: float = param(_L.in_place_seconds, 0.0, 30.0, off=0.0, unit="s")
-    in_place_max_extent: float = param(_L.in_place_max_extent, 0.0, 50.0, lo_open=True)
-    in_place_max_travel: float = param(_L.in_place_max_travel, 0.0, 50.0)
-    in_place_min_path: float = param(_L.in_place_min_path, 0.0, 100.0)
-    in_place_max_path: float = param(_L.in_place_max_path, 0.0, 100.0)
-    in_place_d_per_size: float = param(_L.in_place_d_per_size, 0.0, 10.0, lo_open=True)
-    in_place_rungs: int = param(_L.in_place_rungs, 1, 10)
-    in_place_rung_ratio: float = param(_L.in_place_rung_ratio, 0.0, 1.0, lo_open=True,
+    in_place_seconds: float = param(3.0, 0.0, 30.0, off=0.0, unit="s")
+    in_place_max_extent: float = param(4.0, 0.0, 50.0, lo_open=True)
+    in_place_max_travel: float = param(1.5, 0.0, 50.0)
+    in_place_min_path: float = param(2.0, 0.0, 100.0)
+    in_place_max_path: float = param(8.0, 0.0, 100.0)
+    in_place_d_per_size: float = param(0.3, 0.0, 10.0, lo_open=True)
+    in_place_rungs: int = param(3, 1, 10)
+    in_place_rung_ratio: float = param(0.75, 0.0, 1.0, lo_open=True,
                                        hi_open=True)
-    in_place_live: float = param(_L.in_place_live, 0.0, 60.0, unit="s")
-    in_place_replay: float = param(_L.in_place_replay, 0.0, 60.0, unit="s")
-    in_place_every: int = param(_L.in_place_every, 1, 1000, log=True)
-    in_place_cooldown: float = param(_L.in_place_cooldown, 0.0, 600.0, unit="s")
+    in_place_live: float = param(4.0, 0.0, 60.0, unit="s")
+    in_place_replay: float = param(12.0, 0.0, 60.0, unit="s")
+    in_place_every: int = param(10, 1, 1000, log=True)
+    in_place_cooldown: float = param(10.0, 0.0, 600.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged search parameter")
@@ -243,28 +241,28 @@ class WindowConfig:
 
     #: The window's half side: the circle's radius (alpha-scaled from the cross's d) times
     #: 1 + ``margin``, plus ``pad`` times the sender's size (its blob's radius), px.
-    margin: float = param(_L.roi_margin, 0.0, 3.0)
-    pad: float = param(_L.roi_pad, 0.0, 10.0)
+    margin: float = param(0.45, 0.0, 3.0)
+    pad: float = param(1.0, 0.0, 10.0)
     #: DIS preset of the window's dense flow (the second measurement of the tool's motion).
-    preset: str = param(_L.roi_preset, choices=_PRESETS)
+    preset: str = param("ultrafast", choices=_PRESETS)
     #: Gaussian blur of the window before the dense flow (sigma, px; 0: off). The corner
     #: tracking reads the unblurred window (its sub-pixel precision needs the edges).
-    pre_blur: float = param(_L.pre_blur, 0.0, 8.0, unit="px")
+    pre_blur: float = param(1.0, 0.0, 8.0, unit="px")
     #: Window change gate: lag (frames) and threshold (noise sigmas), as in the search.
-    gate_lag: int = param(_L.gate_lag, 1, 10)
-    gate_k: float = param(_L.roi_gate_k, 0.0, 20.0)
+    gate_lag: int = param(3, 1, 10)
+    gate_k: float = param(4.0, 0.0, 20.0)
     #: The gate's noise is the lowest estimate over the window's first this many seconds
     #: (a passer-by filling a small window at 3-5 m can only raise an estimate; one on
     #: the first frames hid the sender for the whole cross). 0: the first estimate.
     noise_seconds: float = param(1.0, 0.0, 10.0, unit="s")
     #: Flow magnitude (px/frame) above which a gated pixel moves, and the smallest moving
     #: blob that can be the sender (px^2 at full resolution).
-    threshold: float = param(_L.threshold, 0.0, 10.0, lo_open=True, unit="px/frame")
-    min_area: int = param(_L.min_area, 1, 10000, unit="px^2")
+    threshold: float = param(0.05, 0.0, 10.0, lo_open=True, unit="px/frame")
+    min_area: int = param(12, 1, 10000, unit="px^2")
     #: The dense flow runs on the window downscaled so the circle's radius is at most this
     #: many px (flow precision is relative to the circle, its cost is not). The corners
     #: are tracked at full resolution.
-    work_radius: float = param(_L.roi_work_radius, 8.0, 200.0, unit="px")
+    work_radius: float = param(10.0, 8.0, 200.0, unit="px")
     #: Compute the dense flow on every frame (each stroke then carries ``flow_length``, an
     #: independent second measurement); False: only where the corners fail (the dense flow
     #: is most of a window frame's cost, and the reader reads the corners' points).
@@ -274,18 +272,18 @@ class WindowConfig:
     corners: bool = param(True)
     #: Corners are seeded on the sender's blob only while it moves at least this many
     #: circle radii per frame (a slow blob's fastest pixels are noise).
-    seed_speed: float = param(_L.tool_seed_speed, 0.0, 1.0)
+    seed_speed: float = param(0.02, 0.0, 1.0)
     #: A blob's centre farther than this many d from the predicted tool point is not the
     #: sender (a passer-by elsewhere in the window).
     max_blob_offset: float = param(4.0, 0.1, 20.0)
     #: Rest detection: still below ``v_stop`` px/frame for ``stop_frames`` frames ends a
     #: move; direction shifts are measured over ``angle_window`` frames.
-    v_stop: float = param(_L.v_stop, 0.0, 10.0, unit="px/frame")
-    stop_frames: int = param(_L.stop_frames, 1, 30)
-    t_theta: float = param(_L.t_theta, 0.0, 3.141592653589793, unit="rad")
-    angle_window: int = param(_L.session_angle_window, 1, 8)
+    v_stop: float = param(0.12, 0.0, 10.0, unit="px/frame")
+    stop_frames: int = param(2, 1, 30)
+    t_theta: float = param(1.5707963267948966, 0.0, 3.141592653589793, unit="rad")
+    angle_window: int = param(3, 1, 8)
     #: Moves shorter than this fraction of d are jitter, not strokes.
-    min_stroke: float = param(_L.min_stroke, 0.0, 2.0)
+    min_stroke: float = param(0.6, 0.0, 2.0)
     #: Fastest plausible tool motion, in d per second (the protocol caps the TCP speed;
     #: 0.32 m/s over d = 3.3 cm is ~10 d/s): a faster reading is a passer-by.
     max_speed: float = param(12.0, 0.1, 100.0, unit="d/s")
@@ -294,10 +292,10 @@ class WindowConfig:
     #: reads slower but is no sender's); while at least ``intruder_min_px`` such fast
     #: pixels are in the window no corners are seeded (the legacy decoder's values).
     #: 0 margin: off.
-    intruder_margin: int = param(_L.intruder_margin, 0, 32, off=0, unit="px")
-    intruder_min_px: int = param(_L.intruder_min_px, 1, 100000, unit="px")
+    intruder_margin: int = param(2, 0, 32, off=0, unit="px")
+    intruder_min_px: int = param(40, 1, 100000, unit="px")
     #: No motion for this long (s) in a session: the sender is lost.
-    lost_timeout: float = param(_L.lost_timeout, 0.0, 60.0, lo_open=True, unit="s")
+    lost_timeout: float = param(2.0, 0.0, 60.0, lo_open=True, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged window parameter")
@@ -316,10 +314,10 @@ class LookBackConfig:
     #: The legacy decoder's whole-cross tolerances: the window's corners measure the cross
     #: precisely, and looser ones let a passer-by's pieces and the arcs after a cross
     #: complete one (a wrong session on the quick bench, docs/decoder-staged.md).
-    angle_tolerance_deg: float = param(_L.cross_angle_tolerance_deg, 0.0, 90.0, unit="deg")
-    length_tolerance: float = param(_L.cross_length_tolerance, 0.0, 1.0)
-    min_straightness: float = param(_L.cross_min_straightness, 0.0, 1.0)
-    max_residual: float = param(_L.cross_max_residual, 0.0, 5.0)
+    angle_tolerance_deg: float = param(30.0, 0.0, 90.0, unit="deg")
+    length_tolerance: float = param(0.45, 0.0, 1.0)
+    min_straightness: float = param(0.75, 0.0, 1.0)
+    max_residual: float = param(0.3, 0.0, 5.0)
     #: The re-measured cross's last stroke ends within this many seconds of the search's.
     max_end_offset: float = param(0.5, 0.0, 5.0, unit="s")
     #: The search places a cross by its blob (the arm's fast part), not by the tool: at
@@ -335,7 +333,7 @@ class LookBackConfig:
     #: ``buffer.seconds``): passers-by may hide the opening cross from the search and even
     #: drag a window following it forward, while a window that follows the tool backwards
     #: from the later cross, locked on it, keeps it through them. 0: never.
-    read_back: float = param(_L.lookback_seconds, 1.0, 60.0, off=0.0, unit="s")
+    read_back: float = param(30.0, 1.0, 60.0, off=0.0, unit="s")
 
     def __post_init__(self) -> None:
         check_fields(self, DecoderConfigError, "staged look-back parameter")

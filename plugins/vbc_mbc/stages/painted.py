@@ -4,8 +4,8 @@ The hybrid decoder paints a blinking LED over with what those pixels showed befo
 tells the motion decoder which pixels it painted. A patch held over two frames does not
 move; the step where the painting begins or ends (the held view catching up with the arm)
 reads as a jump. So the flow between two frames is no one's motion exactly where one of
-them was painted and the other was not (the legacy decoder's rule, ``MBCDecoder
-._invalid_between``; docs/decoder.md has its measurement).
+them was painted and the other was not (the legacy decoder's rule, kept; docs/decoder.md
+has its measurement).
 
 :class:`PaintedPixels` keeps each painted frame's mask (its bounding patch only) for as long
 as the caller may still measure that frame, and answers "which pixels of this box are no
@@ -17,7 +17,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..decoder import DecoderInputError
+from ..inputs import DecoderInputError
 
 Box = tuple[int, int, int, int]
 

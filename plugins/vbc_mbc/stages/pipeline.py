@@ -17,7 +17,7 @@ It owns one instance of each stage and moves between three modes:
   after them, unless a move spans them (the window stage marks their rows unmeasured).
 
 The coordinator holds no measurement logic of its own; it implements
-:class:`vbc_core.interfaces.Decoder` like the legacy :class:`~vbc_mbc.decoder.MBCDecoder`.
+:class:`vbc_core.interfaces.Decoder`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import numpy as np
 
 from vbc_core.lvu import LVUEvent, SignalLost, Symbol, Toggle
 
-from ..decoder import CHANNEL, check_frame
+from ..inputs import CHANNEL, check_frame
 from ..params import MotionParams
 from ..toggle import match_cross
 from .calibration import Calibration, calibrate_cross

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from vbc_mbc.decoder import DecoderInputError
+from vbc_mbc.inputs import DecoderInputError
 from vbc_mbc.params import MotionParams
 from vbc_mbc.stages.config import WindowConfig
 from vbc_mbc.stages.painted import PaintedPixels

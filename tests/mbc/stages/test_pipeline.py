@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from vbc_mbc.decoder import DecoderInputError
+from vbc_mbc.inputs import DecoderInputError
 from vbc_mbc.plugin import make_decoder
 from vbc_mbc.stages.pipeline import StagedDecoder
 
@@ -77,7 +77,8 @@ def test_bad_input_is_one_clear_error(session_clip):
 def test_the_factory_builds_it_as_a_decoder_and_refuses_unknown_ones():
     dec = make_decoder(decoder="staged")
     assert isinstance(dec, StagedDecoder) and isinstance(dec, Decoder)
-    assert make_decoder(decoder="legacy").__class__.__name__ == "MBCDecoder"
+    with pytest.raises(ValueError, match="removed"):
+        make_decoder(decoder="legacy")
     with pytest.raises(ValueError, match="unknown mbc decoder"):
         make_decoder(decoder="neural")
     with pytest.raises(ValueError, match="search"):

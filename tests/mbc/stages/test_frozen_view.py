@@ -1,5 +1,5 @@
 """A camera that freezes mid-session (the stream repeats its last frame, as a stalled driver
-does), read by the legacy decoder: the session is released after ``lost_timeout`` with a
+does), read by the staged decoder: the session is released after ``lost_timeout`` with a
 SignalLost, what was decoded before is kept, an arc the freeze cut is a Gap, and the closing
 cross seen after the release opens nothing (``release_memory_seconds``). In this folder for
 its rendered ``session_clip`` (2, 1 at 1.5 m).
@@ -8,8 +8,8 @@ its rendered ``session_clip`` (2, 1 at 1.5 m).
 from __future__ import annotations
 
 import pytest
-from vbc_mbc.config import MBCDecoderConfig
-from vbc_mbc.decoder import MBCDecoder
+from vbc_mbc.stages.config import StagedConfig
+from vbc_mbc.stages.pipeline import StagedDecoder
 
 from vbc_core.lvu import Gap, SignalLost, Symbol, Toggle
 
@@ -18,7 +18,7 @@ def decode_frozen(clip, start: int, seconds: float) -> list:
     """The clip's frames, those from ``start`` for ``seconds`` replaced by frame ``start``."""
     n = round(seconds * 30)
     still = clip.grey[start][2]
-    dec = MBCDecoder()
+    dec = StagedDecoder()
     events: list = []
     for i, t, frame in clip.grey:
         events += dec.process(still if start <= i < start + n else frame, t, i)
@@ -34,8 +34,8 @@ def test_a_frozen_camera_releases_the_session_and_keeps_what_was_read(session_cl
     opens = [e for e in events if isinstance(e, Toggle) and e.info.get("opens")]
     assert len(opens) == 1  # the closing cross, seen after the release, opens nothing
     lost = [e for e in events if isinstance(e, SignalLost)]
-    assert len(lost) == 1 and "stopped moving" in lost[0].reason
-    timeout = MBCDecoderConfig().lost_timeout
+    assert len(lost) == 1 and "no motion" in lost[0].reason
+    timeout = StagedConfig().window.lost_timeout
     assert start + 30 * timeout <= lost[0].frame <= start + 30 * (timeout + 1.0)
     read = [e.lvu for e in events if isinstance(e, Symbol)]
     if where == "mid-arc":  # the cut arc is not read as a symbol
