@@ -186,18 +186,32 @@ def test_a_slot_whose_trial_is_pending_does_not_read_another_sender_s_window_aga
 
 def test_a_session_whose_window_overlaps_another_sender_s_is_dropped_unreported():
     # The elbow's cross outside the tool's window (its centre 67 px from the tool's, outside
-    # the window grown by a quarter) but its window overlapping it, 1.5 s after the tool's
-    # cross: not in step, yet that sender's arm (before: read as a third sender, s2).
-    elbow = Cross(2.0, 5.7, 5.8, 17.3, (440.0, 266.0), 3.2)
+    # the window grown by a quarter) but its window overlapping it, found 1.5 s after the
+    # tool's cross (its own ended with the tool's): that sender's arm (before: read as a
+    # third sender, s2).
+    elbow = Cross(1.0, 4.2, 5.8, 17.3, (440.0, 266.0), 3.2, late=1.5)
     events = run([AT3M, elbow, BESIDE], seconds=20.0)
     assert [c for _, c in openings(events)] == [AT3M.centre, BESIDE.centre]
     assert {e.sender for e in events} == {"s1", "s2"}
     assert not [e for e in events if isinstance(e, SignalLost)]
 
 
+def test_a_second_sender_behind_the_first_one_s_arm_is_read_though_the_windows_overlap():
+    # A 3 m sender and a second one at 4.5 m standing behind its forearm, 75 px from its
+    # window's centre (the windows overlap), drawing its cross 2 s later. Before, one window
+    # held one session, whenever its cross was drawn: the second sender was dropped as the
+    # first's arm (designed dev scene x:k10).
+    behind = Cross(3.2, 6.4, 7.3, 18.0, (445.0, 290.0), 4.1)
+    events = run([AT3M, behind], seconds=20.0)
+    assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, behind.centre])
+    assert sorted(closed(events)) == ["s1", "s2"]
+    assert not [e for e in events if isinstance(e, SignalLost)]
+
+
 # A sender at 1.28 m whose forearm (d 8 px, 147 px beside the tool) draws its cross in step.
 NEAR = Cross(0.9, 4.2, 5.5, 16.0, (186.0, 252.0), 14.3)
-FAR = Cross(1.0, 4.2, 5.1, 16.5, (385.0, 287.0), 2.7)  # a first sender at 5 m
+# a first sender at 5 m: its cross ended 0.1 s after the near one's (dev scene 20000:k2)
+FAR = Cross(1.0, 4.3, 5.1, 16.5, (385.0, 287.0), 2.7)
 
 
 def test_the_tool_s_larger_cross_found_after_its_forearm_s_takes_the_window():
@@ -253,3 +267,16 @@ def test_a_cross_beside_a_pending_trial_waits_for_the_trial_to_resolve():
     assert sorted(c for _, c in openings(events)) == sorted([AT3M.centre, BESIDE.centre])
     assert not [e for e in events if isinstance(e, SignalLost)]
     assert sorted(closed(events)) == ["s1", "s2"]
+
+
+def test_an_arm_s_cross_found_first_outside_the_tool_s_window_is_dropped_for_the_tool_s():
+    # A 1 m sender's elbow (d 6.9 px, 217 px beside the tool, its window not overlapping the
+    # tool's) draws its cross in step and is found one frame before the tool's larger one.
+    # Before, the elbow's session stood (only an overlapping one gave way) and read the
+    # tool's message as a third sender: a wrong message (dev scene x:k2).
+    elbow = Cross(1.0, 4.2, 5.0, 14.0, (560.0, 240.0), 6.9)
+    tool = Cross(1.0, 4.23, 5.1, 14.0, (343.0, 201.0), 17.5)
+    events = run([elbow, tool, OTHER])
+    assert sorted(c for _, c in openings(events)) == sorted([tool.centre, OTHER.centre])
+    assert {e.sender for e in events if isinstance(e, Symbol)} == {"s1", "s2"}
+    assert not [e for e in events if isinstance(e, SignalLost)]
