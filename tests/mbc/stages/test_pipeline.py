@@ -103,5 +103,8 @@ def test_vbc_decode_runs_it_with_decoder_staged(session_clip, tmp_path, capsys):
                                                         "session_end")] == \
         ["session_start", "symbol", "symbol", "session_end"]
     assert [x["lvu"] for x in lines if x["event"] == "symbol"] == gt.lvus
-    with pytest.raises(SystemExit):
-        main(["decode", "--modality", "mbc", "--decoder", "neural", str(out)])
+    # an unknown decoder name: one error line naming it, non-zero exit
+    assert main(["decode", "--modality", "mbc", "--decoder", "neural", str(out),
+                 "--no-progress"]) != 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "unknown mbc decoder 'neural'" in err[0]
