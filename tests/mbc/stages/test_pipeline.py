@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from vbc_mbc.decoder import DecoderInputError
+from vbc_mbc.inputs import DecoderInputError
 from vbc_mbc.plugin import make_decoder
 from vbc_mbc.stages.pipeline import StagedDecoder
 
@@ -77,7 +77,8 @@ def test_bad_input_is_one_clear_error(session_clip):
 def test_the_factory_builds_it_as_a_decoder_and_refuses_unknown_ones():
     dec = make_decoder(decoder="staged")
     assert isinstance(dec, StagedDecoder) and isinstance(dec, Decoder)
-    assert make_decoder(decoder="legacy").__class__.__name__ == "MBCDecoder"
+    with pytest.raises(ValueError, match="removed"):
+        make_decoder(decoder="legacy")
     with pytest.raises(ValueError, match="unknown mbc decoder"):
         make_decoder(decoder="neural")
     with pytest.raises(ValueError, match="search"):
@@ -102,5 +103,8 @@ def test_vbc_decode_runs_it_with_decoder_staged(session_clip, tmp_path, capsys):
                                                         "session_end")] == \
         ["session_start", "symbol", "symbol", "session_end"]
     assert [x["lvu"] for x in lines if x["event"] == "symbol"] == gt.lvus
-    with pytest.raises(SystemExit):
-        main(["decode", "--modality", "mbc", "--decoder", "neural", str(out)])
+    # an unknown decoder name: one error line naming it, non-zero exit
+    assert main(["decode", "--modality", "mbc", "--decoder", "neural", str(out),
+                 "--no-progress"]) != 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "unknown mbc decoder 'neural'" in err[0]
