@@ -203,13 +203,14 @@ class SearchStage:
         strokes drawn during it: at 1 m the elbow's track may see its whole cross when a
         passer-by broke the tool's, whose probe then completes a moment later."""
         c = self.cfg
-        if self._held is None and c.probe_hold > 0:
-            # A probe's cross is held too: with several probes live, one on a small part of
-            # the arm drawing a scaled copy may see its cross a few frames before the tool's.
-            if found is not None and self._larger_under_way(found):
-                self._held, found = found, None
-            elif found is None and probed is not None and self._larger_under_way(probed):
-                self._held, probed = probed, None
+        if found is not None and self._held is None and c.probe_hold > 0:
+            t0 = found.t - c.cross_max_seconds
+            if any(p.hyp.d >= c.probe_larger * found.d and p.hyp.t_end >= t0
+                   and p.cross_at is None for p in self._probes.probes):
+                log.info("cross of d %.1f px held: a probe %.1fx larger is under way",
+                         found.d, c.probe_larger)
+                self._held = found
+                found = None
         held = self._held
         if held is not None:
             if probed is not None and probed.d > held.d:
@@ -222,18 +223,6 @@ class SearchStage:
         if found is not None and probed is not None:
             return found if found.d >= probed.d else probed
         return found or probed
-
-    def _larger_under_way(self, cand: CrossCandidate) -> bool:
-        """Whether a live probe ``probe_larger`` times ``cand``'s size, that has seen no
-        cross yet, looks at strokes drawn during ``cand``'s cross."""
-        c = self.cfg
-        t0 = cand.t - c.cross_max_seconds
-        if any(p.hyp.d >= c.probe_larger * cand.d and p.hyp.t_end >= t0
-               and p.cross_at is None for p in self._probes.probes):
-            log.info("cross of d %.1f px held: a probe %.1fx larger is under way", cand.d,
-                     c.probe_larger)
-            return True
-        return False
 
     def _frame_dt(self) -> float:
         """Median time between recent frames (s); 1/30 if unknown."""
