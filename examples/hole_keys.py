@@ -1,4 +1,4 @@
-"""The hole clip of the faults tests, over keys from fixed seeds, through both MBC decoders.
+"""The hole clip of the faults tests, over keys from fixed seeds, through the MBC decoder.
 
 The clip of ``tests/faults/test_video_files.py::test_a_hole_in_an_authenticated_session_is_
 refused_and_decoding_goes_on``: ``vbc simulate --key K --counter 1 "Atomic -> Halt" --distance
@@ -7,7 +7,9 @@ refused_and_decoding_goes_on``: ``vbc simulate --key K --counter 1 "Atomic -> Ha
 seed is OK when the damaged copy is ``unauthenticated`` and the next copy authenticated
 (counter 1). Clips are kept in ``--dir`` and reused. One JSON line per seed, then the totals:
 
-    python examples/hole_keys.py staged,legacy [--seeds 1-10] [--dir /tmp/hole]
+    python examples/hole_keys.py staged [--seeds 1-10] [--dir /tmp/hole]
+
+(the legacy decoder, once a second choice, was removed: docs/decoder.md)
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def run(seed: int, decoder: str) -> tuple[bool, dict]:
 def main_() -> int:
     global D
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("decoders", help="comma-separated: staged, legacy")
+    ap.add_argument("decoder", choices=("staged",))
     ap.add_argument("--seeds", default="1-10", help="first-last")
     ap.add_argument("--dir", default=str(D))
     a = ap.parse_args()
@@ -84,7 +86,7 @@ def main_() -> int:
     D.mkdir(parents=True, exist_ok=True)
     lo, hi = (int(v) for v in a.seeds.split("-"))
     seeds = range(lo, hi + 1)
-    for dec in a.decoders.split(","):
+    for dec in (a.decoder,):
         n = 0
         for s in seeds:
             ok, info = run(s, dec)

@@ -124,7 +124,9 @@ class _Member:
     leader: _Member | None = None
     #: The opening last judged, (t, centre, d) of its held or reported Toggle: once each.
     judged: Any = None
-    #: A searcher made by ``make_beside`` (others were locked when it began).
+    #: A searcher begun while other senders were locked or kept (their windows excluded
+    #: from its replay): once none is, it is replaced by a fresh searcher replayed the kept
+    #: frames with nothing excluded.
     beside: bool = False
 
 
@@ -133,27 +135,22 @@ class SenderCoordinator:
 
     ``make()`` returns a new decoder instance; ``max_senders`` (:data:`SENDER_OPTIONS`);
     ``replay_s``: seconds of frames kept to replay to a new searcher (a cross's length,
-    slow senders included: the legacy decoder's ``cross_max_seconds`` is 11 s);
+    slow senders included: the staged search's ``cross_max_seconds``, 11 s);
     ``handover_s``: how long a finished session's window stays with its keeper (at least
     the searcher's own look-back, so that it never reads that session back);
     ``exclude_margin``: each side of an excluded window grows by this fraction of its size
-    (the arm moves around its window too); ``make_beside()``: the searcher to run while
-    other senders are locked (default ``make``): a cheaper one keeps the cost of looking
-    for one more sender down (the plugin's measures every other frame and has no in-place
-    probes, docs/senders.md); once no sender is locked or kept, a ``make`` searcher takes
-    over again, replayed the kept frames.
+    (the arm moves around its window too). A searcher begun while other senders were
+    locked or kept is replaced, once none is, by a fresh one replayed the kept frames.
     """
 
     channel = "mbc"
 
     def __init__(self, make: Callable[[], Any], max_senders: int = 1, replay_s: float = 11.0,
-                 handover_s: float = 30.0, exclude_margin: float = 0.25,
-                 make_beside: Callable[[], Any] | None = None) -> None:
+                 handover_s: float = 30.0, exclude_margin: float = 0.25) -> None:
         opts = check_table(SENDER_OPTIONS, {"max_senders": max_senders},
                            what="mbc decoder parameter")
         self.max_senders = int(opts["max_senders"])
         self._make = make
-        self._make_beside = make_beside or make
         self.replay_s = float(replay_s)
         self.handover_s = float(handover_s)
         self.exclude_margin = float(exclude_margin)
@@ -341,8 +338,9 @@ class SenderCoordinator:
     def _within(self, m: _Member, o: _Member) -> float:
         """How close (s) the ends of ``m``'s and ``o``'s crosses must be for one to be the
         other's arm: ``IN_STEP_S``, or ``ARM_IN_STEP_S`` when their windows do not overlap
-        and ``m``'s decoder measures its cross's end (``window_box``, the staged one; the
-        legacy decoder's opening time is when it found its cross)."""
+        and ``m``'s decoder tells its window while tentative (``window_box``, the staged
+        one's, which also tells its cross's end); a decoder without it is given
+        ``IN_STEP_S``."""
         if not hasattr(m.dec, "window_box") or self._overlaps(self._box(m), self._box(o)):
             return IN_STEP_S
         return ARM_IN_STEP_S
@@ -359,8 +357,8 @@ class SenderCoordinator:
         """The member whose window (or one of its followers' ignored) ``m``'s window
         overlaps, if any: one window holds one sender's session. Only for a decoder that
         tells its window while tentative (``window_box``, the staged one, which refused such
-        windows itself before): the legacy decoder's window is not known while tentative,
-        and a second sender farther away may stand close beside a near one's large window
+        windows itself before): another decoder's window is not known while tentative, and
+        a second sender farther away may stand close beside a near one's large window
         (docs/senders.md has the case)."""
         if not hasattr(m.dec, "window_box"):
             return None
@@ -455,8 +453,8 @@ class SenderCoordinator:
     @staticmethod
     def _cross_t(opening: Toggle) -> float:
         """When the opening's cross ended: its ``info["cross_end_t"]`` when the decoder tells
-        it (the staged one), else the Toggle's time (the legacy decoder's, which opens as it
-        sees the cross end). The time the cross was *found* is no measure of being in step:
+        it (the staged one does), else the Toggle's time (a decoder that opens as it sees
+        the cross end). The time the cross was *found* is no measure of being in step:
         a pending trial on another cross delays finding an arm's cross by seconds."""
         end = opening.info.get("cross_end_t")
         return float(end) if end is not None else float(opening.t)
@@ -572,7 +570,7 @@ class SenderCoordinator:
                     or self._pending()):
                 break
             beside = bool(self._slots or self._keepers)
-            m = _Member((self._make_beside if beside else self._make)(), beside=beside)
+            m = _Member(self._make(), beside=beside)
             exclude = self._owned()
             locked = False
             for index, t, grey, invalid in list(self._frames):

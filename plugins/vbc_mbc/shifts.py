@@ -122,11 +122,6 @@ class ShiftDetector:
         """Whether a stroke is in progress."""
         return bool(self._pts)
 
-    @property
-    def current_rho(self) -> float:
-        """Path length of the stroke in progress (for overlays)."""
-        return self._rho
-
     def update(self, vx: float, vy: float, x: float, y: float, t: float,
                index: int) -> Stroke | None:
         """One frame: mean flow ``(vx, vy)`` and integrated position ``(x, y)`` after it.
