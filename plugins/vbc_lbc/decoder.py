@@ -82,10 +82,10 @@ _SATURATED_V = 250
 
 #: Once locked on an LED whose own core is at most this many pixels (a far one), a core of
 #: one pixel at or above the LED's own threshold is a light too: the LED's threshold there
-#: is calibrated from its own on and off levels, and such an LED turned away from the camera
-#: (its beam falling off at 60 degrees and more off its axis) keeps a single pixel at
-#: 218-224, under :data:`_SATURATED_V`, and whole symbols were lost (the case:
-#: docs/protocol-lbc.md, session 34).
+#: is calibrated from its own on and off levels, and such an LED turned far off its axis
+#: from the camera keeps a single pixel under :data:`_SATURATED_V` though above that
+#: threshold: without this, whole symbols were lost (the measured case: docs/protocol-lbc.md,
+#: "a far LED's single core pixel").
 _FAR_CORE_PX = 8.0
 
 #: Above this many core blobs in an image the colour mask is made once for all of it.
@@ -1155,7 +1155,8 @@ class LbcDecoder:
         past it. A frame inside the pulse in which the LED was missed (its light merged
         with the room's, brightened at that moment) is no dark frame: its lights, kept as
         another light's, barred the LED from the rest of that pulse and the next ones, and
-        the session was lost (the case: docs/protocol-lbc.md, session 34)."""
+        the session was lost (the case: docs/protocol-lbc.md, "a pulse missed is no dark
+        frame")."""
         ch = tr.channel
         start = ch.run_start if ch.state else (ch.pulses[-1].start if ch.pulses else None)
         if start is None:

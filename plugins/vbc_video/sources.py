@@ -250,6 +250,22 @@ _LUMA_FIRST = frozenset(cv2.VideoWriter_fourcc(*tag) for tag in (
 #: this mean (and 99th percentile) absolute difference, grey levels.
 LUMA_MAX_MEAN_ERROR = 1.0
 LUMA_MAX_P99_ERROR = 3.0
+#: The line is fitted on every ``LUMA_FIT_STEP``-th pixel of every ``LUMA_FIT_STEP``-th row
+#: (a quarter of the pixels, plenty for a line's two unknowns, at a quarter of the fitting
+#: work); the line is then checked on every pixel.
+LUMA_FIT_STEP = 2
+#: Fewer fitted pixels than this: no line is trusted (a frame of a few pixels; two
+#: unknowns need many more points than two to tell a mapping from rounding noise).
+LUMA_MIN_PIXELS = 16
+#: A fitted luma spread (standard deviation, levels) under this is a flat frame: grey's
+#: rounding to whole levels (up to half a level) is then no small part of the spread, so
+#: the slope is not known (a flat first frame leaves the plain BGR-to-grey path in use).
+LUMA_MIN_STD = 4.0
+#: Slopes a luma-to-grey line can have: 1 (full range) or 255/219 (limited range, 16-235,
+#: stretched), with margin; a slope outside half to double is no such conversion (another
+#: plane, or another frame).
+LUMA_MIN_SLOPE = 0.5
+LUMA_MAX_SLOPE = 2.0
 
 
 def _read_luma(cap: Any) -> tuple[bool, Any]:
@@ -270,13 +286,15 @@ def luma_lut(luma: np.ndarray, grey: np.ndarray) -> np.ndarray | None:
     squares line through their pixels, rounded and clipped (limited-range luma, 16-235,
     is stretched to 0-255; full-range luma is kept). None when that line does not
     reproduce ``grey`` within ``LUMA_MAX_MEAN_ERROR`` / ``LUMA_MAX_P99_ERROR`` (not a
-    luma plane, or a conversion no line explains), or the frame is flat (no slope)."""
-    y = luma[::2, ::2].ravel().astype(np.float64)
-    g = grey[::2, ::2].ravel().astype(np.float64)
-    if y.size < 16 or float(y.std()) < 4.0:
+    luma plane, or a conversion no line explains), or the frame is flat (no slope; the
+    ``LUMA_*`` constants above give each bound's reason)."""
+    step = LUMA_FIT_STEP
+    y = luma[::step, ::step].ravel().astype(np.float64)
+    g = grey[::step, ::step].ravel().astype(np.float64)
+    if y.size < LUMA_MIN_PIXELS or float(y.std()) < LUMA_MIN_STD:
         return None
     slope, offset = np.polyfit(y, g, 1)
-    if not 0.5 <= slope <= 2.0:
+    if not LUMA_MIN_SLOPE <= slope <= LUMA_MAX_SLOPE:
         return None
     lut = np.clip(np.round(slope * np.arange(256) + offset), 0, 255).astype(np.uint8)
     err = np.abs(cv2.LUT(luma, lut).astype(np.int16) - grey)
