@@ -25,17 +25,25 @@ def decode_frozen(clip, start: int, seconds: float) -> list:
     return events + dec.finish()
 
 
-@pytest.mark.parametrize("where", [
-    pytest.param("mid-arc", marks=pytest.mark.xfail(strict=True, reason=(
-        "session 34, open: the staged reader gives no Gap for the arc the freeze cut"))),
-    pytest.param("after the first symbol", marks=pytest.mark.xfail(strict=True, reason=(
-        "session 34, open: released by the freeze, the staged decoder keeps no symbol of "
-        "the session (its first symbol was read before the freeze)")))])
-def test_a_frozen_camera_releases_the_session_and_keeps_what_was_read(session_clip, where):
-    first, second = session_clip.truth.shifts
-    start = (first["frame_start"] + first["frame_end"]) // 2 if where == "mid-arc" \
-        else first["frame_end"] + 2
-    events = decode_frozen(session_clip, start, 4.0)
+@pytest.fixture(scope="module")
+def frozen(session_clip):
+    """``where`` -> (freeze start frame, events) of the clip frozen 4 s there: "mid-arc"
+    (inside the first symbol's arc) or "after" (just after it). Each decoded once."""
+    first = session_clip.truth.shifts[0]
+    starts = {"mid-arc": (first["frame_start"] + first["frame_end"]) // 2,
+              "after": first["frame_end"] + 2}
+    runs: dict[str, tuple[int, list]] = {}
+
+    def get(where: str) -> tuple[int, list]:
+        if where not in runs:
+            runs[where] = (starts[where], decode_frozen(session_clip, starts[where], 4.0))
+        return runs[where]
+    return get
+
+
+@pytest.mark.parametrize("where", ["mid-arc", "after"])
+def test_a_frozen_camera_releases_the_session(session_clip, frozen, where):
+    start, events = frozen(where)
     opens = [e for e in events if isinstance(e, Toggle) and e.info.get("opens")]
     assert len(opens) == 1  # the closing cross, seen after the release, opens nothing
     lost = [e for e in events if isinstance(e, SignalLost)]
@@ -44,9 +52,23 @@ def test_a_frozen_camera_releases_the_session_and_keeps_what_was_read(session_cl
     t0 = session_clip.grey[start][1]  # the staged decoder's SignalLost carries its time
     # counted from the last motion the window saw, up to a rest before the freeze
     assert t0 + timeout - 0.5 <= lost[0].t <= t0 + timeout + 1.0
-    read = [e.lvu for e in events if isinstance(e, Symbol)]
-    if where == "mid-arc":  # the cut arc is not read as a symbol
-        assert read == [] and any(isinstance(e, Gap) and "froze" in e.reason for e in events)
-    else:
-        assert read == [first["lvu"]]
     assert not any(isinstance(e, Toggle) and e.info.get("opens") is False for e in events)
+    if where == "mid-arc":  # the cut arc is not read as a symbol
+        assert not any(isinstance(e, Symbol) for e in events)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+        "session 34, open: the staged reader gives no Gap for the arc the freeze cut (its "
+        "only Gap says the stream ended inside an arc)"))
+def test_the_arc_a_freeze_cuts_is_a_gap(frozen):
+    _, events = frozen("mid-arc")
+    assert any(isinstance(e, Gap) and "froze" in e.reason for e in events)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+        "session 34, open: released by the freeze, the staged decoder keeps no symbol of "
+        "the session (its first symbol was read before the freeze)"))
+def test_a_symbol_read_before_the_freeze_is_kept(session_clip, frozen):
+    _, events = frozen("after")
+    read = [e.lvu for e in events if isinstance(e, Symbol)]
+    assert read == [session_clip.truth.shifts[0]["lvu"]]
