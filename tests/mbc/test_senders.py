@@ -77,15 +77,13 @@ def test_the_text_output_names_the_sender_once_two_were_seen() -> None:
         "[mbc s2 t=1.00s frame=30] session started", "[mbc s1 t=1.00s frame=30] session started"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-        "session 34: the staged decoder ends this clip with no session open "
-        "(exit 0); the legacy one opened on the second sender's last cross"))
 def test_one_sender_at_most_reads_the_first_only(two, capsys) -> None:
     # the single decoder: the second sender's session, under way when the first one's
-    # ends, is not read (the last cross it sees opens a session the clip ends in: exit 1)
-    lines = _decode(two, capsys, rc=1)  # the default: one sender
+    # ends, is not read, and the clip ends with no session open (exit 0)
+    lines = _decode(two, capsys)  # the default: one sender
     messages = [x["text"] for x in lines if x["event"] == "message"]
     assert messages == ["Atomic -> Halt"]
+    assert not [x for x in lines if x["event"] == "error"]
 
 
 def test_a_bad_max_senders_is_one_line(two, capsys) -> None:
