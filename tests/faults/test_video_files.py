@@ -67,40 +67,61 @@ def _kinds(events: list[dict], kind: str) -> list[dict]:
     return [e for e in events if e["event"] == kind]
 
 
+@pytest.fixture(scope="module")
+def damaged(tmp_path_factory, frames):
+    """``container`` -> (n, exit code, events, stderr) of ``vbc decode`` of three copies of
+    the clip's session, random bytes written over the frames of the middle copy's message
+    (each container decoded once). An MP4's decoder fails on the damaged frames;
+    Matroska's demuxer drops them silently and the hole shows in the timestamps: both
+    paths are covered."""
+    runs: dict[str, tuple[int, int, list[dict], list[str]]] = {}
+
+    def get(container: str) -> tuple[int, int, list[dict], list[str]]:
+        if container not in runs:
+            tmp = tmp_path_factory.mktemp("damage")
+            session = frames[100:340]  # the session (frames 126-327) and a little around it
+            n = len(session)
+            video = _write(tmp / f"three{container}", session * 3)
+            # where frame n + 60 (the middle copy's message) begins: the size of a video of
+            # the frames before it, written alike
+            at = _write(tmp / f"before{container}", (session * 2)[: n + 60]).stat().st_size
+            data = bytearray(video.read_bytes())
+            data[at:at + 30_000] = random.Random(7).randbytes(30_000)
+            video.write_bytes(bytes(data))
+            runs[container] = (n, *_decode(str(video)))
+        return runs[container]
+    return get
+
+
+@pytest.mark.parametrize("container", [".mkv", ".mp4"])
+def test_damage_in_the_middle_is_reported_as_one_hole(damaged, container) -> None:
+    """The hole in the middle copy is reported once, with its size and span, the session
+    it cuts reports its symbols missing there (nothing misread), and the decode goes on to
+    the end with no traceback (exit 1: a session had an error)."""
+    n, code, events, stderr = damaged(container)
+    assert stderr == [] and code == 1
+    lost = _kinds(events, "frames_lost")
+    assert len(lost) == 1
+    hole = lost[0]
+    assert hole["count"] == hole["frame"] - hole["frame_start"] + 1 > 0
+    assert n + 50 <= hole["frame_start"] <= n + 70 and hole["t_start"] < hole["t"]
+    assert all(m["text"] == "Atomic -> Halt" for m in _kinds(events, "message"))
+    missing = [e for e in _kinds(events, "error") if e["kind"] == "symbols_missing"]
+    assert len(missing) == 1 and missing[0]["frame"] == hole["frame"]
+
+
 @pytest.mark.xfail(strict=True, reason=(
         "session 34, open: the staged decoder reads no message of this damaged "
         "three-copy clip (the legacy one read the copies before and after; "
         "docs/decoder-staged.md)"))
 @pytest.mark.parametrize("container", [".mkv", ".mp4"])
 def test_damage_in_the_middle_skips_the_unreadable_frames_and_decodes_on(
-        tmp_path, frames, container) -> None:
-    """Random bytes written over the frames of the message of the middle copy of three: the
-    copies before and after are decoded, the hole is reported with its size and span, the
-    middle session is read as having lost symbols (its message refused, never misread) and
-    every session is closed. An MP4's decoder fails on the damaged frames; Matroska's demuxer
-    drops them silently and the hole shows in the timestamps: both paths are covered."""
-    session = frames[100:340]  # the session (frames 126-327) and a little around it
-    n = len(session)
-    video = _write(tmp_path / f"three{container}", session * 3)
-    # where frame n + 60 (the middle copy's message) begins: the size of a video of the
-    # frames before it, written alike
-    at = _write(tmp_path / f"before{container}", (session * 2)[: n + 60]).stat().st_size
-    data = bytearray(video.read_bytes())
-    data[at:at + 30_000] = random.Random(7).randbytes(30_000)
-    video.write_bytes(bytes(data))
-
-    code, events, stderr = _decode(str(video))
-    assert stderr == [] and code == 1  # 1: the middle session has an error
-    lost = _kinds(events, "frames_lost")
-    assert len(lost) == 1
-    hole = lost[0]
-    assert hole["count"] == hole["frame"] - hole["frame_start"] + 1 > 0
-    assert n + 50 <= hole["frame_start"] <= n + 70 and hole["t_start"] < hole["t"]
+        damaged, container) -> None:
+    """The copies before and after the hole are decoded and every session is closed
+    (the staged decoder opens one session only, at the end of the first copy)."""
+    n, code, events, stderr = damaged(container)
     messages = _kinds(events, "message")
-    assert all(m["text"] == "Atomic -> Halt" for m in messages)
     assert sorted(m["frame"] // n for m in messages) == [0, 2]  # before and after
-    missing = [e for e in _kinds(events, "error") if e["kind"] == "symbols_missing"]
-    assert len(missing) == 1 and missing[0]["frame"] == hole["frame"]
     assert len(_kinds(events, "session_start")) == len(_kinds(events, "session_end")) == 3
     assert events[-1]["event"] == "session_end" and events[-1]["frame"] >= 3 * n - 40
 
@@ -269,3 +290,4 @@ def test_a_hole_in_an_authenticated_session_is_refused_and_decoding_goes_on(
     assert len(starts) == len(ends) == 2
     assert abs(ends[0] - toggles[1]["frame_end"]) <= 5
     assert abs(starts[1] - (len(frames) + toggles[0]["frame_end"])) <= 5
+
