@@ -77,7 +77,8 @@ def cached_clips(msgs: list, split: str, clips: list[str],
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("decoder", choices=("staged",),
-                    help="the MBC decoder (staged, the only one since session 34)")
+                    help="the MBC decoder (staged, the only one: the legacy one was "
+                         "removed, docs/decoder.md)")
     ap.add_argument("clips", nargs="*", help="clip numbers (k1..k36) to run; all by default")
     ap.add_argument("--split", default="dev", choices=("dev", "validation"))
     ap.add_argument("--seed", type=int, nargs="+", default=[0],

@@ -162,7 +162,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--config", help="decoder TOML (default: the decoder's defaults)")
     ap.add_argument("--decoder", choices=("staged",), default="staged",
-                    help="the MBC decoder (staged, the only one since session 34)")
+                    help="the MBC decoder (staged, the only one: the legacy one was "
+                         "removed, docs/decoder.md)")
     ap.add_argument("--out")
     ap.add_argument("--resume", metavar="LOG",
                     help="reuse the clips an interrupted run printed to LOG (its JSON lines)")

@@ -681,8 +681,8 @@ def _speed_side_by_side(msgs: list[tuple[str, list[int], str]], cfg: StagedConfi
                         fps: float, motion: MotionParams, seed: int, decoder: str = DEFAULT_DECODER
                         ) -> dict:
     """The decoder (DIS flow) on one fixed clip, the longest message at 3 m, nominal. (Its
-    Farneback twin ran the legacy decoder, the only one with Farneback flow, removed in
-    session 34; ``speed.whole_process`` keeps full-frame Farneback as the reference.)"""
+    Farneback twin ran the legacy decoder, the only one with Farneback flow, since removed
+    (docs/decoder.md); ``speed.whole_process`` keeps full-frame Farneback as the reference.)"""
     name, lvus, _ = max(msgs, key=lambda m: len(m[1]))
     out: dict[str, Any] = {"clip": f"{name} 3 m nominal"}
     frames, truth = _clip(lvus, 3.0, "nominal", 0, seed + 77, fps, motion)

@@ -11,13 +11,13 @@ from __future__ import annotations
 from vbc_core.params import ParamError
 
 #: The MBC decoders ``--decoder`` names: the staged pipeline (``vbc_mbc.stages``) only. The
-#: legacy decoder it replaced (issue #28) was removed in session 34; ``--decoder legacy`` is
-#: one error line naming the staged decoder (:data:`REMOVED`).
+#: legacy decoder it replaced (issue #28) was removed (docs/decoder.md); ``--decoder legacy``
+#: is one error line naming the staged decoder (:data:`REMOVED`).
 DECODERS: tuple[str, ...] = ("staged",)
 DEFAULT_DECODER = DECODERS[0]
 #: Decoders that were removed, each with the line that says so.
 REMOVED: dict[str, str] = {
-    "legacy": "the legacy MBC decoder was removed in session 34: the staged decoder (the "
+    "legacy": "the legacy MBC decoder was removed (docs/decoder.md): the staged decoder (the "
               "default, --decoder staged) reads every clip; its --config takes the staged "
               "tables ([search], [window], ..., docs/decoder-staged.md)",
 }

@@ -73,7 +73,7 @@ def vbc_modalities() -> list[ModalitySpec]:
                           dest="waypoints", kind="output", metavar="OUT.csv"),
                 CliOption("--decoder", "which MBC decoder reads the video: staged, the only "
                           "one (issue #28's staged pipeline; --config: its tables); the "
-                          "legacy decoder was removed in session 34",
+                          "legacy decoder was removed (docs/decoder.md)",
                           ("decode", "bench"),
                           dest="decoder", kind="decoder", metavar="NAME"),
                 CliOption("--speed-scale", "the sender moves at F x the protocol's speeds "

@@ -3,7 +3,7 @@
 
 Every field is declared with its type and range (:func:`vbc_core.params.param`); pixel
 quantities are *full-resolution* pixels (per frame) unless the field says otherwise. Where a
-stage does what the legacy decoder (removed in session 34) did, its default is the legacy
+stage does what the legacy decoder (removed, docs/decoder.md) did, its default is the legacy
 default, so the staged decoder started from the same measurements (docs/decoder-staged.md).
 ``StagedConfig.from_mapping`` takes a nested mapping (``{"search": {...}, "window": {...}}``,
 a TOML file's tables): an unknown table or key, a wrong type or a value out of range is a
