@@ -922,6 +922,18 @@ def _tuned_decoder(pm: Any, modality: str) -> tuple[dict[str, Any], str]:
     return dict(spec.decoder_defaults), spec.decoder
 
 
+def _check_study_space(study: Any, names: Any, what: str) -> None:
+    """Refuse (one line, exit 2) a study whose trials have parameters not in ``names``."""
+    from . import tune
+
+    outside = tune.parameters_outside(study, names)
+    if outside:
+        raise CLIError(f"study {study.study_name} has trials of parameter(s) "
+                       f"{', '.join(outside[:4])}{', ...' if len(outside) > 4 else ''} not "
+                       f"{what}: another decoder's study, its scores would not compare "
+                       "(use another --study)", EXIT_USAGE)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Search a modality's declared parameters on the dev split (``vbc_core.tune``)."""
     from . import tune
@@ -947,6 +959,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 raise CLIError(f"study {study_name} has no completed trial yet")
             defaults, use = _tuned_decoder(get_plugin_manager(),
                                            rep.get("modality", args.modality))
+            _check_study_space(study, defaults, "decoder parameters of its modality")
             Path(args.out).write_text(tune.best_toml(study, defaults, use), encoding="utf-8")
             print(f"wrote {args.out}", file=sys.stderr)
         print(json.dumps(rep) if args.json else tune.format_report(rep))
@@ -967,6 +980,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
             raise CLIError(f"study {study_name} was made with {key} = "
                            f"{study.user_attrs[key]!r}, not {want!r}: its scores would not "
                            "compare (use the same, or another --study)", EXIT_USAGE)
+    # before any trial: a study of another space (the removed legacy decoder's, under the
+    # same default name) would rank its scores with these and end in a config none takes
+    _check_study_space(study, [p.name for p in spec.parameters],
+                       f"in the {args.modality} tuning space")
     if spec.prepare is not None:
         spec.prepare(split=job.split, clips=job.clips, grammar=_grammar(args),
                      cache=job.cache, jobs=args.jobs)

@@ -184,6 +184,16 @@ def create_study(job: Job, defaults: Mapping[str, Any] | None) -> tuple[Any, boo
     return study, True
 
 
+def parameters_outside(study: Any, names: Iterable[str]) -> list[str]:
+    """The parameters ``study``'s trials were given that are not in ``names`` (sorted): a
+    study of another decoder or space (the removed legacy decoder's flat ``gate_k``), whose
+    scores do not compare with this space's and whose best trial no ``--config`` takes."""
+    seen: set[str] = set()
+    for t in study.get_trials(deepcopy=False):
+        seen.update(t.params)
+    return sorted(seen - set(names))
+
+
 def _objective(optuna: Any, spec: TuningSpec, job: Job, grammar: Any, study: Any):
     def objective(trial: Any) -> float:
         config = suggest(trial, spec.parameters)

@@ -318,6 +318,33 @@ def test_a_study_keeps_its_scoring(toy_env, tmp_path):
     assert bad.returncode != 0 and "made with penalty = 5.0" in bad.stderr
 
 
+def test_a_study_of_another_space_is_refused_before_any_trial(toy_env, tmp_path):
+    # a study of the removed legacy decoder: a flat gate_k, under scoring this run would keep
+    from vbc_core.tune import open_storage
+
+    journal, best = str(tmp_path / "t.journal"), tmp_path / "best.toml"
+    study = optuna.create_study(storage=open_storage(journal), study_name="s1",
+                                direction="maximize")
+    for key, value in (("modality", "toy"), ("split", "dev"), ("clips", None),
+                       ("penalty", 5.0)):
+        study.set_user_attr(key, value)
+    study.add_trial(optuna.trial.create_trial(
+        params={"gate_k": 3.0}, value=50.0,
+        distributions={"gate_k": optuna.distributions.FloatDistribution(0.0, 20.0)}))
+    bad = vbc(toy_env, "tune", "--modality", "toy", "--trials", "1", "--storage", journal,
+              "--study", "s1", "--out", str(best), "--no-progress", check=False)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert "study s1" in bad.stderr and "gate_k" in bad.stderr
+    assert len(trials_of(journal, "s1")) == 1 and not best.exists()  # no trial run
+    # --report --out: the same line, nothing written (its report alone still prints)
+    bad = vbc(toy_env, "tune", "--report", "--storage", journal, "--study", "s1",
+              "--out", str(best), check=False)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert "gate_k" in bad.stderr and not best.exists()
+    assert "study s1: 1 trials" in vbc(toy_env, "tune", "--report", "--storage", journal,
+                                       "--study", "s1").stdout
+
+
 def test_mbc_declares_a_space_of_staged_fields_around_their_defaults():
     from vbc_bench.tuning import nested
     from vbc_mbc.stages.config import StagedConfig
