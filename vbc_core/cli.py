@@ -159,22 +159,22 @@ def _load_config(path: str | None, defaults: dict[str, Any], hint: str = ""
     section = data.get("decoder", data)
     if not isinstance(section, dict):
         raise CLIError(f"config {path}: decoder must be a table of decoder parameters, got "
-                       f"{type(section).__name__}")
+                       f"{type(section).__name__}", EXIT_USAGE)
     if defaults:
         unknown = sorted(set(section) - set(defaults))
         if unknown:
             raise CLIError(f"config {path}: unknown decoder parameter(s) {', '.join(unknown)} "
-                           f"(known: {', '.join(sorted(defaults))}){hint}")
+                           f"(known: {', '.join(sorted(defaults))}){hint}", EXIT_USAGE)
     return dict(section)
 
 
 def _decoder_choice_hint(spec: ModalitySpec, command: str) -> str:
-    """What a ``--config`` of another of the modality's decoders needs (its ``--decoder``
-    option), for the unknown-keys error of a config read against the default decoder's."""
+    """What a ``--config`` of another of the modality's decoders needs (the option that picks
+    it), for the unknown-keys error of a config read against the default decoder's: only a
+    decoder option with more than one choice picks another decoder (none: no hint)."""
     for opt in spec.cli_options:
-        if opt.kind == "decoder" and command in opt.commands:
-            return (f"; another decoder's parameters need {opt.flag}"
-                    + (f" ({', '.join(opt.choices)})" if opt.choices else ""))
+        if opt.kind == "decoder" and command in opt.commands and len(opt.choices) > 1:
+            return f"; another decoder's parameters need {opt.flag} ({', '.join(opt.choices)})"
     return ""
 
 
@@ -826,6 +826,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise CLIError(f"the {name} benchmark takes no --config", EXIT_USAGE)
         extra["config"] = _load_config(args.config, {} if chosen else spec.decoder_defaults,
                                        _decoder_choice_hint(spec, "bench"))
+        # a bad value is one line naming the file and the key, as in vbc decode (with the
+        # options of chosen that vbc decode also hands to the decoder factory)
+        _check_config(args.config, spec.decoder,
+                      {**extra["config"], **{opt.dest: value for opt, value in chosen
+                                             if "decode" in opt.commands}})
     for opt, value in chosen:
         if not _accepts(run, opt.dest, named=True):
             raise CLIError(f"the {name} benchmark takes no {opt.flag}", EXIT_USAGE)

@@ -37,6 +37,7 @@ import numpy as np
 from vbc_mbc.config import DECODERS, DEFAULT_DECODER, REMOVED
 from vbc_mbc.encoder import encode
 from vbc_mbc.params import MotionParams
+from vbc_mbc.senders import SENDER_OPTIONS, sender_options
 from vbc_mbc.stages.config import StagedConfig
 
 from vbc_core.bench_messages import split_seed
@@ -351,7 +352,11 @@ def run_bench(quick: bool = False, out: str | None = None,
 
     ``decoder`` names the MBC decoder (``vbc bench --decoder``: "staged", the only one; the
     removed legacy one is refused in one line); ``config`` is its configuration (a
-    :class:`~vbc_mbc.stages.config.StagedConfig` or its nested tables, ``--config``).
+    :class:`~vbc_mbc.stages.config.StagedConfig` or its nested tables, ``--config``). The
+    tables may also hold ``vbc decode``'s sender options (``max_senders``, as in a decode
+    config): they are checked and not used, said in a warning (the benchmark reads every
+    one-sender clip with one decoder and its two-sender scenes with a coordinator of up to
+    four senders).
 
     ``jobs`` > 1 renders and decodes that many clips at once in worker processes (each
     decoder still single-threaded, so its frames per second stay comparable as long as
@@ -363,6 +368,14 @@ def run_bench(quick: bool = False, out: str | None = None,
     ``speed.table`` puts it next to the window's rate and Farneback's.
     """
     check_decoder(decoder)
+    if not isinstance(config, StagedConfig):
+        config = dict(config or {})
+        given = sorted(k for k in config if k in SENDER_OPTIONS)
+        senders = sender_options(config)  # popped from config; a bad value: one line
+        if given:
+            log.warning("the benchmark does not use %s from its config (each one-sender clip "
+                        "is read by one decoder, the two-sender scenes by a coordinator of up "
+                        "to four senders)", ", ".join(f"{k} = {senders[k]}" for k in given))
     cfg = config if isinstance(config, StagedConfig) else StagedConfig.from_mapping(config)
     msgs = [(str(n), [int(getattr(k, "lvu", k)) for k in lv], str(tx))
             for n, lv, tx in (messages if messages is not None else default_messages())]

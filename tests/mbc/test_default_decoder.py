@@ -14,6 +14,7 @@ from vbc_mbc.stages.config import StagedConfig
 from vbc_mbc.stages.pipeline import StagedDecoder
 
 from vbc_core.cli import main
+from vbc_core.params import ParamError
 from vbc_core.plugins import get_plugin_manager
 
 
@@ -56,14 +57,44 @@ def test_vbc_decode_reads_the_clip_with_the_staged_decoder(halt_clip, capsys, op
 def test_decoder_legacy_is_one_line_naming_the_staged_decoder(halt_clip, capsys) -> None:
     rc, lines, err = _decode(halt_clip, capsys, "--decoder", "legacy")
     assert rc != 0 and lines == [] and len(err.splitlines()) == 1
-    assert "legacy" in err and "removed" in err and "staged" in err
+    assert "legacy" in err and "removed (docs/decoder.md)" in err and "staged" in err
 
 
-def test_a_legacy_config_is_one_line_naming_the_key(tmp_path, capsys) -> None:
+@pytest.mark.parametrize("command", ["decode", "bench"])
+def test_a_legacy_config_is_one_line_naming_the_key(tmp_path, capsys, command) -> None:
     cfg = tmp_path / "legacy.toml"
     cfg.write_text("[decoder]\ngate_k = 3.0\n", encoding="utf-8")
     capsys.readouterr()
-    # refused before the video is opened (it need not exist)
-    assert main(["decode", str(tmp_path / "none.mkv"), "--config", str(cfg)]) != 0
+    # refused before the video is opened (it need not exist) or any clip rendered: a usage
+    # error, as a wrong type is (docs/decoder-staged.md)
+    args = [str(tmp_path / "none.mkv")] if command == "decode" else []
+    assert main([command, *args, "--config", str(cfg)]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1 and "gate_k" in err
+    assert f"config {cfg}: unknown decoder parameter(s) gate_k" in err
+    # there is no other decoder whose parameters these could be
+    assert "another decoder" not in err
+
+
+def test_vbc_bench_says_a_bad_config_value_as_vbc_decode_does(tmp_path, capsys) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("[search]\ngate_k = nan\n", encoding="utf-8")
+    capsys.readouterr()
+    assert main(["bench", "--modality", "mbc", "--config", str(cfg)]) == 2  # before any clip
+    out, err = capsys.readouterr()
+    assert out == "" and err.splitlines() == [
+        f"vbc: error: config {cfg}: staged search parameter gate_k must be a number in "
+        "[0, 20], got nan"]
+
+
+def test_the_benchmark_takes_a_decode_config_s_sender_options(caplog) -> None:
+    from vbc_bench.mbc import BenchError, run_bench
+
+    # max_senders (a vbc decode option) is checked and said unused, the tables are read:
+    # with no message to render the run stops right after the config
+    with pytest.raises(BenchError, match="at least one message"):
+        run_bench(config={"max_senders": 2, "search": {"gate_k": 3.0}}, messages=[])
+    assert "does not use max_senders = 2" in caplog.text
+    with pytest.raises(ParamError, match="max_senders"):  # a bad one: one line naming it
+        run_bench(config={"max_senders": 0}, messages=[])
+
