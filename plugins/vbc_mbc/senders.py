@@ -159,6 +159,10 @@ class SenderCoordinator:
         self.exclude_margin = float(exclude_margin)
         first = make()
         self.channel = getattr(first, "channel", "mbc")
+        #: Its instances read grey frames only (``make()``'s ``takes_grey``): then so does
+        #: the coordinator (it handles 2-D frames), and ``vbc decode`` asks the source for
+        #: grey ones (``prefer_grey``), as it does for one decoder.
+        self.takes_grey = bool(getattr(first, "takes_grey", False))
         self._searcher: _Member | None = _Member(first)
         self._slots: list[_Member] = []
         self._keepers: list[_Member] = []

@@ -98,3 +98,10 @@ def test_the_benchmark_takes_a_decode_config_s_sender_options(caplog) -> None:
     with pytest.raises(ParamError, match="max_senders"):  # a bad one: one line naming it
         run_bench(config={"max_senders": 0}, messages=[])
 
+
+def test_several_senders_ask_for_grey_frames_as_one_decoder_does() -> None:
+    # vbc decode asks its source for grey frames (the luma plane) when the decoder takes them
+    spec = get_plugin_manager().modality("mbc")
+    assert spec.decoder(max_senders=1).takes_grey
+    assert spec.decoder(max_senders=2).takes_grey
+    assert not SenderCoordinator(lambda: object(), max_senders=2).takes_grey
