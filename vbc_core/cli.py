@@ -159,22 +159,22 @@ def _load_config(path: str | None, defaults: dict[str, Any], hint: str = ""
     section = data.get("decoder", data)
     if not isinstance(section, dict):
         raise CLIError(f"config {path}: decoder must be a table of decoder parameters, got "
-                       f"{type(section).__name__}")
+                       f"{type(section).__name__}", EXIT_USAGE)
     if defaults:
         unknown = sorted(set(section) - set(defaults))
         if unknown:
             raise CLIError(f"config {path}: unknown decoder parameter(s) {', '.join(unknown)} "
-                           f"(known: {', '.join(sorted(defaults))}){hint}")
+                           f"(known: {', '.join(sorted(defaults))}){hint}", EXIT_USAGE)
     return dict(section)
 
 
 def _decoder_choice_hint(spec: ModalitySpec, command: str) -> str:
-    """What a ``--config`` of another of the modality's decoders needs (its ``--decoder``
-    option), for the unknown-keys error of a config read against the default decoder's."""
+    """What a ``--config`` of another of the modality's decoders needs (the option that picks
+    it), for the unknown-keys error of a config read against the default decoder's: only a
+    decoder option with more than one choice picks another decoder (none: no hint)."""
     for opt in spec.cli_options:
-        if opt.kind == "decoder" and command in opt.commands:
-            return (f"; another decoder's parameters need {opt.flag}"
-                    + (f" ({', '.join(opt.choices)})" if opt.choices else ""))
+        if opt.kind == "decoder" and command in opt.commands and len(opt.choices) > 1:
+            return f"; another decoder's parameters need {opt.flag} ({', '.join(opt.choices)})"
     return ""
 
 
@@ -826,6 +826,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             raise CLIError(f"the {name} benchmark takes no --config", EXIT_USAGE)
         extra["config"] = _load_config(args.config, {} if chosen else spec.decoder_defaults,
                                        _decoder_choice_hint(spec, "bench"))
+        # a bad value is one line naming the file and the key, as in vbc decode (with the
+        # options of chosen that vbc decode also hands to the decoder factory)
+        _check_config(args.config, spec.decoder,
+                      {**extra["config"], **{opt.dest: value for opt, value in chosen
+                                             if "decode" in opt.commands}})
     for opt, value in chosen:
         if not _accepts(run, opt.dest, named=True):
             raise CLIError(f"the {name} benchmark takes no {opt.flag}", EXIT_USAGE)
@@ -922,6 +927,18 @@ def _tuned_decoder(pm: Any, modality: str) -> tuple[dict[str, Any], str]:
     return dict(spec.decoder_defaults), spec.decoder
 
 
+def _check_study_space(study: Any, names: Any, what: str) -> None:
+    """Refuse (one line, exit 2) a study whose trials have parameters not in ``names``."""
+    from . import tune
+
+    outside = tune.parameters_outside(study, names)
+    if outside:
+        raise CLIError(f"study {study.study_name} has trials of parameter(s) "
+                       f"{', '.join(outside[:4])}{', ...' if len(outside) > 4 else ''} not "
+                       f"{what}: another decoder's study, its scores would not compare "
+                       "(use another --study)", EXIT_USAGE)
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     """Search a modality's declared parameters on the dev split (``vbc_core.tune``)."""
     from . import tune
@@ -947,6 +964,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
                 raise CLIError(f"study {study_name} has no completed trial yet")
             defaults, use = _tuned_decoder(get_plugin_manager(),
                                            rep.get("modality", args.modality))
+            _check_study_space(study, defaults, "decoder parameters of its modality")
             Path(args.out).write_text(tune.best_toml(study, defaults, use), encoding="utf-8")
             print(f"wrote {args.out}", file=sys.stderr)
         print(json.dumps(rep) if args.json else tune.format_report(rep))
@@ -967,6 +985,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
             raise CLIError(f"study {study_name} was made with {key} = "
                            f"{study.user_attrs[key]!r}, not {want!r}: its scores would not "
                            "compare (use the same, or another --study)", EXIT_USAGE)
+    # before any trial: a study of another space (the removed legacy decoder's, under the
+    # same default name) would rank its scores with these and end in a config none takes
+    _check_study_space(study, [p.name for p in spec.parameters],
+                       f"in the {args.modality} tuning space")
     if spec.prepare is not None:
         spec.prepare(split=job.split, clips=job.clips, grammar=_grammar(args),
                      cache=job.cache, jobs=args.jobs)
