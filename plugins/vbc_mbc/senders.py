@@ -316,9 +316,14 @@ class SenderCoordinator:
         it."""
         t, centre, d = mine
         t2, c2, d2 = theirs
-        in_step = abs(t - t2) <= within or (closed is not None
-                                            and abs(t - closed) <= IN_STEP_S)
-        return in_step and d < FOLLOWER_RATIO * d2 and math.dist(centre, c2) <= REACH_D * d2
+        return (SenderCoordinator._ended_near(t, t2, closed, within)
+                and d < FOLLOWER_RATIO * d2 and math.dist(centre, c2) <= REACH_D * d2)
+
+    @staticmethod
+    def _ended_near(t: float, t2: float, closed: float | None, within: float) -> bool:
+        """Whether a cross ended at ``t`` ended within ``within`` s of another's end ``t2``,
+        or within ``IN_STEP_S`` of that sender's closing cross (``closed``, None: not yet)."""
+        return abs(t - t2) <= within or (closed is not None and abs(t - closed) <= IN_STEP_S)
 
     def _opening(self, m: _Member) -> tuple[float, tuple[float, float], float] | None:
         return m.opened or self._held_opening(m)
@@ -391,8 +396,7 @@ class SenderCoordinator:
         standing behind or beside that one's arm."""
         (x, y), t = mine[1], mine[0]
         inside = box[0] <= x < box[2] and box[1] <= y < box[3]
-        return inside or abs(t - theirs[0]) <= IN_STEP_S or (
-            closed is not None and abs(t - closed) <= IN_STEP_S)
+        return inside or SenderCoordinator._ended_near(t, theirs[0], closed, IN_STEP_S)
 
     def _judge(self, m: _Member) -> None:
         """Whether ``m``'s new session (its opening, held or reported; judged once)
